@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.25)
+
+project(demcal
+  VERSION 0.1.0
+  DESCRIPTION "Calibrate continuum models of granular materials from DEM element tests"
+  LANGUAGES C CXX)  # C is needed by FindHDF5's probe
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(DEMCAL_WERROR "Treat compiler warnings as errors" OFF)
+option(DEMCAL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(DEMCAL_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(DEMCAL_NATIVE "Optimise for the build machine's CPU (-march=native)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+include(cmake/Version.cmake)
+include(cmake/Warnings.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(dem)
+add_subdirectory(records)
+add_subdirectory(constitutive)
+add_subdirectory(calibration)
+add_subdirectory(report)
+add_subdirectory(cli)
+
+if(DEMCAL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+
+if(DEMCAL_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+include(cmake/Install.cmake)

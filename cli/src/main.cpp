@@ -1,0 +1,28 @@
+// demcal: calibrate continuum models of granular materials from DEM element tests.
+#include <exception>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "demcal/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"demcal: calibrate continuum models of granular materials from DEM element tests"};
+  app.set_version_flag("--version", std::string("demcal ") + demcal::kVersion);
+  app.require_subcommand(1);
+
+  demcal::cli::add_smoke_command(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // CLI11 uses exit code 0 for --help and --version; usage errors get 2.
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  } catch (const std::exception& e) {
+    std::cerr << "demcal: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

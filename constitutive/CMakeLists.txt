@@ -1,0 +1,2 @@
+demcal_add_library(constitutive)
+target_link_libraries(demcal_constitutive INTERFACE Eigen3::Eigen)

@@ -1,0 +1,83 @@
+#pragma once
+// Material parameters, the frictionless contact law, the time-step policy and the dimensionless
+// groups of a run (physics-spec section 1). Units are whatever consistent system the user picks.
+#include <string>
+
+namespace demcal::dem {
+
+struct Material {
+  double density = 2000.0;          // rho
+  double stiffness = 1e5;           // k, linear normal spring
+  double damping = 1.0;             // gamma, normal dashpot on d(delta)/dt
+  double background_damping = 0.1;  // gamma_b, force -gamma_b v_i on each particle
+  bool clip_attraction = false;     // clip the attractive (negative) total normal force to 0
+
+  bool IsValid(std::string* error) const;
+};
+
+// Linear normal spring-dashpot: f_n = k delta + gamma d(delta)/dt along the unit normal,
+// optionally clipped at zero so that the dashpot never pulls particles together.
+struct LinearSpringDashpot {
+  double k;
+  double gamma;
+  bool clip;
+
+  explicit LinearSpringDashpot(const Material& m)
+      : k(m.stiffness), gamma(m.damping), clip(m.clip_attraction) {}
+
+  // Normal force magnitude (positive = repulsive) for overlap > 0 and overlap rate.
+  [[nodiscard]] double operator()(double overlap, double overlap_rate) const {
+    const double f = k * overlap + gamma * overlap_rate;
+    return (clip && f < 0.0) ? 0.0 : f;
+  }
+};
+
+// The damped linear oscillator of one pair of spheres (radii r1, r2): the reference for contact
+// duration and restitution.
+struct PairOscillator {
+  double reduced_mass;
+  double omega0;         // sqrt(k / m_red)
+  double eta;            // gamma / (2 m_red)
+  double damping_ratio;  // eta / omega0
+  // Undamped contact duration pi / omega0 (defined also when overdamped).
+  double contact_time;
+  // Damped contact duration pi / sqrt(omega0^2 - eta^2); infinity when overdamped (the linear
+  // model without clipping never separates, the overlap decays to zero).
+  double damped_contact_time;
+  // Coefficient of normal restitution exp(-eta * damped_contact_time); 0 when overdamped.
+  double restitution;
+};
+
+[[nodiscard]] PairOscillator pair_oscillator(const Material& m, double r1, double r2);
+
+// Time-step policy. The default is t_c / 50 of the smallest pair. A requested step is refused
+// (error message filled, returns false) above the explicit-damping limit 2 m_red / gamma of the
+// smallest pair or above the undamped Verlet stability limit 2 / omega0 of that pair.
+struct TimeStepLimits {
+  double contact_time_smallest;  // t_c of the smallest pair
+  double default_dt;             // t_c / 50
+  double damping_limit;          // 2 m_red / gamma (infinity for gamma = 0)
+  double stability_limit;        // 2 / omega0
+};
+
+[[nodiscard]] TimeStepLimits time_step_limits(const Material& m, double r_min);
+bool check_time_step(const Material& m, double r_min, double dt, std::string* error);
+
+// The dimensionless groups every run reports (physics-spec section 1).
+struct DimensionlessGroups {
+  PairOscillator smallest, mean, largest;  // pairs of two equal spheres r_min, <r>, r_max
+  double background_relaxation_over_tc;    // (m(<r>) / gamma_b) / t_c(<r>); infinity if gamma_b = 0
+  double dt_over_tc;                       // dt / t_c of the smallest pair
+  double rate_times_tc;                    // |strain rate| * t_c of the smallest pair
+  double inertial_number;                  // |rate| * 2<r> * sqrt(rho / P); infinity if P <= 0
+};
+
+[[nodiscard]] DimensionlessGroups dimensionless_groups(const Material& m, double r_min,
+                                                       double r_mean, double r_max, double dt,
+                                                       double strain_rate, double pressure);
+
+// Inertial number I = |rate| * 2<r> * sqrt(rho / P).
+[[nodiscard]] double inertial_number(double strain_rate, double r_mean, double density,
+                                     double pressure);
+
+}  // namespace demcal::dem

@@ -1,0 +1,57 @@
+#pragma once
+// Verlet neighbour list built from cell lists, with a skin.
+//
+// The list is a half list (each pair once, j > i) in compressed-row form: the neighbours of i are
+// neighbors[offsets[i] .. offsets[i+1]). A pair is listed when its minimum-image distance is below
+// r_i + r_j + skin at build time.
+//
+// Rebuild criterion (exact bound, also under box deformation): let s be fractional coordinates,
+// u_i = (s_i - s_i,build) * L the non-affine displacement since the build expressed in the current
+// box, and lambda_min = min_k L_k / L_k,build the smallest stretch of the box since the build. For
+// a pair not in the list, |d0| >= r_i + r_j + skin at build; now |d| >= lambda_min |d0| - |u_i| -
+// |u_j|. It cannot be in contact while
+//     2 max|u| + max(0, 1 - lambda_min) (2 r_max + skin) < skin,
+// so the list is rebuilt as soon as that fails. Any polydispersity is handled, since the bound uses
+// r_max.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "demcal/dem/cell.hpp"
+#include "demcal/dem/particles.hpp"
+
+namespace demcal::dem {
+
+class NeighborList {
+ public:
+  // skin: extra distance added to the contact distance r_i + r_j.
+  explicit NeighborList(double skin = 0.0) : skin_(skin) {}
+
+  [[nodiscard]] double skin() const { return skin_; }
+  void set_skin(double skin) { skin_ = skin; }
+
+  // Builds the list for the current positions and box. Throws std::runtime_error when the box is
+  // too small for the minimum-image convention (2 r_max + skin must stay below half of every box
+  // length).
+  void build(const Particles& p, const PeriodicCell& cell);
+
+  // True when the rebuild criterion above fails for the current positions and box.
+  [[nodiscard]] bool needs_rebuild(const Particles& p, const PeriodicCell& cell) const;
+
+  [[nodiscard]] const std::vector<std::uint32_t>& offsets() const { return offsets_; }
+  [[nodiscard]] const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
+  [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
+  [[nodiscard]] std::size_t builds() const { return builds_; }
+
+ private:
+  double skin_;
+  double r_max_ = 0.0;
+  Vec3 build_lengths_{1.0, 1.0, 1.0};
+  std::vector<double> sx0_, sy0_, sz0_;  // fractional positions at the build
+  std::vector<std::uint32_t> offsets_, neighbors_;
+  // Cell-list scratch, kept to avoid allocation on rebuilds.
+  std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
+  std::size_t builds_ = 0;
+};
+
+}  // namespace demcal::dem

@@ -1,0 +1,83 @@
+#pragma once
+// The DEM system: particles in a periodic strain-controlled cell, the contact law, the neighbour
+// list and the velocity-Verlet integrator.
+//
+// One step of length dt:
+//   1. half kick     v += dt/2 f/m
+//   2. drift         x += v dt                        (non-affine motion)
+//   3. affine motion L_k *= exp(rate_k dt), x_k *= exp(rate_k dt), positions wrapped into the box
+//   4. neighbour list rebuilt when its criterion fails
+//   5. forces        contacts at the half-step velocities, background damping -gamma_b v
+//   6. half kick     v += dt/2 f/m
+// Velocities are fluctuations about the affine flow; the overlap rate of a contact includes the
+// affine relative velocity rate (*) branch, so the dashpot sees the true d(delta)/dt.
+#include <cstdint>
+#include <string>
+
+#include "demcal/dem/cell.hpp"
+#include "demcal/dem/material.hpp"
+#include "demcal/dem/neighbor_list.hpp"
+#include "demcal/dem/particles.hpp"
+
+namespace demcal::dem {
+
+struct SystemOptions {
+  Material material;
+  // Time step; 0 picks the default t_c/50 of the smallest pair. Refused above the limits of
+  // check_time_step().
+  double dt = 0.0;
+  // Verlet skin as a fraction of the mean radius.
+  double skin_fraction = 0.4;
+
+  bool IsValid(std::string* error) const;
+};
+
+class System {
+ public:
+  // Takes the particles and the cell; validates options and the time step (throws
+  // std::invalid_argument with the reason) and builds the neighbour list and the first forces.
+  System(Particles particles, PeriodicCell cell, const SystemOptions& options);
+
+  // Advances n steps.
+  void run(std::int64_t n);
+  void step();
+
+  // Recomputes the forces for the current state (used after external changes to the state).
+  void refresh();
+
+  [[nodiscard]] const Particles& particles() const { return particles_; }
+  // Mutable access for initial conditions; call refresh() after changing positions or velocities.
+  [[nodiscard]] Particles& mutable_particles() { return particles_; }
+  [[nodiscard]] const PeriodicCell& cell() const { return cell_; }
+  [[nodiscard]] PeriodicCell& mutable_cell() { return cell_; }
+  [[nodiscard]] const NeighborList& neighbor_list() const { return neighbors_; }
+  [[nodiscard]] const Material& material() const { return options_.material; }
+  [[nodiscard]] const SystemOptions& options() const { return options_; }
+
+  [[nodiscard]] double dt() const { return dt_; }
+  [[nodiscard]] double time() const { return time_; }
+  [[nodiscard]] std::int64_t steps() const { return steps_; }
+  void set_time(double t, std::int64_t steps) {
+    time_ = t;
+    steps_ = steps;
+  }
+
+  [[nodiscard]] double r_min() const { return r_min_; }
+  [[nodiscard]] double r_max() const { return r_max_; }
+  [[nodiscard]] double r_mean() const { return r_mean_; }
+
+ private:
+  void compute_forces();
+  void update_neighbors();
+
+  Particles particles_;
+  PeriodicCell cell_;
+  SystemOptions options_;
+  NeighborList neighbors_;
+  double dt_ = 0.0;
+  double time_ = 0.0;
+  std::int64_t steps_ = 0;
+  double r_min_ = 0.0, r_max_ = 0.0, r_mean_ = 0.0;
+};
+
+}  // namespace demcal::dem

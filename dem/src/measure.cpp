@@ -1,0 +1,203 @@
+#include "demcal/dem/measure.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "demcal/dem/contact_loop.hpp"
+
+namespace demcal::dem {
+
+double deviatoric_invariant(const Mat3& a) {
+  const double dxy = a(0, 0) - a(1, 1);
+  const double dyz = a(1, 1) - a(2, 2);
+  const double dzx = a(2, 2) - a(0, 0);
+  const double oxy = 0.5 * (a(0, 1) + a(1, 0));
+  const double oyz = 0.5 * (a(1, 2) + a(2, 1));
+  const double ozx = 0.5 * (a(2, 0) + a(0, 2));
+  return std::sqrt(0.5 * (dxy * dxy + dyz * dyz + dzx * dzx) +
+                   3.0 * (oxy * oxy + oyz * oyz + ozx * ozx));
+}
+
+double deviatoric_invariant_diagonal(const Vec3& d) {
+  Mat3 a = Mat3::Zero();
+  a.diagonal() = d;
+  return deviatoric_invariant(a);
+}
+
+double volume_fraction(const Particles& p, const PeriodicCell& cell) {
+  double v = 0.0;
+  for (double r : p.radius) v += sphere_volume(r);
+  return v / cell.volume();
+}
+
+double kinetic_energy(const Particles& p) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+  return e;
+}
+
+namespace {
+
+Mat3 kinetic_stress_sum(const Particles& p) {
+  Mat3 s = Mat3::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Vec3 v(p.vx[i], p.vy[i], p.vz[i]);
+    s += p.mass[i] * v * v.transpose();
+  }
+  return s;
+}
+
+// Single-pass rattler rule of the paper plus the recursive variant: particles with fewer than 4
+// contacts are removed repeatedly, each removal lowering its partners' counts.
+std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
+                               const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
+  const std::size_t n = count.size();
+  std::vector<std::uint32_t> start(n + 1, 0), adj(2 * pairs.size());
+  for (const auto& [i, j] : pairs) {
+    ++start[i + 1];
+    ++start[j + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (const auto& [i, j] : pairs) {
+      adj[fill[i]++] = j;
+      adj[fill[j]++] = i;
+    }
+  }
+  std::vector<char> removed(n, 0);
+  std::vector<std::uint32_t> stack;
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (count[i] < 4) {
+      removed[i] = 1;
+      stack.push_back(i);
+    }
+  std::size_t total = stack.size();
+  while (!stack.empty()) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+      const std::uint32_t j = adj[k];
+      if (removed[j]) continue;
+      if (--count[j] < 4) {
+        removed[j] = 1;
+        stack.push_back(j);
+        ++total;
+      }
+    }
+  }
+  return total;
+}
+
+ContactStatistics summarize(std::vector<std::uint32_t> count,
+                            const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
+  ContactStatistics st;
+  st.contacts = pairs.size();
+  for (std::uint32_t c : count) {
+    st.M += c;
+    if (c >= 4) {
+      ++st.N4;
+      st.M4 += c;
+    }
+  }
+  st.rattlers_recursive = recursive_rattlers(count, pairs);
+  st.per_particle = std::move(count);
+  return st;
+}
+
+}  // namespace
+
+Measurements measure(const System& s) {
+  const Particles& p = s.particles();
+  const PeriodicCell& cell = s.cell();
+  const std::size_t n = p.size();
+  const double volume = cell.volume();
+  const LinearSpringDashpot law(s.material());
+
+  Measurements m;
+  m.time = s.time();
+  m.step = s.steps();
+  m.lengths = cell.lengths();
+  m.volume = volume;
+  m.nu = volume_fraction(p, cell);
+  m.strain = cell.log_strain();
+  m.eps_v = m.strain.sum();
+  m.eps_dev = deviatoric_invariant_diagonal(m.strain);
+
+  std::vector<std::uint32_t> count(n, 0);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  Mat3 contact_sum = Mat3::Zero();
+  Mat3 fabric_sum = Mat3::Zero();
+  double elastic = 0.0, overlap_sum = 0.0, overlap_max = 0.0;
+  const double k = s.material().stiffness;
+  for_each_contact(p, cell, s.neighbor_list(), [&](const Contact& c) {
+    const double f = law(c.overlap, c.overlap_rate);
+    const Vec3 nrm(c.nx, c.ny, c.nz);
+    const Mat3 nn = nrm * nrm.transpose();
+    contact_sum += (f * c.distance) * nn;
+    fabric_sum += (sphere_volume(p.radius[c.i]) + sphere_volume(p.radius[c.j])) * nn;
+    elastic += 0.5 * k * c.overlap * c.overlap;
+    overlap_sum += c.overlap;
+    overlap_max = std::max(overlap_max, c.overlap);
+    ++count[c.i];
+    ++count[c.j];
+    pairs.emplace_back(c.i, c.j);
+  });
+
+  m.stress.contact = contact_sum / volume;
+  m.stress.kinetic = kinetic_stress_sum(p) / volume;
+  const Mat3 sigma = m.stress.total();
+  m.pressure = sigma.trace() / 3.0;
+  m.p_star = 2.0 * s.r_mean() / (3.0 * k) * sigma.trace();
+  m.sigma_dev = deviatoric_invariant(sigma);
+  m.stress_ratio = m.pressure > 0.0 ? m.sigma_dev / m.pressure : 0.0;
+
+  const ContactStatistics st = summarize(std::move(count), pairs);
+  const double dn = static_cast<double>(n);
+  m.contacts = st.contacts;
+  m.N4 = st.N4;
+  m.M4 = st.M4;
+  m.coordination = static_cast<double>(st.M) / dn;
+  m.C_star = st.N4 ? static_cast<double>(st.M4) / static_cast<double>(st.N4) : 0.0;
+  m.phi_r = static_cast<double>(n - st.N4) / dn;
+  m.C = static_cast<double>(st.M4) / dn;
+  m.phi_r_recursive = static_cast<double>(st.rattlers_recursive) / dn;
+
+  m.fabric = fabric_sum / volume;
+  m.fabric_trace = m.fabric.trace();
+  m.fabric_dev = deviatoric_invariant(m.fabric);
+  m.fabric_ratio = m.fabric_trace > 0.0 ? m.fabric_dev / m.fabric_trace : 0.0;
+
+  m.kinetic_energy = kinetic_energy(p);
+  m.elastic_energy = elastic;
+  m.mean_overlap = m.contacts ? overlap_sum / static_cast<double>(m.contacts) / s.r_mean() : 0.0;
+  m.max_overlap = overlap_max / s.r_mean();
+  return m;
+}
+
+StressTensor stress_tensor(const System& s) {
+  return measure(s).stress;
+}
+
+Mat3 fabric_tensor(const System& s) {
+  return measure(s).fabric;
+}
+
+double elastic_energy(const System& s) {
+  return measure(s).elastic_energy;
+}
+
+ContactStatistics contact_statistics(const System& s) {
+  std::vector<std::uint32_t> count(s.particles().size(), 0);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  for_each_contact(s.particles(), s.cell(), s.neighbor_list(), [&](const Contact& c) {
+    ++count[c.i];
+    ++count[c.j];
+    pairs.emplace_back(c.i, c.j);
+  });
+  return summarize(std::move(count), pairs);
+}
+
+}  // namespace demcal::dem

@@ -1,0 +1,146 @@
+#include "demcal/dem/neighbor_list.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace demcal::dem {
+
+namespace {
+
+// Distinct cell offsets along one axis with nc cells: {-1, 0, 1} folded periodically.
+int stencil(int nc, std::array<int, 3>& out) {
+  if (nc == 1) {
+    out = {0, 0, 0};
+    return 1;
+  }
+  if (nc == 2) {
+    out = {0, 1, 0};
+    return 2;
+  }
+  out = {-1, 0, 1};
+  return 3;
+}
+
+double fractional(double x, double inv_l) {
+  double s = x * inv_l;
+  s -= std::floor(s);
+  return s >= 1.0 ? 0.0 : s;
+}
+
+}  // namespace
+
+void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
+  const std::size_t n = p.size();
+  const Vec3 L = cell.lengths();
+  r_max_ = n ? *std::max_element(p.radius.begin(), p.radius.end()) : 0.0;
+  const double cutoff = 2.0 * r_max_ + skin_;
+  for (int k = 0; k < 3; ++k) {
+    if (!(cutoff < 0.5 * L[k])) {
+      std::ostringstream os;
+      os << "neighbour list: the box is too small for the minimum-image convention: axis "
+         << "xyz"[k] << " has L = " << L[k] << " but 2 r_max + skin = " << cutoff
+         << " must stay below L / 2; use more particles or a less elongated box";
+      throw std::runtime_error(os.str());
+    }
+  }
+
+  std::array<int, 3> nc{};
+  for (int k = 0; k < 3; ++k) nc[static_cast<std::size_t>(k)] = static_cast<int>(L[k] / cutoff);
+  const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
+  const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
+
+  sx0_.resize(n);
+  sy0_.resize(n);
+  sz0_.resize(n);
+  particle_cell_.resize(n);
+  cell_start_.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    sx0_[i] = fractional(p.x[i], inv_l.x());
+    sy0_[i] = fractional(p.y[i], inv_l.y());
+    sz0_[i] = fractional(p.z[i], inv_l.z());
+    const int cx = std::min(nc[0] - 1, static_cast<int>(sx0_[i] * nc[0]));
+    const int cy = std::min(nc[1] - 1, static_cast<int>(sy0_[i] * nc[1]));
+    const int cz = std::min(nc[2] - 1, static_cast<int>(sz0_[i] * nc[2]));
+    const auto c = static_cast<std::uint32_t>((cz * nc[1] + cy) * nc[0] + cx);
+    particle_cell_[i] = c;
+    ++cell_start_[c + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_particles_.resize(n);
+  {
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
+  }
+
+  std::array<std::array<int, 3>, 3> off{};
+  std::array<int, 3> noff{};
+  for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc[k], off[k]);
+
+  offsets_.resize(n + 1);
+  neighbors_.clear();
+  const double lx = L.x(), ly = L.y(), lz = L.z();
+  for (std::size_t i = 0; i < n; ++i) {
+    offsets_[i] = static_cast<std::uint32_t>(neighbors_.size());
+    const std::uint32_t ci = particle_cell_[i];
+    const int cx = static_cast<int>(ci % static_cast<std::uint32_t>(nc[0]));
+    const int cy = static_cast<int>((ci / static_cast<std::uint32_t>(nc[0])) %
+                                    static_cast<std::uint32_t>(nc[1]));
+    const int cz = static_cast<int>(ci / static_cast<std::uint32_t>(nc[0] * nc[1]));
+    const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+    for (int a = 0; a < noff[2]; ++a) {
+      const int zz = (cz + off[2][static_cast<std::size_t>(a)] + nc[2]) % nc[2];
+      for (int b = 0; b < noff[1]; ++b) {
+        const int yy = (cy + off[1][static_cast<std::size_t>(b)] + nc[1]) % nc[1];
+        for (int c = 0; c < noff[0]; ++c) {
+          const int xx = (cx + off[0][static_cast<std::size_t>(c)] + nc[0]) % nc[0];
+          const auto cj = static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx);
+          for (std::uint32_t q = cell_start_[cj]; q < cell_start_[cj + 1]; ++q) {
+            const std::uint32_t j = cell_particles_[q];
+            if (j <= i) continue;
+            double dx = xi - p.x[j];
+            double dy = yi - p.y[j];
+            double dz = zi - p.z[j];
+            dx -= lx * std::nearbyint(dx / lx);
+            dy -= ly * std::nearbyint(dy / ly);
+            dz -= lz * std::nearbyint(dz / lz);
+            const double reach = ri + p.radius[j] + skin_;
+            if (dx * dx + dy * dy + dz * dz < reach * reach) neighbors_.push_back(j);
+          }
+        }
+      }
+    }
+    // Cells are visited in stencil order; sort so the list order depends only on the state.
+    std::sort(neighbors_.begin() + offsets_[i], neighbors_.end());
+  }
+  offsets_[n] = static_cast<std::uint32_t>(neighbors_.size());
+  build_lengths_ = L;
+  ++builds_;
+}
+
+bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell) const {
+  if (p.size() != sx0_.size()) return true;
+  const Vec3 L = cell.lengths();
+  const double lambda_min = (L.array() / build_lengths_.array()).minCoeff();
+  const double affine = std::max(0.0, 1.0 - lambda_min) * (2.0 * r_max_ + skin_);
+  const double budget = skin_ - affine;  // room left for 2 max|u|
+  if (budget <= 0.0) return true;
+  const double limit2 = 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
+  const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    double dx = p.x[i] * inv_l.x() - sx0_[i];
+    double dy = p.y[i] * inv_l.y() - sy0_[i];
+    double dz = p.z[i] * inv_l.z() - sz0_[i];
+    dx = (dx - std::nearbyint(dx)) * L.x();
+    dy = (dy - std::nearbyint(dy)) * L.y();
+    dz = (dz - std::nearbyint(dz)) * L.z();
+    if (dx * dx + dy * dy + dz * dz >= limit2) return true;
+  }
+  return false;
+}
+
+}  // namespace demcal::dem

@@ -1,0 +1,21 @@
+# One GoogleTest binary per module (tests/<module>/), plus end-to-end tests of the CLI.
+
+# demcal_add_test(<module> SOURCES ... LIBS ...): builds test_<module> and registers its tests.
+function(demcal_add_test module)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(test_${module} ${ARG_SOURCES})
+  demcal_set_warnings(test_${module})
+  target_link_libraries(test_${module} PRIVATE ${ARG_LIBS} GTest::gtest_main)
+  target_compile_definitions(test_${module} PRIVATE
+    DEMCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+  gtest_discover_tests(test_${module}
+    WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}"
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS ${module})
+endfunction()
+
+add_subdirectory(dem)
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/constitutive/CMakeLists.txt")
+  add_subdirectory(constitutive)
+endif()
+add_subdirectory(cli)

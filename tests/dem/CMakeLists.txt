@@ -1,0 +1,10 @@
+demcal_add_test(dem
+  SOURCES
+    test_cell.cpp
+    test_contact_law.cpp
+    test_energy.cpp
+    test_generate.cpp
+    test_measure.cpp
+    test_neighbor_list.cpp
+    test_reference.cpp
+  LIBS demcal::dem)

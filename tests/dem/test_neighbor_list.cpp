@@ -1,0 +1,140 @@
+// Contact detection: the Verlet/cell lists against a brute-force O(N^2) search.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "demcal/dem/generate.hpp"
+#include "demcal/dem/system.hpp"
+#include "helpers.hpp"
+
+namespace demcal::dem {
+namespace {
+
+// Particles at independent uniform random positions (overlaps allowed): a dense, disordered test
+// bed for detection at any polydispersity. A tiny stiffness keeps forces negligible, so particles
+// fly ballistically through each other and contacts open and close all the time.
+System ghost_packing(std::size_t n, double nu, double w, std::uint64_t seed, double speed) {
+  Random rng(seed);
+  RadiusDistribution d;
+  d.width_ratio = w;
+  Particles p;
+  double solid = 0.0;
+  std::vector<double> r(n);
+  for (double& ri : r) {
+    ri = rng.uniform(d.r_min(), d.r_max());
+    solid += sphere_volume(ri);
+  }
+  const double L = std::cbrt(solid / nu);
+  for (double ri : r) p.add(rng.uniform() * L, rng.uniform() * L, rng.uniform() * L, ri, 2000.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    p.vx[i] = speed * rng.uniform(-1, 1);
+    p.vy[i] = speed * rng.uniform(-1, 1);
+    p.vz[i] = speed * rng.uniform(-1, 1);
+  }
+  SystemOptions o;
+  o.material.stiffness = 1e-6;
+  o.material.damping = 0.0;
+  o.material.background_damping = 0.0;
+  o.dt = 1e-4;
+  return System(std::move(p), PeriodicCell(Vec3::Constant(L)), o);
+}
+
+TEST(NeighborList, AgreesWithBruteForceOnDenseRandomPackings) {
+  for (double w : {1.0, 3.0, 5.0}) {
+    for (double nu : {0.3, 0.6}) {
+      const System s = ghost_packing(800, nu, w, 17, 0.0);
+      const auto brute = testing::brute_force_contacts(s.particles(), s.cell());
+      ASSERT_GT(brute.size(), 100u);
+      EXPECT_EQ(testing::engine_contacts(s), brute) << "w = " << w << ", nu = " << nu;
+    }
+  }
+}
+
+TEST(NeighborList, StaysCorrectWhileParticlesMoveAndTheBoxDeformsByAFactorTwo) {
+  for (double w : {1.0, 3.0, 5.0}) {
+    // Each particle moves ~0.01 <r> per step; the box doubles along x and halves along z in 600
+    // steps, so both parts of the rebuild criterion are exercised.
+    System s = ghost_packing(600, 0.25, w, 23, 1e-3 * 0.01 / 1e-4);
+    const double steps = 600;
+    s.mutable_cell().set_strain_rates(Vec3(std::log(2.0), 0.0, -std::log(2.0)) / (steps * s.dt()));
+    const Vec3 L0 = s.cell().lengths();
+    for (int k = 0; k < steps; ++k) {
+      s.step();
+      if (k % 5 == 0) {
+        ASSERT_EQ(testing::engine_contacts(s),
+                  testing::brute_force_contacts(s.particles(), s.cell()))
+            << "w = " << w << ", step " << k;
+      }
+    }
+    EXPECT_NEAR(s.cell().lengths().x() / L0.x(), 2.0, 1e-9);
+    EXPECT_NEAR(s.cell().lengths().z() / L0.z(), 0.5, 1e-9);
+    // The criterion triggers rebuilds but not on every step.
+    EXPECT_GT(s.neighbor_list().builds(), 5u);
+    EXPECT_LT(s.neighbor_list().builds(), 300u);
+  }
+}
+
+TEST(NeighborList, DetectsContactsThroughEveryFaceAndCornerBeforeAndAfterDeformation) {
+  const Vec3 L(20.0, 24.0, 28.0);
+  for (int a = -1; a <= 1; ++a)
+    for (int b = -1; b <= 1; ++b)
+      for (int c = -1; c <= 1; ++c) {
+        const Vec3 dir(a, b, c);
+        if (dir.isZero()) continue;
+        // Particle 0 close to the face / edge / corner that dir points at, particle 1 just across
+        // it: a separation of 1.8 for two unit spheres (overlap 0.2).
+        const Vec3 x0 = 0.5 * L + dir.cwiseProduct(0.5 * L - Vec3::Constant(0.3));
+        const Vec3 sep = 1.8 * dir.normalized();
+        PeriodicCell cell(L);
+        Vec3 x1 = x0 + sep;
+        for (int k = 0; k < 3; ++k) x1[k] = cell.wrap(x1[k], k);
+        Particles p;
+        p.add(x0.x(), x0.y(), x0.z(), 1.0, 1.0);
+        p.add(x1.x(), x1.y(), x1.z(), 1.0, 1.0);
+        SystemOptions o;
+        o.material.stiffness = 1e-9;  // no motion from forces
+        o.material.damping = 0.0;
+        o.material.background_damping = 0.0;
+        o.dt = 1e-3;
+        System s(std::move(p), cell, o);
+        double seen = -1.0;
+        auto check = [&](const Vec3& expected_sep) {
+          int n = 0;
+          for_each_contact(s.particles(), s.cell(), s.neighbor_list(), [&](const Contact& ct) {
+            ++n;
+            seen = ct.distance;
+            // n points from j = 1 to i = 0, i.e. against sep.
+            EXPECT_NEAR(
+                ct.nx * expected_sep.x() + ct.ny * expected_sep.y() + ct.nz * expected_sep.z(),
+                -expected_sep.norm(), 1e-9);
+          });
+          EXPECT_EQ(n, 1) << dir.transpose();
+          EXPECT_NEAR(seen, expected_sep.norm(), 1e-9) << dir.transpose();
+        };
+        check(sep);
+        // Deform: x stretched by 1.05, y unchanged, z compressed by 0.5. The pair moves affinely;
+        // shrink it back into contact range by scaling only the separation we expect.
+        const Vec3 stretch(1.05, 1.0, 0.5);
+        s.mutable_cell().set_strain_rates(stretch.array().log().matrix() / (1000 * s.dt()));
+        s.run(1000);
+        const Vec3 sep_after = sep.cwiseProduct(stretch);
+        if (sep_after.norm() < 2.0) {
+          check(sep_after);
+        } else {
+          EXPECT_TRUE(testing::engine_contacts(s).empty());
+        }
+      }
+}
+
+TEST(NeighborList, RefusesBoxesTooSmallForMinimumImage) {
+  Particles p;
+  p.add(0.5, 0.5, 0.5, 1.0, 1.0);
+  p.add(2.5, 2.5, 2.5, 1.0, 1.0);
+  SystemOptions o;
+  o.dt = 1e-3;
+  o.material.background_damping = 0.0;
+  EXPECT_THROW(System(std::move(p), PeriodicCell(Vec3::Constant(4.0)), o), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace demcal::dem
