@@ -28,6 +28,16 @@ bool SystemOptions::IsValid(std::string* error) const {
 }
 
 System::System(Particles particles, PeriodicCell cell, const SystemOptions& options)
+    : System(std::move(particles), std::move(cell), options, true) {}
+
+System System::restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
+                       double time, std::int64_t steps) {
+  System s(std::move(particles), std::move(cell), options, false);
+  s.set_time(time, steps);
+  return s;
+}
+
+System::System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces)
     : particles_(std::move(particles)), cell_(std::move(cell)), options_(options) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
@@ -50,7 +60,7 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
   neighbors_.build(particles_, cell_);
-  compute_forces();
+  if (forces) compute_forces();
 }
 
 void System::refresh() {

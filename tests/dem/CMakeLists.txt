@@ -6,5 +6,6 @@ demcal_add_test(dem
     test_generate.cpp
     test_measure.cpp
     test_neighbor_list.cpp
+    test_protocol.cpp
     test_reference.cpp
   LIBS demcal::dem)

@@ -38,6 +38,12 @@ class System {
   // std::invalid_argument with the reason) and builds the neighbour list and the first forces.
   System(Particles particles, PeriodicCell cell, const SystemOptions& options);
 
+  // Continues from a saved state bitwise: the stored forces are kept (velocity Verlet begins each
+  // step with the previous step's forces, whose dashpot part used half-step velocities), only the
+  // neighbour list is rebuilt.
+  static System restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
+                        double time, std::int64_t steps);
+
   // Advances n steps.
   void run(std::int64_t n);
   void step();
@@ -67,6 +73,7 @@ class System {
   [[nodiscard]] double r_mean() const { return r_mean_; }
 
  private:
+  System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
   void compute_forces();
   void update_neighbors();
 

@@ -1,0 +1,323 @@
+#include "demcal/dem/protocol.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace demcal::dem {
+
+namespace {
+
+bool fail(std::string* error, const std::string& msg) {
+  if (error) *error = msg;
+  return false;
+}
+
+Mat3 deviator_of(const Vec3& d) {
+  Mat3 a = Mat3::Zero();
+  a.diagonal() = d.array() - d.mean();
+  return a;
+}
+
+std::string nu_name(const std::string& prefix, double nu) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "_nu%.3f", nu);
+  return prefix + buf;
+}
+
+}  // namespace
+
+double StrainStage::scale() const {
+  switch (measure) {
+    case RateMeasure::kVolumetric:
+      return rate / std::abs(direction.sum());
+    case RateMeasure::kDeviatoric:
+      return rate / deviatoric_invariant_diagonal(direction);
+    case RateMeasure::kScale:
+      break;
+  }
+  return rate;
+}
+
+bool StrainStage::IsValid(std::string* error) const {
+  const std::string where = "stage '" + label + "': ";
+  if (!direction.allFinite() || direction.isZero())
+    return fail(error, where + "direction must be finite and not zero");
+  if (!(std::isfinite(rate) && rate > 0.0))
+    return fail(error, where + "rate must be finite and > 0 (the sign comes from the direction)");
+  if (measure == RateMeasure::kVolumetric && std::abs(direction.sum()) < 1e-12)
+    return fail(error, where +
+                           "a volumetric rate needs a direction that changes the volume; use a "
+                           "deviatoric rate for volume-conserving directions");
+  if (measure == RateMeasure::kDeviatoric && deviatoric_invariant_diagonal(direction) < 1e-12)
+    return fail(error, where + "a deviatoric rate needs a direction with a deviatoric part");
+  if (!(std::isfinite(target) && target > 0.0))
+    return fail(error, where + "target must be finite and > 0");
+  if (stop == StopKind::kVolumeFraction && !(target < 1.0))
+    return fail(error, where + "target volume fraction must be in (0, 1)");
+  if (stop == StopKind::kVolumeFraction && std::abs(direction.sum()) < 1e-12)
+    return fail(error, where + "a volume-conserving direction cannot reach a volume fraction");
+  if (!snapshot_at_nu.empty() && snapshot_prefix.empty())
+    return fail(error, where + "snapshot_at_nu needs a snapshot_prefix");
+  return true;
+}
+
+bool RelaxStage::IsValid(std::string* error) const {
+  if (!(std::isfinite(tolerance) && tolerance > 0.0))
+    return fail(error, "relax: tolerance must be finite and > 0");
+  if (max_steps < 1) return fail(error, "relax: max_steps must be >= 1");
+  if (check_every < 1) return fail(error, "relax: check_every must be >= 1");
+  return true;
+}
+
+bool SamplingOptions::IsValid(std::string* error) const {
+  if (every_steps < 1) return fail(error, "sampling.every_steps must be >= 1");
+  if (!(std::isfinite(every_strain) && every_strain >= 0.0))
+    return fail(error, "sampling.every_strain must be finite and >= 0 (0: use every_steps)");
+  if (checkpoint_every_samples < 0)
+    return fail(error, "sampling.checkpoint_every_samples must be >= 0 (0: no checkpoints)");
+  return true;
+}
+
+std::string stage_label(const Stage& s) {
+  return std::visit(
+      [](const auto& st) -> std::string {
+        using T = std::decay_t<decltype(st)>;
+        if constexpr (std::is_same_v<T, SnapshotStage>) {
+          return "snapshot " + st.name;
+        } else {
+          return st.label;
+        }
+      },
+      s);
+}
+
+double deviatoric_sign(const Mat3& a, const Vec3& d) {
+  const Mat3 dd = deviator_of(d);
+  if (dd.norm() < 1e-12) return 1.0;
+  const Mat3 da = a - Mat3::Identity() * (a.trace() / 3.0);
+  return (da.cwiseProduct(dd).sum() >= 0.0) ? 1.0 : -1.0;
+}
+
+namespace {
+
+class Runner {
+ public:
+  Runner(const TestPlan& plan, System& sys, const SamplingOptions& sampling, TestObserver& obs)
+      : plan_(plan), sys_(sys), sampling_(sampling), obs_(obs) {
+    double solid = 0.0;
+    for (double r : sys.particles().radius) solid += sphere_volume(r);
+    solid_volume_ = solid;
+  }
+
+  bool run(Cursor c) {
+    for (; c.stage < plan_.stages.size(); ++c.stage) {
+      if (!c.started) {
+        // Strains of a test are measured from its start state.
+        if (c.stage == 0) sys_.mutable_cell().set_reference_to_current();
+        c.started = true;
+        c.stage_start_step = sys_.steps();
+        c.stage_start_lengths = sys_.cell().lengths();
+        c.snapshots_taken = 0;
+        if (c.stage == 0) sample(c, 0.0);
+      }
+      const Stage& st = plan_.stages[c.stage];
+      bool done = true;
+      if (const auto* s = std::get_if<StrainStage>(&st)) {
+        done = strain(*s, c);
+      } else if (const auto* r = std::get_if<RelaxStage>(&st)) {
+        done = relax(*r, c);
+      } else {
+        obs_.on_snapshot(std::get<SnapshotStage>(st).name, sys_);
+      }
+      if (!done) return false;
+      c.started = false;
+    }
+    sys_.mutable_cell().set_strain_rates(Vec3::Zero());
+    return true;
+  }
+
+ private:
+  double nu() const { return solid_volume_ / sys_.cell().volume(); }
+
+  std::string where(const Cursor& c) const {
+    return "test '" + plan_.name + "', stage " + std::to_string(c.stage + 1) + " '" +
+           stage_label(plan_.stages[c.stage]) + "'";
+  }
+
+  void sample(const Cursor& c, double lambda) {
+    Sample s;
+    s.m = measure(sys_);
+    s.stage = c.stage;
+    s.strain_rate = lambda;
+    const double dev = deviatoric_invariant_diagonal(plan_.direction);
+    const double vol = std::abs(plan_.direction.sum());
+    // The inertial number uses the dominant strain rate of the stage: lambda times the larger of
+    // the volumetric and deviatoric magnitudes of the direction.
+    const double rate = lambda * std::max(dev, vol);
+    s.inertial_number =
+        lambda > 0.0 ? inertial_number(rate, sys_.r_mean(), sys_.material().density, s.m.pressure)
+                     : 0.0;
+    s.kinetic_ratio = s.m.elastic_energy > 0.0 ? s.m.kinetic_energy / s.m.elastic_energy : 0.0;
+    const Vec3 dir = plan_.direction.isZero() ? modes::iso() : plan_.direction;
+    s.s_signed = deviatoric_sign(s.m.stress.total(), dir) * s.m.stress_ratio;
+    s.fabric_signed = deviatoric_sign(s.m.fabric, dir) * s.m.fabric_ratio;
+    obs_.on_sample(s);
+    last_ = s.m;
+  }
+
+  // Regular sample point k (steps into the stage): sample, maybe checkpoint, maybe stop.
+  bool regular_sample(const Cursor& c, std::int64_t k, std::int64_t every, double lambda,
+                      double fraction) {
+    sample(c, lambda);
+    Progress p;
+    p.stage = c.stage;
+    p.label = stage_label(plan_.stages[c.stage]);
+    p.fraction = std::clamp(fraction, 0.0, 1.0);
+    p.m = last_;
+    obs_.on_progress(p);
+    const std::int64_t ck = sampling_.checkpoint_every_samples;
+    const bool stop = obs_.should_stop();
+    if (stop || (ck > 0 && (k / every) % ck == 0)) obs_.on_checkpoint(sys_, c);
+    return !stop;
+  }
+
+  bool strain(const StrainStage& s, Cursor& c) {
+    std::string error;
+    if (!s.IsValid(&error)) throw std::runtime_error(where(c) + ": " + error);
+    const double lambda = s.scale();
+    const double dt = sys_.dt();
+    const bool compress = s.direction.sum() > 0.0;
+    const double nu0 = solid_volume_ / c.stage_start_lengths.prod();
+    if (s.stop == StopKind::kVolumeFraction && (compress ? nu0 >= s.target : nu0 <= s.target)) {
+      std::ostringstream os;
+      os << where(c) << ": starts at nu = " << nu0 << ", which is already "
+         << (compress ? "at or above" : "at or below") << " its target " << s.target << " for a "
+         << (compress ? "compression" : "decompression");
+      throw std::runtime_error(os.str());
+    }
+    std::int64_t every = sampling_.every_steps;
+    if (sampling_.every_strain > 0.0)
+      every = std::max<std::int64_t>(
+          1, static_cast<std::int64_t>(std::llround(sampling_.every_strain / (lambda * dt))));
+    sys_.mutable_cell().set_strain_rates(-lambda * s.direction);
+
+    auto progress = [&]() {
+      switch (s.stop) {
+        case StopKind::kVolumeFraction:
+          return std::log(nu() / nu0) / std::log(s.target / nu0);
+        case StopKind::kDeviatoricStrain:
+          return accumulated_dev(c) / s.target;
+        case StopKind::kStrain:
+          return lambda * static_cast<double>(sys_.steps() - c.stage_start_step) * dt / s.target;
+      }
+      return 1.0;
+    };
+    auto reached = [&]() {
+      switch (s.stop) {
+        case StopKind::kVolumeFraction:
+          return compress ? nu() >= s.target : nu() <= s.target;
+        case StopKind::kDeviatoricStrain:
+          return accumulated_dev(c) >= s.target;
+        case StopKind::kStrain:
+          return lambda * static_cast<double>(sys_.steps() - c.stage_start_step) * dt >= s.target;
+      }
+      return true;
+    };
+    // Sorted in the order the stage crosses them.
+    std::vector<double> marks = s.snapshot_at_nu;
+    std::sort(marks.begin(), marks.end());
+    if (!compress) std::reverse(marks.begin(), marks.end());
+
+    // The stage must end: a generous cap on its steps from the analytic strain it needs.
+    const double needed = s.stop == StopKind::kVolumeFraction
+                              ? std::abs(std::log(s.target / nu0)) / std::abs(s.direction.sum())
+                          : s.stop == StopKind::kDeviatoricStrain
+                              ? s.target / deviatoric_invariant_diagonal(s.direction)
+                              : s.target;
+    const auto cap = static_cast<std::int64_t>(2.0 * needed / (lambda * dt)) + 10;
+
+    for (;;) {
+      sys_.step();
+      const std::int64_t k = sys_.steps() - c.stage_start_step;
+      while (c.snapshots_taken < marks.size() &&
+             (compress ? nu() >= marks[c.snapshots_taken] : nu() <= marks[c.snapshots_taken])) {
+        obs_.on_snapshot(nu_name(s.snapshot_prefix, marks[c.snapshots_taken]), sys_);
+        ++c.snapshots_taken;
+      }
+      if (reached()) {
+        sample(c, lambda);
+        return true;
+      }
+      if (k > cap) {
+        std::ostringstream os;
+        os << where(c) << ": did not reach its target " << s.target << " in " << k
+           << " steps (expected about " << cap / 2 << ")";
+        throw std::runtime_error(os.str());
+      }
+      if (k % every == 0 && !regular_sample(c, k, every, lambda, progress())) return false;
+    }
+  }
+
+  double accumulated_dev(const Cursor& c) const {
+    const Vec3 L = sys_.cell().lengths();
+    const Vec3 e(std::log(L.x() / c.stage_start_lengths.x()),
+                 std::log(L.y() / c.stage_start_lengths.y()),
+                 std::log(L.z() / c.stage_start_lengths.z()));
+    return deviatoric_invariant_diagonal(e);
+  }
+
+  bool relax(const RelaxStage& r, Cursor& c) {
+    std::string error;
+    if (!r.IsValid(&error)) throw std::runtime_error(where(c) + ": " + error);
+    sys_.mutable_cell().set_strain_rates(Vec3::Zero());
+    const double floor = static_cast<double>(sys_.particles().size()) * 0.5 *
+                         sys_.material().stiffness * std::pow(1e-4 * sys_.r_mean(), 2);
+    const std::int64_t every = sampling_.every_steps;
+    for (;;) {
+      sys_.step();
+      const std::int64_t k = sys_.steps() - c.stage_start_step;
+      if (k % r.check_every == 0 || k >= r.max_steps) {
+        const double ek = kinetic_energy(sys_.particles());
+        const bool calm = ek < r.tolerance * std::max(elastic_energy(sys_), floor);
+        if (calm || k >= r.max_steps) {
+          if (!calm) {
+            std::ostringstream os;
+            os << where(c) << ": E_kin / E_el = " << ek / std::max(elastic_energy(sys_), floor)
+               << " still above the tolerance " << r.tolerance
+               << " after max_steps = " << r.max_steps;
+            obs_.on_warning(os.str());
+          }
+          sample(c, 0.0);
+          return true;
+        }
+      }
+      if (k % every == 0 &&
+          !regular_sample(c, k, every, 0.0,
+                          static_cast<double>(k) / static_cast<double>(r.max_steps)))
+        return false;
+    }
+  }
+
+  const TestPlan& plan_;
+  System& sys_;
+  const SamplingOptions& sampling_;
+  TestObserver& obs_;
+  double solid_volume_ = 0.0;
+  Measurements last_;
+};
+
+}  // namespace
+
+bool run_test(const TestPlan& plan, System& sys, const SamplingOptions& sampling,
+              TestObserver& observer, Cursor cursor) {
+  std::string error;
+  if (!sampling.IsValid(&error)) throw std::invalid_argument(error);
+  Runner runner(plan, sys, sampling, observer);
+  return runner.run(cursor);
+}
+
+}  // namespace demcal::dem

@@ -1,0 +1,223 @@
+// Protocol stages: stop conditions, volume conservation, snapshots, checkpoints and resume.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "demcal/dem/protocol.hpp"
+#include "helpers.hpp"
+
+namespace demcal::dem {
+namespace {
+
+struct Recorder : TestObserver {
+  std::vector<Sample> samples;
+  std::map<std::string, double> snapshot_nu;
+  struct Checkpoint {
+    Particles particles;
+    PeriodicCell cell;
+    double time;
+    std::int64_t steps;
+    Cursor cursor;
+    std::size_t samples;
+  };
+  std::vector<Checkpoint> checkpoints;
+  std::vector<std::string> warnings;
+  int stop_after_checkpoints = -1;
+
+  void on_sample(const Sample& s) override { samples.push_back(s); }
+  void on_snapshot(const std::string& name, const System& sys) override {
+    snapshot_nu[name] = volume_fraction(sys.particles(), sys.cell());
+  }
+  void on_checkpoint(const System& sys, const Cursor& c) override {
+    checkpoints.push_back(
+        {sys.particles(), sys.cell(), sys.time(), sys.steps(), c, samples.size()});
+  }
+  void on_warning(const std::string& w) override { warnings.push_back(w); }
+  bool should_stop() override {
+    return stop_after_checkpoints >= 0 &&
+           static_cast<int>(checkpoints.size()) >= stop_after_checkpoints;
+  }
+};
+
+double tc(const System& s) {
+  return time_step_limits(s.material(), s.r_min()).contact_time_smallest;
+}
+
+StrainStage shear(const Vec3& dir, double rate, double eps_dev) {
+  StrainStage st;
+  st.label = "shear";
+  st.direction = dir;
+  st.measure = RateMeasure::kDeviatoric;
+  st.rate = rate;
+  st.stop = StopKind::kDeviatoricStrain;
+  st.target = eps_dev;
+  return st;
+}
+
+TEST(Protocol, DeviatoricModesConserveVolumeAndReachTheirStrain) {
+  const System base = testing::packing(300, 0.70, 2);
+  for (const Vec3& dir : {modes::d2(), modes::d3()}) {
+    System s = base;
+    const double V0 = s.cell().volume();
+    const Vec3 L0 = s.cell().lengths();
+    TestPlan plan{"dev", "d2", dir, "", {shear(dir, 2e-3 / tc(s), 0.05)}};
+    Recorder rec;
+    SamplingOptions so;
+    so.every_steps = 200;
+    ASSERT_TRUE(run_test(plan, s, so, rec));
+    EXPECT_NEAR(s.cell().volume() / V0, 1.0, 1e-12);
+    const Vec3 e = (s.cell().lengths().array() / L0.array()).log();
+    EXPECT_NEAR(deviatoric_invariant_diagonal(e), 0.05, 2e-3 * 0.05 + 1e-5);
+    // Compression (positive entries) along z: z shrinks, x grows.
+    EXPECT_LT(e.z(), 0.0);
+    EXPECT_GT(e.x(), 0.0);
+    // D2 keeps y fixed; D3 moves x and y alike.
+    if (dir == modes::d2()) {
+      EXPECT_EQ(s.cell().lengths().y(), L0.y());
+    } else {
+      EXPECT_NEAR(e.x(), e.y(), 1e-12);
+    }
+    // The stress ratio grows from its isotropic start and is positive along the loading.
+    ASSERT_GE(rec.samples.size(), 3u);
+    EXPECT_GT(rec.samples.back().s_signed, rec.samples.front().s_signed + 0.05);
+    EXPECT_GT(rec.samples.back().fabric_signed, 0.0);
+    // Strains are measured from the test's start state; the volume is conserved to round-off.
+    for (const Sample& smp : rec.samples) EXPECT_NEAR(smp.m.eps_v, 0.0, 1e-11);
+    EXPECT_EQ(rec.samples.front().m.eps_dev, 0.0);
+  }
+}
+
+TEST(Protocol, UniaxialChangesOnlyLzAndIsoDecompressionTakesSnapshots) {
+  System s = testing::packing(300, 0.68, 3);
+  const Vec3 L0 = s.cell().lengths();
+  StrainStage up;
+  up.label = "compress";
+  up.direction = modes::uni();
+  up.rate = 2e-3 / tc(s);
+  up.target = 0.72;
+  StrainStage down = up;
+  down.label = "decompress";
+  down.direction = -modes::uni();
+  down.target = 0.69;
+  down.snapshot_at_nu = {0.70, 0.71};
+  down.snapshot_prefix = "uni";
+  TestPlan plan{"uni", "uni", modes::uni(), "", {up, down, SnapshotStage{"end"}}};
+  Recorder rec;
+  ASSERT_TRUE(run_test(plan, s, SamplingOptions{}, rec));
+  EXPECT_EQ(s.cell().lengths().x(), L0.x());
+  EXPECT_EQ(s.cell().lengths().y(), L0.y());
+  EXPECT_NEAR(volume_fraction(s.particles(), s.cell()), 0.69, 1e-4);
+  ASSERT_EQ(rec.snapshot_nu.size(), 3u);
+  EXPECT_NEAR(rec.snapshot_nu.at("uni_nu0.710"), 0.71, 1e-4);
+  EXPECT_NEAR(rec.snapshot_nu.at("uni_nu0.700"), 0.70, 1e-4);
+  EXPECT_TRUE(rec.snapshot_nu.count("end"));
+  // The maximum nu of the series is the compression target.
+  double nu_max = 0.0;
+  for (const Sample& smp : rec.samples) nu_max = std::max(nu_max, smp.m.nu);
+  EXPECT_NEAR(nu_max, 0.72, 1e-4);
+}
+
+TEST(Protocol, InconsistentTargetIsAClearError) {
+  System s = testing::packing(200, 0.68, 4);
+  StrainStage up;
+  up.label = "compress";
+  up.direction = modes::iso();
+  up.rate = 1.0;
+  up.target = 0.60;  // below the start
+  TestPlan plan{"bad", "iso", modes::iso(), "", {up}};
+  Recorder rec;
+  try {
+    run_test(plan, s, SamplingOptions{}, rec);
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("test 'bad', stage 1 'compress'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("already at or above its target 0.6"), std::string::npos) << msg;
+  }
+}
+
+TEST(Protocol, RelaxReducesKineticEnergyBelowTolerance) {
+  System s = testing::packing(300, 0.70, 5, 3.0, 3e-3);
+  RelaxStage r;
+  r.tolerance = 1e-4;
+  r.max_steps = 400000;
+  TestPlan plan{"relax", "iso", modes::iso(), "", {r}};
+  Recorder rec;
+  ASSERT_TRUE(run_test(plan, s, SamplingOptions{}, rec));
+  EXPECT_TRUE(rec.warnings.empty());
+  const Measurements m = measure(s);
+  EXPECT_LT(m.kinetic_energy, 1e-4 * m.elastic_energy);
+  // A cap too small to converge gives a warning naming the stage.
+  System s2 = testing::packing(300, 0.70, 5, 3.0, 3e-3);
+  r.max_steps = 10;
+  r.tolerance = 1e-12;
+  TestPlan plan2{"relax", "iso", modes::iso(), "", {r}};
+  Recorder rec2;
+  ASSERT_TRUE(run_test(plan2, s2, SamplingOptions{}, rec2));
+  ASSERT_EQ(rec2.warnings.size(), 1u);
+  EXPECT_NE(rec2.warnings[0].find("max_steps = 10"), std::string::npos);
+}
+
+// Stopping at a checkpoint and continuing from the saved state reproduces the uninterrupted run
+// bit for bit: the same samples and the same final particles.
+TEST(Protocol, ResumeFromCheckpointIsBitwiseIdentical) {
+  const System base = testing::packing(250, 0.69, 6);
+  StrainStage up;
+  up.label = "compress";
+  up.direction = modes::iso();
+  up.rate = 3e-3 / tc(base);
+  up.target = 0.71;
+  RelaxStage r;
+  r.tolerance = 1e-3;
+  r.max_steps = 3000;
+  TestPlan plan{"t", "iso", modes::iso(), "", {up, r, shear(modes::d2(), 3e-3 / tc(base), 0.02)}};
+  SamplingOptions so;
+  so.every_steps = 100;
+  so.checkpoint_every_samples = 7;
+
+  System full = base;
+  Recorder whole;
+  ASSERT_TRUE(run_test(plan, full, so, whole));
+  ASSERT_GE(whole.checkpoints.size(), 4u);
+
+  for (int stop_at : {1, 3}) {
+    System part = base;
+    Recorder first;
+    first.stop_after_checkpoints = stop_at;
+    ASSERT_FALSE(run_test(plan, part, so, first));
+    const Recorder::Checkpoint& ck = first.checkpoints.back();
+    System resumed = System::restore(ck.particles, ck.cell, SystemOptions{}, ck.time, ck.steps);
+    Recorder second;
+    second.samples.assign(first.samples.begin(), first.samples.begin() + ck.samples);
+    ASSERT_TRUE(run_test(plan, resumed, so, second, ck.cursor));
+    ASSERT_EQ(second.samples.size(), whole.samples.size()) << "stop at " << stop_at;
+    for (std::size_t k = 0; k < whole.samples.size(); ++k) {
+      EXPECT_EQ(second.samples[k].m.p_star, whole.samples[k].m.p_star) << k;
+      EXPECT_EQ(second.samples[k].m.step, whole.samples[k].m.step) << k;
+    }
+    EXPECT_EQ(resumed.particles().x, full.particles().x);
+    EXPECT_EQ(resumed.particles().vz, full.particles().vz);
+    EXPECT_EQ(resumed.cell().lengths(), full.cell().lengths());
+  }
+}
+
+TEST(Protocol, RateMeasuresScaleTheDirection) {
+  StrainStage s;
+  s.direction = modes::iso();
+  s.rate = 6.0;
+  EXPECT_DOUBLE_EQ(s.scale(), 2.0);  // |d eps_v/dt| = 2 * 3
+  s.direction = modes::d2();
+  s.measure = RateMeasure::kDeviatoric;
+  EXPECT_DOUBLE_EQ(s.scale(), 6.0 / std::sqrt(3.0));
+  s.direction = modes::d3();
+  EXPECT_DOUBLE_EQ(s.scale(), 4.0);
+  s.measure = RateMeasure::kVolumetric;
+  s.target = 0.7;
+  std::string error;
+  EXPECT_FALSE(s.IsValid(&error));
+  EXPECT_NE(error.find("volume-conserving"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace demcal::dem
