@@ -9,6 +9,8 @@ namespace demcal::cli {
 // measurements; the main job until `demcal run` exists.
 void add_smoke_command(CLI::App& app);
 
+// `demcal predict`: integrate the constitutive model along a strain path (material-point driver)
 // and write the series the DEM records as CSV.
+void add_predict_command(CLI::App& app);
 
 }  // namespace demcal::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   demcal::cli::add_smoke_command(app);
+  demcal::cli::add_predict_command(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,336 @@
+// `demcal predict`: integrate the constitutive model along a strain path with the material-point
+// driver and write the series the DEM records as CSV. docs/user-guide.md, "demcal predict".
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "demcal/constitutive/driver.hpp"
+#include "demcal/constitutive/parameters.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+namespace dc = demcal::constitutive;
+
+struct PredictOptions {
+  std::string params;
+  std::string output;
+  std::string write_defaults;
+  std::string path;
+  std::string direction;
+  std::optional<double> nu_max;
+  std::optional<double> eps_dev;
+  std::optional<double> strain;
+  bool reverse = false;
+  std::optional<double> reverse_to;
+  std::vector<std::string> segments;
+  std::string reference_direction;
+  double nu0 = 0.673;
+  double s0 = 0.0;
+  double F0 = 0.0;
+  double max_increment = 1e-3;
+};
+
+[[noreturn]] void Fail(const std::string& option, const std::string& what) {
+  throw std::runtime_error(option + ": " + what);
+}
+
+std::string Num(double v) {
+  std::array<char, 64> buf{};
+  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return std::string(buf.data(), res.ptr);
+}
+
+double ParseNumber(std::string_view text, const std::string& option) {
+  double v = 0.0;
+  const auto* end = text.data() + text.size();
+  const auto res = std::from_chars(text.data(), end, v);
+  if (res.ec != std::errc() || res.ptr != end || !std::isfinite(v)) {
+    Fail(option, "expected a number, got \"" + std::string(text) + "\"");
+  }
+  return v;
+}
+
+// "iso", "uni", "d2", "d3" or "a,b,c" (positive = compression).
+dc::Vector3 ParseDirection(std::string_view text, const std::string& option) {
+  if (const auto mode = dc::ParseMode(text)) {
+    return dc::ModeDirection(*mode);
+  }
+  dc::Vector3 d{};
+  std::size_t start = 0;
+  for (int i = 0; i < 3; ++i) {
+    const std::size_t comma = text.find(',', start);
+    if ((i < 2) != (comma != std::string_view::npos)) {
+      Fail(option,
+           "expected iso, uni, d2, d3 or three comma-separated numbers \"dx,dy,dz\", got \"" +
+               std::string(text) + "\"");
+    }
+    const std::string_view part = text.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    d[i] = ParseNumber(part, option);
+    start = comma + 1;
+  }
+  if (d == dc::Vector3{0.0, 0.0, 0.0}) {
+    Fail(option, "the direction must not be zero");
+  }
+  return d;
+}
+
+bool ChangesVolume(const dc::Vector3& d) {
+  return std::abs(d[0] + d[1] + d[2]) > 1e-12 * std::max(1.0, dc::DeviatoricNorm(d));
+}
+
+double VolumeFractionAfter(const dc::StrainSegment& s, double nu) {
+  return nu * std::exp(-dc::VolumetricRate(s.direction) * s.magnitude);
+}
+
+void CheckVolumeFraction(double nu, const std::string& option) {
+  if (!(nu > 0.0 && nu < 1.0)) {
+    Fail(option, Num(nu) + " must lie in (0, 1)");
+  }
+}
+
+// --segment MODE:AMOUNT with AMOUNT a signed strain magnitude e, "nu=V" (to volume fraction V) or
+// "dev=E" (signed deviatoric strain E).
+dc::StrainSegment ParseSegment(const std::string& spec, double nu_now, int index) {
+  const std::string option = "--segment " + std::to_string(index + 1) + " (\"" + spec + "\")";
+  const auto colon = spec.rfind(':');
+  if (colon == std::string::npos) {
+    Fail(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
+  }
+  const dc::Vector3 d = ParseDirection(std::string_view(spec).substr(0, colon), option);
+  const std::string amount = spec.substr(colon + 1);
+  try {
+    if (amount.rfind("nu=", 0) == 0) {
+      const double target = ParseNumber(std::string_view(amount).substr(3), option);
+      CheckVolumeFraction(target, option);
+      return dc::SegmentToVolumeFraction(d, nu_now, target, spec);
+    }
+    if (amount.rfind("dev=", 0) == 0) {
+      return dc::SegmentByDeviatoricStrain(
+          d, ParseNumber(std::string_view(amount).substr(4), option), spec);
+    }
+  } catch (const std::invalid_argument& e) {
+    Fail(option, e.what());
+  }
+  return dc::StrainSegment{d, ParseNumber(amount, option), spec};
+}
+
+// The loading segment of --path/--direction and its optional reversal.
+std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
+  const bool by_mode = !o.path.empty();
+  const std::string dir_option = by_mode ? "--path" : "--direction";
+  const dc::Vector3 d = ParseDirection(by_mode ? o.path : o.direction, dir_option);
+  if (by_mode && !dc::ParseMode(o.path)) {
+    Fail("--path", "expected iso, uni, d2 or d3");
+  }
+  const bool volumetric = ChangesVolume(d);
+  const int given = (o.nu_max ? 1 : 0) + (o.eps_dev ? 1 : 0) + (o.strain ? 1 : 0);
+  if (given > 1) {
+    Fail("--nu-max/--eps-dev/--strain", "give at most one of them");
+  }
+
+  std::vector<dc::StrainSegment> path;
+  try {
+    if (o.strain) {
+      path.push_back({d, *o.strain, "load"});
+    } else if (o.eps_dev) {
+      if (dc::DeviatoricNorm(d) <= 1e-12) {
+        Fail("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
+      }
+      path.push_back(dc::SegmentByDeviatoricStrain(d, *o.eps_dev, "load"));
+    } else if (volumetric) {
+      const double target = o.nu_max.value_or(0.82);
+      CheckVolumeFraction(target, "--nu-max");
+      path.push_back(dc::SegmentToVolumeFraction(d, o.nu0, target, "load"));
+    } else {
+      if (o.nu_max) {
+        Fail("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
+      }
+      path.push_back(dc::SegmentByDeviatoricStrain(d, 0.5, "load"));
+    }
+  } catch (const std::invalid_argument& e) {
+    Fail(dir_option, e.what());
+  }
+
+  if (o.reverse) {
+    const dc::StrainSegment& load = path.front();
+    if (volumetric) {
+      const double nu_end = VolumeFractionAfter(load, o.nu0);
+      const double target = o.reverse_to.value_or(o.nu0);
+      CheckVolumeFraction(target, "--reverse-to");
+      try {
+        path.push_back(dc::SegmentToVolumeFraction(d, nu_end, target, "reverse"));
+      } catch (const std::invalid_argument& e) {
+        Fail("--reverse-to", e.what());
+      }
+      if (path.back().magnitude * load.magnitude > 0.0) {
+        Fail("--reverse-to", "volume fraction " + Num(target) +
+                                 " lies beyond the end of loading, not back toward the start");
+      }
+    } else {
+      const double loaded = load.magnitude * dc::DeviatoricNorm(d);  // signed eps_dev reached
+      const double target = o.reverse_to.value_or(-loaded);
+      if ((target - loaded) * loaded >= 0.0) {
+        Fail("--reverse-to", "deviatoric strain " + Num(target) +
+                                 " does not lie back toward the start from " + Num(loaded));
+      }
+      path.push_back(dc::SegmentByDeviatoricStrain(d, target - loaded, "reverse"));
+    }
+  } else if (o.reverse_to) {
+    Fail("--reverse-to", "needs --reverse");
+  }
+  return path;
+}
+
+void WriteAtomically(const std::filesystem::path& out, const dc::Prediction& pred) {
+  const std::filesystem::path tmp = out.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) {
+      Fail("--output", "cannot open " + tmp.string() + " for writing");
+    }
+    dc::WriteCsv(f, pred);
+    f.flush();
+    if (!f) {
+      Fail("--output", "write to " + tmp.string() + " failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, out, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    Fail("--output", "cannot rename " + tmp.string() + " to " + out.string());
+  }
+}
+
+void RunPredict(const PredictOptions& o) {
+  if (!o.write_defaults.empty()) {
+    dc::WriteParameterFile(dc::ModelParameters{}, o.write_defaults);
+    std::cout << "wrote the default parameters to " << o.write_defaults << "\n";
+    if (o.params.empty()) {
+      return;
+    }
+  }
+  if (o.params.empty()) {
+    Fail("PARAMS", "a parameter file is required (or --write-defaults FILE)");
+  }
+  if (o.output.empty()) {
+    Fail("--output", "required");
+  }
+  const std::filesystem::path out(o.output);
+  const std::string ext = out.extension().string();
+  if (ext == ".h5" || ext == ".hdf5") {
+    Fail("--output", "HDF5 output needs the records module, which is not built yet; write .csv");
+  }
+  CheckVolumeFraction(o.nu0, "--nu0");
+
+  const dc::ModelParameters params = dc::ReadParameterFile(o.params);
+
+  std::vector<dc::StrainSegment> path;
+  if (!o.segments.empty()) {
+    if (!o.path.empty() || !o.direction.empty()) {
+      Fail("--segment", "cannot be combined with --path or --direction");
+    }
+    if (o.nu_max || o.eps_dev || o.strain || o.reverse || o.reverse_to) {
+      Fail("--segment", "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
+    }
+    double nu = o.nu0;
+    for (std::size_t i = 0; i < o.segments.size(); ++i) {
+      path.push_back(ParseSegment(o.segments[i], nu, static_cast<int>(i)));
+      nu = VolumeFractionAfter(path.back(), nu);
+    }
+  } else {
+    if (o.path.empty() == o.direction.empty()) {
+      Fail("--path", "give exactly one of --path, --direction or --segment");
+    }
+    path = PresetPath(o);
+  }
+
+  dc::DriverOptions opt;
+  opt.nu0 = o.nu0;
+  opt.max_strain_increment = o.max_increment;
+  opt.s0 = o.s0;
+  opt.F0 = o.F0;
+  if (!o.reference_direction.empty()) {
+    opt.reference_direction = ParseDirection(o.reference_direction, "--reference-direction");
+  }
+  std::string error;
+  if (!opt.IsValid(&error)) {
+    // Driver option names map onto the command-line options.
+    if (error.rfind("max_strain_increment", 0) == 0) {
+      Fail("--max-increment", error);
+    }
+    if (error.rfind("reference_direction", 0) == 0) {
+      Fail("--reference-direction", error);
+    }
+    Fail("options", error);
+  }
+
+  const dc::Prediction pred = dc::Predict(params, path, opt);
+  if (pred.max_off_axis_fraction > 1e-9) {
+    std::cerr << "demcal: warning: the path is not coaxial with the reference loading direction "
+                 "(largest off-axis fraction "
+              << pred.max_off_axis_fraction
+              << "); the scalar anisotropy model uses only the projection on it\n";
+  }
+  WriteAtomically(out, pred);
+  const dc::PointSample& last = pred.samples.back();
+  std::cout << "wrote " << pred.samples.size() << " rows to " << out.string() << " (" << path.size()
+            << " segment" << (path.size() == 1 ? "" : "s") << "; final nu = " << last.nu
+            << ", p* = " << last.p_star << ", s = " << last.s << ", C* = " << last.C_star << ")\n";
+}
+
+}  // namespace
+
+void add_predict_command(CLI::App& app) {
+  auto opts = std::make_shared<PredictOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "predict",
+      "Integrate the constitutive model along a strain path (material-point driver); write CSV");
+  cmd->add_option("PARAMS", opts->params, "Parameter file (TOML; docs/user-guide.md)");
+  cmd->add_option("-o,--output", opts->output, "Output file (.csv), written atomically");
+  cmd->add_option("--write-defaults", opts->write_defaults,
+                  "Write the default parameter file (paper values) to this path");
+  cmd->add_option("--path", opts->path, "Deformation mode: iso, uni, d2 or d3");
+  cmd->add_option("--direction", opts->direction,
+                  "Any diagonal direction \"dx,dy,dz\" (positive = compression)");
+  cmd->add_option("--nu0", opts->nu0, "Volume fraction at the start")->capture_default_str();
+  cmd->add_option("--nu-max", opts->nu_max,
+                  "Target volume fraction of the loading (volume-changing paths; default 0.82)");
+  cmd->add_option("--eps-dev", opts->eps_dev,
+                  "Target deviatoric strain (eq. 7) of the loading (default 0.5 for d2, d3)");
+  cmd->add_option("--strain", opts->strain, "Signed strain magnitude e of the loading instead");
+  cmd->add_flag("--reverse", opts->reverse, "Add a reversal after the loading");
+  cmd->add_option("--reverse-to", opts->reverse_to,
+                  "End of the reversal: a volume fraction (volume-changing paths, default nu0) "
+                  "or a signed deviatoric strain (isochoric paths, default minus the loading)");
+  cmd->add_option("--segment", opts->segments,
+                  "A path segment DIRECTION:AMOUNT (repeatable, in order), DIRECTION = iso, uni, "
+                  "d2, d3 or dx,dy,dz; AMOUNT = signed strain e, nu=V or dev=E")
+      ->allow_extra_args(false);
+  cmd->add_option("--reference-direction", opts->reference_direction,
+                  "Loading direction along which s and F_d count positive (default: the first "
+                  "deviatoric segment)");
+  cmd->add_option("--s0", opts->s0, "Initial stress ratio")->capture_default_str();
+  cmd->add_option("--F0", opts->F0, "Initial fabric anisotropy")->capture_default_str();
+  cmd->add_option("--max-increment", opts->max_increment,
+                  "Largest strain increment |d eps_ii| of one step")
+      ->capture_default_str();
+  cmd->callback([opts] { RunPredict(*opts); });
+}
+
+}  // namespace demcal::cli

@@ -1,0 +1,182 @@
+#pragma once
+// The constitutive laws of frictionless polydisperse sphere packings above jamming, as pure
+// functions templated on the scalar type. They work with double and with ceres::Jet (automatic
+// differentiation for calibration): every elementary function is called unqualified after a
+// `using std::...` declaration, so argument-dependent lookup finds the Jet overloads, and every
+// branch that would evaluate pow(0, alpha) or log(0) is guarded.
+//
+// Sources: Kumar, Imole, Magnanimo, Luding, "Deformation modes for assemblies of frictionless
+// polydisperse spheres" (eqs. 2 and 4), physics-spec section 5. Equations, sign conventions and
+// limits are written out in docs/theory.md ("Constitutive laws").
+//
+// Conventions:
+// - Compression is positive for stresses and pressures.
+// - eps_v = ln(V / V_ref) is negative in compression; the isotropic laws use the volumetric strain
+//   measured from the jamming point, -eps_v = ln(nu / nu_c) (positive above jamming).
+// - x = nu / nu_c - 1 is the reduced volume fraction. "Jammed" means x > 0; "at jamming" x == 0;
+//   "below jamming" x < 0. All tests of the branch are on x as computed in floating point, so the
+//   laws agree with each other about which side of jamming a state lies.
+//
+// Limits below and at jamming (documented in docs/theory.md):
+// - Below jamming there is no contact network: C* = 0, phi_r = 1, C = 0, p* = 0.
+// - At jamming (x == 0) the laws take their limits from above: C* = C0, phi_r = phi_c,
+//   C = C0 (1 - phi_c), p* = 0. For alpha < 1 the derivative of C* with respect to nu and nu_c is
+//   infinite from above; the value returned at x == 0 carries zero derivative in those directions
+//   (and in alpha and C1, whose derivatives vanish in the limit), never NaN or Inf.
+#include <cmath>
+
+namespace demcal::constitutive {
+
+// Reduced volume fraction x = nu / nu_c - 1 (x > 0 above jamming).
+template <typename T>
+T ReducedVolumeFraction(const T& nu, const T& nu_c) {
+  return nu / nu_c - T(1.0);
+}
+
+// Volumetric strain measured from jamming, counted positive in compression:
+// -eps_v = ln(nu / nu_c) (physics-spec section 5, below paper eq. 4). Defined for every nu > 0;
+// negative below jamming.
+template <typename T>
+T CompressiveVolumetricStrain(const T& nu, const T& nu_c) {
+  using std::log;
+  return log(nu / nu_c);
+}
+
+// Corrected coordination number C* = M4 / N4 (paper eq. 2):
+//   C*(nu) = C0 + C1 (nu / nu_c - 1)^alpha        for nu > nu_c,
+//   C*(nu_c) = C0 (isostatic limit from above),   C*(nu < nu_c) = 0 (no contacts).
+template <typename T>
+T CorrectedCoordination(const T& nu, const T& C0, const T& C1, const T& alpha, const T& nu_c) {
+  using std::pow;
+  const T x = ReducedVolumeFraction(nu, nu_c);
+  if (x < T(0.0)) {
+    return T(0.0);
+  }
+  if (x == T(0.0)) {
+    return C0;
+  }
+  return C0 + C1 * pow(x, alpha);
+}
+
+// Rattler fraction phi_r = (N - N4) / N (physics-spec section 5; the form of Goncu, Duran and
+// Luding, the paper's ref. [2]):
+//   phi_r(nu) = phi_c exp(-phi_v (nu / nu_c - 1))  for nu >= nu_c,   phi_r(nu < nu_c) = 1.
+template <typename T>
+T RattlerFraction(const T& nu, const T& phi_c, const T& phi_v, const T& nu_c) {
+  using std::exp;
+  const T x = ReducedVolumeFraction(nu, nu_c);
+  if (x < T(0.0)) {
+    return T(1.0);
+  }
+  return phi_c * exp(-phi_v * x);
+}
+
+// Coordination number of the whole packing, C = M4 / N = C* (1 - phi_r) (below paper eq. 4).
+// Zero below jamming (C* = 0 there).
+template <typename T>
+T Coordination(const T& C_star, const T& phi_r) {
+  return C_star * (T(1.0) - phi_r);
+}
+
+// Non-dimensional pressure p* = 2<r>/(3k) tr(sigma) (paper eq. 3) as a function of the volume
+// fraction (paper eq. 4), given the coordination number C at that volume fraction:
+//   p*(nu) = p0 (nu C / nu_c) (-eps_v) [1 - gamma_p (-eps_v)],   -eps_v = ln(nu / nu_c),
+// for nu >= nu_c; p* = 0 below jamming. At nu = nu_c the formula itself gives 0 (and the
+// derivatives from above), so only x < 0 is branched.
+template <typename T>
+T Pressure(const T& nu, const T& p0, const T& gamma_p, const T& nu_c, const T& C) {
+  const T x = ReducedVolumeFraction(nu, nu_c);
+  if (x < T(0.0)) {
+    return T(0.0);
+  }
+  const T e = CompressiveVolumetricStrain(nu, nu_c);
+  return p0 * (nu * C / nu_c) * e * (T(1.0) - gamma_p * e);
+}
+
+// The coefficients of the isotropic laws (eqs. 2 and 4 and the rattler fraction).
+template <typename T>
+struct IsotropicCoefficients {
+  T C0;       // isostatic coordination number (paper: 6, normally fixed)
+  T C1;       // prefactor of the coordination power law (paper: 8.164)
+  T alpha;    // exponent of the coordination power law (paper: 0.57)
+  T nu_c;     // jamming volume fraction (paper: 0.665)
+  T phi_c;    // rattler fraction at jamming (not given in the paper)
+  T phi_v;    // decay rate of the rattler fraction (not given in the paper)
+  T p0;       // pressure prefactor (paper: 0.039)
+  T gamma_p;  // softening coefficient of the pressure law (paper: 0.011)
+};
+
+// The isotropic state at one volume fraction: every law evaluated once, consistently.
+template <typename T>
+struct IsotropicState {
+  T C_star;  // corrected coordination number C*
+  T phi_r;   // rattler fraction
+  T C;       // coordination number C = C* (1 - phi_r)
+  T p_star;  // non-dimensional pressure p*
+};
+
+template <typename T>
+T CorrectedCoordination(const T& nu, const IsotropicCoefficients<T>& c) {
+  return CorrectedCoordination(nu, c.C0, c.C1, c.alpha, c.nu_c);
+}
+
+template <typename T>
+T RattlerFraction(const T& nu, const IsotropicCoefficients<T>& c) {
+  return RattlerFraction(nu, c.phi_c, c.phi_v, c.nu_c);
+}
+
+// p*(nu) with C = C*(nu) (1 - phi_r(nu)) from the same coefficients.
+template <typename T>
+T Pressure(const T& nu, const IsotropicCoefficients<T>& c) {
+  const T C = Coordination(CorrectedCoordination(nu, c), RattlerFraction(nu, c));
+  return Pressure(nu, c.p0, c.gamma_p, c.nu_c, C);
+}
+
+template <typename T>
+IsotropicState<T> EvaluateIsotropic(const T& nu, const IsotropicCoefficients<T>& c) {
+  IsotropicState<T> s;
+  s.C_star = CorrectedCoordination(nu, c);
+  s.phi_r = RattlerFraction(nu, c);
+  s.C = Coordination(s.C_star, s.phi_r);
+  s.p_star = Pressure(nu, c.p0, c.gamma_p, c.nu_c, s.C);
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Evolution of the deviatoric anisotropies under deviatoric strain (physics-spec section 5).
+// One saturation law serves the stress ratio s = sigma_dev / P and the fabric anisotropy
+// F_d = F_dev / tr F:
+//   dy/d(eps_dev) = beta (y_max - y),   y(e) = y_max - (y_max - y0) exp(-beta e),
+// with y = s (beta = beta_s, y_max = s_max) or y = F_d (beta = beta_F, y_max = F_max). Both are
+// signed: positive along the reference loading direction. A deviatoric strain increment of the
+// opposite sign (a reversal) drives y toward -y_max.
+
+// Right-hand side of the saturation law for loading along the reference direction.
+template <typename T>
+T SaturationRate(const T& y, const T& beta, const T& y_max) {
+  return beta * (y_max - y);
+}
+
+// Closed-form solution for monotonic loading by a deviatoric strain e >= 0 from y0.
+template <typename T>
+T SaturationClosedForm(const T& e, const T& y0, const T& beta, const T& y_max) {
+  using std::exp;
+  return y_max - (y_max - y0) * exp(-beta * e);
+}
+
+// Exact update of y over a signed deviatoric strain increment de at fixed beta, y_max: the
+// target is +y_max for de >= 0 and -y_max for de < 0, and
+//   y_new = target + (y - target) exp(-beta |de|).
+// For de >= 0 this is SaturationClosedForm(de, y, beta, y_max); composing steps of one sign at
+// fixed coefficients reproduces the closed form exactly.
+template <typename T>
+T SaturationStep(const T& y, const T& de, const T& beta, const T& y_max) {
+  using std::exp;
+  if (de < T(0.0)) {
+    const T target = -y_max;
+    return target + (y - target) * exp(beta * de);
+  }
+  return y_max + (y - y_max) * exp(-beta * de);
+}
+
+}  // namespace demcal::constitutive

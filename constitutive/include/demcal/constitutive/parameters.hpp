@@ -1,0 +1,164 @@
+#pragma once
+// The parameter set of the constitutive model, shared by the material-point driver and by
+// calibration: every scalar parameter by name with its value, whether it is held fixed, optional
+// bounds and an optional standard error (filled in by calibration), plus the chosen form of each
+// nu-dependent anisotropy coefficient. Validation follows the Ceres convention
+// (IsValid(std::string* error)); the TOML file format is described in docs/user-guide.md
+// ("Parameter file").
+//
+// Parameter names: the isotropic laws use "C0", "C1", "alpha", "nu_c", "phi_c", "phi_v", "p0",
+// "gamma_p"; the anisotropy forms use "<quantity>.<coefficient>", e.g. "beta_s.a", "s_max.b",
+// "F_max.x0", where the coefficients are those of the chosen form (see forms.hpp). The order of
+// parameters() is fixed: the eight isotropic parameters, then the coefficients of beta_s, s_max,
+// beta_F, F_max in that order. Unpack() maps a full value vector in that order (double or
+// ceres::Jet) to the coefficient structs the laws take.
+#include <array>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "demcal/constitutive/forms.hpp"
+#include "demcal/constitutive/laws.hpp"
+
+namespace demcal::constitutive {
+
+// One scalar model parameter.
+struct Parameter {
+  std::string name;
+  double value = 0.0;
+  bool fixed = false;           // held at `value` by calibration
+  std::optional<double> lower;  // bounds used by calibration (inclusive)
+  std::optional<double> upper;
+  std::optional<double> std_error;  // standard error from calibration, if any
+
+  bool operator==(const Parameter&) const = default;
+};
+
+// The four anisotropy quantities, in parameter order.
+enum class AnisotropyQuantity { kBetaS = 0, kSMax = 1, kBetaF = 2, kFMax = 3 };
+inline constexpr int kAnisotropyQuantityCount = 4;
+
+// "beta_s", "s_max", "beta_F", "F_max".
+std::string_view QuantityName(AnisotropyQuantity q);
+
+// Names of the isotropic parameters in order: C0, C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p.
+std::span<const std::string_view> IsotropicParameterNames();
+
+// Coefficients of the whole model for the laws of laws.hpp and forms.hpp.
+template <typename T>
+struct ModelCoefficients {
+  IsotropicCoefficients<T> iso;
+  AnisotropyCoefficients<T> aniso;
+};
+
+// A parameter file or string that cannot be read: the message names the key (e.g.
+// "isotropic.alpha") and what was expected.
+class ParameterError : public std::runtime_error {
+ public:
+  ParameterError(std::string key, const std::string& what);
+  // Dotted key path of the offending entry ("" when the whole document is at fault).
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string key_;
+};
+
+class ModelParameters {
+ public:
+  // The defaults: the paper's values for the isotropic laws (C0 = 6 fixed, C1 = 8.164,
+  // alpha = 0.57, nu_c = 0.665, p0 = 0.039, gamma_p = 0.011), phi_c = 0.13 and phi_v = 15 for the
+  // rattler fraction (values of the paper's ref. [2], not given in the paper itself), and constant
+  // placeholder forms for the anisotropy (beta_s = 15, s_max = 0.25, beta_F = 10, F_max = 0.05)
+  // until calibration. docs/theory.md gives the reasons.
+  ModelParameters();
+
+  // All parameters in the fixed order described above.
+  const std::vector<Parameter>& parameters() const { return parameters_; }
+  int size() const { return static_cast<int>(parameters_.size()); }
+
+  // Index of the parameter of that name in parameters(), or -1.
+  int Index(std::string_view name) const;
+  // The parameter of that name; throws std::out_of_range naming it when there is none.
+  const Parameter& at(std::string_view name) const;
+  Parameter& at(std::string_view name);
+  double value(std::string_view name) const { return at(name).value; }
+  void set_value(std::string_view name, double v) { at(name).value = v; }
+
+  // All values in parameter order, and their replacement (size must be size()).
+  std::vector<double> Values() const;
+  void SetValues(std::span<const double> values);
+
+  // The form of an anisotropy quantity; SetForm replaces its coefficients by new free parameters
+  // (values given in the form's coefficient order; the power form's x0 starts fixed).
+  FormKind form(AnisotropyQuantity q) const { return forms_[static_cast<int>(q)]; }
+  void SetForm(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
+
+  // Free-form string metadata carried through the file (e.g. the dataset a calibration used).
+  std::map<std::string, std::string>& metadata() { return metadata_; }
+  const std::map<std::string, std::string>& metadata() const { return metadata_; }
+
+  // The coefficients from a full value vector in parameter order (size() entries).
+  template <typename T>
+  ModelCoefficients<T> Unpack(const T* v) const;
+  // The coefficients of the stored values.
+  ModelCoefficients<double> Coefficients() const;
+
+  // True when every value is finite, within its bounds and within the physical domain of its law;
+  // otherwise false with *error (if not null) naming the parameter and the requirement.
+  bool IsValid(std::string* error) const;
+
+  // The TOML document (docs/user-guide.md, "Parameter file"). Numbers are written in the
+  // shortest form that reads back to the same double.
+  std::string ToToml() const;
+  // Parse a TOML document; `source` names it in messages. Throws ParameterError naming the key for
+  // a missing key, a wrong type, an unknown key or form, or a value that fails IsValid.
+  static ModelParameters FromToml(std::string_view text, std::string_view source = "<string>");
+
+  bool operator==(const ModelParameters&) const = default;
+
+ private:
+  void RebuildIndex();
+
+  std::vector<Parameter> parameters_;
+  std::array<FormKind, kAnisotropyQuantityCount> forms_{};
+  // Index into parameters_ of each coefficient of each quantity's form (-1 where unused).
+  std::array<std::array<int, kMaxFormCoefficients>, kAnisotropyQuantityCount> form_index_{};
+  std::map<std::string, std::string> metadata_;
+};
+
+// Read a parameter file; errors name the file, the key and what was expected (ParameterError).
+ModelParameters ReadParameterFile(const std::filesystem::path& path);
+
+// Write a parameter file atomically (to PATH.tmp, then renamed over PATH). Throws
+// std::runtime_error naming the path when it cannot be written.
+void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path);
+
+template <typename T>
+ModelCoefficients<T> ModelParameters::Unpack(const T* v) const {
+  ModelCoefficients<T> m;
+  m.iso.C0 = v[0];
+  m.iso.C1 = v[1];
+  m.iso.alpha = v[2];
+  m.iso.nu_c = v[3];
+  m.iso.phi_c = v[4];
+  m.iso.phi_v = v[5];
+  m.iso.p0 = v[6];
+  m.iso.gamma_p = v[7];
+  std::array<Form<T>*, kAnisotropyQuantityCount> out = {&m.aniso.beta_s, &m.aniso.s_max,
+                                                        &m.aniso.beta_F, &m.aniso.F_max};
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    out[q]->kind = forms_[q];
+    for (int k = 0; k < kMaxFormCoefficients; ++k) {
+      const int i = form_index_[q][k];
+      out[q]->c[k] = i >= 0 ? v[i] : T(0.0);
+    }
+  }
+  return m;
+}
+
+}  // namespace demcal::constitutive

@@ -1,0 +1,311 @@
+#include "demcal/constitutive/driver.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <ostream>
+#include <stdexcept>
+
+#include "demcal/constitutive/forms.hpp"
+#include "demcal/constitutive/laws.hpp"
+
+namespace demcal::constitutive {
+
+namespace {
+
+constexpr std::array<std::string_view, 16> kColumns = {"step",   "segment",        "nu",
+                                                       "eps_xx", "eps_yy",         "eps_zz",
+                                                       "eps_v",  "eps_dev",        "eps_dev_signed",
+                                                       "p_star", "sigma_dev_star", "s",
+                                                       "C_star", "phi_r",          "C",
+                                                       "F_d"};
+
+Vector3 Deviator(const Vector3& a) {
+  const double m = (a[0] + a[1] + a[2]) / 3.0;
+  return {a[0] - m, a[1] - m, a[2] - m};
+}
+
+// <a, b>_dev = (3/2) dev(a) . dev(b); <a, a>_dev is the square of the eq. 7 invariant.
+double DevDot(const Vector3& a, const Vector3& b) {
+  const Vector3 da = Deviator(a);
+  const Vector3 db = Deviator(b);
+  return 1.5 * (da[0] * db[0] + da[1] * db[1] + da[2] * db[2]);
+}
+
+std::string Num(double v) {
+  std::array<char, 64> buf{};
+  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return std::string(buf.data(), res.ptr);
+}
+
+bool AllFinite(const Vector3& v) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+}  // namespace
+
+Vector3 ModeDirection(Mode mode) {
+  switch (mode) {
+    case Mode::kIso:
+      return {1.0, 1.0, 1.0};
+    case Mode::kUni:
+      return {0.0, 0.0, 1.0};
+    case Mode::kD2:
+      return {-1.0, 0.0, 1.0};
+    case Mode::kD3:
+      return {-0.5, -0.5, 1.0};
+  }
+  return {0.0, 0.0, 0.0};
+}
+
+std::optional<Mode> ParseMode(std::string_view name) {
+  std::string lower(name);
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (lower == "iso") {
+    return Mode::kIso;
+  }
+  if (lower == "uni") {
+    return Mode::kUni;
+  }
+  if (lower == "d2") {
+    return Mode::kD2;
+  }
+  if (lower == "d3") {
+    return Mode::kD3;
+  }
+  return std::nullopt;
+}
+
+std::string_view ModeName(Mode mode) {
+  switch (mode) {
+    case Mode::kIso:
+      return "iso";
+    case Mode::kUni:
+      return "uni";
+    case Mode::kD2:
+      return "d2";
+    case Mode::kD3:
+      return "d3";
+  }
+  return "iso";
+}
+
+double VolumetricRate(const Vector3& d) {
+  return -(d[0] + d[1] + d[2]);
+}
+
+double DeviatoricNorm(const Vector3& d) {
+  return std::sqrt(std::max(0.0, DevDot(d, d)));
+}
+
+StrainSegment SegmentToVolumeFraction(const Vector3& d, double nu_from, double nu_to,
+                                      std::string label) {
+  if (!AllFinite(d)) {
+    throw std::invalid_argument("segment direction must be finite");
+  }
+  if (!(nu_from > 0.0 && nu_from < 1.0)) {
+    throw std::invalid_argument("start volume fraction " + Num(nu_from) + " must lie in (0, 1)");
+  }
+  if (!(nu_to > 0.0 && nu_to < 1.0)) {
+    throw std::invalid_argument("target volume fraction " + Num(nu_to) + " must lie in (0, 1)");
+  }
+  const double sum = d[0] + d[1] + d[2];
+  if (std::abs(sum) < 1e-12 * std::max(1.0, DeviatoricNorm(d))) {
+    throw std::invalid_argument(
+        "a volume-conserving direction cannot reach a target volume fraction");
+  }
+  // nu = nu_from exp(-d eps_v) = nu_from exp(sum e)
+  return StrainSegment{d, std::log(nu_to / nu_from) / sum, std::move(label)};
+}
+
+StrainSegment SegmentByDeviatoricStrain(const Vector3& d, double eps_dev, std::string label) {
+  if (!AllFinite(d) || !std::isfinite(eps_dev)) {
+    throw std::invalid_argument("segment direction and deviatoric strain must be finite");
+  }
+  const double n = DeviatoricNorm(d);
+  if (!(n > 1e-12)) {
+    throw std::invalid_argument(
+        "a direction without deviatoric part cannot reach a target eps_dev");
+  }
+  return StrainSegment{d, eps_dev / n, std::move(label)};
+}
+
+bool DriverOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& msg) {
+    if (error != nullptr) {
+      *error = msg;
+    }
+    return false;
+  };
+  if (!(nu0 > 0.0 && nu0 < 1.0)) {
+    return fail("nu0 = " + Num(nu0) + ": must lie in (0, 1)");
+  }
+  if (!(max_strain_increment > 0.0 && max_strain_increment <= 0.1)) {
+    return fail("max_strain_increment = " + Num(max_strain_increment) + ": must lie in (0, 0.1]");
+  }
+  if (!AllFinite(reference_direction)) {
+    return fail("reference_direction must be finite");
+  }
+  const bool zero = reference_direction == Vector3{0.0, 0.0, 0.0};
+  if (!zero && !(DeviatoricNorm(reference_direction) > 0.0)) {
+    return fail("reference_direction has no deviatoric part (it must not be isotropic)");
+  }
+  if (!std::isfinite(s0)) {
+    return fail("s0 must be finite");
+  }
+  if (!std::isfinite(F0)) {
+    return fail("F0 must be finite");
+  }
+  return true;
+}
+
+Prediction Predict(const ModelParameters& params, std::span<const StrainSegment> path,
+                   const DriverOptions& options) {
+  std::string error;
+  if (!params.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (!AllFinite(path[i].direction) || !std::isfinite(path[i].magnitude)) {
+      throw std::invalid_argument("segment " + std::to_string(i) +
+                                  ": direction and magnitude must be finite");
+    }
+  }
+
+  const ModelCoefficients<double> m = params.Coefficients();
+  auto reduced = [&m](double nu) { return ReducedVolumeFraction(nu, m.iso.nu_c); };
+
+  Prediction out;
+  // Reference direction: given, or the first segment with a deviatoric part, signed by its
+  // magnitude, or (a purely isotropic path) the D3 direction, which then never matters.
+  Vector3 ref = options.reference_direction;
+  if (ref == Vector3{0.0, 0.0, 0.0}) {
+    ref = ModeDirection(Mode::kD3);
+    for (const auto& seg : path) {
+      if (seg.magnitude != 0.0 && DeviatoricNorm(seg.direction) > 1e-12) {
+        const double sign = seg.magnitude > 0.0 ? 1.0 : -1.0;
+        ref = {sign * seg.direction[0], sign * seg.direction[1], sign * seg.direction[2]};
+        break;
+      }
+    }
+  }
+  const Vector3 dref = Deviator(ref);
+  const double nref = DeviatoricNorm(ref);
+  out.reference_direction = {dref[0] / nref, dref[1] / nref, dref[2] / nref};
+  const Vector3& n = out.reference_direction;
+
+  Vector3 eps{0.0, 0.0, 0.0};
+  double eps_dev_signed = 0.0;
+  const bool jammed0 = reduced(options.nu0) > 0.0;
+  double s = jammed0 ? options.s0 : 0.0;
+  double F = jammed0 ? options.F0 : 0.0;
+
+  auto record = [&](int step, int segment) {
+    PointSample p;
+    p.step = step;
+    p.segment = segment;
+    p.eps = eps;
+    p.eps_v = eps[0] + eps[1] + eps[2];
+    p.nu = options.nu0 * std::exp(-p.eps_v);
+    p.eps_dev = DeviatoricNorm(eps);
+    p.eps_dev_signed = eps_dev_signed;
+    const IsotropicState<double> iso = EvaluateIsotropic(p.nu, m.iso);
+    p.p_star = iso.p_star;
+    p.C_star = iso.C_star;
+    p.phi_r = iso.phi_r;
+    p.C = iso.C;
+    p.s = s;
+    p.F_d = F;
+    p.sigma_dev_star = std::abs(s) * iso.p_star;
+    out.samples.push_back(p);
+  };
+
+  int step = 0;
+  record(step, -1);
+  for (std::size_t si = 0; si < path.size(); ++si) {
+    const StrainSegment& seg = path[si];
+    out.segment_labels.push_back(seg.label);
+    const Vector3& d = seg.direction;
+    const double dmax = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])});
+    if (seg.magnitude == 0.0 || dmax == 0.0) {
+      continue;
+    }
+    const double total = std::abs(seg.magnitude) * dmax;
+    const auto nsteps =
+        static_cast<long>(std::max(1.0, std::ceil(total / options.max_strain_increment - 1e-9)));
+    if (nsteps > 10000000L) {
+      throw std::invalid_argument("segment " + std::to_string(si) + " needs " +
+                                  std::to_string(nsteps) +
+                                  " steps; raise max_strain_increment or shorten the segment");
+    }
+    const double de = seg.magnitude / static_cast<double>(nsteps);
+    // Compression-positive increment per step, and its deviatoric projection on n_ref.
+    const Vector3 inc = {d[0] * de, d[1] * de, d[2] * de};
+    const double de_dev = DevDot(inc, n);
+    const double inc_norm = DeviatoricNorm(inc);
+    if (inc_norm > 0.0) {
+      // Orthogonal part computed directly (not as sqrt(|inc|^2 - de_dev^2), which cancels).
+      const Vector3 off = {inc[0] - de_dev * n[0], inc[1] - de_dev * n[1], inc[2] - de_dev * n[2]};
+      out.max_off_axis_fraction =
+          std::max(out.max_off_axis_fraction, DeviatoricNorm(off) / inc_norm);
+    }
+    const Vector3 eps_start = eps;
+    const double eps_dev_signed_start = eps_dev_signed;
+    for (long k = 0; k < nsteps; ++k) {
+      const double eps_v_old = eps[0] + eps[1] + eps[2];
+      // Strains from the segment start plus (k + 1) increments, so long segments do not drift.
+      const auto kk = static_cast<double>(k + 1);
+      for (int i = 0; i < 3; ++i) {
+        eps[i] = eps_start[i] - kk * inc[i];
+      }
+      const double eps_v_new = eps[0] + eps[1] + eps[2];
+      const double nu_new = options.nu0 * std::exp(-eps_v_new);
+      if (!(nu_new < 1.0)) {
+        throw std::invalid_argument("segment " + std::to_string(si) +
+                                    (seg.label.empty() ? "" : " (" + seg.label + ")") +
+                                    ": the volume fraction reaches " + Num(nu_new) +
+                                    " >= 1; the laws are defined for nu < 1");
+      }
+      const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
+      eps_dev_signed = eps_dev_signed_start + kk * de_dev;
+      if (!(reduced(nu_new) > 0.0)) {
+        s = 0.0;
+        F = 0.0;
+      } else {
+        const double x = std::max(0.0, reduced(nu_mid));
+        s = SaturationStep(s, de_dev, EvaluateForm(m.aniso.beta_s, x),
+                           EvaluateForm(m.aniso.s_max, x));
+        F = SaturationStep(F, de_dev, EvaluateForm(m.aniso.beta_F, x),
+                           EvaluateForm(m.aniso.F_max, x));
+      }
+      ++step;
+      record(step, static_cast<int>(si));
+    }
+  }
+  return out;
+}
+
+std::span<const std::string_view> CsvColumns() {
+  return kColumns;
+}
+
+void WriteCsv(std::ostream& os, const Prediction& prediction) {
+  for (std::size_t i = 0; i < kColumns.size(); ++i) {
+    os << (i ? "," : "") << kColumns[i];
+  }
+  os << "\n";
+  for (const PointSample& p : prediction.samples) {
+    os << p.step << ',' << p.segment << ',' << Num(p.nu) << ',' << Num(p.eps[0]) << ','
+       << Num(p.eps[1]) << ',' << Num(p.eps[2]) << ',' << Num(p.eps_v) << ',' << Num(p.eps_dev)
+       << ',' << Num(p.eps_dev_signed) << ',' << Num(p.p_star) << ',' << Num(p.sigma_dev_star)
+       << ',' << Num(p.s) << ',' << Num(p.C_star) << ',' << Num(p.phi_r) << ',' << Num(p.C) << ','
+       << Num(p.F_d) << '\n';
+  }
+}
+
+}  // namespace demcal::constitutive

@@ -1,0 +1,54 @@
+#include "demcal/constitutive/forms.hpp"
+
+namespace demcal::constitutive {
+
+namespace {
+
+constexpr std::array<std::string_view, 1> kConstantNames = {"a"};
+constexpr std::array<std::string_view, 2> kLinearNames = {"a", "b"};
+constexpr std::array<std::string_view, 3> kPowerNames = {"a", "b", "x0"};
+
+}  // namespace
+
+std::string_view FormName(FormKind kind) {
+  switch (kind) {
+    case FormKind::kConstant:
+      return "constant";
+    case FormKind::kLinear:
+      return "linear";
+    case FormKind::kPower:
+      return "power";
+  }
+  return "constant";
+}
+
+std::optional<FormKind> ParseFormKind(std::string_view name) {
+  if (name == "constant") {
+    return FormKind::kConstant;
+  }
+  if (name == "linear") {
+    return FormKind::kLinear;
+  }
+  if (name == "power") {
+    return FormKind::kPower;
+  }
+  return std::nullopt;
+}
+
+int FormCoefficientCount(FormKind kind) {
+  return static_cast<int>(FormCoefficientNames(kind).size());
+}
+
+std::span<const std::string_view> FormCoefficientNames(FormKind kind) {
+  switch (kind) {
+    case FormKind::kConstant:
+      return kConstantNames;
+    case FormKind::kLinear:
+      return kLinearNames;
+    case FormKind::kPower:
+      return kPowerNames;
+  }
+  return kConstantNames;
+}
+
+}  // namespace demcal::constitutive

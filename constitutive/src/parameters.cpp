@@ -1,0 +1,641 @@
+#include "demcal/constitutive/parameters.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <system_error>
+#include <utility>
+
+#include <toml++/toml.h>
+
+namespace demcal::constitutive {
+
+namespace {
+
+constexpr std::array<std::string_view, 8> kIsotropicNames = {"C0",    "C1",    "alpha", "nu_c",
+                                                             "phi_c", "phi_v", "p0",    "gamma_p"};
+constexpr std::array<std::string_view, kAnisotropyQuantityCount> kQuantityNames = {
+    "beta_s", "s_max", "beta_F", "F_max"};
+constexpr int kSchemaVersion = 1;
+
+// Shortest decimal text that reads back to the same double; integral values get ".0" so the TOML
+// type stays float.
+std::string FormatNumber(double v) {
+  if (std::isnan(v)) {
+    return "nan";
+  }
+  if (std::isinf(v)) {
+    return v > 0 ? "inf" : "-inf";
+  }
+  std::array<char, 64> buf{};
+  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  std::string s(buf.data(), res.ptr);
+  if (s.find_first_of(".eE") == std::string::npos) {
+    s += ".0";
+  }
+  return s;
+}
+
+std::string QuoteString(std::string_view s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto u = static_cast<unsigned char>(ch);
+    switch (ch) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      default:
+        if (u < 0x20 || u == 0x7f) {
+          static constexpr char kHex[] = "0123456789ABCDEF";
+          out += "\\u00";
+          out += kHex[u >> 4];
+          out += kHex[u & 0xf];
+        } else {
+          out += ch;
+        }
+    }
+  }
+  out += '"';
+  return out;
+}
+
+bool IsRateQuantity(int q) {
+  return q == static_cast<int>(AnisotropyQuantity::kBetaS) ||
+         q == static_cast<int>(AnisotropyQuantity::kBetaF);
+}
+
+// Validation result: the offending parameter name and the message, or nothing.
+struct Violation {
+  std::string name;
+  std::string message;
+};
+
+std::string Describe(const Parameter& p) {
+  return "parameter '" + p.name + "' = " + FormatNumber(p.value);
+}
+
+std::optional<Violation> Validate(const ModelParameters& mp) {
+  const auto& ps = mp.parameters();
+  auto fail = [](const Parameter& p, const std::string& requirement) {
+    return Violation{p.name, Describe(p) + ": " + requirement};
+  };
+  for (const Parameter& p : ps) {
+    if (!std::isfinite(p.value)) {
+      return fail(p, "must be a finite number");
+    }
+    if (p.lower && std::isnan(*p.lower)) {
+      return fail(p, "lower bound is NaN");
+    }
+    if (p.upper && std::isnan(*p.upper)) {
+      return fail(p, "upper bound is NaN");
+    }
+    if (p.lower && p.upper && *p.lower > *p.upper) {
+      return fail(p, "lower bound " + FormatNumber(*p.lower) + " exceeds upper bound " +
+                         FormatNumber(*p.upper));
+    }
+    if (p.lower && p.value < *p.lower) {
+      return fail(p, "below its lower bound " + FormatNumber(*p.lower));
+    }
+    if (p.upper && p.value > *p.upper) {
+      return fail(p, "above its upper bound " + FormatNumber(*p.upper));
+    }
+    if (p.std_error && !(std::isfinite(*p.std_error) && *p.std_error >= 0.0)) {
+      return fail(p, "std_error must be finite and >= 0, is " + FormatNumber(*p.std_error));
+    }
+  }
+
+  const Parameter& C0 = mp.at("C0");
+  const Parameter& C1 = mp.at("C1");
+  const Parameter& alpha = mp.at("alpha");
+  const Parameter& nu_c = mp.at("nu_c");
+  const Parameter& phi_c = mp.at("phi_c");
+  const Parameter& phi_v = mp.at("phi_v");
+  const Parameter& p0 = mp.at("p0");
+  const Parameter& gamma_p = mp.at("gamma_p");
+  if (!(C0.value > 0.0)) {
+    return fail(C0, "must be > 0 (isostatic coordination number, eq. 2)");
+  }
+  if (!(C1.value >= 0.0)) {
+    return fail(C1, "must be >= 0 (prefactor of eq. 2)");
+  }
+  if (!(alpha.value > 0.0)) {
+    return fail(alpha, "must be > 0 (exponent of eq. 2)");
+  }
+  if (!(nu_c.value > 0.0 && nu_c.value < 1.0)) {
+    return fail(nu_c, "must lie in (0, 1) (jamming volume fraction)");
+  }
+  if (!(phi_c.value >= 0.0 && phi_c.value <= 1.0)) {
+    return fail(phi_c, "must lie in [0, 1] (rattler fraction at jamming)");
+  }
+  if (!(phi_v.value >= 0.0)) {
+    return fail(phi_v, "must be >= 0 (the rattler fraction cannot grow with compression)");
+  }
+  if (!(p0.value > 0.0)) {
+    return fail(p0, "must be > 0 (prefactor of eq. 4)");
+  }
+  const double max_strain = std::log(1.0 / nu_c.value);  // -eps_v at nu = 1
+  if (!(gamma_p.value * max_strain < 1.0)) {
+    return fail(gamma_p, "must be < 1/ln(1/nu_c) = " + FormatNumber(1.0 / max_strain) +
+                             " so that p* of eq. 4 stays positive up to nu = 1");
+  }
+
+  // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
+  const double x_max = 1.0 / nu_c.value - 1.0;
+  const ModelCoefficients<double> m = mp.Coefficients();
+  const std::array<const Form<double>*, kAnisotropyQuantityCount> forms = {
+      &m.aniso.beta_s, &m.aniso.s_max, &m.aniso.beta_F, &m.aniso.F_max};
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    const std::string qn(kQuantityNames[q]);
+    const Form<double>& f = *forms[q];
+    const bool rate = IsRateQuantity(q);
+    auto coef = [&](std::string_view c) -> const Parameter& {
+      return mp.at(qn + "." + std::string(c));
+    };
+    const std::string what = rate ? " (a rate of the evolution law)" : " (a saturated anisotropy)";
+    switch (f.kind) {
+      case FormKind::kConstant:
+        if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
+          return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
+        }
+        break;
+      case FormKind::kLinear: {
+        const double end = f.c[0] + f.c[1] * x_max;
+        if (!(f.c[0] >= 0.0)) {
+          return fail(coef("a"), qn + "(nu_c) = a must be >= 0" + what);
+        }
+        if (!(end >= 0.0)) {
+          return fail(coef("b"),
+                      qn + " = a + b x must stay >= 0 up to nu = 1, but a + b (1/nu_c - 1) = " +
+                          FormatNumber(end));
+        }
+        if (rate && !(f.c[0] + end > 0.0)) {
+          return fail(coef("a"), qn + " = a + b x must not vanish everywhere" + what);
+        }
+        break;
+      }
+      case FormKind::kPower:
+        if (!(f.c[2] >= 0.0)) {
+          return fail(coef("x0"), "must be >= 0 (offset of the power form)");
+        }
+        if (f.c[2] == 0.0 && !(f.c[1] >= 0.0)) {
+          return fail(coef("b"), "must be >= 0 when x0 = 0, otherwise " + qn +
+                                     " = a x^b is infinite at jamming (set x0 > 0)");
+        }
+        if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
+          return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
+        }
+        break;
+    }
+  }
+  return std::nullopt;
+}
+
+// Dotted TOML key of a parameter name.
+std::string KeyOf(std::string_view name) {
+  for (const auto n : kIsotropicNames) {
+    if (n == name) {
+      return "isotropic." + std::string(name);
+    }
+  }
+  return "anisotropy." + std::string(name);
+}
+
+std::string TypeName(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+    case toml::node_type::time:
+    case toml::node_type::date_time:
+      return "a date/time";
+    case toml::node_type::none:
+      break;
+  }
+  return "nothing";
+}
+
+// Reads TOML into ModelParameters, naming keys in every error.
+class Reader {
+ public:
+  explicit Reader(std::string_view source) : source_(source) {}
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
+    std::string msg = source_ + ": ";
+    if (!key.empty()) {
+      msg += "key '" + key + "': ";
+    }
+    throw ParameterError(key, msg + what);
+  }
+
+  const toml::table& RequireTable(const toml::table& parent, const std::string& parent_key,
+                                  std::string_view name) const {
+    const std::string key = Join(parent_key, name);
+    const toml::node* n = parent.get(name);
+    if (n == nullptr) {
+      Fail(key, "missing (expected a table)");
+    }
+    if (!n->is_table()) {
+      Fail(key, "expected a table, found " + TypeName(*n));
+    }
+    return *n->as_table();
+  }
+
+  double RequireNumber(const toml::node& n, const std::string& key) const {
+    if (!n.is_number()) {
+      Fail(key, "expected a number, found " + TypeName(n));
+    }
+    return n.value<double>().value();
+  }
+
+  void CheckKnownKeys(const toml::table& t, const std::string& key,
+                      std::span<const std::string_view> allowed) const {
+    for (const auto& [k, v] : t) {
+      bool ok = false;
+      for (const auto a : allowed) {
+        ok = ok || a == k.str();
+      }
+      if (!ok) {
+        std::string list;
+        for (const auto a : allowed) {
+          list += (list.empty() ? "" : ", ") + std::string(a);
+        }
+        Fail(Join(key, k.str()), "unknown key (expected one of: " + list + ")");
+      }
+    }
+  }
+
+  // A parameter: a plain number, or a table {value, fixed, lower, upper, std_error}.
+  void ReadParameter(const toml::table& parent, const std::string& parent_key, Parameter& p) const {
+    const std::string key = Join(parent_key, LastComponent(p.name));
+    const toml::node* n = parent.get(LastComponent(p.name));
+    if (n == nullptr) {
+      Fail(key, "missing (expected a number or a table {value = ...})");
+    }
+    p.fixed = false;
+    p.lower.reset();
+    p.upper.reset();
+    p.std_error.reset();
+    if (n->is_number()) {
+      p.value = n->value<double>().value();
+      return;
+    }
+    if (!n->is_table()) {
+      Fail(key, "expected a number or a table {value = ...}, found " + TypeName(*n));
+    }
+    const toml::table& t = *n->as_table();
+    static constexpr std::array<std::string_view, 5> kAllowed = {"value", "fixed", "lower", "upper",
+                                                                 "std_error"};
+    CheckKnownKeys(t, key, kAllowed);
+    const toml::node* v = t.get("value");
+    if (v == nullptr) {
+      Fail(key + ".value", "missing (expected a number)");
+    }
+    p.value = RequireNumber(*v, key + ".value");
+    if (const toml::node* f = t.get("fixed")) {
+      if (!f->is_boolean()) {
+        Fail(key + ".fixed", "expected a boolean, found " + TypeName(*f));
+      }
+      p.fixed = f->value<bool>().value();
+    }
+    if (const toml::node* lo = t.get("lower")) {
+      p.lower = RequireNumber(*lo, key + ".lower");
+    }
+    if (const toml::node* up = t.get("upper")) {
+      p.upper = RequireNumber(*up, key + ".upper");
+    }
+    if (const toml::node* se = t.get("std_error")) {
+      p.std_error = RequireNumber(*se, key + ".std_error");
+    }
+  }
+
+  static std::string Join(const std::string& a, std::string_view b) {
+    return a.empty() ? std::string(b) : a + "." + std::string(b);
+  }
+  static std::string_view LastComponent(std::string_view name) {
+    const auto dot = name.rfind('.');
+    return dot == std::string_view::npos ? name : name.substr(dot + 1);
+  }
+
+ private:
+  std::string source_;
+};
+
+}  // namespace
+
+ParameterError::ParameterError(std::string key, const std::string& what)
+    : std::runtime_error(what), key_(std::move(key)) {}
+
+std::string_view QuantityName(AnisotropyQuantity q) {
+  return kQuantityNames[static_cast<int>(q)];
+}
+
+std::span<const std::string_view> IsotropicParameterNames() {
+  return kIsotropicNames;
+}
+
+ModelParameters::ModelParameters() {
+  auto add = [this](std::string_view name, double value, bool fixed = false) {
+    Parameter p;
+    p.name = std::string(name);
+    p.value = value;
+    p.fixed = fixed;
+    parameters_.push_back(std::move(p));
+  };
+  add("C0", 6.0, true);
+  add("C1", 8.164);
+  add("alpha", 0.57);
+  add("nu_c", 0.665);
+  add("phi_c", 0.13);
+  add("phi_v", 15.0);
+  add("p0", 0.039);
+  add("gamma_p", 0.011);
+  const std::array<double, kAnisotropyQuantityCount> defaults = {15.0, 0.25, 10.0, 0.05};
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    forms_[q] = FormKind::kConstant;
+    add(std::string(kQuantityNames[q]) + ".a", defaults[q]);
+  }
+  RebuildIndex();
+}
+
+void ModelParameters::RebuildIndex() {
+  for (auto& row : form_index_) {
+    row.fill(-1);
+  }
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    const auto names = FormCoefficientNames(forms_[q]);
+    for (int k = 0; k < static_cast<int>(names.size()); ++k) {
+      form_index_[q][k] = Index(std::string(kQuantityNames[q]) + "." + std::string(names[k]));
+    }
+  }
+}
+
+int ModelParameters::Index(std::string_view name) const {
+  for (int i = 0; i < size(); ++i) {
+    if (parameters_[i].name == name) {
+      return i;
+    }
+  }
+  return -1;
+}
+
+const Parameter& ModelParameters::at(std::string_view name) const {
+  const int i = Index(name);
+  if (i < 0) {
+    throw std::out_of_range("no model parameter named '" + std::string(name) + "'");
+  }
+  return parameters_[i];
+}
+
+Parameter& ModelParameters::at(std::string_view name) {
+  return const_cast<Parameter&>(std::as_const(*this).at(name));
+}
+
+std::vector<double> ModelParameters::Values() const {
+  std::vector<double> v;
+  v.reserve(parameters_.size());
+  for (const auto& p : parameters_) {
+    v.push_back(p.value);
+  }
+  return v;
+}
+
+void ModelParameters::SetValues(std::span<const double> values) {
+  if (values.size() != parameters_.size()) {
+    throw std::invalid_argument("SetValues: expected " + std::to_string(parameters_.size()) +
+                                " values, got " + std::to_string(values.size()));
+  }
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    parameters_[i].value = values[i];
+  }
+}
+
+void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
+                              std::span<const double> coefficients) {
+  const int qi = static_cast<int>(q);
+  const auto names = FormCoefficientNames(kind);
+  if (coefficients.size() != names.size()) {
+    throw std::invalid_argument("SetForm: the " + std::string(FormName(kind)) + " form of " +
+                                std::string(kQuantityNames[qi]) + " takes " +
+                                std::to_string(names.size()) + " coefficients, got " +
+                                std::to_string(coefficients.size()));
+  }
+  const std::string prefix = std::string(kQuantityNames[qi]) + ".";
+  // Remove the old coefficients, then insert the new ones where the quantity's block belongs:
+  // after every isotropic parameter and every coefficient of an earlier quantity.
+  std::erase_if(parameters_, [&](const Parameter& p) { return p.name.starts_with(prefix); });
+  auto pos = parameters_.begin() + static_cast<std::ptrdiff_t>(kIsotropicNames.size());
+  for (int earlier = 0; earlier < qi; ++earlier) {
+    pos += FormCoefficientCount(forms_[earlier]);
+  }
+  std::vector<Parameter> block;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    Parameter p;
+    p.name = prefix + std::string(names[k]);
+    p.value = coefficients[k];
+    p.fixed = names[k] == "x0";
+    block.push_back(std::move(p));
+  }
+  parameters_.insert(pos, block.begin(), block.end());
+  forms_[qi] = kind;
+  RebuildIndex();
+}
+
+ModelCoefficients<double> ModelParameters::Coefficients() const {
+  const std::vector<double> v = Values();
+  return Unpack(v.data());
+}
+
+bool ModelParameters::IsValid(std::string* error) const {
+  const auto violation = Validate(*this);
+  if (violation && error != nullptr) {
+    *error = violation->message;
+  }
+  return !violation;
+}
+
+std::string ModelParameters::ToToml() const {
+  std::ostringstream os;
+  auto write_param = [&os](const Parameter& p) {
+    os << Reader::LastComponent(p.name) << " = ";
+    if (!p.fixed && !p.lower && !p.upper && !p.std_error) {
+      os << FormatNumber(p.value) << "\n";
+      return;
+    }
+    os << "{ value = " << FormatNumber(p.value);
+    if (p.fixed) {
+      os << ", fixed = true";
+    }
+    if (p.lower) {
+      os << ", lower = " << FormatNumber(*p.lower);
+    }
+    if (p.upper) {
+      os << ", upper = " << FormatNumber(*p.upper);
+    }
+    if (p.std_error) {
+      os << ", std_error = " << FormatNumber(*p.std_error);
+    }
+    os << " }\n";
+  };
+  os << "# demcal constitutive model parameters (format: docs/user-guide.md, \"Parameter file\";\n"
+     << "# laws: docs/theory.md, \"Constitutive laws\").\n"
+     << "schema_version = " << kSchemaVersion << "\n\n"
+     << "[isotropic]\n";
+  for (const auto name : kIsotropicNames) {
+    write_param(at(name));
+  }
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    const std::string qn(kQuantityNames[q]);
+    os << "\n[anisotropy." << qn << "]\n"
+       << "form = " << QuoteString(FormName(forms_[q])) << "\n";
+    for (const auto c : FormCoefficientNames(forms_[q])) {
+      write_param(at(qn + "." + std::string(c)));
+    }
+  }
+  if (!metadata_.empty()) {
+    os << "\n[metadata]\n";
+    for (const auto& [k, v] : metadata_) {
+      os << QuoteString(k) << " = " << QuoteString(v) << "\n";
+    }
+  }
+  return os.str();
+}
+
+ModelParameters ModelParameters::FromToml(std::string_view text, std::string_view source) {
+  const Reader r(source);
+  toml::table doc;
+  try {
+    doc = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream msg;
+    msg << "line " << e.source().begin.line << ", column " << e.source().begin.column
+        << ": TOML syntax error: " << e.description();
+    r.Fail("", msg.str());
+  }
+
+  static constexpr std::array<std::string_view, 4> kTop = {"schema_version", "isotropic",
+                                                           "anisotropy", "metadata"};
+  r.CheckKnownKeys(doc, "", kTop);
+  if (const toml::node* sv = doc.get("schema_version")) {
+    if (!sv->is_integer()) {
+      r.Fail("schema_version", "expected an integer, found " + TypeName(*sv));
+    }
+    if (sv->value<std::int64_t>().value() != kSchemaVersion) {
+      r.Fail("schema_version", "expected " + std::to_string(kSchemaVersion) + ", found " +
+                                   std::to_string(sv->value<std::int64_t>().value()));
+    }
+  }
+
+  ModelParameters mp;
+  const toml::table& iso = r.RequireTable(doc, "", "isotropic");
+  r.CheckKnownKeys(iso, "isotropic", kIsotropicNames);
+  for (const auto name : kIsotropicNames) {
+    r.ReadParameter(iso, "isotropic", mp.at(name));
+  }
+
+  const toml::table& an = r.RequireTable(doc, "", "anisotropy");
+  r.CheckKnownKeys(an, "anisotropy", kQuantityNames);
+  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+    const std::string qn(kQuantityNames[q]);
+    const std::string qkey = "anisotropy." + qn;
+    const toml::table& qt = r.RequireTable(an, "anisotropy", qn);
+    const toml::node* fn = qt.get("form");
+    if (fn == nullptr) {
+      r.Fail(qkey + ".form", "missing (expected \"constant\", \"linear\" or \"power\")");
+    }
+    if (!fn->is_string()) {
+      r.Fail(qkey + ".form",
+             "expected a string (\"constant\", \"linear\" or \"power\"), found " + TypeName(*fn));
+    }
+    const std::string form_name = fn->value<std::string>().value();
+    const auto kind = ParseFormKind(form_name);
+    if (!kind) {
+      r.Fail(qkey + ".form",
+             "unknown form \"" + form_name + "\" (expected \"constant\", \"linear\" or \"power\")");
+    }
+    const auto names = FormCoefficientNames(*kind);
+    std::vector<std::string_view> allowed = {"form"};
+    allowed.insert(allowed.end(), names.begin(), names.end());
+    r.CheckKnownKeys(qt, qkey, allowed);
+    const std::vector<double> zeros(names.size(), 0.0);
+    mp.SetForm(static_cast<AnisotropyQuantity>(q), *kind, zeros);
+    for (const auto c : names) {
+      r.ReadParameter(qt, qkey, mp.at(qn + "." + std::string(c)));
+    }
+  }
+
+  if (const toml::node* md = doc.get("metadata")) {
+    if (!md->is_table()) {
+      r.Fail("metadata", "expected a table, found " + TypeName(*md));
+    }
+    for (const auto& [k, v] : *md->as_table()) {
+      const std::string key = "metadata." + std::string(k.str());
+      if (!v.is_string()) {
+        r.Fail(key, "expected a string, found " + TypeName(v));
+      }
+      mp.metadata_[std::string(k.str())] = v.value<std::string>().value();
+    }
+  }
+
+  if (const auto violation = Validate(mp)) {
+    r.Fail(KeyOf(violation->name), violation->message);
+  }
+  return mp;
+}
+
+ModelParameters ReadParameterFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw ParameterError("", path.string() + ": cannot open parameter file");
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ModelParameters::FromToml(ss.str(), path.string());
+}
+
+void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      throw std::runtime_error(tmp.string() + ": cannot open for writing");
+    }
+    out << params.ToToml();
+    out.flush();
+    if (!out) {
+      throw std::runtime_error(tmp.string() + ": write failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    throw std::runtime_error(path.string() + ": cannot rename " + tmp.string() + ": " +
+                             ec.message());
+  }
+}
+
+}  // namespace demcal::constitutive

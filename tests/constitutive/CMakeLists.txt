@@ -1,0 +1,40 @@
+# test_constitutive: the laws against an independent table, Jet derivatives against finite
+# differences, the evolution law against RK4, property tests over random valid parameters, the
+# parameter file, and the material-point driver. Ceres is used here for ceres::Jet only.
+find_package(Ceres REQUIRED)
+demcal_add_test(constitutive
+  SOURCES
+    laws_test.cpp
+    jet_test.cpp
+    evolution_test.cpp
+    property_test.cpp
+    parameters_test.cpp
+    driver_test.cpp
+  LIBS demcal::constitutive Ceres::ceres)
+# This module's own data files (parameter files) live beside its tests.
+target_compile_definitions(test_constitutive PRIVATE
+  DEMCAL_CONSTITUTIVE_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+# End-to-end runs of `demcal predict` (label cli), when the executable is part of the build.
+if(TARGET demcal)
+  set(_data "${CMAKE_CURRENT_SOURCE_DIR}/data")
+  add_test(NAME cli.predict.uni
+    COMMAND demcal predict "${_data}/paper.toml" --path uni --nu0 0.673 --nu-max 0.82
+            -o "${CMAKE_CURRENT_BINARY_DIR}/predict_uni.csv")
+  set_tests_properties(cli.predict.uni PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "wrote 199 rows .*final nu = 0\\.82, p\\* = 0\\.0957")
+  add_test(NAME cli.predict.d2_reverse
+    COMMAND demcal predict "${_data}/paper.toml" --path d2 --nu0 0.75 --eps-dev 0.3 --reverse
+            -o "${CMAKE_CURRENT_BINARY_DIR}/predict_d2.csv")
+  set_tests_properties(cli.predict.d2_reverse PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "2 segments; final nu = 0\\.75, .* s = -0\\.24")
+  add_test(NAME cli.predict.bad_parameter_file
+    COMMAND demcal predict "${_data}/bad_alpha.toml" --path uni
+            -o "${CMAKE_CURRENT_BINARY_DIR}/predict_bad.csv")
+  set_tests_properties(cli.predict.bad_parameter_file PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "key 'isotropic\\.alpha'.*must be > 0")
+  add_test(NAME cli.predict.hdf5_not_available
+    COMMAND demcal predict "${_data}/paper.toml" --path uni -o out.h5)
+  set_tests_properties(cli.predict.hdf5_not_available PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "HDF5 output needs the records module")
+endif()

@@ -1,0 +1,96 @@
+// The saturation law of the stress ratio and the fabric: numerical integration (RK4, written
+// here) against the closed form, exactness of composed steps, reversal and symmetry.
+#include <cmath>
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include "demcal/constitutive/laws.hpp"
+
+namespace dc = demcal::constitutive;
+
+namespace {
+
+// Classical RK4 for dy/de = g(e, y) from e = 0 to e_end in n steps.
+double Rk4(const std::function<double(double, double)>& g, double y0, double e_end, int n) {
+  const double h = e_end / n;
+  double y = y0;
+  for (int i = 0; i < n; ++i) {
+    const double e = i * h;
+    const double k1 = g(e, y);
+    const double k2 = g(e + 0.5 * h, y + 0.5 * h * k1);
+    const double k3 = g(e + 0.5 * h, y + 0.5 * h * k2);
+    const double k4 = g(e + h, y + h * k3);
+    y += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  return y;
+}
+
+}  // namespace
+
+TEST(Evolution, ClosedFormMatchesIndependentValues) {
+  // Python: ym - (ym - y0)*math.exp(-b*e)
+  EXPECT_DOUBLE_EQ(dc::SaturationClosedForm(0.1, 0.0, 15.0, 0.25), 0.19421745996289255);
+  EXPECT_DOUBLE_EQ(dc::SaturationClosedForm(0.3, 0.05, 8.0, 0.3), 0.2773205116776469);
+  EXPECT_DOUBLE_EQ(dc::SaturationClosedForm(0.05, -0.2, 20.0, 0.25), 0.08445425147285093);
+}
+
+TEST(Evolution, Rk4MatchesClosedForm) {
+  for (const double beta : {2.0, 15.0, 40.0}) {
+    for (const double y0 : {-0.2, 0.0, 0.1}) {
+      const double y_max = 0.25;
+      const auto g = [&](double, double y) { return dc::SaturationRate(y, beta, y_max); };
+      for (const double e : {0.01, 0.1, 0.5}) {
+        EXPECT_NEAR(Rk4(g, y0, e, 2000), dc::SaturationClosedForm(e, y0, beta, y_max), 1e-12)
+            << "beta " << beta << " y0 " << y0 << " e " << e;
+      }
+    }
+  }
+}
+
+TEST(Evolution, RateIsDerivativeOfClosedForm) {
+  const double beta = 12.0, y0 = 0.05, y_max = 0.3, e = 0.07, h = 1e-6;
+  const double fd = (dc::SaturationClosedForm(e + h, y0, beta, y_max) -
+                     dc::SaturationClosedForm(e - h, y0, beta, y_max)) /
+                    (2 * h);
+  const double y = dc::SaturationClosedForm(e, y0, beta, y_max);
+  EXPECT_NEAR(dc::SaturationRate(y, beta, y_max), fd, 1e-7);
+}
+
+TEST(Evolution, ComposedStepsReproduceClosedForm) {
+  const double beta = 15.0, y_max = 0.25;
+  double y = 0.0;
+  const int n = 300;
+  const double e = 0.3;
+  for (int i = 0; i < n; ++i) y = dc::SaturationStep(y, e / n, beta, y_max);
+  EXPECT_NEAR(y, dc::SaturationClosedForm(e, 0.0, beta, y_max), 1e-14);
+  EXPECT_NEAR(y, 0.25 - 0.25 * std::exp(-4.5), 1e-14);
+}
+
+TEST(Evolution, ReversalDrivesTowardMinusYMax) {
+  const double beta = 15.0, y_max = 0.25;
+  // Load to saturation, then reverse: the reversed branch is the closed form toward -y_max,
+  // y(e') = -y_max + (y1 + y_max) exp(-beta e').
+  const double y1 = dc::SaturationStep(0.0, 0.4, beta, y_max);
+  EXPECT_NEAR(y1, y_max, 1e-2);
+  const double y2 = dc::SaturationStep(y1, -0.1, beta, y_max);
+  EXPECT_NEAR(y2, -y_max + (y1 + y_max) * std::exp(-1.5), 1e-15);
+  EXPECT_LT(y2, y1);
+  const double y3 = dc::SaturationStep(y1, -2.0, beta, y_max);
+  EXPECT_NEAR(y3, -y_max, 1e-12);
+  // Numerical integration of the reversed law, dy/de' = -beta (y_max + y) with e' = |de|.
+  const auto g = [&](double, double y) { return -beta * (y_max + y); };
+  EXPECT_NEAR(Rk4(g, y1, 0.1, 2000), y2, 1e-12);
+}
+
+TEST(Evolution, SignSymmetry) {
+  // Flipping the sign of the deviatoric strain flips the response: y(-e; -y0) = -y(e; y0).
+  const double beta = 9.0, y_max = 0.3;
+  for (const double y0 : {0.0, 0.1, -0.05}) {
+    for (const double de : {0.01, 0.2}) {
+      EXPECT_DOUBLE_EQ(dc::SaturationStep(-y0, -de, beta, y_max),
+                       -dc::SaturationStep(y0, de, beta, y_max));
+    }
+  }
+  EXPECT_EQ(dc::SaturationStep(0.1, 0.0, beta, y_max), 0.1);
+}

@@ -1,0 +1,254 @@
+// The parameter type: layout, validation messages, TOML round trip, and errors on bad files.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "demcal/constitutive/parameters.hpp"
+
+namespace dc = demcal::constitutive;
+
+namespace {
+
+// A complete, valid parameter file written by hand.
+constexpr const char* kGoodFile = R"(
+schema_version = 1
+
+[isotropic]
+C0 = { value = 6, fixed = true }
+C1 = 8.164
+alpha = { value = 0.57, lower = 0.1, upper = 2.0, std_error = 0.01 }
+nu_c = 0.665
+phi_c = 0.13
+phi_v = 15.0
+p0 = 0.039
+gamma_p = 0.011
+
+[anisotropy.beta_s]
+form = "linear"
+a = 20.0
+b = -30.0
+
+[anisotropy.s_max]
+form = "power"
+a = 0.3
+b = -0.2
+x0 = { value = 0.01, fixed = true }
+
+[anisotropy.beta_F]
+form = "constant"
+a = 10.0
+
+[anisotropy.F_max]
+form = "constant"
+a = 0.05
+
+[metadata]
+source = "hand-written test file"
+)";
+
+// kGoodFile with one line replaced (the first line that starts with `prefix`).
+std::string WithLine(const std::string& prefix, const std::string& replacement) {
+  std::istringstream in(kGoodFile);
+  std::string out, line;
+  bool done = false;
+  while (std::getline(in, line)) {
+    if (!done && line.rfind(prefix, 0) == 0) {
+      out += replacement + "\n";
+      done = true;
+    } else {
+      out += line + "\n";
+    }
+  }
+  EXPECT_TRUE(done) << prefix;
+  return out;
+}
+
+// Expects FromToml to throw a ParameterError whose key is `key` and whose message contains each
+// fragment.
+void ExpectError(const std::string& text, const std::string& key,
+                 const std::vector<std::string>& fragments) {
+  try {
+    (void)dc::ModelParameters::FromToml(text, "test.toml");
+    ADD_FAILURE() << "no error for key " << key;
+  } catch (const dc::ParameterError& e) {
+    EXPECT_EQ(e.key(), key) << e.what();
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("test.toml"), std::string::npos) << msg;
+    for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << msg << " / " << f;
+  }
+}
+
+}  // namespace
+
+TEST(Parameters, LayoutAndNames) {
+  dc::ModelParameters mp;
+  const std::vector<std::string> expected = {"C0",       "C1",      "alpha",    "nu_c",
+                                             "phi_c",    "phi_v",   "p0",       "gamma_p",
+                                             "beta_s.a", "s_max.a", "beta_F.a", "F_max.a"};
+  ASSERT_EQ(mp.size(), static_cast<int>(expected.size()));
+  for (int i = 0; i < mp.size(); ++i) EXPECT_EQ(mp.parameters()[i].name, expected[i]);
+  mp.SetForm(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.01});
+  EXPECT_EQ(mp.Index("s_max.a"), 9);
+  EXPECT_EQ(mp.Index("s_max.b"), 10);
+  EXPECT_EQ(mp.Index("s_max.x0"), 11);
+  EXPECT_TRUE(mp.at("s_max.x0").fixed);
+  EXPECT_EQ(mp.Index("beta_F.a"), 12);
+  EXPECT_EQ(mp.Index("nonexistent"), -1);
+  EXPECT_THROW((void)mp.at("nonexistent"), std::out_of_range);
+  const auto m = mp.Coefficients();
+  EXPECT_EQ(m.aniso.s_max.kind, dc::FormKind::kPower);
+  EXPECT_EQ(m.aniso.s_max.c[1], -0.2);
+  EXPECT_EQ(m.aniso.beta_F.c[0], 10.0);
+  EXPECT_EQ(m.iso.nu_c, 0.665);
+  EXPECT_THROW(mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{1.0}),
+               std::invalid_argument);
+}
+
+TEST(Parameters, IsValidNamesTheOffendingParameter) {
+  struct Case {
+    const char* name;
+    double value;
+    const char* fragment;
+  };
+  const std::vector<Case> cases = {{"C0", 0.0, "> 0"},
+                                   {"C1", -1.0, ">= 0"},
+                                   {"alpha", 0.0, "> 0"},
+                                   {"alpha", -0.5, "> 0"},
+                                   {"nu_c", 1.2, "(0, 1)"},
+                                   {"nu_c", 0.0, "(0, 1)"},
+                                   {"phi_c", 1.5, "[0, 1]"},
+                                   {"phi_v", -2.0, ">= 0"},
+                                   {"p0", -0.1, "> 0"},
+                                   {"gamma_p", 5.0, "1/ln(1/nu_c)"},
+                                   {"beta_s.a", 0.0, "> 0"},
+                                   {"s_max.a", -0.1, ">= 0"},
+                                   {"C1", std::nan(""), "finite"}};
+  for (const Case& c : cases) {
+    dc::ModelParameters mp;
+    mp.set_value(c.name, c.value);
+    std::string error;
+    EXPECT_FALSE(mp.IsValid(&error)) << c.name;
+    EXPECT_NE(error.find(std::string("'") + c.name + "'"), std::string::npos) << error;
+    EXPECT_NE(error.find(c.fragment), std::string::npos) << error;
+    EXPECT_FALSE(mp.IsValid(nullptr));
+  }
+}
+
+TEST(Parameters, IsValidChecksFormsAndBounds) {
+  dc::ModelParameters mp;
+  std::string error;
+  // A linear rate that turns negative before nu = 1 (x_max = 1/0.665 - 1 = 0.5038).
+  mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{10.0, -30.0});
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("'beta_s.b'"), std::string::npos) << error;
+  // A power law with negative exponent and no offset is infinite at jamming.
+  mp = dc::ModelParameters();
+  mp.SetForm(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.0});
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("'s_max.b'"), std::string::npos) << error;
+  mp.set_value("s_max.x0", 0.01);
+  EXPECT_TRUE(mp.IsValid(&error)) << error;
+  // Bounds.
+  mp.at("alpha").lower = 0.6;
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("'alpha'"), std::string::npos);
+  EXPECT_NE(error.find("lower bound"), std::string::npos);
+  mp.at("alpha").lower = 0.1;
+  mp.at("alpha").upper = 0.05;
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("exceeds upper bound"), std::string::npos) << error;
+  mp.at("alpha").upper.reset();
+  mp.at("alpha").std_error = -1.0;
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("std_error"), std::string::npos) << error;
+}
+
+TEST(Parameters, ReadsHandWrittenFile) {
+  const auto mp = dc::ModelParameters::FromToml(kGoodFile, "good.toml");
+  EXPECT_EQ(mp.value("C0"), 6.0);
+  EXPECT_TRUE(mp.at("C0").fixed);
+  EXPECT_FALSE(mp.at("C1").fixed);
+  EXPECT_EQ(mp.at("alpha").lower, 0.1);
+  EXPECT_EQ(mp.at("alpha").upper, 2.0);
+  EXPECT_EQ(mp.at("alpha").std_error, 0.01);
+  EXPECT_EQ(mp.form(dc::AnisotropyQuantity::kBetaS), dc::FormKind::kLinear);
+  EXPECT_EQ(mp.value("beta_s.b"), -30.0);
+  EXPECT_EQ(mp.form(dc::AnisotropyQuantity::kSMax), dc::FormKind::kPower);
+  EXPECT_TRUE(mp.at("s_max.x0").fixed);
+  EXPECT_EQ(mp.value("s_max.x0"), 0.01);
+  EXPECT_EQ(mp.metadata().at("source"), "hand-written test file");
+}
+
+TEST(Parameters, TomlRoundTripIsExact) {
+  auto mp = dc::ModelParameters::FromToml(kGoodFile);
+  mp.set_value("C1", 8.164000000000001);  // a value needing 16 significant digits
+  mp.set_value("p0", 1.0 / 3.0);
+  mp.at("p0").std_error = 1e-300;
+  mp.metadata()["quote\"and\\slash"] = "line\nbreak\ttab";
+  const std::string text = mp.ToToml();
+  const auto back = dc::ModelParameters::FromToml(text, "round-trip");
+  EXPECT_EQ(back, mp) << text;
+  EXPECT_EQ(back.ToToml(), text);
+  // Defaults too.
+  const dc::ModelParameters d;
+  EXPECT_EQ(dc::ModelParameters::FromToml(d.ToToml()), d);
+}
+
+TEST(Parameters, FileRoundTripIsAtomic) {
+  const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "params.toml";
+  const auto mp = dc::ModelParameters::FromToml(kGoodFile);
+  dc::WriteParameterFile(mp, path);
+  EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
+  EXPECT_EQ(dc::ReadParameterFile(path), mp);
+  std::filesystem::remove_all(dir);
+  try {
+    (void)dc::ReadParameterFile(dir / "missing.toml");
+    ADD_FAILURE() << "no error for a missing file";
+  } catch (const dc::ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.toml"), std::string::npos);
+  }
+}
+
+TEST(Parameters, BadFilesNameTheKey) {
+  ExpectError(WithLine("alpha", ""), "isotropic.alpha", {"missing"});
+  ExpectError(WithLine("alpha", "alpha = \"fast\""), "isotropic.alpha",
+              {"expected a number", "string"});
+  ExpectError(WithLine("nu_c", "nu_c = 1.2"), "isotropic.nu_c", {"(0, 1)"});
+  ExpectError(WithLine("alpha", "alpha = 0.0"), "isotropic.alpha", {"> 0"});
+  ExpectError(WithLine("alpha", "alpha = -1"), "isotropic.alpha", {"> 0"});
+  ExpectError(WithLine("C1", "C1 = { fixed = true }"), "isotropic.C1.value", {"missing"});
+  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixd = true }"), "isotropic.C1.fixd",
+              {"unknown key", "fixed"});
+  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixed = 1 }"), "isotropic.C1.fixed", {"boolean"});
+  ExpectError(WithLine("C1", "C2 = 8.0"), "isotropic.C2", {"unknown key"});
+  ExpectError(WithLine("form = \"linear\"", "form = \"cubic\""), "anisotropy.beta_s.form",
+              {"unknown form", "cubic"});
+  ExpectError(WithLine("form = \"linear\"", "form = 3"), "anisotropy.beta_s.form",
+              {"expected a string"});
+  ExpectError(WithLine("form = \"linear\"", ""), "anisotropy.beta_s.form", {"missing"});
+  ExpectError(WithLine("b = -30.0", ""), "anisotropy.beta_s.b", {"missing"});
+  ExpectError(WithLine("form = \"linear\"", "form = \"constant\""), "anisotropy.beta_s.b",
+              {"unknown key"});
+  ExpectError(WithLine("b = -30.0", "b = -300.0"), "anisotropy.beta_s.b", {">= 0", "nu = 1"});
+  ExpectError(WithLine("schema_version", "schema_version = 2"), "schema_version", {"expected 1"});
+  ExpectError(WithLine("schema_version", "schema = 1"), "schema", {"unknown key"});
+  ExpectError(WithLine("[anisotropy.F_max]", "[anisotropy.G_max]"), "anisotropy.G_max",
+              {"unknown key"});
+  ExpectError(WithLine("source", "source = 3"), "metadata.source", {"expected a string"});
+  ExpectError("[isotropic]\nC0 = 6\n", "isotropic.C1", {"missing"});
+  ExpectError("schema_version = 1\n", "isotropic", {"missing", "table"});
+  ExpectError("isotropic = 3\n", "isotropic", {"expected a table"});
+  ExpectError(WithLine("p0", "p0 = "), "", {"line 11", "syntax"});
+}
+
+TEST(Parameters, ShippedPaperFileIsTheDefaults) {
+  const auto mp =
+      dc::ReadParameterFile(std::filesystem::path(DEMCAL_CONSTITUTIVE_DATA_DIR) / "paper.toml");
+  EXPECT_EQ(mp, dc::ModelParameters());
+}
