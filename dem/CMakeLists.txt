@@ -7,6 +7,7 @@ demcal_add_library(dem SOURCES
   src/measure.cpp
   src/neighbor_list.cpp
   src/particles.cpp
+  src/programme.cpp
   src/protocol.cpp
   src/system.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

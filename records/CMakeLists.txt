@@ -1,4 +1,9 @@
-# demcal::records: element-test records and their HDF5 reader/writer.
-# The module has no sources yet; the target exists so that the layout and link graph are in place.
-add_library(demcal_records INTERFACE)
-add_library(demcal::records ALIAS demcal_records)
+# demcal::records: element-test records (record.hpp) and their HDF5 reader/writer (hdf5_io.hpp).
+# HDF5's C API is used behind a small RAII layer (src/h5.hpp); the public headers do not include
+# hdf5.h, so HDF5 is a private dependency.
+find_package(HDF5 REQUIRED COMPONENTS C)
+demcal_add_library(records SOURCES
+  src/h5.cpp
+  src/hdf5_io.cpp
+  src/record.cpp)
+target_link_libraries(demcal_records PRIVATE HDF5::HDF5)

@@ -13,4 +13,7 @@ void add_smoke_command(CLI::App& app);
 // and write the series the DEM records as CSV.
 void add_predict_command(CLI::App& app);
 
+// `demcal simulate CONFIG -o RUN.h5`: the DEM programme into HDF5 records.
+void add_simulate_command(CLI::App& app);
+
 }  // namespace demcal::cli

@@ -1,5 +1,7 @@
 #include "demcal/dem/protocol.hpp"
 
+#include "demcal/dem/programme.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -20,12 +22,6 @@ Mat3 deviator_of(const Vec3& d) {
   Mat3 a = Mat3::Zero();
   a.diagonal() = d.array() - d.mean();
   return a;
-}
-
-std::string nu_name(const std::string& prefix, double nu) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "_nu%.3f", nu);
-  return prefix + buf;
 }
 
 }  // namespace
@@ -134,6 +130,7 @@ class Runner {
         obs_.on_snapshot(std::get<SnapshotStage>(st).name, sys_);
       }
       if (!done) return false;
+      if (!std::holds_alternative<SnapshotStage>(st)) obs_.on_stage_end(c.stage, sys_);
       c.started = false;
     }
     sys_.mutable_cell().set_strain_rates(Vec3::Zero());
@@ -245,7 +242,7 @@ class Runner {
       const std::int64_t k = sys_.steps() - c.stage_start_step;
       while (c.snapshots_taken < marks.size() &&
              (compress ? nu() >= marks[c.snapshots_taken] : nu() <= marks[c.snapshots_taken])) {
-        obs_.on_snapshot(nu_name(s.snapshot_prefix, marks[c.snapshots_taken]), sys_);
+        obs_.on_snapshot(snapshot_name(s.snapshot_prefix, marks[c.snapshots_taken]), sys_);
         ++c.snapshots_taken;
       }
       if (reached()) {

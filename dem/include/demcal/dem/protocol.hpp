@@ -127,6 +127,8 @@ struct TestObserver {
   virtual ~TestObserver() = default;
   virtual void on_sample(const Sample& s) = 0;
   virtual void on_snapshot(const std::string& name, const System& sys) = 0;
+  // After strain or relax stage `stage` (0-based) has finished, before the next begins.
+  virtual void on_stage_end(std::size_t /*stage*/, const System& /*sys*/) {}
   // Called after the sample at checkpoint points; cursor continues the test from sys.
   virtual void on_checkpoint(const System& sys, const Cursor& cursor) = 0;
   virtual void on_progress(const Progress&) {}

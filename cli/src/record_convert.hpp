@@ -1,0 +1,26 @@
+#pragma once
+// Conversions between the DEM engine's state and samples and the records module's types: the
+// standard series columns of a test (docs/data-format.md) and particle snapshots.
+#include <string>
+#include <vector>
+
+#include "demcal/dem/protocol.hpp"
+#include "demcal/dem/system.hpp"
+#include "demcal/records/record.hpp"
+
+namespace demcal::cli {
+
+// Adds the standard columns to an empty table.
+void add_standard_columns(records::SeriesTable& table);
+// One row of the standard columns for a sample.
+std::vector<double> standard_row(const dem::Sample& s);
+
+records::Snapshot to_snapshot(const std::string& name, const dem::System& sys);
+// Continues bitwise from a snapshot (forces kept).
+dem::System from_snapshot(const records::Snapshot& snap, const dem::SystemOptions& options);
+
+// The cursor of an interrupted test, stored in the test's numbers under "cursor.*".
+void store_cursor(const dem::Cursor& c, std::map<std::string, double>& numbers);
+dem::Cursor load_cursor(const std::map<std::string, double>& numbers, const std::string& test);
+
+}  // namespace demcal::cli

@@ -1,0 +1,172 @@
+#include "sim_config.hpp"
+
+#include <limits>
+
+#include "embedded_configs.hpp"
+#include "toml_reader.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+constexpr double kBig = std::numeric_limits<double>::max();
+
+// A rate given as `key` (1/time) or `key_tc` (rate * t_c); not both.
+dem::Rate read_rate(TableReader& t, const std::string& key, dem::Rate fallback) {
+  const auto direct = t.optional_positive(key);
+  const auto scaled = t.optional_positive(key + "_tc");
+  if (direct && scaled)
+    t.fail(key + "_tc", "give either " + t.path(key) + " (1/time) or " + t.path(key + "_tc") +
+                            " (rate times t_c), not both");
+  if (direct) return dem::Rate{*direct, 0.0};
+  if (scaled) return dem::Rate{0.0, *scaled};
+  return fallback;
+}
+
+dem::RelaxStage read_relax(TableReader& t, const dem::RelaxStage& fallback) {
+  dem::RelaxStage r = fallback;
+  r.tolerance = t.number("relax_tolerance", r.tolerance, 1e-16, 1.0);
+  r.max_steps = t.integer("relax_max_steps", r.max_steps, 1, std::int64_t{1} << 50);
+  r.check_every = t.integer("relax_check_every", r.check_every, 1, std::int64_t{1} << 40);
+  return r;
+}
+
+}  // namespace
+
+SimulationConfig parse_simulation_config(const std::string& text, const std::string& source) {
+  const toml::table root_table = parse_toml(text, source);
+  TableReader root(&root_table, "", source);
+  SimulationConfig c;
+  c.source = source;
+  c.text = text;
+
+  {
+    TableReader t = root.table("particles");
+    c.gas.count = static_cast<std::size_t>(t.integer("count", 1000, 8, 100000000));
+    c.gas.radii.mean = t.positive("mean_radius", c.gas.radii.mean);
+    c.gas.radii.width_ratio = t.number("width_ratio", c.gas.radii.width_ratio, 1.0, 20.0);
+    c.gas.density = t.positive("density", c.gas.density);
+    c.gas.seed = static_cast<std::uint64_t>(
+        t.integer("seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
+    c.gas.volume_fraction = t.number("nu_init", 0.3, 1e-3, 0.45);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("material");
+    dem::Material& m = c.system.material;
+    m.density = c.gas.density;
+    m.stiffness = t.positive("stiffness", m.stiffness);
+    m.damping = t.number("damping", m.damping, 0.0, kBig, "a finite number >= 0");
+    m.background_damping =
+        t.number("background_damping", m.background_damping, 0.0, kBig, "a finite number >= 0");
+    m.clip_attraction = t.boolean("clip_attraction", m.clip_attraction);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("integration");
+    c.system.dt = t.number("dt", 0.0, 0.0, kBig, "0 (t_c/50 of the smallest pair) or a step > 0");
+    c.system.skin_fraction = t.number("skin_fraction", c.system.skin_fraction, 0.01, 2.0);
+    t.finish();
+    // The time step against the damping and stability limits of the smallest pair.
+    if (c.system.dt > 0.0) {
+      std::string error;
+      if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error))
+        t.fail("dt", error);
+    }
+  }
+  {
+    TableReader t = root.table("sampling");
+    c.sampling.every_steps = t.integer("every_steps", c.sampling.every_steps, 1, 1000000000);
+    c.sampling.every_strain = t.number("every_strain", 0.0, 0.0, 1.0);
+    c.sampling.checkpoint_every_samples =
+        t.integer("checkpoint_every_samples", c.sampling.checkpoint_every_samples, 0, 1000000000);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("quasi_static");
+    auto& q = c.quasi_static;
+    q.max_inertial_number = t.positive("max_inertial_number", q.max_inertial_number);
+    q.max_kinetic_ratio = t.positive("max_kinetic_ratio", q.max_kinetic_ratio);
+    q.min_p_star = t.number("min_p_star", q.min_p_star, 0.0, 1.0);
+    t.finish();
+  }
+  dem::ProgrammeOptions& p = c.programme;
+  {
+    TableReader t = root.table("prepare");
+    p.prepare.nu_0 = t.number("nu_0", p.prepare.nu_0, 0.01, 0.99);
+    p.prepare.volumetric_rate = read_rate(t, "volumetric_rate", p.prepare.volumetric_rate);
+    p.prepare.relax = read_relax(t, p.prepare.relax);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("iso");
+    p.iso.enabled = t.boolean("enabled", p.iso.enabled);
+    p.iso.nu_max = t.number("nu_max", p.iso.nu_max, 0.01, 0.99);
+    p.iso.nu_min = t.number("nu_min", p.iso.nu_min, 0.01, 0.99);
+    p.iso.volumetric_rate = read_rate(t, "volumetric_rate", p.iso.volumetric_rate);
+    p.iso.snapshots = t.numbers("snapshots", p.iso.snapshots, 0.01, 0.99);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("uni");
+    p.uni.enabled = t.boolean("enabled", p.uni.enabled);
+    p.uni.nu_max = t.number("nu_max", p.uni.nu_max, 0.01, 0.99);
+    p.uni.rate = read_rate(t, "rate", p.uni.rate);
+    t.finish();
+  }
+  {
+    TableReader t = root.table("deviatoric");
+    p.deviatoric.modes = t.strings("modes", p.deviatoric.modes, {"d2", "d3"});
+    p.deviatoric.eps_dev = t.number("eps_dev", p.deviatoric.eps_dev, 1e-6, 2.0);
+    p.deviatoric.deviatoric_rate = read_rate(t, "deviatoric_rate", p.deviatoric.deviatoric_rate);
+    p.deviatoric.relax = read_relax(t, p.deviatoric.relax);
+    t.finish();
+  }
+  for (TableReader& t : root.tables("custom")) {
+    dem::CustomTest ct;
+    ct.name = t.string("name", "");
+    if (ct.name.empty()) t.fail("name", "every custom test needs a name");
+    ct.start = t.string("start", ct.start);
+    const std::vector<double> d = t.numbers("direction", {}, -1e6, 1e6);
+    if (d.size() != 3)
+      t.fail("direction", "expected three numbers [x, y, z], positive = compression");
+    ct.direction = dem::Vec3(d[0], d[1], d[2]);
+    ct.rate = read_rate(t, "rate", dem::Rate{});
+    if (!ct.rate.is_set()) t.fail("rate", "a custom test needs rate or rate_tc");
+    const auto strain = t.optional_positive("strain");
+    const auto eps_dev = t.optional_positive("eps_dev");
+    const auto nu = t.optional_positive("nu");
+    if ((strain ? 1 : 0) + (eps_dev ? 1 : 0) + (nu ? 1 : 0) != 1)
+      t.fail("strain", "give exactly one stop condition: strain, eps_dev or nu");
+    if (strain) {
+      ct.stop = dem::StopKind::kStrain;
+      ct.target = *strain;
+    } else if (eps_dev) {
+      ct.stop = dem::StopKind::kDeviatoricStrain;
+      ct.target = *eps_dev;
+    } else {
+      ct.stop = dem::StopKind::kVolumeFraction;
+      ct.target = *nu;
+    }
+    ct.relax_first = t.boolean("relax_first", false);
+    t.finish();
+    p.custom.push_back(ct);
+  }
+  root.finish();
+
+  std::string error;
+  if (!p.IsValid(c.gas.volume_fraction, &error)) throw ConfigError(source + ": " + error);
+  if (!c.gas.IsValid(&error)) throw ConfigError(source + ": " + error);
+  return c;
+}
+
+SimulationConfig load_simulation_config(const std::string& path) {
+  return parse_simulation_config(read_text_file(path, "config file"), path);
+}
+
+const std::string& embedded_quick_config() {
+  static const std::string text(kEmbeddedQuickToml);
+  return text;
+}
+
+}  // namespace demcal::cli

@@ -1,0 +1,36 @@
+#pragma once
+// The simulation config (TOML): particles, material, integration, sampling, quasi-static
+// thresholds and the programme of element tests. docs/config.md documents every key.
+#include <string>
+
+#include "demcal/dem/generate.hpp"
+#include "demcal/dem/programme.hpp"
+#include "demcal/dem/protocol.hpp"
+#include "demcal/dem/system.hpp"
+
+namespace demcal::cli {
+
+struct QuasiStaticThresholds {
+  double max_inertial_number = 1e-3;
+  double max_kinetic_ratio = 1e-2;  // E_kin / E_el
+  double min_p_star = 1e-5;         // states below this p* (unjammed) are not checked
+};
+
+struct SimulationConfig {
+  std::string source;  // file name, or "<embedded quick.toml>"
+  std::string text;    // the config as given
+  dem::GasOptions gas;
+  dem::SystemOptions system;
+  dem::SamplingOptions sampling;
+  QuasiStaticThresholds quasi_static;
+  dem::ProgrammeOptions programme;
+};
+
+// Parses and validates; throws ConfigError naming file, line, key, value and what is allowed.
+SimulationConfig parse_simulation_config(const std::string& text, const std::string& source);
+SimulationConfig load_simulation_config(const std::string& path);
+
+// examples/quick.toml, compiled into the binary.
+const std::string& embedded_quick_config();
+
+}  // namespace demcal::cli

@@ -1,0 +1,667 @@
+#include "simulate.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "commands.hpp"
+#include "demcal/dem/generate.hpp"
+#include "demcal/records/hdf5_io.hpp"
+#include "demcal/version.hpp"
+#include "record_convert.hpp"
+#include "toml_reader.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Set by SIGINT / SIGTERM (or the testing aid): running tests checkpoint and stop.
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_checkpoints_left{0};
+
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string host_name() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+std::string hms(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0) return "--:--:--";
+  const auto s = static_cast<long long>(seconds + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%lld:%02lld:%02lld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+// Snapshot names each plan produces, to check that every test's start exists.
+std::set<std::string> produced_snapshots(const dem::TestPlan& plan) {
+  std::set<std::string> out;
+  for (const dem::Stage& st : plan.stages) {
+    if (const auto* s = std::get_if<dem::SnapshotStage>(&st)) out.insert(s->name);
+    if (const auto* s = std::get_if<dem::StrainStage>(&st))
+      for (double nu : s->snapshot_at_nu) out.insert(dem::snapshot_name(s->snapshot_prefix, nu));
+  }
+  return out;
+}
+
+void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& source) {
+  std::set<std::string> available, names;
+  for (const dem::TestPlan& p : plans) {
+    if (!names.insert(p.name).second)
+      throw ConfigError(source + ": test name '" + p.name + "' is used twice");
+    if (!p.start.empty() && !available.count(p.start)) {
+      std::string known;
+      for (const auto& a : available) known += (known.empty() ? "" : ", ") + a;
+      throw ConfigError(source + ": test '" + p.name + "' starts from '" + p.start +
+                        "', which no earlier test produces (available: " + known + ")");
+    }
+    const auto made = produced_snapshots(p);
+    available.insert(made.begin(), made.end());
+  }
+}
+
+// Largest strain rate of a plan's stages: lambda times the larger of the volumetric and
+// deviatoric magnitude of the direction.
+double max_rate(const dem::TestPlan& plan) {
+  double r = 0.0;
+  for (const dem::Stage& st : plan.stages)
+    if (const auto* s = std::get_if<dem::StrainStage>(&st))
+      r = std::max(r, s->scale() * std::max(std::abs(s->direction.sum()),
+                                            dem::deviatoric_invariant_diagonal(s->direction)));
+  return r;
+}
+
+// Stretches of consecutive samples that break a quasi-static threshold, as warnings.
+std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
+                                               const QuasiStaticThresholds& q) {
+  std::vector<std::string> out;
+  const auto& t = rec.series;
+  if (t.rows() == 0) return out;
+  const auto& nu = t.at("nu").values;
+  const auto& ed = t.at("eps_dev").values;
+  const auto& ps = t.at("p_star").values;
+  const auto& rate = t.at("strain_rate").values;
+  const auto& stage = t.at("stage").values;
+  auto scan = [&](const char* column, double limit, const char* what) {
+    const auto& v = t.at(column).values;
+    std::size_t k = 0;
+    while (k < v.size()) {
+      auto bad = [&](std::size_t i) {
+        return rate[i] > 0.0 && ps[i] >= q.min_p_star && v[i] > limit;
+      };
+      if (!bad(k)) {
+        ++k;
+        continue;
+      }
+      std::size_t e = k;
+      double worst = v[k];
+      while (e + 1 < v.size() && bad(e + 1)) worst = std::max(worst, v[++e]);
+      std::ostringstream os;
+      os << "test '" << rec.name << "': " << what << " above " << limit << " (max " << worst
+         << ") for nu " << nu[k] << " to " << nu[e] << ", eps_dev " << ed[k] << " to " << ed[e]
+         << " in stage " << stage[k] + 1 << ", samples " << k << "-" << e
+         << "; lower the strain rate for quasi-static results";
+      out.push_back(os.str());
+      k = e + 1;
+    }
+  };
+  scan("inertial_number", q.max_inertial_number, "inertial number");
+  scan("kinetic_ratio", q.max_kinetic_ratio, "E_kin/E_el");
+  return out;
+}
+
+// Prints the plan with an estimate of the steps of each test (relaxations counted at their cap)
+// and returns the estimated total particle-steps.
+double print_plan(const std::vector<dem::TestPlan>& plans, const SimulationConfig& config,
+                  double dt) {
+  std::map<std::string, double> start_nu;  // volume fraction of each snapshot
+  start_nu[""] = config.gas.volume_fraction;
+  double total = 0.0;
+  std::printf("%-16s %-14s %14s  stages\n", "test", "start", "steps (est.)");
+  for (const dem::TestPlan& p : plans) {
+    double nu = start_nu.count(p.start) ? start_nu[p.start] : 0.0;
+    double steps = 0.0;
+    std::string stages;
+    for (const dem::Stage& st : p.stages) {
+      stages += (stages.empty() ? "" : ", ") + dem::stage_label(st);
+      if (const auto* s = std::get_if<dem::StrainStage>(&st)) {
+        const double lambda = s->scale();
+        if (s->stop == dem::StopKind::kVolumeFraction && nu > 0.0) {
+          steps +=
+              std::abs(std::log(s->target / nu)) / (lambda * std::abs(s->direction.sum()) * dt);
+          for (double v : s->snapshot_at_nu)
+            start_nu[dem::snapshot_name(s->snapshot_prefix, v)] = v;
+          nu = s->target;
+        } else if (s->stop == dem::StopKind::kDeviatoricStrain) {
+          steps += s->target / (lambda * dem::deviatoric_invariant_diagonal(s->direction) * dt);
+        } else if (s->stop == dem::StopKind::kStrain) {
+          steps += s->target / (lambda * dt);
+          nu *= std::exp(s->target * s->direction.sum());
+        }
+      } else if (const auto* r = std::get_if<dem::RelaxStage>(&st)) {
+        steps += static_cast<double>(r->max_steps);
+      } else {
+        start_nu[std::get<dem::SnapshotStage>(st).name] = nu;
+      }
+    }
+    total += steps * static_cast<double>(config.gas.count);
+    std::printf("%-16s %-14s %14.3g  %s\n", p.name.c_str(),
+                p.start.empty() ? "(gas)" : p.start.c_str(), steps, stages.c_str());
+  }
+  std::printf("total about %.3g particle-steps (relaxations at their caps)\n", total);
+  return total;
+}
+
+class Printer {
+ public:
+  explicit Printer(bool quiet) : quiet_(quiet) {}
+  void line(const std::string& s) {
+    if (quiet_) return;
+    std::lock_guard<std::mutex> lock(mu_);
+    std::cout << s << std::endl;
+  }
+  void always(const std::string& s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::cout << s << std::endl;
+  }
+  void warn(const std::string& s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::cerr << "demcal: warning: " << s << std::endl;
+  }
+
+ private:
+  bool quiet_;
+  std::mutex mu_;
+};
+
+// The records of the run so far, written atomically after each completed test and checkpoint.
+class RunStore {
+ public:
+  RunStore(records::RunRecord header, std::vector<std::string> order, std::string path)
+      : header_(std::move(header)), order_(std::move(order)), path_(std::move(path)) {}
+
+  void complete(records::TestRecord rec) {
+    std::lock_guard<std::mutex> lock(mu_);
+    partial_.erase(rec.name);
+    done_[rec.name] = std::move(rec);
+    write_locked();
+  }
+  void checkpoint(records::TestRecord rec) {
+    std::lock_guard<std::mutex> lock(mu_);
+    partial_[rec.name] = std::move(rec);
+    write_locked();
+  }
+  void finish() {
+    std::lock_guard<std::mutex> lock(mu_);
+    header_.end_time = utc_now();
+    write_locked();
+  }
+  void flush() {
+    std::lock_guard<std::mutex> lock(mu_);
+    write_locked();
+  }
+  // Start state by name among completed tests (copied under the lock).
+  std::optional<records::Snapshot> snapshot(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [n, rec] : done_)
+      for (const auto& s : rec.snapshots)
+        if (s.name == name) return s;
+    return std::nullopt;
+  }
+  bool has_snapshot(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [n, rec] : done_)
+      for (const auto& s : rec.snapshots)
+        if (s.name == name) return true;
+    return false;
+  }
+  void preload_done(records::TestRecord rec) { done_[rec.name] = std::move(rec); }
+  void preload_partial(records::TestRecord rec) { partial_[rec.name] = std::move(rec); }
+
+ private:
+  void write_locked() {
+    records::RunRecord run = header_;
+    for (const std::string& name : order_) {
+      if (auto it = done_.find(name); it != done_.end()) {
+        run.tests.push_back(it->second);
+      } else if (auto jt = partial_.find(name); jt != partial_.end()) {
+        run.tests.push_back(jt->second);
+      }
+    }
+    records::write_run(run, path_);
+  }
+
+  std::mutex mu_;
+  records::RunRecord header_;
+  std::vector<std::string> order_;
+  std::string path_;
+  std::map<std::string, records::TestRecord> done_, partial_;
+};
+
+class TestRun : public dem::TestObserver {
+ public:
+  TestRun(const dem::TestPlan& plan, RunStore& store, Printer& printer, double progress_seconds)
+      : plan_(plan), store_(store), printer_(printer), every_(progress_seconds) {
+    rec_.name = plan.name;
+    rec_.mode = plan.mode;
+    for (int k = 0; k < 3; ++k) rec_.direction[static_cast<std::size_t>(k)] = plan.direction[k];
+    rec_.start_state = plan.start;
+    std::string stages;
+    for (const dem::Stage& st : plan.stages)
+      stages += (stages.empty() ? "" : "; ") + dem::stage_label(st);
+    rec_.strings["stages"] = stages;
+    add_standard_columns(rec_.series);
+  }
+  // Continue an interrupted test: its record so far, without the checkpoint snapshot.
+  void resume_from(records::TestRecord partial) {
+    rec_ = std::move(partial);
+    const std::string ck = plan_.name + ".checkpoint";
+    std::erase_if(rec_.snapshots, [&](const records::Snapshot& s) { return s.name == ck; });
+    for (auto it = rec_.numbers.begin(); it != rec_.numbers.end();)
+      it = it->first.rfind("cursor.", 0) == 0 ? rec_.numbers.erase(it) : std::next(it);
+  }
+
+  void on_sample(const dem::Sample& s) override {
+    rec_.series.append_row(standard_row(s));
+    last_ = s;
+  }
+  void on_snapshot(const std::string& name, const dem::System& sys) override {
+    rec_.snapshots.push_back(to_snapshot(name, sys));
+  }
+  void on_stage_end(std::size_t stage, const dem::System& sys) override {
+    // A snapshot stage right after this one stores the same state under its own name.
+    if (stage + 1 < plan_.stages.size() &&
+        std::holds_alternative<dem::SnapshotStage>(plan_.stages[stage + 1]))
+      return;
+    rec_.snapshots.push_back(to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) + "." +
+                                             dem::stage_label(plan_.stages[stage]),
+                                         sys));
+  }
+  void on_checkpoint(const dem::System& sys, const dem::Cursor& cursor) override {
+    records::TestRecord copy = rec_;
+    copy.complete = false;
+    copy.snapshots.push_back(to_snapshot(plan_.name + ".checkpoint", sys));
+    store_cursor(cursor, copy.numbers);
+    store_.checkpoint(std::move(copy));
+    if (g_checkpoints_left.load() > 0 && --g_checkpoints_left == 0) g_stop.store(true);
+  }
+  void on_progress(const dem::Progress& p) override {
+    const auto now = Clock::now();
+    if (p.stage != stage_) {
+      stage_ = p.stage;
+      stage_begin_ = now;
+      stage_steps_ = p.m.step;
+    }
+    if (std::chrono::duration<double>(now - last_print_).count() < every_) return;
+    const double in_stage = std::chrono::duration<double>(now - stage_begin_).count();
+    const double eta = p.fraction > 0.0 ? in_stage * (1.0 - p.fraction) / p.fraction : -1.0;
+    const double ps = in_stage > 0 ? static_cast<double>(p.m.step - stage_steps_) *
+                                         static_cast<double>(n_) / in_stage
+                                   : 0.0;
+    if (ps <= 0.0) return;  // the first report of a stage has no rate yet
+    last_print_ = now;
+    char buf[256];
+    std::snprintf(
+        buf, sizeof buf,
+        "[%s] stage %zu/%zu %-10s nu %.4f p* %.3e s %.3f  %3.0f%%  %.2e particle-steps/s  "
+        "stage ETA %s",
+        plan_.name.c_str(), p.stage + 1, plan_.stages.size(), p.label.c_str(), p.m.nu, p.m.p_star,
+        last_.s_signed, 100.0 * p.fraction, ps, hms(eta).c_str());
+    printer_.line(buf);
+  }
+  void on_warning(const std::string& w) override {
+    warnings_.push_back(w);
+    printer_.warn(w);
+  }
+  bool should_stop() override { return g_stop.load(); }
+
+  records::TestRecord& record() { return rec_; }
+  std::vector<std::string>& warnings() { return warnings_; }
+  void set_particles(std::size_t n) { n_ = n; }
+
+ private:
+  const dem::TestPlan& plan_;
+  RunStore& store_;
+  Printer& printer_;
+  double every_;
+  records::TestRecord rec_;
+  dem::Sample last_;
+  std::vector<std::string> warnings_;
+  std::size_t stage_ = static_cast<std::size_t>(-1);
+  Clock::time_point stage_begin_ = Clock::now(), last_print_{};
+  std::int64_t stage_steps_ = 0;
+  std::size_t n_ = 0;
+};
+
+struct Outcome {
+  bool ok = false;
+  bool interrupted = false;
+  std::string error;
+  double wall = 0.0;
+  std::int64_t steps = 0;
+};
+
+}  // namespace
+
+int run_simulation(const SimulationConfig& config, const SimulateOptions& options) {
+  const auto t_start = Clock::now();
+  Printer printer(options.quiet);
+  const double r_min = config.gas.radii.r_min();
+  const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
+  const double tc = limits.contact_time_smallest;
+  const std::vector<dem::TestPlan> plans = dem::build_programme(config.programme, tc);
+  check_starts(plans, config.source);
+  if (options.dry_run) {
+    print_plan(plans, config, config.system.dt > 0 ? config.system.dt : limits.default_dt);
+    return 0;
+  }
+
+  namespace fs = std::filesystem;
+  const bool exists = fs::exists(options.output);
+  if (exists && !options.resume && !options.overwrite)
+    throw ConfigError(options.output +
+                      " exists; use --resume to continue that run or --overwrite to replace it");
+
+  records::RunRecord header;
+  std::map<std::string, records::TestRecord> done, partial;
+  if (options.resume && exists) {
+    records::RunRecord old = records::read_run(options.output);
+    if (old.config_text != config.text)
+      throw ConfigError(options.output + " was made with a different config than " + config.source +
+                        "; resume needs the same config (or use --overwrite)");
+    header = old;
+    header.tests.clear();
+    for (auto& t : old.tests) (t.complete ? done : partial)[t.name] = std::move(t);
+  } else {
+    header.demcal_version = kVersion;
+    header.config_text = config.text;
+    header.seed = config.gas.seed;
+    header.start_time = utc_now();
+    header.host = host_name();
+    const dem::Material& m = config.system.material;
+    header.parameters = {
+        {"particles.count", static_cast<double>(config.gas.count)},
+        {"particles.mean_radius", config.gas.radii.mean},
+        {"particles.width_ratio", config.gas.radii.width_ratio},
+        {"particles.r_min", r_min},
+        {"particles.r_max", config.gas.radii.r_max()},
+        {"particles.nu_init", config.gas.volume_fraction},
+        {"material.density", m.density},
+        {"material.stiffness", m.stiffness},
+        {"material.damping", m.damping},
+        {"material.background_damping", m.background_damping},
+        {"material.clip_attraction", m.clip_attraction ? 1.0 : 0.0},
+        {"integration.dt", config.system.dt > 0 ? config.system.dt : limits.default_dt},
+        {"integration.skin_fraction", config.system.skin_fraction},
+        {"contact_time_smallest_pair", tc},
+    };
+  }
+  header.end_time.clear();
+
+  std::vector<std::string> order;
+  for (const auto& p : plans) order.push_back(p.name);
+  RunStore store(header, order, options.output);
+  for (auto& [n, t] : done) store.preload_done(std::move(t));
+  std::set<std::string> finished;
+  for (const auto& p : plans)
+    if (done.count(p.name)) finished.insert(p.name);
+  store.flush();  // fail early on an unwritable output path
+
+  {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "demcal simulate: %zu tests, N = %zu, dt = %.4g (t_c/%.1f)",
+                  plans.size(), config.gas.count,
+                  config.system.dt > 0 ? config.system.dt : limits.default_dt,
+                  tc / (config.system.dt > 0 ? config.system.dt : limits.default_dt));
+    printer.always(
+        std::string(buf) +
+        (finished.empty() ? "" : ", " + std::to_string(finished.size()) + " already complete") +
+        " -> " + options.output);
+  }
+
+  // Scheduler: a test runs once its start snapshot exists; up to `threads` at once.
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<int> state(plans.size(), 0);  // 0 pending, 1 running, 2 done, 3 failed/skipped
+  std::vector<Outcome> outcomes(plans.size());
+  std::vector<std::vector<std::string>> warnings(plans.size());
+  for (std::size_t i = 0; i < plans.size(); ++i)
+    if (finished.count(plans[i].name)) state[i] = 2;
+  int running = 0;
+  bool failed = false;
+
+  auto ready = [&](std::size_t i) {
+    return state[i] == 0 && (plans[i].start.empty() || store.has_snapshot(plans[i].start));
+  };
+
+  auto run_one = [&](std::size_t i) {
+    const dem::TestPlan& plan = plans[i];
+    TestRun obs(plan, store, printer, options.progress_seconds);
+    Outcome out;
+    const auto t0 = Clock::now();
+    try {
+      std::optional<dem::System> sys;
+      dem::Cursor cursor;
+      if (auto it = partial.find(plan.name); it != partial.end()) {
+        const records::Snapshot* ck = nullptr;
+        for (const auto& s : it->second.snapshots)
+          if (s.name == plan.name + ".checkpoint") ck = &s;
+        if (!ck) throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
+        sys.emplace(from_snapshot(*ck, config.system));
+        cursor = load_cursor(it->second.numbers, plan.name);
+        obs.resume_from(it->second);
+        printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()));
+      } else if (plan.start.empty()) {
+        dem::Gas gas = dem::random_gas(config.gas);
+        sys.emplace(std::move(gas.particles), gas.cell, config.system);
+      } else {
+        const auto snap = store.snapshot(plan.start);
+        sys.emplace(from_snapshot(*snap, config.system));
+      }
+      obs.set_particles(sys->particles().size());
+      const std::int64_t step0 = sys->steps();
+      printer.line("[" + plan.name + "] start" +
+                   (plan.start.empty() ? " from the random gas" : " from " + plan.start));
+      if (!dem::run_test(plan, *sys, config.sampling, obs, cursor)) {
+        out.interrupted = true;
+        printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys->steps()) +
+                     "; checkpoint written");
+        return out;
+      }
+      out.wall = std::chrono::duration<double>(Clock::now() - t0).count();
+      out.steps = sys->steps() - step0;
+
+      records::TestRecord& rec = obs.record();
+      rec.complete = true;
+      rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
+      const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
+      const dem::DimensionlessGroups g =
+          dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(),
+                                    sys->r_max(), sys->dt(), max_rate(plan), pressure);
+      auto& n = rec.numbers;
+      n["groups.contact_time_smallest"] = g.smallest.contact_time;
+      n["groups.contact_time_mean"] = g.mean.contact_time;
+      n["groups.contact_time_largest"] = g.largest.contact_time;
+      n["groups.restitution_smallest"] = g.smallest.restitution;
+      n["groups.restitution_mean"] = g.mean.restitution;
+      n["groups.restitution_largest"] = g.largest.restitution;
+      n["groups.damping_ratio_smallest"] = g.smallest.damping_ratio;
+      n["groups.damping_ratio_mean"] = g.mean.damping_ratio;
+      n["groups.damping_ratio_largest"] = g.largest.damping_ratio;
+      n["groups.background_relaxation_over_tc"] = g.background_relaxation_over_tc;
+      n["groups.dt_over_tc"] = g.dt_over_tc;
+      n["groups.rate_times_tc"] = g.rate_times_tc;
+      n["groups.inertial_number_at_end"] = g.inertial_number;
+      n["max_strain_rate"] = max_rate(plan);
+      n["steps"] = static_cast<double>(sys->steps());
+      n["wall_time_s"] = out.wall;
+      n["particle_steps_per_s"] = out.wall > 0
+                                      ? static_cast<double>(out.steps) *
+                                            static_cast<double>(sys->particles().size()) / out.wall
+                                      : 0.0;
+      for (const std::string& w : quasi_static_warnings(rec, config.quasi_static))
+        obs.on_warning(w);
+      std::string all;
+      for (const std::string& w : obs.warnings()) all += (all.empty() ? "" : "\n") + w;
+      if (!all.empty()) rec.strings["warnings"] = all;
+      warnings[i] = obs.warnings();
+      store.complete(rec);
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
+                    plan.name.c_str(), static_cast<long long>(out.steps), hms(out.wall).c_str(),
+                    n["particle_steps_per_s"], rec.series.rows());
+      printer.line(buf);
+      out.ok = true;
+    } catch (const std::exception& e) {
+      out.error = e.what();
+      printer.warn("test '" + plan.name + "' failed: " + out.error);
+    }
+    return out;
+  };
+
+  auto worker = [&] {
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      std::size_t pick = plans.size();
+      cv.wait(lock, [&] {
+        if (failed) return true;
+        for (std::size_t i = 0; i < plans.size(); ++i)
+          if (ready(i)) {
+            pick = i;
+            return true;
+          }
+        bool pending = std::any_of(state.begin(), state.end(), [](int s) { return s == 0; });
+        return !pending || running == 0;
+      });
+      if (failed || pick == plans.size()) {
+        cv.notify_all();
+        return;
+      }
+      state[pick] = 1;
+      ++running;
+      lock.unlock();
+      Outcome o = run_one(pick);
+      lock.lock();
+      outcomes[pick] = o;
+      state[pick] = o.ok ? 2 : o.interrupted ? 4 : 3;
+      if (!o.ok) failed = true;
+      --running;
+      cv.notify_all();
+    }
+  };
+  g_stop.store(false);
+  g_checkpoints_left.store(options.stop_after_checkpoints);
+  auto old_int = std::signal(SIGINT, on_signal);
+  auto old_term = std::signal(SIGTERM, on_signal);
+  {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+  }
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  store.finish();
+
+  // Summary.
+  const double wall = std::chrono::duration<double>(Clock::now() - t_start).count();
+  std::ostringstream os;
+  os << "\nsummary (" << hms(wall) << " wall):\n";
+  int n_warn = 0, n_bad = 0;
+  for (std::size_t i = 0; i < plans.size(); ++i) {
+    char buf[200];
+    const char* st = state[i] == 2   ? (outcomes[i].wall > 0 ? "done" : "kept")
+                     : state[i] == 3 ? "FAILED"
+                     : state[i] == 4 ? "stopped"
+                                     : "not run";
+    std::snprintf(buf, sizeof buf, "  %-14s %-8s %10lld steps  %s  %zu warning(s)\n",
+                  plans[i].name.c_str(), st, static_cast<long long>(outcomes[i].steps),
+                  hms(outcomes[i].wall).c_str(), warnings[i].size());
+    os << buf;
+    n_warn += static_cast<int>(warnings[i].size());
+    if (state[i] != 2) ++n_bad;
+  }
+  os << "records: " << options.output;
+  printer.always(os.str());
+  if (g_stop.load()) {
+    std::cerr << "demcal: interrupted; every finished test and a checkpoint of each running test "
+              << "are in " << options.output << ". Resume with:\n  " << options.resume_hint << "\n";
+    return kExitInterrupted;
+  }
+  if (n_bad > 0) {
+    std::cerr << "demcal: " << n_bad << " test(s) did not complete; fix the cause and rerun with "
+              << "--resume to keep the finished tests\n";
+    return 1;
+  }
+  if (n_warn > 0) std::cerr << "demcal: " << n_warn << " warning(s); see above and the records\n";
+  return 0;
+}
+
+void add_simulate_command(CLI::App& app) {
+  auto opts = std::make_shared<SimulateOptions>();
+  auto config = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Run the DEM programme of CONFIG (default: the embedded examples/quick.toml) "
+      "into the records file");
+  cmd->add_option("config", *config, "simulation config (TOML); see docs/config.md");
+  auto* out = cmd->add_option("-o,--output", opts->output, "records file (HDF5)");
+  cmd->add_flag("--dry-run", opts->dry_run,
+                "validate the config, print the tests and their estimated steps, run nothing");
+  cmd->add_option("--threads", opts->threads, "tests run at once (0: all hardware threads)")
+      ->check(CLI::Range(0, 1024));
+  cmd->add_flag("--resume", opts->resume, "continue the run in OUTPUT from its checkpoints");
+  cmd->add_flag("--overwrite", opts->overwrite, "replace an existing OUTPUT");
+  cmd->add_flag("-q,--quiet", opts->quiet, "no progress lines");
+  cmd->add_option("--progress-seconds", opts->progress_seconds, "seconds between progress lines")
+      ->check(CLI::Range(0.0, 86400.0));
+  cmd->add_option("--stop-after-checkpoints", opts->stop_after_checkpoints,
+                  "testing aid: act as if interrupted after N checkpoints")
+      ->group("Testing");
+  cmd->callback([opts, config, out] {
+    if (!opts->dry_run && out->count() == 0)
+      throw CLI::ValidationError("--output", "the records file is required (or use --dry-run)");
+    opts->resume_hint = "demcal simulate " + (config->empty() ? "" : *config + " ") + "-o " +
+                        opts->output + " --resume";
+    const SimulationConfig c =
+        config->empty()
+            ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
+            : load_simulation_config(*config);
+    const int code = run_simulation(c, *opts);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+}
+
+}  // namespace demcal::cli

@@ -1,0 +1,31 @@
+#pragma once
+// The HDF5 reader and writer of run records. The layout (schema version kSchemaVersion) is
+// documented in docs/data-format.md; another DEM code can write the same file with h5py.
+//
+// Both functions are safe to call from several threads (calls into HDF5 are serialised) and
+// never print HDF5's error stack: every failure is a std::runtime_error with a one-line message
+// that names the file and, where it applies, the HDF5 path of the offending object.
+#include <string>
+
+#include "demcal/records/record.hpp"
+
+namespace demcal::records {
+
+// Writes `run` to `path`, crash-safe: the file is written to `path + ".tmp"` in the same
+// directory, closed, flushed to disk (fsync), and renamed over `path`, so a crash or kill
+// leaves either the old file or the new one under `path`, never a truncated one. On error the
+// temporary file is removed and an existing file at `path` is left untouched.
+//
+// Refuses (before creating any file) a record that the layout cannot hold: a test, snapshot or
+// series name that is empty, ".", or contains '/'; duplicate test or snapshot names; snapshot
+// arrays of unequal length; strings with a NUL character; a schema_version other than
+// kSchemaVersion.
+void write_run(const RunRecord& run, const std::string& path);
+
+// Reads a run record and validates it: the file must exist and be HDF5, carry
+// schema_version == kSchemaVersion, and hold every required group, attribute and dataset;
+// the series columns of a test must have equal lengths, and so must a snapshot's arrays.
+// NaN and Inf values are read as they are (the calibration decides what to do with them).
+[[nodiscard]] RunRecord read_run(const std::string& path);
+
+}  // namespace demcal::records

@@ -1,0 +1,95 @@
+#pragma once
+// The element-test records: the one contract between the DEM side and the calibration side.
+// A run holds tests; a test holds named time series (columns of equal length, each with a
+// unit), attributes, and particle snapshots. Data from another DEM code converted into this
+// model (and its HDF5 schema, docs/data-format.md) calibrates the same way.
+//
+// Plain standard-library types only, so that readers and writers in other modules need no
+// Eigen or HDF5 headers.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace demcal::records {
+
+// Version of the HDF5 layout written by this build. Readers refuse other major versions.
+inline constexpr int kSchemaVersion = 1;
+
+struct Series {
+  std::string name;
+  std::string unit;  // "1" for dimensionless
+  std::vector<double> values;
+};
+
+// Columns of equal length. Column order is the order of add_column().
+class SeriesTable {
+ public:
+  // Adds an empty column; throws std::invalid_argument if the name exists or rows were added.
+  void add_column(const std::string& name, const std::string& unit);
+  // Appends one row; values in column order; throws std::invalid_argument if the size differs
+  // from the column count or the table has no columns.
+  void append_row(const std::vector<double>& row);
+  // Adds a complete column (reader side); throws std::invalid_argument if the name exists or its
+  // length differs from existing columns.
+  void add_series(Series s);
+
+  [[nodiscard]] std::size_t rows() const;
+  [[nodiscard]] const std::vector<Series>& columns() const { return columns_; }
+  [[nodiscard]] bool has(const std::string& name) const;
+  // The column by name; throws std::out_of_range naming the missing column.
+  [[nodiscard]] const Series& at(const std::string& name) const;
+  // Drops rows from index n on (used when resuming from a checkpoint); n >= rows() does nothing.
+  void truncate(std::size_t n);
+
+ private:
+  std::vector<Series> columns_;
+};
+
+// Full particle state, enough to restart the engine bitwise (forces included: velocity Verlet
+// starts each step from the forces of the previous one).
+struct Snapshot {
+  std::string name;
+  double time = 0.0;
+  std::int64_t step = 0;
+  std::array<double, 3> lengths{};
+  std::array<double, 3> reference_lengths{};
+  std::vector<double> x, y, z, vx, vy, vz, fx, fy, fz, radius;
+  // Density of the material (masses are density * 4/3 pi r^3).
+  double density = 0.0;
+};
+
+struct TestRecord {
+  std::string name;                   // e.g. "iso", "uni", "d2_nu0.700"
+  std::string mode;                   // "prepare", "iso", "uni", "d2", "d3", "custom"
+  std::array<double, 3> direction{};  // strain-rate direction, positive = compression
+  std::string start_state;            // name of the snapshot the test starts from ("" = gas)
+  bool complete = false;
+  std::map<std::string, double> numbers;       // dimensionless groups, rates, thresholds
+  std::map<std::string, std::string> strings;  // stage list, warnings, free text
+  SeriesTable series;
+  std::vector<Snapshot> snapshots;  // states saved during and at the end of the test
+};
+
+struct RunRecord {
+  int schema_version = kSchemaVersion;
+  std::string demcal_version;
+  std::string config_text;  // the full config as given
+  std::uint64_t seed = 0;
+  std::string start_time, end_time;  // ISO 8601, UTC
+  std::string host;
+  std::map<std::string, double> parameters;  // material and particle parameters
+  std::vector<TestRecord> tests;
+  // State of an interrupted test, for --resume: the test so far and the state to continue from.
+  std::optional<TestRecord> checkpoint;
+
+  // Test by name; nullptr when absent. The checkpoint is not searched.
+  [[nodiscard]] const TestRecord* find_test(const std::string& name) const;
+  // Snapshot by name among all tests, first match in test order; nullptr when absent. The
+  // checkpoint's snapshots are not searched (use checkpoint->snapshots).
+  [[nodiscard]] const Snapshot* find_snapshot(const std::string& name) const;
+};
+
+}  // namespace demcal::records

@@ -1,0 +1,420 @@
+// The RAII layer over the HDF5 C API: attribute and dataset helpers with checked return codes.
+#include "h5.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+
+namespace demcal::records::h5 {
+
+namespace {
+
+herr_t first_error(unsigned n, const H5E_error2_t* err, void* data) {
+  if (n == 0 && err != nullptr && err->desc != nullptr)
+    *static_cast<std::string*>(data) = err->desc;
+  return 0;
+}
+
+herr_t collect_attr_name(hid_t /*loc*/, const char* name, const H5A_info_t* /*info*/, void* data) {
+  try {
+    static_cast<std::vector<std::string>*>(data)->emplace_back(name);
+    return 0;
+  } catch (...) {
+    return -1;
+  }
+}
+
+// Variable-length UTF-8 string type (file and memory alike).
+Type vlen_string_type(H5T_cset_t cset = H5T_CSET_UTF8) {
+  Type t(H5Tcopy(H5T_C_S1));
+  if (!t || H5Tset_size(t.get(), H5T_VARIABLE) < 0 || H5Tset_cset(t.get(), cset) < 0)
+    fail("cannot make a string type");
+  return t;
+}
+
+Attribute create_attr(const Loc& obj, const std::string& name, hid_t file_type, hid_t space) {
+  Attribute a(H5Acreate2(obj.id, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT));
+  if (!a) fail("cannot create attribute '" + name + "' of " + obj.path);
+  return a;
+}
+
+Space scalar_space() {
+  Space s(H5Screate(H5S_SCALAR));
+  if (!s) fail("cannot make a scalar dataspace");
+  return s;
+}
+
+Space vector_space(hsize_t n) {
+  Space s(H5Screate_simple(1, &n, nullptr));
+  if (!s) fail("cannot make a dataspace of " + std::to_string(n) + " elements");
+  return s;
+}
+
+template <class T>
+void write_scalar(const Loc& obj, const std::string& name, hid_t file_type, hid_t mem_type,
+                  const T& value) {
+  const Space space = scalar_space();
+  const Attribute a = create_attr(obj, name, file_type, space.get());
+  if (H5Awrite(a.get(), mem_type, &value) < 0)
+    fail("cannot write attribute '" + name + "' of " + obj.path);
+}
+
+std::string attr_where(const Loc& obj, const std::string& name) {
+  return "attribute '" + name + "' of " + obj.path;
+}
+
+Attribute open_attr(const Loc& obj, const std::string& name) {
+  if (!has_attr(obj, name)) fail("missing " + attr_where(obj, name));
+  Attribute a(H5Aopen(obj.id, name.c_str(), H5P_DEFAULT));
+  if (!a) fail("cannot open " + attr_where(obj, name));
+  return a;
+}
+
+// Number of elements of an attribute, with its type class.
+struct AttrShape {
+  Type type;
+  H5T_class_t cls;
+  hssize_t points;
+};
+
+AttrShape shape_of(const Attribute& a, const Loc& obj, const std::string& name) {
+  Type t(H5Aget_type(a.get()));
+  const Space s(H5Aget_space(a.get()));
+  if (!t || !s) fail("cannot inspect " + attr_where(obj, name));
+  const H5T_class_t cls = H5Tget_class(t.get());
+  const hssize_t n = H5Sget_simple_extent_npoints(s.get());
+  const int rank = H5Sget_simple_extent_ndims(s.get());
+  if (n < 0 || rank < 0 || rank > 1)
+    fail(attr_where(obj, name) + " must be a scalar or a 1-D array");
+  return AttrShape{std::move(t), cls, n};
+}
+
+// Reads `count` numbers of an integer or floating-point attribute as `mem_type`.
+template <class T>
+std::vector<T> read_numbers(const Loc& obj, const std::string& name, hid_t mem_type, hssize_t count,
+                            bool integer_only) {
+  const Attribute a = open_attr(obj, name);
+  const AttrShape sh = shape_of(a, obj, name);
+  const bool ok = sh.cls == H5T_INTEGER || (!integer_only && sh.cls == H5T_FLOAT);
+  if (!ok)
+    fail(attr_where(obj, name) + (integer_only ? " must be an integer" : " must be a number"));
+  if (sh.points != count)
+    fail(attr_where(obj, name) + " has " + std::to_string(sh.points) + " elements, expected " +
+         std::to_string(count));
+  std::vector<T> v(static_cast<std::size_t>(count));
+  if (H5Aread(a.get(), mem_type, v.data()) < 0) fail("cannot read " + attr_where(obj, name));
+  return v;
+}
+
+// The value of a native integer of `size` bytes at `p`.
+std::int64_t native_integer(const unsigned char* p, std::size_t size, bool is_signed) {
+  switch (size) {
+    case 1: {
+      std::int8_t s = 0;
+      std::uint8_t u = 0;
+      std::memcpy(&s, p, 1);
+      std::memcpy(&u, p, 1);
+      return is_signed ? s : u;
+    }
+    case 2: {
+      std::int16_t s = 0;
+      std::uint16_t u = 0;
+      std::memcpy(&s, p, 2);
+      std::memcpy(&u, p, 2);
+      return is_signed ? s : u;
+    }
+    case 4: {
+      std::int32_t s = 0;
+      std::uint32_t u = 0;
+      std::memcpy(&s, p, 4);
+      std::memcpy(&u, p, 4);
+      return is_signed ? std::int64_t{s} : std::int64_t{u};
+    }
+    default: {
+      std::int64_t s = 0;
+      std::memcpy(&s, p, 8);
+      return s;
+    }
+  }
+}
+
+}  // namespace
+
+std::mutex& library_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+void silence_errors() {
+  static std::once_flag once;
+  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+}
+
+std::string reason() {
+  std::string s;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, first_error, &s);
+  H5Eclear2(H5E_DEFAULT);
+  return s;
+}
+
+void fail(const std::string& what) {
+  const std::string r = reason();
+  throw std::runtime_error(r.empty() ? what : what + " (HDF5: " + r + ")");
+}
+
+// ---- writing ----
+
+Group create_group(const Loc& parent, const std::string& name, bool ordered) {
+  Plist gcpl(H5Pcreate(H5P_GROUP_CREATE));
+  if (!gcpl) fail("cannot make group properties");
+  if (ordered &&
+      H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED) < 0)
+    fail("cannot track creation order");
+  Group g(H5Gcreate2(parent.id, name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT));
+  if (!g) fail("cannot create group " + parent.child(name));
+  return g;
+}
+
+void write_attr(const Loc& obj, const std::string& name, double value) {
+  write_scalar(obj, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, value);
+}
+
+void write_attr(const Loc& obj, const std::string& name, const std::array<double, 3>& value) {
+  const Space space = vector_space(3);
+  const Attribute a = create_attr(obj, name, H5T_IEEE_F64LE, space.get());
+  if (H5Awrite(a.get(), H5T_NATIVE_DOUBLE, value.data()) < 0)
+    fail("cannot write " + attr_where(obj, name));
+}
+
+void write_attr_int32(const Loc& obj, const std::string& name, std::int32_t value) {
+  write_scalar(obj, name, H5T_STD_I32LE, H5T_NATIVE_INT32, value);
+}
+
+void write_attr_int64(const Loc& obj, const std::string& name, std::int64_t value) {
+  write_scalar(obj, name, H5T_STD_I64LE, H5T_NATIVE_INT64, value);
+}
+
+void write_attr_uint64(const Loc& obj, const std::string& name, std::uint64_t value) {
+  write_scalar(obj, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, value);
+}
+
+void write_attr(const Loc& obj, const std::string& name, const std::string& value) {
+  const Type t = vlen_string_type();
+  const char* p = value.c_str();
+  write_scalar(obj, name, t.get(), t.get(), p);
+}
+
+void write_attr(const Loc& obj, const std::string& name, const std::vector<std::string>& values) {
+  const Type t = vlen_string_type();
+  const Space space = vector_space(values.size());
+  const Attribute a = create_attr(obj, name, t.get(), space.get());
+  std::vector<const char*> p;
+  p.reserve(values.size());
+  for (const std::string& s : values) p.push_back(s.c_str());
+  if (H5Awrite(a.get(), t.get(), p.data()) < 0) fail("cannot write " + attr_where(obj, name));
+}
+
+Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v) {
+  const std::string where = parent.child(name);
+  const hsize_t n = v.size();
+  const Space space = vector_space(n);
+  // Contiguous and uncompressed: shuffle + deflate saved under 20 % on DEM data (mantissas are
+  // noise) and made writing ten times slower, while the file is rewritten at every checkpoint.
+  Dataset d(H5Dcreate2(parent.id, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
+                       H5P_DEFAULT, H5P_DEFAULT));
+  if (!d) fail("cannot create dataset " + where);
+  if (n > 0 && H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+    fail("cannot write dataset " + where);
+  return d;
+}
+
+// ---- reading ----
+
+bool has_link(const Loc& parent, const std::string& name) {
+  const htri_t r = H5Lexists(parent.id, name.c_str(), H5P_DEFAULT);
+  if (r < 0) fail("cannot look up " + parent.child(name));
+  return r > 0;
+}
+
+bool has_attr(const Loc& obj, const std::string& name) {
+  const htri_t r = H5Aexists(obj.id, name.c_str());
+  if (r < 0) fail("cannot look up " + attr_where(obj, name));
+  return r > 0;
+}
+
+std::vector<std::string> link_names(const Loc& group) {
+  H5G_info_t info;
+  if (H5Gget_info(group.id, &info) < 0) fail("cannot list the members of " + group.path);
+  std::vector<std::string> names;
+  names.reserve(info.nlinks);
+  for (hsize_t i = 0; i < info.nlinks; ++i) {
+    const ssize_t len =
+        H5Lget_name_by_idx(group.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+    if (len < 0) fail("cannot list the members of " + group.path);
+    std::string name(static_cast<std::size_t>(len) + 1, '\0');
+    if (H5Lget_name_by_idx(group.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size(),
+                           H5P_DEFAULT) < 0)
+      fail("cannot list the members of " + group.path);
+    name.resize(static_cast<std::size_t>(len));
+    names.push_back(std::move(name));
+  }
+  return names;
+}
+
+std::vector<std::string> attr_names(const Loc& obj) {
+  std::vector<std::string> names;
+  hsize_t idx = 0;
+  if (H5Aiterate2(obj.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_attr_name, &names) < 0)
+    fail("cannot list the attributes of " + obj.path);
+  return names;
+}
+
+Group open_group(const Loc& parent, const std::string& name) {
+  const std::string where = parent.child(name);
+  if (!has_link(parent, name)) fail("missing group " + where);
+  Group g(H5Gopen2(parent.id, name.c_str(), H5P_DEFAULT));
+  if (!g) fail(where + " is not a group");
+  return g;
+}
+
+Dataset open_dataset(const Loc& parent, const std::string& name) {
+  const std::string where = parent.child(name);
+  if (!has_link(parent, name)) fail("missing dataset " + where);
+  Dataset d(H5Dopen2(parent.id, name.c_str(), H5P_DEFAULT));
+  if (!d) fail(where + " is not a dataset");
+  return d;
+}
+
+double read_attr_double(const Loc& obj, const std::string& name) {
+  return read_numbers<double>(obj, name, H5T_NATIVE_DOUBLE, 1, false).front();
+}
+
+std::array<double, 3> read_attr_double3(const Loc& obj, const std::string& name) {
+  const std::vector<double> v = read_numbers<double>(obj, name, H5T_NATIVE_DOUBLE, 3, false);
+  return {v[0], v[1], v[2]};
+}
+
+std::int64_t read_attr_int64(const Loc& obj, const std::string& name) {
+  {
+    const Attribute a = open_attr(obj, name);
+    const AttrShape sh = shape_of(a, obj, name);
+    if (sh.cls == H5T_INTEGER && H5Tget_sign(sh.type.get()) == H5T_SGN_NONE &&
+        H5Tget_size(sh.type.get()) >= 8) {
+      std::uint64_t u = 0;
+      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_UINT64, &u) < 0)
+        fail("cannot read " + attr_where(obj, name));
+      if (u > static_cast<std::uint64_t>(INT64_MAX))
+        fail(attr_where(obj, name) + " is out of range: " + std::to_string(u));
+      return static_cast<std::int64_t>(u);
+    }
+  }
+  return read_numbers<std::int64_t>(obj, name, H5T_NATIVE_INT64, 1, true).front();
+}
+
+std::uint64_t read_attr_uint64(const Loc& obj, const std::string& name) {
+  {
+    const Attribute a = open_attr(obj, name);
+    const AttrShape sh = shape_of(a, obj, name);
+    if (sh.cls == H5T_INTEGER && H5Tget_sign(sh.type.get()) != H5T_SGN_NONE) {
+      std::int64_t s = 0;
+      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_INT64, &s) < 0)
+        fail("cannot read " + attr_where(obj, name));
+      if (s < 0) fail(attr_where(obj, name) + " is negative: " + std::to_string(s));
+      return static_cast<std::uint64_t>(s);
+    }
+  }
+  return read_numbers<std::uint64_t>(obj, name, H5T_NATIVE_UINT64, 1, true).front();
+}
+
+bool read_attr_bool(const Loc& obj, const std::string& name) {
+  std::optional<std::int64_t> v;
+  {
+    const Attribute a = open_attr(obj, name);
+    const AttrShape sh = shape_of(a, obj, name);
+    if (sh.cls == H5T_ENUM) {
+      // h5py stores numpy booleans as an enum over int8 (FALSE = 0, TRUE = 1).
+      const Type native(H5Tget_native_type(sh.type.get(), H5T_DIR_ASCEND));
+      const std::size_t size = native ? H5Tget_size(native.get()) : 0;
+      if (sh.points != 1 || (size != 1 && size != 2 && size != 4 && size != 8))
+        fail("cannot read " + attr_where(obj, name));
+      std::array<unsigned char, 8> raw{};
+      if (H5Aread(a.get(), native.get(), raw.data()) < 0)
+        fail("cannot read " + attr_where(obj, name));
+      v = native_integer(raw.data(), size, H5Tget_sign(native.get()) != H5T_SGN_NONE);
+    }
+  }
+  if (!v) v = read_numbers<std::int64_t>(obj, name, H5T_NATIVE_INT64, 1, true).front();
+  if (*v != 0 && *v != 1)
+    fail(attr_where(obj, name) + " must be 0 or 1, found " + std::to_string(*v));
+  return *v == 1;
+}
+
+std::vector<std::string> read_attr_strings(const Loc& obj, const std::string& name) {
+  const Attribute a = open_attr(obj, name);
+  const AttrShape sh = shape_of(a, obj, name);
+  if (sh.cls != H5T_STRING) fail(attr_where(obj, name) + " must be a string");
+  const auto n = static_cast<std::size_t>(sh.points);
+  const H5T_cset_t cset = H5Tget_cset(sh.type.get());
+  std::vector<std::string> out;
+  out.reserve(n);
+  const htri_t variable = H5Tis_variable_str(sh.type.get());
+  if (variable < 0) fail("cannot inspect " + attr_where(obj, name));
+  if (variable > 0) {
+    const Type mem = vlen_string_type(cset);
+    std::vector<char*> p(n, nullptr);
+    if (n > 0 && H5Aread(a.get(), mem.get(), p.data()) < 0)
+      fail("cannot read " + attr_where(obj, name));
+    for (char* s : p) {
+      out.emplace_back(s != nullptr ? s : "");
+      H5free_memory(s);
+    }
+    return out;
+  }
+  const std::size_t size = H5Tget_size(sh.type.get());
+  const H5T_str_t pad = H5Tget_strpad(sh.type.get());
+  if (size == 0) fail("cannot inspect " + attr_where(obj, name));
+  Type mem(H5Tcopy(H5T_C_S1));
+  if (!mem || H5Tset_size(mem.get(), size) < 0 || H5Tset_cset(mem.get(), cset) < 0 ||
+      H5Tset_strpad(mem.get(), pad) < 0)
+    fail("cannot make a string type");
+  std::vector<char> buf(n * size);
+  if (n > 0 && H5Aread(a.get(), mem.get(), buf.data()) < 0)
+    fail("cannot read " + attr_where(obj, name));
+  for (std::size_t i = 0; i < n; ++i) {
+    std::string s(buf.data() + i * size, size);
+    if (pad == H5T_STR_SPACEPAD) {
+      s.erase(s.find_last_not_of(' ') + 1);
+    } else {
+      s.resize(std::min(s.size(), s.find('\0')));
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::string read_attr_string(const Loc& obj, const std::string& name) {
+  std::vector<std::string> v = read_attr_strings(obj, name);
+  if (v.size() != 1)
+    fail(attr_where(obj, name) + " must be a single string, found " + std::to_string(v.size()));
+  return std::move(v.front());
+}
+
+std::vector<double> read_doubles(const Loc& parent, const std::string& name) {
+  const std::string where = parent.child(name);
+  const Dataset d = open_dataset(parent, name);
+  const Type t(H5Dget_type(d.get()));
+  const Space s(H5Dget_space(d.get()));
+  if (!t || !s) fail("cannot inspect dataset " + where);
+  const H5T_class_t cls = H5Tget_class(t.get());
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) fail("dataset " + where + " must be numeric");
+  if (H5Sget_simple_extent_ndims(s.get()) != 1) fail("dataset " + where + " must be 1-D");
+  hsize_t n = 0;
+  if (H5Sget_simple_extent_dims(s.get(), &n, nullptr) < 0) fail("cannot inspect dataset " + where);
+  std::vector<double> v(static_cast<std::size_t>(n));
+  if (n > 0 && H5Dread(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+    fail("cannot read dataset " + where);
+  return v;
+}
+
+}  // namespace demcal::records::h5

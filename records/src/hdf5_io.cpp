@@ -1,0 +1,447 @@
+// The HDF5 reader and writer of run records (layout: docs/data-format.md).
+#include "demcal/records/hdf5_io.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <new>
+#include <set>
+#include <stdexcept>
+#include <utility>
+
+#include "h5.hpp"
+
+namespace demcal::records {
+
+namespace {
+
+namespace fs = std::filesystem;
+using h5::Loc;
+
+// The particle arrays of a snapshot, in file order.
+struct ArrayField {
+  const char* name;
+  std::vector<double> Snapshot::*member;
+};
+constexpr std::array<ArrayField, 10> kSnapshotArrays{{{"x", &Snapshot::x},
+                                                      {"y", &Snapshot::y},
+                                                      {"z", &Snapshot::z},
+                                                      {"vx", &Snapshot::vx},
+                                                      {"vy", &Snapshot::vy},
+                                                      {"vz", &Snapshot::vz},
+                                                      {"fx", &Snapshot::fx},
+                                                      {"fy", &Snapshot::fy},
+                                                      {"fz", &Snapshot::fz},
+                                                      {"radius", &Snapshot::radius}}};
+
+// ---- validation before writing ----
+
+// "" when `name` can be an HDF5 link name, else why not.
+std::string bad_link_name(const std::string& name) {
+  if (name.empty()) return "is empty";
+  if (name == ".") return "is \".\"";
+  if (name.find('/') != std::string::npos) return "contains '/'";
+  if (name.find('\0') != std::string::npos) return "contains a NUL character";
+  return "";
+}
+
+void check_link_name(const std::string& what, const std::string& name) {
+  const std::string why = bad_link_name(name);
+  if (!why.empty()) throw std::invalid_argument(what + " '" + name + "' " + why);
+}
+
+void check_text(const std::string& what, const std::string& text) {
+  if (text.find('\0') != std::string::npos)
+    throw std::invalid_argument(what + " contains a NUL character");
+}
+
+void check_attr_names(const std::string& what, const auto& map) {
+  for (const auto& [key, value] : map) {
+    if (key.empty()) throw std::invalid_argument(what + " has an entry with an empty name");
+    check_text(what + " entry name '" + key + "'", key);
+  }
+}
+
+void check_test(const std::string& what, const TestRecord& t) {
+  check_link_name(what + " name", t.name);
+  const std::string in = " of " + what + " '" + t.name + "'";
+  check_text("mode" + in, t.mode);
+  check_text("start_state" + in, t.start_state);
+  check_attr_names("numbers" + in, t.numbers);
+  check_attr_names("strings" + in, t.strings);
+  for (const auto& [key, value] : t.strings) check_text("string '" + key + "'" + in, value);
+  const std::size_t rows = t.series.rows();
+  for (const Series& s : t.series.columns()) {
+    check_link_name("series column" + in, s.name);
+    check_text("unit of series column '" + s.name + "'" + in, s.unit);
+    if (s.values.size() != rows)
+      throw std::invalid_argument("series column '" + s.name + "'" + in + " has " +
+                                  std::to_string(s.values.size()) + " rows, expected " +
+                                  std::to_string(rows));
+  }
+  std::set<std::string> names;
+  for (const Snapshot& s : t.snapshots) {
+    check_link_name("snapshot" + in, s.name);
+    if (!names.insert(s.name).second)
+      throw std::invalid_argument("duplicate snapshot name '" + s.name + "'" + in);
+    const std::size_t n = s.x.size();
+    for (const ArrayField& f : kSnapshotArrays)
+      if ((s.*f.member).size() != n)
+        throw std::invalid_argument("snapshot '" + s.name + "'" + in + ": array " + f.name +
+                                    " has " + std::to_string((s.*f.member).size()) +
+                                    " values, x has " + std::to_string(n));
+  }
+}
+
+void check_run(const RunRecord& run) {
+  if (run.schema_version != kSchemaVersion)
+    throw std::invalid_argument(
+        "the record has schema_version " + std::to_string(run.schema_version) +
+        ", this build writes schema version " + std::to_string(kSchemaVersion) + " only");
+  check_text("demcal_version", run.demcal_version);
+  check_text("config_text", run.config_text);
+  check_text("start_time", run.start_time);
+  check_text("end_time", run.end_time);
+  check_text("host", run.host);
+  check_attr_names("parameters", run.parameters);
+  std::set<std::string> names;
+  for (const TestRecord& t : run.tests) {
+    check_test("test", t);
+    if (!names.insert(t.name).second)
+      throw std::invalid_argument("duplicate test name '" + t.name + "'");
+  }
+  if (run.checkpoint) check_test("checkpoint", *run.checkpoint);
+}
+
+// ---- writing ----
+
+void write_test(const Loc& g, const TestRecord& t) {
+  h5::write_attr(g, "mode", t.mode);
+  h5::write_attr(g, "direction", t.direction);
+  h5::write_attr(g, "start_state", t.start_state);
+  h5::write_attr_int32(g, "complete", t.complete ? 1 : 0);
+  {
+    const h5::Group numbers = h5::create_group(g, "numbers", false);
+    const Loc loc{numbers.get(), g.child("numbers")};
+    for (const auto& [key, value] : t.numbers) h5::write_attr(loc, key, value);
+  }
+  {
+    const h5::Group strings = h5::create_group(g, "strings", false);
+    const Loc loc{strings.get(), g.child("strings")};
+    for (const auto& [key, value] : t.strings) h5::write_attr(loc, key, value);
+  }
+  {
+    const h5::Group series = h5::create_group(g, "series", true);
+    const Loc loc{series.get(), g.child("series")};
+    std::vector<std::string> names;
+    for (const Series& s : t.series.columns()) names.push_back(s.name);
+    if (!names.empty()) h5::write_attr(loc, "columns", names);
+    for (const Series& s : t.series.columns()) {
+      const h5::Dataset d = h5::write_doubles(loc, s.name, s.values);
+      h5::write_attr(Loc{d.get(), loc.child(s.name)}, "unit", s.unit);
+    }
+  }
+  const h5::Group snapshots = h5::create_group(g, "snapshots", true);
+  const Loc loc{snapshots.get(), g.child("snapshots")};
+  std::vector<std::string> names;
+  for (const Snapshot& s : t.snapshots) names.push_back(s.name);
+  if (!names.empty()) h5::write_attr(loc, "order", names);
+  for (const Snapshot& s : t.snapshots) {
+    const h5::Group sg = h5::create_group(loc, s.name, false);
+    const Loc sl{sg.get(), loc.child(s.name)};
+    h5::write_attr(sl, "time", s.time);
+    h5::write_attr_int64(sl, "step", s.step);
+    h5::write_attr(sl, "lengths", s.lengths);
+    h5::write_attr(sl, "reference_lengths", s.reference_lengths);
+    h5::write_attr(sl, "density", s.density);
+    for (const ArrayField& f : kSnapshotArrays) h5::write_doubles(sl, f.name, s.*f.member);
+  }
+}
+
+void write_contents(hid_t file, const RunRecord& run) {
+  const Loc root{file, "/"};
+  h5::write_attr_int32(root, "schema_version", kSchemaVersion);
+  h5::write_attr(root, "demcal_version", run.demcal_version);
+  h5::write_attr(root, "config_text", run.config_text);
+  h5::write_attr_uint64(root, "seed", run.seed);
+  h5::write_attr(root, "start_time", run.start_time);
+  h5::write_attr(root, "end_time", run.end_time);
+  h5::write_attr(root, "host", run.host);
+  {
+    const h5::Group p = h5::create_group(root, "parameters", false);
+    const Loc loc{p.get(), "/parameters"};
+    for (const auto& [key, value] : run.parameters) h5::write_attr(loc, key, value);
+  }
+  {
+    const h5::Group tests = h5::create_group(root, "tests", true);
+    const Loc loc{tests.get(), "/tests"};
+    std::vector<std::string> names;
+    for (const TestRecord& t : run.tests) names.push_back(t.name);
+    if (!names.empty()) h5::write_attr(loc, "order", names);
+    for (const TestRecord& t : run.tests) {
+      const h5::Group g = h5::create_group(loc, t.name, false);
+      write_test(Loc{g.get(), loc.child(t.name)}, t);
+    }
+  }
+  if (run.checkpoint) {
+    const h5::Group g = h5::create_group(root, "checkpoint", false);
+    const Loc loc{g.get(), "/checkpoint"};
+    h5::write_attr(loc, "name", run.checkpoint->name);
+    write_test(loc, *run.checkpoint);
+  }
+}
+
+// Flushes a closed file's data to the disk.
+void sync_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    throw std::runtime_error("cannot reopen " + path + ": " + std::strerror(err));
+  }
+  const int r = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (r != 0) throw std::runtime_error("cannot fsync " + path + ": " + std::strerror(err));
+}
+
+// Makes a rename durable; best effort (not every file system can sync a directory).
+void sync_directory(const fs::path& dir) {
+  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  static_cast<void>(::fsync(fd));
+  ::close(fd);
+}
+
+// ---- reading ----
+
+// Members of an ordered group, in the order its attribute `attr` lists them. The list must name
+// every member exactly once; an empty group may omit it.
+std::vector<std::string> ordered_members(const Loc& g, const std::string& attr,
+                                         const std::string& kind) {
+  const std::vector<std::string> members = h5::link_names(g);
+  if (!h5::has_attr(g, attr)) {
+    if (members.empty()) return {};
+    h5::fail("missing attribute '" + attr + "' of " + g.path + " (lists its " + kind +
+             "s in order)");
+  }
+  std::vector<std::string> order = h5::read_attr_strings(g, attr);
+  std::set<std::string> seen;
+  for (const std::string& name : order) {
+    const std::string why = bad_link_name(name);
+    if (!why.empty())
+      h5::fail("attribute '" + attr + "' of " + g.path + ": name '" + name + "' " + why);
+    if (!seen.insert(name).second)
+      h5::fail("attribute '" + attr + "' of " + g.path + " lists '" + name + "' twice");
+    if (!h5::has_link(g, name))
+      h5::fail("missing " + kind + " " + g.child(name) + " (listed in attribute '" + attr +
+               "' of " + g.path + ")");
+  }
+  for (const std::string& m : members)
+    if (seen.count(m) == 0)
+      h5::fail(g.child(m) + " is not listed in attribute '" + attr + "' of " + g.path);
+  return order;
+}
+
+std::map<std::string, double> read_number_attrs(const Loc& g) {
+  std::map<std::string, double> out;
+  for (const std::string& key : h5::attr_names(g)) out[key] = h5::read_attr_double(g, key);
+  return out;
+}
+
+Snapshot read_snapshot(const Loc& g, const std::string& name) {
+  Snapshot s;
+  s.name = name;
+  s.time = h5::read_attr_double(g, "time");
+  s.step = h5::read_attr_int64(g, "step");
+  s.lengths = h5::read_attr_double3(g, "lengths");
+  s.reference_lengths = h5::read_attr_double3(g, "reference_lengths");
+  s.density = h5::read_attr_double(g, "density");
+  for (const ArrayField& f : kSnapshotArrays) {
+    s.*f.member = h5::read_doubles(g, f.name);
+    if ((s.*f.member).size() != s.x.size())
+      h5::fail("dataset " + g.child(f.name) + " has " + std::to_string((s.*f.member).size()) +
+               " values, " + g.child("x") + " has " + std::to_string(s.x.size()));
+  }
+  return s;
+}
+
+TestRecord read_test(const Loc& g, const std::string& name) {
+  TestRecord t;
+  t.name = name;
+  t.mode = h5::read_attr_string(g, "mode");
+  t.direction = h5::read_attr_double3(g, "direction");
+  t.start_state = h5::read_attr_string(g, "start_state");
+  t.complete = h5::read_attr_bool(g, "complete");
+  if (h5::has_link(g, "numbers")) {
+    const h5::Group numbers = h5::open_group(g, "numbers");
+    t.numbers = read_number_attrs(Loc{numbers.get(), g.child("numbers")});
+  }
+  if (h5::has_link(g, "strings")) {
+    const h5::Group strings = h5::open_group(g, "strings");
+    const Loc loc{strings.get(), g.child("strings")};
+    for (const std::string& key : h5::attr_names(loc))
+      t.strings[key] = h5::read_attr_string(loc, key);
+  }
+  {
+    const h5::Group series = h5::open_group(g, "series");
+    const Loc loc{series.get(), g.child("series")};
+    std::string first;
+    for (const std::string& col : ordered_members(loc, "columns", "dataset")) {
+      Series s;
+      s.name = col;
+      s.values = h5::read_doubles(loc, col);
+      const h5::Dataset d = h5::open_dataset(loc, col);
+      s.unit = h5::read_attr_string(Loc{d.get(), loc.child(col)}, "unit");
+      if (first.empty()) {
+        first = col;
+      } else if (s.values.size() != t.series.rows()) {
+        h5::fail("dataset " + loc.child(col) + " has " + std::to_string(s.values.size()) +
+                 " rows, " + loc.child(first) + " has " + std::to_string(t.series.rows()));
+      }
+      t.series.add_series(std::move(s));
+    }
+  }
+  if (h5::has_link(g, "snapshots")) {
+    const h5::Group snapshots = h5::open_group(g, "snapshots");
+    const Loc loc{snapshots.get(), g.child("snapshots")};
+    for (const std::string& s : ordered_members(loc, "order", "group")) {
+      const h5::Group sg = h5::open_group(loc, s);
+      t.snapshots.push_back(read_snapshot(Loc{sg.get(), loc.child(s)}, s));
+    }
+  }
+  return t;
+}
+
+RunRecord read_contents(hid_t file) {
+  const Loc root{file, "/"};
+  if (!h5::has_attr(root, "schema_version"))
+    h5::fail("missing root attribute 'schema_version' (expected schema version " +
+             std::to_string(kSchemaVersion) + "); not a demcal records file?");
+  const std::int64_t version = h5::read_attr_int64(root, "schema_version");
+  if (version != kSchemaVersion)
+    h5::fail("records schema version " + std::to_string(version) +
+             " is not supported: this build of demcal reads schema version " +
+             std::to_string(kSchemaVersion));
+  RunRecord run;
+  run.schema_version = kSchemaVersion;
+  run.demcal_version = h5::read_attr_string(root, "demcal_version");
+  run.config_text = h5::read_attr_string(root, "config_text");
+  run.seed = h5::read_attr_uint64(root, "seed");
+  run.start_time = h5::read_attr_string(root, "start_time");
+  run.end_time = h5::read_attr_string(root, "end_time");
+  run.host = h5::read_attr_string(root, "host");
+  {
+    const h5::Group p = h5::open_group(root, "parameters");
+    run.parameters = read_number_attrs(Loc{p.get(), "/parameters"});
+  }
+  {
+    const h5::Group tests = h5::open_group(root, "tests");
+    const Loc loc{tests.get(), "/tests"};
+    for (const std::string& name : ordered_members(loc, "order", "group")) {
+      const h5::Group g = h5::open_group(loc, name);
+      run.tests.push_back(read_test(Loc{g.get(), loc.child(name)}, name));
+    }
+  }
+  if (h5::has_link(root, "checkpoint")) {
+    const h5::Group g = h5::open_group(root, "checkpoint");
+    const Loc loc{g.get(), "/checkpoint"};
+    const std::string name = h5::read_attr_string(loc, "name");
+    const std::string why = bad_link_name(name);
+    if (!why.empty()) h5::fail("attribute 'name' of /checkpoint: '" + name + "' " + why);
+    run.checkpoint = read_test(loc, name);
+  }
+  return run;
+}
+
+}  // namespace
+
+void write_run(const RunRecord& run, const std::string& path) {
+  const std::lock_guard<std::mutex> lock(h5::library_mutex());
+  h5::silence_errors();
+  const std::string prefix = "cannot write records file " + path + ": ";
+  try {
+    check_run(run);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(prefix + e.what());
+  }
+  const fs::path dir = fs::path(path).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !fs::is_directory(dir, ec))
+    throw std::runtime_error(prefix + dir.string() +
+                             (fs::exists(dir, ec) ? " is not a directory" : " does not exist"));
+
+  const std::string tmp = path + ".tmp";
+  bool created = false;  // only a temporary this call created is removed on failure
+  try {
+    {
+      const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+      if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+        h5::fail("cannot make file access properties");
+      h5::File file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
+      if (!file) h5::fail("cannot create " + tmp);
+      created = true;
+      write_contents(file.get(), run);
+      if (file.close() < 0) h5::fail("cannot close " + tmp);
+    }
+    sync_file(tmp);
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+      const int err = errno;
+      throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
+    }
+  } catch (const std::runtime_error& e) {
+    if (created) fs::remove(tmp, ec);
+    throw std::runtime_error(prefix + e.what());
+  } catch (const std::bad_alloc&) {
+    if (created) fs::remove(tmp, ec);
+    throw std::runtime_error(prefix + "out of memory");
+  }
+  sync_directory(dir);
+}
+
+RunRecord read_run(const std::string& path) {
+  const std::lock_guard<std::mutex> lock(h5::library_mutex());
+  h5::silence_errors();
+  const std::string prefix = "cannot open records file " + path + ": ";
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) throw std::runtime_error(prefix + "no such file");
+  if (fs::is_directory(st)) throw std::runtime_error(prefix + "is a directory");
+  {
+    errno = 0;
+    const std::ifstream probe(path, std::ios::binary);
+    const int err = errno;
+    if (!probe) throw std::runtime_error(prefix + (err != 0 ? std::strerror(err) : "unreadable"));
+  }
+#if H5_VERSION_GE(1, 12, 0)
+  const htri_t is_hdf5 = H5Fis_accessible(path.c_str(), H5P_DEFAULT);
+#else
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+#endif
+  if (is_hdf5 <= 0) {
+    h5::reason();  // clear the stack
+    throw std::runtime_error(path + " is not an HDF5 file");
+  }
+  const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+  if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+    h5::fail(prefix + "cannot make file access properties");
+  h5::File file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
+  if (!file) h5::fail(prefix + "the HDF5 file is corrupt or truncated");
+  try {
+    RunRecord run = read_contents(file.get());
+    if (file.close() < 0) h5::fail("cannot close the file");
+    return run;
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(path + ": out of memory (corrupt dataset sizes?)");
+  } catch (const std::length_error&) {
+    throw std::runtime_error(path + ": dataset too large (corrupt dataset sizes?)");
+  }
+}
+
+}  // namespace demcal::records

@@ -1,0 +1,243 @@
+// End-to-end tests of `demcal simulate`: a tiny programme, its records, resume, config errors.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "demcal/records/hdf5_io.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using demcal::records::RunRecord;
+using demcal::records::TestRecord;
+
+fs::path scratch(const std::string& name);
+
+struct Result {
+  int code;
+  std::string output;
+};
+
+// Runs the demcal executable with arguments; returns its exit code and stdout+stderr.
+Result demcal(const std::string& args) {
+  const std::string log = scratch("demcal.log").string();
+  const std::string cmd = std::string(DEMCAL_EXE) + " " + args + " > " + log + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream f(log);
+  std::string out((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// A directory of this process: ctest runs the tests of this binary as parallel processes.
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("demcal_cli_tests_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  return dir / name;
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const fs::path p = scratch(name);
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+// A tiny programme: N = 250, fast rates; runs in a few seconds.
+const char* kTiny = R"(
+[particles]
+count = 250
+seed = 3
+[sampling]
+every_steps = 500
+checkpoint_every_samples = 10
+[prepare]
+nu_0 = 0.673
+volumetric_rate_tc = 1e-3
+relax_tolerance = 1e-3
+relax_max_steps = 5000
+[iso]
+nu_max = 0.76
+nu_min = 0.64
+volumetric_rate_tc = 1e-3
+snapshots = [0.70, 0.74]
+[uni]
+nu_max = 0.76
+rate_tc = 1e-3
+[deviatoric]
+eps_dev = 0.1
+deviatoric_rate_tc = 1e-3
+relax_tolerance = 1e-3
+relax_max_steps = 5000
+)";
+
+const std::vector<double>& col(const TestRecord& t, const std::string& name) {
+  return t.series.at(name).values;
+}
+
+class TinyRun : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    config_ = write_file("tiny.toml", kTiny);
+    path_ = scratch("tiny.h5").string();
+    const Result r = demcal("simulate " + config_ + " -o " + path_ + " --overwrite -q --threads 2");
+    ASSERT_EQ(r.code, 0) << r.output;
+    run_ = new RunRecord(demcal::records::read_run(path_));
+  }
+  static void TearDownTestSuite() { delete run_; }
+  static const TestRecord& test(const std::string& name) {
+    const TestRecord* t = run_->find_test(name);
+    if (!t) throw std::runtime_error("no test " + name);
+    return *t;
+  }
+  static std::string config_, path_;
+  static RunRecord* run_;
+};
+std::string TinyRun::config_, TinyRun::path_;
+RunRecord* TinyRun::run_ = nullptr;
+
+TEST_F(TinyRun, FileHasEveryTestCompleteWithEveryColumnAndProvenance) {
+  const std::vector<std::string> names = {"prepare",    "iso",        "uni",       "d2_nu0.700",
+                                          "d2_nu0.740", "d3_nu0.700", "d3_nu0.740"};
+  ASSERT_EQ(run_->tests.size(), names.size());
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    EXPECT_EQ(run_->tests[i].name, names[i]);
+    EXPECT_TRUE(run_->tests[i].complete);
+    EXPECT_GT(run_->tests[i].series.rows(), 3u);
+    for (const char* c :
+         {"time", "nu", "eps_v", "eps_dev", "sigma_c_xx", "sigma_k_zz", "P", "p_star", "s",
+          "C_star", "phi_r", "C", "F_xx", "F_dev", "E_kin", "inertial_number", "kinetic_ratio"})
+      EXPECT_TRUE(run_->tests[i].series.has(c)) << names[i] << " lacks " << c;
+    EXPECT_TRUE(run_->tests[i].numbers.count("groups.dt_over_tc"));
+  }
+  EXPECT_EQ(run_->config_text, kTiny);
+  EXPECT_EQ(run_->seed, 3u);
+  EXPECT_FALSE(run_->end_time.empty());
+  EXPECT_NEAR(run_->parameters.at("particles.count"), 250.0, 0.0);
+  ASSERT_NE(run_->find_snapshot("prepared"), nullptr);
+  ASSERT_NE(run_->find_snapshot("iso_nu0.700"), nullptr);
+  EXPECT_EQ(run_->find_snapshot("prepared")->x.size(), 250u);
+  EXPECT_EQ(test("d2_nu0.700").start_state, "iso_nu0.700");
+}
+
+TEST_F(TinyRun, DeviatoricTestsConserveVolumeAndUniaxialMovesOnlyZ) {
+  for (const char* name : {"d2_nu0.700", "d2_nu0.740", "d3_nu0.700", "d3_nu0.740"}) {
+    const TestRecord& t = test(name);
+    const auto &lx = col(t, "L_x"), &ly = col(t, "L_y"), &lz = col(t, "L_z");
+    const double v0 = lx[0] * ly[0] * lz[0];
+    for (std::size_t k = 0; k < lx.size(); ++k)
+      EXPECT_NEAR(lx[k] * ly[k] * lz[k] / v0, 1.0, 1e-12) << name << " sample " << k;
+    EXPECT_NEAR(col(t, "eps_dev").back(), 0.1, 1e-3) << name;
+  }
+  const TestRecord& uni = test("uni");
+  for (std::size_t k = 0; k < uni.series.rows(); ++k) {
+    EXPECT_EQ(col(uni, "L_x")[k], col(uni, "L_x")[0]);
+    EXPECT_EQ(col(uni, "L_y")[k], col(uni, "L_y")[0]);
+  }
+  EXPECT_NEAR(*std::max_element(col(uni, "nu").begin(), col(uni, "nu").end()), 0.76, 1e-4);
+}
+
+TEST_F(TinyRun, PressureRisesAboveJammingAndVanishesInTheGas) {
+  const TestRecord& prep = test("prepare");
+  EXPECT_LT(std::abs(col(prep, "p_star").front()), 1e-9);  // gas at nu = 0.3
+  const TestRecord& iso = test("iso");
+  const auto& nu = col(iso, "nu");
+  const auto& ps = col(iso, "p_star");
+  const std::size_t top = std::max_element(nu.begin(), nu.end()) - nu.begin();
+  EXPECT_GT(ps[top], 1e-2);  // well above jamming at nu = 0.76
+  // On compression p* grows with nu.
+  for (std::size_t k = 1; k <= top; ++k) EXPECT_GT(ps[k], 0.5 * ps[k - 1]) << k;
+  // Decompressed to nu = 0.64 below jamming: the packing unjams.
+  EXPECT_LT(ps.back(), 1e-4);
+  // Near jamming the corrected coordination number approaches the isostatic 6: take the
+  // lowest-pressure jammed state of the decompression branch.
+  double c_near = 0.0, p_near = 1e9;
+  const auto& cs = col(iso, "C_star");
+  for (std::size_t k = top; k < nu.size(); ++k)
+    if (ps[k] > 1e-4 && ps[k] < p_near) {
+      p_near = ps[k];
+      c_near = cs[k];
+    }
+  EXPECT_NEAR(c_near, 6.0, 0.8);
+}
+
+TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
+  const std::string path = scratch("resumed.h5").string();
+  Result r = demcal("simulate " + config_ + " -o " + path +
+                    " --overwrite -q --threads 2 --stop-after-checkpoints 4");
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("--resume"), std::string::npos) << r.output;
+  const RunRecord partial = demcal::records::read_run(path);
+  bool any_incomplete = false;
+  for (const auto& t : partial.tests) any_incomplete |= !t.complete;
+  EXPECT_TRUE(any_incomplete);
+  r = demcal("simulate " + config_ + " -o " + path + " -q --resume --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const RunRecord resumed = demcal::records::read_run(path);
+  ASSERT_EQ(resumed.tests.size(), run_->tests.size());
+  for (std::size_t i = 0; i < resumed.tests.size(); ++i) {
+    const TestRecord &a = run_->tests[i], &b = resumed.tests[i];
+    ASSERT_EQ(a.name, b.name);
+    ASSERT_TRUE(b.complete);
+    ASSERT_EQ(a.series.columns().size(), b.series.columns().size());
+    for (std::size_t c = 0; c < a.series.columns().size(); ++c)
+      EXPECT_EQ(a.series.columns()[c].values, b.series.columns()[c].values)
+          << a.name << " column " << a.series.columns()[c].name;
+    const std::string end = a.name + ".end";
+    ASSERT_NE(run_->find_snapshot(end), nullptr);
+    ASSERT_NE(resumed.find_snapshot(end), nullptr);
+    EXPECT_EQ(run_->find_snapshot(end)->x, resumed.find_snapshot(end)->x) << end;
+    EXPECT_EQ(run_->find_snapshot(end)->vz, resumed.find_snapshot(end)->vz) << end;
+  }
+}
+
+TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
+  struct Case {
+    std::string text, expect;
+  };
+  const std::vector<Case> cases = {
+      {"[iso]\nnu_maxx = 0.8\n",
+       "bad.toml:2: iso.nu_maxx: unknown key; did you mean 'iso.nu_max'?"},
+      {"[particles]\ncount = \"many\"\n",
+       "bad.toml:2: particles.count: got \"many\", expected an integer"},
+      {"[material]\nstiffness = -3\n", "material.stiffness: value -3 is out of range"},
+      {"[iso]\nnu_max = 0.6\n", "iso.nu_max = 0.6: expected a value in (prepare.nu_0 = 0.673, 1)"},
+      {"[deviatoric]\nmodes = [\"d4\"]\n", "deviatoric.modes: entry \"d4\" is not allowed"},
+      {"[uni]\nrate = 1.0\nrate_tc = 1e-4\n", "give either uni.rate (1/time) or uni.rate_tc"},
+      {"[integration]\ndt = 1e-5\n", "explicit-damping limit"},
+      {"[iso\n", "bad.toml:1:5: TOML syntax error"},
+      {"[[custom]]\nname = \"c\"\nstart = \"nowhere\"\ndirection = [1, 0, 0]\nrate = 1.0\nstrain = "
+       "0.1\n",
+       "test 'c' starts from 'nowhere', which no earlier test produces"},
+  };
+  for (const Case& c : cases) {
+    const std::string cfg = write_file("bad.toml", c.text);
+    const std::string out = scratch("bad.h5").string();
+    fs::remove(out);
+    const Result r = demcal("simulate " + cfg + " -o " + out);
+    EXPECT_EQ(r.code, 2) << c.text << r.output;
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << "expected '" << c.expect << "' in:\n"
+                                                          << r.output;
+    EXPECT_FALSE(fs::exists(out)) << "a failed config must not create " << out;
+  }
+}
+
+TEST(SimulateConfig, ExistingOutputNeedsResumeOrOverwrite) {
+  const std::string out = write_file("exists.h5", "precious");
+  const std::string cfg = write_file("ok.toml", kTiny);
+  const Result r = demcal("simulate " + cfg + " -o " + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("use --resume"), std::string::npos) << r.output;
+  std::ifstream f(out);
+  std::string content;
+  f >> content;
+  EXPECT_EQ(content, "precious");
+}
+
+}  // namespace
