@@ -3,6 +3,7 @@
 //   BM_StepJammed/N: a packing compressed to nu = 0.70 (about 7 contacts per particle);
 //   BM_StepGas/N:    the random gas at nu = 0.3.
 // Run: build/release/bench/bench_dem --benchmark_counters_tabular=true
+// BM_StepJammed/N/threads runs the engine with `threads` OpenMP threads (SystemOptions::threads).
 // The counter "particle_steps/s" is the figure to report.
 #include <benchmark/benchmark.h>
 
@@ -49,10 +50,16 @@ void report(benchmark::State& state, const System& s) {
   const auto m = demcal::dem::measure(s);
   state.counters["nu"] = m.nu;
   state.counters["M/N"] = m.coordination;
+  state.counters["pairs/N"] = static_cast<double>(s.neighbor_list().pair_count()) /
+                              static_cast<double>(s.particles().size());
+  state.counters["builds"] = static_cast<double>(s.neighbor_list().builds());
 }
 
 void BM_StepJammed(benchmark::State& state) {
-  System s = jammed(static_cast<std::size_t>(state.range(0)));
+  demcal::dem::SystemOptions o;
+  o.threads = static_cast<int>(state.range(1));
+  const System& j = jammed(static_cast<std::size_t>(state.range(0)));
+  System s = System::restore(j.particles(), j.cell(), o, j.time(), j.steps());
   for (auto _ : state) s.step();
   report(state, s);
 }
@@ -73,7 +80,13 @@ void BM_StepGas(benchmark::State& state) {
   report(state, *s);
 }
 
-BENCHMARK(BM_StepJammed)->Arg(9261)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+BENCHMARK(BM_StepJammed)
+    ->ArgNames({"N", "threads"})
+    ->Args({9261, 1})
+    ->Args({9261, 2})
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
 BENCHMARK(BM_StepGas)->Arg(9261)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 
 }  // namespace

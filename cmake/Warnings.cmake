@@ -5,6 +5,8 @@ function(demcal_set_warnings target)
   if(DEMCAL_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
+  # No errno from math functions: lets sqrt compile to one instruction in the contact loop.
+  target_compile_options(${target} PRIVATE -fno-math-errno)
   if(DEMCAL_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
   endif()

@@ -25,10 +25,18 @@ double deviatoric_invariant_diagonal(const Vec3& d) {
   return deviatoric_invariant(a);
 }
 
+double solid_volume(const Particles& p) {
+  // Summed in sorted order: the result does not depend on the particle order.
+  std::vector<double> v(p.radius.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = sphere_volume(p.radius[i]);
+  std::sort(v.begin(), v.end());
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return sum;
+}
+
 double volume_fraction(const Particles& p, const PeriodicCell& cell) {
-  double v = 0.0;
-  for (double r : p.radius) v += sphere_volume(r);
-  return v / cell.volume();
+  return solid_volume(p) / cell.volume();
 }
 
 double kinetic_energy(const Particles& p) {

@@ -32,7 +32,7 @@ double fractional(double x, double inv_l) {
 
 }  // namespace
 
-void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
+void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
   const std::size_t n = p.size();
   const Vec3 L = cell.lengths();
   r_max_ = n ? *std::max_element(p.radius.begin(), p.radius.end()) : 0.0;
@@ -47,7 +47,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
     }
   }
 
-  std::array<int, 3> nc{};
+  std::array<int, 3>& nc = nc_;
   for (int k = 0; k < 3; ++k) nc[static_cast<std::size_t>(k)] = static_cast<int>(L[k] / cutoff);
   const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
   const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
@@ -70,12 +70,21 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
   }
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_particles_.resize(n);
-  {
-    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i)
-      cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
-  }
+  std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
+}
 
+std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
+  bin(p, cell);
+  return std::vector<std::size_t>(cell_particles_.begin(), cell_particles_.end());
+}
+
+void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
+  bin(p, cell);
+  const std::size_t n = p.size();
+  const Vec3 L = cell.lengths();
+  const std::array<int, 3>& nc = nc_;
   std::array<std::array<int, 3>, 3> off{};
   std::array<int, 3> noff{};
   for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc[k], off[k]);
@@ -101,12 +110,9 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
           for (std::uint32_t q = cell_start_[cj]; q < cell_start_[cj + 1]; ++q) {
             const std::uint32_t j = cell_particles_[q];
             if (j <= i) continue;
-            double dx = xi - p.x[j];
-            double dy = yi - p.y[j];
-            double dz = zi - p.z[j];
-            dx -= lx * std::nearbyint(dx / lx);
-            dy -= ly * std::nearbyint(dy / ly);
-            dz -= lz * std::nearbyint(dz / lz);
+            const double dx = minimum_image_1d(xi - p.x[j], lx, 0.5 * lx);
+            const double dy = minimum_image_1d(yi - p.y[j], ly, 0.5 * ly);
+            const double dz = minimum_image_1d(zi - p.z[j], lz, 0.5 * lz);
             const double reach = ri + p.radius[j] + skin_;
             if (dx * dx + dy * dy + dz * dz < reach * reach) neighbors_.push_back(j);
           }
@@ -121,7 +127,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
   ++builds_;
 }
 
-bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell) const {
+bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell, int threads) const {
   if (p.size() != sx0_.size()) return true;
   const Vec3 L = cell.lengths();
   const double lambda_min = (L.array() / build_lengths_.array()).minCoeff();
@@ -131,15 +137,21 @@ bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell) c
   const double limit2 = 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
   const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
   const std::size_t n = p.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    double dx = p.x[i] * inv_l.x() - sx0_[i];
-    double dy = p.y[i] * inv_l.y() - sy0_[i];
-    double dz = p.z[i] * inv_l.z() - sz0_[i];
-    dx = (dx - std::nearbyint(dx)) * L.x();
-    dy = (dy - std::nearbyint(dy)) * L.y();
-    dz = (dz - std::nearbyint(dz)) * L.z();
-    if (dx * dx + dy * dy + dz * dz >= limit2) return true;
+  // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
+  auto u2 = [&](std::size_t i) {
+    const double dx = minimum_image_1d(p.x[i] * inv_l.x() - sx0_[i], 1.0, 0.5) * L.x();
+    const double dy = minimum_image_1d(p.y[i] * inv_l.y() - sy0_[i], 1.0, 0.5) * L.y();
+    const double dz = minimum_image_1d(p.z[i] * inv_l.z() - sz0_[i], 1.0, 0.5) * L.z();
+    return dx * dx + dy * dy + dz * dz;
+  };
+  if (threads > 1) {
+    double worst = 0.0;
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+    for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, u2(i));
+    return worst >= limit2;
   }
+  for (std::size_t i = 0; i < n; ++i)
+    if (u2(i) >= limit2) return true;
   return false;
 }
 

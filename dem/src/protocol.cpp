@@ -104,9 +104,7 @@ class Runner {
  public:
   Runner(const TestPlan& plan, System& sys, const SamplingOptions& sampling, TestObserver& obs)
       : plan_(plan), sys_(sys), sampling_(sampling), obs_(obs) {
-    double solid = 0.0;
-    for (double r : sys.particles().radius) solid += sphere_volume(r);
-    solid_volume_ = solid;
+    solid_volume_ = solid_volume(sys.particles());
   }
 
   bool run(Cursor c) {

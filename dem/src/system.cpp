@@ -16,6 +16,14 @@ bool SystemOptions::IsValid(std::string* error) const {
     if (error) *error = "dt must be finite and >= 0 (0 selects t_c/50 of the smallest pair)";
     return false;
   }
+  if (threads < 1 || threads > 1024) {
+    if (error) *error = "threads must be in [1, 1024]";
+    return false;
+  }
+  if (sort_every < 0) {
+    if (error) *error = "sort_every must be >= 0 (0: never sort)";
+    return false;
+  }
   if (!(std::isfinite(skin_fraction) && skin_fraction > 0.0 && skin_fraction <= 2.0)) {
     if (error) {
       std::ostringstream os;
@@ -47,7 +55,11 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
   const auto [lo, hi] = std::minmax_element(r.begin(), r.end());
   r_min_ = *lo;
   r_max_ = *hi;
-  r_mean_ = std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
+  // Summed in sorted order so that the mean (and everything scaled by it, e.g. p*) does not
+  // depend on the particle order, which spatial sorting changes.
+  std::vector<double> sorted(r.begin(), r.end());
+  std::sort(sorted.begin(), sorted.end());
+  r_mean_ = std::accumulate(sorted.begin(), sorted.end(), 0.0) / static_cast<double>(r.size());
   if (!(r_min_ > 0.0)) throw std::invalid_argument("system: every radius must be > 0");
 
   dt_ = options_.dt > 0.0 ? options_.dt : time_step_limits(options_.material, r_min_).default_dt;
@@ -68,39 +80,97 @@ void System::refresh() {
   compute_forces();
 }
 
+namespace {
+
+// Contact forces: the force on i from its own list is summed in registers and added once; the
+// reaction on each j goes straight to memory.
+struct ForceKernel {
+  LinearSpringDashpot law;
+  double* fx;
+  double* fy;
+  double* fz;
+  double gx = 0.0, gy = 0.0, gz = 0.0;
+  void begin(std::uint32_t) { gx = gy = gz = 0.0; }
+  void operator()(const Contact& c) {
+    const double f = law(c.overlap, c.overlap_rate);
+    const double ax = f * c.nx, ay = f * c.ny, az = f * c.nz;
+    gx += ax;
+    gy += ay;
+    gz += az;
+    fx[c.j] -= ax;
+    fy[c.j] -= ay;
+    fz[c.j] -= az;
+  }
+  void end(std::uint32_t i) {
+    fx[i] += gx;
+    fy[i] += gy;
+    fz[i] += gz;
+  }
+};
+
+}  // namespace
+
 void System::compute_forces() {
   Particles& p = particles_;
   const double gb = options_.material.background_damping;
   const std::size_t n = p.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    p.fx[i] = -gb * p.vx[i];
-    p.fy[i] = -gb * p.vy[i];
-    p.fz[i] = -gb * p.vz[i];
-  }
   const LinearSpringDashpot law(options_.material);
-  double* fx = p.fx.data();
-  double* fy = p.fy.data();
-  double* fz = p.fz.data();
-  for_each_contact(p, cell_, neighbors_, [&](const Contact& c) {
-    const double f = law(c.overlap, c.overlap_rate);
-    const double gx = f * c.nx, gy = f * c.ny, gz = f * c.nz;
-    fx[c.i] += gx;
-    fy[c.i] += gy;
-    fz[c.i] += gz;
-    fx[c.j] -= gx;
-    fy[c.j] -= gy;
-    fz[c.j] -= gz;
-  });
+  const int nt = options_.threads;
+  if (nt == 1) {
+    for (std::size_t i = 0; i < n; ++i) {
+      p.fx[i] = -gb * p.vx[i];
+      p.fy[i] = -gb * p.vy[i];
+      p.fz[i] = -gb * p.vz[i];
+    }
+    for_each_contact(p, cell_, neighbors_, ForceKernel{law, p.fx.data(), p.fy.data(), p.fz.data()});
+    return;
+  }
+  // Thread t sums the contacts of its index range into buffer t; the buffers are then added in
+  // the order t = 0, 1, ... for every particle, so the result depends only on the thread count.
+  buffer_.resize(3 * n * static_cast<std::size_t>(nt));
+  const auto un = static_cast<std::uint32_t>(n);
+#pragma omp parallel num_threads(nt)
+  {
+#pragma omp for schedule(static)
+    for (int t = 0; t < nt; ++t) {
+      double* b = buffer_.data() + 3 * n * static_cast<std::size_t>(t);
+      std::fill(b, b + 3 * n, 0.0);
+      const auto lo = static_cast<std::uint32_t>(static_cast<std::uint64_t>(un) * t / nt);
+      const auto hi = static_cast<std::uint32_t>(static_cast<std::uint64_t>(un) * (t + 1) / nt);
+      for_each_contact(p, cell_, neighbors_, lo, hi, ForceKernel{law, b, b + n, b + 2 * n});
+    }
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      double gx = -gb * p.vx[i], gy = -gb * p.vy[i], gz = -gb * p.vz[i];
+      for (int t = 0; t < nt; ++t) {
+        const double* b = buffer_.data() + 3 * n * static_cast<std::size_t>(t);
+        gx += b[i];
+        gy += b[n + i];
+        gz += b[2 * n + i];
+      }
+      p.fx[i] = gx;
+      p.fy[i] = gy;
+      p.fz[i] = gz;
+    }
+  }
 }
 
 void System::update_neighbors() {
-  if (neighbors_.needs_rebuild(particles_, cell_)) neighbors_.build(particles_, cell_);
+  if (neighbors_.needs_rebuild(particles_, cell_, options_.threads))
+    neighbors_.build(particles_, cell_);
+}
+
+void System::sort_spatially() {
+  particles_.permute(neighbors_.spatial_order(particles_, cell_));
+  neighbors_.build(particles_, cell_);
 }
 
 void System::step() {
   Particles& p = particles_;
   const std::size_t n = p.size();
   const double h = 0.5 * dt_;
+  const int nt = options_.threads;
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * p.inv_mass[i];
     p.vx[i] += a * p.fx[i];
@@ -109,9 +179,10 @@ void System::step() {
   }
   const Vec3 stretch = cell_.advance(dt_);
   const Vec3 L = cell_.lengths();
-  auto move = [](std::vector<double>& x, const std::vector<double>& v, double dt, double s,
-                 double l) {
+  auto move = [nt](std::vector<double>& x, const std::vector<double>& v, double dt, double s,
+                   double l) {
     const std::size_t m = x.size();
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
     for (std::size_t i = 0; i < m; ++i) {
       double xi = (x[i] + v[i] * dt) * s;
       if (xi < 0.0) {
@@ -126,8 +197,13 @@ void System::step() {
   move(p.x, p.vx, dt_, stretch.x(), L.x());
   move(p.y, p.vy, dt_, stretch.y(), L.y());
   move(p.z, p.vz, dt_, stretch.z(), L.z());
-  update_neighbors();
+  if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
+    sort_spatially();
+  } else {
+    update_neighbors();
+  }
   compute_forces();
+#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
   for (std::size_t i = 0; i < n; ++i) {
     const double a = h * p.inv_mass[i];
     p.vx[i] += a * p.fx[i];

@@ -69,7 +69,9 @@ TEST(Cell, AffineDeformationOfContactFreeGasKeepsFractionalCoordinates) {
   for (std::size_t i = 0; i < gas.particles.size(); ++i)
     p.add(gas.particles.x[i], gas.particles.y[i], gas.particles.z[i], 0.5 * gas.particles.radius[i],
           g.density);
-  System s(std::move(p), gas.cell, SystemOptions{});
+  SystemOptions o;
+  o.sort_every = 0;  // the check follows particles by index
+  System s(std::move(p), gas.cell, o);
   const Vec3 L0 = s.cell().lengths();
   std::vector<Vec3> s0;
   for (std::size_t i = 0; i < s.particles().size(); ++i)

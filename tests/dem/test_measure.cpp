@@ -169,3 +169,35 @@ TEST(Determinism, SameSeedGivesBitwiseSameTrajectory) {
 
 }  // namespace
 }  // namespace demcal::dem
+
+namespace demcal::dem {
+namespace {
+
+// The threaded engine: forces agree with the serial engine to round-off, and a given thread
+// count reproduces its own trajectory bit for bit.
+TEST(Threads, ForcesMatchSerialAndTrajectoryIsReproducibleForAThreadCount) {
+  const System base = testing::packing(300, 0.70, 8);
+  SystemOptions two;
+  two.threads = 2;
+  const System s1 = System::restore(base.particles(), base.cell(), SystemOptions{}, 0.0, 0);
+  System a = System::restore(base.particles(), base.cell(), two, 0.0, 0);
+  a.refresh();
+  System s1r = s1;
+  s1r.refresh();
+  double fmax = 0.0;
+  for (double f : s1r.particles().fx) fmax = std::max(fmax, std::abs(f));
+  for (std::size_t i = 0; i < a.particles().size(); ++i)
+    EXPECT_NEAR(a.particles().fx[i], s1r.particles().fx[i], 1e-12 * fmax) << i;
+  System b = a;
+  const double rate = 1e-3 / time_step_limits(a.material(), a.r_min()).contact_time_smallest;
+  a.mutable_cell().set_strain_rates(Vec3(-1, 0, 1) * rate);
+  b.mutable_cell().set_strain_rates(Vec3(-1, 0, 1) * rate);
+  a.run(1500);
+  b.run(1500);
+  EXPECT_EQ(a.particles().x, b.particles().x);
+  EXPECT_EQ(a.particles().vy, b.particles().vy);
+  EXPECT_EQ(a.neighbor_list().builds(), b.neighbor_list().builds());
+}
+
+}  // namespace
+}  // namespace demcal::dem

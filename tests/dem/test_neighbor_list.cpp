@@ -96,6 +96,7 @@ TEST(NeighborList, DetectsContactsThroughEveryFaceAndCornerBeforeAndAfterDeforma
         o.material.damping = 0.0;
         o.material.background_damping = 0.0;
         o.dt = 1e-3;
+        o.sort_every = 0;  // the normal's sign is checked for particle 0 against particle 1
         System s(std::move(p), cell, o);
         double seen = -1.0;
         auto check = [&](const Vec3& expected_sep) {

@@ -21,6 +21,14 @@ struct AxisControl {
   double value = 0.0;  // for kStrainRate: true strain rate in 1/time, positive = extension
 };
 
+// Minimum image of one component d of a difference of two wrapped coordinates (|d| < l), with
+// half = l / 2. Same result as d - l * nearbyint(d / l) for such d, without the rounding call.
+inline double minimum_image_1d(double d, double l, double half) {
+  if (d > half) return d - l;
+  if (d < -half) return d + l;
+  return d;
+}
+
 class PeriodicCell {
  public:
   PeriodicCell() = default;

@@ -4,6 +4,7 @@
 // a listed pair with minimum-image distance below r_i + r_j.
 #include <cmath>
 #include <cstdint>
+#include <utility>
 
 #include "demcal/dem/cell.hpp"
 #include "demcal/dem/neighbor_list.hpp"
@@ -19,15 +20,18 @@ struct Contact {
   double overlap_rate;  // d(delta)/dt including the affine flow of the cell
 };
 
-// Calls visit(const Contact&) for every contact. rates: the cell's strain-rate diagonal, so that
-// the relative velocity of a contact is v_i - v_j + rate (*) d.
+// Calls visit(const Contact&) for every contact, grouped by i (the contacts of i with j > i come
+// together, i ascending, j ascending). A visitor may also have begin(i) and end(i), called around
+// the contacts of each i, e.g. to accumulate the force on i in registers. The relative velocity of
+// a contact is v_i - v_j + rate (*) d, rate the cell's strain-rate diagonal.
+// The contacts of particles i in [i_begin, i_end) with their listed partners j > i.
 template <class Visitor>
 inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const NeighborList& nl,
-                             Visitor&& visit) {
+                             std::uint32_t i_begin, std::uint32_t i_end, Visitor&& visit) {
   const Vec3 L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   const double lx = L.x(), ly = L.y(), lz = L.z();
-  const double ilx = 1.0 / lx, ily = 1.0 / ly, ilz = 1.0 / lz;
+  const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz;
   const double* x = p.x.data();
   const double* y = p.y.data();
   const double* z = p.z.data();
@@ -37,17 +41,16 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
   const double* r = p.radius.data();
   const auto& off = nl.offsets();
   const auto& nb = nl.neighbors();
-  const std::uint32_t n = static_cast<std::uint32_t>(p.size());
-  for (std::uint32_t i = 0; i < n; ++i) {
+  for (std::uint32_t i = i_begin; i < i_end; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
+    const double vxi = vx[i], vyi = vy[i], vzi = vz[i];
+    if constexpr (requires { visit.begin(i); }) visit.begin(i);
     for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
       const std::uint32_t j = nb[k];
-      double dx = xi - x[j];
-      double dy = yi - y[j];
-      double dz = zi - z[j];
-      dx -= lx * std::nearbyint(dx * ilx);
-      dy -= ly * std::nearbyint(dy * ily);
-      dz -= lz * std::nearbyint(dz * ilz);
+      // Positions are wrapped into the box, so each component differs by less than L.
+      const double dx = minimum_image_1d(xi - x[j], lx, hx);
+      const double dy = minimum_image_1d(yi - y[j], ly, hy);
+      const double dz = minimum_image_1d(zi - z[j], lz, hz);
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rsum = ri + r[j];
       if (d2 >= rsum * rsum) continue;
@@ -62,13 +65,21 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
       c.distance = dist;
       c.overlap = rsum - dist;
       // d(delta)/dt = -n . (v_i - v_j + rate (*) d)
-      const double rvx = vx[i] - vx[j] + rate.x() * dx;
-      const double rvy = vy[i] - vy[j] + rate.y() * dy;
-      const double rvz = vz[i] - vz[j] + rate.z() * dz;
+      const double rvx = vxi - vx[j] + rate.x() * dx;
+      const double rvy = vyi - vy[j] + rate.y() * dy;
+      const double rvz = vzi - vz[j] + rate.z() * dz;
       c.overlap_rate = -(rvx * c.nx + rvy * c.ny + rvz * c.nz);
       visit(c);
     }
+    if constexpr (requires { visit.end(i); }) visit.end(i);
   }
+}
+
+template <class Visitor>
+inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const NeighborList& nl,
+                             Visitor&& visit) {
+  for_each_contact(p, cell, nl, 0, static_cast<std::uint32_t>(p.size()),
+                   std::forward<Visitor>(visit));
 }
 
 }  // namespace demcal::dem

@@ -68,6 +68,8 @@ struct Measurements {
   double max_overlap = 0.0;     // max delta / <r>
 };
 
+// Total particle volume sum 4/3 pi r^3, independent of the particle order.
+[[nodiscard]] double solid_volume(const Particles& p);
 [[nodiscard]] double volume_fraction(const Particles& p, const PeriodicCell& cell);
 [[nodiscard]] StressTensor stress_tensor(const System& s);
 [[nodiscard]] ContactStatistics contact_statistics(const System& s);

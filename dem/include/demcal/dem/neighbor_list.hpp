@@ -13,6 +13,7 @@
 //     2 max|u| + max(0, 1 - lambda_min) (2 r_max + skin) < skin,
 // so the list is rebuilt as soon as that fails. Any polydispersity is handled, since the bound uses
 // r_max.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -35,8 +36,15 @@ class NeighborList {
   // length).
   void build(const Particles& p, const PeriodicCell& cell);
 
+  // The particle indices in cell order (cells of the list's size, z-major, then y, then x; by
+  // index within a cell): a spatial ordering that keeps neighbours close in memory.
+  [[nodiscard]] std::vector<std::size_t> spatial_order(const Particles& p,
+                                                       const PeriodicCell& cell);
+
   // True when the rebuild criterion above fails for the current positions and box.
-  [[nodiscard]] bool needs_rebuild(const Particles& p, const PeriodicCell& cell) const;
+  // threads > 1 scans the particles in parallel (same answer).
+  [[nodiscard]] bool needs_rebuild(const Particles& p, const PeriodicCell& cell,
+                                   int threads = 1) const;
 
   [[nodiscard]] const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   [[nodiscard]] const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
@@ -52,6 +60,10 @@ class NeighborList {
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
   std::size_t builds_ = 0;
+  std::array<int, 3> nc_{};
+
+  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, cell_particles_).
+  void bin(const Particles& p, const PeriodicCell& cell);
 };
 
 }  // namespace demcal::dem

@@ -13,6 +13,7 @@
 // affine relative velocity rate (*) branch, so the dashpot sees the true d(delta)/dt.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "demcal/dem/cell.hpp"
 #include "demcal/dem/material.hpp"
@@ -28,6 +29,15 @@ struct SystemOptions {
   double dt = 0.0;
   // Verlet skin as a fraction of the mean radius.
   double skin_fraction = 0.4;
+  // Steps between spatial sorts of the particles into cell order (keeps neighbours close in
+  // memory); 0 never sorts. Sorts happen at step counts that are multiples of this, so a resumed
+  // run sorts at the same steps as an uninterrupted one. Sorting permutes particle indices.
+  std::int64_t sort_every = 1000;
+  // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
+  // particles are split into T index ranges and each thread sums its contact forces into its own
+  // buffer, the buffers being added in a fixed order: trajectories are bitwise reproducible for a
+  // given T but differ in rounding from those of another T.
+  int threads = 1;
 
   bool IsValid(std::string* error) const;
 };
@@ -76,6 +86,7 @@ class System {
   System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
   void compute_forces();
   void update_neighbors();
+  void sort_spatially();
 
   Particles particles_;
   PeriodicCell cell_;
@@ -85,6 +96,7 @@ class System {
   double time_ = 0.0;
   std::int64_t steps_ = 0;
   double r_min_ = 0.0, r_max_ = 0.0, r_mean_ = 0.0;
+  std::vector<double> buffer_;  // per-thread force buffers (threads > 1), 3 N per thread
 };
 
 }  // namespace demcal::dem
