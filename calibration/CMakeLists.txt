@@ -1,4 +1,14 @@
-# demcal::calibration: residuals, Ceres problems, NLopt global start, parameter files.
-# The module has no sources yet; the target exists so that the layout and link graph are in place.
-add_library(demcal_calibration INTERFACE)
-add_library(demcal::calibration ALIAS demcal_calibration)
+# demcal::calibration: data selection from records, the least-squares engine (Ceres, with an NLopt
+# global start and the covariance), the isotropic and anisotropy blocks, quality and
+# cross-validation, and the calibrated parameter file with its report. docs/calibration.md.
+find_package(Ceres REQUIRED)
+find_package(NLopt REQUIRED)
+demcal_add_library(calibration SOURCES
+  src/calibrate.cpp
+  src/least_squares.cpp
+  src/report_toml.cpp
+  src/selection.cpp
+  src/sha256.cpp)
+target_link_libraries(demcal_calibration
+  PUBLIC demcal::constitutive demcal::records Ceres::ceres Eigen3::Eigen
+  PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus)

@@ -9,7 +9,10 @@ configure_file(src/embedded_configs.hpp.in
 
 add_executable(demcal
   src/main.cpp
+  src/cmd_fit.cpp
   src/cmd_predict.cpp
+  src/cmd_report.cpp
+  src/cmd_run.cpp
   src/cmd_smoke.cpp
   src/record_convert.cpp
   src/sim_config.cpp
@@ -19,5 +22,6 @@ demcal_set_warnings(demcal)
 target_include_directories(demcal PRIVATE src "${PROJECT_BINARY_DIR}/generated"
                                           "${CMAKE_CURRENT_BINARY_DIR}/generated")
 target_link_libraries(demcal PRIVATE demcal::dem demcal::constitutive demcal::records
+                                     demcal::calibration demcal::report
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,4 +1,10 @@
-# demcal::report: figures (gnuplot) and the report page.
-# The module has no sources yet; the target exists so that the layout and link graph are in place.
-add_library(demcal_report INTERFACE)
-add_library(demcal::report ALIAS demcal_report)
+# demcal::report: the model-against-DEM figures (gnuplot, run as a subprocess) and the HTML report
+# page (docs/report.md).
+demcal_add_library(report SOURCES
+  src/figures.cpp
+  src/gnuplot.cpp
+  src/report.cpp
+  src/util.cpp)
+target_link_libraries(demcal_report
+  PUBLIC demcal::records demcal::constitutive
+  PRIVATE tomlplusplus::tomlplusplus)

@@ -16,4 +16,13 @@ void add_predict_command(CLI::App& app);
 // `demcal simulate CONFIG -o RUN.h5`: the DEM programme into HDF5 records.
 void add_simulate_command(CLI::App& app);
 
+// `demcal fit RUN.h5 -o PARAMS.toml`: calibrate the constitutive model on DEM records.
+void add_fit_command(CLI::App& app);
+
+// `demcal report RUN.h5 PARAMS.toml -o OUTDIR/`: figures and the HTML report page.
+void add_report_command(CLI::App& app);
+
+// `demcal run [CONFIG] -o OUTDIR/`: simulate, fit and report in one go.
+void add_run_command(CLI::App& app);
+
 }  // namespace demcal::cli

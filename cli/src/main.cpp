@@ -17,6 +17,9 @@ int main(int argc, char** argv) {
   demcal::cli::add_smoke_command(app);
   demcal::cli::add_predict_command(app);
   demcal::cli::add_simulate_command(app);
+  demcal::cli::add_fit_command(app);
+  demcal::cli::add_report_command(app);
+  demcal::cli::add_run_command(app);
 
   try {
     app.parse(argc, argv);

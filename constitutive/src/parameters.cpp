@@ -536,8 +536,10 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
     r.Fail("", msg.str());
   }
 
-  static constexpr std::array<std::string_view, 4> kTop = {"schema_version", "isotropic",
-                                                           "anisotropy", "metadata"};
+  // [calibration] belongs to the calibration module (its report: docs/parameter-file.md); it is
+  // accepted here and not read.
+  static constexpr std::array<std::string_view, 5> kTop = {"schema_version", "isotropic",
+                                                           "anisotropy", "metadata", "calibration"};
   r.CheckKnownKeys(doc, "", kTop);
   if (const toml::node* sv = doc.get("schema_version")) {
     if (!sv->is_integer()) {
@@ -616,14 +618,14 @@ ModelParameters ReadParameterFile(const std::filesystem::path& path) {
   return ModelParameters::FromToml(ss.str(), path.string());
 }
 
-void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path) {
+void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) {
       throw std::runtime_error(tmp.string() + ": cannot open for writing");
     }
-    out << params.ToToml();
+    out << text;
     out.flush();
     if (!out) {
       throw std::runtime_error(tmp.string() + ": write failed");
@@ -636,6 +638,10 @@ void WriteParameterFile(const ModelParameters& params, const std::filesystem::pa
     throw std::runtime_error(path.string() + ": cannot rename " + tmp.string() + ": " +
                              ec.message());
   }
+}
+
+void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path) {
+  WriteTextFileAtomically(path, params.ToToml());
 }
 
 }  // namespace demcal::constitutive

@@ -49,33 +49,12 @@ std::string write_file(const std::string& name, const std::string& text) {
   return p.string();
 }
 
-// A tiny programme: N = 250, fast rates; runs in a few seconds.
-const char* kTiny = R"(
-[particles]
-count = 250
-seed = 3
-[sampling]
-every_steps = 500
-checkpoint_every_samples = 10
-[prepare]
-nu_0 = 0.673
-volumetric_rate_tc = 1e-3
-relax_tolerance = 1e-3
-relax_max_steps = 5000
-[iso]
-nu_max = 0.76
-nu_min = 0.64
-volumetric_rate_tc = 1e-3
-snapshots = [0.70, 0.74]
-[uni]
-nu_max = 0.76
-rate_tc = 1e-3
-[deviatoric]
-eps_dev = 0.1
-deviatoric_rate_tc = 1e-3
-relax_tolerance = 1e-3
-relax_max_steps = 5000
-)";
+// The tiny programme shared by the end-to-end tests (N = 250, fast rates; a few seconds).
+std::string read_tiny() {
+  std::ifstream f(DEMCAL_TEST_DATA_DIR "/tiny.toml");
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+const std::string kTiny = read_tiny();
 
 const std::vector<double>& col(const TestRecord& t, const std::string& name) {
   return t.series.at(name).values;
@@ -195,6 +174,34 @@ TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
     EXPECT_EQ(run_->find_snapshot(end)->x, resumed.find_snapshot(end)->x) << end;
     EXPECT_EQ(run_->find_snapshot(end)->vz, resumed.find_snapshot(end)->vz) << end;
   }
+}
+
+// `demcal run`: records, parameters and report from one command; an interrupted run resumes.
+TEST(Run, TinyProgrammeEndToEndAndResume) {
+  const std::string cfg = write_file("run.toml", kTiny);
+  const fs::path out = scratch("run_out");
+  fs::remove_all(out);
+  Result r = demcal("run " + cfg + " -o " + out.string() + " -q --stop-after-checkpoints 3");
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("demcal run " + cfg + " -o " + out.string() + " --resume"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(out / "parameters.toml"));
+  r = demcal("run " + cfg + " -o " + out.string() + " -q --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"records.h5", "parameters.toml", "report/index.html"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const RunRecord run = demcal::records::read_run((out / "records.h5").string());
+  for (const auto& t : run.tests) EXPECT_TRUE(t.complete) << t.name;
+  std::ifstream p(out / "parameters.toml");
+  const std::string params((std::istreambuf_iterator<char>(p)), std::istreambuf_iterator<char>());
+  EXPECT_NE(params.find("nu_c"), std::string::npos);
+  EXPECT_NE(params.find("records_sha256"), std::string::npos);
+  // The calibrated parameters read back into `demcal predict`.
+  r = demcal("predict " + (out / "parameters.toml").string() +
+             " --path iso --nu0 0.68 --nu-max 0.75 -o " + (out / "pred.csv").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(out / "pred.csv"));
 }
 
 TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {

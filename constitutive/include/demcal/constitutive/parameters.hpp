@@ -136,6 +136,10 @@ ModelParameters ReadParameterFile(const std::filesystem::path& path);
 
 // Write a parameter file atomically (to PATH.tmp, then renamed over PATH). Throws
 // std::runtime_error naming the path when it cannot be written.
+// Writes text to PATH.tmp and renames it over path, so that a crash never leaves a half-written
+// file under the final name; throws std::runtime_error naming the path.
+void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text);
+
 void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path);
 
 template <typename T>

@@ -1,0 +1,160 @@
+#pragma once
+// Calibration of the constitutive model of constitutive/ on DEM records:
+//   1. SelectData (selection.hpp) picks the states and the shear curves.
+//   2. Isotropic block: one least-squares problem for C*(nu), phi_r(nu) and p*(nu) with a shared
+//      nu_c (parameters C0 (fixed by default), C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p).
+//   3. Anisotropy block: per deviatoric test the saturation laws of s and F_d (y_max, y0, beta),
+//      then the nu-dependence of beta_s, s_max, beta_F, F_max with every form of forms.hpp,
+//      chosen by AIC or BIC.
+//   4. Quality per block and per mode, with the modes not fitted as cross-validation.
+// Every fit goes through LeastSquaresProblem (NLopt global start, Ceres polish, covariance).
+// Method and options: docs/calibration.md; the file written: docs/parameter-file.md.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "demcal/calibration/least_squares.hpp"
+#include "demcal/calibration/selection.hpp"
+#include "demcal/constitutive/forms.hpp"
+#include "demcal/constitutive/parameters.hpp"
+#include "demcal/records/record.hpp"
+
+namespace demcal::calibration {
+
+// How a residual is made dimensionless (docs/calibration.md, "Weighting"):
+//   relative: r = (model - y) / max(|y|, relative_floor * max_j |y_j|)
+//   absolute: r = (model - y) / scale, scale = RMS of the selected y of that quantity
+enum class Weighting { kRelative, kAbsolute };
+std::string_view WeightingName(Weighting w);
+std::optional<Weighting> ParseWeighting(std::string_view name);
+
+enum class Criterion { kAic, kBic };
+std::string_view CriterionName(Criterion c);
+std::optional<Criterion> ParseCriterion(std::string_view name);
+
+struct IsotropicOptions {
+  bool fit_C_star = true;  // quantities that contribute residuals
+  bool fit_phi_r = true;
+  bool fit_p_star = true;
+  Weighting weighting = Weighting::kRelative;
+  double relative_floor = 0.05;
+  SolverOptions solver = DefaultSolver();
+
+  static SolverOptions DefaultSolver();
+  bool IsValid(std::string* error) const;
+};
+
+struct AnisotropyOptions {
+  bool enabled = true;
+  Weighting weighting = Weighting::kAbsolute;
+  double relative_floor = 0.05;
+  Criterion criterion = Criterion::kBic;
+  // Forms tried for each coefficient's nu-dependence (at least one).
+  std::vector<constitutive::FormKind> forms{constitutive::FormKind::kConstant,
+                                            constitutive::FormKind::kLinear,
+                                            constitutive::FormKind::kPower};
+  double power_x0 = 0.0;  // offset of the power form, held fixed (b >= 0 when 0)
+  SolverOptions solver = DefaultSolver();
+
+  static SolverOptions DefaultSolver();
+  bool IsValid(std::string* error) const;
+};
+
+struct CalibrationOptions {
+  SelectionOptions selection;
+  IsotropicOptions isotropic;
+  AnisotropyOptions anisotropy;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Quality of one quantity of one block on one set of states.
+struct QualityFigures {
+  std::string block;     // "isotropic" or "anisotropy"
+  std::string mode;      // "iso", "uni", "d2", "d3", "d2_end", "d3_end", ...
+  std::string quantity;  // "C_star", "phi_r", "p_star", "s", "F"
+  std::string role;      // "fit" (mode used by the fit) or "prediction" (cross-validation)
+  int points = 0;
+  double rms = 0.0;                 // sqrt(mean (model - y)^2)
+  double max_relative_error = 0.0;  // max |model - y| / max(|y|, relative_floor * max|y|)
+  double r_squared = 0.0;           // 1 - SS_res / SS_tot (NaN when SS_tot = 0)
+};
+
+// The saturation law fitted to one shear curve.
+struct ShearFit {
+  std::string test;
+  std::string mode;
+  double nu = 0.0;
+  int points = 0;
+  FitResult stress;  // parameters y_max, y0, beta of s
+  FitResult fabric;  // parameters y_max, y0, beta of F_d
+  double stress_rms = 0.0, stress_r_squared = 0.0;
+  double fabric_rms = 0.0, fabric_r_squared = 0.0;
+};
+
+// One form fitted to the per-test values of one coefficient.
+struct FormFit {
+  std::string quantity;  // "beta_s", "s_max", "beta_F", "F_max"
+  constitutive::FormKind kind = constitutive::FormKind::kConstant;
+  bool fitted = false;  // false: too few tests for its coefficients, or the fit failed
+  std::string note;     // why not fitted, or why not admissible
+  FitResult fit;        // parameters a, b (, x0)
+  int n = 0;            // tests
+  int k = 0;            // free coefficients
+  double rss = 0.0;
+  double aic = 0.0;         // n ln(RSS / n) + 2 k
+  double bic = 0.0;         // n ln(RSS / n) + k ln n
+  bool admissible = false;  // passes ModelParameters::IsValid when chosen
+  bool chosen = false;
+};
+
+struct Provenance {
+  std::string records_path;
+  std::string records_sha256;
+  std::uint64_t seed = 0;              // the run's seed
+  std::string records_demcal_version;  // version that wrote the records
+  std::string demcal_version;          // this build (demcal::kVersion)
+  std::string date;                    // ISO 8601 UTC, time of the calibration
+};
+
+struct CalibrationReport {
+  Provenance provenance;
+  SelectionSummary selection;
+  int isotropic_states = 0;  // states in the fit
+  std::vector<std::string> fitted_modes;
+  FitResult isotropic;
+  std::vector<QualityFigures> quality;  // both blocks, every mode (fit and prediction)
+  std::vector<ShearFit> shear_fits;
+  std::vector<FormFit> forms;
+  std::vector<std::string> warnings;
+};
+
+struct CalibrationResult {
+  constitutive::ModelParameters parameters;  // values, fixed flags, bounds, standard errors
+  CalibrationReport report;
+};
+
+// Calibrate on a run record. `initial` gives the starting values, fixed flags and bounds
+// (parameters without bounds get the defaults of docs/calibration.md). Throws DataError for data
+// that cannot be calibrated on, std::invalid_argument for invalid options.
+CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
+                            const constitutive::ModelParameters& initial = {});
+
+// Read the records file, calibrate, and fill the provenance (path, SHA-256, seed, versions, date).
+CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
+                                const CalibrationOptions& options,
+                                const constitutive::ModelParameters& initial = {});
+
+// The [calibration] tables of the parameter file (docs/parameter-file.md).
+std::string ReportToToml(const CalibrationReport& report, const CalibrationOptions& options);
+// The whole parameter file: ModelParameters::ToToml() followed by ReportToToml().
+std::string ParameterFileText(const CalibrationResult& result, const CalibrationOptions& options);
+// Written atomically (PATH.tmp renamed over PATH); throws std::runtime_error naming the path.
+void WriteParameterFile(const CalibrationResult& result, const CalibrationOptions& options,
+                        const std::filesystem::path& path);
+
+// A human-readable summary (parameters with standard errors, objective values, quality).
+std::string SummaryText(const CalibrationResult& result);
+
+}  // namespace demcal::calibration

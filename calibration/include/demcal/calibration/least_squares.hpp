@@ -1,0 +1,136 @@
+#pragma once
+// The one least-squares engine of calibration: named scalar parameters (each a Ceres parameter
+// block of size 1, so fixed flags and bounds map one to one onto Ceres), residual blocks given as
+// Ceres cost functions over all parameters in order, an optional NLopt global search for the
+// starting point, a Ceres polish (Levenberg-Marquardt), and the covariance of the estimate with a
+// rank check that names the parameters the data cannot determine. The NIST StRD tests, the
+// isotropic block and the anisotropy block all go through it. Method: docs/calibration.md.
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <ceres/cost_function.h>
+#include <Eigen/Core>
+
+namespace demcal::calibration {
+
+// One scalar parameter of a least-squares problem.
+struct ParameterSpec {
+  std::string name;
+  double value = 0.0;  // starting value (held there when fixed)
+  bool fixed = false;
+  std::optional<double> lower;  // inclusive bounds
+  std::optional<double> upper;
+};
+
+// Robust loss applied to every residual: rho(r^2) with scale c (docs/calibration.md).
+enum class LossKind { kNone, kHuber, kCauchy };
+// "none", "huber", "cauchy".
+std::string_view LossName(LossKind kind);
+std::optional<LossKind> ParseLoss(std::string_view name);
+
+// The derivative-free global search that finds the starting point of the Ceres polish.
+enum class GlobalAlgorithm { kCrs2, kMlsl };
+// "crs2" (NLopt GN_CRS2_LM, controlled random search with local mutation), "mlsl" (NLopt
+// G_MLSL_LDS: multi-start from a low-discrepancy sequence, each start polished by LN_BOBYQA).
+std::string_view GlobalAlgorithmName(GlobalAlgorithm a);
+std::optional<GlobalAlgorithm> ParseGlobalAlgorithm(std::string_view name);
+
+struct GlobalOptions {
+  bool enabled = false;
+  GlobalAlgorithm algorithm = GlobalAlgorithm::kCrs2;
+  int max_evaluations = 4000;  // objective evaluations of the global stage
+  unsigned long seed = 1;      // NLopt's random seed (set before every global stage)
+
+  bool IsValid(std::string* error) const;
+};
+
+struct SolverOptions {
+  LossKind loss = LossKind::kNone;
+  double loss_scale = 1.0;  // c of the robust loss, in the units of the (weighted) residuals
+  int max_iterations = 500;
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  GlobalOptions global;
+  // The column-scaled Jacobian is rank deficient when its smallest singular value is below
+  // rank_tolerance times its largest.
+  double rank_tolerance = 1e-8;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct FitResult {
+  std::vector<std::string> names;  // all parameters, in order
+  std::vector<double> values;
+  std::vector<bool> fixed;
+  // Standard errors (sqrt of the diagonal of the covariance scaled by the residual variance);
+  // nullopt for fixed parameters and for those the data do not determine.
+  std::vector<std::optional<double>> std_errors;
+  std::vector<std::string> free_names;  // the free parameters, in order (rows of correlation)
+  Eigen::MatrixXd correlation;          // correlation matrix of the free parameters (NaN where
+                                        // a parameter is not determined)
+  Eigen::MatrixXd covariance;           // covariance of the free parameters (same rows)
+
+  double initial_cost = 0.0;  // Ceres cost 1/2 sum rho(r^2) at the starting point
+  bool global_used = false;
+  double global_cost = 0.0;  // cost at the point the global stage returned (if used)
+  int global_evaluations = 0;
+  std::string global_status;  // NLopt's result code, in words
+  double final_cost = 0.0;    // after the Ceres polish
+  // Where the kept polish started: "start", or "global" (with the global stage on, Ceres
+  // polishes both the start and the global result and keeps the lower minimum).
+  std::string polished_from;
+  // "ceres" (ceres::Covariance, DENSE_SVD) or "scaled_svd" (the same pseudo-inverse of the
+  // column-scaled Jacobian, used when the unscaled J'J is too ill-conditioned for Ceres).
+  std::string covariance_method;
+  int num_residuals = 0;
+  int num_free = 0;
+  double residual_variance = 0.0;  // 2 final_cost / (num_residuals - num_free)
+  bool converged = false;
+  std::string termination;  // Ceres' termination message
+  std::string report;       // Ceres' BriefReport()
+
+  // Rank check of the Jacobian at the solution: the parameters spanning its (numerical) null
+  // space, and a sentence naming them. Empty when the Jacobian has full column rank.
+  std::vector<std::string> unidentifiable;
+  std::string rank_message;
+  std::vector<std::string> at_bounds;  // free parameters that ended on a bound
+
+  // Index of a parameter by name, or -1.
+  int Index(std::string_view name) const;
+  double value(std::string_view name) const;
+};
+
+class LeastSquaresProblem {
+ public:
+  // Throws std::invalid_argument for an empty or duplicate name, a non-finite value, crossed
+  // bounds or a value outside its bounds.
+  explicit LeastSquaresProblem(std::vector<ParameterSpec> parameters);
+  ~LeastSquaresProblem();
+  LeastSquaresProblem(const LeastSquaresProblem&) = delete;
+  LeastSquaresProblem& operator=(const LeastSquaresProblem&) = delete;
+
+  const std::vector<ParameterSpec>& parameters() const { return params_; }
+
+  // Adds a residual block and takes ownership of the cost function, whose parameter blocks must
+  // be the problem's parameters, in order, each of size 1 (throws std::invalid_argument
+  // otherwise).
+  void AddResidualBlock(ceres::CostFunction* cost);
+  int num_residuals() const { return num_residuals_; }
+
+  // Global stage (if enabled), Ceres polish, covariance. Throws std::invalid_argument for invalid
+  // options (or a global stage over a free parameter without both bounds) and
+  // std::runtime_error when there are fewer residuals than free parameters or the cost is not
+  // finite at the start.
+  FitResult Solve(const SolverOptions& options) const;
+
+ private:
+  std::vector<ParameterSpec> params_;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
+  int num_residuals_ = 0;
+};
+
+}  // namespace demcal::calibration

@@ -1,0 +1,257 @@
+// The [calibration] tables of the parameter file (docs/parameter-file.md), written with toml++.
+#include <cstdint>
+#include <limits>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "demcal/calibration/calibrate.hpp"
+
+namespace demcal::calibration {
+
+namespace dc = demcal::constitutive;
+
+namespace {
+
+constexpr std::int64_t kReportSchemaVersion = 1;
+
+toml::array Strings(const std::vector<std::string>& v) {
+  toml::array a;
+  for (const auto& s : v) {
+    a.push_back(s);
+  }
+  return a;
+}
+
+void PutSolver(toml::table& t, const SolverOptions& s) {
+  t.insert_or_assign("loss", std::string(LossName(s.loss)));
+  t.insert_or_assign("loss_scale", s.loss_scale);
+  t.insert_or_assign("global", s.global.enabled);
+  t.insert_or_assign("global_algorithm", std::string(GlobalAlgorithmName(s.global.algorithm)));
+  t.insert_or_assign("global_max_evaluations", static_cast<std::int64_t>(s.global.max_evaluations));
+  t.insert_or_assign("global_seed", static_cast<std::int64_t>(s.global.seed));
+  t.insert_or_assign("max_iterations", static_cast<std::int64_t>(s.max_iterations));
+  t.insert_or_assign("function_tolerance", s.function_tolerance);
+  t.insert_or_assign("gradient_tolerance", s.gradient_tolerance);
+  t.insert_or_assign("parameter_tolerance", s.parameter_tolerance);
+  t.insert_or_assign("rank_tolerance", s.rank_tolerance);
+}
+
+// Objective values, convergence, rank check and correlation of one fit.
+void PutFit(toml::table& t, const FitResult& f) {
+  t.insert_or_assign("initial_cost", f.initial_cost);
+  if (f.global_used) {
+    t.insert_or_assign("global_cost", f.global_cost);
+    t.insert_or_assign("global_evaluations", static_cast<std::int64_t>(f.global_evaluations));
+    t.insert_or_assign("global_status", f.global_status);
+  }
+  t.insert_or_assign("final_cost", f.final_cost);
+  t.insert_or_assign("polished_from", f.polished_from);
+  t.insert_or_assign("covariance_method", f.covariance_method);
+  t.insert_or_assign("residuals", static_cast<std::int64_t>(f.num_residuals));
+  t.insert_or_assign("free_parameters", static_cast<std::int64_t>(f.num_free));
+  t.insert_or_assign("residual_variance", f.residual_variance);
+  t.insert_or_assign("converged", f.converged);
+  t.insert_or_assign("termination", f.termination);
+  t.insert_or_assign("unidentifiable", Strings(f.unidentifiable));
+  t.insert_or_assign("rank_message", f.rank_message);
+  t.insert_or_assign("at_bounds", Strings(f.at_bounds));
+}
+
+toml::table Correlation(const FitResult& f) {
+  toml::table c;
+  c.insert_or_assign("names", Strings(f.free_names));
+  toml::array rows;
+  for (int i = 0; i < f.correlation.rows(); ++i) {
+    toml::array row;
+    for (int j = 0; j < f.correlation.cols(); ++j) {
+      row.push_back(f.correlation(i, j));
+    }
+    rows.push_back(std::move(row));
+  }
+  c.insert_or_assign("matrix", std::move(rows));
+  return c;
+}
+
+// name = value and name_std_error = s for each parameter of a fit, with a prefix.
+void PutValues(toml::table& t, const FitResult& f, const std::string& prefix,
+               const std::vector<std::string>& labels) {
+  for (std::size_t i = 0; i < f.values.size(); ++i) {
+    const std::string key = prefix + labels[i];
+    t.insert_or_assign(key, f.values[i]);
+    if (f.std_errors[i]) {
+      t.insert_or_assign(key + "_std_error", *f.std_errors[i]);
+    }
+  }
+}
+
+}  // namespace
+
+std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o) {
+  toml::table cal;
+  cal.insert_or_assign("schema_version", kReportSchemaVersion);
+
+  toml::table prov;
+  prov.insert_or_assign("records_path", r.provenance.records_path);
+  prov.insert_or_assign("records_sha256", r.provenance.records_sha256);
+  if (r.provenance.seed <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    prov.insert_or_assign("seed", static_cast<std::int64_t>(r.provenance.seed));
+  } else {
+    prov.insert_or_assign("seed", std::to_string(r.provenance.seed));
+  }
+  prov.insert_or_assign("records_demcal_version", r.provenance.records_demcal_version);
+  prov.insert_or_assign("demcal_version", r.provenance.demcal_version);
+  prov.insert_or_assign("date", r.provenance.date);
+  cal.insert_or_assign("provenance", std::move(prov));
+
+  const SelectionOptions& so = o.selection;
+  const SelectionSummary& ss = r.selection;
+  toml::table sel;
+  sel.insert_or_assign("modes", Strings(so.modes));
+  sel.insert_or_assign("branch", so.branch);
+  sel.insert_or_assign("nu_margin", so.nu_margin);
+  sel.insert_or_assign("nu_c_guess", ss.nu_c_guess);
+  sel.insert_or_assign("nu_c_guess_estimated", ss.nu_c_guess_estimated);
+  sel.insert_or_assign("jammed_p_star", so.jammed_p_star);
+  sel.insert_or_assign("max_inertial_number", so.max_inertial_number);
+  sel.insert_or_assign("max_kinetic_ratio", so.max_kinetic_ratio);
+  sel.insert_or_assign("relaxed_only", so.relaxed_only);
+  sel.insert_or_assign("nan_policy", so.nan_policy);
+  sel.insert_or_assign("anisotropy_modes", Strings(so.anisotropy_modes));
+  sel.insert_or_assign("stress_column", so.stress_column);
+  sel.insert_or_assign("fabric_column", so.fabric_column);
+  sel.insert_or_assign("min_shear_points", static_cast<std::int64_t>(so.min_shear_points));
+  toml::table counts;
+  counts.insert_or_assign("rows_seen", static_cast<std::int64_t>(ss.rows_seen));
+  counts.insert_or_assign("states_fitted", static_cast<std::int64_t>(r.isotropic_states));
+  counts.insert_or_assign("dropped_incomplete_tests",
+                          static_cast<std::int64_t>(ss.dropped_incomplete_tests));
+  counts.insert_or_assign("dropped_other_modes", static_cast<std::int64_t>(ss.dropped_mode));
+  counts.insert_or_assign("dropped_branch", static_cast<std::int64_t>(ss.dropped_branch));
+  counts.insert_or_assign("dropped_jamming", static_cast<std::int64_t>(ss.dropped_jamming));
+  counts.insert_or_assign("dropped_quasi_static",
+                          static_cast<std::int64_t>(ss.dropped_quasi_static));
+  counts.insert_or_assign("dropped_not_relaxed", static_cast<std::int64_t>(ss.dropped_not_relaxed));
+  counts.insert_or_assign("dropped_nan", static_cast<std::int64_t>(ss.dropped_nan));
+  counts.insert_or_assign("skipped_tests", Strings(ss.skipped_tests));
+  sel.insert_or_assign("counts", std::move(counts));
+  cal.insert_or_assign("selection", std::move(sel));
+
+  const IsotropicOptions& io = o.isotropic;
+  toml::table iso;
+  std::vector<std::string> quantities;
+  if (io.fit_C_star) {
+    quantities.emplace_back("C_star");
+  }
+  if (io.fit_phi_r) {
+    quantities.emplace_back("phi_r");
+  }
+  if (io.fit_p_star) {
+    quantities.emplace_back("p_star");
+  }
+  iso.insert_or_assign("quantities", Strings(quantities));
+  iso.insert_or_assign("weighting", std::string(WeightingName(io.weighting)));
+  iso.insert_or_assign("relative_floor", io.relative_floor);
+  PutSolver(iso, io.solver);
+  PutFit(iso, r.isotropic);
+  iso.insert_or_assign("correlation", Correlation(r.isotropic));
+  cal.insert_or_assign("isotropic", std::move(iso));
+
+  const AnisotropyOptions& ao = o.anisotropy;
+  toml::table an;
+  an.insert_or_assign("enabled", ao.enabled);
+  an.insert_or_assign("weighting", std::string(WeightingName(ao.weighting)));
+  an.insert_or_assign("relative_floor", ao.relative_floor);
+  an.insert_or_assign("criterion", std::string(CriterionName(ao.criterion)));
+  toml::array forms;
+  for (const auto k : ao.forms) {
+    forms.push_back(std::string(dc::FormName(k)));
+  }
+  an.insert_or_assign("forms", std::move(forms));
+  an.insert_or_assign("power_x0", ao.power_x0);
+  PutSolver(an, ao.solver);
+  toml::array tests;
+  for (const auto& sf : r.shear_fits) {
+    toml::table t;
+    t.insert_or_assign("test", sf.test);
+    t.insert_or_assign("mode", sf.mode);
+    t.insert_or_assign("nu", sf.nu);
+    t.insert_or_assign("points", static_cast<std::int64_t>(sf.points));
+    PutValues(t, sf.stress, "", {"s_max", "s0", "beta_s"});
+    PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F"});
+    t.insert_or_assign("stress_rms", sf.stress_rms);
+    t.insert_or_assign("stress_r_squared", sf.stress_r_squared);
+    t.insert_or_assign("fabric_rms", sf.fabric_rms);
+    t.insert_or_assign("fabric_r_squared", sf.fabric_r_squared);
+    t.insert_or_assign("stress_initial_cost", sf.stress.initial_cost);
+    t.insert_or_assign("stress_global_cost", sf.stress.global_used ? sf.stress.global_cost : 0.0);
+    t.insert_or_assign("stress_final_cost", sf.stress.final_cost);
+    t.insert_or_assign("fabric_initial_cost", sf.fabric.initial_cost);
+    t.insert_or_assign("fabric_global_cost", sf.fabric.global_used ? sf.fabric.global_cost : 0.0);
+    t.insert_or_assign("fabric_final_cost", sf.fabric.final_cost);
+    std::vector<std::string> und = sf.stress.unidentifiable;
+    for (const auto& n : sf.fabric.unidentifiable) {
+      und.push_back("F:" + n);
+    }
+    t.insert_or_assign("unidentifiable", Strings(und));
+    tests.push_back(std::move(t));
+  }
+  an.insert_or_assign("tests", std::move(tests));
+  toml::array ffs;
+  for (const auto& f : r.forms) {
+    toml::table t;
+    t.insert_or_assign("quantity", f.quantity);
+    t.insert_or_assign("form", std::string(dc::FormName(f.kind)));
+    t.insert_or_assign("fitted", f.fitted);
+    t.insert_or_assign("chosen", f.chosen);
+    t.insert_or_assign("admissible", f.admissible);
+    t.insert_or_assign("note", f.note);
+    t.insert_or_assign("tests", static_cast<std::int64_t>(f.n));
+    t.insert_or_assign("free_coefficients", static_cast<std::int64_t>(f.k));
+    if (f.fitted) {
+      t.insert_or_assign("rss", f.rss);
+      t.insert_or_assign("aic", f.aic);
+      t.insert_or_assign("bic", f.bic);
+      toml::table coeffs;
+      toml::table errors;
+      for (std::size_t i = 0; i < f.fit.values.size(); ++i) {
+        coeffs.insert_or_assign(f.fit.names[i], f.fit.values[i]);
+        if (f.fit.std_errors[i]) {
+          errors.insert_or_assign(f.fit.names[i], *f.fit.std_errors[i]);
+        }
+      }
+      t.insert_or_assign("coefficients", std::move(coeffs));
+      t.insert_or_assign("std_errors", std::move(errors));
+      t.insert_or_assign("correlation", Correlation(f.fit));
+    }
+    ffs.push_back(std::move(t));
+  }
+  an.insert_or_assign("forms_tried", std::move(ffs));
+  cal.insert_or_assign("anisotropy", std::move(an));
+
+  toml::array quality;
+  for (const auto& q : r.quality) {
+    toml::table t;
+    t.insert_or_assign("block", q.block);
+    t.insert_or_assign("mode", q.mode);
+    t.insert_or_assign("quantity", q.quantity);
+    t.insert_or_assign("role", q.role);
+    t.insert_or_assign("points", static_cast<std::int64_t>(q.points));
+    t.insert_or_assign("rms", q.rms);
+    t.insert_or_assign("max_relative_error", q.max_relative_error);
+    t.insert_or_assign("r_squared", q.r_squared);
+    quality.push_back(std::move(t));
+  }
+  cal.insert_or_assign("quality", std::move(quality));
+  cal.insert_or_assign("warnings", Strings(r.warnings));
+
+  toml::table root;
+  root.insert_or_assign("calibration", std::move(cal));
+  std::ostringstream os;
+  os << "# Calibration report (docs/parameter-file.md, \"[calibration]\"); not read by the "
+        "model.\n";
+  os << toml::toml_formatter(root) << "\n";
+  return os.str();
+}
+
+}  // namespace demcal::calibration

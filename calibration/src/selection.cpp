@@ -1,0 +1,317 @@
+#include "demcal/calibration/selection.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace demcal::calibration {
+
+namespace {
+
+bool Contains(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+std::string Num(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+const std::vector<double>& Column(const records::TestRecord& t, const std::string& name) {
+  if (!t.series.has(name)) {
+    throw DataError("test '" + t.name + "': the records have no column '" + name +
+                    "' (needed by calibration; see docs/calibration.md)");
+  }
+  return t.series.at(name).values;
+}
+
+[[noreturn]] void NanError(const records::TestRecord& t, const std::string& column,
+                           std::size_t row) {
+  throw DataError("test '" + t.name + "', column '" + column + "', row " + std::to_string(row) +
+                  ": value is NaN (set selection.nan_policy = \"skip\" to drop such rows)");
+}
+
+}  // namespace
+
+bool SelectionOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& m) {
+    if (error != nullptr) {
+      *error = m;
+    }
+    return false;
+  };
+  static const std::vector<std::string> kModes = {"prepare", "iso", "uni", "d2", "d3", "custom"};
+  if (modes.empty()) {
+    return fail("selection.modes: give at least one mode");
+  }
+  for (const auto& m : modes) {
+    if (!Contains(kModes, m)) {
+      return fail("selection.modes: unknown mode \"" + m +
+                  "\" (expected iso, uni, d2, d3, custom or prepare)");
+    }
+  }
+  for (const auto& m : anisotropy_modes) {
+    if (!Contains(kModes, m)) {
+      return fail("selection.anisotropy_modes: unknown mode \"" + m + "\"");
+    }
+  }
+  if (branch != "both" && branch != "compression" && branch != "decompression") {
+    return fail(
+        "selection.branch: expected \"both\", \"compression\" or \"decompression\", got \"" +
+        branch + "\"");
+  }
+  if (!(nu_margin >= 0.0 && nu_margin < 0.5)) {
+    return fail("selection.nu_margin must lie in [0, 0.5), is " + Num(nu_margin));
+  }
+  if (nu_c_guess && !(*nu_c_guess > 0.0 && *nu_c_guess < 1.0)) {
+    return fail("selection.nu_c_guess must lie in (0, 1), is " + Num(*nu_c_guess));
+  }
+  if (!(jammed_p_star >= 0.0 && std::isfinite(jammed_p_star))) {
+    return fail("selection.jammed_p_star must be finite and >= 0, is " + Num(jammed_p_star));
+  }
+  if (std::isnan(max_inertial_number) || std::isnan(max_kinetic_ratio)) {
+    return fail("selection.max_inertial_number and max_kinetic_ratio must not be NaN");
+  }
+  if (nan_policy != "error" && nan_policy != "skip") {
+    return fail("selection.nan_policy: expected \"error\" or \"skip\", got \"" + nan_policy + "\"");
+  }
+  if (stress_column.empty() || fabric_column.empty()) {
+    return fail("selection.stress_column and fabric_column must not be empty");
+  }
+  if (min_shear_points < 3) {
+    return fail("selection.min_shear_points must be >= 3 (three coefficients per curve), is " +
+                std::to_string(min_shear_points));
+  }
+  return true;
+}
+
+SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o) {
+  std::string error;
+  if (!o.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  SelectedData out;
+  SelectionSummary& sum = out.summary;
+  const bool skip_nan = o.nan_policy == "skip";
+
+  // The nu rule's threshold.
+  if (o.nu_c_guess) {
+    sum.nu_c_guess = *o.nu_c_guess;
+  } else {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const auto& t : run.tests) {
+      if (!t.complete || !Contains(o.modes, t.mode) || t.series.rows() == 0) {
+        continue;
+      }
+      const auto& nu = Column(t, "nu");
+      const auto& p = Column(t, "p_star");
+      for (std::size_t i = 0; i < nu.size(); ++i) {
+        if (std::isfinite(nu[i]) && std::isfinite(p[i]) && p[i] > o.jammed_p_star) {
+          lowest = std::min(lowest, nu[i]);
+        }
+      }
+    }
+    if (!std::isfinite(lowest)) {
+      throw DataError("no jammed state (p* > selection.jammed_p_star = " + Num(o.jammed_p_star) +
+                      ") in the complete tests of the selected modes; cannot estimate nu_c "
+                      "(all points below jamming?)");
+    }
+    sum.nu_c_guess = lowest;
+    sum.nu_c_guess_estimated = true;
+  }
+  const double nu_min = sum.nu_c_guess + o.nu_margin;
+
+  for (const auto& t : run.tests) {
+    if (!t.complete) {
+      ++sum.dropped_incomplete_tests;
+      sum.skipped_tests.push_back(t.name + ": incomplete");
+      continue;
+    }
+    const std::size_t rows = t.series.rows();
+    if (rows == 0 || t.mode == "prepare") {
+      continue;
+    }
+    const bool iso_like = t.mode == "iso" || t.mode == "uni";
+    const auto& nu = Column(t, "nu");
+    const auto& stage = Column(t, "stage");
+    const auto& C_star = Column(t, "C_star");
+    const auto& phi_r = Column(t, "phi_r");
+    const auto& p_star = Column(t, "p_star");
+    const std::vector<double>* inertial =
+        o.max_inertial_number > 0.0 ? &Column(t, "inertial_number") : nullptr;
+    const std::vector<double>* kinetic =
+        o.max_kinetic_ratio > 0.0 ? &Column(t, "kinetic_ratio") : nullptr;
+    const std::vector<double>* rate = o.relaxed_only ? &Column(t, "strain_rate") : nullptr;
+
+    // Per-row rules shared by both blocks; returns false (and counts why) for a dropped row.
+    auto quasi_static_ok = [&](std::size_t i, bool count) {
+      if (inertial != nullptr) {
+        const double v = (*inertial)[i];
+        if (std::isnan(v)) {
+          if (!skip_nan) {
+            NanError(t, "inertial_number", i);
+          }
+          sum.dropped_nan += count ? 1 : 0;
+          return false;
+        }
+        if (v > o.max_inertial_number) {
+          sum.dropped_quasi_static += count ? 1 : 0;
+          return false;
+        }
+      }
+      if (kinetic != nullptr) {
+        const double v = (*kinetic)[i];
+        if (std::isnan(v)) {
+          if (!skip_nan) {
+            NanError(t, "kinetic_ratio", i);
+          }
+          sum.dropped_nan += count ? 1 : 0;
+          return false;
+        }
+        if (v > o.max_kinetic_ratio) {
+          sum.dropped_quasi_static += count ? 1 : 0;
+          return false;
+        }
+      }
+      return true;
+    };
+
+    for (std::size_t i = 0; i < rows; ++i) {
+      ++sum.rows_seen;
+      if (std::isnan(nu[i])) {
+        if (!skip_nan) {
+          NanError(t, "nu", i);
+        }
+        ++sum.dropped_nan;
+        continue;
+      }
+      StateSample s;
+      s.test = t.name;
+      s.mode = t.mode;
+      s.row = static_cast<int>(i);
+      s.stage = std::isfinite(stage[i]) ? static_cast<int>(stage[i]) : -1;
+      s.end_state = i + 1 == rows;
+      s.nu = nu[i];
+      // Branch.
+      if (iso_like) {
+        s.branch = s.stage == 0   ? "compression"
+                   : s.stage == 1 ? "decompression"
+                                  : "constant_volume";
+      } else {
+        const double a = i > 0 ? nu[i - 1] : nu[i];
+        const double b = i + 1 < rows ? nu[i + 1] : nu[i];
+        const double d = b - a;
+        s.branch = std::abs(d) <= 1e-9 * nu[i] || !std::isfinite(d)
+                       ? "constant_volume"
+                       : (d > 0.0 ? "compression" : "decompression");
+      }
+      if (s.branch != "constant_volume" && o.branch != "both" && s.branch != o.branch) {
+        ++sum.dropped_branch;
+        continue;
+      }
+      if (!(s.nu > nu_min)) {
+        ++sum.dropped_jamming;
+        continue;
+      }
+      if (!quasi_static_ok(i, true)) {
+        continue;
+      }
+      if (rate != nullptr) {
+        const bool relaxing = (*rate)[i] == 0.0;
+        const bool last_of_run = i + 1 == rows || (*rate)[i + 1] != 0.0;
+        if (!(relaxing && last_of_run)) {
+          ++sum.dropped_not_relaxed;
+          continue;
+        }
+      }
+      bool has_nan = false;
+      for (const auto& [name, col] : {std::pair{"C_star", &C_star}, std::pair{"phi_r", &phi_r},
+                                      std::pair{"p_star", &p_star}}) {
+        if (std::isnan((*col)[i])) {
+          if (!skip_nan) {
+            NanError(t, name, i);
+          }
+          has_nan = true;
+        }
+      }
+      if (has_nan) {
+        ++sum.dropped_nan;
+        continue;
+      }
+      s.C_star = C_star[i];
+      s.phi_r = phi_r[i];
+      s.p_star = p_star[i];
+      out.states.push_back(std::move(s));
+    }
+
+    // Shear curve of a deviatoric test: the stage with strain_rate > 0 after the relaxation
+    // (stage 1), or stage 0 when the test has a single stage.
+    if (!Contains(o.anisotropy_modes, t.mode)) {
+      continue;
+    }
+    const auto& eps_dev = Column(t, "eps_dev");
+    const auto& sc = Column(t, o.stress_column);
+    const auto& fc = Column(t, o.fabric_column);
+    double max_stage = 0.0;
+    for (const double v : stage) {
+      max_stage = std::max(max_stage, std::isfinite(v) ? v : 0.0);
+    }
+    const double shear_stage = max_stage >= 1.0 ? 1.0 : 0.0;
+    std::size_t first = rows;
+    for (std::size_t i = 0; i < rows; ++i) {
+      if (stage[i] == shear_stage) {
+        first = i;
+        break;
+      }
+    }
+    if (first == rows) {
+      sum.skipped_tests.push_back(t.name + ": no shear stage");
+      continue;
+    }
+    // The stage starts where the previous stage ended (its last row), else at its first row.
+    const std::size_t start = first > 0 ? first - 1 : first;
+    ShearCurve c;
+    c.test = t.name;
+    c.mode = t.mode;
+    double nu_sum = 0.0;
+    int nu_n = 0;
+    for (std::size_t i = start; i < rows; ++i) {
+      if (i >= first && stage[i] != shear_stage) {
+        break;
+      }
+      for (const auto& [name, col] :
+           {std::pair{"eps_dev", &eps_dev}, std::pair{o.stress_column.c_str(), &sc},
+            std::pair{o.fabric_column.c_str(), &fc}}) {
+        if (std::isnan((*col)[i]) && !skip_nan) {
+          NanError(t, name, i);
+        }
+      }
+      if (std::isnan(eps_dev[i]) || std::isnan(sc[i]) || std::isnan(fc[i]) ||
+          std::isnan(eps_dev[start])) {
+        continue;
+      }
+      if (i >= first && !quasi_static_ok(i, false)) {
+        continue;
+      }
+      c.e.push_back(eps_dev[i] - eps_dev[start]);
+      c.s.push_back(sc[i]);
+      c.F.push_back(fc[i]);
+      nu_sum += nu[i];
+      ++nu_n;
+    }
+    if (static_cast<int>(c.e.size()) < o.min_shear_points) {
+      sum.skipped_tests.push_back(t.name + ": " + std::to_string(c.e.size()) +
+                                  " shear rows pass the filters (selection.min_shear_points = " +
+                                  std::to_string(o.min_shear_points) + ")");
+      continue;
+    }
+    c.nu = nu_sum / nu_n;
+    out.curves.push_back(std::move(c));
+  }
+  return out;
+}
+
+}  // namespace demcal::calibration

@@ -1,0 +1,111 @@
+// `demcal run [CONFIG] -o OUTDIR/`: simulate, fit and report in one go.
+//
+//   OUTDIR/records.h5       the DEM records (resumable: --resume continues an interrupted run)
+//   OUTDIR/parameters.toml  the calibrated parameters with uncertainties and provenance
+//   OUTDIR/report/          the figures, their data and scripts, and index.html
+//
+// Without CONFIG the embedded examples/quick.toml is used.
+#include <filesystem>
+#include <iostream>
+
+#include "commands.hpp"
+#include "demcal/calibration/calibrate.hpp"
+#include "demcal/records/hdf5_io.hpp"
+#include "demcal/report/report.hpp"
+#include "simulate.hpp"
+#include "toml_reader.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+struct RunOptions {
+  std::string config;
+  std::string output_dir;
+  int threads = 0;
+  bool resume = false;
+  bool overwrite = false;
+  bool quiet = false;
+  std::string gnuplot = "gnuplot";
+  int stop_after_checkpoints = 0;  // testing aid, as for simulate
+  double progress_seconds = 5.0;
+};
+
+int run_all(const RunOptions& o) {
+  namespace fs = std::filesystem;
+  const SimulationConfig config =
+      o.config.empty()
+          ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
+          : load_simulation_config(o.config);
+  std::error_code ec;
+  fs::create_directories(o.output_dir, ec);
+  if (ec) throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
+  const fs::path dir(o.output_dir);
+  const std::string records = (dir / "records.h5").string();
+  const std::string params = (dir / "parameters.toml").string();
+
+  // 1. Simulate (the records keep every finished test; --resume continues).
+  SimulateOptions so;
+  so.output = records;
+  so.threads = o.threads;
+  so.resume = o.resume;
+  so.overwrite = o.overwrite;
+  so.quiet = o.quiet;
+  so.stop_after_checkpoints = o.stop_after_checkpoints;
+  so.progress_seconds = o.progress_seconds;
+  so.resume_hint =
+      "demcal run " + (o.config.empty() ? "" : o.config + " ") + "-o " + o.output_dir + " --resume";
+  std::cout << "== 1/3 simulate -> " << records << std::endl;
+  const int code = run_simulation(config, so);
+  if (code != 0) return code;
+
+  // 2. Fit with the default options of docs/calibration.md.
+  std::cout << "\n== 2/3 fit -> " << params << std::endl;
+  const calibration::CalibrationOptions fit_options;
+  const calibration::CalibrationResult result =
+      calibration::CalibrateFile(records, fit_options, constitutive::ModelParameters{});
+  calibration::WriteParameterFile(result, fit_options, params);
+  if (!o.quiet) std::cout << calibration::SummaryText(result);
+
+  // 3. Report.
+  const std::string report_dir = (dir / "report").string();
+  std::cout << "\n== 3/3 report -> " << report_dir << std::endl;
+  report::ReportOptions ro;
+  ro.output_dir = report_dir;
+  ro.gnuplot = o.gnuplot;
+  const std::string text = read_text_file(params, "parameter file");
+  const report::ReportSummary summary =
+      report::write_report(records::read_run(records), records,
+                           report::ParseParameterText(text, params), text, ro, params);
+  std::cout << summary.FullReport() << "\ndone: open " << summary.index_html << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto opts = std::make_shared<RunOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run",
+      "Simulate, fit and report: CONFIG (default: the embedded examples/quick.toml) into "
+      "OUTDIR/records.h5, OUTDIR/parameters.toml and OUTDIR/report/index.html");
+  cmd->add_option("config", opts->config, "simulation config (TOML); see docs/config.md");
+  cmd->add_option("-o,--output", opts->output_dir, "output folder")->required();
+  cmd->add_option("--threads", opts->threads, "tests run at once (0: all hardware threads)")
+      ->check(CLI::Range(0, 1024));
+  cmd->add_flag("--resume", opts->resume, "continue the run in OUTDIR/records.h5");
+  cmd->add_flag("--overwrite", opts->overwrite, "replace an existing OUTDIR/records.h5");
+  cmd->add_flag("-q,--quiet", opts->quiet, "no progress lines");
+  cmd->add_option("--gnuplot", opts->gnuplot, "gnuplot executable");
+  cmd->add_option("--progress-seconds", opts->progress_seconds, "seconds between progress lines")
+      ->check(CLI::Range(0.0, 86400.0));
+  cmd->add_option("--stop-after-checkpoints", opts->stop_after_checkpoints,
+                  "testing aid: act as if interrupted after N checkpoints")
+      ->group("Testing");
+  cmd->callback([opts] {
+    const int code = run_all(*opts);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+}
+
+}  // namespace demcal::cli

@@ -1,0 +1,103 @@
+#pragma once
+// The report of a run: the model-against-DEM figures (rendered by gnuplot to PNG and SVG, each
+// with its data as CSV and its gnuplot script beside it) and one self-contained HTML page
+// (docs/report.md). Inputs are the run's records, the calibrated parameters and, optionally, the
+// text of the parameter file, whose extra tables (quality, cross-validation, provenance, ...) are
+// shown as they are.
+//
+// Files are written atomically: each to a ".tmp." name in the output folder, then renamed. The
+// page, index.html, is written last, so a failure (gnuplot missing or failing, a folder that
+// cannot be written) leaves no index.html of this report behind (an older one stays untouched).
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "demcal/constitutive/parameters.hpp"
+#include "demcal/records/record.hpp"
+
+namespace demcal::report {
+
+// A report that cannot be written: gnuplot missing or failing (the message names the script and
+// quotes gnuplot's output), an output folder that cannot be created or written, invalid options.
+class ReportError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ReportOptions {
+  std::string output_dir;           // created if missing
+  std::string gnuplot = "gnuplot";  // a name looked up on PATH, or a path to the executable
+  bool png = true;                  // render PNG (pngcairo, or gnuplot's libgd "png" terminal)
+  bool svg = true;                  // render SVG
+  int width = 1000;                 // size of every figure, pixels (PNG) and SVG user units
+  int height = 700;
+  int font_size = 0;  // points; 0: 13 at 1000 x 700, scaled with the size
+  // States with p* at or below this count as unjammed: left out of the C* figure and of the
+  // model-against-data error figures of the page (they stay in the p* figure's CSV).
+  double min_p_star = 1e-4;
+  int jobs = 0;  // gnuplot processes at once; 0: one per hardware thread
+
+  bool IsValid(std::string* error) const;
+  // font_size, or the automatic size when it is 0.
+  int EffectiveFontSize() const;
+};
+
+// One figure: its number, what it shows, and the files written for it (names relative to the
+// output folder).
+struct FigureInfo {
+  std::string id;     // "fig3_pstar_nu"
+  std::string title;  // "Figure 3: ..."
+  std::string caption;
+  std::string script;            // fig3_pstar_nu.gp
+  std::vector<std::string> csv;  // its data
+  std::string png, svg;          // empty when that format is off
+  int width = 0, height = 0;     // as requested
+};
+
+// Model-against-data agreement computed by the report (independent of the calibration's own
+// quality tables): for jammed states, or per shear curve.
+struct AgreementFigures {
+  std::string set;       // "iso", "uni", "dev_end", or a test name
+  std::string quantity;  // "p_star", "C_star", "s", "F"
+  int points = 0;
+  double rms_relative = 0.0;  // sqrt(mean((model - data) / data)^2) (p*, C*); NaN for s, F
+  double max_relative = 0.0;  // max |model - data| / |data| (p*, C*); NaN for s, F
+  double rms_absolute = 0.0;  // sqrt(mean (model - data)^2)
+};
+
+struct ReportSummary {
+  std::string output_dir;
+  std::string index_html;  // path of the page
+  std::vector<FigureInfo> figures;
+  std::vector<std::string> skipped_figures;  // "figure 4a (D2): no complete d2 test", ...
+  std::vector<std::string> skipped_tests;    // incomplete tests, left out
+  std::vector<AgreementFigures> agreement;
+  std::string gnuplot_version;
+  std::string png_terminal;  // "pngcairo" or "png"
+
+  // A few lines: the page, the figures, what was skipped and why.
+  std::string FullReport() const;
+};
+
+// Writes the figures, their CSV data and scripts, and index.html into options.output_dir.
+// `run_path` and `params_path` only label the page. `params_toml_text` is the parameter file's
+// text ("" for none): its tables other than the model's own ([isotropic], [anisotropy]) are shown
+// on the page as key/value tables. Throws ReportError (or std::invalid_argument for invalid
+// options); see the header comment for what is left behind on failure.
+ReportSummary write_report(const records::RunRecord& run, const std::string& run_path,
+                           const constitutive::ModelParameters& params,
+                           const std::string& params_toml_text, const ReportOptions& options,
+                           const std::string& params_path = {});
+
+// Reads a parameter file's text that may carry tables the constitutive module does not know
+// (calibration's [calibration], [quality], ...): those are set aside and the model's own tables
+// are read by ModelParameters::FromToml. Throws constitutive::ParameterError.
+constitutive::ModelParameters ParseParameterText(std::string_view text,
+                                                 std::string_view source = "<string>");
+
+// The paper's value of a model parameter (physics-spec section 5), or NaN where the paper gives
+// none (phi_c, phi_v, the anisotropy coefficients).
+double PaperValue(std::string_view name);
+
+}  // namespace demcal::report

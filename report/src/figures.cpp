@@ -1,0 +1,897 @@
+#include "figures.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <set>
+#include <sstream>
+#include <string_view>
+
+#include "demcal/constitutive/driver.hpp"
+#include "demcal/constitutive/forms.hpp"
+#include "demcal/constitutive/laws.hpp"
+#include "util.hpp"
+
+namespace demcal::report::detail {
+
+namespace {
+
+namespace dc = demcal::constitutive;
+using records::TestRecord;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Colours for series of one kind (one per test or per volume fraction).
+constexpr std::array<const char*, 10> kPalette = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                                                  "#9467bd", "#8c564b", "#e377c2", "#17becf",
+                                                  "#bcbd22", "#7f7f7f"};
+constexpr const char* kIsoColour = "#1f77b4";
+constexpr const char* kUniColour = "#2ca02c";
+constexpr const char* kD2Colour = "#d62728";
+constexpr const char* kD3Colour = "#ff7f0e";
+constexpr const char* kPrepareColour = "#7f7f7f";
+constexpr const char* kCustomColour = "#9467bd";
+constexpr const char* kPaperColour = "#888888";
+
+const std::vector<double>* Col(const TestRecord& t, const std::string& name) {
+  return t.series.has(name) ? &t.series.at(name).values : nullptr;
+}
+
+double At(const std::vector<double>* c, std::size_t k) {
+  return c && k < c->size() ? (*c)[k] : kNaN;
+}
+
+std::string Quote(std::string_view s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  out += '"';
+  return out;
+}
+
+std::string NuLabel(double nu) {
+  std::array<char, 48> buf{};
+  std::snprintf(buf.data(), buf.size(), "ν = %.3f", nu);
+  return buf.data();
+}
+
+std::string ModeColour(const std::string& mode) {
+  if (mode == "prepare") return kPrepareColour;
+  if (mode == "iso") return kIsoColour;
+  if (mode == "uni") return kUniColour;
+  if (mode == "d2") return kD2Colour;
+  if (mode == "d3") return kD3Colour;
+  return kCustomColour;
+}
+
+std::string ModeTitle(const std::string& mode) {
+  if (mode == "prepare") return "preparation";
+  if (mode == "iso") return "ISO";
+  if (mode == "uni") return "UNI";
+  if (mode == "d2") return "D2";
+  if (mode == "d3") return "D3";
+  return mode;
+}
+
+// Rows of the shear stage of a deviatoric test: stage >= 1 when a stage column says so, else all.
+std::vector<std::size_t> ShearRows(const TestRecord& t) {
+  std::vector<std::size_t> rows;
+  const auto* stage = Col(t, "stage");
+  const std::size_t n = t.series.rows();
+  bool staged = false;
+  if (stage) {
+    for (const double s : *stage) staged = staged || s >= 1.0;
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!staged || (*stage)[k] >= 1.0) rows.push_back(k);
+  }
+  return rows;
+}
+
+// Loading (true) or unloading rows of ISO and UNI: stage 0 loads; without a stage column the
+// rows up to the largest volume fraction load.
+std::vector<bool> LoadingFlags(const TestRecord& t) {
+  const std::size_t n = t.series.rows();
+  std::vector<bool> loading(n, true);
+  if (const auto* stage = Col(t, "stage")) {
+    for (std::size_t k = 0; k < n; ++k) loading[k] = (*stage)[k] < 0.5;
+  } else if (const auto* nu = Col(t, "nu"); nu && !nu->empty()) {
+    const auto top =
+        static_cast<std::size_t>(std::max_element(nu->begin(), nu->end()) - nu->begin());
+    for (std::size_t k = top + 1; k < n; ++k) loading[k] = false;
+  }
+  return loading;
+}
+
+// The scalar stress ratio and fabric anisotropy columns, signed where available.
+const std::vector<double>* StressRatio(const TestRecord& t) {
+  if (const auto* c = Col(t, "s_signed")) return c;
+  return Col(t, "s");
+}
+const std::vector<double>* Fabric(const TestRecord& t) {
+  if (const auto* c = Col(t, "F_signed")) return c;
+  return Col(t, "F_ratio");
+}
+
+// The gnuplot script of one figure: a preamble that renders every format of `formats`, the
+// body (settings and plot commands), and the end of the loop.
+class Script {
+ public:
+  Script(const FigureInfo& info, const ReportOptions& o) {
+    head_ << "# " << info.title << "\n";
+    std::istringstream cap(info.caption);
+    for (std::string line; std::getline(cap, line);) head_ << "# " << line << "\n";
+    head_ << "#\n# Written by `demcal report`. Re-render in this folder with\n"
+          << "#   gnuplot " << info.script << "\n"
+          << "# which writes " << info.id << ".png and " << info.id << ".svg; variables change"
+          << " that, e.g.\n"
+          << "#   gnuplot -e \"formats='svg'\" " << info.script << "\n"
+          << "#   gnuplot -e \"pngterm='png'\" " << info.script
+          << "    (libgd PNG where pngcairo is missing)\n"
+          << "# Data: " <<
+        [&info] {
+          std::string s;
+          for (const auto& c : info.csv) s += c + " ";
+          return s;
+        }()
+          << "\n\n";
+    head_ << "if (!exists(\"outbase\")) outbase = " << Quote(info.id) << "\n"
+          << "if (!exists(\"formats\")) formats = \"png svg\"\n"
+          << "if (!exists(\"pngterm\")) pngterm = \"pngcairo\"\n"
+          << "do for [fmt in formats] {\n"
+          << "  if (fmt eq \"png\") {\n"
+          << "    eval sprintf(\"set terminal %s size " << info.width << "," << info.height
+          << " enhanced font 'DejaVu Sans," << o.EffectiveFontSize()
+          << "' linewidth 1.5\", pngterm)\n"
+          << "  } else {\n"
+          << "    set terminal svg size " << info.width << "," << info.height
+          << " enhanced font 'DejaVu Sans," << o.EffectiveFontSize()
+          << "' linewidth 1.5 background rgb 'white'\n"
+          << "  }\n"
+          << "  set output outbase.'.'.fmt\n"
+          << "  reset\n"
+          << "  set encoding utf8\n"
+          << "  set datafile separator comma\n"
+          << "  set datafile columnheaders\n"
+          << "  set grid lc rgb '#e0e0e0'\n"
+          << "  set border lw 1\n"
+          << "  set key box opaque samplen 2 spacing 1.1\n";
+  }
+  Script& operator<<(std::string_view line) {
+    body_ << "  " << line << "\n";
+    return *this;
+  }
+  // `plot` with the clauses, one per line.
+  Script& Plot(const std::vector<std::string>& clauses) {
+    body_ << "  plot ";
+    for (std::size_t i = 0; i < clauses.size(); ++i) {
+      if (i) body_ << ", \\\n       ";
+      body_ << clauses[i];
+    }
+    body_ << "\n";
+    return *this;
+  }
+  std::string Text() const { return head_.str() + body_.str() + "  unset output\n}\n"; }
+
+ private:
+  std::ostringstream head_, body_;
+};
+
+// `(strcol("key") eq "value" ? column("y") : NaN)`: the column y on the rows of one set.
+std::string Where(std::string_view key, std::string_view value, std::string_view y) {
+  return "(strcol(" + Quote(key) + ") eq " + Quote(value) + " ? column(" + Quote(y) + ") : NaN)";
+}
+
+std::string Points(std::string_view file, std::string_view x, std::string_view yexpr,
+                   std::string_view colour, int pt, double ps, std::string_view title) {
+  std::ostringstream s;
+  s << Quote(file) << " using " << Quote(x) << ":" << yexpr << " with points pt " << pt << " ps "
+    << ps << " lc rgb " << Quote(colour) << " title " << Quote(title) << " noenhanced";
+  return s.str();
+}
+
+std::string Line(std::string_view file, std::string_view x, std::string_view yexpr,
+                 std::string_view colour, double lw, int dt, std::string_view title) {
+  std::ostringstream s;
+  s << Quote(file) << " using " << Quote(x) << ":" << yexpr << " with lines lw " << lw << " dt "
+    << dt << " lc rgb " << Quote(colour);
+  if (title.empty()) {
+    s << " notitle";
+  } else {
+    s << " title " << Quote(title);
+  }
+  return s.str();
+}
+
+FigureInfo MakeInfo(const ReportOptions& o, std::string id, std::string title, std::string caption,
+                    std::vector<std::string> csv) {
+  FigureInfo f;
+  f.id = id;
+  f.title = std::move(title);
+  f.caption = std::move(caption);
+  f.script = id + ".gp";
+  f.csv = std::move(csv);
+  if (o.png) f.png = id + ".png";
+  if (o.svg) f.svg = id + ".svg";
+  f.width = o.width;
+  f.height = o.height;
+  return f;
+}
+
+struct Agreement {
+  int n = 0;
+  double sum_rel2 = 0.0, max_rel = 0.0, sum_abs2 = 0.0;
+  void AddRelative(double model, double data) {
+    if (!std::isfinite(model) || !std::isfinite(data) || data == 0.0) return;
+    const double rel = (model - data) / data;
+    ++n;
+    sum_rel2 += rel * rel;
+    max_rel = std::max(max_rel, std::abs(rel));
+    sum_abs2 += (model - data) * (model - data);
+  }
+  void AddAbsolute(double model, double data) {
+    if (!std::isfinite(model) || !std::isfinite(data)) return;
+    ++n;
+    sum_abs2 += (model - data) * (model - data);
+  }
+  AgreementFigures Figures(std::string set, std::string quantity, bool relative) const {
+    AgreementFigures a;
+    a.set = std::move(set);
+    a.quantity = std::move(quantity);
+    a.points = n;
+    a.rms_relative = relative && n ? std::sqrt(sum_rel2 / n) : kNaN;
+    a.max_relative = relative && n ? max_rel : kNaN;
+    a.rms_absolute = n ? std::sqrt(sum_abs2 / n) : kNaN;
+    return a;
+  }
+};
+
+class Builder {
+ public:
+  explicit Builder(const FigureContext& ctx)
+      : ctx_(ctx),
+        o_(*ctx.options),
+        model_(ctx.params->Coefficients()),
+        paper_(dc::ModelParameters().Coefficients()) {
+    for (const TestRecord* t : ctx.tests) {
+      if (t->mode == "iso") iso_.push_back(t);
+      if (t->mode == "uni") uni_.push_back(t);
+      if (t->mode == "d2") d2_.push_back(t);
+      if (t->mode == "d3") d3_.push_back(t);
+    }
+    auto by_nu = [this](const TestRecord* a, const TestRecord* b) {
+      return ShearStartNu(*a) < ShearStartNu(*b);
+    };
+    std::stable_sort(d2_.begin(), d2_.end(), by_nu);
+    std::stable_sort(d3_.begin(), d3_.end(), by_nu);
+  }
+
+  FigureSet Build() {
+    NuTime();
+    CoordinationFigure();
+    PressureFigure();
+    Anisotropy("d2", d2_, false, "4a");
+    Anisotropy("d3", d3_, false, "4b");
+    Anisotropy("d2", d2_, true, "5a");
+    Anisotropy("d3", d3_, true, "5b");
+    UniPrediction();
+    return std::move(out_);
+  }
+
+ private:
+  static double ShearStartNu(const TestRecord& t) {
+    const auto rows = ShearRows(t);
+    return rows.empty() ? kNaN : At(Col(t, "nu"), rows.front());
+  }
+
+  double ModelCStar(double nu, const dc::IsotropicCoefficients<double>& c) const {
+    return dc::ReducedVolumeFraction(nu, c.nu_c) > 0.0 ? dc::CorrectedCoordination(nu, c) : kNaN;
+  }
+  double ModelPStar(double nu, const dc::IsotropicCoefficients<double>& c) const {
+    return dc::ReducedVolumeFraction(nu, c.nu_c) >= 0.0 ? dc::Pressure(nu, c) : kNaN;
+  }
+
+  bool Jammed(double nu, double p_star) const {
+    return std::isfinite(p_star) && p_star > o_.min_p_star && nu > model_.iso.nu_c;
+  }
+
+  // The ISO/UNI sets (loading, unloading) and the deviatoric end states, for figures 2 and 3.
+  struct StatePoint {
+    std::string set;
+    const TestRecord* test;
+    std::size_t row;
+  };
+  std::vector<StatePoint> States() const {
+    std::vector<StatePoint> pts;
+    for (const auto& [mode, tests] :
+         {std::pair<std::string, const std::vector<const TestRecord*>*>{"iso", &iso_},
+          {"uni", &uni_}}) {
+      for (const TestRecord* t : *tests) {
+        const auto loading = LoadingFlags(*t);
+        for (std::size_t k = 0; k < t->series.rows(); ++k) {
+          pts.push_back({mode + (loading[k] ? "_load" : "_unload"), t, k});
+        }
+      }
+    }
+    for (const auto& [mode, tests] :
+         {std::pair<std::string, const std::vector<const TestRecord*>*>{"d2", &d2_},
+          {"d3", &d3_}}) {
+      for (const TestRecord* t : *tests) {
+        if (t->series.rows() > 0) pts.push_back({mode + "_end", t, t->series.rows() - 1});
+      }
+    }
+    return pts;
+  }
+
+  static std::vector<std::pair<std::string, std::string>> StateSets() {
+    return {{"iso_load", "ISO loading"}, {"iso_unload", "ISO unloading"},
+            {"uni_load", "UNI loading"}, {"uni_unload", "UNI unloading"},
+            {"d2_end", "D2 end states"}, {"d3_end", "D3 end states"}};
+  }
+  static void SetStyle(const std::string& set, std::string* colour, int* pt, double* ps) {
+    *ps = 0.7;
+    if (set.starts_with("iso")) *colour = kIsoColour;
+    if (set.starts_with("uni")) *colour = kUniColour;
+    *pt = set.ends_with("_unload") ? 6 : 7;
+    if (set == "d2_end") {
+      *colour = kD2Colour;
+      *pt = 9;
+      *ps = 1.8;
+    }
+    if (set == "d3_end") {
+      *colour = kD3Colour;
+      *pt = 5;
+      *ps = 1.4;
+    }
+  }
+
+  // Model curves of eqs. 2 and 4 (calibrated and the paper's) on a grid of nu.
+  std::string IsotropicModelCsv(double nu_hi, bool pressure) const {
+    Csv csv(pressure ? std::vector<std::string>{"nu", "p_star_model", "p_star_paper"}
+                     : std::vector<std::string>{"nu", "C_star_model", "C_star_paper"});
+    const double lo = std::min(model_.iso.nu_c, paper_.iso.nu_c);
+    const double hi = std::max(nu_hi, lo + 0.01);
+    constexpr int kPoints = 400;
+    for (int i = 0; i <= kPoints; ++i) {
+      // Denser near jamming, where C* rises steeply.
+      const double u = static_cast<double>(i) / kPoints;
+      const double nu = lo + (hi - lo) * u * u;
+      csv.Row().Cell(nu);
+      if (pressure) {
+        csv.Cell(ModelPStar(nu, model_.iso)).Cell(ModelPStar(nu, paper_.iso));
+      } else {
+        csv.Cell(ModelCStar(nu, model_.iso)).Cell(ModelCStar(nu, paper_.iso));
+      }
+    }
+    return csv.Text();
+  }
+
+  double MaxNu() const {
+    double hi = 0.0;
+    for (const TestRecord* t : ctx_.tests) {
+      if (t->mode == "prepare") continue;
+      if (const auto* nu = Col(*t, "nu")) {
+        for (const double v : *nu) {
+          if (std::isfinite(v)) hi = std::max(hi, v);
+        }
+      }
+    }
+    return hi > 0.0 ? hi + 0.005 : 0.83;
+  }
+
+  double MinNu() const {
+    double lo = 1.0;
+    for (const TestRecord* t : ctx_.tests) {
+      if (t->mode == "prepare") continue;
+      if (const auto* nu = Col(*t, "nu")) {
+        for (const double v : *nu) {
+          if (std::isfinite(v)) lo = std::min(lo, v);
+        }
+      }
+    }
+    return lo < 1.0 ? lo - 0.005 : 0.6;
+  }
+
+  // A tick step of 1, 2 or 5 times a power of ten giving about `ticks` ticks over `range`.
+  static double NiceStep(double range, int ticks) {
+    if (!(range > 0.0) || !std::isfinite(range)) return 1.0;
+    const double raw = range / ticks;
+    const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+    for (const double m : {1.0, 2.0, 5.0}) {
+      if (m * mag >= raw) return m * mag;
+    }
+    return 10.0 * mag;
+  }
+
+  // Figure 1: nu against time, all tests end to end.
+  void NuTime() {
+    std::vector<const TestRecord*> tests;
+    for (const TestRecord* t : ctx_.tests) {
+      if (Col(*t, "time") && Col(*t, "nu") && t->series.rows() > 0) tests.push_back(t);
+    }
+    if (tests.empty()) {
+      out_.skipped.push_back("figure 1 (nu against time): no test with time and nu columns");
+      return;
+    }
+    const std::string id = "fig1_nu_time";
+    FigureData fig;
+    fig.info = MakeInfo(
+        o_, id, "Figure 1: volume fraction through the programme",
+        "The volume fraction nu of every test against programme time: the tests of the run laid "
+        "end to end in run order (dotted lines separate them), each starting where the previous "
+        "ended. Diamonds: the states saved as starting points of the deviatoric tests, where "
+        "they were taken; circles: the start of each deviatoric test.",
+        {id + ".csv", id + "_marks.csv"});
+    Csv data({"test", "mode", "row", "time", "t_programme", "nu"});
+    Csv marks({"kind", "label", "test", "t_programme", "nu"});
+    std::map<std::string, std::pair<const TestRecord*, double>> offset_of;  // test -> offset
+    std::vector<std::pair<double, std::string>> bounds;
+    double offset = 0.0;
+    for (const TestRecord* t : tests) {
+      const auto& time = *Col(*t, "time");
+      const auto& nu = *Col(*t, "nu");
+      const double t0 = time.front();
+      offset_of[t->name] = {t, offset - t0};
+      bounds.emplace_back(offset, t->name);
+      for (std::size_t k = 0; k < time.size(); ++k) {
+        data.Row().Cell(t->name).Cell(t->mode).Cell(static_cast<long long>(k)).Cell(time[k]);
+        data.Cell(offset + time[k] - t0).Cell(nu[k]);
+      }
+      offset += std::max(time.back() - t0, 0.0);
+    }
+    const double total = offset > 0.0 ? offset : 1.0;
+    // Marks: the start states of deviatoric tests, in the test that saved them, and the starts.
+    std::set<std::string> marked;
+    for (const TestRecord* t : tests) {
+      if (t->mode != "d2" && t->mode != "d3") continue;
+      marks.Row().Cell("test_start").Cell(t->name).Cell(t->name);
+      marks.Cell(offset_of[t->name].second + Col(*t, "time")->front()).Cell(Col(*t, "nu")->front());
+      if (t->start_state.empty() || !marked.insert(t->start_state).second) continue;
+      for (const TestRecord* owner : tests) {
+        for (const auto& snap : owner->snapshots) {
+          if (snap.name != t->start_state) continue;
+          double vp = 0.0;
+          for (const double r : snap.radius) vp += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+          const double vol = snap.lengths[0] * snap.lengths[1] * snap.lengths[2];
+          const double nu = vol > 0.0 ? vp / vol : kNaN;
+          marks.Row().Cell("start_state").Cell(snap.name).Cell(owner->name);
+          marks.Cell(offset_of[owner->name].second + snap.time).Cell(nu);
+        }
+      }
+    }
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_marks.csv", marks.Text()}};
+
+    Script s(fig.info, o_);
+    s << "set xlabel 'programme time t (s), tests end to end'";
+    s << "set ylabel 'volume fraction ν'";
+    s << "set key bottom right";
+    s << "set xrange [0:" + Num(total) + "]";
+    s << "set tmargin 6";
+    for (const auto& [t0, name] : bounds) {
+      if (t0 > 0.0) {
+        s << "set arrow from " + Num(t0) + ", graph 0 to " + Num(t0) +
+                 ", graph 1 nohead dt 3 lc rgb '#999999'";
+      }
+      s << "set label " + Quote(name) + " at " + Num(t0 + 0.004 * total) +
+               ", graph 1.01 rotate by 60 left font ',9' noenhanced";
+    }
+    std::vector<std::string> clauses;
+    std::set<std::string> titled;
+    for (const TestRecord* t : tests) {
+      const std::string title = titled.insert(t->mode).second ? ModeTitle(t->mode) : "";
+      clauses.push_back(Line(id + ".csv", "t_programme", Where("test", t->name, "nu"),
+                             ModeColour(t->mode), 1.5, 1, title));
+    }
+    clauses.push_back(Points(id + "_marks.csv", "t_programme", Where("kind", "start_state", "nu"),
+                             "#000000", 13, 1.6, "deviatoric start states"));
+    clauses.push_back(Points(id + "_marks.csv", "t_programme", Where("kind", "test_start", "nu"),
+                             "#000000", 6, 1.2, "start of each D2/D3 test"));
+    s.Plot(clauses);
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  // Figure 2: C* against nu.
+  void CoordinationFigure() {
+    const std::string id = "fig2_cstar_nu";
+    Csv data({"set", "test", "row", "nu", "C_star", "p_star"});
+    std::map<std::string, Agreement> agree;
+    for (const auto& p : States()) {
+      const auto* cs = Col(*p.test, "C_star");
+      const double nu = At(Col(*p.test, "nu"), p.row);
+      const double ps = At(Col(*p.test, "p_star"), p.row);
+      const double c = At(cs, p.row);
+      if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) continue;
+      data.Row().Cell(p.set).Cell(p.test->name).Cell(static_cast<long long>(p.row));
+      data.Cell(nu).Cell(c).Cell(ps);
+      agree[AgreementSet(p.set)].AddRelative(ModelCStar(nu, model_.iso), c);
+    }
+    for (const auto& [set, a] : agree) out_.agreement.push_back(a.Figures(set, "C_star", true));
+    if (data.rows() == 0) {
+      out_.skipped.push_back(
+          "figure 2 (C* against nu): no jammed ISO, UNI or deviatoric state "
+          "with a C_star column");
+      return;
+    }
+    FigureData fig;
+    fig.info = MakeInfo(
+        o_, id, "Figure 2: corrected coordination number against volume fraction",
+        "C* = M4/N4 of the jammed states (p* > " + Fmt(o_.min_p_star, 3) +
+            ") of the ISO and UNI tests (filled: loading, open: unloading) and the last state "
+            "of every deviatoric test, with eq. 2 for the calibrated parameters (line) and the "
+            "paper's (dashed).",
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", IsotropicModelCsv(MaxNu(), false)}};
+    Script s(fig.info, o_);
+    s << "set xlabel 'volume fraction ν'";
+    s << "set ylabel 'corrected coordination number C^* = M_4/N_4'";
+    s << "set key bottom right";
+    s.Plot(StateClauses(id + ".csv", "C_star", id + "_model.csv", "C_star"));
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  static std::string AgreementSet(const std::string& set) {
+    if (set.starts_with("iso")) return "iso";
+    if (set.starts_with("uni")) return "uni";
+    return set;
+  }
+
+  std::vector<std::string> StateClauses(const std::string& file, const std::string& y,
+                                        const std::string& model_file,
+                                        const std::string& model_y) const {
+    std::vector<std::string> clauses;
+    std::set<std::string> present;
+    for (const auto& p : States()) present.insert(p.set);
+    for (const auto& [set, title] : StateSets()) {
+      if (!present.count(set)) continue;
+      std::string colour;
+      int pt = 7;
+      double ps = 0.7;
+      SetStyle(set, &colour, &pt, &ps);
+      clauses.push_back(Points(file, "nu", Where("set", set, y), colour, pt, ps, title));
+    }
+    clauses.push_back(
+        Line(model_file, "nu", "\"" + model_y + "_paper\"", kPaperColour, 2.5, 2, "paper's law"));
+    clauses.push_back(
+        Line(model_file, "nu", "\"" + model_y + "_model\"", "#000000", 1.5, 1, "calibrated law"));
+    return clauses;
+  }
+
+  // Figure 3: p* against nu with a residual panel.
+  void PressureFigure() {
+    const std::string id = "fig3_pstar_nu";
+    Csv data({"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
+    std::map<std::string, Agreement> agree;
+    std::vector<double> abs_res;
+    for (const auto& p : States()) {
+      const auto* pc = Col(*p.test, "p_star");
+      if (!pc || !Col(*p.test, "nu")) continue;
+      const double nu = At(Col(*p.test, "nu"), p.row);
+      const double ps = At(pc, p.row);
+      const double model = ModelPStar(nu, model_.iso);
+      double res = kNaN;
+      if (Jammed(nu, ps) && std::isfinite(model) && model > 0.0) {
+        res = 100.0 * (ps - model) / model;
+        abs_res.push_back(std::abs(res));
+        agree[AgreementSet(p.set)].AddRelative(model, ps);
+      }
+      data.Row().Cell(p.set).Cell(p.test->name).Cell(static_cast<long long>(p.row));
+      data.Cell(nu).Cell(ps).Cell(model).Cell(res);
+    }
+    for (const auto& [set, a] : agree) out_.agreement.push_back(a.Figures(set, "p_star", true));
+    if (data.rows() == 0) {
+      out_.skipped.push_back(
+          "figure 3 (p* against nu): no ISO, UNI or deviatoric test with nu "
+          "and p_star columns");
+      return;
+    }
+    // Residual axis: covers 95 % of the points, between 1 % and 100 %.
+    double range = 5.0;
+    if (!abs_res.empty()) {
+      std::sort(abs_res.begin(), abs_res.end());
+      const double q =
+          abs_res[static_cast<std::size_t>(0.95 * static_cast<double>(abs_res.size() - 1))];
+      range = std::clamp(1.2 * q, 1.0, 100.0);
+    }
+    FigureData fig;
+    fig.info = MakeInfo(
+        o_, id, "Figure 3: non-dimensional pressure against volume fraction",
+        "p* = 2<r> tr(sigma)/(3k) of every ISO and UNI state (filled: loading, open: unloading) "
+        "and the last state of every deviatoric test, with eq. 4 for the calibrated parameters "
+        "(line) and the paper's (dashed). Lower panel: residual (DEM - model)/model in per "
+        "cent, jammed states only (p* > " +
+            Fmt(o_.min_p_star, 3) + "); its axis is cut at +-" + Fmt(range, 3) + " %.",
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", IsotropicModelCsv(MaxNu(), true)}};
+    Script s(fig.info, o_);
+    s << "set multiplot";
+    s << "set lmargin at screen 0.11";
+    s << "set rmargin at screen 0.97";
+    s << "set tmargin at screen 0.97";
+    s << "set bmargin at screen 0.37";
+    s << "set format x ''";
+    s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
+    s << "set key top left";
+    s << "set xrange [" + Num(MinNu()) + ":" + Num(MaxNu()) + "]";
+    s.Plot(StateClauses(id + ".csv", "p_star", id + "_model.csv", "p_star"));
+    s << "set tmargin at screen 0.33";
+    s << "set bmargin at screen 0.10";
+    s << "set format x '%g'";
+    s << "set xlabel 'volume fraction ν'";
+    s << "set ylabel 'residual (%)'";
+    s << "set yrange [" + Num(-range) + ":" + Num(range) + "]";
+    s << "set ytics autofreq";
+    s << "unset key";
+    s << "set arrow from graph 0, first 0 to graph 1, first 0 nohead lc rgb '#000000' lw 1";
+    std::vector<std::string> clauses;
+    std::set<std::string> present;
+    for (const auto& p : States()) present.insert(p.set);
+    for (const auto& [set, title] : StateSets()) {
+      if (!present.count(set)) continue;
+      std::string colour;
+      int pt = 7;
+      double ps = 0.7;
+      SetStyle(set, &colour, &pt, &ps);
+      clauses.push_back(
+          Points(id + ".csv", "nu", Where("set", set, "residual_percent"), colour, pt, ps, title));
+    }
+    s.Plot(clauses);
+    s << "unset multiplot";
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  // Figures 4 and 5: s (fabric == false) or F_d (true) against eps_dev for one mode.
+  void Anisotropy(const std::string& mode, const std::vector<const TestRecord*>& tests, bool fabric,
+                  const std::string& number) {
+    const std::string what = fabric ? "fabric anisotropy" : "stress ratio";
+    const std::string mode_up = mode == "d2" ? "D2" : "D3";
+    const std::string id =
+        "fig" + number + (fabric ? "_F_" : "_s_") + mode;  // fig4a_s_d2, fig5b_F_d3
+    const std::string ycol = fabric ? "F_signed" : "s_signed";
+    std::vector<const TestRecord*> usable;
+    for (const TestRecord* t : tests) {
+      if (Col(*t, "eps_dev") && (fabric ? Fabric(*t) : StressRatio(*t)) && Col(*t, "nu") &&
+          !ShearRows(*t).empty()) {
+        usable.push_back(t);
+      }
+    }
+    if (usable.empty()) {
+      out_.skipped.push_back("figure " + number + " (" + what + ", " + mode_up + "): no complete " +
+                             mode + " test with eps_dev and " + ycol);
+      return;
+    }
+    Csv data({"test", "nu", "row", "eps_dev", ycol});
+    Csv model({"test", "nu", "eps_dev", ycol + "_model"});
+    const dc::Vector3 mode_dir = dc::ModeDirection(mode == "d2" ? dc::Mode::kD2 : dc::Mode::kD3);
+    for (const TestRecord* t : usable) {
+      // The test's own direction, which s_signed and F_signed are signed along.
+      const dc::Vector3 dir = dc::DeviatoricNorm(t->direction) > 0.0 ? t->direction : mode_dir;
+      const auto rows = ShearRows(*t);
+      const auto& eps = *Col(*t, "eps_dev");
+      const auto& y = fabric ? *Fabric(*t) : *StressRatio(*t);
+      const double nu0 = ShearStartNu(*t);
+      const double e0 = eps[rows.front()];
+      double e_max = 0.0;
+      for (const std::size_t k : rows) {
+        data.Row().Cell(t->name).Cell(nu0).Cell(static_cast<long long>(k)).Cell(eps[k]).Cell(y[k]);
+        if (std::isfinite(eps[k])) e_max = std::max(e_max, eps[k] - e0);
+      }
+      // The calibrated law from the first shear state, through the material-point driver.
+      const double y0 = std::isfinite(y[rows.front()]) ? y[rows.front()] : 0.0;
+      Agreement a;
+      if (e_max > 0.0 && std::isfinite(nu0) && nu0 > 0.0 && nu0 < 1.0) {
+        dc::DriverOptions opt;
+        opt.nu0 = nu0;
+        opt.reference_direction = dir;
+        opt.max_strain_increment = std::max(1e-5, std::min(1e-3, e_max / 300.0));
+        if (fabric) {
+          opt.F0 = y0;
+        } else {
+          opt.s0 = y0;
+        }
+        const std::vector<dc::StrainSegment> path = {
+            dc::SegmentByDeviatoricStrain(dir, e_max, mode)};
+        const dc::Prediction pred = dc::Predict(*ctx_.params, path, opt);
+        for (const auto& smp : pred.samples) {
+          model.Row().Cell(t->name).Cell(nu0).Cell(e0 + smp.eps_dev).Cell(fabric ? smp.F_d : smp.s);
+        }
+        // Agreement at the data points, by the closed form (exact at constant volume).
+        const auto& an = model_.aniso;
+        const double x = dc::ReducedVolumeFraction(nu0, model_.iso.nu_c);
+        const bool jammed = x > 0.0;
+        const double beta = dc::EvaluateForm(fabric ? an.beta_F : an.beta_s, x);
+        const double ymax = dc::EvaluateForm(fabric ? an.F_max : an.s_max, x);
+        for (const std::size_t k : rows) {
+          const double m = jammed ? dc::SaturationClosedForm(eps[k] - e0, y0, beta, ymax) : 0.0;
+          a.AddAbsolute(m, y[k]);
+        }
+      }
+      out_.agreement.push_back(a.Figures(t->name, fabric ? "F" : "s", false));
+    }
+    FigureData fig;
+    const std::string title =
+        "Figure " + number + ": " + what + " against deviatoric strain, " + mode_up;
+    fig.info = MakeInfo(
+        o_, id, title,
+        std::string(fabric ? "Signed fabric anisotropy F_dev/tr F"
+                           : "Signed stress ratio "
+                             "sigma_dev/P") +
+            " against the deviatoric strain eps_dev (eq. 7, from the start of the test) during "
+            "the " +
+            mode_up +
+            " shear of each relaxed isotropic state, one colour per volume fraction (points: "
+            "DEM), with the calibrated saturation law from the first sheared state (lines).",
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    Script s(fig.info, o_);
+    s << "set xlabel 'deviatoric strain ε_{dev}'";
+    s << std::string(fabric ? "set ylabel 'fabric anisotropy F_{dev} / tr F'"
+                            : "set ylabel 'stress ratio σ_{dev} / P'");
+    s << "set key outside right top Left reverse width -1";
+    double e_top = 0.0;
+    for (const TestRecord* t : usable) {
+      for (const std::size_t k : ShearRows(*t)) {
+        const double e = Col(*t, "eps_dev")->at(k);
+        if (std::isfinite(e)) e_top = std::max(e_top, e);
+      }
+    }
+    s << "set xrange [0:" + Num(e_top > 0.0 ? e_top : 1.0) + "]";
+    std::vector<std::string> clauses;
+    std::size_t i = 0;
+    for (const TestRecord* t : usable) {
+      const char* colour = kPalette[i++ % kPalette.size()];
+      clauses.push_back(Points(id + ".csv", "eps_dev", Where("test", t->name, ycol), colour, 7, 0.5,
+                               NuLabel(ShearStartNu(*t))));
+      clauses.push_back(Line(id + "_model.csv", "eps_dev", Where("test", t->name, ycol + "_model"),
+                             colour, 2.0, 1, ""));
+    }
+    clauses.push_back("NaN with lines lw 2 lc rgb '#000000' title 'model (lines)'");
+    s.Plot(clauses);
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  // Linear interpolation of (xs, ys) at x; xs sorted ascending; NaN outside.
+  static double Interp(const std::vector<std::pair<double, double>>& xy, double x) {
+    if (xy.empty() || !std::isfinite(x) || x < xy.front().first || x > xy.back().first) {
+      return kNaN;
+    }
+    auto it = std::lower_bound(xy.begin(), xy.end(), std::make_pair(x, -1e300));
+    if (it == xy.begin()) return it->second;
+    const auto& [x1, y1] = *it;
+    const auto& [x0, y0] = *(it - 1);
+    return x1 > x0 ? y0 + (y1 - y0) * (x - x0) / (x1 - x0) : y1;
+  }
+
+  // Figure 6: the model along the UNI path against the UNI data.
+  void UniPrediction() {
+    const TestRecord* t = nullptr;
+    for (const TestRecord* u : uni_) {
+      if (Col(*u, "nu") && Col(*u, "p_star") && Col(*u, "eps_dev") && StressRatio(*u) &&
+          u->series.rows() > 1) {
+        t = u;
+        break;
+      }
+    }
+    if (!t) {
+      out_.skipped.push_back(
+          "figure 6 (prediction of UNI): no complete uni test with nu, "
+          "p_star, eps_dev and s_signed");
+      return;
+    }
+    const std::string id = "fig6_uni_prediction";
+    const auto& nu = *Col(*t, "nu");
+    const auto& ps = *Col(*t, "p_star");
+    const auto& eps = *Col(*t, "eps_dev");
+    const auto& sr = *StressRatio(*t);
+    const auto loading = LoadingFlags(*t);
+    Csv data({"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
+    double nu_top = nu.front();
+    double eps_top = 0.0;
+    for (std::size_t k = 0; k < nu.size(); ++k) {
+      data.Row().Cell(loading[k] ? "uni_load" : "uni_unload").Cell(static_cast<long long>(k));
+      data.Cell(nu[k]).Cell(eps[k]).Cell(ps[k]).Cell(sr[k]);
+      if (std::isfinite(nu[k])) nu_top = std::max(nu_top, nu[k]);
+      if (std::isfinite(eps[k])) eps_top = std::max(eps_top, eps[k]);
+    }
+    const double nu_start = nu.front();
+    const double nu_end = nu.back();
+    const dc::Vector3 dir = dc::ModeDirection(dc::Mode::kUni);
+    std::vector<dc::StrainSegment> path;
+    if (nu_top > nu_start)
+      path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
+    if (nu_end < nu_top) path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
+    Csv model({"segment", "nu", "eps_dev", "p_star", "s_signed"});
+    std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
+    if (!path.empty() && nu_start > 0.0 && nu_top < 1.0) {
+      dc::DriverOptions opt;
+      opt.nu0 = nu_start;
+      opt.reference_direction = dir;
+      opt.s0 = 0.0;
+      opt.max_strain_increment = 2e-4;
+      const dc::Prediction pred = dc::Predict(*ctx_.params, path, opt);
+      for (const auto& smp : pred.samples) {
+        const int seg = std::max(smp.segment, 0);
+        model.Row().Cell(seg == 0 ? "load" : "unload").Cell(smp.nu).Cell(smp.eps_dev);
+        model.Cell(smp.p_star).Cell(smp.s);
+        if (seg < 2) s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
+      }
+      for (auto& v : s_of_nu) std::sort(v.begin(), v.end());
+    }
+    // Agreement of the stress ratio along the UNI path (jammed states), by branch.
+    Agreement a;
+    for (std::size_t k = 0; k < nu.size(); ++k) {
+      if (!Jammed(nu[k], ps[k])) continue;
+      a.AddAbsolute(Interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
+    }
+    out_.agreement.push_back(a.Figures("uni (prediction)", "s", false));
+
+    FigureData fig;
+    fig.info = MakeInfo(
+        o_, id, "Figure 6: prediction check, the model against UNI",
+        "The calibrated model driven along the UNI path of the run (compression along z from "
+        "the test's first state to its largest volume fraction, then back), against the UNI "
+        "data it was not necessarily fitted to. Left: p* against nu (the model's p* depends on "
+        "nu only: UNI collapses on the isotropic law). Right: stress ratio against deviatoric "
+        "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading.",
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    Script s(fig.info, o_);
+    s << "set multiplot";
+    s << "set tmargin at screen 0.93";
+    s << "set bmargin at screen 0.12";
+    s << "set lmargin at screen 0.10";
+    s << "set rmargin at screen 0.47";
+    s << "set xtics " + Num(NiceStep(nu_top - nu_start, 4));
+    s << "set title '(a) pressure'";
+    s << "set xlabel 'volume fraction ν'";
+    s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
+    s << "set key top left";
+    s.Plot({Points(id + ".csv", "nu", Where("set", "uni_load", "p_star"), kUniColour, 7, 0.6,
+                   "UNI loading"),
+            Points(id + ".csv", "nu", Where("set", "uni_unload", "p_star"), kUniColour, 6, 0.6,
+                   "UNI unloading"),
+            Line(id + "_model.csv", "nu", "\"p_star\"", "#000000", 2.0, 1, "model")});
+    s << "set lmargin at screen 0.60";
+    s << "set rmargin at screen 0.98";
+    s << "set xtics " + Num(NiceStep(eps_top, 4));
+    s << "set title '(b) stress ratio'";
+    s << "set xlabel 'deviatoric strain ε_{dev}'";
+    s << "set ylabel 'stress ratio σ_{dev} / P'";
+    s << "set key bottom right";
+    s.Plot({Points(id + ".csv", "eps_dev", Where("set", "uni_load", "s_signed"), kUniColour, 7, 0.6,
+                   "UNI loading"),
+            Points(id + ".csv", "eps_dev", Where("set", "uni_unload", "s_signed"), kUniColour, 6,
+                   0.6, "UNI unloading"),
+            Line(id + "_model.csv", "eps_dev", Where("segment", "load", "s_signed"), "#000000", 2.0,
+                 1, "model, loading"),
+            Line(id + "_model.csv", "eps_dev", Where("segment", "unload", "s_signed"), "#000000",
+                 2.0, 2, "model, unloading")});
+    s << "unset multiplot";
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  const FigureContext& ctx_;
+  const ReportOptions& o_;
+  dc::ModelCoefficients<double> model_;
+  dc::ModelCoefficients<double> paper_;
+  std::vector<const TestRecord*> iso_, uni_, d2_, d3_;
+  FigureSet out_;
+};
+
+}  // namespace
+
+FigureSet BuildFigures(const FigureContext& ctx) {
+  return Builder(ctx).Build();
+}
+
+}  // namespace demcal::report::detail

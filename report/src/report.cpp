@@ -1,0 +1,776 @@
+// write_report(): the figures (figures.cpp, rendered by gnuplot.cpp) and the HTML page.
+#include "demcal/report/report.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <system_error>
+#include <thread>
+
+#include <toml++/toml.h>
+
+#include "figures.hpp"
+#include "gnuplot.hpp"
+#include "util.hpp"
+
+namespace demcal::report {
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace dc = demcal::constitutive;
+using detail::Fmt;
+using detail::Html;
+using records::TestRecord;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Top-level tables of the parameter file that ModelParameters reads itself.
+bool IsModelKey(std::string_view key) {
+  return key == "schema_version" || key == "isotropic" || key == "anisotropy" || key == "metadata";
+}
+
+std::string NowUtc() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string Meaning(std::string_view name) {
+  static const std::map<std::string, std::string, std::less<>> kMeaning = {
+      {"C0", "isostatic coordination number (eq. 2)"},
+      {"C1", "prefactor of C* (eq. 2)"},
+      {"alpha", "exponent of C* (eq. 2)"},
+      {"nu_c", "jamming volume fraction (eqs. 2, 4)"},
+      {"phi_c", "rattler fraction at jamming"},
+      {"phi_v", "decay rate of the rattler fraction"},
+      {"p0", "pressure prefactor (eq. 4)"},
+      {"gamma_p", "pressure softening (eq. 4)"},
+  };
+  if (const auto it = kMeaning.find(name); it != kMeaning.end()) return it->second;
+  const std::string_view q = name.substr(0, name.find('.'));
+  if (q == "beta_s") return "rate of the stress-ratio law";
+  if (q == "s_max") return "saturated stress ratio";
+  if (q == "beta_F") return "rate of the fabric law";
+  if (q == "F_max") return "saturated fabric anisotropy";
+  return "";
+}
+
+// ---- generic rendering of TOML tables --------------------------------------------------------
+
+std::string ScalarText(const toml::node& n) {
+  if (const auto* s = n.as_string()) return s->get();
+  if (const auto* i = n.as_integer()) return std::to_string(i->get());
+  if (const auto* f = n.as_floating_point()) return Fmt(f->get(), 6);
+  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  std::ostringstream os;
+  n.visit([&os](const auto& v) { os << v; });
+  return os.str();
+}
+
+bool IsScalar(const toml::node& n) {
+  return !n.is_table() && !n.is_array();
+}
+
+bool IsNumberArray(const toml::array& a) {
+  return std::all_of(a.begin(), a.end(), [](const toml::node& e) { return e.is_number(); });
+}
+
+// An array of equally long arrays of numbers.
+bool IsMatrix(const toml::array& a) {
+  if (a.empty()) return false;
+  std::size_t cols = 0;
+  for (const auto& row : a) {
+    const auto* r = row.as_array();
+    if (!r || r->empty() || !IsNumberArray(*r)) return false;
+    if (cols == 0) cols = r->size();
+    if (r->size() != cols) return false;
+  }
+  return true;
+}
+
+double NumberOf(const toml::node& n) {
+  if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+  if (const auto* f = n.as_floating_point()) return f->get();
+  return kNaN;
+}
+
+std::string ArrayText(const toml::array& a) {
+  if (std::all_of(a.begin(), a.end(), [](const toml::node& e) { return IsScalar(e); })) {
+    std::string s;
+    std::size_t i = 0;
+    for (const auto& e : a) {
+      if (i == 24) {
+        s += ", ... (" + std::to_string(a.size()) + " values)";
+        break;
+      }
+      if (i++) s += ", ";
+      s += ScalarText(e);
+    }
+    return "[" + s + "]";
+  }
+  std::ostringstream os;
+  os << a;
+  return os.str();
+}
+
+std::string CellText(const toml::node& n) {
+  if (const auto* a = n.as_array()) return Html(ArrayText(*a));
+  if (n.is_table()) {
+    std::ostringstream os;
+    os << *n.as_table();
+    return "<code>" + Html(os.str()) + "</code>";
+  }
+  return Html(ScalarText(n));
+}
+
+void RenderMatrix(const toml::array& m, const std::vector<std::string>& labels, std::ostream& os) {
+  const std::size_t cols = m.front().as_array()->size();
+  const bool square = cols == m.size();
+  bool unit = true;
+  for (const auto& row : m) {
+    for (const auto& v : *row.as_array()) unit = unit && std::abs(NumberOf(v)) <= 1.0 + 1e-12;
+  }
+  const bool labelled = labels.size() == m.size();
+  os << "<table class=\"matrix\"><tr><th></th>";
+  for (std::size_t j = 0; j < cols; ++j) {
+    os << "<th>" << (labelled && square ? Html(labels[j]) : std::to_string(j)) << "</th>";
+  }
+  os << "</tr>\n";
+  std::size_t i = 0;
+  for (const auto& row : m) {
+    os << "<tr><th>" << (labelled ? Html(labels[i]) : std::to_string(i)) << "</th>";
+    for (const auto& v : *row.as_array()) {
+      const double x = NumberOf(v);
+      os << "<td";
+      if (unit && std::isfinite(x)) {
+        // Shade correlations: red positive, blue negative, by magnitude.
+        const int a = static_cast<int>(std::lround(std::abs(x) * 60.0));
+        os << " style=\"background: " << (x >= 0 ? "rgba(214,39,40," : "rgba(31,119,180,")
+           << Fmt(a / 100.0, 3) << ")\"";
+      }
+      os << ">" << Fmt(x, 3) << "</td>";
+    }
+    os << "</tr>\n";
+    ++i;
+  }
+  os << "</table>\n";
+}
+
+// The cells of one table of an array of tables: scalars and arrays by key, nested tables
+// flattened to dotted keys ("coefficients.a").
+void FlattenCells(const toml::table& t, const std::string& prefix,
+                  std::vector<std::pair<std::string, const toml::node*>>* out) {
+  for (const auto& [k, v] : t) {
+    const std::string key = prefix + std::string(k.str());
+    if (const auto* sub = v.as_table()) {
+      FlattenCells(*sub, key + ".", out);
+    } else {
+      out->emplace_back(key, &v);
+    }
+  }
+}
+
+void RenderArrayOfTables(const toml::array& a, std::ostream& os) {
+  std::vector<std::string> cols;
+  std::vector<std::vector<std::pair<std::string, const toml::node*>>> rows;
+  for (const auto& e : a) {
+    rows.emplace_back();
+    FlattenCells(*e.as_table(), "", &rows.back());
+    for (const auto& [key, v] : rows.back()) {
+      if (std::find(cols.begin(), cols.end(), key) == cols.end()) cols.push_back(key);
+    }
+  }
+  os << "<table><tr>";
+  for (const auto& c : cols) os << "<th>" << Html(c) << "</th>";
+  os << "</tr>\n";
+  for (const auto& r : rows) {
+    os << "<tr>";
+    for (const auto& c : cols) {
+      const auto it =
+          std::find_if(r.begin(), r.end(), [&c](const auto& kv) { return kv.first == c; });
+      os << "<td>" << (it != r.end() ? CellText(*it->second) : "") << "</td>";
+    }
+    os << "</tr>\n";
+  }
+  os << "</table>\n";
+}
+
+void RenderTable(const toml::table& t, const std::string& path, int level, std::ostream& os) {
+  // Scalars and plain arrays first, as one key/value table.
+  bool any = false;
+  for (const auto& [k, v] : t) {
+    const auto* arr = v.as_array();
+    if (v.is_table() || (arr && (arr->is_array_of_tables() || IsMatrix(*arr)))) continue;
+    if (!any) os << "<table class=\"kv\">\n";
+    any = true;
+    os << "<tr><th>" << Html(k.str()) << "</th><td>" << CellText(v) << "</td></tr>\n";
+  }
+  if (any) os << "</table>\n";
+  const int h = std::min(level, 5);
+  // Sub-sections: quality and cross-validation first, then the rest in key order.
+  std::vector<std::pair<std::string_view, const toml::node*>> order;
+  for (const std::string_view first : {"quality", "cross_validation", "provenance"}) {
+    if (const toml::node* n = t.get(first)) order.emplace_back(first, n);
+  }
+  for (const auto& [k, v] : t) {
+    if (k.str() != "quality" && k.str() != "cross_validation" && k.str() != "provenance") {
+      order.emplace_back(k.str(), &v);
+    }
+  }
+  for (const auto& [key_view, node] : order) {
+    const toml::key k{key_view};
+    const toml::node& v = *node;
+    const std::string sub = path.empty() ? std::string(k.str()) : path + "." + std::string(k.str());
+    const auto* arr = v.as_array();
+    if (arr && !arr->empty() && arr->is_array_of_tables()) {
+      os << "<h" << h << "><code>[[" << Html(sub) << "]]</code></h" << h << ">\n";
+      RenderArrayOfTables(*arr, os);
+    } else if (arr && IsMatrix(*arr)) {
+      // Row and column labels: a string array of the same length in the same table.
+      std::vector<std::string> labels;
+      for (const auto& [k2, v2] : t) {
+        const auto* a2 = v2.as_array();
+        if (!a2 || a2->size() != arr->size() || a2->empty() ||
+            !std::all_of(a2->begin(), a2->end(),
+                         [](const toml::node& e) { return e.is_string(); })) {
+          continue;
+        }
+        for (const auto& e : *a2) labels.push_back(std::string(e.as_string()->get()));
+        break;
+      }
+      os << "<h" << h << "><code>" << Html(sub) << "</code></h" << h << ">\n";
+      RenderMatrix(*arr, labels, os);
+    } else if (const auto* tab = v.as_table()) {
+      os << "<h" << h << "><code>[" << Html(sub) << "]</code></h" << h << ">\n";
+      RenderTable(*tab, sub, level + 1, os);
+    }
+  }
+}
+
+// ---- the page ------------------------------------------------------------------------------
+
+const char* kCss = R"(
+body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; margin: 0 auto; max-width: 1100px;
+       padding: 1em 2em; color: #222; line-height: 1.4; }
+h1 { border-bottom: 2px solid #1f77b4; padding-bottom: .2em; }
+h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
+table { border-collapse: collapse; margin: .5em 0 1em 0; font-size: 90%; }
+th, td { border: 1px solid #ccc; padding: .2em .5em; text-align: left; vertical-align: top; }
+th { background: #f0f4f8; }
+td.num { text-align: right; font-family: "DejaVu Sans Mono", monospace; }
+table.kv th { width: 16em; }
+table.matrix td { text-align: right; font-family: "DejaVu Sans Mono", monospace; }
+tr.warn td { background: #fff3cd; }
+td.bad { background: #f8d7da; font-weight: bold; }
+div.warnbox { background: #fff3cd; border-left: 5px solid #e0a800; padding: .4em .8em; margin: .5em 0; }
+div.warnbox pre { white-space: pre-wrap; margin: .2em 0; }
+div.note { background: #eef5fb; border-left: 5px solid #1f77b4; padding: .4em .8em; margin: .5em 0; }
+pre.config { background: #f7f7f7; border: 1px solid #ddd; padding: .8em; overflow-x: auto; font-size: 85%; }
+figure { margin: 1.5em 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: 90%; color: #444; }
+.links a { margin-right: 1em; font-size: 85%; }
+nav a { margin-right: 1em; }
+)";
+
+std::string NumCell(double v, int digits = 4) {
+  return "<td class=\"num\">" + (std::isfinite(v) ? Fmt(v, digits) : std::string("–")) + "</td>";
+}
+
+const std::vector<double>* Col(const TestRecord& t, const std::string& name) {
+  return t.series.has(name) ? &t.series.at(name).values : nullptr;
+}
+
+// Largest finite value of a column over rows where `keep(k)` holds; NaN when none.
+template <typename Keep>
+double MaxOf(const std::vector<double>* c, Keep keep) {
+  double m = kNaN;
+  if (!c) return m;
+  for (std::size_t k = 0; k < c->size(); ++k) {
+    const double v = (*c)[k];
+    if (std::isfinite(v) && keep(k) && !(v <= m)) m = v;
+  }
+  return m;
+}
+
+// Quasi-static thresholds from the run's config, where it gives them.
+struct Thresholds {
+  double max_inertial_number = kNaN;
+  double max_kinetic_ratio = kNaN;
+  double min_p_star = kNaN;
+};
+
+Thresholds ReadThresholds(const std::string& config_text) {
+  Thresholds th;
+  try {
+    const toml::table cfg = toml::parse(config_text);
+    if (const auto* q = cfg["quasi_static"].as_table()) {
+      th.max_inertial_number = (*q)["max_inertial_number"].value<double>().value_or(kNaN);
+      th.max_kinetic_ratio = (*q)["max_kinetic_ratio"].value<double>().value_or(kNaN);
+      th.min_p_star = (*q)["min_p_star"].value<double>().value_or(kNaN);
+    }
+  } catch (const std::exception&) {
+    // Not TOML (another DEM code's input script): no thresholds to show.
+  }
+  return th;
+}
+
+void RunSection(const records::RunRecord& run, const std::string& run_path,
+                const std::string& params_path, const ReportSummary& summary, std::ostream& os) {
+  os << "<table class=\"kv\">\n";
+  auto kv = [&os](const std::string& k, const std::string& v) {
+    os << "<tr><th>" << Html(k) << "</th><td>" << Html(v) << "</td></tr>\n";
+  };
+  kv("records file", run_path);
+  if (!params_path.empty()) kv("parameter file", params_path);
+  kv("written by", run.demcal_version);
+  kv("seed", std::to_string(run.seed));
+  kv("host", run.host);
+  kv("run started / ended", run.start_time + " / " + run.end_time);
+  kv("tests", std::to_string(run.tests.size()) + " (" +
+                  std::to_string(run.tests.size() - summary.skipped_tests.size()) + " complete)");
+  kv("report written",
+     NowUtc() + " by gnuplot " + summary.gnuplot_version + " (" + summary.png_terminal + ")");
+  os << "</table>\n";
+  if (run.checkpoint) {
+    os << "<div class=\"warnbox\">The records hold a checkpoint of the interrupted test <b>"
+       << Html(run.checkpoint->name)
+       << "</b>: the run is not finished (resume it with <code>demcal simulate --resume</code>)."
+       << "</div>\n";
+  }
+  for (const auto& s : summary.skipped_tests) {
+    os << "<div class=\"warnbox\">Test <b>" << Html(s)
+       << "</b> is incomplete and is left out of the figures and tables.</div>\n";
+  }
+}
+
+// "[lower, upper]" or "" without bounds (built with a stream: GCC 12 misreports the string
+// concatenation as an overlapping memcpy, -Wrestrict).
+std::string BoundsText(const dc::Parameter& p) {
+  if (!p.lower && !p.upper) return "";
+  std::ostringstream os;
+  os << '[' << (p.lower ? Fmt(*p.lower, 4) : "-inf") << ", " << (p.upper ? Fmt(*p.upper, 4) : "inf")
+     << ']';
+  return os.str();
+}
+
+void ParameterSection(const dc::ModelParameters& params, std::ostream& os) {
+  os << "<p>Values of the parameter file with their standard errors (from calibration, where "
+        "it gave them), next to the paper's values (Kumar et al., physics-spec section 5). "
+        "<i>z</i> = (value - paper) / standard error.</p>\n";
+  os << "<table><tr><th>parameter</th><th>meaning</th><th>value</th><th>std. error</th>"
+        "<th>rel. error</th><th>held</th><th>bounds</th><th>paper</th><th>value / paper - 1</th>"
+        "<th>z</th></tr>\n";
+  for (const auto& p : params.parameters()) {
+    const double paper = PaperValue(p.name);
+    const double se = p.std_error.value_or(kNaN);
+    os << "<tr><td><code>" << Html(p.name) << "</code></td><td>" << Html(Meaning(p.name)) << "</td>"
+       << NumCell(p.value, 6) << NumCell(se, 3) << "<td class=\"num\">"
+       << (std::isfinite(se) && p.value != 0.0 ? Fmt(100.0 * se / std::abs(p.value), 3) + " %"
+                                               : std::string("–"))
+       << "</td><td>" << (p.fixed ? "fixed" : "") << "</td><td>" << BoundsText(p) << "</td>"
+       << NumCell(paper, 4) << "<td class=\"num\">"
+       << (std::isfinite(paper) ? Fmt(100.0 * (p.value / paper - 1.0), 3) + " %" : std::string("–"))
+       << "</td>"
+       << NumCell(
+              std::isfinite(paper) && std::isfinite(se) && se > 0 ? (p.value - paper) / se : kNaN,
+              3)
+       << "</tr>\n";
+  }
+  os << "</table>\n<p>Forms of the volume-fraction dependence (x = ν/ν<sub>c</sub> - 1): ";
+  for (int q = 0; q < dc::kAnisotropyQuantityCount; ++q) {
+    const auto quantity = static_cast<dc::AnisotropyQuantity>(q);
+    os << (q ? ", " : "") << "<code>" << dc::QuantityName(quantity) << "</code> "
+       << dc::FormName(params.form(quantity));
+  }
+  os << ".</p>\n";
+  if (!params.metadata().empty()) {
+    os << "<table class=\"kv\">\n";
+    for (const auto& [k, v] : params.metadata()) {
+      os << "<tr><th>metadata." << Html(k) << "</th><td>" << Html(v) << "</td></tr>\n";
+    }
+    os << "</table>\n";
+  }
+}
+
+void AgreementSection(const ReportSummary& s, std::ostream& os) {
+  os << "<p>Computed by the report from the records and the parameter file: the model's C* and "
+        "p* at the volume fraction of every jammed state, and the saturation law along every "
+        "shear curve (from its first sheared state) and along UNI. The paper reports errors "
+        "below 1 % for ISO and UNI and 1-2 % for the deviatoric end states (p*).</p>\n";
+  os << "<table><tr><th>set</th><th>quantity</th><th>points</th><th>RMS relative error</th>"
+        "<th>max relative error</th><th>RMS error</th></tr>\n";
+  for (const auto& a : s.agreement) {
+    os << "<tr><td>" << Html(a.set) << "</td><td>" << Html(a.quantity) << "</td>"
+       << "<td class=\"num\">" << a.points << "</td><td class=\"num\">"
+       << (std::isfinite(a.rms_relative) ? Fmt(100.0 * a.rms_relative, 3) + " %" : std::string("–"))
+       << "</td><td class=\"num\">"
+       << (std::isfinite(a.max_relative) ? Fmt(100.0 * a.max_relative, 3) + " %" : std::string("–"))
+       << "</td>" << NumCell(a.rms_absolute, 3) << "</tr>\n";
+  }
+  os << "</table>\n";
+}
+
+void FigureSection(const ReportSummary& s, std::ostream& os) {
+  for (const auto& f : s.figures) {
+    os << "<figure id=\"" << Html(f.id) << "\">\n<h3>" << Html(f.title) << "</h3>\n";
+    const std::string& img = !f.png.empty() ? f.png : f.svg;
+    os << "<img src=\"" << Html(img) << "\" width=\"" << f.width << "\" alt=\"" << Html(f.title)
+       << "\">\n";
+    os << "<figcaption>" << Html(f.caption) << "<div class=\"links\">";
+    if (!f.png.empty()) os << "<a href=\"" << Html(f.png) << "\">PNG</a>";
+    if (!f.svg.empty()) os << "<a href=\"" << Html(f.svg) << "\">SVG</a>";
+    for (const auto& c : f.csv) os << "<a href=\"" << Html(c) << "\">" << Html(c) << "</a>";
+    os << "<a href=\"" << Html(f.script) << "\">" << Html(f.script) << "</a></div></figcaption>\n"
+       << "</figure>\n";
+  }
+  for (const auto& sk : s.skipped_figures) {
+    os << "<div class=\"note\">Not drawn: " << Html(sk) << ".</div>\n";
+  }
+}
+
+void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thresholds& th,
+                        double min_p_star, std::ostream& os) {
+  const double p_floor = std::isfinite(th.min_p_star) ? th.min_p_star : min_p_star;
+  os << "<p>Per test: the largest inertial number I = rate 2⟨r⟩ √(ρ/P) and kinetic-to-elastic "
+        "energy ratio along the test (jammed states only, p* &gt; "
+     << Fmt(p_floor, 3) << ")";
+  if (std::isfinite(th.max_inertial_number) || std::isfinite(th.max_kinetic_ratio)) {
+    os << ", against the config's thresholds I &le; " << Fmt(th.max_inertial_number, 3)
+       << " and E<sub>kin</sub>/E<sub>el</sub> &le; " << Fmt(th.max_kinetic_ratio, 3)
+       << " (cells above them in red)";
+  }
+  os << ". Rows of tests with quasi-static warnings are highlighted; the warnings follow the "
+        "table.</p>\n";
+  os << "<table><tr><th>test</th><th>mode</th><th>start state</th><th>samples</th><th>ν first "
+        "→ last</th><th>p* last</th><th>max I</th><th>max E<sub>kin</sub>/E<sub>el</sub></th>"
+        "<th>steps</th><th>wall time (s)</th><th>particle-steps/s</th><th>warnings</th></tr>\n";
+  for (const TestRecord* t : tests) {
+    const auto* nu = Col(*t, "nu");
+    const auto* ps = Col(*t, "p_star");
+    auto jammed = [ps, p_floor](std::size_t k) {
+      return ps && k < ps->size() && (*ps)[k] > p_floor;
+    };
+    const double max_i = MaxOf(Col(*t, "inertial_number"), jammed);
+    const double max_k = MaxOf(Col(*t, "kinetic_ratio"), jammed);
+    std::string warnings;
+    if (const auto it = t->strings.find("warnings"); it != t->strings.end()) warnings = it->second;
+    const auto count = static_cast<long>(std::count(warnings.begin(), warnings.end(), '\n') +
+                                         (!warnings.empty() && warnings.back() != '\n' ? 1 : 0));
+    auto num = [t](const char* key) {
+      const auto it = t->numbers.find(key);
+      return it == t->numbers.end() ? kNaN : it->second;
+    };
+    os << "<tr" << (count ? " class=\"warn\"" : "") << "><td><a href=\"#test-" << Html(t->name)
+       << "\">" << Html(t->name) << "</a></td><td>" << Html(t->mode) << "</td><td>"
+       << Html(t->start_state.empty() ? "(gas)" : t->start_state) << "</td><td class=\"num\">"
+       << t->series.rows() << "</td><td class=\"num\">"
+       << (nu && !nu->empty() ? Fmt(nu->front(), 4) + " → " + Fmt(nu->back(), 4) : std::string("–"))
+       << "</td>" << NumCell(ps && !ps->empty() ? ps->back() : kNaN, 3);
+    os << (std::isfinite(th.max_inertial_number) && max_i > th.max_inertial_number
+               ? "<td class=\"num bad\">" + Fmt(max_i, 3) + "</td>"
+               : NumCell(max_i, 3));
+    os << (std::isfinite(th.max_kinetic_ratio) && max_k > th.max_kinetic_ratio
+               ? "<td class=\"num bad\">" + Fmt(max_k, 3) + "</td>"
+               : NumCell(max_k, 3));
+    os << NumCell(num("steps"), 8) << NumCell(num("wall_time_s"), 4)
+       << NumCell(num("particle_steps_per_s"), 3) << "<td class=\"num\">" << count
+       << "</td></tr>\n";
+  }
+  os << "</table>\n";
+  for (const TestRecord* t : tests) {
+    const auto it = t->strings.find("warnings");
+    if (it == t->strings.end() || it->second.empty()) continue;
+    os << "<div class=\"warnbox\" id=\"test-" << Html(t->name) << "\"><b>" << Html(t->name)
+       << "</b>: quasi-static warnings<pre>" << Html(it->second) << "</pre></div>\n";
+  }
+}
+
+void GroupsSection(const std::vector<const TestRecord*>& tests, std::ostream& os) {
+  std::vector<std::string> keys;
+  for (const TestRecord* t : tests) {
+    for (const auto& [k, v] : t->numbers) {
+      if (k.starts_with("groups.") && std::find(keys.begin(), keys.end(), k) == keys.end()) {
+        keys.push_back(k);
+      }
+    }
+  }
+  if (keys.empty()) {
+    os << "<p>The records carry no dimensionless groups (numbers <code>groups.*</code>).</p>\n";
+    return;
+  }
+  std::sort(keys.begin(), keys.end());
+  os << "<p>The dimensionless groups of every test (records numbers <code>groups.*</code>, "
+        "docs/theory.md): contact durations, restitutions and damping ratios of the smallest, "
+        "mean and largest pairs, background relaxation time, time step and strain rate in units "
+        "of the contact duration, and the inertial number at the end of the test.</p>\n";
+  os << "<table><tr><th>group</th>";
+  for (const TestRecord* t : tests) os << "<th>" << Html(t->name) << "</th>";
+  os << "</tr>\n";
+  for (const auto& k : keys) {
+    os << "<tr><th>" << Html(k.substr(7)) << "</th>";
+    for (const TestRecord* t : tests) {
+      const auto it = t->numbers.find(k);
+      os << NumCell(it == t->numbers.end() ? kNaN : it->second, 4);
+    }
+    os << "</tr>\n";
+  }
+  os << "</table>\n";
+}
+
+std::string Page(const records::RunRecord& run, const std::string& run_path,
+                 const std::string& params_path, const dc::ModelParameters& params,
+                 const toml::table* extra, const std::vector<const TestRecord*>& tests,
+                 const ReportSummary& summary, const ReportOptions& options) {
+  std::ostringstream os;
+  os << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+     << "<title>demcal report: " << Html(fs::path(run_path).filename().string())
+     << "</title>\n<style>" << kCss << "</style>\n</head>\n<body>\n"
+     << "<h1>demcal report: " << Html(fs::path(run_path).filename().string()) << "</h1>\n"
+     << "<nav><a href=\"#run\">run</a><a href=\"#parameters\">parameters</a>"
+     << "<a href=\"#figures\">figures</a><a href=\"#agreement\">model against DEM</a>"
+     << (extra ? "<a href=\"#calibration\">calibration</a>" : "")
+     << "<a href=\"#diagnostics\">quasi-static diagnostics</a>"
+     << "<a href=\"#groups\">dimensionless groups</a><a href=\"#config\">config</a></nav>\n";
+  os << "<h2 id=\"run\">Run</h2>\n";
+  RunSection(run, run_path, params_path, summary, os);
+  os << "<h2 id=\"parameters\">Parameters</h2>\n";
+  ParameterSection(params, os);
+  os << "<h2 id=\"figures\">Figures</h2>\n";
+  FigureSection(summary, os);
+  os << "<h2 id=\"agreement\">Model against DEM</h2>\n";
+  AgreementSection(summary, os);
+  if (extra) {
+    os << "<h2 id=\"calibration\">Calibration</h2>\n<p>The tables of the parameter file beyond "
+          "the model's own, as written by the calibration (quality per block and mode, "
+          "cross-validation, correlations, provenance, ...).</p>\n";
+    RenderTable(*extra, "", 3, os);
+  }
+  os << "<h2 id=\"diagnostics\">Quasi-static diagnostics</h2>\n";
+  DiagnosticsSection(tests, ReadThresholds(run.config_text), options.min_p_star, os);
+  os << "<h2 id=\"groups\">Dimensionless groups</h2>\n";
+  GroupsSection(tests, os);
+  os << "<h2 id=\"config\">Config of the run</h2>\n<pre class=\"config\">" << Html(run.config_text)
+     << "</pre>\n";
+  if (!run.parameters.empty()) {
+    os << "<h3>Material and particle parameters (records)</h3>\n<table class=\"kv\">\n";
+    for (const auto& [k, v] : run.parameters) {
+      os << "<tr><th>" << Html(k) << "</th>" << NumCell(v, 6) << "</tr>\n";
+    }
+    os << "</table>\n";
+  }
+  os << "<p style=\"font-size:80%;color:#777\">Written by demcal report. Every figure has its "
+        "gnuplot script and CSV data beside it in this folder; re-render with <code>gnuplot "
+        "FIGURE.gp</code>.</p>\n</body>\n</html>\n";
+  return os.str();
+}
+
+}  // namespace
+
+bool ReportOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& what) {
+    if (error) *error = what;
+    return false;
+  };
+  if (output_dir.empty()) return fail("output_dir: must not be empty");
+  if (gnuplot.empty()) return fail("gnuplot: must not be empty");
+  if (!png && !svg) return fail("png, svg: at least one format must be on");
+  if (width < 200 || width > 10000) return fail("width: must be in [200, 10000] pixels");
+  if (height < 150 || height > 10000) return fail("height: must be in [150, 10000] pixels");
+  if (font_size != 0 && (font_size < 6 || font_size > 48)) {
+    return fail("font_size: must be 0 (automatic) or in [6, 48] points");
+  }
+  if (!std::isfinite(min_p_star) || min_p_star < 0.0) return fail("min_p_star: must be >= 0");
+  if (jobs < 0) return fail("jobs: must be >= 0 (0: one per hardware thread)");
+  return true;
+}
+
+int ReportOptions::EffectiveFontSize() const {
+  if (font_size > 0) return font_size;
+  const double scale = std::min(width / 1000.0, height / 700.0);
+  return std::clamp(static_cast<int>(std::lround(13.0 * scale)), 7, 48);
+}
+
+std::string ReportSummary::FullReport() const {
+  std::ostringstream os;
+  os << "report: " << index_html << " (" << figures.size() << " figures, gnuplot "
+     << gnuplot_version << ")\n";
+  for (const auto& f : figures) {
+    os << "  " << f.id << ": " << (f.png.empty() ? "" : f.png + " ")
+       << (f.svg.empty() ? "" : f.svg + " ") << f.script;
+    for (const auto& c : f.csv) os << " " << c;
+    os << "\n";
+  }
+  for (const auto& s : skipped_figures) os << "  not drawn: " << s << "\n";
+  for (const auto& s : skipped_tests) os << "  left out (incomplete): " << s << "\n";
+  for (const auto& a : agreement) {
+    if (a.quantity != "p_star" || !std::isfinite(a.rms_relative)) continue;
+    os << "  p* model against " << a.set << ": RMS " << Fmt(100.0 * a.rms_relative, 3) << " %, max "
+       << Fmt(100.0 * a.max_relative, 3) << " % (" << a.points << " states)\n";
+  }
+  return os.str();
+}
+
+double PaperValue(std::string_view name) {
+  if (name == "C0") return 6.0;
+  if (name == "C1") return 8.164;
+  if (name == "alpha") return 0.57;
+  if (name == "nu_c") return 0.665;
+  if (name == "p0") return 0.039;
+  if (name == "gamma_p") return 0.011;
+  return kNaN;
+}
+
+dc::ModelParameters ParseParameterText(std::string_view text, std::string_view source) {
+  toml::table doc;
+  try {
+    doc = toml::parse(text, source);
+  } catch (const toml::parse_error&) {
+    return dc::ModelParameters::FromToml(text, source);  // its message: line, column, what
+  }
+  bool extra = false;
+  for (const auto& [k, v] : doc) extra = extra || !IsModelKey(k.str());
+  if (!extra) return dc::ModelParameters::FromToml(text, source);
+  toml::table model;
+  for (const auto& [k, v] : doc) {
+    if (IsModelKey(k.str())) model.insert(k, v);
+  }
+  std::ostringstream os;
+  os << model;
+  return dc::ModelParameters::FromToml(os.str(), source);
+}
+
+ReportSummary write_report(const records::RunRecord& run, const std::string& run_path,
+                           const dc::ModelParameters& params, const std::string& params_toml_text,
+                           const ReportOptions& options, const std::string& params_path) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("report options: " + error);
+  const fs::path dir = options.output_dir;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    throw ReportError("cannot create the report folder " + dir.string() +
+                      (ec ? ": " + ec.message() : std::string(": not a directory")));
+  }
+
+  // gnuplot first: without it nothing is written.
+  const detail::Gnuplot gp = detail::ProbeGnuplot(options.gnuplot, dir, options.png, options.svg);
+
+  // Extra tables of the parameter file.
+  toml::table extra;
+  bool has_extra = false;
+  if (!params_toml_text.empty()) {
+    try {
+      const toml::table doc =
+          toml::parse(params_toml_text, params_path.empty() ? "<parameters>" : params_path);
+      for (const auto& [k, v] : doc) {
+        if (!IsModelKey(k.str())) {
+          extra.insert(k, v);
+          has_extra = true;
+        }
+      }
+    } catch (const toml::parse_error& e) {
+      throw ReportError("parameter file text is not TOML: " + std::string(e.description()));
+    }
+  }
+
+  ReportSummary summary;
+  summary.output_dir = dir.string();
+  summary.gnuplot_version = gp.version;
+  summary.png_terminal = options.png ? gp.png_terminal : "none";
+  detail::FigureContext ctx;
+  ctx.run = &run;
+  ctx.params = &params;
+  ctx.options = &options;
+  for (const auto& t : run.tests) {
+    if (t.complete) {
+      ctx.tests.push_back(&t);
+    } else {
+      summary.skipped_tests.push_back(t.name);
+    }
+  }
+  detail::FigureSet figs = detail::BuildFigures(ctx);
+  summary.skipped_figures = figs.skipped;
+  summary.agreement = figs.agreement;
+
+  std::string formats;
+  if (options.png) formats += "png";
+  if (options.svg) formats += formats.empty() ? "svg" : " svg";
+  for (const auto& f : figs.figures) {
+    for (const auto& [name, content] : f.csv) detail::WriteFileAtomic(dir, name, content);
+    detail::WriteFileAtomic(dir, f.info.script, f.script);
+  }
+  // Render: one gnuplot per figure, up to `jobs` at once, into ".tmp." names.
+  struct Job {
+    const detail::FigureData* fig;
+    std::vector<std::pair<std::string, std::string>> outputs;  // tmp, final
+    std::exception_ptr error;
+  };
+  std::vector<Job> jobs;
+  for (const auto& f : figs.figures) {
+    Job j{&f, {}, nullptr};
+    const std::string tmp_base = std::string(detail::kTmpPrefix) + f.info.id;
+    if (options.png) j.outputs.emplace_back(tmp_base + ".png", f.info.png);
+    if (options.svg) j.outputs.emplace_back(tmp_base + ".svg", f.info.svg);
+    jobs.push_back(std::move(j));
+  }
+  const std::string pngterm = gp.png_terminal.empty() ? "png" : gp.png_terminal;
+  auto render = [&](Job& j) {
+    try {
+      const std::string settings = "outbase='" + std::string(detail::kTmpPrefix) + j.fig->info.id +
+                                   "'; formats='" + formats + "'; pngterm='" + pngterm + "'";
+      detail::RunGnuplotScript(gp, dir, j.fig->info.script, settings);
+      for (const auto& [tmp, final_name] : j.outputs) {
+        std::error_code fec;
+        if (!fs::is_regular_file(dir / tmp, fec) || fs::file_size(dir / tmp, fec) == 0) {
+          throw ReportError("gnuplot wrote no " + final_name + " from " +
+                            (dir / j.fig->info.script).string());
+        }
+      }
+    } catch (...) {
+      j.error = std::current_exception();
+    }
+  };
+  const std::size_t workers = std::min<std::size_t>(
+      jobs.size(), options.jobs > 0 ? static_cast<std::size_t>(options.jobs)
+                                    : std::max(1u, std::thread::hardware_concurrency()));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) {
+    pool.emplace_back([&] {
+      for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
+    });
+  }
+  for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
+  for (auto& t : pool) t.join();
+  for (const auto& j : jobs) {
+    if (!j.error) continue;
+    for (const auto& k : jobs) {
+      for (const auto& [tmp, final_name] : k.outputs) fs::remove(dir / tmp, ec);
+    }
+    std::rethrow_exception(j.error);  // the first failing figure
+  }
+  for (const auto& j : jobs) {
+    for (const auto& [tmp, final_name] : j.outputs) detail::RenameInDir(dir, tmp, final_name);
+    summary.figures.push_back(j.fig->info);
+  }
+
+  summary.index_html = (dir / "index.html").string();
+  const std::string html = Page(run, run_path, params_path, params, has_extra ? &extra : nullptr,
+                                ctx.tests, summary, options);
+  detail::WriteFileAtomic(dir, "index.html", html);
+  return summary;
+}
+
+}  // namespace demcal::report

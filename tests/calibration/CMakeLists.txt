@@ -1,0 +1,11 @@
+# test_calibration: SHA-256 against FIPS 180 examples, the least-squares engine against NIST StRD
+# certified values, the global start on a multi-minimum problem, rank-deficiency reporting,
+# recovery of known parameters from synthetic records, degenerate data, and the parameter file.
+demcal_add_test(calibration
+  SOURCES
+    sha256_test.cpp
+    least_squares_test.cpp
+    recovery_test.cpp
+    degenerate_test.cpp
+    parameter_file_test.cpp
+  LIBS demcal::calibration tomlplusplus::tomlplusplus)

@@ -1,0 +1,50 @@
+// SHA-256 against the examples of FIPS 180-2 (appendix B) and NIST's "one million a".
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "demcal/calibration/sha256.hpp"
+
+namespace dcal = demcal::calibration;
+
+TEST(Sha256, Fips180Abc) {
+  EXPECT_EQ(dcal::Sha256Hex("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+TEST(Sha256, EmptyString) {
+  EXPECT_EQ(dcal::Sha256Hex(""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+TEST(Sha256, Fips180TwoBlockMessage) {
+  EXPECT_EQ(dcal::Sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+}
+
+TEST(Sha256, OneMillionA) {
+  EXPECT_EQ(dcal::Sha256Hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Sha256, IncrementalUpdatesAndFileMatchOneShot) {
+  const std::string msg = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
+  dcal::Sha256 h;
+  for (std::size_t i = 0; i < msg.size(); i += 7) {
+    h.Update(std::string_view(msg).substr(i, 7));
+  }
+  const auto d = h.Final();
+  EXPECT_EQ(d[0], 0x24);
+  EXPECT_EQ(d[31], 0xc1);
+  const auto path = std::filesystem::temp_directory_path() / "demcal_sha256_test.txt";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "abc";
+  }
+  EXPECT_EQ(dcal::Sha256File(path),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  std::filesystem::remove(path);
+  EXPECT_THROW((void)dcal::Sha256File(path), std::runtime_error);
+}

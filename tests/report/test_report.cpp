@@ -1,0 +1,636 @@
+// Tests of the report module: every figure a valid PNG and SVG of the requested size, the page
+// referencing every figure, the CSV of figure 3 equal to the records, clear errors (and no
+// index.html) when gnuplot is missing or fails, the extra tables of a calibrated parameter file;
+// and `demcal report` end to end on a tiny run of the DEM programme.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "demcal/constitutive/laws.hpp"
+#include "demcal/constitutive/parameters.hpp"
+#include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/record.hpp"
+#include "demcal/report/report.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace dc = demcal::constitutive;
+namespace rp = demcal::report;
+using demcal::records::RunRecord;
+using demcal::records::TestRecord;
+
+// A directory of this process: ctest runs the tests of this binary as parallel processes.
+fs::path Scratch(const std::string& name) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("demcal_report_tests_" + std::to_string(getpid())) / name;
+  fs::create_directories(dir.parent_path());
+  return dir;
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// ---- a synthetic run: the model's own curves with a little deterministic scatter -----------
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Row {
+  double time, stage, nu, eps_dev, p_star, C_star, s, F, inertial, kinetic;
+};
+
+TestRecord MakeTest(const std::string& name, const std::string& mode,
+                    std::array<double, 3> direction, const std::string& start,
+                    const std::vector<Row>& rows) {
+  TestRecord t;
+  t.name = name;
+  t.mode = mode;
+  t.direction = direction;
+  t.start_state = start;
+  t.complete = true;
+  for (const auto& [c, unit] :
+       std::vector<std::pair<std::string, std::string>>{{"time", "s"},
+                                                        {"stage", "1"},
+                                                        {"nu", "1"},
+                                                        {"eps_dev", "1"},
+                                                        {"p_star", "1"},
+                                                        {"C_star", "1"},
+                                                        {"s", "1"},
+                                                        {"s_signed", "1"},
+                                                        {"F_ratio", "1"},
+                                                        {"F_signed", "1"},
+                                                        {"inertial_number", "1"},
+                                                        {"kinetic_ratio", "1"}}) {
+    t.series.add_column(c, unit);
+  }
+  for (const Row& r : rows) {
+    t.series.append_row({r.time, r.stage, r.nu, r.eps_dev, r.p_star, r.C_star, std::abs(r.s), r.s,
+                         std::abs(r.F), r.F, r.inertial, r.kinetic});
+  }
+  t.numbers["groups.dt_over_tc"] = 0.02;
+  t.numbers["groups.rate_times_tc"] = 1e-5;
+  t.numbers["groups.restitution_mean"] = 0.02;
+  t.numbers["steps"] = 1000.0 * static_cast<double>(rows.size());
+  t.numbers["wall_time_s"] = 0.5;
+  t.numbers["particle_steps_per_s"] = 2.0e7;
+  t.strings["stages"] = "compress\ndecompress";
+  return t;
+}
+
+RunRecord SyntheticRun() {
+  const auto c = dc::ModelParameters().Coefficients();
+  auto iso_row = [&c](double time, double stage, double nu, double eps, int k) {
+    const double jitter = 1.0 + 0.02 * std::sin(1.7 * k);
+    const bool jammed = nu > c.iso.nu_c;
+    return Row{time,
+               stage,
+               nu,
+               eps,
+               jammed ? dc::Pressure(nu, c.iso) * jitter : 0.0,
+               jammed ? dc::CorrectedCoordination(nu, c.iso) * jitter : 0.0,
+               0.0,
+               0.0,
+               1e-4,
+               1e-3};
+  };
+  RunRecord run;
+  run.demcal_version = "test-synthetic";
+  run.config_text =
+      "# synthetic\n[quasi_static]\nmax_inertial_number = 1e-3\nmax_kinetic_ratio = 1e-2\n"
+      "min_p_star = 1e-4\n";
+  run.seed = 7;
+  run.host = "testhost";
+  run.start_time = "2024-05-01T12:00:00Z";
+  run.end_time = "2024-05-01T12:05:00Z";
+  run.parameters["particles.count"] = 250.0;
+
+  std::vector<Row> prep;
+  for (int k = 0; k <= 10; ++k) prep.push_back(iso_row(0.01 * k, 0, 0.3 + 0.0373 * k, 0.0, k));
+  run.tests.push_back(MakeTest("prepare", "prepare", {1, 1, 1}, "", prep));
+
+  std::vector<Row> iso;
+  double time = 0.1;
+  for (int k = 0; k <= 20; ++k) iso.push_back(iso_row(time += 0.01, 0, 0.673 + 0.0045 * k, 0.0, k));
+  for (int k = 1; k <= 30; ++k) iso.push_back(iso_row(time += 0.01, 1, 0.763 - 0.0041 * k, 0.0, k));
+  TestRecord iso_test = MakeTest("iso", "iso", {1, 1, 1}, "prepared", iso);
+  // The start state of the deviatoric tests: eight spheres at nu = 0.700.
+  demcal::records::Snapshot snap;
+  snap.name = "iso_nu0.700";
+  snap.time = 0.4;
+  snap.radius.assign(8, 0.5e-3);
+  const double vp = 8.0 * 4.0 / 3.0 * std::numbers::pi * std::pow(0.5e-3, 3);
+  const double l = std::cbrt(vp / 0.7);
+  snap.lengths = {l, l, l};
+  snap.reference_lengths = snap.lengths;
+  for (auto* v :
+       {&snap.x, &snap.y, &snap.z, &snap.vx, &snap.vy, &snap.vz, &snap.fx, &snap.fy, &snap.fz}) {
+    v->assign(8, 0.0);
+  }
+  snap.density = 2000.0;
+  iso_test.snapshots.push_back(snap);
+  run.tests.push_back(iso_test);
+
+  std::vector<Row> uni;
+  time = 0.1;
+  for (int k = 0; k <= 20; ++k) {
+    Row r = iso_row(time += 0.01, 0, 0.673 * std::exp(0.0055 * k), 0.0055 * k, k);
+    r.s = dc::SaturationClosedForm(r.eps_dev, 0.0, 15.0, 0.25);
+    uni.push_back(r);
+  }
+  for (int k = 1; k <= 20; ++k) {
+    Row r = iso_row(time += 0.01, 1, 0.673 * std::exp(0.0055 * (20 - k)), 0.0055 * (20 - k), k);
+    r.s = 0.25 - 0.02 * k;
+    uni.push_back(r);
+  }
+  TestRecord uni_test = MakeTest("uni", "uni", {0, 0, 1}, "prepared", uni);
+  uni_test.strings["warnings"] =
+      "inertial number above 0.001 (max 0.002) for nu 0.68 to 0.69 in stage 1, samples 1-3\n";
+  run.tests.push_back(uni_test);
+
+  for (const auto& [mode, dir] : std::vector<std::pair<std::string, std::array<double, 3>>>{
+           {"d2", {-1, 0, 1}}, {"d3", {-0.5, -0.5, 1}}}) {
+    std::vector<Row> rows;
+    time = 0.4;
+    for (int k = 0; k < 3; ++k) rows.push_back(iso_row(time += 0.01, 0, 0.7, 0.0, k));
+    for (int k = 0; k <= 25; ++k) {
+      Row r = iso_row(time += 0.01, 1, 0.7, 0.004 * k, k);
+      r.s = dc::SaturationClosedForm(r.eps_dev, 0.01, 15.0, 0.25) + 0.005 * std::sin(3.0 * k);
+      r.F = dc::SaturationClosedForm(r.eps_dev, 0.0, 10.0, 0.05) + 0.001 * std::cos(2.0 * k);
+      rows.push_back(r);
+    }
+    run.tests.push_back(MakeTest(mode + "_nu0.700", mode, dir, "iso_nu0.700", rows));
+  }
+  // An interrupted test: left out of the report.
+  TestRecord cut = run.tests.back();
+  cut.name = "d2_nu0.740";
+  cut.mode = "d2";
+  cut.complete = false;
+  run.tests.push_back(cut);
+  return run;
+}
+
+// ---- file checks -------------------------------------------------------------------------
+
+std::uint32_t BigEndian32(const std::string& b, std::size_t at) {
+  return (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at])) << 24) |
+         (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 1])) << 16) |
+         (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 2])) << 8) |
+         static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 3]));
+}
+
+// A PNG: the 8-byte signature, then the IHDR chunk with the width and height.
+::testing::AssertionResult IsPng(const fs::path& p, int width, int height) {
+  const std::string b = ReadFile(p);
+  if (b.size() < 24) return ::testing::AssertionFailure() << p << ": too short for a PNG";
+  if (b.compare(0, 8, std::string("\x89PNG\r\n\x1a\n", 8)) != 0) {
+    return ::testing::AssertionFailure() << p << ": no PNG signature";
+  }
+  if (b.compare(12, 4, "IHDR") != 0) return ::testing::AssertionFailure() << p << ": no IHDR";
+  const auto w = BigEndian32(b, 16), h = BigEndian32(b, 20);
+  if (w != static_cast<std::uint32_t>(width) || h != static_cast<std::uint32_t>(height)) {
+    return ::testing::AssertionFailure()
+           << p << ": " << w << "x" << h << ", expected " << width << "x" << height;
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// An SVG document whose root element carries the width and height.
+::testing::AssertionResult IsSvg(const fs::path& p, int width, int height) {
+  const std::string b = ReadFile(p);
+  const std::size_t open = b.find("<svg");
+  if (open == std::string::npos) return ::testing::AssertionFailure() << p << ": no <svg";
+  const std::size_t close = b.find('>', open);
+  if (close == std::string::npos || b.find("</svg>") == std::string::npos) {
+    return ::testing::AssertionFailure() << p << ": unterminated svg";
+  }
+  const std::string tag = b.substr(open, close - open);
+  // The integer value of attribute `name` of the tag, or -1.
+  auto attr = [&tag](const std::string& name) {
+    const std::size_t at = tag.find(" " + name + "=\"");
+    if (at == std::string::npos) {
+      const std::size_t nl = tag.find("\n" + name + "=\"");
+      if (nl == std::string::npos) return -1;
+      return std::atoi(tag.c_str() + nl + name.size() + 3);
+    }
+    return std::atoi(tag.c_str() + at + name.size() + 3);
+  };
+  const int w = attr("width"), h = attr("height");
+  if (w != width || h != height) {
+    return ::testing::AssertionFailure()
+           << p << ": svg " << w << "x" << h << ", expected " << width << "x" << height;
+  }
+  return ::testing::AssertionSuccess();
+}
+
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  int col(const std::string& name) const {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) return static_cast<int>(i);
+    }
+    return -1;
+  }
+};
+
+CsvTable ReadCsv(const fs::path& p) {
+  CsvTable t;
+  std::istringstream in(ReadFile(p));
+  std::string line;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> cells;
+    std::stringstream ss(s);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    if (!s.empty() && s.back() == ',') cells.emplace_back();
+    return cells;
+  };
+  if (std::getline(in, line)) t.header = split(line);
+  while (std::getline(in, line)) {
+    if (!line.empty()) t.rows.push_back(split(line));
+  }
+  return t;
+}
+
+bool SameNumber(double a, double b) {
+  return (std::isnan(a) && std::isnan(b)) || a == b;
+}
+
+// ---- the synthetic report, written once per test process ---------------------------------
+
+constexpr int kWidth = 640;
+constexpr int kHeight = 480;
+
+class SyntheticReport : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    run_ = new RunRecord(SyntheticRun());
+    params_ = new dc::ModelParameters();
+    params_->at("alpha").std_error = 0.0123;
+    params_->at("C1").std_error = 0.25;
+    text_ = new std::string(params_->ToToml() +
+                            "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n"
+                            "seed = 7\n\n[[calibration.quality]]\nmode = \"uni\"\n"
+                            "role = \"prediction\"\nrms = 0.0125\n\n[[calibration.quality]]\n"
+                            "mode = \"iso\"\nrole = \"fit\"\nrms = 0.004\n\n"
+                            "[calibration.correlation]\nnames = [\"C1\", \"alpha\"]\n"
+                            "matrix = [[1.0, -0.75], [-0.75, 1.0]]\n");
+    rp::ReportOptions o;
+    o.output_dir = Scratch("synthetic").string();
+    o.width = kWidth;
+    o.height = kHeight;
+    o.font_size = 10;
+    summary_ = new rp::ReportSummary(
+        rp::write_report(*run_, "synthetic.h5", *params_, *text_, o, "params.toml"));
+    dir_ = o.output_dir;
+  }
+  static void TearDownTestSuite() {
+    delete run_;
+    delete params_;
+    delete text_;
+    delete summary_;
+  }
+  static std::string Html() { return ReadFile(fs::path(dir_) / "index.html"); }
+
+  static RunRecord* run_;
+  static dc::ModelParameters* params_;
+  static std::string* text_;
+  static rp::ReportSummary* summary_;
+  static std::string dir_;
+};
+RunRecord* SyntheticReport::run_ = nullptr;
+dc::ModelParameters* SyntheticReport::params_ = nullptr;
+std::string* SyntheticReport::text_ = nullptr;
+rp::ReportSummary* SyntheticReport::summary_ = nullptr;
+std::string SyntheticReport::dir_;
+
+TEST_F(SyntheticReport, WritesEveryFigureWithItsDataAndScript) {
+  std::vector<std::string> ids;
+  for (const auto& f : summary_->figures) ids.push_back(f.id);
+  const std::vector<std::string> expected = {"fig1_nu_time", "fig2_cstar_nu",      "fig3_pstar_nu",
+                                             "fig4a_s_d2",   "fig4b_s_d3",         "fig5a_F_d2",
+                                             "fig5b_F_d3",   "fig6_uni_prediction"};
+  EXPECT_EQ(ids, expected);
+  EXPECT_TRUE(summary_->skipped_figures.empty());
+  for (const auto& f : summary_->figures) {
+    EXPECT_TRUE(fs::is_regular_file(fs::path(dir_) / f.script)) << f.script;
+    EXPECT_NE(ReadFile(fs::path(dir_) / f.script).find("set output"), std::string::npos);
+    ASSERT_FALSE(f.csv.empty()) << f.id;
+    for (const auto& c : f.csv) EXPECT_GT(fs::file_size(fs::path(dir_) / c), 10u) << c;
+  }
+  EXPECT_TRUE(fs::is_regular_file(summary_->index_html));
+  // Nothing temporary is left behind.
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_FALSE(e.path().filename().string().starts_with(".tmp.")) << e.path();
+  }
+}
+
+TEST_F(SyntheticReport, EveryFigureIsAValidPngAndSvgOfTheRequestedSize) {
+  ASSERT_EQ(summary_->figures.size(), 8u);
+  for (const auto& f : summary_->figures) {
+    EXPECT_EQ(f.width, kWidth);
+    EXPECT_EQ(f.height, kHeight);
+    EXPECT_TRUE(IsPng(fs::path(dir_) / f.png, kWidth, kHeight));
+    EXPECT_TRUE(IsSvg(fs::path(dir_) / f.svg, kWidth, kHeight));
+  }
+}
+
+TEST_F(SyntheticReport, PageReferencesEveryFigureAndItsFiles) {
+  const std::string html = Html();
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_NE(html.find("</html>"), std::string::npos);
+  for (const auto& f : summary_->figures) {
+    EXPECT_NE(html.find("src=\"" + f.png + "\""), std::string::npos) << f.png;
+    EXPECT_NE(html.find("href=\"" + f.svg + "\""), std::string::npos) << f.svg;
+    EXPECT_NE(html.find("href=\"" + f.script + "\""), std::string::npos) << f.script;
+    for (const auto& c : f.csv) EXPECT_NE(html.find("href=\"" + c + "\""), std::string::npos) << c;
+  }
+  // Self-contained: no resource from the network.
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+}
+
+TEST_F(SyntheticReport, PageShowsConfigGroupsWarningsAndParametersWithErrors) {
+  const std::string html = Html();
+  EXPECT_NE(html.find("max_inertial_number = 1e-3"), std::string::npos);  // config text
+  EXPECT_NE(html.find("dt_over_tc"), std::string::npos);                  // groups
+  EXPECT_NE(html.find("class=\"warnbox\" id=\"test-uni\""), std::string::npos);
+  EXPECT_NE(html.find("inertial number above 0.001 (max 0.002)"), std::string::npos);
+  EXPECT_NE(html.find("<tr class=\"warn\"><td><a href=\"#test-uni\">"), std::string::npos);
+  EXPECT_NE(html.find("0.0123"), std::string::npos);  // std error of alpha
+  EXPECT_NE(html.find("8.164"), std::string::npos);   // paper's C1
+  EXPECT_NE(html.find("0.665"), std::string::npos);   // paper's nu_c
+  // The incomplete test is named as left out and appears in no figure data.
+  EXPECT_NE(html.find("<b>d2_nu0.740</b> is incomplete"), std::string::npos);
+  ASSERT_EQ(summary_->skipped_tests, std::vector<std::string>{"d2_nu0.740"});
+  EXPECT_EQ(ReadFile(fs::path(dir_) / "fig4a_s_d2.csv").find("d2_nu0.740"), std::string::npos);
+}
+
+TEST_F(SyntheticReport, PageShowsTheCalibrationTablesOfTheParameterFile) {
+  const std::string html = Html();
+  EXPECT_NE(html.find("id=\"calibration\""), std::string::npos);
+  EXPECT_NE(html.find("records_sha256"), std::string::npos);
+  EXPECT_NE(html.find("abc123"), std::string::npos);
+  EXPECT_NE(html.find("[[calibration.quality]]"), std::string::npos);
+  EXPECT_NE(html.find("prediction"), std::string::npos);
+  EXPECT_NE(html.find("0.0125"), std::string::npos);
+  EXPECT_NE(html.find("class=\"matrix\""), std::string::npos);
+  EXPECT_NE(html.find("-0.75"), std::string::npos);
+}
+
+TEST_F(SyntheticReport, Figure3CsvMatchesTheRecords) {
+  const CsvTable t = ReadCsv(fs::path(dir_) / "fig3_pstar_nu.csv");
+  const int set = t.col("set"), test = t.col("test"), row = t.col("row"), nu = t.col("nu"),
+            ps = t.col("p_star");
+  ASSERT_GE(set, 0);
+  ASSERT_GE(test, 0);
+  ASSERT_GE(row, 0);
+  ASSERT_GE(nu, 0);
+  ASSERT_GE(ps, 0);
+  std::map<std::string, std::size_t> per_test;
+  for (const auto& r : t.rows) {
+    ASSERT_EQ(r.size(), t.header.size());
+    const TestRecord* rec = run_->find_test(r[test]);
+    ASSERT_NE(rec, nullptr) << r[test];
+    const std::size_t k = std::stoul(r[row]);
+    ASSERT_LT(k, rec->series.rows());
+    EXPECT_TRUE(SameNumber(std::strtod(r[nu].c_str(), nullptr), rec->series.at("nu").values[k]))
+        << r[test] << " row " << k;
+    EXPECT_TRUE(SameNumber(std::strtod(r[ps].c_str(), nullptr), rec->series.at("p_star").values[k]))
+        << r[test] << " row " << k;
+    ++per_test[r[test]];
+    if (r[set] == "d2_end" || r[set] == "d3_end") {
+      EXPECT_EQ(k + 1, rec->series.rows());
+    }
+  }
+  // Every ISO and UNI state, and one end state per complete deviatoric test.
+  EXPECT_EQ(per_test["iso"], run_->find_test("iso")->series.rows());
+  EXPECT_EQ(per_test["uni"], run_->find_test("uni")->series.rows());
+  EXPECT_EQ(per_test["d2_nu0.700"], 1u);
+  EXPECT_EQ(per_test["d3_nu0.700"], 1u);
+  EXPECT_EQ(per_test.count("d2_nu0.740"), 0u);
+  EXPECT_EQ(per_test.count("prepare"), 0u);
+}
+
+TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
+  // The data are the paper's laws with 2 % scatter, and the parameters are the paper's.
+  bool saw_iso = false;
+  for (const auto& a : summary_->agreement) {
+    if (a.quantity == "p_star" && a.set == "iso") {
+      saw_iso = true;
+      EXPECT_GT(a.points, 10);
+      EXPECT_LT(a.rms_relative, 0.025);
+      EXPECT_GT(a.rms_relative, 0.001);
+    }
+    if (a.quantity == "s" && a.set == "d2_nu0.700") {
+      EXPECT_LT(a.rms_absolute, 0.02);
+    }
+  }
+  EXPECT_TRUE(saw_iso);
+  const CsvTable m = ReadCsv(fs::path(dir_) / "fig3_pstar_nu_model.csv");
+  const int nu = m.col("nu"), model = m.col("p_star_model");
+  ASSERT_GE(nu, 0);
+  ASSERT_GE(model, 0);
+  const auto c = params_->Coefficients();
+  int checked = 0;
+  for (const auto& r : m.rows) {
+    const double v = std::strtod(r[nu].c_str(), nullptr);
+    const double p = std::strtod(r[model].c_str(), nullptr);
+    if (!std::isfinite(p)) continue;
+    EXPECT_DOUBLE_EQ(p, dc::Pressure(v, c.iso));
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+}
+
+// ---- failures ----------------------------------------------------------------------------
+
+TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
+  const RunRecord run = SyntheticRun();
+  rp::ReportOptions o;
+  o.output_dir = Scratch("no_gnuplot").string();
+  o.gnuplot = "/nonexistent/bin/gnuplot";
+  try {
+    rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gnuplot not found"), std::string::npos) << what;
+    EXPECT_NE(what.find("/nonexistent/bin/gnuplot"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
+  EXPECT_TRUE(fs::is_empty(o.output_dir));
+
+  o.gnuplot = "no-such-gnuplot-demcal";
+  o.output_dir = Scratch("no_gnuplot_on_path").string();
+  try {
+    rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    EXPECT_NE(std::string(e.what()).find("no executable 'no-such-gnuplot-demcal' on PATH"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
+}
+
+TEST(ReportErrors, FailingGnuplotNamesTheScriptAndLeavesNoPageOrTemporaries) {
+  // A gnuplot that answers the probe (two arguments: -e and the probe) and fails on scripts.
+  const fs::path fake = Scratch("fake_gnuplot.sh");
+  {
+    std::ofstream f(fake);
+    f << "#!/bin/sh\nif [ $# -eq 2 ]; then exec gnuplot \"$@\"; fi\n"
+         "echo 'line 3: boom from fake gnuplot' >&2\nexit 1\n";
+  }
+  fs::permissions(fake, fs::perms::owner_all);
+  rp::ReportOptions o;
+  o.output_dir = Scratch("failing_gnuplot").string();
+  o.gnuplot = fake.string();
+  try {
+    rp::write_report(SyntheticRun(), "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gnuplot failed on"), std::string::npos) << what;
+    EXPECT_NE(what.find("fig1_nu_time.gp"), std::string::npos) << what;
+    EXPECT_NE(what.find("boom from fake gnuplot"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
+  for (const auto& e : fs::directory_iterator(o.output_dir)) {
+    EXPECT_FALSE(e.path().filename().string().starts_with(".tmp.")) << e.path();
+    EXPECT_NE(e.path().extension(), ".png") << e.path();
+  }
+}
+
+TEST(ReportErrors, InvalidOptionsAreRefused) {
+  rp::ReportOptions o;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));  // no output folder
+  o.output_dir = "x";
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o.width = 10;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("width"), std::string::npos);
+  o.width = 800;
+  o.png = o.svg = false;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THROW(rp::write_report(SyntheticRun(), "r", dc::ModelParameters(), "", o),
+               std::invalid_argument);
+}
+
+TEST(ParameterText, ExtraTablesAreSetAsideAndModelErrorsStillReported) {
+  dc::ModelParameters p;
+  p.set_value("alpha", 0.61);
+  const std::string text = p.ToToml() + "\n[calibration]\nfitted_modes = [\"iso\"]\n";
+  EXPECT_EQ(rp::ParseParameterText(text, "p.toml").value("alpha"), 0.61);
+  EXPECT_EQ(rp::ParseParameterText(p.ToToml()).value("alpha"), 0.61);
+  EXPECT_THROW(rp::ParseParameterText("[calibration]\nx = 1\n"), dc::ParameterError);
+  EXPECT_THROW(rp::ParseParameterText("not = [toml"), dc::ParameterError);
+  EXPECT_DOUBLE_EQ(rp::PaperValue("C1"), 8.164);
+  EXPECT_TRUE(std::isnan(rp::PaperValue("phi_c")));
+}
+
+TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
+  RunRecord run = SyntheticRun();
+  std::erase_if(run.tests, [](const TestRecord& t) { return t.mode == "d3" || t.mode == "uni"; });
+  rp::ReportOptions o;
+  o.output_dir = Scratch("no_d3").string();
+  o.width = 400;
+  o.height = 300;
+  o.svg = false;
+  const rp::ReportSummary s = rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
+  EXPECT_EQ(s.figures.size(), 5u);
+  ASSERT_EQ(s.skipped_figures.size(), 3u);
+  EXPECT_NE(s.skipped_figures[0].find("figure 4b"), std::string::npos) << s.skipped_figures[0];
+  EXPECT_NE(s.skipped_figures[2].find("figure 6"), std::string::npos) << s.skipped_figures[2];
+  for (const auto& f : s.figures) {
+    EXPECT_TRUE(f.svg.empty());
+    EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / (f.id + ".svg")));
+    EXPECT_TRUE(IsPng(fs::path(o.output_dir) / f.png, 400, 300));
+  }
+  EXPECT_NE(ReadFile(s.index_html).find("Not drawn: figure 4b"), std::string::npos);
+}
+
+// ---- `demcal report` end to end on a tiny run ----------------------------------------------
+
+struct Result {
+  int code;
+  std::string output;
+};
+
+Result Demcal(const std::string& args) {
+  const std::string log = Scratch("demcal.log").string();
+  const std::string cmd = std::string(DEMCAL_EXE) + " " + args + " > " + log + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(log)};
+}
+
+// The tiny programme shared with tests/cli (N = 250, fast rates, a few seconds).
+std::string TinyConfig() {
+  std::ifstream f(DEMCAL_TEST_DATA_DIR "/tiny.toml");
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+const std::string kTiny = TinyConfig();
+
+TEST(ReportCommand, ReportsATinyRunEndToEnd) {
+  const fs::path config = Scratch("tiny.toml");
+  std::ofstream(config) << kTiny;
+  const fs::path records = Scratch("tiny.h5");
+  Result r = Demcal("simulate " + config.string() + " -o " + records.string() +
+                    " --overwrite -q --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path params = Scratch("params.toml");
+  r = Demcal("predict --write-defaults " + params.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path out = Scratch("tiny_report");
+  r = Demcal("report " + records.string() + " " + params.string() + " -o " + out.string() +
+             " --width 500 --height 400");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("index.html"), std::string::npos) << r.output;
+  const std::string html = ReadFile(out / "index.html");
+  ASSERT_FALSE(html.empty());
+  const RunRecord run = demcal::records::read_run(records.string());
+  for (const auto& t : run.tests) EXPECT_NE(html.find(t.name), std::string::npos) << t.name;
+  for (const char* id : {"fig1_nu_time", "fig2_cstar_nu", "fig3_pstar_nu", "fig4a_s_d2",
+                         "fig4b_s_d3", "fig5a_F_d2", "fig5b_F_d3", "fig6_uni_prediction"}) {
+    EXPECT_TRUE(IsPng(out / (std::string(id) + ".png"), 500, 400)) << id;
+    EXPECT_TRUE(IsSvg(out / (std::string(id) + ".svg"), 500, 400)) << id;
+    EXPECT_NE(html.find(std::string("src=\"") + id + ".png\""), std::string::npos) << id;
+  }
+  // The CSV of figure 3 holds the records' nu and p* of ISO.
+  const CsvTable t = ReadCsv(out / "fig3_pstar_nu.csv");
+  const TestRecord* iso = run.find_test("iso");
+  ASSERT_NE(iso, nullptr);
+  std::size_t n = 0;
+  for (const auto& row : t.rows) {
+    if (row[static_cast<std::size_t>(t.col("test"))] != "iso") continue;
+    const std::size_t k = std::stoul(row[static_cast<std::size_t>(t.col("row"))]);
+    EXPECT_EQ(std::strtod(row[static_cast<std::size_t>(t.col("p_star"))].c_str(), nullptr),
+              iso->series.at("p_star").values[k]);
+    ++n;
+  }
+  EXPECT_EQ(n, iso->series.rows());
+
+  // A missing gnuplot: exit status 1, a clear message, no page.
+  const fs::path out2 = Scratch("tiny_report_no_gnuplot");
+  r = Demcal("report " + records.string() + " " + params.string() + " -o " + out2.string() +
+             " --gnuplot /nonexistent/gnuplot");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("demcal: error: gnuplot not found"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out2 / "index.html"));
+}
+
+}  // namespace
