@@ -1,6 +1,6 @@
 // `demcal smoke`: a short DEM run from a random gas through isotropic compression and relaxation,
 // printing the measurements and the dimensionless groups. It exercises the whole engine in a few
-// seconds and serves as the main job until the full programme (`demcal run`) exists.
+// seconds: a check of the engine and its throughput on a new machine.
 #include <chrono>
 #include <cmath>
 #include <cstdio>

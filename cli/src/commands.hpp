@@ -6,7 +6,7 @@
 namespace demcal::cli {
 
 // `demcal smoke`: a short DEM run (gas, isotropic compression, relaxation) that prints the
-// measurements; the main job until `demcal run` exists.
+// measurements and the throughput: a quick check of the engine on a new machine.
 void add_smoke_command(CLI::App& app);
 
 // `demcal predict`: integrate the constitutive model along a strain path (material-point driver)
