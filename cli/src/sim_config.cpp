@@ -83,6 +83,11 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     t.finish();
   }
   {
+    TableReader t = root.table("safety");
+    c.sampling.max_overlap = t.number("max_overlap", c.sampling.max_overlap, 1e-6, 2.0);
+    t.finish();
+  }
+  {
     TableReader t = root.table("quasi_static");
     auto& q = c.quasi_static;
     q.max_inertial_number = t.positive("max_inertial_number", q.max_inertial_number);

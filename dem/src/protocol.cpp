@@ -1,5 +1,6 @@
 #include "demcal/dem/protocol.hpp"
 
+#include "demcal/dem/contact_loop.hpp"
 #include "demcal/dem/programme.hpp"
 
 #include <algorithm>
@@ -73,6 +74,8 @@ bool SamplingOptions::IsValid(std::string* error) const {
   if (every_steps < 1) return fail(error, "sampling.every_steps must be >= 1");
   if (!(std::isfinite(every_strain) && every_strain >= 0.0))
     return fail(error, "sampling.every_strain must be finite and >= 0 (0: use every_steps)");
+  if (!(std::isfinite(max_overlap) && max_overlap > 0.0))
+    return fail(error, "max_overlap must be finite and > 0 (a fraction of the mean radius)");
   if (checkpoint_every_samples < 0)
     return fail(error, "sampling.checkpoint_every_samples must be >= 0 (0: no checkpoints)");
   return true;
@@ -143,9 +146,48 @@ class Runner {
            stage_label(plan_.stages[c.stage]) + "'";
   }
 
+  // Stops the test when the state is no longer physical, naming where and the likely cause.
+  void check_state(const Cursor& c, const Measurements& m, double lambda) const {
+    const Particles& p = sys_.particles();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double all =
+          p.x[i] + p.y[i] + p.z[i] + p.vx[i] + p.vy[i] + p.vz[i] + p.fx[i] + p.fy[i] + p.fz[i];
+      if (!std::isfinite(all)) {
+        std::ostringstream os;
+        os << where(c) << ", step " << sys_.steps() << ": particle " << i
+           << " has a non-finite position, velocity or force; likely cause: a time step above the "
+              "stability limit or an exploding contact (dt / t_c = "
+           << sys_.dt() / time_step_limits(sys_.material(), sys_.r_min()).contact_time_smallest
+           << ")";
+        throw NumericalFailure(os.str());
+      }
+    }
+    if (m.max_overlap > sampling_.max_overlap) {
+      std::uint32_t pi = 0, pj = 0;
+      double worst = -1.0;
+      for_each_contact(p, sys_.cell(), sys_.neighbor_list(), [&](const Contact& ct) {
+        if (ct.overlap > worst) {
+          worst = ct.overlap;
+          pi = ct.i;
+          pj = ct.j;
+        }
+      });
+      const double tc = time_step_limits(sys_.material(), sys_.r_min()).contact_time_smallest;
+      std::ostringstream os;
+      os << where(c) << ", step " << sys_.steps() << ": overlap " << m.max_overlap
+         << " <r> between particles " << pi << " and " << pj << " exceeds the limit "
+         << sampling_.max_overlap << " <r> (nu = " << m.nu << ", p* = " << m.p_star
+         << "); likely cause: a strain rate too high for the stiffness (rate * t_c = "
+         << lambda * tc << "), a compression far beyond the elastic range of k, or a time step "
+         << "too large";
+      throw NumericalFailure(os.str());
+    }
+  }
+
   void sample(const Cursor& c, double lambda) {
     Sample s;
     s.m = measure(sys_);
+    check_state(c, s.m, lambda);
     s.stage = c.stage;
     s.strain_rate = lambda;
     const double dev = deviatoric_invariant_diagonal(plan_.direction);

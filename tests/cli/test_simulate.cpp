@@ -235,6 +235,23 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
   }
 }
 
+// A test whose state becomes unphysical stops with a diagnostic; the finished tests stay in the
+// records and the exit code is 1. The tiny programme's preparation stays below 0.11 <r> of
+// overlap, its isotropic compression to nu = 0.76 goes above 0.25 <r>.
+TEST(SimulateFailure, OverlapLimitStopsTheTestAndKeepsFinishedOnes) {
+  const std::string cfg = write_file("fail.toml", kTiny + "[safety]\nmax_overlap = 0.2\n");
+  const std::string out = scratch("fail.h5").string();
+  const Result r = demcal("simulate " + cfg + " -o " + out + " --overwrite -q --threads 1");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("exceeds the limit 0.2 <r>"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("likely cause"), std::string::npos) << r.output;
+  const RunRecord run = demcal::records::read_run(out);
+  const TestRecord* prep = run.find_test("prepare");
+  ASSERT_NE(prep, nullptr);
+  EXPECT_TRUE(prep->complete);
+  EXPECT_NE(run.find_snapshot("prepared"), nullptr);
+}
+
 TEST(SimulateConfig, ExistingOutputNeedsResumeOrOverwrite) {
   const std::string out = write_file("exists.h5", "precious");
   const std::string cfg = write_file("ok.toml", kTiny);

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "demcal/dem/protocol.hpp"
@@ -199,6 +200,37 @@ TEST(Protocol, ResumeFromCheckpointIsBitwiseIdentical) {
     EXPECT_EQ(resumed.particles().x, full.particles().x);
     EXPECT_EQ(resumed.particles().vz, full.particles().vz);
     EXPECT_EQ(resumed.cell().lengths(), full.cell().lengths());
+  }
+}
+
+TEST(Protocol, NumericalFailureStopsTheTestWithADiagnostic) {
+  // An overlap limit far below the packing's overlaps.
+  System s = testing::packing(200, 0.70, 7);
+  RelaxStage r;
+  TestPlan plan{"blow", "iso", modes::iso(), "", {r}};
+  SamplingOptions so;
+  so.max_overlap = 1e-6;
+  Recorder rec;
+  try {
+    run_test(plan, s, so, rec);
+    FAIL() << "expected a numerical failure";
+  } catch (const NumericalFailure& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("test 'blow', stage 1 'relax', step"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("exceeds the limit 1e-06 <r>"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("between particles"), std::string::npos) << msg;
+  }
+  // A non-finite velocity.
+  System t = testing::packing(200, 0.70, 7);
+  t.mutable_particles().vx[17] = std::numeric_limits<double>::quiet_NaN();
+  Recorder rec2;
+  try {
+    run_test(plan, t, SamplingOptions{}, rec2);
+    FAIL() << "expected a numerical failure";
+  } catch (const NumericalFailure& e) {
+    EXPECT_NE(std::string(e.what()).find("non-finite position, velocity or force"),
+              std::string::npos)
+        << e.what();
   }
 }
 

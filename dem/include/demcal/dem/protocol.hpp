@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <variant>
 #include <vector>
@@ -92,7 +93,17 @@ struct SamplingOptions {
   std::int64_t every_steps = 1000;  // sampling period in steps (relax stages always use this)
   double every_strain = 0.0;        // > 0: strain stages sample every this much lambda * t
   std::int64_t checkpoint_every_samples = 50;  // a checkpoint every this many samples (0: none)
+  // Numerical failure: at every sample, a non-finite position, velocity or force, or a maximum
+  // overlap above this fraction of <r>, stops the test with a NumericalFailure.
+  double max_overlap = 1.0;
   bool IsValid(std::string* error) const;
+};
+
+// A test stopped because its state is no longer physical (see SamplingOptions::max_overlap); the
+// message names the test, stage, step, particle and the likely cause.
+class NumericalFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 // Where a test is: enough to continue it bitwise from a saved state.
