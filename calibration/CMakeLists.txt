@@ -12,3 +12,4 @@ demcal_add_library(calibration SOURCES
 target_link_libraries(demcal_calibration
   PUBLIC demcal::constitutive demcal::records Ceres::ceres Eigen3::Eigen
   PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus)
+add_dependencies(demcal_calibration demcal_version)

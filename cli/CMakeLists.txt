@@ -25,3 +25,4 @@ target_link_libraries(demcal PRIVATE demcal::dem demcal::constitutive demcal::re
                                      demcal::calibration demcal::report
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+add_dependencies(demcal demcal_version)
