@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/constitutive/parameters.hpp"
+#include "option_parsing.hpp"
 
 namespace demcal::cli {
 
@@ -56,10 +57,6 @@ struct FitCliOptions {
   bool quiet = false;
 };
 
-[[noreturn]] void Fail(const std::string& option, const std::string& what) {
-  throw std::runtime_error(option + ": " + what);
-}
-
 std::vector<std::string> SplitList(const std::string& text) {
   std::vector<std::string> out;
   std::size_t start = 0;
@@ -78,16 +75,6 @@ std::vector<std::string> SplitList(const std::string& text) {
   return out;
 }
 
-double ParseNumber(std::string_view text, const std::string& option) {
-  double v = 0.0;
-  const auto* end = text.data() + text.size();
-  const auto res = std::from_chars(text.data(), end, v);
-  if (res.ec != std::errc() || res.ptr != end || !std::isfinite(v)) {
-    Fail(option, "expected a number, got \"" + std::string(text) + "\"");
-  }
-  return v;
-}
-
 // --fix NAME or NAME=VALUE (comma lists allowed); --free NAME.
 void ApplyFixFree(const FitCliOptions& o, dc::ModelParameters& params) {
   for (const auto& entry : o.fix) {
@@ -95,7 +82,7 @@ void ApplyFixFree(const FitCliOptions& o, dc::ModelParameters& params) {
       const auto eq = item.find('=');
       const std::string name = item.substr(0, eq);
       if (params.Index(name) < 0) {
-        Fail("--fix", "no parameter named '" + name + "'");
+        FailOption("--fix", "no parameter named '" + name + "'");
       }
       dc::Parameter& p = params.at(name);
       if (eq != std::string::npos) {
@@ -107,7 +94,7 @@ void ApplyFixFree(const FitCliOptions& o, dc::ModelParameters& params) {
   for (const auto& entry : o.free) {
     for (const auto& name : SplitList(entry)) {
       if (params.Index(name) < 0) {
-        Fail("--free", "no parameter named '" + name + "'");
+        FailOption("--free", "no parameter named '" + name + "'");
       }
       params.at(name).fixed = false;
     }
@@ -134,27 +121,27 @@ dcal::CalibrationOptions BuildOptions(const FitCliOptions& o) {
 
   const auto w = dcal::ParseWeighting(o.weighting);
   if (!w) {
-    Fail("--weighting", "expected relative or absolute, got \"" + o.weighting + "\"");
+    FailOption("--weighting", "expected relative or absolute, got \"" + o.weighting + "\"");
   }
   const auto aw = dcal::ParseWeighting(o.anisotropy_weighting);
   if (!aw) {
-    Fail("--anisotropy-weighting",
-         "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
+    FailOption("--anisotropy-weighting",
+               "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
   }
   const auto loss = dcal::ParseLoss(o.loss);
   if (!loss) {
-    Fail("--loss", "expected none, huber or cauchy, got \"" + o.loss + "\"");
+    FailOption("--loss", "expected none, huber or cauchy, got \"" + o.loss + "\"");
   }
   const auto crit = dcal::ParseCriterion(o.criterion);
   if (!crit) {
-    Fail("--criterion", "expected aic or bic, got \"" + o.criterion + "\"");
+    FailOption("--criterion", "expected aic or bic, got \"" + o.criterion + "\"");
   }
   const auto alg = dcal::ParseGlobalAlgorithm(o.global_algorithm);
   if (!alg) {
-    Fail("--global-algorithm", "expected crs2 or mlsl, got \"" + o.global_algorithm + "\"");
+    FailOption("--global-algorithm", "expected crs2 or mlsl, got \"" + o.global_algorithm + "\"");
   }
   if (o.global != "on" && o.global != "off") {
-    Fail("--global", "expected on or off, got \"" + o.global + "\"");
+    FailOption("--global", "expected on or off, got \"" + o.global + "\"");
   }
   c.isotropic.weighting = *w;
   c.anisotropy.weighting = *aw;
@@ -173,7 +160,8 @@ dcal::CalibrationOptions BuildOptions(const FitCliOptions& o) {
   const auto q = SplitList(o.quantities);
   for (const auto& name : q) {
     if (name != "C_star" && name != "phi_r" && name != "p_star") {
-      Fail("--quantities", "unknown quantity \"" + name + "\" (expected C_star, phi_r, p_star)");
+      FailOption("--quantities",
+                 "unknown quantity \"" + name + "\" (expected C_star, phi_r, p_star)");
     }
   }
   auto has = [&q](const char* n) { return std::find(q.begin(), q.end(), n) != q.end(); };
@@ -190,7 +178,7 @@ dcal::CalibrationOptions BuildOptions(const FitCliOptions& o) {
 void RunFit(const FitCliOptions& o) {
   const std::filesystem::path out(o.output);
   if (std::filesystem::exists(out) && !o.overwrite) {
-    Fail("-o", out.string() + " exists (use --overwrite)");
+    FailOption("-o", out.string() + " exists (use --overwrite)");
   }
   const dcal::CalibrationOptions options = BuildOptions(o);
   dc::ModelParameters initial;

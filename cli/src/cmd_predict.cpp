@@ -18,6 +18,7 @@
 #include "commands.hpp"
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/parameters.hpp"
+#include "option_parsing.hpp"
 
 namespace demcal::cli {
 
@@ -44,24 +45,10 @@ struct PredictOptions {
   double max_increment = 1e-3;
 };
 
-[[noreturn]] void Fail(const std::string& option, const std::string& what) {
-  throw std::runtime_error(option + ": " + what);
-}
-
 std::string Num(double v) {
   std::array<char, 64> buf{};
   const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), res.ptr);
-}
-
-double ParseNumber(std::string_view text, const std::string& option) {
-  double v = 0.0;
-  const auto* end = text.data() + text.size();
-  const auto res = std::from_chars(text.data(), end, v);
-  if (res.ec != std::errc() || res.ptr != end || !std::isfinite(v)) {
-    Fail(option, "expected a number, got \"" + std::string(text) + "\"");
-  }
-  return v;
 }
 
 // "iso", "uni", "d2", "d3" or "a,b,c" (positive = compression).
@@ -74,9 +61,9 @@ dc::Vector3 ParseDirection(std::string_view text, const std::string& option) {
   for (int i = 0; i < 3; ++i) {
     const std::size_t comma = text.find(',', start);
     if ((i < 2) != (comma != std::string_view::npos)) {
-      Fail(option,
-           "expected iso, uni, d2, d3 or three comma-separated numbers \"dx,dy,dz\", got \"" +
-               std::string(text) + "\"");
+      FailOption(option,
+                 "expected iso, uni, d2, d3 or three comma-separated numbers \"dx,dy,dz\", got \"" +
+                     std::string(text) + "\"");
     }
     const std::string_view part = text.substr(
         start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
@@ -84,7 +71,7 @@ dc::Vector3 ParseDirection(std::string_view text, const std::string& option) {
     start = comma + 1;
   }
   if (d == dc::Vector3{0.0, 0.0, 0.0}) {
-    Fail(option, "the direction must not be zero");
+    FailOption(option, "the direction must not be zero");
   }
   return d;
 }
@@ -99,7 +86,7 @@ double VolumeFractionAfter(const dc::StrainSegment& s, double nu) {
 
 void CheckVolumeFraction(double nu, const std::string& option) {
   if (!(nu > 0.0 && nu < 1.0)) {
-    Fail(option, Num(nu) + " must lie in (0, 1)");
+    FailOption(option, Num(nu) + " must lie in (0, 1)");
   }
 }
 
@@ -109,7 +96,7 @@ dc::StrainSegment ParseSegment(const std::string& spec, double nu_now, int index
   const std::string option = "--segment " + std::to_string(index + 1) + " (\"" + spec + "\")";
   const auto colon = spec.rfind(':');
   if (colon == std::string::npos) {
-    Fail(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
+    FailOption(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
   }
   const dc::Vector3 d = ParseDirection(std::string_view(spec).substr(0, colon), option);
   const std::string amount = spec.substr(colon + 1);
@@ -124,7 +111,7 @@ dc::StrainSegment ParseSegment(const std::string& spec, double nu_now, int index
           d, ParseNumber(std::string_view(amount).substr(4), option), spec);
     }
   } catch (const std::invalid_argument& e) {
-    Fail(option, e.what());
+    FailOption(option, e.what());
   }
   return dc::StrainSegment{d, ParseNumber(amount, option), spec};
 }
@@ -135,12 +122,12 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
   const std::string dir_option = by_mode ? "--path" : "--direction";
   const dc::Vector3 d = ParseDirection(by_mode ? o.path : o.direction, dir_option);
   if (by_mode && !dc::ParseMode(o.path)) {
-    Fail("--path", "expected iso, uni, d2 or d3");
+    FailOption("--path", "expected iso, uni, d2 or d3");
   }
   const bool volumetric = ChangesVolume(d);
   const int given = (o.nu_max ? 1 : 0) + (o.eps_dev ? 1 : 0) + (o.strain ? 1 : 0);
   if (given > 1) {
-    Fail("--nu-max/--eps-dev/--strain", "give at most one of them");
+    FailOption("--nu-max/--eps-dev/--strain", "give at most one of them");
   }
 
   std::vector<dc::StrainSegment> path;
@@ -149,7 +136,7 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
       path.push_back({d, *o.strain, "load"});
     } else if (o.eps_dev) {
       if (dc::DeviatoricNorm(d) <= 1e-12) {
-        Fail("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
+        FailOption("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
       }
       path.push_back(dc::SegmentByDeviatoricStrain(d, *o.eps_dev, "load"));
     } else if (volumetric) {
@@ -158,12 +145,12 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
       path.push_back(dc::SegmentToVolumeFraction(d, o.nu0, target, "load"));
     } else {
       if (o.nu_max) {
-        Fail("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
+        FailOption("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
       }
       path.push_back(dc::SegmentByDeviatoricStrain(d, 0.5, "load"));
     }
   } catch (const std::invalid_argument& e) {
-    Fail(dir_option, e.what());
+    FailOption(dir_option, e.what());
   }
 
   if (o.reverse) {
@@ -175,23 +162,24 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
       try {
         path.push_back(dc::SegmentToVolumeFraction(d, nu_end, target, "reverse"));
       } catch (const std::invalid_argument& e) {
-        Fail("--reverse-to", e.what());
+        FailOption("--reverse-to", e.what());
       }
       if (path.back().magnitude * load.magnitude > 0.0) {
-        Fail("--reverse-to", "volume fraction " + Num(target) +
-                                 " lies beyond the end of loading, not back toward the start");
+        FailOption("--reverse-to",
+                   "volume fraction " + Num(target) +
+                       " lies beyond the end of loading, not back toward the start");
       }
     } else {
       const double loaded = load.magnitude * dc::DeviatoricNorm(d);  // signed eps_dev reached
       const double target = o.reverse_to.value_or(-loaded);
       if ((target - loaded) * loaded >= 0.0) {
-        Fail("--reverse-to", "deviatoric strain " + Num(target) +
-                                 " does not lie back toward the start from " + Num(loaded));
+        FailOption("--reverse-to", "deviatoric strain " + Num(target) +
+                                       " does not lie back toward the start from " + Num(loaded));
       }
       path.push_back(dc::SegmentByDeviatoricStrain(d, target - loaded, "reverse"));
     }
   } else if (o.reverse_to) {
-    Fail("--reverse-to", "needs --reverse");
+    FailOption("--reverse-to", "needs --reverse");
   }
   return path;
 }
@@ -201,19 +189,19 @@ void WriteAtomically(const std::filesystem::path& out, const dc::Prediction& pre
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) {
-      Fail("--output", "cannot open " + tmp.string() + " for writing");
+      FailOption("--output", "cannot open " + tmp.string() + " for writing");
     }
     dc::WriteCsv(f, pred);
     f.flush();
     if (!f) {
-      Fail("--output", "write to " + tmp.string() + " failed");
+      FailOption("--output", "write to " + tmp.string() + " failed");
     }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, out, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
-    Fail("--output", "cannot rename " + tmp.string() + " to " + out.string());
+    FailOption("--output", "cannot rename " + tmp.string() + " to " + out.string());
   }
 }
 
@@ -226,15 +214,16 @@ void RunPredict(const PredictOptions& o) {
     }
   }
   if (o.params.empty()) {
-    Fail("PARAMS", "a parameter file is required (or --write-defaults FILE)");
+    FailOption("PARAMS", "a parameter file is required (or --write-defaults FILE)");
   }
   if (o.output.empty()) {
-    Fail("--output", "required");
+    FailOption("--output", "required");
   }
   const std::filesystem::path out(o.output);
   const std::string ext = out.extension().string();
   if (ext == ".h5" || ext == ".hdf5") {
-    Fail("--output", "HDF5 output needs the records module, which is not built yet; write .csv");
+    FailOption("--output",
+               "HDF5 output needs the records module, which is not built yet; write .csv");
   }
   CheckVolumeFraction(o.nu0, "--nu0");
 
@@ -243,10 +232,10 @@ void RunPredict(const PredictOptions& o) {
   std::vector<dc::StrainSegment> path;
   if (!o.segments.empty()) {
     if (!o.path.empty() || !o.direction.empty()) {
-      Fail("--segment", "cannot be combined with --path or --direction");
+      FailOption("--segment", "cannot be combined with --path or --direction");
     }
     if (o.nu_max || o.eps_dev || o.strain || o.reverse || o.reverse_to) {
-      Fail("--segment", "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
+      FailOption("--segment", "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
     }
     double nu = o.nu0;
     for (std::size_t i = 0; i < o.segments.size(); ++i) {
@@ -255,7 +244,7 @@ void RunPredict(const PredictOptions& o) {
     }
   } else {
     if (o.path.empty() == o.direction.empty()) {
-      Fail("--path", "give exactly one of --path, --direction or --segment");
+      FailOption("--path", "give exactly one of --path, --direction or --segment");
     }
     path = PresetPath(o);
   }
@@ -272,12 +261,12 @@ void RunPredict(const PredictOptions& o) {
   if (!opt.IsValid(&error)) {
     // Driver option names map onto the command-line options.
     if (error.rfind("max_strain_increment", 0) == 0) {
-      Fail("--max-increment", error);
+      FailOption("--max-increment", error);
     }
     if (error.rfind("reference_direction", 0) == 0) {
-      Fail("--reference-direction", error);
+      FailOption("--reference-direction", error);
     }
-    Fail("options", error);
+    FailOption("options", error);
   }
 
   const dc::Prediction pred = dc::Predict(params, path, opt);
