@@ -543,9 +543,9 @@ class Builder {
     return set;
   }
 
-  std::vector<std::string> StateClauses(const std::string& file, const std::string& y,
-                                        const std::string& model_file,
-                                        const std::string& model_y) const {
+  // One point series of column y against nu per state set present (ISO/UNI loading and
+  // unloading, D2/D3 end states), in the sets' own styles.
+  std::vector<std::string> SetPointClauses(const std::string& file, const std::string& y) const {
     std::vector<std::string> clauses;
     std::set<std::string> present;
     for (const auto& p : States()) present.insert(p.set);
@@ -557,6 +557,13 @@ class Builder {
       SetStyle(set, &colour, &pt, &ps);
       clauses.push_back(Points(file, "nu", Where("set", set, y), colour, pt, ps, title));
     }
+    return clauses;
+  }
+
+  std::vector<std::string> StateClauses(const std::string& file, const std::string& y,
+                                        const std::string& model_file,
+                                        const std::string& model_y) const {
+    std::vector<std::string> clauses = SetPointClauses(file, y);
     clauses.push_back(
         Line(model_file, "nu", "\"" + model_y + "_paper\"", kPaperColour, 2.5, 2, "paper's law"));
     clauses.push_back(
@@ -630,19 +637,7 @@ class Builder {
     s << "set ytics autofreq";
     s << "unset key";
     s << "set arrow from graph 0, first 0 to graph 1, first 0 nohead lc rgb '#000000' lw 1";
-    std::vector<std::string> clauses;
-    std::set<std::string> present;
-    for (const auto& p : States()) present.insert(p.set);
-    for (const auto& [set, title] : StateSets()) {
-      if (!present.count(set)) continue;
-      std::string colour;
-      int pt = 7;
-      double ps = 0.7;
-      SetStyle(set, &colour, &pt, &ps);
-      clauses.push_back(
-          Points(id + ".csv", "nu", Where("set", set, "residual_percent"), colour, pt, ps, title));
-    }
-    s.Plot(clauses);
+    s.Plot(SetPointClauses(id + ".csv", "residual_percent"));
     s << "unset multiplot";
     fig.script = s.Text();
     out_.figures.push_back(std::move(fig));
