@@ -7,6 +7,17 @@ file(READ "${_quick}" DEMCAL_QUICK_TOML)
 configure_file(src/embedded_configs.hpp.in
   "${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_configs.hpp" @ONLY)
 
+# Config reading and validation (the path `demcal simulate` takes from text to test plans), a
+# library of its own so that the fuzz target and the tests of bad input call exactly that code.
+add_library(demcal_cli_config STATIC src/sim_config.cpp src/toml_reader.cpp)
+demcal_set_warnings(demcal_cli_config)
+target_include_directories(demcal_cli_config PUBLIC src "${CMAKE_CURRENT_BINARY_DIR}/generated")
+target_link_libraries(demcal_cli_config PUBLIC demcal::dem tomlplusplus::tomlplusplus)
+
+if(DEMCAL_FUZZ)
+  return()  # the fuzz build needs only the config library
+endif()
+
 add_executable(demcal
   src/main.cpp
   src/cmd_fit.cpp
@@ -15,14 +26,11 @@ add_executable(demcal
   src/cmd_run.cpp
   src/cmd_smoke.cpp
   src/record_convert.cpp
-  src/sim_config.cpp
-  src/simulate.cpp
-  src/toml_reader.cpp)
+  src/simulate.cpp)
 demcal_set_warnings(demcal)
-target_include_directories(demcal PRIVATE src "${PROJECT_BINARY_DIR}/generated"
-                                          "${CMAKE_CURRENT_BINARY_DIR}/generated")
-target_link_libraries(demcal PRIVATE demcal::dem demcal::constitutive demcal::records
-                                     demcal::calibration demcal::report
+target_include_directories(demcal PRIVATE "${PROJECT_BINARY_DIR}/generated")
+target_link_libraries(demcal PRIVATE demcal_cli_config demcal::dem demcal::constitutive
+                                     demcal::records demcal::calibration demcal::report
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_dependencies(demcal demcal_version)

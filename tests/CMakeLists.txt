@@ -1,4 +1,5 @@
-# One GoogleTest binary per module (tests/<module>/), plus end-to-end tests of the CLI.
+# One GoogleTest binary per module (tests/<module>/), end-to-end tests of the CLI, and the
+# regression test of the fuzz targets (tests/fuzz/).
 
 # demcal_add_test(<module> SOURCES ... LIBS ...): builds test_<module> and registers its tests.
 function(demcal_add_test module)
@@ -20,3 +21,4 @@ add_subdirectory(constitutive)
 add_subdirectory(calibration)
 add_subdirectory(report)
 add_subdirectory(cli)
+add_subdirectory(fuzz)

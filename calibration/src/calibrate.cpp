@@ -191,6 +191,21 @@ std::string UtcNow() {
   return buf.data();
 }
 
+// The warnings a fit earns, each naming where: a rank-deficient or failed covariance (parameters
+// the data do not determine), free parameters that ended on a bound, no convergence.
+void AddFitWarnings(const std::string& where, const FitResult& f,
+                    std::vector<std::string>& warnings) {
+  if (!f.rank_message.empty()) {
+    warnings.push_back(where + ": " + f.rank_message);
+  }
+  for (const auto& b : f.at_bounds) {
+    warnings.push_back(where + ": '" + b + "' ended on a bound");
+  }
+  if (!f.converged) {
+    warnings.push_back(where + ": Ceres did not converge: " + f.termination);
+  }
+}
+
 // Isotropic block.
 void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
                   dc::ModelParameters& params, CalibrationReport& rep) {
@@ -269,15 +284,7 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     p.upper = specs[i].upper;
     p.std_error = f.std_errors[i];
   }
-  if (!f.rank_message.empty()) {
-    rep.warnings.push_back("isotropic block: " + f.rank_message);
-  }
-  for (const auto& b : f.at_bounds) {
-    rep.warnings.push_back("isotropic block: '" + b + "' ended on a bound");
-  }
-  if (!f.converged) {
-    rep.warnings.push_back("isotropic block: Ceres did not converge: " + f.termination);
-  }
+  AddFitWarnings("isotropic block", f, rep.warnings);
 
   // Quality per mode (fit or prediction), and end states of the deviatoric tests.
   const dc::IsotropicCoefficients<double> c = params.Coefficients().iso;
@@ -349,11 +356,8 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     std::tie(sf.stress_rms, sf.stress_r_squared) = CurveQuality(c, c.s, sf.stress);
     std::tie(sf.fabric_rms, sf.fabric_r_squared) = CurveQuality(c, c.F, sf.fabric);
-    for (const auto* fr : {&sf.stress, &sf.fabric}) {
-      if (!fr->unidentifiable.empty()) {
-        rep.warnings.push_back("anisotropy: test '" + c.test + "': " + fr->rank_message);
-      }
-    }
+    AddFitWarnings("anisotropy: test '" + c.test + "', saturation of s", sf.stress, rep.warnings);
+    AddFitWarnings("anisotropy: test '" + c.test + "', saturation of F_d", sf.fabric, rep.warnings);
     rep.shear_fits.push_back(std::move(sf));
   }
   if (rep.shear_fits.empty()) {
@@ -484,6 +488,8 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
                              "; it keeps its starting form and values");
     } else {
       chosen->chosen = true;
+      AddFitWarnings("anisotropy: " + std::string(dc::FormName(chosen->kind)) + " form of " + qn,
+                     chosen->fit, rep.warnings);
       params.SetForm(src.q, chosen->kind, chosen->fit.values);
       const auto names = dc::FormCoefficientNames(chosen->kind);
       for (std::size_t k = 0; k < names.size(); ++k) {
@@ -663,7 +669,17 @@ CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
 }
 
 std::string ParameterFileText(const CalibrationResult& result, const CalibrationOptions& options) {
-  return result.parameters.ToToml() + "\n" + ReportToToml(result.report, options);
+  std::string head;
+  const auto& warnings = result.report.warnings;
+  if (!warnings.empty()) {
+    head = "# WARNING: this fit has " + std::to_string(warnings.size()) +
+           " warning(s) (calibration.status = \"warnings\"); check them before using the "
+           "parameters:\n";
+    for (const auto& w : warnings) {
+      head += "#   " + w + "\n";
+    }
+  }
+  return head + result.parameters.ToToml() + "\n" + ReportToToml(result.report, options);
 }
 
 void WriteParameterFile(const CalibrationResult& result, const CalibrationOptions& options,
@@ -705,8 +721,8 @@ std::string SummaryText(const CalibrationResult& result) {
     os << "  " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": " << q.points
        << ", " << q.rms << ", " << q.max_relative_error << ", " << q.r_squared << "\n";
   }
-  for (const auto& w : rep.warnings) {
-    os << "warning: " << w << "\n";
+  if (!rep.warnings.empty()) {
+    os << rep.warnings.size() << " warning(s) (report.warnings, [calibration] warnings)\n";
   }
   return os.str();
 }

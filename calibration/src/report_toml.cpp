@@ -189,6 +189,10 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     t.insert_or_assign("fabric_initial_cost", sf.fabric.initial_cost);
     t.insert_or_assign("fabric_global_cost", sf.fabric.global_used ? sf.fabric.global_cost : 0.0);
     t.insert_or_assign("fabric_final_cost", sf.fabric.final_cost);
+    t.insert_or_assign("stress_converged", sf.stress.converged);
+    t.insert_or_assign("fabric_converged", sf.fabric.converged);
+    t.insert_or_assign("stress_at_bounds", Strings(sf.stress.at_bounds));
+    t.insert_or_assign("fabric_at_bounds", Strings(sf.fabric.at_bounds));
     std::vector<std::string> und = sf.stress.unidentifiable;
     for (const auto& n : sf.fabric.unidentifiable) {
       und.push_back("F:" + n);
@@ -209,6 +213,7 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     t.insert_or_assign("tests", static_cast<std::int64_t>(f.n));
     t.insert_or_assign("free_coefficients", static_cast<std::int64_t>(f.k));
     if (f.fitted) {
+      t.insert_or_assign("converged", f.fit.converged);
       t.insert_or_assign("rss", f.rss);
       t.insert_or_assign("aic", f.aic);
       t.insert_or_assign("bic", f.bic);
@@ -243,6 +248,7 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     quality.push_back(std::move(t));
   }
   cal.insert_or_assign("quality", std::move(quality));
+  cal.insert_or_assign("status", std::string(r.warnings.empty() ? "ok" : "warnings"));
   cal.insert_or_assign("warnings", Strings(r.warnings));
 
   toml::table root;

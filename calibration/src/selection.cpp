@@ -28,10 +28,13 @@ const std::vector<double>& Column(const records::TestRecord& t, const std::strin
   return t.series.at(name).values;
 }
 
-[[noreturn]] void NanError(const records::TestRecord& t, const std::string& column,
-                           std::size_t row) {
+// A NaN or an infinity where the fit needs a number.
+[[noreturn]] void NanError(const records::TestRecord& t, const std::string& column, std::size_t row,
+                           double value) {
+  const std::string what = std::isnan(value) ? "NaN" : value > 0 ? "Inf" : "-Inf";
   throw DataError("test '" + t.name + "', column '" + column + "', row " + std::to_string(row) +
-                  ": value is NaN (set selection.nan_policy = \"skip\" to drop such rows)");
+                  ": value is " + what +
+                  " (set selection.nan_policy = \"skip\" to drop such rows)");
 }
 
 }  // namespace
@@ -152,7 +155,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
         const double v = (*inertial)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, "inertial_number", i);
+            NanError(t, "inertial_number", i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -166,7 +169,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
         const double v = (*kinetic)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, "kinetic_ratio", i);
+            NanError(t, "kinetic_ratio", i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -181,9 +184,9 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
 
     for (std::size_t i = 0; i < rows; ++i) {
       ++sum.rows_seen;
-      if (std::isnan(nu[i])) {
+      if (!std::isfinite(nu[i])) {
         if (!skip_nan) {
-          NanError(t, "nu", i);
+          NanError(t, "nu", i, nu[i]);
         }
         ++sum.dropped_nan;
         continue;
@@ -230,9 +233,9 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
       bool has_nan = false;
       for (const auto& [name, col] : {std::pair{"C_star", &C_star}, std::pair{"phi_r", &phi_r},
                                       std::pair{"p_star", &p_star}}) {
-        if (std::isnan((*col)[i])) {
+        if (!std::isfinite((*col)[i])) {
           if (!skip_nan) {
-            NanError(t, name, i);
+            NanError(t, name, i, (*col)[i]);
           }
           has_nan = true;
         }
@@ -285,12 +288,12 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
       for (const auto& [name, col] :
            {std::pair{"eps_dev", &eps_dev}, std::pair{o.stress_column.c_str(), &sc},
             std::pair{o.fabric_column.c_str(), &fc}}) {
-        if (std::isnan((*col)[i]) && !skip_nan) {
-          NanError(t, name, i);
+        if (!std::isfinite((*col)[i]) && !skip_nan) {
+          NanError(t, name, i, (*col)[i]);
         }
       }
-      if (std::isnan(eps_dev[i]) || std::isnan(sc[i]) || std::isnan(fc[i]) ||
-          std::isnan(eps_dev[start])) {
+      if (!std::isfinite(eps_dev[i]) || !std::isfinite(sc[i]) || !std::isfinite(fc[i]) ||
+          !std::isfinite(eps_dev[start])) {
         continue;
       }
       if (i >= first && !quasi_static_ok(i, false)) {

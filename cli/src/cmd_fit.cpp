@@ -170,7 +170,7 @@ dcal::CalibrationOptions BuildOptions(const FitCliOptions& o) {
   c.isotropic.fit_p_star = has("p_star");
   std::string error;
   if (!c.IsValid(&error)) {
-    throw std::runtime_error(error);
+    throw ConfigError(error);
   }
   return c;
 }
@@ -191,10 +191,25 @@ void RunFit(const FitCliOptions& o) {
   if (!o.quiet) {
     std::cout << dcal::SummaryText(result);
   }
-  std::cout << "wrote " << out.string() << "\n";
+  std::cout << "wrote " << out.string() << std::endl;
+  print_fit_warnings(result, out.string());
 }
 
 }  // namespace
+
+void print_fit_warnings(const calibration::CalibrationResult& result,
+                        const std::string& params_path) {
+  const auto& warnings = result.report.warnings;
+  if (warnings.empty()) {
+    return;
+  }
+  for (const auto& w : warnings) {
+    std::cerr << "demcal: warning: fit: " << w << "\n";
+  }
+  std::cerr << "demcal: the fit has " << warnings.size() << " warning(s); they are in "
+            << params_path << " (calibration.status = \"warnings\", calibration.warnings)"
+            << std::endl;
+}
 
 void add_fit_command(CLI::App& app) {
   auto opts = std::make_shared<FitCliOptions>();

@@ -184,24 +184,25 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
   return path;
 }
 
+// A failure to write is an output error (exit code 1), not a usage error.
 void WriteAtomically(const std::filesystem::path& out, const dc::Prediction& pred) {
   const std::filesystem::path tmp = out.string() + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) {
-      FailOption("--output", "cannot open " + tmp.string() + " for writing");
+      throw std::runtime_error("cannot open " + tmp.string() + " for writing");
     }
     dc::WriteCsv(f, pred);
     f.flush();
     if (!f) {
-      FailOption("--output", "write to " + tmp.string() + " failed");
+      throw std::runtime_error("write to " + tmp.string() + " failed");
     }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, out, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
-    FailOption("--output", "cannot rename " + tmp.string() + " to " + out.string());
+    throw std::runtime_error("cannot rename " + tmp.string() + " to " + out.string());
   }
 }
 

@@ -1,10 +1,7 @@
 // `demcal report RUN.h5 PARAMS.toml -o OUTDIR/`: the model-against-DEM figures and the HTML
 // report page. docs/report.md.
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <memory>
-#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -12,6 +9,7 @@
 #include "commands.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -26,20 +24,14 @@ struct ReportCommandOptions {
   bool quiet = false;
 };
 
-std::string ReadText(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot read parameter file " + path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
 void RunReport(const ReportCommandOptions& o) {
   report::ReportOptions ro = o.report;
   ro.png = !o.no_png;
   ro.svg = !o.no_svg;
   std::string error;
-  if (!ro.IsValid(&error)) throw std::runtime_error(error);
+  if (!ro.IsValid(&error)) throw ConfigError(error);
   const records::RunRecord run = records::read_run(o.records);
-  const std::string text = ReadText(o.params);
+  const std::string text = read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);
   const report::ReportSummary summary =
       report::write_report(run, o.records, params, text, ro, o.params);

@@ -66,6 +66,7 @@ int run_all(const RunOptions& o) {
       calibration::CalibrateFile(records, fit_options, constitutive::ModelParameters{});
   calibration::WriteParameterFile(result, fit_options, params);
   if (!o.quiet) std::cout << calibration::SummaryText(result);
+  print_fit_warnings(result, params);
 
   // 3. Report.
   const std::string report_dir = (dir / "report").string();

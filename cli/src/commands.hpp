@@ -1,7 +1,13 @@
 #pragma once
 // Each subcommand of the demcal executable registers itself on the CLI11 application through one
 // of these functions; main.cpp calls them all. Only cli/ parses command-line options.
+#include <string>
+
 #include <CLI/CLI.hpp>
+
+namespace demcal::calibration {
+struct CalibrationResult;
+}  // namespace demcal::calibration
 
 namespace demcal::cli {
 
@@ -24,5 +30,10 @@ void add_report_command(CLI::App& app);
 
 // `demcal run [CONFIG] -o OUTDIR/`: simulate, fit and report in one go.
 void add_run_command(CLI::App& app);
+
+// Prints every warning of a fit on stderr ("demcal: warning: fit: ...") and that they are kept in
+// the parameter file at `params_path`; nothing when the fit has none.
+void print_fit_warnings(const calibration::CalibrationResult& result,
+                        const std::string& params_path);
 
 }  // namespace demcal::cli

@@ -5,9 +5,11 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "demcal/constitutive/parameters.hpp"
+#include "demcal/records/hdf5_io.hpp"
 #include "demcal/version.hpp"
+#include "errors.hpp"
 #include "simulate.hpp"
-#include "toml_reader.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"demcal: calibrate continuum models of granular materials from DEM element tests"};
@@ -31,10 +33,18 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   } catch (const demcal::cli::ConfigError& e) {
-    // Usage and config errors: the message names the file, line and key.
+    // Usage, config and input-file errors (exit code 2, docs/troubleshooting.md): the message
+    // names the option, or the file, line and key.
+    std::cerr << "demcal: error: " << e.what() << "\n";
+    return 2;
+  } catch (const demcal::records::ReadError& e) {
+    std::cerr << "demcal: error: " << e.what() << "\n";
+    return 2;
+  } catch (const demcal::constitutive::ParameterError& e) {
     std::cerr << "demcal: error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
+    // The work failed after it started: a test, the calibration, an output, gnuplot.
     std::cerr << "demcal: error: " << e.what() << "\n";
     return 1;
   }

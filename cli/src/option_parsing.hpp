@@ -2,15 +2,16 @@
 // Small helpers the subcommands share for values given on the command line.
 #include <charconv>
 #include <cmath>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 
+#include "errors.hpp"
+
 namespace demcal::cli {
 
-// An invalid command-line value: the message names the option.
+// An invalid command-line value (a usage error, exit code 2): the message names the option.
 [[noreturn]] inline void FailOption(const std::string& option, const std::string& what) {
-  throw std::runtime_error(option + ": " + what);
+  throw ConfigError(option + ": " + what);
 }
 
 // A finite number, the whole of `text`; otherwise FailOption naming `option`.

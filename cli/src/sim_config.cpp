@@ -1,6 +1,7 @@
 #include "sim_config.hpp"
 
 #include <limits>
+#include <set>
 
 #include "embedded_configs.hpp"
 #include "toml_reader.hpp"
@@ -29,6 +30,33 @@ dem::RelaxStage read_relax(TableReader& t, const dem::RelaxStage& fallback) {
   r.max_steps = t.integer("relax_max_steps", r.max_steps, 1, std::int64_t{1} << 50);
   r.check_every = t.integer("relax_check_every", r.check_every, 1, std::int64_t{1} << 40);
   return r;
+}
+
+// Snapshot names each plan produces, to check that every test's start exists.
+std::set<std::string> produced_snapshots(const dem::TestPlan& plan) {
+  std::set<std::string> out;
+  for (const dem::Stage& st : plan.stages) {
+    if (const auto* s = std::get_if<dem::SnapshotStage>(&st)) out.insert(s->name);
+    if (const auto* s = std::get_if<dem::StrainStage>(&st))
+      for (double nu : s->snapshot_at_nu) out.insert(dem::snapshot_name(s->snapshot_prefix, nu));
+  }
+  return out;
+}
+
+void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& source) {
+  std::set<std::string> available, names;
+  for (const dem::TestPlan& p : plans) {
+    if (!names.insert(p.name).second)
+      throw ConfigError(source + ": test name '" + p.name + "' is used twice");
+    if (!p.start.empty() && !available.count(p.start)) {
+      std::string known;
+      for (const auto& a : available) known += (known.empty() ? "" : ", ") + a;
+      throw ConfigError(source + ": test '" + p.name + "' starts from '" + p.start +
+                        "', which no earlier test produces (available: " + known + ")");
+    }
+    const auto made = produced_snapshots(p);
+    available.insert(made.begin(), made.end());
+  }
 }
 
 }  // namespace
@@ -85,6 +113,8 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   {
     TableReader t = root.table("safety");
     c.sampling.max_overlap = t.number("max_overlap", c.sampling.max_overlap, 1e-6, 2.0);
+    c.sampling.max_kinetic_energy =
+        t.number("max_kinetic_energy", c.sampling.max_kinetic_energy, 1e-12, 1e6);
     t.finish();
   }
   {
@@ -163,6 +193,14 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   if (!p.IsValid(c.gas.volume_fraction, &error)) throw ConfigError(source + ": " + error);
   if (!c.gas.IsValid(&error)) throw ConfigError(source + ": " + error);
   return c;
+}
+
+std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config) {
+  const double tc =
+      dem::time_step_limits(config.system.material, config.gas.radii.r_min()).contact_time_smallest;
+  std::vector<dem::TestPlan> plans = dem::build_programme(config.programme, tc);
+  check_starts(plans, config.source);
+  return plans;
 }
 
 SimulationConfig load_simulation_config(const std::string& path) {

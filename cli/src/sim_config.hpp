@@ -2,6 +2,7 @@
 // The simulation config (TOML): particles, material, integration, sampling, quasi-static
 // thresholds and the programme of element tests. docs/config.md documents every key.
 #include <string>
+#include <vector>
 
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/programme.hpp"
@@ -29,6 +30,11 @@ struct SimulationConfig {
 // Parses and validates; throws ConfigError naming file, line, key, value and what is allowed.
 SimulationConfig parse_simulation_config(const std::string& text, const std::string& source);
 SimulationConfig load_simulation_config(const std::string& path);
+
+// The programme's test plans (t_c of the smallest pair sets the rates given as `_tc`), checked:
+// test names are unique and every test starts from a snapshot an earlier test makes. Throws
+// ConfigError naming the config.
+std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config);
 
 // examples/quick.toml, compiled into the binary.
 const std::string& embedded_quick_config();

@@ -62,33 +62,6 @@ std::string hms(double seconds) {
   return buf;
 }
 
-// Snapshot names each plan produces, to check that every test's start exists.
-std::set<std::string> produced_snapshots(const dem::TestPlan& plan) {
-  std::set<std::string> out;
-  for (const dem::Stage& st : plan.stages) {
-    if (const auto* s = std::get_if<dem::SnapshotStage>(&st)) out.insert(s->name);
-    if (const auto* s = std::get_if<dem::StrainStage>(&st))
-      for (double nu : s->snapshot_at_nu) out.insert(dem::snapshot_name(s->snapshot_prefix, nu));
-  }
-  return out;
-}
-
-void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& source) {
-  std::set<std::string> available, names;
-  for (const dem::TestPlan& p : plans) {
-    if (!names.insert(p.name).second)
-      throw ConfigError(source + ": test name '" + p.name + "' is used twice");
-    if (!p.start.empty() && !available.count(p.start)) {
-      std::string known;
-      for (const auto& a : available) known += (known.empty() ? "" : ", ") + a;
-      throw ConfigError(source + ": test '" + p.name + "' starts from '" + p.start +
-                        "', which no earlier test produces (available: " + known + ")");
-    }
-    const auto made = produced_snapshots(p);
-    available.insert(made.begin(), made.end());
-  }
-}
-
 // Largest strain rate of a plan's stages: lambda times the larger of the volumetric and
 // deviatoric magnitude of the direction.
 double max_rate(const dem::TestPlan& plan) {
@@ -378,8 +351,7 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
   const double r_min = config.gas.radii.r_min();
   const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const double tc = limits.contact_time_smallest;
-  const std::vector<dem::TestPlan> plans = dem::build_programme(config.programme, tc);
-  check_starts(plans, config.source);
+  const std::vector<dem::TestPlan> plans = build_test_plans(config);
   if (options.dry_run) {
     print_plan(plans, config, config.system.dt > 0 ? config.system.dt : limits.default_dt);
     return 0;

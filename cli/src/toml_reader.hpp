@@ -6,19 +6,14 @@
 #include <limits>
 #include <optional>
 #include <set>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <toml++/toml.h>
 
-namespace demcal::cli {
+#include "errors.hpp"
 
-// A config error; what() is the full one-line message.
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace demcal::cli {
 
 // Levenshtein distance, for "did you mean" suggestions.
 std::size_t edit_distance(const std::string& a, const std::string& b);
@@ -75,7 +70,8 @@ class TableReader {
 // Parses text (source names it in messages); parse errors become ConfigError with line/column.
 toml::table parse_toml(const std::string& text, const std::string& source);
 
-// Reads a whole file; a missing or unreadable file is a ConfigError naming it.
+// Reads a whole file (a config, a parameter file); a missing or unreadable file is a ConfigError
+// naming what it is and the path.
 std::string read_text_file(const std::string& path, const char* what);
 
 }  // namespace demcal::cli

@@ -76,6 +76,8 @@ bool SamplingOptions::IsValid(std::string* error) const {
     return fail(error, "sampling.every_strain must be finite and >= 0 (0: use every_steps)");
   if (!(std::isfinite(max_overlap) && max_overlap > 0.0))
     return fail(error, "max_overlap must be finite and > 0 (a fraction of the mean radius)");
+  if (!(std::isfinite(max_kinetic_energy) && max_kinetic_energy > 0.0))
+    return fail(error, "max_kinetic_energy must be finite and > 0 (a multiple of N 1/2 k <r>^2)");
   if (checkpoint_every_samples < 0)
     return fail(error, "sampling.checkpoint_every_samples must be >= 0 (0: no checkpoints)");
   return true;
@@ -149,6 +151,8 @@ class Runner {
   // Stops the test when the state is no longer physical, naming where and the likely cause.
   void check_state(const Cursor& c, const Measurements& m, double lambda) const {
     const Particles& p = sys_.particles();
+    const TimeStepLimits lim = time_step_limits(sys_.material(), sys_.r_min());
+    const double tc = lim.contact_time_smallest;
     for (std::size_t i = 0; i < p.size(); ++i) {
       const double all =
           p.x[i] + p.y[i] + p.z[i] + p.vx[i] + p.vy[i] + p.vz[i] + p.fx[i] + p.fy[i] + p.fz[i];
@@ -157,10 +161,34 @@ class Runner {
         os << where(c) << ", step " << sys_.steps() << ": particle " << i
            << " has a non-finite position, velocity or force; likely cause: a time step above the "
               "stability limit or an exploding contact (dt / t_c = "
-           << sys_.dt() / time_step_limits(sys_.material(), sys_.r_min()).contact_time_smallest
-           << ")";
+           << sys_.dt() / tc << ")";
         throw NumericalFailure(os.str());
       }
+    }
+    const double energy_scale = static_cast<double>(p.size()) * 0.5 * sys_.material().stiffness *
+                                sys_.r_mean() * sys_.r_mean();
+    if (m.kinetic_energy > sampling_.max_kinetic_energy * energy_scale) {
+      std::size_t fastest = 0;
+      double v2 = -1.0;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double s = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+        if (s > v2) {
+          v2 = s;
+          fastest = i;
+        }
+      }
+      std::ostringstream os;
+      os << where(c) << ", step " << sys_.steps() << ": kinetic energy " << m.kinetic_energy
+         << " = " << m.kinetic_energy / energy_scale << " N 1/2 k <r>^2 exceeds the limit "
+         << sampling_.max_kinetic_energy << " N 1/2 k <r>^2; fastest particle " << fastest
+         << " at |v| = " << std::sqrt(v2) << " = " << std::sqrt(v2) * tc / sys_.r_mean()
+         << " <r>/t_c (nu = " << m.nu << ", max overlap " << m.max_overlap
+         << " <r>); likely cause: an unstable time step (dt / t_c = " << sys_.dt() / tc
+         << ", dt / (2 m_red / gamma) = " << sys_.dt() / lim.damping_limit
+         << "; many contacts per particle lower the stability limit below that of one pair) or a "
+            "strain rate too high (rate * t_c = "
+         << lambda * tc << ")";
+      throw NumericalFailure(os.str());
     }
     if (m.max_overlap > sampling_.max_overlap) {
       std::uint32_t pi = 0, pj = 0;
@@ -172,7 +200,6 @@ class Runner {
           pj = ct.j;
         }
       });
-      const double tc = time_step_limits(sys_.material(), sys_.r_min()).contact_time_smallest;
       std::ostringstream os;
       os << where(c) << ", step " << sys_.steps() << ": overlap " << m.max_overlap
          << " <r> between particles " << pi << " and " << pj << " exceeds the limit "

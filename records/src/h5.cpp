@@ -147,8 +147,13 @@ std::mutex& library_mutex() {
 }
 
 void silence_errors() {
-  static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  // In a thread-safe build of HDF5 (Debian's is) each thread has its own error stack and its own
+  // automatic printing, so every thread that calls into the library turns it off once.
+  thread_local bool silenced = false;
+  if (!silenced) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    silenced = true;
+  }
 }
 
 std::string reason() {
@@ -411,6 +416,9 @@ std::vector<double> read_doubles(const Loc& parent, const std::string& name) {
   if (H5Sget_simple_extent_ndims(s.get()) != 1) fail("dataset " + where + " must be 1-D");
   hsize_t n = 0;
   if (H5Sget_simple_extent_dims(s.get(), &n, nullptr) < 0) fail("cannot inspect dataset " + where);
+  // A corrupt dataspace can claim any size; no records column comes near 2^34 values (128 GiB).
+  if (n > (hsize_t{1} << 34))
+    fail("dataset " + where + " claims " + std::to_string(n) + " values (corrupt file?)");
   std::vector<double> v(static_cast<std::size_t>(n));
   if (n > 0 && H5Dread(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     fail("cannot read dataset " + where);

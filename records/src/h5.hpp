@@ -64,7 +64,7 @@ using Plist = Handle<H5Pclose>;
 // HDF5 (as built by Debian) is not thread-safe: the module serialises its calls on this lock.
 std::mutex& library_mutex();
 
-// Turns off HDF5's automatic printing of error stacks, once per process.
+// Turns off HDF5's automatic printing of error stacks for the calling thread.
 void silence_errors();
 
 // The innermost message on HDF5's error stack ("" when empty); clears the stack.

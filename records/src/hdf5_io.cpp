@@ -2,10 +2,15 @@
 #include "demcal/records/hdf5_io.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -358,6 +363,110 @@ RunRecord read_contents(hid_t file) {
   return run;
 }
 
+// Reads and validates the whole file; throws ReadError naming it.
+RunRecord read_file(const std::string& path) {
+  try {
+    const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+    if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+      h5::fail("cannot make file access properties");
+    h5::File file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
+    if (!file) h5::fail("the HDF5 file is corrupt or truncated");
+    RunRecord run = read_contents(file.get());
+    if (file.close() < 0) h5::fail("cannot close the file");
+    return run;
+  } catch (const std::bad_alloc&) {
+    throw ReadError(path + ": out of memory (corrupt dataset sizes?)");
+  } catch (const std::length_error&) {
+    throw ReadError(path + ": dataset too large (corrupt dataset sizes?)");
+  } catch (const std::exception& e) {
+    throw ReadError(path + ": " + e.what());
+  }
+}
+
+// HDF5 (1.10) does not check every reference it follows in a file: a corrupt global heap, where
+// variable-length strings live, makes it read out of bounds and crash. So the file is first read in
+// a child process; only when the child read it without error is it read here. Returns the
+// child's error ("" when it read the file).
+std::string read_in_child(const std::string& path) {
+  int fds[2];
+  if (::pipe(fds) != 0) return "";  // no isolation possible; read in this process
+  std::fflush(nullptr);
+  const pid_t child = ::fork();
+  if (child < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return "";
+  }
+  if (child == 0) {
+    ::close(fds[0]);
+    // A crash here must end only this process, not run the parent's crash handlers.
+    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) std::signal(sig, SIG_DFL);
+    int code = 0;
+    std::string msg;
+    try {
+      static_cast<void>(read_file(path));
+    } catch (const std::exception& e) {
+      msg = e.what();
+      code = 1;
+    }
+    for (std::size_t done = 0; done < msg.size();) {
+      const ssize_t n = ::write(fds[1], msg.data() + done, msg.size() - done);
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    ::_exit(code);
+  }
+  ::close(fds[1]);
+  // A corrupt file can also send HDF5 into an endless loop: the child gets a generous deadline,
+  // 60 s plus 1 s per MB of file (a valid file reads at hundreds of MB/s), or
+  // $DEMCAL_READ_TIMEOUT_S seconds.
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  long seconds = 60 + (ec ? 0 : static_cast<long>(size >> 20));
+  if (const char* env = std::getenv("DEMCAL_READ_TIMEOUT_S")) {
+    const long v = std::strtol(env, nullptr, 10);
+    if (v > 0) seconds = v;
+  }
+  const auto limit = std::chrono::seconds(seconds);
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  std::string msg;
+  bool timed_out = false;
+  char buf[512];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    pollfd pfd{fds[0], POLLIN, 0};
+    const int ready = ::poll(&pfd, 1, static_cast<int>(std::max<long>(0, left.count())));
+    if (ready == 0) {
+      timed_out = true;
+      ::kill(child, SIGKILL);
+      break;
+    }
+    if (ready < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    const ssize_t n = ::read(fds[0], buf, sizeof buf);
+    if (n > 0) {
+      msg.append(buf, static_cast<std::size_t>(n));
+    } else if (n == 0 || errno != EINTR) {
+      break;
+    }
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out)
+    return path + ": the HDF5 file is corrupt (the HDF5 library did not finish reading it in " +
+           std::to_string(limit.count()) + " s)";
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) return msg;
+  return path + ": the HDF5 file is corrupt (the HDF5 library failed reading it" +
+         (WIFSIGNALED(status) ? ", signal " + std::to_string(WTERMSIG(status)) : std::string()) +
+         ")";
+}
+
 }  // namespace
 
 void write_run(const RunRecord& run, const std::string& path) {
@@ -409,13 +518,13 @@ RunRecord read_run(const std::string& path) {
   const std::string prefix = "cannot open records file " + path + ": ";
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) throw std::runtime_error(prefix + "no such file");
-  if (fs::is_directory(st)) throw std::runtime_error(prefix + "is a directory");
+  if (!fs::exists(st)) throw ReadError(prefix + "no such file");
+  if (fs::is_directory(st)) throw ReadError(prefix + "is a directory");
   {
     errno = 0;
     const std::ifstream probe(path, std::ios::binary);
     const int err = errno;
-    if (!probe) throw std::runtime_error(prefix + (err != 0 ? std::strerror(err) : "unreadable"));
+    if (!probe) throw ReadError(prefix + (err != 0 ? std::strerror(err) : "unreadable"));
   }
 #if H5_VERSION_GE(1, 12, 0)
   const htri_t is_hdf5 = H5Fis_accessible(path.c_str(), H5P_DEFAULT);
@@ -424,24 +533,11 @@ RunRecord read_run(const std::string& path) {
 #endif
   if (is_hdf5 <= 0) {
     h5::reason();  // clear the stack
-    throw std::runtime_error(path + " is not an HDF5 file");
+    throw ReadError(path + " is not an HDF5 file");
   }
-  const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
-  if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
-    h5::fail(prefix + "cannot make file access properties");
-  h5::File file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
-  if (!file) h5::fail(prefix + "the HDF5 file is corrupt or truncated");
-  try {
-    RunRecord run = read_contents(file.get());
-    if (file.close() < 0) h5::fail("cannot close the file");
-    return run;
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  } catch (const std::bad_alloc&) {
-    throw std::runtime_error(path + ": out of memory (corrupt dataset sizes?)");
-  } catch (const std::length_error&) {
-    throw std::runtime_error(path + ": dataset too large (corrupt dataset sizes?)");
-  }
+  const std::string child_error = read_in_child(path);
+  if (!child_error.empty()) throw ReadError(child_error);
+  return read_file(path);
 }
 
 }  // namespace demcal::records

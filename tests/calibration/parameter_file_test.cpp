@@ -78,3 +78,31 @@ TEST(ParameterFile, ReadsBackWithEveryTable) {
   EXPECT_EQ(cal["anisotropy"]["tests"].as_array()->size(), 12u);
   fs::remove_all(dir);
 }
+
+// A fit stopped before convergence is never written as a good one: the warning names the block
+// and Ceres' termination, the file says status = "warnings" and lists it in its header comment.
+TEST(ParameterFile, NonConvergenceIsAWarningInTheFile) {
+  dcal::CalibrationOptions o;
+  o.anisotropy.enabled = false;
+  o.isotropic.solver.global.enabled = false;
+  o.isotropic.solver.max_iterations = 1;
+  const auto r = dcal::Calibrate(synthetic::MakeRun(1e-3, 1e-3, 3), o);
+  EXPECT_FALSE(r.report.isotropic.converged);
+  std::string warning;
+  for (const auto& w : r.report.warnings) {
+    if (w.rfind("isotropic block: Ceres did not converge: ", 0) == 0) warning = w;
+  }
+  ASSERT_FALSE(warning.empty()) << "warnings: " << r.report.warnings.size();
+  const std::string text = dcal::ParameterFileText(r, o);
+  EXPECT_EQ(text.rfind("# WARNING: this fit has ", 0), 0u) << text.substr(0, 200);
+  const toml::table doc = toml::parse(text);
+  EXPECT_EQ(doc["calibration"]["status"].value_or(std::string()), "warnings");
+  EXPECT_FALSE(doc["calibration"]["isotropic"]["converged"].value_or(true));
+  bool listed = false;
+  for (const auto& w : *doc["calibration"]["warnings"].as_array()) {
+    listed = listed || w.value_or(std::string()) == warning;
+  }
+  EXPECT_TRUE(listed) << warning;
+  // The model part still reads back (the file is usable, with its warnings).
+  EXPECT_NO_THROW(static_cast<void>(dc::ModelParameters::FromToml(text, "params.toml")));
+}

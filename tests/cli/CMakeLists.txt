@@ -6,6 +6,12 @@ set_tests_properties(cli.no_subcommand PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.smoke COMMAND demcal smoke -n 200 --nu 0.7 --rate-tc 1e-3)
 set_tests_properties(cli.smoke PROPERTIES PASS_REGULAR_EXPRESSION "relaxed .* nu 0\\.70")
 
-demcal_add_test(cli SOURCES test_simulate.cpp LIBS demcal::records)
-target_compile_definitions(test_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
+# test_inputs.cpp damages records with the HDF5 C API and fits synthetic records
+# (tests/calibration/synthetic.hpp).
+find_package(HDF5 REQUIRED COMPONENTS C)
+demcal_add_test(cli SOURCES test_simulate.cpp test_inputs.cpp
+                LIBS demcal::records demcal::constitutive HDF5::HDF5)
+target_include_directories(test_cli PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration")
+target_compile_definitions(test_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>"
+  DEMCAL_FUZZ_CRASHES_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz/crashes")
 add_dependencies(test_cli demcal)

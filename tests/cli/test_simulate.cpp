@@ -1,16 +1,13 @@
 // End-to-end tests of `demcal simulate`: a tiny programme, its records, resume, config errors.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "cli_helpers.hpp"
 #include "demcal/records/hdf5_io.hpp"
 
 namespace {
@@ -18,43 +15,9 @@ namespace {
 namespace fs = std::filesystem;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
+using namespace demcal::cli_test;
 
-fs::path scratch(const std::string& name);
-
-struct Result {
-  int code;
-  std::string output;
-};
-
-// Runs the demcal executable with arguments; returns its exit code and stdout+stderr.
-Result demcal(const std::string& args) {
-  const std::string log = scratch("demcal.log").string();
-  const std::string cmd = std::string(DEMCAL_EXE) + " " + args + " > " + log + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream f(log);
-  std::string out((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-// A directory of this process: ctest runs the tests of this binary as parallel processes.
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("demcal_cli_tests_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir / name;
-}
-
-std::string write_file(const std::string& name, const std::string& text) {
-  const fs::path p = scratch(name);
-  std::ofstream(p) << text;
-  return p.string();
-}
-
-// The tiny programme shared by the end-to-end tests (N = 250, fast rates; a few seconds).
-std::string read_tiny() {
-  std::ifstream f(DEMCAL_TEST_DATA_DIR "/tiny.toml");
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-const std::string kTiny = read_tiny();
+const std::string kTiny = tiny_config();
 
 const std::vector<double>& col(const TestRecord& t, const std::string& name) {
   return t.series.at(name).values;
@@ -65,7 +28,8 @@ class TinyRun : public ::testing::Test {
   static void SetUpTestSuite() {
     config_ = write_file("tiny.toml", kTiny);
     path_ = scratch("tiny.h5").string();
-    const Result r = demcal("simulate " + config_ + " -o " + path_ + " --overwrite -q --threads 2");
+    const Result r =
+        run_demcal("simulate " + config_ + " -o " + path_ + " --overwrite -q --threads 2");
     ASSERT_EQ(r.code, 0) << r.output;
     run_ = new RunRecord(demcal::records::read_run(path_));
   }
@@ -148,15 +112,15 @@ TEST_F(TinyRun, PressureRisesAboveJammingAndVanishesInTheGas) {
 
 TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
   const std::string path = scratch("resumed.h5").string();
-  Result r = demcal("simulate " + config_ + " -o " + path +
-                    " --overwrite -q --threads 2 --stop-after-checkpoints 4");
+  Result r = run_demcal("simulate " + config_ + " -o " + path +
+                        " --overwrite -q --threads 2 --stop-after-checkpoints 4");
   ASSERT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("--resume"), std::string::npos) << r.output;
   const RunRecord partial = demcal::records::read_run(path);
   bool any_incomplete = false;
   for (const auto& t : partial.tests) any_incomplete |= !t.complete;
   EXPECT_TRUE(any_incomplete);
-  r = demcal("simulate " + config_ + " -o " + path + " -q --resume --threads 1");
+  r = run_demcal("simulate " + config_ + " -o " + path + " -q --resume --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
   const RunRecord resumed = demcal::records::read_run(path);
   ASSERT_EQ(resumed.tests.size(), run_->tests.size());
@@ -181,13 +145,13 @@ TEST(Run, TinyProgrammeEndToEndAndResume) {
   const std::string cfg = write_file("run.toml", kTiny);
   const fs::path out = scratch("run_out");
   fs::remove_all(out);
-  Result r = demcal("run " + cfg + " -o " + out.string() + " -q --stop-after-checkpoints 3");
+  Result r = run_demcal("run " + cfg + " -o " + out.string() + " -q --stop-after-checkpoints 3");
   ASSERT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("demcal run " + cfg + " -o " + out.string() + " --resume"),
             std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(out / "parameters.toml"));
-  r = demcal("run " + cfg + " -o " + out.string() + " -q --resume");
+  r = run_demcal("run " + cfg + " -o " + out.string() + " -q --resume");
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"records.h5", "parameters.toml", "report/index.html"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
@@ -198,8 +162,8 @@ TEST(Run, TinyProgrammeEndToEndAndResume) {
   EXPECT_NE(params.find("nu_c"), std::string::npos);
   EXPECT_NE(params.find("records_sha256"), std::string::npos);
   // The calibrated parameters read back into `demcal predict`.
-  r = demcal("predict " + (out / "parameters.toml").string() +
-             " --path iso --nu0 0.68 --nu-max 0.75 -o " + (out / "pred.csv").string());
+  r = run_demcal("predict " + (out / "parameters.toml").string() +
+                 " --path iso --nu0 0.68 --nu-max 0.75 -o " + (out / "pred.csv").string());
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(out / "pred.csv"));
 }
@@ -218,6 +182,9 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
       {"[deviatoric]\nmodes = [\"d4\"]\n", "deviatoric.modes: entry \"d4\" is not allowed"},
       {"[uni]\nrate = 1.0\nrate_tc = 1e-4\n", "give either uni.rate (1/time) or uni.rate_tc"},
       {"[integration]\ndt = 1e-5\n", "explicit-damping limit"},
+      {"[safety]\nmax_kinetic_energy = 0\n",
+       "bad.toml:2: safety.max_kinetic_energy: value 0 is out of range"},
+      {"[safety]\nmax_kinetc_energy = 1\n", "did you mean 'safety.max_kinetic_energy'?"},
       {"[iso\n", "bad.toml:1:5: TOML syntax error"},
       {"[[custom]]\nname = \"c\"\nstart = \"nowhere\"\ndirection = [1, 0, 0]\nrate = 1.0\nstrain = "
        "0.1\n",
@@ -227,7 +194,7 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
     const std::string cfg = write_file("bad.toml", c.text);
     const std::string out = scratch("bad.h5").string();
     fs::remove(out);
-    const Result r = demcal("simulate " + cfg + " -o " + out);
+    const Result r = run_demcal("simulate " + cfg + " -o " + out);
     EXPECT_EQ(r.code, 2) << c.text << r.output;
     EXPECT_NE(r.output.find(c.expect), std::string::npos) << "expected '" << c.expect << "' in:\n"
                                                           << r.output;
@@ -241,7 +208,7 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
 TEST(SimulateFailure, OverlapLimitStopsTheTestAndKeepsFinishedOnes) {
   const std::string cfg = write_file("fail.toml", kTiny + "[safety]\nmax_overlap = 0.2\n");
   const std::string out = scratch("fail.h5").string();
-  const Result r = demcal("simulate " + cfg + " -o " + out + " --overwrite -q --threads 1");
+  const Result r = run_demcal("simulate " + cfg + " -o " + out + " --overwrite -q --threads 1");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("exceeds the limit 0.2 <r>"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("likely cause"), std::string::npos) << r.output;
@@ -252,10 +219,41 @@ TEST(SimulateFailure, OverlapLimitStopsTheTestAndKeepsFinishedOnes) {
   EXPECT_NE(run.find_snapshot("prepared"), nullptr);
 }
 
+// A kinetic energy that grows far beyond the quasi-static range stops the test. UNI at
+// rate * t_c = 1 reaches E_kin = 0.017 N 1/2 k <r>^2, the preparation and ISO stay below 2e-4 of
+// it; with the limit at 2e-3 UNI stops, and the tests before it (one thread: in order) stay.
+TEST(SimulateFailure, KineticEnergyBlowUpStopsTheTestAndKeepsFinishedOnes) {
+  std::string text = kTiny;
+  const std::string uni_rate = "[uni]\nnu_max = 0.76\nrate_tc = 1e-3\n";
+  ASSERT_NE(text.find(uni_rate), std::string::npos);
+  text.replace(text.find(uni_rate), uni_rate.size(), "[uni]\nnu_max = 0.76\nrate_tc = 1.0\n");
+  const std::string cfg = write_file("ke.toml", text + "[safety]\nmax_kinetic_energy = 2e-3\n");
+  const std::string out = scratch("ke.h5").string();
+  const Result r = run_demcal("simulate " + cfg + " -o " + out + " --overwrite -q --threads 1");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.errors.find("test 'uni' failed: test 'uni', stage 1 'compress', step "),
+            std::string::npos)
+      << r.errors;
+  EXPECT_NE(r.errors.find("N 1/2 k <r>^2 exceeds the limit 0.002 N 1/2 k <r>^2; fastest particle"),
+            std::string::npos)
+      << r.errors;
+  EXPECT_NE(r.errors.find("likely cause: an unstable time step"), std::string::npos) << r.errors;
+  EXPECT_NE(r.errors.find("strain rate too high (rate * t_c = "), std::string::npos) << r.errors;
+  const RunRecord run = demcal::records::read_run(out);
+  for (const char* name : {"prepare", "iso"}) {
+    const TestRecord* t = run.find_test(name);
+    ASSERT_NE(t, nullptr) << name;
+    EXPECT_TRUE(t->complete) << name;
+  }
+  EXPECT_NE(run.find_snapshot("prepared"), nullptr);
+  const TestRecord* uni = run.find_test("uni");
+  EXPECT_TRUE(uni == nullptr || !uni->complete);
+}
+
 TEST(SimulateConfig, ExistingOutputNeedsResumeOrOverwrite) {
   const std::string out = write_file("exists.h5", "precious");
   const std::string cfg = write_file("ok.toml", kTiny);
-  const Result r = demcal("simulate " + cfg + " -o " + out);
+  const Result r = run_demcal("simulate " + cfg + " -o " + out);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("use --resume"), std::string::npos) << r.output;
   std::ifstream f(out);

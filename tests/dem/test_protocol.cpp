@@ -234,6 +234,42 @@ TEST(Protocol, NumericalFailureStopsTheTestWithADiagnostic) {
   }
 }
 
+TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
+  // One particle kicked to 10 N 1/2 k <r>^2 of kinetic energy, as an unstable integration makes:
+  // the default limit (1 N 1/2 k <r>^2) stops the test at its first sample.
+  System s = testing::packing(200, 0.70, 7);
+  Particles& p = s.mutable_particles();
+  const double scale = 200 * 0.5 * s.material().stiffness * s.r_mean() * s.r_mean();
+  const double mass = 1.0 / p.inv_mass[42];
+  p.vx[42] = std::sqrt(2.0 * 10.0 * scale / mass);
+  RelaxStage r;
+  r.max_steps = 2000;
+  TestPlan plan{"kick", "iso", modes::iso(), "", {r}};
+  Recorder rec;
+  try {
+    run_test(plan, s, SamplingOptions{}, rec);
+    FAIL() << "expected a numerical failure";
+  } catch (const NumericalFailure& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("test 'kick', stage 1 'relax', step "), std::string::npos) << msg;
+    EXPECT_NE(msg.find(": kinetic energy "), std::string::npos) << msg;
+    EXPECT_NE(msg.find("exceeds the limit 1 N 1/2 k <r>^2; fastest particle 42 at |v| ="),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("likely cause: an unstable time step (dt / t_c = 0.02"), std::string::npos)
+        << msg;
+  }
+  // The same packing without the kick relaxes: the check does not fire on a quasi-static state.
+  System calm = testing::packing(200, 0.70, 7);
+  Recorder rec2;
+  EXPECT_TRUE(run_test(plan, calm, SamplingOptions{}, rec2));
+  SamplingOptions bad;
+  bad.max_kinetic_energy = 0.0;
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("max_kinetic_energy"), std::string::npos) << error;
+}
+
 TEST(Protocol, RateMeasuresScaleTheDirection) {
   StrainStage s;
   s.direction = modes::iso();

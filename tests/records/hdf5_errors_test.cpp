@@ -5,8 +5,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <thread>
 
 #include "demcal/records/hdf5_io.hpp"
 #include "helpers.hpp"
@@ -167,6 +169,43 @@ TEST_F(Hdf5Errors, CorruptBytesNeverCrash) {
     errors += code == 1 ? 1 : 0;
   }
   EXPECT_GT(errors, 0);
+}
+
+// Every refusal is a ReadError, and no thread prints HDF5's error stack: a thread-safe HDF5 keeps
+// the automatic printing per thread, so a second thread must turn it off for itself. The reads
+// run in a child process whose stderr goes to a file.
+TEST_F(Hdf5Errors, ReadErrorsFromAnyThreadPrintNothing) {
+  const std::string good = good_file();
+  std::string bytes = testing::slurp(good);
+  bytes.resize(bytes.size() / 2);
+  const std::string cut = file("half.h5");
+  testing::spit(cut, bytes);
+  const std::string log = file("stderr.txt");
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    if (std::freopen(log.c_str(), "w", stderr) == nullptr) ::_exit(4);
+    int failures = 0;
+    auto read_bad = [&] {
+      try {
+        static_cast<void>(read_run(cut));
+      } catch (const ReadError&) {
+        return;
+      } catch (...) {
+      }
+      ++failures;
+    };
+    read_bad();
+    std::thread other(read_bad);
+    other.join();
+    std::fflush(stderr);
+    ::_exit(failures == 0 ? 0 : 1);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "read_run threw something other than ReadError";
+  EXPECT_EQ(testing::slurp(log), "");
 }
 
 TEST_F(Hdf5Errors, Hdf5FileWithoutSchemaVersion) {

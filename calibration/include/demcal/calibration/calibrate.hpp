@@ -148,13 +148,15 @@ CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
 
 // The [calibration] tables of the parameter file (docs/parameter-file.md).
 std::string ReportToToml(const CalibrationReport& report, const CalibrationOptions& options);
-// The whole parameter file: ModelParameters::ToToml() followed by ReportToToml().
+// The whole parameter file: ModelParameters::ToToml() followed by ReportToToml(), headed by a
+// comment that lists the warnings when there are any.
 std::string ParameterFileText(const CalibrationResult& result, const CalibrationOptions& options);
 // Written atomically (PATH.tmp renamed over PATH); throws std::runtime_error naming the path.
 void WriteParameterFile(const CalibrationResult& result, const CalibrationOptions& options,
                         const std::filesystem::path& path);
 
-// A human-readable summary (parameters with standard errors, objective values, quality).
+// A human-readable summary (parameters with standard errors, objective values, quality, the
+// number of warnings; the warnings themselves are in report.warnings).
 std::string SummaryText(const CalibrationResult& result);
 
 }  // namespace demcal::calibration

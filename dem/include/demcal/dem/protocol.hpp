@@ -93,14 +93,19 @@ struct SamplingOptions {
   std::int64_t every_steps = 1000;  // sampling period in steps (relax stages always use this)
   double every_strain = 0.0;        // > 0: strain stages sample every this much lambda * t
   std::int64_t checkpoint_every_samples = 50;  // a checkpoint every this many samples (0: none)
-  // Numerical failure: at every sample, a non-finite position, velocity or force, or a maximum
-  // overlap above this fraction of <r>, stops the test with a NumericalFailure.
+  // Numerical failure: at every sample, a non-finite position, velocity or force, a maximum
+  // overlap above this fraction of <r>, or a kinetic energy above max_kinetic_energy times
+  // N 1/2 k <r>^2 stops the test with a NumericalFailure. The energy scale is that of a contact
+  // compressed by <r>: a mean particle at that energy would, stopped by one contact, overlap it by
+  // sqrt(max_kinetic_energy) <r>. Quasi-static runs stay below 1e-3 of it, a stable run even at
+  // rate * t_c = 1 near 0.1; an unstable integration grows through it exponentially.
   double max_overlap = 1.0;
+  double max_kinetic_energy = 1.0;
   bool IsValid(std::string* error) const;
 };
 
-// A test stopped because its state is no longer physical (see SamplingOptions::max_overlap); the
-// message names the test, stage, step, particle and the likely cause.
+// A test stopped because its state is no longer physical (see SamplingOptions::max_overlap and
+// max_kinetic_energy); the message names the test, stage, step, particle and the likely cause.
 class NumericalFailure : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

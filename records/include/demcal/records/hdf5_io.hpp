@@ -5,11 +5,20 @@
 // Both functions are safe to call from several threads (calls into HDF5 are serialised) and
 // never print HDF5's error stack: every failure is a std::runtime_error with a one-line message
 // that names the file and, where it applies, the HDF5 path of the offending object.
+#include <stdexcept>
 #include <string>
 
 #include "demcal/records/record.hpp"
 
 namespace demcal::records {
+
+// A records file that cannot be read: missing, unreadable, not HDF5, another schema version, or
+// not the layout of docs/data-format.md. what() is one line naming the file and, where it
+// applies, the HDF5 path of the offending object.
+class ReadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Writes `run` to `path`, crash-safe: the file is written to `path + ".tmp"` in the same
 // directory, closed, flushed to disk (fsync), and renamed over `path`, so a crash or kill
@@ -26,6 +35,9 @@ void write_run(const RunRecord& run, const std::string& path);
 // schema_version == kSchemaVersion, and hold every required group, attribute and dataset;
 // the series columns of a test must have equal lengths, and so must a snapshot's arrays.
 // NaN and Inf values are read as they are (the calibration decides what to do with them).
+// Every failure, corrupt bytes included, is a ReadError. HDF5 itself can crash on a corrupt file
+// (it does not check every heap reference it follows), so the file is first read in a forked child
+// process, and read here only when the child read it without error.
 [[nodiscard]] RunRecord read_run(const std::string& path);
 
 }  // namespace demcal::records

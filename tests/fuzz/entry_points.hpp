@@ -1,0 +1,25 @@
+#pragma once
+// The code paths the fuzz targets drive, shared with the regression test that replays the corpus
+// and every input a fuzzer once crashed on (regression_test.cpp) under the normal build.
+//
+// Each function returns normally when demcal accepts the input or refuses it with its documented
+// one-line error (exit code 2 at the command line); any other exception escapes, and a crash is a
+// crash: both are bugs the fuzzer reports.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace demcal::fuzz {
+
+// What happened to one input.
+enum class Verdict { kAccepted, kRefused };
+
+// Config text as `demcal simulate CONFIG` reads it: parse, validate every key, build the test
+// plans. Refused means a cli::ConfigError; `message` (if given) receives its text.
+Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
+
+// A records file as `demcal fit` and `demcal report` read it: the bytes are written to a temporary
+// file and read with records::read_run. Refused means a records::ReadError.
+Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
+
+}  // namespace demcal::fuzz

@@ -1,0 +1,125 @@
+// Replays the fuzz corpus and every input a fuzzer once failed on (crashes/<target>/) through the
+// entry points of the fuzz targets: seeds must be accepted, every other input accepted or refused
+// with a one-line message naming the input, and nothing may crash or throw anything else.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "entry_points.hpp"
+
+// As in the fuzz target: HDF5 may ask for huge buffers on corrupt input (sanitizer builds only).
+extern "C" const char* __asan_default_options() {
+  return "allocator_may_return_null=1:detect_leaks=0";
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+using demcal::fuzz::Verdict;
+
+std::vector<fs::path> inputs(const std::string& dir) {
+  std::vector<fs::path> out;
+  const fs::path d = fs::path(DEMCAL_FUZZ_DIR) / dir;
+  if (!fs::is_directory(d)) return out;
+  for (const auto& e : fs::directory_iterator(d))
+    if (e.is_regular_file() && e.path().filename() != "README.md") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string bytes_of(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+template <class Entry>
+Verdict feed(Entry entry, const fs::path& p, std::string* message) {
+  const std::string b = bytes_of(p);
+  return entry(reinterpret_cast<const std::uint8_t*>(b.data()), b.size(), message);
+}
+
+TEST(FuzzCorpus, ConfigSeedsAreAccepted) {
+  const auto seeds = inputs("corpus/config");
+  ASSERT_GE(seeds.size(), 3u);
+  for (const auto& p : seeds) {
+    std::string msg;
+    EXPECT_EQ(feed(demcal::fuzz::config_input, p, &msg), Verdict::kAccepted) << p << ": " << msg;
+  }
+}
+
+TEST(FuzzCorpus, RecordsSeedsAreAccepted) {
+  const auto seeds = inputs("corpus/records");
+  ASSERT_GE(seeds.size(), 2u);
+  for (const auto& p : seeds) {
+    EXPECT_LT(fs::file_size(p), 200u * 1024u) << p;
+    std::string msg;
+    EXPECT_EQ(feed(demcal::fuzz::records_input, p, &msg), Verdict::kAccepted) << p << ": " << msg;
+  }
+}
+
+// The inputs a fuzzer found: each is refused with one line naming the input (or accepted), and
+// none crashes.
+TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
+  for (const auto& p : inputs("crashes/config")) {
+    std::string msg;
+    if (feed(demcal::fuzz::config_input, p, &msg) == Verdict::kRefused) {
+      EXPECT_EQ(msg.rfind("fuzz.toml", 0), 0u) << p << ": " << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << p << ": " << msg;
+    }
+  }
+}
+
+TEST(FuzzCrashes, RecordsInputsGiveAOneLineError) {
+  for (const auto& p : inputs("crashes/records")) {
+    std::string msg;
+    if (feed(demcal::fuzz::records_input, p, &msg) == Verdict::kRefused) {
+      EXPECT_NE(msg.find("demcal_fuzz_"), std::string::npos) << p << ": " << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << p << ": " << msg;
+    }
+  }
+}
+
+// Inputs on which HDF5 never finished: refused once the deadline of the child that reads them
+// passes (shortened here to 2 s).
+TEST(FuzzCrashes, RecordsInputsThatHangHdf5AreRefusedAtTheDeadline) {
+  const auto hangs = inputs("hangs/records");
+  ASSERT_FALSE(hangs.empty());
+  ::setenv("DEMCAL_READ_TIMEOUT_S", "2", 1);
+  for (const auto& p : hangs) {
+    std::string msg;
+    EXPECT_EQ(feed(demcal::fuzz::records_input, p, &msg), Verdict::kRefused) << p;
+    EXPECT_NE(msg.find("did not finish reading it in 2 s"), std::string::npos) << p << ": " << msg;
+  }
+  ::unsetenv("DEMCAL_READ_TIMEOUT_S");
+}
+
+// Damaged seeds, made here: every truncation of a records seed and a flipped byte at a spread of
+// offsets are refused cleanly (or still read, where the damage hit raw data).
+TEST(FuzzCorpus, DamagedRecordsSeedsNeverEscape) {
+  const auto seeds = inputs("corpus/records");
+  ASSERT_FALSE(seeds.empty());
+  const std::string good = bytes_of(seeds.front());
+  int refused = 0;
+  for (std::size_t k = 1; k < 64; ++k) {
+    std::string bad = good;
+    const std::size_t at = (k * 7919) % bad.size();
+    bad[at] = static_cast<char>(bad[at] ^ 0x5a);
+    if (k % 8 == 0) bad.resize(at);
+    std::string msg;
+    const Verdict v = demcal::fuzz::records_input(reinterpret_cast<const std::uint8_t*>(bad.data()),
+                                                  bad.size(), &msg);
+    if (v == Verdict::kRefused) {
+      ++refused;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
+  }
+  EXPECT_GT(refused, 0);
+}
+
+}  // namespace
