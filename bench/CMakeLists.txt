@@ -2,3 +2,8 @@
 add_executable(bench_dem bench_dem.cpp)
 demcal_set_warnings(bench_dem)
 target_link_libraries(bench_dem PRIVATE demcal::dem benchmark::benchmark)
+
+# The demcal half of bench/compare-lammps (writes the shared state, runs demcal on it).
+add_executable(bench_lammps_state lammps_compare.cpp)
+demcal_set_warnings(bench_lammps_state)
+target_link_libraries(bench_lammps_state PRIVATE demcal::dem)

@@ -9,5 +9,6 @@ demcal_add_library(dem SOURCES
   src/particles.cpp
   src/programme.cpp
   src/protocol.cpp
-  src/system.cpp)
+  src/system.cpp
+  src/kernels.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -1,5 +1,7 @@
 #include "demcal/dem/neighbor_list.hpp"
 
+#include "kernels.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -80,7 +82,7 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   return std::vector<std::size_t>(cell_particles_.begin(), cell_particles_.end());
 }
 
-void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
+void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads) {
   bin(p, cell);
   const std::size_t n = p.size();
   const Vec3 L = cell.lengths();
@@ -88,41 +90,69 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell) {
   std::array<std::array<int, 3>, 3> off{};
   std::array<int, 3> noff{};
   for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc[k], off[k]);
-
-  offsets_.resize(n + 1);
-  neighbors_.clear();
   const double lx = L.x(), ly = L.y(), lz = L.z();
-  for (std::size_t i = 0; i < n; ++i) {
-    offsets_[i] = static_cast<std::uint32_t>(neighbors_.size());
-    const std::uint32_t ci = particle_cell_[i];
-    const int cx = static_cast<int>(ci % static_cast<std::uint32_t>(nc[0]));
-    const int cy = static_cast<int>((ci / static_cast<std::uint32_t>(nc[0])) %
-                                    static_cast<std::uint32_t>(nc[1]));
-    const int cz = static_cast<int>(ci / static_cast<std::uint32_t>(nc[0] * nc[1]));
-    const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
-    for (int a = 0; a < noff[2]; ++a) {
-      const int zz = (cz + off[2][static_cast<std::size_t>(a)] + nc[2]) % nc[2];
-      for (int b = 0; b < noff[1]; ++b) {
-        const int yy = (cy + off[1][static_cast<std::size_t>(b)] + nc[1]) % nc[1];
-        for (int c = 0; c < noff[0]; ++c) {
-          const int xx = (cx + off[0][static_cast<std::size_t>(c)] + nc[0]) % nc[0];
-          const auto cj = static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx);
-          for (std::uint32_t q = cell_start_[cj]; q < cell_start_[cj + 1]; ++q) {
-            const std::uint32_t j = cell_particles_[q];
-            if (j <= i) continue;
-            const double dx = minimum_image_1d(xi - p.x[j], lx, 0.5 * lx);
-            const double dy = minimum_image_1d(yi - p.y[j], ly, 0.5 * ly);
-            const double dz = minimum_image_1d(zi - p.z[j], lz, 0.5 * lz);
-            const double reach = ri + p.radius[j] + skin_;
-            if (dx * dx + dy * dy + dz * dz < reach * reach) neighbors_.push_back(j);
+
+  // The partners j > i of particles [lo, hi), appended to out, each list sorted; count[i] = its
+  // length.
+  auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
+    for (std::size_t i = lo; i < hi; ++i) {
+      const std::size_t start = out.size();
+      const std::uint32_t ci = particle_cell_[i];
+      const int cx = static_cast<int>(ci % static_cast<std::uint32_t>(nc[0]));
+      const int cy = static_cast<int>((ci / static_cast<std::uint32_t>(nc[0])) %
+                                      static_cast<std::uint32_t>(nc[1]));
+      const int cz = static_cast<int>(ci / static_cast<std::uint32_t>(nc[0] * nc[1]));
+      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+      for (int a = 0; a < noff[2]; ++a) {
+        const int zz = (cz + off[2][static_cast<std::size_t>(a)] + nc[2]) % nc[2];
+        for (int b = 0; b < noff[1]; ++b) {
+          const int yy = (cy + off[1][static_cast<std::size_t>(b)] + nc[1]) % nc[1];
+          for (int c = 0; c < noff[0]; ++c) {
+            const int xx = (cx + off[0][static_cast<std::size_t>(c)] + nc[0]) % nc[0];
+            const auto cj = static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx);
+            for (std::uint32_t q = cell_start_[cj]; q < cell_start_[cj + 1]; ++q) {
+              const std::uint32_t j = cell_particles_[q];
+              if (j <= i) continue;
+              const double dx = minimum_image_1d(xi - p.x[j], lx, 0.5 * lx);
+              const double dy = minimum_image_1d(yi - p.y[j], ly, 0.5 * ly);
+              const double dz = minimum_image_1d(zi - p.z[j], lz, 0.5 * lz);
+              const double reach = ri + p.radius[j] + skin_;
+              if (dx * dx + dy * dy + dz * dz < reach * reach) out.push_back(j);
+            }
           }
         }
       }
+      // Cells are visited in stencil order; sort so the list order depends only on the state.
+      std::sort(out.begin() + static_cast<std::ptrdiff_t>(start), out.end());
+      offsets_[i + 1] = static_cast<std::uint32_t>(out.size() - start);  // a count, for now
     }
-    // Cells are visited in stencil order; sort so the list order depends only on the state.
-    std::sort(neighbors_.begin() + offsets_[i], neighbors_.end());
+  };
+
+  offsets_.assign(n + 1, 0);
+  const auto nt = static_cast<std::size_t>(std::max(1, threads));
+  if (nt == 1) {
+    neighbors_.clear();
+    find(0, n, neighbors_);
+  } else {
+    // Each thread lists a contiguous index range into its own buffer; the buffers are then
+    // concatenated in order, which gives exactly the serial list.
+    part_.resize(nt);
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::size_t t = 0; t < nt; ++t) {
+      part_[t].clear();
+      find(n * t / nt, n * (t + 1) / nt, part_[t]);
+    }
+    std::size_t total = 0;
+    for (const auto& v : part_) total += v.size();
+    neighbors_.resize(total);
+    auto dst = neighbors_.begin();
+    for (const auto& v : part_) dst = std::copy(v.begin(), v.end(), dst);
   }
-  offsets_[n] = static_cast<std::uint32_t>(neighbors_.size());
+  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  firsts_.resize(neighbors_.size());
+  for (std::size_t i = 0; i < n; ++i)
+    std::fill(firsts_.begin() + offsets_[i], firsts_.begin() + offsets_[i + 1],
+              static_cast<std::uint32_t>(i));
   build_lengths_ = L;
   ++builds_;
 }
@@ -135,24 +165,32 @@ bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell, i
   const double budget = skin_ - affine;  // room left for 2 max|u|
   if (budget <= 0.0) return true;
   const double limit2 = 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
-  const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
-  const std::size_t n = p.size();
+  const double l[3] = {L.x(), L.y(), L.z()};
   // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
-  auto u2 = [&](std::size_t i) {
-    const double dx = minimum_image_1d(p.x[i] * inv_l.x() - sx0_[i], 1.0, 0.5) * L.x();
-    const double dy = minimum_image_1d(p.y[i] * inv_l.y() - sy0_[i], 1.0, 0.5) * L.y();
-    const double dz = minimum_image_1d(p.z[i] * inv_l.z() - sz0_[i], 1.0, 0.5) * L.z();
-    return dx * dx + dy * dy + dz * dz;
-  };
-  if (threads > 1) {
-    double worst = 0.0;
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
-    for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, u2(i));
-    return worst >= limit2;
-  }
-  for (std::size_t i = 0; i < n; ++i)
-    if (u2(i) >= limit2) return true;
-  return false;
+  const double worst =
+      detail::max_over_ranges(threads, p.size(), [&](std::size_t lo, std::size_t hi) {
+        return detail::max_displacement2(p.x.data(), p.y.data(), p.z.data(), sx0_.data(),
+                                         sy0_.data(), sz0_.data(), lo, hi, l);
+      });
+  return !(worst < limit2);
+}
+
+namespace {
+template <class T>
+std::size_t bytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+}  // namespace
+
+std::size_t NeighborList::list_bytes() const {
+  return bytes(offsets_) + bytes(neighbors_) + bytes(firsts_);
+}
+
+std::size_t NeighborList::other_bytes() const {
+  std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(cell_start_) +
+                  bytes(cell_particles_) + bytes(particle_cell_);
+  for (const auto& v : part_) b += bytes(v);
+  return b;
 }
 
 }  // namespace demcal::dem

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "demcal/dem/contact_loop.hpp"
+#include "kernels.hpp"
 
 namespace demcal::dem {
 
@@ -71,42 +71,41 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.y[i] = cell_.wrap(particles_.y[i], 1);
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
-  neighbors_.build(particles_, cell_);
+  neighbors_.build(particles_, cell_, options_.threads);
   if (forces) compute_forces();
 }
 
 void System::refresh() {
-  neighbors_.build(particles_, cell_);
+  neighbors_.build(particles_, cell_, options_.threads);
   compute_forces();
 }
 
 namespace {
 
-// Contact forces: the force on i from its own list is summed in registers and added once; the
-// reaction on each j goes straight to memory.
-struct ForceKernel {
-  LinearSpringDashpot law;
-  double* fx;
-  double* fy;
-  double* fz;
-  double gx = 0.0, gy = 0.0, gz = 0.0;
-  void begin(std::uint32_t) { gx = gy = gz = 0.0; }
-  void operator()(const Contact& c) {
-    const double f = law(c.overlap, c.overlap_rate);
-    const double ax = f * c.nx, ay = f * c.ny, az = f * c.nz;
-    gx += ax;
-    gy += ay;
-    gz += az;
-    fx[c.j] -= ax;
-    fy[c.j] -= ay;
-    fz[c.j] -= az;
-  }
-  void end(std::uint32_t i) {
-    fx[i] += gx;
-    fy[i] += gy;
-    fz[i] += gz;
-  }
-};
+detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& cell,
+                                      const NeighborList& nl, const Material& m) {
+  const Vec3 L = cell.lengths();
+  const Vec3 rate = cell.strain_rates();
+  return {p.x.data(),
+          p.y.data(),
+          p.z.data(),
+          p.vx.data(),
+          p.vy.data(),
+          p.vz.data(),
+          p.radius.data(),
+          nl.offsets().data(),
+          nl.neighbors().data(),
+          nl.firsts().data(),
+          L.x(),
+          L.y(),
+          L.z(),
+          rate.x(),
+          rate.y(),
+          rate.z(),
+          m.stiffness,
+          m.damping,
+          m.clip_attraction};
+}
 
 }  // namespace
 
@@ -114,36 +113,46 @@ void System::compute_forces() {
   Particles& p = particles_;
   const double gb = options_.material.background_damping;
   const std::size_t n = p.size();
-  const LinearSpringDashpot law(options_.material);
+  const detail::ForceKernelInput in = kernel_input(p, cell_, neighbors_, options_.material);
+  const auto un = static_cast<std::uint32_t>(n);
   const int nt = options_.threads;
-  if (nt == 1) {
+  auto damping_into_forces = [&p, gb, n] {
     for (std::size_t i = 0; i < n; ++i) {
       p.fx[i] = -gb * p.vx[i];
       p.fy[i] = -gb * p.vy[i];
       p.fz[i] = -gb * p.vz[i];
     }
-    for_each_contact(p, cell_, neighbors_, ForceKernel{law, p.fx.data(), p.fy.data(), p.fz.data()});
+  };
+  if (nt == 1) {
+    damping_into_forces();
+    detail::add_contact_forces(in, 0, un, p.fx.data(), p.fy.data(), p.fz.data());
     return;
   }
-  // Thread t sums the contacts of its index range into buffer t; the buffers are then added in
-  // the order t = 0, 1, ... for every particle, so the result depends only on the thread count.
-  buffer_.resize(3 * n * static_cast<std::size_t>(nt));
-  const auto un = static_cast<std::uint32_t>(n);
+  // Thread 0 adds the contacts of the first index range onto the damping forces; thread t > 0
+  // sums those of range t into its own buffer. The buffers are then added in the order
+  // t = 1, 2, ... for every particle, so the result depends only on the thread count.
+  const auto unt = static_cast<std::size_t>(nt);
+  buffer_.resize(3 * n * (unt - 1));
 #pragma omp parallel num_threads(nt)
   {
 #pragma omp for schedule(static)
-    for (int t = 0; t < nt; ++t) {
-      double* b = buffer_.data() + 3 * n * static_cast<std::size_t>(t);
-      std::fill(b, b + 3 * n, 0.0);
-      const auto lo = static_cast<std::uint32_t>(static_cast<std::uint64_t>(un) * t / nt);
-      const auto hi = static_cast<std::uint32_t>(static_cast<std::uint64_t>(un) * (t + 1) / nt);
-      for_each_contact(p, cell_, neighbors_, lo, hi, ForceKernel{law, b, b + n, b + 2 * n});
+    for (std::size_t t = 0; t < unt; ++t) {
+      const auto lo = static_cast<std::uint32_t>(n * t / unt);
+      const auto hi = static_cast<std::uint32_t>(n * (t + 1) / unt);
+      if (t == 0) {
+        damping_into_forces();
+        detail::add_contact_forces(in, lo, hi, p.fx.data(), p.fy.data(), p.fz.data());
+      } else {
+        double* b = buffer_.data() + 3 * n * (t - 1);
+        std::fill(b, b + 3 * n, 0.0);
+        detail::add_contact_forces(in, lo, hi, b, b + n, b + 2 * n);
+      }
     }
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      double gx = -gb * p.vx[i], gy = -gb * p.vy[i], gz = -gb * p.vz[i];
-      for (int t = 0; t < nt; ++t) {
-        const double* b = buffer_.data() + 3 * n * static_cast<std::size_t>(t);
+      double gx = p.fx[i], gy = p.fy[i], gz = p.fz[i];
+      for (std::size_t t = 1; t < unt; ++t) {
+        const double* b = buffer_.data() + 3 * n * (t - 1);
         gx += b[i];
         gy += b[n + i];
         gz += b[2 * n + i];
@@ -157,61 +166,60 @@ void System::compute_forces() {
 
 void System::update_neighbors() {
   if (neighbors_.needs_rebuild(particles_, cell_, options_.threads))
-    neighbors_.build(particles_, cell_);
+    neighbors_.build(particles_, cell_, options_.threads);
 }
 
 void System::sort_spatially() {
   particles_.permute(neighbors_.spatial_order(particles_, cell_));
-  neighbors_.build(particles_, cell_);
+  neighbors_.build(particles_, cell_, options_.threads);
 }
 
 void System::step() {
   Particles& p = particles_;
   const std::size_t n = p.size();
-  const double h = 0.5 * dt_;
   const int nt = options_.threads;
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = h * p.inv_mass[i];
-    p.vx[i] += a * p.fx[i];
-    p.vy[i] += a * p.fy[i];
-    p.vz[i] += a * p.fz[i];
-  }
   const Vec3 stretch = cell_.advance(dt_);
-  const Vec3 L = cell_.lengths();
-  auto move = [nt](std::vector<double>& x, const std::vector<double>& v, double dt, double s,
-                   double l) {
-    const std::size_t m = x.size();
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
-    for (std::size_t i = 0; i < m; ++i) {
-      double xi = (x[i] + v[i] * dt) * s;
-      if (xi < 0.0) {
-        xi += l;
-      } else if (xi >= l) {
-        xi -= l;
-      }
-      if (!(xi >= 0.0 && xi < l)) xi = l * (xi / l - std::floor(xi / l));  // far outside: rare
-      x[i] = xi < l ? xi : 0.0;
-    }
+  const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
+  const double l[3] = {cell_.lengths().x(), cell_.lengths().y(), cell_.lengths().z()};
+  const auto motion = [&p] {
+    return detail::MotionArrays{p.x.data(),  p.y.data(),       p.z.data(),  p.vx.data(),
+                                p.vy.data(), p.vz.data(),      p.fx.data(), p.fy.data(),
+                                p.fz.data(), p.inv_mass.data()};
   };
-  move(p.x, p.vx, dt_, stretch.x(), L.x());
-  move(p.y, p.vy, dt_, stretch.y(), L.y());
-  move(p.z, p.vz, dt_, stretch.z(), L.z());
+  const detail::MotionArrays a = motion();
+  const double outside = detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
+    return detail::kick_drift(a, lo, hi, dt_, s, l) ? 0.0 : 1.0;
+  });
+  if (outside > 0.0) {  // some particle moved by more than a box length, or is not finite
+    for (std::size_t i = 0; i < n; ++i) {
+      p.x[i] = cell_.wrap(p.x[i], 0);
+      p.y[i] = cell_.wrap(p.y[i], 1);
+      p.z[i] = cell_.wrap(p.z[i], 2);
+    }
+  }
   if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
     sort_spatially();
   } else {
     update_neighbors();
   }
   compute_forces();
-#pragma omp parallel for schedule(static) num_threads(nt) if (nt > 1)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = h * p.inv_mass[i];
-    p.vx[i] += a * p.fx[i];
-    p.vy[i] += a * p.fy[i];
-    p.vz[i] += a * p.fz[i];
-  }
+  // Sorting may have moved the arrays: take the pointers afresh.
+  const detail::MotionArrays b = motion();
+  detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
+    detail::kick(b, lo, hi, dt_);
+    return 0.0;
+  });
   time_ += dt_;
   ++steps_;
+}
+
+std::size_t System::state_bytes() const {
+  const Particles& p = particles_;
+  std::size_t b = buffer_.capacity() * sizeof(double) + neighbors_.other_bytes();
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
+                        &p.mass, &p.inv_mass})
+    b += a->capacity() * sizeof(double);
+  return b;
 }
 
 void System::run(std::int64_t n) {

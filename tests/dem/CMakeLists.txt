@@ -3,6 +3,7 @@ demcal_add_test(dem
     test_cell.cpp
     test_contact_law.cpp
     test_energy.cpp
+    test_force_kernel.cpp
     test_generate.cpp
     test_measure.cpp
     test_neighbor_list.cpp

@@ -2,8 +2,8 @@
 // Verlet neighbour list built from cell lists, with a skin.
 //
 // The list is a half list (each pair once, j > i) in compressed-row form: the neighbours of i are
-// neighbors[offsets[i] .. offsets[i+1]). A pair is listed when its minimum-image distance is below
-// r_i + r_j + skin at build time.
+// neighbors[offsets[i] .. offsets[i+1]), and firsts[k] is the i of pair k. A pair is listed when
+// its minimum-image distance is below r_i + r_j + skin at build time.
 //
 // Rebuild criterion (exact bound, also under box deformation): let s be fractional coordinates,
 // u_i = (s_i - s_i,build) * L the non-affine displacement since the build expressed in the current
@@ -33,8 +33,8 @@ class NeighborList {
 
   // Builds the list for the current positions and box. Throws std::runtime_error when the box is
   // too small for the minimum-image convention (2 r_max + skin must stay below half of every box
-  // length).
-  void build(const Particles& p, const PeriodicCell& cell);
+  // length). threads > 1 searches index ranges in parallel (same list).
+  void build(const Particles& p, const PeriodicCell& cell, int threads = 1);
 
   // The particle indices in cell order (cells of the list's size, z-major, then y, then x; by
   // index within a cell): a spatial ordering that keeps neighbours close in memory.
@@ -48,17 +48,26 @@ class NeighborList {
 
   [[nodiscard]] const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   [[nodiscard]] const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
+  // The first particle i of every listed pair (firsts()[k] = i for k in [offsets[i],
+  // offsets[i+1])): lets the force kernel stream over all pairs as one flat, vectorisable loop.
+  [[nodiscard]] const std::vector<std::uint32_t>& firsts() const { return firsts_; }
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
   [[nodiscard]] std::size_t builds() const { return builds_; }
+
+  // Heap bytes held: the list itself (offsets, neighbours, firsts) and the per-particle rest (cell
+  // lists, fractional positions at the build, per-thread build buffers).
+  [[nodiscard]] std::size_t list_bytes() const;
+  [[nodiscard]] std::size_t other_bytes() const;
 
  private:
   double skin_;
   double r_max_ = 0.0;
   Vec3 build_lengths_{1.0, 1.0, 1.0};
   std::vector<double> sx0_, sy0_, sz0_;  // fractional positions at the build
-  std::vector<std::uint32_t> offsets_, neighbors_;
+  std::vector<std::uint32_t> offsets_, neighbors_, firsts_;
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
+  std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 

@@ -71,6 +71,10 @@ class System {
   [[nodiscard]] const SystemOptions& options() const { return options_; }
 
   [[nodiscard]] double dt() const { return dt_; }
+  // Heap bytes held by the engine: particle arrays, neighbour-list bookkeeping and force buffers
+  // (everything but the list itself), and the neighbour list.
+  [[nodiscard]] std::size_t state_bytes() const;
+  [[nodiscard]] std::size_t list_bytes() const { return neighbors_.list_bytes(); }
   [[nodiscard]] double time() const { return time_; }
   [[nodiscard]] std::int64_t steps() const { return steps_; }
   void set_time(double t, std::int64_t steps) {
@@ -96,7 +100,7 @@ class System {
   double time_ = 0.0;
   std::int64_t steps_ = 0;
   double r_min_ = 0.0, r_max_ = 0.0, r_mean_ = 0.0;
-  std::vector<double> buffer_;  // per-thread force buffers (threads > 1), 3 N per thread
+  std::vector<double> buffer_;  // force buffers of threads 1.. (threads > 1), 3 N per thread
 };
 
 }  // namespace demcal::dem

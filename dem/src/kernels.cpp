@@ -1,0 +1,191 @@
+#include "kernels.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace demcal::dem::detail {
+
+namespace {
+
+// Minimum image of one component of the difference of two wrapped coordinates (|d| < l), written
+// as selects so that it vectorises; same result as minimum_image_1d().
+inline double wrap_difference(double d, double l, double half) {
+  d = d > half ? d - l : d;
+  return d < -half ? d + l : d;
+}
+
+// Wraps a coordinate that has moved by less than one box length since it was in [0, l).
+inline double wrap_near(double x, double l) {
+  x = x < 0.0 ? x + l : x;
+  return x >= l ? x - l : x;
+}
+
+}  // namespace
+
+// GCC builds each kernel for AVX-512, AVX2 and baseline x86-64 and picks one at load time. Off for
+// other compilers and under the address sanitizer, which does not follow the resolver.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define DEMCAL_KERNEL_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define DEMCAL_KERNEL_CLONES
+#endif
+
+DEMCAL_KERNEL_CLONES
+void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
+                        double* fx, double* fy, double* fz) {
+  const double* __restrict x = in.x;
+  const double* __restrict y = in.y;
+  const double* __restrict z = in.z;
+  const double* __restrict vx = in.vx;
+  const double* __restrict vy = in.vy;
+  const double* __restrict vz = in.vz;
+  const double* __restrict r = in.r;
+  const std::uint32_t* __restrict first = in.firsts;
+  const std::uint32_t* __restrict second = in.neighbors;
+  const double lx = in.lx, ly = in.ly, lz = in.lz;
+  const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz;
+  const double ex = in.ex, ey = in.ey, ez = in.ez;
+  const double k = in.k, gamma = in.gamma;
+  const bool clip = in.clip;
+  // Pass 1 (vector) writes the force of each pair of a chunk to a; pass 2 (scalar) adds them up.
+  constexpr std::uint32_t kChunk = 256;
+  alignas(64) double ax[kChunk], ay[kChunk], az[kChunk];
+
+  std::uint32_t i = i_begin;
+  double gx = 0.0, gy = 0.0, gz = 0.0;  // force on i, summed over its pairs
+  const std::uint32_t q_end = in.offsets[i_end];
+  for (std::uint32_t q0 = in.offsets[i_begin]; q0 < q_end; q0 += kChunk) {
+    const std::uint32_t m = std::min(kChunk, q_end - q0);
+    const std::uint32_t* __restrict is = first + q0;
+    const std::uint32_t* __restrict js = second + q0;
+#pragma omp simd
+    for (std::uint32_t t = 0; t < m; ++t) {
+      const std::uint32_t a = is[t], b = js[t];
+      const double dx = wrap_difference(x[a] - x[b], lx, hx);
+      const double dy = wrap_difference(y[a] - y[b], ly, hy);
+      const double dz = wrap_difference(z[a] - z[b], lz, hz);
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      const double rsum = r[a] + r[b];
+      const bool touching = d2 < rsum * rsum;
+      // Out of contact the distance is at least rsum > 0, so the division is finite there.
+      const double dist = std::sqrt(d2);
+      const double inv = 1.0 / dist;
+      const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
+      // d(delta)/dt = -n . (v_a - v_b + rate (*) d)
+      const double rvx = vx[a] - vx[b] + ex * dx;
+      const double rvy = vy[a] - vy[b] + ey * dy;
+      const double rvz = vz[a] - vz[b] + ez * dz;
+      const double overlap_rate = -(rvx * nx + rvy * ny + rvz * nz);
+      double f = k * (rsum - dist) + gamma * overlap_rate;
+      f = (clip && f < 0.0) ? 0.0 : f;
+      f = touching ? f : 0.0;
+      ax[t] = f * nx;
+      ay[t] = f * ny;
+      az[t] = f * nz;
+    }
+    // In list order, one pair after the other, so that the sums do not depend on the chunking.
+    // A pair out of contact adds an exact zero: the result does not depend on which non-touching
+    // pairs the list happens to hold either, which keeps resumed runs bitwise identical.
+    for (std::uint32_t t = 0; t < m; ++t) {
+      const std::uint32_t a = is[t], b = js[t];
+      if (a != i) {
+        fx[i] += gx;
+        fy[i] += gy;
+        fz[i] += gz;
+        gx = gy = gz = 0.0;
+        i = a;
+      }
+      gx += ax[t];
+      gy += ay[t];
+      gz += az[t];
+      fx[b] -= ax[t];
+      fy[b] -= ay[t];
+      fz[b] -= az[t];
+    }
+  }
+  if (i < i_end) {
+    fx[i] += gx;
+    fy[i] += gy;
+    fz[i] += gz;
+  }
+}
+
+namespace {
+
+// The half kick v += (dt/2) f/m and, with Drift, the drift and wrap of kick_drift(). Inlined into
+// each instruction-set version of its callers. Returns whether every particle ended in the box.
+template <bool Drift>
+[[gnu::always_inline]] inline bool advance(const MotionArrays& a, std::size_t i_begin,
+                                           std::size_t i_end, double dt, const double* stretch,
+                                           const double* lengths) {
+  double* __restrict x = a.x;
+  double* __restrict y = a.y;
+  double* __restrict z = a.z;
+  double* __restrict vx = a.vx;
+  double* __restrict vy = a.vy;
+  double* __restrict vz = a.vz;
+  const double* __restrict fx = a.fx;
+  const double* __restrict fy = a.fy;
+  const double* __restrict fz = a.fz;
+  const double* __restrict im = a.inv_mass;
+  const double h = 0.5 * dt;
+  const double sx = Drift ? stretch[0] : 1.0, sy = Drift ? stretch[1] : 1.0;
+  const double sz = Drift ? stretch[2] : 1.0;
+  const double lx = Drift ? lengths[0] : 1.0, ly = Drift ? lengths[1] : 1.0;
+  const double lz = Drift ? lengths[2] : 1.0;
+  int outside = 0;
+#pragma omp simd reduction(| : outside)
+  for (std::size_t i = i_begin; i < i_end; ++i) {
+    const double c = h * im[i];
+    const double ux = vx[i] + c * fx[i], uy = vy[i] + c * fy[i], uz = vz[i] + c * fz[i];
+    vx[i] = ux;
+    vy[i] = uy;
+    vz[i] = uz;
+    if constexpr (Drift) {
+      const double px = wrap_near((x[i] + ux * dt) * sx, lx);
+      const double py = wrap_near((y[i] + uy * dt) * sy, ly);
+      const double pz = wrap_near((z[i] + uz * dt) * sz, lz);
+      x[i] = px;
+      y[i] = py;
+      z[i] = pz;
+      const bool in = (px >= 0.0) & (px < lx) & (py >= 0.0) & (py < ly) & (pz >= 0.0) & (pz < lz);
+      outside |= in ? 0 : 1;
+    }
+  }
+  return outside == 0;
+}
+
+}  // namespace
+
+DEMCAL_KERNEL_CLONES
+bool kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
+                const double stretch[3], const double lengths[3]) {
+  return advance<true>(a, i_begin, i_end, dt, stretch, lengths);
+}
+
+DEMCAL_KERNEL_CLONES
+void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
+  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr);
+}
+
+DEMCAL_KERNEL_CLONES
+double max_displacement2(const double* x, const double* y, const double* z, const double* sx0,
+                         const double* sy0, const double* sz0, std::size_t i_begin,
+                         std::size_t i_end, const double lengths[3]) {
+  const double lx = lengths[0], ly = lengths[1], lz = lengths[2];
+  const double ilx = 1.0 / lx, ily = 1.0 / ly, ilz = 1.0 / lz;
+  double worst = 0.0;
+#pragma omp simd reduction(max : worst)
+  for (std::size_t i = i_begin; i < i_end; ++i) {
+    const double dx = wrap_difference(x[i] * ilx - sx0[i], 1.0, 0.5) * lx;
+    const double dy = wrap_difference(y[i] * ily - sy0[i], 1.0, 0.5) * ly;
+    const double dz = wrap_difference(z[i] * ilz - sz0[i], 1.0, 0.5) * lz;
+    const double u2 = dx * dx + dy * dy + dz * dz;
+    worst = worst > u2 ? worst : u2;
+  }
+  return worst;
+}
+
+}  // namespace demcal::dem::detail

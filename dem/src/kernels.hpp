@@ -1,0 +1,90 @@
+#pragma once
+// The loops of the time step, written for speed: the contact forces (the hot loop of the engine),
+// the two half kicks and drift of velocity Verlet and the largest displacement for the neighbour
+// list's rebuild test. Each works on an index range, so that System can split it over threads.
+//
+// All are compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and dispatched at
+// run time, so one binary uses the vector width of the machine it runs on.
+//
+// The force kernel visits the same pairs as for_each_contact() and uses the same contact definition
+// (a listed pair with minimum-image distance below r_i + r_j) and the same linear spring-dashpot
+// law, but it is written for speed rather than generality:
+//   - branch-free: every listed pair is evaluated and a pair out of contact contributes a force of
+//     exactly zero, so the roughly one-in-three non-contacts cost no branch mispredictions;
+//   - the pair forces are computed in one flat OpenMP SIMD loop over all listed pairs (chunk by
+//     chunk, with gathers), then summed onto the particles by a scalar pass in list order;
+// The force on i is summed over its list and added once. For a given machine and thread count the
+// result is deterministic; across instruction sets it differs only by round-off (the order of the
+// vector reduction and fused multiply-adds differ).
+#include <cstddef>
+#include <cstdint>
+
+namespace demcal::dem::detail {
+
+struct ForceKernelInput {
+  const double* x;
+  const double* y;
+  const double* z;
+  const double* vx;
+  const double* vy;
+  const double* vz;
+  const double* r;
+  const std::uint32_t* offsets;
+  const std::uint32_t* neighbors;  // second particle j of each listed pair
+  const std::uint32_t* firsts;     // first particle i of each listed pair
+  double lx, ly, lz;               // box lengths
+  double ex, ey, ez;               // strain rates d(ln L)/dt of the cell (affine relative velocity)
+  double k, gamma;                 // spring stiffness and dashpot coefficient
+  bool clip;                       // clip attractive total normal forces to zero
+};
+
+// Adds the contact forces of particles i in [i_begin, i_end) and of their listed partners j to
+// fx, fy, fz.
+void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
+                        double* fx, double* fy, double* fz);
+
+// The arrays of the particles that the integrator updates.
+struct MotionArrays {
+  double* x;
+  double* y;
+  double* z;
+  double* vx;
+  double* vy;
+  double* vz;
+  const double* fx;
+  const double* fy;
+  const double* fz;
+  const double* inv_mass;
+};
+
+// Velocity Verlet's first half: v += (dt/2) f/m, then x = (x + v dt) * stretch, wrapped into
+// [0, L) for particles that moved by less than one box length. Returns false when some particle
+// ended outside [0, L) (moved further, or not finite): the caller then wraps those exactly.
+bool kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
+                const double stretch[3], const double lengths[3]);
+
+// Velocity Verlet's second half: v += (dt/2) f/m.
+void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt);
+
+// The largest squared displacement |(s_i - s0_i) L| over [i_begin, i_end), s = x / L the
+// fractional coordinates (minimum image in fractional space, s and s0 in [0, 1)).
+double max_displacement2(const double* x, const double* y, const double* z, const double* sx0,
+                         const double* sy0, const double* sz0, std::size_t i_begin,
+                         std::size_t i_end, const double lengths[3]);
+
+// Splits [0, n) into `threads` contiguous ranges, in order, and calls f(begin, end) for each, in
+// parallel when threads > 1. Returns the largest value f returned (f returns double).
+template <class F>
+double max_over_ranges(int threads, std::size_t n, F&& f) {
+  if (threads <= 1) return f(std::size_t{0}, n);
+  const auto nt = static_cast<std::size_t>(threads);
+  double worst = 0.0;
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+  for (std::size_t t = 0; t < nt; ++t) {
+    const double v = f(n * t / nt, n * (t + 1) / nt);
+    worst = v > worst ? v : worst;
+  }
+  return worst;
+}
+
+}  // namespace demcal::dem::detail

@@ -1,0 +1,113 @@
+// The engine's force kernel (dem/src/kernels.cpp) against the generic contact loop, and the
+// invariances that bitwise resume and the threaded engine rely on.
+#include <gtest/gtest.h>
+
+#include "demcal/dem/contact_loop.hpp"
+#include "helpers.hpp"
+
+namespace demcal::dem {
+namespace {
+
+// Forces summed independently of the kernel: for_each_contact() visits only touching pairs and
+// the law is LinearSpringDashpot, each reaction added pair by pair.
+std::vector<Vec3> loop_forces(const System& s) {
+  const Particles& p = s.particles();
+  std::vector<Vec3> f(p.size());
+  const double gb = s.material().background_damping;
+  for (std::size_t i = 0; i < p.size(); ++i) f[i] = -gb * Vec3(p.vx[i], p.vy[i], p.vz[i]);
+  const LinearSpringDashpot law(s.material());
+  for_each_contact(p, s.cell(), s.neighbor_list(), [&](const Contact& c) {
+    const Vec3 a = law(c.overlap, c.overlap_rate) * Vec3(c.nx, c.ny, c.nz);
+    f[c.i] += a;
+    f[c.j] -= a;
+  });
+  return f;
+}
+
+// A dense packing with thermal velocities, in a deforming box, with the given options.
+System state(const SystemOptions& o) {
+  System base = testing::packing(400, 0.72, 11);
+  Particles p = base.particles();
+  Random rng(5);
+  const double v = 1e-4 * base.r_mean() / base.dt();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.vx[i] = v * rng.uniform(-1, 1);
+    p.vy[i] = v * rng.uniform(-1, 1);
+    p.vz[i] = v * rng.uniform(-1, 1);
+  }
+  PeriodicCell cell = base.cell();
+  cell.set_strain_rates(Vec3(-0.3, 0.1, 0.2) / base.dt() * 1e-5);
+  System s(std::move(p), cell, o);  // computes the forces
+  return s;
+}
+
+double max_force(const Particles& p) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    m = std::max(m, Vec3(p.fx[i], p.fy[i], p.fz[i]).norm());
+  return m;
+}
+
+TEST(ForceKernel, AgreesWithTheContactLoopWithAndWithoutClipping) {
+  for (bool clip : {false, true}) {
+    SystemOptions o;
+    o.material.clip_attraction = clip;
+    o.material.damping = 5.0;  // strong dashpot: some total normal forces are attractive
+    const System s = state(o);
+    const auto ref = loop_forces(s);
+    const Particles& p = s.particles();
+    const double scale = max_force(p);
+    ASSERT_GT(scale, 0.0);
+    // There must be listed pairs out of contact, or the masking would go untested.
+    ASSERT_GT(s.neighbor_list().pair_count(), measure(s).contacts + 100);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      EXPECT_LT((Vec3(p.fx[i], p.fy[i], p.fz[i]) - ref[i]).norm(), 1e-12 * scale)
+          << "particle " << i << (clip ? " (clipped)" : "");
+  }
+}
+
+TEST(ForceKernel, ForcesDoNotDependOnTheSkinBitwise) {
+  // A larger skin lists more non-touching pairs; they must add exact zeros, or a resumed run
+  // (whose list was built at another step) would differ in the last bit.
+  SystemOptions thin, thick;
+  thin.skin_fraction = 0.1;
+  thick.skin_fraction = 1.2;
+  const System a = state(thin), b = state(thick);
+  ASSERT_GT(b.neighbor_list().pair_count(), a.neighbor_list().pair_count() + 500);
+  EXPECT_EQ(a.particles().fx, b.particles().fx);
+  EXPECT_EQ(a.particles().fy, b.particles().fy);
+  EXPECT_EQ(a.particles().fz, b.particles().fz);
+}
+
+TEST(ForceKernel, ThreadedEngineMatchesTheSerialOneToRoundOffAndItselfBitwise) {
+  SystemOptions one, two;
+  two.threads = 2;
+  System a = state(one), b = state(two), c = state(two);
+  const double scale = max_force(a.particles());
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    const Particles& p = a.particles();
+    const Particles& q = b.particles();
+    EXPECT_LT(Vec3(p.fx[i] - q.fx[i], p.fy[i] - q.fy[i], p.fz[i] - q.fz[i]).norm(), 1e-12 * scale);
+  }
+  // The threaded list build gives exactly the serial list.
+  EXPECT_EQ(a.neighbor_list().neighbors(), b.neighbor_list().neighbors());
+  EXPECT_EQ(a.neighbor_list().offsets(), b.neighbor_list().offsets());
+  b.run(100);
+  c.run(100);
+  EXPECT_EQ(b.particles().x, c.particles().x);
+  EXPECT_EQ(b.particles().vz, c.particles().vz);
+}
+
+TEST(ForceKernel, FirstsNameTheFirstParticleOfEveryPair) {
+  const System s = state(SystemOptions{});
+  const auto& nl = s.neighbor_list();
+  ASSERT_EQ(nl.firsts().size(), nl.neighbors().size());
+  for (std::size_t i = 0; i + 1 < nl.offsets().size(); ++i)
+    for (std::uint32_t k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) {
+      ASSERT_EQ(nl.firsts()[k], i);
+      ASSERT_GT(nl.neighbors()[k], i);
+    }
+}
+
+}  // namespace
+}  // namespace demcal::dem
