@@ -86,7 +86,11 @@ int main(int argc, char** argv) try {
   const char* env_n = std::getenv("DEMCAL_BENCH_N");
   const std::size_t n = env_n ? std::strtoul(env_n, nullptr, 10) : 9261;
 
-  const auto state = demcal::bench::make_jammed(n);
+  const auto jammed = demcal::bench::make_jammed(n);
+  // The forces of a time step's end use the half-step velocities; LAMMPS computes the forces of
+  // the data file's state from its velocities. A fresh System does the same.
+  const auto state =
+      std::make_unique<System>(jammed->particles(), jammed->cell(), demcal::dem::SystemOptions{});
   write_lammps_state(*state, dir + "/state.data");
   write_lammps_input(*state, dir + "/in.lammps");
   {
