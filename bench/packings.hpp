@@ -57,6 +57,10 @@ inline dem::System tile(const dem::System& s, int k, const dem::SystemOptions& o
             dst->push_back((*src)[i]);
         }
   dem::PeriodicCell cell(L * static_cast<double>(k));
+  // In the engine's spatial order, as after any of its periodic sorts (tile by tile would put
+  // the partners across a tile face far apart in memory).
+  dem::NeighborList nl(o.skin_fraction * s.r_mean());
+  t.permute(nl.spatial_order(t, cell));
   return dem::System::restore(std::move(t), cell, o, s.time(), s.steps());
 }
 

@@ -77,9 +77,36 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
 }
 
+namespace {
+
+// The bits of v spread to every third position (bit k to bit 3k), for k < 21.
+std::uint64_t spread3(std::uint64_t v) {
+  std::uint64_t r = 0;
+  for (int k = 0; k < 21; ++k) r |= ((v >> k) & 1u) << (3 * k);
+  return r;
+}
+
+}  // namespace
+
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
   bin(p, cell);
-  return std::vector<std::size_t>(cell_particles_.begin(), cell_particles_.end());
+  // Cells in Morton (Z-curve) order of their integer coordinates: cells close in space stay
+  // close in the order at every scale, which keeps the partners of a particle within a few cache
+  // lines also for large N (row order puts the next layer of cells nx * ny cells away).
+  const std::size_t ncell = cell_start_.size() - 1;
+  const auto nx = static_cast<std::size_t>(nc_[0]), ny = static_cast<std::size_t>(nc_[1]);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(ncell);
+  for (std::size_t c = 0; c < ncell; ++c) {
+    const std::size_t cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+    key[c] = {spread3(cx) | (spread3(cy) << 1) | (spread3(cz) << 2), static_cast<std::uint32_t>(c)};
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<std::size_t> order;
+  order.reserve(p.size());
+  for (const auto& [k, c] : key)
+    for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q)
+      order.push_back(cell_particles_[q]);
+  return order;
 }
 
 void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads) {

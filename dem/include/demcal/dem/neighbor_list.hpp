@@ -36,8 +36,9 @@ class NeighborList {
   // length). threads > 1 searches index ranges in parallel (same list).
   void build(const Particles& p, const PeriodicCell& cell, int threads = 1);
 
-  // The particle indices in cell order (cells of the list's size, z-major, then y, then x; by
-  // index within a cell): a spatial ordering that keeps neighbours close in memory.
+  // The particle indices in cell order (cells of the list's size in Morton order of their
+  // integer coordinates; by index within a cell): a spatial ordering that keeps neighbours close
+  // in memory.
   [[nodiscard]] std::vector<std::size_t> spatial_order(const Particles& p,
                                                        const PeriodicCell& cell);
 
