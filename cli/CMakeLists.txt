@@ -21,6 +21,7 @@ endif()
 add_executable(demcal
   src/main.cpp
   src/cmd_fit.cpp
+  src/cmd_pack.cpp
   src/cmd_predict.cpp
   src/cmd_report.cpp
   src/cmd_run.cpp

@@ -31,6 +31,9 @@ void add_report_command(CLI::App& app);
 // `demcal run [CONFIG] -o OUTDIR/`: simulate, fit and report in one go.
 void add_run_command(CLI::App& app);
 
+// `demcal pack RUN.h5 -o OUT.h5`: a compact copy for sharing (start snapshots, compressed).
+void add_pack_command(CLI::App& app);
+
 // Prints every warning of a fit on stderr ("demcal: warning: fit: ...") and that they are kept in
 // the parameter file at `params_path`; nothing when the fit has none.
 void print_fit_warnings(const calibration::CalibrationResult& result,

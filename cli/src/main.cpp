@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   demcal::cli::add_fit_command(app);
   demcal::cli::add_report_command(app);
   demcal::cli::add_run_command(app);
+  demcal::cli::add_pack_command(app);
 
   try {
     app.parse(argc, argv);

@@ -220,14 +220,25 @@ void write_attr(const Loc& obj, const std::string& name, const std::vector<std::
   if (H5Awrite(a.get(), t.get(), p.data()) < 0) fail("cannot write " + attr_where(obj, name));
 }
 
-Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v) {
+Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v,
+                      bool compress) {
   const std::string where = parent.child(name);
   const hsize_t n = v.size();
   const Space space = vector_space(n);
-  // Contiguous and uncompressed: shuffle + deflate saved under 20 % on DEM data (mantissas are
-  // noise) and made writing ten times slower, while the file is rewritten at every checkpoint.
+  // By default contiguous and uncompressed: shuffle + deflate saves only 10-30 % on DEM data
+  // (mantissas are noise) and makes writing ten times slower, while the file is rewritten at every
+  // checkpoint. Compressed (one chunk of up to 2^16 values, byte shuffle, deflate level 6) for
+  // files written once to be shared; short columns gain nothing and stay contiguous.
+  Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  if (!dcpl) fail("cannot make dataset properties for " + where);
+  if (compress && n >= 256) {
+    const hsize_t chunk = std::min<hsize_t>(n, hsize_t{1} << 16);
+    if (H5Pset_chunk(dcpl.get(), 1, &chunk) < 0 || H5Pset_shuffle(dcpl.get()) < 0 ||
+        H5Pset_deflate(dcpl.get(), 6) < 0)
+      fail("cannot set compression for " + where);
+  }
   Dataset d(H5Dcreate2(parent.id, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
-                       H5P_DEFAULT, H5P_DEFAULT));
+                       dcpl.get(), H5P_DEFAULT));
   if (!d) fail("cannot create dataset " + where);
   if (n > 0 && H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
     fail("cannot write dataset " + where);

@@ -98,8 +98,9 @@ void write_attr(const Loc& obj, const std::string& name, const std::string& valu
 // 1-D array of variable-length UTF-8 strings; `values` must not be empty.
 void write_attr(const Loc& obj, const std::string& name, const std::vector<std::string>& values);
 
-// 1-D little-endian double dataset, contiguous.
-Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v);
+// 1-D little-endian double dataset: contiguous, or chunked with shuffle and deflate (compress).
+Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v,
+                      bool compress = false);
 
 // ---- reading ----
 

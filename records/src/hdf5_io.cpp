@@ -125,7 +125,7 @@ void check_run(const RunRecord& run) {
 
 // ---- writing ----
 
-void write_test(const Loc& g, const TestRecord& t) {
+void write_test(const Loc& g, const TestRecord& t, bool compress) {
   h5::write_attr(g, "mode", t.mode);
   h5::write_attr(g, "direction", t.direction);
   h5::write_attr(g, "start_state", t.start_state);
@@ -147,7 +147,7 @@ void write_test(const Loc& g, const TestRecord& t) {
     for (const Series& s : t.series.columns()) names.push_back(s.name);
     if (!names.empty()) h5::write_attr(loc, "columns", names);
     for (const Series& s : t.series.columns()) {
-      const h5::Dataset d = h5::write_doubles(loc, s.name, s.values);
+      const h5::Dataset d = h5::write_doubles(loc, s.name, s.values, compress);
       h5::write_attr(Loc{d.get(), loc.child(s.name)}, "unit", s.unit);
     }
   }
@@ -164,11 +164,12 @@ void write_test(const Loc& g, const TestRecord& t) {
     h5::write_attr(sl, "lengths", s.lengths);
     h5::write_attr(sl, "reference_lengths", s.reference_lengths);
     h5::write_attr(sl, "density", s.density);
-    for (const ArrayField& f : kSnapshotArrays) h5::write_doubles(sl, f.name, s.*f.member);
+    for (const ArrayField& f : kSnapshotArrays)
+      h5::write_doubles(sl, f.name, s.*f.member, compress);
   }
 }
 
-void write_contents(hid_t file, const RunRecord& run) {
+void write_contents(hid_t file, const RunRecord& run, bool compress) {
   const Loc root{file, "/"};
   h5::write_attr_int32(root, "schema_version", kSchemaVersion);
   h5::write_attr(root, "demcal_version", run.demcal_version);
@@ -190,14 +191,14 @@ void write_contents(hid_t file, const RunRecord& run) {
     if (!names.empty()) h5::write_attr(loc, "order", names);
     for (const TestRecord& t : run.tests) {
       const h5::Group g = h5::create_group(loc, t.name, false);
-      write_test(Loc{g.get(), loc.child(t.name)}, t);
+      write_test(Loc{g.get(), loc.child(t.name)}, t, compress);
     }
   }
   if (run.checkpoint) {
     const h5::Group g = h5::create_group(root, "checkpoint", false);
     const Loc loc{g.get(), "/checkpoint"};
     h5::write_attr(loc, "name", run.checkpoint->name);
-    write_test(loc, *run.checkpoint);
+    write_test(loc, *run.checkpoint, compress);
   }
 }
 
@@ -469,7 +470,7 @@ std::string read_in_child(const std::string& path) {
 
 }  // namespace
 
-void write_run(const RunRecord& run, const std::string& path) {
+void write_run(const RunRecord& run, const std::string& path, const WriteOptions& options) {
   const std::lock_guard<std::mutex> lock(h5::library_mutex());
   h5::silence_errors();
   const std::string prefix = "cannot write records file " + path + ": ";
@@ -491,10 +492,15 @@ void write_run(const RunRecord& run, const std::string& path) {
       const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
       if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
         h5::fail("cannot make file access properties");
+      // Compressed files use the HDF5 1.10 format, whose single-chunk index spares each chunked
+      // dataset the B-tree that the 1.8 format needs (a few kB each, more than deflate saves).
+      if (options.compress &&
+          H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0)
+        h5::fail("cannot select the HDF5 1.10 file format");
       h5::File file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
       if (!file) h5::fail("cannot create " + tmp);
       created = true;
-      write_contents(file.get(), run);
+      write_contents(file.get(), run, options.compress);
       if (file.close() < 0) h5::fail("cannot close " + tmp);
     }
     sync_file(tmp);

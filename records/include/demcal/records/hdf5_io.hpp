@@ -29,7 +29,12 @@ class ReadError : public std::runtime_error {
 // series name that is empty, ".", or contains '/'; duplicate test or snapshot names; snapshot
 // arrays of unequal length; strings with a NUL character; a schema_version other than
 // kSchemaVersion.
-void write_run(const RunRecord& run, const std::string& path);
+struct WriteOptions {
+  // Chunked datasets with byte shuffle and deflate, for files written once to be shared
+  // (`demcal pack`); readers need nothing special. Off for the run's own, often rewritten file.
+  bool compress = false;
+};
+void write_run(const RunRecord& run, const std::string& path, const WriteOptions& options = {});
 
 // Reads a run record and validates it: the file must exist and be HDF5, carry
 // schema_version == kSchemaVersion, and hold every required group, attribute and dataset;
