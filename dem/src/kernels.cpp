@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+// The SIMD pragmas below are requests: clang warns when it cannot honour one (for example under
+// the sanitizers of the fuzz build), which is a missed optimisation, not an error.
+#if defined(__clang__)
+#pragma clang diagnostic ignored "-Wpass-failed"
+#endif
+
 namespace demcal::dem::detail {
 
 namespace {
