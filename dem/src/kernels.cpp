@@ -1,5 +1,7 @@
 #include "kernels.hpp"
 
+#include "demcal/dem/cell.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -12,13 +14,6 @@
 namespace demcal::dem::detail {
 
 namespace {
-
-// Minimum image of one component of the difference of two wrapped coordinates (|d| < l), written
-// as selects so that it vectorises; same result as minimum_image_1d().
-inline double wrap_difference(double d, double l, double half) {
-  d = d > half ? d - l : d;
-  return d < -half ? d + l : d;
-}
 
 // Wraps a coordinate that has moved by less than one box length since it was in [0, l).
 inline double wrap_near(double x, double l) {
@@ -69,9 +64,9 @@ void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::
 #pragma omp simd
     for (std::uint32_t t = 0; t < m; ++t) {
       const std::uint32_t a = is[t], b = js[t];
-      const double dx = wrap_difference(x[a] - x[b], lx, hx);
-      const double dy = wrap_difference(y[a] - y[b], ly, hy);
-      const double dz = wrap_difference(z[a] - z[b], lz, hz);
+      const double dx = minimum_image_1d(x[a] - x[b], lx, hx);
+      const double dy = minimum_image_1d(y[a] - y[b], ly, hy);
+      const double dz = minimum_image_1d(z[a] - z[b], lz, hz);
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rsum = r[a] + r[b];
       const bool touching = d2 < rsum * rsum;
@@ -185,9 +180,9 @@ double max_displacement2(const double* x, const double* y, const double* z, cons
   double worst = 0.0;
 #pragma omp simd reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
-    const double dx = wrap_difference(x[i] * ilx - sx0[i], 1.0, 0.5) * lx;
-    const double dy = wrap_difference(y[i] * ily - sy0[i], 1.0, 0.5) * ly;
-    const double dz = wrap_difference(z[i] * ilz - sz0[i], 1.0, 0.5) * lz;
+    const double dx = minimum_image_1d(x[i] * ilx - sx0[i], 1.0, 0.5) * lx;
+    const double dy = minimum_image_1d(y[i] * ily - sy0[i], 1.0, 0.5) * ly;
+    const double dz = minimum_image_1d(z[i] * ilz - sz0[i], 1.0, 0.5) * lz;
     const double u2 = dx * dx + dy * dy + dz * dz;
     worst = worst > u2 ? worst : u2;
   }

@@ -22,11 +22,11 @@ struct AxisControl {
 };
 
 // Minimum image of one component d of a difference of two wrapped coordinates (|d| < l), with
-// half = l / 2. Same result as d - l * nearbyint(d / l) for such d, without the rounding call.
+// half = l / 2. Same result as d - l * nearbyint(d / l) for such d, without the rounding call;
+// written as two selects so that it vectorises in the engine's SIMD loops.
 inline double minimum_image_1d(double d, double l, double half) {
-  if (d > half) return d - l;
-  if (d < -half) return d + l;
-  return d;
+  d = d > half ? d - l : d;
+  return d < -half ? d + l : d;
 }
 
 class PeriodicCell {
