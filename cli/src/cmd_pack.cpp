@@ -7,7 +7,7 @@
 
 #include "commands.hpp"
 #include "demcal/records/hdf5_io.hpp"
-#include "errors.hpp"
+#include "option_parsing.hpp"
 
 namespace demcal::cli {
 
@@ -23,10 +23,10 @@ struct PackOptions {
 void run_pack(const PackOptions& o) {
   namespace fs = std::filesystem;
   if (fs::exists(o.output) && !o.overwrite)
-    throw ConfigError("pack: " + o.output + " exists; pass --overwrite to replace it");
+    FailOption("-o", o.output + " exists (use --overwrite)");
   std::error_code same;
   if (fs::equivalent(o.input, o.output, same))
-    throw ConfigError("pack: the output must not be the input file " + o.input);
+    FailOption("-o", "the output must not be the input file " + o.input);
   records::RunRecord run = records::read_run(o.input);
   std::size_t dropped = 0, kept = 0;
   if (!o.all_snapshots) {
