@@ -1,9 +1,58 @@
 #include "record_convert.hpp"
 
+#include <unistd.h>
+
+#include <ctime>
 #include <functional>
 #include <stdexcept>
 
+#include "demcal/version.hpp"
+
 namespace demcal::cli {
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string host_name() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+records::RunRecord run_header(const SimulationConfig& config) {
+  const double r_min = config.gas.radii.r_min();
+  const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
+  const dem::Material& m = config.system.material;
+  records::RunRecord header;
+  header.demcal_version = kVersion;
+  header.config_text = config.text;
+  header.seed = config.gas.seed;
+  header.start_time = utc_now();
+  header.host = host_name();
+  header.parameters = {
+      {"particles.count", static_cast<double>(config.gas.count)},
+      {"particles.mean_radius", config.gas.radii.mean},
+      {"particles.width_ratio", config.gas.radii.width_ratio},
+      {"particles.r_min", r_min},
+      {"particles.r_max", config.gas.radii.r_max()},
+      {"particles.nu_init", config.gas.volume_fraction},
+      {"material.density", m.density},
+      {"material.stiffness", m.stiffness},
+      {"material.damping", m.damping},
+      {"material.background_damping", m.background_damping},
+      {"material.clip_attraction", m.clip_attraction ? 1.0 : 0.0},
+      {"integration.dt", config.system.dt > 0 ? config.system.dt : limits.default_dt},
+      {"integration.skin_fraction", config.system.skin_fraction},
+      {"contact_time_smallest_pair", limits.contact_time_smallest},
+  };
+  return header;
+}
 
 namespace {
 

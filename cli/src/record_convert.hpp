@@ -7,8 +7,17 @@
 #include "demcal/dem/protocol.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/record.hpp"
+#include "sim_config.hpp"
 
 namespace demcal::cli {
+
+// The current time, ISO 8601 UTC ("2026-12-13T22:00:00Z"), and this machine's host name.
+std::string utc_now();
+std::string host_name();
+
+// The header of a run of `config`: version, config text, seed, start time, host and the
+// material, particle and integration parameters (docs/data-format.md); no tests.
+records::RunRecord run_header(const SimulationConfig& config);
 
 // Adds the standard columns to an empty table.
 void add_standard_columns(records::SeriesTable& table);

@@ -1,7 +1,5 @@
 #include "simulate.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -9,7 +7,6 @@
 #include <condition_variable>
 #include <csignal>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -21,7 +18,6 @@
 #include "commands.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/records/hdf5_io.hpp"
-#include "demcal/version.hpp"
 #include "record_convert.hpp"
 #include "toml_reader.hpp"
 
@@ -37,21 +33,6 @@ std::atomic<int> g_checkpoints_left{0};
 
 extern "C" void on_signal(int) {
   g_stop.store(true);
-}
-
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
-std::string host_name() {
-  char buf[256] = {0};
-  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
-  return buf;
 }
 
 std::string hms(double seconds) {
@@ -374,28 +355,7 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
     header.tests.clear();
     for (auto& t : old.tests) (t.complete ? done : partial)[t.name] = std::move(t);
   } else {
-    header.demcal_version = kVersion;
-    header.config_text = config.text;
-    header.seed = config.gas.seed;
-    header.start_time = utc_now();
-    header.host = host_name();
-    const dem::Material& m = config.system.material;
-    header.parameters = {
-        {"particles.count", static_cast<double>(config.gas.count)},
-        {"particles.mean_radius", config.gas.radii.mean},
-        {"particles.width_ratio", config.gas.radii.width_ratio},
-        {"particles.r_min", r_min},
-        {"particles.r_max", config.gas.radii.r_max()},
-        {"particles.nu_init", config.gas.volume_fraction},
-        {"material.density", m.density},
-        {"material.stiffness", m.stiffness},
-        {"material.damping", m.damping},
-        {"material.background_damping", m.background_damping},
-        {"material.clip_attraction", m.clip_attraction ? 1.0 : 0.0},
-        {"integration.dt", config.system.dt > 0 ? config.system.dt : limits.default_dt},
-        {"integration.skin_fraction", config.system.skin_fraction},
-        {"contact_time_smallest_pair", tc},
-    };
+    header = run_header(config);
   }
   header.end_time.clear();
 
