@@ -518,6 +518,52 @@ void write_run(const RunRecord& run, const std::string& path, const WriteOptions
   sync_directory(dir);
 }
 
+std::vector<unsigned char> encode_run(const RunRecord& run) {
+  const std::lock_guard<std::mutex> lock(h5::library_mutex());
+  h5::silence_errors();
+  try {
+    check_run(run);
+    const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+    // The core driver without a backing store: the file lives in memory only.
+    if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0)
+      h5::fail("cannot make in-memory file access properties");
+    h5::File file(H5Fcreate("demcal-image.h5", H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
+    if (!file) h5::fail("cannot create an in-memory file");
+    write_contents(file.get(), run, false);
+    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) h5::fail("cannot flush the in-memory file");
+    const ssize_t size = H5Fget_file_image(file.get(), nullptr, 0);
+    if (size <= 0) h5::fail("cannot size the file image");
+    std::vector<unsigned char> image(static_cast<std::size_t>(size));
+    if (H5Fget_file_image(file.get(), image.data(), image.size()) != size)
+      h5::fail("cannot copy the file image");
+    if (file.close() < 0) h5::fail("cannot close the in-memory file");
+    return image;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("cannot encode a run record: ") + e.what());
+  }
+}
+
+RunRecord decode_run(const std::vector<unsigned char>& image, const std::string& what) {
+  const std::lock_guard<std::mutex> lock(h5::library_mutex());
+  h5::silence_errors();
+  try {
+    if (image.empty()) h5::fail("empty file image");
+    const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+    if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0 ||
+        H5Pset_file_image(fapl.get(), const_cast<unsigned char*>(image.data()), image.size()) < 0)
+      h5::fail("cannot make in-memory file access properties");
+    h5::File file(H5Fopen("demcal-image.h5", H5F_ACC_RDONLY, fapl.get()));
+    if (!file) h5::fail("not an HDF5 file image");
+    RunRecord run = read_contents(file.get());
+    if (file.close() < 0) h5::fail("cannot close the in-memory file");
+    return run;
+  } catch (const std::bad_alloc&) {
+    throw ReadError(what + ": out of memory (corrupt dataset sizes?)");
+  } catch (const std::exception& e) {
+    throw ReadError(what + ": " + e.what());
+  }
+}
+
 RunRecord read_run(const std::string& path) {
   const std::lock_guard<std::mutex> lock(h5::library_mutex());
   h5::silence_errors();

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "demcal/records/hdf5_io.hpp"
@@ -60,6 +61,37 @@ TEST_F(Hdf5Io, RoundTripWithoutCheckpoint) {
   const RunRecord back = read_run(path);
   EXPECT_FALSE(back.checkpoint.has_value());
   expect_same(run, back);
+}
+
+TEST_F(Hdf5Io, InMemoryImageRoundTripsBitwiseAndTouchesNoFile) {
+  const RunRecord run = make_run(true);
+  const std::vector<unsigned char> image = encode_run(run);
+  EXPECT_FALSE(fs::exists("demcal-image.h5"));  // the core driver keeps the file in memory
+  const RunRecord back = decode_run(image, "message");
+  expect_same(run, back);
+  EXPECT_EQ(testing::bits(back.tests[0].series.at("eps_zz").values[3]), 0x7FF800000000BEEFULL);
+  EXPECT_EQ(back.find_snapshot("nu0.700")->x.size(), 2000U);
+  // The image is an HDF5 file: written to disk, read_run reads the same record.
+  {
+    std::ofstream out(file("image.h5"), std::ios::binary);
+    out.write(reinterpret_cast<const char*>(image.data()),
+              static_cast<std::streamsize>(image.size()));
+  }
+  expect_same(run, read_run(file("image.h5")));
+}
+
+TEST_F(Hdf5Io, DecodingBytesThatAreNoImageIsAReadErrorNamingThem) {
+  std::vector<unsigned char> junk(4096, 0x5A);
+  try {
+    (void)decode_run(junk, "message from rank 3");
+    FAIL() << "decoded junk";
+  } catch (const ReadError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("message from rank 3: ", 0), 0U) << e.what();
+  }
+  EXPECT_THROW((void)decode_run({}, "empty"), ReadError);
+  RunRecord bad = make_run(false);
+  bad.tests[1].name = "a/b";
+  EXPECT_THROW((void)encode_run(bad), std::runtime_error);
 }
 
 TEST_F(Hdf5Io, RoundTripOfAnEmptyRun) {

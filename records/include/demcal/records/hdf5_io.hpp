@@ -7,6 +7,7 @@
 // that names the file and, where it applies, the HDF5 path of the offending object.
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "demcal/records/record.hpp"
 
@@ -44,5 +45,14 @@ void write_run(const RunRecord& run, const std::string& path, const WriteOptions
 // (it does not check every heap reference it follows), so the file is first read in a forked child
 // process, and read here only when the child read it without error.
 [[nodiscard]] RunRecord read_run(const std::string& path);
+
+// The same layout as an in-memory HDF5 file image, for sending a record between processes (the
+// MPI ranks of `demcal simulate`): encode_run(r) decodes to a record equal to r, doubles bitwise.
+// encode_run refuses what write_run refuses; decode_run throws ReadError ("<what>: ...") for
+// bytes that are not such an image. decode_run trusts its bytes as far as HDF5 does (no forked
+// child): use it on images this code made, and read_run on files.
+[[nodiscard]] std::vector<unsigned char> encode_run(const RunRecord& run);
+[[nodiscard]] RunRecord decode_run(const std::vector<unsigned char>& image,
+                                   const std::string& what);
 
 }  // namespace demcal::records
