@@ -20,6 +20,7 @@ endif()
 
 add_executable(demcal
   src/main.cpp
+  src/mpi_world.cpp
   src/cmd_fit.cpp
   src/cmd_pack.cpp
   src/cmd_predict.cpp
@@ -33,5 +34,11 @@ target_include_directories(demcal PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_link_libraries(demcal PRIVATE demcal_cli_config demcal::dem demcal::constitutive
                                      demcal::records demcal::calibration demcal::report
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
+# MPI (found by the top-level CMakeLists.txt): `mpirun -np K demcal simulate` spreads the tests
+# over the ranks (docs/scale-out.md).
+if(DEMCAL_HAVE_MPI)
+  target_link_libraries(demcal PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(demcal PRIVATE DEMCAL_HAVE_MPI)
+endif()
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_dependencies(demcal demcal_version)

@@ -9,9 +9,14 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/version.hpp"
 #include "errors.hpp"
+#include "mpi_world.hpp"
 #include "simulate.hpp"
 
 int main(int argc, char** argv) {
+  // MPI only when a launcher (mpirun, srun) started this process; see mpi_world.hpp.
+  const demcal::cli::mpi::Session mpi_session(argc, argv);
+  // Input errors are the same on every rank (the same config and files): rank 0 reports them.
+  const bool report_input_errors = demcal::cli::mpi::rank() == 0;
   CLI::App app{"demcal: calibrate continuum models of granular materials from DEM element tests"};
   app.set_version_flag("--version", std::string("demcal ") + demcal::kVersion);
   app.require_subcommand(1);
@@ -36,13 +41,13 @@ int main(int argc, char** argv) {
   } catch (const demcal::cli::ConfigError& e) {
     // Usage, config and input-file errors (exit code 2, docs/troubleshooting.md): the message
     // names the option, or the file, line and key.
-    std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
     return 2;
   } catch (const demcal::records::ReadError& e) {
-    std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
     return 2;
   } catch (const demcal::constitutive::ParameterError& e) {
-    std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
     // The work failed after it started: a test, the calibration, an output, gnuplot.

@@ -8,9 +8,12 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <numeric>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -18,6 +21,7 @@
 #include "commands.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "mpi_world.hpp"
 #include "record_convert.hpp"
 #include "toml_reader.hpp"
 
@@ -157,8 +161,16 @@ class Printer {
   std::mutex mu_;
 };
 
+// Where a running test sends its checkpoints: the run's store, or rank 0 over MPI.
+class CheckpointSink {
+ public:
+  virtual ~CheckpointSink() = default;
+  virtual void checkpoint(records::TestRecord rec) = 0;
+};
+
 // The records of the run so far, written atomically after each completed test and checkpoint.
-class RunStore {
+// Only one process (rank 0 under MPI) has one.
+class RunStore final : public CheckpointSink {
  public:
   RunStore(records::RunRecord header, std::vector<std::string> order, std::string path)
       : header_(std::move(header)), order_(std::move(order)), path_(std::move(path)) {}
@@ -169,10 +181,12 @@ class RunStore {
     done_[rec.name] = std::move(rec);
     write_locked();
   }
-  void checkpoint(records::TestRecord rec) {
+  void checkpoint(records::TestRecord rec) override {
     std::lock_guard<std::mutex> lock(mu_);
     partial_[rec.name] = std::move(rec);
     write_locked();
+    // The testing aid counts the checkpoints of the whole run, from every rank.
+    if (g_checkpoints_left.load() > 0 && --g_checkpoints_left == 0) g_stop.store(true);
   }
   void finish() {
     std::lock_guard<std::mutex> lock(mu_);
@@ -223,7 +237,8 @@ class RunStore {
 
 class TestRun : public dem::TestObserver {
  public:
-  TestRun(const dem::TestPlan& plan, RunStore& store, Printer& printer, double progress_seconds)
+  TestRun(const dem::TestPlan& plan, CheckpointSink& store, Printer& printer,
+          double progress_seconds)
       : plan_(plan), store_(store), printer_(printer), every_(progress_seconds) {
     rec_.name = plan.name;
     rec_.mode = plan.mode;
@@ -266,7 +281,6 @@ class TestRun : public dem::TestObserver {
     copy.snapshots.push_back(to_snapshot(plan_.name + ".checkpoint", sys));
     store_cursor(cursor, copy.numbers);
     store_.checkpoint(std::move(copy));
-    if (g_checkpoints_left.load() > 0 && --g_checkpoints_left == 0) g_stop.store(true);
   }
   void on_progress(const dem::Progress& p) override {
     const auto now = Clock::now();
@@ -304,7 +318,7 @@ class TestRun : public dem::TestObserver {
 
  private:
   const dem::TestPlan& plan_;
-  RunStore& store_;
+  CheckpointSink& store_;
   Printer& printer_;
   double every_;
   records::TestRecord rec_;
@@ -322,73 +336,338 @@ struct Outcome {
   std::string error;
   double wall = 0.0;
   std::int64_t steps = 0;
+  records::TestRecord record;  // the completed test, when ok
+  std::vector<std::string> warnings;
 };
 
-}  // namespace
+// What a test starts from: the start snapshot, or the record of its interrupted run so far
+// (with its checkpoint snapshot) to continue; neither for a test that starts from the gas.
+struct TestJob {
+  std::optional<records::Snapshot> start;
+  std::optional<records::TestRecord> partial;
+};
 
-int run_simulation(const SimulationConfig& config, const SimulateOptions& options) {
+// " on rank R (HOST)" under MPI, for the progress lines of a test; "" otherwise.
+std::string where() {
+  if (mpi::size() <= 1) return "";
+  return " on rank " + std::to_string(mpi::rank()) + " (" + host_name() + ")";
+}
+
+// Runs one test from its job and returns its outcome with the completed record. Checkpoints go to
+// `sink`. Exceptions of the test become the outcome's error.
+Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSink& sink,
+                     Printer& printer, const SimulationConfig& config, double progress_seconds) {
+  TestRun obs(plan, sink, printer, progress_seconds);
+  Outcome out;
+  const auto t0 = Clock::now();
+  try {
+    std::optional<dem::System> sys;
+    dem::Cursor cursor;
+    if (job.partial) {
+      const records::Snapshot* ck = nullptr;
+      for (const auto& s : job.partial->snapshots)
+        if (s.name == plan.name + ".checkpoint") ck = &s;
+      if (!ck) throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
+      sys.emplace(from_snapshot(*ck, config.system));
+      cursor = load_cursor(job.partial->numbers, plan.name);
+      obs.resume_from(*job.partial);
+      printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()) +
+                   where());
+    } else if (plan.start.empty()) {
+      dem::Gas gas = dem::random_gas(config.gas);
+      sys.emplace(std::move(gas.particles), gas.cell, config.system);
+    } else {
+      if (!job.start)
+        throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
+                                 "' is missing");
+      sys.emplace(from_snapshot(*job.start, config.system));
+    }
+    obs.set_particles(sys->particles().size());
+    const std::int64_t step0 = sys->steps();
+    if (!job.partial)
+      printer.line("[" + plan.name + "] start" +
+                   (plan.start.empty() ? " from the random gas" : " from " + plan.start) + where());
+    if (!dem::run_test(plan, *sys, config.sampling, obs, cursor)) {
+      out.interrupted = true;
+      printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys->steps()) +
+                   "; checkpoint written");
+      return out;
+    }
+    out.wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    out.steps = sys->steps() - step0;
+
+    records::TestRecord& rec = obs.record();
+    rec.complete = true;
+    rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
+    const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
+    const dem::DimensionlessGroups g =
+        dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(), sys->r_max(),
+                                  sys->dt(), max_rate(plan), pressure);
+    auto& n = rec.numbers;
+    n["groups.contact_time_smallest"] = g.smallest.contact_time;
+    n["groups.contact_time_mean"] = g.mean.contact_time;
+    n["groups.contact_time_largest"] = g.largest.contact_time;
+    n["groups.restitution_smallest"] = g.smallest.restitution;
+    n["groups.restitution_mean"] = g.mean.restitution;
+    n["groups.restitution_largest"] = g.largest.restitution;
+    n["groups.damping_ratio_smallest"] = g.smallest.damping_ratio;
+    n["groups.damping_ratio_mean"] = g.mean.damping_ratio;
+    n["groups.damping_ratio_largest"] = g.largest.damping_ratio;
+    n["groups.background_relaxation_over_tc"] = g.background_relaxation_over_tc;
+    n["groups.dt_over_tc"] = g.dt_over_tc;
+    n["groups.rate_times_tc"] = g.rate_times_tc;
+    n["groups.inertial_number_at_end"] = g.inertial_number;
+    n["max_strain_rate"] = max_rate(plan);
+    n["steps"] = static_cast<double>(sys->steps());
+    n["wall_time_s"] = out.wall;
+    n["particle_steps_per_s"] = out.wall > 0
+                                    ? static_cast<double>(out.steps) *
+                                          static_cast<double>(sys->particles().size()) / out.wall
+                                    : 0.0;
+    for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) obs.on_warning(w);
+    std::string all;
+    for (const std::string& w : obs.warnings()) all += (all.empty() ? "" : "\n") + w;
+    if (!all.empty()) rec.strings["warnings"] = all;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
+                  plan.name.c_str(), static_cast<long long>(out.steps), hms(out.wall).c_str(),
+                  n["particle_steps_per_s"], rec.series.rows());
+    printer.line(buf);
+    out.warnings = obs.warnings();
+    out.record = std::move(rec);
+    out.ok = true;
+  } catch (const std::exception& e) {
+    out.error = e.what();
+    printer.warn("test '" + plan.name + "' failed: " + out.error);
+  }
+  return out;
+}
+
+// --- MPI ---------------------------------------------------------------------------------------
+// Rank 0 holds the store and the scheduler. Every other rank offers test slots (--threads each);
+// for each remote slot, a thread of rank 0 sends it jobs and files its checkpoints and results
+// as if the test ran locally. A job carries the start snapshot (or the interrupted record), and a
+// test's result depends on nothing else, so the records equal the serial run's (bitwise in the
+// deterministic engine) whatever the placement. Messages are run-record images
+// (records::encode_run): the test "message" carries the kind, numbers and strings and a job's
+// start snapshot; the run's checkpoint slot carries a test record.
+struct Message {
+  std::string kind;  // "job", "stop", "checkpoint", "result"
+  std::map<std::string, double> numbers;
+  std::map<std::string, std::string> strings;
+  std::optional<records::Snapshot> snapshot;
+  std::optional<records::TestRecord> record;
+};
+
+std::vector<unsigned char> encode(const Message& m) {
+  records::RunRecord run;
+  records::TestRecord t;
+  t.name = "message";
+  t.mode = m.kind;
+  t.numbers = m.numbers;
+  t.strings = m.strings;
+  if (m.snapshot) t.snapshots.push_back(*m.snapshot);
+  run.tests.push_back(std::move(t));
+  run.checkpoint = m.record;
+  return records::encode_run(run);
+}
+
+Message decode(const std::vector<unsigned char>& bytes, int source) {
+  records::RunRecord run =
+      records::decode_run(bytes, "message from MPI rank " + std::to_string(source));
+  if (run.tests.size() != 1 || run.tests[0].name != "message")
+    throw std::runtime_error("malformed message from MPI rank " + std::to_string(source));
+  records::TestRecord& t = run.tests[0];
+  Message m{t.mode, std::move(t.numbers), std::move(t.strings), std::nullopt,
+            std::move(run.checkpoint)};
+  if (!t.snapshots.empty()) m.snapshot = std::move(t.snapshots.front());
+  return m;
+}
+
+// Tags of remote slot g (numbered over ranks 1.. in rank order): jobs to it, replies from it.
+int job_tag(int g) {
+  return 100 + 2 * g;
+}
+// Tag of the one message rank 0 sends each other rank's watcher: "halt" (stop the running tests
+// at their next sample, as a signal does) or "done".
+constexpr int kHaltTag = 99;
+int reply_tag(int g) {
+  return 101 + 2 * g;
+}
+
+// A remote slot's checkpoints, sent to rank 0.
+class ForwardSink final : public CheckpointSink {
+ public:
+  explicit ForwardSink(int slot) : slot_(slot) {}
+  void checkpoint(records::TestRecord rec) override {
+    Message m{"checkpoint", {}, {}, std::nullopt, std::move(rec)};
+    mpi::send(0, reply_tag(slot_), encode(m));
+  }
+
+ private:
+  int slot_;
+};
+
+std::vector<std::string> split_lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+// Test slots of this rank: --threads, or this node's hardware threads shared by its ranks.
+int slots_of_this_rank(const SimulateOptions& options) {
+  if (options.threads > 0) return options.threads;
+  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  return std::max(1, hw / std::max(1, mpi::local_size()));
+}
+
+// First remote slot number of each rank (ranks 1..), from every rank's slot count.
+std::vector<int> first_slots(const std::vector<int>& slots) {
+  std::vector<int> first(slots.size(), 0);
+  for (std::size_t r = 2; r < slots.size(); ++r) first[r] = first[r - 1] + slots[r - 1];
+  return first;
+}
+
+// A rank other than 0: serve jobs on each slot until rank 0 says stop; returns the run's exit code.
+int serve_remote(const SimulationConfig& config, const SimulateOptions& options) {
+  const int status = mpi::broadcast(0);  // rank 0's setup: -1 proceed, else its exit code
+  if (status >= 0) return status;
+  const std::vector<dem::TestPlan> plans = build_test_plans(config);
+  const std::vector<int> slots = mpi::all_gather(slots_of_this_rank(options));
+  const int first = first_slots(slots)[static_cast<std::size_t>(mpi::rank())];
+  Printer printer(options.quiet);
+  auto serve = [&](int g) {
+    try {
+      for (;;) {
+        Message job = decode(mpi::receive(0, job_tag(g)), 0);
+        if (job.kind == "stop") return;
+        const auto i = static_cast<std::size_t>(job.numbers.at("index"));
+        if (i >= plans.size()) throw std::runtime_error("job for test " + std::to_string(i));
+        ForwardSink sink(g);
+        Outcome o = execute_test(plans[i], TestJob{std::move(job.snapshot), std::move(job.record)},
+                                 sink, printer, config, options.progress_seconds);
+        Message reply{"result",
+                      {{"ok", o.ok ? 1.0 : 0.0},
+                       {"interrupted", o.interrupted ? 1.0 : 0.0},
+                       {"wall", o.wall},
+                       {"steps", static_cast<double>(o.steps)}},
+                      {},
+                      std::nullopt,
+                      std::nullopt};
+        if (!o.error.empty()) reply.strings["error"] = o.error;
+        std::string all;
+        for (const std::string& w : o.warnings) all += (all.empty() ? "" : "\n") + w;
+        if (!all.empty()) reply.strings["warnings"] = all;
+        if (o.ok) reply.record = std::move(o.record);
+        mpi::send(0, reply_tag(g), encode(reply));
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "demcal: error: MPI rank " << mpi::rank() << ": " << e.what() << std::endl;
+      mpi::abort(1);
+    }
+  };
+  g_stop.store(false);
+  auto old_int = std::signal(SIGINT, on_signal);
+  auto old_term = std::signal(SIGTERM, on_signal);
+  {
+    std::thread watcher([] {
+      try {
+        if (decode(mpi::receive(0, kHaltTag), 0).kind == "halt") g_stop.store(true);
+      } catch (const std::exception& e) {
+        std::cerr << "demcal: error: MPI rank " << mpi::rank() << ": " << e.what() << std::endl;
+        mpi::abort(1);
+      }
+    });
+    std::vector<std::thread> pool;
+    for (int s = 0; s < slots[static_cast<std::size_t>(mpi::rank())]; ++s)
+      pool.emplace_back(serve, first + s);
+    for (auto& t : pool) t.join();
+    watcher.join();
+  }
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  return mpi::broadcast(0);  // rank 0's exit code
+}
+
+// Runs the programme with the store on this process (the serial run, or rank 0 under MPI).
+int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   const auto t_start = Clock::now();
   Printer printer(options.quiet);
   const double r_min = config.gas.radii.r_min();
   const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const double tc = limits.contact_time_smallest;
+  const double dt = config.system.dt > 0 ? config.system.dt : limits.default_dt;
   const std::vector<dem::TestPlan> plans = build_test_plans(config);
-  if (options.dry_run) {
-    print_plan(plans, config, config.system.dt > 0 ? config.system.dt : limits.default_dt);
-    return 0;
-  }
 
-  namespace fs = std::filesystem;
-  const bool exists = fs::exists(options.output);
-  if (exists && !options.resume && !options.overwrite)
-    throw ConfigError(options.output +
-                      " exists; use --resume to continue that run or --overwrite to replace it");
-
-  records::RunRecord header;
+  // Setup: the other ranks wait for its outcome (-1: go on; else the exit code).
   std::map<std::string, records::TestRecord> done, partial;
-  if (options.resume && exists) {
-    records::RunRecord old = records::read_run(options.output);
-    if (old.config_text != config.text)
-      throw ConfigError(options.output + " was made with a different config than " + config.source +
-                        "; resume needs the same config (or use --overwrite)");
-    header = old;
-    header.tests.clear();
-    for (auto& t : old.tests) (t.complete ? done : partial)[t.name] = std::move(t);
-  } else {
-    header = run_header(config);
+  std::optional<RunStore> store_slot;
+  try {
+    if (options.dry_run) {
+      print_plan(plans, config, dt);
+      (void)mpi::broadcast(0);
+      return 0;
+    }
+    namespace fs = std::filesystem;
+    const bool exists = fs::exists(options.output);
+    if (exists && !options.resume && !options.overwrite)
+      throw ConfigError(options.output +
+                        " exists; use --resume to continue that run or --overwrite to replace it");
+    records::RunRecord header;
+    if (options.resume && exists) {
+      records::RunRecord old = records::read_run(options.output);
+      if (old.config_text != config.text)
+        throw ConfigError(options.output + " was made with a different config than " +
+                          config.source + "; resume needs the same config (or use --overwrite)");
+      header = old;
+      header.tests.clear();
+      for (auto& t : old.tests) (t.complete ? done : partial)[t.name] = std::move(t);
+    } else {
+      header = run_header(config);
+    }
+    header.end_time.clear();
+    std::vector<std::string> order;
+    for (const auto& p : plans) order.push_back(p.name);
+    store_slot.emplace(header, order, options.output);
+    for (auto& [n, t] : done) store_slot->preload_done(std::move(t));
+    store_slot->flush();  // fail early on an unwritable output path
+  } catch (const ConfigError&) {
+    (void)mpi::broadcast(2);
+    throw;
+  } catch (const records::ReadError&) {
+    (void)mpi::broadcast(2);
+    throw;
+  } catch (...) {
+    (void)mpi::broadcast(1);
+    throw;
   }
-  header.end_time.clear();
+  (void)mpi::broadcast(-1);
+  RunStore& store = *store_slot;
 
-  std::vector<std::string> order;
-  for (const auto& p : plans) order.push_back(p.name);
-  RunStore store(header, order, options.output);
-  for (auto& [n, t] : done) store.preload_done(std::move(t));
   std::set<std::string> finished;
   for (const auto& p : plans)
     if (done.count(p.name)) finished.insert(p.name);
-  store.flush();  // fail early on an unwritable output path
-
+  const std::vector<int> slots = mpi::all_gather(slots_of_this_rank(options));
+  const int remote_slots = std::accumulate(slots.begin() + 1, slots.end(), 0);
   {
     char buf[256];
     std::snprintf(buf, sizeof buf, "demcal simulate: %zu tests, N = %zu, dt = %.4g (t_c/%.1f)",
-                  plans.size(), config.gas.count,
-                  config.system.dt > 0 ? config.system.dt : limits.default_dt,
-                  tc / (config.system.dt > 0 ? config.system.dt : limits.default_dt));
-    printer.always(
-        std::string(buf) +
-        (finished.empty() ? "" : ", " + std::to_string(finished.size()) + " already complete") +
-        " -> " + options.output);
+                  plans.size(), config.gas.count, dt, tc / dt);
+    std::string line = buf;
+    if (mpi::size() > 1)
+      line += ", " + std::to_string(mpi::size()) + " MPI ranks with " +
+              std::to_string(slots[0] + remote_slots) + " test slots";
+    if (!finished.empty()) line += ", " + std::to_string(finished.size()) + " already complete";
+    printer.always(line + " -> " + options.output);
   }
 
-  // Scheduler: a test runs once its start snapshot exists; up to `threads` at once.
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // Scheduler: a test runs once its start snapshot exists, on the first free slot.
   std::mutex mu;
   std::condition_variable cv;
-  std::vector<int> state(plans.size(), 0);  // 0 pending, 1 running, 2 done, 3 failed/skipped
+  std::vector<int> state(plans.size(), 0);  // 0 pending, 1 running, 2 done, 3 failed, 4 stopped
   std::vector<Outcome> outcomes(plans.size());
-  std::vector<std::vector<std::string>> warnings(plans.size());
   for (std::size_t i = 0; i < plans.size(); ++i)
     if (finished.count(plans[i].name)) state[i] = 2;
   int running = 0;
@@ -397,94 +676,44 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
   auto ready = [&](std::size_t i) {
     return state[i] == 0 && (plans[i].start.empty() || store.has_snapshot(plans[i].start));
   };
-
-  auto run_one = [&](std::size_t i) {
-    const dem::TestPlan& plan = plans[i];
-    TestRun obs(plan, store, printer, options.progress_seconds);
-    Outcome out;
-    const auto t0 = Clock::now();
-    try {
-      std::optional<dem::System> sys;
-      dem::Cursor cursor;
-      if (auto it = partial.find(plan.name); it != partial.end()) {
-        const records::Snapshot* ck = nullptr;
-        for (const auto& s : it->second.snapshots)
-          if (s.name == plan.name + ".checkpoint") ck = &s;
-        if (!ck) throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
-        sys.emplace(from_snapshot(*ck, config.system));
-        cursor = load_cursor(it->second.numbers, plan.name);
-        obs.resume_from(it->second);
-        printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()));
-      } else if (plan.start.empty()) {
-        dem::Gas gas = dem::random_gas(config.gas);
-        sys.emplace(std::move(gas.particles), gas.cell, config.system);
-      } else {
-        const auto snap = store.snapshot(plan.start);
-        sys.emplace(from_snapshot(*snap, config.system));
+  using Executor = std::function<Outcome(std::size_t, TestJob)>;
+  auto local = [&](std::size_t i, TestJob job) {
+    return execute_test(plans[i], job, store, printer, config, options.progress_seconds);
+  };
+  // Remote slot g on rank r: send the job, file its checkpoints, return its result.
+  auto remote = [&](int g, int r) {
+    return [&, g, r](std::size_t i, TestJob job) {
+      Message m{"job",
+                {{"index", static_cast<double>(i)}},
+                {},
+                std::move(job.start),
+                std::move(job.partial)};
+      mpi::send(r, job_tag(g), encode(m));
+      for (;;) {
+        Message reply = decode(mpi::receive(r, reply_tag(g)), r);
+        if (reply.kind == "checkpoint" && reply.record) {
+          store.checkpoint(std::move(*reply.record));
+          continue;
+        }
+        if (reply.kind != "result")
+          throw std::runtime_error("unexpected message '" + reply.kind + "' from MPI rank " +
+                                   std::to_string(r));
+        Outcome o;
+        o.ok = reply.numbers["ok"] != 0.0;
+        o.interrupted = reply.numbers["interrupted"] != 0.0;
+        o.wall = reply.numbers["wall"];
+        o.steps = static_cast<std::int64_t>(reply.numbers["steps"]);
+        o.error = reply.strings["error"];
+        o.warnings = split_lines(reply.strings["warnings"]);
+        if (o.ok && !reply.record)
+          throw std::runtime_error("result without its record from MPI rank " + std::to_string(r));
+        if (reply.record) o.record = std::move(*reply.record);
+        return o;
       }
-      obs.set_particles(sys->particles().size());
-      const std::int64_t step0 = sys->steps();
-      printer.line("[" + plan.name + "] start" +
-                   (plan.start.empty() ? " from the random gas" : " from " + plan.start));
-      if (!dem::run_test(plan, *sys, config.sampling, obs, cursor)) {
-        out.interrupted = true;
-        printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys->steps()) +
-                     "; checkpoint written");
-        return out;
-      }
-      out.wall = std::chrono::duration<double>(Clock::now() - t0).count();
-      out.steps = sys->steps() - step0;
-
-      records::TestRecord& rec = obs.record();
-      rec.complete = true;
-      rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
-      const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
-      const dem::DimensionlessGroups g =
-          dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(),
-                                    sys->r_max(), sys->dt(), max_rate(plan), pressure);
-      auto& n = rec.numbers;
-      n["groups.contact_time_smallest"] = g.smallest.contact_time;
-      n["groups.contact_time_mean"] = g.mean.contact_time;
-      n["groups.contact_time_largest"] = g.largest.contact_time;
-      n["groups.restitution_smallest"] = g.smallest.restitution;
-      n["groups.restitution_mean"] = g.mean.restitution;
-      n["groups.restitution_largest"] = g.largest.restitution;
-      n["groups.damping_ratio_smallest"] = g.smallest.damping_ratio;
-      n["groups.damping_ratio_mean"] = g.mean.damping_ratio;
-      n["groups.damping_ratio_largest"] = g.largest.damping_ratio;
-      n["groups.background_relaxation_over_tc"] = g.background_relaxation_over_tc;
-      n["groups.dt_over_tc"] = g.dt_over_tc;
-      n["groups.rate_times_tc"] = g.rate_times_tc;
-      n["groups.inertial_number_at_end"] = g.inertial_number;
-      n["max_strain_rate"] = max_rate(plan);
-      n["steps"] = static_cast<double>(sys->steps());
-      n["wall_time_s"] = out.wall;
-      n["particle_steps_per_s"] = out.wall > 0
-                                      ? static_cast<double>(out.steps) *
-                                            static_cast<double>(sys->particles().size()) / out.wall
-                                      : 0.0;
-      for (const std::string& w : quasi_static_warnings(rec, config.quasi_static))
-        obs.on_warning(w);
-      std::string all;
-      for (const std::string& w : obs.warnings()) all += (all.empty() ? "" : "\n") + w;
-      if (!all.empty()) rec.strings["warnings"] = all;
-      warnings[i] = obs.warnings();
-      store.complete(rec);
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
-                    plan.name.c_str(), static_cast<long long>(out.steps), hms(out.wall).c_str(),
-                    n["particle_steps_per_s"], rec.series.rows());
-      printer.line(buf);
-      out.ok = true;
-    } catch (const std::exception& e) {
-      out.error = e.what();
-      printer.warn("test '" + plan.name + "' failed: " + out.error);
-    }
-    return out;
+    };
   };
 
-  auto worker = [&] {
+  auto worker = [&](const Executor& execute) {
     std::unique_lock<std::mutex> lock(mu);
     for (;;) {
       std::size_t pick = plans.size();
@@ -505,11 +734,26 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
       state[pick] = 1;
       ++running;
       lock.unlock();
-      Outcome o = run_one(pick);
+      const dem::TestPlan& plan = plans[pick];
+      TestJob job;
+      if (auto it = partial.find(plan.name); it != partial.end())
+        job.partial = it->second;
+      else if (!plan.start.empty())
+        job.start = store.snapshot(plan.start);
+      Outcome o;
+      try {
+        o = execute(pick, std::move(job));
+        if (o.ok) store.complete(std::move(o.record));
+      } catch (const std::exception& e) {
+        // Only the store or MPI fail here: the run cannot go on consistently.
+        std::cerr << "demcal: error: test '" << plan.name << "': " << e.what() << std::endl;
+        mpi::abort(1);
+      }
+      o.record = {};
       lock.lock();
-      outcomes[pick] = o;
-      state[pick] = o.ok ? 2 : o.interrupted ? 4 : 3;
-      if (!o.ok) failed = true;
+      outcomes[pick] = std::move(o);
+      state[pick] = outcomes[pick].ok ? 2 : outcomes[pick].interrupted ? 4 : 3;
+      if (!outcomes[pick].ok) failed = true;
       --running;
       cv.notify_all();
     }
@@ -519,9 +763,36 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
   auto old_int = std::signal(SIGINT, on_signal);
   auto old_term = std::signal(SIGTERM, on_signal);
   {
+    std::vector<Executor> executors(static_cast<std::size_t>(slots[0]), Executor(local));
+    const std::vector<int> first = first_slots(slots);
+    for (int r = 1; r < mpi::size(); ++r)
+      for (int s = 0; s < slots[static_cast<std::size_t>(r)]; ++s)
+        executors.emplace_back(remote(first[static_cast<std::size_t>(r)] + s, r));
+    // Tells the other ranks once: "halt" as soon as this rank is interrupted, else "done".
+    std::atomic<bool> pool_done{false};
+    auto tell_ranks = [](const char* kind) {
+      for (int r = 1; r < mpi::size(); ++r)
+        mpi::send(r, kHaltTag, encode(Message{kind, {}, {}, std::nullopt, std::nullopt}));
+    };
+    std::thread monitor;
+    if (mpi::size() > 1)
+      monitor = std::thread([&] {
+        while (!pool_done.load()) {
+          if (g_stop.load()) return tell_ranks("halt");
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        tell_ranks("done");
+      });
     std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+    for (const Executor& e : executors) pool.emplace_back(worker, std::cref(e));
     for (auto& t : pool) t.join();
+    pool_done.store(true);
+    if (monitor.joinable()) monitor.join();
+    for (int g = 0; g < remote_slots; ++g) {
+      int r = 1;
+      while (g >= first[static_cast<std::size_t>(r)] + slots[static_cast<std::size_t>(r)]) ++r;
+      mpi::send(r, job_tag(g), encode(Message{"stop", {}, {}, std::nullopt, std::nullopt}));
+    }
   }
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
@@ -540,25 +811,34 @@ int run_simulation(const SimulationConfig& config, const SimulateOptions& option
                                      : "not run";
     std::snprintf(buf, sizeof buf, "  %-14s %-8s %10lld steps  %s  %zu warning(s)\n",
                   plans[i].name.c_str(), st, static_cast<long long>(outcomes[i].steps),
-                  hms(outcomes[i].wall).c_str(), warnings[i].size());
+                  hms(outcomes[i].wall).c_str(), outcomes[i].warnings.size());
     os << buf;
-    n_warn += static_cast<int>(warnings[i].size());
+    n_warn += static_cast<int>(outcomes[i].warnings.size());
     if (state[i] != 2) ++n_bad;
   }
   os << "records: " << options.output;
   printer.always(os.str());
-  if (g_stop.load()) {
+  int code = 0;
+  // A test stopped by a signal on its own rank counts as an interrupted run too.
+  if (g_stop.load() || std::count(state.begin(), state.end(), 4) > 0) {
     std::cerr << "demcal: interrupted; every finished test and a checkpoint of each running test "
               << "are in " << options.output << ". Resume with:\n  " << options.resume_hint << "\n";
-    return kExitInterrupted;
-  }
-  if (n_bad > 0) {
+    code = kExitInterrupted;
+  } else if (n_bad > 0) {
     std::cerr << "demcal: " << n_bad << " test(s) did not complete; fix the cause and rerun with "
               << "--resume to keep the finished tests\n";
-    return 1;
+    code = 1;
+  } else if (n_warn > 0) {
+    std::cerr << "demcal: " << n_warn << " warning(s); see above and the records\n";
   }
-  if (n_warn > 0) std::cerr << "demcal: " << n_warn << " warning(s); see above and the records\n";
-  return 0;
+  return mpi::broadcast(code);
+}
+
+}  // namespace
+
+int run_simulation(const SimulationConfig& config, const SimulateOptions& options) {
+  if (mpi::size() > 1 && mpi::rank() != 0) return serve_remote(config, options);
+  return run_root(config, options);
 }
 
 void add_simulate_command(CLI::App& app) {
@@ -585,8 +865,10 @@ void add_simulate_command(CLI::App& app) {
   cmd->callback([opts, config, out] {
     if (!opts->dry_run && out->count() == 0)
       throw CLI::ValidationError("--output", "the records file is required (or use --dry-run)");
-    opts->resume_hint = "demcal simulate " + (config->empty() ? "" : *config + " ") + "-o " +
-                        opts->output + " --resume";
+    opts->resume_hint =
+        std::string(mpi::size() > 1 ? "mpirun -np " + std::to_string(mpi::size()) + " " : "") +
+        "demcal simulate " + (config->empty() ? "" : *config + " ") + "-o " + opts->output +
+        " --resume";
     const SimulationConfig c =
         config->empty()
             ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
