@@ -630,12 +630,11 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   return selection.IsValid(error) && isotropic.IsValid(error) && anisotropy.IsValid(error);
 }
 
-CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
-                            const dc::ModelParameters& initial) {
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument(error);
-  }
+namespace {
+
+// One calibration on every test of `run`.
+CalibrationResult CalibrateOnce(const records::RunRecord& run, const CalibrationOptions& options,
+                                const dc::ModelParameters& initial) {
   CalibrationResult result;
   result.parameters = initial;
   CalibrationReport& rep = result.report;
@@ -654,6 +653,97 @@ CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOpti
   std::string why;
   if (!result.parameters.IsValid(&why)) {
     rep.warnings.push_back("the calibrated parameters fail validation: " + why);
+  }
+  return result;
+}
+
+// The replica of each test: its "seed" number (tests without one belong to no replica).
+std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run) {
+  std::map<std::uint64_t, std::vector<std::size_t>> out;
+  for (std::size_t i = 0; i < run.tests.size(); ++i) {
+    const auto it = run.tests[i].numbers.find("seed");
+    if (it != run.tests[i].numbers.end() && std::isfinite(it->second) && it->second >= 0.0) {
+      out[static_cast<std::uint64_t>(it->second)].push_back(i);
+    }
+  }
+  return out;
+}
+
+// Each replica fitted alone; the spread of the parameters free in `pooled` and in every replica.
+ReplicaSpread FitReplicas(const records::RunRecord& run,
+                          const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
+                          const CalibrationOptions& options, const dc::ModelParameters& initial,
+                          const dc::ModelParameters& pooled) {
+  ReplicaSpread spread;
+  std::vector<dc::ModelParameters> fits;
+  for (const auto& [seed, tests] : replicas) {
+    records::RunRecord one = run;
+    one.tests.clear();
+    one.checkpoint.reset();
+    for (const std::size_t i : tests) {
+      one.tests.push_back(run.tests[i]);
+    }
+    try {
+      fits.push_back(CalibrateOnce(one, options, initial).parameters);
+      spread.seeds.push_back(seed);
+    } catch (const std::exception& e) {
+      spread.failed.push_back("seed " + std::to_string(seed) + ": " + e.what());
+    }
+  }
+  for (const auto& p : pooled.parameters()) {
+    const bool everywhere = !p.fixed && std::all_of(fits.begin(), fits.end(), [&](const auto& f) {
+      const int k = f.Index(p.name);
+      return k >= 0 && !f.parameters()[static_cast<std::size_t>(k)].fixed;
+    });
+    if (everywhere) {
+      spread.parameters.push_back(p.name);
+    }
+  }
+  for (const auto& f : fits) {
+    std::vector<double> v;
+    for (const auto& name : spread.parameters) {
+      v.push_back(f.value(name));
+    }
+    spread.values.push_back(std::move(v));
+  }
+  const std::size_t n = fits.size();
+  for (std::size_t j = 0; j < spread.parameters.size(); ++j) {
+    double sum = 0.0;
+    for (const auto& v : spread.values) {
+      sum += v[j];
+    }
+    const double mean = n > 0 ? sum / static_cast<double>(n) : 0.0;
+    double ss = 0.0;
+    for (const auto& v : spread.values) {
+      ss += (v[j] - mean) * (v[j] - mean);
+    }
+    spread.mean.push_back(mean);
+    spread.std_dev.push_back(n > 1 ? std::sqrt(ss / static_cast<double>(n - 1))
+                                   : std::numeric_limits<double>::quiet_NaN());
+  }
+  return spread;
+}
+
+}  // namespace
+
+CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
+                            const dc::ModelParameters& initial) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  CalibrationResult result = CalibrateOnce(run, options, initial);
+  const auto replicas = Replicas(run);
+  if (replicas.size() >= 2) {
+    ReplicaSpread spread = FitReplicas(run, replicas, options, initial, result.parameters);
+    for (const auto& f : spread.failed) {
+      result.report.warnings.push_back("replica fit failed: " + f);
+    }
+    if (spread.seeds.size() < 2) {
+      result.report.warnings.push_back(
+          "fewer than two replicas could be fitted alone: no sample-to-sample spread");
+    }
+    result.report.replicas = std::move(spread);
   }
   return result;
 }
@@ -720,6 +810,22 @@ std::string SummaryText(const CalibrationResult& result) {
   for (const auto& q : rep.quality) {
     os << "  " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": " << q.points
        << ", " << q.rms << ", " << q.max_relative_error << ", " << q.r_squared << "\n";
+  }
+  if (rep.replicas && !rep.replicas->parameters.empty()) {
+    const ReplicaSpread& r = *rep.replicas;
+    os << "replicas: " << r.seeds.size() << " fitted alone (seeds";
+    for (const auto seed : r.seeds) {
+      os << " " << seed;
+    }
+    os << "); pooled value +- standard error, replica mean +- sample standard deviation:\n";
+    for (std::size_t j = 0; j < r.parameters.size(); ++j) {
+      const auto& p = result.parameters.at(r.parameters[j]);
+      os << "  " << p.name << " = " << p.value;
+      if (p.std_error) {
+        os << " +- " << *p.std_error;
+      }
+      os << "; replicas " << r.mean[j] << " +- " << r.std_dev[j] << "\n";
+    }
   }
   if (!rep.warnings.empty()) {
     os << rep.warnings.size() << " warning(s) (report.warnings, [calibration] warnings)\n";

@@ -248,6 +248,30 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     quality.push_back(std::move(t));
   }
   cal.insert_or_assign("quality", std::move(quality));
+  if (r.replicas) {
+    const ReplicaSpread& rs = *r.replicas;
+    toml::table rep;
+    toml::array seeds;
+    for (const auto seed : rs.seeds) {
+      seeds.push_back(static_cast<std::int64_t>(seed));
+    }
+    rep.insert_or_assign("seeds", std::move(seeds));
+    rep.insert_or_assign("failed", Strings(rs.failed));
+    toml::table params;
+    for (std::size_t j = 0; j < rs.parameters.size(); ++j) {
+      toml::table t;
+      toml::array values;
+      for (const auto& v : rs.values) {
+        values.push_back(v[j]);
+      }
+      t.insert_or_assign("values", std::move(values));
+      t.insert_or_assign("mean", rs.mean[j]);
+      t.insert_or_assign("std_dev", rs.std_dev[j]);
+      params.insert_or_assign(rs.parameters[j], std::move(t));
+    }
+    rep.insert_or_assign("parameters", std::move(params));
+    cal.insert_or_assign("replicas", std::move(rep));
+  }
   cal.insert_or_assign("status", std::string(r.warnings.empty() ? "ok" : "warnings"));
   cal.insert_or_assign("warnings", Strings(r.warnings));
 

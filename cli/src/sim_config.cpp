@@ -43,6 +43,26 @@ std::set<std::string> produced_snapshots(const dem::TestPlan& plan) {
   return out;
 }
 
+// The plan of one replica (the programme from the gas of `seed`): its test and every snapshot it
+// makes or starts from are prefixed "s<seed>.", so replicas share one records file.
+dem::TestPlan replica_plan(dem::TestPlan p, std::uint64_t seed) {
+  std::string prefix = "s";
+  prefix += std::to_string(seed);
+  prefix += '.';
+  // insert(0, ...) rather than prefix + name: GCC 12 warns falsely (-Wrestrict) on the latter.
+  p.seed = seed;
+  p.name.insert(0, prefix);
+  if (!p.start.empty()) p.start.insert(0, prefix);
+  for (dem::Stage& st : p.stages) {
+    if (auto* s = std::get_if<dem::StrainStage>(&st)) {
+      if (!s->snapshot_at_nu.empty()) s->snapshot_prefix.insert(0, prefix);
+    } else if (auto* snap = std::get_if<dem::SnapshotStage>(&st)) {
+      snap->name.insert(0, prefix);
+    }
+  }
+  return p;
+}
+
 void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& source) {
   std::set<std::string> available, names;
   for (const dem::TestPlan& p : plans) {
@@ -74,8 +94,24 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     c.gas.radii.mean = t.positive("mean_radius", c.gas.radii.mean);
     c.gas.radii.width_ratio = t.number("width_ratio", c.gas.radii.width_ratio, 1.0, 20.0);
     c.gas.density = t.positive("density", c.gas.density);
-    c.gas.seed = static_cast<std::uint64_t>(
-        t.integer("seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
+    constexpr std::int64_t kMaxSeed = std::numeric_limits<std::int64_t>::max();
+    c.gas.seed = static_cast<std::uint64_t>(t.integer("seed", 1, 0, kMaxSeed));
+    if (t.has("seeds")) {
+      if (t.has("seed")) t.fail("seeds", "give either seed or seeds (replicas), not both");
+      const std::vector<std::int64_t> seeds = t.integers("seeds", 0, kMaxSeed);
+      if (seeds.empty()) t.fail("seeds", "expected at least one seed");
+      c.seeds.clear();
+      for (std::size_t i = 0; i < seeds.size(); ++i) {
+        for (std::size_t j = 0; j < i; ++j)
+          if (seeds[j] == seeds[i])
+            t.fail("seeds", "seed " + std::to_string(seeds[i]) +
+                                " is listed twice; replicas need different seeds");
+        c.seeds.push_back(static_cast<std::uint64_t>(seeds[i]));
+      }
+      c.gas.seed = c.seeds.front();
+    } else {
+      c.seeds = {c.gas.seed};
+    }
     c.gas.volume_fraction = t.number("nu_init", 0.3, 1e-3, 0.45);
     t.finish();
   }
@@ -198,7 +234,16 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
 std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config) {
   const double tc =
       dem::time_step_limits(config.system.material, config.gas.radii.r_min()).contact_time_smallest;
-  std::vector<dem::TestPlan> plans = dem::build_programme(config.programme, tc);
+  const std::vector<dem::TestPlan> programme = dem::build_programme(config.programme, tc);
+  std::vector<dem::TestPlan> plans;
+  for (const std::uint64_t seed : config.seeds) {
+    if (config.seeds.size() == 1) {
+      plans = programme;
+      for (dem::TestPlan& p : plans) p.seed = seed;
+      break;
+    }
+    for (const dem::TestPlan& p : programme) plans.push_back(replica_plan(p, seed));
+  }
   check_starts(plans, config.source);
   return plans;
 }

@@ -18,9 +18,12 @@ struct QuasiStaticThresholds {
 };
 
 struct SimulationConfig {
-  std::string source;  // file name, or "<embedded quick.toml>"
-  std::string text;    // the config as given
-  dem::GasOptions gas;
+  std::string source;   // file name, or "<embedded quick.toml>"
+  std::string text;     // the config as given
+  dem::GasOptions gas;  // gas.seed: the first of `seeds`
+  // Seeds of the replicas: the programme runs once from the random gas of each (one entry: one
+  // run, test names as they are; several: every test and snapshot is prefixed "s<seed>.").
+  std::vector<std::uint64_t> seeds{1};
   dem::SystemOptions system;
   dem::SamplingOptions sampling;
   QuasiStaticThresholds quasi_static;
@@ -33,7 +36,7 @@ SimulationConfig load_simulation_config(const std::string& path);
 
 // The programme's test plans (t_c of the smallest pair sets the rates given as `_tc`), checked:
 // test names are unique and every test starts from a snapshot an earlier test makes. Throws
-// ConfigError naming the config.
+// ConfigError naming the config. With several seeds, the programme of each replica in turn.
 std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config);
 
 // examples/quick.toml, compiled into the binary.

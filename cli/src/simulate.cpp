@@ -374,7 +374,9 @@ Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSi
       printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()) +
                    where());
     } else if (plan.start.empty()) {
-      dem::Gas gas = dem::random_gas(config.gas);
+      dem::GasOptions gas_options = config.gas;
+      gas_options.seed = plan.seed;
+      dem::Gas gas = dem::random_gas(gas_options);
       sys.emplace(std::move(gas.particles), gas.cell, config.system);
     } else {
       if (!job.start)
@@ -417,6 +419,7 @@ Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSi
     n["groups.dt_over_tc"] = g.dt_over_tc;
     n["groups.rate_times_tc"] = g.rate_times_tc;
     n["groups.inertial_number_at_end"] = g.inertial_number;
+    n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
     n["max_strain_rate"] = max_rate(plan);
     n["steps"] = static_cast<double>(sys->steps());
     n["wall_time_s"] = out.wall;

@@ -164,6 +164,23 @@ std::vector<double> TableReader::numbers(const std::string& key,
   return out;
 }
 
+std::vector<std::int64_t> TableReader::integers(const std::string& key, std::int64_t lo,
+                                                std::int64_t hi) {
+  const toml::node* n = get(key);
+  if (!n) return {};
+  const toml::array* a = n->as_array();
+  const std::string allowed =
+      "integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (!a) fail(key, "got " + show(*n) + ", expected an array of " + allowed);
+  std::vector<std::int64_t> out;
+  for (const toml::node& e : *a) {
+    if (!e.is_integer() || e.as_integer()->get() < lo || e.as_integer()->get() > hi)
+      fail(key, "entry " + show(e) + " is not allowed, expected " + allowed);
+    out.push_back(e.as_integer()->get());
+  }
+  return out;
+}
+
 std::vector<std::string> TableReader::strings(const std::string& key,
                                               const std::vector<std::string>& fallback,
                                               const std::vector<std::string>& allowed) {

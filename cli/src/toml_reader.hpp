@@ -39,6 +39,7 @@ class TableReader {
                      const std::vector<std::string>& allowed = {});
   std::vector<double> numbers(const std::string& key, const std::vector<double>& fallback,
                               double lo, double hi);
+  std::vector<std::int64_t> integers(const std::string& key, std::int64_t lo, std::int64_t hi);
   std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback,
                                    const std::vector<std::string>& allowed);
   // Optional: empty when absent.

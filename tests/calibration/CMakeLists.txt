@@ -1,6 +1,7 @@
 # test_calibration: SHA-256 against FIPS 180 examples, the least-squares engine against NIST StRD
 # certified values, the global start on a multi-minimum problem, rank-deficiency reporting,
-# recovery of known parameters from synthetic records, degenerate data, and the parameter file.
+# recovery of known parameters from synthetic records, degenerate data, the parameter file, and
+# the replica spread.
 demcal_add_test(calibration
   SOURCES
     sha256_test.cpp
@@ -8,4 +9,5 @@ demcal_add_test(calibration
     recovery_test.cpp
     degenerate_test.cpp
     parameter_file_test.cpp
+    replicas_test.cpp
   LIBS demcal::calibration tomlplusplus::tomlplusplus)

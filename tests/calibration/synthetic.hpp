@@ -111,8 +111,8 @@ class Generator {
 };
 
 // ISO (fit), UNI (prediction) and D2/D3 at six volume fractions.
-inline demcal::records::RunRecord MakeRun(double rel_noise, double abs_noise, unsigned seed) {
-  const Truth t;
+inline demcal::records::RunRecord MakeRun(double rel_noise, double abs_noise, unsigned seed,
+                                          const Truth& t = Truth{}) {
   Generator g(rel_noise, abs_noise, seed);
   demcal::records::RunRecord run;
   run.seed = 42;

@@ -140,6 +140,40 @@ TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
   }
 }
 
+// seeds = [3, 4]: two replicas in one file, each test and snapshot prefixed "s<seed>."; replica
+// 3 is the run with seed = 3, test for test and bitwise (the suite's run uses seed 3).
+TEST_F(TinyRun, ReplicasAreTheRunsOfTheirSeedsUnderPrefixedNames) {
+  std::string text = kTiny;
+  const auto at = text.find("seed = 3");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 8, "seeds = [3, 4]");
+  const std::string path = scratch("replicas.h5").string();
+  const Result r = run_demcal("simulate " + write_file("replicas.toml", text) + " -o " + path +
+                              " --overwrite -q --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const RunRecord rep = demcal::records::read_run(path);
+  ASSERT_EQ(rep.tests.size(), 2 * run_->tests.size());
+  for (const TestRecord& a : run_->tests) {
+    const TestRecord* b = rep.find_test("s3." + a.name);
+    const TestRecord* c = rep.find_test("s4." + a.name);
+    ASSERT_NE(b, nullptr) << a.name;
+    ASSERT_NE(c, nullptr) << a.name;
+    EXPECT_EQ(b->numbers.at("seed"), 3.0);
+    EXPECT_EQ(c->numbers.at("seed"), 4.0);
+    EXPECT_EQ(b->start_state, a.start_state.empty() ? "" : "s3." + a.start_state);
+    for (std::size_t k = 0; k < a.series.columns().size(); ++k)
+      EXPECT_EQ(a.series.columns()[k].values, b->series.columns()[k].values)
+          << a.name << " column " << a.series.columns()[k].name;
+    ASSERT_NE(rep.find_snapshot("s3." + a.name + ".end"), nullptr);
+    EXPECT_EQ(run_->find_snapshot(a.name + ".end")->x,
+              rep.find_snapshot("s3." + a.name + ".end")->x);
+    // The other replica is another packing.
+    EXPECT_NE(run_->find_snapshot(a.name + ".end")->x,
+              rep.find_snapshot("s4." + a.name + ".end")->x);
+  }
+  EXPECT_NE(rep.find_snapshot("s4.iso_nu0.700"), nullptr);
+}
+
 // `demcal run`: records, parameters and report from one command; an interrupted run resumes.
 TEST(Run, TinyProgrammeEndToEndAndResume) {
   const std::string cfg = write_file("run.toml", kTiny);
@@ -186,6 +220,13 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
        "bad.toml:2: safety.max_kinetic_energy: value 0 is out of range"},
       {"[safety]\nmax_kinetc_energy = 1\n", "did you mean 'safety.max_kinetic_energy'?"},
       {"[iso\n", "bad.toml:1:5: TOML syntax error"},
+      {"[particles]\nseed = 1\nseeds = [2, 3]\n",
+       "particles.seeds: give either seed or seeds (replicas), not both"},
+      {"[particles]\nseeds = [2, 3, 2]\n", "particles.seeds: seed 2 is listed twice"},
+      {"[particles]\nseeds = []\n", "particles.seeds: expected at least one seed"},
+      {"[particles]\nseeds = [1.5]\n",
+       "particles.seeds: entry 1.5 is not allowed, expected "
+       "integers in [0, "},
       {"[[custom]]\nname = \"c\"\nstart = \"nowhere\"\ndirection = [1, 0, 0]\nrate = 1.0\nstrain = "
        "0.1\n",
        "test 'c' starts from 'nowhere', which no earlier test produces"},

@@ -118,6 +118,19 @@ struct Provenance {
   std::string date;                    // ISO 8601 UTC, time of the calibration
 };
 
+// Replicas: tests whose records carry different "seed" numbers come from independent packings
+// (config `seeds = [..]`). The main fit pools them; each replica is also fitted alone, with the
+// same options, and the spread of those values over the replicas is the sample-to-sample
+// uncertainty, beside the pooled fit's standard error.
+struct ReplicaSpread {
+  std::vector<std::uint64_t> seeds;         // replicas fitted alone, in increasing seed order
+  std::vector<std::string> parameters;      // free in the pooled fit and in every replica's fit
+  std::vector<std::vector<double>> values;  // values[k][j]: replica k, parameter j
+  std::vector<double> mean;                 // per parameter, over the replicas
+  std::vector<double> std_dev;              // sample standard deviation (n - 1)
+  std::vector<std::string> failed;          // "seed S: why", replicas whose own fit failed
+};
+
 struct CalibrationReport {
   Provenance provenance;
   SelectionSummary selection;
@@ -127,6 +140,7 @@ struct CalibrationReport {
   std::vector<QualityFigures> quality;  // both blocks, every mode (fit and prediction)
   std::vector<ShearFit> shear_fits;
   std::vector<FormFit> forms;
+  std::optional<ReplicaSpread> replicas;  // when the records hold two or more replicas
   std::vector<std::string> warnings;
 };
 
@@ -135,9 +149,10 @@ struct CalibrationResult {
   CalibrationReport report;
 };
 
-// Calibrate on a run record. `initial` gives the starting values, fixed flags and bounds
-// (parameters without bounds get the defaults of docs/calibration.md). Throws DataError for data
-// that cannot be calibrated on, std::invalid_argument for invalid options.
+// Calibrate on a run record (with the replica spread when it holds replicas). `initial` gives the
+// starting values, fixed flags and bounds (parameters without bounds get the defaults of
+// docs/calibration.md). Throws DataError for data that cannot be calibrated on,
+// std::invalid_argument for invalid options.
 CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
                             const constitutive::ModelParameters& initial = {});
 

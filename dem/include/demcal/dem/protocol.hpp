@@ -87,6 +87,7 @@ struct TestPlan {
   Vec3 direction = Vec3::Zero();  // of the test's main deformation, positive = compression
   std::string start;              // snapshot the test starts from; "" = the random gas
   std::vector<Stage> stages;
+  std::uint64_t seed = 0;  // seed of the random gas of the replica the test belongs to
 };
 
 struct SamplingOptions {
