@@ -12,6 +12,7 @@
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "mpi_world.hpp"
 #include "simulate.hpp"
 #include "toml_reader.hpp"
 
@@ -37,8 +38,10 @@ int run_all(const RunOptions& o) {
       o.config.empty()
           ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
           : load_simulation_config(o.config);
+  // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
+  const bool root = mpi::rank() == 0;
   std::error_code ec;
-  fs::create_directories(o.output_dir, ec);
+  if (root) fs::create_directories(o.output_dir, ec);
   if (ec) throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
   const fs::path dir(o.output_dir);
   const std::string records = (dir / "records.h5").string();
@@ -53,11 +56,11 @@ int run_all(const RunOptions& o) {
   so.quiet = o.quiet;
   so.stop_after_checkpoints = o.stop_after_checkpoints;
   so.progress_seconds = o.progress_seconds;
-  so.resume_hint =
-      "demcal run " + (o.config.empty() ? "" : o.config + " ") + "-o " + o.output_dir + " --resume";
-  std::cout << "== 1/3 simulate -> " << records << std::endl;
+  so.resume_hint = mpi::launch_prefix() + "demcal run " + (o.config.empty() ? "" : o.config + " ") +
+                   "-o " + o.output_dir + " --resume";
+  if (root) std::cout << "== 1/3 simulate -> " << records << std::endl;
   const int code = run_simulation(config, so);
-  if (code != 0) return code;
+  if (code != 0 || !root) return code;
 
   // 2. Fit with the default options of docs/calibration.md.
   std::cout << "\n== 2/3 fit -> " << params << std::endl;

@@ -136,6 +136,10 @@ void abort(int code) {
 
 #endif
 
+std::string launch_prefix() {
+  return g_size > 1 ? "mpirun -np " + std::to_string(g_size) + " " : "";
+}
+
 bool active() {
   return g_active;
 }

@@ -31,6 +31,10 @@ class Session {
 // Ranks on this rank's node (shared-memory domain); 1 when not active.
 [[nodiscard]] int local_size();
 
+// "mpirun -np K " when running on K > 1 ranks, else "": the start of a command line to print
+// (the resume hint).
+[[nodiscard]] std::string launch_prefix();
+
 // Collectives over all ranks (no-ops for one rank).
 [[nodiscard]] int broadcast(int value);                // rank 0's value
 [[nodiscard]] std::vector<int> all_gather(int value);  // every rank's value, by rank

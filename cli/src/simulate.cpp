@@ -868,10 +868,8 @@ void add_simulate_command(CLI::App& app) {
   cmd->callback([opts, config, out] {
     if (!opts->dry_run && out->count() == 0)
       throw CLI::ValidationError("--output", "the records file is required (or use --dry-run)");
-    opts->resume_hint =
-        std::string(mpi::size() > 1 ? "mpirun -np " + std::to_string(mpi::size()) + " " : "") +
-        "demcal simulate " + (config->empty() ? "" : *config + " ") + "-o " + opts->output +
-        " --resume";
+    opts->resume_hint = mpi::launch_prefix() + "demcal simulate " +
+                        (config->empty() ? "" : *config + " ") + "-o " + opts->output + " --resume";
     const SimulationConfig c =
         config->empty()
             ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")

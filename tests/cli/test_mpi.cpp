@@ -132,6 +132,21 @@ TEST_F(MpiRun, InterruptedOnOneRankResumesToTheSerialRecords) {
   expect_same_tests(*serial_, demcal::records::read_run(path));
 }
 
+// `demcal run` under MPI: the other ranks help with the tests; rank 0 alone fits and reports.
+TEST_F(MpiRun, RunFitsAndReportsOnceOnRankZero) {
+  const std::string dir = scratch("mpi_run").string();
+  const Result r = run_mpi(2, "run " + config_ + " -o " + dir + " --overwrite -q --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* step : {"== 1/3 simulate", "== 2/3 fit", "== 3/3 report"}) {
+    const auto first = r.output.find(step);
+    ASSERT_NE(first, std::string::npos) << step << "\n" << r.output;
+    EXPECT_EQ(r.output.find(step, first + 1), std::string::npos) << step << " twice\n" << r.output;
+  }
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "parameters.toml"));
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "report" / "index.html"));
+  expect_same_tests(*serial_, demcal::records::read_run((fs::path(dir) / "records.h5").string()));
+}
+
 TEST_F(MpiRun, InputErrorsAreReportedOnceWithTheUsualExitCode) {
   const std::string bad =
       write_file("mpi_bad.toml", tiny_config() + "\n[material]\nstiffness = -1\n");
