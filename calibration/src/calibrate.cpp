@@ -84,18 +84,20 @@ struct SaturationResidual {
 };
 
 // One residual of a form fit: f(x) - y with f from forms.hpp.
+// (form(x) - y) / sigma: one test's value of a coefficient, weighted by its standard error.
 struct FormResidual {
   dc::FormKind kind;
   int count;
   double x;
   double y;
+  double inv_sigma;
   template <typename T>
   bool operator()(T const* const* p, T* r) const {
     std::array<T, dc::kMaxFormCoefficients> c{};
     for (int k = 0; k < dc::kMaxFormCoefficients; ++k) {
       c[k] = k < count ? p[k][0] : T(0.0);
     }
-    r[0] = dc::EvaluateForm(kind, c, T(x)) - T(y);
+    r[0] = (dc::EvaluateForm(kind, c, T(x)) - T(y)) * T(inv_sigma);
     return true;
   }
 };
@@ -379,10 +381,34 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
                                                   {dc::AnisotropyQuantity::kFMax, false, "y_max"}}};
   for (const auto& src : sources) {
     const std::string qn(dc::QuantityName(src.q));
-    std::vector<double> x, y;
+    std::vector<double> x, y, sigma;
+    std::vector<std::string> left_out;
     for (const auto& sf : rep.shear_fits) {
+      const FitResult& f = src.stress ? sf.stress : sf.fabric;
+      std::string why;
+      if (!f.converged) {
+        why = "saturation fit not converged";
+      } else if (!f.at_bounds.empty()) {
+        why = "'" + f.at_bounds.front() + "' on a bound";
+      } else if (!f.unidentifiable.empty()) {
+        why = "'" + f.unidentifiable.front() + "' not identifiable";
+      }
+      const auto& se = f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))];
+      if (why.empty() && !(se && std::isfinite(*se) && *se > 0.0)) {
+        why = "no standard error";
+      }
+      if (!why.empty()) {
+        left_out.push_back(sf.test + ": " + why);
+        continue;
+      }
       x.push_back(sf.nu / nu_c - 1.0);
-      y.push_back((src.stress ? sf.stress : sf.fabric).value(src.coefficient));
+      y.push_back(f.value(src.coefficient));
+      sigma.push_back(*se);
+    }
+    if (y.empty()) {
+      rep.warnings.push_back("anisotropy: no shear fit determines " + qn +
+                             "; it keeps its starting form and values");
+      continue;
     }
     double mean = 0.0;
     for (const double v : y) {
@@ -395,6 +421,7 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       ff.quantity = qn;
       ff.kind = kind;
       ff.n = static_cast<int>(y.size());
+      ff.left_out = left_out;
       std::vector<ParameterSpec> specs;
       const bool rate =
           src.q == dc::AnisotropyQuantity::kBetaS || src.q == dc::AnisotropyQuantity::kBetaF;
@@ -414,6 +441,10 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
                    {"x0", ao.power_x0, true, std::nullopt, std::nullopt}};
           break;
         }
+        case dc::FormKind::kExponential:
+          specs = {{"a", std::max(std::abs(mean), 1e-6), false, rate ? 1e-12 : 0.0, std::nullopt},
+                   {"b", 0.0, false, std::nullopt, std::nullopt}};
+          break;
       }
       ff.k = static_cast<int>(std::count_if(specs.begin(), specs.end(),
                                             [](const ParameterSpec& s) { return !s.fixed; }));
@@ -426,7 +457,7 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       const int count = static_cast<int>(specs.size());
       for (std::size_t i = 0; i < y.size(); ++i) {
         auto* cost = new ceres::DynamicAutoDiffCostFunction<FormResidual, 4>(
-            new FormResidual{kind, count, x[i], y[i]});
+            new FormResidual{kind, count, x[i], y[i], 1.0 / sigma[i]});
         for (int k = 0; k < count; ++k) {
           cost->AddParameterBlock(1);
         }

@@ -211,6 +211,7 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     t.insert_or_assign("admissible", f.admissible);
     t.insert_or_assign("note", f.note);
     t.insert_or_assign("tests", static_cast<std::int64_t>(f.n));
+    t.insert_or_assign("left_out", Strings(f.left_out));
     t.insert_or_assign("free_coefficients", static_cast<std::int64_t>(f.k));
     if (f.fitted) {
       t.insert_or_assign("converged", f.fit.converged);

@@ -18,6 +18,8 @@ std::string_view FormName(FormKind kind) {
       return "linear";
     case FormKind::kPower:
       return "power";
+    case FormKind::kExponential:
+      return "exponential";
   }
   return "constant";
 }
@@ -31,6 +33,9 @@ std::optional<FormKind> ParseFormKind(std::string_view name) {
   }
   if (name == "power") {
     return FormKind::kPower;
+  }
+  if (name == "exponential") {
+    return FormKind::kExponential;
   }
   return std::nullopt;
 }
@@ -47,6 +52,8 @@ std::span<const std::string_view> FormCoefficientNames(FormKind kind) {
       return kLinearNames;
     case FormKind::kPower:
       return kPowerNames;
+    case FormKind::kExponential:
+      return kLinearNames;  // a, b
   }
   return kConstantNames;
 }

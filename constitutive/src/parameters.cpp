@@ -168,6 +168,7 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
     const std::string what = rate ? " (a rate of the evolution law)" : " (a saturated anisotropy)";
     switch (f.kind) {
       case FormKind::kConstant:
+      case FormKind::kExponential:  // a exp(b x) has the sign of a at every nu
         if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
           return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
         }
@@ -566,17 +567,20 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
     const toml::table& qt = r.RequireTable(an, "anisotropy", qn);
     const toml::node* fn = qt.get("form");
     if (fn == nullptr) {
-      r.Fail(qkey + ".form", "missing (expected \"constant\", \"linear\" or \"power\")");
+      r.Fail(qkey + ".form",
+             "missing (expected \"constant\", \"linear\", \"power\" or \"exponential\")");
     }
     if (!fn->is_string()) {
       r.Fail(qkey + ".form",
-             "expected a string (\"constant\", \"linear\" or \"power\"), found " + TypeName(*fn));
+             "expected a string (\"constant\", \"linear\", \"power\" or \"exponential\"), found " +
+                 TypeName(*fn));
     }
     const std::string form_name = fn->value<std::string>().value();
     const auto kind = ParseFormKind(form_name);
     if (!kind) {
       r.Fail(qkey + ".form",
-             "unknown form \"" + form_name + "\" (expected \"constant\", \"linear\" or \"power\")");
+             "unknown form \"" + form_name +
+                 "\" (expected \"constant\", \"linear\", \"power\" or \"exponential\")");
     }
     const auto names = FormCoefficientNames(*kind);
     std::vector<std::string_view> allowed = {"form"};

@@ -132,7 +132,8 @@ TEST(Recovery, ShearCurvesAndTheFormTheDataSupport) {
     EXPECT_LE(std::abs(sf.stress.value("y_max") - t.s_max(x)), 3.0 * *sf.stress.std_errors[0])
         << sf.test;
   }
-  // beta_s falls linearly with x: linear beats constant, and the (rising, x0 = 0) power law.
+  // beta_s falls linearly with x: linear beats constant, the (rising, x0 = 0) power law and the
+  // exponential.
   EXPECT_EQ(r.parameters.form(dc::AnisotropyQuantity::kBetaS), dc::FormKind::kLinear);
   const auto& a = r.parameters.at("beta_s.a");
   const auto& b = r.parameters.at("beta_s.b");
@@ -146,5 +147,46 @@ TEST(Recovery, ShearCurvesAndTheFormTheDataSupport) {
       EXPECT_TRUE(f.fitted) << f.note;
     }
   }
-  EXPECT_EQ(tried, 3);  // the other forms are kept in the report
+  EXPECT_EQ(tried, 4);  // the other forms are kept in the report
+}
+
+// A shear curve whose fabric never moves determines neither beta_F nor F_max: it stays out of the
+// form fits of both (named in left_out), and the others still give back the truth. The form fits
+// weight each test by its standard error.
+TEST(Recovery, UndeterminedShearFitsStayOutOfTheForms) {
+  const synthetic::Truth t;
+  demcal::records::RunRecord run = synthetic::MakeRun(1e-3, 1e-3, 7);
+  const std::string flat = run.tests[2].name;  // d2 at nu = 0.68
+  demcal::records::SeriesTable table;
+  for (demcal::records::Series s : run.tests[2].series.columns()) {
+    if (s.name == "F_signed") {
+      std::fill(s.values.begin(), s.values.end(), 0.02);
+    }
+    table.add_series(std::move(s));
+  }
+  run.tests[2].series = std::move(table);
+  const dcal::CalibrationResult r = dcal::Calibrate(run, Options());
+  for (const std::string q : {"beta_F", "F_max"}) {
+    bool seen = false;
+    for (const auto& f : r.report.forms) {
+      if (f.quantity == q) {
+        seen = true;
+        ASSERT_EQ(f.left_out.size(), 1U) << q << " " << dc::FormName(f.kind);
+        EXPECT_EQ(f.left_out[0].rfind(flat + ": ", 0), 0U) << f.left_out[0];
+        EXPECT_EQ(f.n, 11);
+      }
+    }
+    EXPECT_TRUE(seen) << q;
+  }
+  for (const auto& f : r.report.forms) {
+    if (f.quantity == "s_max") {
+      EXPECT_TRUE(f.left_out.empty()) << "the stress of that test is fine";
+    }
+  }
+  // F_max = 0.05 + 0.2 x: the chosen form within 3 % of it over the tested range.
+  const auto m = r.parameters.Coefficients();
+  for (const double nu : {0.68, 0.73, 0.78}) {
+    const double x = nu / t.iso.nu_c - 1.0;
+    EXPECT_NEAR(dc::EvaluateForm(m.aniso.F_max, x), t.F_max(x), 0.03 * t.F_max(x)) << nu;
+  }
 }

@@ -95,7 +95,12 @@ TEST(JetDerivatives, Forms) {
     using T = typename std::decay_t<decltype(a)>::value_type;
     return dc::EvaluateForm<T>(dc::FormKind::kPower, {a[1], a[2], a[3]}, a[0]);
   };
+  const auto exponential = [](const auto& a) {
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    return dc::EvaluateForm<T>(dc::FormKind::kExponential, {a[1], a[2], T(0.0)}, a[0]);
+  };
   for (const double x : {0.01, 0.15, 0.3}) {
+    CheckGradient<3>(exponential, {x, 0.25, -3.0}, "exponential form");
     CheckGradient<2>(constant, {x, 15.0}, "constant form");
     CheckGradient<3>(linear, {x, 0.3, -0.4}, "linear form");
     CheckGradient<4>(power, {x, 2.0, 0.6, 0.0}, "power form x0 = 0");

@@ -125,7 +125,7 @@ TEST(IsotropicLaws, CompressiveVolumetricStrainSign) {
 }
 
 TEST(Forms, MatchIndependentValues) {
-  // Python: 0.3-0.5*0.2, 1.5*(0.2)**0.7, 2*(0.21)**-0.5
+  // Python: 0.3-0.5*0.2, 1.5*(0.2)**0.7, 2*(0.21)**-0.5, 0.2*math.exp(-3.0*0.25)
   EXPECT_DOUBLE_EQ(dc::EvaluateForm<double>(dc::FormKind::kConstant, {0.25, 0.0, 0.0}, 0.2), 0.25);
   EXPECT_DOUBLE_EQ(dc::EvaluateForm<double>(dc::FormKind::kLinear, {0.3, -0.5, 0.0}, 0.2),
                    0.19999999999999998);
@@ -133,6 +133,8 @@ TEST(Forms, MatchIndependentValues) {
                    0.4861969790078288);
   EXPECT_DOUBLE_EQ(dc::EvaluateForm<double>(dc::FormKind::kPower, {2.0, -0.5, 0.01}, 0.2),
                    4.364357804719848);
+  EXPECT_DOUBLE_EQ(dc::EvaluateForm<double>(dc::FormKind::kExponential, {0.2, -3.0, 0.0}, 0.25),
+                   0.09447331054820295);
 }
 
 TEST(Forms, ClampBelowJammingAndPowerLimitAtZero) {
@@ -141,13 +143,17 @@ TEST(Forms, ClampBelowJammingAndPowerLimitAtZero) {
   EXPECT_EQ(dc::EvaluateForm<double>(dc::FormKind::kPower, {1.5, 0.7, 0.0}, 0.0), 0.0);
   EXPECT_EQ(dc::EvaluateForm<double>(dc::FormKind::kPower, {1.5, 0.0, 0.0}, 0.0), 1.5);
   EXPECT_EQ(dc::EvaluateForm<double>(dc::FormKind::kPower, {1.5, 0.7, 0.0}, -0.3), 0.0);
+  EXPECT_EQ(dc::EvaluateForm<double>(dc::FormKind::kExponential, {0.2, -3.0, 0.0}, -0.3), 0.2);
 }
 
 TEST(Forms, Names) {
-  for (const auto kind : {dc::FormKind::kConstant, dc::FormKind::kLinear, dc::FormKind::kPower}) {
+  for (const auto kind : {dc::FormKind::kConstant, dc::FormKind::kLinear, dc::FormKind::kPower,
+                          dc::FormKind::kExponential}) {
     EXPECT_EQ(dc::ParseFormKind(dc::FormName(kind)), kind);
   }
-  EXPECT_FALSE(dc::ParseFormKind("exponential").has_value());
+  EXPECT_EQ(dc::FormName(dc::FormKind::kExponential), "exponential");
+  EXPECT_FALSE(dc::ParseFormKind("logistic").has_value());
+  EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kExponential), 2);
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kConstant), 1);
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kLinear), 2);
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kPower), 3);

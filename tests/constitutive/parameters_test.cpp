@@ -152,6 +152,18 @@ TEST(Parameters, IsValidChecksFormsAndBounds) {
   EXPECT_NE(error.find("'s_max.b'"), std::string::npos) << error;
   mp.set_value("s_max.x0", 0.01);
   EXPECT_TRUE(mp.IsValid(&error)) << error;
+  // An exponential keeps the sign of a at every nu: any b, but a >= 0 (a > 0 for a rate).
+  mp = dc::ModelParameters();
+  mp.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kExponential, std::vector{80.0, -4.5});
+  EXPECT_TRUE(mp.IsValid(&error)) << error;
+  mp.set_value("F_max.a", -0.01);
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("'F_max.a'"), std::string::npos) << error;
+  mp.set_value("F_max.a", 0.04);
+  mp.set_value("beta_s.a", 0.0);
+  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_NE(error.find("'beta_s.a'"), std::string::npos) << error;
   // Bounds.
   mp.at("alpha").lower = 0.6;
   EXPECT_FALSE(mp.IsValid(&error));
@@ -193,9 +205,14 @@ TEST(Parameters, TomlRoundTripIsExact) {
   const auto back = dc::ModelParameters::FromToml(text, "round-trip");
   EXPECT_EQ(back, mp) << text;
   EXPECT_EQ(back.ToToml(), text);
-  // Defaults too.
+  // Defaults too, and an exponential form.
   const dc::ModelParameters d;
   EXPECT_EQ(dc::ModelParameters::FromToml(d.ToToml()), d);
+  dc::ModelParameters e;
+  e.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  const std::string et = e.ToToml();
+  EXPECT_NE(et.find("form = \"exponential\""), std::string::npos) << et;
+  EXPECT_EQ(dc::ModelParameters::FromToml(et), e);
 }
 
 TEST(Parameters, FileRoundTripIsAtomic) {

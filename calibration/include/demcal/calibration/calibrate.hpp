@@ -51,9 +51,9 @@ struct AnisotropyOptions {
   double relative_floor = 0.05;
   Criterion criterion = Criterion::kBic;
   // Forms tried for each coefficient's nu-dependence (at least one).
-  std::vector<constitutive::FormKind> forms{constitutive::FormKind::kConstant,
-                                            constitutive::FormKind::kLinear,
-                                            constitutive::FormKind::kPower};
+  std::vector<constitutive::FormKind> forms{
+      constitutive::FormKind::kConstant, constitutive::FormKind::kLinear,
+      constitutive::FormKind::kPower, constitutive::FormKind::kExponential};
   double power_x0 = 0.0;  // offset of the power form, held fixed (b >= 0 when 0)
   SolverOptions solver = DefaultSolver();
 
@@ -101,7 +101,10 @@ struct FormFit {
   std::string note;     // why not fitted, or why not admissible
   FitResult fit;        // parameters a, b (, x0)
   int n = 0;            // tests
-  int k = 0;            // free coefficients
+  // Tests whose saturation fit did not determine the coefficient ("test: why"): not converged, a
+  // parameter on a bound, or unidentifiable. Their values are not estimates and stay out.
+  std::vector<std::string> left_out;
+  int k = 0;  // free coefficients
   double rss = 0.0;
   double aic = 0.0;         // n ln(RSS / n) + 2 k
   double bic = 0.0;         // n ln(RSS / n) + k ln n

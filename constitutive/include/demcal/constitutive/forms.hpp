@@ -5,6 +5,8 @@
 //   "constant":  f(x) = a
 //   "linear":    f(x) = a + b x
 //   "power":     f(x) = a (x + x0)^b      (x0 >= 0; x0 = 0 is the plain power law a x^b)
+//   "exponential": f(x) = a exp(b x)      (keeps the sign of a at every nu: a coefficient that
+//                                          falls with nu without crossing zero)
 // Forms are evaluated at max(x, 0): below jamming the driver carries no anisotropy, and a form
 // never sees a negative argument. The power form with base x + x0 == 0 returns its limit (0 for
 // b > 0, a for b == 0) without evaluating pow(0, b), so Jet derivatives stay finite.
@@ -16,21 +18,23 @@
 
 namespace demcal::constitutive {
 
-enum class FormKind { kConstant, kLinear, kPower };
+enum class FormKind { kConstant, kLinear, kPower, kExponential };
 
 // The most coefficients any form has.
 inline constexpr int kMaxFormCoefficients = 3;
 
-// "constant", "linear", "power".
+// "constant", "linear", "power", "exponential".
 std::string_view FormName(FormKind kind);
 
 // The form of that name, or nullopt.
 std::optional<FormKind> ParseFormKind(std::string_view name);
 
-// Number of coefficients of a form: constant 1 (a), linear 2 (a, b), power 3 (a, b, x0).
+// Number of coefficients of a form: constant 1 (a), linear 2 (a, b), power 3 (a, b, x0),
+// exponential 2 (a, b).
 int FormCoefficientCount(FormKind kind);
 
-// Names of the coefficients of a form, in storage order: {"a"}, {"a", "b"}, {"a", "b", "x0"}.
+// Names of the coefficients of a form, in storage order: {"a"}, {"a", "b"}, {"a", "b", "x0"},
+// {"a", "b"}.
 std::span<const std::string_view> FormCoefficientNames(FormKind kind);
 
 // A form with its coefficients; unused coefficients are ignored.
@@ -43,6 +47,7 @@ struct Form {
 // f(x) for the form `kind` with coefficients c[0..count).
 template <typename T>
 T EvaluateForm(FormKind kind, const std::array<T, kMaxFormCoefficients>& c, const T& x) {
+  using std::exp;
   using std::pow;
   const T xc = x < T(0.0) ? T(0.0) : x;
   switch (kind) {
@@ -62,6 +67,8 @@ T EvaluateForm(FormKind kind, const std::array<T, kMaxFormCoefficients>& c, cons
       }
       return c[0] * pow(base, c[1]);
     }
+    case FormKind::kExponential:
+      return c[0] * exp(c[1] * xc);
   }
   return c[0];
 }
