@@ -87,4 +87,13 @@ double max_over_ranges(int threads, std::size_t n, F&& f) {
   return worst;
 }
 
+// f(lo, hi) on the same static ranges as max_over_ranges, for a pass that returns nothing.
+template <typename F>
+void for_ranges(int threads, std::size_t n, F&& f) {
+  max_over_ranges(threads, n, [&](std::size_t lo, std::size_t hi) {
+    f(lo, hi);
+    return 0.0;
+  });
+}
+
 }  // namespace demcal::dem::detail

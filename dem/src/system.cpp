@@ -205,10 +205,7 @@ void System::step() {
   compute_forces();
   // Sorting may have moved the arrays: take the pointers afresh.
   const detail::MotionArrays b = motion();
-  detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
-    detail::kick(b, lo, hi, dt_);
-    return 0.0;
-  });
+  detail::for_ranges(nt, n, [&](std::size_t lo, std::size_t hi) { detail::kick(b, lo, hi, dt_); });
   time_ += dt_;
   ++steps_;
 }
