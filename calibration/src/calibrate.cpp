@@ -17,6 +17,7 @@
 #include "demcal/constitutive/laws.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/version.hpp"
+#include "enum_names.hpp"
 
 namespace demcal::calibration {
 
@@ -572,32 +573,27 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
 
 }  // namespace
 
+namespace {
+constexpr detail::EnumNames<Weighting, 2> kWeightings{
+    {{Weighting::kRelative, "relative"}, {Weighting::kAbsolute, "absolute"}}};
+constexpr detail::EnumNames<Criterion, 2> kCriteria{
+    {{Criterion::kAic, "aic"}, {Criterion::kBic, "bic"}}};
+}  // namespace
+
 std::string_view WeightingName(Weighting w) {
-  return w == Weighting::kRelative ? "relative" : "absolute";
+  return detail::NameOf(kWeightings, w);
 }
 
 std::optional<Weighting> ParseWeighting(std::string_view name) {
-  if (name == "relative") {
-    return Weighting::kRelative;
-  }
-  if (name == "absolute") {
-    return Weighting::kAbsolute;
-  }
-  return std::nullopt;
+  return detail::ValueOf(kWeightings, name);
 }
 
 std::string_view CriterionName(Criterion c) {
-  return c == Criterion::kAic ? "aic" : "bic";
+  return detail::NameOf(kCriteria, c);
 }
 
 std::optional<Criterion> ParseCriterion(std::string_view name) {
-  if (name == "aic") {
-    return Criterion::kAic;
-  }
-  if (name == "bic") {
-    return Criterion::kBic;
-  }
-  return std::nullopt;
+  return detail::ValueOf(kCriteria, name);
 }
 
 SolverOptions IsotropicOptions::DefaultSolver() {

@@ -11,6 +11,8 @@
 #include <Eigen/SVD>
 #include <nlopt.hpp>
 
+#include "enum_names.hpp"
+
 namespace demcal::calibration {
 
 namespace {
@@ -75,39 +77,27 @@ double Cost(ceres::Problem& problem) {
 
 }  // namespace
 
+namespace {
+constexpr detail::EnumNames<LossKind, 3> kLosses{
+    {{LossKind::kNone, "none"}, {LossKind::kHuber, "huber"}, {LossKind::kCauchy, "cauchy"}}};
+constexpr detail::EnumNames<GlobalAlgorithm, 2> kGlobalAlgorithms{
+    {{GlobalAlgorithm::kCrs2, "crs2"}, {GlobalAlgorithm::kMlsl, "mlsl"}}};
+}  // namespace
+
 std::string_view LossName(LossKind kind) {
-  switch (kind) {
-    case LossKind::kNone:
-      return "none";
-    case LossKind::kHuber:
-      return "huber";
-    case LossKind::kCauchy:
-      return "cauchy";
-  }
-  return "none";
+  return detail::NameOf(kLosses, kind);
 }
 
 std::optional<LossKind> ParseLoss(std::string_view name) {
-  for (const LossKind k : {LossKind::kNone, LossKind::kHuber, LossKind::kCauchy}) {
-    if (LossName(k) == name) {
-      return k;
-    }
-  }
-  return std::nullopt;
+  return detail::ValueOf(kLosses, name);
 }
 
 std::string_view GlobalAlgorithmName(GlobalAlgorithm a) {
-  return a == GlobalAlgorithm::kCrs2 ? "crs2" : "mlsl";
+  return detail::NameOf(kGlobalAlgorithms, a);
 }
 
 std::optional<GlobalAlgorithm> ParseGlobalAlgorithm(std::string_view name) {
-  if (name == "crs2") {
-    return GlobalAlgorithm::kCrs2;
-  }
-  if (name == "mlsl") {
-    return GlobalAlgorithm::kMlsl;
-  }
-  return std::nullopt;
+  return detail::ValueOf(kGlobalAlgorithms, name);
 }
 
 bool GlobalOptions::IsValid(std::string* error) const {
