@@ -1,5 +1,7 @@
 #include "sim_config.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <set>
 
@@ -77,6 +79,52 @@ void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& so
     const auto made = produced_snapshots(p);
     available.insert(made.begin(), made.end());
   }
+}
+
+// The neighbour list needs 2 r_max + skin < L / 2 on every axis at every moment (minimum image).
+// The smallest box side of the programme is known from the config: the cube at iso.nu_max, the
+// z side of UNI at uni.nu_max, and the compressed side of each D2/D3 test at its eps_dev (custom
+// tests are checked when they run). With the expected solid volume N 4/3 pi <r^3>, a programme
+// that is too small for its N is refused here, with the N it needs, rather than failing after
+// the preparation. A 2 % margin on the length leaves the borderline cases to the run-time check,
+// which sees the drawn radii.
+void check_box_size(const SimulationConfig& c) {
+  const dem::RadiusDistribution& rd = c.gas.radii;
+  const double a = rd.r_min(), b = rd.r_max();
+  // <r^3> of radii uniform in [a, b].
+  const double r3 = b > a ? (b * b * b * b - a * a * a * a) / (4.0 * (b - a)) : a * a * a;
+  const double solid = static_cast<double>(c.gas.count) * 4.0 / 3.0 * M_PI * r3;
+  const auto side = [&](double nu) { return std::cbrt(solid / nu); };
+  const double cutoff = 2.0 * b + c.system.skin_fraction * rd.mean;
+  const dem::ProgrammeOptions& p = c.programme;
+  struct Case {
+    double length;
+    std::string where;
+  };
+  std::vector<Case> cases{{side(p.prepare.nu_0), "prepare.nu_0"}};
+  if (p.iso.enabled) cases.push_back({side(p.iso.nu_max), "iso.nu_max"});
+  if (p.uni.enabled)
+    cases.push_back({side(p.prepare.nu_0) * p.prepare.nu_0 / p.uni.nu_max, "uni.nu_max (z side)"});
+  if (p.iso.enabled)
+    for (const std::string& m : p.deviatoric.modes) {
+      const dem::Vec3 d = m == "d2" ? dem::modes::d2() : dem::modes::d3();
+      const double scale = p.deviatoric.eps_dev / dem::deviatoric_invariant_diagonal(d);
+      for (double nu : p.iso.snapshots)
+        cases.push_back(
+            {side(nu) * std::exp(-d.maxCoeff() * scale),
+             m + " from iso.snapshots " + format_number(nu) + " at deviatoric.eps_dev"});
+    }
+  const Case& k = *std::min_element(
+      cases.begin(), cases.end(), [](const Case& x, const Case& y) { return x.length < y.length; });
+  if (cutoff < 0.5 * k.length * 1.02) return;
+  const double need = static_cast<double>(c.gas.count) * std::pow(2.0 * cutoff / k.length, 3.0);
+  throw ConfigError(c.source + ": particles.count = " + std::to_string(c.gas.count) +
+                    " is too small for this programme: at " + k.where + " the box side is " +
+                    format_number(k.length) +
+                    ", but the neighbour list needs it above 2 (2 r_max + skin) = " +
+                    format_number(2.0 * cutoff) + "; use at least about " +
+                    std::to_string(static_cast<long long>(std::ceil(need * 1.05))) +
+                    " particles, or a smaller width_ratio or skin_fraction");
 }
 
 }  // namespace
@@ -228,6 +276,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   std::string error;
   if (!p.IsValid(c.gas.volume_fraction, &error)) throw ConfigError(source + ": " + error);
   if (!c.gas.IsValid(&error)) throw ConfigError(source + ": " + error);
+  check_box_size(c);
   return c;
 }
 

@@ -34,12 +34,13 @@ std::string show(const toml::node& n) {
   return os.str();
 }
 
+}  // namespace
+
 std::string format_number(double v) {
   std::ostringstream os;
   os << v;
   return os.str();
 }
-}  // namespace
 
 TableReader::TableReader(const toml::table* table, std::string prefix, std::string source,
                          toml::source_region region)

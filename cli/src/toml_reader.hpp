@@ -15,6 +15,9 @@
 
 namespace demcal::cli {
 
+// A number as messages show it (ostream's default: 6 significant digits).
+std::string format_number(double v);
+
 // Levenshtein distance, for "did you mean" suggestions.
 std::size_t edit_distance(const std::string& a, const std::string& b);
 

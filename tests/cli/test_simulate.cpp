@@ -224,6 +224,7 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
        "particles.seeds: give either seed or seeds (replicas), not both"},
       {"[particles]\nseeds = [2, 3, 2]\n", "particles.seeds: seed 2 is listed twice"},
       {"[particles]\nseeds = []\n", "particles.seeds: expected at least one seed"},
+      {"[particles]\ncount = 40\n", "particles.count = 40 is too small for this programme: at "},
       {"[particles]\nseeds = [1.5]\n",
        "particles.seeds: entry 1.5 is not allowed, expected "
        "integers in [0, "},
