@@ -67,7 +67,11 @@ void expect_same_tests(const RunRecord& a, const RunRecord& b) {
 // mpirun with K ranks, as root where the tests run as root; no leak checking of OpenMPI's
 // process-lifetime allocations under AddressSanitizer.
 Result run_mpi(int ranks, const std::string& args) {
-  std::string launcher = "ASAN_OPTIONS=detect_leaks=0 mpirun --oversubscribe";
+  // No single-copy (CMA) transfers: containers often forbid the ptrace access they need.
+  std::string launcher =
+      "ASAN_OPTIONS=$ASAN_OPTIONS:detect_leaks=0 OMPI_MCA_btl_vader_single_copy_mechanism=none "
+      "mpirun "
+      "--oversubscribe";
   if (getuid() == 0) launcher += " --allow-run-as-root";
   launcher += " -np " + std::to_string(ranks) + " " + DEMCAL_EXE;
   const std::string out = scratch("mpirun.out").string();
