@@ -105,6 +105,160 @@ double deviatoric_sign(const Mat3& a, const Vec3& d) {
 
 namespace {
 
+// A strain stage's stop test and snapshot marks as functions of the box lengths and the steps
+// into the stage: the box moves independently of the particles, so run_test() and
+// strain_stage_path() apply exactly this test to the same sequence of lengths.
+class StageGoal {
+ public:
+  StageGoal(const StrainStage& s, const Vec3& start_lengths, double solid_volume)
+      : s_(s),
+        start_(start_lengths),
+        solid_(solid_volume),
+        compress_(s.direction.sum() > 0.0),
+        nu0_(solid_volume / start_lengths.prod()),
+        marks_(s.snapshot_at_nu) {
+    // Sorted in the order the stage crosses them.
+    std::sort(marks_.begin(), marks_.end());
+    if (!compress_) std::reverse(marks_.begin(), marks_.end());
+  }
+
+  // Throws when a volume-fraction target lies behind the start; `where` names the stage.
+  void check_start(const std::string& where) const {
+    if (s_.stop == StopKind::kVolumeFraction &&
+        (compress_ ? nu0_ >= s_.target : nu0_ <= s_.target)) {
+      std::ostringstream os;
+      os << where << ": starts at nu = " << nu0_ << ", which is already "
+         << (compress_ ? "at or above" : "at or below") << " its target " << s_.target << " for a "
+         << (compress_ ? "compression" : "decompression");
+      throw std::runtime_error(os.str());
+    }
+  }
+
+  [[nodiscard]] double nu(const Vec3& L) const { return solid_ / L.prod(); }
+
+  [[nodiscard]] double accumulated_dev(const Vec3& L) const {
+    const Vec3 e(std::log(L.x() / start_.x()), std::log(L.y() / start_.y()),
+                 std::log(L.z() / start_.z()));
+    return deviatoric_invariant_diagonal(e);
+  }
+
+  // Fraction of the stage done after k steps with lengths L.
+  [[nodiscard]] double progress(const Vec3& L, std::int64_t k, double lambda, double dt) const {
+    switch (s_.stop) {
+      case StopKind::kVolumeFraction:
+        return std::log(nu(L) / nu0_) / std::log(s_.target / nu0_);
+      case StopKind::kDeviatoricStrain:
+        return accumulated_dev(L) / s_.target;
+      case StopKind::kStrain:
+        return lambda * static_cast<double>(k) * dt / s_.target;
+    }
+    return 1.0;
+  }
+
+  [[nodiscard]] bool reached(const Vec3& L, std::int64_t k, double lambda, double dt) const {
+    switch (s_.stop) {
+      case StopKind::kVolumeFraction:
+        return compress_ ? nu(L) >= s_.target : nu(L) <= s_.target;
+      case StopKind::kDeviatoricStrain:
+        return accumulated_dev(L) >= s_.target;
+      case StopKind::kStrain:
+        return lambda * static_cast<double>(k) * dt >= s_.target;
+    }
+    return true;
+  }
+
+  // Whether the box at L has crossed mark `taken` (the next one not yet taken).
+  [[nodiscard]] bool crossed(const Vec3& L, std::size_t taken) const {
+    return taken < marks_.size() && (compress_ ? nu(L) >= marks_[taken] : nu(L) <= marks_[taken]);
+  }
+  [[nodiscard]] const std::vector<double>& marks() const { return marks_; }
+
+  // The stage must end: a generous cap on its steps from the analytic strain it needs.
+  [[nodiscard]] std::int64_t cap(double lambda, double dt) const {
+    const double needed = s_.stop == StopKind::kVolumeFraction
+                              ? std::abs(std::log(s_.target / nu0_)) / std::abs(s_.direction.sum())
+                          : s_.stop == StopKind::kDeviatoricStrain
+                              ? s_.target / deviatoric_invariant_diagonal(s_.direction)
+                              : s_.target;
+    return static_cast<std::int64_t>(2.0 * needed / (lambda * dt)) + 10;
+  }
+
+  [[noreturn]] void fail_cap(const std::string& where, std::int64_t k, double lambda,
+                             double dt) const {
+    std::ostringstream os;
+    os << where << ": did not reach its target " << s_.target << " in " << k
+       << " steps (expected about " << cap(lambda, dt) / 2 << ")";
+    throw std::runtime_error(os.str());
+  }
+
+ private:
+  const StrainStage& s_;
+  Vec3 start_;
+  double solid_;
+  bool compress_;
+  double nu0_;
+  std::vector<double> marks_;
+};
+
+}  // namespace
+
+std::int64_t strain_sample_every(const SamplingOptions& sampling, double lambda, double dt) {
+  if (sampling.every_strain > 0.0)
+    return std::max<std::int64_t>(
+        1, static_cast<std::int64_t>(std::llround(sampling.every_strain / (lambda * dt))));
+  return sampling.every_steps;
+}
+
+StrainStagePath strain_stage_path(const StrainStage& s, const Vec3& start_lengths,
+                                  double solid_volume, double dt) {
+  const std::string where = "stage '" + s.label + "'";
+  std::string error;
+  if (!s.IsValid(&error)) throw std::runtime_error(where + ": " + error);
+  const StageGoal goal(s, start_lengths, solid_volume);
+  goal.check_start(where);
+  const double lambda = s.scale();
+  PeriodicCell cell(start_lengths);
+  cell.set_strain_rates(-lambda * s.direction);
+  StrainStagePath path;
+  const std::int64_t cap = goal.cap(lambda, dt);
+  for (std::int64_t k = 1;; ++k) {
+    cell.advance(dt);
+    while (goal.crossed(cell.lengths(), path.snapshot_steps.size())) {
+      path.snapshot_names.push_back(
+          snapshot_name(s.snapshot_prefix, goal.marks()[path.snapshot_steps.size()]));
+      path.snapshot_steps.push_back(k);
+    }
+    if (goal.reached(cell.lengths(), k, lambda, dt)) {
+      path.steps = k;
+      path.end_lengths = cell.lengths();
+      return path;
+    }
+    if (k > cap) goal.fail_cap(where, k, lambda, dt);
+  }
+}
+
+Sample make_sample(const System& sys, const TestPlan& plan, std::size_t stage, double lambda) {
+  Sample s;
+  s.m = measure(sys);
+  s.stage = stage;
+  s.strain_rate = lambda;
+  const double dev = deviatoric_invariant_diagonal(plan.direction);
+  const double vol = std::abs(plan.direction.sum());
+  // The inertial number uses the dominant strain rate of the stage: lambda times the larger of
+  // the volumetric and deviatoric magnitudes of the direction.
+  const double rate = lambda * std::max(dev, vol);
+  s.inertial_number =
+      lambda > 0.0 ? inertial_number(rate, sys.r_mean(), sys.material().density, s.m.pressure)
+                   : 0.0;
+  s.kinetic_ratio = s.m.elastic_energy > 0.0 ? s.m.kinetic_energy / s.m.elastic_energy : 0.0;
+  const Vec3 dir = plan.direction.isZero() ? modes::iso() : plan.direction;
+  s.s_signed = deviatoric_sign(s.m.stress.total(), dir) * s.m.stress_ratio;
+  s.fabric_signed = deviatoric_sign(s.m.fabric, dir) * s.m.fabric_ratio;
+  return s;
+}
+
+namespace {
+
 class Runner {
  public:
   Runner(const TestPlan& plan, System& sys, const SamplingOptions& sampling, TestObserver& obs)
@@ -141,8 +295,6 @@ class Runner {
   }
 
  private:
-  double nu() const { return solid_volume_ / sys_.cell().volume(); }
-
   std::string where(const Cursor& c) const {
     return "test '" + plan_.name + "', stage " + std::to_string(c.stage + 1) + " '" +
            stage_label(plan_.stages[c.stage]) + "'";
@@ -212,23 +364,8 @@ class Runner {
   }
 
   void sample(const Cursor& c, double lambda) {
-    Sample s;
-    s.m = measure(sys_);
+    const Sample s = make_sample(sys_, plan_, c.stage, lambda);
     check_state(c, s.m, lambda);
-    s.stage = c.stage;
-    s.strain_rate = lambda;
-    const double dev = deviatoric_invariant_diagonal(plan_.direction);
-    const double vol = std::abs(plan_.direction.sum());
-    // The inertial number uses the dominant strain rate of the stage: lambda times the larger of
-    // the volumetric and deviatoric magnitudes of the direction.
-    const double rate = lambda * std::max(dev, vol);
-    s.inertial_number =
-        lambda > 0.0 ? inertial_number(rate, sys_.r_mean(), sys_.material().density, s.m.pressure)
-                     : 0.0;
-    s.kinetic_ratio = s.m.elastic_energy > 0.0 ? s.m.kinetic_energy / s.m.elastic_energy : 0.0;
-    const Vec3 dir = plan_.direction.isZero() ? modes::iso() : plan_.direction;
-    s.s_signed = deviatoric_sign(s.m.stress.total(), dir) * s.m.stress_ratio;
-    s.fabric_signed = deviatoric_sign(s.m.fabric, dir) * s.m.fabric_ratio;
     obs_.on_sample(s);
     last_ = s.m;
   }
@@ -254,84 +391,27 @@ class Runner {
     if (!s.IsValid(&error)) throw std::runtime_error(where(c) + ": " + error);
     const double lambda = s.scale();
     const double dt = sys_.dt();
-    const bool compress = s.direction.sum() > 0.0;
-    const double nu0 = solid_volume_ / c.stage_start_lengths.prod();
-    if (s.stop == StopKind::kVolumeFraction && (compress ? nu0 >= s.target : nu0 <= s.target)) {
-      std::ostringstream os;
-      os << where(c) << ": starts at nu = " << nu0 << ", which is already "
-         << (compress ? "at or above" : "at or below") << " its target " << s.target << " for a "
-         << (compress ? "compression" : "decompression");
-      throw std::runtime_error(os.str());
-    }
-    std::int64_t every = sampling_.every_steps;
-    if (sampling_.every_strain > 0.0)
-      every = std::max<std::int64_t>(
-          1, static_cast<std::int64_t>(std::llround(sampling_.every_strain / (lambda * dt))));
+    const StageGoal goal(s, c.stage_start_lengths, solid_volume_);
+    goal.check_start(where(c));
+    const std::int64_t every = strain_sample_every(sampling_, lambda, dt);
     sys_.mutable_cell().set_strain_rates(-lambda * s.direction);
-
-    auto progress = [&]() {
-      switch (s.stop) {
-        case StopKind::kVolumeFraction:
-          return std::log(nu() / nu0) / std::log(s.target / nu0);
-        case StopKind::kDeviatoricStrain:
-          return accumulated_dev(c) / s.target;
-        case StopKind::kStrain:
-          return lambda * static_cast<double>(sys_.steps() - c.stage_start_step) * dt / s.target;
-      }
-      return 1.0;
-    };
-    auto reached = [&]() {
-      switch (s.stop) {
-        case StopKind::kVolumeFraction:
-          return compress ? nu() >= s.target : nu() <= s.target;
-        case StopKind::kDeviatoricStrain:
-          return accumulated_dev(c) >= s.target;
-        case StopKind::kStrain:
-          return lambda * static_cast<double>(sys_.steps() - c.stage_start_step) * dt >= s.target;
-      }
-      return true;
-    };
-    // Sorted in the order the stage crosses them.
-    std::vector<double> marks = s.snapshot_at_nu;
-    std::sort(marks.begin(), marks.end());
-    if (!compress) std::reverse(marks.begin(), marks.end());
-
-    // The stage must end: a generous cap on its steps from the analytic strain it needs.
-    const double needed = s.stop == StopKind::kVolumeFraction
-                              ? std::abs(std::log(s.target / nu0)) / std::abs(s.direction.sum())
-                          : s.stop == StopKind::kDeviatoricStrain
-                              ? s.target / deviatoric_invariant_diagonal(s.direction)
-                              : s.target;
-    const auto cap = static_cast<std::int64_t>(2.0 * needed / (lambda * dt)) + 10;
-
+    const std::int64_t cap = goal.cap(lambda, dt);
     for (;;) {
       sys_.step();
       const std::int64_t k = sys_.steps() - c.stage_start_step;
-      while (c.snapshots_taken < marks.size() &&
-             (compress ? nu() >= marks[c.snapshots_taken] : nu() <= marks[c.snapshots_taken])) {
-        obs_.on_snapshot(snapshot_name(s.snapshot_prefix, marks[c.snapshots_taken]), sys_);
+      const Vec3 L = sys_.cell().lengths();
+      while (goal.crossed(L, c.snapshots_taken)) {
+        obs_.on_snapshot(snapshot_name(s.snapshot_prefix, goal.marks()[c.snapshots_taken]), sys_);
         ++c.snapshots_taken;
       }
-      if (reached()) {
+      if (goal.reached(L, k, lambda, dt)) {
         sample(c, lambda);
         return true;
       }
-      if (k > cap) {
-        std::ostringstream os;
-        os << where(c) << ": did not reach its target " << s.target << " in " << k
-           << " steps (expected about " << cap / 2 << ")";
-        throw std::runtime_error(os.str());
-      }
-      if (k % every == 0 && !regular_sample(c, k, every, lambda, progress())) return false;
+      if (k > cap) goal.fail_cap(where(c), k, lambda, dt);
+      if (k % every == 0 && !regular_sample(c, k, every, lambda, goal.progress(L, k, lambda, dt)))
+        return false;
     }
-  }
-
-  double accumulated_dev(const Cursor& c) const {
-    const Vec3 L = sys_.cell().lengths();
-    const Vec3 e(std::log(L.x() / c.stage_start_lengths.x()),
-                 std::log(L.y() / c.stage_start_lengths.y()),
-                 std::log(L.z() / c.stage_start_lengths.z()));
-    return deviatoric_invariant_diagonal(e);
   }
 
   bool relax(const RelaxStage& r, Cursor& c) {

@@ -89,6 +89,65 @@ TEST(Protocol, DeviatoricModesConserveVolumeAndReachTheirStrain) {
   }
 }
 
+// The box path of a strain stage, computed without particles, is the path run_test() takes:
+// the same step count for every stop kind and the same steps of the snapshots at nu crossings;
+// and a sample is make_sample() of the state.
+TEST(Protocol, StrainStagePathPredictsTheStepsOfRunTest) {
+  const System base = testing::packing(200, 0.68, 4);
+  StrainStage down;
+  down.label = "decompress";
+  down.direction = -modes::iso();
+  down.rate = 5e-3 / tc(base);
+  down.target = 0.655;
+  down.snapshot_at_nu = {0.67, 0.665};
+  down.snapshot_prefix = "iso";
+  StrainStage dev = shear(modes::d3(), 5e-3 / tc(base), 0.02);
+  StrainStage strain = shear(modes::d2(), 5e-3 / tc(base), 0.0);
+  strain.label = "strain";
+  strain.measure = RateMeasure::kScale;
+  strain.stop = StopKind::kStrain;
+  strain.target = 0.013;
+  struct StepRecorder : Recorder {
+    std::map<std::string, std::int64_t> snapshot_step;
+    void on_snapshot(const std::string& name, const System& sys) override {
+      snapshot_step[name] = sys.steps();
+    }
+  };
+  for (const StrainStage& st : {down, dev, strain}) {
+    System s = base;
+    const std::int64_t start = s.steps();
+    const Vec3 L0 = s.cell().lengths();
+    const StrainStagePath path = strain_stage_path(st, L0, solid_volume(s.particles()), s.dt());
+    TestPlan plan{"t", "custom", st.direction, "", {st}};
+    StepRecorder rec;
+    ASSERT_TRUE(run_test(plan, s, SamplingOptions{}, rec));
+    EXPECT_EQ(s.steps() - start, path.steps) << st.label;
+    EXPECT_GT(path.steps, 100) << st.label;
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(s.cell().lengths()[k], path.end_lengths[k]) << st.label;
+    ASSERT_EQ(path.snapshot_names.size(), st.snapshot_at_nu.size());
+    for (std::size_t m = 0; m < path.snapshot_names.size(); ++m)
+      EXPECT_EQ(rec.snapshot_step.at(path.snapshot_names[m]) - start, path.snapshot_steps[m]);
+    // The last sample is make_sample() of the final state at the stage's rate (run_test() stops
+    // the cell when it ends).
+    s.mutable_cell().set_strain_rates(-st.scale() * st.direction);
+    const Sample again = make_sample(s, plan, 0, st.scale());
+    EXPECT_EQ(again.m.p_star, rec.samples.back().m.p_star);
+    EXPECT_EQ(again.s_signed, rec.samples.back().s_signed);
+    EXPECT_EQ(again.inertial_number, rec.samples.back().inertial_number);
+  }
+  // Sorted in crossing order: 0.67 before 0.665 on the way down.
+  const StrainStagePath p =
+      strain_stage_path(down, base.cell().lengths(), solid_volume(base.particles()), base.dt());
+  EXPECT_EQ(p.snapshot_names, (std::vector<std::string>{"iso_nu0.670", "iso_nu0.665"}));
+  EXPECT_LT(p.snapshot_steps[0], p.snapshot_steps[1]);
+  // A target behind the start is refused as run_test() refuses it.
+  StrainStage wrong = down;
+  wrong.target = 0.70;
+  EXPECT_THROW((void)strain_stage_path(wrong, base.cell().lengths(), solid_volume(base.particles()),
+                                       base.dt()),
+               std::runtime_error);
+}
+
 TEST(Protocol, UniaxialChangesOnlyLzAndIsoDecompressionTakesSnapshots) {
   System s = testing::packing(300, 0.68, 3);
   const Vec3 L0 = s.cell().lengths();

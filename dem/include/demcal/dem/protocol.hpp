@@ -154,6 +154,32 @@ struct TestObserver {
   virtual bool should_stop() { return false; }
 };
 
+// The sampling period of a strain stage with scale lambda (sampling.every_strain converted to
+// steps, at least 1), or sampling.every_steps.
+[[nodiscard]] std::int64_t strain_sample_every(const SamplingOptions& sampling, double lambda,
+                                               double dt);
+
+// The box of a strain stage moves independently of the particles, so its length in steps and the
+// steps of its snapshots follow from the start lengths alone. This is the stage's own stop test
+// (run_test() uses the same one), applied to the cell as System::step() advances it: a run of
+// the stage from these lengths takes exactly `steps` steps, and snapshot k (in crossing order) is
+// taken after step snapshot_steps[k] of the stage. Throws std::runtime_error like run_test() when
+// the target cannot be reached from the start.
+struct StrainStagePath {
+  std::int64_t steps = 0;
+  std::vector<std::string> snapshot_names;
+  std::vector<std::int64_t> snapshot_steps;
+  Vec3 end_lengths = Vec3::Zero();
+};
+[[nodiscard]] StrainStagePath strain_stage_path(const StrainStage& s, const Vec3& start_lengths,
+                                                double solid_volume, double dt);
+
+// The sample of `sys` in stage `stage` of `plan`, strained at scale lambda (0 when relaxing and
+// at a test's first sample): measure() plus the derived quantities of Sample. run_test() samples
+// through this; so do importers of other engines' states.
+[[nodiscard]] Sample make_sample(const System& sys, const TestPlan& plan, std::size_t stage,
+                                 double lambda);
+
 // Runs plan from cursor (default: its beginning). At the beginning the cell's strain reference
 // is reset to the current lengths, so a test's strains are measured from its start state. Throws
 // std::runtime_error with the test name and stage when a stage cannot proceed (e.g. a compression
