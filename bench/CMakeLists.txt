@@ -6,4 +6,4 @@ target_link_libraries(bench_dem PRIVATE demcal::dem benchmark::benchmark)
 # The demcal half of bench/compare-lammps (writes the shared state, runs demcal on it).
 add_executable(bench_lammps_state lammps_compare.cpp)
 demcal_set_warnings(bench_lammps_state)
-target_link_libraries(bench_lammps_state PRIVATE demcal::dem)
+target_link_libraries(bench_lammps_state PRIVATE demcal::dem demcal_lammps_io)

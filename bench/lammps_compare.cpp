@@ -15,49 +15,21 @@
 #include <string>
 #include <vector>
 
+#include "lammps_io.hpp"
 #include "packings.hpp"
 
 namespace {
 
 using demcal::dem::System;
 
-void write_lammps_state(const System& s, const std::string& path) {
-  const auto& p = s.particles();
-  const auto L = s.cell().lengths();
-  std::ofstream out(path);
-  out.precision(17);
-  out << "demcal jammed packing (nu = 0.70), atom_style sphere\n\n"
-      << p.size() << " atoms\n1 atom types\n\n"
-      << "0 " << L.x() << " xlo xhi\n0 " << L.y() << " ylo yhi\n0 " << L.z() << " zlo zhi\n\n"
-      << "Atoms # sphere\n\n";
-  const double density = s.material().density;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    out << i + 1 << " 1 " << 2.0 * p.radius[i] << ' ' << density << ' ' << p.x[i] << ' ' << p.y[i]
-        << ' ' << p.z[i] << '\n';
-  out << "\nVelocities\n\n";
-  for (std::size_t i = 0; i < p.size(); ++i)
-    out << i + 1 << ' ' << p.vx[i] << ' ' << p.vy[i] << ' ' << p.vz[i] << " 0 0 0\n";
-  if (!out) throw std::runtime_error("cannot write " + path);
-}
-
-// The same model in LAMMPS: Hooke normal spring k, normal dashpot gamma on the normal relative
-// velocity ("damping velocity": force gamma * v_n, not scaled by the mass), no friction, viscous
-// background damping -gamma_b v, velocity Verlet (nve/sphere), the same dt and skin.
+// The input of bench/compare-lammps: demcal's model (lammps_io's model_commands(), the same
+// commands `demcal export lammps` writes), then the first-step forces and a timed run.
 void write_lammps_input(const System& s, const std::string& path) {
-  const auto& m = s.material();
   std::ofstream out(path);
-  out.precision(17);
   out << "# Written by bench_lammps_state for bench/compare-lammps.\n"
       << "units si\natom_style sphere\nboundary p p p\ncomm_modify vel yes\n"
       << "read_data state.data\n"
-      << "pair_style granular\n"
-      << "pair_coeff * * hooke " << m.stiffness << ' ' << m.damping
-      << " tangential linear_nohistory 0.0 0.0 damping velocity\n"
-      << "neighbor " << s.neighbor_list().skin() << " bin\n"
-      << "neigh_modify delay 0 every 1 check yes\n"
-      << "fix integrate all nve/sphere\n"
-      << "fix background all viscous " << m.background_damping << '\n'
-      << "timestep " << s.dt() << '\n'
+      << demcal::cli::lammps::model_commands(s.material(), s.neighbor_list().skin(), s.dt())
       << "compute pv all pressure NULL virial\n"
       << "compute cn all contact/atom\n"
       << "compute cs all reduce sum c_cn\n"
@@ -91,7 +63,9 @@ int main(int argc, char** argv) try {
   // the data file's state from its velocities. A fresh System does the same.
   const auto state =
       std::make_unique<System>(jammed->particles(), jammed->cell(), demcal::dem::SystemOptions{});
-  write_lammps_state(*state, dir + "/state.data");
+  demcal::cli::lammps::write_data(
+      state->particles(), state->cell().lengths(), state->material().density,
+      "demcal jammed packing (nu = 0.70), atom_style sphere", dir + "/state.data");
   write_lammps_input(*state, dir + "/in.lammps");
   {
     std::ofstream f(dir + "/demcal_forces.txt");

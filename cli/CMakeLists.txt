@@ -18,6 +18,13 @@ if(DEMCAL_FUZZ)
   return()  # the fuzz build needs only the config library
 endif()
 
+# LAMMPS data files, model commands and dump reading: the export/import subcommands and
+# bench_lammps_state (bench/compare-lammps) write the same model through this one library.
+add_library(demcal_lammps_io STATIC src/lammps_io.cpp)
+demcal_set_warnings(demcal_lammps_io)
+target_include_directories(demcal_lammps_io PUBLIC src)
+target_link_libraries(demcal_lammps_io PUBLIC demcal::dem)
+
 add_executable(demcal
   src/main.cpp
   src/cmd_fit.cpp

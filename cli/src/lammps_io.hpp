@@ -1,0 +1,65 @@
+#pragma once
+// LAMMPS files for demcal's model: the data file of a state, the input commands of the contact
+// law, and a reader of the text dumps the exported decks write. Used by `demcal export lammps`,
+// `demcal import lammps` and bench/compare-lammps (bench_lammps_state).
+//
+// The model in LAMMPS (GRANULAR package, units si, which for LAMMPS is any consistent system):
+//   pair_style granular, normal model hooke k gamma with "damping velocity" (force gamma v_n, not
+//   scaled by the mass), tangential linear_nohistory 0 0 (no friction), limit_damping when the
+//   material clips the attractive total normal force; fix viscous gamma_b (-gamma_b v on each
+//   particle); velocity Verlet (fix nve/sphere); the same time step, the same Verlet skin, a
+//   list checked every step. Masses are density * 4/3 pi r^3 in both codes.
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "demcal/dem/material.hpp"
+#include "demcal/dem/particles.hpp"
+#include "demcal/dem/types.hpp"
+
+namespace demcal::cli::lammps {
+
+// Writes particles (positions in [0, L), fluctuation velocities) in the box [0, L) as a LAMMPS
+// data file for atom_style sphere (diameter, density), with every number to round-trip
+// precision. Throws std::runtime_error naming the file when it cannot be written.
+void write_data(const dem::Particles& p, const dem::Vec3& lengths, double density,
+                const std::string& title, const std::string& path);
+
+// The commands after read_data that set up demcal's contact law, damping, integrator, time step
+// and neighbour list (skin in length units).
+std::string model_commands(const dem::Material& m, double skin, double dt);
+
+// The per-atom columns of the exported decks' dumps, in order.
+inline constexpr const char* kDumpColumns = "id radius x y z vx vy vz";
+
+// One frame of a text dump ("dump custom ... id radius x y z vx vy vz").
+struct DumpFrame {
+  std::int64_t step = 0;
+  dem::Vec3 lo = dem::Vec3::Zero(), hi = dem::Vec3::Zero();
+  std::vector<std::int64_t> id;
+  std::vector<double> radius, x, y, z, vx, vy, vz;
+  [[nodiscard]] std::size_t size() const { return id.size(); }
+};
+
+// Reads the frames of a text dump one at a time. Every malformed or truncated part is a
+// std::runtime_error "FILE:LINE: expected WHAT, found ...".
+class DumpReader {
+ public:
+  // Throws when the file cannot be opened.
+  explicit DumpReader(const std::string& path);
+  // The next frame; false at the end of the file.
+  bool next(DumpFrame& frame);
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  [[noreturn]] void fail(const std::string& expected, const std::string& found) const;
+  bool getline(std::string& line);
+  void expect_item(const std::string& item);
+
+  std::string path_;
+  std::ifstream in_;
+  std::int64_t line_no_ = 0;
+};
+
+}  // namespace demcal::cli::lammps
