@@ -28,6 +28,7 @@ target_link_libraries(demcal_lammps_io PUBLIC demcal::dem)
 add_executable(demcal
   src/main.cpp
   src/cmd_fit.cpp
+  src/cmd_lammps.cpp
   src/cmd_pack.cpp
   src/cmd_predict.cpp
   src/cmd_report.cpp
@@ -37,7 +38,7 @@ add_executable(demcal
   src/simulate.cpp)
 demcal_set_warnings(demcal)
 target_include_directories(demcal PRIVATE "${PROJECT_BINARY_DIR}/generated")
-target_link_libraries(demcal PRIVATE demcal_cli_config demcal::dem demcal::constitutive
+target_link_libraries(demcal PRIVATE demcal_cli_config demcal_lammps_io demcal::dem demcal::constitutive
                                      demcal::records demcal::calibration demcal::report
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

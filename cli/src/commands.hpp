@@ -34,6 +34,14 @@ void add_run_command(CLI::App& app);
 // `demcal pack RUN.h5 -o OUT.h5`: a compact copy for sharing (start snapshots, compressed).
 void add_pack_command(CLI::App& app);
 
+// `demcal export lammps CONFIG -o DIR/`: LAMMPS input decks, data file, run.sh and manifest
+// that run the programme of CONFIG (docs/scale-out.md).
+void add_export_command(CLI::App& app);
+
+// `demcal import lammps DIR/ -o RUN.h5`: the dumps of such a LAMMPS run, measured by demcal,
+// as records in the standard schema.
+void add_import_command(CLI::App& app);
+
 // Prints every warning of a fit on stderr ("demcal: warning: fit: ...") and that they are kept in
 // the parameter file at `params_path`; nothing when the fit has none.
 void print_fit_warnings(const calibration::CalibrationResult& result,

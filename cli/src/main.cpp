@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   demcal::cli::add_report_command(app);
   demcal::cli::add_run_command(app);
   demcal::cli::add_pack_command(app);
+  demcal::cli::add_export_command(app);
+  demcal::cli::add_import_command(app);
 
   try {
     app.parse(argc, argv);

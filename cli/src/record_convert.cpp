@@ -125,6 +125,22 @@ const std::vector<Column>& columns() {
 
 }  // namespace
 
+void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& n) {
+  n["groups.contact_time_smallest"] = g.smallest.contact_time;
+  n["groups.contact_time_mean"] = g.mean.contact_time;
+  n["groups.contact_time_largest"] = g.largest.contact_time;
+  n["groups.restitution_smallest"] = g.smallest.restitution;
+  n["groups.restitution_mean"] = g.mean.restitution;
+  n["groups.restitution_largest"] = g.largest.restitution;
+  n["groups.damping_ratio_smallest"] = g.smallest.damping_ratio;
+  n["groups.damping_ratio_mean"] = g.mean.damping_ratio;
+  n["groups.damping_ratio_largest"] = g.largest.damping_ratio;
+  n["groups.background_relaxation_over_tc"] = g.background_relaxation_over_tc;
+  n["groups.dt_over_tc"] = g.dt_over_tc;
+  n["groups.rate_times_tc"] = g.rate_times_tc;
+  n["groups.inertial_number_at_end"] = g.inertial_number;
+}
+
 void add_standard_columns(records::SeriesTable& table) {
   for (const Column& c : columns()) table.add_column(c.name, c.unit);
 }

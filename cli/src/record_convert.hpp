@@ -19,6 +19,9 @@ std::string host_name();
 // material, particle and integration parameters (docs/data-format.md); no tests.
 records::RunRecord run_header(const SimulationConfig& config);
 
+// The dimensionless groups of a test as its numbers "groups.*".
+void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& numbers);
+
 // Adds the standard columns to an empty table.
 void add_standard_columns(records::SeriesTable& table);
 // One row of the standard columns for a sample.
