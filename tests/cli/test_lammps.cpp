@@ -257,35 +257,28 @@ TEST_F(LammpsRun, TinyProgrammeImportsLikeDemcalsRun) {
 // iso_nu0.740 snapshot, fluctuation velocities included): the forces of the state, and the
 // state after 100 steps in a fixed box (velocity Verlet, dashpot, background damping), agree to
 // round-off.
-TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
-  if (!have_lmp())
-    GTEST_SKIP() << "`lmp` (LAMMPS) is not on PATH: install the Debian package lammps";
-  const std::string config = write_file("lammps_model.toml", tiny_config());
-  const std::string own = scratch("lammps_model.h5").string();
-  const Result r = run_demcal("simulate " + config + " -o " + own + " --overwrite -q --threads 2");
-  ASSERT_EQ(r.code, 0) << r.output;
-  const RunRecord run = demcal::records::read_run(own);
-  const RunRecord* demcal_ = &run;
-  const demcal::records::Snapshot* snap = demcal_->find_snapshot("iso_nu0.740");
-  ASSERT_NE(snap, nullptr);
+// Forces of the state and after 100 steps in a fixed box, LAMMPS against demcal, for the material
+// `m` and the snapshot's velocities times vscale; returns demcal's forces on the state.
+std::vector<double> CompareWithLammps(const demcal::records::Snapshot& snap,
+                                      const demcal::dem::Material& m, double vscale,
+                                      const std::string& name) {
+  SCOPED_TRACE(name);
   demcal::dem::SystemOptions o;
-  o.material.stiffness = demcal_->parameters.at("material.stiffness");
-  o.material.damping = demcal_->parameters.at("material.damping");
-  o.material.background_damping = demcal_->parameters.at("material.background_damping");
-  o.material.density = snap->density;
+  o.material = m;
   demcal::dem::Particles p;
-  for (std::size_t i = 0; i < snap->x.size(); ++i) {
-    p.add(snap->x[i], snap->y[i], snap->z[i], snap->radius[i], snap->density);
-    p.vx[i] = snap->vx[i];
-    p.vy[i] = snap->vy[i];
-    p.vz[i] = snap->vz[i];
+  for (std::size_t i = 0; i < snap.x.size(); ++i) {
+    p.add(snap.x[i], snap.y[i], snap.z[i], snap.radius[i], snap.density);
+    p.vx[i] = vscale * snap.vx[i];
+    p.vy[i] = vscale * snap.vy[i];
+    p.vz[i] = vscale * snap.vz[i];
   }
-  const demcal::dem::Vec3 L(snap->lengths[0], snap->lengths[1], snap->lengths[2]);
+  const demcal::dem::Vec3 L(snap.lengths[0], snap.lengths[1], snap.lengths[2]);
   demcal::dem::System sys(p, demcal::dem::PeriodicCell(L), o);
-  const fs::path dir = scratch("lammps_forces");
+  std::vector<double> forces = sys.particles().fx;
+  const fs::path dir = scratch("lammps_forces_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
-  demcal::cli::lammps::write_data(sys.particles(), L, snap->density, "iso_nu0.740",
+  demcal::cli::lammps::write_data(sys.particles(), L, snap.density, snap.name,
                                   (dir / "state.data").string());
   {
     std::ofstream in(dir / "in.forces");
@@ -296,7 +289,7 @@ TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
           "%.17g\nrun 100\nwrite_dump all custom after.dump "
        << demcal::cli::lammps::kDumpColumns << " modify sort id format float %.17g\n";
   }
-  ASSERT_EQ(run_shell("cd " + dir.string() + " && lmp -in in.forces -log log.lammps -screen none"),
+  EXPECT_EQ(run_shell("cd " + dir.string() + " && lmp -in in.forces -log log.lammps -screen none"),
             0)
       << read_file(dir / "log.lammps");
   std::ifstream f(dir / "forces.txt");
@@ -309,23 +302,24 @@ TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
   const auto& q = sys.particles();
   while (f >> id >> fx >> fy >> fz) {
     const auto i = static_cast<std::size_t>(id - 1);
-    ASSERT_LT(i, q.size());
+    if (i >= q.size()) break;
     err = std::max({err, std::abs(fx - q.fx[i]), std::abs(fy - q.fy[i]), std::abs(fz - q.fz[i])});
     fmax = std::max({fmax, std::abs(q.fx[i]), std::abs(q.fy[i]), std::abs(q.fz[i])});
     ++n;
   }
-  ASSERT_EQ(n, q.size());
-  ASSERT_GT(fmax, 0.0);
-  std::cout << "first-step forces: max |f_demcal - f_lammps| / max |f| = " << err / fmax << "\n";
+  EXPECT_EQ(n, q.size());
+  EXPECT_GT(fmax, 0.0);
+  std::cout << name << ": first-step forces: max |f_demcal - f_lammps| / max |f| = " << err / fmax
+            << "\n";
   EXPECT_LT(err / fmax, 1e-10);
 
   sys.run(100);
   demcal::cli::lammps::DumpReader reader((dir / "after.dump").string());
   demcal::cli::lammps::DumpFrame fr;
-  ASSERT_TRUE(reader.next(fr));
-  ASSERT_EQ(fr.size(), q.size());
+  EXPECT_TRUE(reader.next(fr));
+  EXPECT_EQ(fr.size(), q.size());
   double dx = 0.0, dv = 0.0, vmax = 0.0;
-  for (std::size_t k = 0; k < fr.size(); ++k) {
+  for (std::size_t k = 0; k < fr.size() && k < q.size(); ++k) {
     const auto i = static_cast<std::size_t>(fr.id[k] - 1);
     const double a[3] = {fr.x[k] - fr.lo.x(), fr.y[k] - fr.lo.y(), fr.z[k] - fr.lo.z()};
     const double b[3] = {q.x[i], q.y[i], q.z[i]};
@@ -341,11 +335,38 @@ TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
       vmax = std::max(vmax, std::abs(vb[c]));
     }
   }
-  const double r_mean = sys.r_mean();
-  std::cout << "after 100 steps: max position difference / <r> = " << dx / r_mean
+  std::cout << name << ": after 100 steps: max position difference / <r> = " << dx / sys.r_mean()
             << ", max velocity difference / max |v| = " << dv / vmax << "\n";
-  EXPECT_LT(dx / r_mean, 1e-10);
+  EXPECT_LT(dx / sys.r_mean(), 1e-10);
   EXPECT_LT(dv / vmax, 1e-7);
+  return forces;
+}
+
+// The LAMMPS model written by lammps_io against demcal's contact law on a jammed state (demcal's
+// iso_nu0.740 snapshot, fluctuation velocities included): the forces of the state, and the
+// state after 100 steps in a fixed box (velocity Verlet, dashpot, background damping), agree to
+// round-off; also with clip_attraction (limit_damping) on velocities 1000 times larger, where
+// the clipping changes demcal's forces.
+TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
+  if (!have_lmp())
+    GTEST_SKIP() << "`lmp` (LAMMPS) is not on PATH: install the Debian package lammps";
+  const std::string config = write_file("lammps_model.toml", tiny_config());
+  const std::string own = scratch("lammps_model.h5").string();
+  const Result r = run_demcal("simulate " + config + " -o " + own + " --overwrite -q --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const RunRecord run = demcal::records::read_run(own);
+  const demcal::records::Snapshot* snap = run.find_snapshot("iso_nu0.740");
+  ASSERT_NE(snap, nullptr);
+  demcal::dem::Material m;
+  m.stiffness = run.parameters.at("material.stiffness");
+  m.damping = run.parameters.at("material.damping");
+  m.background_damping = run.parameters.at("material.background_damping");
+  m.density = snap->density;
+  (void)CompareWithLammps(*snap, m, 1.0, "plain");
+  const std::vector<double> unclipped = CompareWithLammps(*snap, m, 1000.0, "fast");
+  m.clip_attraction = true;
+  const std::vector<double> clipped = CompareWithLammps(*snap, m, 1000.0, "fast_clipped");
+  EXPECT_NE(clipped, unclipped) << "no contact was clipped: the clipped case tests nothing";
 }
 
 // --- Errors of `demcal import lammps` (no LAMMPS needed) ---
