@@ -525,25 +525,42 @@ class Importer {
     }
   }
 
-  // All frames of a dump, a repeated step dropped (the stage's end, written twice when it falls
-  // on a sample point).
-  std::vector<lammps::DumpFrame> frames(const std::string& name) const {
+  // Calls visit(frame) for each frame of a dump in file order, one frame in memory at a time; a
+  // frame with the step of the one before it is dropped (a stage's end, written twice when it
+  // falls on a sample point). Returns the number of frames visited.
+  template <class Visit>
+  std::size_t for_each_frame(const std::string& name, Visit&& visit) const {
     const std::string path = (dir_ / name).string();
     if (!fs::exists(path))
       throw ConfigError(path + ": missing (expected the dump of the LAMMPS run; run run.sh first)");
-    std::vector<lammps::DumpFrame> out;
     try {
       lammps::DumpReader reader(path);
       lammps::DumpFrame f;
-      while (reader.next(f))
-        if (out.empty() || f.step != out.back().step) out.push_back(f);
+      std::size_t n = 0;
+      std::int64_t prev = -1;
+      while (reader.next(f)) {
+        if (n > 0 && f.step == prev) continue;
+        prev = f.step;
+        ++n;
+        visit(f);
+      }
+      if (n == 0) throw ConfigError(path + ": expected at least one frame, found none");
+      return n;
     } catch (const ConfigError&) {
       throw;
     } catch (const std::exception& e) {
       throw ConfigError(e.what());
     }
-    if (out.empty()) throw ConfigError(path + ": expected at least one frame, found none");
-    return out;
+  }
+
+  // The one frame of a snapshot's dump.
+  lammps::DumpFrame single_frame(const std::string& name) const {
+    lammps::DumpFrame one;
+    const std::size_t n = for_each_frame(name, [&](const lammps::DumpFrame& f) { one = f; });
+    if (n != 1)
+      throw ConfigError((dir_ / name).string() + ": expected one frame, found " +
+                        std::to_string(n));
+    return one;
   }
 
   records::TestRecord import_test(const dem::TestPlan& plan, const TestEntry& entry) {
@@ -577,11 +594,8 @@ class Importer {
       const StageEntry& e = entry.stages[k];
       const std::string file = (dir_ / e.dump).string();
       if (const auto* snap = std::get_if<dem::SnapshotStage>(&plan.stages[k])) {
-        const auto sf = frames(e.dump);
         if (!last) throw ConfigError(file + ": a snapshot before any stage ran");
-        if (sf.size() != 1)
-          throw ConfigError(file + ": expected one frame, found " + std::to_string(sf.size()));
-        dem::System s = state(sf[0], file, *ref, dem::Vec3::Zero());
+        dem::System s = state(single_frame(e.dump), file, *ref, dem::Vec3::Zero());
         s.set_time(last->time(), last->steps());
         rec.snapshots.push_back(to_snapshot(snap->name, s));
         snapshot_steps_[snap->name] = last->steps();
@@ -594,51 +608,58 @@ class Importer {
         max_rate = std::max(
             max_rate, lambda * std::max(std::abs(strain->direction.sum()),
                                         dem::deviatoric_invariant_diagonal(strain->direction)));
-      auto fr = frames(e.dump);
-      // Stage 0 keeps its first state (the test's first sample); later stages drop the copy of
-      // the previous stage's end that LAMMPS dumps when a run starts.
-      if (k > 0 && fr.front().step == 0) fr.erase(fr.begin());
-      const std::int64_t end = fr.empty() ? -1 : fr.back().step;
-      if (strain && end != e.steps)
-        throw ConfigError(file + ": last frame at step " + std::to_string(end) + ", expected " +
-                          std::to_string(e.steps) + " (the stage's end; truncated dump?)");
-      if (!strain && (end < 1 || end > e.steps))
-        throw ConfigError(file + ": last frame at step " + std::to_string(end) +
-                          ", expected the relaxation's end in 1.." + std::to_string(e.steps));
-      // The sample points: multiples of `every` before the end, then the end.
-      std::vector<std::int64_t> expect;
-      if (k == 0) expect.push_back(0);
-      for (std::int64_t s = e.every; s < end; s += e.every) expect.push_back(s);
-      expect.push_back(end);
-      if (fr.size() != expect.size())
-        throw ConfigError(file + ": " + std::to_string(fr.size()) + " frames, expected " +
-                          std::to_string(expect.size()) + " (steps 0 or " +
-                          std::to_string(e.every) + ", every " + std::to_string(e.every) + ", to " +
-                          std::to_string(end) + ")");
-      for (std::size_t m = 0; m < fr.size(); ++m) {
-        if (fr[m].step != expect[m])
-          throw ConfigError(file + ": frame " + std::to_string(m + 1) + " at step " +
-                            std::to_string(fr[m].step) + ", expected step " +
-                            std::to_string(expect[m]));
-        if (!ref) ref = fr[m].hi - fr[m].lo;  // strains are measured from the test's start
-        const bool first = k == 0 && fr[m].step == 0;
-        dem::System s = state(fr[m], file, *ref, first ? dem::Vec3::Zero() : rates);
-        const std::int64_t step = offset + fr[m].step;
+      // The sample points: the test's start (stage 0 only), multiples of `every` before the
+      // stage's end, then the end. A frame is checked and measured once the next one shows
+      // whether it is the last; later stages drop the copy of the previous stage's end that
+      // LAMMPS dumps when a run starts.
+      std::optional<lammps::DumpFrame> pending;
+      std::int64_t next = k == 0 ? 0 : e.every;  // the next regular sample point
+      std::int64_t previous = -1;
+      std::size_t index = 0;
+      auto take = [&](const lammps::DumpFrame& f, bool is_last) {
+        ++index;
+        if (!is_last && f.step != next)
+          throw ConfigError(file + ": frame " + std::to_string(index) + " at step " +
+                            std::to_string(f.step) + ", expected step " + std::to_string(next));
+        if (is_last && strain && f.step != e.steps)
+          throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
+                            ", expected " + std::to_string(e.steps) +
+                            " (the stage's end; truncated dump?)");
+        if (is_last && !strain && (f.step < 1 || f.step > e.steps))
+          throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
+                            ", expected the relaxation's end in 1.." + std::to_string(e.steps));
+        if (is_last && (f.step > next || f.step <= previous))
+          throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
+                            ", expected a frame at step " + std::to_string(next) +
+                            " before it (frames missing?)");
+        if (!ref) ref = f.hi - f.lo;  // strains are measured from the test's start
+        const bool first = k == 0 && f.step == 0;
+        dem::System s = state(f, file, *ref, first ? dem::Vec3::Zero() : rates);
+        const std::int64_t step = offset + f.step;
         s.set_time(static_cast<double>(step) * dt, step);
         rec.series.append_row(standard_row(dem::make_sample(s, plan, k, first ? 0.0 : lambda)));
-        if (m + 1 == fr.size()) last.emplace(std::move(s));
-      }
+        previous = f.step;
+        next = f.step + e.every;
+        last.emplace(std::move(s));
+      };
+      for_each_frame(e.dump, [&](const lammps::DumpFrame& f) {
+        if (k > 0 && f.step == 0 && !pending && index == 0) return;
+        if (pending) take(*pending, false);
+        pending = f;
+      });
+      if (!pending)
+        throw ConfigError(file + ": expected frames after step 0, found none (truncated dump?)");
+      take(*pending, true);
+      const std::int64_t end = pending->step;
       // Snapshots at volume-fraction crossings.
       for (std::size_t m = 0; m < e.snapshots.size(); ++m) {
-        const std::string sf = (dir_ / (e.snapshots[m] + ".snap.dump")).string();
-        const auto sfr = frames(e.snapshots[m] + ".snap.dump");
-        if (sfr.size() != 1 || sfr[0].step != e.snapshot_steps[m])
-          throw ConfigError(sf + ": expected one frame at step " +
-                            std::to_string(e.snapshot_steps[m]) + ", found " +
-                            std::to_string(sfr.size()) + " frame(s) from step " +
-                            std::to_string(sfr[0].step));
-        dem::System s = state(sfr[0], sf, *ref, rates);
-        const std::int64_t step = offset + sfr[0].step;
+        const std::string name = e.snapshots[m] + ".snap.dump";
+        const lammps::DumpFrame f = single_frame(name);
+        if (f.step != e.snapshot_steps[m])
+          throw ConfigError((dir_ / name).string() + ": frame at step " + std::to_string(f.step) +
+                            ", expected step " + std::to_string(e.snapshot_steps[m]));
+        dem::System s = state(f, (dir_ / name).string(), *ref, rates);
+        const std::int64_t step = offset + f.step;
         s.set_time(static_cast<double>(step) * dt, step);
         rec.snapshots.push_back(to_snapshot(e.snapshots[m], s));
         snapshot_steps_[e.snapshots[m]] = step;

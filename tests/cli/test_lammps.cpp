@@ -448,6 +448,12 @@ TEST_F(ImportErrors, DumpThatStopsBeforeTheStageEnd) {
   expect_error({"prepare.stage1.dump", "last frame at step 500", "expected"});
 }
 
+TEST_F(ImportErrors, DumpThatSkipsASamplePoint) {
+  std::ofstream(fs::path(dir_) / "prepare.stage1.dump")
+      << frame(0, 250) << frame(500, 250) << frame(1500, 250) << frame(2000, 250);
+  expect_error({"prepare.stage1.dump", "frame 3 at step 1500, expected step 1000"});
+}
+
 TEST_F(ImportErrors, ExistingOutputIsKept) {
   std::ofstream(out_) << "keep";
   const Result r = run_demcal("import lammps " + dir_ + " -o " + out_);
