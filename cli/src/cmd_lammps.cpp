@@ -613,6 +613,25 @@ class Importer {
       // whether it is the last; later stages drop the copy of the previous stage's end that
       // LAMMPS dumps when a run starts.
       std::optional<lammps::DumpFrame> pending;
+      // The box follows the stage's path exactly: L_start exp(rate step dt), to round-off.
+      std::optional<dem::Vec3> stage_box;
+      if (last) stage_box = last->cell().lengths();
+      auto check_box = [&](const lammps::DumpFrame& f, const std::string& where) {
+        const dem::Vec3 box = f.hi - f.lo;
+        if (!stage_box) stage_box = box;
+        for (int a = 0; a < 3; ++a) {
+          const double expected =
+              (*stage_box)[a] * std::exp(rates[a] * static_cast<double>(f.step) * dt);
+          if (!(std::abs(box[a] / expected - 1.0) < 1e-9)) {
+            std::ostringstream os;
+            os.precision(12);
+            os << where << ": frame at step " << f.step << " has L_"
+               << "xyz"[a] << " = " << box[a] << ", expected " << expected
+               << " on the stage's box path (a dump of another export or config?)";
+            throw ConfigError(os.str());
+          }
+        }
+      };
       std::int64_t next = k == 0 ? 0 : e.every;  // the next regular sample point
       std::int64_t previous = -1;
       std::size_t index = 0;
@@ -632,6 +651,7 @@ class Importer {
           throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
                             ", expected a frame at step " + std::to_string(next) +
                             " before it (frames missing?)");
+        check_box(f, file);
         if (!ref) ref = f.hi - f.lo;  // strains are measured from the test's start
         const bool first = k == 0 && f.step == 0;
         dem::System s = state(f, file, *ref, first ? dem::Vec3::Zero() : rates);
@@ -658,6 +678,7 @@ class Importer {
         if (f.step != e.snapshot_steps[m])
           throw ConfigError((dir_ / name).string() + ": frame at step " + std::to_string(f.step) +
                             ", expected step " + std::to_string(e.snapshot_steps[m]));
+        check_box(f, (dir_ / name).string());
         dem::System s = state(f, (dir_ / name).string(), *ref, rates);
         const std::int64_t step = offset + f.step;
         s.set_time(static_cast<double>(step) * dt, step);

@@ -371,14 +371,18 @@ TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
 
 // --- Errors of `demcal import lammps` (no LAMMPS needed) ---
 
-// A valid dump frame of n atoms at `step` in the box [0, 1)^3.
+// A valid dump frame of n atoms at `step` in the box [0, 0.02)^3 (the size of the tiny
+// programme's: a far larger box would give the importer's neighbour list millions of cells).
 std::string frame(std::int64_t step, int n) {
   std::ostringstream os;
   os << "ITEM: TIMESTEP\n"
      << step << "\nITEM: NUMBER OF ATOMS\n"
-     << n << "\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ATOMS "
+     << n << "\nITEM: BOX BOUNDS pp pp pp\n0 0.02\n0 0.02\n0 0.02\nITEM: ATOMS "
      << demcal::cli::lammps::kDumpColumns << "\n";
-  for (int i = 0; i < n; ++i) os << i + 1 << " 0.001 0.5 0.5 0.5 0 0 0\n";
+  // On a grid of 7^3 sites, far apart: no contacts.
+  for (int i = 0; i < n; ++i)
+    os << i + 1 << " 0.001 " << 0.02 * (i % 7 + 0.5) / 7 << ' ' << 0.02 * (i / 7 % 7 + 0.5) / 7
+       << ' ' << 0.02 * (i / 49 % 7 + 0.5) / 7 << " 0 0 0\n";
   return os.str();
 }
 
@@ -438,7 +442,8 @@ TEST_F(ImportErrors, ManifestOfAnotherFormat) {
 
 TEST_F(ImportErrors, TruncatedDumpNamesFileAndLine) {
   std::string dump = frame(0, 250);
-  dump.resize(dump.size() - 3 * 28);  // the last three atom lines (28 characters each) missing
+  for (int k = 0; k < 4; ++k) dump.resize(dump.rfind('\n'));  // the last three atom lines
+  dump += '\n';
   std::ofstream(fs::path(dir_) / "prepare.stage1.dump") << dump;
   expect_error({"prepare.stage1.dump:", "expected 250 atom lines", "truncated"});
 }
@@ -450,8 +455,17 @@ TEST_F(ImportErrors, DumpThatStopsBeforeTheStageEnd) {
 
 TEST_F(ImportErrors, DumpThatSkipsASamplePoint) {
   std::ofstream(fs::path(dir_) / "prepare.stage1.dump")
-      << frame(0, 250) << frame(500, 250) << frame(1500, 250) << frame(2000, 250);
-  expect_error({"prepare.stage1.dump", "frame 3 at step 1500, expected step 1000"});
+      << frame(0, 250) << frame(1000, 250) << frame(1500, 250);
+  expect_error({"prepare.stage1.dump", "frame 2 at step 1000, expected step 500"});
+}
+
+// The frames' box must follow the stage's path (here: a compression, the box of the fake frames
+// stays the same).
+TEST_F(ImportErrors, DumpOffTheBoxPath) {
+  std::ofstream(fs::path(dir_) / "prepare.stage1.dump")
+      << frame(0, 250) << frame(500, 250) << frame(1000, 250);
+  expect_error(
+      {"prepare.stage1.dump", "frame at step 500 has L_x = 0.02, expected", "stage's box path"});
 }
 
 TEST_F(ImportErrors, ExistingOutputIsKept) {
@@ -475,7 +489,7 @@ TEST(DumpReader, ReadsFramesAndNamesEveryMalformedPart) {
   EXPECT_EQ(f.size(), 3u);
   EXPECT_EQ(f.id[2], 3);
   EXPECT_DOUBLE_EQ(f.radius[1], 0.001);
-  EXPECT_DOUBLE_EQ(f.hi.z(), 1.0);
+  EXPECT_DOUBLE_EQ(f.hi.z(), 0.02);
   ASSERT_TRUE(reader.next(f));
   EXPECT_EQ(f.step, 500);
   EXPECT_FALSE(reader.next(f));
@@ -495,7 +509,7 @@ TEST(DumpReader, ReadsFramesAndNamesEveryMalformedPart) {
   const std::string f3 = frame(7, 3);
   auto replaced = [&](const std::string& from, const std::string& to) {
     std::string t = f3;
-    t.replace(t.find(from), from.size(), to);
+    t.replace(t.rfind(from), from.size(), to);  // the last: the last atom line
     return t;
   };
   struct Case {
@@ -506,13 +520,12 @@ TEST(DumpReader, ReadsFramesAndNamesEveryMalformedPart) {
       {"ITEM: TIMESTEP\nseven\n", ":2:", "expected a time step"},
       {replaced("ITEM: NUMBER OF ATOMS\n3", "ITEM: NUMBER OF ATOMS\n-3"),
        ":4:", "expected the number of atoms"},
-      {replaced("0 1\n0 1\n0 1", "0 1\n1 0\n0 1"), ":7:", "lo < hi"},
+      {replaced("0 0.02\n0 0.02\n0 0.02", "0 0.02\n0.02 0\n0 0.02"), ":7:", "lo < hi"},
       {replaced("id radius x y z vx vy vz", "id type x y z"), ":9:", "ITEM: ATOMS id radius"},
-      {replaced("3 0.001 0.5 0.5 0.5 0 0 0", "3 0.001 0.5 0.5 nan 0 0 0"),
-       ":12:", "expected 8 numbers"},
-      {replaced("3 0.001 0.5 0.5 0.5 0 0 0", "3 0.001 0.5 0.5"), ":12:", "expected 8 numbers"},
+      {replaced(" 0 0 0\n", " nan 0 0\n"), ":12:", "expected 8 numbers"},
+      {replaced(" 0 0 0\n", "\n"), ":12:", "expected 8 numbers"},
       {f3.substr(0, f3.size() - 10), ":12:", "truncated dump"},
-      {f3.substr(0, f3.find("3 0.001")), ":11:", "expected 3 atom lines (2 read)"},
+      {f3.substr(0, f3.rfind("\n3 0.001") + 1), ":11:", "expected 3 atom lines (2 read)"},
       {f3.substr(0, f3.find("ITEM: BOX")), ":4:", "truncated dump"},
   };
   for (const Case& c : cases) {
