@@ -44,12 +44,18 @@ const TestRecord& test(const RunRecord& run, const std::string& name) {
   return *t;
 }
 
+// The tiny programme with another seed, reduced to the tests the p* comparison reads (prepare,
+// iso): the spread runs cost half as much.
 std::string with_seed(const std::string& config, int seed) {
   std::string s = config;
-  const std::string key = "seed = 3";
-  const auto at = s.find(key);
-  if (at == std::string::npos) throw std::runtime_error("tiny.toml has no 'seed = 3'");
-  s.replace(at, key.size(), "seed = " + std::to_string(seed));
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const auto at = s.find(from);
+    if (at == std::string::npos) throw std::runtime_error("tiny.toml has no '" + from + "'");
+    s.replace(at, from.size(), to);
+  };
+  replace("seed = 3", "seed = " + std::to_string(seed));
+  replace("[uni]\n", "[uni]\nenabled = false\n");
+  replace("snapshots = [0.70, 0.74]", "snapshots = []");
   return s;
 }
 
