@@ -184,6 +184,11 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
       std::string error;
       if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error))
         t.fail("dt", error);
+    } else {
+      // t_c/50 of the smallest pair the radius distribution allows (2 r_min), fixed here rather
+      // than by each gas's drawn radii: the header, the plan, every replica and an export to
+      // LAMMPS share one step.
+      c.system.dt = dem::time_step_limits(c.system.material, c.gas.radii.r_min()).default_dt;
     }
   }
   {

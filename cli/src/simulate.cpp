@@ -406,19 +406,7 @@ Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSi
         dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(), sys->r_max(),
                                   sys->dt(), max_rate(plan), pressure);
     auto& n = rec.numbers;
-    n["groups.contact_time_smallest"] = g.smallest.contact_time;
-    n["groups.contact_time_mean"] = g.mean.contact_time;
-    n["groups.contact_time_largest"] = g.largest.contact_time;
-    n["groups.restitution_smallest"] = g.smallest.restitution;
-    n["groups.restitution_mean"] = g.mean.restitution;
-    n["groups.restitution_largest"] = g.largest.restitution;
-    n["groups.damping_ratio_smallest"] = g.smallest.damping_ratio;
-    n["groups.damping_ratio_mean"] = g.mean.damping_ratio;
-    n["groups.damping_ratio_largest"] = g.largest.damping_ratio;
-    n["groups.background_relaxation_over_tc"] = g.background_relaxation_over_tc;
-    n["groups.dt_over_tc"] = g.dt_over_tc;
-    n["groups.rate_times_tc"] = g.rate_times_tc;
-    n["groups.inertial_number_at_end"] = g.inertial_number;
+    store_groups(g, n);
     n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
     n["max_strain_rate"] = max_rate(plan);
     n["steps"] = static_cast<double>(sys->steps());
