@@ -564,17 +564,8 @@ class Importer {
   }
 
   records::TestRecord import_test(const dem::TestPlan& plan, const TestEntry& entry) {
-    records::TestRecord rec;
-    rec.name = plan.name;
-    rec.mode = plan.mode;
-    for (int k = 0; k < 3; ++k) rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
-    rec.start_state = plan.start;
-    std::string stages;
-    for (const dem::Stage& st : plan.stages)
-      stages += (stages.empty() ? "" : "; ") + dem::stage_label(st);
-    rec.strings["stages"] = stages;
+    records::TestRecord rec = empty_record(plan);
     rec.strings["engine"] = engine_;
-    add_standard_columns(rec.series);
 
     std::int64_t offset = 0;  // absolute step of the stage's start
     if (!plan.start.empty()) {

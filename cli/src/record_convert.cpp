@@ -141,6 +141,20 @@ void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, doubl
   n["groups.inertial_number_at_end"] = g.inertial_number;
 }
 
+records::TestRecord empty_record(const dem::TestPlan& plan) {
+  records::TestRecord rec;
+  rec.name = plan.name;
+  rec.mode = plan.mode;
+  for (int k = 0; k < 3; ++k) rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
+  rec.start_state = plan.start;
+  std::string stages;
+  for (const dem::Stage& st : plan.stages)
+    stages += (stages.empty() ? "" : "; ") + dem::stage_label(st);
+  rec.strings["stages"] = stages;
+  add_standard_columns(rec.series);
+  return rec;
+}
+
 void add_standard_columns(records::SeriesTable& table) {
   for (const Column& c : columns()) table.add_column(c.name, c.unit);
 }

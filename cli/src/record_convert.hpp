@@ -22,6 +22,10 @@ records::RunRecord run_header(const SimulationConfig& config);
 // The dimensionless groups of a test as its numbers "groups.*".
 void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& numbers);
 
+// The record of a test before its first sample: name, mode, direction, start state, the stage
+// labels ("stages") and the standard columns, empty.
+records::TestRecord empty_record(const dem::TestPlan& plan);
+
 // Adds the standard columns to an empty table.
 void add_standard_columns(records::SeriesTable& table);
 // One row of the standard columns for a sample.

@@ -239,17 +239,11 @@ class TestRun : public dem::TestObserver {
  public:
   TestRun(const dem::TestPlan& plan, CheckpointSink& store, Printer& printer,
           double progress_seconds)
-      : plan_(plan), store_(store), printer_(printer), every_(progress_seconds) {
-    rec_.name = plan.name;
-    rec_.mode = plan.mode;
-    for (int k = 0; k < 3; ++k) rec_.direction[static_cast<std::size_t>(k)] = plan.direction[k];
-    rec_.start_state = plan.start;
-    std::string stages;
-    for (const dem::Stage& st : plan.stages)
-      stages += (stages.empty() ? "" : "; ") + dem::stage_label(st);
-    rec_.strings["stages"] = stages;
-    add_standard_columns(rec_.series);
-  }
+      : plan_(plan),
+        store_(store),
+        printer_(printer),
+        every_(progress_seconds),
+        rec_(empty_record(plan)) {}
   // Continue an interrupted test: its record so far, without the checkpoint snapshot.
   void resume_from(records::TestRecord partial) {
     rec_ = std::move(partial);
