@@ -364,24 +364,38 @@ RunRecord read_contents(hid_t file) {
   return run;
 }
 
-// Reads and validates the whole file; throws ReadError naming it.
-RunRecord read_file(const std::string& path) {
+// Opens `name` with the access properties that make_fapl() returns, reads and validates the whole
+// record and closes it; every failure is a ReadError "<what>: ...".
+template <typename MakeFapl>
+RunRecord read_opened(const std::string& name, const std::string& what, MakeFapl make_fapl,
+                      const char* unopenable) {
   try {
-    const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
-    if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
-      h5::fail("cannot make file access properties");
-    h5::File file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
-    if (!file) h5::fail("the HDF5 file is corrupt or truncated");
+    const h5::Plist fapl = make_fapl();
+    h5::File file(H5Fopen(name.c_str(), H5F_ACC_RDONLY, fapl.get()));
+    if (!file) h5::fail(unopenable);
     RunRecord run = read_contents(file.get());
     if (file.close() < 0) h5::fail("cannot close the file");
     return run;
   } catch (const std::bad_alloc&) {
-    throw ReadError(path + ": out of memory (corrupt dataset sizes?)");
+    throw ReadError(what + ": out of memory (corrupt dataset sizes?)");
   } catch (const std::length_error&) {
-    throw ReadError(path + ": dataset too large (corrupt dataset sizes?)");
+    throw ReadError(what + ": dataset too large (corrupt dataset sizes?)");
   } catch (const std::exception& e) {
-    throw ReadError(path + ": " + e.what());
+    throw ReadError(what + ": " + e.what());
   }
+}
+
+// Reads and validates the whole file; throws ReadError naming it.
+RunRecord read_file(const std::string& path) {
+  return read_opened(
+      path, path,
+      [] {
+        h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+        if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+          h5::fail("cannot make file access properties");
+        return fapl;
+      },
+      "the HDF5 file is corrupt or truncated");
 }
 
 // HDF5 (1.10) does not check every reference it follows in a file: a corrupt global heap, where
@@ -546,22 +560,19 @@ std::vector<unsigned char> encode_run(const RunRecord& run) {
 RunRecord decode_run(const std::vector<unsigned char>& image, const std::string& what) {
   const std::lock_guard<std::mutex> lock(h5::library_mutex());
   h5::silence_errors();
-  try {
-    if (image.empty()) h5::fail("empty file image");
-    const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
-    if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0 ||
-        H5Pset_file_image(fapl.get(), const_cast<unsigned char*>(image.data()), image.size()) < 0)
-      h5::fail("cannot make in-memory file access properties");
-    h5::File file(H5Fopen("demcal-image.h5", H5F_ACC_RDONLY, fapl.get()));
-    if (!file) h5::fail("not an HDF5 file image");
-    RunRecord run = read_contents(file.get());
-    if (file.close() < 0) h5::fail("cannot close the in-memory file");
-    return run;
-  } catch (const std::bad_alloc&) {
-    throw ReadError(what + ": out of memory (corrupt dataset sizes?)");
-  } catch (const std::exception& e) {
-    throw ReadError(what + ": " + e.what());
-  }
+  if (image.empty()) throw ReadError(what + ": empty file image");
+  return read_opened(
+      "demcal-image.h5", what,
+      [&image] {
+        // The core driver without a backing store reads the image in place.
+        h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
+        if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0 ||
+            H5Pset_file_image(fapl.get(), const_cast<unsigned char*>(image.data()), image.size()) <
+                0)
+          h5::fail("cannot make in-memory file access properties");
+        return fapl;
+      },
+      "not an HDF5 file image");
 }
 
 RunRecord read_run(const std::string& path) {
