@@ -290,13 +290,12 @@ std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config) {
       dem::time_step_limits(config.system.material, config.gas.radii.r_min()).contact_time_smallest;
   const std::vector<dem::TestPlan> programme = dem::build_programme(config.programme, tc);
   std::vector<dem::TestPlan> plans;
-  for (const std::uint64_t seed : config.seeds) {
-    if (config.seeds.size() == 1) {
-      plans = programme;
-      for (dem::TestPlan& p : plans) p.seed = seed;
-      break;
-    }
-    for (const dem::TestPlan& p : programme) plans.push_back(replica_plan(p, seed));
+  if (config.seeds.size() == 1) {
+    plans = programme;
+    for (dem::TestPlan& p : plans) p.seed = config.seeds.front();
+  } else {
+    for (const std::uint64_t seed : config.seeds)
+      for (const dem::TestPlan& p : programme) plans.push_back(replica_plan(p, seed));
   }
   check_starts(plans, config.source);
   return plans;

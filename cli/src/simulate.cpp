@@ -324,6 +324,20 @@ class TestRun : public dem::TestObserver {
   std::size_t n_ = 0;
 };
 
+// Lines joined with '\n' (no trailing newline), and back: warnings in a record or a message.
+std::string join_lines(const std::vector<std::string>& lines) {
+  std::string all;
+  for (const std::string& l : lines) all += (all.empty() ? "" : "\n") + l;
+  return all;
+}
+
+std::vector<std::string> split_lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
 struct Outcome {
   bool ok = false;
   bool interrupted = false;
@@ -410,9 +424,7 @@ Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSi
                                           static_cast<double>(sys->particles().size()) / out.wall
                                     : 0.0;
     for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) obs.on_warning(w);
-    std::string all;
-    for (const std::string& w : obs.warnings()) all += (all.empty() ? "" : "\n") + w;
-    if (!all.empty()) rec.strings["warnings"] = all;
+    if (!obs.warnings().empty()) rec.strings["warnings"] = join_lines(obs.warnings());
     char buf[200];
     std::snprintf(buf, sizeof buf,
                   "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
@@ -494,13 +506,6 @@ class ForwardSink final : public CheckpointSink {
   int slot_;
 };
 
-std::vector<std::string> split_lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
-
 // Test slots of this rank: --threads, or this node's hardware threads shared by its ranks.
 int slots_of_this_rank(const SimulateOptions& options) {
   if (options.threads > 0) return options.threads;
@@ -542,9 +547,7 @@ int serve_remote(const SimulationConfig& config, const SimulateOptions& options)
                       std::nullopt,
                       std::nullopt};
         if (!o.error.empty()) reply.strings["error"] = o.error;
-        std::string all;
-        for (const std::string& w : o.warnings) all += (all.empty() ? "" : "\n") + w;
-        if (!all.empty()) reply.strings["warnings"] = all;
+        if (!o.warnings.empty()) reply.strings["warnings"] = join_lines(o.warnings);
         if (o.ok) reply.record = std::move(o.record);
         mpi::send(0, reply_tag(g), encode(reply));
       }
@@ -749,10 +752,12 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   auto old_term = std::signal(SIGTERM, on_signal);
   {
     std::vector<Executor> executors(static_cast<std::size_t>(slots[0]), Executor(local));
+    std::vector<std::pair<int, int>> remote_slot_ranks;  // (slot g, its rank)
     const std::vector<int> first = first_slots(slots);
     for (int r = 1; r < mpi::size(); ++r)
       for (int s = 0; s < slots[static_cast<std::size_t>(r)]; ++s)
-        executors.emplace_back(remote(first[static_cast<std::size_t>(r)] + s, r));
+        remote_slot_ranks.emplace_back(first[static_cast<std::size_t>(r)] + s, r);
+    for (const auto& [g, r] : remote_slot_ranks) executors.emplace_back(remote(g, r));
     // Tells the other ranks once: "halt" as soon as this rank is interrupted, else "done".
     std::atomic<bool> pool_done{false};
     auto tell_ranks = [](const char* kind) {
@@ -773,11 +778,8 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
     for (auto& t : pool) t.join();
     pool_done.store(true);
     if (monitor.joinable()) monitor.join();
-    for (int g = 0; g < remote_slots; ++g) {
-      int r = 1;
-      while (g >= first[static_cast<std::size_t>(r)] + slots[static_cast<std::size_t>(r)]) ++r;
+    for (const auto& [g, r] : remote_slot_ranks)
       mpi::send(r, job_tag(g), encode(Message{"stop", {}, {}, std::nullopt, std::nullopt}));
-    }
   }
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
