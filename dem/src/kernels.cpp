@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 // The SIMD pragmas below are requests: clang warns when it cannot honour one (for example under
 // the sanitizers of the fuzz build), which is a missed optimisation, not an error.
@@ -21,6 +22,17 @@ inline double wrap_near(double x, double l) {
   return x >= l ? x - l : x;
 }
 
+// |(s - s0) L|^2 for the position (x, y, z) in the box of lengths l (inverses il), s = x / L and
+// the build fractions s0 in [0, 1): the minimum image in fractional space.
+[[gnu::always_inline]] inline double displacement2(double x, double y, double z, double sx0,
+                                                   double sy0, double sz0, double ilx, double ily,
+                                                   double ilz, double lx, double ly, double lz) {
+  const double dx = minimum_image_1d(x * ilx - sx0, 1.0, 0.5) * lx;
+  const double dy = minimum_image_1d(y * ily - sy0, 1.0, 0.5) * ly;
+  const double dz = minimum_image_1d(z * ilz - sz0, 1.0, 0.5) * lz;
+  return dx * dx + dy * dy + dz * dz;
+}
+
 }  // namespace
 
 // GCC builds each kernel for AVX-512, AVX2 and baseline x86-64 and picks one at load time. Off for
@@ -33,9 +45,17 @@ inline double wrap_near(double x, double l) {
 #define DEMCAL_KERNEL_CLONES
 #endif
 
-DEMCAL_KERNEL_CLONES
-void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
-                        double* fx, double* fy, double* fz) {
+namespace {
+
+// The body of add_contact_forces(), inlined into each instruction-set version; Halo = false
+// leaves the partner test out of the serial pass 2.
+template <bool Halo>
+[[gnu::always_inline]] inline void contact_forces(const ForceKernelInput& in, std::uint32_t i_begin,
+                                                  std::uint32_t i_end, const ForceTargets& out) {
+  double* const fx = out.fx;
+  double* const fy = out.fy;
+  double* const fz = out.fz;
+  const std::uint32_t split = out.split;
   const double* __restrict x = in.x;
   const double* __restrict y = in.y;
   const double* __restrict z = in.z;
@@ -101,9 +121,13 @@ void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::
       gx += ax[t];
       gy += ay[t];
       gz += az[t];
-      fx[b] -= ax[t];
-      fy[b] -= ay[t];
-      fz[b] -= az[t];
+      const bool halo = Halo && b >= split;  // a partner owned by a later thread: into the halo
+      double* const tx = halo ? out.hx : fx;
+      double* const ty = halo ? out.hy : fy;
+      double* const tz = halo ? out.hz : fz;
+      tx[b] -= ax[t];
+      ty[b] -= ay[t];
+      tz[b] -= az[t];
     }
   }
   if (i < i_end) {
@@ -113,14 +137,26 @@ void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::
   }
 }
 
+}  // namespace
+
+DEMCAL_KERNEL_CLONES
+void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
+                        const ForceTargets& out) {
+  if (out.hx != nullptr)
+    contact_forces<true>(in, i_begin, i_end, out);
+  else
+    contact_forces<false>(in, i_begin, i_end, out);
+}
+
 namespace {
 
-// The half kick v += (dt/2) f/m and, with Drift, the drift and wrap of kick_drift(). Inlined into
-// each instruction-set version of its callers. Returns whether every particle ended in the box.
+// The half kick v += (dt/2) f/m and, with Drift, the drift, wrap and displacement of
+// kick_drift(). Inlined into each instruction-set version of its callers. Returns the largest
+// squared displacement (0 without Drift), or +infinity when some particle ended outside the box.
 template <bool Drift>
-[[gnu::always_inline]] inline bool advance(const MotionArrays& a, std::size_t i_begin,
-                                           std::size_t i_end, double dt, const double* stretch,
-                                           const double* lengths) {
+[[gnu::always_inline]] inline double advance(const MotionArrays& a, std::size_t i_begin,
+                                             std::size_t i_end, double dt, const double* stretch,
+                                             const double* lengths, const BuildFractions* s0) {
   double* __restrict x = a.x;
   double* __restrict y = a.y;
   double* __restrict z = a.z;
@@ -136,8 +172,13 @@ template <bool Drift>
   const double sz = Drift ? stretch[2] : 1.0;
   const double lx = Drift ? lengths[0] : 1.0, ly = Drift ? lengths[1] : 1.0;
   const double lz = Drift ? lengths[2] : 1.0;
+  const double ilx = 1.0 / lx, ily = 1.0 / ly, ilz = 1.0 / lz;
+  const double* __restrict sx0 = Drift ? s0->sx : nullptr;
+  const double* __restrict sy0 = Drift ? s0->sy : nullptr;
+  const double* __restrict sz0 = Drift ? s0->sz : nullptr;
   int outside = 0;
-#pragma omp simd reduction(| : outside)
+  double worst = 0.0;
+#pragma omp simd reduction(| : outside) reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const double c = h * im[i];
     const double ux = vx[i] + c * fx[i], uy = vy[i] + c * fy[i], uz = vz[i] + c * fz[i];
@@ -153,22 +194,25 @@ template <bool Drift>
       z[i] = pz;
       const bool in = (px >= 0.0) & (px < lx) & (py >= 0.0) & (py < ly) & (pz >= 0.0) & (pz < lz);
       outside |= in ? 0 : 1;
+      const double u2 =
+          displacement2(px, py, pz, sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
+      worst = worst > u2 ? worst : u2;
     }
   }
-  return outside == 0;
+  return outside == 0 ? worst : std::numeric_limits<double>::infinity();
 }
 
 }  // namespace
 
 DEMCAL_KERNEL_CLONES
-bool kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
-                const double stretch[3], const double lengths[3]) {
-  return advance<true>(a, i_begin, i_end, dt, stretch, lengths);
+double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
+                  const double stretch[3], const double lengths[3], const BuildFractions& s0) {
+  return advance<true>(a, i_begin, i_end, dt, stretch, lengths, &s0);
 }
 
 DEMCAL_KERNEL_CLONES
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
-  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr);
+  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr);
 }
 
 DEMCAL_KERNEL_CLONES
@@ -180,10 +224,8 @@ double max_displacement2(const double* x, const double* y, const double* z, cons
   double worst = 0.0;
 #pragma omp simd reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
-    const double dx = minimum_image_1d(x[i] * ilx - sx0[i], 1.0, 0.5) * lx;
-    const double dy = minimum_image_1d(y[i] * ily - sy0[i], 1.0, 0.5) * ly;
-    const double dz = minimum_image_1d(z[i] * ilz - sz0[i], 1.0, 0.5) * lz;
-    const double u2 = dx * dx + dy * dy + dz * dz;
+    const double u2 =
+        displacement2(x[i], y[i], z[i], sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
     worst = worst > u2 ? worst : u2;
   }
   return worst;

@@ -38,10 +38,23 @@ struct ForceKernelInput {
   bool clip;                       // clip attractive total normal forces to zero
 };
 
-// Adds the contact forces of particles i in [i_begin, i_end) and of their listed partners j to
-// fx, fy, fz.
+// Where add_contact_forces() puts the forces: those on particles below `split` go to f, those on
+// partners j >= split to h (a thread's halo buffer, indexed like the particles). h = nullptr
+// (a serial call) puts every force into f.
+struct ForceTargets {
+  double* fx;
+  double* fy;
+  double* fz;
+  double* hx;
+  double* hy;
+  double* hz;
+  std::uint32_t split;
+};
+
+// Adds the contact forces of particles i in [i_begin, i_end) and of their listed partners j to the
+// targets. With split >= i_end every force on an i lands in f.
 void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
-                        double* fx, double* fy, double* fz);
+                        const ForceTargets& out);
 
 // The arrays of the particles that the integrator updates.
 struct MotionArrays {
@@ -57,11 +70,20 @@ struct MotionArrays {
   const double* inv_mass;
 };
 
+// The fractional positions s0 = x / L of the particles at the last neighbour-list build.
+struct BuildFractions {
+  const double* sx;
+  const double* sy;
+  const double* sz;
+};
+
 // Velocity Verlet's first half: v += (dt/2) f/m, then x = (x + v dt) * stretch, wrapped into
-// [0, L) for particles that moved by less than one box length. Returns false when some particle
-// ended outside [0, L) (moved further, or not finite): the caller then wraps those exactly.
-bool kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
-                const double stretch[3], const double lengths[3]);
+// [0, L) for particles that moved by less than one box length. Returns the largest squared
+// displacement since the build, as max_displacement2() computes it from the new positions (one
+// pass instead of two), or +infinity when some particle ended outside [0, L) (moved further, or
+// not finite): the caller then wraps those exactly and measures the displacement afresh.
+double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
+                  const double stretch[3], const double lengths[3], const BuildFractions& s0);
 
 // Velocity Verlet's second half: v += (dt/2) f/m.
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt);

@@ -184,22 +184,29 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   ++builds_;
 }
 
-bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell, int threads) const {
-  if (p.size() != sx0_.size()) return true;
+double NeighborList::displacement_limit2(const PeriodicCell& cell) const {
   const Vec3 L = cell.lengths();
   const double lambda_min = (L.array() / build_lengths_.array()).minCoeff();
   const double affine = std::max(0.0, 1.0 - lambda_min) * (2.0 * r_max_ + skin_);
   const double budget = skin_ - affine;  // room left for 2 max|u|
-  if (budget <= 0.0) return true;
-  const double limit2 = 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
+  if (budget <= 0.0) return -1.0;
+  return 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
+}
+
+bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell, int threads) const {
+  if (p.size() != sx0_.size()) return true;
+  return !(max_displacement2(p, cell, threads) < displacement_limit2(cell));
+}
+
+double NeighborList::max_displacement2(const Particles& p, const PeriodicCell& cell,
+                                       int threads) const {
+  const Vec3 L = cell.lengths();
   const double l[3] = {L.x(), L.y(), L.z()};
   // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
-  const double worst =
-      detail::max_over_ranges(threads, p.size(), [&](std::size_t lo, std::size_t hi) {
-        return detail::max_displacement2(p.x.data(), p.y.data(), p.z.data(), sx0_.data(),
-                                         sy0_.data(), sz0_.data(), lo, hi, l);
-      });
-  return !(worst < limit2);
+  return detail::max_over_ranges(threads, p.size(), [&](std::size_t lo, std::size_t hi) {
+    return detail::max_displacement2(p.x.data(), p.y.data(), p.z.data(), sx0_.data(), sy0_.data(),
+                                     sz0_.data(), lo, hi, l);
+  });
 }
 
 namespace {

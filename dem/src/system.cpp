@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -72,12 +73,12 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
   neighbors_.build(particles_, cell_, options_.threads);
-  if (forces) compute_forces();
+  if (forces) compute_forces(false);
 }
 
 void System::refresh() {
   neighbors_.build(particles_, cell_, options_.threads);
-  compute_forces();
+  compute_forces(false);
 }
 
 namespace {
@@ -109,64 +110,85 @@ detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& ce
 
 }  // namespace
 
-void System::compute_forces() {
+namespace {
+
+detail::MotionArrays motion_arrays(Particles& p) {
+  return {p.x.data(),  p.y.data(),  p.z.data(),  p.vx.data(), p.vy.data(),
+          p.vz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.inv_mass.data()};
+}
+
+}  // namespace
+
+void System::compute_forces(bool then_kick) {
   Particles& p = particles_;
   const double gb = options_.material.background_damping;
   const std::size_t n = p.size();
   const detail::ForceKernelInput in = kernel_input(p, cell_, neighbors_, options_.material);
+  const detail::MotionArrays m = motion_arrays(p);
   const auto un = static_cast<std::uint32_t>(n);
   const int nt = options_.threads;
-  auto damping_into_forces = [&p, gb, n] {
-    for (std::size_t i = 0; i < n; ++i) {
+  auto damping_into_forces = [&p, gb](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) {
       p.fx[i] = -gb * p.vx[i];
       p.fy[i] = -gb * p.vy[i];
       p.fz[i] = -gb * p.vz[i];
     }
   };
   if (nt == 1) {
-    damping_into_forces();
-    detail::add_contact_forces(in, 0, un, p.fx.data(), p.fy.data(), p.fz.data());
+    damping_into_forces(0, n);
+    const detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr,
+                                 nullptr,     nullptr,     un};
+    detail::add_contact_forces(in, 0, un, f);
+    if (then_kick) detail::kick(m, 0, n, dt_);
     return;
   }
-  // Thread 0 adds the contacts of the first index range onto the damping forces; thread t > 0
-  // sums those of range t into its own buffer. The buffers are then added in the order
-  // t = 1, 2, ... for every particle, so the result depends only on the thread count.
+  // Thread t owns the particles of index range t, for every array: it writes their damping
+  // forces, adds the contacts of its pairs (i in its range) in place, and puts the reactions on
+  // partners j beyond its range (j > i, so only in later ranges) into its halo buffer. After a
+  // barrier each thread adds the halo buffers of the earlier threads to its own particles in the
+  // order 0, 1, ..., zeroes what it read, and kicks them. So the forces depend only on the thread
+  // count, and only the particles near a range boundary move between the threads' caches.
   const auto unt = static_cast<std::size_t>(nt);
-  buffer_.resize(3 * n * (unt - 1));
+  halo_.resize(3 * n * (unt - 1), 0.0);  // zero, and left zero by the threads that read it
+  auto range = [n, unt](std::size_t t) { return std::pair{n * t / unt, n * (t + 1) / unt}; };
 #pragma omp parallel num_threads(nt)
   {
+    // Both loops give thread t the iteration t (static schedule, equal counts).
 #pragma omp for schedule(static)
     for (std::size_t t = 0; t < unt; ++t) {
-      const auto lo = static_cast<std::uint32_t>(n * t / unt);
-      const auto hi = static_cast<std::uint32_t>(n * (t + 1) / unt);
-      if (t == 0) {
-        damping_into_forces();
-        detail::add_contact_forces(in, lo, hi, p.fx.data(), p.fy.data(), p.fz.data());
-      } else {
-        double* b = buffer_.data() + 3 * n * (t - 1);
-        std::fill(b, b + 3 * n, 0.0);
-        detail::add_contact_forces(in, lo, hi, b, b + n, b + 2 * n);
+      const auto [lo, hi] = range(t);
+      damping_into_forces(lo, hi);
+      detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr, nullptr, nullptr, un};
+      if (t + 1 < unt) {
+        double* h = halo_.data() + 3 * n * t;
+        f = {p.fx.data(),
+             p.fy.data(),
+             p.fz.data(),
+             h,
+             h + n,
+             h + 2 * n,
+             static_cast<std::uint32_t>(hi)};
       }
+      detail::add_contact_forces(in, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi),
+                                 f);
     }
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      double gx = p.fx[i], gy = p.fy[i], gz = p.fz[i];
-      for (std::size_t t = 1; t < unt; ++t) {
-        const double* b = buffer_.data() + 3 * n * (t - 1);
-        gx += b[i];
-        gy += b[n + i];
-        gz += b[2 * n + i];
+    for (std::size_t t = 0; t < unt; ++t) {
+      const auto [lo, hi] = range(t);
+      for (std::size_t s = 0; s < t; ++s) {
+        double* hx = halo_.data() + 3 * n * s;
+        double* hy = hx + n;
+        double* hz = hy + n;
+        for (std::size_t i = lo; i < hi; ++i) {
+          p.fx[i] += hx[i];
+          p.fy[i] += hy[i];
+          p.fz[i] += hz[i];
+          hx[i] = hy[i] = hz[i] = 0.0;
+        }
       }
-      p.fx[i] = gx;
-      p.fy[i] = gy;
-      p.fz[i] = gz;
+      if (then_kick) detail::kick(m, lo, hi, dt_);
     }
   }
-}
-
-void System::update_neighbors() {
-  if (neighbors_.needs_rebuild(particles_, cell_, options_.threads))
-    neighbors_.build(particles_, cell_, options_.threads);
 }
 
 void System::sort_spatially() {
@@ -181,38 +203,35 @@ void System::step() {
   const Vec3 stretch = cell_.advance(dt_);
   const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
   const double l[3] = {cell_.lengths().x(), cell_.lengths().y(), cell_.lengths().z()};
-  const auto motion = [&p] {
-    return detail::MotionArrays{p.x.data(),  p.y.data(),       p.z.data(),  p.vx.data(),
-                                p.vy.data(), p.vz.data(),      p.fx.data(), p.fy.data(),
-                                p.fz.data(), p.inv_mass.data()};
-  };
-  const detail::MotionArrays a = motion();
-  const double outside = detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
-    return detail::kick_drift(a, lo, hi, dt_, s, l) ? 0.0 : 1.0;
+  const detail::MotionArrays a = motion_arrays(p);
+  const detail::BuildFractions s0{neighbors_.build_fractions(0).data(),
+                                  neighbors_.build_fractions(1).data(),
+                                  neighbors_.build_fractions(2).data()};
+  double moved2 = detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
+    return detail::kick_drift(a, lo, hi, dt_, s, l, s0);
   });
-  if (outside > 0.0) {  // some particle moved by more than a box length, or is not finite
+  if (!(moved2 < std::numeric_limits<double>::infinity())) {
+    // Some particle moved by more than a box length, or is not finite: wrap exactly, measure again.
     for (std::size_t i = 0; i < n; ++i) {
       p.x[i] = cell_.wrap(p.x[i], 0);
       p.y[i] = cell_.wrap(p.y[i], 1);
       p.z[i] = cell_.wrap(p.z[i], 2);
     }
+    moved2 = neighbors_.max_displacement2(p, cell_, nt);
   }
   if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
     sort_spatially();
-  } else {
-    update_neighbors();
+  } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
+    neighbors_.build(p, cell_, nt);
   }
-  compute_forces();
-  // Sorting may have moved the arrays: take the pointers afresh.
-  const detail::MotionArrays b = motion();
-  detail::for_ranges(nt, n, [&](std::size_t lo, std::size_t hi) { detail::kick(b, lo, hi, dt_); });
+  compute_forces(true);  // and the second half kick
   time_ += dt_;
   ++steps_;
 }
 
 std::size_t System::state_bytes() const {
   const Particles& p = particles_;
-  std::size_t b = buffer_.capacity() * sizeof(double) + neighbors_.other_bytes();
+  std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes();
   for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
                         &p.mass, &p.inv_mass})
     b += a->capacity() * sizeof(double);

@@ -98,6 +98,34 @@ TEST(ForceKernel, ThreadedEngineMatchesTheSerialOneToRoundOffAndItselfBitwise) {
   EXPECT_EQ(b.particles().vz, c.particles().vz);
 }
 
+// With T threads, thread t puts the reactions on partners owned by later threads into its halo
+// buffer, and every thread adds the halos of all earlier threads to its particles and kicks them.
+// Forces and trajectories must match the serial engine to round-off for any T (a dropped halo or
+// a missing second kick would differ by whole contact forces), and the halos must be left zero
+// for the next step (else forces would drift away from the serial ones step by step).
+TEST(ForceKernel, EveryThreadCountMatchesTheSerialEngineOverManySteps) {
+  System serial = state(SystemOptions{});
+  serial.run(300);
+  const double r = serial.r_mean();
+  for (int t : {3, 4, 7}) {
+    SystemOptions o;
+    o.threads = t;
+    System s = state(o);
+    s.run(300);
+    ASSERT_EQ(s.neighbor_list().builds(), serial.neighbor_list().builds()) << "threads " << t;
+    const Particles& p = serial.particles();
+    const Particles& q = s.particles();
+    double worst = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      worst = std::max(worst, Vec3(p.x[i] - q.x[i], p.y[i] - q.y[i], p.z[i] - q.z[i]).norm());
+    EXPECT_LT(worst, 1e-9 * r) << "threads " << t;
+    System u = state(o);
+    u.run(300);
+    EXPECT_EQ(q.x, u.particles().x) << "threads " << t << ": not reproducible";
+    EXPECT_EQ(q.vy, u.particles().vy) << "threads " << t << ": not reproducible";
+  }
+}
+
 TEST(ForceKernel, FirstsNameTheFirstParticleOfEveryPair) {
   const System s = state(SystemOptions{});
   const auto& nl = s.neighbor_list();

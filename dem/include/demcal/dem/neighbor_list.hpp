@@ -46,6 +46,16 @@ class NeighborList {
   // threads > 1 scans the particles in parallel (same answer).
   [[nodiscard]] bool needs_rebuild(const Particles& p, const PeriodicCell& cell,
                                    int threads = 1) const;
+  // The two halves of that test, for an integrator that measures the displacements itself while
+  // it moves the particles: max|u|^2 over the particles, and the bound it must stay below in the
+  // current box (negative when the box alone has used up the skin).
+  [[nodiscard]] double max_displacement2(const Particles& p, const PeriodicCell& cell,
+                                         int threads = 1) const;
+  [[nodiscard]] double displacement_limit2(const PeriodicCell& cell) const;
+  // The fractional positions s = x / L of the particles at the last build (N each).
+  [[nodiscard]] const std::vector<double>& build_fractions(int axis) const {
+    return axis == 0 ? sx0_ : axis == 1 ? sy0_ : sz0_;
+  }
 
   [[nodiscard]] const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   [[nodiscard]] const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }

@@ -34,9 +34,10 @@ struct SystemOptions {
   // run sorts at the same steps as an uninterrupted one. Sorting permutes particle indices.
   std::int64_t sort_every = 1000;
   // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
-  // particles are split into T index ranges and each thread sums its contact forces into its own
-  // buffer, the buffers being added in a fixed order: trajectories are bitwise reproducible for a
-  // given T but differ in rounding from those of another T.
+  // particles are split into T index ranges, each thread owning one for the whole step; the
+  // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
+  // order: trajectories are bitwise reproducible for a given T but differ in rounding from those
+  // of another T.
   int threads = 1;
 
   bool IsValid(std::string* error) const;
@@ -88,8 +89,8 @@ class System {
 
  private:
   System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
-  void compute_forces();
-  void update_neighbors();
+  // The forces of the current state; with then_kick also the step's second half kick.
+  void compute_forces(bool then_kick);
   void sort_spatially();
 
   Particles particles_;
@@ -100,7 +101,9 @@ class System {
   double time_ = 0.0;
   std::int64_t steps_ = 0;
   double r_min_ = 0.0, r_max_ = 0.0, r_mean_ = 0.0;
-  std::vector<double> buffer_;  // force buffers of threads 1.. (threads > 1), 3 N per thread
+  // Halo buffers of threads 0 .. T-2 (threads T > 1), 3 N each: forces on partners owned by a
+  // later thread. All zero between force computations.
+  std::vector<double> halo_;
 };
 
 }  // namespace demcal::dem
