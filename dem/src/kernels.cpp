@@ -150,22 +150,23 @@ void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::
 
 namespace {
 
-// The half kick v += (dt/2) f/m and, with Drift, the drift, wrap and displacement of
-// kick_drift(). Inlined into each instruction-set version of its callers. Returns the largest
+// The half kick v += (dt/2) f/m and, with Drift, the drift, wrap, displacement and damping force
+// of kick_drift(). Inlined into each instruction-set version of its callers. Returns the largest
 // squared displacement (0 without Drift), or +infinity when some particle ended outside the box.
 template <bool Drift>
 [[gnu::always_inline]] inline double advance(const MotionArrays& a, std::size_t i_begin,
                                              std::size_t i_end, double dt, const double* stretch,
-                                             const double* lengths, const BuildFractions* s0) {
+                                             const double* lengths, const BuildFractions* s0,
+                                             double damping) {
   double* __restrict x = a.x;
   double* __restrict y = a.y;
   double* __restrict z = a.z;
   double* __restrict vx = a.vx;
   double* __restrict vy = a.vy;
   double* __restrict vz = a.vz;
-  const double* __restrict fx = a.fx;
-  const double* __restrict fy = a.fy;
-  const double* __restrict fz = a.fz;
+  double* __restrict fx = a.fx;
+  double* __restrict fy = a.fy;
+  double* __restrict fz = a.fz;
   const double* __restrict im = a.inv_mass;
   const double h = 0.5 * dt;
   const double sx = Drift ? stretch[0] : 1.0, sy = Drift ? stretch[1] : 1.0;
@@ -197,6 +198,9 @@ template <bool Drift>
       const double u2 =
           displacement2(px, py, pz, sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
       worst = worst > u2 ? worst : u2;
+      fx[i] = -damping * ux;
+      fy[i] = -damping * uy;
+      fz[i] = -damping * uz;
     }
   }
   return outside == 0 ? worst : std::numeric_limits<double>::infinity();
@@ -206,13 +210,14 @@ template <bool Drift>
 
 DEMCAL_KERNEL_CLONES
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
-                  const double stretch[3], const double lengths[3], const BuildFractions& s0) {
-  return advance<true>(a, i_begin, i_end, dt, stretch, lengths, &s0);
+                  const double stretch[3], const double lengths[3], const BuildFractions& s0,
+                  double damping) {
+  return advance<true>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
 }
 
 DEMCAL_KERNEL_CLONES
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
-  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr);
+  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
 }
 
 DEMCAL_KERNEL_CLONES

@@ -64,9 +64,9 @@ struct MotionArrays {
   double* vx;
   double* vy;
   double* vz;
-  const double* fx;
-  const double* fy;
-  const double* fz;
+  double* fx;  // read by the kicks, set to the damping force by kick_drift()
+  double* fy;
+  double* fz;
   const double* inv_mass;
 };
 
@@ -78,12 +78,15 @@ struct BuildFractions {
 };
 
 // Velocity Verlet's first half: v += (dt/2) f/m, then x = (x + v dt) * stretch, wrapped into
-// [0, L) for particles that moved by less than one box length. Returns the largest squared
+// [0, L) for particles that moved by less than one box length; then f = -damping v, the background
+// damping force of the new (half-step) velocity, with which the step's force sum begins (one pass
+// over v and f fewer than a separate loop). Returns the largest squared
 // displacement since the build, as max_displacement2() computes it from the new positions (one
 // pass instead of two), or +infinity when some particle ended outside [0, L) (moved further, or
 // not finite): the caller then wraps those exactly and measures the displacement afresh.
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
-                  const double stretch[3], const double lengths[3], const BuildFractions& s0);
+                  const double stretch[3], const double lengths[3], const BuildFractions& s0,
+                  double damping);
 
 // Velocity Verlet's second half: v += (dt/2) f/m.
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt);

@@ -119,7 +119,7 @@ detail::MotionArrays motion_arrays(Particles& p) {
 
 }  // namespace
 
-void System::compute_forces(bool then_kick) {
+void System::compute_forces(bool in_step) {
   Particles& p = particles_;
   const double gb = options_.material.background_damping;
   const std::size_t n = p.size();
@@ -127,7 +127,9 @@ void System::compute_forces(bool then_kick) {
   const detail::MotionArrays m = motion_arrays(p);
   const auto un = static_cast<std::uint32_t>(n);
   const int nt = options_.threads;
-  auto damping_into_forces = [&p, gb](std::size_t lo, std::size_t hi) {
+  // In a step, kick_drift() has already set f to the damping forces of the half-step velocities.
+  auto damping_into_forces = [&p, gb, in_step](std::size_t lo, std::size_t hi) {
+    if (in_step) return;
     for (std::size_t i = lo; i < hi; ++i) {
       p.fx[i] = -gb * p.vx[i];
       p.fy[i] = -gb * p.vy[i];
@@ -139,7 +141,7 @@ void System::compute_forces(bool then_kick) {
     const detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr,
                                  nullptr,     nullptr,     un};
     detail::add_contact_forces(in, 0, un, f);
-    if (then_kick) detail::kick(m, 0, n, dt_);
+    if (in_step) detail::kick(m, 0, n, dt_);
     return;
   }
   // Thread t owns the particles of index range t, for every array: it writes their damping
@@ -161,13 +163,10 @@ void System::compute_forces(bool then_kick) {
       detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr, nullptr, nullptr, un};
       if (t + 1 < unt) {
         double* h = halo_.data() + 3 * n * t;
-        f = {p.fx.data(),
-             p.fy.data(),
-             p.fz.data(),
-             h,
-             h + n,
-             h + 2 * n,
-             static_cast<std::uint32_t>(hi)};
+        f.hx = h;
+        f.hy = h + n;
+        f.hz = h + 2 * n;
+        f.split = static_cast<std::uint32_t>(hi);
       }
       detail::add_contact_forces(in, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi),
                                  f);
@@ -186,7 +185,7 @@ void System::compute_forces(bool then_kick) {
           hx[i] = hy[i] = hz[i] = 0.0;
         }
       }
-      if (then_kick) detail::kick(m, lo, hi, dt_);
+      if (in_step) detail::kick(m, lo, hi, dt_);
     }
   }
 }
@@ -208,7 +207,7 @@ void System::step() {
                                   neighbors_.build_fractions(1).data(),
                                   neighbors_.build_fractions(2).data()};
   double moved2 = detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
-    return detail::kick_drift(a, lo, hi, dt_, s, l, s0);
+    return detail::kick_drift(a, lo, hi, dt_, s, l, s0, options_.material.background_damping);
   });
   if (!(moved2 < std::numeric_limits<double>::infinity())) {
     // Some particle moved by more than a box length, or is not finite: wrap exactly, measure again.
@@ -224,7 +223,7 @@ void System::step() {
   } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
     neighbors_.build(p, cell_, nt);
   }
-  compute_forces(true);  // and the second half kick
+  compute_forces(true);  // onto the damping forces kick_drift set, and the second half kick
   time_ += dt_;
   ++steps_;
 }

@@ -89,8 +89,9 @@ class System {
 
  private:
   System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
-  // The forces of the current state; with then_kick also the step's second half kick.
-  void compute_forces(bool then_kick);
+  // The forces of the current state. in_step: within step(), after kick_drift() has set the
+  // damping forces; adds the contacts to them and gives the step's second half kick.
+  void compute_forces(bool in_step);
   void sort_spatially();
 
   Particles particles_;
