@@ -26,6 +26,11 @@ int stencil(int nc, std::array<int, 3>& out) {
   return 3;
 }
 
+// The cell, of nc along an axis, of fractional coordinate s in [0, 1).
+int cell_coordinate(double s, int nc) {
+  return std::min(nc - 1, static_cast<int>(s * nc));
+}
+
 double fractional(double x, double inv_l) {
   double s = x * inv_l;
   s -= std::floor(s);
@@ -63,9 +68,9 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     sx0_[i] = fractional(p.x[i], inv_l.x());
     sy0_[i] = fractional(p.y[i], inv_l.y());
     sz0_[i] = fractional(p.z[i], inv_l.z());
-    const int cx = std::min(nc[0] - 1, static_cast<int>(sx0_[i] * nc[0]));
-    const int cy = std::min(nc[1] - 1, static_cast<int>(sy0_[i] * nc[1]));
-    const int cz = std::min(nc[2] - 1, static_cast<int>(sz0_[i] * nc[2]));
+    const int cx = cell_coordinate(sx0_[i], nc[0]);
+    const int cy = cell_coordinate(sy0_[i], nc[1]);
+    const int cz = cell_coordinate(sz0_[i], nc[2]);
     const auto c = static_cast<std::uint32_t>((cz * nc[1] + cy) * nc[0] + cx);
     particle_cell_[i] = c;
     ++cell_start_[c + 1];
@@ -118,39 +123,68 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   std::array<int, 3> noff{};
   for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc[k], off[k]);
   const double lx = L.x(), ly = L.y(), lz = L.z();
+  // wrapped_[k][3 c + a]: the a-th stencil neighbour of cell coordinate c along axis k, folded
+  // periodically (a table, so the search makes no integer divisions).
+  for (std::size_t k = 0; k < 3; ++k) {
+    wrapped_[k].resize(3 * static_cast<std::size_t>(nc[k]));
+    for (int c = 0; c < nc[k]; ++c)
+      for (int a = 0; a < 3; ++a)
+        wrapped_[k][static_cast<std::size_t>(3 * c + a)] =
+            (c + off[k][static_cast<std::size_t>(a)] + nc[k]) % nc[k];
+  }
 
   // The partners j > i of particles [lo, hi), appended to out, each list sorted; count[i] = its
   // length.
   auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
+    std::array<std::uint32_t, 256> found;  // candidates taken, not yet appended to out
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t start = out.size();
-      const std::uint32_t ci = particle_cell_[i];
-      const int cx = static_cast<int>(ci % static_cast<std::uint32_t>(nc[0]));
-      const int cy = static_cast<int>((ci / static_cast<std::uint32_t>(nc[0])) %
-                                      static_cast<std::uint32_t>(nc[1]));
-      const int cz = static_cast<int>(ci / static_cast<std::uint32_t>(nc[0] * nc[1]));
+      std::size_t count = 0;
+      // The cell coordinates as bin() computed them.
+      const int* wx = wrapped_[0].data() + 3 * cell_coordinate(sx0_[i], nc[0]);
+      const int* wy = wrapped_[1].data() + 3 * cell_coordinate(sy0_[i], nc[1]);
+      const int* wz = wrapped_[2].data() + 3 * cell_coordinate(sz0_[i], nc[2]);
       const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
       for (int a = 0; a < noff[2]; ++a) {
-        const int zz = (cz + off[2][static_cast<std::size_t>(a)] + nc[2]) % nc[2];
+        const int zz = wz[a];
         for (int b = 0; b < noff[1]; ++b) {
-          const int yy = (cy + off[1][static_cast<std::size_t>(b)] + nc[1]) % nc[1];
+          const int yy = wy[b];
           for (int c = 0; c < noff[0]; ++c) {
-            const int xx = (cx + off[0][static_cast<std::size_t>(c)] + nc[0]) % nc[0];
+            const int xx = wx[c];
             const auto cj = static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx);
-            for (std::uint32_t q = cell_start_[cj]; q < cell_start_[cj + 1]; ++q) {
+            // A cell lists its particles in increasing index order: skip those j <= i at once
+            // (the whole cell, for about half the stencil once the particles are sorted).
+            std::uint32_t q = cell_start_[cj];
+            const std::uint32_t q_end = cell_start_[cj + 1];
+            if (q == q_end || cell_particles_[q_end - 1] <= i) continue;
+            while (cell_particles_[q] <= i) ++q;
+            for (; q < q_end; ++q) {
               const std::uint32_t j = cell_particles_[q];
-              if (j <= i) continue;
               const double dx = minimum_image_1d(xi - p.x[j], lx, 0.5 * lx);
               const double dy = minimum_image_1d(yi - p.y[j], ly, 0.5 * ly);
               const double dz = minimum_image_1d(zi - p.z[j], lz, 0.5 * lz);
               const double reach = ri + p.radius[j] + skin_;
-              if (dx * dx + dy * dy + dz * dz < reach * reach) out.push_back(j);
+              // Appended without a branch on the outcome (about one candidate in ten is taken):
+              // written always, counted when taken.
+              found[count] = j;
+              count += dx * dx + dy * dy + dz * dz < reach * reach ? 1 : 0;
+              if (count == found.size()) {
+                out.insert(out.end(), found.begin(), found.end());
+                count = 0;
+              }
             }
           }
         }
       }
-      // Cells are visited in stencil order; sort so the list order depends only on the state.
-      std::sort(out.begin() + static_cast<std::ptrdiff_t>(start), out.end());
+      out.insert(out.end(), found.begin(), found.begin() + static_cast<std::ptrdiff_t>(count));
+      // Cells are visited in stencil order; sort so the list order depends only on the state
+      // (insertion sort: a few partners each).
+      for (std::size_t a = start + 1; a < out.size(); ++a) {
+        const std::uint32_t v = out[a];
+        std::size_t b = a;
+        for (; b > start && out[b - 1] > v; --b) out[b] = out[b - 1];
+        out[b] = v;
+      }
       offsets_[i + 1] = static_cast<std::uint32_t>(out.size() - start);  // a count, for now
     }
   };

@@ -50,6 +50,41 @@ TEST(NeighborList, AgreesWithBruteForceOnDenseRandomPackings) {
   }
 }
 
+// The list itself, not only the contacts: for every i exactly the j > i with minimum-image
+// distance below r_i + r_j + skin, in increasing order. One sphere of radius 1 among 3000 of
+// radius 0.05 has about 700 partners, more than the build's 256-entry staging buffer holds.
+TEST(NeighborList, ListsEveryPairWithinReachInOrderAlsoForVeryManyPartners) {
+  Random rng(23);
+  const double L = 6.0;
+  Particles p;
+  p.add(0.5 * L, 0.5 * L, 0.5 * L, 1.0, 1.0);
+  for (int k = 0; k < 3000; ++k) {
+    // Half of the small ones crowd around the big one, half fill the box.
+    const double c = k % 2 == 0 ? 1.4 : 0.5 * L;
+    p.add(0.5 * L + rng.uniform(-c, c), 0.5 * L + rng.uniform(-c, c), 0.5 * L + rng.uniform(-c, c),
+          0.05, 1.0);
+  }
+  const PeriodicCell cell(Vec3::Constant(L));
+  const double skin = 0.02;
+  NeighborList nl(skin);
+  nl.build(p, cell);
+  const std::size_t n = p.size();
+  std::size_t most = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<std::uint32_t> expected;
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const Vec3 d = cell.minimum_image(Vec3(p.x[i] - p.x[j], p.y[i] - p.y[j], p.z[i] - p.z[j]));
+      const double reach = p.radius[i] + p.radius[j] + skin;
+      if (d.squaredNorm() < reach * reach) expected.push_back(static_cast<std::uint32_t>(j));
+    }
+    const std::vector<std::uint32_t> listed(nl.neighbors().begin() + nl.offsets()[i],
+                                            nl.neighbors().begin() + nl.offsets()[i + 1]);
+    ASSERT_EQ(listed, expected) << "particle " << i;
+    most = std::max(most, expected.size());
+  }
+  EXPECT_GT(most, 256u);
+}
+
 TEST(NeighborList, StaysCorrectWhileParticlesMoveAndTheBoxDeformsByAFactorTwo) {
   for (double w : {1.0, 3.0, 5.0}) {
     // Each particle moves ~0.01 <r> per step; the box doubles along x and halves along z in 600

@@ -79,6 +79,7 @@ class NeighborList {
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
+  std::array<std::vector<int>, 3> wrapped_;       // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
