@@ -108,10 +108,6 @@ detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& ce
           m.clip_attraction};
 }
 
-}  // namespace
-
-namespace {
-
 detail::MotionArrays motion_arrays(Particles& p) {
   return {p.x.data(),  p.y.data(),  p.z.data(),  p.vx.data(), p.vy.data(),
           p.vz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.inv_mass.data()};
@@ -145,7 +141,8 @@ void System::compute_forces(bool in_step) {
     return;
   }
   // Thread t owns the particles of index range t, for every array: it writes their damping
-  // forces, adds the contacts of its pairs (i in its range) in place, and puts the reactions on
+  // forces (outside a step; in a step kick_drift() of the same range has), adds the contacts of
+  // its pairs (i in its range) in place, and puts the reactions on
   // partners j beyond its range (j > i, so only in later ranges) into its halo buffer. After a
   // barrier each thread adds the halo buffers of the earlier threads to its own particles in the
   // order 0, 1, ..., zeroes what it read, and kicks them. So the forces depend only on the thread
