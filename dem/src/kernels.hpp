@@ -80,10 +80,10 @@ struct BuildFractions {
 // Velocity Verlet's first half: v += (dt/2) f/m, then x = (x + v dt) * stretch, wrapped into
 // [0, L) for particles that moved by less than one box length; then f = -damping v, the background
 // damping force of the new (half-step) velocity, with which the step's force sum begins (one pass
-// over v and f fewer than a separate loop). Returns the largest squared
-// displacement since the build, as max_displacement2() computes it from the new positions (one
-// pass instead of two), or +infinity when some particle ended outside [0, L) (moved further, or
-// not finite): the caller then wraps those exactly and measures the displacement afresh.
+// over v and f fewer than a separate loop). Returns the largest squared displacement since the
+// build, as max_displacement2() computes it from the new positions (one pass instead of two), or
+// +infinity when some particle ended outside [0, L) (moved further, or not finite): the caller
+// then wraps those exactly and measures the displacement afresh.
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
                   double damping);
@@ -110,15 +110,6 @@ double max_over_ranges(int threads, std::size_t n, F&& f) {
     worst = v > worst ? v : worst;
   }
   return worst;
-}
-
-// f(lo, hi) on the same static ranges as max_over_ranges, for a pass that returns nothing.
-template <typename F>
-void for_ranges(int threads, std::size_t n, F&& f) {
-  max_over_ranges(threads, n, [&](std::size_t lo, std::size_t hi) {
-    f(lo, hi);
-    return 0.0;
-  });
 }
 
 }  // namespace demcal::dem::detail

@@ -227,11 +227,6 @@ double NeighborList::displacement_limit2(const PeriodicCell& cell) const {
   return 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
 }
 
-bool NeighborList::needs_rebuild(const Particles& p, const PeriodicCell& cell, int threads) const {
-  if (p.size() != sx0_.size()) return true;
-  return !(max_displacement2(p, cell, threads) < displacement_limit2(cell));
-}
-
 double NeighborList::max_displacement2(const Particles& p, const PeriodicCell& cell,
                                        int threads) const {
   const Vec3 L = cell.lengths();

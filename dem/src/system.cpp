@@ -142,10 +142,10 @@ void System::compute_forces(bool in_step) {
   }
   // Thread t owns the particles of index range t, for every array: it writes their damping
   // forces (outside a step; in a step kick_drift() of the same range has), adds the contacts of
-  // its pairs (i in its range) in place, and puts the reactions on
-  // partners j beyond its range (j > i, so only in later ranges) into its halo buffer. After a
-  // barrier each thread adds the halo buffers of the earlier threads to its own particles in the
-  // order 0, 1, ..., zeroes what it read, and kicks them. So the forces depend only on the thread
+  // its pairs (i in its range) in place, and puts the reactions on partners j beyond its range
+  // (j > i, so only in later ranges) into its halo buffer. After a barrier each thread adds the
+  // halo buffers of the earlier threads to its own particles in the order 0, 1, ..., zeroes what
+  // it read, and kicks them. So the forces depend only on the thread
   // count, and only the particles near a range boundary move between the threads' caches.
   const auto unt = static_cast<std::size_t>(nt);
   halo_.resize(3 * n * (unt - 1), 0.0);  // zero, and left zero by the threads that read it

@@ -42,13 +42,11 @@ class NeighborList {
   [[nodiscard]] std::vector<std::size_t> spatial_order(const Particles& p,
                                                        const PeriodicCell& cell);
 
-  // True when the rebuild criterion above fails for the current positions and box.
-  // threads > 1 scans the particles in parallel (same answer).
-  [[nodiscard]] bool needs_rebuild(const Particles& p, const PeriodicCell& cell,
-                                   int threads = 1) const;
-  // The two halves of that test, for an integrator that measures the displacements itself while
-  // it moves the particles: max|u|^2 over the particles, and the bound it must stay below in the
-  // current box (negative when the box alone has used up the skin).
+  // The rebuild criterion above, in two halves, so that an integrator can measure the
+  // displacements while it moves the particles: max|u|^2 over the particles (threads > 1 scans
+  // them in parallel, same answer), and the bound it must stay below in the current box (negative
+  // when the box alone has used up the skin). The list must be rebuilt once
+  // !(max_displacement2 < displacement_limit2).
   [[nodiscard]] double max_displacement2(const Particles& p, const PeriodicCell& cell,
                                          int threads = 1) const;
   [[nodiscard]] double displacement_limit2(const PeriodicCell& cell) const;
