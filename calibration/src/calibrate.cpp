@@ -703,19 +703,11 @@ ReplicaSpread FitReplicas(const records::RunRecord& run,
                           const dc::ModelParameters& pooled) {
   ReplicaSpread spread;
   std::vector<dc::ModelParameters> fits;
-  // The run's header, once, without its tests and checkpoint (copying them would copy every
-  // snapshot for each replica).
-  records::RunRecord header;
-  header.schema_version = run.schema_version;
-  header.demcal_version = run.demcal_version;
-  header.config_text = run.config_text;
-  header.seed = run.seed;
-  header.start_time = run.start_time;
-  header.end_time = run.end_time;
-  header.host = run.host;
-  header.parameters = run.parameters;
   for (const auto& [seed, tests] : replicas) {
-    records::RunRecord one = header;
+    // The run's header without its tests and checkpoint (copying the run would copy every
+    // snapshot for each replica).
+    records::RunRecord one;
+    static_cast<records::RunHeader&>(one) = run;
     for (const std::size_t i : tests) {
       one.tests.push_back(run.tests[i]);
     }

@@ -73,7 +73,9 @@ struct TestRecord {
   std::vector<Snapshot> snapshots;  // states saved during and at the end of the test
 };
 
-struct RunRecord {
+// What describes the whole run, apart from its tests: assigning a RunRecord to a RunHeader copies
+// exactly these (a run made of some of another run's tests starts from its header).
+struct RunHeader {
   int schema_version = kSchemaVersion;
   std::string demcal_version;
   std::string config_text;  // the full config as given
@@ -81,6 +83,9 @@ struct RunRecord {
   std::string start_time, end_time;  // ISO 8601, UTC
   std::string host;
   std::map<std::string, double> parameters;  // material and particle parameters
+};
+
+struct RunRecord : RunHeader {
   std::vector<TestRecord> tests;
   // State of an interrupted test, for --resume: the test so far and the state to continue from.
   std::optional<TestRecord> checkpoint;
