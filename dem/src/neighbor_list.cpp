@@ -82,33 +82,34 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
 }
 
-namespace {
-
-// The bits of v spread to every third position (bit k to bit 3k), for k < 21.
-std::uint64_t spread3(std::uint64_t v) {
-  std::uint64_t r = 0;
-  for (int k = 0; k < 21; ++k) r |= ((v >> k) & 1u) << (3 * k);
-  return r;
-}
-
-}  // namespace
-
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
   bin(p, cell);
-  // Cells in Morton (Z-curve) order of their integer coordinates: cells close in space stay
-  // close in the order at every scale, which keeps the partners of a particle within a few cache
-  // lines also for large N (row order puts the next layer of cells nx * ny cells away).
+  // Cells in row order, the longest axis of the box varying slowest (then the middle one): the
+  // order is a stack of cell layers across the longest axis. A particle's partners then lie in
+  // its own and the next layer, a few streams that the hardware prefetches well at any N (a
+  // Morton curve was measured slower at N = 1e6 and N = 1e3 alike), and the contiguous index
+  // ranges of an engine with T threads are slabs whose only neighbours in the other ranges sit
+  // in one or two boundary layers, contiguous in memory (a Morton curve scatters them: two
+  // threads were slower than one with it).
+  const Vec3 L = cell.lengths();
+  std::array<int, 3> axis{0, 1, 2};  // fastest to slowest; ties keep x faster than y than z
+  std::stable_sort(axis.begin(), axis.end(), [&L](int a, int b) { return L[a] < L[b]; });
+  std::array<std::size_t, 3> stride{};  // of each axis's cell coordinate in the row index
+  std::size_t s = 1;
+  for (int a : axis) {
+    stride[static_cast<std::size_t>(a)] = s;
+    s *= static_cast<std::size_t>(nc_[static_cast<std::size_t>(a)]);
+  }
   const std::size_t ncell = cell_start_.size() - 1;
   const auto nx = static_cast<std::size_t>(nc_[0]), ny = static_cast<std::size_t>(nc_[1]);
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(ncell);
+  std::vector<std::uint32_t> cell_of_row(ncell);
   for (std::size_t c = 0; c < ncell; ++c) {
     const std::size_t cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
-    key[c] = {spread3(cx) | (spread3(cy) << 1) | (spread3(cz) << 2), static_cast<std::uint32_t>(c)};
+    cell_of_row[cx * stride[0] + cy * stride[1] + cz * stride[2]] = static_cast<std::uint32_t>(c);
   }
-  std::sort(key.begin(), key.end());
   std::vector<std::size_t> order;
   order.reserve(p.size());
-  for (const auto& [k, c] : key)
+  for (const std::uint32_t c : cell_of_row)
     for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q)
       order.push_back(cell_particles_[q]);
   return order;
@@ -193,15 +194,24 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   const auto nt = static_cast<std::size_t>(std::max(1, threads));
   if (nt == 1) {
     neighbors_.clear();
+    halo_partners_.clear();
     find(0, n, neighbors_);
   } else {
     // Each thread lists a contiguous index range into its own buffer; the buffers are then
     // concatenated in order, which gives exactly the serial list.
     part_.resize(nt);
+    halo_partners_.resize(nt);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (std::size_t t = 0; t < nt; ++t) {
+      const std::size_t hi = n * (t + 1) / nt;
       part_[t].clear();
-      find(n * t / nt, n * (t + 1) / nt, part_[t]);
+      find(n * t / nt, hi, part_[t]);
+      std::vector<std::uint32_t>& h = halo_partners_[t];
+      h.clear();
+      for (const std::uint32_t j : part_[t])
+        if (j >= hi) h.push_back(j);
+      std::sort(h.begin(), h.end());
+      h.erase(std::unique(h.begin(), h.end()), h.end());
     }
     std::size_t total = 0;
     for (const auto& v : part_) total += v.size();
@@ -253,6 +263,7 @@ std::size_t NeighborList::other_bytes() const {
   std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(cell_start_) +
                   bytes(cell_particles_) + bytes(particle_cell_);
   for (const auto& v : part_) b += bytes(v);
+  for (const auto& v : halo_partners_) b += bytes(v);
   return b;
 }
 

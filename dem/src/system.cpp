@@ -175,7 +175,11 @@ void System::compute_forces(bool in_step) {
         double* hx = halo_.data() + 3 * n * s;
         double* hy = hx + n;
         double* hz = hy + n;
-        for (std::size_t i = lo; i < hi; ++i) {
+        // Only the partners thread s wrote to, not the whole range: the rest are zero.
+        const std::vector<std::uint32_t>& touched = neighbors_.halo_partners(s);
+        const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
+        for (auto q = first; q != touched.end() && *q < hi; ++q) {
+          const std::uint32_t i = *q;
           p.fx[i] += hx[i];
           p.fy[i] += hy[i];
           p.fz[i] += hz[i];

@@ -1,7 +1,9 @@
 // Contact detection: the Verlet/cell lists against a brute-force O(N^2) search.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/system.hpp"
@@ -83,6 +85,64 @@ TEST(NeighborList, ListsEveryPairWithinReachInOrderAlsoForVeryManyPartners) {
     most = std::max(most, expected.size());
   }
   EXPECT_GT(most, 256u);
+}
+
+// A build on T threads gives the serial list, and for each thread's index range
+// [n t / T, n (t + 1) / T) the distinct partners beyond it, which the engine's halo exchange
+// visits: taken here from the serial list by their definition.
+TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt) {
+  const System s = ghost_packing(1500, 0.5, 3.0, 29, 0.0);
+  NeighborList serial(s.neighbor_list().skin()), parallel(s.neighbor_list().skin());
+  serial.build(s.particles(), s.cell());
+  const std::size_t n = s.particles().size();
+  for (int threads : {2, 3, 7}) {
+    parallel.build(s.particles(), s.cell(), threads);
+    ASSERT_EQ(parallel.offsets(), serial.offsets());
+    ASSERT_EQ(parallel.neighbors(), serial.neighbors());
+    ASSERT_EQ(parallel.firsts(), serial.firsts());
+    const auto nt = static_cast<std::size_t>(threads);
+    std::size_t handed = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
+      const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
+      std::set<std::uint32_t> beyond;
+      for (std::size_t q = serial.offsets()[lo]; q < serial.offsets()[hi]; ++q)
+        if (serial.neighbors()[q] >= hi) beyond.insert(serial.neighbors()[q]);
+      const std::vector<std::uint32_t> expected(beyond.begin(), beyond.end());
+      EXPECT_EQ(parallel.halo_partners(t), expected) << "T = " << threads << ", range " << t;
+      handed += expected.size();
+    }
+    EXPECT_GT(handed, 0u) << "T = " << threads;
+  }
+}
+
+// The sort's order is a stack of cell layers across the longest box axis (here y), rows along
+// the middle one (z) within a layer: the layer, then the row, never decrease along the order.
+TEST(NeighborList, SpatialOrderStacksCellLayersAcrossTheLongestAxis) {
+  Random rng(31);
+  const Vec3 L(4.0, 9.0, 6.0);
+  Particles p;
+  for (int k = 0; k < 4000; ++k)
+    p.add(rng.uniform() * L.x(), rng.uniform() * L.y(), rng.uniform() * L.z(),
+          rng.uniform(0.05, 0.1), 1.0);
+  const PeriodicCell cell(L);
+  const double skin = 0.04;
+  NeighborList nl(skin);
+  const std::vector<std::size_t> order = nl.spatial_order(p, cell);
+  ASSERT_EQ(order.size(), p.size());
+  EXPECT_EQ(std::set<std::size_t>(order.begin(), order.end()).size(), p.size());
+  double r_max = 0.0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  // The cells of the list: as many per axis as fit, at least 2 r_max + skin wide.
+  auto cell_of = [&](double x, double l) {
+    const int nc = static_cast<int>(l / (2.0 * r_max + skin));
+    return std::min(nc - 1, static_cast<int>(x / l * nc));
+  };
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    const std::size_t a = order[k - 1], b = order[k];
+    const std::pair<int, int> before{cell_of(p.y[a], L.y()), cell_of(p.z[a], L.z())};
+    const std::pair<int, int> after{cell_of(p.y[b], L.y()), cell_of(p.z[b], L.z())};
+    ASSERT_LE(before, after) << "at position " << k << " of the order";
+  }
 }
 
 TEST(NeighborList, StaysCorrectWhileParticlesMoveAndTheBoxDeformsByAFactorTwo) {

@@ -36,9 +36,9 @@ class NeighborList {
   // length). threads > 1 searches index ranges in parallel (same list).
   void build(const Particles& p, const PeriodicCell& cell, int threads = 1);
 
-  // The particle indices in cell order (cells of the list's size in Morton order of their
-  // integer coordinates; by index within a cell): a spatial ordering that keeps neighbours close
-  // in memory.
+  // The particle indices in cell order (cells of the list's size in row order, the longest box
+  // axis slowest; by index within a cell): a spatial ordering that keeps neighbours close in
+  // memory and makes contiguous index ranges slabs across the longest axis.
   [[nodiscard]] std::vector<std::size_t> spatial_order(const Particles& p,
                                                        const PeriodicCell& cell);
 
@@ -61,6 +61,13 @@ class NeighborList {
   // offsets[i+1])): lets the force kernel stream over all pairs as one flat, vectorisable loop.
   [[nodiscard]] const std::vector<std::uint32_t>& firsts() const { return firsts_; }
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
+  // After a build with threads = T > 1, which splits the particles into the index ranges
+  // [n t / T, n (t + 1) / T): the distinct partners j beyond range t of its particles, ascending
+  // (the particles whose forces an engine thread owning range t must hand to later threads),
+  // for t < T. A serial build keeps none.
+  [[nodiscard]] const std::vector<std::uint32_t>& halo_partners(std::size_t t) const {
+    return halo_partners_.at(t);
+  }
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts) and the per-particle rest (cell
@@ -77,7 +84,8 @@ class NeighborList {
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
-  std::array<std::vector<int>, 3> wrapped_;       // periodic stencil neighbours per axis
+  std::vector<std::vector<std::uint32_t>> halo_partners_;
+  std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
