@@ -204,14 +204,21 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (std::size_t t = 0; t < nt; ++t) {
       const std::size_t hi = n * (t + 1) / nt;
-      part_[t].clear();
-      find(n * t / nt, hi, part_[t]);
-      std::vector<std::uint32_t>& h = halo_partners_[t];
+      // Filled as vectors on this thread's stack and swapped back (keeping the capacity): the
+      // vector objects in part_ share cache lines between the threads, and writing their end
+      // pointer on every append made the two-thread build hardly faster than the serial one.
+      std::vector<std::uint32_t> out, h;
+      out.swap(part_[t]);
+      h.swap(halo_partners_[t]);
+      out.clear();
+      find(n * t / nt, hi, out);
       h.clear();
-      for (const std::uint32_t j : part_[t])
+      for (const std::uint32_t j : out)
         if (j >= hi) h.push_back(j);
       std::sort(h.begin(), h.end());
       h.erase(std::unique(h.begin(), h.end()), h.end());
+      out.swap(part_[t]);
+      h.swap(halo_partners_[t]);
     }
     std::size_t total = 0;
     for (const auto& v : part_) total += v.size();
