@@ -7,3 +7,9 @@ target_link_libraries(bench_dem PRIVATE demcal::dem benchmark::benchmark)
 add_executable(bench_lammps_state lammps_compare.cpp)
 demcal_set_warnings(bench_lammps_state)
 target_link_libraries(bench_lammps_state PRIVATE demcal::dem demcal_lammps_io)
+
+# Ratios between engines run in turn in one process (thread counts, N), which cancel the speed
+# drift of a shared machine; see docs/benchmarks.md.
+add_executable(bench_interleaved bench_interleaved.cpp)
+demcal_set_warnings(bench_interleaved)
+target_link_libraries(bench_interleaved PRIVATE demcal::dem)
