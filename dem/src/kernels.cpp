@@ -3,6 +3,8 @@
 #include "demcal/dem/cell.hpp"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -218,6 +220,97 @@ double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end,
 DEMCAL_KERNEL_CLONES
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
   advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
+}
+
+DEMCAL_KERNEL_CLONES
+void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_end,
+                   std::vector<std::uint32_t>& out, std::uint32_t* counts) {
+  const double lx = s.lx, ly = s.ly, lz = s.lz;
+  const auto nx = static_cast<std::uint32_t>(s.nc[0]), ny = static_cast<std::uint32_t>(s.nc[1]);
+  const std::uint32_t* __restrict bindex = s.bindex;
+  const std::uint32_t* __restrict start = s.cell_start;
+  constexpr std::uint32_t kBlock = 64;   // candidates per pass of the distance test
+  alignas(64) double take[kBlock];       // 1: the candidate is a partner
+  std::array<std::uint32_t, 256> found;  // partners taken, not yet appended to out
+  for (std::size_t i = i_begin; i < i_end; ++i) {
+    const std::size_t first = out.size();
+    std::size_t count = 0;
+    const std::uint32_t c = s.particle_cell[i];
+    const int* wx = s.wrapped[0] + 3 * (c % nx);
+    const int* wy = s.wrapped[1] + 3 * (c / nx % ny);
+    const int* wz = s.wrapped[2] + 3 * (c / nx / ny);
+    const double xi = s.x[i], yi = s.y[i], zi = s.z[i], reach_i = s.r[i] + s.skin;
+    const double di = static_cast<double>(i);
+    for (int a = 0; a < s.noff[2]; ++a) {
+      for (int b = 0; b < s.noff[1]; ++b) {
+        const std::uint32_t row =
+            (static_cast<std::uint32_t>(wz[a]) * ny + static_cast<std::uint32_t>(wy[b])) * nx;
+        // The row's cells as runs of the binned order: one run unless the row wraps around.
+        for (int k = 0; k < s.noff[0];) {
+          int e = k + 1;
+          while (e < s.noff[0] && wx[e] == wx[e - 1] + 1) ++e;
+          // A cell holds its particles in increasing index order: the run's leading cells with
+          // no particle beyond i are dropped at once (whole rows, in about half the stencil,
+          // once the particles are sorted).
+          while (k < e) {
+            const std::uint32_t cell = row + static_cast<std::uint32_t>(wx[k]);
+            if (start[cell + 1] > start[cell] && bindex[start[cell + 1] - 1] > i) break;
+            ++k;
+          }
+          const std::uint32_t q_end = start[row + static_cast<std::uint32_t>(wx[e - 1]) + 1];
+          std::uint32_t q = k < e ? start[row + static_cast<std::uint32_t>(wx[k])] : q_end;
+          k = e;
+          for (; q < q_end; q += kBlock) {
+            const std::uint32_t m = std::min(kBlock, q_end - q);
+            // Whole groups, so that no scalar remainder loop branches on every minimum image;
+            // the flags past m are read from the padding or the next cells and not used.
+            const std::uint32_t padded = (m + kSearchGroup - 1) / kSearchGroup * kSearchGroup;
+            // Offset pointers: indexed by q + t (unsigned, may wrap) the loads are not seen to
+            // be contiguous and become gathers.
+            const double* __restrict cx = s.bx + q;
+            const double* __restrict cy = s.by + q;
+            const double* __restrict cz = s.bz + q;
+            const double* __restrict cr = s.br + q;
+            const std::uint32_t* __restrict ci = bindex + q;
+#pragma omp simd
+            for (std::uint32_t t = 0; t < padded; ++t) {
+              const double dx = minimum_image_1d(xi - cx[t], lx, 0.5 * lx);
+              const double dy = minimum_image_1d(yi - cy[t], ly, 0.5 * ly);
+              const double dz = minimum_image_1d(zi - cz[t], lz, 0.5 * lz);
+              const double reach = reach_i + cr[t];
+              const double beyond = static_cast<double>(ci[t]) - di;
+              take[t] = (dx * dx + dy * dy + dz * dz < reach * reach) & (beyond > 0.0) ? 1.0 : 0.0;
+            }
+            // About one candidate in twenty is taken: visit the set bits of each group's mask.
+            for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
+              unsigned mask = 0;
+              for (unsigned t = 0; t < kSearchGroup; ++t)
+                mask |= (take[g + t] != 0.0 ? 1u : 0u) << t;
+              if (m - g < kSearchGroup) mask &= (1u << (m - g)) - 1u;
+              while (mask != 0) {
+                found[count++] = bindex[q + g + static_cast<unsigned>(std::countr_zero(mask))];
+                mask &= mask - 1;
+                if (count == found.size()) {
+                  out.insert(out.end(), found.begin(), found.end());
+                  count = 0;
+                }
+              }
+            }
+          }
+        }
+      }
+    }
+    out.insert(out.end(), found.begin(), found.begin() + static_cast<std::ptrdiff_t>(count));
+    // Runs are visited in stencil order; sort so the list order depends only on the state
+    // (insertion sort: a few partners each).
+    for (std::size_t a = first + 1; a < out.size(); ++a) {
+      const std::uint32_t v = out[a];
+      std::size_t b = a;
+      for (; b > first && out[b - 1] > v; --b) out[b] = out[b - 1];
+      out[b] = v;
+    }
+    counts[i] = static_cast<std::uint32_t>(out.size() - first);
+  }
 }
 
 DEMCAL_KERNEL_CLONES

@@ -1,7 +1,8 @@
 #pragma once
 // The loops of the time step, written for speed: the contact forces (the hot loop of the engine),
-// the two half kicks and drift of velocity Verlet and the largest displacement for the neighbour
-// list's rebuild test. Each works on an index range, so that System can split it over threads.
+// the two half kicks and drift of velocity Verlet, the largest displacement for the neighbour
+// list's rebuild test and the neighbour list's partner search. Each works on an index range, so
+// that System and NeighborList can split it over threads.
 //
 // All are compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and dispatched at
 // run time, so one binary uses the vector width of the machine it runs on.
@@ -18,6 +19,7 @@
 // vector reduction and fused multiply-adds differ).
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace demcal::dem::detail {
 
@@ -96,6 +98,39 @@ void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double 
 double max_displacement2(const double* x, const double* y, const double* z, const double* sx0,
                          const double* sy0, const double* sz0, std::size_t i_begin,
                          std::size_t i_end, const double lengths[3]);
+
+// What the neighbour-list search reads: the particles binned into cells (positions, radii and
+// indices in cell order, padded with kSearchGroup - 1 particles out of everybody's reach), the
+// cells (start of each in the binned order; cell (cx, cy, cz) is (cz ny + cy) nx + cx) with
+// their periodic stencil per axis, the particles' own positions and cells, and the box.
+struct PartnerSearch {
+  const double* bx;
+  const double* by;
+  const double* bz;
+  const double* br;
+  const std::uint32_t* bindex;
+  const std::uint32_t* cell_start;
+  const std::uint32_t* particle_cell;
+  const double* x;
+  const double* y;
+  const double* z;
+  const double* r;
+  // wrapped[k][3 c + a]: the a-th of noff[k] stencil neighbours of cell coordinate c on axis k.
+  const int* wrapped[3];
+  int nc[3];
+  int noff[3];
+  double lx, ly, lz;
+  double skin;
+};
+
+// Candidates tested together by find_partners() (one vector operation each).
+inline constexpr std::uint32_t kSearchGroup = 8;
+
+// Appends the partners j > i of each particle i in [i_begin, i_end) to out (minimum-image
+// distance below r_i + r_j + skin), each particle's in increasing order, and sets counts[i] to
+// their number.
+void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_end,
+                   std::vector<std::uint32_t>& out, std::uint32_t* counts);
 
 // Splits [0, n) into `threads` contiguous ranges, in order, and calls f(begin, end) for each, in
 // parallel when threads > 1. Returns the largest value f returned (f returns double).

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -80,6 +81,23 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
     cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
+  // The binned copies the search streams through, padded for its last group of candidates with
+  // particles out of everybody's reach.
+  const std::size_t padded = n + detail::kSearchGroup;
+  const double far = std::numeric_limits<double>::infinity();
+  binned_x_.assign(padded, far);
+  binned_y_.assign(padded, far);
+  binned_z_.assign(padded, far);
+  binned_r_.assign(padded, 0.0);
+  binned_index_.assign(padded, 0);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t i = cell_particles_[q];
+    binned_x_[q] = p.x[i];
+    binned_y_[q] = p.y[i];
+    binned_z_[q] = p.z[i];
+    binned_r_[q] = p.radius[i];
+    binned_index_[q] = i;
+  }
 }
 
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
@@ -134,60 +152,28 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
             (c + off[k][static_cast<std::size_t>(a)] + nc[k]) % nc[k];
   }
 
-  // The partners j > i of particles [lo, hi), appended to out, each list sorted; count[i] = its
-  // length.
+  const detail::PartnerSearch search{binned_x_.data(),
+                                     binned_y_.data(),
+                                     binned_z_.data(),
+                                     binned_r_.data(),
+                                     binned_index_.data(),
+                                     cell_start_.data(),
+                                     particle_cell_.data(),
+                                     p.x.data(),
+                                     p.y.data(),
+                                     p.z.data(),
+                                     p.radius.data(),
+                                     {wrapped_[0].data(), wrapped_[1].data(), wrapped_[2].data()},
+                                     {nc[0], nc[1], nc[2]},
+                                     {noff[0], noff[1], noff[2]},
+                                     lx,
+                                     ly,
+                                     lz,
+                                     skin_};
+  // The partners j > i of particles [lo, hi), appended to out, each list sorted; offsets_[i + 1]
+  // = its length, for now.
   auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
-    std::array<std::uint32_t, 256> found;  // candidates taken, not yet appended to out
-    for (std::size_t i = lo; i < hi; ++i) {
-      const std::size_t start = out.size();
-      std::size_t count = 0;
-      // The cell coordinates as bin() computed them.
-      const int* wx = wrapped_[0].data() + 3 * cell_coordinate(sx0_[i], nc[0]);
-      const int* wy = wrapped_[1].data() + 3 * cell_coordinate(sy0_[i], nc[1]);
-      const int* wz = wrapped_[2].data() + 3 * cell_coordinate(sz0_[i], nc[2]);
-      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
-      for (int a = 0; a < noff[2]; ++a) {
-        const int zz = wz[a];
-        for (int b = 0; b < noff[1]; ++b) {
-          const int yy = wy[b];
-          for (int c = 0; c < noff[0]; ++c) {
-            const int xx = wx[c];
-            const auto cj = static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx);
-            // A cell lists its particles in increasing index order: skip those j <= i at once
-            // (the whole cell, for about half the stencil once the particles are sorted).
-            std::uint32_t q = cell_start_[cj];
-            const std::uint32_t q_end = cell_start_[cj + 1];
-            if (q == q_end || cell_particles_[q_end - 1] <= i) continue;
-            while (cell_particles_[q] <= i) ++q;
-            for (; q < q_end; ++q) {
-              const std::uint32_t j = cell_particles_[q];
-              const double dx = minimum_image_1d(xi - p.x[j], lx, 0.5 * lx);
-              const double dy = minimum_image_1d(yi - p.y[j], ly, 0.5 * ly);
-              const double dz = minimum_image_1d(zi - p.z[j], lz, 0.5 * lz);
-              const double reach = ri + p.radius[j] + skin_;
-              // Appended without a branch on the outcome (about one candidate in ten is taken):
-              // written always, counted when taken.
-              found[count] = j;
-              count += dx * dx + dy * dy + dz * dz < reach * reach ? 1 : 0;
-              if (count == found.size()) {
-                out.insert(out.end(), found.begin(), found.end());
-                count = 0;
-              }
-            }
-          }
-        }
-      }
-      out.insert(out.end(), found.begin(), found.begin() + static_cast<std::ptrdiff_t>(count));
-      // Cells are visited in stencil order; sort so the list order depends only on the state
-      // (insertion sort: a few partners each).
-      for (std::size_t a = start + 1; a < out.size(); ++a) {
-        const std::uint32_t v = out[a];
-        std::size_t b = a;
-        for (; b > start && out[b - 1] > v; --b) out[b] = out[b - 1];
-        out[b] = v;
-      }
-      offsets_[i + 1] = static_cast<std::uint32_t>(out.size() - start);  // a count, for now
-    }
+    detail::find_partners(search, lo, hi, out, offsets_.data() + 1);
   };
 
   offsets_.assign(n + 1, 0);
@@ -268,7 +254,8 @@ std::size_t NeighborList::list_bytes() const {
 
 std::size_t NeighborList::other_bytes() const {
   std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(cell_start_) +
-                  bytes(cell_particles_) + bytes(particle_cell_);
+                  bytes(cell_particles_) + bytes(particle_cell_) + bytes(binned_x_) +
+                  bytes(binned_y_) + bytes(binned_z_) + bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : part_) b += bytes(v);
   for (const auto& v : halo_partners_) b += bytes(v);
   return b;

@@ -83,13 +83,18 @@ class NeighborList {
   std::vector<std::uint32_t> offsets_, neighbors_, firsts_;
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
+  // Positions, radii and indices of the particles in cell order (cell_particles_), padded: what
+  // the vectorised search reads, contiguously for adjacent cells.
+  std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
+  std::vector<std::uint32_t> binned_index_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
   std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
-  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, cell_particles_).
+  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, cell_particles_,
+  // binned_x_..).
   void bin(const Particles& p, const PeriodicCell& cell);
 };
 
