@@ -77,26 +77,25 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     ++cell_start_[c + 1];
   }
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_particles_.resize(n);
+  // The particles in cell order, and the copies of their positions and radii that the search
+  // streams through, padded for its last group of candidates with particles out of everybody's
+  // reach.
+  const std::size_t padded = n + detail::kSearchGroup;
+  binned_index_.assign(padded, 0);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    cell_particles_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
-  // The binned copies the search streams through, padded for its last group of candidates with
-  // particles out of everybody's reach.
-  const std::size_t padded = n + detail::kSearchGroup;
+    binned_index_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
   const double far = std::numeric_limits<double>::infinity();
   binned_x_.assign(padded, far);
   binned_y_.assign(padded, far);
   binned_z_.assign(padded, far);
   binned_r_.assign(padded, 0.0);
-  binned_index_.assign(padded, 0);
   for (std::size_t q = 0; q < n; ++q) {
-    const std::uint32_t i = cell_particles_[q];
+    const std::uint32_t i = binned_index_[q];
     binned_x_[q] = p.x[i];
     binned_y_[q] = p.y[i];
     binned_z_[q] = p.z[i];
     binned_r_[q] = p.radius[i];
-    binned_index_[q] = i;
   }
 }
 
@@ -129,7 +128,7 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   order.reserve(p.size());
   for (const std::uint32_t c : cell_of_row)
     for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q)
-      order.push_back(cell_particles_[q]);
+      order.push_back(binned_index_[q]);
   return order;
 }
 
@@ -249,14 +248,15 @@ std::size_t bytes(const std::vector<T>& v) {
 }  // namespace
 
 std::size_t NeighborList::list_bytes() const {
-  return bytes(offsets_) + bytes(neighbors_) + bytes(firsts_);
+  std::size_t b = bytes(offsets_) + bytes(neighbors_) + bytes(firsts_);
+  for (const auto& v : part_) b += bytes(v);
+  return b;
 }
 
 std::size_t NeighborList::other_bytes() const {
   std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(cell_start_) +
-                  bytes(cell_particles_) + bytes(particle_cell_) + bytes(binned_x_) +
-                  bytes(binned_y_) + bytes(binned_z_) + bytes(binned_r_) + bytes(binned_index_);
-  for (const auto& v : part_) b += bytes(v);
+                  bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
+                  bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);
   return b;
 }

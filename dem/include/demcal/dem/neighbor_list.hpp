@@ -70,8 +70,9 @@ class NeighborList {
   }
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
-  // Heap bytes held: the list itself (offsets, neighbours, firsts) and the per-particle rest (cell
-  // lists, fractional positions at the build, per-thread build buffers).
+  // Heap bytes held: the list itself (offsets, neighbours, firsts, and the per-thread parts a
+  // parallel build assembles it from) and the per-particle rest (cell bins and the binned
+  // copies of the search, fractional positions at the build, the halo partners).
   [[nodiscard]] std::size_t list_bytes() const;
   [[nodiscard]] std::size_t other_bytes() const;
 
@@ -82,19 +83,20 @@ class NeighborList {
   std::vector<double> sx0_, sy0_, sz0_;  // fractional positions at the build
   std::vector<std::uint32_t> offsets_, neighbors_, firsts_;
   // Cell-list scratch, kept to avoid allocation on rebuilds.
-  std::vector<std::uint32_t> cell_start_, cell_particles_, particle_cell_;
-  // Positions, radii and indices of the particles in cell order (cell_particles_), padded: what
-  // the vectorised search reads, contiguously for adjacent cells.
-  std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
+  std::vector<std::uint32_t> cell_start_, particle_cell_;
+  // The particles in cell order (those of cell c at [cell_start_[c], cell_start_[c + 1])) and
+  // their positions and radii in that order, padded: what the vectorised search reads,
+  // contiguously for adjacent cells.
   std::vector<std::uint32_t> binned_index_;
+  std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
   std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
-  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, cell_particles_,
-  // binned_x_..).
+  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_ and the binned
+  // arrays).
   void bin(const Particles& p, const PeriodicCell& cell);
 };
 
