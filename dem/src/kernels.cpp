@@ -239,7 +239,7 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
     const int* wx = s.wrapped[0] + 3 * (c % nx);
     const int* wy = s.wrapped[1] + 3 * (c / nx % ny);
     const int* wz = s.wrapped[2] + 3 * (c / nx / ny);
-    const double xi = s.x[i], yi = s.y[i], zi = s.z[i], reach_i = s.r[i] + s.skin;
+    const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.r[i], skin = s.skin;
     const double di = static_cast<double>(i);
     for (int a = 0; a < s.noff[2]; ++a) {
       for (int b = 0; b < s.noff[1]; ++b) {
@@ -277,7 +277,7 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
               const double dx = minimum_image_1d(xi - cx[t], lx, 0.5 * lx);
               const double dy = minimum_image_1d(yi - cy[t], ly, 0.5 * ly);
               const double dz = minimum_image_1d(zi - cz[t], lz, 0.5 * lz);
-              const double reach = reach_i + cr[t];
+              const double reach = ri + cr[t] + skin;  // summed as the list's definition reads
               const double beyond = static_cast<double>(ci[t]) - di;
               take[t] = (dx * dx + dy * dy + dz * dz < reach * reach) & (beyond > 0.0) ? 1.0 : 0.0;
             }
