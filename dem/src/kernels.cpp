@@ -279,7 +279,8 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
               const double dz = minimum_image_1d(zi - cz[t], lz, 0.5 * lz);
               const double reach = ri + cr[t] + skin;  // summed as the list's definition reads
               const double beyond = static_cast<double>(ci[t]) - di;
-              take[t] = (dx * dx + dy * dy + dz * dz < reach * reach) & (beyond > 0.0) ? 1.0 : 0.0;
+              const bool within = dx * dx + dy * dy + dz * dz < reach * reach;
+              take[t] = (within & (beyond > 0.0)) ? 1.0 : 0.0;
             }
             // About one candidate in twenty is taken: visit the set bits of each group's mask.
             for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
