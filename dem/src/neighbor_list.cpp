@@ -77,26 +77,11 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     ++cell_start_[c + 1];
   }
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
-  // The particles in cell order, and the copies of their positions and radii that the search
-  // streams through, padded for its last group of candidates with particles out of everybody's
-  // reach.
-  const std::size_t padded = n + detail::kSearchGroup;
-  binned_index_.assign(padded, 0);
+  // The particles in cell order, padded like the search's binned positions (build()).
+  binned_index_.assign(n + detail::kSearchGroup, 0);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
     binned_index_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
-  const double far = std::numeric_limits<double>::infinity();
-  binned_x_.assign(padded, far);
-  binned_y_.assign(padded, far);
-  binned_z_.assign(padded, far);
-  binned_r_.assign(padded, 0.0);
-  for (std::size_t q = 0; q < n; ++q) {
-    const std::uint32_t i = binned_index_[q];
-    binned_x_[q] = p.x[i];
-    binned_y_[q] = p.y[i];
-    binned_z_[q] = p.z[i];
-    binned_r_[q] = p.radius[i];
-  }
 }
 
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
@@ -151,6 +136,22 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
             (c + off[k][static_cast<std::size_t>(a)] + nc[k]) % nc[k];
   }
 
+  // The copies of the positions and radii in cell order that the search streams through (only
+  // a build needs them, not spatial_order()), padded for its last group of candidates with
+  // particles out of everybody's reach.
+  const std::size_t padded = n + detail::kSearchGroup;
+  const double far = std::numeric_limits<double>::infinity();
+  binned_x_.assign(padded, far);
+  binned_y_.assign(padded, far);
+  binned_z_.assign(padded, far);
+  binned_r_.assign(padded, 0.0);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t i = binned_index_[q];
+    binned_x_[q] = p.x[i];
+    binned_y_[q] = p.y[i];
+    binned_z_[q] = p.z[i];
+    binned_r_[q] = p.radius[i];
+  }
   const detail::PartnerSearch search{binned_x_.data(),
                                      binned_y_.data(),
                                      binned_z_.data(),

@@ -95,8 +95,7 @@ class NeighborList {
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
-  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_ and the binned
-  // arrays).
+  // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, binned_index_).
   void bin(const Particles& p, const PeriodicCell& cell);
 };
 
