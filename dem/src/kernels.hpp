@@ -132,16 +132,17 @@ inline constexpr std::uint32_t kSearchGroup = 8;
 void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_end,
                    std::vector<std::uint32_t>& out, std::uint32_t* counts);
 
-// Splits [0, n) into `threads` contiguous ranges, in order, and calls f(begin, end) for each, in
-// parallel when threads > 1. Returns the largest value f returned (f returns double).
+// Calls f(bounds[t], bounds[t + 1]) for each of the bounds.size() - 1 contiguous index ranges,
+// in parallel (one range per thread) when there are several. Returns the largest value f
+// returned (f returns double).
 template <class F>
-double max_over_ranges(int threads, std::size_t n, F&& f) {
-  if (threads <= 1) return f(std::size_t{0}, n);
-  const auto nt = static_cast<std::size_t>(threads);
+double max_over_ranges(const std::vector<std::size_t>& bounds, F&& f) {
+  const std::size_t nt = bounds.size() - 1;
+  if (nt <= 1) return f(bounds.front(), bounds.back());
   double worst = 0.0;
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+#pragma omp parallel for schedule(static) num_threads(static_cast <int>(nt)) reduction(max : worst)
   for (std::size_t t = 0; t < nt; ++t) {
-    const double v = f(n * t / nt, n * (t + 1) / nt);
+    const double v = f(bounds[t], bounds[t + 1]);
     worst = v > worst ? v : worst;
   }
   return worst;

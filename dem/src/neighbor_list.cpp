@@ -180,31 +180,22 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   const auto nt = static_cast<std::size_t>(std::max(1, threads));
   if (nt == 1) {
     neighbors_.clear();
-    halo_partners_.clear();
     find(0, n, neighbors_);
   } else {
     // Each thread lists a contiguous index range into its own buffer; the buffers are then
     // concatenated in order, which gives exactly the serial list.
     part_.resize(nt);
-    halo_partners_.resize(nt);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (std::size_t t = 0; t < nt; ++t) {
       const std::size_t hi = n * (t + 1) / nt;
       // Filled as vectors on this thread's stack and swapped back (keeping the capacity): the
       // vector objects in part_ share cache lines between the threads, and writing their end
       // pointer on every append made the two-thread build hardly faster than the serial one.
-      std::vector<std::uint32_t> out, h;
+      std::vector<std::uint32_t> out;
       out.swap(part_[t]);
-      h.swap(halo_partners_[t]);
       out.clear();
       find(n * t / nt, hi, out);
-      h.clear();
-      for (const std::uint32_t j : out)
-        if (j >= hi) h.push_back(j);
-      std::sort(h.begin(), h.end());
-      h.erase(std::unique(h.begin(), h.end()), h.end());
       out.swap(part_[t]);
-      h.swap(halo_partners_[t]);
     }
     std::size_t total = 0;
     for (const auto& v : part_) total += v.size();
@@ -217,6 +208,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   for (std::size_t i = 0; i < n; ++i)
     std::fill(firsts_.begin() + offsets_[i], firsts_.begin() + offsets_[i + 1],
               static_cast<std::uint32_t>(i));
+  balance_ranges(nt);
   build_lengths_ = L;
   ++builds_;
 }
@@ -230,12 +222,58 @@ double NeighborList::displacement_limit2(const PeriodicCell& cell) const {
   return 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
 }
 
-double NeighborList::max_displacement2(const Particles& p, const PeriodicCell& cell,
-                                       int threads) const {
+void NeighborList::balance_ranges(std::size_t nt) {
+  const std::size_t n = offsets_.size() - 1;
+  bounds_.assign(nt + 1, n);
+  bounds_[0] = 0;
+  halo_partners_.resize(nt > 1 ? nt : 0);
+  if (nt == 1) return;
+  // Ranges of equal particle counts are not equal work in a half list: the pairs that wrap across
+  // the periodic boundary between the first and the last slab are all listed at the first slab's
+  // particles (their lower indices), so the first thread of two had 12 % more pairs, and its
+  // pairs reaching into the other range cost it more again (remote lines, halo writes). So each
+  // range in turn is grown until it costs as much as the average of the ranges after it, its
+  // cost being pairs + kRangeParticleCost particles + kRangeCrossCost pairs reaching beyond it,
+  // theirs estimated without the last term. The bounds depend on the list alone, so a
+  // deterministic run stays deterministic.
+  const auto cost = [this](std::size_t a, std::size_t b) {
+    return static_cast<double>(offsets_[b] - offsets_[a]) +
+           kRangeParticleCost * static_cast<double>(b - a);
+  };
+  for (std::size_t t = 0; t + 1 < nt; ++t) {
+    const std::size_t a = bounds_[t];
+    // inbound_[j]: the pairs listed at particles [a, j) with partner j.
+    inbound_.assign(n, 0);
+    for (std::size_t q = offsets_[a]; q < offsets_[n]; ++q) ++inbound_[neighbors_[q]];
+    const auto later = static_cast<double>(nt - t - 1);
+    std::size_t b = a;
+    double cross = 0.0;  // pairs listed at [a, b) with partners from b on
+    while (b < n && cost(a, b) + kRangeCrossCost * cross < cost(b, n) / later) {
+      cross += static_cast<double>(offsets_[b + 1] - offsets_[b]) - inbound_[b];
+      ++b;
+    }
+    bounds_[t + 1] = b;
+  }
+  // The distinct partners beyond each range, from its part of the list.
+#pragma omp parallel for schedule(static) num_threads(static_cast <int>(nt))
+  for (std::size_t t = 0; t < nt; ++t) {
+    std::vector<std::uint32_t> h;  // on this thread's stack, as in build()
+    h.swap(halo_partners_[t]);
+    h.clear();
+    const std::size_t hi = bounds_[t + 1];
+    for (std::size_t q = offsets_[bounds_[t]]; q < offsets_[hi]; ++q)
+      if (neighbors_[q] >= hi) h.push_back(neighbors_[q]);
+    std::sort(h.begin(), h.end());
+    h.erase(std::unique(h.begin(), h.end()), h.end());
+    h.swap(halo_partners_[t]);
+  }
+}
+
+double NeighborList::max_displacement2(const Particles& p, const PeriodicCell& cell) const {
   const Vec3 L = cell.lengths();
   const double l[3] = {L.x(), L.y(), L.z()};
   // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
-  return detail::max_over_ranges(threads, p.size(), [&](std::size_t lo, std::size_t hi) {
+  return detail::max_over_ranges(bounds_, [&](std::size_t lo, std::size_t hi) {
     return detail::max_displacement2(p.x.data(), p.y.data(), p.z.data(), sx0_.data(), sy0_.data(),
                                      sz0_.data(), lo, hi, l);
   });
@@ -259,6 +297,7 @@ std::size_t NeighborList::other_bytes() const {
                   bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
                   bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);
+  b += bytes(bounds_) + bytes(inbound_);
   return b;
 }
 

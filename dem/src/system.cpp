@@ -145,11 +145,13 @@ void System::compute_forces(bool in_step) {
   // its pairs (i in its range) in place, and puts the reactions on partners j beyond its range
   // (j > i, so only in later ranges) into its halo buffer. After a barrier each thread adds the
   // halo buffers of the earlier threads to its own particles in the order 0, 1, ..., zeroes what
-  // it read, and kicks them. So the forces depend only on the thread
-  // count, and only the particles near a range boundary move between the threads' caches.
+  // it read, and kicks them. The ranges are the list's thread ranges, balanced by their work and
+  // a function of the list alone, so the forces depend only on the thread count, and only the
+  // particles near a range boundary move between the threads' caches.
   const auto unt = static_cast<std::size_t>(nt);
   halo_.resize(3 * n * (unt - 1), 0.0);  // zero, and left zero by the threads that read it
-  auto range = [n, unt](std::size_t t) { return std::pair{n * t / unt, n * (t + 1) / unt}; };
+  const std::vector<std::size_t>& bounds = neighbors_.thread_bounds();
+  auto range = [&bounds](std::size_t t) { return std::pair{bounds[t], bounds[t + 1]}; };
 #pragma omp parallel num_threads(nt)
   {
     // Both loops give thread t the iteration t (static schedule, equal counts).
@@ -207,9 +209,11 @@ void System::step() {
   const detail::BuildFractions s0{neighbors_.build_fractions(0).data(),
                                   neighbors_.build_fractions(1).data(),
                                   neighbors_.build_fractions(2).data()};
-  double moved2 = detail::max_over_ranges(nt, n, [&](std::size_t lo, std::size_t hi) {
-    return detail::kick_drift(a, lo, hi, dt_, s, l, s0, options_.material.background_damping);
-  });
+  // Over the thread ranges of the forces that follow, so each thread moves its own particles.
+  double moved2 =
+      detail::max_over_ranges(neighbors_.thread_bounds(), [&](std::size_t lo, std::size_t hi) {
+        return detail::kick_drift(a, lo, hi, dt_, s, l, s0, options_.material.background_damping);
+      });
   if (!(moved2 < std::numeric_limits<double>::infinity())) {
     // Some particle moved by more than a box length, or is not finite: wrap exactly, measure again.
     for (std::size_t i = 0; i < n; ++i) {
@@ -217,7 +221,7 @@ void System::step() {
       p.y[i] = cell_.wrap(p.y[i], 1);
       p.z[i] = cell_.wrap(p.z[i], 2);
     }
-    moved2 = neighbors_.max_displacement2(p, cell_, nt);
+    moved2 = neighbors_.max_displacement2(p, cell_);
   }
   if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
     sort_spatially();

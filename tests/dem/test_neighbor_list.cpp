@@ -87,23 +87,29 @@ TEST(NeighborList, ListsEveryPairWithinReachInOrderAlsoForVeryManyPartners) {
   EXPECT_GT(most, 256u);
 }
 
-// A build on T threads gives the serial list, and for each thread's index range
-// [n t / T, n (t + 1) / T) the distinct partners beyond it, which the engine's halo exchange
-// visits: taken here from the serial list by their definition.
+// A build on T threads gives the serial list, and for each of its thread ranges the distinct
+// partners beyond it, which the engine's halo exchange visits: taken here from the serial list by
+// their definition.
 TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt) {
   const System s = ghost_packing(1500, 0.5, 3.0, 29, 0.0);
   NeighborList serial(s.neighbor_list().skin()), parallel(s.neighbor_list().skin());
   serial.build(s.particles(), s.cell());
   const std::size_t n = s.particles().size();
+  EXPECT_EQ(serial.thread_bounds(), (std::vector<std::size_t>{0, n}));
   for (int threads : {2, 3, 7}) {
     parallel.build(s.particles(), s.cell(), threads);
     ASSERT_EQ(parallel.offsets(), serial.offsets());
     ASSERT_EQ(parallel.neighbors(), serial.neighbors());
     ASSERT_EQ(parallel.firsts(), serial.firsts());
     const auto nt = static_cast<std::size_t>(threads);
+    const std::vector<std::size_t>& bounds = parallel.thread_bounds();
+    ASSERT_EQ(bounds.size(), nt + 1);
+    EXPECT_EQ(bounds.front(), 0u);
+    EXPECT_EQ(bounds.back(), n);
+    EXPECT_TRUE(std::is_sorted(bounds.begin(), bounds.end()));
     std::size_t handed = 0;
     for (std::size_t t = 0; t < nt; ++t) {
-      const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
+      const std::size_t lo = bounds[t], hi = bounds[t + 1];
       std::set<std::uint32_t> beyond;
       for (std::size_t q = serial.offsets()[lo]; q < serial.offsets()[hi]; ++q)
         if (serial.neighbors()[q] >= hi) beyond.insert(serial.neighbors()[q]);
@@ -112,6 +118,49 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
       handed += expected.size();
     }
     EXPECT_GT(handed, 0u) << "T = " << threads;
+  }
+}
+
+// The thread ranges balance their work: range t costs its pairs, kRangeParticleCost per particle
+// and kRangeCrossCost per pair reaching beyond it (counted here pair by pair from the list), and
+// ends where that first reaches the average cost of the ranges after it (their cross pairs left
+// out). In the engine's spatial order the pairs that wrap across the periodic boundary between
+// the first and the last slab are listed at the first slab, so of two ranges the first must hold
+// fewer particles than the second.
+TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond) {
+  System s = ghost_packing(3000, 0.5, 2.0, 41, 0.0);
+  Particles p = s.particles();
+  NeighborList nl(s.neighbor_list().skin());
+  p.permute(nl.spatial_order(p, s.cell()));
+  const std::size_t n = p.size();
+  for (int threads : {2, 3, 5}) {
+    nl.build(p, s.cell(), threads);
+    const std::vector<std::uint32_t>& off = nl.offsets();
+    const std::vector<std::uint32_t>& nb = nl.neighbors();
+    auto cost = [&](std::size_t a, std::size_t b) {
+      return static_cast<double>(off[b] - off[a]) +
+             NeighborList::kRangeParticleCost * static_cast<double>(b - a);
+    };
+    auto cross = [&](std::size_t a, std::size_t b) {
+      double c = 0.0;
+      for (std::size_t q = off[a]; q < off[b]; ++q) c += nb[q] >= b ? 1.0 : 0.0;
+      return c;
+    };
+    const std::vector<std::size_t>& bounds = nl.thread_bounds();
+    const auto nt = static_cast<std::size_t>(threads);
+    for (std::size_t t = 0; t + 1 < nt; ++t) {
+      const std::size_t a = bounds[t], b = bounds[t + 1];
+      const auto later = static_cast<double>(nt - t - 1);
+      auto mine = [&](std::size_t e) {
+        return cost(a, e) + NeighborList::kRangeCrossCost * cross(a, e);
+      };
+      ASSERT_GT(b, a) << "T = " << threads << ", range " << t;
+      EXPECT_GE(mine(b), cost(b, n) / later) << "T = " << threads << ", range " << t;
+      EXPECT_LT(mine(b - 1), cost(b - 1, n) / later) << "T = " << threads << ", range " << t;
+    }
+    if (threads == 2) {
+      EXPECT_LT(bounds[1], n / 2);
+    }
   }
 }
 

@@ -43,12 +43,11 @@ class NeighborList {
                                                        const PeriodicCell& cell);
 
   // The rebuild criterion above, in two halves, so that an integrator can measure the
-  // displacements while it moves the particles: max|u|^2 over the particles (threads > 1 scans
-  // them in parallel, same answer), and the bound it must stay below in the current box (negative
-  // when the box alone has used up the skin). The list must be rebuilt once
-  // !(max_displacement2 < displacement_limit2).
-  [[nodiscard]] double max_displacement2(const Particles& p, const PeriodicCell& cell,
-                                         int threads = 1) const;
+  // displacements while it moves the particles: max|u|^2 over the particles (scanned over the
+  // thread ranges of the last build, in parallel when it had several; same answer), and the bound
+  // it must stay below in the current box (negative when the box alone has used up the skin). The
+  // list must be rebuilt once !(max_displacement2 < displacement_limit2).
+  [[nodiscard]] double max_displacement2(const Particles& p, const PeriodicCell& cell) const;
   [[nodiscard]] double displacement_limit2(const PeriodicCell& cell) const;
   // The fractional positions s = x / L of the particles at the last build (N each).
   [[nodiscard]] const std::vector<double>& build_fractions(int axis) const {
@@ -61,10 +60,19 @@ class NeighborList {
   // offsets[i+1])): lets the force kernel stream over all pairs as one flat, vectorisable loop.
   [[nodiscard]] const std::vector<std::uint32_t>& firsts() const { return firsts_; }
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
-  // After a build with threads = T > 1, which splits the particles into the index ranges
-  // [n t / T, n (t + 1) / T): the distinct partners j beyond range t of its particles, ascending
-  // (the particles whose forces an engine thread owning range t must hand to later threads),
-  // for t < T. A serial build keeps none.
+  // The T + 1 bounds of the contiguous index ranges that the T threads of the last build own
+  // (range t is [bounds[t], bounds[t + 1])), balanced by the list: each range costs about the
+  // same, counting kRangeParticleCost per particle, one per listed pair and kRangeCrossCost more
+  // per pair whose partner lies beyond the range (see balance_ranges()). {0, n} after a serial
+  // build.
+  [[nodiscard]] const std::vector<std::size_t>& thread_bounds() const { return bounds_; }
+  // The costs balance_ranges() weighs the ranges with, in units of the force of one listed pair
+  // (measured: docs/benchmarks.md, "Balanced thread ranges").
+  static constexpr double kRangeParticleCost = 1.0;
+  static constexpr double kRangeCrossCost = 1.0;
+  // After a build with T > 1 threads: the distinct partners j beyond range t of its particles,
+  // ascending (the particles whose forces an engine thread owning range t must hand to later
+  // threads), for t < T. A serial build keeps none.
   [[nodiscard]] const std::vector<std::uint32_t>& halo_partners(std::size_t t) const {
     return halo_partners_.at(t);
   }
@@ -91,12 +99,16 @@ class NeighborList {
   std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
+  std::vector<std::size_t> bounds_{0, 0};    // thread ranges (thread_bounds())
+  std::vector<std::uint32_t> inbound_;       // scratch of balance_ranges()
   std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
   // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, binned_index_).
   void bin(const Particles& p, const PeriodicCell& cell);
+  // Sets bounds_ for nt threads from the built list, then the halo partners of those ranges.
+  void balance_ranges(std::size_t nt);
 };
 
 }  // namespace demcal::dem
