@@ -126,6 +126,32 @@ TEST(ForceKernel, EveryThreadCountMatchesTheSerialEngineOverManySteps) {
   }
 }
 
+// Velocity Verlet: a step's two half kicks give v' = v + (dt/2)(f + f')/m for every particle,
+// f the forces before the step and f' after it. The threaded engine kicks each range after the
+// halo exchange: a particle left out (one with no pairs of its own, the tail of a range) or kicked
+// before its force is complete would differ by a whole contact force.
+TEST(ForceKernel, EveryParticleGetsBothHalfKicksOfItsForces) {
+  for (int threads : {1, 2}) {
+    SystemOptions o;
+    o.threads = threads;
+    System s = state(o);
+    const Particles before = s.particles();
+    s.step();
+    const Particles& p = s.particles();
+    const double h = 0.5 * s.dt();
+    // The last particle lists no pairs of its own (a half list's partners have larger indices).
+    ASSERT_EQ(s.neighbor_list().offsets()[p.size()], s.neighbor_list().offsets()[p.size() - 1]);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec3 f0(before.fx[i], before.fy[i], before.fz[i]), f1(p.fx[i], p.fy[i], p.fz[i]);
+      const Vec3 v0(before.vx[i], before.vy[i], before.vz[i]), v1(p.vx[i], p.vy[i], p.vz[i]);
+      const Vec3 kicks = h * before.inv_mass[i] * (f0 + f1);
+      ASSERT_GT(kicks.norm(), 0.0);
+      EXPECT_LT((v1 - v0 - kicks).norm(), 1e-13 * (v0.norm() + kicks.norm()))
+          << "threads " << threads << ", particle " << i;
+    }
+  }
+}
+
 TEST(ForceKernel, FirstsNameTheFirstParticleOfEveryPair) {
   const System s = state(SystemOptions{});
   const auto& nl = s.neighbor_list();
