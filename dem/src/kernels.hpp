@@ -140,7 +140,8 @@ double max_over_ranges(const std::vector<std::size_t>& bounds, F&& f) {
   const std::size_t nt = bounds.size() - 1;
   if (nt <= 1) return f(bounds.front(), bounds.back());
   double worst = 0.0;
-#pragma omp parallel for schedule(static) num_threads(static_cast <int>(nt)) reduction(max : worst)
+  const int threads = static_cast<int>(nt);
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
   for (std::size_t t = 0; t < nt; ++t) {
     const double v = f(bounds[t], bounds[t + 1]);
     worst = v > worst ? v : worst;

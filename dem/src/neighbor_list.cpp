@@ -255,7 +255,8 @@ void NeighborList::balance_ranges(std::size_t nt) {
     bounds_[t + 1] = b;
   }
   // The distinct partners beyond each range, from its part of the list.
-#pragma omp parallel for schedule(static) num_threads(static_cast <int>(nt))
+  const int threads = static_cast<int>(nt);
+#pragma omp parallel for schedule(static) num_threads(threads)
   for (std::size_t t = 0; t < nt; ++t) {
     std::vector<std::uint32_t> h;  // on this thread's stack, as in build()
     h.swap(halo_partners_[t]);
