@@ -1,17 +1,28 @@
-// bench_lammps_state DIR [steps] [threads...]: the demcal half of bench/compare-lammps.
+// bench_lammps_state DIR [steps] [rounds] [LAMMPS_1 LAMMPS_2]: the demcal half of
+// bench/compare-lammps.
 //
 // Builds the benchmark's jammed packing (N = 9261, nu = 0.70; or $DEMCAL_BENCH_N particles),
 // writes it for LAMMPS (DIR/state.data, DIR/in.lammps with the same contact law, damping, time
 // step and skin), writes demcal's forces on that state (DIR/demcal_forces.txt: id fx fy fz), then
-// runs demcal from the state for `steps` steps (default 2000) on each thread count given (default
-// 1 and 2) and prints one line per run:
-//   demcal threads=T steps=S seconds=X particle_steps_per_s=Y pressure=P contacts=C
-// with P the contact (virial) pressure and C the number of contacts after the run.
+// times both codes from that state for `steps` steps (default 2000), `rounds` times (default 3).
+// Each round runs, one after the other: demcal on 1 thread, the shell command LAMMPS_1 (LAMMPS on
+// one core), demcal on 2 threads, LAMMPS_2 (LAMMPS on two ranks). Each LAMMPS command runs in DIR
+// with "-var steps S -log lammps<T>_r<k>.log" appended; its throughput is read from the log's
+// "Loop time" line, which leaves out LAMMPS's start-up as demcal's timing leaves out its own.
+// Interleaving the codes round by round puts the machine's drift into both sides of each ratio.
+// Without the two commands only demcal runs. Prints one line per run:
+//   demcal round=K threads=T steps=S seconds=X particle_steps_per_s=Y pressure=P contacts=C
+//   lammps round=K ranks=T steps=S seconds=X particle_steps_per_s=Y
+// with P the contact (virial) pressure and C the number of contacts after the run, then per
+// thread count the median over the rounds of the ratio demcal/LAMMPS, with its range:
+//   ratio threads=T median=M min=A max=B
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -43,18 +54,52 @@ void write_lammps_input(const System& s, const std::string& path) {
   if (!out) throw std::runtime_error("cannot write " + path);
 }
 
+// Runs `command` in `dir` for one LAMMPS timing and returns its particle-steps per second, from
+// the log's "Loop time of T on P procs for S steps with N atoms".
+double run_lammps(const std::string& dir, const std::string& command, long steps, int ranks,
+                  int round) {
+  const std::string log = "lammps" + std::to_string(ranks) + "_r" + std::to_string(round) + ".log";
+  const std::string line = "cd '" + dir + "' && " + command + " -var steps " +
+                           std::to_string(steps) + " -log " + log + " -screen none";
+  if (std::system(line.c_str()) != 0) throw std::runtime_error("LAMMPS failed: " + line);
+  std::ifstream in(dir + "/" + log);
+  std::string text;
+  while (std::getline(in, text)) {
+    if (text.rfind("Loop time of ", 0) != 0) continue;
+    std::istringstream words(text);
+    std::string w;
+    double seconds = 0.0, atoms = 0.0;
+    long loop_steps = 0;
+    // Loop time of T on P procs for S steps with N atoms
+    words >> w >> w >> w >> seconds >> w >> w >> w >> w >> loop_steps >> w >> w >> atoms;
+    if (loop_steps == steps && seconds > 0.0) {
+      std::printf("lammps round=%d ranks=%d steps=%ld seconds=%.4f particle_steps_per_s=%.4g\n",
+                  round, ranks, steps, seconds, static_cast<double>(steps) * atoms / seconds);
+      std::fflush(stdout);
+      return static_cast<double>(steps) * atoms / seconds;
+    }
+  }
+  throw std::runtime_error("no 'Loop time' line for " + std::to_string(steps) + " steps in " + dir +
+                           "/" + log);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
-  if (argc < 2) {
-    std::cerr << "usage: bench_lammps_state DIR [steps] [threads...]\n";
+  if (argc < 2 || argc > 6 || argc == 5) {
+    std::cerr << "usage: bench_lammps_state DIR [steps] [rounds] [LAMMPS_1 LAMMPS_2]\n";
     return 2;
   }
   const std::string dir = argv[1];
   const long steps = argc > 2 ? std::atol(argv[2]) : 2000;
-  std::vector<int> threads;
-  for (int a = 3; a < argc; ++a) threads.push_back(std::atoi(argv[a]));
-  if (threads.empty()) threads = {1, 2};
+  const int rounds = argc > 3 ? std::atoi(argv[3]) : 3;
+  if (steps < 1 || rounds < 1) {
+    std::cerr << "bench_lammps_state: steps and rounds must be positive integers\n";
+    return 2;
+  }
+  const std::vector<std::string> lammps =
+      argc == 6 ? std::vector<std::string>{argv[4], argv[5]} : std::vector<std::string>{};
+  const std::vector<int> threads = {1, 2};
   const char* env_n = std::getenv("DEMCAL_BENCH_N");
   const std::size_t n = env_n ? std::strtoul(env_n, nullptr, 10) : 9261;
 
@@ -74,19 +119,34 @@ int main(int argc, char** argv) try {
     for (std::size_t i = 0; i < p.size(); ++i)
       f << i + 1 << ' ' << p.fx[i] << ' ' << p.fy[i] << ' ' << p.fz[i] << '\n';
   }
-  for (int t : threads) {
-    demcal::dem::SystemOptions o;
-    o.threads = t;
-    System s = System::restore(state->particles(), state->cell(), o, 0.0, 0);
-    const auto t0 = std::chrono::steady_clock::now();
-    s.run(steps);
-    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const auto m = demcal::dem::measure(s);
-    std::printf(
-        "demcal threads=%d steps=%ld seconds=%.4f particle_steps_per_s=%.4g pressure=%.10g "
-        "contacts=%zu\n",
-        t, steps, sec, static_cast<double>(steps) * static_cast<double>(n) / sec,
-        m.stress.contact.trace() / 3.0, m.contacts);
+  std::vector<std::vector<double>> ratios(threads.size());
+  for (int round = 1; round <= rounds; ++round) {
+    for (std::size_t k = 0; k < threads.size(); ++k) {
+      demcal::dem::SystemOptions o;
+      o.threads = threads[k];
+      System s = System::restore(state->particles(), state->cell(), o, 0.0, 0);
+      const auto t0 = std::chrono::steady_clock::now();
+      s.run(steps);
+      const double sec =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const auto m = demcal::dem::measure(s);
+      const double rate = static_cast<double>(steps) * static_cast<double>(n) / sec;
+      std::printf(
+          "demcal round=%d threads=%d steps=%ld seconds=%.4f particle_steps_per_s=%.4g "
+          "pressure=%.10g contacts=%zu\n",
+          round, threads[k], steps, sec, rate, m.stress.contact.trace() / 3.0, m.contacts);
+      std::fflush(stdout);
+      if (!lammps.empty())
+        ratios[k].push_back(rate / run_lammps(dir, lammps[k], steps, threads[k], round));
+    }
+  }
+  for (std::size_t k = 0; k < threads.size() && !lammps.empty(); ++k) {
+    std::vector<double>& r = ratios[k];
+    std::sort(r.begin(), r.end());
+    const std::size_t h = r.size() / 2;
+    const double median = r.size() % 2 == 1 ? r[h] : 0.5 * (r[h - 1] + r[h]);
+    std::printf("ratio threads=%d median=%.3g min=%.3g max=%.3g\n", threads[k], median, r.front(),
+                r.back());
   }
   return 0;
 } catch (const std::exception& e) {
