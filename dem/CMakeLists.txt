@@ -12,3 +12,20 @@ demcal_add_library(dem SOURCES
   src/system.cpp
   src/kernels.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# The engine's SIMD loops (src/kernels.cpp), measured in docs/benchmarks.md ("Vector width and
+# trapping maths of the kernels"):
+# - -fno-trapping-math: the minimum image and the wraps are selects around a subtraction, which
+#   under the default trapping maths GCC if-converts only with AVX-512's masked arithmetic; for
+#   AVX2 and baseline x86-64 it left the force loop, the partner search and the drift scalar.
+#   Nothing reads the floating-point exception flags, and the values do not change.
+# - -mprefer-vector-width=256: the AVX-512 versions use 256-bit vectors, with which the force
+#   kernel is faster on Skylake-SP than with 512-bit ones (its gathers are scalar loads either
+#   way).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set(_kernel_options -fno-trapping-math)
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+    list(APPEND _kernel_options -mprefer-vector-width=256)
+  endif()
+  set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_options}")
+endif()

@@ -5,7 +5,10 @@
 // that System and NeighborList can split it over threads.
 //
 // All are compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and dispatched at
-// run time, so one binary uses the vector width of the machine it runs on.
+// run time, so one binary uses the vector instructions of the machine it runs on. The file is
+// compiled with -fno-trapping-math, without which GCC leaves the loops with minimum images
+// scalar on AVX2 and SSE2, and with -mprefer-vector-width=256, so that the AVX-512 version uses
+// 256-bit vectors (faster on Skylake-SP; dem/CMakeLists.txt, docs/benchmarks.md).
 //
 // The force kernel visits the same pairs as for_each_contact() and uses the same contact definition
 // (a listed pair with minimum-image distance below r_i + r_j) and the same linear spring-dashpot

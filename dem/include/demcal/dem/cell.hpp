@@ -23,7 +23,10 @@ struct AxisControl {
 
 // Minimum image of one component d of a difference of two wrapped coordinates (|d| < l), with
 // half = l / 2. Same result as d - l * nearbyint(d / l) for such d, without the rounding call;
-// written as two selects so that it vectorises in the engine's SIMD loops.
+// written as two selects so that it vectorises in the engine's SIMD loops. A select around a
+// subtraction vectorises with AVX-512's masks, and on AVX2 and SSE2 only without trapping maths
+// (a masked-off lane must not raise an exception): kernels.cpp is compiled with
+// -fno-trapping-math for that (dem/CMakeLists.txt).
 inline double minimum_image_1d(double d, double l, double half) {
   d = d > half ? d - l : d;
   return d < -half ? d + l : d;
