@@ -23,16 +23,13 @@
 #include <omp.h>
 
 #include "packings.hpp"
+#include "rounds.hpp"
 
 namespace {
 
+using demcal::bench::median;
 using demcal::dem::System;
 using demcal::dem::SystemOptions;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 // Steps per block: about 0.1 s at 3e7 particle-steps/s.
 int block_steps(const System& s) {

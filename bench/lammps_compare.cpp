@@ -14,7 +14,8 @@
 //   demcal round=K threads=T steps=S seconds=X particle_steps_per_s=Y pressure=P contacts=C
 //   lammps round=K ranks=T steps=S seconds=X particle_steps_per_s=Y
 // with P the contact (virial) pressure and C the number of contacts after the run, then per
-// thread count the median over the rounds of the ratio demcal/LAMMPS, with its range:
+// thread count the median over the rounds of the ratio demcal/LAMMPS (bench::median()), with its
+// range:
 //   ratio threads=T median=M min=A max=B
 #include <algorithm>
 #include <chrono>
@@ -28,6 +29,7 @@
 
 #include "lammps_io.hpp"
 #include "packings.hpp"
+#include "rounds.hpp"
 
 namespace {
 
@@ -73,10 +75,11 @@ double run_lammps(const std::string& dir, const std::string& command, long steps
     // Loop time of T on P procs for S steps with N atoms
     words >> w >> w >> w >> seconds >> w >> w >> w >> w >> loop_steps >> w >> w >> atoms;
     if (loop_steps == steps && seconds > 0.0) {
+      const double rate = static_cast<double>(steps) * atoms / seconds;
       std::printf("lammps round=%d ranks=%d steps=%ld seconds=%.4f particle_steps_per_s=%.4g\n",
-                  round, ranks, steps, seconds, static_cast<double>(steps) * atoms / seconds);
+                  round, ranks, steps, seconds, rate);
       std::fflush(stdout);
-      return static_cast<double>(steps) * atoms / seconds;
+      return rate;
     }
   }
   throw std::runtime_error("no 'Loop time' line for " + std::to_string(steps) + " steps in " + dir +
@@ -141,12 +144,9 @@ int main(int argc, char** argv) try {
     }
   }
   for (std::size_t k = 0; k < threads.size() && !lammps.empty(); ++k) {
-    std::vector<double>& r = ratios[k];
-    std::sort(r.begin(), r.end());
-    const std::size_t h = r.size() / 2;
-    const double median = r.size() % 2 == 1 ? r[h] : 0.5 * (r[h - 1] + r[h]);
-    std::printf("ratio threads=%d median=%.3g min=%.3g max=%.3g\n", threads[k], median, r.front(),
-                r.back());
+    const auto [lo, hi] = std::minmax_element(ratios[k].begin(), ratios[k].end());
+    std::printf("ratio threads=%d median=%.3g min=%.3g max=%.3g\n", threads[k],
+                demcal::bench::median(ratios[k]), *lo, *hi);
   }
   return 0;
 } catch (const std::exception& e) {
