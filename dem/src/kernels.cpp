@@ -8,6 +8,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 // The SIMD pragmas below are requests: clang warns when it cannot honour one (for example under
 // the sanitizers of the fuzz build), which is a missed optimisation, not an error.
 #if defined(__clang__)
@@ -33,6 +37,26 @@ inline double wrap_near(double x, double l) {
   const double dy = minimum_image_1d(y * ily - sy0, 1.0, 0.5) * ly;
   const double dz = minimum_image_1d(z * ilz - sz0, 1.0, 0.5) * lz;
   return dx * dx + dy * dy + dz * dz;
+}
+
+// x if keep, else +0.0, without a branch: x with its bits masked by all ones or all zeros, so
+// the kept value is x exactly (sign, NaN and all) and the other an exact +0.0. The mask is hidden
+// from the optimiser, which otherwise turns the select back into a branch, mispredicted at each
+// change of the force kernel's first particle.
+[[gnu::always_inline]] inline double kept_or_zero(double x, bool keep) {
+  std::uint64_t mask = 0 - static_cast<std::uint64_t>(keep);
+#if defined(__SSE2__)
+  // In the vector registers, where x is: a round trip through the integer ones would lengthen
+  // the running sums' dependency chain.
+  __m128i m = _mm_cvtsi64_si128(static_cast<long long>(mask));
+  __asm__("" : "+x"(m));  // emits nothing
+  return _mm_cvtsd_f64(_mm_and_pd(_mm_set_sd(x), _mm_castsi128_pd(m)));
+#else
+#if defined(__GNUC__)
+  __asm__("" : "+r"(mask));  // emits nothing
+#endif
+  return std::bit_cast<double>(std::bit_cast<std::uint64_t>(x) & mask);
+#endif
 }
 
 }  // namespace
@@ -64,7 +88,6 @@ template <bool Halo>
   const double* __restrict vx = in.vx;
   const double* __restrict vy = in.vy;
   const double* __restrict vz = in.vz;
-  const double* __restrict r = in.r;
   const std::uint32_t* __restrict first = in.firsts;
   const std::uint32_t* __restrict second = in.neighbors;
   const double lx = in.lx, ly = in.ly, lz = in.lz;
@@ -76,13 +99,16 @@ template <bool Halo>
   constexpr std::uint32_t kChunk = 256;
   alignas(64) double ax[kChunk], ay[kChunk], az[kChunk];
 
-  std::uint32_t i = i_begin;
-  double gx = 0.0, gy = 0.0, gz = 0.0;  // force on i, summed over its pairs
-  const std::uint32_t q_end = in.offsets[i_end];
-  for (std::uint32_t q0 = in.offsets[i_begin]; q0 < q_end; q0 += kChunk) {
+  const std::uint32_t* __restrict offsets = in.offsets;
+  std::uint32_t i = i_begin;  // the next particle whose total is to be added
+  std::uint32_t previous = std::numeric_limits<std::uint32_t>::max();  // a of the last pair
+  double gx = 0.0, gy = 0.0, gz = 0.0;  // force on the first particle, summed over its pairs
+  const std::uint32_t q_end = offsets[i_end];
+  for (std::uint32_t q0 = offsets[i_begin]; q0 < q_end; q0 += kChunk) {
     const std::uint32_t m = std::min(kChunk, q_end - q0);
     const std::uint32_t* __restrict is = first + q0;
     const std::uint32_t* __restrict js = second + q0;
+    const double* __restrict rs = in.rsum + q0;
 #pragma omp simd
     for (std::uint32_t t = 0; t < m; ++t) {
       const std::uint32_t a = is[t], b = js[t];
@@ -90,7 +116,7 @@ template <bool Halo>
       const double dy = minimum_image_1d(y[a] - y[b], ly, hy);
       const double dz = minimum_image_1d(z[a] - z[b], lz, hz);
       const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rsum = r[a] + r[b];
+      const double rsum = rs[t];
       const bool touching = d2 < rsum * rsum;
       // Out of contact the distance is at least rsum > 0, so the division is finite there.
       const double dist = std::sqrt(d2);
@@ -108,34 +134,47 @@ template <bool Halo>
       ay[t] = f * ny;
       az[t] = f * nz;
     }
-    // In list order, one pair after the other, so that the sums do not depend on the chunking.
-    // A pair out of contact adds an exact zero: the result does not depend on which non-touching
-    // pairs the list happens to hold either, which keeps resumed runs bitwise identical.
+    // Pass 2, in list order, one pair after the other, so that the sums do not depend on the
+    // chunking. A pair out of contact adds an exact zero: the result does not depend on which
+    // non-touching pairs the list happens to hold either, which keeps resumed runs bitwise
+    // identical.
+    //  - The reaction -f goes onto the partner b at once.
+    //  - The force on the first particle a is summed over its pairs in order, restarting at its
+    //    first pair, and the running sum replaces the pair's force in the chunk buffer (a select,
+    //    not a branch: the change of a comes every five pairs or so, too irregular to predict).
+    //    The sum at a's last pair is its total, which the loop after this one adds to f[a].
+    //    f[a] is complete by then: its other terms are reactions from pairs (j, a) with j < a,
+    //    all listed before a's own pairs, so the order of its additions is as if the total were
+    //    added at the last pair.
     for (std::uint32_t t = 0; t < m; ++t) {
       const std::uint32_t a = is[t], b = js[t];
-      if (a != i) {
-        fx[i] += gx;
-        fy[i] += gy;
-        fz[i] += gz;
-        gx = gy = gz = 0.0;
-        i = a;
-      }
-      gx += ax[t];
-      gy += ay[t];
-      gz += az[t];
+      const bool same = a == previous;  // false at a's first pair: the sum restarts
+      previous = a;
+      const double rx = ax[t], ry = ay[t], rz = az[t];
+      gx = kept_or_zero(gx, same) + rx;
+      gy = kept_or_zero(gy, same) + ry;
+      gz = kept_or_zero(gz, same) + rz;
+      ax[t] = gx;
+      ay[t] = gy;
+      az[t] = gz;
       const bool halo = Halo && b >= split;  // a partner owned by a later thread: into the halo
       double* const tx = halo ? out.hx : fx;
       double* const ty = halo ? out.hy : fy;
       double* const tz = halo ? out.hz : fz;
-      tx[b] -= ax[t];
-      ty[b] -= ay[t];
-      tz[b] -= az[t];
+      tx[b] -= rx;
+      ty[b] -= ry;
+      tz[b] -= rz;
     }
-  }
-  if (i < i_end) {
-    fx[i] += gx;
-    fy[i] += gy;
-    fz[i] += gz;
+    // The particles whose last pair is in this chunk get their totals; one whose pairs go on
+    // into the next chunk carries its running sum over (gx, gy, gz).
+    const std::uint32_t q_next = q0 + m;
+    for (; i < i_end && offsets[i + 1] <= q_next; ++i) {
+      const std::uint32_t e = offsets[i + 1];
+      if (e == offsets[i]) continue;  // no pairs
+      fx[i] += ax[e - 1 - q0];
+      fy[i] += ay[e - 1 - q0];
+      fz[i] += az[e - 1 - q0];
+    }
   }
 }
 

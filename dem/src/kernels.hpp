@@ -16,7 +16,8 @@
 //   - branch-free: every listed pair is evaluated and a pair out of contact contributes a force of
 //     exactly zero, so the roughly one-in-three non-contacts cost no branch mispredictions;
 //   - the pair forces are computed in one flat OpenMP SIMD loop over all listed pairs (chunk by
-//     chunk, with gathers), then summed onto the particles by a scalar pass in list order;
+//     chunk, with gathers; the contact distances r_i + r_j come with the list), then summed onto
+//     the particles by a scalar pass in list order, without a branch per pair.
 // The force on i is summed over its list and added once. For a given machine and thread count the
 // result is deterministic; across instruction sets it differs only by round-off (the order of the
 // vector reduction and fused multiply-adds differ).
@@ -33,10 +34,10 @@ struct ForceKernelInput {
   const double* vx;
   const double* vy;
   const double* vz;
-  const double* r;
   const std::uint32_t* offsets;
   const std::uint32_t* neighbors;  // second particle j of each listed pair
   const std::uint32_t* firsts;     // first particle i of each listed pair
+  const double* rsum;              // contact distance r_i + r_j of each listed pair
   double lx, ly, lz;               // box lengths
   double ex, ey, ez;               // strain rates d(ln L)/dt of the cell (affine relative velocity)
   double k, gamma;                 // spring stiffness and dashpot coefficient

@@ -205,9 +205,14 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
   firsts_.resize(neighbors_.size());
-  for (std::size_t i = 0; i < n; ++i)
-    std::fill(firsts_.begin() + offsets_[i], firsts_.begin() + offsets_[i + 1],
-              static_cast<std::uint32_t>(i));
+  contact_.resize(neighbors_.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ri = p.radius[i];
+    for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
+      firsts_[q] = static_cast<std::uint32_t>(i);
+      contact_[q] = ri + p.radius[neighbors_[q]];
+    }
+  }
   balance_ranges(nt);
   build_lengths_ = L;
   ++builds_;
@@ -288,7 +293,7 @@ std::size_t bytes(const std::vector<T>& v) {
 }  // namespace
 
 std::size_t NeighborList::list_bytes() const {
-  std::size_t b = bytes(offsets_) + bytes(neighbors_) + bytes(firsts_);
+  std::size_t b = bytes(offsets_) + bytes(neighbors_) + bytes(firsts_) + bytes(contact_);
   for (const auto& v : part_) b += bytes(v);
   return b;
 }

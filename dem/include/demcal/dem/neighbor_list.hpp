@@ -59,6 +59,9 @@ class NeighborList {
   // The first particle i of every listed pair (firsts()[k] = i for k in [offsets[i],
   // offsets[i+1])): lets the force kernel stream over all pairs as one flat, vectorisable loop.
   [[nodiscard]] const std::vector<std::uint32_t>& firsts() const { return firsts_; }
+  // The contact distance r_i + r_j of every listed pair, summed at the build: the force kernel
+  // streams it instead of loading two radii per pair from scattered particles.
+  [[nodiscard]] const std::vector<double>& contact_distances() const { return contact_; }
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
   // The T + 1 bounds of the contiguous index ranges that the T threads of the last build own
   // (range t is [bounds[t], bounds[t + 1])), balanced by the list: each range costs about the
@@ -78,7 +81,8 @@ class NeighborList {
   }
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
-  // Heap bytes held: the list itself (offsets, neighbours, firsts, and the per-thread parts a
+  // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
+  // per-thread parts a
   // parallel build assembles it from) and the per-particle rest (cell bins and the binned
   // copies of the search, fractional positions at the build, the halo partners).
   [[nodiscard]] std::size_t list_bytes() const;
@@ -90,6 +94,7 @@ class NeighborList {
   Vec3 build_lengths_{1.0, 1.0, 1.0};
   std::vector<double> sx0_, sy0_, sz0_;  // fractional positions at the build
   std::vector<std::uint32_t> offsets_, neighbors_, firsts_;
+  std::vector<double> contact_;  // contact_distances()
   // Cell-list scratch, kept to avoid allocation on rebuilds.
   std::vector<std::uint32_t> cell_start_, particle_cell_;
   // The particles in cell order (those of cell c at [cell_start_[c], cell_start_[c + 1])) and
