@@ -32,6 +32,14 @@ int cell_coordinate(double s, int nc) {
   return std::min(nc - 1, static_cast<int>(s * nc));
 }
 
+// Resizes v to n, growing its capacity by an eighth more than needed rather than doubling it:
+// the pair count changes by a little from build to build.
+template <class T>
+void resize_with_slack(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() < n) v.reserve(n + n / 8);
+  v.resize(n);
+}
+
 double fractional(double x, double inv_l) {
   double s = x * inv_l;
   s -= std::floor(s);
@@ -204,8 +212,8 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
     for (const auto& v : part_) dst = std::copy(v.begin(), v.end(), dst);
   }
   for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-  firsts_.resize(neighbors_.size());
-  contact_.resize(neighbors_.size());
+  resize_with_slack(firsts_, neighbors_.size());
+  resize_with_slack(contact_, neighbors_.size());
   for (std::size_t i = 0; i < n; ++i) {
     const double ri = p.radius[i];
     for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
