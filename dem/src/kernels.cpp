@@ -74,8 +74,8 @@ inline double wrap_near(double x, double l) {
 namespace {
 
 // The body of add_contact_forces(), inlined into each instruction-set version; Halo = false
-// leaves the partner test out of the serial pass 2.
-template <bool Halo>
+// leaves the partner test out of the serial pass 2, Masked picks its form (see there).
+template <bool Halo, bool Masked>
 [[gnu::always_inline]] inline void contact_forces(const ForceKernelInput& in, std::uint32_t i_begin,
                                                   std::uint32_t i_end, const ForceTargets& out) {
   double* const fx = out.fx;
@@ -100,7 +100,8 @@ template <bool Halo>
   alignas(64) double ax[kChunk], ay[kChunk], az[kChunk];
 
   const std::uint32_t* __restrict offsets = in.offsets;
-  std::uint32_t i = i_begin;  // the next particle whose total is to be added
+  // Masked: the next particle whose total is to be added; else the first particle of the sum.
+  std::uint32_t i = i_begin;
   std::uint32_t previous = std::numeric_limits<std::uint32_t>::max();  // a of the last pair
   double gx = 0.0, gy = 0.0, gz = 0.0;  // force on the first particle, summed over its pairs
   const std::uint32_t q_end = offsets[i_end];
@@ -137,26 +138,42 @@ template <bool Halo>
     // Pass 2, in list order, one pair after the other, so that the sums do not depend on the
     // chunking. A pair out of contact adds an exact zero: the result does not depend on which
     // non-touching pairs the list happens to hold either, which keeps resumed runs bitwise
-    // identical.
-    //  - The reaction -f goes onto the partner b at once.
-    //  - The force on the first particle a is summed over its pairs in order, restarting at its
-    //    first pair, and the running sum replaces the pair's force in the chunk buffer (a select,
-    //    not a branch: the change of a comes every five pairs or so, too irregular to predict).
-    //    The sum at a's last pair is its total, which the loop after this one adds to f[a].
-    //    f[a] is complete by then: its other terms are reactions from pairs (j, a) with j < a,
-    //    all listed before a's own pairs, so the order of its additions is as if the total were
-    //    added at the last pair.
+    // identical. The reaction -f goes onto the partner b at once; the force on the first
+    // particle a is summed over its pairs in order and added once. Two forms, with bitwise the
+    // same forces (docs/benchmarks.md, "Branch-free first-particle sums"):
+    //  - Masked: the running sum restarts at a's first pair through a bit mask and replaces the
+    //    pair's force in the chunk buffer; the sum at a's last pair is a's total, which the loop
+    //    after this one adds to f[a]. f[a] is complete by then: its other terms are reactions
+    //    from pairs (j, a) with j < a, all listed before a's own pairs, so the order of its
+    //    additions is as if the total were added at the last pair. No branch per pair.
+    //  - otherwise a branch adds the sum to f[a] when a changes. The change comes every five
+    //    pairs or so, irregularly: the branch is mispredicted on a long list, but on a short one
+    //    the predictor learns the pattern, which repeats every step between rebuilds, and this
+    //    form does less work.
     for (std::uint32_t t = 0; t < m; ++t) {
       const std::uint32_t a = is[t], b = js[t];
-      const bool same = a == previous;  // false at a's first pair: the sum restarts
-      previous = a;
       const double rx = ax[t], ry = ay[t], rz = az[t];
-      gx = kept_or_zero(gx, same) + rx;
-      gy = kept_or_zero(gy, same) + ry;
-      gz = kept_or_zero(gz, same) + rz;
-      ax[t] = gx;
-      ay[t] = gy;
-      az[t] = gz;
+      if constexpr (Masked) {
+        const bool same = a == previous;  // false at a's first pair: the sum restarts
+        previous = a;
+        gx = kept_or_zero(gx, same) + rx;
+        gy = kept_or_zero(gy, same) + ry;
+        gz = kept_or_zero(gz, same) + rz;
+        ax[t] = gx;
+        ay[t] = gy;
+        az[t] = gz;
+      } else {
+        if (a != i) {
+          fx[i] += gx;
+          fy[i] += gy;
+          fz[i] += gz;
+          gx = gy = gz = 0.0;
+          i = a;
+        }
+        gx += rx;
+        gy += ry;
+        gz += rz;
+      }
       const bool halo = Halo && b >= split;  // a partner owned by a later thread: into the halo
       double* const tx = halo ? out.hx : fx;
       double* const ty = halo ? out.hy : fy;
@@ -165,16 +182,23 @@ template <bool Halo>
       ty[b] -= ry;
       tz[b] -= rz;
     }
-    // The particles whose last pair is in this chunk get their totals; one whose pairs go on
-    // into the next chunk carries its running sum over (gx, gy, gz).
-    const std::uint32_t q_next = q0 + m;
-    for (; i < i_end && offsets[i + 1] <= q_next; ++i) {
-      const std::uint32_t e = offsets[i + 1];
-      if (e == offsets[i]) continue;  // no pairs
-      fx[i] += ax[e - 1 - q0];
-      fy[i] += ay[e - 1 - q0];
-      fz[i] += az[e - 1 - q0];
+    if constexpr (Masked) {
+      // The particles whose last pair is in this chunk get their totals; one whose pairs go on
+      // into the next chunk carries its running sum over (gx, gy, gz).
+      const std::uint32_t q_next = q0 + m;
+      for (; i < i_end && offsets[i + 1] <= q_next; ++i) {
+        const std::uint32_t e = offsets[i + 1];
+        if (e == offsets[i]) continue;  // no pairs
+        fx[i] += ax[e - 1 - q0];
+        fy[i] += ay[e - 1 - q0];
+        fz[i] += az[e - 1 - q0];
+      }
     }
+  }
+  if (!Masked && i < i_end) {
+    fx[i] += gx;
+    fy[i] += gy;
+    fz[i] += gz;
   }
 }
 
@@ -183,10 +207,18 @@ template <bool Halo>
 DEMCAL_KERNEL_CLONES
 void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
                         const ForceTargets& out) {
-  if (out.hx != nullptr)
-    contact_forces<true>(in, i_begin, i_end, out);
-  else
-    contact_forces<false>(in, i_begin, i_end, out);
+  const bool masked = in.offsets[i_end] - in.offsets[i_begin] >= in.masked_from_pairs;
+  if (out.hx != nullptr) {
+    if (masked)
+      contact_forces<true, true>(in, i_begin, i_end, out);
+    else
+      contact_forces<true, false>(in, i_begin, i_end, out);
+  } else {
+    if (masked)
+      contact_forces<false, true>(in, i_begin, i_end, out);
+    else
+      contact_forces<false, false>(in, i_begin, i_end, out);
+  }
 }
 
 namespace {

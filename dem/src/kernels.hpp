@@ -17,7 +17,7 @@
 //     exactly zero, so the roughly one-in-three non-contacts cost no branch mispredictions;
 //   - the pair forces are computed in one flat OpenMP SIMD loop over all listed pairs (chunk by
 //     chunk, with gathers; the contact distances r_i + r_j come with the list), then summed onto
-//     the particles by a scalar pass in list order, without a branch per pair.
+//     the particles by a scalar pass in list order, for long lists without a branch per pair.
 // The force on i is summed over its list and added once. For a given machine and thread count the
 // result is deterministic; across instruction sets it differs only by round-off (the order of the
 // vector reduction and fused multiply-adds differ).
@@ -42,6 +42,9 @@ struct ForceKernelInput {
   double ex, ey, ez;               // strain rates d(ln L)/dt of the cell (affine relative velocity)
   double k, gamma;                 // spring stiffness and dashpot coefficient
   bool clip;                       // clip attractive total normal forces to zero
+  // Calls with at least this many pairs sum the forces on the first particles without a branch
+  // (SystemOptions::masked_sums_from_pairs).
+  std::uint32_t masked_from_pairs;
 };
 
 // Where add_contact_forces() puts the forces: those on particles below `split` go to f, those on

@@ -84,7 +84,8 @@ void System::refresh() {
 namespace {
 
 detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& cell,
-                                      const NeighborList& nl, const Material& m) {
+                                      const NeighborList& nl, const SystemOptions& o) {
+  const Material& m = o.material;
   const Vec3 L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   return {p.x.data(),
@@ -105,7 +106,8 @@ detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& ce
           rate.z(),
           m.stiffness,
           m.damping,
-          m.clip_attraction};
+          m.clip_attraction,
+          o.masked_sums_from_pairs};
 }
 
 detail::MotionArrays motion_arrays(Particles& p) {
@@ -119,7 +121,7 @@ void System::compute_forces(bool in_step) {
   Particles& p = particles_;
   const double gb = options_.material.background_damping;
   const std::size_t n = p.size();
-  const detail::ForceKernelInput in = kernel_input(p, cell_, neighbors_, options_.material);
+  const detail::ForceKernelInput in = kernel_input(p, cell_, neighbors_, options_);
   const detail::MotionArrays m = motion_arrays(p);
   const auto un = static_cast<std::uint32_t>(n);
   const int nt = options_.threads;

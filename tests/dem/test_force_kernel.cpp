@@ -2,6 +2,9 @@
 // invariances that bitwise resume and the threaded engine rely on.
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <utility>
+
 #include "demcal/dem/contact_loop.hpp"
 #include "helpers.hpp"
 
@@ -48,10 +51,19 @@ double max_force(const Particles& p) {
   return m;
 }
 
+// The two forms of the kernel's sums (SystemOptions::masked_sums_from_pairs): with a branch at
+// each new first particle, and restarted by a bit mask.
+constexpr std::uint32_t kAlwaysMasked = 0;
+constexpr std::uint32_t kNeverMasked = std::numeric_limits<std::uint32_t>::max();
+
 TEST(ForceKernel, AgreesWithTheContactLoopWithAndWithoutClipping) {
-  for (bool clip : {false, true}) {
+  for (const auto& [clip, masked] : {std::pair{false, kNeverMasked},
+                                     {true, kNeverMasked},
+                                     {false, kAlwaysMasked},
+                                     {true, kAlwaysMasked}}) {
     SystemOptions o;
     o.material.clip_attraction = clip;
+    o.masked_sums_from_pairs = masked;
     o.material.damping = 5.0;  // strong dashpot: some total normal forces are attractive
     const System s = state(o);
     const auto ref = loop_forces(s);
@@ -62,7 +74,28 @@ TEST(ForceKernel, AgreesWithTheContactLoopWithAndWithoutClipping) {
     ASSERT_GT(s.neighbor_list().pair_count(), measure(s).contacts + 100);
     for (std::size_t i = 0; i < p.size(); ++i)
       EXPECT_LT((Vec3(p.fx[i], p.fy[i], p.fz[i]) - ref[i]).norm(), 1e-12 * scale)
-          << "particle " << i << (clip ? " (clipped)" : "");
+          << "particle " << i << (clip ? " (clipped)" : "") << ", masked from " << masked;
+  }
+}
+
+// The masked sums add the same terms in the same order as the branch, so forces, and with them
+// whole trajectories, must be bitwise the same, serial and threaded (halo partners), for lists
+// whose particles have no pairs (the last ones of a half list) and whose sums span chunks.
+TEST(ForceKernel, MaskedSumsGiveBitwiseTheForcesOfTheBranch) {
+  for (int threads : {1, 2, 3}) {
+    SystemOptions branch, masked;
+    branch.threads = masked.threads = threads;
+    branch.masked_sums_from_pairs = kNeverMasked;
+    masked.masked_sums_from_pairs = kAlwaysMasked;
+    System a = state(branch), b = state(masked);
+    ASSERT_GT(a.neighbor_list().pair_count(), 1000u);  // several 256-pair chunks per thread
+    EXPECT_EQ(a.particles().fx, b.particles().fx) << "threads " << threads;
+    EXPECT_EQ(a.particles().fy, b.particles().fy) << "threads " << threads;
+    EXPECT_EQ(a.particles().fz, b.particles().fz) << "threads " << threads;
+    a.run(200);
+    b.run(200);
+    EXPECT_EQ(a.particles().x, b.particles().x) << "threads " << threads;
+    EXPECT_EQ(a.particles().vy, b.particles().vy) << "threads " << threads;
   }
 }
 

@@ -33,6 +33,13 @@ struct SystemOptions {
   // memory); 0 never sorts. Sorts happen at step counts that are multiples of this, so a resumed
   // run sorts at the same steps as an uninterrupted one. Sorting permutes particle indices.
   std::int64_t sort_every = 1000;
+  // The force kernel sums the forces on each pair's first particle with a branch at each new
+  // first particle, which the CPU predicts well for a short list (the pattern repeats every step
+  // between rebuilds) and badly for a long one; a thread's share of the list with at least this
+  // many pairs is summed without the branch instead. Both give bitwise the same forces: this
+  // only tunes speed (measured crossover on a Sapphire Rapids-class VM about 20000 pairs, N of
+  // about 4000; docs/benchmarks.md). 0: always without the branch.
+  std::uint32_t masked_sums_from_pairs = 20000;
   // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
   // particles are split into T index ranges, each thread owning one for the whole step; the
   // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
