@@ -28,7 +28,7 @@ struct SystemOptions {
   // check_time_step().
   double dt = 0.0;
   // Verlet skin as a fraction of the mean radius.
-  double skin_fraction = 0.4;
+  double skin_fraction = 0.2;
   // Steps between spatial sorts of the particles into cell order (keeps neighbours close in
   // memory); 0 never sorts. Sorts happen at step counts that are multiples of this, so a resumed
   // run sorts at the same steps as an uninterrupted one. Sorting permutes particle indices.
