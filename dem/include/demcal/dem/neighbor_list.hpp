@@ -82,9 +82,8 @@ class NeighborList {
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
-  // per-thread parts a
-  // parallel build assembles it from) and the per-particle rest (cell bins and the binned
-  // copies of the search, fractional positions at the build, the halo partners).
+  // per-thread parts a parallel build assembles it from) and the per-particle rest (cell bins
+  // and the binned copies of the search, fractional positions at the build, the halo partners).
   [[nodiscard]] std::size_t list_bytes() const;
   [[nodiscard]] std::size_t other_bytes() const;
 
