@@ -293,6 +293,26 @@ void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double 
   advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
 }
 
+namespace {
+
+// Bit t set where flag t of the group of kSearchGroup = 8 has its sign bit set: with SSE2 by
+// movemask, two flags at a time, instead of a compare and a set per flag.
+[[gnu::always_inline]] inline unsigned group_mask(const double* flags) {
+  static_assert(kSearchGroup == 8);
+#if defined(__SSE2__)
+  unsigned mask = 0;
+  for (unsigned t = 0; t < kSearchGroup; t += 2)
+    mask |= static_cast<unsigned>(_mm_movemask_pd(_mm_load_pd(flags + t))) << t;
+  return mask;
+#else
+  unsigned mask = 0;
+  for (unsigned t = 0; t < kSearchGroup; ++t) mask |= (std::signbit(flags[t]) ? 1u : 0u) << t;
+  return mask;
+#endif
+}
+
+}  // namespace
+
 DEMCAL_KERNEL_CLONES
 void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_end,
                    std::vector<std::uint32_t>& out, std::uint32_t* counts) {
@@ -301,7 +321,7 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
   const std::uint32_t* __restrict bindex = s.bindex;
   const std::uint32_t* __restrict start = s.cell_start;
   constexpr std::uint32_t kBlock = 64;   // candidates per pass of the distance test
-  alignas(64) double take[kBlock];       // 1: the candidate is a partner
+  alignas(64) double take[kBlock];       // -1 (sign bit set): the candidate is a partner, else 0
   std::array<std::uint32_t, 256> found;  // partners taken, not yet appended to out
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const std::size_t first = out.size();
@@ -351,13 +371,11 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
               const double reach = ri + cr[t] + skin;  // summed as the list's definition reads
               const double beyond = static_cast<double>(ci[t]) - di;
               const bool within = dx * dx + dy * dy + dz * dz < reach * reach;
-              take[t] = (within & (beyond > 0.0)) ? 1.0 : 0.0;
+              take[t] = (within & (beyond > 0.0)) ? -1.0 : 0.0;
             }
             // About one candidate in twenty is taken: visit the set bits of each group's mask.
             for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
-              unsigned mask = 0;
-              for (unsigned t = 0; t < kSearchGroup; ++t)
-                mask |= (take[g + t] != 0.0 ? 1u : 0u) << t;
+              unsigned mask = group_mask(take + g);
               if (m - g < kSearchGroup) mask &= (1u << (m - g)) - 1u;
               while (mask != 0) {
                 found[count++] = bindex[q + g + static_cast<unsigned>(std::countr_zero(mask))];

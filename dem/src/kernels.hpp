@@ -27,6 +27,18 @@
 
 namespace demcal::dem::detail {
 
+// Asks for the cache line of p in the exclusive state, ahead of a store to it. For lines another
+// core has read: the store would otherwise wait for the ownership request when it drains from the
+// store buffer, one line after another; prefetched, the requests overlap. PREFETCHW on x86-64
+// (a no-op on processors without it), a store prefetch elsewhere.
+inline void prefetch_for_write(const double* p) {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  asm volatile("prefetchw %0" : : "m"(*p));
+#else
+  __builtin_prefetch(p, 1, 3);
+#endif
+}
+
 struct ForceKernelInput {
   const double* x;
   const double* y;

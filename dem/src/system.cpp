@@ -149,7 +149,10 @@ void System::compute_forces(bool in_step) {
   // halo buffers of the earlier threads to its own particles in the order 0, 1, ..., zeroes what
   // it read, and kicks them. The ranges are the list's thread ranges, balanced by their work and
   // a function of the list alone, so the forces depend only on the thread count, and only the
-  // particles near a range boundary move between the threads' caches.
+  // particles near a range boundary move between the threads' caches. The earlier threads read
+  // the velocities of these partners in their contact loops; before the kick writes them, their
+  // lines are requested for writing at once (docs/benchmarks.md, "Velocity lines of the halo
+  // partners"): the kick of the second of two threads took 12 us instead of 4 without.
   const auto unt = static_cast<std::size_t>(nt);
   halo_.resize(3 * n * (unt - 1), 0.0);  // zero, and left zero by the threads that read it
   const std::vector<std::size_t>& bounds = neighbors_.thread_bounds();
@@ -184,6 +187,9 @@ void System::compute_forces(bool in_step) {
         const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
         for (auto q = first; q != touched.end() && *q < hi; ++q) {
           const std::uint32_t i = *q;
+          detail::prefetch_for_write(&p.vx[i]);
+          detail::prefetch_for_write(&p.vy[i]);
+          detail::prefetch_for_write(&p.vz[i]);
           p.fx[i] += hx[i];
           p.fy[i] += hy[i];
           p.fz[i] += hz[i];
