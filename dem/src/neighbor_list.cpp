@@ -149,16 +149,22 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   // particles out of everybody's reach.
   const std::size_t padded = n + detail::kSearchGroup;
   const double far = std::numeric_limits<double>::infinity();
-  binned_x_.assign(padded, far);
-  binned_y_.assign(padded, far);
-  binned_z_.assign(padded, far);
-  binned_r_.assign(padded, 0.0);
-  for (std::size_t q = 0; q < n; ++q) {
-    const std::uint32_t i = binned_index_[q];
-    binned_x_[q] = p.x[i];
-    binned_y_[q] = p.y[i];
-    binned_z_[q] = p.z[i];
-    binned_r_[q] = p.radius[i];
+  binned_x_.resize(padded);
+  binned_y_.resize(padded);
+  binned_z_.resize(padded);
+  binned_r_.resize(padded);
+  auto copy_binned = [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t q = lo; q < hi; ++q) {
+      const std::uint32_t i = binned_index_[q];
+      binned_x_[q] = p.x[i];
+      binned_y_[q] = p.y[i];
+      binned_z_[q] = p.z[i];
+      binned_r_[q] = p.radius[i];
+    }
+  };
+  for (std::size_t q = n; q < padded; ++q) {
+    binned_x_[q] = binned_y_[q] = binned_z_[q] = far;
+    binned_r_[q] = 0.0;
   }
   const detail::PartnerSearch search{binned_x_.data(),
                                      binned_y_.data(),
@@ -183,42 +189,62 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
     detail::find_partners(search, lo, hi, out, offsets_.data() + 1);
   };
+  // The first particle and the contact distance of each pair of particles [lo, hi).
+  auto fill = [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) {
+      const double ri = p.radius[i];
+      for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
+        firsts_[q] = static_cast<std::uint32_t>(i);
+        contact_[q] = ri + p.radius[neighbors_[q]];
+      }
+    }
+  };
 
   offsets_.assign(n + 1, 0);
   const auto nt = static_cast<std::size_t>(std::max(1, threads));
   if (nt == 1) {
+    copy_binned(0, n);
     neighbors_.clear();
     find(0, n, neighbors_);
+    for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+    resize_with_slack(firsts_, neighbors_.size());
+    resize_with_slack(contact_, neighbors_.size());
+    fill(0, n);
   } else {
     // Each thread lists a contiguous index range into its own buffer; the buffers are then
-    // concatenated in order, which gives exactly the serial list.
+    // concatenated in order, which gives exactly the serial list. The copies before and the
+    // concatenation and fill after are split over the threads too: done serially they took a
+    // fifth of a two-thread build (docs/benchmarks.md, "Partner search").
     part_.resize(nt);
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (std::size_t t = 0; t < nt; ++t) {
-      const std::size_t hi = n * (t + 1) / nt;
-      // Filled as vectors on this thread's stack and swapped back (keeping the capacity): the
-      // vector objects in part_ share cache lines between the threads, and writing their end
-      // pointer on every append made the two-thread build hardly faster than the serial one.
-      std::vector<std::uint32_t> out;
-      out.swap(part_[t]);
-      out.clear();
-      find(n * t / nt, hi, out);
-      out.swap(part_[t]);
-    }
-    std::size_t total = 0;
-    for (const auto& v : part_) total += v.size();
-    neighbors_.resize(total);
-    auto dst = neighbors_.begin();
-    for (const auto& v : part_) dst = std::copy(v.begin(), v.end(), dst);
-  }
-  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-  resize_with_slack(firsts_, neighbors_.size());
-  resize_with_slack(contact_, neighbors_.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    const double ri = p.radius[i];
-    for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
-      firsts_[q] = static_cast<std::uint32_t>(i);
-      contact_[q] = ri + p.radius[neighbors_[q]];
+    auto lo_of = [n, nt](std::size_t t) { return n * t / nt; };
+#pragma omp parallel num_threads(threads)
+    {
+#pragma omp for schedule(static)
+      for (std::size_t t = 0; t < nt; ++t) copy_binned(lo_of(t), lo_of(t + 1));
+#pragma omp for schedule(static)
+      for (std::size_t t = 0; t < nt; ++t) {
+        // Filled as vectors on this thread's stack and swapped back (keeping the capacity): the
+        // vector objects in part_ share cache lines between the threads, and writing their end
+        // pointer on every append made the two-thread build hardly faster than the serial one.
+        std::vector<std::uint32_t> out;
+        out.swap(part_[t]);
+        out.clear();
+        find(lo_of(t), lo_of(t + 1), out);
+        out.swap(part_[t]);
+      }
+#pragma omp single
+      {
+        for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+        resize_with_slack(neighbors_, offsets_[n]);
+        resize_with_slack(firsts_, offsets_[n]);
+        resize_with_slack(contact_, offsets_[n]);
+      }
+#pragma omp for schedule(static)
+      for (std::size_t t = 0; t < nt; ++t) {
+        std::copy(part_[t].begin(), part_[t].end(),
+                  neighbors_.begin() + static_cast<std::ptrdiff_t>(offsets_[lo_of(t)]));
+        fill(lo_of(t), lo_of(t + 1));
+      }
     }
   }
   balance_ranges(nt);
