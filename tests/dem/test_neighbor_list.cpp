@@ -101,6 +101,7 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
     ASSERT_EQ(parallel.offsets(), serial.offsets());
     ASSERT_EQ(parallel.neighbors(), serial.neighbors());
     ASSERT_EQ(parallel.firsts(), serial.firsts());
+    ASSERT_EQ(parallel.contact_distances(), serial.contact_distances());
     const auto nt = static_cast<std::size_t>(threads);
     const std::vector<std::size_t>& bounds = parallel.thread_bounds();
     ASSERT_EQ(bounds.size(), nt + 1);
