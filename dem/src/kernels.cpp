@@ -323,68 +323,86 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
   constexpr std::uint32_t kBlock = 64;   // candidates per pass of the distance test
   alignas(64) double take[kBlock];       // -1 (sign bit set): the candidate is a partner, else 0
   std::array<std::uint32_t, 256> found;  // partners taken, not yet appended to out
+  // The candidate runs [q, q_end) of the binned order for the particles of one cell: its stencil
+  // rows, each one run unless it wraps around, without the leading cells that hold no particle
+  // beyond the first particle the runs were made for. A later particle of the same cell (higher
+  // index) reuses them: the cells it could drop are a superset, and the few candidates j < i
+  // left in are rejected by the index test, so the partners found are the same.
+  std::array<std::uint32_t, 2 * 27> runs;
+  std::size_t n_runs = 0;
+  std::uint32_t runs_cell = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const std::size_t first = out.size();
     std::size_t count = 0;
     const std::uint32_t c = s.particle_cell[i];
-    const int* wx = s.wrapped[0] + 3 * (c % nx);
-    const int* wy = s.wrapped[1] + 3 * (c / nx % ny);
-    const int* wz = s.wrapped[2] + 3 * (c / nx / ny);
     const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.r[i], skin = s.skin;
     const double di = static_cast<double>(i);
-    for (int a = 0; a < s.noff[2]; ++a) {
-      for (int b = 0; b < s.noff[1]; ++b) {
-        const std::uint32_t row =
-            (static_cast<std::uint32_t>(wz[a]) * ny + static_cast<std::uint32_t>(wy[b])) * nx;
-        // The row's cells as runs of the binned order: one run unless the row wraps around.
-        for (int k = 0; k < s.noff[0];) {
-          int e = k + 1;
-          while (e < s.noff[0] && wx[e] == wx[e - 1] + 1) ++e;
-          // A cell holds its particles in increasing index order: the run's leading cells with
-          // no particle beyond i are dropped at once (whole rows, in about half the stencil,
-          // once the particles are sorted).
-          while (k < e) {
-            const std::uint32_t cell = row + static_cast<std::uint32_t>(wx[k]);
-            if (start[cell + 1] > start[cell] && bindex[start[cell + 1] - 1] > i) break;
-            ++k;
-          }
-          const std::uint32_t q_end = start[row + static_cast<std::uint32_t>(wx[e - 1]) + 1];
-          std::uint32_t q = k < e ? start[row + static_cast<std::uint32_t>(wx[k])] : q_end;
-          k = e;
-          for (; q < q_end; q += kBlock) {
-            const std::uint32_t m = std::min(kBlock, q_end - q);
-            // Whole groups, so that no scalar remainder loop branches on every minimum image;
-            // the flags past m are read from the padding or the next cells and not used.
-            const std::uint32_t padded = (m + kSearchGroup - 1) / kSearchGroup * kSearchGroup;
-            // Offset pointers: indexed by q + t (unsigned, may wrap) the loads are not seen to
-            // be contiguous and become gathers.
-            const double* __restrict cx = s.bx + q;
-            const double* __restrict cy = s.by + q;
-            const double* __restrict cz = s.bz + q;
-            const double* __restrict cr = s.br + q;
-            const std::uint32_t* __restrict ci = bindex + q;
-#pragma omp simd
-            for (std::uint32_t t = 0; t < padded; ++t) {
-              const double dx = minimum_image_1d(xi - cx[t], lx, 0.5 * lx);
-              const double dy = minimum_image_1d(yi - cy[t], ly, 0.5 * ly);
-              const double dz = minimum_image_1d(zi - cz[t], lz, 0.5 * lz);
-              const double reach = ri + cr[t] + skin;  // summed as the list's definition reads
-              const double beyond = static_cast<double>(ci[t]) - di;
-              const bool within = dx * dx + dy * dy + dz * dz < reach * reach;
-              take[t] = (within & (beyond > 0.0)) ? -1.0 : 0.0;
+    if (c != runs_cell) {
+      runs_cell = c;
+      n_runs = 0;
+      const int* wx = s.wrapped[0] + 3 * (c % nx);
+      const int* wy = s.wrapped[1] + 3 * (c / nx % ny);
+      const int* wz = s.wrapped[2] + 3 * (c / nx / ny);
+      for (int a = 0; a < s.noff[2]; ++a) {
+        for (int b = 0; b < s.noff[1]; ++b) {
+          const std::uint32_t row =
+              (static_cast<std::uint32_t>(wz[a]) * ny + static_cast<std::uint32_t>(wy[b])) * nx;
+          for (int k = 0; k < s.noff[0];) {
+            int e = k + 1;
+            while (e < s.noff[0] && wx[e] == wx[e - 1] + 1) ++e;
+            // A cell holds its particles in increasing index order: the run's leading cells with
+            // no particle beyond i are dropped at once (whole rows, in about half the stencil,
+            // once the particles are sorted).
+            while (k < e) {
+              const std::uint32_t cell = row + static_cast<std::uint32_t>(wx[k]);
+              if (start[cell + 1] > start[cell] && bindex[start[cell + 1] - 1] > i) break;
+              ++k;
             }
-            // About one candidate in twenty is taken: visit the set bits of each group's mask.
-            for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
-              unsigned mask = group_mask(take + g);
-              if (m - g < kSearchGroup) mask &= (1u << (m - g)) - 1u;
-              while (mask != 0) {
-                found[count++] = bindex[q + g + static_cast<unsigned>(std::countr_zero(mask))];
-                mask &= mask - 1;
-                if (count == found.size()) {
-                  out.insert(out.end(), found.begin(), found.end());
-                  count = 0;
-                }
-              }
+            const std::uint32_t q_end = start[row + static_cast<std::uint32_t>(wx[e - 1]) + 1];
+            const std::uint32_t q = k < e ? start[row + static_cast<std::uint32_t>(wx[k])] : q_end;
+            k = e;
+            if (q < q_end) {
+              runs[n_runs++] = q;
+              runs[n_runs++] = q_end;
+            }
+          }
+        }
+      }
+    }
+    for (std::size_t r = 0; r < n_runs; r += 2) {
+      const std::uint32_t q_end = runs[r + 1];
+      for (std::uint32_t q = runs[r]; q < q_end; q += kBlock) {
+        const std::uint32_t m = std::min(kBlock, q_end - q);
+        // Whole groups, so that no scalar remainder loop branches on every minimum image;
+        // the flags past m are read from the padding or the next cells and not used.
+        const std::uint32_t padded = (m + kSearchGroup - 1) / kSearchGroup * kSearchGroup;
+        // Offset pointers: indexed by q + t (unsigned, may wrap) the loads are not seen to
+        // be contiguous and become gathers.
+        const double* __restrict cx = s.bx + q;
+        const double* __restrict cy = s.by + q;
+        const double* __restrict cz = s.bz + q;
+        const double* __restrict cr = s.br + q;
+        const std::uint32_t* __restrict ci = bindex + q;
+#pragma omp simd
+        for (std::uint32_t t = 0; t < padded; ++t) {
+          const double dx = minimum_image_1d(xi - cx[t], lx, 0.5 * lx);
+          const double dy = minimum_image_1d(yi - cy[t], ly, 0.5 * ly);
+          const double dz = minimum_image_1d(zi - cz[t], lz, 0.5 * lz);
+          const double reach = ri + cr[t] + skin;  // summed as the list's definition reads
+          const double beyond = static_cast<double>(ci[t]) - di;
+          const bool within = dx * dx + dy * dy + dz * dz < reach * reach;
+          take[t] = (within & (beyond > 0.0)) ? -1.0 : 0.0;
+        }
+        // About one candidate in twenty is taken: visit the set bits of each group's mask.
+        for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
+          unsigned mask = group_mask(take + g);
+          if (m - g < kSearchGroup) mask &= (1u << (m - g)) - 1u;
+          while (mask != 0) {
+            found[count++] = bindex[q + g + static_cast<unsigned>(std::countr_zero(mask))];
+            mask &= mask - 1;
+            if (count == found.size()) {
+              out.insert(out.end(), found.begin(), found.end());
+              count = 0;
             }
           }
         }
