@@ -44,7 +44,8 @@ struct SystemOptions {
   // particles are split into T index ranges, each thread owning one for the whole step; the
   // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
   // order: trajectories are bitwise reproducible for a given T but differ in rounding from those
-  // of another T.
+  // of another T. A step has two parallel regions and a barrier: with OMP_WAIT_POLICY=passive the
+  // threads sleep between them and two threads ran slower than one (docs/benchmarks.md).
   int threads = 1;
 
   bool IsValid(std::string* error) const;
