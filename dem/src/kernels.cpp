@@ -328,7 +328,8 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
   // beyond the first particle the runs were made for. A later particle of the same cell (higher
   // index) reuses them: the cells it could drop are a superset, and the few candidates j < i
   // left in are rejected by the index test, so the partners found are the same.
-  std::array<std::uint32_t, 2 * 27> runs;
+  // (q, q_end) of at most two runs (a row wraps around at most once) in each of the 3 x 3 rows.
+  std::array<std::uint32_t, 2 * 2 * 9> runs;
   std::size_t n_runs = 0;
   std::uint32_t runs_cell = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t i = i_begin; i < i_end; ++i) {

@@ -189,6 +189,14 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
     detail::find_partners(search, lo, hi, out, offsets_.data() + 1);
   };
+  // offsets_ from the partner counts find() left in it, and the per-pair arrays sized to the
+  // list (the serial search has sized neighbors_ itself).
+  auto size_list = [&] {
+    for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+    resize_with_slack(neighbors_, offsets_[n]);
+    resize_with_slack(firsts_, offsets_[n]);
+    resize_with_slack(contact_, offsets_[n]);
+  };
   // The first particle and the contact distance of each pair of particles [lo, hi).
   auto fill = [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i < hi; ++i) {
@@ -206,9 +214,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
     copy_binned(0, n);
     neighbors_.clear();
     find(0, n, neighbors_);
-    for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-    resize_with_slack(firsts_, neighbors_.size());
-    resize_with_slack(contact_, neighbors_.size());
+    size_list();
     fill(0, n);
   } else {
     // Each thread lists a contiguous index range into its own buffer; the buffers are then
@@ -233,12 +239,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
         out.swap(part_[t]);
       }
 #pragma omp single
-      {
-        for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-        resize_with_slack(neighbors_, offsets_[n]);
-        resize_with_slack(firsts_, offsets_[n]);
-        resize_with_slack(contact_, offsets_[n]);
-      }
+      size_list();
 #pragma omp for schedule(static)
       for (std::size_t t = 0; t < nt; ++t) {
         std::copy(part_[t].begin(), part_[t].end(),
