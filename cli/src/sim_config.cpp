@@ -116,14 +116,23 @@ void check_box_size(const SimulationConfig& c) {
     }
   const Case& k = *std::min_element(
       cases.begin(), cases.end(), [](const Case& x, const Case& y) { return x.length < y.length; });
+  // A radius whose cube underflows or overflows double precision gives no box at all.
+  if (!(k.length > 0.0) || !std::isfinite(k.length) || !std::isfinite(cutoff))
+    throw ConfigError(c.source + ": particles.mean_radius = " + format_number(rd.mean) +
+                      " gives a box side of " + format_number(k.length) + " at " + k.where +
+                      ", outside double precision; give the radii in units where <r> is "
+                      "within a few orders of magnitude of 1");
   if (cutoff < 0.5 * k.length * 1.02) return;
   const double need = static_cast<double>(c.gas.count) * std::pow(2.0 * cutoff / k.length, 3.0);
+  const std::string how_many =
+      need < 1e15
+          ? "at least about " + std::to_string(static_cast<long long>(std::ceil(need * 1.05)))
+          : "far more";
   throw ConfigError(c.source + ": particles.count = " + std::to_string(c.gas.count) +
                     " is too small for this programme: at " + k.where + " the box side is " +
                     format_number(k.length) +
                     ", but the neighbour list needs it above 2 (2 r_max + skin) = " +
-                    format_number(2.0 * cutoff) + "; use at least about " +
-                    std::to_string(static_cast<long long>(std::ceil(need * 1.05))) +
+                    format_number(2.0 * cutoff) + "; use " + how_many +
                     " particles, or a smaller width_ratio or skin_fraction");
 }
 

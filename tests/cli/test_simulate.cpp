@@ -225,6 +225,10 @@ TEST(SimulateConfig, ErrorsNameTheKeyLineAndAllowedValues) {
       {"[particles]\nseeds = [2, 3, 2]\n", "particles.seeds: seed 2 is listed twice"},
       {"[particles]\nseeds = []\n", "particles.seeds: expected at least one seed"},
       {"[particles]\ncount = 40\n", "particles.count = 40 is too small for this programme: at "},
+      // Found by the config fuzzer: <r>^3 underflows, the box side is 0 and the particle count
+      // it would need is infinite.
+      {"[particles]\nmean_radius = 1e-300\n",
+       "particles.mean_radius = 1e-300 gives a box side of 0 at "},
       {"[particles]\nseeds = [1.5]\n",
        "particles.seeds: entry 1.5 is not allowed, expected "
        "integers in [0, "},
