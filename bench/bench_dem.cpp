@@ -7,9 +7,12 @@
 //                            for the cost per particle-step against N.
 // Run: build/release/bench/bench_dem --benchmark_counters_tabular=true
 // The counter "particle_steps/s" is the figure to report; "B/N" is the engine's heap memory per
-// particle without the neighbour list, "list_B/N" that of the neighbour list.
+// particle without the neighbour list, "list_B/N" that of the neighbour list. Each iteration is
+// one System::run() of kSteps steps, as the protocols take the steps between two samples (the
+// time column is per iteration).
 #include <benchmark/benchmark.h>
 
+#include <cstdint>
 #include <map>
 #include <memory>
 
@@ -18,6 +21,8 @@
 namespace {
 
 using demcal::dem::System;
+
+constexpr std::int64_t kSteps = 10;
 
 // The jammed packing of n particles, built once per n and shared by the benchmarks.
 const System& jammed(std::size_t n) {
@@ -29,7 +34,7 @@ const System& jammed(std::size_t n) {
 
 void report(benchmark::State& state, const System& s) {
   const auto n = static_cast<double>(s.particles().size());
-  const double ps = static_cast<double>(state.iterations()) * n;
+  const double ps = static_cast<double>(state.iterations() * kSteps) * n;
   state.counters["particle_steps/s"] = benchmark::Counter(ps, benchmark::Counter::kIsRate);
   const auto m = demcal::dem::measure(s);
   state.counters["nu"] = m.nu;
@@ -45,7 +50,7 @@ void BM_StepJammed(benchmark::State& state) {
   o.threads = static_cast<int>(state.range(1));
   const System& j = jammed(static_cast<std::size_t>(state.range(0)));
   System s = System::restore(j.particles(), j.cell(), o, j.time(), j.steps());
-  for (auto _ : state) s.step();
+  for (auto _ : state) s.run(kSteps);
   report(state, s);
 }
 
@@ -61,14 +66,14 @@ void BM_StepGas(benchmark::State& state) {
     p.vz[i] = v * rng.uniform(-1, 1);
   }
   s->refresh();
-  for (auto _ : state) s->step();
+  for (auto _ : state) s->run(kSteps);
   report(state, *s);
 }
 
 void BM_StepTiled(benchmark::State& state) {
   const auto k = static_cast<int>(state.range(0));
   System s = demcal::bench::tile(jammed(1000), k, demcal::dem::SystemOptions{});
-  for (auto _ : state) s.step();
+  for (auto _ : state) s.run(kSteps);
   report(state, s);
 }
 

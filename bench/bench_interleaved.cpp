@@ -40,7 +40,7 @@ int block_steps(const System& s) {
 double block(System& s) {
   const int steps = block_steps(s);
   const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < steps; ++k) s.step();
+  s.run(steps);
   const std::chrono::duration<double> dt = std::chrono::steady_clock::now() - t0;
   return static_cast<double>(s.particles().size()) * steps / dt.count();
 }
@@ -53,7 +53,7 @@ double side_by_side(System& a, System& b) {
 #pragma omp parallel num_threads(2)
   {
     System& s = omp_get_thread_num() == 0 ? a : b;
-    for (int k = 0; k < steps; ++k) s.step();
+    s.run(steps);
   }
   const std::chrono::duration<double> dt = std::chrono::steady_clock::now() - t0;
   return static_cast<double>(a.particles().size() + b.particles().size()) * steps / dt.count();

@@ -224,9 +224,11 @@ void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::
 namespace {
 
 // The half kick v += (dt/2) f/m and, with Drift, the drift, wrap, displacement and damping force
-// of kick_drift(). Inlined into each instruction-set version of its callers. Returns the largest
-// squared displacement (0 without Drift), or +infinity when some particle ended outside the box.
-template <bool Drift>
+// of kick_drift(); with Finish, the previous step's second half kick first, as a separate addition
+// of the same term (bitwise the result of kick() and then kick_drift(), in one pass). Inlined into
+// each instruction-set version of its callers. Returns the largest squared displacement (0 without
+// Drift), or +infinity when some particle ended outside the box.
+template <bool Drift, bool Finish>
 [[gnu::always_inline]] inline double advance(const MotionArrays& a, std::size_t i_begin,
                                              std::size_t i_end, double dt, const double* stretch,
                                              const double* lengths, const BuildFractions* s0,
@@ -255,7 +257,13 @@ template <bool Drift>
 #pragma omp simd reduction(| : outside) reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const double c = h * im[i];
-    const double ux = vx[i] + c * fx[i], uy = vy[i] + c * fy[i], uz = vz[i] + c * fz[i];
+    double wx = vx[i], wy = vy[i], wz = vz[i];
+    if constexpr (Finish) {
+      wx = wx + c * fx[i];
+      wy = wy + c * fy[i];
+      wz = wz + c * fz[i];
+    }
+    const double ux = wx + c * fx[i], uy = wy + c * fy[i], uz = wz + c * fz[i];
     vx[i] = ux;
     vy[i] = uy;
     vz[i] = uz;
@@ -284,13 +292,15 @@ template <bool Drift>
 DEMCAL_KERNEL_CLONES
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
-                  double damping) {
-  return advance<true>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
+                  double damping, bool finish_kick) {
+  if (finish_kick)
+    return advance<true, true>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
+  return advance<true, false>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
 }
 
 DEMCAL_KERNEL_CLONES
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
-  advance<false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
+  advance<false, false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
 }
 
 namespace {

@@ -104,10 +104,12 @@ struct BuildFractions {
 // over v and f fewer than a separate loop). Returns the largest squared displacement since the
 // build, as max_displacement2() computes it from the new positions (one pass instead of two), or
 // +infinity when some particle ended outside [0, L) (moved further, or not finite): the caller
-// then wraps those exactly and measures the displacement afresh.
+// then wraps those exactly and measures the displacement afresh. finish_kick: first give the
+// previous step's second half kick, which System::run() defers to this pass (bitwise the same as
+// kick() and then kick_drift(), one pass over the particles fewer).
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
-                  double damping);
+                  double damping, bool finish_kick);
 
 // Velocity Verlet's second half: v += (dt/2) f/m.
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt);

@@ -397,7 +397,21 @@ class Runner {
     sys_.mutable_cell().set_strain_rates(-lambda * s.direction);
     const std::int64_t cap = goal.cap(lambda, dt);
     for (;;) {
-      sys_.step();
+      // The steps up to the next one after which the loop has something to do, in one run()
+      // (fewer passes over the particles per step than step() by step()). The lengths of the cell
+      // depend on the steps alone, so a copy advanced as the system's cell will be finds that step
+      // (as strain_stage_path() predicts the whole stage).
+      PeriodicCell ahead = sys_.cell();
+      const std::int64_t k0 = sys_.steps() - c.stage_start_step;
+      std::int64_t m = 0;
+      for (;;) {
+        ahead.advance(dt);
+        const std::int64_t k = k0 + ++m;
+        if (goal.crossed(ahead.lengths(), c.snapshots_taken) ||
+            goal.reached(ahead.lengths(), k, lambda, dt) || k > cap || k % every == 0)
+          break;
+      }
+      sys_.run(m);
       const std::int64_t k = sys_.steps() - c.stage_start_step;
       const Vec3 L = sys_.cell().lengths();
       while (goal.crossed(L, c.snapshots_taken)) {
@@ -422,7 +436,10 @@ class Runner {
                          sys_.material().stiffness * std::pow(1e-4 * sys_.r_mean(), 2);
     const std::int64_t every = sampling_.every_steps;
     for (;;) {
-      sys_.step();
+      // The steps up to the next check, sample or max_steps, in one run().
+      const std::int64_t k0 = sys_.steps() - c.stage_start_step;
+      sys_.run(std::min({r.check_every - k0 % r.check_every, every - k0 % every,
+                         std::max<std::int64_t>(1, r.max_steps - k0)}));
       const std::int64_t k = sys_.steps() - c.stage_start_step;
       if (k % r.check_every == 0 || k >= r.max_steps) {
         const double ek = kinetic_energy(sys_.particles());

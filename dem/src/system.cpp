@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <omp.h>
+
 #include "kernels.hpp"
 
 namespace demcal::dem {
@@ -73,12 +75,12 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
   neighbors_.build(particles_, cell_, options_.threads);
-  if (forces) compute_forces(false);
+  if (forces) compute_forces(false, false);
 }
 
 void System::refresh() {
   neighbors_.build(particles_, cell_, options_.threads);
-  compute_forces(false);
+  compute_forces(false, false);
 }
 
 namespace {
@@ -115,89 +117,102 @@ detail::MotionArrays motion_arrays(Particles& p) {
           p.vz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.inv_mass.data()};
 }
 
+// The two parts of the forces on thread t's index range (t < T; the one range of a serial
+// engine), shared by compute_forces() and run(). Thread t owns the particles of index range t, for
+// every array: it writes their damping forces (outside a step; in a step kick_drift() of the same
+// range has), adds the contacts of its pairs (i in its range) in place, and puts the reactions on
+// partners j beyond its range (j > i, so only in later ranges) into its halo buffer. After a
+// barrier each thread adds the halo buffers of the earlier threads to its own particles in the
+// order 0, 1, ..., zeroes what it read, and may kick them. The ranges are the list's thread
+// ranges, balanced by their work and a function of the list alone, so the forces depend only on
+// the thread count, and only the particles near a range boundary move between the threads'
+// caches. The earlier threads read the velocities of these partners in their contact loops; before
+// a kick writes them, their lines are requested for writing at once (docs/benchmarks.md, "Velocity
+// lines of the halo partners"): the kick of the second of two threads took 12 us instead of 4
+// without.
+struct ForcePhases {
+  Particles& p;
+  const NeighborList& nl;
+  std::vector<double>& halo;  // T - 1 buffers of 3 N, zero, and left zero by their readers
+  double damping;
+  double dt;
+
+  [[nodiscard]] std::pair<std::size_t, std::size_t> range(std::size_t t) const {
+    return {nl.thread_bounds()[t], nl.thread_bounds()[t + 1]};
+  }
+
+  void contacts(const detail::ForceKernelInput& in, std::size_t t, bool set_damping) const {
+    const auto [lo, hi] = range(t);
+    if (set_damping) {
+      for (std::size_t i = lo; i < hi; ++i) {
+        p.fx[i] = -damping * p.vx[i];
+        p.fy[i] = -damping * p.vy[i];
+        p.fz[i] = -damping * p.vz[i];
+      }
+    }
+    const std::size_t n = p.size();
+    detail::ForceTargets f{p.fx.data(),
+                           p.fy.data(),
+                           p.fz.data(),
+                           nullptr,
+                           nullptr,
+                           nullptr,
+                           static_cast<std::uint32_t>(n)};
+    if (t + 2 < nl.thread_bounds().size()) {  // not the last range: reactions beyond go to halo t
+      double* h = halo.data() + 3 * n * t;
+      f.hx = h;
+      f.hy = h + n;
+      f.hz = h + 2 * n;
+      f.split = static_cast<std::uint32_t>(hi);
+    }
+    detail::add_contact_forces(in, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi),
+                               f);
+  }
+
+  void halo_sums(std::size_t t, bool then_kick) const {
+    const auto [lo, hi] = range(t);
+    const std::size_t n = p.size();
+    for (std::size_t s = 0; s < t; ++s) {
+      double* hx = halo.data() + 3 * n * s;
+      double* hy = hx + n;
+      double* hz = hy + n;
+      // Only the partners thread s wrote to, not the whole range: the rest are zero.
+      const std::vector<std::uint32_t>& touched = nl.halo_partners(s);
+      const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
+      for (auto q = first; q != touched.end() && *q < hi; ++q) {
+        const std::uint32_t i = *q;
+        detail::prefetch_for_write(&p.vx[i]);
+        detail::prefetch_for_write(&p.vy[i]);
+        detail::prefetch_for_write(&p.vz[i]);
+        p.fx[i] += hx[i];
+        p.fy[i] += hy[i];
+        p.fz[i] += hz[i];
+        hx[i] = hy[i] = hz[i] = 0.0;
+      }
+    }
+    if (then_kick) detail::kick(motion_arrays(p), lo, hi, dt);
+  }
+};
+
 }  // namespace
 
-void System::compute_forces(bool in_step) {
-  Particles& p = particles_;
-  const double gb = options_.material.background_damping;
-  const std::size_t n = p.size();
-  const detail::ForceKernelInput in = kernel_input(p, cell_, neighbors_, options_);
-  const detail::MotionArrays m = motion_arrays(p);
-  const auto un = static_cast<std::uint32_t>(n);
-  const int nt = options_.threads;
-  // In a step, kick_drift() has already set f to the damping forces of the half-step velocities.
-  auto damping_into_forces = [&p, gb, in_step](std::size_t lo, std::size_t hi) {
-    if (in_step) return;
-    for (std::size_t i = lo; i < hi; ++i) {
-      p.fx[i] = -gb * p.vx[i];
-      p.fy[i] = -gb * p.vy[i];
-      p.fz[i] = -gb * p.vz[i];
-    }
-  };
+void System::compute_forces(bool in_step, bool kick) {
+  const auto nt = static_cast<std::size_t>(options_.threads);
+  halo_.resize(3 * particles_.size() * (nt - 1), 0.0);
+  const ForcePhases phases{particles_, neighbors_, halo_, options_.material.background_damping,
+                           dt_};
+  const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
   if (nt == 1) {
-    damping_into_forces(0, n);
-    const detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr,
-                                 nullptr,     nullptr,     un};
-    detail::add_contact_forces(in, 0, un, f);
-    if (in_step) detail::kick(m, 0, n, dt_);
+    phases.contacts(in, 0, !in_step);
+    phases.halo_sums(0, kick);
     return;
   }
-  // Thread t owns the particles of index range t, for every array: it writes their damping
-  // forces (outside a step; in a step kick_drift() of the same range has), adds the contacts of
-  // its pairs (i in its range) in place, and puts the reactions on partners j beyond its range
-  // (j > i, so only in later ranges) into its halo buffer. After a barrier each thread adds the
-  // halo buffers of the earlier threads to its own particles in the order 0, 1, ..., zeroes what
-  // it read, and kicks them. The ranges are the list's thread ranges, balanced by their work and
-  // a function of the list alone, so the forces depend only on the thread count, and only the
-  // particles near a range boundary move between the threads' caches. The earlier threads read
-  // the velocities of these partners in their contact loops; before the kick writes them, their
-  // lines are requested for writing at once (docs/benchmarks.md, "Velocity lines of the halo
-  // partners"): the kick of the second of two threads took 12 us instead of 4 without.
-  const auto unt = static_cast<std::size_t>(nt);
-  halo_.resize(3 * n * (unt - 1), 0.0);  // zero, and left zero by the threads that read it
-  const std::vector<std::size_t>& bounds = neighbors_.thread_bounds();
-  auto range = [&bounds](std::size_t t) { return std::pair{bounds[t], bounds[t + 1]}; };
-#pragma omp parallel num_threads(nt)
+#pragma omp parallel num_threads(options_.threads)
   {
-    // Both loops give thread t the iteration t (static schedule, equal counts).
-#pragma omp for schedule(static)
-    for (std::size_t t = 0; t < unt; ++t) {
-      const auto [lo, hi] = range(t);
-      damping_into_forces(lo, hi);
-      detail::ForceTargets f{p.fx.data(), p.fy.data(), p.fz.data(), nullptr, nullptr, nullptr, un};
-      if (t + 1 < unt) {
-        double* h = halo_.data() + 3 * n * t;
-        f.hx = h;
-        f.hy = h + n;
-        f.hz = h + 2 * n;
-        f.split = static_cast<std::uint32_t>(hi);
-      }
-      detail::add_contact_forces(in, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi),
-                                 f);
-    }
-#pragma omp for schedule(static)
-    for (std::size_t t = 0; t < unt; ++t) {
-      const auto [lo, hi] = range(t);
-      for (std::size_t s = 0; s < t; ++s) {
-        double* hx = halo_.data() + 3 * n * s;
-        double* hy = hx + n;
-        double* hz = hy + n;
-        // Only the partners thread s wrote to, not the whole range: the rest are zero.
-        const std::vector<std::uint32_t>& touched = neighbors_.halo_partners(s);
-        const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
-        for (auto q = first; q != touched.end() && *q < hi; ++q) {
-          const std::uint32_t i = *q;
-          detail::prefetch_for_write(&p.vx[i]);
-          detail::prefetch_for_write(&p.vy[i]);
-          detail::prefetch_for_write(&p.vz[i]);
-          p.fx[i] += hx[i];
-          p.fy[i] += hy[i];
-          p.fz[i] += hz[i];
-          hx[i] = hy[i] = hz[i] = 0.0;
-        }
-      }
-      if (in_step) detail::kick(m, lo, hi, dt_);
-    }
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    phases.contacts(in, t, !in_step);
+#pragma omp barrier
+    phases.halo_sums(t, kick);
   }
 }
 
@@ -207,38 +222,107 @@ void System::sort_spatially() {
 }
 
 void System::step() {
+  run(1);
+}
+
+// The steps of run(n) are those of step(), in another order of passes: the second half kick of a
+// step is given by the kick-drift pass of the next (detail::kick_drift() with finish_kick), and
+// only the last step of the call gives its own, so the state between calls is that of step(). The
+// steps between two list builds run in one parallel region, one thread per range of the list,
+// with a barrier after each kick-drift (every thread then reads the largest displacement of all,
+// so all take the same decision) and one after the contact forces; a step whose kick-drift finds
+// that the list must be rebuilt (or a sort is due) ends the region, and the rest of that step
+// (wrap, sort or build, forces) is that of step(). Each thread advances its own copy of the cell,
+// step by step as step() advances cell_, so all use bitwise the same lengths.
+void System::run(std::int64_t n) {
   Particles& p = particles_;
-  const std::size_t n = p.size();
   const int nt = options_.threads;
-  const Vec3 stretch = cell_.advance(dt_);
-  const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
-  const double l[3] = {cell_.lengths().x(), cell_.lengths().y(), cell_.lengths().z()};
-  const detail::MotionArrays a = motion_arrays(p);
-  const detail::BuildFractions s0{neighbors_.build_fractions(0).data(),
-                                  neighbors_.build_fractions(1).data(),
-                                  neighbors_.build_fractions(2).data()};
-  // Over the thread ranges of the forces that follow, so each thread moves its own particles.
-  double moved2 =
-      detail::max_over_ranges(neighbors_.thread_bounds(), [&](std::size_t lo, std::size_t hi) {
-        return detail::kick_drift(a, lo, hi, dt_, s, l, s0, options_.material.background_damping);
-      });
-  if (!(moved2 < std::numeric_limits<double>::infinity())) {
-    // Some particle moved by more than a box length, or is not finite: wrap exactly, measure again.
-    for (std::size_t i = 0; i < n; ++i) {
-      p.x[i] = cell_.wrap(p.x[i], 0);
-      p.y[i] = cell_.wrap(p.y[i], 1);
-      p.z[i] = cell_.wrap(p.z[i], 2);
+  const auto unt = static_cast<std::size_t>(nt);
+  const double gb = options_.material.background_damping;
+  halo_.resize(3 * p.size() * (unt - 1), 0.0);
+  moved_.resize(unt);
+  const ForcePhases phases{p, neighbors_, halo_, gb, dt_};
+  bool pending = false;  // the last step's second half kick is still to be given
+  while (n > 0) {
+    // Per stretch of steps with one list: a sort before it moves the particle arrays.
+    const detail::MotionArrays a = motion_arrays(p);
+    const detail::BuildFractions s0{neighbors_.build_fractions(0).data(),
+                                    neighbors_.build_fractions(1).data(),
+                                    neighbors_.build_fractions(2).data()};
+    std::int64_t done = 0;  // steps completed with this list
+    bool stopped = false;   // step done + 1 stopped after its kick-drift: it needs a new list
+    double moved2 = 0.0;    // its largest squared displacement
+    PeriodicCell cell_after = cell_;
+    // The part of thread t (the barriers bind to the team of the calling region, if any).
+    auto steps_with_list = [&](std::size_t t) {
+      const auto [lo, hi] = phases.range(t);
+      PeriodicCell cell = cell_;
+      bool finish = pending;
+      for (std::int64_t k = 0;; ++k) {
+        const Vec3 stretch = cell.advance(dt_);
+        const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
+        const double l[3] = {cell.lengths().x(), cell.lengths().y(), cell.lengths().z()};
+        moved_[t] = detail::kick_drift(a, lo, hi, dt_, s, l, s0, gb, finish);
+#pragma omp barrier
+        const double m2 = *std::max_element(moved_.begin(), moved_.end());
+        const std::int64_t number = steps_ + k + 1;
+        const bool sort = options_.sort_every > 0 && number % options_.sort_every == 0;
+        if (sort || !(m2 < neighbors_.displacement_limit2(cell))) {
+          if (t == 0) {
+            done = k;
+            stopped = true;
+            moved2 = m2;
+            cell_after = cell;
+          }
+          return;
+        }
+        phases.contacts(kernel_input(p, cell, neighbors_, options_), t, false);
+#pragma omp barrier
+        const bool last = k + 1 == n;
+        phases.halo_sums(t, last);
+        if (last) {
+          if (t == 0) {
+            done = n;
+            cell_after = cell;
+          }
+          return;
+        }
+        finish = true;
+      }
+    };
+    if (nt == 1) {
+      steps_with_list(0);
+    } else {
+#pragma omp parallel num_threads(nt)
+      steps_with_list(static_cast<std::size_t>(omp_get_thread_num()));
     }
-    moved2 = neighbors_.max_displacement2(p, cell_);
+    cell_ = cell_after;
+    for (std::int64_t k = 0; k < done; ++k) time_ += dt_;
+    steps_ += done;
+    n -= done;
+    pending = pending || done > 0;
+    if (!stopped) continue;
+    if (!(moved2 < std::numeric_limits<double>::infinity())) {
+      // Some particle moved by more than a box length, or is not finite: wrap exactly, measure
+      // again.
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        p.x[i] = cell_.wrap(p.x[i], 0);
+        p.y[i] = cell_.wrap(p.y[i], 1);
+        p.z[i] = cell_.wrap(p.z[i], 2);
+      }
+      moved2 = neighbors_.max_displacement2(p, cell_);
+    }
+    if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
+      sort_spatially();
+    } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
+      neighbors_.build(p, cell_, nt);
+    }
+    compute_forces(true, n == 1);  // onto the damping forces kick_drift set
+    time_ += dt_;
+    ++steps_;
+    --n;
+    pending = true;
   }
-  if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
-    sort_spatially();
-  } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
-    neighbors_.build(p, cell_, nt);
-  }
-  compute_forces(true);  // onto the damping forces kick_drift set, and the second half kick
-  time_ += dt_;
-  ++steps_;
 }
 
 std::size_t System::state_bytes() const {
@@ -248,10 +332,6 @@ std::size_t System::state_bytes() const {
                         &p.mass, &p.inv_mass})
     b += a->capacity() * sizeof(double);
   return b;
-}
-
-void System::run(std::int64_t n) {
-  for (std::int64_t k = 0; k < n; ++k) step();
 }
 
 }  // namespace demcal::dem

@@ -201,3 +201,42 @@ TEST(Threads, ForcesMatchSerialAndTrajectoryIsReproducibleForAThreadCount) {
 
 }  // namespace
 }  // namespace demcal::dem
+
+namespace demcal::dem {
+namespace {
+
+// System::run(n) gives the second half kick of each step in the next step's kick-drift pass and,
+// with threads, keeps one parallel region between list builds: its contract is the state of n
+// calls of step(), bit for bit. Checked while the box deforms (the cell is advanced on copies in
+// the threads), with list builds and sorts inside the calls (a sort moves the particle arrays), in
+// calls of several lengths, on 1, 2 and 3 threads.
+TEST(Determinism, RunOfNStepsIsBitwiseNCallsOfStep) {
+  const System base = testing::packing(400, 0.68, 6, 3.0, 3e-3);
+  const double rate = 2e-3 / time_step_limits(base.material(), base.r_min()).contact_time_smallest;
+  for (int threads : {1, 2, 3}) {
+    SystemOptions o;
+    o.threads = threads;
+    o.sort_every = 97;
+    System a = System::restore(base.particles(), base.cell(), o, base.time(), base.steps());
+    a.mutable_cell().set_strain_rates(Vec3(-2, 1, 1) * rate);
+    System b = a;
+    for (int k = 0; k < 1200; ++k) a.step();
+    for (std::int64_t n : {1, 2, 331, 5, 600, 261}) b.run(n);
+    SCOPED_TRACE(threads);
+    ASSERT_EQ(b.steps(), base.steps() + 1200);
+    EXPECT_EQ(a.time(), b.time());
+    EXPECT_EQ(a.cell().lengths(), b.cell().lengths());
+    EXPECT_GT(a.neighbor_list().builds(), 12 + 1200 / 97);  // rebuilds as well as sorts
+    EXPECT_EQ(a.neighbor_list().builds(), b.neighbor_list().builds());
+    const Particles& p = a.particles();
+    const Particles& q = b.particles();
+    // Every array, the radii for the same sorts.
+    for (auto array :
+         {&Particles::radius, &Particles::x, &Particles::y, &Particles::z, &Particles::vx,
+          &Particles::vy, &Particles::vz, &Particles::fx, &Particles::fy, &Particles::fz})
+      EXPECT_EQ(p.*array, q.*array);
+  }
+}
+
+}  // namespace
+}  // namespace demcal::dem

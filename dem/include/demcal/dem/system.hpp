@@ -44,8 +44,9 @@ struct SystemOptions {
   // particles are split into T index ranges, each thread owning one for the whole step; the
   // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
   // order: trajectories are bitwise reproducible for a given T but differ in rounding from those
-  // of another T. A step has two parallel regions and a barrier: with OMP_WAIT_POLICY=passive the
-  // threads sleep between them and two threads ran slower than one (docs/benchmarks.md).
+  // of another T. run() keeps the threads in one parallel region between list builds, with two
+  // barriers per step: with OMP_WAIT_POLICY=passive the threads sleep at each and two threads ran
+  // slower than one (docs/benchmarks.md).
   int threads = 1;
 
   bool IsValid(std::string* error) const;
@@ -63,8 +64,12 @@ class System {
   static System restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
                         double time, std::int64_t steps);
 
-  // Advances n steps.
+  // Advances n steps: bitwise the state of n calls of step(), in fewer passes over the particles
+  // (the second half kick of each step but the last shares the next step's kick-drift pass) and,
+  // with threads > 1, one parallel region for the steps between two list builds instead of two
+  // per step. Callers that need nothing between steps should take them in one call.
   void run(std::int64_t n);
+  // One step (run(1)).
   void step();
 
   // Recomputes the forces for the current state (used after external changes to the state).
@@ -97,9 +102,9 @@ class System {
 
  private:
   System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
-  // The forces of the current state. in_step: within step(), after kick_drift() has set the
-  // damping forces; adds the contacts to them and gives the step's second half kick.
-  void compute_forces(bool in_step);
+  // The forces of the current state. in_step: within a step, after kick_drift() has set the
+  // damping forces; adds the contacts to them. kick: then gives the step's second half kick.
+  void compute_forces(bool in_step, bool kick);
   void sort_spatially();
 
   Particles particles_;
@@ -113,6 +118,8 @@ class System {
   // Halo buffers of threads 0 .. T-2 (threads T > 1), 3 N each: forces on partners owned by a
   // later thread. All zero between force computations.
   std::vector<double> halo_;
+  // Each thread's largest squared displacement in run(), read by all after a barrier.
+  std::vector<double> moved_;
 };
 
 }  // namespace demcal::dem
