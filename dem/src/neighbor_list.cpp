@@ -266,47 +266,105 @@ void NeighborList::balance_ranges(std::size_t nt) {
   const std::size_t n = offsets_.size() - 1;
   bounds_.assign(nt + 1, n);
   bounds_[0] = 0;
+  early_.assign(2 * nt, 0);
   halo_partners_.resize(nt > 1 ? nt : 0);
   if (nt == 1) return;
   // Ranges of equal particle counts are not equal work in a half list: the pairs that wrap across
   // the periodic boundary between the first and the last slab are all listed at the first slab's
   // particles (their lower indices), so the first thread of two had 12 % more pairs, and its
-  // pairs reaching into the other range cost it more again (remote lines, halo writes). So each
-  // range in turn is grown until it costs as much as the average of the ranges after it, its
-  // cost being pairs + kRangeParticleCost particles + kRangeCrossCost pairs reaching beyond it,
-  // theirs estimated without the last term. The bounds depend on the list alone, so a
-  // deterministic run stays deterministic.
+  // pairs reaching into the other range cost it more again (remote lines, halo writes), while the
+  // later range adds up the halo of those pairs. So each range in turn is grown until it costs as
+  // much as the average of the ranges after it: pairs + kRangeParticleCost particles +
+  // kRangeCrossCost pairs reaching beyond it + kRangeHaloCost partners handed to it by the
+  // earlier ranges; theirs estimated without the cross pairs and with every partner beyond them
+  // of the pairs before them as their halo. One pass over each range's pairs. The bounds depend on
+  // the list alone, so a deterministic run stays deterministic.
   const auto cost = [this](std::size_t a, std::size_t b) {
     return static_cast<double>(offsets_[b] - offsets_[a]) +
            kRangeParticleCost * static_cast<double>(b - a);
   };
+  // inbound_[j]: the pairs listed in the range being grown, [a, b), with partner j; reached_[j]:
+  // 1 when j is a partner of a pair listed in an earlier range, 2 when only of one in [a, b).
+  inbound_.assign(n, 0);
+  reached_.assign(n, 0);
   for (std::size_t t = 0; t + 1 < nt; ++t) {
     const std::size_t a = bounds_[t];
-    // inbound_[j]: the pairs listed at particles [a, j) with partner j.
-    inbound_.assign(n, 0);
-    for (std::size_t q = offsets_[a]; q < offsets_[n]; ++q) ++inbound_[neighbors_[q]];
     const auto later = static_cast<double>(nt - t - 1);
     std::size_t b = a;
-    double cross = 0.0;  // pairs listed at [a, b) with partners from b on
-    while (b < n && cost(a, b) + kRangeCrossCost * cross < cost(b, n) / later) {
+    double cross = 0.0;    // pairs listed at [a, b) with partners from b on
+    double halo_in = 0.0;  // partners in [a, b) of pairs listed before a
+    auto rest_halo = static_cast<double>(std::count_if(
+        reached_.begin() + static_cast<std::ptrdiff_t>(a), reached_.end(),
+        [](std::uint8_t r) { return r != 0; }));  // partners from b on of pairs listed before b
+    while (b < n && cost(a, b) + kRangeCrossCost * cross + kRangeHaloCost * halo_in <
+                        (cost(b, n) + kRangeHaloCost * rest_halo) / later) {
       cross += static_cast<double>(offsets_[b + 1] - offsets_[b]) - inbound_[b];
+      if (reached_[b] == 1) halo_in += 1.0;
+      if (reached_[b] != 0) rest_halo -= 1.0;
+      for (std::size_t q = offsets_[b]; q < offsets_[b + 1]; ++q) {
+        const std::uint32_t j = neighbors_[q];
+        ++inbound_[j];
+        if (reached_[j] == 0) {
+          reached_[j] = 2;
+          rest_halo += 1.0;
+        }
+      }
       ++b;
     }
     bounds_[t + 1] = b;
-  }
-  // The distinct partners beyond each range, from its part of the list.
-  const int threads = static_cast<int>(nt);
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (std::size_t t = 0; t < nt; ++t) {
-    std::vector<std::uint32_t> h;  // on this thread's stack, as in build()
-    h.swap(halo_partners_[t]);
+    // The distinct partners beyond the range, ascending; then the counts are cleared for the next
+    // range (those below b are not read again).
+    std::vector<std::uint32_t>& h = halo_partners_[t];
     h.clear();
-    const std::size_t hi = bounds_[t + 1];
-    for (std::size_t q = offsets_[bounds_[t]]; q < offsets_[hi]; ++q)
-      if (neighbors_[q] >= hi) h.push_back(neighbors_[q]);
-    std::sort(h.begin(), h.end());
-    h.erase(std::unique(h.begin(), h.end()), h.end());
-    h.swap(halo_partners_[t]);
+    for (std::size_t j = b; j < n; ++j) {
+      if (inbound_[j] != 0) h.push_back(static_cast<std::uint32_t>(j));
+      inbound_[j] = 0;
+    }
+    for (std::size_t j = a; j < n; ++j) reached_[j] = reached_[j] != 0 ? 1 : 0;
+  }
+  halo_partners_[nt - 1].clear();
+  // The early ranges: each range's work before the first barrier of a step is its kick-drift and
+  // the halo sums of the partners the earlier ranges hand to it; a range with less takes on the
+  // contact forces of particles whose partners all lie in the range (so it reads nothing another
+  // thread moves), up to the difference.
+  auto before = [this](std::size_t t) {
+    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
+    double received = 0.0;
+    for (std::size_t s = 0; s < t; ++s) {
+      const std::vector<std::uint32_t>& h = halo_partners_[s];
+      received += static_cast<double>(std::lower_bound(h.begin(), h.end(), hi) -
+                                      std::lower_bound(h.begin(), h.end(), lo));
+    }
+    return kKickDriftCost * static_cast<double>(hi - lo) + kRangeHaloCost * received;
+  };
+  double most = 0.0;
+  for (std::size_t t = 0; t < nt; ++t) most = std::max(most, before(t));
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
+    auto inside = [&](std::size_t i) {
+      return offsets_[i + 1] == offsets_[i] || neighbors_[offsets_[i + 1] - 1] < hi;
+    };
+    // From the start of the longest run of such particles (the middle of the slab: near its
+    // faces they alternate with particles that have partners beyond).
+    std::size_t e0 = lo, run = 0;
+    for (std::size_t i = lo, start = lo; i < hi; ++i) {
+      if (!inside(i)) {
+        start = i + 1;
+      } else if (i + 1 - start > run) {
+        run = i + 1 - start;
+        e0 = start;
+      }
+    }
+    const double budget = most - before(t);
+    std::size_t e1 = e0;
+    double work = 0.0;
+    while (e1 < e0 + run && work < budget) {
+      work += static_cast<double>(offsets_[e1 + 1] - offsets_[e1]) + kRangeParticleCost -
+              kKickDriftCost;
+      ++e1;
+    }
+    early_[2 * t] = e0;
+    early_[2 * t + 1] = e1;
   }
 }
 
@@ -338,7 +396,7 @@ std::size_t NeighborList::other_bytes() const {
                   bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
                   bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);
-  b += bytes(bounds_) + bytes(inbound_);
+  b += bytes(bounds_) + bytes(early_) + bytes(inbound_) + bytes(reached_);
   return b;
 }
 

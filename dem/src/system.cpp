@@ -141,7 +141,13 @@ struct ForcePhases {
     return {nl.thread_bounds()[t], nl.thread_bounds()[t + 1]};
   }
 
-  void contacts(const detail::ForceKernelInput& in, std::size_t t, bool set_damping) const {
+  // Which of thread t's pairs contacts() adds: those of its early range (NeighborList::
+  // early_range(), before the step's first barrier), the rest, or all (early first, so in the
+  // order of the other two).
+  enum class Part { kEarly, kRest, kAll };
+
+  void contacts(const detail::ForceKernelInput& in, std::size_t t, Part part,
+                bool set_damping = false) const {
     const auto [lo, hi] = range(t);
     if (set_damping) {
       for (std::size_t i = lo; i < hi; ++i) {
@@ -165,8 +171,23 @@ struct ForcePhases {
       f.hz = h + 2 * n;
       f.split = static_cast<std::uint32_t>(hi);
     }
-    detail::add_contact_forces(in, static_cast<std::uint32_t>(lo), static_cast<std::uint32_t>(hi),
-                               f);
+    // The sums without the branch for all parts of a long range, or for none (for the parts
+    // alone, the rest of the first of two ranges fell below the threshold and was 4 % slower).
+    detail::ForceKernelInput whole = in;
+    whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
+                                  ? 0
+                                  : std::numeric_limits<std::uint32_t>::max();
+    const auto [e0, e1] = nl.early_range(t);
+    auto add = [&](std::size_t a, std::size_t b) {
+      if (a < b)
+        detail::add_contact_forces(whole, static_cast<std::uint32_t>(a),
+                                   static_cast<std::uint32_t>(b), f);
+    };
+    if (part != Part::kRest) add(e0, e1);
+    if (part != Part::kEarly) {
+      add(lo, e0);
+      add(e1, hi);
+    }
   }
 
   void halo_sums(std::size_t t, bool then_kick) const {
@@ -202,15 +223,16 @@ void System::compute_forces(bool in_step, bool kick) {
   const ForcePhases phases{particles_, neighbors_, halo_, options_.material.background_damping,
                            dt_};
   const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
+  using Part = ForcePhases::Part;
   if (nt == 1) {
-    phases.contacts(in, 0, !in_step);
+    phases.contacts(in, 0, Part::kAll, !in_step);
     phases.halo_sums(0, kick);
     return;
   }
 #pragma omp parallel num_threads(options_.threads)
   {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    phases.contacts(in, t, !in_step);
+    phases.contacts(in, t, Part::kAll, !in_step);
 #pragma omp barrier
     phases.halo_sums(t, kick);
   }
@@ -263,6 +285,9 @@ void System::run(std::int64_t n) {
         const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
         const double l[3] = {cell.lengths().x(), cell.lengths().y(), cell.lengths().z()};
         moved_[t] = detail::kick_drift(a, lo, hi, dt_, s, l, s0, gb, finish);
+        const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
+        // Ahead of the decision below: if the step needs a new list, these forces are dropped.
+        phases.contacts(in, t, ForcePhases::Part::kEarly);
 #pragma omp barrier
         const double m2 = *std::max_element(moved_.begin(), moved_.end());
         const std::int64_t number = steps_ + k + 1;
@@ -276,7 +301,7 @@ void System::run(std::int64_t n) {
           }
           return;
         }
-        phases.contacts(kernel_input(p, cell, neighbors_, options_), t, false);
+        phases.contacts(in, t, ForcePhases::Part::kRest);
 #pragma omp barrier
         const bool last = k + 1 == n;
         phases.halo_sums(t, last);
@@ -317,7 +342,9 @@ void System::run(std::int64_t n) {
     } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
       neighbors_.build(p, cell_, nt);
     }
-    compute_forces(true, n == 1);  // onto the damping forces kick_drift set
+    // Afresh, damping forces included: the early ranges' contacts were added to those kick_drift
+    // set (the same damping forces, bitwise: -gamma_b v of the same v).
+    compute_forces(false, n == 1);
     time_ += dt_;
     ++steps_;
     --n;

@@ -122,12 +122,14 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
   }
 }
 
-// The thread ranges balance their work: range t costs its pairs, kRangeParticleCost per particle
-// and kRangeCrossCost per pair reaching beyond it (counted here pair by pair from the list), and
+// The thread ranges balance their work over a step: range t costs its pairs, kRangeParticleCost
+// per particle, kRangeCrossCost per pair reaching beyond it and kRangeHaloCost per partner that
+// the pairs of earlier ranges reach in it (each counted here from the list by brute force), and
 // ends where that first reaches the average cost of the ranges after it (their cross pairs left
-// out). In the engine's spatial order the pairs that wrap across the periodic boundary between
-// the first and the last slab are listed at the first slab, so of two ranges the first must hold
-// fewer particles than the second.
+// out, every partner beyond them of the pairs before them counted as their halo). In the
+// engine's spatial order the pairs that wrap across the periodic boundary between the first and
+// the last slab are listed at the first slab, so of two ranges the first must hold fewer
+// particles than the second.
 TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond) {
   System s = ghost_packing(3000, 0.5, 2.0, 41, 0.0);
   Particles p = s.particles();
@@ -147,21 +149,89 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
       for (std::size_t q = off[a]; q < off[b]; ++q) c += nb[q] >= b ? 1.0 : 0.0;
       return c;
     };
+    // The distinct partners in [lo, hi) of the pairs listed at particles below `before`.
+    auto reached = [&](std::size_t before, std::size_t lo, std::size_t hi) {
+      std::set<std::uint32_t> r;
+      for (std::size_t q = 0; q < off[before]; ++q)
+        if (nb[q] >= lo && nb[q] < hi) r.insert(nb[q]);
+      return static_cast<double>(r.size());
+    };
     const std::vector<std::size_t>& bounds = nl.thread_bounds();
     const auto nt = static_cast<std::size_t>(threads);
     for (std::size_t t = 0; t + 1 < nt; ++t) {
       const std::size_t a = bounds[t], b = bounds[t + 1];
       const auto later = static_cast<double>(nt - t - 1);
       auto mine = [&](std::size_t e) {
-        return cost(a, e) + NeighborList::kRangeCrossCost * cross(a, e);
+        return cost(a, e) + NeighborList::kRangeCrossCost * cross(a, e) +
+               NeighborList::kRangeHaloCost * reached(a, a, e);
+      };
+      auto rest = [&](std::size_t e) {
+        return (cost(e, n) + NeighborList::kRangeHaloCost * reached(e, e, n)) / later;
       };
       ASSERT_GT(b, a) << "T = " << threads << ", range " << t;
-      EXPECT_GE(mine(b), cost(b, n) / later) << "T = " << threads << ", range " << t;
-      EXPECT_LT(mine(b - 1), cost(b - 1, n) / later) << "T = " << threads << ", range " << t;
+      EXPECT_GE(mine(b), rest(b)) << "T = " << threads << ", range " << t;
+      EXPECT_LT(mine(b - 1), rest(b - 1)) << "T = " << threads << ", range " << t;
     }
     if (threads == 2) {
       EXPECT_LT(bounds[1], n / 2);
     }
+  }
+}
+
+// The early ranges (contact forces a thread adds before the step's first barrier): inside their
+// thread range, of particles whose partners all lie in that range (so that they read nothing
+// another thread moves), and as long as the criterion says: work (pairs and kRangeParticleCost -
+// kKickDriftCost per particle) just up to the difference between the range's work before the
+// barrier (kKickDriftCost per particle, kRangeHaloCost per partner handed to it by an earlier
+// range) and the most of any range, unless the run of such particles ends first.
+TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheBarrier) {
+  System s = ghost_packing(3000, 0.5, 2.0, 43, 0.0);
+  Particles p = s.particles();
+  NeighborList nl(s.neighbor_list().skin());
+  p.permute(nl.spatial_order(p, s.cell()));
+  nl.build(p, s.cell(), 1);
+  EXPECT_EQ(nl.early_range(0), (std::pair<std::size_t, std::size_t>{0, 0}));
+  for (int threads : {2, 3, 5}) {
+    nl.build(p, s.cell(), threads);
+    const std::vector<std::uint32_t>& off = nl.offsets();
+    const std::vector<std::uint32_t>& nb = nl.neighbors();
+    const std::vector<std::size_t>& bounds = nl.thread_bounds();
+    const auto nt = static_cast<std::size_t>(threads);
+    std::vector<double> before(nt);
+    for (std::size_t t = 0; t < nt; ++t) {
+      std::set<std::uint32_t> handed;
+      for (std::size_t q = 0; q < off[bounds[t]]; ++q)
+        if (nb[q] >= bounds[t] && nb[q] < bounds[t + 1]) handed.insert(nb[q]);
+      before[t] = NeighborList::kKickDriftCost * static_cast<double>(bounds[t + 1] - bounds[t]) +
+                  NeighborList::kRangeHaloCost * static_cast<double>(handed.size());
+    }
+    const double most = *std::max_element(before.begin(), before.end());
+    std::size_t nonempty = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
+      SCOPED_TRACE("T = " + std::to_string(threads) + ", range " + std::to_string(t));
+      const auto [e0, e1] = nl.early_range(t);
+      const std::size_t lo = bounds[t], hi = bounds[t + 1];
+      ASSERT_LE(lo, e0);
+      ASSERT_LE(e0, e1);
+      ASSERT_LE(e1, hi);
+      for (std::size_t q = off[e0]; q < off[e1]; ++q) EXPECT_LT(nb[q], hi);
+      auto work = [&](std::size_t e) {
+        return static_cast<double>(off[e] - off[e0]) +
+               (NeighborList::kRangeParticleCost - NeighborList::kKickDriftCost) *
+                   static_cast<double>(e - e0);
+      };
+      if (before[t] == most) {
+        EXPECT_EQ(e0, e1);
+      }
+      if (e1 > e0) {
+        ++nonempty;
+        EXPECT_LT(work(e1 - 1), most - before[t]);
+        // Stopped by the criterion, or by a particle with a partner beyond the range.
+        const bool ends_run = e1 == hi || (off[e1 + 1] > off[e1] && nb[off[e1 + 1] - 1] >= hi);
+        EXPECT_TRUE(work(e1) >= most - before[t] || ends_run);
+      }
+    }
+    EXPECT_GT(nonempty, 0u);
   }
 }
 

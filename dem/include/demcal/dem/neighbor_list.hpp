@@ -16,6 +16,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "demcal/dem/cell.hpp"
@@ -65,14 +66,26 @@ class NeighborList {
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
   // The T + 1 bounds of the contiguous index ranges that the T threads of the last build own
   // (range t is [bounds[t], bounds[t + 1])), balanced by the list: each range costs about the
-  // same, counting kRangeParticleCost per particle, one per listed pair and kRangeCrossCost more
-  // per pair whose partner lies beyond the range (see balance_ranges()). {0, n} after a serial
+  // same in a whole step, counting one per listed pair, kRangeParticleCost per particle,
+  // kRangeCrossCost more per pair whose partner lies beyond the range and kRangeHaloCost per
+  // partner that an earlier range hands to it (see balance_ranges()). {0, n} after a serial
   // build.
   [[nodiscard]] const std::vector<std::size_t>& thread_bounds() const { return bounds_; }
   // The costs balance_ranges() weighs the ranges with, in units of the force of one listed pair
-  // (measured: docs/benchmarks.md, "Balanced thread ranges").
-  static constexpr double kRangeParticleCost = 1.0;
+  // (measured: docs/benchmarks.md, "Balanced thread ranges"). kKickDriftCost is the part of
+  // kRangeParticleCost spent before the step's first barrier (the kick-drift pass).
+  static constexpr double kRangeParticleCost = 1.5;
+  static constexpr double kKickDriftCost = 0.5;
   static constexpr double kRangeCrossCost = 1.0;
+  static constexpr double kRangeHaloCost = 1.25;
+  // A sub-range [first, second) of range t whose particles have all their partners inside range t,
+  // so that the thread owning it can add their contact forces before the others have moved their
+  // particles: as many as make up, at the costs above, the difference between range t's work
+  // before the step's first barrier (kick-drift, halo sums) and the largest of any range.
+  // Empty for the range with the most such work and after a serial build.
+  [[nodiscard]] std::pair<std::size_t, std::size_t> early_range(std::size_t t) const {
+    return {early_.at(2 * t), early_.at(2 * t + 1)};
+  }
   // After a build with T > 1 threads: the distinct partners j beyond range t of its particles,
   // ascending (the particles whose forces an engine thread owning range t must hand to later
   // threads), for t < T. A serial build keeps none.
@@ -104,7 +117,9 @@ class NeighborList {
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
   std::vector<std::size_t> bounds_{0, 0};    // thread ranges (thread_bounds())
+  std::vector<std::size_t> early_{0, 0};     // early ranges (early_range()), two per thread
   std::vector<std::uint32_t> inbound_;       // scratch of balance_ranges()
+  std::vector<std::uint8_t> reached_;        // scratch of balance_ranges()
   std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
