@@ -221,8 +221,15 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
     // concatenated in order, which gives exactly the serial list. The copies before and the
     // concatenation and fill after are split over the threads too: done serially they took a
     // fifth of a two-thread build (docs/benchmarks.md, "Partner search").
+    // The search's ranges are those the last build balanced for the same particles and threads
+    // (which the list does not depend on): its work per particle is higher at the first slab,
+    // whose particles' candidates include the last slab's across the periodic boundary, and with
+    // equal ranges the first of two threads searched for 1075 us against 889.
     part_.resize(nt);
-    auto lo_of = [n, nt](std::size_t t) { return n * t / nt; };
+    const bool balanced = bounds_.size() == nt + 1 && bounds_.back() == n;
+    auto lo_of = [this, n, nt, balanced](std::size_t t) {
+      return balanced ? bounds_[t] : n * t / nt;
+    };
 #pragma omp parallel num_threads(threads)
     {
 #pragma omp for schedule(static)

@@ -96,7 +96,8 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
   serial.build(s.particles(), s.cell());
   const std::size_t n = s.particles().size();
   EXPECT_EQ(serial.thread_bounds(), (std::vector<std::size_t>{0, n}));
-  for (int threads : {2, 3, 7}) {
+  // Each thread count twice: the second build searches the ranges the first one balanced.
+  for (int threads : {2, 2, 3, 3, 7, 7}) {
     parallel.build(s.particles(), s.cell(), threads);
     ASSERT_EQ(parallel.offsets(), serial.offsets());
     ASSERT_EQ(parallel.neighbors(), serial.neighbors());
