@@ -247,15 +247,20 @@ void System::step() {
   run(1);
 }
 
-// The steps of run(n) are those of step(), in another order of passes: the second half kick of a
-// step is given by the kick-drift pass of the next (detail::kick_drift() with finish_kick), and
-// only the last step of the call gives its own, so the state between calls is that of step(). The
-// steps between two list builds run in one parallel region, one thread per range of the list,
-// with a barrier after each kick-drift (every thread then reads the largest displacement of all,
-// so all take the same decision) and one after the contact forces; a step whose kick-drift finds
-// that the list must be rebuilt (or a sort is due) ends the region, and the rest of that step
-// (wrap, sort or build, forces) is that of step(). Each thread advances its own copy of the cell,
-// step by step as step() advances cell_, so all use bitwise the same lengths.
+// A step: the cell advances, kick-drift, the rebuild test, wrap, sort or build if due, the contact
+// forces onto the damping forces kick-drift set, the second half kick. run(n) gives the second
+// half kick of a step in the kick-drift pass of the next (detail::kick_drift() with finish_kick),
+// and only the last step of the call its own, so the state between calls does not depend on how
+// the steps were grouped into calls. The steps between two list builds run in one parallel
+// region, one thread per range of the list: kick-drift and the contact forces of the range's
+// early range (NeighborList::early_range(): they read only the thread's own particles), a
+// barrier (every thread then reads the largest displacement of all, so all take the same
+// decision), the rest of the contact forces, a barrier, the halo sums. A step whose kick-drift
+// finds that the list must be rebuilt (or a sort is due) ends the region; its early forces are
+// dropped, and after the wrap, sort or build the forces are computed afresh from the damping
+// forces of the same velocities (bitwise what kick-drift set). Each thread advances its own copy
+// of the cell, step by step as the serial loop advances cell_, so all use bitwise the same
+// lengths.
 void System::run(std::int64_t n) {
   Particles& p = particles_;
   const int nt = options_.threads;
