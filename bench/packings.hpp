@@ -26,7 +26,9 @@ inline std::unique_ptr<dem::System> make_jammed(std::size_t n) {
   auto s = make_gas(n);
   const double tc = dem::time_step_limits(s->material(), s->r_min()).contact_time_smallest;
   s->mutable_cell().set_strain_rates(dem::Vec3::Constant(-2e-3 / tc / 3.0));
-  while (dem::volume_fraction(s->particles(), s->cell()) < 0.70) s->run(10);
+  // The solid volume once (volume_fraction() sums it afresh, in sorted order, each time).
+  const double solid = dem::solid_volume(s->particles());
+  while (solid / s->cell().volume() < 0.70) s->run(10);
   s->mutable_cell().set_strain_rates(dem::Vec3::Zero());
   s->run(5000);
   return s;

@@ -15,7 +15,8 @@ namespace demcal::dem::testing {
 inline void compress_to(System& s, double nu_target, double rate_tc) {
   const double tc = time_step_limits(s.material(), s.r_min()).contact_time_smallest;
   s.mutable_cell().set_strain_rates(Vec3::Constant(-rate_tc / tc / 3.0));
-  while (volume_fraction(s.particles(), s.cell()) < nu_target) s.step();
+  const double solid = solid_volume(s.particles());  // once: volume_fraction() sorts the radii
+  while (solid / s.cell().volume() < nu_target) s.step();
   s.mutable_cell().set_strain_rates(Vec3::Zero());
 }
 
