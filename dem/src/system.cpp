@@ -215,6 +215,18 @@ struct ForcePhases {
   }
 };
 
+// Calls part(t) for t = 0 .. nt - 1, one thread each: directly for one thread (no OpenMP team
+// to start), else in a parallel region. The barriers in part bind to the region, if any.
+template <class Part>
+void on_threads(int nt, Part&& part) {
+  if (nt == 1) {
+    part(std::size_t{0});
+    return;
+  }
+#pragma omp parallel num_threads(nt)
+  part(static_cast<std::size_t>(omp_get_thread_num()));
+}
+
 }  // namespace
 
 void System::compute_forces(bool in_step, bool kick) {
@@ -223,19 +235,11 @@ void System::compute_forces(bool in_step, bool kick) {
   const ForcePhases phases{particles_, neighbors_, halo_, options_.material.background_damping,
                            dt_};
   const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
-  using Part = ForcePhases::Part;
-  if (nt == 1) {
-    phases.contacts(in, 0, Part::kAll, !in_step);
-    phases.halo_sums(0, kick);
-    return;
-  }
-#pragma omp parallel num_threads(options_.threads)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    phases.contacts(in, t, Part::kAll, !in_step);
+  on_threads(options_.threads, [&](std::size_t t) {
+    phases.contacts(in, t, ForcePhases::Part::kAll, !in_step);
 #pragma omp barrier
     phases.halo_sums(t, kick);
-  }
+  });
 }
 
 void System::sort_spatially() {
@@ -269,6 +273,10 @@ void System::run(std::int64_t n) {
   halo_.resize(3 * p.size() * (unt - 1), 0.0);
   moved_.resize(unt);
   const ForcePhases phases{p, neighbors_, halo_, gb, dt_};
+  // Whether the step with this number (steps_ + 1 for the next) ends with a sort.
+  auto sort_due = [this](std::int64_t number) {
+    return options_.sort_every > 0 && number % options_.sort_every == 0;
+  };
   bool pending = false;  // the last step's second half kick is still to be given
   while (n > 0) {
     // Per stretch of steps with one list: a sort before it moves the particle arrays.
@@ -280,8 +288,7 @@ void System::run(std::int64_t n) {
     bool stopped = false;   // step done + 1 stopped after its kick-drift: it needs a new list
     double moved2 = 0.0;    // its largest squared displacement
     PeriodicCell cell_after = cell_;
-    // The part of thread t (the barriers bind to the team of the calling region, if any).
-    auto steps_with_list = [&](std::size_t t) {
+    on_threads(nt, [&](std::size_t t) {
       const auto [lo, hi] = phases.range(t);
       PeriodicCell cell = cell_;
       bool finish = pending;
@@ -295,9 +302,7 @@ void System::run(std::int64_t n) {
         phases.contacts(in, t, ForcePhases::Part::kEarly);
 #pragma omp barrier
         const double m2 = *std::max_element(moved_.begin(), moved_.end());
-        const std::int64_t number = steps_ + k + 1;
-        const bool sort = options_.sort_every > 0 && number % options_.sort_every == 0;
-        if (sort || !(m2 < neighbors_.displacement_limit2(cell))) {
+        if (sort_due(steps_ + k + 1) || !(m2 < neighbors_.displacement_limit2(cell))) {
           if (t == 0) {
             done = k;
             stopped = true;
@@ -319,13 +324,7 @@ void System::run(std::int64_t n) {
         }
         finish = true;
       }
-    };
-    if (nt == 1) {
-      steps_with_list(0);
-    } else {
-#pragma omp parallel num_threads(nt)
-      steps_with_list(static_cast<std::size_t>(omp_get_thread_num()));
-    }
+    });
     cell_ = cell_after;
     for (std::int64_t k = 0; k < done; ++k) time_ += dt_;
     steps_ += done;
@@ -342,7 +341,7 @@ void System::run(std::int64_t n) {
       }
       moved2 = neighbors_.max_displacement2(p, cell_);
     }
-    if (options_.sort_every > 0 && (steps_ + 1) % options_.sort_every == 0) {
+    if (sort_due(steps_ + 1)) {
       sort_spatially();
     } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
       neighbors_.build(p, cell_, nt);
