@@ -330,10 +330,10 @@ void NeighborList::balance_ranges(std::size_t nt) {
     for (std::size_t j = a; j < n; ++j) reached_[j] = reached_[j] != 0 ? 1 : 0;
   }
   halo_partners_[nt - 1].clear();
-  // The early ranges: each range's work before the first barrier of a step is its kick-drift and
-  // the halo sums of the partners the earlier ranges hand to it; a range with less takes on the
-  // contact forces of particles whose partners all lie in the range (so it reads nothing another
-  // thread moves), up to the difference.
+  // The early ranges: each range's work before it waits for the others' moved particles is its
+  // kick-drift and the halo sums of the partners the earlier ranges hand to it; a range with less
+  // takes on the contact forces of particles whose partners all lie in the range (so it reads
+  // nothing another thread moves), up to the difference.
   auto before = [this](std::size_t t) {
     const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
     double received = 0.0;

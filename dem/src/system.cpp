@@ -1,11 +1,14 @@
 #include "demcal/dem/system.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include <omp.h>
 
@@ -121,15 +124,15 @@ detail::MotionArrays motion_arrays(Particles& p) {
 // engine), shared by compute_forces() and run(). Thread t owns the particles of index range t, for
 // every array: it writes their damping forces (outside a step; in a step kick_drift() of the same
 // range has), adds the contacts of its pairs (i in its range) in place, and puts the reactions on
-// partners j beyond its range (j > i, so only in later ranges) into its halo buffer. After a
-// barrier each thread adds the halo buffers of the earlier threads to its own particles in the
-// order 0, 1, ..., zeroes what it read, and may kick them. The ranges are the list's thread
-// ranges, balanced by their work and a function of the list alone, so the forces depend only on
-// the thread count, and only the particles near a range boundary move between the threads'
-// caches. The earlier threads read the velocities of these partners in their contact loops; before
-// a kick writes them, their lines are requested for writing at once (docs/benchmarks.md, "Velocity
-// lines of the halo partners"): the kick of the second of two threads took 12 us instead of 4
-// without.
+// partners j beyond its range (j > i, so only in later ranges) into its halo buffer. Once the
+// earlier threads are done, each thread adds the halo buffers of the earlier threads to its own
+// particles in the order 0, 1, ..., zeroes what it read, and may kick them. The ranges are the
+// list's thread ranges, balanced by their work and a function of the list alone, so the forces
+// depend only on the thread count, and only the particles near a range boundary move between the
+// threads' caches. The earlier threads read the velocities of these partners in their contact
+// loops; before a kick writes them, their lines are requested for writing at once
+// (docs/benchmarks.md, "Velocity lines of the halo partners"): the kick of the second of two
+// threads took 12 us instead of 4 without.
 struct ForcePhases {
   Particles& p;
   const NeighborList& nl;
@@ -142,8 +145,8 @@ struct ForcePhases {
   }
 
   // Which of thread t's pairs contacts() adds: those of its early range (NeighborList::
-  // early_range(), before the step's first barrier), the rest, or all (early first, so in the
-  // order of the other two).
+  // early_range(), before its thread waits for the others' moved particles), the rest, or all
+  // (early first, so in the order of the other two).
   enum class Part { kEarly, kRest, kAll };
 
   void contacts(const detail::ForceKernelInput& in, std::size_t t, Part part,
@@ -227,6 +230,35 @@ void on_threads(int nt, Part&& part) {
   part(static_cast<std::size_t>(omp_get_thread_num()));
 }
 
+// A thread's progress through the steps of run()'s parallel region: the last step whose
+// kick-drift it has finished (its largest displacement published), and the last whose contact
+// forces it has finished (its halo buffer written). One writer; a line of its own.
+struct alignas(64) Progress {
+  std::atomic<std::int64_t> drifted{-1};
+  std::atomic<std::int64_t> forced{-1};
+};
+
+// Waits until counter c of threads [from, to) has reached step k. Spinning, with a pause, for a
+// few tens of microseconds (two threads wait up to about 20 us per step on a busy machine), then
+// yielding the core; at once when there are more threads than cores, where the thread waited for
+// may be the one that needs this core (spinning there made three threads on two cores 2.3x slower
+// than one).
+void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c, std::size_t from,
+                std::size_t to, std::int64_t k, bool oversubscribed) {
+  const int spin_limit = oversubscribed ? 0 : 2048;
+  for (std::size_t u = from; u < to; ++u) {
+    for (int spins = 0; (progress[u].*c).load(std::memory_order_acquire) < k; ++spins) {
+      if (spins < spin_limit) {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+        __builtin_ia32_pause();
+#endif
+      } else {
+        std::this_thread::yield();
+      }
+    }
+  }
+}
+
 }  // namespace
 
 void System::compute_forces(bool in_step, bool kick) {
@@ -256,10 +288,14 @@ void System::step() {
 // half kick of a step in the kick-drift pass of the next (detail::kick_drift() with finish_kick),
 // and only the last step of the call its own, so the state between calls does not depend on how
 // the steps were grouped into calls. The steps between two list builds run in one parallel
-// region, one thread per range of the list: kick-drift and the contact forces of the range's
-// early range (NeighborList::early_range(): they read only the thread's own particles), a
-// barrier (every thread then reads the largest displacement of all, so all take the same
-// decision), the rest of the contact forces, a barrier, the halo sums. A step whose kick-drift
+// region, one thread per range of the list. Thread t's step k: once the earlier threads have
+// finished the contact forces of step k - 1, the halo sums of those forces; kick-drift; the
+// contact forces of its early range (NeighborList::early_range(): they read only the thread's own
+// particles); once every thread has finished its kick-drift of step k, the rebuild decision (all
+// read the largest displacement of all, so all take the same) and the rest of the contact forces.
+// The waits are on per-thread step counters (Progress), not barriers: they are all the order
+// needs, since a thread reads and hands forces only to particles of later threads (j > i), so
+// the first of two threads never waits for the second's contact forces. A step whose kick-drift
 // finds that the list must be rebuilt (or a sort is due) ends the region; its early forces are
 // dropped, and after the wrap, sort or build the forces are computed afresh from the damping
 // forces of the same velocities (bitwise what kick-drift set). Each thread advances its own copy
@@ -271,7 +307,8 @@ void System::run(std::int64_t n) {
   const auto unt = static_cast<std::size_t>(nt);
   const double gb = options_.material.background_damping;
   halo_.resize(3 * p.size() * (unt - 1), 0.0);
-  moved_.resize(unt);
+  moved_.resize(2 * unt);
+  const std::unique_ptr<Progress[]> progress(nt > 1 ? new Progress[unt] : nullptr);
   const ForcePhases phases{p, neighbors_, halo_, gb, dt_};
   // Whether the step with this number (steps_ + 1 for the next) ends with a sort.
   auto sort_due = [this](std::int64_t number) {
@@ -288,20 +325,35 @@ void System::run(std::int64_t n) {
     bool stopped = false;   // step done + 1 stopped after its kick-drift: it needs a new list
     double moved2 = 0.0;    // its largest squared displacement
     PeriodicCell cell_after = cell_;
+    const bool team = nt > 1;
+    const bool oversubscribed = nt > omp_get_num_procs();
+    for (std::size_t t = 0; team && t < unt; ++t) {
+      progress[t].drifted.store(-1, std::memory_order_relaxed);
+      progress[t].forced.store(-1, std::memory_order_relaxed);
+    }
     on_threads(nt, [&](std::size_t t) {
       const auto [lo, hi] = phases.range(t);
       PeriodicCell cell = cell_;
       bool finish = pending;
       for (std::int64_t k = 0;; ++k) {
+        if (team && k > 0 && t > 0) {
+          // The halo sums of step k - 1, once the earlier threads have written their buffers
+          // (and are done reading this thread's positions and velocities of step k - 1).
+          wait_until(progress.get(), &Progress::forced, 0, t, k - 1, oversubscribed);
+          phases.halo_sums(t, false);
+        }
         const Vec3 stretch = cell.advance(dt_);
         const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
         const double l[3] = {cell.lengths().x(), cell.lengths().y(), cell.lengths().z()};
-        moved_[t] = detail::kick_drift(a, lo, hi, dt_, s, l, s0, gb, finish);
+        // Two slots per thread, by the parity of k: a thread can be one step ahead of a reader.
+        moved_[2 * t + (k & 1)] = detail::kick_drift(a, lo, hi, dt_, s, l, s0, gb, finish);
+        if (team) progress[t].drifted.store(k, std::memory_order_release);
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
         // Ahead of the decision below: if the step needs a new list, these forces are dropped.
         phases.contacts(in, t, ForcePhases::Part::kEarly);
-#pragma omp barrier
-        const double m2 = *std::max_element(moved_.begin(), moved_.end());
+        if (team) wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
+        double m2 = 0.0;
+        for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
         if (sort_due(steps_ + k + 1) || !(m2 < neighbors_.displacement_limit2(cell))) {
           if (t == 0) {
             done = k;
@@ -312,10 +364,10 @@ void System::run(std::int64_t n) {
           return;
         }
         phases.contacts(in, t, ForcePhases::Part::kRest);
-#pragma omp barrier
-        const bool last = k + 1 == n;
-        phases.halo_sums(t, last);
-        if (last) {
+        if (team) progress[t].forced.store(k, std::memory_order_release);
+        if (k + 1 == n) {
+          if (team) wait_until(progress.get(), &Progress::forced, 0, t, k, oversubscribed);
+          phases.halo_sums(t, true);
           if (t == 0) {
             done = n;
             cell_after = cell;

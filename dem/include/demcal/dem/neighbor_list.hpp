@@ -73,7 +73,7 @@ class NeighborList {
   [[nodiscard]] const std::vector<std::size_t>& thread_bounds() const { return bounds_; }
   // The costs balance_ranges() weighs the ranges with, in units of the force of one listed pair
   // (measured: docs/benchmarks.md, "Balanced thread ranges"). kKickDriftCost is the part of
-  // kRangeParticleCost spent before the step's first barrier (the kick-drift pass).
+  // kRangeParticleCost spent before a thread waits for the others' moved particles (kick-drift).
   static constexpr double kRangeParticleCost = 1.5;
   static constexpr double kKickDriftCost = 0.5;
   static constexpr double kRangeCrossCost = 1.0;
@@ -81,7 +81,8 @@ class NeighborList {
   // A sub-range [first, second) of range t whose particles have all their partners inside range t,
   // so that the thread owning it can add their contact forces before the others have moved their
   // particles: as many as make up, at the costs above, the difference between range t's work
-  // before the step's first barrier (kick-drift, halo sums) and the largest of any range.
+  // before it waits for the others' moved particles (kick-drift, halo sums) and the largest of any
+  // range.
   // Empty for the range with the most such work and after a serial build.
   [[nodiscard]] std::pair<std::size_t, std::size_t> early_range(std::size_t t) const {
     return {early_.at(2 * t), early_.at(2 * t + 1)};

@@ -44,9 +44,10 @@ struct SystemOptions {
   // particles are split into T index ranges, each thread owning one for the whole step; the
   // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
   // order: trajectories are bitwise reproducible for a given T but differ in rounding from those
-  // of another T. run() keeps the threads in one parallel region between list builds, with two
-  // barriers per step: with OMP_WAIT_POLICY=passive the threads sleep at each and two threads ran
-  // slower than one (docs/benchmarks.md).
+  // of another T. run() keeps the threads in one parallel region between list builds, where they
+  // wait for each other's progress on per-thread step counters (spinning briefly, then yielding)
+  // instead of OpenMP barriers, so OMP_WAIT_POLICY=passive, at whose barriers threads sleep,
+  // costs only at the region's ends (docs/benchmarks.md).
   int threads = 1;
 
   bool IsValid(std::string* error) const;
@@ -118,7 +119,8 @@ class System {
   // Halo buffers of threads 0 .. T-2 (threads T > 1), 3 N each: forces on partners owned by a
   // later thread. All zero between force computations.
   std::vector<double> halo_;
-  // Each thread's largest squared displacement in run(), read by all after a barrier.
+  // Each thread's largest squared displacement in run(), two slots per thread (by the parity of
+  // the step), read by all once every thread has moved.
   std::vector<double> moved_;
 };
 
