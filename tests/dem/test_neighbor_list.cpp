@@ -179,13 +179,13 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
   }
 }
 
-// The early ranges (contact forces a thread adds before the step's first barrier): inside their
-// thread range, of particles whose partners all lie in that range (so that they read nothing
-// another thread moves), and as long as the criterion says: work (pairs and kRangeParticleCost -
-// kKickDriftCost per particle) just up to the difference between the range's work before the
-// barrier (kKickDriftCost per particle, kRangeHaloCost per partner handed to it by an earlier
-// range) and the most of any range, unless the run of such particles ends first.
-TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheBarrier) {
+// The early ranges (contact forces a thread adds before it waits for the others' moved
+// particles): inside their thread range, of particles whose partners all lie in that range (so
+// that they read nothing another thread moves), and as long as the criterion says: work (pairs
+// and kRangeParticleCost - kKickDriftCost per particle) just up to the difference between the
+// range's work before that wait (kKickDriftCost per particle, kRangeHaloCost per partner handed to
+// it by an earlier range) and the most of any range, unless the run of such particles ends first.
+TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheWait) {
   System s = ghost_packing(3000, 0.5, 2.0, 43, 0.0);
   Particles p = s.particles();
   NeighborList nl(s.neighbor_list().skin());

@@ -82,8 +82,7 @@ class NeighborList {
   // so that the thread owning it can add their contact forces before the others have moved their
   // particles: as many as make up, at the costs above, the difference between range t's work
   // before it waits for the others' moved particles (kick-drift, halo sums) and the largest of any
-  // range.
-  // Empty for the range with the most such work and after a serial build.
+  // range. Empty for the range with the most such work and after a serial build.
   [[nodiscard]] std::pair<std::size_t, std::size_t> early_range(std::size_t t) const {
     return {early_.at(2 * t), early_.at(2 * t + 1)};
   }
