@@ -6,7 +6,9 @@
 //
 //   bench_interleaved threads [T] [rounds]   jammed N = 9261: T threads (default 2) against one;
 //                                            for T = 2 also two independent half-size systems
-//                                            at once, one per core: the ceiling without sharing
+//                                            at once, one per core: the ceiling without sharing,
+//                                            and two full-size ones: what two busy cores give
+//                                            at the same working set per core
 //   bench_interleaved scaling [rounds]       the tiled N = 1e3 .. 1e6 (as BM_StepTiled): cost per
 //                                            particle-step against that of N = 1e3
 //
@@ -129,6 +131,14 @@ int main(int argc, char** argv) {
             half->particles(), half->cell(), SystemOptions{}, half->time(), half->steps())));
       blocks.emplace_back([&a = *engines[2], &b = *engines[3]] { return side_by_side(a, b); });
       names.push_back("two jammed 4631 at once, 1 thread each");
+      // Two copies of the full system, each on its own core: the halves above gain from their
+      // smaller working set as well; these show what running both cores costs by itself.
+      for (int k = 0; k < 2; ++k)
+        engines.push_back(std::make_unique<System>(
+            System::restore(jammed->particles(), jammed->cell(), SystemOptions{}, jammed->time(),
+                            jammed->steps())));
+      blocks.emplace_back([&a = *engines[4], &b = *engines[5]] { return side_by_side(a, b); });
+      names.push_back("two jammed 9261 at once, 1 thread each");
     }
     compare(blocks, names, rounds, false);
   } else if (mode == "scaling") {
