@@ -78,12 +78,12 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
   neighbors_.build(particles_, cell_, options_.threads);
-  if (forces) compute_forces(false, false);
+  if (forces) compute_forces(false);
 }
 
 void System::refresh() {
   neighbors_.build(particles_, cell_, options_.threads);
-  compute_forces(false, false);
+  compute_forces(false);
 }
 
 namespace {
@@ -238,15 +238,15 @@ struct alignas(64) Progress {
   std::atomic<std::int64_t> forced{-1};
 };
 
-// Waits until counter c of threads [from, to) has reached step k. Spinning, with a pause, for a
+// Waits until counter c of threads 0 .. to - 1 has reached step k. Spinning, with a pause, for a
 // few tens of microseconds (two threads wait up to about 20 us per step on a busy machine), then
 // yielding the core; at once when there are more threads than cores, where the thread waited for
 // may be the one that needs this core (spinning there made three threads on two cores 2.3x slower
 // than one).
-void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c, std::size_t from,
-                std::size_t to, std::int64_t k, bool oversubscribed) {
+void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c, std::size_t to,
+                std::int64_t k, bool oversubscribed) {
   const int spin_limit = oversubscribed ? 0 : 2048;
-  for (std::size_t u = from; u < to; ++u) {
+  for (std::size_t u = 0; u < to; ++u) {
     for (int spins = 0; (progress[u].*c).load(std::memory_order_acquire) < k; ++spins) {
       if (spins < spin_limit) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -261,14 +261,14 @@ void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c
 
 }  // namespace
 
-void System::compute_forces(bool in_step, bool kick) {
+void System::compute_forces(bool kick) {
   const auto nt = static_cast<std::size_t>(options_.threads);
   halo_.resize(3 * particles_.size() * (nt - 1), 0.0);
   const ForcePhases phases{particles_, neighbors_, halo_, options_.material.background_damping,
                            dt_};
   const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
   on_threads(options_.threads, [&](std::size_t t) {
-    phases.contacts(in, t, ForcePhases::Part::kAll, !in_step);
+    phases.contacts(in, t, ForcePhases::Part::kAll, true);
 #pragma omp barrier
     phases.halo_sums(t, kick);
   });
@@ -308,7 +308,9 @@ void System::run(std::int64_t n) {
   const double gb = options_.material.background_damping;
   halo_.resize(3 * p.size() * (unt - 1), 0.0);
   moved_.resize(2 * unt);
-  const std::unique_ptr<Progress[]> progress(nt > 1 ? new Progress[unt] : nullptr);
+  const bool team = nt > 1;
+  const bool oversubscribed = nt > omp_get_num_procs();
+  const std::unique_ptr<Progress[]> progress(team ? new Progress[unt] : nullptr);
   const ForcePhases phases{p, neighbors_, halo_, gb, dt_};
   // Whether the step with this number (steps_ + 1 for the next) ends with a sort.
   auto sort_due = [this](std::int64_t number) {
@@ -325,8 +327,6 @@ void System::run(std::int64_t n) {
     bool stopped = false;   // step done + 1 stopped after its kick-drift: it needs a new list
     double moved2 = 0.0;    // its largest squared displacement
     PeriodicCell cell_after = cell_;
-    const bool team = nt > 1;
-    const bool oversubscribed = nt > omp_get_num_procs();
     for (std::size_t t = 0; team && t < unt; ++t) {
       progress[t].drifted.store(-1, std::memory_order_relaxed);
       progress[t].forced.store(-1, std::memory_order_relaxed);
@@ -339,7 +339,7 @@ void System::run(std::int64_t n) {
         if (team && k > 0 && t > 0) {
           // The halo sums of step k - 1, once the earlier threads have written their buffers
           // (and are done reading this thread's positions and velocities of step k - 1).
-          wait_until(progress.get(), &Progress::forced, 0, t, k - 1, oversubscribed);
+          wait_until(progress.get(), &Progress::forced, t, k - 1, oversubscribed);
           phases.halo_sums(t, false);
         }
         const Vec3 stretch = cell.advance(dt_);
@@ -351,7 +351,7 @@ void System::run(std::int64_t n) {
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
         // Ahead of the decision below: if the step needs a new list, these forces are dropped.
         phases.contacts(in, t, ForcePhases::Part::kEarly);
-        if (team) wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
+        if (team) wait_until(progress.get(), &Progress::drifted, unt, k, oversubscribed);
         double m2 = 0.0;
         for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
         if (sort_due(steps_ + k + 1) || !(m2 < neighbors_.displacement_limit2(cell))) {
@@ -366,7 +366,7 @@ void System::run(std::int64_t n) {
         phases.contacts(in, t, ForcePhases::Part::kRest);
         if (team) progress[t].forced.store(k, std::memory_order_release);
         if (k + 1 == n) {
-          if (team) wait_until(progress.get(), &Progress::forced, 0, t, k, oversubscribed);
+          if (team) wait_until(progress.get(), &Progress::forced, t, k, oversubscribed);
           phases.halo_sums(t, true);
           if (t == 0) {
             done = n;
@@ -400,7 +400,7 @@ void System::run(std::int64_t n) {
     }
     // Afresh, damping forces included: the early ranges' contacts were added to those kick_drift
     // set (the same damping forces, bitwise: -gamma_b v of the same v).
-    compute_forces(false, n == 1);
+    compute_forces(n == 1);
     time_ += dt_;
     ++steps_;
     --n;

@@ -103,9 +103,9 @@ class System {
 
  private:
   System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces);
-  // The forces of the current state. in_step: within a step, after kick_drift() has set the
-  // damping forces; adds the contacts to them. kick: then gives the step's second half kick.
-  void compute_forces(bool in_step, bool kick);
+  // The forces of the current state, damping forces included. kick: then gives the step's second
+  // half kick.
+  void compute_forces(bool kick);
   void sort_spatially();
 
   Particles particles_;
