@@ -12,6 +12,15 @@
 namespace demcal::dem {
 namespace {
 
+// The distinct partners in [lo, hi) of the pairs that list l holds at particles below `before`,
+// counted by brute force.
+double partners_reached(const NeighborList& l, std::size_t before, std::size_t lo, std::size_t hi) {
+  std::set<std::uint32_t> r;
+  for (std::size_t q = 0; q < l.offsets()[before]; ++q)
+    if (l.neighbors()[q] >= lo && l.neighbors()[q] < hi) r.insert(l.neighbors()[q]);
+  return static_cast<double>(r.size());
+}
+
 // Particles at independent uniform random positions (overlaps allowed): a dense, disordered test
 // bed for detection at any polydispersity. A tiny stiffness keeps forces negligible, so particles
 // fly ballistically through each other and contacts open and close all the time.
@@ -150,13 +159,6 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
       for (std::size_t q = off[a]; q < off[b]; ++q) c += nb[q] >= b ? 1.0 : 0.0;
       return c;
     };
-    // The distinct partners in [lo, hi) of the pairs listed at particles below `before`.
-    auto reached = [&](std::size_t before, std::size_t lo, std::size_t hi) {
-      std::set<std::uint32_t> r;
-      for (std::size_t q = 0; q < off[before]; ++q)
-        if (nb[q] >= lo && nb[q] < hi) r.insert(nb[q]);
-      return static_cast<double>(r.size());
-    };
     const std::vector<std::size_t>& bounds = nl.thread_bounds();
     const auto nt = static_cast<std::size_t>(threads);
     for (std::size_t t = 0; t + 1 < nt; ++t) {
@@ -164,10 +166,10 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
       const auto later = static_cast<double>(nt - t - 1);
       auto mine = [&](std::size_t e) {
         return cost(a, e) + NeighborList::kRangeCrossCost * cross(a, e) +
-               NeighborList::kRangeHaloCost * reached(a, a, e);
+               NeighborList::kRangeHaloCost * partners_reached(nl, a, a, e);
       };
       auto rest = [&](std::size_t e) {
-        return (cost(e, n) + NeighborList::kRangeHaloCost * reached(e, e, n)) / later;
+        return (cost(e, n) + NeighborList::kRangeHaloCost * partners_reached(nl, e, e, n)) / later;
       };
       ASSERT_GT(b, a) << "T = " << threads << ", range " << t;
       EXPECT_GE(mine(b), rest(b)) << "T = " << threads << ", range " << t;
@@ -200,11 +202,9 @@ TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBefor
     const auto nt = static_cast<std::size_t>(threads);
     std::vector<double> before(nt);
     for (std::size_t t = 0; t < nt; ++t) {
-      std::set<std::uint32_t> handed;
-      for (std::size_t q = 0; q < off[bounds[t]]; ++q)
-        if (nb[q] >= bounds[t] && nb[q] < bounds[t + 1]) handed.insert(nb[q]);
-      before[t] = NeighborList::kKickDriftCost * static_cast<double>(bounds[t + 1] - bounds[t]) +
-                  NeighborList::kRangeHaloCost * static_cast<double>(handed.size());
+      before[t] =
+          NeighborList::kKickDriftCost * static_cast<double>(bounds[t + 1] - bounds[t]) +
+          NeighborList::kRangeHaloCost * partners_reached(nl, bounds[t], bounds[t], bounds[t + 1]);
     }
     const double most = *std::max_element(before.begin(), before.end());
     std::size_t nonempty = 0;
