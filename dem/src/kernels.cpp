@@ -28,17 +28,6 @@ inline double wrap_near(double x, double l) {
   return x >= l ? x - l : x;
 }
 
-// |(s - s0) L|^2 for the position (x, y, z) in the box of lengths l (inverses il), s = x / L and
-// the build fractions s0 in [0, 1): the minimum image in fractional space.
-[[gnu::always_inline]] inline double displacement2(double x, double y, double z, double sx0,
-                                                   double sy0, double sz0, double ilx, double ily,
-                                                   double ilz, double lx, double ly, double lz) {
-  const double dx = minimum_image_1d(x * ilx - sx0, 1.0, 0.5) * lx;
-  const double dy = minimum_image_1d(y * ily - sy0, 1.0, 0.5) * ly;
-  const double dz = minimum_image_1d(z * ilz - sz0, 1.0, 0.5) * lz;
-  return dx * dx + dy * dy + dz * dz;
-}
-
 // x if keep, else +0.0, without a branch: x with its bits masked by all ones or all zeros, so
 // the kept value is x exactly (sign, NaN and all) and the other an exact +0.0. The mask is hidden
 // from the optimiser, which otherwise turns the select back into a branch, mispredicted at each
@@ -226,13 +215,14 @@ namespace {
 // The half kick v += (dt/2) f/m and, with Drift, the drift, wrap, displacement and damping force
 // of kick_drift(); with Finish, the previous step's second half kick first, as a separate addition
 // of the same term (bitwise the result of kick() and then kick_drift(), in one pass). Inlined into
-// each instruction-set version of its callers. Returns the largest squared displacement (0 without
-// Drift), or +infinity when some particle ended outside the box.
+// each instruction-set version of its callers. Returns the largest excess of the displacements
+// over their allowances (-infinity without Drift), or +infinity when some particle ended outside
+// the box.
 template <bool Drift, bool Finish>
 [[gnu::always_inline]] inline double advance(const MotionArrays& a, std::size_t i_begin,
                                              std::size_t i_end, double dt, const double* stretch,
                                              const double* lengths, const BuildFractions* s0,
-                                             double damping) {
+                                             double allowance, double damping) {
   double* __restrict x = a.x;
   double* __restrict y = a.y;
   double* __restrict z = a.z;
@@ -252,8 +242,9 @@ template <bool Drift, bool Finish>
   const double* __restrict sx0 = Drift ? s0->sx : nullptr;
   const double* __restrict sy0 = Drift ? s0->sy : nullptr;
   const double* __restrict sz0 = Drift ? s0->sz : nullptr;
+  const float* __restrict extra = Drift ? s0->extra : nullptr;
   int outside = 0;
-  double worst = 0.0;
+  double worst = -std::numeric_limits<double>::infinity();
 #pragma omp simd reduction(| : outside) reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const double c = h * im[i];
@@ -278,7 +269,9 @@ template <bool Drift, bool Finish>
       outside |= in ? 0 : 1;
       const double u2 =
           displacement2(px, py, pz, sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
-      worst = worst > u2 ? worst : u2;
+      const double room = allowance + static_cast<double>(extra[i]);
+      const double excess = u2 - room * room;
+      worst = worst > excess ? worst : excess;
       fx[i] = -damping * ux;
       fy[i] = -damping * uy;
       fz[i] = -damping * uz;
@@ -292,15 +285,15 @@ template <bool Drift, bool Finish>
 DEMCAL_KERNEL_CLONES
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
-                  double damping, bool finish_kick) {
+                  double allowance, double damping, bool finish_kick) {
   if (finish_kick)
-    return advance<true, true>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
-  return advance<true, false>(a, i_begin, i_end, dt, stretch, lengths, &s0, damping);
+    return advance<true, true>(a, i_begin, i_end, dt, stretch, lengths, &s0, allowance, damping);
+  return advance<true, false>(a, i_begin, i_end, dt, stretch, lengths, &s0, allowance, damping);
 }
 
 DEMCAL_KERNEL_CLONES
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt) {
-  advance<false, false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0);
+  advance<false, false>(a, i_begin, i_end, dt, nullptr, nullptr, nullptr, 0.0, 0.0);
 }
 
 namespace {
@@ -346,7 +339,8 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
     const std::size_t first = out.size();
     std::size_t count = 0;
     const std::uint32_t c = s.particle_cell[i];
-    const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.r[i], skin = s.skin;
+    const double xi = s.x[i], yi = s.y[i], zi = s.z[i], skin = s.skin;
+    const double ri = s.r[i] + static_cast<double>(s.extra[i]);
     const double di = static_cast<double>(i);
     if (c != runs_cell) {
       runs_cell = c;
@@ -433,17 +427,23 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
 }
 
 DEMCAL_KERNEL_CLONES
-double max_displacement2(const double* x, const double* y, const double* z, const double* sx0,
-                         const double* sy0, const double* sz0, std::size_t i_begin,
-                         std::size_t i_end, const double lengths[3]) {
+double max_excess2(const double* x, const double* y, const double* z, const BuildFractions& s0,
+                   std::size_t i_begin, std::size_t i_end, const double lengths[3],
+                   double allowance) {
   const double lx = lengths[0], ly = lengths[1], lz = lengths[2];
   const double ilx = 1.0 / lx, ily = 1.0 / ly, ilz = 1.0 / lz;
-  double worst = 0.0;
+  const double* __restrict sx0 = s0.sx;
+  const double* __restrict sy0 = s0.sy;
+  const double* __restrict sz0 = s0.sz;
+  const float* __restrict extra = s0.extra;
+  double worst = -std::numeric_limits<double>::infinity();
 #pragma omp simd reduction(max : worst)
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const double u2 =
         displacement2(x[i], y[i], z[i], sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
-    worst = worst > u2 ? worst : u2;
+    const double room = allowance + static_cast<double>(extra[i]);
+    const double excess = u2 - room * room;
+    worst = worst > excess ? worst : excess;
   }
   return worst;
 }

@@ -1,8 +1,8 @@
 #pragma once
 // The loops of the time step, written for speed: the contact forces (the hot loop of the engine),
-// the two half kicks and drift of velocity Verlet, the largest displacement for the neighbour
-// list's rebuild test and the neighbour list's partner search. Each works on an index range, so
-// that System and NeighborList can split it over threads.
+// the two half kicks and drift of velocity Verlet, the displacements against their allowances for
+// the neighbour list's rebuild test and the neighbour list's partner search. Each works on an index
+// range, so that System and NeighborList can split it over threads.
 //
 // All are compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and dispatched at
 // run time, so one binary uses the vector instructions of the machine it runs on. The file is
@@ -23,9 +23,23 @@
 // vector reduction and fused multiply-adds differ).
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
+#include "demcal/dem/cell.hpp"
+
 namespace demcal::dem::detail {
+
+// |(s - s0) L|^2 for the position (x, y, z) in the box of lengths l (inverses il), s = x / L and
+// the build fractions s0 in [0, 1): the minimum image in fractional space.
+[[gnu::always_inline]] inline double displacement2(double x, double y, double z, double sx0,
+                                                   double sy0, double sz0, double ilx, double ily,
+                                                   double ilz, double lx, double ly, double lz) {
+  const double dx = minimum_image_1d(x * ilx - sx0, 1.0, 0.5) * lx;
+  const double dy = minimum_image_1d(y * ily - sy0, 1.0, 0.5) * ly;
+  const double dz = minimum_image_1d(z * ilz - sz0, 1.0, 0.5) * lz;
+  return dx * dx + dy * dy + dz * dz;
+}
 
 // Asks for the cache line of p in the exclusive state, ahead of a store to it. For lines another
 // core has read: the store would otherwise wait for the ownership request when it drains from the
@@ -91,34 +105,38 @@ struct MotionArrays {
   const double* inv_mass;
 };
 
-// The fractional positions s0 = x / L of the particles at the last neighbour-list build.
+// The fractional positions s0 = x / L of the particles at the last neighbour-list build, and their
+// extra skins e (NeighborList::extra_skins()).
 struct BuildFractions {
   const double* sx;
   const double* sy;
   const double* sz;
+  const float* extra;
 };
 
 // Velocity Verlet's first half: v += (dt/2) f/m, then x = (x + v dt) * stretch, wrapped into
 // [0, L) for particles that moved by less than one box length; then f = -damping v, the background
 // damping force of the new (half-step) velocity, with which the step's force sum begins (one pass
-// over v and f fewer than a separate loop). Returns the largest squared displacement since the
-// build, as max_displacement2() computes it from the new positions (one pass instead of two), or
-// +infinity when some particle ended outside [0, L) (moved further, or not finite): the caller
-// then wraps those exactly and measures the displacement afresh. finish_kick: first give the
-// previous step's second half kick, which System::run() defers to this pass (bitwise the same as
-// kick() and then kick_drift(), one pass over the particles fewer).
+// over v and f fewer than a separate loop). Returns the largest excess |u|^2 - (allowance + e)^2
+// of the displacements since the build over their allowances, as max_excess2() computes it from
+// the new positions (one pass instead of two; -infinity for an empty range), or +infinity when
+// some particle ended outside [0, L) (moved further, or not finite): the caller then wraps those
+// exactly and measures afresh. allowance: NeighborList::displacement_allowance() of the new box.
+// finish_kick: first give the previous step's second half kick, which System::run() defers to this
+// pass (bitwise the same as kick() and then kick_drift(), one pass over the particles fewer).
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
-                  double damping, bool finish_kick);
+                  double allowance, double damping, bool finish_kick);
 
 // Velocity Verlet's second half: v += (dt/2) f/m.
 void kick(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt);
 
-// The largest squared displacement |(s_i - s0_i) L| over [i_begin, i_end), s = x / L the
-// fractional coordinates (minimum image in fractional space, s and s0 in [0, 1)).
-double max_displacement2(const double* x, const double* y, const double* z, const double* sx0,
-                         const double* sy0, const double* sz0, std::size_t i_begin,
-                         std::size_t i_end, const double lengths[3]);
+// The largest excess |u|^2 - (allowance + e)^2 over [i_begin, i_end), u = (s - s0) L the
+// displacement since the build, s = x / L the fractional coordinates (minimum image in fractional
+// space, s and s0 in [0, 1)), e the extra skins; -infinity for an empty range.
+double max_excess2(const double* x, const double* y, const double* z, const BuildFractions& s0,
+                   std::size_t i_begin, std::size_t i_end, const double lengths[3],
+                   double allowance);
 
 // What the neighbour-list search reads: the particles binned into cells (positions, radii and
 // indices in cell order, padded with kSearchGroup - 1 particles out of everybody's reach), the
@@ -136,6 +154,7 @@ struct PartnerSearch {
   const double* y;
   const double* z;
   const double* r;
+  const float* extra;  // extra skins: a particle reaches as far as r + e + skin/2
   // wrapped[k][3 c + a]: the a-th of noff[k] stencil neighbours of cell coordinate c on axis k.
   const int* wrapped[3];
   int nc[3];
@@ -148,8 +167,8 @@ struct PartnerSearch {
 inline constexpr std::uint32_t kSearchGroup = 8;
 
 // Appends the partners j > i of each particle i in [i_begin, i_end) to out (minimum-image
-// distance below r_i + r_j + skin), each particle's in increasing order, and sets counts[i] to
-// their number.
+// distance below (r_i + e_i) + (r_j + e_j) + skin), each particle's in increasing order, and sets
+// counts[i] to their number.
 void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_end,
                    std::vector<std::uint32_t>& out, std::uint32_t* counts);
 
@@ -160,7 +179,7 @@ template <class F>
 double max_over_ranges(const std::vector<std::size_t>& bounds, F&& f) {
   const std::size_t nt = bounds.size() - 1;
   if (nt <= 1) return f(bounds.front(), bounds.back());
-  double worst = 0.0;
+  double worst = -std::numeric_limits<double>::infinity();
   const int threads = static_cast<int>(nt);
 #pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
   for (std::size_t t = 0; t < nt; ++t) {

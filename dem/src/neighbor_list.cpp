@@ -46,7 +46,35 @@ double fractional(double x, double inv_l) {
   return s >= 1.0 ? 0.0 : s;
 }
 
+// e rounded to a float no larger than e (e >= 0).
+float float_at_most(double e) {
+  float f = static_cast<float>(e);
+  if (static_cast<double>(f) > e) f = std::nextafter(f, 0.0f);
+  return f;
+}
+
 }  // namespace
+
+void NeighborList::grow_skins(const Particles& p, const PeriodicCell& cell) {
+  const std::size_t n = p.size();
+  if (!(growth_ > 0.0) || builds_ == 0 || sx0_.size() != n || extra_.size() != n) {
+    extra_.assign(n, 0.0f);
+    return;
+  }
+  const Vec3 L = cell.lengths();
+  const double half = 0.5 * skin_;
+  const double from = kSkinGrowthFrom * half, most = (kMaxHalfSkin - 1.0) * half;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u = std::sqrt(detail::displacement2(p.x[i], p.y[i], p.z[i], sx0_[i], sy0_[i],
+                                                     sz0_[i], 1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z(),
+                                                     L.x(), L.y(), L.z()));
+    // Half of the last extra skin at least, so that a short interval (a sort) does not take the
+    // extra skin of a fast particle away at once. The cap e_i <= r_max - r_i is applied by
+    // build(), with the radii it lists.
+    const float grown = u > from ? float_at_most(std::clamp(growth_ * u - half, 0.0, most)) : 0.0f;
+    extra_[i] = std::max(grown, 0.5f * extra_[i]);
+  }
+}
 
 void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
   const std::size_t n = p.size();
@@ -93,6 +121,7 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
 }
 
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
+  grow_skins(p, cell);
   bin(p, cell);
   // Cells in row order, the longest axis of the box varying slowest (then the middle one): the
   // order is a stack of cell layers across the longest axis. A particle's partners then lie in
@@ -122,12 +151,23 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   for (const std::uint32_t c : cell_of_row)
     for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q)
       order.push_back(binned_index_[q]);
+  // In the new order, for the build that follows the permutation.
+  std::vector<float> extra(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) extra[k] = extra_[order[k]];
+  extra_.swap(extra);
+  extra_set_ = true;
   return order;
 }
 
 void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads) {
+  if (!extra_set_ || extra_.size() != p.size()) grow_skins(p, cell);
+  extra_set_ = false;
   bin(p, cell);
   const std::size_t n = p.size();
+  // Capped with these radii, just below r_max - r_i, so that r_i + e_i <= r_max whatever order
+  // the extra skins came in.
+  for (std::size_t i = 0; i < n; ++i)
+    extra_[i] = std::min(extra_[i], float_at_most((r_max_ - p.radius[i]) * (1.0 - 0x1p-20)));
   const Vec3 L = cell.lengths();
   const std::array<int, 3>& nc = nc_;
   std::array<std::array<int, 3>, 3> off{};
@@ -159,7 +199,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
       binned_x_[q] = p.x[i];
       binned_y_[q] = p.y[i];
       binned_z_[q] = p.z[i];
-      binned_r_[q] = p.radius[i];
+      binned_r_[q] = p.radius[i] + static_cast<double>(extra_[i]);
     }
   };
   for (std::size_t q = n; q < padded; ++q) {
@@ -177,6 +217,7 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
                                      p.y.data(),
                                      p.z.data(),
                                      p.radius.data(),
+                                     extra_.data(),
                                      {wrapped_[0].data(), wrapped_[1].data(), wrapped_[2].data()},
                                      {nc[0], nc[1], nc[2]},
                                      {noff[0], noff[1], noff[2]},
@@ -260,13 +301,10 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   ++builds_;
 }
 
-double NeighborList::displacement_limit2(const PeriodicCell& cell) const {
+double NeighborList::displacement_allowance(const PeriodicCell& cell) const {
   const Vec3 L = cell.lengths();
   const double lambda_min = (L.array() / build_lengths_.array()).minCoeff();
-  const double affine = std::max(0.0, 1.0 - lambda_min) * (2.0 * r_max_ + skin_);
-  const double budget = skin_ - affine;  // room left for 2 max|u|
-  if (budget <= 0.0) return -1.0;
-  return 0.25 * budget * budget;  // max|u|^2 must stay below (budget / 2)^2
+  return 0.5 * skin_ - std::max(0.0, 1.0 - lambda_min) * (r_max_ + 0.5 * skin_);
 }
 
 void NeighborList::balance_ranges(std::size_t nt) {
@@ -375,13 +413,14 @@ void NeighborList::balance_ranges(std::size_t nt) {
   }
 }
 
-double NeighborList::max_displacement2(const Particles& p, const PeriodicCell& cell) const {
+double NeighborList::max_excess2(const Particles& p, const PeriodicCell& cell) const {
   const Vec3 L = cell.lengths();
   const double l[3] = {L.x(), L.y(), L.z()};
+  const double c = displacement_allowance(cell);
+  const detail::BuildFractions s0{sx0_.data(), sy0_.data(), sz0_.data(), extra_.data()};
   // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
   return detail::max_over_ranges(bounds_, [&](std::size_t lo, std::size_t hi) {
-    return detail::max_displacement2(p.x.data(), p.y.data(), p.z.data(), sx0_.data(), sy0_.data(),
-                                     sz0_.data(), lo, hi, l);
+    return detail::max_excess2(p.x.data(), p.y.data(), p.z.data(), s0, lo, hi, l, c);
   });
 }
 
@@ -399,7 +438,7 @@ std::size_t NeighborList::list_bytes() const {
 }
 
 std::size_t NeighborList::other_bytes() const {
-  std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(cell_start_) +
+  std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(extra_) + bytes(cell_start_) +
                   bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
                   bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);

@@ -30,6 +30,14 @@ bool SystemOptions::IsValid(std::string* error) const {
     if (error) *error = "sort_every must be >= 0 (0: never sort)";
     return false;
   }
+  if (!(std::isfinite(skin_growth) && skin_growth >= 0.0 && skin_growth <= 100.0)) {
+    if (error) {
+      std::ostringstream os;
+      os << "skin_growth = " << skin_growth << ": expected a value in [0, 100] (0: one skin)";
+      *error = os.str();
+    }
+    return false;
+  }
   if (!(std::isfinite(skin_fraction) && skin_fraction > 0.0 && skin_fraction <= 2.0)) {
     if (error) {
       std::ostringstream os;
@@ -72,6 +80,7 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
   if (!check_time_step(options_.material, r_min_, dt_, &error)) throw std::invalid_argument(error);
 
   neighbors_.set_skin(options_.skin_fraction * r_mean_);
+  neighbors_.set_skin_growth(options_.skin_growth);
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     particles_.x[i] = cell_.wrap(particles_.x[i], 0);
     particles_.y[i] = cell_.wrap(particles_.y[i], 1);
@@ -231,8 +240,8 @@ void on_threads(int nt, Part&& part) {
 }
 
 // A thread's progress through the steps of run()'s parallel region: the last step whose
-// kick-drift it has finished (its largest displacement published), and the last whose contact
-// forces it has finished (its halo buffer written). One writer; a line of its own.
+// kick-drift it has finished (its largest excess of a displacement published), and the last whose
+// contact forces it has finished (its halo buffer written). One writer; a line of its own.
 struct alignas(64) Progress {
   std::atomic<std::int64_t> drifted{-1};
   std::atomic<std::int64_t> forced{-1};
@@ -292,15 +301,15 @@ void System::step() {
 // finished the contact forces of step k - 1, the halo sums of those forces; kick-drift; the
 // contact forces of its early range (NeighborList::early_range(): they read only the thread's own
 // particles); once every thread has finished its kick-drift of step k, the rebuild decision (all
-// read the largest displacement of all, so all take the same) and the rest of the contact forces.
-// The waits are on per-thread step counters (Progress), not barriers: they are all the order
-// needs, since a thread reads and hands forces only to particles of later threads (j > i), so
-// the first of two threads never waits for the second's contact forces. A step whose kick-drift
-// finds that the list must be rebuilt (or a sort is due) ends the region; its early forces are
-// dropped, and after the wrap, sort or build the forces are computed afresh from the damping
-// forces of the same velocities (bitwise what kick-drift set). Each thread advances its own copy
-// of the cell, step by step as the serial loop advances cell_, so all use bitwise the same
-// lengths.
+// read the largest excess of a displacement over its allowance of all, so all take the same) and
+// the rest of the contact forces. The waits are on per-thread step counters (Progress), not
+// barriers: they are all the order needs, since a thread reads and hands forces only to particles
+// of later threads (j > i), so the first of two threads never waits for the second's contact
+// forces. A step whose kick-drift finds that the list must be rebuilt (or a sort is due) ends the
+// region; its early forces are dropped, and after the wrap, sort or build the forces are computed
+// afresh from the damping forces of the same velocities (bitwise what kick-drift set). Each thread
+// advances its own copy of the cell, step by step as the serial loop advances cell_, so all use
+// bitwise the same lengths.
 void System::run(std::int64_t n) {
   Particles& p = particles_;
   const int nt = options_.threads;
@@ -320,12 +329,12 @@ void System::run(std::int64_t n) {
   while (n > 0) {
     // Per stretch of steps with one list: a sort before it moves the particle arrays.
     const detail::MotionArrays a = motion_arrays(p);
-    const detail::BuildFractions s0{neighbors_.build_fractions(0).data(),
-                                    neighbors_.build_fractions(1).data(),
-                                    neighbors_.build_fractions(2).data()};
+    const detail::BuildFractions s0{
+        neighbors_.build_fractions(0).data(), neighbors_.build_fractions(1).data(),
+        neighbors_.build_fractions(2).data(), neighbors_.extra_skins().data()};
     std::int64_t done = 0;  // steps completed with this list
     bool stopped = false;   // step done + 1 stopped after its kick-drift: it needs a new list
-    double moved2 = 0.0;    // its largest squared displacement
+    double moved2 = 0.0;    // its largest excess of a displacement (NeighborList::max_excess2())
     PeriodicCell cell_after = cell_;
     for (std::size_t t = 0; team && t < unt; ++t) {
       progress[t].drifted.store(-1, std::memory_order_relaxed);
@@ -345,16 +354,18 @@ void System::run(std::int64_t n) {
         const Vec3 stretch = cell.advance(dt_);
         const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
         const double l[3] = {cell.lengths().x(), cell.lengths().y(), cell.lengths().z()};
+        const double allowance = neighbors_.displacement_allowance(cell);
         // Two slots per thread, by the parity of k: a thread can be one step ahead of a reader.
-        moved_[2 * t + (k & 1)] = detail::kick_drift(a, lo, hi, dt_, s, l, s0, gb, finish);
+        moved_[2 * t + (k & 1)] =
+            detail::kick_drift(a, lo, hi, dt_, s, l, s0, allowance, gb, finish);
         if (team) progress[t].drifted.store(k, std::memory_order_release);
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
         // Ahead of the decision below: if the step needs a new list, these forces are dropped.
         phases.contacts(in, t, ForcePhases::Part::kEarly);
         if (team) wait_until(progress.get(), &Progress::drifted, unt, k, oversubscribed);
-        double m2 = 0.0;
+        double m2 = -std::numeric_limits<double>::infinity();
         for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
-        if (sort_due(steps_ + k + 1) || !(m2 < neighbors_.displacement_limit2(cell))) {
+        if (sort_due(steps_ + k + 1) || NeighborList::needs_rebuild(allowance, m2)) {
           if (t == 0) {
             done = k;
             stopped = true;
@@ -391,11 +402,11 @@ void System::run(std::int64_t n) {
         p.y[i] = cell_.wrap(p.y[i], 1);
         p.z[i] = cell_.wrap(p.z[i], 2);
       }
-      moved2 = neighbors_.max_displacement2(p, cell_);
+      moved2 = neighbors_.max_excess2(p, cell_);
     }
     if (sort_due(steps_ + 1)) {
       sort_spatially();
-    } else if (!(moved2 < neighbors_.displacement_limit2(cell_))) {
+    } else if (NeighborList::needs_rebuild(neighbors_.displacement_allowance(cell_), moved2)) {
       neighbors_.build(p, cell_, nt);
     }
     // Afresh, damping forces included: the early ranges' contacts were added to those kick_drift

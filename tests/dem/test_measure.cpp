@@ -1,6 +1,7 @@
 // Measurements of small hand-computed configurations, and of a compressed random packing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -217,6 +218,7 @@ TEST(Determinism, RunOfNStepsIsBitwiseNCallsOfStep) {
     SystemOptions o;
     o.threads = threads;
     o.sort_every = 97;
+    o.skin_fraction = 0.05;  // thin, for rebuilds between the sorts despite the extra skins
     System a = System::restore(base.particles(), base.cell(), o, base.time(), base.steps());
     a.mutable_cell().set_strain_rates(Vec3(-2, 1, 1) * rate);
     System b = a;
@@ -227,6 +229,10 @@ TEST(Determinism, RunOfNStepsIsBitwiseNCallsOfStep) {
     EXPECT_EQ(a.time(), b.time());
     EXPECT_EQ(a.cell().lengths(), b.cell().lengths());
     EXPECT_GT(a.neighbor_list().builds(), 12 + 1200 / 97);  // rebuilds as well as sorts
+    // and extra skins, carried over the sorts' permutations
+    EXPECT_GT(std::count_if(a.neighbor_list().extra_skins().begin(),
+                            a.neighbor_list().extra_skins().end(), [](float e) { return e > 0; }),
+              0);
     EXPECT_EQ(a.neighbor_list().builds(), b.neighbor_list().builds());
     const Particles& p = a.particles();
     const Particles& q = b.particles();

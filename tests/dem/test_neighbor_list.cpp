@@ -290,6 +290,79 @@ TEST(NeighborList, StaysCorrectWhileParticlesMoveAndTheBoxDeformsByAFactorTwo) {
   }
 }
 
+// Extra skins: a few small particles (like rattlers) ten times faster than the rest, in a deforming
+// box. Every contact
+// must be found at every step (the rebuild criterion with each particle's own skin), a rebuilt
+// list must hold exactly the pairs within (r_i + e_i) + (r_j + e_j) + skin, the extra skins must
+// respect their caps, and they must save builds: the fast few no longer set the interval. Equal
+// spheres get none (e_i <= r_max - r_i = 0: the cells leave no room).
+TEST(NeighborList, ExtraSkinsOfFastParticlesKeepEveryContactAndSaveBuilds) {
+  for (double w : {1.0, 3.0, 5.0}) {
+    System base = ghost_packing(500, 0.3, w, 29, 0.02);
+    Particles& q = base.mutable_particles();
+    std::vector<double> sorted = q.radius;
+    std::sort(sorted.begin(), sorted.end());
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      if (q.radius[i] > sorted[q.size() / 20]) continue;  // the smallest 5 %: fast
+      q.vx[i] *= 10.0;
+      q.vy[i] *= 10.0;
+      q.vz[i] *= 10.0;
+    }
+    base.mutable_cell().set_strain_rates(Vec3(0.2, 0.0, -0.2));
+    SystemOptions one_skin = base.options();
+    one_skin.skin_growth = 0.0;
+    System grown = base;
+    System plain = System::restore(base.particles(), base.cell(), one_skin, 0.0, 0);
+    plain.mutable_cell().set_strain_rates(base.cell().strain_rates());
+    ASSERT_GT(grown.options().skin_growth, 0.0);
+    for (int k = 0; k < 400; ++k) {
+      grown.step();
+      plain.step();
+      ASSERT_EQ(testing::engine_contacts(grown),
+                testing::brute_force_contacts(grown.particles(), grown.cell()))
+          << "w = " << w << ", step " << k;
+    }
+    SCOPED_TRACE(w);
+    EXPECT_GT(plain.neighbor_list().builds(), 20u);
+    if (w == 1.0) {
+      EXPECT_EQ(grown.neighbor_list().builds(), plain.neighbor_list().builds());
+      for (float e : grown.neighbor_list().extra_skins()) ASSERT_EQ(e, 0.0f);
+      continue;
+    }
+    EXPECT_LT(static_cast<double>(grown.neighbor_list().builds()),
+              0.5 * static_cast<double>(plain.neighbor_list().builds()));
+
+    // A build from here: its list against the brute-force one, with the extra skins it set.
+    NeighborList nl = grown.neighbor_list();
+    const Particles& p = grown.particles();
+    nl.build(p, grown.cell());
+    const std::vector<float>& e = nl.extra_skins();
+    ASSERT_EQ(e.size(), p.size());
+    const double r_max = *std::max_element(p.radius.begin(), p.radius.end());
+    const double skin = nl.skin();
+    std::size_t extra = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      EXPECT_GE(e[i], 0.0f);
+      EXPECT_LE(p.radius[i] + e[i], r_max) << i;
+      EXPECT_LE(e[i], (NeighborList::kMaxHalfSkin - 1.0) * 0.5 * skin) << i;
+      extra += e[i] > 0.0f;
+    }
+    EXPECT_GT(extra, 0u);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      std::vector<std::uint32_t> expected;
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        const Vec3 d =
+            grown.cell().minimum_image(Vec3(p.x[i] - p.x[j], p.y[i] - p.y[j], p.z[i] - p.z[j]));
+        const double reach = (p.radius[i] + e[i]) + (p.radius[j] + e[j]) + skin;
+        if (d.squaredNorm() < reach * reach) expected.push_back(static_cast<std::uint32_t>(j));
+      }
+      const std::vector<std::uint32_t> listed(nl.neighbors().begin() + nl.offsets()[i],
+                                              nl.neighbors().begin() + nl.offsets()[i + 1]);
+      ASSERT_EQ(listed, expected) << "particle " << i;
+    }
+  }
+}
+
 TEST(NeighborList, DetectsContactsThroughEveryFaceAndCornerBeforeAndAfterDeformation) {
   const Vec3 L(20.0, 24.0, 28.0);
   for (int a = -1; a <= 1; ++a)

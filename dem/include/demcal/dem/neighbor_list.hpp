@@ -2,17 +2,32 @@
 // Verlet neighbour list built from cell lists, with a skin.
 //
 // The list is a half list (each pair once, j > i) in compressed-row form: the neighbours of i are
-// neighbors[offsets[i] .. offsets[i+1]), and firsts[k] is the i of pair k. A pair is listed when
-// its minimum-image distance is below r_i + r_j + skin at build time.
+// neighbors[offsets[i] .. offsets[i+1]), and firsts[k] is the i of pair k. Each particle carries
+// half of the skin, h_i = skin/2 + e_i, with an extra e_i >= 0 for the fast ones (below): a pair
+// is listed when its minimum-image distance is below (r_i + e_i) + (r_j + e_j) + skin at build
+// time. Which non-touching pairs are listed never changes the forces (they add exact zeros).
 //
 // Rebuild criterion (exact bound, also under box deformation): let s be fractional coordinates,
 // u_i = (s_i - s_i,build) * L the non-affine displacement since the build expressed in the current
 // box, and lambda_min = min_k L_k / L_k,build the smallest stretch of the box since the build. For
-// a pair not in the list, |d0| >= r_i + r_j + skin at build; now |d| >= lambda_min |d0| - |u_i| -
-// |u_j|. It cannot be in contact while
-//     2 max|u| + max(0, 1 - lambda_min) (2 r_max + skin) < skin,
-// so the list is rebuilt as soon as that fails. Any polydispersity is handled, since the bound uses
-// r_max.
+// a pair not in the list, |d0| >= r_i + r_j + h_i + h_j at build; now |d| >= lambda_min |d0| -
+// |u_i| - |u_j|. It cannot be in contact while each of its particles has
+//     |u_i| < h_i - max(0, 1 - lambda_min) (r_i + h_i),
+// which holds for every particle while
+//     |u_i| < skin/2 - max(0, 1 - lambda_min) (r_max + skin/2) + e_i,
+// since r_i + e_i <= r_max (the extra skins are capped so, which also keeps every listed pair
+// within the cells of 2 r_max + skin). So the list is rebuilt as soon as that fails for some
+// particle. Any polydispersity is handled, since the bound uses r_max. With every e_i = 0 this is
+// 2 max|u| + max(0, 1 - lambda_min) (2 r_max + skin) < skin.
+//
+// Extra skins. In a dense packing a few particles (mostly small rattlers in their cages) move
+// much further between builds than the rest, and with one skin for all they alone set the
+// interval between builds: on the jammed benchmark packing the largest displacement reaches the
+// limit when the tenth largest is at half of it and the median at a twentieth (docs/benchmarks.md,
+// "Extra skins"). So each build gives a particle that moved more than kSkinGrowthFrom of skin/2
+// since the last build the half skin growth * u_i (capped: e_i <= r_max - r_i, and the half skin
+// at kMaxHalfSkin skin/2), and the others skin/2. The list grows by the few partners of the few
+// fast particles.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -26,11 +41,20 @@ namespace demcal::dem {
 
 class NeighborList {
  public:
-  // skin: extra distance added to the contact distance r_i + r_j.
+  // skin: extra distance added to the contact distance r_i + r_j (half of it per particle, plus
+  // its extra skin).
   explicit NeighborList(double skin = 0.0) : skin_(skin) {}
 
   [[nodiscard]] double skin() const { return skin_; }
   void set_skin(double skin) { skin_ = skin; }
+  // The factor of the extra skins (above): a fast particle's half skin is growth times its
+  // displacement between the last two builds. 0 (the default of a bare list) gives every particle
+  // skin/2; SystemOptions::skin_growth sets the engine's.
+  [[nodiscard]] double skin_growth() const { return growth_; }
+  void set_skin_growth(double growth) { growth_ = growth; }
+  // Particles that moved by more than this fraction of skin/2 between two builds get extra skin.
+  static constexpr double kSkinGrowthFrom = 0.3;
+  static constexpr double kMaxHalfSkin = 16.0;
 
   // Builds the list for the current positions and box. Throws std::runtime_error when the box is
   // too small for the minimum-image convention (2 r_max + skin must stay below half of every box
@@ -39,21 +63,29 @@ class NeighborList {
 
   // The particle indices in cell order (cells of the list's size in row order, the longest box
   // axis slowest; by index within a cell): a spatial ordering that keeps neighbours close in
-  // memory and makes contiguous index ranges slabs across the longest axis.
+  // memory and makes contiguous index ranges slabs across the longest axis. The particles are
+  // to be permuted into this order before the next build: the extra skins, set here from the
+  // displacements since the last build, are permuted with them.
   [[nodiscard]] std::vector<std::size_t> spatial_order(const Particles& p,
                                                        const PeriodicCell& cell);
 
-  // The rebuild criterion above, in two halves, so that an integrator can measure the
-  // displacements while it moves the particles: max|u|^2 over the particles (scanned over the
-  // thread ranges of the last build, in parallel when it had several; same answer), and the bound
-  // it must stay below in the current box (negative when the box alone has used up the skin). The
-  // list must be rebuilt once !(max_displacement2 < displacement_limit2).
-  [[nodiscard]] double max_displacement2(const Particles& p, const PeriodicCell& cell) const;
-  [[nodiscard]] double displacement_limit2(const PeriodicCell& cell) const;
+  // The rebuild criterion above, in two parts, so that an integrator can measure the
+  // displacements while it moves the particles: the allowance c = skin/2 - max(0, 1 -
+  // lambda_min) (r_max + skin/2) in the current box (the list must be rebuilt once it is not
+  // positive), and the largest excess |u_i|^2 - (c + e_i)^2 over the particles (scanned over the
+  // thread ranges of the last build, in parallel when it had several; same answer), which must
+  // stay negative. needs_rebuild() puts the two together.
+  [[nodiscard]] double displacement_allowance(const PeriodicCell& cell) const;
+  [[nodiscard]] double max_excess2(const Particles& p, const PeriodicCell& cell) const;
+  [[nodiscard]] static bool needs_rebuild(double allowance, double max_excess2) {
+    return !(allowance > 0.0 && max_excess2 < 0.0);
+  }
   // The fractional positions s = x / L of the particles at the last build (N each).
   [[nodiscard]] const std::vector<double>& build_fractions(int axis) const {
     return axis == 0 ? sx0_ : axis == 1 ? sy0_ : sz0_;
   }
+  // The extra skins e_i of the last build (N; all zero without skin growth).
+  [[nodiscard]] const std::vector<float>& extra_skins() const { return extra_; }
 
   [[nodiscard]] const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   [[nodiscard]] const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
@@ -96,15 +128,19 @@ class NeighborList {
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
   // per-thread parts a parallel build assembles it from) and the per-particle rest (cell bins
-  // and the binned copies of the search, fractional positions at the build, the halo partners).
+  // and the binned copies of the search, fractional positions and extra skins at the build, the
+  // halo partners).
   [[nodiscard]] std::size_t list_bytes() const;
   [[nodiscard]] std::size_t other_bytes() const;
 
  private:
   double skin_;
+  double growth_ = 0.0;
   double r_max_ = 0.0;
   Vec3 build_lengths_{1.0, 1.0, 1.0};
   std::vector<double> sx0_, sy0_, sz0_;  // fractional positions at the build
+  std::vector<float> extra_;             // extra skins (extra_skins())
+  bool extra_set_ = false;               // spatial_order() has set extra_ for the next build
   std::vector<std::uint32_t> offsets_, neighbors_, firsts_;
   std::vector<double> contact_;  // contact_distances()
   // Cell-list scratch, kept to avoid allocation on rebuilds.
@@ -126,6 +162,9 @@ class NeighborList {
 
   // Bins the particles into cells (fills sx0_.., particle_cell_, cell_start_, binned_index_).
   void bin(const Particles& p, const PeriodicCell& cell);
+  // Sets extra_ from the displacements since the last build (before bin() overwrites sx0_..):
+  // all zero without growth, at the first build, or when the particle count changed.
+  void grow_skins(const Particles& p, const PeriodicCell& cell);
   // Sets bounds_ for nt threads from the built list, then the halo partners of those ranges.
   void balance_ranges(std::size_t nt);
 };

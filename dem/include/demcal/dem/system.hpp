@@ -29,6 +29,13 @@ struct SystemOptions {
   double dt = 0.0;
   // Verlet skin as a fraction of the mean radius.
   double skin_fraction = 0.2;
+  // Extra skin for the fast particles (NeighborList::set_skin_growth()): at each build, a
+  // particle that moved more than 0.3 skin/2 since the last one gets the half skin
+  // skin_growth times that displacement (capped), the others skin/2, so that a few rattlers no
+  // longer set the interval between builds. Only the speed depends on it (the forces do not
+  // depend on which non-touching pairs are listed); 0 gives every particle skin/2. Default 4,
+  // measured on the jammed benchmark packing (docs/benchmarks.md, "Extra skins").
+  double skin_growth = 4.0;
   // Steps between spatial sorts of the particles into cell order (keeps neighbours close in
   // memory); 0 never sorts. Sorts happen at step counts that are multiples of this, so a resumed
   // run sorts at the same steps as an uninterrupted one. Sorting permutes particle indices.
@@ -119,8 +126,8 @@ class System {
   // Halo buffers of threads 0 .. T-2 (threads T > 1), 3 N each: forces on partners owned by a
   // later thread. All zero between force computations.
   std::vector<double> halo_;
-  // Each thread's largest squared displacement in run(), two slots per thread (by the parity of
-  // the step), read by all once every thread has moved.
+  // Each thread's largest excess of a displacement (NeighborList::max_excess2()) in run(), two
+  // slots per thread (by the parity of the step), read by all once every thread has moved.
   std::vector<double> moved_;
 };
 
