@@ -313,6 +313,7 @@ void NeighborList::balance_ranges(std::size_t nt) {
   bounds_[0] = 0;
   early_.assign(2 * nt, 0);
   halo_partners_.resize(nt > 1 ? nt : 0);
+  boundary_runs_.assign(nt, {});
   if (nt == 1) return;
   // Ranges of equal particle counts are not equal work in a half list: the pairs that wrap across
   // the periodic boundary between the first and the last slab are all listed at the first slab's
@@ -368,7 +369,25 @@ void NeighborList::balance_ranges(std::size_t nt) {
     for (std::size_t j = a; j < n; ++j) reached_[j] = reached_[j] != 0 ? 1 : 0;
   }
   halo_partners_[nt - 1].clear();
-  // The early ranges: each range's work before it waits for the others' moved particles is its
+  // Each range's boundary runs: its particles that the earlier ranges' pairs reach.
+  for (std::size_t t = 1; t < nt; ++t) {
+    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
+    std::vector<std::uint32_t> read;
+    for (std::size_t s = 0; s < t; ++s) {
+      const std::vector<std::uint32_t>& h = halo_partners_[s];
+      read.insert(read.end(), std::lower_bound(h.begin(), h.end(), lo),
+                  std::lower_bound(h.begin(), h.end(), hi));
+    }
+    std::sort(read.begin(), read.end());
+    auto& runs = boundary_runs_[t];
+    for (const std::uint32_t j : read) {
+      if (!runs.empty() && j < runs.back().second + kBoundaryGap)
+        runs.back().second = std::max<std::size_t>(runs.back().second, j + 1);
+      else
+        runs.emplace_back(j, j + 1);
+    }
+  }
+  // The early ranges: each range's work before its boundary runs are moved is at most its
   // kick-drift and the halo sums of the partners the earlier ranges hand to it; a range with less
   // takes on the contact forces of particles whose partners all lie in the range (so it reads
   // nothing another thread moves), up to the difference.
@@ -442,6 +461,7 @@ std::size_t NeighborList::other_bytes() const {
                   bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
                   bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);
+  for (const auto& v : boundary_runs_) b += bytes(v);
   b += bytes(bounds_) + bytes(early_) + bytes(inbound_) + bytes(reached_);
   return b;
 }

@@ -154,7 +154,7 @@ struct ForcePhases {
   }
 
   // Which of thread t's pairs contacts() adds: those of its early range (NeighborList::
-  // early_range(), before its thread waits for the others' moved particles), the rest, or all
+  // early_range(), before its thread waits for the later threads' boundary runs), the rest, or all
   // (early first, so in the order of the other two).
   enum class Part { kEarly, kRest, kAll };
 
@@ -225,6 +225,15 @@ struct ForcePhases {
     }
     if (then_kick) detail::kick(motion_arrays(p), lo, hi, dt);
   }
+
+  // Zeroes every thread's halo buffer (where its pairs wrote), for forces that are dropped.
+  void clear_halos() const {
+    const std::size_t n = p.size();
+    for (std::size_t s = 0; s + 2 < nl.thread_bounds().size(); ++s) {
+      double* h = halo.data() + 3 * n * s;
+      for (const std::uint32_t j : nl.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
+    }
+  }
 };
 
 // Calls part(t) for t = 0 .. nt - 1, one thread each: directly for one thread (no OpenMP team
@@ -240,22 +249,25 @@ void on_threads(int nt, Part&& part) {
 }
 
 // A thread's progress through the steps of run()'s parallel region: the last step whose
-// kick-drift it has finished (its largest excess of a displacement published), and the last whose
-// contact forces it has finished (its halo buffer written). One writer; a line of its own.
+// kick-drift of the boundary runs it has finished (the particles that earlier threads read), the
+// last whose whole kick-drift it has finished (its largest excess of a displacement published),
+// and the last whose contact forces it has finished (its halo buffer written). One writer; a
+// line of its own.
 struct alignas(64) Progress {
+  std::atomic<std::int64_t> bounded{-1};
   std::atomic<std::int64_t> drifted{-1};
   std::atomic<std::int64_t> forced{-1};
 };
 
-// Waits until counter c of threads 0 .. to - 1 has reached step k. Spinning, with a pause, for a
+// Waits until counter c of threads from .. to - 1 has reached step k. Spinning, with a pause, for a
 // few tens of microseconds (two threads wait up to about 20 us per step on a busy machine), then
 // yielding the core; at once when there are more threads than cores, where the thread waited for
 // may be the one that needs this core (spinning there made three threads on two cores 2.3x slower
 // than one).
-void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c, std::size_t to,
-                std::int64_t k, bool oversubscribed) {
+void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c, std::size_t from,
+                std::size_t to, std::int64_t k, bool oversubscribed) {
   const int spin_limit = oversubscribed ? 0 : 2048;
-  for (std::size_t u = 0; u < to; ++u) {
+  for (std::size_t u = from; u < to; ++u) {
     for (int spins = 0; (progress[u].*c).load(std::memory_order_acquire) < k; ++spins) {
       if (spins < spin_limit) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -298,18 +310,20 @@ void System::step() {
 // and only the last step of the call its own, so the state between calls does not depend on how
 // the steps were grouped into calls. The steps between two list builds run in one parallel
 // region, one thread per range of the list. Thread t's step k: once the earlier threads have
-// finished the contact forces of step k - 1, the halo sums of those forces; kick-drift; the
-// contact forces of its early range (NeighborList::early_range(): they read only the thread's own
-// particles); once every thread has finished its kick-drift of step k, the rebuild decision (all
-// read the largest excess of a displacement over its allowance of all, so all take the same) and
-// the rest of the contact forces. The waits are on per-thread step counters (Progress), not
-// barriers: they are all the order needs, since a thread reads and hands forces only to particles
-// of later threads (j > i), so the first of two threads never waits for the second's contact
-// forces. A step whose kick-drift finds that the list must be rebuilt (or a sort is due) ends the
-// region; its early forces are dropped, and after the wrap, sort or build the forces are computed
-// afresh from the damping forces of the same velocities (bitwise what kick-drift set). Each thread
-// advances its own copy of the cell, step by step as the serial loop advances cell_, so all use
-// bitwise the same lengths.
+// finished the contact forces of step k - 1, the halo sums of those forces; the kick-drift of its
+// boundary runs (NeighborList::boundary_runs(): the particles the earlier threads read), then of
+// the rest of its range; the contact forces of its early range (NeighborList::early_range(): they
+// read only the thread's own particles); once the later threads have moved their boundary runs,
+// the rest of its contact forces; once every thread has finished its kick-drift, the rebuild
+// decision (all read the largest excess of a displacement over its allowance of all, so all take
+// the same). The waits are on per-thread step counters (Progress), not barriers: they are all the
+// order needs, since a thread reads and hands forces only to particles of later threads (j > i),
+// so the first of two threads never waits for the second's contact forces, and waits for its
+// kick-drift only where it reads it. A step whose kick-drift finds that the list must be rebuilt
+// (or a sort is due) ends the region; its contact forces are dropped (the halo buffers zeroed),
+// and after the wrap, sort or build the forces are computed afresh from the damping forces of the
+// same velocities (bitwise what kick-drift set). Each thread advances its own copy of the cell,
+// step by step as the serial loop advances cell_, so all use bitwise the same lengths.
 void System::run(std::int64_t n) {
   Particles& p = particles_;
   const int nt = options_.threads;
@@ -337,6 +351,7 @@ void System::run(std::int64_t n) {
     double moved2 = 0.0;    // its largest excess of a displacement (NeighborList::max_excess2())
     PeriodicCell cell_after = cell_;
     for (std::size_t t = 0; team && t < unt; ++t) {
+      progress[t].bounded.store(-1, std::memory_order_relaxed);
       progress[t].drifted.store(-1, std::memory_order_relaxed);
       progress[t].forced.store(-1, std::memory_order_relaxed);
     }
@@ -348,21 +363,39 @@ void System::run(std::int64_t n) {
         if (team && k > 0 && t > 0) {
           // The halo sums of step k - 1, once the earlier threads have written their buffers
           // (and are done reading this thread's positions and velocities of step k - 1).
-          wait_until(progress.get(), &Progress::forced, t, k - 1, oversubscribed);
+          wait_until(progress.get(), &Progress::forced, 0, t, k - 1, oversubscribed);
           phases.halo_sums(t, false);
         }
         const Vec3 stretch = cell.advance(dt_);
         const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
         const double l[3] = {cell.lengths().x(), cell.lengths().y(), cell.lengths().z()};
         const double allowance = neighbors_.displacement_allowance(cell);
+        // The boundary runs first, for the earlier threads, then the rest of the range.
+        double m = -std::numeric_limits<double>::infinity();
+        auto drift = [&](std::size_t from, std::size_t to) {
+          if (from < to)
+            m = std::max(m, detail::kick_drift(a, from, to, dt_, s, l, s0, allowance, gb, finish));
+        };
+        const auto& runs = neighbors_.boundary_runs(t);
+        for (const auto& [b0, b1] : runs) drift(b0, b1);
+        if (team) progress[t].bounded.store(k, std::memory_order_release);
+        std::size_t from = lo;
+        for (const auto& [b0, b1] : runs) {
+          drift(from, b0);
+          from = b1;
+        }
+        drift(from, hi);
         // Two slots per thread, by the parity of k: a thread can be one step ahead of a reader.
-        moved_[2 * t + (k & 1)] =
-            detail::kick_drift(a, lo, hi, dt_, s, l, s0, allowance, gb, finish);
+        moved_[2 * t + (k & 1)] = m;
         if (team) progress[t].drifted.store(k, std::memory_order_release);
+        // The contact forces ahead of the decision below (if the step needs a new list, they are
+        // dropped): first those that read only this thread's particles, then, once the later
+        // threads have moved their boundary runs, the rest.
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
-        // Ahead of the decision below: if the step needs a new list, these forces are dropped.
         phases.contacts(in, t, ForcePhases::Part::kEarly);
-        if (team) wait_until(progress.get(), &Progress::drifted, unt, k, oversubscribed);
+        if (team) wait_until(progress.get(), &Progress::bounded, t + 1, unt, k, oversubscribed);
+        phases.contacts(in, t, ForcePhases::Part::kRest);
+        if (team) wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
         double m2 = -std::numeric_limits<double>::infinity();
         for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
         if (sort_due(steps_ + k + 1) || NeighborList::needs_rebuild(allowance, m2)) {
@@ -374,10 +407,9 @@ void System::run(std::int64_t n) {
           }
           return;
         }
-        phases.contacts(in, t, ForcePhases::Part::kRest);
         if (team) progress[t].forced.store(k, std::memory_order_release);
         if (k + 1 == n) {
-          if (team) wait_until(progress.get(), &Progress::forced, t, k, oversubscribed);
+          if (team) wait_until(progress.get(), &Progress::forced, 0, t, k, oversubscribed);
           phases.halo_sums(t, true);
           if (t == 0) {
             done = n;
@@ -394,6 +426,8 @@ void System::run(std::int64_t n) {
     n -= done;
     pending = pending || done > 0;
     if (!stopped) continue;
+    // The stopped step's contact forces are dropped, the halo buffers' part of them as well.
+    if (team) phases.clear_halos();
     if (!(moved2 < std::numeric_limits<double>::infinity())) {
       // Some particle moved by more than a box length, or is not finite: wrap exactly, measure
       // again.

@@ -129,6 +129,33 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
       handed += expected.size();
     }
     EXPECT_GT(handed, 0u) << "T = " << threads;
+    // The boundary runs of range t: ascending, disjoint runs inside the range, separated by at
+    // least kBoundaryGap, each beginning and ending at a particle that some pair of an earlier
+    // range reaches, and together holding every such particle.
+    EXPECT_TRUE(parallel.boundary_runs(0).empty());
+    for (std::size_t t = 1; t < nt; ++t) {
+      const std::size_t lo = bounds[t], hi = bounds[t + 1];
+      std::set<std::uint32_t> read;
+      for (std::size_t q = 0; q < serial.offsets()[lo]; ++q) {
+        const std::uint32_t j = serial.neighbors()[q];
+        if (j >= lo && j < hi) read.insert(j);
+      }
+      const auto& runs = parallel.boundary_runs(t);
+      std::size_t covered = 0, end = 0;
+      for (std::size_t r = 0; r < runs.size(); ++r) {
+        const auto [a, b] = runs[r];
+        ASSERT_TRUE(lo <= a && a < b && b <= hi) << "T = " << threads << ", range " << t;
+        if (r > 0) {
+          EXPECT_GE(a, end + NeighborList::kBoundaryGap);
+        }
+        EXPECT_EQ(read.count(static_cast<std::uint32_t>(a)), 1u);
+        EXPECT_EQ(read.count(static_cast<std::uint32_t>(b - 1)), 1u);
+        for (std::uint32_t j : read) covered += j >= a && j < b;
+        end = b;
+      }
+      EXPECT_EQ(covered, read.size()) << "T = " << threads << ", range " << t;
+      EXPECT_FALSE(runs.empty()) << "T = " << threads << ", range " << t;
+    }
   }
 }
 

@@ -105,16 +105,17 @@ class NeighborList {
   [[nodiscard]] const std::vector<std::size_t>& thread_bounds() const { return bounds_; }
   // The costs balance_ranges() weighs the ranges with, in units of the force of one listed pair
   // (measured: docs/benchmarks.md, "Balanced thread ranges"). kKickDriftCost is the part of
-  // kRangeParticleCost spent before a thread waits for the others' moved particles (kick-drift).
+  // kRangeParticleCost that is the kick-drift.
   static constexpr double kRangeParticleCost = 1.5;
   static constexpr double kKickDriftCost = 0.5;
   static constexpr double kRangeCrossCost = 1.0;
   static constexpr double kRangeHaloCost = 1.25;
   // A sub-range [first, second) of range t whose particles have all their partners inside range t,
-  // so that the thread owning it can add their contact forces before the others have moved their
-  // particles: as many as make up, at the costs above, the difference between range t's work
-  // before it waits for the others' moved particles (kick-drift, halo sums) and the largest of any
-  // range. Empty for the range with the most such work and after a serial build.
+  // so that the thread owning it can add their contact forces before the later threads have moved
+  // their boundary runs: as many as make up, at the costs above, the difference between range t's
+  // kick-drift and halo sums and the largest of any range (the most the later threads can take
+  // before their boundary runs are moved). Empty for the range with the most such work and after
+  // a serial build.
   [[nodiscard]] std::pair<std::size_t, std::size_t> early_range(std::size_t t) const {
     return {early_.at(2 * t), early_.at(2 * t + 1)};
   }
@@ -124,6 +125,15 @@ class NeighborList {
   [[nodiscard]] const std::vector<std::uint32_t>& halo_partners(std::size_t t) const {
     return halo_partners_.at(t);
   }
+  // After a build with T > 1 threads: the runs [first, second) of range t, ascending, that hold
+  // the partners of the earlier ranges' pairs (their halo partners, runs closer than
+  // kBoundaryGap merged), for 0 < t < T: the particles of range t that other threads read, which
+  // an engine thread moves first. None for t = 0 and after a serial build.
+  [[nodiscard]] const std::vector<std::pair<std::size_t, std::size_t>>& boundary_runs(
+      std::size_t t) const {
+    return boundary_runs_.at(t);
+  }
+  static constexpr std::size_t kBoundaryGap = 64;
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
@@ -152,6 +162,7 @@ class NeighborList {
   std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> boundary_runs_{{}};
   std::vector<std::size_t> bounds_{0, 0};    // thread ranges (thread_bounds())
   std::vector<std::size_t> early_{0, 0};     // early ranges (early_range()), two per thread
   std::vector<std::uint32_t> inbound_;       // scratch of balance_ranges()
