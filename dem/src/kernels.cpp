@@ -269,8 +269,7 @@ template <bool Drift, bool Finish>
       outside |= in ? 0 : 1;
       const double u2 =
           displacement2(px, py, pz, sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
-      const double room = allowance + static_cast<double>(extra[i]);
-      const double excess = u2 - room * room;
+      const double excess = displacement_excess2(u2, allowance, extra[i]);
       worst = worst > excess ? worst : excess;
       fx[i] = -damping * ux;
       fy[i] = -damping * uy;
@@ -441,8 +440,7 @@ double max_excess2(const double* x, const double* y, const double* z, const Buil
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const double u2 =
         displacement2(x[i], y[i], z[i], sx0[i], sy0[i], sz0[i], ilx, ily, ilz, lx, ly, lz);
-    const double room = allowance + static_cast<double>(extra[i]);
-    const double excess = u2 - room * room;
+    const double excess = displacement_excess2(u2, allowance, extra[i]);
     worst = worst > excess ? worst : excess;
   }
   return worst;

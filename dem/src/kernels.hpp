@@ -41,6 +41,14 @@ namespace demcal::dem::detail {
   return dx * dx + dy * dy + dz * dz;
 }
 
+// The excess u2 - (allowance + e)^2 of a squared displacement u2 over the allowance of a particle
+// with extra skin e (NeighborList::max_excess2()): negative while the particle keeps the list
+// valid.
+[[gnu::always_inline]] inline double displacement_excess2(double u2, double allowance, float e) {
+  const double room = allowance + static_cast<double>(e);
+  return u2 - room * room;
+}
+
 // Asks for the cache line of p in the exclusive state, ahead of a store to it. For lines another
 // core has read: the store would otherwise wait for the ownership request when it drains from the
 // store buffer, one line after another; prefetched, the requests overlap. PREFETCHW on x86-64

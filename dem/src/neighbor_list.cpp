@@ -62,12 +62,13 @@ void NeighborList::grow_skins(const Particles& p, const PeriodicCell& cell) {
     return;
   }
   const Vec3 L = cell.lengths();
+  const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
   const double half = 0.5 * skin_;
   const double from = kSkinGrowthFrom * half, most = (kMaxHalfSkin - 1.0) * half;
   for (std::size_t i = 0; i < n; ++i) {
-    const double u = std::sqrt(detail::displacement2(p.x[i], p.y[i], p.z[i], sx0_[i], sy0_[i],
-                                                     sz0_[i], 1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z(),
-                                                     L.x(), L.y(), L.z()));
+    const double u =
+        std::sqrt(detail::displacement2(p.x[i], p.y[i], p.z[i], sx0_[i], sy0_[i], sz0_[i],
+                                        inv_l.x(), inv_l.y(), inv_l.z(), L.x(), L.y(), L.z()));
     // Half of the last extra skin at least, so that a short interval (a sort) does not take the
     // extra skin of a fast particle away at once. The cap e_i <= r_max - r_i is applied by
     // build(), with the radii it lists.

@@ -443,7 +443,7 @@ void System::run(std::int64_t n) {
     } else if (NeighborList::needs_rebuild(neighbors_.displacement_allowance(cell_), moved2)) {
       neighbors_.build(p, cell_, nt);
     }
-    // Afresh, damping forces included: the early ranges' contacts were added to those kick_drift
+    // Afresh, damping forces included: the stopped step's contacts were added to those kick_drift
     // set (the same damping forces, bitwise: -gamma_b v of the same v).
     compute_forces(n == 1);
     time_ += dt_;
