@@ -10,7 +10,8 @@
 //                                            and two full-size ones: what two busy cores give
 //                                            at the same working set per core
 //   bench_interleaved scaling [rounds]       the tiled N = 1e3 .. 1e6 (as BM_StepTiled): cost per
-//                                            particle-step against that of N = 1e3
+//                                            particle-step against that of N = 1e3, in blocks of
+//                                            at least 300 steps (12 s at N = 1e6)
 //
 // Throughput is particle-steps per second of wall time, list builds and sorts included.
 #include <algorithm>
@@ -33,14 +34,14 @@ using demcal::bench::median;
 using demcal::dem::System;
 using demcal::dem::SystemOptions;
 
-// Steps per block: about 0.1 s at 3e7 particle-steps/s.
-int block_steps(const System& s) {
-  return std::max(1, static_cast<int>(3e6 / static_cast<double>(s.particles().size())));
+// Steps per block: about 0.1 s at 3e7 particle-steps/s, and at least min_steps.
+int block_steps(const System& s, int min_steps = 1) {
+  return std::max(min_steps, static_cast<int>(3e6 / static_cast<double>(s.particles().size())));
 }
 
-// Particle-steps per second of one block of steps of s.
-double block(System& s) {
-  const int steps = block_steps(s);
+// Particle-steps per second of one block of steps of s (at least min_steps of them).
+double block(System& s, int min_steps = 1) {
+  const int steps = block_steps(s, min_steps);
   const auto t0 = std::chrono::steady_clock::now();
   s.run(steps);
   const std::chrono::duration<double> dt = std::chrono::steady_clock::now() - t0;
@@ -86,6 +87,13 @@ void compare(const std::vector<std::function<double()>>& blocks,
                 median(ratio[e]), *lo, *hi);
   }
 }
+
+// The fewest steps per block of the scaling comparison: more than the interval between two list
+// builds on these packings (about 250 steps) and a third of that between two sorts (1000), so
+// that a block at every N pays the builds, the sorts and the one final half kick per call in
+// about the proportion of a long run. With 3e6 / N steps alone a block at N = 1e6 was three
+// steps: no build, and a final kick for every third step.
+constexpr int kScalingMinSteps = 300;
 
 int usage() {
   std::fprintf(stderr,
@@ -147,7 +155,7 @@ int main(int argc, char** argv) {
     const auto jammed = demcal::bench::make_jammed(1000);
     for (int k : {1, 2, 3, 5, 10}) {
       engines.push_back(std::make_unique<System>(demcal::bench::tile(*jammed, k, SystemOptions{})));
-      blocks.emplace_back([&s = *engines.back()] { return block(s); });
+      blocks.emplace_back([&s = *engines.back()] { return block(s, kScalingMinSteps); });
       names.push_back("tiled N = " + std::to_string(engines.back()->particles().size()));
     }
     compare(blocks, names, rounds, true);
