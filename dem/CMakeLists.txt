@@ -10,7 +10,8 @@ demcal_add_library(dem SOURCES
   src/programme.cpp
   src/protocol.cpp
   src/system.cpp
-  src/kernels.cpp)
+  src/kernels.cpp
+  src/huge_pages.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 
 # The engine's SIMD loops (src/kernels.cpp), measured in docs/benchmarks.md ("Vector width and

@@ -1,5 +1,6 @@
 #include "demcal/dem/neighbor_list.hpp"
 
+#include "huge_pages.hpp"
 #include "kernels.hpp"
 
 #include <algorithm>
@@ -300,6 +301,13 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   balance_ranges(nt);
   build_lengths_ = L;
   ++builds_;
+  // The arrays the steps read (a no-op below a few MB each, N below about 5e5).
+  detail::advise_huge_pages(offsets_);
+  detail::advise_huge_pages(neighbors_);
+  detail::advise_huge_pages(firsts_);
+  detail::advise_huge_pages(contact_);
+  for (const auto* s0 : {&sx0_, &sy0_, &sz0_}) detail::advise_huge_pages(*s0);
+  detail::advise_huge_pages(extra_);
 }
 
 double NeighborList::displacement_allowance(const PeriodicCell& cell) const {

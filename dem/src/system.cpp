@@ -12,6 +12,7 @@
 
 #include <omp.h>
 
+#include "huge_pages.hpp"
 #include "kernels.hpp"
 
 namespace demcal::dem {
@@ -87,7 +88,15 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
   neighbors_.build(particles_, cell_, options_.threads);
+  use_huge_pages();
   if (forces) compute_forces(false);
+}
+
+void System::use_huge_pages() {
+  Particles& p = particles_;
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
+                        &p.mass, &p.inv_mass})
+    detail::advise_huge_pages(*a);
 }
 
 void System::refresh() {
@@ -297,6 +306,7 @@ void System::compute_forces(bool kick) {
 
 void System::sort_spatially() {
   particles_.permute(neighbors_.spatial_order(particles_, cell_));
+  use_huge_pages();  // the permutation moved the arrays
   neighbors_.build(particles_, cell_, options_.threads);
 }
 

@@ -114,6 +114,8 @@ class System {
   // half kick.
   void compute_forces(bool kick);
   void sort_spatially();
+  // Asks for 2 MB pages for the particle arrays (large systems only; dem/src/huge_pages.hpp).
+  void use_huge_pages();
 
   Particles particles_;
   PeriodicCell cell_;
