@@ -147,10 +147,11 @@ detail::MotionArrays motion_arrays(Particles& p) {
 // particles in the order 0, 1, ..., zeroes what it read, and may kick them. The ranges are the
 // list's thread ranges, balanced by their work and a function of the list alone, so the forces
 // depend only on the thread count, and only the particles near a range boundary move between the
-// threads' caches. The earlier threads read the velocities of these partners in their contact
-// loops; before a kick writes them, their lines are requested for writing at once
-// (docs/benchmarks.md, "Velocity lines of the halo partners"): the kick of the second of two
-// threads took 12 us instead of 4 without.
+// threads' caches. The earlier threads read the positions and velocities of these partners in
+// their contact loops; before the kick-drift writes them, their lines are requested for writing
+// at once (docs/benchmarks.md, "Velocity lines of the halo partners", "Position lines of the
+// halo partners"): the kick of the second of two threads took 12 us instead of 4 without the
+// velocity lines, and the two-thread step is 1-4 % faster with the position lines as well.
 struct ForcePhases {
   Particles& p;
   const NeighborList& nl;
@@ -214,6 +215,9 @@ struct ForcePhases {
   void halo_sums(std::size_t t, bool then_kick) const {
     const auto [lo, hi] = range(t);
     const std::size_t n = p.size();
+    // What the kick-drift writes of the particles that the earlier threads read.
+    double* const written[] = {p.x.data(),  p.y.data(),  p.z.data(),
+                               p.vx.data(), p.vy.data(), p.vz.data()};
     for (std::size_t s = 0; s < t; ++s) {
       double* hx = halo.data() + 3 * n * s;
       double* hy = hx + n;
@@ -223,9 +227,7 @@ struct ForcePhases {
       const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
       for (auto q = first; q != touched.end() && *q < hi; ++q) {
         const std::uint32_t i = *q;
-        detail::prefetch_for_write(&p.vx[i]);
-        detail::prefetch_for_write(&p.vy[i]);
-        detail::prefetch_for_write(&p.vz[i]);
+        for (double* a : written) detail::prefetch_for_write(a + i);
         p.fx[i] += hx[i];
         p.fy[i] += hy[i];
         p.fz[i] += hz[i];
