@@ -37,7 +37,7 @@ void Particles::permute(const std::vector<std::size_t>& order) {
     for (std::size_t k = 0; k < order.size(); ++k) b[k] = a[order[k]];
     a.swap(b);
   };
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &fx, &fy, &fz, &radius, &mass, &inv_mass}) apply(*a);
+  for (auto* a : arrays()) apply(*a);
 }
 
 }  // namespace demcal::dem

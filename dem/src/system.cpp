@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 #include <omp.h>
 
@@ -93,10 +94,7 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
 }
 
 void System::use_huge_pages() {
-  Particles& p = particles_;
-  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
-                        &p.mass, &p.inv_mass})
-    detail::advise_huge_pages(*a);
+  for (const auto* a : std::as_const(particles_).arrays()) detail::advise_huge_pages(*a);
 }
 
 void System::refresh() {
@@ -466,11 +464,8 @@ void System::run(std::int64_t n) {
 }
 
 std::size_t System::state_bytes() const {
-  const Particles& p = particles_;
   std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes();
-  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
-                        &p.mass, &p.inv_mass})
-    b += a->capacity() * sizeof(double);
+  for (const auto* a : particles_.arrays()) b += a->capacity() * sizeof(double);
   return b;
 }
 

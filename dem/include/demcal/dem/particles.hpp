@@ -1,5 +1,6 @@
 #pragma once
 // Particle store: structure of arrays so the hot loops stream through flat, contiguous memory.
+#include <array>
 #include <cstddef>
 #include <vector>
 
@@ -15,6 +16,14 @@ struct Particles {
   std::vector<double> radius, mass, inv_mass;
 
   [[nodiscard]] std::size_t size() const { return radius.size(); }
+
+  // Every per-particle array, for code that treats them all alike (reordering, memory).
+  [[nodiscard]] std::array<std::vector<double>*, 12> arrays() {
+    return {&x, &y, &z, &vx, &vy, &vz, &fx, &fy, &fz, &radius, &mass, &inv_mass};
+  }
+  [[nodiscard]] std::array<const std::vector<double>*, 12> arrays() const {
+    return {&x, &y, &z, &vx, &vy, &vz, &fx, &fy, &fz, &radius, &mass, &inv_mass};
+  }
 
   // Appends a particle at rest with the given radius; its mass is density * 4/3 pi r^3.
   void add(double px, double py, double pz, double r, double density);
