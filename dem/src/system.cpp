@@ -142,10 +142,11 @@ detail::MotionArrays motion_arrays(Particles& p) {
 // range has), adds the contacts of its pairs (i in its range) in place, and puts the reactions on
 // partners j beyond its range (j > i, so only in later ranges) into its halo buffer. Once the
 // earlier threads are done, each thread adds the halo buffers of the earlier threads to its own
-// particles in the order 0, 1, ..., zeroes what it read, and may kick them. The ranges are the
-// list's thread ranges, balanced by their work and a function of the list alone, so the forces
-// depend only on the thread count, and only the particles near a range boundary move between the
-// threads' caches. The earlier threads read the positions and velocities of these partners in
+// particles in the order 0, 1, ... and may kick them; the buffers read are zeroed, by the reader
+// (halo_sums() with zero) or, inside run(), by their owner before it writes them again. The ranges
+// are the list's thread ranges, balanced by their work and a function of the list alone, so the
+// forces depend only on the thread count, and only the particles near a range boundary move between
+// the threads' caches. The earlier threads read the positions and velocities of these partners in
 // their contact loops; before the kick-drift writes them, their lines are requested for writing
 // at once (docs/benchmarks.md, "Velocity lines of the halo partners", "Position lines of the
 // halo partners"): the kick of the second of two threads took 12 us instead of 4 without the
@@ -153,7 +154,7 @@ detail::MotionArrays motion_arrays(Particles& p) {
 struct ForcePhases {
   Particles& p;
   const NeighborList& nl;
-  std::vector<double>& halo;  // T - 1 buffers of 3 N, zero, and left zero by their readers
+  std::vector<double>& halo;  // T - 1 buffers of 3 N, zero between force computations
   double damping;
   double dt;
 
@@ -210,7 +211,8 @@ struct ForcePhases {
     }
   }
 
-  void halo_sums(std::size_t t, bool then_kick) const {
+  // zero: leave the buffers read zero (else their owners zero them, clear_halo()).
+  void halo_sums(std::size_t t, bool then_kick, bool zero) const {
     const auto [lo, hi] = range(t);
     const std::size_t n = p.size();
     // What the kick-drift writes of the particles that the earlier threads read.
@@ -229,19 +231,22 @@ struct ForcePhases {
         p.fx[i] += hx[i];
         p.fy[i] += hy[i];
         p.fz[i] += hz[i];
-        hx[i] = hy[i] = hz[i] = 0.0;
+        if (zero) hx[i] = hy[i] = hz[i] = 0.0;
       }
     }
     if (then_kick) detail::kick(motion_arrays(p), lo, hi, dt);
   }
 
-  // Zeroes every thread's halo buffer (where its pairs wrote), for forces that are dropped.
-  void clear_halos() const {
+  // Zeroes halo buffer s where thread s's pairs write.
+  void clear_halo(std::size_t s) const {
     const std::size_t n = p.size();
-    for (std::size_t s = 0; s + 2 < nl.thread_bounds().size(); ++s) {
-      double* h = halo.data() + 3 * n * s;
-      for (const std::uint32_t j : nl.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
-    }
+    double* h = halo.data() + 3 * n * s;
+    for (const std::uint32_t j : nl.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
+  }
+
+  // Zeroes every thread's halo buffer, for forces that are dropped.
+  void clear_halos() const {
+    for (std::size_t s = 0; s + 2 < nl.thread_bounds().size(); ++s) clear_halo(s);
   }
 };
 
@@ -300,7 +305,7 @@ void System::compute_forces(bool kick) {
   on_threads(options_.threads, [&](std::size_t t) {
     phases.contacts(in, t, ForcePhases::Part::kAll, true);
 #pragma omp barrier
-    phases.halo_sums(t, kick);
+    phases.halo_sums(t, kick, true);
   });
 }
 
@@ -323,8 +328,9 @@ void System::step() {
 // finished the contact forces of step k - 1, the halo sums of those forces; the kick-drift of its
 // boundary runs (NeighborList::boundary_runs(): the particles the earlier threads read), then of
 // the rest of its range; the contact forces of its early range (NeighborList::early_range(): they
-// read only the thread's own particles); once the later threads have moved their boundary runs,
-// the rest of its contact forces; once every thread has finished its kick-drift, the rebuild
+// read only the thread's own particles); once the later threads have moved their boundary runs
+// (and so summed its halo of step k - 1), the zeroing of its halo buffer and the rest of its
+// contact forces; once every thread has finished its kick-drift, the rebuild
 // decision (all read the largest excess of a displacement over its allowance of all, so all take
 // the same). The waits are on per-thread step counters (Progress), not barriers: they are all the
 // order needs, since a thread reads and hands forces only to particles of later threads (j > i),
@@ -374,7 +380,7 @@ void System::run(std::int64_t n) {
           // The halo sums of step k - 1, once the earlier threads have written their buffers
           // (and are done reading this thread's positions and velocities of step k - 1).
           wait_until(progress.get(), &Progress::forced, 0, t, k - 1, oversubscribed);
-          phases.halo_sums(t, false);
+          phases.halo_sums(t, false, false);
         }
         const Vec3 stretch = cell.advance(dt_);
         const double s[3] = {stretch.x(), stretch.y(), stretch.z()};
@@ -404,6 +410,11 @@ void System::run(std::int64_t n) {
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
         phases.contacts(in, t, ForcePhases::Part::kEarly);
         if (team) wait_until(progress.get(), &Progress::bounded, t + 1, unt, k, oversubscribed);
+        // The later threads have summed this thread's halo of step k - 1 (before moving their
+        // boundary runs). The owner zeroes it: its lines are then in the owner's cache, where the
+        // rest of its contacts write them again, instead of moving to the reader for the zeroing
+        // and back for the writes (docs/benchmarks.md, "Halo buffers zeroed by their owner").
+        if (team && k > 0 && t + 1 < unt) phases.clear_halo(t);
         phases.contacts(in, t, ForcePhases::Part::kRest);
         if (team) wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
         double m2 = -std::numeric_limits<double>::infinity();
@@ -420,7 +431,7 @@ void System::run(std::int64_t n) {
         if (team) progress[t].forced.store(k, std::memory_order_release);
         if (k + 1 == n) {
           if (team) wait_until(progress.get(), &Progress::forced, 0, t, k, oversubscribed);
-          phases.halo_sums(t, true);
+          phases.halo_sums(t, true, true);
           if (t == 0) {
             done = n;
             cell_after = cell;
