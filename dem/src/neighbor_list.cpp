@@ -323,6 +323,7 @@ void NeighborList::balance_ranges(std::size_t nt) {
   early_.assign(2 * nt, 0);
   halo_partners_.resize(nt > 1 ? nt : 0);
   boundary_runs_.assign(nt, {});
+  halo_free_runs_.assign(nt, {});
   if (nt == 1) return;
   // Ranges of equal particle counts are not equal work in a half list: the pairs that wrap across
   // the periodic boundary between the first and the last slab are all listed at the first slab's
@@ -418,10 +419,13 @@ void NeighborList::balance_ranges(std::size_t nt) {
       return offsets_[i + 1] == offsets_[i] || neighbors_[offsets_[i + 1] - 1] < hi;
     };
     // From the start of the longest run of such particles (the middle of the slab: near its
-    // faces they alternate with particles that have partners beyond).
+    // faces they alternate with particles that have partners beyond). The runs of at least
+    // kHaloFreeRun of them are the range's halo-free runs.
     std::size_t e0 = lo, run = 0;
-    for (std::size_t i = lo, start = lo; i < hi; ++i) {
-      if (!inside(i)) {
+    auto& free_runs = halo_free_runs_[t];
+    for (std::size_t i = lo, start = lo; i <= hi; ++i) {
+      if (i == hi || !inside(i)) {
+        if (t + 1 < nt && i - start >= kHaloFreeRun) free_runs.emplace_back(start, i);
         start = i + 1;
       } else if (i + 1 - start > run) {
         run = i + 1 - start;
@@ -471,6 +475,7 @@ std::size_t NeighborList::other_bytes() const {
                   bytes(binned_r_) + bytes(binned_index_);
   for (const auto& v : halo_partners_) b += bytes(v);
   for (const auto& v : boundary_runs_) b += bytes(v);
+  for (const auto& v : halo_free_runs_) b += bytes(v);
   b += bytes(bounds_) + bytes(early_) + bytes(inbound_) + bytes(reached_);
   return b;
 }

@@ -198,11 +198,28 @@ struct ForcePhases {
     whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
                                   ? 0
                                   : std::numeric_limits<std::uint32_t>::max();
+    // The halo-free runs' pairs without the partner test (7 % of their time with it).
+    detail::ForceTargets in_place = f;
+    in_place.hx = in_place.hy = in_place.hz = nullptr;
+    in_place.split = static_cast<std::uint32_t>(n);
+    static const std::vector<std::pair<std::size_t, std::size_t>> no_runs;
+    const auto& free_runs = f.hx != nullptr ? nl.halo_free_runs(t) : no_runs;
     const auto [e0, e1] = nl.early_range(t);
     auto add = [&](std::size_t a, std::size_t b) {
-      if (a < b)
-        detail::add_contact_forces(whole, static_cast<std::uint32_t>(a),
-                                   static_cast<std::uint32_t>(b), f);
+      auto kernel = [&](std::size_t u, std::size_t v, const detail::ForceTargets& to) {
+        if (u < v)
+          detail::add_contact_forces(whole, static_cast<std::uint32_t>(u),
+                                     static_cast<std::uint32_t>(v), to);
+      };
+      for (const auto& [r0, r1] : free_runs) {
+        if (r1 <= a) continue;
+        if (r0 >= b) break;
+        const std::size_t u = std::max(a, r0), v = std::min(b, r1);
+        kernel(a, u, f);
+        kernel(u, v, in_place);
+        a = v;
+      }
+      kernel(a, b, f);
     };
     if (part != Part::kRest) add(e0, e1);
     if (part != Part::kEarly) {
@@ -330,16 +347,17 @@ void System::step() {
 // the rest of its range; the contact forces of its early range (NeighborList::early_range(): they
 // read only the thread's own particles); once the later threads have moved their boundary runs
 // (and so summed its halo of step k - 1), the zeroing of its halo buffer and the rest of its
-// contact forces; once every thread has finished its kick-drift, the rebuild
-// decision (all read the largest excess of a displacement over its allowance of all, so all take
-// the same). The waits are on per-thread step counters (Progress), not barriers: they are all the
-// order needs, since a thread reads and hands forces only to particles of later threads (j > i),
-// so the first of two threads never waits for the second's contact forces, and waits for its
-// kick-drift only where it reads it. A step whose kick-drift finds that the list must be rebuilt
-// (or a sort is due) ends the region; its contact forces are dropped (the halo buffers zeroed),
-// and after the wrap, sort or build the forces are computed afresh from the damping forces of the
-// same velocities (bitwise what kick-drift set). Each thread advances its own copy of the cell,
-// step by step as the serial loop advances cell_, so all use bitwise the same lengths.
+// contact forces; once every thread has finished its kick-drift, the rebuild decision (all read
+// the largest excess of a displacement over its allowance of all, so all take the same; a serial
+// engine decides right after its kick-drift, before the contact forces). The waits are on
+// per-thread step counters (Progress), not barriers: they are all the order needs, since a thread
+// reads and hands forces only to particles of later threads (j > i), so the first of two threads
+// never waits for the second's contact forces, and waits for its kick-drift only where it reads it.
+// A step whose kick-drift finds that the list must be rebuilt (or a sort is due) ends the region;
+// its contact forces, if any, are dropped (the halo buffers zeroed), and after the wrap, sort or
+// build the forces are computed afresh from the damping forces of the same velocities (bitwise what
+// kick-drift set). Each thread advances its own copy of the cell, step by step as the serial loop
+// advances cell_, so all use bitwise the same lengths.
 void System::run(std::int64_t n) {
   Particles& p = particles_;
   const int nt = options_.threads;
@@ -404,9 +422,25 @@ void System::run(std::int64_t n) {
         // Two slots per thread, by the parity of k: a thread can be one step ahead of a reader.
         moved_[2 * t + (k & 1)] = m;
         if (team) progress[t].drifted.store(k, std::memory_order_release);
-        // The contact forces ahead of the decision below (if the step needs a new list, they are
+        // The rebuild decision: all threads read the largest excess of all, so all take the same.
+        auto stops = [&] {
+          double m2 = -std::numeric_limits<double>::infinity();
+          for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
+          if (!sort_due(steps_ + k + 1) && !NeighborList::needs_rebuild(allowance, m2))
+            return false;
+          if (t == 0) {
+            done = k;
+            stopped = true;
+            moved2 = m2;
+            cell_after = cell;
+          }
+          return true;
+        };
+        // One thread decides at once. A team computes the contact forces ahead of the decision,
+        // while the other threads finish their kick-drift (if the step needs a new list, they are
         // dropped): first those that read only this thread's particles, then, once the later
         // threads have moved their boundary runs, the rest.
+        if (!team && stops()) return;
         const detail::ForceKernelInput in = kernel_input(p, cell, neighbors_, options_);
         phases.contacts(in, t, ForcePhases::Part::kEarly);
         if (team) wait_until(progress.get(), &Progress::bounded, t + 1, unt, k, oversubscribed);
@@ -416,17 +450,9 @@ void System::run(std::int64_t n) {
         // and back for the writes (docs/benchmarks.md, "Halo buffers zeroed by their owner").
         if (team && k > 0 && t + 1 < unt) phases.clear_halo(t);
         phases.contacts(in, t, ForcePhases::Part::kRest);
-        if (team) wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
-        double m2 = -std::numeric_limits<double>::infinity();
-        for (std::size_t u = 0; u < unt; ++u) m2 = std::max(m2, moved_[2 * u + (k & 1)]);
-        if (sort_due(steps_ + k + 1) || NeighborList::needs_rebuild(allowance, m2)) {
-          if (t == 0) {
-            done = k;
-            stopped = true;
-            moved2 = m2;
-            cell_after = cell;
-          }
-          return;
+        if (team) {
+          wait_until(progress.get(), &Progress::drifted, 0, unt, k, oversubscribed);
+          if (stops()) return;
         }
         if (team) progress[t].forced.store(k, std::memory_order_release);
         if (k + 1 == n) {

@@ -50,6 +50,25 @@ System ghost_packing(std::size_t n, double nu, double w, std::uint64_t seed, dou
   return System(std::move(p), PeriodicCell(Vec3::Constant(L)), o);
 }
 
+// A packing of 3000 ghost particles (nu = 0.5, radii in [1, 2]) in the engine's spatial order,
+// with a neighbour list of the system's skin to build on it.
+struct SortedPacking {
+  explicit SortedPacking(std::uint64_t seed)
+      : s(ghost_packing(3000, 0.5, 2.0, seed, 0.0)),
+        p(s.particles()),
+        nl(s.neighbor_list().skin()) {
+    p.permute(nl.spatial_order(p, s.cell()));
+  }
+  // The list built with this many threads.
+  const NeighborList& build(int threads) {
+    nl.build(p, s.cell(), threads);
+    return nl;
+  }
+  System s;
+  Particles p;
+  NeighborList nl;
+};
+
 TEST(NeighborList, AgreesWithBruteForceOnDenseRandomPackings) {
   for (double w : {1.0, 3.0, 5.0}) {
     for (double nu : {0.3, 0.6}) {
@@ -168,13 +187,10 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
 // the last slab are listed at the first slab, so of two ranges the first must hold fewer
 // particles than the second.
 TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond) {
-  System s = ghost_packing(3000, 0.5, 2.0, 41, 0.0);
-  Particles p = s.particles();
-  NeighborList nl(s.neighbor_list().skin());
-  p.permute(nl.spatial_order(p, s.cell()));
-  const std::size_t n = p.size();
+  SortedPacking sp(41);
+  const std::size_t n = sp.p.size();
   for (int threads : {2, 3, 5}) {
-    nl.build(p, s.cell(), threads);
+    const NeighborList& nl = sp.build(threads);
     const std::vector<std::uint32_t>& off = nl.offsets();
     const std::vector<std::uint32_t>& nb = nl.neighbors();
     auto cost = [&](std::size_t a, std::size_t b) {
@@ -208,6 +224,40 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
   }
 }
 
+// The halo-free runs of range t < T - 1 (pairs the engine adds without testing each partner
+// against the range): exactly the maximal runs of at least kHaloFreeRun particles whose partners
+// all lie inside the range, taken here from the list by their definition; none for the last range
+// and after a serial build.
+TEST(NeighborList, HaloFreeRunsAreTheLongRunsOfParticlesWithAllPartnersInsideTheirRange) {
+  SortedPacking sp(47);
+  EXPECT_TRUE(sp.build(1).halo_free_runs(0).empty());
+  for (int threads : {2, 3, 5}) {
+    const NeighborList& nl = sp.build(threads);
+    // Whether every partner of particle i lies below hi.
+    auto inside = [&nl](std::size_t i, std::size_t hi) {
+      for (std::size_t q = nl.offsets()[i]; q < nl.offsets()[i + 1]; ++q)
+        if (nl.neighbors()[q] >= hi) return false;
+      return true;
+    };
+    const std::size_t last = nl.thread_bounds().size() - 2;
+    std::size_t covered = 0;
+    for (std::size_t t = 0; t <= last; ++t) {
+      SCOPED_TRACE("T = " + std::to_string(threads) + ", range " + std::to_string(t));
+      const std::size_t lo = nl.thread_bounds()[t], hi = nl.thread_bounds()[t + 1];
+      std::vector<std::pair<std::size_t, std::size_t>> expected;
+      for (std::size_t i = lo, start = lo; t < last && i <= hi; ++i) {
+        if (i < hi && inside(i, hi)) continue;
+        if (i - start >= NeighborList::kHaloFreeRun) expected.emplace_back(start, i);
+        start = i + 1;
+      }
+      EXPECT_EQ(nl.halo_free_runs(t), expected);
+      for (const auto& [a, b] : expected) covered += nl.offsets()[b] - nl.offsets()[a];
+    }
+    // The runs hold a good part of the pairs (the middle of each slab but the last).
+    EXPECT_GT(covered, nl.offsets()[nl.thread_bounds()[last]] / 4) << "T = " << threads;
+  }
+}
+
 // The early ranges (contact forces a thread adds before it waits for the others' moved
 // particles): inside their thread range, of particles whose partners all lie in that range (so
 // that they read nothing another thread moves), and as long as the criterion says: work (pairs
@@ -215,14 +265,10 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
 // range's work before that wait (kKickDriftCost per particle, kRangeHaloCost per partner handed to
 // it by an earlier range) and the most of any range, unless the run of such particles ends first.
 TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheWait) {
-  System s = ghost_packing(3000, 0.5, 2.0, 43, 0.0);
-  Particles p = s.particles();
-  NeighborList nl(s.neighbor_list().skin());
-  p.permute(nl.spatial_order(p, s.cell()));
-  nl.build(p, s.cell(), 1);
-  EXPECT_EQ(nl.early_range(0), (std::pair<std::size_t, std::size_t>{0, 0}));
+  SortedPacking sp(43);
+  EXPECT_EQ(sp.build(1).early_range(0), (std::pair<std::size_t, std::size_t>{0, 0}));
   for (int threads : {2, 3, 5}) {
-    nl.build(p, s.cell(), threads);
+    const NeighborList& nl = sp.build(threads);
     const std::vector<std::uint32_t>& off = nl.offsets();
     const std::vector<std::uint32_t>& nb = nl.neighbors();
     const std::vector<std::size_t>& bounds = nl.thread_bounds();

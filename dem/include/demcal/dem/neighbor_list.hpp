@@ -136,6 +136,16 @@ class NeighborList {
     return boundary_runs_.at(t);
   }
   static constexpr std::size_t kBoundaryGap = 64;
+  // After a build with T > 1 threads: the runs [first, second) of range t, ascending, of at least
+  // kHaloFreeRun particles whose partners all lie inside range t, for t < T - 1: the pairs whose
+  // reactions an engine thread adds in place without testing each partner against the range
+  // (about half of the first of two ranges' pairs, the middle of its slab). None after a serial
+  // build.
+  [[nodiscard]] const std::vector<std::pair<std::size_t, std::size_t>>& halo_free_runs(
+      std::size_t t) const {
+    return halo_free_runs_.at(t);
+  }
+  static constexpr std::size_t kHaloFreeRun = 32;
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
@@ -165,6 +175,7 @@ class NeighborList {
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
   std::vector<std::vector<std::uint32_t>> halo_partners_;
   std::vector<std::vector<std::pair<std::size_t, std::size_t>>> boundary_runs_{{}};
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> halo_free_runs_{{}};
   std::vector<std::size_t> bounds_{0, 0};    // thread ranges (thread_bounds())
   std::vector<std::size_t> early_{0, 0};     // early ranges (early_range()), two per thread
   std::vector<std::uint32_t> inbound_;       // scratch of balance_ranges()
