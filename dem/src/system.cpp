@@ -178,13 +178,16 @@ struct ForcePhases {
       }
     }
     const std::size_t n = p.size();
-    detail::ForceTargets f{p.fx.data(),
-                           p.fy.data(),
-                           p.fz.data(),
-                           nullptr,
-                           nullptr,
-                           nullptr,
-                           static_cast<std::uint32_t>(n)};
+    // Every reaction in place: for the last range, and for the halo-free runs of the others
+    // (their pairs without the partner test, which costs 7 % of their time).
+    const detail::ForceTargets in_place{p.fx.data(),
+                                        p.fy.data(),
+                                        p.fz.data(),
+                                        nullptr,
+                                        nullptr,
+                                        nullptr,
+                                        static_cast<std::uint32_t>(n)};
+    detail::ForceTargets f = in_place;
     if (t + 2 < nl.thread_bounds().size()) {  // not the last range: reactions beyond go to halo t
       double* h = halo.data() + 3 * n * t;
       f.hx = h;
@@ -198,10 +201,6 @@ struct ForcePhases {
     whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
                                   ? 0
                                   : std::numeric_limits<std::uint32_t>::max();
-    // The halo-free runs' pairs without the partner test (7 % of their time with it).
-    detail::ForceTargets in_place = f;
-    in_place.hx = in_place.hy = in_place.hz = nullptr;
-    in_place.split = static_cast<std::uint32_t>(n);
     static const std::vector<std::pair<std::size_t, std::size_t>> no_runs;
     const auto& free_runs = f.hx != nullptr ? nl.halo_free_runs(t) : no_runs;
     const auto [e0, e1] = nl.early_range(t);
