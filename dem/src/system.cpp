@@ -201,8 +201,7 @@ struct ForcePhases {
     whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
                                   ? 0
                                   : std::numeric_limits<std::uint32_t>::max();
-    static const std::vector<std::pair<std::size_t, std::size_t>> no_runs;
-    const auto& free_runs = f.hx != nullptr ? nl.halo_free_runs(t) : no_runs;
+    const auto& free_runs = nl.halo_free_runs(t);  // none for the last range
     const auto [e0, e1] = nl.early_range(t);
     auto add = [&](std::size_t a, std::size_t b) {
       auto kernel = [&](std::size_t u, std::size_t v, const detail::ForceTargets& to) {
