@@ -224,7 +224,8 @@ void RunPredict(const PredictOptions& o) {
   const std::string ext = out.extension().string();
   if (ext == ".h5" || ext == ".hdf5") {
     FailOption("--output",
-               "HDF5 output needs the records module, which is not built yet; write .csv");
+               "predict writes CSV only (HDF5 records hold DEM runs, not model paths); give a "
+               ".csv file");
   }
   CheckVolumeFraction(o.nu0, "--nu0");
 

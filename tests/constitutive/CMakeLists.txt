@@ -33,8 +33,8 @@ if(TARGET demcal)
             -o "${CMAKE_CURRENT_BINARY_DIR}/predict_bad.csv")
   set_tests_properties(cli.predict.bad_parameter_file PROPERTIES LABELS cli
     PASS_REGULAR_EXPRESSION "key 'isotropic\\.alpha'.*must be > 0")
-  add_test(NAME cli.predict.hdf5_not_available
+  add_test(NAME cli.predict.hdf5_refused
     COMMAND demcal predict "${_data}/paper.toml" --path uni -o out.h5)
-  set_tests_properties(cli.predict.hdf5_not_available PROPERTIES LABELS cli
-    PASS_REGULAR_EXPRESSION "HDF5 output needs the records module")
+  set_tests_properties(cli.predict.hdf5_refused PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "--output.*predict writes CSV only")
 endif()
