@@ -144,13 +144,14 @@ detail::MotionArrays motion_arrays(Particles& p) {
 // earlier threads are done, each thread adds the halo buffers of the earlier threads to its own
 // particles in the order 0, 1, ... and may kick them; the buffers read are zeroed, by the reader
 // (halo_sums() with zero) or, inside run(), by their owner before it writes them again. The ranges
-// are the list's thread ranges, balanced by their work and a function of the list alone, so the
-// forces depend only on the thread count, and only the particles near a range boundary move between
-// the threads' caches. The earlier threads read the positions and velocities of these partners in
-// their contact loops; before the kick-drift writes them, their lines are requested for writing
-// at once (docs/benchmarks.md, "Velocity lines of the halo partners", "Position lines of the
-// halo partners"): the kick of the second of two threads took 12 us instead of 4 without the
-// velocity lines, and the two-thread step is 1-4 % faster with the position lines as well.
+// are the list's thread ranges, balanced by their work and a function of the list alone, so for a
+// given list the forces depend only on the thread count, and only the particles near a range
+// boundary move between the threads' caches. The earlier threads read the positions and velocities
+// of these partners in their contact loops; before the kick-drift writes them, their lines are
+// requested for writing at once (docs/benchmarks.md, "Velocity lines of the halo partners",
+// "Position lines of the halo partners"): the kick of the second of two threads took 12 us instead
+// of 4 without the velocity lines, and the two-thread step is 1-4 % faster with the position lines
+// as well.
 struct ForcePhases {
   Particles& p;
   const NeighborList& nl;

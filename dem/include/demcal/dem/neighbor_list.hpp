@@ -5,7 +5,9 @@
 // neighbors[offsets[i] .. offsets[i+1]), and firsts[k] is the i of pair k. Each particle carries
 // half of the skin, h_i = skin/2 + e_i, with an extra e_i >= 0 for the fast ones (below): a pair
 // is listed when its minimum-image distance is below (r_i + e_i) + (r_j + e_j) + skin at build
-// time. Which non-touching pairs are listed never changes the forces (they add exact zeros).
+// time. Which non-touching pairs are listed never changes the forces of a serial engine (they add
+// exact zeros); with threads, the thread ranges balanced on the list set the order of some
+// additions (thread_bounds()).
 //
 // Rebuild criterion (exact bound, also under box deformation): let s be fractional coordinates,
 // u_i = (s_i - s_i,build) * L the non-affine displacement since the build expressed in the current

@@ -6,7 +6,8 @@
 //   1. half kick     v += dt/2 f/m
 //   2. drift         x += v dt                        (non-affine motion)
 //   3. affine motion L_k *= exp(rate_k dt), x_k *= exp(rate_k dt), positions wrapped into the box
-//   4. neighbour list rebuilt when its criterion fails
+//   4. neighbour list rebuilt when its criterion fails, or the particles sorted spatially and the
+//      list rebuilt when a sort is due
 //   5. forces        contacts at the half-step velocities, background damping -gamma_b v
 //   6. half kick     v += dt/2 f/m
 // Velocities are fluctuations about the affine flow; the overlap rate of a contact includes the
@@ -32,8 +33,9 @@ struct SystemOptions {
   // Extra skin for the fast particles (NeighborList::set_skin_growth()): at each build, a
   // particle that moved more than 0.3 skin/2 since the last one gets the half skin
   // skin_growth times that displacement (capped), the others skin/2, so that a few rattlers no
-  // longer set the interval between builds. Only the speed depends on it (the forces do not
-  // depend on which non-touching pairs are listed); 0 gives every particle skin/2. Default 4,
+  // longer set the interval between builds. Only the speed of a serial engine depends on it (the
+  // forces do not depend on which non-touching pairs are listed); with threads > 1 the thread
+  // ranges follow the list, so the rounding does too. 0 gives every particle skin/2. Default 4,
   // measured on the jammed benchmark packing (docs/benchmarks.md, "Extra skins").
   double skin_growth = 4.0;
   // Steps between spatial sorts of the particles into cell order (keeps neighbours close in
@@ -66,9 +68,10 @@ class System {
   // std::invalid_argument with the reason) and builds the neighbour list and the first forces.
   System(Particles particles, PeriodicCell cell, const SystemOptions& options);
 
-  // Continues from a saved state bitwise: the stored forces are kept (velocity Verlet begins each
-  // step with the previous step's forces, whose dashpot part used half-step velocities), only the
-  // neighbour list is rebuilt.
+  // Continues from a saved state: the stored forces are kept (velocity Verlet begins each step with
+  // the previous step's forces, whose dashpot part used half-step velocities), only the neighbour
+  // list is rebuilt. Bitwise the uninterrupted run for a serial engine; with threads > 1 the
+  // rebuilt list can give other thread ranges, and so other rounding.
   static System restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
                         double time, std::int64_t steps);
 
