@@ -5,5 +5,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 demcal_add_library(records SOURCES
   src/h5.cpp
   src/hdf5_io.cpp
+  src/names.cpp
   src/record.cpp)
 target_link_libraries(demcal_records PRIVATE HDF5::HDF5)
+target_link_libraries(demcal_records PUBLIC demcal::common)

@@ -1,0 +1,33 @@
+#pragma once
+// The character set of record names and the known test modes (docs/data-format.md, "Names";
+// docs/security.md). Names of tests, snapshots and series columns reach other languages (gnuplot
+// scripts, HTML, TOML, shell scripts, LAMMPS decks) through the report and the exports, so they
+// are checked where they enter: the config reader, the records reader and the importers.
+#include <array>
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+namespace demcal::records {
+
+// A name is 1 to kMaxNameLength characters from A-Z a-z 0-9 _ . + -, the first a letter, a digit
+// or '_'. Plain ASCII with no quote, space, '$', '`', '\', ';', ',' or control character: the
+// same name is safe as a file name, a CSV cell, a shell word and a string in every emitted
+// language.
+inline constexpr std::size_t kMaxNameLength = 64;
+
+// "" when `name` is a valid name, else why not ("is empty", "contains the character '$'", ...).
+[[nodiscard]] std::string name_problem(std::string_view name);
+
+// Throws std::invalid_argument("<what> '<name>' <why>; names are ...") when `name` is not valid;
+// the name is quoted with common::printable().
+void check_name(std::string_view what, std::string_view name);
+
+// The test modes of the schema, in programme order.
+inline constexpr std::array<std::string_view, 6> kModes = {"prepare", "iso", "uni",
+                                                           "d2",      "d3",  "custom"};
+[[nodiscard]] bool is_mode(std::string_view mode);
+// "prepare, iso, uni, d2, d3 or custom", for messages.
+[[nodiscard]] std::string mode_list();
+
+}  // namespace demcal::records

@@ -1,0 +1,60 @@
+#include "demcal/records/names.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "demcal/common/printable.hpp"
+
+namespace demcal::records {
+
+namespace {
+
+bool is_alnum(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+}
+
+bool is_name_char(char c) {
+  return is_alnum(c) || c == '_' || c == '.' || c == '+' || c == '-';
+}
+
+}  // namespace
+
+std::string name_problem(std::string_view name) {
+  if (name.empty()) return "is empty";
+  if (name.size() > kMaxNameLength)
+    return "is " + std::to_string(name.size()) + " characters long, more than " +
+           std::to_string(kMaxNameLength);
+  for (const char c : name) {
+    if (is_name_char(c)) continue;
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x21 && u < 0x7f) return std::string("contains the character '") + c + "'";
+    return "contains the byte " + common::printable(std::string_view(&c, 1));
+  }
+  if (!is_alnum(name.front()) && name.front() != '_')
+    return std::string("starts with '") + name.front() + "'";
+  return "";
+}
+
+void check_name(std::string_view what, std::string_view name) {
+  const std::string why = name_problem(name);
+  if (why.empty()) return;
+  throw std::invalid_argument(std::string(what) + " '" + common::printable(name) + "' " + why +
+                              "; names are 1 to " + std::to_string(kMaxNameLength) +
+                              " characters from A-Z a-z 0-9 _ . + -, the first a letter, digit "
+                              "or _");
+}
+
+bool is_mode(std::string_view mode) {
+  return std::find(kModes.begin(), kModes.end(), mode) != kModes.end();
+}
+
+std::string mode_list() {
+  std::string out;
+  for (std::size_t i = 0; i < kModes.size(); ++i) {
+    if (i > 0) out += i + 1 == kModes.size() ? " or " : ", ";
+    out += kModes[i];
+  }
+  return out;
+}
+
+}  // namespace demcal::records
