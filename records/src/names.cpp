@@ -19,11 +19,11 @@ bool is_name_char(char c) {
 
 }  // namespace
 
-std::string name_problem(std::string_view name) {
+std::string name_problem(std::string_view name, std::size_t max_length) {
   if (name.empty()) return "is empty";
-  if (name.size() > kMaxNameLength)
+  if (name.size() > max_length)
     return "is " + std::to_string(name.size()) + " characters long, more than " +
-           std::to_string(kMaxNameLength);
+           std::to_string(max_length);
   for (const char c : name) {
     if (is_name_char(c)) continue;
     const auto u = static_cast<unsigned char>(c);

@@ -17,7 +17,9 @@ namespace demcal::records {
 inline constexpr std::size_t kMaxNameLength = 64;
 
 // "" when `name` is a valid name, else why not ("is empty", "contains the character '$'", ...).
-[[nodiscard]] std::string name_problem(std::string_view name);
+// `max_length` other than kMaxNameLength serves file names made of names (LAMMPS exports).
+[[nodiscard]] std::string name_problem(std::string_view name,
+                                       std::size_t max_length = kMaxNameLength);
 
 // Throws std::invalid_argument("<what> '<name>' <why>; names are ...") when `name` is not valid;
 // the name is quoted with common::printable().
