@@ -2,6 +2,7 @@
 #include "h5.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <optional>
 #include <stdexcept>
@@ -10,10 +11,29 @@ namespace demcal::records::h5 {
 
 namespace {
 
-herr_t first_error(unsigned n, const H5E_error2_t* err, void* data) {
-  if (n == 0 && err != nullptr && err->desc != nullptr)
-    *static_cast<std::string*>(data) = err->desc;
+// What an error stack says: its innermost message, and the errno of a failed system call if a
+// file driver reported one ("..., errno = 28, error message = 'No space left on device', ...").
+struct StackReport {
+  std::string innermost;
+  int error_number = 0;
+};
+
+herr_t scan_error(unsigned n, const H5E_error2_t* err, void* data) {
+  if (err == nullptr || err->desc == nullptr) return 0;
+  auto* report = static_cast<StackReport*>(data);
+  if (n == 0) report->innermost = err->desc;
+  if (report->error_number == 0) {
+    const char* at = std::strstr(err->desc, "errno = ");
+    if (at != nullptr) report->error_number = std::atoi(at + std::strlen("errno = "));
+  }
   return 0;
+}
+
+StackReport scan_stack() {
+  StackReport r;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, scan_error, &r);
+  H5Eclear2(H5E_DEFAULT);
+  return r;
 }
 
 herr_t collect_attr_name(hid_t /*loc*/, const char* name, const H5A_info_t* /*info*/, void* data) {
@@ -61,7 +81,7 @@ void write_scalar(const Loc& obj, const std::string& name, hid_t file_type, hid_
 }
 
 std::string attr_where(const Loc& obj, const std::string& name) {
-  return "attribute '" + name + "' of " + obj.path;
+  return "attribute '" + common::printable(name) + "' of " + obj.path;
 }
 
 Attribute open_attr(const Loc& obj, const std::string& name) {
@@ -157,15 +177,13 @@ void silence_errors() {
 }
 
 std::string reason() {
-  std::string s;
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, first_error, &s);
-  H5Eclear2(H5E_DEFAULT);
-  return s;
+  return scan_stack().innermost;
 }
 
 void fail(const std::string& what) {
-  const std::string r = reason();
-  throw std::runtime_error(r.empty() ? what : what + " (HDF5: " + r + ")");
+  const StackReport r = scan_stack();
+  if (r.error_number > 0) throw IoError(what, std::strerror(r.error_number));
+  throw std::runtime_error(r.innermost.empty() ? what : what + " (HDF5: " + r.innermost + ")");
 }
 
 // ---- writing ----

@@ -9,9 +9,12 @@
 #include <array>
 #include <cstdint>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "demcal/common/printable.hpp"
 
 namespace demcal::records::h5 {
 
@@ -60,6 +63,7 @@ using Attribute = Handle<H5Aclose>;
 using Space = Handle<H5Sclose>;
 using Type = Handle<H5Tclose>;
 using Plist = Handle<H5Pclose>;
+using Object = Handle<H5Oclose>;
 
 // HDF5 (as built by Debian) is not thread-safe: the module serialises its calls on this lock.
 std::mutex& library_mutex();
@@ -70,15 +74,34 @@ void silence_errors();
 // The innermost message on HDF5's error stack ("" when empty); clears the stack.
 std::string reason();
 
-// Throws std::runtime_error(what + " (HDF5: " + reason() + ")"), or just `what` without reason.
+// A failure of the operating system under HDF5 (a read or write of the file driver: disk full,
+// file too large, I/O error). what() is "<what>: <strerror text>"; system_error() is the
+// strerror text alone, for callers that name the file themselves.
+class IoError : public std::runtime_error {
+ public:
+  IoError(const std::string& what, std::string system_error)
+      : std::runtime_error(what + ": " + system_error), system_error_(std::move(system_error)) {}
+  [[nodiscard]] const std::string& system_error() const { return system_error_; }
+
+ private:
+  std::string system_error_;
+};
+
+// Throws IoError(what, strerror(errno)) when HDF5's error stack holds the errno of a failed
+// system call (its file drivers report "errno = N, error message = '...'", among internals such
+// as byte counts that mean nothing to a user); else std::runtime_error(what + " (HDF5: " +
+// reason() + ")"), or just `what` when the stack is empty. Clears the stack.
 [[noreturn]] void fail(const std::string& what);
 
-// An open object and its HDF5 path, for messages.
+// An open object and its HDF5 path, for messages only. Names read from a file are untrusted
+// text: child() quotes them with common::printable(), so a path never holds a control character
+// or runs on for pages.
 struct Loc {
   hid_t id;
   std::string path;
   [[nodiscard]] std::string child(const std::string& name) const {
-    return path == "/" ? "/" + name : path + "/" + name;
+    const std::string quoted = common::printable(name);
+    return path == "/" ? "/" + quoted : path + "/" + quoted;
   }
 };
 

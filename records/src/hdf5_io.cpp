@@ -522,6 +522,11 @@ void write_run(const RunRecord& run, const std::string& path, const WriteOptions
       const int err = errno;
       throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + std::strerror(err));
     }
+  } catch (const h5::IoError& e) {
+    // Disk full, file too large, I/O error: the system's reason and the file it failed on, not
+    // the HDF5 call that met it ("cannot create" keeps its own words: nothing was written yet).
+    if (created) fs::remove(tmp, ec);
+    throw std::runtime_error(prefix + (created ? tmp + ": " + e.system_error() : e.what()));
   } catch (const std::runtime_error& e) {
     if (created) fs::remove(tmp, ec);
     throw std::runtime_error(prefix + e.what());

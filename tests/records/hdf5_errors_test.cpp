@@ -2,9 +2,11 @@
 // existing file; files written the way another code (h5py) would write them.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -447,6 +449,98 @@ TEST_F(Hdf5Errors, RenameOntoADirectoryFailsAndRemovesTheTemporary) {
   EXPECT_CONTAINS(msg, "cannot rename " + path + ".tmp to " + path);
   EXPECT_FALSE(fs::exists(path + ".tmp"));
   EXPECT_TRUE(fs::is_directory(path + "/inside"));
+}
+
+// A write that the system refuses midway gives one line with the file and the system's reason
+// (here the file size limit, EFBIG; a full disk gives ENOSPC the same way), never HDF5's byte
+// counts; the temporary is removed and the old file left as it was. HDF5 lets go of the failed
+// file: once the limit is lifted, the next write to the same path succeeds. Run in a child, whose
+// limit and signal disposition stay there.
+TEST_F(Hdf5Errors, WriteRefusedByTheSystemNamesTheFileAndTheReason) {
+  const std::string path = file("run.h5");
+  RunRecord old_run;
+  old_run.host = "old";
+  write_run(old_run, path);
+  const std::string before = testing::slurp(path);
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(fds[0]);
+    std::string report;
+    std::signal(SIGXFSZ, SIG_IGN);  // the write then fails with EFBIG instead of killing us
+    rlimit lim{};
+    ::getrlimit(RLIMIT_FSIZE, &lim);
+    const rlim_t hard = lim.rlim_max;
+    lim.rlim_cur = before.size() + 16384;  // room for the old file, not for the new one
+    if (::setrlimit(RLIMIT_FSIZE, &lim) != 0) ::_exit(4);
+    try {
+      write_run(make_run(true), path);
+      report = "no error";
+    } catch (const std::runtime_error& e) {
+      report = e.what();
+    }
+    report += fs::exists(path + ".tmp") ? "|tmp left" : "|no tmp";
+    lim.rlim_cur = hard;
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    try {
+      write_run(make_run(false), path);
+      report += "|rewritten";
+    } catch (const std::runtime_error& e) {
+      report += std::string("|") + e.what();
+    }
+    if (::write(fds[1], report.data(), report.size()) != static_cast<ssize_t>(report.size()))
+      ::_exit(5);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::string report;
+  char buf[512];
+  for (ssize_t n = 0; (n = ::read(fds[0], buf, sizeof buf)) > 0;)
+    report.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  const std::string first = report.substr(0, report.find('|'));
+  EXPECT_EQ(first, "cannot write records file " + path + ": " + path + ".tmp: File too large");
+  EXPECT_CONTAINS(report, "|no tmp|");
+  EXPECT_CONTAINS(report, "|rewritten");
+  // The failed write left the old file; the child's later write replaced it.
+  EXPECT_EQ(read_run(path).host, make_run(false).host);
+}
+
+// The old file is untouched by a write that the system refuses (checked before any later write).
+TEST_F(Hdf5Errors, WriteRefusedByTheSystemLeavesTheOldFile) {
+  const std::string path = file("run.h5");
+  RunRecord old_run;
+  old_run.host = "old";
+  write_run(old_run, path);
+  const std::string before = testing::slurp(path);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit lim{};
+    ::getrlimit(RLIMIT_FSIZE, &lim);
+    lim.rlim_cur = before.size() + 16384;
+    if (::setrlimit(RLIMIT_FSIZE, &lim) != 0) ::_exit(4);
+    try {
+      write_run(make_run(true), path);
+    } catch (const std::runtime_error&) {
+      ::_exit(0);
+    }
+    ::_exit(3);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0) << "the write did not fail";
+  EXPECT_TRUE(testing::slurp(path) == before) << "the old file changed";
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  EXPECT_EQ(read_run(path).host, "old");
 }
 
 TEST_F(Hdf5Errors, MissingDirectory) {
