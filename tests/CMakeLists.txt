@@ -15,6 +15,7 @@ function(demcal_add_test module)
     PROPERTIES LABELS ${module})
 endfunction()
 
+add_subdirectory(common)
 add_subdirectory(dem)
 add_subdirectory(records)
 add_subdirectory(constitutive)
