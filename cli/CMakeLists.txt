@@ -12,7 +12,8 @@ configure_file(src/embedded_configs.hpp.in
 add_library(demcal_cli_config STATIC src/sim_config.cpp src/toml_reader.cpp)
 demcal_set_warnings(demcal_cli_config)
 target_include_directories(demcal_cli_config PUBLIC src "${CMAKE_CURRENT_BINARY_DIR}/generated")
-target_link_libraries(demcal_cli_config PUBLIC demcal::dem tomlplusplus::tomlplusplus)
+target_link_libraries(demcal_cli_config PUBLIC demcal::dem demcal::records demcal::common
+                                               tomlplusplus::tomlplusplus)
 
 if(DEMCAL_FUZZ)
   return()  # the fuzz build needs only the config library
@@ -27,7 +28,9 @@ target_link_libraries(demcal_lammps_io PUBLIC demcal::dem)
 
 add_executable(demcal
   src/main.cpp
+  src/memory_estimate.cpp
   src/mpi_world.cpp
+  src/output_lock.cpp
   src/cmd_fit.cpp
   src/cmd_lammps.cpp
   src/cmd_pack.cpp

@@ -16,6 +16,7 @@
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "option_parsing.hpp"
+#include "output_lock.hpp"
 
 namespace demcal::cli {
 
@@ -180,6 +181,7 @@ void RunFit(const FitCliOptions& o) {
   if (std::filesystem::exists(out) && !o.overwrite) {
     FailOption("-o", out.string() + " exists (use --overwrite)");
   }
+  const OutputLock lock(out.string());
   const dcal::CalibrationOptions options = BuildOptions(o);
   dc::ModelParameters initial;
   if (!o.initial.empty()) {

@@ -24,9 +24,11 @@
 #include <toml++/toml.h>
 
 #include "commands.hpp"
+#include "demcal/common/printable.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/measure.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/names.hpp"
 #include "demcal/version.hpp"
 #include "errors.hpp"
 #include "lammps_io.hpp"
@@ -47,14 +49,26 @@ constexpr const char* kConfigCopy = "config.toml";
 constexpr const char* kModelFile = "model.lammps";
 constexpr const char* kHostFile = "lammps-host.txt";
 
-std::string quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
+// A name that goes into a LAMMPS deck, the run script or a file name: LAMMPS has no quoting that
+// stops `$` substitution, `#` comments or a newline starting a command, so a name is used only
+// when it is a record name (records/names.hpp; the config reader has refused others already).
+const std::string& deck_name(const std::string& name) {
+  const std::string why = records::name_problem(name);
+  if (!why.empty())
+    throw std::logic_error("name '" + common::printable(name) + "' " + why +
+                           " reached the LAMMPS export");
+  return name;
 }
+
+// `s` as one POSIX shell word: single quotes, in which the shell expands nothing.
+std::string shell_word(const std::string& s) {
+  std::string out = "'";
+  for (const char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// TOML written by toml++ with basic strings only (every special character escaped).
+constexpr toml::format_flags kTomlFlags = toml::format_flags::indentation;
 
 std::string num(double v) {
   std::ostringstream os;
@@ -159,7 +173,8 @@ class DeckWriter {
 
   TestEntry write_test(const dem::TestPlan& plan) {
     TestEntry t;
-    t.name = plan.name;
+    t.name = deck_name(plan.name);
+    if (!plan.start.empty()) deck_name(plan.start);
     t.input = "in." + plan.name + ".lammps";
     t.log = "log." + plan.name + ".lammps";
     t.start_data = plan.start.empty() ? "gas.data" : plan.start + ".data";
@@ -258,6 +273,7 @@ class DeckWriter {
     out << "undump demcal_stage\nwrite_dump " << dump_command(e.dump, true) << "\n";
   }
   void write_snapshot(std::ostream& out, const std::string& name) {
+    deck_name(name);
     out << "write_data " << name << ".data nocoeff\n"
         << "write_dump " << dump_command(name + ".snap.dump", false) << "\n";
   }
@@ -278,7 +294,7 @@ class DeckWriter {
         << "  $MPIRUN $LMP -in \"in.$1.lammps\" -log \"log.$1.lammps\" -screen none\n"
         << "}\n";
     for (const dem::TestPlan& p : plans)
-      out << "run_test " << quoted(p.name) << "  # after "
+      out << "run_test " << shell_word(deck_name(p.name)) << "  # after "
           << (p.start.empty() ? "nothing" : "the test that makes " + p.start) << "\n";
     out << "echo \"run.sh: done\"\n";
     out.close();
@@ -289,26 +305,37 @@ class DeckWriter {
 
   void write_manifest(const std::vector<TestEntry>& tests, std::size_t n) {
     const fs::path path = dir_ / kManifest;
+    toml::table root{{"format", kManifestFormat},
+                     {"version", kManifestVersion},
+                     {"demcal_version", std::string(kVersion)},
+                     {"config", kConfigCopy},
+                     {"particles", static_cast<std::int64_t>(n)},
+                     {"dt", dt_},
+                     {"sample_thinning", o_.thin}};
+    toml::array test_array;
+    for (const TestEntry& t : tests) {
+      toml::array stages;
+      for (const StageEntry& e : t.stages) {
+        toml::array names, steps;
+        for (const std::string& name : e.snapshots) names.push_back(name);
+        for (const std::int64_t step : e.snapshot_steps) steps.push_back(step);
+        stages.push_back(toml::table{{"kind", e.kind},
+                                     {"dump", e.dump},
+                                     {"steps", e.steps},
+                                     {"every", e.every},
+                                     {"snapshots", std::move(names)},
+                                     {"snapshot_steps", std::move(steps)}});
+      }
+      test_array.push_back(toml::table{{"name", t.name},
+                                       {"input", t.input},
+                                       {"log", t.log},
+                                       {"start_data", t.start_data},
+                                       {"stage", std::move(stages)}});
+    }
+    root.insert("test", std::move(test_array));
     std::ofstream out(path);
     out << "# Written by demcal export lammps; read by demcal import lammps.\n"
-        << "format = " << quoted(kManifestFormat) << "\nversion = " << kManifestVersion
-        << "\ndemcal_version = " << quoted(kVersion) << "\nconfig = " << quoted(kConfigCopy)
-        << "\nparticles = " << n << "\ndt = " << num(dt_) << "\nsample_thinning = " << o_.thin
-        << "\n";
-    auto list = [](const auto& v, auto fmt) {
-      std::string s = "[";
-      for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt(v[i]);
-      return s + "]";
-    };
-    for (const TestEntry& t : tests) {
-      out << "\n[[test]]\nname = " << quoted(t.name) << "\ninput = " << quoted(t.input)
-          << "\nlog = " << quoted(t.log) << "\nstart_data = " << quoted(t.start_data) << "\n";
-      for (const StageEntry& e : t.stages)
-        out << "[[test.stage]]\nkind = " << quoted(e.kind) << "\ndump = " << quoted(e.dump)
-            << "\nsteps = " << e.steps << "\nevery = " << e.every
-            << "\nsnapshots = " << list(e.snapshots, quoted) << "\nsnapshot_steps = "
-            << list(e.snapshot_steps, [](std::int64_t v) { return std::to_string(v); }) << "\n";
-    }
+        << toml::toml_formatter(root, kTomlFlags) << "\n";
     out.close();
     if (!out) throw std::runtime_error("cannot write " + path.string());
   }
@@ -351,7 +378,7 @@ class Manifest {
                    "\" and version = " + std::to_string(kManifestVersion));
     particles = integer(table_, "particles", "");
     dt = number(table_, "dt", "");
-    config = str(table_, "config", "");
+    config = file_name(str(table_, "config", ""), "config");
     sample_thinning = integer(table_, "sample_thinning", "");
     const toml::array* arr = table_["test"].as_array();
     if (!arr) fail("test", "an array of [[test]] tables");
@@ -360,10 +387,10 @@ class Manifest {
       const std::string where = "test[" + std::to_string(i) + "]";
       if (!t) fail(where, "a table");
       TestEntry e;
-      e.name = str(*t, "name", where);
-      e.input = str(*t, "input", where);
-      e.log = str(*t, "log", where);
-      e.start_data = str(*t, "start_data", where);
+      e.name = name(str(*t, "name", where), where + ".name");
+      e.input = file_name(str(*t, "input", where), where + ".input");
+      e.log = file_name(str(*t, "log", where), where + ".log");
+      e.start_data = file_name(str(*t, "start_data", where), where + ".start_data");
       const toml::array* st = (*t)["stage"].as_array();
       if (!st) fail(where + ".stage", "an array of [[test.stage]] tables");
       for (std::size_t k = 0; k < st->size(); ++k) {
@@ -372,7 +399,7 @@ class Manifest {
         if (!s) fail(w, "a table");
         StageEntry se;
         se.kind = str(*s, "kind", w);
-        se.dump = str(*s, "dump", w);
+        se.dump = file_name(str(*s, "dump", w), w + ".dump");
         se.steps = integer(*s, "steps", w);
         se.every = integer(*s, "every", w);
         const toml::array* names = (*s)["snapshots"].as_array();
@@ -383,7 +410,7 @@ class Manifest {
           const auto n = (*names)[m].value<std::string>();
           const auto v = (*steps)[m].value<std::int64_t>();
           if (!n || !v) fail(w + ".snapshots", "names and integer steps");
-          se.snapshots.push_back(*n);
+          se.snapshots.push_back(name(*n, w + ".snapshots"));
           se.snapshot_steps.push_back(*v);
         }
         if ((se.kind == "strain" || se.kind == "relax") && (se.steps < 1 || se.every < 1))
@@ -409,6 +436,22 @@ class Manifest {
     const auto v = t[key].value<std::string>();
     if (!v) fail(where.empty() ? key : where + "." + key, "a string");
     return *v;
+  }
+  // A test or snapshot name of the export: a record name (records/names.hpp).
+  std::string name(const std::string& v, const std::string& key) const {
+    const std::string why = records::name_problem(v);
+    if (!why.empty())
+      fail(key, "a test or snapshot name, found '" + common::printable(v) + "', which " + why);
+    return v;
+  }
+  // A file of the export: a plain name inside the export folder, of the record-name characters
+  // (so no '/', no leading '.', no "..").
+  std::string file_name(const std::string& v, const std::string& key) const {
+    const std::string why = records::name_problem(v, 255);
+    if (!why.empty())
+      fail(key, "a plain file name inside the export folder, found '" + common::printable(v) +
+                    "', which " + why);
+    return v;
   }
   std::int64_t integer(const toml::table& t, const char* key, const std::string& where) const {
     const auto v = t[key].value<std::int64_t>();

@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "option_parsing.hpp"
+#include "output_lock.hpp"
 
 namespace demcal::cli {
 
@@ -27,6 +28,7 @@ void run_pack(const PackOptions& o) {
   std::error_code same;
   if (fs::equivalent(o.input, o.output, same))
     FailOption("-o", "the output must not be the input file " + o.input);
+  const OutputLock lock(o.output);
   records::RunRecord run = records::read_run(o.input);
   std::size_t dropped = 0, kept = 0;
   if (!o.all_snapshots) {

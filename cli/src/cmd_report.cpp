@@ -9,6 +9,8 @@
 #include "commands.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "errors.hpp"
+#include "output_lock.hpp"
 #include "toml_reader.hpp"
 
 namespace demcal::cli {
@@ -30,6 +32,7 @@ void RunReport(const ReportCommandOptions& o) {
   ro.svg = !o.no_svg;
   std::string error;
   if (!ro.IsValid(&error)) throw ConfigError(error);
+  const OutputLock lock(ro.output_dir);
   const records::RunRecord run = records::read_run(o.records);
   const std::string text = read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);

@@ -7,12 +7,14 @@
 // Without CONFIG the embedded examples/quick.toml is used.
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "commands.hpp"
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
 #include "mpi_world.hpp"
+#include "output_lock.hpp"
 #include "simulate.hpp"
 #include "toml_reader.hpp"
 
@@ -40,6 +42,8 @@ int run_all(const RunOptions& o) {
           : load_simulation_config(o.config);
   // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
   const bool root = mpi::rank() == 0;
+  std::optional<OutputLock> lock;
+  if (root) lock.emplace(o.output_dir);
   std::error_code ec;
   if (root) fs::create_directories(o.output_dir, ec);
   if (ec) throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());

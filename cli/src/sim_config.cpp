@@ -5,6 +5,7 @@
 #include <limits>
 #include <set>
 
+#include "demcal/records/names.hpp"
 #include "embedded_configs.hpp"
 #include "toml_reader.hpp"
 
@@ -65,9 +66,30 @@ dem::TestPlan replica_plan(dem::TestPlan p, std::uint64_t seed) {
   return p;
 }
 
+// A test or snapshot name of the config must be a record name (records/names.hpp): names reach
+// gnuplot scripts, HTML, TOML, shell scripts and LAMMPS decks.
+void check_config_name(const TableReader& t, const std::string& key, const std::string& name) {
+  try {
+    records::check_name("name", name);
+  } catch (const std::invalid_argument& e) {
+    t.fail(key, e.what());
+  }
+}
+
+// Every name a plan gives its test and its snapshots, composed from prefixes and volume fractions.
+void check_plan_names(const dem::TestPlan& p, const std::string& source) {
+  try {
+    records::check_name("test name", p.name);
+    for (const std::string& s : produced_snapshots(p)) records::check_name("snapshot name", s);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(source + ": " + e.what());
+  }
+}
+
 void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& source) {
   std::set<std::string> available, names;
   for (const dem::TestPlan& p : plans) {
+    check_plan_names(p, source);
     if (!names.insert(p.name).second)
       throw ConfigError(source + ": test name '" + p.name + "' is used twice");
     if (!p.start.empty() && !available.count(p.start)) {
@@ -259,7 +281,9 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     dem::CustomTest ct;
     ct.name = t.string("name", "");
     if (ct.name.empty()) t.fail("name", "every custom test needs a name");
+    check_config_name(t, "name", ct.name);
     ct.start = t.string("start", ct.start);
+    if (!ct.start.empty()) check_config_name(t, "start", ct.start);
     const std::vector<double> d = t.numbers("direction", {}, -1e6, 1e6);
     if (d.size() != 3)
       t.fail("direction", "expected three numbers [x, y, z], positive = compression");

@@ -19,9 +19,12 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "demcal/common/memory.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "memory_estimate.hpp"
 #include "mpi_world.hpp"
+#include "output_lock.hpp"
 #include "record_convert.hpp"
 #include "toml_reader.hpp"
 
@@ -592,13 +595,20 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   // Setup: the other ranks wait for its outcome (-1: go on; else the exit code).
   std::map<std::string, records::TestRecord> done, partial;
   std::optional<RunStore> store_slot;
+  std::optional<OutputLock> output_lock;
   try {
+    const MemoryEstimate memory =
+        estimate_simulation_memory(config, plans, slots_of_this_rank(options));
     if (options.dry_run) {
       print_plan(plans, config, dt);
+      std::printf("memory about %s (%s)\n", common::format_bytes(memory.bytes).c_str(),
+                  memory.breakdown.c_str());
       (void)mpi::broadcast(0);
       return 0;
     }
     namespace fs = std::filesystem;
+    check_simulation_memory(memory, config.source, options.force);
+    output_lock.emplace(options.output);
     const bool exists = fs::exists(options.output);
     if (exists && !options.resume && !options.overwrite)
       throw ConfigError(options.output +
@@ -843,6 +853,8 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(0, 1024));
   cmd->add_flag("--resume", opts->resume, "continue the run in OUTPUT from its checkpoints");
   cmd->add_flag("--overwrite", opts->overwrite, "replace an existing OUTPUT");
+  cmd->add_flag("--force", opts->force,
+                "run even when the memory estimate exceeds the free memory");
   cmd->add_flag("-q,--quiet", opts->quiet, "no progress lines");
   cmd->add_option("--progress-seconds", opts->progress_seconds, "seconds between progress lines")
       ->check(CLI::Range(0.0, 86400.0));

@@ -27,7 +27,7 @@ std::string name_problem(std::string_view name, std::size_t max_length) {
   for (const char c : name) {
     if (is_name_char(c)) continue;
     const auto u = static_cast<unsigned char>(c);
-    if (u >= 0x21 && u < 0x7f) return std::string("contains the character '") + c + "'";
+    if (u >= 0x20 && u < 0x7f) return std::string("contains the character '") + c + "'";
     return "contains the byte " + common::printable(std::string_view(&c, 1));
   }
   if (!is_alnum(name.front()) && name.front() != '_')
