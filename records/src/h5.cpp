@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <optional>
 #include <stdexcept>
 
@@ -432,6 +433,287 @@ std::string read_attr_string(const Loc& obj, const std::string& name) {
   if (v.size() != 1)
     fail(attr_where(obj, name) + " must be a single string, found " + std::to_string(v.size()));
   return std::move(v.front());
+}
+
+// ---- what a file may contain ----
+
+namespace {
+
+// File names and link targets quoted in messages are cut after this many bytes.
+constexpr std::size_t kMaxFileName = 1024;
+
+struct LinkEntry {
+  std::string name;
+  H5L_type_t type;
+  haddr_t address;  // of the object, for hard links
+};
+
+herr_t collect_link(hid_t /*group*/, const char* name, const H5L_info_t* info, void* data) {
+  try {
+    static_cast<std::vector<LinkEntry>*>(data)->push_back(
+        {name, info->type, info->type == H5L_TYPE_HARD ? info->u.address : HADDR_UNDEF});
+    return 0;
+  } catch (...) {
+    return -1;
+  }
+}
+
+// "a soft link to /x", "an external link to other.h5:/x", "a user-defined link (type 99)".
+std::string describe_link(hid_t group, const LinkEntry& link) {
+  std::string target;
+  H5L_info_t info;
+  if (H5Lget_info(group, link.name.c_str(), &info, H5P_DEFAULT) >= 0 && info.u.val_size > 0 &&
+      info.u.val_size <= 4096) {
+    std::vector<char> value(info.u.val_size);
+    if (H5Lget_val(group, link.name.c_str(), value.data(), value.size(), H5P_DEFAULT) >= 0) {
+      if (link.type == H5L_TYPE_SOFT) {
+        target = std::string(value.data(), strnlen(value.data(), value.size()));
+      } else if (link.type == H5L_TYPE_EXTERNAL) {
+        unsigned flags = 0;
+        const char* file = nullptr;
+        const char* object = nullptr;
+        if (H5Lunpack_elink_val(value.data(), value.size(), &flags, &file, &object) >= 0 &&
+            file != nullptr && object != nullptr)
+          target = std::string(file) + ":" + object;
+      }
+    }
+  }
+  H5Eclear2(H5E_DEFAULT);
+  const std::string to = target.empty() ? "" : " to " + common::printable(target, kMaxFileName);
+  switch (link.type) {
+    case H5L_TYPE_SOFT:
+      return "a soft link" + to;
+    case H5L_TYPE_EXTERNAL:
+      return "an external link" + to;
+    default:
+      return "a user-defined link (type " + std::to_string(static_cast<int>(link.type)) + ")";
+  }
+}
+
+// a * b, or nullopt when it does not fit in 64 bits.
+std::optional<std::uint64_t> times(std::uint64_t a, std::uint64_t b) {
+  if (a != 0 && b > UINT64_MAX / a) return std::nullopt;
+  return a * b;
+}
+
+class TreeCheck {
+ public:
+  TreeCheck(hid_t file, std::uint64_t file_size) : file_size_(file_size) {
+    // A userblock before the superblock shifts every address: the data must end before the file.
+    const Plist fcpl(H5Fget_create_plist(file));
+    hsize_t userblock = 0;
+    if (!fcpl || H5Pget_userblock(fcpl.get(), &userblock) < 0)
+      fail("cannot inspect the file's creation properties");
+    room_ = userblock < file_size ? file_size - userblock : 0;
+    H5O_info_t info;
+    if (H5Oget_info2(file, &info, H5O_INFO_BASIC) < 0) fail("cannot inspect the root group");
+    seen_.emplace(info.addr, "/");
+  }
+
+  void group(const Loc& g, int depth) {
+    if (depth > kMaxDepth)
+      fail(g.path + " is nested more than " + std::to_string(kMaxDepth) + " groups deep");
+    std::vector<LinkEntry> links;
+    hsize_t idx = 0;
+    if (H5Literate(g.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_link, &links) < 0)
+      fail("cannot list the members of " + g.path);
+    for (const LinkEntry& link : links) {
+      const std::string where = g.child(link.name);
+      // The schema uses hard links only; any other kind is followed by HDF5 when opened, to
+      // another place in the file or to another file.
+      if (link.type != H5L_TYPE_HARD)
+        fail(where + " is " + describe_link(g.id, link) + "; records files use hard links only");
+      if (link.name.empty() || link.name == "." || link.name.find('/') != std::string::npos)
+        fail(g.path + " has a member named '" + common::printable(link.name) + "' (corrupt file?)");
+      const auto [first, fresh] = seen_.emplace(link.address, where);
+      if (!fresh)
+        fail(where + " links to the object already linked as " + first->second +
+             "; records files link every object once");
+      const Object o(H5Oopen(g.id, link.name.c_str(), H5P_DEFAULT));
+      if (!o) fail("cannot open " + where);
+      switch (H5Iget_type(o.get())) {
+        case H5I_GROUP:
+          group(Loc{o.get(), where}, depth + 1);
+          break;
+        case H5I_DATASET:
+          dataset(o.get(), where);
+          break;
+        default:  // a named datatype
+          break;
+      }
+    }
+  }
+
+  [[nodiscard]] const TreeSummary& summary() const { return summary_; }
+
+ private:
+  void dataset(hid_t d, const std::string& where) {
+    const Plist dcpl(H5Dget_create_plist(d));
+    if (!dcpl) fail("cannot inspect dataset " + where);
+    // External storage and virtual datasets take their bytes from other files: a records file
+    // could copy any file the reader can read into the record, and on into reports.
+    const int external = H5Pget_external_count(dcpl.get());
+    if (external < 0) fail("cannot inspect dataset " + where);
+    if (external > 0) {
+      std::vector<char> name(kMaxFileName + 1);
+      off_t offset = 0;
+      hsize_t size = 0;
+      if (H5Pget_external(dcpl.get(), 0, name.size() - 1, name.data(), &offset, &size) < 0)
+        name[0] = '\0';
+      fail("dataset " + where + " is stored in the external file '" +
+           common::printable(name.data(), kMaxFileName) +
+           "'; records files keep their data inside");
+    }
+    const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+    if (layout == H5D_VIRTUAL) {
+      std::vector<char> name(kMaxFileName + 1);
+      if (H5Pget_virtual_filename(dcpl.get(), 0, name.data(), name.size()) < 0) name[0] = '\0';
+      fail("dataset " + where + " is a virtual dataset (mapped from '" +
+           common::printable(name.data(), kMaxFileName) +
+           "'); records files keep their data inside");
+    }
+    check_filters(dcpl.get(), where);
+
+    const Type t(H5Dget_type(d));
+    const Space space(H5Dget_space(d));
+    if (!t || !space) fail("cannot inspect dataset " + where);
+    const H5T_class_t cls = H5Tget_class(t.get());
+    const std::size_t type_size = H5Tget_size(t.get());
+    const bool numeric = cls == H5T_FLOAT || cls == H5T_INTEGER;
+    if (cls == H5T_FLOAT && type_size != 4 && type_size != 8)
+      fail("dataset " + where + " has a floating-point type of " + std::to_string(type_size) +
+           " bytes; the reader takes 4 or 8");
+    if (cls == H5T_INTEGER && (type_size == 0 || type_size > 8))
+      fail("dataset " + where + " has an integer type of " + std::to_string(type_size) +
+           " bytes; the reader takes 1 to 8");
+
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 0 || rank > H5S_MAX_RANK) fail("cannot inspect dataset " + where);
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
+      fail("cannot inspect dataset " + where);
+    std::uint64_t values = H5Sget_simple_extent_type(space.get()) == H5S_NULL ? 0 : 1;
+    for (const hsize_t n : dims) {
+      const auto v = times(values, n);
+      if (!v) fail("dataset " + where + " claims more than 2^64 values (corrupt file?)");
+      values = *v;
+    }
+    if (!numeric) {
+      // Never read (the reader refuses such a dataset where the schema needs numbers); only its
+      // storage must lie inside the file.
+      if (layout == H5D_CONTIGUOUS) check_contiguous_inside(d, where);
+      return;
+    }
+    const auto bytes = times(values, type_size);
+    if (!bytes) fail("dataset " + where + " claims more than 2^64 bytes (corrupt file?)");
+    const std::string claims = "dataset " + where + " claims " + std::to_string(values) + " values";
+    switch (layout) {
+      case H5D_COMPACT: {
+        const hsize_t stored = H5Dget_storage_size(d);
+        if (stored != *bytes)
+          fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
+               std::to_string(stored));
+        break;
+      }
+      case H5D_CONTIGUOUS: {
+        if (values == 0) break;  // may have no storage at all
+        H5D_space_status_t status{};
+        if (H5Dget_space_status(d, &status) < 0) fail("cannot inspect dataset " + where);
+        if (status != H5D_SPACE_STATUS_ALLOCATED)
+          fail(claims + " but has no storage in the file (it would read as fill values)");
+        const hsize_t stored = H5Dget_storage_size(d);
+        if (stored != *bytes)
+          fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
+               std::to_string(stored));
+        check_contiguous_inside(d, where);
+        break;
+      }
+      case H5D_CHUNKED:
+        check_chunks(d, dcpl.get(), space.get(), dims, *bytes, claims, where);
+        break;
+      default:
+        fail("dataset " + where + " has an unknown storage layout");
+    }
+    summary_.values = values > UINT64_MAX - summary_.values ? UINT64_MAX : summary_.values + values;
+    if (values > summary_.largest_values || summary_.largest_path.empty()) {
+      summary_.largest_values = values;
+      summary_.largest_path = where;
+    }
+  }
+
+  // Filters HDF5 would otherwise look for as plugins on HDF5_PLUGIN_PATH (code from anywhere)
+  // or decode with unknown expansion; demcal and h5py's gzip write only these three.
+  static void check_filters(hid_t dcpl, const std::string& where) {
+    const int n = H5Pget_nfilters(dcpl);
+    if (n < 0) fail("cannot inspect dataset " + where);
+    for (int i = 0; i < n; ++i) {
+      unsigned flags = 0;
+      std::size_t cd_count = 0;
+      unsigned config = 0;
+      std::array<char, 128> name{};
+      const H5Z_filter_t id = H5Pget_filter2(dcpl, static_cast<unsigned>(i), &flags, &cd_count,
+                                             nullptr, name.size(), name.data(), &config);
+      if (id == H5Z_FILTER_DEFLATE || id == H5Z_FILTER_SHUFFLE || id == H5Z_FILTER_FLETCHER32)
+        continue;
+      fail("dataset " + where + " uses the HDF5 filter " + std::to_string(id) + " ('" +
+           common::printable(name.data()) + "'); the reader takes deflate, shuffle and fletcher32");
+    }
+  }
+
+  void check_contiguous_inside(hid_t d, const std::string& where) const {
+    const hsize_t stored = H5Dget_storage_size(d);
+    if (stored == 0) return;
+    const haddr_t offset = H5Dget_offset(d);
+    if (offset == HADDR_UNDEF || offset > room_ || stored > room_ - offset)
+      fail("dataset " + where + " has " + std::to_string(stored) + " bytes of storage at offset " +
+           (offset == HADDR_UNDEF ? std::string("(none)") : std::to_string(offset)) +
+           ", beyond the end of the " + std::to_string(file_size_) + "-byte file");
+  }
+
+  void check_chunks(hid_t d, hid_t dcpl, hid_t space, const std::vector<hsize_t>& dims,
+                    std::uint64_t bytes, const std::string& claims,
+                    const std::string& where) const {
+    if (bytes == 0) return;
+    std::vector<hsize_t> chunk(dims.size());
+    if (H5Pget_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data()) !=
+        static_cast<int>(chunk.size()))
+      fail("cannot inspect the chunks of dataset " + where);
+    std::uint64_t expected = 1;
+    for (std::size_t i = 0; i < dims.size(); ++i) {
+      if (chunk[i] == 0) fail("dataset " + where + " has a chunk dimension of 0 (corrupt file?)");
+      const auto e = times(expected, dims[i] / chunk[i] + (dims[i] % chunk[i] != 0 ? 1 : 0));
+      if (!e) fail(claims + " in more than 2^64 chunks (corrupt file?)");
+      expected = *e;
+    }
+    // The dataset's own dataspace, not H5S_ALL, which HDF5 1.10 mishandles here.
+    hsize_t stored_chunks = 0;
+    if (H5Dget_num_chunks(d, space, &stored_chunks) < 0)
+      fail("cannot count the chunks of dataset " + where);
+    if (stored_chunks != expected)
+      fail(claims + " in " + std::to_string(expected) + " chunks but stores " +
+           std::to_string(stored_chunks) + " (missing chunks would read as fill values)");
+    const hsize_t stored = H5Dget_storage_size(d);
+    if (stored > room_)
+      fail("dataset " + where + " claims " + std::to_string(stored) +
+           " bytes of chunks, more than the " + std::to_string(file_size_) + "-byte file holds");
+    const auto most = times(stored, kDeflateMaxRatio);
+    if (most && bytes > *most + kChunkSlackBytes)
+      fail(claims + " (" + std::to_string(bytes) + " bytes) from " + std::to_string(stored) +
+           " stored bytes, more than deflate can expand");
+  }
+
+  std::uint64_t file_size_;
+  std::uint64_t room_ = 0;
+  std::map<haddr_t, std::string> seen_;
+  TreeSummary summary_;
+};
+
+}  // namespace
+
+TreeSummary check_tree(hid_t file, std::uint64_t file_size) {
+  TreeCheck check(file, file_size);
+  check.group(Loc{file, "/"}, 0);
+  return check.summary();
 }
 
 std::vector<double> read_doubles(const Loc& parent, const std::string& name) {

@@ -148,6 +148,31 @@ std::string read_attr_string(const Loc& obj, const std::string& name);
 // A 1-D array of strings (a scalar string counts as one element).
 std::vector<std::string> read_attr_strings(const Loc& obj, const std::string& name);
 
+// ---- what a file may contain (the reader's first pass) ----
+
+// The numeric datasets a file claims, for the memory budget: their values in total and the
+// largest one. Reading converts every value to a double (8 bytes).
+struct TreeSummary {
+  std::uint64_t values = 0;
+  std::uint64_t largest_values = 0;
+  std::string largest_path;
+};
+
+// Walks every group reachable from the root and refuses, before any value is read, what a records
+// file from someone else could use against the reader: a link that is not a hard link (soft,
+// external, user-defined), an object linked twice (a cycle, or one dataset read many times),
+// groups nested deeper than kMaxDepth, datasets with external storage or a virtual layout (both
+// read other files), filters other than deflate, shuffle and fletcher32, numeric types of
+// unusual size, and numeric datasets whose stored bytes cannot hold the values they claim
+// (unallocated storage, missing chunks: HDF5 reads them as fill values). `file_size` is the size
+// of the file in bytes. Throws std::runtime_error naming the HDF5 path.
+inline constexpr int kMaxDepth = 32;
+// Deflate expands at most about 1032:1 (zlib's limit); claimed bytes beyond that from the stored
+// bytes, plus this slack per dataset for headers and edge chunks, cannot be real data.
+inline constexpr std::uint64_t kDeflateMaxRatio = 1032;
+inline constexpr std::uint64_t kChunkSlackBytes = 1 << 16;
+TreeSummary check_tree(hid_t file, std::uint64_t file_size);
+
 // A 1-D numeric dataset converted to double; "missing dataset P" when absent.
 std::vector<double> read_doubles(const Loc& parent, const std::string& name);
 // Opens a dataset (to read its attributes); "missing dataset P" or "P is not a dataset".

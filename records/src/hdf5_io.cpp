@@ -6,7 +6,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -15,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <new>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <utility>
@@ -323,7 +327,9 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   return t;
 }
 
-RunRecord read_contents(hid_t file) {
+// `file_size`: the bytes of the file (or image), which its datasets must lie within;
+// `max_bytes`: the memory budget of ReadOptions.
+RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_bytes) {
   const Loc root{file, "/"};
   if (!h5::has_attr(root, "schema_version"))
     h5::fail("missing root attribute 'schema_version' (expected schema version " +
@@ -333,6 +339,16 @@ RunRecord read_contents(hid_t file) {
     h5::fail("records schema version " + std::to_string(version) +
              " is not supported: this build of demcal reads schema version " +
              std::to_string(kSchemaVersion));
+  // Before any value: links, storage and claimed sizes of the whole file.
+  const h5::TreeSummary claimed = h5::check_tree(file, file_size);
+  if (claimed.values > max_bytes / sizeof(double)) {
+    const std::uint64_t bytes =
+        claimed.values > UINT64_MAX / sizeof(double) ? UINT64_MAX : claimed.values * sizeof(double);
+    h5::fail("the datasets claim " + format_bytes(bytes) + " (largest " + claimed.largest_path +
+             ", " + std::to_string(claimed.largest_values) +
+             " values), more than the memory budget of " + format_bytes(max_bytes) +
+             " (--max-memory)");
+  }
   RunRecord run;
   run.schema_version = kSchemaVersion;
   run.demcal_version = h5::read_attr_string(root, "demcal_version");
@@ -367,13 +383,13 @@ RunRecord read_contents(hid_t file) {
 // Opens `name` with the access properties that make_fapl() returns, reads and validates the whole
 // record and closes it; every failure is a ReadError "<what>: ...".
 template <typename MakeFapl>
-RunRecord read_opened(const std::string& name, const std::string& what, MakeFapl make_fapl,
-                      const char* unopenable) {
+RunRecord read_opened(const std::string& name, const std::string& what, std::uint64_t file_size,
+                      std::uint64_t max_bytes, MakeFapl make_fapl, const char* unopenable) {
   try {
     const h5::Plist fapl = make_fapl();
     h5::File file(H5Fopen(name.c_str(), H5F_ACC_RDONLY, fapl.get()));
     if (!file) h5::fail(unopenable);
-    RunRecord run = read_contents(file.get());
+    RunRecord run = read_contents(file.get(), file_size, max_bytes);
     if (file.close() < 0) h5::fail("cannot close the file");
     return run;
   } catch (const std::bad_alloc&) {
@@ -386,9 +402,12 @@ RunRecord read_opened(const std::string& name, const std::string& what, MakeFapl
 }
 
 // Reads and validates the whole file; throws ReadError naming it.
-RunRecord read_file(const std::string& path) {
+RunRecord read_file(const std::string& path, const ReadOptions& options) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw ReadError("cannot open records file " + path + ": " + ec.message());
   return read_opened(
-      path, path,
+      path, path, size, options.max_bytes,
       [] {
         h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
         if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
@@ -402,7 +421,7 @@ RunRecord read_file(const std::string& path) {
 // variable-length strings live, makes it read out of bounds and crash. So the file is first read in
 // a child process; only when the child read it without error is it read here. Returns the
 // child's error ("" when it read the file).
-std::string read_in_child(const std::string& path) {
+std::string read_in_child(const std::string& path, const ReadOptions& options) {
   int fds[2];
   if (::pipe(fds) != 0) return "";  // no isolation possible; read in this process
   std::fflush(nullptr);
@@ -419,7 +438,7 @@ std::string read_in_child(const std::string& path) {
     int code = 0;
     std::string msg;
     try {
-      static_cast<void>(read_file(path));
+      static_cast<void>(read_file(path, options));
     } catch (const std::exception& e) {
       msg = e.what();
       code = 1;
@@ -567,7 +586,7 @@ RunRecord decode_run(const std::vector<unsigned char>& image, const std::string&
   h5::silence_errors();
   if (image.empty()) throw ReadError(what + ": empty file image");
   return read_opened(
-      "demcal-image.h5", what,
+      "demcal-image.h5", what, image.size(), UINT64_MAX,
       [&image] {
         // The core driver without a backing store reads the image in place.
         h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
@@ -580,7 +599,7 @@ RunRecord decode_run(const std::vector<unsigned char>& image, const std::string&
       "not an HDF5 file image");
 }
 
-RunRecord read_run(const std::string& path) {
+RunRecord read_run(const std::string& path, const ReadOptions& options) {
   const std::lock_guard<std::mutex> lock(h5::library_mutex());
   h5::silence_errors();
   const std::string prefix = "cannot open records file " + path + ": ";
@@ -603,9 +622,73 @@ RunRecord read_run(const std::string& path) {
     h5::reason();  // clear the stack
     throw ReadError(path + " is not an HDF5 file");
   }
-  const std::string child_error = read_in_child(path);
+  const std::string child_error = read_in_child(path, options);
   if (!child_error.empty()) throw ReadError(child_error);
-  return read_file(path);
+  return read_file(path, options);
+}
+
+namespace {
+
+// The first number in `file` (nullopt when unreadable or not a number, as cgroup's "max").
+std::optional<std::uint64_t> number_in(const fs::path& file) {
+  std::ifstream in(file);
+  std::string text;
+  if (!(in >> text)) return std::nullopt;
+  std::uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return v;
+}
+
+// The memory available to this process now, in bytes, where the system says.
+std::optional<std::uint64_t> available_memory() {
+  std::optional<std::uint64_t> available;
+  std::ifstream meminfo("/proc/meminfo");
+  std::string key;
+  std::uint64_t kib = 0;
+  std::string rest;
+  while (meminfo >> key >> kib && std::getline(meminfo, rest)) {
+    if (key == "MemAvailable:") {
+      available = kib * 1024;
+      break;
+    }
+  }
+  // A container's limit is its cgroup's (v2: "0::/path" in /proc/self/cgroup), not the host's.
+  std::ifstream self("/proc/self/cgroup");
+  for (std::string line; std::getline(self, line);) {
+    if (line.rfind("0::", 0) != 0) continue;
+    const fs::path dir = fs::path("/sys/fs/cgroup") / fs::path(line.substr(3)).relative_path();
+    const auto limit = number_in(dir / "memory.max");
+    const auto used = number_in(dir / "memory.current");
+    if (limit && used) {
+      const std::uint64_t room = *limit > *used ? *limit - *used : 0;
+      available = available ? std::min(*available, room) : room;
+    }
+  }
+  return available;
+}
+
+}  // namespace
+
+std::uint64_t default_max_memory() {
+  constexpr std::uint64_t kGiB = std::uint64_t{1} << 30;
+  const std::optional<std::uint64_t> available = available_memory();
+  if (!available) return 4 * kGiB;
+  return std::max(*available / 2, kGiB);
+}
+
+std::string format_bytes(std::uint64_t bytes) {
+  if (bytes < 1000) return std::to_string(bytes) + " B";
+  static constexpr std::array<const char*, 6> kUnits = {"kB", "MB", "GB", "TB", "PB", "EB"};
+  double v = static_cast<double>(bytes) / 1000.0;
+  std::size_t unit = 0;
+  while (v >= 999.95 && unit + 1 < kUnits.size()) {
+    v /= 1000.0;
+    ++unit;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f %s", v, kUnits[unit]);
+  return buf;
 }
 
 }  // namespace demcal::records

@@ -6,4 +6,5 @@ demcal_add_test(records
     record_test.cpp
     hdf5_io_test.cpp
     hdf5_errors_test.cpp
+    hostile_files_test.cpp
   LIBS demcal::records HDF5::HDF5)

@@ -5,6 +5,7 @@
 // Both functions are safe to call from several threads (calls into HDF5 are serialised) and
 // never print HDF5's error stack: every failure is a std::runtime_error with a one-line message
 // that names the file and, where it applies, the HDF5 path of the offending object.
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -37,19 +38,44 @@ struct WriteOptions {
 };
 void write_run(const RunRecord& run, const std::string& path, const WriteOptions& options = {});
 
+// The memory budget read_run() gives a file's values unless told otherwise, in bytes: half of the
+// memory available now (MemAvailable of /proc/meminfo, or what the process's cgroup v2
+// memory.max leaves above memory.current where that is less), and at least 1 GiB; 4 GiB where
+// neither can be read. Read afresh at every call.
+[[nodiscard]] std::uint64_t default_max_memory();
+
+// A byte count for messages, in decimal units with one decimal: "512 B", "873.2 kB", "4.0 GB".
+[[nodiscard]] std::string format_bytes(std::uint64_t bytes);
+
+struct ReadOptions {
+  // The most memory, in bytes, that the file's numeric datasets may claim, each value counted as
+  // the 8-byte double it is read into. A file claiming more is refused before any value is read.
+  std::uint64_t max_bytes = default_max_memory();
+};
+
 // Reads a run record and validates it: the file must exist and be HDF5, carry
 // schema_version == kSchemaVersion, and hold every required group, attribute and dataset;
 // the series columns of a test must have equal lengths, and so must a snapshot's arrays.
 // NaN and Inf values are read as they are (the calibration decides what to do with them).
+//
+// The file is untrusted (records files are shared). Before reading any value the reader walks
+// the whole file and refuses links other than hard links, objects linked twice, datasets that
+// take their bytes from other files (external storage, virtual datasets), filters other than
+// deflate, shuffle and fletcher32, numeric datasets whose stored bytes cannot hold the values
+// they claim, and a file whose numeric datasets claim more than options.max_bytes. Names of
+// tests, snapshots, columns, start states and the checkpoint must pass name_problem() (names.hpp),
+// modes is_mode(), units be at most 64 bytes without control characters (docs/data-format.md).
+//
 // Every failure, corrupt bytes included, is a ReadError. HDF5 itself can crash on a corrupt file
 // (it does not check every heap reference it follows), so the file is first read in a forked child
 // process, and read here only when the child read it without error.
-[[nodiscard]] RunRecord read_run(const std::string& path);
+[[nodiscard]] RunRecord read_run(const std::string& path, const ReadOptions& options = {});
 
 // The same layout as an in-memory HDF5 file image, for sending a record between processes (the
 // MPI ranks of `demcal simulate`): encode_run(r) decodes to a record equal to r, doubles bitwise.
 // encode_run refuses what write_run refuses; decode_run throws ReadError ("<what>: ...") for
-// bytes that are not such an image. decode_run trusts its bytes as far as HDF5 does (no forked
+// bytes that are not such an image, and makes read_run's checks but for the memory budget (the
+// image is in memory already). decode_run trusts its bytes as far as HDF5 does (no forked
 // child): use it on images this code made, and read_run on files.
 [[nodiscard]] std::vector<unsigned char> encode_run(const RunRecord& run);
 [[nodiscard]] RunRecord decode_run(const std::vector<unsigned char>& image,
