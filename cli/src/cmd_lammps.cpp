@@ -33,6 +33,7 @@
 #include "errors.hpp"
 #include "lammps_io.hpp"
 #include "option_parsing.hpp"
+#include "output_lock.hpp"
 #include "record_convert.hpp"
 #include "sim_config.hpp"
 
@@ -774,6 +775,7 @@ class Importer {
 void run_import(const ImportOptions& o) {
   if (fs::exists(o.output) && !o.overwrite)
     FailOption("-o", o.output + " exists (use --overwrite)");
+  const OutputLock lock(o.output);
   Importer importer(o);
   const records::RunRecord run = importer.run();
   records::write_run(run, o.output);  // atomic: nothing at o.output unless complete
@@ -802,6 +804,7 @@ void add_export_command(CLI::App& app) {
         o->config.empty()
             ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
             : load_simulation_config(o->config);
+    const OutputLock lock(o->output);
     DeckWriter(config, *o).write();
   });
 }

@@ -19,6 +19,7 @@
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "option_parsing.hpp"
+#include "output_lock.hpp"
 
 namespace demcal::cli {
 
@@ -228,6 +229,7 @@ void RunPredict(const PredictOptions& o) {
                ".csv file");
   }
   CheckVolumeFraction(o.nu0, "--nu0");
+  const OutputLock lock(o.output);
 
   const dc::ModelParameters params = dc::ReadParameterFile(o.params);
 
