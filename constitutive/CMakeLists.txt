@@ -8,4 +8,4 @@ demcal_add_library(constitutive SOURCES
   src/parameters.cpp)
 target_link_libraries(demcal_constitutive
   PUBLIC Eigen3::Eigen
-  PRIVATE tomlplusplus::tomlplusplus)
+  PRIVATE demcal::common tomlplusplus::tomlplusplus)

@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "demcal/common/toml_guard.hpp"
+
 namespace demcal::cli {
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -241,6 +243,11 @@ void TableReader::finish() const {
 
 toml::table parse_toml(const std::string& text, const std::string& source) {
   try {
+    common::check_toml_text(text, source);
+  } catch (const common::TomlLimitError& e) {
+    throw ConfigError(e.what());  // "SOURCE:LINE: what was exceeded and the limit"
+  }
+  try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     std::ostringstream os;
@@ -253,10 +260,19 @@ toml::table parse_toml(const std::string& text, const std::string& source) {
 std::string read_text_file(const std::string& path, const char* what) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw ConfigError("cannot open " + std::string(what) + " '" + path + "'");
-  std::ostringstream os;
-  os << f.rdbuf();
+  // Read in chunks up to the size limit of TOML text: a larger file (or /dev/zero) is refused
+  // without being read whole.
+  const std::size_t max = common::TomlLimits{}.max_bytes;
+  std::string text;
+  std::vector<char> chunk(64 * 1024);
+  while (f.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || f.gcount() > 0) {
+    text.append(chunk.data(), static_cast<std::size_t>(f.gcount()));
+    if (text.size() > max)
+      throw ConfigError(std::string(what) + " '" + path + "' is larger than the limit of " +
+                        std::to_string(max) + " bytes of TOML text");
+  }
   if (f.bad()) throw ConfigError("cannot read " + std::string(what) + " '" + path + "'");
-  return os.str();
+  return text;
 }
 
 }  // namespace demcal::cli

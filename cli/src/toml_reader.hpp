@@ -72,10 +72,12 @@ class TableReader {
 };
 
 // Parses text (source names it in messages); parse errors become ConfigError with line/column.
+// The text is first checked against the limits of common::check_toml_text() (nesting depth, line
+// length, size: docs/config.md, "Limits"), a text beyond one a ConfigError "SOURCE:LINE: ...".
 toml::table parse_toml(const std::string& text, const std::string& source);
 
-// Reads a whole file (a config, a parameter file); a missing or unreadable file is a ConfigError
-// naming what it is and the path.
+// Reads a whole file (a config, a parameter file); a missing or unreadable file, or one larger
+// than the size limit of TOML text, is a ConfigError naming what it is and the path.
 std::string read_text_file(const std::string& path, const char* what);
 
 }  // namespace demcal::cli

@@ -22,7 +22,7 @@ namespace {
 class Scanner {
  public:
   Scanner(std::string_view text, std::string_view source, const TomlLimits& limits)
-      : text_(text), source_(printable(source, 200)), limits_(limits) {
+      : text_(text), source_(printable(source, 1024)), limits_(limits) {
     stack_.reserve(limits.max_depth + 1);  // every push is checked against max_depth
   }
 
@@ -250,7 +250,7 @@ void check_toml_text(std::string_view text, std::string_view source, const TomlL
   if (text.size() > limits.max_bytes) {
     const auto head = text.substr(0, limits.max_bytes);
     const auto line = static_cast<std::size_t>(std::count(head.begin(), head.end(), '\n')) + 1;
-    throw TomlLimitError(printable(source, 200), line,
+    throw TomlLimitError(printable(source, 1024), line,
                          "TOML text of " + std::to_string(text.size()) +
                              " bytes exceeds the limit of " + std::to_string(limits.max_bytes) +
                              " bytes");

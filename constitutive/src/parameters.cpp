@@ -10,6 +10,8 @@
 
 #include <toml++/toml.h>
 
+#include "demcal/common/toml_guard.hpp"
+
 namespace demcal::constitutive {
 
 namespace {
@@ -527,6 +529,13 @@ std::string ModelParameters::ToToml() const {
 
 ModelParameters ModelParameters::FromToml(std::string_view text, std::string_view source) {
   const Reader r(source);
+  // toml++ recurses once per level of the document without a limit (a 50,000-level key crashes
+  // it): the limits of common::check_toml_text() first (docs/parameter-file.md, "Limits").
+  try {
+    common::check_toml_text(text, source);
+  } catch (const common::TomlLimitError& e) {
+    throw ParameterError("", e.what());  // "SOURCE:LINE: what was exceeded and the limit"
+  }
   toml::table doc;
   try {
     doc = toml::parse(text, source);
@@ -617,9 +626,22 @@ ModelParameters ReadParameterFile(const std::filesystem::path& path) {
   if (!in) {
     throw ParameterError("", path.string() + ": cannot open parameter file");
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ModelParameters::FromToml(ss.str(), path.string());
+  // Read in chunks up to the size limit of TOML text: a larger file (or /dev/zero) is refused
+  // without being read whole.
+  const std::size_t max = common::TomlLimits{}.max_bytes;
+  std::string text;
+  std::vector<char> chunk(64 * 1024);
+  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
+    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+    if (text.size() > max) {
+      throw ParameterError("", path.string() + ": parameter file larger than the limit of " +
+                                   std::to_string(max) + " bytes of TOML text");
+    }
+  }
+  if (in.bad()) {
+    throw ParameterError("", path.string() + ": cannot read parameter file");
+  }
+  return ModelParameters::FromToml(text, path.string());
 }
 
 void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {

@@ -33,6 +33,18 @@ if(TARGET demcal)
             -o "${CMAKE_CURRENT_BINARY_DIR}/predict_bad.csv")
   set_tests_properties(cli.predict.bad_parameter_file PROPERTIES LABELS cli
     PASS_REGULAR_EXPRESSION "key 'isotropic\\.alpha'.*must be > 0")
+  # A parameter file with a 50,000-level dotted key on line 3 (it crashed toml++): exit code 2,
+  # one line naming the file, the line and the limit (tests/common/expect_refusal.sh).
+  string(REPEAT ".a" 49999 _segments)
+  file(READ "${_data}/paper.toml" _paper)
+  set(_deep "${CMAKE_CURRENT_BINARY_DIR}/deep_params.toml")
+  file(WRITE "${_deep}" "# line 1\n\nx${_segments} = 1\n${_paper}")
+  add_test(NAME cli.predict.deep_key_refused
+    COMMAND sh "${PROJECT_SOURCE_DIR}/tests/common/expect_refusal.sh"
+            "^demcal: error: .*deep_params\\.toml:3: TOML nesting depth exceeds the limit of 32"
+            $<TARGET_FILE:demcal> predict "${_deep}" --path uni
+            -o "${CMAKE_CURRENT_BINARY_DIR}/predict_deep.csv")
+  set_tests_properties(cli.predict.deep_key_refused PROPERTIES LABELS cli)
   add_test(NAME cli.predict.hdf5_refused
     COMMAND demcal predict "${_data}/paper.toml" --path uni -o out.h5)
   set_tests_properties(cli.predict.hdf5_refused PROPERTIES LABELS cli

@@ -264,6 +264,90 @@ TEST(Parameters, BadFilesNameTheKey) {
   ExpectError(WithLine("p0", "p0 = "), "", {"line 11", "syntax"});
 }
 
+std::string Repeat(std::string_view s, std::size_t n) {
+  std::string out;
+  for (std::size_t i = 0; i < n; ++i) {
+    out += s;
+  }
+  return out;
+}
+
+// 1-based number of the first line of kGoodFile that starts with `prefix`.
+std::size_t LineOf(const std::string& prefix) {
+  std::istringstream in(kGoodFile);
+  std::string line;
+  for (std::size_t n = 1; std::getline(in, line); ++n) {
+    if (line.rfind(prefix, 0) == 0) {
+      return n;
+    }
+  }
+  ADD_FAILURE() << prefix;
+  return 0;
+}
+
+// The text that crashed toml++ (a 50,000-level dotted key or header), a line over 64 KiB and a
+// file over 8 MiB: a one-line ParameterError "FILE:LINE: ..." naming the limit, for the whole
+// document (key ""), before toml++ parses anything.
+TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
+  const std::string deep = Repeat(".a", 49999);
+  const auto expect = [](const std::string& text, const std::string& start) {
+    try {
+      (void)dc::ModelParameters::FromToml(text, "test.toml");
+      ADD_FAILURE() << "no error, expected " << start;
+    } catch (const dc::ParameterError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind(start, 0), 0u) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+      EXPECT_EQ(e.key(), "");
+    }
+  };
+  const std::string depth = ": TOML nesting depth exceeds the limit of 32";
+  expect(WithLine("p0", "p0" + deep + " = 1"), "test.toml:" + std::to_string(LineOf("p0")) + depth);
+  expect(WithLine("[metadata]", "[metadata" + deep + "]"),
+         "test.toml:" + std::to_string(LineOf("[metadata]")) + depth);
+  expect(WithLine("[anisotropy.F_max]", "[[anisotropy.F_max" + deep + "]]"),
+         "test.toml:" + std::to_string(LineOf("[anisotropy.F_max]")) + depth);
+  expect(WithLine("a = 0.05", "a = " + Repeat("[", 50000) + Repeat("]", 50000)),
+         "test.toml:" + std::to_string(LineOf("a = 0.05")) + depth);
+  expect(WithLine("source", "source = \"" + Repeat("x", 70000) + "\""),
+         "test.toml:" + std::to_string(LineOf("source")) +
+             ": line of 70011 bytes exceeds the limit of 65536 bytes");
+
+  // Through ReadParameterFile: the path names the file; a file over the size limit is refused
+  // after reading no more than the limit.
+  const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_limits_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "deep_params.toml";
+  std::ofstream(path, std::ios::binary) << "# line 1\n\nx" << deep << " = 1\n" << kGoodFile;
+  try {
+    (void)dc::ReadParameterFile(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const dc::ParameterError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path.string() + ":3" + depth, 0), 0u) << e.what();
+  }
+  const auto big = dir / "big_params.toml";
+  std::ofstream(big, std::ios::binary) << kGoodFile << Repeat("# padding\n", 900000);
+  try {
+    (void)dc::ReadParameterFile(big);
+    ADD_FAILURE() << "no error for " << big;
+  } catch (const dc::ParameterError& e) {
+    EXPECT_EQ(
+        std::string(e.what()),
+        big.string() + ": parameter file larger than the limit of 8388608 bytes of TOML text");
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// Dots, brackets and quotes inside strings and quoted keys do not count towards the depth.
+TEST(Parameters, StringsFullOfDotsAndBracketsAreNotNesting) {
+  const std::string noise = Repeat("a.[b].{c}.", 500);
+  const std::string text =
+      WithLine("source", "source = '" + noise + "'\n\"" + noise + "\" = \"\"\"" + noise + "\"\"\"");
+  const auto mp = dc::ModelParameters::FromToml(text, "test.toml");
+  EXPECT_EQ(mp.metadata().at("source"), noise);
+  EXPECT_EQ(mp.metadata().at(noise), noise);
+}
+
 TEST(Parameters, ShippedPaperFileIsTheDefaults) {
   const auto mp =
       dc::ReadParameterFile(std::filesystem::path(DEMCAL_CONSTITUTIVE_DATA_DIR) / "paper.toml");

@@ -43,7 +43,7 @@ class TomlLimitError : public std::runtime_error {
 };
 
 // Throws TomlLimitError when `text` exceeds a limit; `source` names it in the message (cut to
-// 200 bytes, through printable()). One pass, no recursion, O(size). The text need not be valid
+// 1024 bytes, through printable()). One pass, no recursion, O(size). The text need not be valid
 // TOML (toml++ reports syntax errors): the count follows the TOML grammar, so the bound above
 // holds for every valid text, and for invalid text up to its first error, where toml++ stops.
 void check_toml_text(std::string_view text, std::string_view source, const TomlLimits& limits = {});
