@@ -23,6 +23,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "demcal/common/printable.hpp"
+#include "demcal/records/names.hpp"
 #include "h5.hpp"
 
 namespace demcal::records {
@@ -50,18 +52,52 @@ constexpr std::array<ArrayField, 10> kSnapshotArrays{{{"x", &Snapshot::x},
 
 // ---- validation before writing ----
 
-// "" when `name` can be an HDF5 link name, else why not.
-std::string bad_link_name(const std::string& name) {
-  if (name.empty()) return "is empty";
-  if (name == ".") return "is \".\"";
-  if (name.find('/') != std::string::npos) return "contains '/'";
-  if (name.find('\0') != std::string::npos) return "contains a NUL character";
-  return "";
+// ---- names, modes and units (docs/data-format.md, "Names") ----
+
+// "" when `name` is a record name (names.hpp), else "<what> '<name>' <why>; names are ...".
+// Names reach gnuplot scripts, TOML, CSV and shell commands, so the reader and the writer both
+// hold them to the one character set.
+std::string name_error(const std::string& what, const std::string& name) {
+  const std::string why = name_problem(name);
+  if (why.empty()) return "";
+  return what + " '" + common::printable(name) + "' " + why + "; names are 1 to " +
+         std::to_string(kMaxNameLength) +
+         " characters from A-Z a-z 0-9 _ . + -, the first a letter, digit or _";
 }
 
-void check_link_name(const std::string& what, const std::string& name) {
-  const std::string why = bad_link_name(name);
-  if (!why.empty()) throw std::invalid_argument(what + " '" + name + "' " + why);
+// "" when `mode` is one of kModes, else why not.
+std::string mode_error(const std::string& mode) {
+  if (is_mode(mode)) return "";
+  return "mode '" + common::printable(mode) + "' is not one of " + mode_list();
+}
+
+// Units are free text for labels ("Pa", "1/s", "kg/m^3", "µm"), but one line and short.
+inline constexpr std::size_t kMaxUnitLength = 64;
+
+// "" when `unit` is a valid unit, else "unit '<unit>' <why>".
+std::string unit_error(const std::string& unit) {
+  std::string why;
+  if (unit.size() > kMaxUnitLength) {
+    why = "is " + std::to_string(unit.size()) + " bytes long, more than " +
+          std::to_string(kMaxUnitLength);
+  }
+  for (std::size_t i = 0; i < unit.size() && why.empty(); ++i) {
+    const auto c = static_cast<unsigned char>(unit[i]);
+    // C0 controls and DEL, and the C1 controls U+0080-U+009F in UTF-8 (0xC2 0x80-0x9F).
+    const bool c1 = c == 0xC2 && i + 1 < unit.size() &&
+                    static_cast<unsigned char>(unit[i + 1]) >= 0x80 &&
+                    static_cast<unsigned char>(unit[i + 1]) <= 0x9F;
+    if (c < 0x20 || c == 0x7F || c1)
+      why = "contains the control character " +
+            common::printable(std::string_view(unit).substr(i, c1 ? 2 : 1));
+  }
+  if (why.empty()) return "";
+  return "unit '" + common::printable(unit) + "' " + why;
+}
+
+// Throws std::invalid_argument(context + problem) when `problem` is not empty.
+void refuse_if(const std::string& context, const std::string& problem) {
+  if (!problem.empty()) throw std::invalid_argument(context + problem);
 }
 
 void check_text(const std::string& what, const std::string& text) {
@@ -76,32 +112,34 @@ void check_attr_names(const std::string& what, const auto& map) {
   }
 }
 
+// `what`: "test" or "checkpoint".
 void check_test(const std::string& what, const TestRecord& t) {
-  check_link_name(what + " name", t.name);
-  const std::string in = " of " + what + " '" + t.name + "'";
-  check_text("mode" + in, t.mode);
-  check_text("start_state" + in, t.start_state);
-  check_attr_names("numbers" + in, t.numbers);
-  check_attr_names("strings" + in, t.strings);
-  for (const auto& [key, value] : t.strings) check_text("string '" + key + "'" + in, value);
+  refuse_if("", name_error(what + " name", t.name));
+  const std::string in = what + " '" + t.name + "': ";
+  const std::string of = " of " + what + " '" + t.name + "'";
+  refuse_if(in, mode_error(t.mode));
+  if (!t.start_state.empty()) refuse_if(in, name_error("start_state", t.start_state));
+  check_attr_names("numbers" + of, t.numbers);
+  check_attr_names("strings" + of, t.strings);
+  for (const auto& [key, value] : t.strings) check_text("string '" + key + "'" + of, value);
   const std::size_t rows = t.series.rows();
   for (const Series& s : t.series.columns()) {
-    check_link_name("series column" + in, s.name);
-    check_text("unit of series column '" + s.name + "'" + in, s.unit);
+    refuse_if(in, name_error("series column name", s.name));
+    refuse_if(in + "series column '" + s.name + "': ", unit_error(s.unit));
     if (s.values.size() != rows)
-      throw std::invalid_argument("series column '" + s.name + "'" + in + " has " +
+      throw std::invalid_argument("series column '" + s.name + "'" + of + " has " +
                                   std::to_string(s.values.size()) + " rows, expected " +
                                   std::to_string(rows));
   }
   std::set<std::string> names;
   for (const Snapshot& s : t.snapshots) {
-    check_link_name("snapshot" + in, s.name);
+    refuse_if(in, name_error("snapshot name", s.name));
     if (!names.insert(s.name).second)
-      throw std::invalid_argument("duplicate snapshot name '" + s.name + "'" + in);
+      throw std::invalid_argument("duplicate snapshot name '" + s.name + "'" + of);
     const std::size_t n = s.x.size();
     for (const ArrayField& f : kSnapshotArrays)
       if ((s.*f.member).size() != n)
-        throw std::invalid_argument("snapshot '" + s.name + "'" + in + ": array " + f.name +
+        throw std::invalid_argument("snapshot '" + s.name + "'" + of + ": array " + f.name +
                                     " has " + std::to_string((s.*f.member).size()) +
                                     " values, x has " + std::to_string(n));
   }
@@ -230,9 +268,10 @@ void sync_directory(const fs::path& dir) {
 // ---- reading ----
 
 // Members of an ordered group, in the order its attribute `attr` lists them. The list must name
-// every member exactly once; an empty group may omit it.
+// every member exactly once, each a record name (`what`: "test name", ...); an empty group may
+// omit it.
 std::vector<std::string> ordered_members(const Loc& g, const std::string& attr,
-                                         const std::string& kind) {
+                                         const std::string& kind, const std::string& what) {
   const std::vector<std::string> members = h5::link_names(g);
   if (!h5::has_attr(g, attr)) {
     if (members.empty()) return {};
@@ -242,9 +281,8 @@ std::vector<std::string> ordered_members(const Loc& g, const std::string& attr,
   std::vector<std::string> order = h5::read_attr_strings(g, attr);
   std::set<std::string> seen;
   for (const std::string& name : order) {
-    const std::string why = bad_link_name(name);
-    if (!why.empty())
-      h5::fail("attribute '" + attr + "' of " + g.path + ": name '" + name + "' " + why);
+    const std::string bad = name_error(what, name);
+    if (!bad.empty()) h5::fail("attribute '" + attr + "' of " + g.path + ": " + bad);
     if (!seen.insert(name).second)
       h5::fail("attribute '" + attr + "' of " + g.path + " lists '" + name + "' twice");
     if (!h5::has_link(g, name))
@@ -284,8 +322,13 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   TestRecord t;
   t.name = name;
   t.mode = h5::read_attr_string(g, "mode");
+  if (!is_mode(t.mode)) h5::fail("attribute 'mode' of " + g.path + ": " + mode_error(t.mode));
   t.direction = h5::read_attr_double3(g, "direction");
   t.start_state = h5::read_attr_string(g, "start_state");
+  if (!t.start_state.empty()) {
+    const std::string bad = name_error("snapshot name", t.start_state);
+    if (!bad.empty()) h5::fail("attribute 'start_state' of " + g.path + ": " + bad);
+  }
   t.complete = h5::read_attr_bool(g, "complete");
   if (h5::has_link(g, "numbers")) {
     const h5::Group numbers = h5::open_group(g, "numbers");
@@ -301,12 +344,14 @@ TestRecord read_test(const Loc& g, const std::string& name) {
     const h5::Group series = h5::open_group(g, "series");
     const Loc loc{series.get(), g.child("series")};
     std::string first;
-    for (const std::string& col : ordered_members(loc, "columns", "dataset")) {
+    for (const std::string& col : ordered_members(loc, "columns", "dataset", "column name")) {
       Series s;
       s.name = col;
       s.values = h5::read_doubles(loc, col);
       const h5::Dataset d = h5::open_dataset(loc, col);
       s.unit = h5::read_attr_string(Loc{d.get(), loc.child(col)}, "unit");
+      const std::string bad = unit_error(s.unit);
+      if (!bad.empty()) h5::fail("attribute 'unit' of " + loc.child(col) + ": " + bad);
       if (first.empty()) {
         first = col;
       } else if (s.values.size() != t.series.rows()) {
@@ -319,7 +364,7 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   if (h5::has_link(g, "snapshots")) {
     const h5::Group snapshots = h5::open_group(g, "snapshots");
     const Loc loc{snapshots.get(), g.child("snapshots")};
-    for (const std::string& s : ordered_members(loc, "order", "group")) {
+    for (const std::string& s : ordered_members(loc, "order", "group", "snapshot name")) {
       const h5::Group sg = h5::open_group(loc, s);
       t.snapshots.push_back(read_snapshot(Loc{sg.get(), loc.child(s)}, s));
     }
@@ -364,7 +409,7 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
   {
     const h5::Group tests = h5::open_group(root, "tests");
     const Loc loc{tests.get(), "/tests"};
-    for (const std::string& name : ordered_members(loc, "order", "group")) {
+    for (const std::string& name : ordered_members(loc, "order", "group", "test name")) {
       const h5::Group g = h5::open_group(loc, name);
       run.tests.push_back(read_test(Loc{g.get(), loc.child(name)}, name));
     }
@@ -373,8 +418,8 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
     const h5::Group g = h5::open_group(root, "checkpoint");
     const Loc loc{g.get(), "/checkpoint"};
     const std::string name = h5::read_attr_string(loc, "name");
-    const std::string why = bad_link_name(name);
-    if (!why.empty()) h5::fail("attribute 'name' of /checkpoint: '" + name + "' " + why);
+    const std::string bad = name_error("test name", name);
+    if (!bad.empty()) h5::fail("attribute 'name' of /checkpoint: " + bad);
     run.checkpoint = read_test(loc, name);
   }
   return run;

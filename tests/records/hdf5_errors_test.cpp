@@ -390,13 +390,14 @@ TEST_F(Hdf5Errors, FailedWriteLeavesTheOldFileIntactAndNoTemporary) {
   };
   const std::vector<Case> cases = {
       {"slash in a test name", [](RunRecord& r) { r.tests[1].name = "iso/a"; },
-       "test name 'iso/a' contains '/'"},
+       "test name 'iso/a' contains the character '/'; names are 1 to 64 characters"},
       {"empty test name", [](RunRecord& r) { r.tests[1].name = ""; }, "test name '' is empty"},
-      {"dot test name", [](RunRecord& r) { r.tests[1].name = std::string("."); }, "is \".\""},
+      {"dot test name", [](RunRecord& r) { r.tests[1].name = std::string("."); },
+       "test name '.' starts with '.'"},
       {"duplicate test", [](RunRecord& r) { r.tests[1].name = "uni"; },
        "duplicate test name 'uni'"},
       {"slash in a snapshot name", [](RunRecord& r) { r.tests[1].snapshots[0].name = "a/b"; },
-       "snapshot of test 'iso' 'a/b' contains '/'"},
+       "test 'iso': snapshot name 'a/b' contains the character '/'"},
       {"duplicate snapshot",
        [](RunRecord& r) { r.tests[1].snapshots[1].name = r.tests[1].snapshots[0].name; },
        "duplicate snapshot name 'nu0.700'"},
@@ -406,12 +407,13 @@ TEST_F(Hdf5Errors, FailedWriteLeavesTheOldFileIntactAndNoTemporary) {
        [](RunRecord& r) {
          TestRecord t;
          t.name = "new";
+         t.mode = "custom";
          t.series.add_column("p/q", "1");
          r.tests.push_back(t);
        },
-       "series column of test 'new' 'p/q' contains '/'"},
+       "test 'new': series column name 'p/q' contains the character '/'"},
       {"slash in the checkpoint name", [](RunRecord& r) { r.checkpoint->name = "x/y"; },
-       "checkpoint name 'x/y' contains '/'"},
+       "checkpoint name 'x/y' contains the character '/'"},
       {"NUL in a string", [](RunRecord& r) { r.host = std::string("a\0b", 3); },
        "host contains a NUL"},
       {"empty parameter name", [](RunRecord& r) { r.parameters[""] = 1.0; },

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/names.hpp"
 #include "helpers.hpp"
 
 namespace demcal::records {
@@ -300,6 +301,219 @@ TEST_F(HostileFiles, NumericTypesOfUnusualSizeAreRefused) {
   EXPECT_EQ(refusal(path), path +
                                ": dataset /tests/uni/series/nu has an integer type of 16 bytes; "
                                "the reader takes 1 to 8");
+}
+
+// ---- names, modes and units ----
+
+// Replaces attribute `name` of the object at `obj` by a variable-length string (one, or a list).
+void set_strings(hid_t f, const char* obj, const char* name, const std::vector<std::string>& v,
+                 bool list) {
+  if (H5Aexists_by_name(f, obj, name, H5P_DEFAULT) > 0) {
+    ASSERT_GE(H5Adelete_by_name(f, obj, name, H5P_DEFAULT), 0);
+  }
+  const hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, H5T_VARIABLE);
+  H5Tset_cset(t, H5T_CSET_UTF8);
+  const hsize_t n = v.size();
+  const hid_t space = list ? H5Screate_simple(1, &n, nullptr) : H5Screate(H5S_SCALAR);
+  const hid_t a = H5Acreate_by_name(f, obj, name, t, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(a, 0);
+  std::vector<const char*> p;
+  for (const std::string& x : v) p.push_back(x.c_str());
+  ASSERT_GE(H5Awrite(a, t, p.data()), 0);
+  H5Aclose(a);
+  H5Sclose(space);
+  H5Tclose(t);
+}
+
+void set_string(hid_t f, const char* obj, const char* name, const std::string& v) {
+  set_strings(f, obj, name, {v}, false);
+}
+
+const char* const kRule =
+    "; names are 1 to 64 characters from A-Z a-z 0-9 _ . + -, the first a letter, digit or _";
+
+// Names that would be code in a shell, gnuplot, TOML or CSV, with what the reader says of them.
+struct BadName {
+  std::string name;
+  std::string quoted;  // as the message shows it (common::printable)
+  std::string why;
+};
+const std::vector<BadName>& bad_names() {
+  static const std::vector<BadName> v = {
+      {"a`id`", "a`id`", "contains the character '`'"},
+      {"$(id)", "$(id)", "contains the character '$'"},
+      {"it's", "it's", "contains the character '''"},
+      {"'''", "'''", "contains the character '''"},
+      {"say\"hi\"", "say\"hi\"", "contains the character '\"'"},
+      {"two\nlines", "two\\x0alines", "contains the byte \\x0a"},
+      {"a,b", "a,b", "contains the character ','"},
+      {"a/b", "a/b", "contains the character '/'"},
+      {std::string(80, 'x'), std::string(80, 'x'), "is 80 characters long, more than 64"},
+      {"-rf", "-rf", "starts with '-'"},
+  };
+  return v;
+}
+
+TEST_F(HostileFiles, BadTestNamesAreRefused) {
+  for (const BadName& b : bad_names()) {
+    const std::string path = edited([&](hid_t f) {
+      if (b.name.find('/') == std::string::npos) {
+        ASSERT_GE(
+            H5Lmove(f, "/tests/iso", f, ("/tests/" + b.name).c_str(), H5P_DEFAULT, H5P_DEFAULT), 0);
+      }
+      set_strings(f, "/tests", "order", {"uni", b.name, "d2_nu0.700", "a.custom.test"}, true);
+    });
+    EXPECT_EQ(refusal(path),
+              path + ": attribute 'order' of /tests: test name '" + b.quoted + "' " + b.why + kRule)
+        << b.name;
+  }
+}
+
+TEST_F(HostileFiles, BadSnapshotAndColumnNamesAreRefused) {
+  const BadName& b = bad_names()[0];
+  const std::string snap = edited([&](hid_t f) {
+    ASSERT_GE(H5Lmove(f, "/tests/iso/snapshots/empty", f,
+                      ("/tests/iso/snapshots/" + b.name).c_str(), H5P_DEFAULT, H5P_DEFAULT),
+              0);
+    set_strings(f, "/tests/iso/snapshots", "order", {"nu0.700", "nu0.650", b.name}, true);
+  });
+  EXPECT_EQ(refusal(snap), snap + ": attribute 'order' of /tests/iso/snapshots: snapshot name '" +
+                               b.quoted + "' " + b.why + kRule);
+  const BadName& c = bad_names()[5];  // a newline
+  const std::string col = edited(
+      [&](hid_t f) {
+        ASSERT_GE(H5Lmove(f, "/tests/uni/series/nu", f, ("/tests/uni/series/" + c.name).c_str(),
+                          H5P_DEFAULT, H5P_DEFAULT),
+                  0);
+        set_strings(f, "/tests/uni/series", "columns", {"time", c.name, "p_star", "eps_zz"}, true);
+      },
+      "col.h5");
+  EXPECT_EQ(refusal(col), col + ": attribute 'columns' of /tests/uni/series: column name '" +
+                              c.quoted + "' " + c.why + kRule);
+}
+
+TEST_F(HostileFiles, BadStartStateAndCheckpointNameAreRefused) {
+  const std::string start =
+      edited([](hid_t f) { set_string(f, "/tests/uni", "start_state", "x;rm"); });
+  EXPECT_EQ(refusal(start), start +
+                                ": attribute 'start_state' of /tests/uni: snapshot name 'x;rm' "
+                                "contains the character ';'" +
+                                kRule);
+  const std::string cp =
+      edited([](hid_t f) { set_string(f, "/checkpoint", "name", "d3\"]\n[x]"); }, "cp.h5");
+  EXPECT_EQ(refusal(cp), cp +
+                             ": attribute 'name' of /checkpoint: test name 'd3\"]\\x0a[x]' "
+                             "contains the character '\"'" +
+                             kRule);
+}
+
+TEST_F(HostileFiles, UnknownModeIsRefused) {
+  const std::string path = edited([](hid_t f) { set_string(f, "/tests/iso", "mode", "iso`id`"); });
+  EXPECT_EQ(refusal(path), path +
+                               ": attribute 'mode' of /tests/iso: mode 'iso`id`' is not one of "
+                               "prepare, iso, uni, d2, d3 or custom");
+}
+
+TEST_F(HostileFiles, UnitsWithControlCharactersOrTooLongAreRefused) {
+  const std::string esc =
+      edited([](hid_t f) { set_string(f, "/tests/uni/series/nu", "unit", "Pa\x1b[2J"); });
+  EXPECT_EQ(refusal(esc), esc +
+                              ": attribute 'unit' of /tests/uni/series/nu: unit 'Pa\\x1b[2J' "
+                              "contains the control character \\x1b");
+  const std::string c1 = edited(
+      [](hid_t f) {
+        set_string(f, "/tests/uni/series/nu", "unit",
+                   "m\xc2\x9b"
+                   "2J");
+      },
+      "c1.h5");
+  EXPECT_EQ(refusal(c1), c1 + ": attribute 'unit' of /tests/uni/series/nu: unit 'm\\xc2\\x9b2J' "
+                              "contains the control character \\xc2\\x9b");
+  const std::string longer =
+      edited([](hid_t f) { set_string(f, "/tests/uni/series/nu", "unit", std::string(65, 'm')); },
+             "long.h5");
+  EXPECT_EQ(refusal(longer), longer + ": attribute 'unit' of /tests/uni/series/nu: unit '" +
+                                 std::string(65, 'm') + "' is 65 bytes long, more than 64");
+}
+
+// The writer refuses what the reader would, before it creates any file.
+TEST_F(HostileFiles, WriterRefusesBadNamesModesAndUnits) {
+  const std::string path = file("out.h5");
+  auto refused = [&](const std::function<void(RunRecord&)>& spoil) {
+    RunRecord run = make_run(true);
+    spoil(run);
+    try {
+      write_run(run, path);
+    } catch (const std::runtime_error& e) {
+      EXPECT_FALSE(fs::exists(path));
+      EXPECT_FALSE(fs::exists(path + ".tmp"));
+      return std::string(e.what());
+    }
+    ADD_FAILURE() << "written";
+    return std::string();
+  };
+  const std::string prefix = "cannot write records file " + path + ": ";
+  for (const BadName& b : bad_names()) {
+    EXPECT_EQ(refused([&](RunRecord& r) { r.tests[1].name = b.name; }),
+              prefix + "test name '" + b.quoted + "' " + b.why + kRule);
+    EXPECT_EQ(refused([&](RunRecord& r) { r.tests[1].snapshots[2].name = b.name; }),
+              prefix + "test 'iso': snapshot name '" + b.quoted + "' " + b.why + kRule);
+    EXPECT_EQ(refused([&](RunRecord& r) {
+                TestRecord t;
+                t.name = "extra";
+                t.mode = "custom";
+                t.series.add_column(b.name, "1");
+                r.tests.push_back(t);
+              }),
+              prefix + "test 'extra': series column name '" + b.quoted + "' " + b.why + kRule);
+    EXPECT_EQ(refused([&](RunRecord& r) { r.tests[0].start_state = b.name; }),
+              prefix + "test 'uni': start_state '" + b.quoted + "' " + b.why + kRule);
+    EXPECT_EQ(refused([&](RunRecord& r) { r.checkpoint->name = b.name; }),
+              prefix + "checkpoint name '" + b.quoted + "' " + b.why + kRule);
+  }
+  EXPECT_EQ(refused([](RunRecord& r) { r.tests[2].mode = "D2"; }),
+            prefix +
+                "test 'd2_nu0.700': mode 'D2' is not one of prepare, iso, uni, d2, d3 or "
+                "custom");
+  EXPECT_EQ(refused([](RunRecord& r) { r.tests[2].mode = ""; }),
+            prefix +
+                "test 'd2_nu0.700': mode '' is not one of prepare, iso, uni, d2, d3 or "
+                "custom");
+  EXPECT_EQ(refused([](RunRecord& r) {
+              TestRecord t;
+              t.name = "extra";
+              t.mode = "custom";
+              t.series.add_column("p", "Pa\r");
+              r.tests.push_back(t);
+            }),
+            prefix +
+                "test 'extra': series column 'p': unit 'Pa\\x0d' contains the control "
+                "character \\x0d");
+}
+
+// Names at the edges of the set, units with UTF-8 and punctuation, and every mode round-trip.
+TEST_F(HostileFiles, NamesAtTheEdgesOfTheSetAreWrittenAndRead) {
+  RunRecord run;
+  int i = 0;
+  for (const std::string_view mode : kModes) {
+    TestRecord t;
+    t.name = std::string(mode) + "_" + std::to_string(i++);
+    t.mode = std::string(mode);
+    run.tests.push_back(t);
+  }
+  run.tests[0].name = std::string(64, 'a');
+  run.tests[1].name = "_1+2-3.4";
+  run.tests[2].series.add_column("9lives", "\xc2\xb5m");  // µm
+  run.tests[2].series.add_column("rate", "kg/(m^3 s) [SI], \"x\"");
+  run.tests[2].series.append_row({1.0, 2.0});
+  run.tests[2].snapshots.push_back(testing::make_snapshot("S.1", 3, 1));
+  run.tests[3].start_state = "S.1";
+  const std::string path = file("edges.h5");
+  write_run(run, path);
+  RunRecord back;
+  ASSERT_NO_THROW(back = read_run(path));
+  testing::expect_same(run, back);
 }
 
 // ---- the memory budget ----

@@ -27,10 +27,16 @@ class ReadError : public std::runtime_error {
 // leaves either the old file or the new one under `path`, never a truncated one. On error the
 // temporary file is removed and an existing file at `path` is left untouched.
 //
-// Refuses (before creating any file) a record that the layout cannot hold: a test, snapshot or
-// series name that is empty, ".", or contains '/'; duplicate test or snapshot names; snapshot
+// Refuses (before creating any file) a record that the layout cannot hold or the reader would
+// refuse: a test, snapshot, series column, start_state or checkpoint name that fails
+// name_problem() (names.hpp; an empty start_state is fine); a mode that fails is_mode(); a unit
+// of more than 64 bytes or with a control character; duplicate test or snapshot names; snapshot
 // arrays of unequal length; strings with a NUL character; a schema_version other than
 // kSchemaVersion.
+//
+// An error of the system while writing (disk full, file too large, I/O error) is one line with
+// the file and the system's reason: "cannot write records file RUN.h5: RUN.h5.tmp: No space
+// left on device".
 struct WriteOptions {
   // Chunked datasets with byte shuffle and deflate, for files written once to be shared
   // (`demcal pack`); readers need nothing special. Off for the run's own, often rewritten file.
