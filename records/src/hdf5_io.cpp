@@ -698,13 +698,25 @@ std::optional<std::uint64_t> available_memory() {
       break;
     }
   }
-  // A container's limit is its cgroup's (v2: "0::/path" in /proc/self/cgroup), not the host's.
+  // A container's limit is its cgroup's, not the host's: cgroup v2 ("0::/path" in
+  // /proc/self/cgroup, memory.max and memory.current) or v1 ("N:...memory...:/path",
+  // memory.limit_in_bytes and memory.usage_in_bytes). Inside a cgroup namespace the path may not
+  // exist under /sys/fs/cgroup; its root is then the process's own cgroup.
   std::ifstream self("/proc/self/cgroup");
   for (std::string line; std::getline(self, line);) {
-    if (line.rfind("0::", 0) != 0) continue;
-    const fs::path dir = fs::path("/sys/fs/cgroup") / fs::path(line.substr(3)).relative_path();
-    const auto limit = number_in(dir / "memory.max");
-    const auto used = number_in(dir / "memory.current");
+    const std::size_t a = line.find(':');
+    const std::size_t b = a == std::string::npos ? a : line.find(':', a + 1);
+    if (b == std::string::npos) continue;
+    const std::string controllers = line.substr(a + 1, b - a - 1);
+    const fs::path path = fs::path(line.substr(b + 1)).relative_path();
+    const bool v2 = line.compare(0, a, "0") == 0 && controllers.empty();
+    const bool v1 = ("," + controllers + ",").find(",memory,") != std::string::npos;
+    if (!v1 && !v2) continue;
+    const fs::path base = v2 ? "/sys/fs/cgroup" : "/sys/fs/cgroup/memory";
+    std::error_code ec;
+    const fs::path dir = fs::is_directory(base / path, ec) ? base / path : base;
+    const auto limit = number_in(dir / (v2 ? "memory.max" : "memory.limit_in_bytes"));
+    const auto used = number_in(dir / (v2 ? "memory.current" : "memory.usage_in_bytes"));
     if (limit && used) {
       const std::uint64_t room = *limit > *used ? *limit - *used : 0;
       available = available ? std::min(*available, room) : room;
