@@ -25,6 +25,7 @@
 
 #include "commands.hpp"
 #include "demcal/common/printable.hpp"
+#include "demcal/common/toml_guard.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/measure.hpp"
 #include "demcal/records/hdf5_io.hpp"
@@ -36,6 +37,7 @@
 #include "output_lock.hpp"
 #include "record_convert.hpp"
 #include "sim_config.hpp"
+#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -368,7 +370,11 @@ class Manifest {
                         ": missing (expected the manifest that demcal export lammps writes "
                         "last; is the export complete?)");
     try {
-      table_ = toml::parse_file(path_);
+      const std::string text = read_text_file(path_, "manifest");
+      common::check_toml_text(text, path_);
+      table_ = toml::parse(text, path_);
+    } catch (const common::TomlLimitError& e) {
+      throw ConfigError(e.what());
     } catch (const toml::parse_error& e) {
       throw ConfigError(path_ + ":" + std::to_string(e.source().begin.line) +
                         ": not valid TOML: " + std::string(e.description()));

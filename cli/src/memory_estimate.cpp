@@ -11,21 +11,32 @@ namespace demcal::cli {
 
 namespace {
 
-// The engine's state and neighbour list take 165-195 B per particle (docs/benchmarks.md); with the
-// gas it starts from, the sample buffers and the measurement scratch, 400 B bounds it.
-constexpr std::uint64_t kEngineBytesPerParticle = 400;
-// A snapshot: ten doubles per particle (position, velocity, force, radius).
+// Per particle: the engine (state, neighbour list, the gas it starts from, sample buffers and
+// measurement scratch) and a snapshot (ten doubles: position, velocity, force, radius). A kept
+// snapshot is held about three times over: in the run's store, in the copy the store writes, and
+// in the running test's record and its checkpoint copy. Fitted to the peak resident size of the
+// tiny programme at N = 250, 1e4 and 3e4 (docs/config.md, "Memory").
+constexpr std::uint64_t kEngineBytesPerParticle = 600;
 constexpr std::uint64_t kSnapshotBytesPerParticle = 80;
+constexpr std::uint64_t kCopiesPerSnapshot = 3;
 // The executable, its libraries and the series columns, independent of N.
-constexpr std::uint64_t kBaseBytes = std::uint64_t{64} << 20;
+constexpr std::uint64_t kBaseBytes = std::uint64_t{40} << 20;
 
-std::size_t snapshots_kept(const std::vector<dem::TestPlan>& plans) {
-  std::size_t n = 0;
-  for (const dem::TestPlan& p : plans)
-    for (const dem::Stage& st : p.stages) {
-      if (std::holds_alternative<dem::SnapshotStage>(st)) ++n;
-      if (const auto* s = std::get_if<dem::StrainStage>(&st)) n += s->snapshot_at_nu.size();
+// The snapshots a test's record keeps (cli's TestObserver): every snapshot stage and volume
+// fraction crossing, the end of every other stage unless a snapshot stage follows it, the end.
+std::size_t snapshots_kept(const dem::TestPlan& p) {
+  std::size_t n = 1;
+  for (std::size_t k = 0; k < p.stages.size(); ++k) {
+    const dem::Stage& st = p.stages[k];
+    if (std::holds_alternative<dem::SnapshotStage>(st)) {
+      ++n;
+      continue;
     }
+    if (const auto* s = std::get_if<dem::StrainStage>(&st)) n += s->snapshot_at_nu.size();
+    const bool snapshot_next =
+        k + 1 < p.stages.size() && std::holds_alternative<dem::SnapshotStage>(p.stages[k + 1]);
+    if (!snapshot_next) ++n;
+  }
   return n;
 }
 
@@ -36,10 +47,11 @@ MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
   const auto n = static_cast<std::uint64_t>(config.gas.count);
   const auto engines = static_cast<std::uint64_t>(
       std::clamp<std::size_t>(static_cast<std::size_t>(std::max(slots, 1)), 1, plans.size()));
-  const auto kept = static_cast<std::uint64_t>(snapshots_kept(plans));
+  std::uint64_t kept = 0;
+  for (const dem::TestPlan& p : plans) kept += snapshots_kept(p);
   const std::uint64_t per_particle =
       engines * (kEngineBytesPerParticle + 2 * kSnapshotBytesPerParticle) +
-      kept * 2 * kSnapshotBytesPerParticle;
+      kept * kCopiesPerSnapshot * kSnapshotBytesPerParticle;
   MemoryEstimate e;
   e.bytes = kBaseBytes + n * per_particle;
   e.breakdown = "particles.count = " + std::to_string(n) + ": " + std::to_string(engines) +

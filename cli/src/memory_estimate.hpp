@@ -18,7 +18,8 @@ struct MemoryEstimate {
 
 // An upper estimate, per particle: an engine per test slot (its state, neighbour list and
 // working copies) and its checkpoint snapshot, plus every snapshot the programme keeps, each held
-// twice (in the run's store and in the copy it writes). docs/config.md, "Memory".
+// about three times over (store, written copy, the running test's record). docs/config.md,
+// "Memory".
 [[nodiscard]] MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
                                                         const std::vector<dem::TestPlan>& plans,
                                                         int slots);

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -195,14 +196,19 @@ TEST(MemoryEstimate, AConfigFarBeyondTheMachinesMemoryIsRefusedBeforeAnythingIsA
   const Result r = run_demcal("simulate " + cfg + " -o " + out.string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_EQ(lines(r.errors), 1u) << r.errors;
-  EXPECT_NE(r.errors.find("huge.toml: the run needs about 1"), std::string::npos) << r.errors;
-  EXPECT_NE(r.errors.find("particles.count = 100000000"), std::string::npos) << r.errors;
-  EXPECT_NE(r.errors.find("GB available"), std::string::npos) << r.errors;
+  // At least one snapshot of 1e8 particles (ten doubles each) must be held: 8 GB or more.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.errors, m,
+                                std::regex("huge\\.toml: the run needs about ([0-9.]+) (GB|TB) of "
+                                           "memory \\(particles\\.count = 100000000: .*\\), "
+                                           "more than the [0-9.]+ [kMG]?B available")))
+      << r.errors;
+  EXPECT_TRUE(m[2] == "TB" || std::stod(m[1]) >= 8.0) << r.errors;
   EXPECT_FALSE(fs::exists(out));
   // The dry run states the estimate and runs nothing.
   const Result dry = run_demcal("simulate " + cfg + " --dry-run");
   EXPECT_EQ(dry.code, 0) << dry.output;
-  EXPECT_NE(dry.output.find("memory about 1"), std::string::npos) << dry.output;
+  EXPECT_NE(dry.output.find("memory about "), std::string::npos) << dry.output;
 }
 
 }  // namespace
