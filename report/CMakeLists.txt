@@ -3,6 +3,7 @@
 demcal_add_library(report SOURCES
   src/figures.cpp
   src/gnuplot.cpp
+  src/output_dir.cpp
   src/report.cpp
   src/util.cpp)
 target_link_libraries(demcal_report
