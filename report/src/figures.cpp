@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string_view>
 
+#include "demcal/common/printable.hpp"
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/forms.hpp"
 #include "demcal/constitutive/laws.hpp"
@@ -45,16 +46,6 @@ double At(const std::vector<double>* c, std::size_t k) {
   return c && k < c->size() ? (*c)[k] : kNaN;
 }
 
-std::string Quote(std::string_view s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  out += '"';
-  return out;
-}
-
 std::string NuLabel(double nu) {
   std::array<char, 48> buf{};
   std::snprintf(buf.data(), buf.size(), "ν = %.3f", nu);
@@ -76,7 +67,7 @@ std::string ModeTitle(const std::string& mode) {
   if (mode == "uni") return "UNI";
   if (mode == "d2") return "D2";
   if (mode == "d3") return "D3";
-  return mode;
+  return "custom";
 }
 
 // Rows of the shear stage of a deviatoric test: stage >= 1 when a stage column says so, else all.
@@ -127,7 +118,7 @@ class Script {
     head_ << "# " << info.title << "\n";
     std::istringstream cap(info.caption);
     for (std::string line; std::getline(cap, line);) head_ << "# " << line << "\n";
-    head_ << "#\n# Written by `demcal report`. Re-render in this folder with\n"
+    head_ << "#\n# Written by demcal report. Re-render in this folder with\n"
           << "#   gnuplot " << info.script << "\n"
           << "# which writes " << info.id << ".png and " << info.id << ".svg; variables change"
           << " that, e.g.\n"
@@ -141,14 +132,14 @@ class Script {
           return s;
         }()
           << "\n\n";
-    head_ << "if (!exists(\"outbase\")) outbase = " << Quote(info.id) << "\n"
-          << "if (!exists(\"formats\")) formats = \"png svg\"\n"
-          << "if (!exists(\"pngterm\")) pngterm = \"pngcairo\"\n"
+    head_ << "if (!exists('outbase')) outbase = " << Quote(info.id) << "\n"
+          << "if (!exists('formats')) formats = 'png svg'\n"
+          << "if (!exists('pngterm')) pngterm = 'pngcairo'\n"
           << "do for [fmt in formats] {\n"
-          << "  if (fmt eq \"png\") {\n"
-          << "    eval sprintf(\"set terminal %s size " << info.width << "," << info.height
-          << " enhanced font 'DejaVu Sans," << o.EffectiveFontSize()
-          << "' linewidth 1.5\", pngterm)\n"
+          << "  if (fmt eq 'png') {\n"
+          << "    eval sprintf('set terminal %s size " << info.width << "," << info.height
+          << " enhanced font ''DejaVu Sans," << o.EffectiveFontSize()
+          << "'' linewidth 1.5', pngterm)\n"
           << "  } else {\n"
           << "    set terminal svg size " << info.width << "," << info.height
           << " enhanced font 'DejaVu Sans," << o.EffectiveFontSize()
@@ -183,9 +174,21 @@ class Script {
   std::ostringstream head_, body_;
 };
 
-// `(strcol("key") eq "value" ? column("y") : NaN)`: the column y on the rows of one set.
-std::string Where(std::string_view key, std::string_view value, std::string_view y) {
+// `(column('test_index') == k ? column('y') : NaN)`: the column y on the rows of the test with
+// index k (tests are selected by number, so that no test name is written into a script).
+std::string WhereTest(std::size_t index, std::string_view y) {
+  return "(column('test_index') == " + std::to_string(index) + " ? column(" + Quote(y) + ") : NaN)";
+}
+
+// `(strcol('key') eq 'value' ? column('y') : NaN)`: the column y on the rows of one set; `value`
+// is one of the report's own set names (iso_load, d2_end, ...).
+std::string WhereSet(std::string_view key, std::string_view value, std::string_view y) {
   return "(strcol(" + Quote(key) + ") eq " + Quote(value) + " ? column(" + Quote(y) + ") : NaN)";
+}
+
+// `column('y')`.
+std::string Column(std::string_view y) {
+  return "(column(" + Quote(y) + "))";
 }
 
 std::string Points(std::string_view file, std::string_view x, std::string_view yexpr,
@@ -285,6 +288,16 @@ class Builder {
   }
 
  private:
+  // The test's position in the records (the CSV column test_index, by which scripts select it).
+  std::size_t Index(const TestRecord* t) const { return ctx_.sources.at(t).index; }
+  // The records' row of row k of the test as the figures see it (the CSV column row).
+  std::size_t RowOf(const TestRecord* t, std::size_t k) const {
+    const TestSource& source = ctx_.sources.at(t);
+    return source.original == t ? k : source.rows.at(k);
+  }
+  // The test in the records, with its snapshots.
+  const TestRecord* Original(const TestRecord* t) const { return ctx_.sources.at(t).original; }
+
   static double ShearStartNu(const TestRecord& t) {
     const auto rows = ShearRows(t);
     return rows.empty() ? kNaN : At(Col(t, "nu"), rows.front());
@@ -352,9 +365,9 @@ class Builder {
   }
 
   // Model curves of eqs. 2 and 4 (calibrated and the paper's) on a grid of nu.
-  std::string IsotropicModelCsv(double nu_hi, bool pressure) const {
-    Csv csv(pressure ? std::vector<std::string>{"nu", "p_star_model", "p_star_paper"}
-                     : std::vector<std::string>{"nu", "C_star_model", "C_star_paper"});
+  std::string IsotropicModelCsv(const std::string& file, double nu_hi, bool pressure) const {
+    Csv csv(file, pressure ? std::vector<std::string>{"nu", "p_star_model", "p_star_paper"}
+                           : std::vector<std::string>{"nu", "C_star_model", "C_star_paper"});
     const double lo = std::min(model_.iso.nu_c, paper_.iso.nu_c);
     const double hi = std::max(nu_hi, lo + 0.01);
     constexpr int kPoints = 400;
@@ -403,6 +416,7 @@ class Builder {
     if (!(range > 0.0) || !std::isfinite(range)) return 1.0;
     const double raw = range / ticks;
     const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+    if (!(mag > 0.0) || !std::isfinite(mag)) return 1.0;  // below or above double's range
     for (const double m : {1.0, 2.0, 5.0}) {
       if (m * mag >= raw) return m * mag;
     }
@@ -428,40 +442,47 @@ class Builder {
         "ended. Diamonds: the states saved as starting points of the deviatoric tests, where "
         "they were taken; circles: the start of each deviatoric test.",
         {id + ".csv", id + "_marks.csv"});
-    Csv data({"test", "mode", "row", "time", "t_programme", "nu"});
-    Csv marks({"kind", "label", "test", "t_programme", "nu"});
-    std::map<std::string, std::pair<const TestRecord*, double>> offset_of;  // test -> offset
-    std::vector<std::pair<double, std::string>> bounds;
+    Csv data(id + ".csv", {"test", "test_index", "mode", "row", "time", "t_programme", "nu"});
+    Csv marks(id + "_marks.csv", {"kind", "label", "test", "t_programme", "nu"});
+    std::map<const TestRecord*, double> offset_of;  // programme time minus the test's own
+    std::vector<double> bounds;                     // programme time of each test's start
     double offset = 0.0;
     for (const TestRecord* t : tests) {
       const auto& time = *Col(*t, "time");
       const auto& nu = *Col(*t, "nu");
       const double t0 = time.front();
-      offset_of[t->name] = {t, offset - t0};
-      bounds.emplace_back(offset, t->name);
+      offset_of[t] = offset - t0;
+      bounds.push_back(offset);
+      marks.Row(t->name).Cell("test_label").Cell(t->name).Cell(t->name).Cell(offset).Cell(nu[0]);
       for (std::size_t k = 0; k < time.size(); ++k) {
-        data.Row().Cell(t->name).Cell(t->mode).Cell(static_cast<long long>(k)).Cell(time[k]);
-        data.Cell(offset + time[k] - t0).Cell(nu[k]);
+        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
+        data.Cell(time[k]).Cell(offset + time[k] - t0).Cell(nu[k]);
       }
       offset += std::max(time.back() - t0, 0.0);
+    }
+    if (!std::isfinite(offset)) {
+      out_.skipped.push_back("figure 1 (nu against time): the programme time is not finite");
+      return;
     }
     const double total = offset > 0.0 ? offset : 1.0;
     // Marks: the start states of deviatoric tests, in the test that saved them, and the starts.
     std::set<std::string> marked;
     for (const TestRecord* t : tests) {
       if (t->mode != "d2" && t->mode != "d3") continue;
-      marks.Row().Cell("test_start").Cell(t->name).Cell(t->name);
-      marks.Cell(offset_of[t->name].second + Col(*t, "time")->front()).Cell(Col(*t, "nu")->front());
+      marks.Row(t->name).Cell("test_start").Cell(t->name).Cell(t->name);
+      marks.Cell(offset_of[t] + Col(*t, "time")->front()).Cell(Col(*t, "nu")->front());
       if (t->start_state.empty() || !marked.insert(t->start_state).second) continue;
       for (const TestRecord* owner : tests) {
-        for (const auto& snap : owner->snapshots) {
+        for (const auto& snap : Original(owner)->snapshots) {
           if (snap.name != t->start_state) continue;
           double vp = 0.0;
           for (const double r : snap.radius) vp += 4.0 / 3.0 * std::numbers::pi * r * r * r;
           const double vol = snap.lengths[0] * snap.lengths[1] * snap.lengths[2];
           const double nu = vol > 0.0 ? vp / vol : kNaN;
-          marks.Row().Cell("start_state").Cell(snap.name).Cell(owner->name);
-          marks.Cell(offset_of[owner->name].second + snap.time).Cell(nu);
+          const double at = offset_of[owner] + snap.time;
+          if (!std::isfinite(nu) || !std::isfinite(at)) continue;
+          marks.Row(owner->name).Cell("start_state").Cell(snap.name).Cell(owner->name);
+          marks.Cell(at).Cell(nu);
         }
       }
     }
@@ -471,27 +492,33 @@ class Builder {
     s << "set xlabel 'programme time t (s), tests end to end'";
     s << "set ylabel 'volume fraction ν'";
     s << "set key bottom right";
-    s << "set xrange [0:" + Num(total) + "]";
+    s << "set xrange [0:" + ScriptNum(total) + "]";
     s << "set tmargin 6";
-    for (const auto& [t0, name] : bounds) {
+    // The test names are labels from the marks file, at the top of the graph on the y2 axis.
+    s << "set y2range [0:1]";
+    s << "unset y2tics";
+    for (const double t0 : bounds) {
       if (t0 > 0.0) {
-        s << "set arrow from " + Num(t0) + ", graph 0 to " + Num(t0) +
+        s << "set arrow from " + ScriptNum(t0) + ", graph 0 to " + ScriptNum(t0) +
                  ", graph 1 nohead dt 3 lc rgb '#999999'";
       }
-      s << "set label " + Quote(name) + " at " + Num(t0 + 0.004 * total) +
-               ", graph 1.01 rotate by 60 left font ',9' noenhanced";
     }
     std::vector<std::string> clauses;
     std::set<std::string> titled;
     for (const TestRecord* t : tests) {
       const std::string title = titled.insert(t->mode).second ? ModeTitle(t->mode) : "";
-      clauses.push_back(Line(id + ".csv", "t_programme", Where("test", t->name, "nu"),
+      clauses.push_back(Line(id + ".csv", "t_programme", WhereTest(Index(t), "nu"),
                              ModeColour(t->mode), 1.5, 1, title));
     }
-    clauses.push_back(Points(id + "_marks.csv", "t_programme", Where("kind", "start_state", "nu"),
-                             "#000000", 13, 1.6, "deviatoric start states"));
-    clauses.push_back(Points(id + "_marks.csv", "t_programme", Where("kind", "test_start", "nu"),
+    clauses.push_back(Points(id + "_marks.csv", "t_programme",
+                             WhereSet("kind", "start_state", "nu"), "#000000", 13, 1.6,
+                             "deviatoric start states"));
+    clauses.push_back(Points(id + "_marks.csv", "t_programme", WhereSet("kind", "test_start", "nu"),
                              "#000000", 6, 1.2, "start of each D2/D3 test"));
+    clauses.push_back(Quote(id + "_marks.csv") + " using " + Column("t_programme") + ":" +
+                      "(strcol('kind') eq 'test_label' ? 1 : NaN):" + "(strcol('label'))" +
+                      " axes x1y2 with labels rotate by 60 left offset character 0.3,0.4" +
+                      " font ',9' noenhanced notitle");
     s.Plot(clauses);
     fig.script = s.Text();
     out_.figures.push_back(std::move(fig));
@@ -500,7 +527,7 @@ class Builder {
   // Figure 2: C* against nu.
   void CoordinationFigure() {
     const std::string id = "fig2_cstar_nu";
-    Csv data({"set", "test", "row", "nu", "C_star", "p_star"});
+    Csv data(id + ".csv", {"set", "test", "row", "nu", "C_star", "p_star"});
     std::map<std::string, Agreement> agree;
     for (const auto& p : States()) {
       const auto* cs = Col(*p.test, "C_star");
@@ -508,7 +535,7 @@ class Builder {
       const double ps = At(Col(*p.test, "p_star"), p.row);
       const double c = At(cs, p.row);
       if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) continue;
-      data.Row().Cell(p.set).Cell(p.test->name).Cell(static_cast<long long>(p.row));
+      data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
       data.Cell(nu).Cell(c).Cell(ps);
       agree[AgreementSet(p.set)].AddRelative(ModelCStar(nu, model_.iso), c);
     }
@@ -527,7 +554,8 @@ class Builder {
             "of every deviatoric test, with eq. 2 for the calibrated parameters (line) and the "
             "paper's (dashed).",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", IsotropicModelCsv(MaxNu(), false)}};
+    fig.csv = {{id + ".csv", data.Text()},
+               {id + "_model.csv", IsotropicModelCsv(id + "_model.csv", MaxNu(), false)}};
     Script s(fig.info, o_);
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'corrected coordination number C^* = M_4/N_4'";
@@ -555,7 +583,7 @@ class Builder {
       int pt = 7;
       double ps = 0.7;
       SetStyle(set, &colour, &pt, &ps);
-      clauses.push_back(Points(file, "nu", Where("set", set, y), colour, pt, ps, title));
+      clauses.push_back(Points(file, "nu", WhereSet("set", set, y), colour, pt, ps, title));
     }
     return clauses;
   }
@@ -564,17 +592,18 @@ class Builder {
                                         const std::string& model_file,
                                         const std::string& model_y) const {
     std::vector<std::string> clauses = SetPointClauses(file, y);
+    clauses.push_back(Line(model_file, "nu", Column(model_y + "_paper"), kPaperColour, 2.5, 2,
+                           "law of the paper"));
     clauses.push_back(
-        Line(model_file, "nu", "\"" + model_y + "_paper\"", kPaperColour, 2.5, 2, "paper's law"));
-    clauses.push_back(
-        Line(model_file, "nu", "\"" + model_y + "_model\"", "#000000", 1.5, 1, "calibrated law"));
+        Line(model_file, "nu", Column(model_y + "_model"), "#000000", 1.5, 1, "calibrated law"));
     return clauses;
   }
 
   // Figure 3: p* against nu with a residual panel.
   void PressureFigure() {
     const std::string id = "fig3_pstar_nu";
-    Csv data({"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
+    Csv data(id + ".csv",
+             {"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
     std::map<std::string, Agreement> agree;
     std::vector<double> abs_res;
     for (const auto& p : States()) {
@@ -589,7 +618,7 @@ class Builder {
         abs_res.push_back(std::abs(res));
         agree[AgreementSet(p.set)].AddRelative(model, ps);
       }
-      data.Row().Cell(p.set).Cell(p.test->name).Cell(static_cast<long long>(p.row));
+      data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
       data.Cell(nu).Cell(ps).Cell(model).Cell(res);
     }
     for (const auto& [set, a] : agree) out_.agreement.push_back(a.Figures(set, "p_star", true));
@@ -605,7 +634,7 @@ class Builder {
       std::sort(abs_res.begin(), abs_res.end());
       const double q =
           abs_res[static_cast<std::size_t>(0.95 * static_cast<double>(abs_res.size() - 1))];
-      range = std::clamp(1.2 * q, 1.0, 100.0);
+      range = std::isfinite(q) ? std::clamp(1.2 * q, 1.0, 100.0) : 100.0;
     }
     FigureData fig;
     fig.info = MakeInfo(
@@ -616,7 +645,8 @@ class Builder {
         "cent, jammed states only (p* > " +
             Fmt(o_.min_p_star, 3) + "); its axis is cut at +-" + Fmt(range, 3) + " %.",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", IsotropicModelCsv(MaxNu(), true)}};
+    fig.csv = {{id + ".csv", data.Text()},
+               {id + "_model.csv", IsotropicModelCsv(id + "_model.csv", MaxNu(), true)}};
     Script s(fig.info, o_);
     s << "set multiplot";
     s << "set lmargin at screen 0.11";
@@ -626,14 +656,14 @@ class Builder {
     s << "set format x ''";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
     s << "set key top left";
-    s << "set xrange [" + Num(MinNu()) + ":" + Num(MaxNu()) + "]";
+    s << "set xrange [" + ScriptNum(MinNu()) + ":" + ScriptNum(MaxNu()) + "]";
     s.Plot(StateClauses(id + ".csv", "p_star", id + "_model.csv", "p_star"));
     s << "set tmargin at screen 0.33";
     s << "set bmargin at screen 0.10";
     s << "set format x '%g'";
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'residual (%)'";
-    s << "set yrange [" + Num(-range) + ":" + Num(range) + "]";
+    s << "set yrange [" + ScriptNum(-range) + ":" + ScriptNum(range) + "]";
     s << "set ytics autofreq";
     s << "unset key";
     s << "set arrow from graph 0, first 0 to graph 1, first 0 nohead lc rgb '#000000' lw 1";
@@ -663,8 +693,8 @@ class Builder {
                              mode + " test with eps_dev and " + ycol);
       return;
     }
-    Csv data({"test", "nu", "row", "eps_dev", ycol});
-    Csv model({"test", "nu", "eps_dev", ycol + "_model"});
+    Csv data(id + ".csv", {"test", "test_index", "nu", "row", "eps_dev", ycol});
+    Csv model(id + "_model.csv", {"test", "test_index", "nu", "eps_dev", ycol + "_model"});
     const dc::Vector3 mode_dir = dc::ModeDirection(mode == "d2" ? dc::Mode::kD2 : dc::Mode::kD3);
     for (const TestRecord* t : usable) {
       // The test's own direction, which s_signed and F_signed are signed along.
@@ -676,7 +706,8 @@ class Builder {
       const double e0 = eps[rows.front()];
       double e_max = 0.0;
       for (const std::size_t k : rows) {
-        data.Row().Cell(t->name).Cell(nu0).Cell(static_cast<long long>(k)).Cell(eps[k]).Cell(y[k]);
+        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(RowOf(t, k));
+        data.Cell(eps[k]).Cell(y[k]);
         if (std::isfinite(eps[k])) e_max = std::max(e_max, eps[k] - e0);
       }
       // The calibrated law from the first shear state, through the material-point driver.
@@ -696,7 +727,8 @@ class Builder {
             dc::SegmentByDeviatoricStrain(dir, e_max, mode)};
         const dc::Prediction pred = dc::Predict(*ctx_.params, path, opt);
         for (const auto& smp : pred.samples) {
-          model.Row().Cell(t->name).Cell(nu0).Cell(e0 + smp.eps_dev).Cell(fabric ? smp.F_d : smp.s);
+          model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(e0 + smp.eps_dev);
+          model.Cell(fabric ? smp.F_d : smp.s);
         }
         // Agreement at the data points, by the closed form (exact at constant volume).
         const auto& an = model_.aniso;
@@ -738,14 +770,14 @@ class Builder {
         if (std::isfinite(e)) e_top = std::max(e_top, e);
       }
     }
-    s << "set xrange [0:" + Num(e_top > 0.0 ? e_top : 1.0) + "]";
+    s << "set xrange [0:" + ScriptNum(e_top > 0.0 ? e_top : 1.0) + "]";
     std::vector<std::string> clauses;
     std::size_t i = 0;
     for (const TestRecord* t : usable) {
       const char* colour = kPalette[i++ % kPalette.size()];
-      clauses.push_back(Points(id + ".csv", "eps_dev", Where("test", t->name, ycol), colour, 7, 0.5,
+      clauses.push_back(Points(id + ".csv", "eps_dev", WhereTest(Index(t), ycol), colour, 7, 0.5,
                                NuLabel(ShearStartNu(*t))));
-      clauses.push_back(Line(id + "_model.csv", "eps_dev", Where("test", t->name, ycol + "_model"),
+      clauses.push_back(Line(id + "_model.csv", "eps_dev", WhereTest(Index(t), ycol + "_model"),
                              colour, 2.0, 1, ""));
     }
     clauses.push_back("NaN with lines lw 2 lc rgb '#000000' title 'model (lines)'");
@@ -788,11 +820,11 @@ class Builder {
     const auto& eps = *Col(*t, "eps_dev");
     const auto& sr = *StressRatio(*t);
     const auto loading = LoadingFlags(*t);
-    Csv data({"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
+    Csv data(id + ".csv", {"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
     double nu_top = nu.front();
     double eps_top = 0.0;
     for (std::size_t k = 0; k < nu.size(); ++k) {
-      data.Row().Cell(loading[k] ? "uni_load" : "uni_unload").Cell(static_cast<long long>(k));
+      data.Row(t->name).Cell(loading[k] ? "uni_load" : "uni_unload").Cell(RowOf(t, k));
       data.Cell(nu[k]).Cell(eps[k]).Cell(ps[k]).Cell(sr[k]);
       if (std::isfinite(nu[k])) nu_top = std::max(nu_top, nu[k]);
       if (std::isfinite(eps[k])) eps_top = std::max(eps_top, eps[k]);
@@ -804,7 +836,7 @@ class Builder {
     if (nu_top > nu_start)
       path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
     if (nu_end < nu_top) path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
-    Csv model({"segment", "nu", "eps_dev", "p_star", "s_signed"});
+    Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed"});
     std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
     if (!path.empty() && nu_start > 0.0 && nu_top < 1.0) {
       dc::DriverOptions opt;
@@ -845,30 +877,30 @@ class Builder {
     s << "set bmargin at screen 0.12";
     s << "set lmargin at screen 0.10";
     s << "set rmargin at screen 0.47";
-    s << "set xtics " + Num(NiceStep(nu_top - nu_start, 4));
+    s << "set xtics " + ScriptNum(NiceStep(nu_top - nu_start, 4));
     s << "set title '(a) pressure'";
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
     s << "set key top left";
-    s.Plot({Points(id + ".csv", "nu", Where("set", "uni_load", "p_star"), kUniColour, 7, 0.6,
+    s.Plot({Points(id + ".csv", "nu", WhereSet("set", "uni_load", "p_star"), kUniColour, 7, 0.6,
                    "UNI loading"),
-            Points(id + ".csv", "nu", Where("set", "uni_unload", "p_star"), kUniColour, 6, 0.6,
+            Points(id + ".csv", "nu", WhereSet("set", "uni_unload", "p_star"), kUniColour, 6, 0.6,
                    "UNI unloading"),
-            Line(id + "_model.csv", "nu", "\"p_star\"", "#000000", 2.0, 1, "model")});
+            Line(id + "_model.csv", "nu", Column("p_star"), "#000000", 2.0, 1, "model")});
     s << "set lmargin at screen 0.60";
     s << "set rmargin at screen 0.98";
-    s << "set xtics " + Num(NiceStep(eps_top, 4));
+    s << "set xtics " + ScriptNum(NiceStep(eps_top, 4));
     s << "set title '(b) stress ratio'";
     s << "set xlabel 'deviatoric strain ε_{dev}'";
     s << "set ylabel 'stress ratio σ_{dev} / P'";
     s << "set key bottom right";
-    s.Plot({Points(id + ".csv", "eps_dev", Where("set", "uni_load", "s_signed"), kUniColour, 7, 0.6,
-                   "UNI loading"),
-            Points(id + ".csv", "eps_dev", Where("set", "uni_unload", "s_signed"), kUniColour, 6,
+    s.Plot({Points(id + ".csv", "eps_dev", WhereSet("set", "uni_load", "s_signed"), kUniColour, 7,
+                   0.6, "UNI loading"),
+            Points(id + ".csv", "eps_dev", WhereSet("set", "uni_unload", "s_signed"), kUniColour, 6,
                    0.6, "UNI unloading"),
-            Line(id + "_model.csv", "eps_dev", Where("segment", "load", "s_signed"), "#000000", 2.0,
-                 1, "model, loading"),
-            Line(id + "_model.csv", "eps_dev", Where("segment", "unload", "s_signed"), "#000000",
+            Line(id + "_model.csv", "eps_dev", WhereSet("segment", "load", "s_signed"), "#000000",
+                 2.0, 1, "model, loading"),
+            Line(id + "_model.csv", "eps_dev", WhereSet("segment", "unload", "s_signed"), "#000000",
                  2.0, 2, "model, unloading")});
     s << "unset multiplot";
     fig.script = s.Text();
@@ -883,7 +915,84 @@ class Builder {
   FigureSet out_;
 };
 
+// The columns of test t that the figures read, of those it has.
+std::vector<std::string> FigureColumns(const TestRecord& t) {
+  std::vector<std::string> cols = {"time", "nu", "stage"};
+  const bool sheared = t.mode == "uni" || t.mode == "d2" || t.mode == "d3";
+  if (t.mode == "iso" || sheared) cols.insert(cols.end(), {"p_star", "C_star"});
+  if (sheared) cols.insert(cols.end(), {"eps_dev", t.series.has("s_signed") ? "s_signed" : "s"});
+  if (t.mode == "d2" || t.mode == "d3") {
+    cols.push_back(t.series.has("F_signed") ? "F_signed" : "F_ratio");
+  }
+  std::erase_if(cols, [&t](const std::string& c) { return !t.series.has(c); });
+  return cols;
+}
+
+const char* NonFiniteName(double v) {
+  if (std::isnan(v)) return "NaN";
+  return v > 0 ? "inf" : "-inf";
+}
+
 }  // namespace
+
+std::vector<std::string> SelectTests(FigureContext* ctx) {
+  std::vector<std::string> warnings;
+  const auto& tests = ctx->run->tests;
+  for (std::size_t i = 0; i < tests.size(); ++i) {
+    const TestRecord& t = tests[i];
+    if (!t.complete) continue;
+    const std::size_t n = t.series.rows();
+    std::vector<bool> keep(n, true);
+    bool any = false;
+    for (const auto& c : FigureColumns(t)) {
+      const auto& v = t.series.at(c).values;
+      std::size_t first = 0, count = 0;
+      for (std::size_t k = 0; k < n && k < v.size(); ++k) {
+        if (std::isfinite(v[k])) continue;
+        if (count++ == 0) first = k;
+        keep[k] = false;
+      }
+      if (count == 0) continue;
+      any = true;
+      std::string w = "test '" + common::printable(t.name) + "': " + c + " is " +
+                      NonFiniteName(v[first]) + " at row " + std::to_string(first);
+      if (count == 1) {
+        w += "; that row is left out of the figures";
+      } else {
+        w += " and " + std::to_string(count - 1) + (count == 2 ? " more row" : " more rows") +
+             "; those rows are left out of the figures";
+      }
+      warnings.push_back(std::move(w));
+    }
+    if (!any) {
+      ctx->tests.push_back(&t);
+      ctx->sources[&t] = TestSource{&t, i, {}};
+      continue;
+    }
+    // A copy of the kept rows, without the snapshots (the figures take those from the records).
+    TestRecord& copy = ctx->copies.emplace_back();
+    copy.name = t.name;
+    copy.mode = t.mode;
+    copy.direction = t.direction;
+    copy.start_state = t.start_state;
+    copy.complete = t.complete;
+    copy.numbers = t.numbers;
+    copy.strings = t.strings;
+    TestSource source{&t, i, {}};
+    for (std::size_t k = 0; k < n; ++k) {
+      if (keep[k]) source.rows.push_back(k);
+    }
+    for (const auto& col : t.series.columns()) {
+      records::Series kept{col.name, col.unit, {}};
+      kept.values.reserve(source.rows.size());
+      for (const std::size_t k : source.rows) kept.values.push_back(col.values.at(k));
+      copy.series.add_series(std::move(kept));
+    }
+    ctx->tests.push_back(&copy);
+    ctx->sources[&copy] = std::move(source);
+  }
+  return warnings;
+}
 
 FigureSet BuildFigures(const FigureContext& ctx) {
   return Builder(ctx).Build();

@@ -1,6 +1,12 @@
 #pragma once
 // The figures of the report: their data (CSV), their gnuplot scripts, and the model-against-data
 // agreement figures computed on the way. Internal to report/.
+//
+// No text of the records reaches a script: tests are selected by their number (the CSV column
+// test_index), their names reach gnuplot only as data (fig. 1's labels), and every string in a
+// script is one of the report's own, written as a gnuplot single-quoted string.
+#include <deque>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,12 +23,32 @@ struct FigureData {
   std::string script;                                    // text of info.script
 };
 
+// Where a test of FigureContext::tests comes from.
+struct TestSource {
+  const records::TestRecord* original = nullptr;  // in the records, with its snapshots
+  std::size_t index = 0;                          // position in RunRecord::tests
+  // The records' row of each row of the test as the figures see it (of a copy; for the records'
+  // own test, the same rows and this is empty).
+  std::vector<std::size_t> rows;
+};
+
 struct FigureContext {
   const records::RunRecord* run = nullptr;
   const constitutive::ModelParameters* params = nullptr;
   const ReportOptions* options = nullptr;
-  std::vector<const records::TestRecord*> tests;  // the complete tests, in run order
+  // The complete tests, in run order: the records' own, or a copy without the rows where a
+  // column the figures read is not finite (without snapshots: see sources).
+  std::vector<const records::TestRecord*> tests;
+  std::map<const records::TestRecord*, TestSource> sources;  // of every entry of `tests`
+  std::deque<records::TestRecord> copies;                    // the copies `tests` points to
 };
+
+// Fills ctx->tests and ctx->sources with the complete tests of *ctx->run. Rows with a non-finite
+// value in a column the figures read (time, nu, stage; p_star, C_star for ISO, UNI, D2, D3;
+// eps_dev and the stress ratio for UNI, D2, D3; the fabric anisotropy for D2, D3) are left out;
+// returns one warning per test and column ("test 'iso': time is NaN at row 17 and 2 more rows;
+// those rows are left out of the figures").
+std::vector<std::string> SelectTests(FigureContext* ctx);
 
 struct FigureSet {
   std::vector<FigureData> figures;

@@ -39,14 +39,14 @@ std::string FindOnPath(const std::string& name) {
   return {};
 }
 
-std::string Tail(const std::string& text, std::size_t max_chars) {
+}  // namespace
+
+std::string OutputTail(const std::string& text, std::size_t max_chars) {
   std::string t = text;
   while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) t.pop_back();
   if (t.size() > max_chars) t = "..." + t.substr(t.size() - max_chars);
   return t;
 }
-
-}  // namespace
 
 ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>& args,
                          const fs::path& cwd, const std::string& what) {
@@ -145,6 +145,10 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
                         "point --gnuplot at it)");
     }
   }
+  // Absolute: scripts run with the report folder as the working directory.
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(gp.path, ec);
+  if (!ec) gp.path = absolute.lexically_normal().string();
   // One probe: the version, and which of the terminals exist.
   const std::string probe =
       "print sprintf('%g patchlevel %s', GPVAL_VERSION, GPVAL_PATCHLEVEL); "
@@ -154,7 +158,7 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
   const ProcessResult r = RunProcess(gp.path, {"-e", probe}, workdir, "gnuplot");
   if (r.exit_code != 0) {
     throw ReportError("gnuplot (" + gp.path + ") does not run: exit status " +
-                      std::to_string(r.exit_code) + ": " + Tail(r.output, 600));
+                      std::to_string(r.exit_code) + ": " + OutputTail(r.output, 600));
   }
   std::istringstream lines(r.output);
   std::string version, cairo, png, svg;
@@ -182,14 +186,15 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
   return gp;
 }
 
-void RunGnuplotScript(const Gnuplot& gp, const fs::path& dir, const std::string& script,
-                      const std::string& settings) {
+std::string RunGnuplotScript(const Gnuplot& gp, const fs::path& dir, const std::string& script,
+                             const std::string& settings, const std::string& shown_as) {
   const ProcessResult r =
-      RunProcess(gp.path, {"-e", settings, script}, dir, "gnuplot on " + (dir / script).string());
+      RunProcess(gp.path, {"-e", settings, script}, dir, "gnuplot on " + shown_as);
   if (r.exit_code != 0) {
-    throw ReportError("gnuplot failed on " + (dir / script).string() + " (exit status " +
-                      std::to_string(r.exit_code) + "): " + Tail(r.output, 1500));
+    throw ReportError("gnuplot failed on " + shown_as + " (exit status " +
+                      std::to_string(r.exit_code) + "): " + OutputTail(r.output, 1500));
   }
+  return r.output;
 }
 
 }  // namespace demcal::report::detail

@@ -18,7 +18,7 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
 
 // The gnuplot to use: resolved path, version and PNG terminal.
 struct Gnuplot {
-  std::string path;
+  std::string path;          // absolute
   std::string version;       // e.g. "5.4 patchlevel 4"
   std::string png_terminal;  // "pngcairo" when available, else "png"
   bool has_svg = false;
@@ -30,9 +30,13 @@ struct Gnuplot {
 Gnuplot ProbeGnuplot(const std::string& name_or_path, const std::filesystem::path& workdir,
                      bool need_png, bool need_svg);
 
-// Runs `gnuplot -e SETTINGS SCRIPT` in `dir`. Throws ReportError naming the script, the exit
-// status and gnuplot's output when it fails.
-void RunGnuplotScript(const Gnuplot& gp, const std::filesystem::path& dir,
-                      const std::string& script, const std::string& settings);
+// Runs `gnuplot -e SETTINGS SCRIPT` in `dir` and returns its output. Throws ReportError naming
+// the script as `shown_as`, the exit status and gnuplot's output when it fails.
+std::string RunGnuplotScript(const Gnuplot& gp, const std::filesystem::path& dir,
+                             const std::string& script, const std::string& settings,
+                             const std::string& shown_as);
+
+// The end of a process's output for a message: trailing blanks dropped, at most `max_chars`.
+std::string OutputTail(const std::string& text, std::size_t max_chars);
 
 }  // namespace demcal::report::detail

@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <exception>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -16,8 +18,11 @@
 
 #include <toml++/toml.h>
 
+#include "demcal/common/printable.hpp"
+#include "demcal/records/names.hpp"
 #include "figures.hpp"
 #include "gnuplot.hpp"
+#include "output_dir.hpp"
 #include "util.hpp"
 
 namespace demcal::report {
@@ -353,6 +358,7 @@ void RunSection(const records::RunRecord& run, const std::string& run_path,
     os << "<div class=\"warnbox\">Test <b>" << Html(s)
        << "</b> is incomplete and is left out of the figures and tables.</div>\n";
   }
+  for (const auto& w : summary.warnings) os << "<div class=\"warnbox\">" << Html(w) << "</div>\n";
 }
 
 // "[lower, upper]" or "" without bounds (built with a stream: GCC 12 misreports the string
@@ -576,6 +582,117 @@ std::string Page(const records::RunRecord& run, const std::string& run_path,
   return os.str();
 }
 
+// Record names reach file names, CSV cells and the page (and, before this check existed,
+// gnuplot scripts): the records reader refuses invalid ones, and so does the report, which may be
+// given a RunRecord built in memory. Throws ReportError naming the test.
+void CheckRecordNames(const records::RunRecord& run) {
+  const std::string rule = " (names are 1 to " + std::to_string(records::kMaxNameLength) +
+                           " characters from A-Z a-z 0-9 _ . + -, the first a letter, a digit "
+                           "or _); no report is written";
+  auto name = [&rule](const std::string& label, const std::string& n) {
+    const std::string why = records::name_problem(n);
+    if (!why.empty()) {
+      throw ReportError("records: " + label + " '" + common::printable(n) + "' " + why + rule);
+    }
+  };
+  auto test = [&name](const TestRecord& t, const std::string& prefix) {
+    name(prefix + "the test name", t.name);
+    const std::string label = prefix + "test '" + t.name + "': ";
+    if (!records::is_mode(t.mode)) {
+      throw ReportError("records: " + label + "the mode '" + common::printable(t.mode) +
+                        "' is not one of " + records::mode_list() + "; no report is written");
+    }
+    if (!t.start_state.empty()) name(label + "the start state name", t.start_state);
+    for (const auto& snap : t.snapshots) name(label + "the snapshot name", snap.name);
+  };
+  for (const auto& t : run.tests) test(t, "");
+  if (run.checkpoint) test(*run.checkpoint, "the checkpoint: ");
+}
+
+// What is wrong with a figure file gnuplot was to write: "" when it is complete (a PNG ends with
+// its IEND chunk, an SVG with its closing tag), else "no FILE" or "an incomplete FILE (N bytes)",
+// as a full disk leaves it.
+std::string FigureFileProblem(const fs::path& dir, const std::string& file) {
+  std::error_code ec;
+  const auto size = fs::file_size(dir / file, ec);
+  if (ec || size == 0 || !fs::is_regular_file(dir / file, ec)) return "no " + file;
+  std::ifstream in(dir / file, std::ios::binary);
+  const std::size_t tail = std::min<std::size_t>(size, 64);
+  in.seekg(static_cast<std::streamoff>(size - tail));
+  std::string end(tail, '\0');
+  in.read(end.data(), static_cast<std::streamsize>(tail));
+  const bool png = file.ends_with(".png");
+  const bool complete = in && (png ? end.ends_with(std::string_view("IEND\xae\x42\x60\x82", 8))
+                                   : end.find("</svg>") != std::string::npos);
+  if (complete) return "";
+  return "an incomplete " + file + " (" + std::to_string(size) + " bytes, without the end of " +
+         (png ? "a PNG file)" : "an SVG document)");
+}
+
+// Why gnuplot, which exited with status 0, left `problem` ("no FILE"): the folder cannot be
+// written (the system's reason and the free space), and what gnuplot printed.
+std::string NoOutputMessage(const fs::path& dir, const std::string& problem,
+                            const std::string& script, const std::string& gnuplot_output) {
+  std::string why = detail::WhyNotWritable(dir);
+  const std::string said = detail::OutputTail(gnuplot_output, 600);
+  if (!said.empty()) why += (why.empty() ? "" : "; ") + std::string("gnuplot printed: ") + said;
+  if (why.empty()) why = "gnuplot exited with status 0 and printed nothing";
+  return "gnuplot wrote " + problem + " from " + script + ": " + why;
+}
+
+// Writes the figures' data and scripts into `dir` and renders them there, up to options.jobs
+// gnuplot processes at once; adds the figures to summary->figures. `shown` is the report folder
+// as the caller named it, for messages. Throws the first failing figure's ReportError.
+void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnuplot& gp,
+                  const detail::FigureSet& figs, const ReportOptions& options,
+                  ReportSummary* summary) {
+  for (const auto& f : figs.figures) {
+    for (const auto& [name, content] : f.csv) detail::WriteFile(dir, name, content);
+    detail::WriteFile(dir, f.info.script, f.script);
+  }
+  std::string formats;
+  if (options.png) formats += "png";
+  if (options.svg) formats += formats.empty() ? "svg" : " svg";
+  const std::string settings = "formats='" + formats + "'; pngterm='" +
+                               (gp.png_terminal.empty() ? "png" : gp.png_terminal) + "'";
+  struct Job {
+    const detail::FigureData* fig;
+    std::exception_ptr error;
+  };
+  std::vector<Job> jobs;
+  for (const auto& f : figs.figures) jobs.push_back({&f, nullptr});
+  auto render = [&](Job& j) {
+    try {
+      const FigureInfo& info = j.fig->info;
+      const std::string script = (shown / info.script).string();
+      const std::string output = detail::RunGnuplotScript(gp, dir, info.script, settings, script);
+      for (const std::string* file : {&info.png, &info.svg}) {
+        if (file->empty()) continue;
+        const std::string problem = FigureFileProblem(dir, *file);
+        if (!problem.empty()) throw ReportError(NoOutputMessage(dir, problem, script, output));
+      }
+    } catch (...) {
+      j.error = std::current_exception();
+    }
+  };
+  const std::size_t workers = std::min<std::size_t>(
+      jobs.size(), options.jobs > 0 ? static_cast<std::size_t>(options.jobs)
+                                    : std::max(1u, std::thread::hardware_concurrency()));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w) {
+    pool.emplace_back([&] {
+      for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
+    });
+  }
+  for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
+  for (auto& t : pool) t.join();
+  for (const auto& j : jobs) {
+    if (j.error) std::rethrow_exception(j.error);  // the first failing figure
+  }
+  for (const auto& j : jobs) summary->figures.push_back(j.fig->info);
+}
+
 }  // namespace
 
 bool ReportOptions::IsValid(std::string* error) const {
@@ -614,6 +731,7 @@ std::string ReportSummary::FullReport() const {
   }
   for (const auto& s : skipped_figures) os << "  not drawn: " << s << "\n";
   for (const auto& s : skipped_tests) os << "  left out (incomplete): " << s << "\n";
+  for (const auto& w : warnings) os << "  warning: " << w << "\n";
   for (const auto& a : agreement) {
     if (a.quantity != "p_star" || !std::isfinite(a.rms_relative)) continue;
     os << "  p* model against " << a.set << ": RMS " << Fmt(100.0 * a.rms_relative, 3) << " %, max "
@@ -656,16 +774,11 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
                            const ReportOptions& options, const std::string& params_path) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("report options: " + error);
-  const fs::path dir = options.output_dir;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) {
-    throw ReportError("cannot create the report folder " + dir.string() +
-                      (ec ? ": " + ec.message() : std::string(": not a directory")));
-  }
-
-  // gnuplot first: without it nothing is written.
-  const detail::Gnuplot gp = detail::ProbeGnuplot(options.gnuplot, dir, options.png, options.svg);
+  // Nothing is written before the inputs, the output folder and gnuplot are known to be usable.
+  CheckRecordNames(run);
+  detail::StagedFolder folder(options.output_dir);
+  const fs::path shown = options.output_dir;  // as the caller wrote it, for messages
+  const detail::Gnuplot gp = detail::ProbeGnuplot(options.gnuplot, "/", options.png, options.svg);
 
   // Extra tables of the parameter file.
   toml::table extra;
@@ -686,90 +799,42 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   }
 
   ReportSummary summary;
-  summary.output_dir = dir.string();
+  summary.output_dir = options.output_dir;
+  summary.index_html = (shown / "index.html").string();
   summary.gnuplot_version = gp.version;
   summary.png_terminal = options.png ? gp.png_terminal : "none";
   detail::FigureContext ctx;
   ctx.run = &run;
   ctx.params = &params;
   ctx.options = &options;
+  std::vector<const TestRecord*> complete;  // as recorded, for the page's tables
   for (const auto& t : run.tests) {
     if (t.complete) {
-      ctx.tests.push_back(&t);
+      complete.push_back(&t);
     } else {
       summary.skipped_tests.push_back(t.name);
     }
   }
-  detail::FigureSet figs = detail::BuildFigures(ctx);
+  summary.warnings = detail::SelectTests(&ctx);
+  const detail::FigureSet figs = detail::BuildFigures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;
 
-  std::string formats;
-  if (options.png) formats += "png";
-  if (options.svg) formats += formats.empty() ? "svg" : " svg";
-  for (const auto& f : figs.figures) {
-    for (const auto& [name, content] : f.csv) detail::WriteFileAtomic(dir, name, content);
-    detail::WriteFileAtomic(dir, f.info.script, f.script);
+  try {
+    folder.Begin();
+    WriteOutputs(folder.staging(), shown, gp, figs, options, &summary);
+    const std::string html = Page(run, run_path, params_path, params, has_extra ? &extra : nullptr,
+                                  complete, summary, options);
+    detail::WriteFile(folder.staging(), "index.html", html);
+    const std::string note = folder.Commit();
+    if (!note.empty()) summary.warnings.push_back(note);
+  } catch (const ReportError& e) {
+    // The staging folder is removed by `folder`; say what became of the report folder.
+    throw ReportError(std::string(e.what()) + "; " +
+                      (folder.existed()
+                           ? "the report folder " + shown.string() + " is left as it was"
+                           : "no report folder " + shown.string() + " was created"));
   }
-  // Render: one gnuplot per figure, up to `jobs` at once, into ".tmp." names.
-  struct Job {
-    const detail::FigureData* fig;
-    std::vector<std::pair<std::string, std::string>> outputs;  // tmp, final
-    std::exception_ptr error;
-  };
-  std::vector<Job> jobs;
-  for (const auto& f : figs.figures) {
-    Job j{&f, {}, nullptr};
-    const std::string tmp_base = std::string(detail::kTmpPrefix) + f.info.id;
-    if (options.png) j.outputs.emplace_back(tmp_base + ".png", f.info.png);
-    if (options.svg) j.outputs.emplace_back(tmp_base + ".svg", f.info.svg);
-    jobs.push_back(std::move(j));
-  }
-  const std::string pngterm = gp.png_terminal.empty() ? "png" : gp.png_terminal;
-  auto render = [&](Job& j) {
-    try {
-      const std::string settings = "outbase='" + std::string(detail::kTmpPrefix) + j.fig->info.id +
-                                   "'; formats='" + formats + "'; pngterm='" + pngterm + "'";
-      detail::RunGnuplotScript(gp, dir, j.fig->info.script, settings);
-      for (const auto& [tmp, final_name] : j.outputs) {
-        std::error_code fec;
-        if (!fs::is_regular_file(dir / tmp, fec) || fs::file_size(dir / tmp, fec) == 0) {
-          throw ReportError("gnuplot wrote no " + final_name + " from " +
-                            (dir / j.fig->info.script).string());
-        }
-      }
-    } catch (...) {
-      j.error = std::current_exception();
-    }
-  };
-  const std::size_t workers = std::min<std::size_t>(
-      jobs.size(), options.jobs > 0 ? static_cast<std::size_t>(options.jobs)
-                                    : std::max(1u, std::thread::hardware_concurrency()));
-  std::atomic<std::size_t> next{0};
-  std::vector<std::thread> pool;
-  for (std::size_t w = 1; w < workers; ++w) {
-    pool.emplace_back([&] {
-      for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
-    });
-  }
-  for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
-  for (auto& t : pool) t.join();
-  for (const auto& j : jobs) {
-    if (!j.error) continue;
-    for (const auto& k : jobs) {
-      for (const auto& [tmp, final_name] : k.outputs) fs::remove(dir / tmp, ec);
-    }
-    std::rethrow_exception(j.error);  // the first failing figure
-  }
-  for (const auto& j : jobs) {
-    for (const auto& [tmp, final_name] : j.outputs) detail::RenameInDir(dir, tmp, final_name);
-    summary.figures.push_back(j.fig->info);
-  }
-
-  summary.index_html = (dir / "index.html").string();
-  const std::string html = Page(run, run_path, params_path, params, has_extra ? &extra : nullptr,
-                                ctx.tests, summary, options);
-  detail::WriteFileAtomic(dir, "index.html", html);
   return summary;
 }
 

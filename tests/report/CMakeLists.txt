@@ -3,3 +3,6 @@
 demcal_add_test(report SOURCES test_report.cpp LIBS demcal::report demcal::records)
 target_compile_definitions(test_report PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
 add_dependencies(test_report demcal)
+# Some tests check internal helpers of the report (report/src: CSV cells, script numbers, the
+# staging folder's name, the probe write).
+target_include_directories(test_report PRIVATE ${PROJECT_SOURCE_DIR}/report/src)

@@ -4,8 +4,13 @@
 // and `demcal report` end to end on a tiny run of the DEM programme.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <algorithm>
+#include <csignal>
 
 #include <cmath>
 #include <cstdint>
@@ -14,15 +19,18 @@
 #include <fstream>
 #include <map>
 #include <numbers>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "demcal/common/printable.hpp"
 #include "demcal/constitutive/laws.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/record.hpp"
 #include "demcal/report/report.hpp"
+#include "util.hpp"
 
 namespace {
 
@@ -471,8 +479,8 @@ TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
     EXPECT_NE(what.find("gnuplot not found"), std::string::npos) << what;
     EXPECT_NE(what.find("/nonexistent/bin/gnuplot"), std::string::npos) << what;
   }
-  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
-  EXPECT_TRUE(fs::is_empty(o.output_dir));
+  // Nothing is written, not even the folder.
+  EXPECT_FALSE(fs::exists(o.output_dir));
 
   o.gnuplot = "no-such-gnuplot-demcal";
   o.output_dir = Scratch("no_gnuplot_on_path").string();
@@ -484,35 +492,7 @@ TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
               std::string::npos)
         << e.what();
   }
-  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
-}
-
-TEST(ReportErrors, FailingGnuplotNamesTheScriptAndLeavesNoPageOrTemporaries) {
-  // A gnuplot that answers the probe (two arguments: -e and the probe) and fails on scripts.
-  const fs::path fake = Scratch("fake_gnuplot.sh");
-  {
-    std::ofstream f(fake);
-    f << "#!/bin/sh\nif [ $# -eq 2 ]; then exec gnuplot \"$@\"; fi\n"
-         "echo 'line 3: boom from fake gnuplot' >&2\nexit 1\n";
-  }
-  fs::permissions(fake, fs::perms::owner_all);
-  rp::ReportOptions o;
-  o.output_dir = Scratch("failing_gnuplot").string();
-  o.gnuplot = fake.string();
-  try {
-    rp::write_report(SyntheticRun(), "run.h5", dc::ModelParameters(), "", o);
-    FAIL() << "no error";
-  } catch (const rp::ReportError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("gnuplot failed on"), std::string::npos) << what;
-    EXPECT_NE(what.find("fig1_nu_time.gp"), std::string::npos) << what;
-    EXPECT_NE(what.find("boom from fake gnuplot"), std::string::npos) << what;
-  }
-  EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / "index.html"));
-  for (const auto& e : fs::directory_iterator(o.output_dir)) {
-    EXPECT_FALSE(e.path().filename().string().starts_with(".tmp.")) << e.path();
-    EXPECT_NE(e.path().extension(), ".png") << e.path();
-  }
+  EXPECT_FALSE(fs::exists(o.output_dir));
 }
 
 TEST(ReportErrors, InvalidOptionsAreRefused) {
@@ -562,6 +542,458 @@ TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
     EXPECT_TRUE(IsPng(fs::path(o.output_dir) / f.png, 400, 300));
   }
   EXPECT_NE(ReadFile(s.index_html).find("Not drawn: figure 4b"), std::string::npos);
+}
+
+// ---- records as untrusted input, the all-or-nothing folder, non-finite data ---------------
+
+// A gnuplot that answers the probe (two arguments: -e and the probe) with the real one and runs
+// the shell commands `on_script` for a script (arguments -e SETTINGS SCRIPT).
+fs::path FakeGnuplot(const std::string& name, const std::string& on_script) {
+  const fs::path fake = Scratch(name + ".sh");
+  {
+    std::ofstream f(fake);
+    f << "#!/bin/sh\nif [ $# -eq 2 ]; then exec gnuplot \"$@\"; fi\n" << on_script << "\n";
+  }
+  fs::permissions(fake, fs::perms::owner_all);
+  return fake;
+}
+
+// The names in folder `dir`, sorted ("." entries included).
+std::vector<std::string> Listing(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// The staging folders of report folder `dir` in its parent (".NAME.tmp-...").
+std::vector<std::string> StagingFolders(const fs::path& dir) {
+  std::vector<std::string> found;
+  const std::string prefix = "." + dir.filename().string() + ".tmp-";
+  for (const auto& name : Listing(dir.parent_path())) {
+    if (name.starts_with(prefix)) found.push_back(name);
+  }
+  return found;
+}
+
+// The tests of SyntheticRun() up to ISO: figures 1 to 3 only, for quick reports.
+RunRecord SmallRun() {
+  RunRecord run = SyntheticRun();
+  std::erase_if(run.tests,
+                [](const TestRecord& t) { return t.mode != "prepare" && t.mode != "iso"; });
+  return run;
+}
+
+rp::ReportOptions QuickOptions(const fs::path& dir) {
+  rp::ReportOptions o;
+  o.output_dir = dir.string();
+  o.width = 400;
+  o.height = 300;
+  o.png = false;
+  return o;
+}
+
+TestRecord& TestNamed(RunRecord& run, const std::string& name) {
+  for (auto& t : run.tests) {
+    if (t.name == name) return t;
+  }
+  throw std::runtime_error("no test " + name);
+}
+
+// The text of every gnuplot script in `dir`.
+std::string Scripts(const fs::path& dir) {
+  std::string all;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() == ".gp") all += ReadFile(e.path());
+  }
+  return all;
+}
+
+TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
+  const fs::path marker = Scratch("hostile_marker");
+  fs::remove(marker);
+  const std::string m = marker.string();
+  // Each would have run `touch` in a double-quoted gnuplot string, broken a CSV row or a line.
+  const std::vector<std::string> hostile = {"iso`touch " + m + "`",
+                                            "iso\")\nsystem(\"touch " + m + "\")\n#",
+                                            "iso$(touch " + m + ")",
+                                            "it's",
+                                            "say \"hi\"",
+                                            "two\nlines",
+                                            "a,b",
+                                            "@macro",
+                                            "",
+                                            "-leading-dash"};
+  const fs::path out = Scratch("hostile_report");
+  for (const auto& bad : hostile) {
+    const std::string shown = demcal::common::printable(bad);
+    for (const std::string where : {"name", "mode", "start_state", "snapshot"}) {
+      RunRecord run = SmallRun();
+      TestRecord& iso = TestNamed(run, "iso");
+      std::string expected;
+      if (where == "name") {
+        iso.name = bad;
+        expected = "records: the test name '" + shown + "'";
+      } else if (where == "mode") {
+        iso.mode = bad;
+        expected = "records: test 'iso': the mode '" + shown + "' is not one of";
+      } else if (where == "start_state") {
+        if (bad.empty()) continue;  // no start state: the test starts from a gas
+        iso.start_state = bad;
+        expected = "records: test 'iso': the start state name '" + shown + "'";
+      } else {
+        iso.snapshots.at(0).name = bad;
+        expected = "records: test 'iso': the snapshot name '" + shown + "'";
+      }
+      try {
+        rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+        ADD_FAILURE() << where << " '" << shown << "': no error";
+      } catch (const rp::ReportError& e) {
+        EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+            << where << ": " << e.what();
+      }
+      EXPECT_FALSE(fs::exists(out)) << where << " '" << shown << "'";
+    }
+  }
+  EXPECT_FALSE(fs::exists(marker));
+}
+
+TEST(ReportRecords, ScriptStringsAreSingleQuotedAndRefuseUnsafeCharacters) {
+  namespace d = demcal::report::detail;
+  EXPECT_EQ(d::Quote("fig1_nu_time.csv"), "'fig1_nu_time.csv'");
+  EXPECT_EQ(d::Quote("ν = 0.700"), "'ν = 0.700'");
+  for (const std::string bad : {"`touch x`", "a'b", "a\"b", "$(x)", "@m", "a\\b", "a;b", "a\nb"}) {
+    EXPECT_THROW(d::Quote(bad), std::logic_error) << demcal::common::printable(bad);
+  }
+  EXPECT_EQ(d::ScriptNum(0.25), "0.25");
+  EXPECT_THROW(d::ScriptNum(kNaN), std::logic_error);
+  EXPECT_THROW(d::ScriptNum(-std::numeric_limits<double>::infinity()), std::logic_error);
+  // The premise: gnuplot substitutes no backtick command inside single quotes (it does inside
+  // double quotes), so a report's script could hold no command even if a string slipped through.
+  const fs::path marker = Scratch("single_quote_marker");
+  fs::remove(marker);
+  const std::string cmd = "gnuplot -e \"x = '\\`touch " + marker.string() + "\\`'\" 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_FALSE(fs::exists(marker));
+}
+
+TEST(ReportRecords, CsvCellErrorsNameTheFileAndTheTest) {
+  demcal::report::detail::Csv csv("fig1_nu_time.csv", {"test", "row"});
+  csv.Row("iso").Cell("iso").Cell(0LL);
+  try {
+    csv.Row("a,b").Cell("a,b");
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("fig1_nu_time.csv"), std::string::npos) << what;
+    EXPECT_NE(what.find("line 3"), std::string::npos) << what;
+    EXPECT_NE(what.find("(test 'a,b')"), std::string::npos) << what;
+    EXPECT_NE(what.find("column test"), std::string::npos) << what;
+  }
+}
+
+TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
+  RunRecord run = SyntheticRun();
+  const std::map<std::string, std::string> renamed = {
+      {"iso", "a+b-c.d_1"}, {"uni", "_u.2"}, {"d2_nu0.700", "D2-x+y"}, {"d3_nu0.700", "9.d3"}};
+  for (auto& t : run.tests) {
+    if (const auto it = renamed.find(t.name); it != renamed.end()) t.name = it->second;
+    if (t.start_state == "iso_nu0.700") t.start_state = "s.1+2";
+    for (auto& snap : t.snapshots) {
+      if (snap.name == "iso_nu0.700") snap.name = "s.1+2";
+    }
+  }
+  const fs::path out = Scratch("unusual_names");
+  const rp::ReportSummary s =
+      rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+  EXPECT_EQ(s.figures.size(), 8u);
+  const std::string scripts = Scripts(out);
+  ASSERT_FALSE(scripts.empty());
+  const std::string marks = ReadFile(out / "fig1_nu_time_marks.csv");
+  const std::string fig1 = ReadFile(out / "fig1_nu_time.svg");
+  const std::string html = ReadFile(out / "index.html");
+  for (const auto& [from, name] : renamed) {
+    EXPECT_EQ(scripts.find(name), std::string::npos) << name;
+    EXPECT_NE(marks.find("test_label," + name + ","), std::string::npos) << name;
+    EXPECT_NE(fig1.find(">" + name + "<"), std::string::npos) << name;  // the label, drawn
+    EXPECT_NE(html.find(name), std::string::npos) << name;
+  }
+  EXPECT_NE(marks.find("start_state,s.1+2,a+b-c.d_1,"), std::string::npos) << marks;
+  // Tests are selected by their position in the records.
+  EXPECT_NE(scripts.find("column('test_index') == 3"), std::string::npos);
+  const CsvTable t = ReadCsv(out / "fig4a_s_d2.csv");
+  ASSERT_GE(t.col("test_index"), 0);
+  ASSERT_FALSE(t.rows.empty());
+  EXPECT_EQ(t.rows[0][static_cast<std::size_t>(t.col("test"))], "D2-x+y");
+  EXPECT_EQ(t.rows[0][static_cast<std::size_t>(t.col("test_index"))], "3");
+}
+
+TEST(ReportFolder, AFailedRenderLeavesAnExistingFolderUntouched) {
+  const fs::path cwd_log = Scratch("failing_cwd.log");
+  const fs::path fake =
+      FakeGnuplot("failing_gnuplot", "pwd > " + cwd_log.string() +
+                                         "\necho 'line 3: boom from fake gnuplot' >&2\nexit 1");
+  const fs::path out = Scratch("failing_existing");
+  fs::create_directories(out);
+  std::ofstream(out / "index.html") << "the old page\n";
+  std::ofstream(out / "fig1_nu_time.csv") << "old data\n";
+  const auto before = Listing(out);
+  rp::ReportOptions o = QuickOptions(out);
+  o.gnuplot = fake.string();
+  o.jobs = 1;
+  try {
+    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gnuplot failed on " + (out / "fig1_nu_time.gp").string()),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find("boom from fake gnuplot"), std::string::npos) << what;
+    EXPECT_NE(what.find("the report folder " + out.string() + " is left as it was"),
+              std::string::npos)
+        << what;
+  }
+  EXPECT_EQ(Listing(out), before);
+  EXPECT_EQ(ReadFile(out / "index.html"), "the old page\n");
+  EXPECT_EQ(ReadFile(out / "fig1_nu_time.csv"), "old data\n");
+  EXPECT_TRUE(StagingFolders(out).empty());
+  // gnuplot ran in the staging folder beside the report folder.
+  std::string cwd = ReadFile(cwd_log);
+  while (!cwd.empty() && cwd.back() == '\n') cwd.pop_back();
+  EXPECT_EQ(fs::path(cwd).parent_path(), fs::canonical(out.parent_path()));
+  EXPECT_EQ(fs::path(cwd).filename().string(), ".failing_existing.tmp-" + std::to_string(getpid()));
+
+  // Without a folder before, none after.
+  const fs::path fresh = Scratch("failing_fresh");
+  o.output_dir = fresh.string();
+  try {
+    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    EXPECT_NE(std::string(e.what()).find("no report folder " + fresh.string() + " was created"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(fresh));
+  EXPECT_TRUE(StagingFolders(fresh).empty());
+}
+
+TEST(ReportFolder, MissingOrIncompleteFiguresAreNamedWithTheCause) {
+  // gnuplot exits 0 but writes nothing: the message says what it printed.
+  rp::ReportOptions o = QuickOptions(Scratch("no_figure"));
+  o.gnuplot = FakeGnuplot("silent_gnuplot", "echo 'cannot open file; output not changed'").string();
+  try {
+    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gnuplot wrote no fig"), std::string::npos) << what;
+    EXPECT_NE(what.find("gnuplot printed: cannot open file; output not changed"), std::string::npos)
+        << what;
+  }
+  EXPECT_FALSE(fs::exists(o.output_dir));
+  // A truncated SVG, as a full disk leaves it.
+  o.gnuplot =
+      FakeGnuplot("truncating_gnuplot", "s=$3; printf '<svg width' > \"${s%.gp}.svg\"").string();
+  try {
+    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    FAIL() << "no error";
+  } catch (const rp::ReportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gnuplot wrote an incomplete fig"), std::string::npos) << what;
+    EXPECT_NE(what.find(".svg (10 bytes, without the end of an SVG document)"), std::string::npos)
+        << what;
+  }
+  EXPECT_FALSE(fs::exists(o.output_dir));
+}
+
+TEST(ReportFolder, WriteErrorsGiveTheSystemsReason) {
+  // A child process whose files may not grow (RLIMIT_FSIZE 0, like a full disk) reports through
+  // a pipe: the report's own writes, and the probe write behind "gnuplot wrote no ...", name the
+  // system's reason.
+  const fs::path out = Scratch("fsize_report");
+  const fs::path probe_dir = Scratch("fsize_probe");
+  fs::create_directories(probe_dir);
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    close(fds[0]);
+    signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{0, 0};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    std::string text = demcal::report::detail::WhyNotWritable(probe_dir) + "\n";
+    try {
+      rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+      text += "no error";
+    } catch (const std::exception& e) {
+      text += e.what();
+    }
+    (void)!write(fds[1], text.data(), text.size());
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string text;
+  char buf[4096];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;)
+    text.append(buf, static_cast<std::size_t>(n));
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  const std::string probe = text.substr(0, text.find('\n'));
+  const std::string report = text.substr(text.find('\n') + 1);
+  EXPECT_EQ(probe.rfind("writing in " + probe_dir.string() + " fails: File too large (", 0), 0u)
+      << probe;
+  EXPECT_NE(probe.find(" free)"), std::string::npos) << probe;
+  EXPECT_NE(report.find("cannot write "), std::string::npos) << report;
+  EXPECT_NE(report.find(".csv: File too large; no report folder " + out.string() + " was created"),
+            std::string::npos)
+      << report;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(StagingFolders(out).empty());
+  EXPECT_TRUE(fs::is_empty(probe_dir));
+}
+
+// A process id that no process has: a child's, after it was reaped.
+long DeadPid() {
+  const pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  waitpid(pid, nullptr, 0);
+  return pid;
+}
+
+TEST(ReportFolder, ASuccessfulReportReplacesTheFolderWhole) {
+  const fs::path out = Scratch("replaced");
+  fs::create_directories(out);
+  std::ofstream(out / "index.html") << "the old page\n";
+  std::ofstream(out / "stale.txt") << "from an older report\n";
+  std::ofstream(out / ".tmp.fig1_nu_time.png") << "left by an older version\n";
+  // The staging folders of a killed run (removed) and of a live process (kept).
+  const fs::path dead = out.parent_path() / (".replaced.tmp-" + std::to_string(DeadPid()));
+  const fs::path live = out.parent_path() / ".replaced.tmp-1";
+  fs::create_directories(dead);
+  fs::create_directories(live);
+  std::ofstream(dead / "index.html") << "half a report\n";
+  rp::ReportOptions o = QuickOptions(out);
+  o.output_dir = out.string() + "/";  // a trailing slash names the same folder
+  const rp::ReportSummary s = rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+  EXPECT_EQ(fs::path(s.index_html), out / "index.html");
+  EXPECT_EQ(ReadFile(out / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_FALSE(fs::exists(out / "stale.txt"));
+  EXPECT_FALSE(fs::exists(out / ".tmp.fig1_nu_time.png"));
+  std::vector<std::string> expected = {"index.html"};
+  for (const auto& f : s.figures) {
+    expected.push_back(f.script);
+    expected.push_back(f.svg);
+    for (const auto& c : f.csv) expected.push_back(c);
+  }
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(Listing(out), expected);
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live));
+  fs::remove_all(live);
+  EXPECT_TRUE(StagingFolders(out).empty());
+}
+
+TEST(ReportFolder, ALinkedFolderIsReplacedBehindItsLink) {
+  const fs::path target = Scratch("link_target");
+  const fs::path link = Scratch("link_to_report");
+  fs::create_directories(target);
+  std::ofstream(target / "index.html") << "the old page\n";
+  fs::remove(link);
+  fs::create_directory_symlink(target, link);
+  rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(link));
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_EQ(fs::read_symlink(link), target);
+  EXPECT_EQ(ReadFile(target / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_TRUE(StagingFolders(target).empty());
+}
+
+TEST(ReportFolder, FoldersThatCannotBeSwappedAreRefused) {
+  auto refused = [](const std::string& dir, const std::string& expected) {
+    try {
+      rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(dir));
+      ADD_FAILURE() << dir << ": no error";
+    } catch (const rp::ReportError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << dir << ": " << e.what();
+    }
+  };
+  const std::string own_name = "the folder must be given by its own name";
+  refused(".", own_name);
+  refused("./", own_name);
+  refused("..", own_name);
+  refused("/", own_name);
+  refused(Scratch("x").string() + "/..", own_name);
+  const fs::path file = Scratch("a_file");
+  std::ofstream(file) << "not a folder\n";
+  refused(file.string(), "it exists and is not a folder");
+  EXPECT_EQ(ReadFile(file), "not a folder\n");
+  const fs::path dangling = Scratch("dangling_link");
+  fs::remove(dangling);
+  fs::create_directory_symlink(Scratch("no_such_folder"), dangling);
+  refused(dangling.string(), "symbolic link to a folder that does not exist");
+  // The folder holding the current directory would be removed with the old report.
+  const fs::path holder = Scratch("holds_cwd");
+  fs::create_directories(holder / "inner");
+  const fs::path cwd = fs::current_path();
+  fs::current_path(holder / "inner");
+  refused(holder.string(), "it holds the current directory");
+  fs::current_path(cwd);
+  EXPECT_TRUE(fs::exists(holder / "inner"));
+}
+
+TEST(ReportData, NonFiniteRowsAreLeftOutWithOneWarningPerTestAndColumn) {
+  RunRecord run = SmallRun();
+  TestRecord& iso = TestNamed(run, "iso");
+  // Columns cannot be written through the table's interface: rebuild it with the bad values.
+  demcal::records::SeriesTable table;
+  for (auto col : iso.series.columns()) {
+    if (col.name == "time") {
+      for (const std::size_t k : {17, 18, 40}) col.values[k] = kNaN;
+    }
+    if (col.name == "p_star") col.values[5] = std::numeric_limits<double>::infinity();
+    table.add_series(col);
+  }
+  iso.series = table;
+  const fs::path out = Scratch("non_finite");
+  const rp::ReportSummary s =
+      rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+  const std::vector<std::string> expected = {
+      "test 'iso': time is NaN at row 17 and 2 more rows; those rows are left out of the figures",
+      "test 'iso': p_star is inf at row 5; that row is left out of the figures"};
+  EXPECT_EQ(s.warnings, expected);
+  EXPECT_EQ(s.figures.size(), 3u);
+  const std::string html = ReadFile(out / "index.html");
+  EXPECT_NE(html.find("<div class=\"warnbox\">test &#39;iso&#39;: time is NaN at row 17 and 2 "
+                      "more rows; those rows are left out of the figures</div>"),
+            std::string::npos);
+  EXPECT_NE(s.FullReport().find("  warning: " + expected[0] + "\n"), std::string::npos);
+  // The rows kept carry their records' row numbers.
+  const CsvTable t = ReadCsv(out / "fig1_nu_time.csv");
+  std::set<std::string> rows;
+  for (const auto& r : t.rows) {
+    if (r[static_cast<std::size_t>(t.col("test"))] == "iso") {
+      rows.insert(r[static_cast<std::size_t>(t.col("row"))]);
+    }
+  }
+  EXPECT_EQ(rows.size(), iso.series.rows() - 4);
+  for (const char* gone : {"5", "17", "18", "40"}) EXPECT_EQ(rows.count(gone), 0u) << gone;
+  for (const char* kept : {"16", "19", "41"}) EXPECT_EQ(rows.count(kept), 1u) << kept;
+  // No script holds a non-finite number.
+  const std::string scripts = Scripts(out);
+  for (const char* word : {"nan", "inf"}) {
+    for (std::size_t at = scripts.find(word); at != std::string::npos;
+         at = scripts.find(word, at + 1)) {
+      const bool inside_word =
+          (at > 0 && std::isalpha(static_cast<unsigned char>(scripts[at - 1]))) ||
+          std::isalpha(static_cast<unsigned char>(scripts[at + 3]));
+      EXPECT_TRUE(inside_word) << "'" << word
+                               << "' in a script: " << scripts.substr(at > 40 ? at - 40 : 0, 80);
+    }
+  }
 }
 
 // ---- `demcal report` end to end on a tiny run ----------------------------------------------

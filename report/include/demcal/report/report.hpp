@@ -5,9 +5,13 @@
 // text of the parameter file, whose extra tables (quality, cross-validation, provenance, ...) are
 // shown as they are.
 //
-// Files are written atomically: each to a ".tmp." name in the output folder, then renamed. The
-// page, index.html, is written last, so a failure (gnuplot missing or failing, a folder that
-// cannot be written) leaves no index.html of this report behind (an older one stays untouched).
+// All or nothing: the report is built in a staging folder beside the output folder (same parent,
+// ".NAME.tmp-PID") and swapped in whole when every file is written, so a failure (gnuplot
+// missing or failing, a full disk, a kill) leaves the output folder as it was: absent, or with
+// the previous report.
+//
+// Records are untrusted input: invalid test, snapshot or mode names are refused, and no text of
+// the records is written into a gnuplot script (they reach gnuplot only as data).
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -18,15 +22,16 @@
 
 namespace demcal::report {
 
-// A report that cannot be written: gnuplot missing or failing (the message names the script and
-// quotes gnuplot's output), an output folder that cannot be created or written, invalid options.
+// A report that cannot be written: records with invalid names (the message names the test),
+// gnuplot missing or failing (the message names the script and quotes gnuplot's output), an
+// output folder that cannot be created, written or replaced (with the system's reason).
 class ReportError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
 struct ReportOptions {
-  std::string output_dir;           // created if missing
+  std::string output_dir;           // created if missing, replaced whole if present
   std::string gnuplot = "gnuplot";  // a name looked up on PATH, or a path to the executable
   bool png = true;                  // render PNG (pngcairo, or gnuplot's libgd "png" terminal)
   bool svg = true;                  // render SVG
@@ -72,15 +77,19 @@ struct ReportSummary {
   std::vector<FigureInfo> figures;
   std::vector<std::string> skipped_figures;  // "figure 4a (D2): no complete d2 test", ...
   std::vector<std::string> skipped_tests;    // incomplete tests, left out
+  // Data left out and other things the reader should know: "test 'iso': time is NaN at row 17
+  // and 2 more rows; those rows are left out of the figures". Also shown on the page.
+  std::vector<std::string> warnings;
   std::vector<AgreementFigures> agreement;
   std::string gnuplot_version;
   std::string png_terminal;  // "pngcairo" or "png"
 
-  // A few lines: the page, the figures, what was skipped and why.
+  // A few lines: the page, the figures, what was skipped and why, the warnings.
   std::string FullReport() const;
 };
 
-// Writes the figures, their CSV data and scripts, and index.html into options.output_dir.
+// Writes the figures, their CSV data and scripts, and index.html into options.output_dir (which
+// must have a name of its own: not ".", "..", "/"; a symbolic link is followed).
 // `run_path` and `params_path` only label the page. `params_toml_text` is the parameter file's
 // text ("" for none): its tables other than the model's own ([isotropic], [anisotropy]) are shown
 // on the page as key/value tables. Throws ReportError (or std::invalid_argument for invalid
