@@ -464,9 +464,10 @@ std::vector<unsigned char> encode(const Message& m) {
   records::RunRecord run;
   records::TestRecord t;
   t.name = "message";
-  t.mode = m.kind;
+  t.mode = "custom";  // a record must carry a schema mode; the kind travels as a string
   t.numbers = m.numbers;
   t.strings = m.strings;
+  t.strings["message.kind"] = m.kind;
   if (m.snapshot) t.snapshots.push_back(*m.snapshot);
   run.tests.push_back(std::move(t));
   run.checkpoint = m.record;
@@ -479,8 +480,12 @@ Message decode(const std::vector<unsigned char>& bytes, int source) {
   if (run.tests.size() != 1 || run.tests[0].name != "message")
     throw std::runtime_error("malformed message from MPI rank " + std::to_string(source));
   records::TestRecord& t = run.tests[0];
-  Message m{t.mode, std::move(t.numbers), std::move(t.strings), std::nullopt,
-            std::move(run.checkpoint)};
+  const auto kind = t.strings.find("message.kind");
+  if (kind == t.strings.end())
+    throw std::runtime_error("malformed message from MPI rank " + std::to_string(source));
+  Message m{kind->second, std::move(t.numbers), {}, std::nullopt, std::move(run.checkpoint)};
+  t.strings.erase(kind);
+  m.strings = std::move(t.strings);
   if (!t.snapshots.empty()) m.snapshot = std::move(t.snapshots.front());
   return m;
 }
