@@ -15,6 +15,13 @@ namespace {
 
 constexpr std::int64_t kReportSchemaVersion = 1;
 
+// Basic strings with escapes only. toml++'s default flags allow literal ('...') and multi-line
+// ('''...''') strings, which it writes raw: a test name holding ''' and a line break ended its
+// string and wrote keys and tables of its own. Without allow_unicode_strings every non-ASCII
+// character is escaped too, so that the report, like the model part (common::toml_basic_string),
+// is printable ASCII; invalid UTF-8 is escaped byte by byte (U+0080..U+00FF).
+constexpr toml::format_flags kFormatFlags = toml::format_flags::indentation;
+
 toml::array Strings(const std::vector<std::string>& v) {
   toml::array a;
   for (const auto& s : v) {
@@ -281,7 +288,7 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   std::ostringstream os;
   os << "# Calibration report (docs/parameter-file.md, \"[calibration]\"); not read by the "
         "model.\n";
-  os << toml::toml_formatter(root) << "\n";
+  os << toml::toml_formatter(root, kFormatFlags) << "\n";
   return os.str();
 }
 

@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "demcal/common/toml_guard.hpp"
+#include "demcal/common/toml_string.hpp"
 
 namespace demcal::constitutive {
 
@@ -38,41 +39,6 @@ std::string FormatNumber(double v) {
     s += ".0";
   }
   return s;
-}
-
-std::string QuoteString(std::string_view s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto u = static_cast<unsigned char>(ch);
-    switch (ch) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (u < 0x20 || u == 0x7f) {
-          static constexpr char kHex[] = "0123456789ABCDEF";
-          out += "\\u00";
-          out += kHex[u >> 4];
-          out += kHex[u & 0xf];
-        } else {
-          out += ch;
-        }
-    }
-  }
-  out += '"';
-  return out;
 }
 
 bool IsRateQuantity(int q) {
@@ -513,7 +479,7 @@ std::string ModelParameters::ToToml() const {
   for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
     const std::string qn(kQuantityNames[q]);
     os << "\n[anisotropy." << qn << "]\n"
-       << "form = " << QuoteString(FormName(forms_[q])) << "\n";
+       << "form = " << common::toml_basic_string(FormName(forms_[q])) << "\n";
     for (const auto c : FormCoefficientNames(forms_[q])) {
       write_param(at(qn + "." + std::string(c)));
     }
@@ -521,7 +487,7 @@ std::string ModelParameters::ToToml() const {
   if (!metadata_.empty()) {
     os << "\n[metadata]\n";
     for (const auto& [k, v] : metadata_) {
-      os << QuoteString(k) << " = " << QuoteString(v) << "\n";
+      os << common::toml_basic_string(k) << " = " << common::toml_basic_string(v) << "\n";
     }
   }
   return os.str();

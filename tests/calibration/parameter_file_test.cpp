@@ -1,16 +1,20 @@
 // The calibrated parameter file: it reads back into constitutive/ (so `demcal predict` works
 // with it) and carries the standard errors, bounds, correlation matrix, quality, selection
 // options and provenance.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
 
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/calibration/sha256.hpp"
+#include "demcal/common/printable.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "synthetic.hpp"
@@ -105,4 +109,220 @@ TEST(ParameterFile, NonConvergenceIsAWarningInTheFile) {
   EXPECT_TRUE(listed) << warning;
   // The model part still reads back (the file is usable, with its warnings).
   EXPECT_NO_THROW(static_cast<void>(dc::ModelParameters::FromToml(text, "params.toml")));
+}
+
+// Hostile strings in every string field of the parameter file: a name with ''' once ended the
+// literal string toml++ wrote it in, giving invalid TOML or an extra table of the writer's choice.
+namespace {
+
+// Valid UTF-8 strings, so that each reads back as the same bytes.
+std::vector<std::string> HostileStrings() {
+  return {"a'''b",
+          "x'''\n[evil]\nkey = '''",
+          "x\"\"\"\n[evil]\nkey = \"\"\"",
+          "'''",
+          "\"\"\"",
+          "line\nbreak",
+          "cr\rreturn",
+          "crlf\r\n",
+          "tab\there",
+          std::string("ctl\x01\x1f\x7f", 6),
+          std::string("nul\0x", 5),
+          "back\\slash\\",
+          "[evil]",
+          "[[evil]]\nx = 1",
+          "q\"uote",
+          "# comment",
+          "k.e.y",
+          "\xc3\xa9t\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80 \xe2\x80\xae",
+          "\x1b[31mred"};
+}
+
+// Every field filled from s (cycling; index i of each vector-valued field a different string), so
+// that the same call with benign strings gives a file of the same shape.
+dcal::CalibrationResult Filled(const std::vector<std::string>& s,
+                               dcal::CalibrationOptions* options) {
+  std::size_t k = 0;
+  const auto next = [&] { return s[k++ % s.size()]; };
+  const auto several = [&] { return std::vector<std::string>{next(), next(), next()}; };
+  const auto fit = [&](std::size_t n) {
+    dcal::FitResult f;
+    for (std::size_t i = 0; i < n; ++i) {
+      f.names.push_back(next());
+      f.values.push_back(0.5 + static_cast<double>(i));
+      f.fixed.push_back(false);
+      f.std_errors.emplace_back(0.1);
+    }
+    f.free_names = f.names;
+    f.correlation = Eigen::MatrixXd::Identity(static_cast<int>(n), static_cast<int>(n));
+    f.global_used = true;
+    f.global_status = next();
+    f.polished_from = next();
+    f.covariance_method = next();
+    f.termination = next();
+    f.unidentifiable = several();
+    f.rank_message = next();
+    f.at_bounds = several();
+    return f;
+  };
+  dcal::SelectionOptions& so = options->selection;
+  so.modes = several();
+  so.branch = next();
+  so.nan_policy = next();
+  so.anisotropy_modes = several();
+  so.stress_column = next();
+  so.fabric_column = next();
+
+  dcal::CalibrationResult r;
+  for (int i = 0; i < 3; ++i) {
+    r.parameters.metadata()[next()] = next();
+  }
+  dcal::CalibrationReport& rep = r.report;
+  rep.provenance.records_path = next();
+  rep.provenance.records_sha256 = next();
+  rep.provenance.records_demcal_version = next();
+  rep.provenance.demcal_version = next();
+  rep.provenance.date = next();
+  rep.selection.skipped_tests = several();
+  rep.isotropic = fit(3);
+  dcal::ShearFit sf;
+  sf.test = next();
+  sf.mode = next();
+  sf.stress = fit(3);
+  sf.fabric = fit(3);
+  rep.shear_fits.push_back(sf);
+  dcal::FormFit ff;
+  ff.quantity = next();
+  ff.note = next();
+  ff.left_out = several();
+  ff.fitted = true;
+  ff.fit = fit(2);
+  rep.forms.push_back(ff);
+  dcal::QualityFigures q;
+  q.block = next();
+  q.mode = next();
+  q.quantity = next();
+  q.role = next();
+  rep.quality.push_back(q);
+  dcal::ReplicaSpread rs;
+  rs.seeds = {1, 2};
+  rs.parameters = several();
+  rs.values = {{1, 2, 3}, {4, 5, 6}};
+  rs.mean = {1, 2, 3};
+  rs.std_dev = {0.1, 0.2, 0.3};
+  rs.failed = several();
+  rep.replicas = rs;
+  rep.warnings = several();
+  return r;
+}
+
+// Every key and string value of a document, and the number of its nodes.
+void Collect(const toml::node& n, std::multiset<std::string>* strings, std::size_t* nodes) {
+  ++*nodes;
+  if (const toml::table* t = n.as_table()) {
+    for (const auto& [key, v] : *t) {
+      strings->insert(std::string(key.str()));
+      Collect(v, strings, nodes);
+    }
+  } else if (const toml::array* a = n.as_array()) {
+    for (const auto& v : *a) {
+      Collect(v, strings, nodes);
+    }
+  } else if (n.is_string()) {
+    strings->insert(n.as_string()->get());
+  }
+}
+
+// `text` (hostile) parses, and has exactly the nodes of `benign_text` with each benign string
+// "b<i>" replaced by hostile[i]: every string read back, no key or table added or lost.
+void ExpectSameShape(const std::string& text, const std::string& benign_text,
+                     const std::vector<std::string>& hostile,
+                     const std::vector<std::string>& benign) {
+  toml::table doc;
+  try {
+    doc = toml::parse(text);
+  } catch (const toml::parse_error& e) {
+    FAIL() << "invalid TOML: " << e.what() << "\n" << text;
+  }
+  const toml::table benign_doc = toml::parse(benign_text);
+  std::multiset<std::string> got, expected, benign_strings;
+  std::size_t nodes = 0, benign_nodes = 0;
+  Collect(doc, &got, &nodes);
+  Collect(benign_doc, &benign_strings, &benign_nodes);
+  for (const std::string& b : benign_strings) {
+    // The report prefixes unidentifiable fabric parameters with "F:".
+    const std::string prefix = b.rfind("F:", 0) == 0 ? "F:" : "";
+    const auto it = std::find(benign.begin(), benign.end(), b.substr(prefix.size()));
+    expected.insert(
+        it == benign.end() ? b : prefix + hostile[static_cast<std::size_t>(it - benign.begin())]);
+  }
+  EXPECT_EQ(nodes, benign_nodes) << text;
+  std::vector<std::string> missing, extra;
+  std::set_difference(expected.begin(), expected.end(), got.begin(), got.end(),
+                      std::back_inserter(missing));
+  std::set_difference(got.begin(), got.end(), expected.begin(), expected.end(),
+                      std::back_inserter(extra));
+  for (const std::string& m : missing) {
+    ADD_FAILURE() << "missing: " << demcal::common::printable(m);
+  }
+  for (const std::string& x : extra) {
+    ADD_FAILURE() << "extra: " << demcal::common::printable(x);
+  }
+  for (const std::string& h : hostile) {
+    EXPECT_GT(got.count(h), 0u) << "not read back: " << demcal::common::printable(h);
+  }
+}
+
+std::vector<std::string> Benign(std::size_t n) {
+  std::vector<std::string> b;
+  for (std::size_t i = 0; i < n; ++i) {
+    b.push_back(std::string("b").append(std::to_string(i)));
+  }
+  return b;
+}
+
+}  // namespace
+
+TEST(ParameterFile, HostileStringsInTheReportReadBackWithNothingAdded) {
+  const std::vector<std::string> hostile = HostileStrings();
+  const std::vector<std::string> benign = Benign(hostile.size());
+  dcal::CalibrationOptions ho, bo;
+  const dcal::CalibrationResult h = Filled(hostile, &ho);
+  const dcal::CalibrationResult b = Filled(benign, &bo);
+  ExpectSameShape(dcal::ReportToToml(h.report, ho), dcal::ReportToToml(b.report, bo), hostile,
+                  benign);
+}
+
+TEST(ParameterFile, HostileStringsInTheWholeFileReadBackWithNothingAdded) {
+  const std::vector<std::string> hostile = HostileStrings();
+  const std::vector<std::string> benign = Benign(hostile.size());
+  dcal::CalibrationOptions ho, bo;
+  dcal::CalibrationResult h = Filled(hostile, &ho);
+  dcal::CalibrationResult b = Filled(benign, &bo);
+  // ParameterFileText() also lists the warnings in the comment at the head of the file, as they
+  // are (calibrate.cpp): a line break or control character there is not the report's business.
+  h.report.warnings = {"'''", "\"\"\"", "[evil] = '''"};
+  b.report.warnings = h.report.warnings;
+  const std::string text = dcal::ParameterFileText(h, ho);
+  ExpectSameShape(text, dcal::ParameterFileText(b, bo), hostile, benign);
+  // The model part reads back with its metadata, and the file is pure printable ASCII.
+  EXPECT_EQ(dc::ModelParameters::FromToml(text, "params.toml").metadata(), h.parameters.metadata());
+  for (const char c : text) {
+    ASSERT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7f)) << static_cast<int>(c);
+  }
+}
+
+// Bytes that are not UTF-8 cannot be TOML strings: they are written as escapes of their values
+// (U+0080..U+00FF) and change nothing else.
+TEST(ParameterFile, InvalidUtf8IsEscapedByteByByte) {
+  std::vector<std::string> bad = {"\xff'''\n[evil]", "\xc0\x80", "a\x80\"\"\"", "\xed\xa0\x80"};
+  const std::vector<std::string> benign = Benign(bad.size());
+  dcal::CalibrationOptions ho, bo;
+  dcal::CalibrationResult h = Filled(bad, &ho);
+  dcal::CalibrationResult b = Filled(benign, &bo);
+  h.report.warnings.clear();  // see above
+  b.report.warnings.clear();
+  std::vector<std::string> as_read = {"\xc3\xbf'''\n[evil]", "\xc3\x80\xc2\x80", "a\xc2\x80\"\"\"",
+                                      "\xc3\xad\xc2\xa0\xc2\x80"};
+  ExpectSameShape(dcal::ParameterFileText(h, ho), dcal::ParameterFileText(b, bo), as_read, benign);
 }

@@ -348,6 +348,41 @@ TEST(Parameters, StringsFullOfDotsAndBracketsAreNotNesting) {
   EXPECT_EQ(mp.metadata().at(noise), noise);
 }
 
+// Metadata keys and values holding the quotes of every TOML string form, line breaks, control
+// characters, DEL, backslashes, a forged table and Unicode read back as the same bytes, with no
+// other key; the file is printable ASCII. Invalid UTF-8 reads back as U+0080..U+00FF.
+TEST(Parameters, HostileMetadataReadsBackWithNothingAdded) {
+  const std::vector<std::string> hostile = {"'''",
+                                            "\"\"\"",
+                                            "a'''\n[evil]\nx = '''",
+                                            "\"\n[evil]\nx = \"",
+                                            "\r\n\t\b\f",
+                                            "\x01\x1f\x7f",
+                                            std::string("nul\0", 4),
+                                            "\\\"\\",
+                                            "[isotropic]",
+                                            "# comment",
+                                            "\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80\xe2\x80\xae"};
+  dc::ModelParameters mp;
+  for (std::size_t i = 0; i < hostile.size(); ++i) {
+    mp.metadata()[hostile[i]] = hostile[hostile.size() - 1 - i];
+  }
+  const std::string text = mp.ToToml();
+  for (const char c : text) {
+    ASSERT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7f)) << static_cast<int>(c) << "\n" << text;
+  }
+  const auto back = dc::ModelParameters::FromToml(text, "hostile.toml");
+  EXPECT_EQ(back.metadata(), mp.metadata()) << text;
+  EXPECT_EQ(back, mp);
+
+  dc::ModelParameters bad;
+  bad.metadata()["\xff"] = "\xc0\x80'''\n[evil]";
+  const auto latin1 = dc::ModelParameters::FromToml(bad.ToToml(), "bad.toml").metadata();
+  ASSERT_EQ(latin1.size(), 1u);
+  EXPECT_EQ(latin1.begin()->first, "\xc3\xbf");
+  EXPECT_EQ(latin1.begin()->second, "\xc3\x80\xc2\x80'''\n[evil]");
+}
+
 TEST(Parameters, ShippedPaperFileIsTheDefaults) {
   const auto mp =
       dc::ReadParameterFile(std::filesystem::path(DEMCAL_CONSTITUTIVE_DATA_DIR) / "paper.toml");

@@ -113,10 +113,13 @@ class ModelParameters {
   bool IsValid(std::string* error) const;
 
   // The TOML document (docs/user-guide.md, "Parameter file"). Numbers are written in the
-  // shortest form that reads back to the same double.
+  // shortest form that reads back to the same double; strings (the metadata) as basic strings in
+  // printable ASCII (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
   std::string ToToml() const;
   // Parse a TOML document; `source` names it in messages. Throws ParameterError naming the key for
-  // a missing key, a wrong type, an unknown key or form, or a value that fails IsValid.
+  // a missing key, a wrong type, an unknown key or form, or a value that fails IsValid; and, before
+  // parsing, for a text beyond the limits of common::check_toml_text() (key "", the message
+  // "SOURCE:LINE: ..." naming the limit).
   static ModelParameters FromToml(std::string_view text, std::string_view source = "<string>");
 
   bool operator==(const ModelParameters&) const = default;
