@@ -519,12 +519,13 @@ class TreeCheck {
       fail("cannot list the members of " + g.path);
     for (const LinkEntry& link : links) {
       const std::string where = g.child(link.name);
+      // HDF5 takes a name with '/' as a path, whose links it would follow.
+      if (link.name.empty() || link.name == "." || link.name.find('/') != std::string::npos)
+        fail(g.path + " has a member named '" + common::printable(link.name) + "' (corrupt file?)");
       // The schema uses hard links only; any other kind is followed by HDF5 when opened, to
       // another place in the file or to another file.
       if (link.type != H5L_TYPE_HARD)
         fail(where + " is " + describe_link(g.id, link) + "; records files use hard links only");
-      if (link.name.empty() || link.name == "." || link.name.find('/') != std::string::npos)
-        fail(g.path + " has a member named '" + common::printable(link.name) + "' (corrupt file?)");
       const auto [first, fresh] = seen_.emplace(link.address, where);
       if (!fresh)
         fail(where + " links to the object already linked as " + first->second +
