@@ -19,6 +19,7 @@
 #include <toml++/toml.h>
 
 #include "demcal/common/printable.hpp"
+#include "demcal/common/toml_guard.hpp"
 #include "demcal/records/names.hpp"
 #include "figures.hpp"
 #include "gnuplot.hpp"
@@ -319,6 +320,7 @@ struct Thresholds {
 Thresholds ReadThresholds(const std::string& config_text) {
   Thresholds th;
   try {
+    common::check_toml_text(config_text, "the records' config_text");
     const toml::table cfg = toml::parse(config_text);
     if (const auto* q = cfg["quasi_static"].as_table()) {
       th.max_inertial_number = (*q)["max_inertial_number"].value<double>().value_or(kNaN);
@@ -753,8 +755,9 @@ double PaperValue(std::string_view name) {
 dc::ModelParameters ParseParameterText(std::string_view text, std::string_view source) {
   toml::table doc;
   try {
+    common::check_toml_text(text, source);
     doc = toml::parse(text, source);
-  } catch (const toml::parse_error&) {
+  } catch (const std::exception&) {  // a TOML limit or a syntax error
     return dc::ModelParameters::FromToml(text, source);  // its message: line, column, what
   }
   bool extra = false;
@@ -785,14 +788,17 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   bool has_extra = false;
   if (!params_toml_text.empty()) {
     try {
-      const toml::table doc =
-          toml::parse(params_toml_text, params_path.empty() ? "<parameters>" : params_path);
+      const std::string_view source = params_path.empty() ? "<parameters>" : params_path;
+      common::check_toml_text(params_toml_text, source);
+      const toml::table doc = toml::parse(params_toml_text, source);
       for (const auto& [k, v] : doc) {
         if (!IsModelKey(k.str())) {
           extra.insert(k, v);
           has_extra = true;
         }
       }
+    } catch (const common::TomlLimitError& e) {
+      throw ReportError(e.what());
     } catch (const toml::parse_error& e) {
       throw ReportError("parameter file text is not TOML: " + std::string(e.description()));
     }

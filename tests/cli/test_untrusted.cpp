@@ -212,3 +212,38 @@ TEST(MemoryEstimate, AConfigFarBeyondTheMachinesMemoryIsRefusedBeforeAnythingIsA
 }
 
 }  // namespace
+
+namespace {
+
+TEST(UntrustedToml, DeepNestingIsRefusedByEveryCommandWithOneLine) {
+  // 50,000 segments once overflowed toml++'s stack (SIGSEGV) in every command that read the file.
+  std::string deep_key;
+  for (int i = 0; i < 50000; ++i) deep_key += "a.";
+  deep_key += "a = 1\n";
+  const std::string config = write_file("deep_config.toml", "[particles]\n" + deep_key);
+  const std::string params =
+      write_file("deep_params.toml", "[" + deep_key.substr(0, 99999) + "]\n");
+  const std::string records = scratch("deep_records.h5").string();
+  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records);
+  const fs::path report_dir = scratch("deep_report");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"simulate " + config + " --dry-run", "deep_config.toml:2: TOML nesting depth exceeds"},
+      {"export lammps " + config + " -o " + scratch("deep_export").string(),
+       "deep_config.toml:2: TOML nesting depth exceeds"},
+      {"predict " + params + " --path iso -o " + scratch("deep.csv").string(),
+       "deep_params.toml:1: TOML nesting depth exceeds"},
+      {"report " + records + " " + params + " -o " + report_dir.string(),
+       "deep_params.toml:1: TOML nesting depth exceeds"},
+      {"fit " + records + " --initial " + params + " -o " + scratch("deep_fit.toml").string(),
+       "deep_params.toml:1: TOML nesting depth exceeds"},
+  };
+  for (const auto& [command, message] : cases) {
+    const Result r = run_demcal(command);
+    EXPECT_EQ(r.code, 2) << command << "\n" << r.output;
+    EXPECT_EQ(lines(r.errors), 1u) << command << "\n" << r.errors;
+    EXPECT_NE(r.errors.find(message), std::string::npos) << command << "\n" << r.errors;
+  }
+  EXPECT_FALSE(fs::exists(report_dir));
+}
+
+}  // namespace
