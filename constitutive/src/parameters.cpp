@@ -1,11 +1,15 @@
 #include "demcal/constitutive/parameters.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
-#include <system_error>
 #include <utility>
 
 #include <toml++/toml.h>
@@ -610,25 +614,82 @@ ModelParameters ReadParameterFile(const std::filesystem::path& path) {
   return ModelParameters::FromToml(text, path.string());
 }
 
-void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw std::runtime_error(tmp.string() + ": cannot open for writing");
-    }
-    out << text;
-    out.flush();
-    if (!out) {
-      throw std::runtime_error(tmp.string() + ": write failed");
+namespace {
+
+// "FILE: WHAT: the system's reason", one line.
+[[noreturn]] void ThrowSystemError(const std::string& file, const std::string& what, int err) {
+  throw std::runtime_error(file + ": " + what + ": " + std::strerror(err));
+}
+
+// PATH.tmp while it is written: closed and removed on every way out (an error, an exception)
+// unless Commit() renamed it over the final name.
+class TemporaryFile {
+ public:
+  explicit TemporaryFile(std::string path) : path_(std::move(path)) {
+    // No symbolic link followed: PATH.tmp planted as a link would make the write land elsewhere.
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0666);
+    if (fd_ < 0) {
+      ThrowSystemError(path_, "cannot open for writing", errno);  // nothing created to remove
     }
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw std::runtime_error(path.string() + ": cannot rename " + tmp.string() + ": " +
-                             ec.message());
+  TemporaryFile(const TemporaryFile&) = delete;
+  TemporaryFile& operator=(const TemporaryFile&) = delete;
+  ~TemporaryFile() {
+    if (fd_ >= 0) {
+      ::close(fd_);
+    }
+    if (!committed_) {
+      ::unlink(path_.c_str());
+    }
+  }
+
+  void Write(std::string_view text) {
+    while (!text.empty()) {
+      const ssize_t n = ::write(fd_, text.data(), text.size());
+      if (n < 0 && errno == EINTR) {
+        continue;
+      }
+      if (n <= 0) {  // 0 cannot happen for a regular file; treat it as no space
+        ThrowSystemError(path_, "cannot write", n < 0 ? errno : ENOSPC);
+      }
+      text.remove_prefix(static_cast<std::size_t>(n));
+    }
+  }
+
+  // Data on the disk before the rename, so that a crash leaves the old file or the new one, never
+  // a renamed file with nothing in it; close() reports late write errors (NFS, quotas).
+  void Commit(const std::string& final_path) {
+    if (::fsync(fd_) != 0) {
+      ThrowSystemError(path_, "cannot write (fsync)", errno);
+    }
+    const int fd = std::exchange(fd_, -1);
+    if (::close(fd) != 0) {
+      ThrowSystemError(path_, "cannot write (close)", errno);
+    }
+    if (::rename(path_.c_str(), final_path.c_str()) != 0) {
+      ThrowSystemError(final_path, "cannot rename " + path_ + " to it", errno);
+    }
+    committed_ = true;
+  }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  bool committed_ = false;
+};
+
+}  // namespace
+
+void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {
+  TemporaryFile tmp(path.string() + ".tmp");
+  tmp.Write(text);
+  tmp.Commit(path.string());
+  // The rename itself on the disk: best effort, the new file is in place either way.
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
   }
 }
 

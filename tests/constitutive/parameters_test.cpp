@@ -1,4 +1,12 @@
-// The parameter type: layout, validation messages, TOML round trip, and errors on bad files.
+// The parameter type: layout, validation messages, TOML round trip, errors on bad files, and the
+// atomic write.
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -230,6 +238,95 @@ TEST(Parameters, FileRoundTripIsAtomic) {
   } catch (const dc::ParameterError& e) {
     EXPECT_NE(std::string(e.what()).find("missing.toml"), std::string::npos);
   }
+}
+
+std::string ReadWhole(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream os;
+  os << f.rdbuf();
+  return os.str();
+}
+
+// A write that fails half-way (the file size limit, as a full disk would) in a child process with
+// SIGXFSZ ignored, so that write() returns EFBIG: one line naming PATH.tmp and the system's
+// reason, no PATH.tmp left, the old file untouched.
+TEST(Parameters, FailedWriteLeavesNoTemporaryFileAndTheOldFile) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("demcal_constitutive_write_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "params.toml";
+  const std::string tmp = path.string() + ".tmp";
+  std::ofstream(path, std::ios::binary) << "old content\n";
+
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::close(fds[0]);
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{100, 100};  // bytes per file: the first write stops at 100
+    std::string msg = "no error";
+    if (::setrlimit(RLIMIT_FSIZE, &limit) != 0) {
+      msg = "setrlimit failed";
+    } else {
+      try {
+        dc::WriteTextFileAtomically(path, std::string(100000, 'x'));
+      } catch (const std::runtime_error& e) {
+        msg = e.what();
+      }
+    }
+    const ssize_t n = ::write(fds[1], msg.data(), msg.size());
+    ::_exit(n == static_cast<ssize_t>(msg.size()) ? 0 : 1);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  char buf[512];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) {
+    msg.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fds[0]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  EXPECT_EQ(msg, tmp + ": cannot write: " + std::strerror(EFBIG));
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+  EXPECT_EQ(ReadWhole(path), "old content\n");
+  std::filesystem::remove_all(dir);
+}
+
+// The other ways a write fails: no folder to write in, a folder under the final name, a symbolic
+// link planted at PATH.tmp (refused, not followed: its target keeps its content).
+TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("demcal_constitutive_write_test2_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto expect = [](const std::filesystem::path& p, const std::string& message) {
+    try {
+      dc::WriteTextFileAtomically(p, "new\n");
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()), message);
+    }
+  };
+  const auto missing = dir / "missing" / "params.toml";
+  expect(missing, missing.string() + ".tmp: cannot open for writing: " + std::strerror(ENOENT));
+
+  const auto folder = dir / "folder";
+  std::filesystem::create_directories(folder / "inside");
+  expect(folder, folder.string() + ": cannot rename " + folder.string() +
+                     ".tmp to it: " + std::strerror(EISDIR));
+  EXPECT_FALSE(std::filesystem::exists(folder.string() + ".tmp"));
+  EXPECT_TRUE(std::filesystem::is_directory(folder / "inside"));
+
+  const auto linked = dir / "linked.toml";
+  const auto target = dir / "target";
+  std::ofstream(target, std::ios::binary) << "target\n";
+  std::filesystem::create_symlink(target, linked.string() + ".tmp");
+  expect(linked, linked.string() + ".tmp: cannot open for writing: " + std::strerror(ELOOP));
+  EXPECT_EQ(ReadWhole(target), "target\n");
+  EXPECT_FALSE(std::filesystem::exists(linked));
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Parameters, BadFilesNameTheKey) {

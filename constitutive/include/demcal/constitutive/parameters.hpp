@@ -137,10 +137,12 @@ class ModelParameters {
 // Read a parameter file; errors name the file, the key and what was expected (ParameterError).
 ModelParameters ReadParameterFile(const std::filesystem::path& path);
 
-// Write a parameter file atomically (to PATH.tmp, then renamed over PATH). Throws
-// std::runtime_error naming the path when it cannot be written.
-// Writes text to PATH.tmp and renames it over path, so that a crash never leaves a half-written
-// file under the final name; throws std::runtime_error naming the path.
+// Writes text to PATH.tmp, flushes it to the disk (fsync) and renames it over PATH, so that a
+// crash leaves the old file or the new one under the final name, never a part of either. On any
+// failure PATH is untouched, PATH.tmp is removed (PATH.tmp left by a killed process is
+// overwritten by the next write; a symbolic link there is refused), and std::runtime_error says
+// in one line which file and the system's reason: "params.toml.tmp: cannot write: No space left
+// on device", "params.toml: cannot rename params.toml.tmp to it: Is a directory".
 void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text);
 
 void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path);
