@@ -38,7 +38,13 @@ void RunReport(const ReportCommandOptions& o) {
   const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);
   const report::ReportSummary summary =
       report::write_report(run, o.records, params, text, ro, o.params);
-  if (!o.quiet) std::cout << summary.FullReport();
+  if (!o.quiet) {
+    std::cout << summary.FullReport();
+  } else {
+    // The page shows them too; with -q they still reach the terminal.
+    for (const std::string& w : summary.warnings)
+      std::cerr << "demcal: warning: report: " << w << "\n";
+  }
 }
 
 }  // namespace
