@@ -222,7 +222,7 @@ TEST(FitWarnings, AreInTheParameterFileAndOnStderr) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.errors.find("warning"), std::string::npos) << r.errors;
   std::string text = read_file(clean);
-  EXPECT_NE(text.find("status = 'ok'"), std::string::npos);
+  EXPECT_NE(text.find("status = \"ok\""), std::string::npos);
   EXPECT_EQ(text.find("# WARNING"), std::string::npos);
 
   // The synthetic nu_c is 0.665; an upper bound of 0.65 holds it there.
@@ -238,7 +238,7 @@ TEST(FitWarnings, AreInTheParameterFileAndOnStderr) {
   EXPECT_NE(r.errors.find("warning(s); they are in " + bounded), std::string::npos) << r.errors;
   text = read_file(bounded);
   EXPECT_EQ(text.rfind("# WARNING: this fit has ", 0), 0u) << text.substr(0, 300);
-  EXPECT_NE(text.find("status = 'warnings'"), std::string::npos);
+  EXPECT_NE(text.find("status = \"warnings\""), std::string::npos);
   EXPECT_NE(text.find(at_bound, text.find("[calibration]")), std::string::npos);
 
   // Only C* fitted: the rattler and pressure parameters are not determined.
@@ -251,7 +251,7 @@ TEST(FitWarnings, AreInTheParameterFileAndOnStderr) {
       << r.errors;
   EXPECT_NE(r.errors.find("phi_c"), std::string::npos) << r.errors;
   text = read_file(rank);
-  EXPECT_NE(text.find("status = 'warnings'"), std::string::npos);
+  EXPECT_NE(text.find("status = \"warnings\""), std::string::npos);
   EXPECT_NE(text.find("rank deficient"), std::string::npos);
 }
 
