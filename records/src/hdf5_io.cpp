@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -23,6 +22,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "demcal/common/memory.hpp"
 #include "demcal/common/printable.hpp"
 #include "demcal/records/names.hpp"
 #include "h5.hpp"
@@ -389,9 +389,9 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
   if (claimed.values > max_bytes / sizeof(double)) {
     const std::uint64_t bytes =
         claimed.values > UINT64_MAX / sizeof(double) ? UINT64_MAX : claimed.values * sizeof(double);
-    h5::fail("the datasets claim " + format_bytes(bytes) + " (largest " + claimed.largest_path +
-             ", " + std::to_string(claimed.largest_values) +
-             " values), more than the memory budget of " + format_bytes(max_bytes) +
+    h5::fail("the datasets claim " + common::format_bytes(bytes) + " (largest " +
+             claimed.largest_path + ", " + std::to_string(claimed.largest_values) +
+             " values), more than the memory budget of " + common::format_bytes(max_bytes) +
              " (--max-memory)");
   }
   RunRecord run;
@@ -672,80 +672,11 @@ RunRecord read_run(const std::string& path, const ReadOptions& options) {
   return read_file(path, options);
 }
 
-namespace {
-
-// The first number in `file` (nullopt when unreadable or not a number, as cgroup's "max").
-std::optional<std::uint64_t> number_in(const fs::path& file) {
-  std::ifstream in(file);
-  std::string text;
-  if (!(in >> text)) return std::nullopt;
-  std::uint64_t v = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
-  return v;
-}
-
-// The memory available to this process now, in bytes, where the system says.
-std::optional<std::uint64_t> available_memory() {
-  std::optional<std::uint64_t> available;
-  std::ifstream meminfo("/proc/meminfo");
-  std::string key;
-  std::uint64_t kib = 0;
-  std::string rest;
-  while (meminfo >> key >> kib && std::getline(meminfo, rest)) {
-    if (key == "MemAvailable:") {
-      available = kib * 1024;
-      break;
-    }
-  }
-  // A container's limit is its cgroup's, not the host's: cgroup v2 ("0::/path" in
-  // /proc/self/cgroup, memory.max and memory.current) or v1 ("N:...memory...:/path",
-  // memory.limit_in_bytes and memory.usage_in_bytes). Inside a cgroup namespace the path may not
-  // exist under /sys/fs/cgroup; its root is then the process's own cgroup.
-  std::ifstream self("/proc/self/cgroup");
-  for (std::string line; std::getline(self, line);) {
-    const std::size_t a = line.find(':');
-    const std::size_t b = a == std::string::npos ? a : line.find(':', a + 1);
-    if (b == std::string::npos) continue;
-    const std::string controllers = line.substr(a + 1, b - a - 1);
-    const fs::path path = fs::path(line.substr(b + 1)).relative_path();
-    const bool v2 = line.compare(0, a, "0") == 0 && controllers.empty();
-    const bool v1 = ("," + controllers + ",").find(",memory,") != std::string::npos;
-    if (!v1 && !v2) continue;
-    const fs::path base = v2 ? "/sys/fs/cgroup" : "/sys/fs/cgroup/memory";
-    std::error_code ec;
-    const fs::path dir = fs::is_directory(base / path, ec) ? base / path : base;
-    const auto limit = number_in(dir / (v2 ? "memory.max" : "memory.limit_in_bytes"));
-    const auto used = number_in(dir / (v2 ? "memory.current" : "memory.usage_in_bytes"));
-    if (limit && used) {
-      const std::uint64_t room = *limit > *used ? *limit - *used : 0;
-      available = available ? std::min(*available, room) : room;
-    }
-  }
-  return available;
-}
-
-}  // namespace
-
 std::uint64_t default_max_memory() {
   constexpr std::uint64_t kGiB = std::uint64_t{1} << 30;
-  const std::optional<std::uint64_t> available = available_memory();
+  const std::optional<std::uint64_t> available = common::available_memory();
   if (!available) return 4 * kGiB;
   return std::max(*available / 2, kGiB);
-}
-
-std::string format_bytes(std::uint64_t bytes) {
-  if (bytes < 1000) return std::to_string(bytes) + " B";
-  static constexpr std::array<const char*, 6> kUnits = {"kB", "MB", "GB", "TB", "PB", "EB"};
-  double v = static_cast<double>(bytes) / 1000.0;
-  std::size_t unit = 0;
-  while (v >= 999.95 && unit + 1 < kUnits.size()) {
-    v /= 1000.0;
-    ++unit;
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f %s", v, kUnits[unit]);
-  return buf;
 }
 
 }  // namespace demcal::records

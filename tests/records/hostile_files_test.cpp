@@ -6,11 +6,12 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "demcal/common/memory.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/names.hpp"
 #include "helpers.hpp"
@@ -535,10 +536,10 @@ TEST_F(HostileFiles, FileClaimingMoreThanTheBudgetIsRefused) {
   write_run(make_run(true), path);
   const std::uint64_t bytes = 8 * values_of(make_run(true));
   EXPECT_EQ(refusal(path, ReadOptions{.max_bytes = bytes - 1}),
-            path + ": the datasets claim " + format_bytes(bytes) +
+            path + ": the datasets claim " + common::format_bytes(bytes) +
                 " (largest /tests/iso/series/C_star, 3000 values), more than the memory budget "
                 "of " +
-                format_bytes(bytes - 1) + " (--max-memory)");
+                common::format_bytes(bytes - 1) + " (--max-memory)");
   EXPECT_NO_THROW(static_cast<void>(read_run(path, ReadOptions{.max_bytes = bytes})));
 }
 
@@ -563,8 +564,8 @@ TEST_F(HostileFiles, CompressedFileClaimingMoreThanTheBudgetIsRefused) {
   });
   EXPECT_LT(fs::file_size(path), 2U << 20);
   const std::string msg = refusal(path, ReadOptions{.max_bytes = 100'000'000});
-  EXPECT_EQ(msg.rfind(path + ": the datasets claim 134.6 MB (largest /tests/uni/series/eps_zz, "
-                             "4194304 values), more than the memory budget of 100.0 MB "
+  EXPECT_EQ(msg.rfind(path + ": the datasets claim 135 MB (largest /tests/uni/series/eps_zz, "
+                             "4194304 values), more than the memory budget of 100 MB "
                              "(--max-memory)",
                       0),
             0U)
@@ -572,30 +573,21 @@ TEST_F(HostileFiles, CompressedFileClaimingMoreThanTheBudgetIsRefused) {
 }
 
 TEST(MemoryBudget, DefaultIsHalfTheAvailableMemoryAndAtLeastOneGiB) {
+  constexpr std::uint64_t kGiB = std::uint64_t{1} << 30;
   const std::uint64_t budget = default_max_memory();
-  EXPECT_GE(budget, std::uint64_t{1} << 30);
-  std::ifstream meminfo("/proc/meminfo");
-  std::string key;
-  std::uint64_t kib = 0;
-  std::string rest;
-  while (meminfo >> key >> kib && std::getline(meminfo, rest))
-    if (key == "MemAvailable:") break;
-  if (key == "MemAvailable:") {
-    // Read again a moment later: allow for the memory of other processes changing meanwhile.
-    EXPECT_LE(budget, std::max<std::uint64_t>(kib * 1024 / 2 + (kib * 1024 / 8), 1ULL << 30));
+  const std::optional<std::uint64_t> available = common::available_memory();
+  EXPECT_GE(budget, kGiB);
+  // Other processes change the available memory between the two readings: within 20 %.
+  if (available && *available / 2 > kGiB) {
+    EXPECT_GT(budget, *available / 2 / 10 * 8);
+    EXPECT_LT(budget, *available / 2 / 10 * 12);
   }
-  EXPECT_EQ(ReadOptions{}.max_bytes / (1 << 20), budget / (1 << 20));
-}
-
-TEST(MemoryBudget, BytesAreFormattedInDecimalUnits) {
-  EXPECT_EQ(format_bytes(0), "0 B");
-  EXPECT_EQ(format_bytes(999), "999 B");
-  EXPECT_EQ(format_bytes(1000), "1.0 kB");
-  EXPECT_EQ(format_bytes(873'200), "873.2 kB");
-  EXPECT_EQ(format_bytes(999'999), "1.0 MB");
-  EXPECT_EQ(format_bytes(7'247'757'312), "7.2 GB");
-  EXPECT_EQ(format_bytes(4'000'000'000), "4.0 GB");
-  EXPECT_EQ(format_bytes(UINT64_MAX), "18.4 EB");
+  if (!available) {
+    EXPECT_EQ(budget, 4 * kGiB);
+  }
+  const std::uint64_t by_default = ReadOptions{}.max_bytes;
+  EXPECT_GT(by_default, budget / 10 * 8);
+  EXPECT_LT(by_default, budget / 10 * 12);
 }
 
 // ---- what is still read ----

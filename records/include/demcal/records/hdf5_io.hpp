@@ -44,14 +44,11 @@ struct WriteOptions {
 };
 void write_run(const RunRecord& run, const std::string& path, const WriteOptions& options = {});
 
-// The memory budget read_run() gives a file's values unless told otherwise, in bytes: half of the
-// memory available now (MemAvailable of /proc/meminfo, or what the process's cgroup memory limit
-// leaves above its usage where that is less, v1 or v2), and at least 1 GiB; 4 GiB where neither
-// can be read. Read afresh at every call.
+// The memory budget read_run() gives a file's values unless told otherwise, in bytes: half of
+// the memory available now (common::available_memory(): MemAvailable, lowered to the room under
+// the cgroup's memory.max), and at least 1 GiB; 4 GiB where that cannot be read. Read afresh at
+// every call.
 [[nodiscard]] std::uint64_t default_max_memory();
-
-// A byte count for messages, in decimal units with one decimal: "512 B", "873.2 kB", "4.0 GB".
-[[nodiscard]] std::string format_bytes(std::uint64_t bytes);
 
 struct ReadOptions {
   // The most memory, in bytes, that the file's numeric datasets may claim, each value counted as
