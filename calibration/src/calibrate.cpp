@@ -14,6 +14,7 @@
 #include <ceres/dynamic_autodiff_cost_function.h>
 
 #include "demcal/calibration/sha256.hpp"
+#include "demcal/common/printable.hpp"
 #include "demcal/constitutive/laws.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/version.hpp"
@@ -794,7 +795,7 @@ std::string ParameterFileText(const CalibrationResult& result, const Calibration
            " warning(s) (calibration.status = \"warnings\"); check them before using the "
            "parameters:\n";
     for (const auto& w : warnings) {
-      head += "#   " + w + "\n";
+      head += "#   " + common::printable(w, 2000) + "\n";  // one line, printable
     }
   }
   return head + result.parameters.ToToml() + "\n" + ReportToToml(result.report, options);

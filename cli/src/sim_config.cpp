@@ -76,11 +76,27 @@ void check_config_name(const TableReader& t, const std::string& key, const std::
   }
 }
 
-// Every name a plan gives its test and its snapshots, composed from prefixes and volume fractions.
+// Every name the records of a plan will hold: its test, the snapshots it makes or starts from,
+// and those the run adds (cli/src/simulate.cpp: "<test>.end", "<test>.checkpoint" and
+// "<test>.stage<k>.<label>" at the end of a stage that no snapshot stage follows).
+std::vector<std::string> record_names(const dem::TestPlan& p) {
+  std::vector<std::string> names = {p.name, p.name + ".end", p.name + ".checkpoint"};
+  const auto made = produced_snapshots(p);
+  names.insert(names.end(), made.begin(), made.end());
+  for (std::size_t k = 0; k < p.stages.size(); ++k) {
+    if (std::holds_alternative<dem::SnapshotStage>(p.stages[k])) continue;
+    names.push_back(p.name + ".stage" + std::to_string(k + 1) + "." +
+                    dem::stage_label(p.stages[k]));
+  }
+  return names;
+}
+
 void check_plan_names(const dem::TestPlan& p, const std::string& source) {
   try {
     records::check_name("test name", p.name);
-    for (const std::string& s : produced_snapshots(p)) records::check_name("snapshot name", s);
+    const std::vector<std::string> names = record_names(p);
+    for (std::size_t i = 1; i < names.size(); ++i)
+      records::check_name("test '" + p.name + "' makes the snapshot", names[i]);
   } catch (const std::invalid_argument& e) {
     throw ConfigError(source + ": " + e.what());
   }

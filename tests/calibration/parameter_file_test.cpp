@@ -299,10 +299,10 @@ TEST(ParameterFile, HostileStringsInTheWholeFileReadBackWithNothingAdded) {
   dcal::CalibrationOptions ho, bo;
   dcal::CalibrationResult h = Filled(hostile, &ho);
   dcal::CalibrationResult b = Filled(benign, &bo);
-  // ParameterFileText() also lists the warnings in the comment at the head of the file, as they
-  // are (calibrate.cpp): a line break or control character there is not the report's business.
-  h.report.warnings = {"'''", "\"\"\"", "[evil] = '''"};
-  b.report.warnings = h.report.warnings;
+  // ParameterFileText() also lists the warnings in the comment at the head of the file, each on
+  // one line: a line break there would start a table of its own.
+  h.report.warnings = hostile;
+  b.report.warnings = benign;
   const std::string text = dcal::ParameterFileText(h, ho);
   ExpectSameShape(text, dcal::ParameterFileText(b, bo), hostile, benign);
   // The model part reads back with its metadata, and the file is pure printable ASCII.

@@ -89,6 +89,19 @@ TEST(UntrustedConfig, UnusualButValidNamesAreAcceptedAndQuotedAsShellWords) {
   EXPECT_TRUE(fs::exists(dir / "in.a+b-c.d_1.lammps"));
 }
 
+TEST(UntrustedConfig, ANameWhoseSnapshotNamesWouldBeTooLongIsRefusedBeforeRunning) {
+  // 60 characters pass the rule, but the records would hold "<name>.checkpoint" (71).
+  const std::string name(60, 'c');
+  const std::string cfg = write_file("long_name.toml", config_with_custom_test(name));
+  const Result r = run_demcal("simulate " + cfg + " --dry-run");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(lines(r.errors), 1u) << r.errors;
+  EXPECT_NE(r.errors.find("long_name.toml: test '" + name + "' makes the snapshot '" + name +
+                          ".checkpoint' is 71 characters long, more than 64"),
+            std::string::npos)
+      << r.errors;
+}
+
 // Replaces the first `from` in the file with `to`.
 void replace_in_file(const fs::path& path, const std::string& from, const std::string& to) {
   std::string text = read_file(path);
