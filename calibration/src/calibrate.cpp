@@ -779,8 +779,9 @@ CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOpti
 
 CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
                                 const CalibrationOptions& options,
-                                const dc::ModelParameters& initial) {
-  const records::RunRecord run = records::read_run(records_path.string());
+                                const dc::ModelParameters& initial,
+                                const records::ReadOptions& read_options) {
+  const records::RunRecord run = records::read_run(records_path.string(), read_options);
   CalibrationResult r = Calibrate(run, options, initial);
   r.report.provenance.records_path = std::filesystem::absolute(records_path).string();
   r.report.provenance.records_sha256 = Sha256File(records_path);

@@ -55,6 +55,7 @@ struct FitCliOptions {
   std::string quantities = "C_star,phi_r,p_star";
   bool no_anisotropy = false;
   bool overwrite = false;
+  std::string max_memory;  // --max-memory, "" for the default budget
   bool quiet = false;
 };
 
@@ -188,7 +189,8 @@ void RunFit(const FitCliOptions& o) {
     initial = dc::ReadParameterFile(o.initial);
   }
   ApplyFixFree(o, initial);
-  const dcal::CalibrationResult result = dcal::CalibrateFile(o.records, options, initial);
+  const dcal::CalibrationResult result =
+      dcal::CalibrateFile(o.records, options, initial, RecordReadOptions(o.max_memory));
   dcal::WriteParameterFile(result, options, out);
   if (!o.quiet) {
     std::cout << dcal::SummaryText(result);
@@ -271,6 +273,7 @@ void add_fit_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-anisotropy", opts->no_anisotropy, "skip the anisotropy block");
   cmd->add_flag("--overwrite", opts->overwrite, "replace an existing output file");
+  cmd->add_option("--max-memory", opts->max_memory, kMaxMemoryHelp);
   cmd->add_flag("-q,--quiet", opts->quiet, "print only the output path");
   cmd->callback([opts]() { RunFit(*opts); });
 }

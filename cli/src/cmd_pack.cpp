@@ -19,6 +19,7 @@ struct PackOptions {
   std::string output;
   bool all_snapshots = false;
   bool overwrite = false;
+  std::string max_memory;  // --max-memory, "" for the default budget
 };
 
 void run_pack(const PackOptions& o) {
@@ -29,7 +30,7 @@ void run_pack(const PackOptions& o) {
   if (fs::equivalent(o.input, o.output, same))
     FailOption("-o", "the output must not be the input file " + o.input);
   const OutputLock lock(o.output);
-  records::RunRecord run = records::read_run(o.input);
+  records::RunRecord run = records::read_run(o.input, RecordReadOptions(o.max_memory));
   std::size_t dropped = 0, kept = 0;
   if (!o.all_snapshots) {
     std::set<std::string> starts;
@@ -64,6 +65,7 @@ void add_pack_command(CLI::App& app) {
   c->add_flag("--all-snapshots", o->all_snapshots,
               "keep every snapshot, not only those that start a test");
   c->add_flag("--overwrite", o->overwrite, "replace an existing OUTPUT");
+  c->add_option("--max-memory", o->max_memory, kMaxMemoryHelp);
   c->callback([o] { run_pack(*o); });
 }
 

@@ -10,6 +10,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
 #include "errors.hpp"
+#include "option_parsing.hpp"
 #include "output_lock.hpp"
 #include "toml_reader.hpp"
 
@@ -24,6 +25,7 @@ struct ReportCommandOptions {
   bool no_png = false;
   bool no_svg = false;
   bool quiet = false;
+  std::string max_memory;  // --max-memory, "" for the default budget
 };
 
 void RunReport(const ReportCommandOptions& o) {
@@ -33,7 +35,7 @@ void RunReport(const ReportCommandOptions& o) {
   std::string error;
   if (!ro.IsValid(&error)) throw ConfigError(error);
   const OutputLock lock(ro.output_dir);
-  const records::RunRecord run = records::read_run(o.records);
+  const records::RunRecord run = records::read_run(o.records, RecordReadOptions(o.max_memory));
   const std::string text = read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);
   const report::ReportSummary summary =
@@ -81,6 +83,7 @@ void add_report_command(CLI::App& app) {
   cmd->add_flag("--no-png", opt->no_png, "do not render PNG");
   cmd->add_flag("--no-svg", opt->no_svg, "do not render SVG");
   cmd->add_flag("-q,--quiet", opt->quiet, "print nothing on success");
+  cmd->add_option("--max-memory", opt->max_memory, kMaxMemoryHelp);
   cmd->callback([opt] { RunReport(*opt); });
 }
 

@@ -14,6 +14,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
 #include "mpi_world.hpp"
+#include "option_parsing.hpp"
 #include "output_lock.hpp"
 #include "simulate.hpp"
 #include "toml_reader.hpp"
@@ -29,6 +30,8 @@ struct RunOptions {
   bool resume = false;
   bool overwrite = false;
   bool quiet = false;
+  bool force = false;      // run even when the memory estimate exceeds the available memory
+  std::string max_memory;  // --max-memory, "" for the default budget
   std::string gnuplot = "gnuplot";
   int stop_after_checkpoints = 0;  // testing aid, as for simulate
   double progress_seconds = 5.0;
@@ -58,6 +61,8 @@ int run_all(const RunOptions& o) {
   so.resume = o.resume;
   so.overwrite = o.overwrite;
   so.quiet = o.quiet;
+  so.force = o.force;
+  so.max_memory = o.max_memory;
   so.stop_after_checkpoints = o.stop_after_checkpoints;
   so.progress_seconds = o.progress_seconds;
   so.resume_hint = mpi::launch_prefix() + "demcal run " + (o.config.empty() ? "" : o.config + " ") +
@@ -69,8 +74,8 @@ int run_all(const RunOptions& o) {
   // 2. Fit with the default options of docs/calibration.md.
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
   const calibration::CalibrationOptions fit_options;
-  const calibration::CalibrationResult result =
-      calibration::CalibrateFile(records, fit_options, constitutive::ModelParameters{});
+  const calibration::CalibrationResult result = calibration::CalibrateFile(
+      records, fit_options, constitutive::ModelParameters{}, RecordReadOptions(o.max_memory));
   calibration::WriteParameterFile(result, fit_options, params);
   if (!o.quiet) std::cout << calibration::SummaryText(result);
   print_fit_warnings(result, params);
@@ -83,7 +88,7 @@ int run_all(const RunOptions& o) {
   ro.gnuplot = o.gnuplot;
   const std::string text = read_text_file(params, "parameter file");
   const report::ReportSummary summary =
-      report::write_report(records::read_run(records), records,
+      report::write_report(records::read_run(records, RecordReadOptions(o.max_memory)), records,
                            report::ParseParameterText(text, params), text, ro, params);
   std::cout << summary.FullReport() << "\ndone: open " << summary.index_html << std::endl;
   return 0;
@@ -104,6 +109,9 @@ void add_run_command(CLI::App& app) {
   cmd->add_flag("--resume", opts->resume, "continue the run in OUTDIR/records.h5");
   cmd->add_flag("--overwrite", opts->overwrite, "replace an existing OUTDIR/records.h5");
   cmd->add_flag("-q,--quiet", opts->quiet, "no progress lines");
+  cmd->add_flag("--force", opts->force,
+                "run even when the memory estimate exceeds the free memory");
+  cmd->add_option("--max-memory", opts->max_memory, kMaxMemoryHelp);
   cmd->add_option("--gnuplot", opts->gnuplot, "gnuplot executable");
   cmd->add_option("--progress-seconds", opts->progress_seconds, "seconds between progress lines")
       ->check(CLI::Range(0.0, 86400.0));

@@ -24,6 +24,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "memory_estimate.hpp"
 #include "mpi_world.hpp"
+#include "option_parsing.hpp"
 #include "output_lock.hpp"
 #include "record_convert.hpp"
 #include "toml_reader.hpp"
@@ -620,7 +621,8 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
                         " exists; use --resume to continue that run or --overwrite to replace it");
     records::RunRecord header;
     if (options.resume && exists) {
-      records::RunRecord old = records::read_run(options.output);
+      records::RunRecord old =
+          records::read_run(options.output, RecordReadOptions(options.max_memory));
       if (old.config_text != config.text)
         throw ConfigError(options.output + " was made with a different config than " +
                           config.source + "; resume needs the same config (or use --overwrite)");
@@ -858,6 +860,7 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(0, 1024));
   cmd->add_flag("--resume", opts->resume, "continue the run in OUTPUT from its checkpoints");
   cmd->add_flag("--overwrite", opts->overwrite, "replace an existing OUTPUT");
+  cmd->add_option("--max-memory", opts->max_memory, kMaxMemoryHelp);
   cmd->add_flag("--force", opts->force,
                 "run even when the memory estimate exceeds the free memory");
   cmd->add_flag("-q,--quiet", opts->quiet, "no progress lines");

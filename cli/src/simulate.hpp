@@ -14,7 +14,9 @@ struct SimulateOptions {
   bool overwrite = false;
   bool quiet = false;    // no progress lines (summary and warnings only)
   bool dry_run = false;  // validate, print the tests and their estimated steps, run nothing
-  bool force = false;    // run even when the memory estimate exceeds the available memory
+  bool force = false;
+  std::string max_memory;  // --max-memory for reading OUTPUT with --resume; "" for the default //
+                           // run even when the memory estimate exceeds the available memory
   double progress_seconds = 5.0;
   // Testing aid: behave as if interrupted (SIGINT) after this many checkpoints (0: never).
   int stop_after_checkpoints = 0;

@@ -260,3 +260,33 @@ TEST(UntrustedToml, DeepNestingIsRefusedByEveryCommandWithOneLine) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(MaxMemory, EveryCommandThatReadsRecordsHoldsTheFileToTheBudget) {
+  const std::string records = scratch("budget.h5").string();
+  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records);
+  const std::string params = scratch("budget_defaults.toml").string();
+  ASSERT_EQ(run_demcal("predict --write-defaults " + params).code, 0);
+  const std::vector<std::string> commands = {
+      "fit " + records + " -o " + scratch("budget_fit.toml").string(),
+      "report " + records + " " + params + " -o " + scratch("budget_report").string(),
+      "pack " + records + " -o " + scratch("budget_pack.h5").string(),
+  };
+  for (const std::string& c : commands) {
+    Result r = run_demcal(c + " --max-memory 2kB");
+    EXPECT_EQ(r.code, 2) << c << "\n" << r.output;
+    EXPECT_EQ(lines(r.errors), 1u) << r.errors;
+    EXPECT_NE(r.errors.find("budget.h5: the datasets claim "), std::string::npos) << r.errors;
+    EXPECT_NE(r.errors.find("more than the memory budget of 2.0 kB (--max-memory)"),
+              std::string::npos)
+        << r.errors;
+    r = run_demcal(c + " --max-memory lots");
+    EXPECT_EQ(r.code, 2) << c << "\n" << r.output;
+    EXPECT_NE(r.errors.find("--max-memory: expected a size such as 8GB"), std::string::npos)
+        << r.errors;
+  }
+  EXPECT_EQ(run_demcal(commands[0] + " --max-memory 1GiB -q").code, 0);
+}
+
+}  // namespace

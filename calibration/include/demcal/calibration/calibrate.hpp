@@ -18,6 +18,7 @@
 #include "demcal/calibration/selection.hpp"
 #include "demcal/constitutive/forms.hpp"
 #include "demcal/constitutive/parameters.hpp"
+#include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/record.hpp"
 
 namespace demcal::calibration {
@@ -159,10 +160,12 @@ struct CalibrationResult {
 CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
                             const constitutive::ModelParameters& initial = {});
 
-// Read the records file, calibrate, and fill the provenance (path, SHA-256, seed, versions, date).
+// Read the records file (with `read_options`: the memory budget), calibrate, and fill the
+// provenance (path, SHA-256, seed, versions, date).
 CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
                                 const CalibrationOptions& options,
-                                const constitutive::ModelParameters& initial = {});
+                                const constitutive::ModelParameters& initial = {},
+                                const records::ReadOptions& read_options = {});
 
 // The [calibration] tables of the parameter file (docs/parameter-file.md).
 std::string ReportToToml(const CalibrationReport& report, const CalibrationOptions& options);
