@@ -22,31 +22,57 @@ std::optional<std::uint64_t> meminfo_available() {
   return std::nullopt;
 }
 
-// The first number of a cgroup v2 file ("max" and unreadable files give nullopt).
+// The number in a cgroup file; nullopt for "max", for v1's "no limit" (about 2^63) and for a file
+// that cannot be read.
 std::optional<std::uint64_t> cgroup_value(const std::string& path) {
   std::ifstream in(path);
   std::string text;
   if (!(in >> text) || text == "max") return std::nullopt;
   try {
-    return std::stoull(text);
+    const std::uint64_t v = std::stoull(text);
+    if (v >= (std::uint64_t{1} << 62)) return std::nullopt;
+    return v;
   } catch (...) {
     return std::nullopt;
   }
 }
 
-// The room left under this process's cgroup v2 limit.
+// The room left under a limit: `limit` minus `usage` in the process's cgroup directory, looked
+// up under `mount` at the path /proc/self/cgroup gives, else at the mount's root (a container
+// sees its own cgroup there).
+std::optional<std::uint64_t> room_under(const std::string& mount, const std::string& path,
+                                        const char* limit, const char* usage) {
+  for (const std::string& dir : {mount + path, mount}) {
+    const auto l = cgroup_value(dir + "/" + limit);
+    if (!l) continue;
+    const std::uint64_t u = cgroup_value(dir + "/" + usage).value_or(0);
+    return *l > u ? *l - u : 0;
+  }
+  return std::nullopt;
+}
+
+// The room left under this process's cgroup memory limit: v2 (memory.max) or v1
+// (memory.limit_in_bytes).
 std::optional<std::uint64_t> cgroup_room() {
   std::ifstream self("/proc/self/cgroup");
   std::string line;
+  std::optional<std::uint64_t> room;
   while (std::getline(self, line)) {
-    if (line.rfind("0::", 0) != 0) continue;
-    const std::string dir = "/sys/fs/cgroup" + line.substr(3);
-    const auto limit = cgroup_value(dir + "/memory.max");
-    const auto used = cgroup_value(dir + "/memory.current");
-    if (!limit) return std::nullopt;
-    return *limit > used.value_or(0) ? *limit - used.value_or(0) : 0;
+    const std::size_t colon = line.find(':');
+    const std::size_t second = line.find(':', colon + 1);
+    if (colon == std::string::npos || second == std::string::npos) continue;
+    const std::string controllers = line.substr(colon + 1, second - colon - 1);
+    const std::string path = line.substr(second + 1);
+    std::optional<std::uint64_t> r;
+    if (controllers.empty()) {
+      r = room_under("/sys/fs/cgroup", path, "memory.max", "memory.current");
+    } else if (("," + controllers + ",").find(",memory,") != std::string::npos) {
+      r = room_under("/sys/fs/cgroup/memory", path, "memory.limit_in_bytes",
+                     "memory.usage_in_bytes");
+    }
+    if (r && (!room || *r < *room)) room = r;
   }
-  return std::nullopt;
+  return room;
 }
 
 }  // namespace
