@@ -73,6 +73,11 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
   }
   if (fd_ < 0)
     throw ConfigError("cannot lock the output " + output + ": " + path_ + " keeps changing");
+  // Holding the lock, no other demcal writes this output: a temporary file of the writers
+  // (records, parameter files: OUTPUT.tmp) is left over from a killed run.
+  std::error_code ignored;
+  if (fs::is_regular_file(output + ".tmp", ignored) || fs::is_symlink(output + ".tmp", ignored))
+    fs::remove(output + ".tmp", ignored);
   char host[256] = {};
   ::gethostname(host, sizeof host - 1);
   const std::string who = "pid " + std::to_string(::getpid()) + " on " + host + "\n";

@@ -9,7 +9,9 @@ namespace demcal::cli {
 // Holds an advisory lock (flock) on the file ".<name>.lock" beside `output` for its lifetime; the
 // file holds the holder's pid and host. Throws ConfigError naming the output and the holder's pid
 // when another process holds it. A killed holder's lock is released by the kernel; its stale lock
-// file is taken over. The lock file is removed when the lock is released.
+// file is taken over, and so is its temporary output (`output` + ".tmp", which the records and
+// parameter-file writers rename over the output when complete): it is removed. The lock file is
+// removed when the lock is released.
 class OutputLock {
  public:
   explicit OutputLock(const std::string& output);

@@ -192,13 +192,19 @@ TEST(OutputLock, ASecondWriterOfTheSameOutputIsRefusedAtOnceWithTheHoldersPid) {
         << r.errors;
     EXPECT_FALSE(fs::exists(c.output)) << c.output;
   }
-  // A lock file left by a killed run (no process holds it) is taken over, and removed after.
+  // A lock file and a temporary output left by a killed run (no process holds the lock) are
+  // taken over and removed, even when the command then fails on its input.
   const fs::path stale = params.parent_path() / ("." + params.filename().string() + ".lock");
   std::ofstream(stale) << "pid 1 on elsewhere\n";
-  const Result r = run_demcal("fit " + records + " -o " + params.string() + " -q");
+  std::ofstream(params.string() + ".tmp") << "half a parameter file";
+  const std::string not_records = write_file("not_records.h5", "not HDF5\n");
+  Result r = run_demcal("fit " + not_records + " -o " + params.string() + " -q");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_FALSE(fs::exists(params.string() + ".tmp"));
+  r = run_demcal("fit " + records + " -o " + params.string() + " -q");
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(params));
-  EXPECT_FALSE(fs::exists(stale));
 }
 
 TEST(MemoryEstimate, AConfigFarBeyondTheMachinesMemoryIsRefusedBeforeAnythingIsAllocated) {
