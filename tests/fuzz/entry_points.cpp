@@ -1,13 +1,16 @@
 #include "entry_points.hpp"
 
-#include <unistd.h>
-
-#include <atomic>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <stdexcept>
 #include <string>
 
+#include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/report/report.hpp"
+#include "fuzz_util.hpp"
 #include "sim_config.hpp"
 #include "toml_reader.hpp"
 
@@ -19,32 +22,104 @@ Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* me
     const cli::SimulationConfig config = cli::parse_simulation_config(text, "fuzz.toml");
     static_cast<void>(cli::build_test_plans(config));
   } catch (const cli::ConfigError& e) {
-    if (message != nullptr) *message = e.what();
-    return Verdict::kRefused;
+    return detail::refuse("config", e.what(), message);
   }
   return Verdict::kAccepted;
 }
 
 Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* message) {
   namespace fs = std::filesystem;
-  // A new name for every input: HDF5 must not find a file it still holds open from an earlier one.
-  static std::atomic<unsigned long> serial{0};
-  const fs::path path = fs::temp_directory_path() / ("demcal_fuzz_" + std::to_string(getpid()) +
-                                                     "_" + std::to_string(serial++) + ".h5");
+  // A new folder for every input: HDF5 must not find a file it still holds open from an earlier
+  // one.
+  const fs::path dir = detail::input_dir("records");
+  const fs::path path = dir / "demcal_fuzz_run.h5";
   {
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
     f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   }
-  Verdict v = Verdict::kAccepted;
   try {
     static_cast<void>(records::read_run(path.string()));
   } catch (const records::ReadError& e) {
-    if (message != nullptr) *message = e.what();
-    v = Verdict::kRefused;
+    detail::remove_input_dir(dir);
+    return detail::refuse("read_run", e.what(), message);
   }
-  std::error_code ec;
-  fs::remove(path, ec);
-  return v;
+  detail::remove_input_dir(dir);
+  return Verdict::kAccepted;
+}
+
+namespace {
+
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+bool same_bits(const std::optional<double>& a, const std::optional<double>& b) {
+  return a.has_value() == b.has_value() && (!a || same_bits(*a, *b));
+}
+
+// Equal parameters, every number bit for bit (operator== has NaN != NaN and 0.0 == -0.0).
+bool same(const constitutive::ModelParameters& a, const constitutive::ModelParameters& b) {
+  if (a.size() != b.size() || a.metadata() != b.metadata()) return false;
+  for (int q = 0; q < constitutive::kAnisotropyQuantityCount; ++q) {
+    const auto aq = static_cast<constitutive::AnisotropyQuantity>(q);
+    if (a.form(aq) != b.form(aq)) return false;
+  }
+  for (int i = 0; i < a.size(); ++i) {
+    const constitutive::Parameter& p = a.parameters()[static_cast<std::size_t>(i)];
+    const constitutive::Parameter& r = b.parameters()[static_cast<std::size_t>(i)];
+    if (p.name != r.name || p.fixed != r.fixed || !same_bits(p.value, r.value) ||
+        !same_bits(p.lower, r.lower) || !same_bits(p.upper, r.upper) ||
+        !same_bits(p.std_error, r.std_error))
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+// Throws std::logic_error when what ToToml() writes of `p` does not read back to `p` exactly.
+void check_round_trip(const constitutive::ModelParameters& p) {
+  constitutive::ModelParameters again;
+  try {
+    again = constitutive::ModelParameters::FromToml(p.ToToml(), "<ToToml>");
+  } catch (const constitutive::ParameterError& e) {
+    throw std::logic_error("the parameters' own ToToml() does not read back: " +
+                           detail::shown(e.what()));
+  }
+  if (!same(again, p)) throw std::logic_error("ToToml() read back gives other parameters");
+}
+
+Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* message) {
+  namespace dc = demcal::constitutive;
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  constexpr const char* kSource = "fuzz_params.toml";
+  // `demcal predict PARAMS`: the model's own reader.
+  std::optional<dc::ModelParameters> direct;
+  std::string refused;
+  try {
+    direct = dc::ModelParameters::FromToml(text, kSource);
+  } catch (const dc::ParameterError& e) {
+    refused = e.what();
+    detail::refuse("ModelParameters::FromToml", refused, nullptr);
+  }
+  // `demcal report RUN PARAMS`: the tables the model does not know set aside first (the
+  // calibration's, by design any other too), so it may accept what FromToml refuses, never the
+  // other way round.
+  std::optional<dc::ModelParameters> via_report;
+  try {
+    via_report = report::ParseParameterText(text, kSource);
+  } catch (const dc::ParameterError& e) {
+    detail::refuse("report::ParseParameterText", e.what(), nullptr);
+    if (direct)
+      throw std::logic_error("report::ParseParameterText refused what FromToml accepted: " +
+                             detail::shown(e.what()));
+  }
+  if (direct && via_report && !same(*direct, *via_report))
+    throw std::logic_error("FromToml and report::ParseParameterText read different parameters");
+  // What demcal writes of them reads back to the same parameters, bit for bit.
+  if (direct) check_round_trip(*direct);
+  if (via_report) check_round_trip(*via_report);
+  if (!direct) return detail::refuse("ModelParameters::FromToml", refused, message);
+  return Verdict::kAccepted;
 }
 
 }  // namespace demcal::fuzz

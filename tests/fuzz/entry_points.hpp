@@ -4,7 +4,9 @@
 //
 // Each function returns normally when demcal accepts the input or refuses it with its documented
 // one-line error (exit code 2 at the command line); any other exception escapes, and a crash is a
-// crash: both are bugs the fuzzer reports.
+// crash: both are bugs the fuzzer reports. A refusal whose message is not one line of text (a
+// line break or another control character in it) escapes as a std::logic_error too: the message
+// reaches a terminal or a log, and the input chose part of it.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -21,5 +23,13 @@ Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* me
 // A records file as `demcal fit` and `demcal report` read it: the bytes are written to a temporary
 // file and read with records::read_run. Refused means a records::ReadError.
 Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
+
+// A parameter file as `demcal predict PARAMS` (constitutive::ModelParameters::FromToml) and
+// `demcal report RUN PARAMS` (report::ParseParameterText) read it, named "fuzz_params.toml".
+// Refused means a constitutive::ParameterError from FromToml. ParseParameterText sets aside the
+// tables the model does not know, so it may accept what FromToml refuses, but must accept all
+// that FromToml accepts, with the same parameters; the ToToml() of what either read must read back
+// to it exactly.
+Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
 }  // namespace demcal::fuzz

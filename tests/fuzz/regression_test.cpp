@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -63,6 +64,25 @@ TEST(FuzzCorpus, RecordsSeedsAreAccepted) {
   }
 }
 
+// The seeds of the newer targets: accepted, except those named "refused-*", which show a refusal
+// and must be refused with one line of text.
+template <class Entry>
+void expect_seed_verdicts(Entry entry, const std::string& dir, std::size_t at_least) {
+  const auto seeds = inputs(dir);
+  ASSERT_GE(seeds.size(), at_least) << dir;
+  for (const auto& p : seeds) {
+    const bool refusal = p.filename().string().rfind("refused-", 0) == 0;
+    std::string msg;
+    Verdict v = Verdict::kAccepted;
+    ASSERT_NO_THROW(v = feed(entry, p, &msg)) << p;
+    EXPECT_EQ(v, refusal ? Verdict::kRefused : Verdict::kAccepted) << p << ": " << msg;
+  }
+}
+
+TEST(FuzzCorpus, ParamsSeedsAreAccepted) {
+  expect_seed_verdicts(demcal::fuzz::params_input, "corpus/params", 4);
+}
+
 // The inputs a fuzzer found: each is refused with one line naming the input (or accepted), and
 // none crashes.
 TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
@@ -85,16 +105,33 @@ TEST(FuzzCrashes, RecordsInputsGiveAOneLineError) {
   }
 }
 
-// Inputs on which HDF5 never finished: refused once the deadline of the child that reads them
-// passes (shortened here to 2 s).
-TEST(FuzzCrashes, RecordsInputsThatHangHdf5AreRefusedAtTheDeadline) {
+// Parameter files that crashed toml++ (50,000-level dotted keys and table headers: a stack
+// overflow) and others a fuzzer found: refused, with one line naming the file.
+TEST(FuzzCrashes, ParamsInputsGiveAOneLineError) {
+  const auto found = inputs("crashes/params");
+  ASSERT_GE(found.size(), 2u);
+  for (const auto& p : found) {
+    std::string msg;
+    Verdict v = Verdict::kAccepted;
+    ASSERT_NO_THROW(v = feed(demcal::fuzz::params_input, p, &msg)) << p;
+    EXPECT_EQ(v, Verdict::kRefused) << p;
+    EXPECT_EQ(msg.rfind("fuzz_params.toml", 0), 0u) << p << ": " << msg;
+  }
+}
+
+// Inputs on which HDF5 never finished: refused, at the latest once the deadline of the child
+// that reads them passes (shortened here to 2 s); the reader's checks of the file's structure may
+// refuse them earlier.
+TEST(FuzzCrashes, RecordsInputsThatHangHdf5AreRefusedByTheDeadline) {
   const auto hangs = inputs("hangs/records");
   ASSERT_FALSE(hangs.empty());
   ::setenv("DEMCAL_READ_TIMEOUT_S", "2", 1);
   for (const auto& p : hangs) {
     std::string msg;
+    const auto start = std::chrono::steady_clock::now();
     EXPECT_EQ(feed(demcal::fuzz::records_input, p, &msg), Verdict::kRefused) << p;
-    EXPECT_NE(msg.find("did not finish reading it in 2 s"), std::string::npos) << p << ": " << msg;
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10)) << p;
+    EXPECT_NE(msg.find("demcal_fuzz_"), std::string::npos) << p << ": " << msg;
   }
   ::unsetenv("DEMCAL_READ_TIMEOUT_S");
 }
