@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -216,13 +216,17 @@ TEST(MemoryEstimate, AConfigFarBeyondTheMachinesMemoryIsRefusedBeforeAnythingIsA
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_EQ(lines(r.errors), 1u) << r.errors;
   // At least one snapshot of 1e8 particles (ten doubles each) must be held: 8 GB or more.
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.errors, m,
-                                std::regex("huge\\.toml: the run needs about ([0-9.]+) (GB|TB) of "
-                                           "memory \\(particles\\.count = 100000000: .*\\), "
-                                           "more than the [0-9.]+ [kMG]?B available")))
+  const std::string head = "huge.toml: the run needs about ";
+  const std::size_t at = r.errors.find(head);
+  ASSERT_NE(at, std::string::npos) << r.errors;
+  std::istringstream figure(r.errors.substr(at + head.size()));
+  double amount = 0.0;
+  std::string unit;
+  figure >> amount >> unit;
+  EXPECT_TRUE(unit == "TB" || (unit == "GB" && amount >= 8.0)) << r.errors;
+  EXPECT_NE(r.errors.find(" of memory (particles.count = 100000000: "), std::string::npos)
       << r.errors;
-  EXPECT_TRUE(m[2] == "TB" || std::stod(m[1]) >= 8.0) << r.errors;
+  EXPECT_NE(r.errors.find("B available; use fewer particles"), std::string::npos) << r.errors;
   EXPECT_FALSE(fs::exists(out));
   // The dry run states the estimate and runs nothing.
   const Result dry = run_demcal("simulate " + cfg + " --dry-run");

@@ -53,6 +53,19 @@ class HostileFiles : public testing::ScratchDir {
   }
 };
 
+// The attribute unit = "1" (variable-length string) of a series dataset.
+void put_dimensionless_unit(hid_t d) {
+  const hid_t str = H5Tcopy(H5T_C_S1);
+  H5Tset_size(str, H5T_VARIABLE);
+  const hid_t scalar = H5Screate(H5S_SCALAR);
+  const hid_t a = H5Acreate2(d, "unit", str, scalar, H5P_DEFAULT, H5P_DEFAULT);
+  const char* unit = "1";
+  H5Awrite(a, str, &unit);
+  H5Aclose(a);
+  H5Sclose(scalar);
+  H5Tclose(str);
+}
+
 // A 1-D double dataset of `n` values at `path` made with `dcpl`, replacing the link there; the
 // values 0, 1, 2, ... are written to the first `written` of them (through a hyperslab).
 void put_column(hid_t f, const char* path, hsize_t n, hid_t dcpl, hsize_t written) {
@@ -71,15 +84,7 @@ void put_column(hid_t f, const char* path, hsize_t n, hid_t dcpl, hsize_t writte
     ASSERT_GE(H5Dwrite(d, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, v.data()), 0);
     H5Sclose(mem);
   }
-  const hid_t str = H5Tcopy(H5T_C_S1);
-  H5Tset_size(str, H5T_VARIABLE);
-  const hid_t scalar = H5Screate(H5S_SCALAR);
-  const hid_t a = H5Acreate2(d, "unit", str, scalar, H5P_DEFAULT, H5P_DEFAULT);
-  const char* unit = "1";
-  H5Awrite(a, str, &unit);
-  H5Aclose(a);
-  H5Sclose(scalar);
-  H5Tclose(str);
+  put_dimensionless_unit(d);
   H5Dclose(d);
   H5Sclose(space);
 }
@@ -286,15 +291,7 @@ TEST_F(HostileFiles, NumericTypesOfUnusualSizeAreRefused) {
     ASSERT_GE(d, 0);
     const long long v[5] = {1, 2, 3, 4, 5};
     ASSERT_GE(H5Dwrite(d, H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), 0);
-    const hid_t str = H5Tcopy(H5T_C_S1);
-    H5Tset_size(str, H5T_VARIABLE);
-    const hid_t scalar = H5Screate(H5S_SCALAR);
-    const hid_t a = H5Acreate2(d, "unit", str, scalar, H5P_DEFAULT, H5P_DEFAULT);
-    const char* unit = "1";
-    H5Awrite(a, str, &unit);
-    H5Aclose(a);
-    H5Sclose(scalar);
-    H5Tclose(str);
+    put_dimensionless_unit(d);
     H5Dclose(d);
     H5Sclose(space);
     H5Tclose(t);
