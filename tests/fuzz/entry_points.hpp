@@ -32,4 +32,23 @@ Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* m
 // to it exactly.
 Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
+// A small record edited by the input, then what `demcal fit` and `demcal report` do with it, in
+// process (fit_report_entry.cpp describes the edit script). The first byte picks the seed record
+// (tests/fuzz/corpus/records/run.h5 or a synthetic run, synthetic.hpp), the calibration options
+// and whether the record takes the way through a file:
+//   file:   records::write_run, records::read_run (refused: records::ReadError; write_run's own
+//           refusal of what its layout cannot hold also counts), calibration::Calibrate (refused:
+//           calibration::DataError), the parameter file it writes (ParameterFileText) read back
+//           with report::ParseParameterText (must be accepted), report::write_report with those
+//           parameters and that text (the defaults and no text when the fit refused; refused:
+//           report::ReportError);
+//   direct: the edited record straight into report::write_report (its own check of names).
+// The report is SVG only, one gnuplot at a time, in a folder of its own that is removed after.
+// Hostile names and strings try to create a marker file; the marker, any file outside that
+// folder, a file in the report that its summary does not list, or a failed report that leaves
+// its output or staging folder behind escapes as a std::logic_error. Refused: any stage refused;
+// `message` gets the first refusal.
+Verdict fit_report_input(const std::uint8_t* data, std::size_t size,
+                         std::string* message = nullptr);
+
 }  // namespace demcal::fuzz

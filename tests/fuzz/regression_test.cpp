@@ -83,6 +83,10 @@ TEST(FuzzCorpus, ParamsSeedsAreAccepted) {
   expect_seed_verdicts(demcal::fuzz::params_input, "corpus/params", 4);
 }
 
+TEST(FuzzCorpus, FitReportSeedsAreAccepted) {
+  expect_seed_verdicts(demcal::fuzz::fit_report_input, "corpus/fit_report", 4);
+}
+
 // The inputs a fuzzer found: each is refused with one line naming the input (or accepted), and
 // none crashes.
 TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
@@ -116,6 +120,15 @@ TEST(FuzzCrashes, ParamsInputsGiveAOneLineError) {
     ASSERT_NO_THROW(v = feed(demcal::fuzz::params_input, p, &msg)) << p;
     EXPECT_EQ(v, Verdict::kRefused) << p;
     EXPECT_EQ(msg.rfind("fuzz_params.toml", 0), 0u) << p << ": " << msg;
+  }
+}
+
+// Edit scripts that once crashed or escaped: accepted, or refused with one line (the
+// entry points throw on a refusal of more than one line).
+TEST(FuzzCrashes, FitReportInputsNeverEscape) {
+  for (const auto& p : inputs("crashes/fit_report")) {
+    std::string msg;
+    EXPECT_NO_THROW(feed(demcal::fuzz::fit_report_input, p, &msg)) << p;
   }
 }
 
