@@ -1,19 +1,34 @@
 # The entry points of the fuzz targets (entry_points.hpp): in the normal build, the regression
 # test that replays corpus/ and crashes/ through them; with DEMCAL_FUZZ=ON (clang, scripts/fuzz),
-# the libFuzzer targets fuzz_config, fuzz_records, fuzz_params and fuzz_fit_report.
+# the libFuzzer targets fuzz_config, fuzz_records, fuzz_params, fuzz_fit_report and
+# fuzz_lammps_names.
+
+# `demcal export lammps` is no library of its own: its subcommand (cli/src/cmd_lammps.cpp, with the
+# LAMMPS file formats, the record conversions and the output lock it calls) is compiled here as it
+# is, and fuzz_lammps_names drives it through cli::add_export_command(). Not under the project's
+# warning set: cli/ builds these files with its own.
+set(_cli "${PROJECT_SOURCE_DIR}/cli/src")
+add_library(demcal_fuzz_lammps_export STATIC
+  "${_cli}/cmd_lammps.cpp" "${_cli}/lammps_io.cpp" "${_cli}/output_lock.cpp"
+  "${_cli}/record_convert.cpp")
+target_include_directories(demcal_fuzz_lammps_export PRIVATE "${PROJECT_BINARY_DIR}/generated")
+target_link_libraries(demcal_fuzz_lammps_export PUBLIC demcal_cli_config demcal::dem
+                                                       demcal::records CLI11::CLI11
+                                                       tomlplusplus::tomlplusplus)
+add_dependencies(demcal_fuzz_lammps_export demcal_version)
 
 add_library(demcal_fuzz_entries STATIC
-  entry_points.cpp fit_report_entry.cpp fuzz_util.cpp)
+  entry_points.cpp fit_report_entry.cpp fuzz_util.cpp lammps_entry.cpp)
 demcal_set_warnings(demcal_fuzz_entries)
 target_include_directories(demcal_fuzz_entries PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}"
                            PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration")
 target_compile_definitions(demcal_fuzz_entries PRIVATE DEMCAL_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(demcal_fuzz_entries
-  PUBLIC demcal_cli_config demcal::records demcal::constitutive
-         demcal::calibration demcal::report demcal::common)
+  PUBLIC demcal_cli_config demcal_fuzz_lammps_export demcal::records demcal::constitutive
+         demcal::calibration demcal::report demcal::common CLI11::CLI11)
 
 if(DEMCAL_FUZZ)
-  foreach(target config records params fit_report)
+  foreach(target config records params fit_report lammps_names)
     add_executable(fuzz_${target} fuzz_${target}.cpp)
     demcal_set_warnings(fuzz_${target})
     target_link_libraries(fuzz_${target} PRIVATE demcal_fuzz_entries)

@@ -51,4 +51,18 @@ Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* me
 Verdict fit_report_input(const std::uint8_t* data, std::size_t size,
                          std::string* message = nullptr);
 
+// Names for the [[custom]] tests of a small config, and what `demcal export lammps` does with
+// it (lammps_entry.cpp describes the input): cli::parse_simulation_config and
+// cli::build_test_plans (refused: cli::ConfigError), then every name the plans give a test or a
+// snapshot, and every name the records of a run of them hold (`<test>.end`, `<test>.stage<k>.
+// <label>`, `<test>.checkpoint` with checkpoints on), must pass records::name_problem (or a
+// std::logic_error escapes: `demcal simulate` would run the test, then fail to write its
+// records, and `demcal import lammps` likewise); then the deck writer itself
+// (the export subcommand of cli/src/cmd_lammps.cpp) into a folder of its own, whose files must
+// all have record-name file names, and nothing may appear outside it. The deck writer may
+// refuse with cli::ConfigError or a one-line std::runtime_error (a stage target the start state
+// cannot reach). Refused: either refusal.
+Verdict lammps_names_input(const std::uint8_t* data, std::size_t size,
+                           std::string* message = nullptr);
+
 }  // namespace demcal::fuzz

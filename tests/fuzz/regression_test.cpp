@@ -87,6 +87,10 @@ TEST(FuzzCorpus, FitReportSeedsAreAccepted) {
   expect_seed_verdicts(demcal::fuzz::fit_report_input, "corpus/fit_report", 4);
 }
 
+TEST(FuzzCorpus, LammpsNamesSeedsAreAccepted) {
+  expect_seed_verdicts(demcal::fuzz::lammps_names_input, "corpus/lammps_names", 4);
+}
+
 // The inputs a fuzzer found: each is refused with one line naming the input (or accepted), and
 // none crashes.
 TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
@@ -123,12 +127,19 @@ TEST(FuzzCrashes, ParamsInputsGiveAOneLineError) {
   }
 }
 
-// Edit scripts that once crashed or escaped: accepted, or refused with one line (the
+// Edit scripts and names that once crashed or escaped: accepted, or refused with one line (the
 // entry points throw on a refusal of more than one line).
 TEST(FuzzCrashes, FitReportInputsNeverEscape) {
   for (const auto& p : inputs("crashes/fit_report")) {
     std::string msg;
     EXPECT_NO_THROW(feed(demcal::fuzz::fit_report_input, p, &msg)) << p;
+  }
+}
+
+TEST(FuzzCrashes, LammpsNamesInputsNeverEscape) {
+  for (const auto& p : inputs("crashes/lammps_names")) {
+    std::string msg;
+    EXPECT_NO_THROW(feed(demcal::fuzz::lammps_names_input, p, &msg)) << p;
   }
 }
 
