@@ -39,3 +39,8 @@ endif()
 
 demcal_add_test(fuzz SOURCES regression_test.cpp LIBS demcal_fuzz_entries)
 target_compile_definitions(test_fuzz PRIVATE DEMCAL_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# fuzz_replay TARGET FILE...: an input through an entry point, with its verdict (replay.cpp).
+add_executable(fuzz_replay replay.cpp)
+demcal_set_warnings(fuzz_replay)
+target_link_libraries(fuzz_replay PRIVATE demcal_fuzz_entries)
