@@ -31,7 +31,8 @@ Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* m
   namespace fs = std::filesystem;
   // A new folder for every input: HDF5 must not find a file it still holds open from an earlier
   // one.
-  const fs::path dir = detail::input_dir("records");
+  const detail::InputDir input("records");
+  const fs::path& dir = input.path();
   const fs::path path = dir / "demcal_fuzz_run.h5";
   {
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
@@ -40,10 +41,8 @@ Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* m
   try {
     static_cast<void>(records::read_run(path.string()));
   } catch (const records::ReadError& e) {
-    detail::remove_input_dir(dir);
     return detail::refuse("read_run", e.what(), message);
   }
-  detail::remove_input_dir(dir);
   return Verdict::kAccepted;
 }
 

@@ -583,7 +583,8 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
   if (direct) unpatch(run, patches);
 
   detail::clear_marker();
-  const fs::path dir = detail::input_dir("fit_report");
+  const detail::InputDir input("fit_report");
+  const fs::path& dir = input.path();
   const std::string path = (dir / "run.h5").string();
   std::string refused, stage;
   std::set<std::string> expected = {"report"};
@@ -646,7 +647,6 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
   if (!outside.empty())
     throw std::logic_error("fit and report wrote outside their folder: '" +
                            detail::shown(*outside.begin()) + "'");
-  detail::remove_input_dir(dir);
   if (!refused.empty()) return detail::refuse(stage, refused, message);
   return Verdict::kAccepted;
 }

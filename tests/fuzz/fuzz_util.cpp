@@ -51,7 +51,7 @@ void remove_empty_process_dirs() {
 
 }  // namespace
 
-fs::path input_dir(std::string_view target) {
+InputDir::InputDir(std::string_view target) {
   static std::atomic<unsigned long> serial{0};
   const fs::path parent = process_dir(target);
   {
@@ -62,20 +62,19 @@ fs::path input_dir(std::string_view target) {
       made().push_back(parent);
     }
   }
-  const fs::path dir = parent / std::to_string(serial++);
-  fs::create_directories(dir);
-  return dir;
+  path_ = parent / std::to_string(serial++);
+  fs::create_directories(path_);
+}
+
+InputDir::~InputDir() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
 }
 
 std::set<std::string> leftovers(const fs::path& input) {
   std::set<std::string> out = entries(input.parent_path());
   out.erase(input.filename().string());
   return out;
-}
-
-void remove_input_dir(const fs::path& input) {
-  std::error_code ec;
-  fs::remove_all(input, ec);
 }
 
 fs::path marker() {

@@ -16,12 +16,21 @@ Verdict refuse(std::string_view stage, const std::string& what, std::string* mes
 
 // A new empty folder for one input, under a folder of this process's own
 // (TMPDIR/demcal_fuzz_<target>_<pid>/<serial>/, the process folder removed at exit when
-// empty). The process folder holds nothing else between inputs: leftovers() names what it holds
-// besides `input`.
-std::filesystem::path input_dir(std::string_view target);
+// empty), removed with what it holds when the InputDir goes (also when a check throws, so that
+// the next input of a replay is not blamed for it). The process folder holds nothing else
+// between inputs: leftovers() names what it holds besides `input`.
+class InputDir {
+ public:
+  explicit InputDir(std::string_view target);
+  ~InputDir();
+  InputDir(const InputDir&) = delete;
+  InputDir& operator=(const InputDir&) = delete;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
 std::set<std::string> leftovers(const std::filesystem::path& input);
-// Removes the input's folder (and what is in it).
-void remove_input_dir(const std::filesystem::path& input);
 
 // The file that hostile names and strings of the inputs try to create ("touch" it):
 // TMPDIR/demcal_fuzz_marker (the checked-in inputs name /tmp/demcal_fuzz_marker). Removed before

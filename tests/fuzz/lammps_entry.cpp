@@ -52,7 +52,10 @@ constexpr std::size_t kMaxCustom = 6;
 constexpr const char* kSource = "fuzz_lammps.toml";
 // Inputs whose programme takes more steps than this (the deck writer walks every step of every
 // strain stage's box path) or more particles than kMaxParticles are only read, not exported.
+// Stages beyond about kUnrepresentableSteps steps are exported all the same: dem's cap on the steps
+// of a stage (twice this, in std::int64_t) does not hold them.
 constexpr double kMaxSteps = 2e6;
+constexpr double kUnrepresentableSteps = 4e18;
 constexpr std::size_t kMaxParticles = 512;
 
 std::string config_text(std::uint8_t flags, const std::vector<std::string>& fields) {
@@ -227,11 +230,13 @@ Verdict lammps_names_input(const std::uint8_t* data, std::size_t size, std::stri
     return detail::refuse("config", e.what(), message);
   }
   check_plan_names(config, plans);
-  if (config.gas.count > kMaxParticles || !(estimated_steps(config, plans) <= kMaxSteps))
+  const double steps = estimated_steps(config, plans);
+  if (config.gas.count > kMaxParticles || (steps > kMaxSteps && steps < kUnrepresentableSteps))
     return Verdict::kAccepted;
 
   detail::clear_marker();
-  const fs::path dir = detail::input_dir("lammps_names");
+  const detail::InputDir input("lammps_names");
+  const fs::path& dir = input.path();
   const fs::path config_path = dir / "config.toml";
   std::ofstream(config_path, std::ios::binary) << text;
   const fs::path out = dir / "export";
@@ -255,7 +260,6 @@ Verdict lammps_names_input(const std::uint8_t* data, std::size_t size, std::stri
     throw std::logic_error("export lammps wrote outside its folder: '" +
                            detail::shown(outside.empty() ? *in_dir.begin() : *outside.begin()) +
                            "'");
-  detail::remove_input_dir(dir);
   if (!refused.empty()) return detail::refuse("export lammps", refused, message);
   return Verdict::kAccepted;
 }
