@@ -377,7 +377,7 @@ class Manifest {
       throw ConfigError(e.what());
     } catch (const toml::parse_error& e) {
       throw ConfigError(path_ + ":" + std::to_string(e.source().begin.line) +
-                        ": not valid TOML: " + std::string(e.description()));
+                        ": not valid TOML: " + common::printable(e.description(), 300));
     }
     if (str(table_, "format", "") != kManifestFormat ||
         integer(table_, "version", "") != kManifestVersion)
@@ -498,6 +498,7 @@ class Importer {
     records::RunRecord run = run_header(config_);
     std::string host;
     std::ifstream(dir_ / kHostFile) >> host;
+    if (!records::name_problem(host, 128).empty()) host.clear();  // a host name, or unknown
     std::string version;
     for (const TestEntry& t : manifest_.tests)
       if (version.empty()) version = lammps_version(dir_ / t.log);

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "demcal/common/printable.hpp"
 #include "demcal/common/toml_guard.hpp"
 
 namespace demcal::cli {
@@ -252,7 +253,7 @@ toml::table parse_toml(const std::string& text, const std::string& source) {
   } catch (const toml::parse_error& e) {
     std::ostringstream os;
     os << source << ":" << e.source().begin.line << ":" << e.source().begin.column
-       << ": TOML syntax error: " << e.description();
+       << ": TOML syntax error: " << common::printable(e.description(), 300);
     throw ConfigError(os.str());
   }
 }

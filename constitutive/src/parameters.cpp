@@ -14,6 +14,7 @@
 
 #include <toml++/toml.h>
 
+#include "demcal/common/printable.hpp"
 #include "demcal/common/toml_guard.hpp"
 #include "demcal/common/toml_string.hpp"
 
@@ -512,7 +513,7 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
   } catch (const toml::parse_error& e) {
     std::ostringstream msg;
     msg << "line " << e.source().begin.line << ", column " << e.source().begin.column
-        << ": TOML syntax error: " << e.description();
+        << ": TOML syntax error: " << common::printable(e.description(), 300);
     r.Fail("", msg.str());
   }
 

@@ -74,25 +74,54 @@ std::string mode_error(const std::string& mode) {
 // Units are free text for labels ("Pa", "1/s", "kg/m^3", "µm"), but one line and short.
 inline constexpr std::size_t kMaxUnitLength = 64;
 
-// "" when `unit` is a valid unit, else "unit '<unit>' <why>".
-std::string unit_error(const std::string& unit) {
+// "" when `text` is a short single-line text of at most `max_bytes` bytes without control
+// characters, else "<kind> '<text>' <why>".
+std::string short_text_error(const std::string& kind, const std::string& text,
+                             std::size_t max_bytes) {
   std::string why;
-  if (unit.size() > kMaxUnitLength) {
-    why = "is " + std::to_string(unit.size()) + " bytes long, more than " +
-          std::to_string(kMaxUnitLength);
+  if (text.size() > max_bytes) {
+    why =
+        "is " + std::to_string(text.size()) + " bytes long, more than " + std::to_string(max_bytes);
   }
-  for (std::size_t i = 0; i < unit.size() && why.empty(); ++i) {
-    const auto c = static_cast<unsigned char>(unit[i]);
+  for (std::size_t i = 0; i < text.size() && why.empty(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
     // C0 controls and DEL, and the C1 controls U+0080-U+009F in UTF-8 (0xC2 0x80-0x9F).
-    const bool c1 = c == 0xC2 && i + 1 < unit.size() &&
-                    static_cast<unsigned char>(unit[i + 1]) >= 0x80 &&
-                    static_cast<unsigned char>(unit[i + 1]) <= 0x9F;
+    const bool c1 = c == 0xC2 && i + 1 < text.size() &&
+                    static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
+                    static_cast<unsigned char>(text[i + 1]) <= 0x9F;
     if (c < 0x20 || c == 0x7F || c1)
       why = "contains the control character " +
-            common::printable(std::string_view(unit).substr(i, c1 ? 2 : 1));
+            common::printable(std::string_view(text).substr(i, c1 ? 2 : 1));
   }
   if (why.empty()) return "";
-  return "unit '" + common::printable(unit) + "' " + why;
+  return kind + " '" + common::printable(text) + "' " + why;
+}
+
+// "" when `unit` is a valid unit, else "unit '<unit>' <why>".
+std::string unit_error(const std::string& unit) {
+  return short_text_error("unit", unit, kMaxUnitLength);
+}
+
+// The run's own texts: the version, host and times are short lines (they reach the parameter
+// file's provenance and the report); the config text is TOML within its size limit.
+inline constexpr std::size_t kMaxHeaderTextLength = 256;
+inline constexpr std::size_t kMaxConfigTextBytes = std::size_t{8} << 20;
+
+std::string header_error(const RunHeader& run) {
+  const std::pair<const char*, const std::string*> fields[] = {
+      {"demcal_version", &run.demcal_version},
+      {"host", &run.host},
+      {"start_time", &run.start_time},
+      {"end_time", &run.end_time}};
+  for (const auto& [name, text] : fields) {
+    std::string e =
+        short_text_error(std::string("attribute '") + name + "' of /", *text, kMaxHeaderTextLength);
+    if (!e.empty()) return e;
+  }
+  if (run.config_text.size() > kMaxConfigTextBytes)
+    return "attribute 'config_text' of / is " + std::to_string(run.config_text.size()) +
+           " bytes long, more than " + std::to_string(kMaxConfigTextBytes);
+  return "";
 }
 
 // Throws std::invalid_argument(context + problem) when `problem` is not empty.
@@ -150,11 +179,8 @@ void check_run(const RunRecord& run) {
     throw std::invalid_argument(
         "the record has schema_version " + std::to_string(run.schema_version) +
         ", this build writes schema version " + std::to_string(kSchemaVersion) + " only");
-  check_text("demcal_version", run.demcal_version);
   check_text("config_text", run.config_text);
-  check_text("start_time", run.start_time);
-  check_text("end_time", run.end_time);
-  check_text("host", run.host);
+  refuse_if("", header_error(run));
   check_attr_names("parameters", run.parameters);
   std::set<std::string> names;
   for (const TestRecord& t : run.tests) {
@@ -402,6 +428,7 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
   run.start_time = h5::read_attr_string(root, "start_time");
   run.end_time = h5::read_attr_string(root, "end_time");
   run.host = h5::read_attr_string(root, "host");
+  if (const std::string e = header_error(run); !e.empty()) h5::fail(e);
   {
     const h5::Group p = h5::open_group(root, "parameters");
     run.parameters = read_number_attrs(Loc{p.get(), "/parameters"});

@@ -788,7 +788,7 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   bool has_extra = false;
   if (!params_toml_text.empty()) {
     try {
-      const std::string_view source = params_path.empty() ? "<parameters>" : params_path;
+      const std::string source = params_path.empty() ? "<parameters>" : params_path;
       common::check_toml_text(params_toml_text, source);
       const toml::table doc = toml::parse(params_toml_text, source);
       for (const auto& [k, v] : doc) {
@@ -800,7 +800,7 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
     } catch (const common::TomlLimitError& e) {
       throw ReportError(e.what());
     } catch (const toml::parse_error& e) {
-      throw ReportError("parameter file text is not TOML: " + std::string(e.description()));
+      throw ReportError("parameter file text is not TOML: " + common::printable(e.description(), 300));
     }
   }
 

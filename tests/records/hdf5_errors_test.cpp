@@ -415,7 +415,11 @@ TEST_F(Hdf5Errors, FailedWriteLeavesTheOldFileIntactAndNoTemporary) {
       {"slash in the checkpoint name", [](RunRecord& r) { r.checkpoint->name = "x/y"; },
        "checkpoint name 'x/y' contains the character '/'"},
       {"NUL in a string", [](RunRecord& r) { r.host = std::string("a\0b", 3); },
-       "host contains a NUL"},
+       "attribute 'host' of / 'a\\x00b' contains the control character \\x00"},
+      {"line break in the host", [](RunRecord& r) { r.host = "a\n[evil]"; },
+       "attribute 'host' of / 'a\\x0a[evil]' contains the control character \\x0a"},
+      {"version of 300 bytes", [](RunRecord& r) { r.demcal_version = std::string(300, 'v'); },
+       "attribute 'demcal_version' of / '"},
       {"empty parameter name", [](RunRecord& r) { r.parameters[""] = 1.0; },
        "parameters has an entry with an empty name"},
   };

@@ -435,6 +435,22 @@ TEST_F(HostileFiles, UnitsWithControlCharactersOrTooLongAreRefused) {
                                  std::string(65, 'm') + "' is 65 bytes long, more than 64");
 }
 
+// The run's version, host and times reach the parameter file's provenance and the report: short
+// single lines only (a 100 kB version once made `fit` write a parameter file its own reader
+// refused).
+TEST_F(HostileFiles, LongOrMultiLineHeaderTextsAreRefused) {
+  const std::string version = edited(
+      [](hid_t f) { set_string(f, "/", "demcal_version", std::string(100000, 'v')); }, "v.h5");
+  EXPECT_NE(refusal(version).find(version + ": attribute 'demcal_version' of / 'vvv"),
+            std::string::npos);
+  EXPECT_NE(refusal(version).find("' is 100000 bytes long, more than 256"), std::string::npos);
+  const std::string host =
+      edited([](hid_t f) { set_string(f, "/", "host", "x\n[evil]\nkey = 1"); }, "host.h5");
+  EXPECT_EQ(refusal(host), host +
+                               ": attribute 'host' of / 'x\\x0a[evil]\\x0akey = 1' contains "
+                               "the control character \\x0a");
+}
+
 // The writer refuses what the reader would, before it creates any file.
 TEST_F(HostileFiles, WriterRefusesBadNamesModesAndUnits) {
   const std::string path = file("out.h5");
