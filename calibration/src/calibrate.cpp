@@ -690,7 +690,9 @@ std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRec
   std::map<std::uint64_t, std::vector<std::size_t>> out;
   for (std::size_t i = 0; i < run.tests.size(); ++i) {
     const auto it = run.tests[i].numbers.find("seed");
-    if (it != run.tests[i].numbers.end() && std::isfinite(it->second) && it->second >= 0.0) {
+    // A seed is an unsigned 64-bit integer; any other number belongs to no replica.
+    if (it != run.tests[i].numbers.end() && it->second >= 0.0 && it->second < 0x1p64 &&
+        std::floor(it->second) == it->second) {
       out[static_cast<std::uint64_t>(it->second)].push_back(i);
     }
   }

@@ -15,13 +15,25 @@ namespace {
 
 constexpr double kBig = std::numeric_limits<double>::max();
 
-// A rate given as `key` (1/time) or `key_tc` (rate * t_c); not both.
-dem::Rate read_rate(TableReader& t, const std::string& key, dem::Rate fallback) {
+// The slowest rate accepted, as rate times t_c: a strain of 1 at 1e-12 t_c^-1 takes 5e13 steps
+// of t_c/50, beyond any run; slower rates only overflow the step counts of the stages.
+constexpr double kMinRateTimesTc = 1e-12;
+
+// A rate given as `key` (1/time) or `key_tc` (rate * t_c); not both. `tc`: t_c of the smallest
+// pair, for the lower bound.
+dem::Rate read_rate(TableReader& t, const std::string& key, dem::Rate fallback, double tc) {
   const auto direct = t.optional_positive(key);
   const auto scaled = t.optional_positive(key + "_tc");
   if (direct && scaled)
     t.fail(key + "_tc", "give either " + t.path(key) + " (1/time) or " + t.path(key + "_tc") +
                             " (rate times t_c), not both");
+  if (scaled && *scaled < kMinRateTimesTc)
+    t.fail(key + "_tc", "value " + format_number(*scaled) + " is below the slowest rate, " +
+                            format_number(kMinRateTimesTc) + " (rate times t_c)");
+  if (direct && *direct * tc < kMinRateTimesTc)
+    t.fail(key, "value " + format_number(*direct) + " is below the slowest rate, " +
+                    format_number(kMinRateTimesTc / tc) + " (" + format_number(kMinRateTimesTc) +
+                    " / t_c)");
   if (direct) return dem::Rate{*direct, 0.0};
   if (scaled) return dem::Rate{0.0, *scaled};
   return fallback;
@@ -262,10 +274,12 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     t.finish();
   }
   dem::ProgrammeOptions& p = c.programme;
+  const double tc =
+      dem::time_step_limits(c.system.material, c.gas.radii.r_min()).contact_time_smallest;
   {
     TableReader t = root.table("prepare");
     p.prepare.nu_0 = t.number("nu_0", p.prepare.nu_0, 0.01, 0.99);
-    p.prepare.volumetric_rate = read_rate(t, "volumetric_rate", p.prepare.volumetric_rate);
+    p.prepare.volumetric_rate = read_rate(t, "volumetric_rate", p.prepare.volumetric_rate, tc);
     p.prepare.relax = read_relax(t, p.prepare.relax);
     t.finish();
   }
@@ -274,7 +288,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     p.iso.enabled = t.boolean("enabled", p.iso.enabled);
     p.iso.nu_max = t.number("nu_max", p.iso.nu_max, 0.01, 0.99);
     p.iso.nu_min = t.number("nu_min", p.iso.nu_min, 0.01, 0.99);
-    p.iso.volumetric_rate = read_rate(t, "volumetric_rate", p.iso.volumetric_rate);
+    p.iso.volumetric_rate = read_rate(t, "volumetric_rate", p.iso.volumetric_rate, tc);
     p.iso.snapshots = t.numbers("snapshots", p.iso.snapshots, 0.01, 0.99);
     t.finish();
   }
@@ -282,14 +296,15 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     TableReader t = root.table("uni");
     p.uni.enabled = t.boolean("enabled", p.uni.enabled);
     p.uni.nu_max = t.number("nu_max", p.uni.nu_max, 0.01, 0.99);
-    p.uni.rate = read_rate(t, "rate", p.uni.rate);
+    p.uni.rate = read_rate(t, "rate", p.uni.rate, tc);
     t.finish();
   }
   {
     TableReader t = root.table("deviatoric");
     p.deviatoric.modes = t.strings("modes", p.deviatoric.modes, {"d2", "d3"});
     p.deviatoric.eps_dev = t.number("eps_dev", p.deviatoric.eps_dev, 1e-6, 2.0);
-    p.deviatoric.deviatoric_rate = read_rate(t, "deviatoric_rate", p.deviatoric.deviatoric_rate);
+    p.deviatoric.deviatoric_rate =
+        read_rate(t, "deviatoric_rate", p.deviatoric.deviatoric_rate, tc);
     p.deviatoric.relax = read_relax(t, p.deviatoric.relax);
     t.finish();
   }
@@ -304,7 +319,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     if (d.size() != 3)
       t.fail("direction", "expected three numbers [x, y, z], positive = compression");
     ct.direction = dem::Vec3(d[0], d[1], d[2]);
-    ct.rate = read_rate(t, "rate", dem::Rate{});
+    ct.rate = read_rate(t, "rate", dem::Rate{}, tc);
     if (!ct.rate.is_set()) t.fail("rate", "a custom test needs rate or rate_tc");
     const auto strain = t.optional_positive("strain");
     const auto eps_dev = t.optional_positive("eps_dev");

@@ -180,7 +180,10 @@ class StageGoal {
                           : s_.stop == StopKind::kDeviatoricStrain
                               ? s_.target / deviatoric_invariant_diagonal(s_.direction)
                               : s_.target;
-    return static_cast<std::int64_t>(2.0 * needed / (lambda * dt)) + 10;
+    // At most 2^62 steps (no run gets there): a tiny rate must not overflow the conversion.
+    double steps = 2.0 * needed / (lambda * dt);
+    if (!(steps < 0x1p62)) steps = 0x1p62;
+    return static_cast<std::int64_t>(steps) + 10;
   }
 
   [[noreturn]] void fail_cap(const std::string& where, std::int64_t k, double lambda,

@@ -268,7 +268,7 @@ class Builder {
       if (t->mode == "d2") d2_.push_back(t);
       if (t->mode == "d3") d3_.push_back(t);
     }
-    auto by_nu = [this](const TestRecord* a, const TestRecord* b) {
+    auto by_nu = [](const TestRecord* a, const TestRecord* b) {
       return ShearStartNu(*a) < ShearStartNu(*b);
     };
     std::stable_sort(d2_.begin(), d2_.end(), by_nu);

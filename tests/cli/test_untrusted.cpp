@@ -300,3 +300,23 @@ TEST(MaxMemory, EveryCommandThatReadsRecordsHoldsTheFileToTheBudget) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(UntrustedConfig, RatesTooSlowForAnyRunAreRefused) {
+  // 1e-300 once overflowed the stages' step counts (undefined behaviour; found by fuzzing).
+  std::string text = config_with_custom_test("slow");
+  text.replace(text.find("rate_tc = 1e-3\nstrain"), 14, "rate_tc = 1e-300");
+  const std::string cfg = write_file("slow.toml", text);
+  for (const std::string& cmd : {"simulate " + cfg + " --dry-run",
+                                 "export lammps " + cfg + " -o " + scratch("slow").string()}) {
+    const Result r = run_demcal(cmd);
+    EXPECT_EQ(r.code, 2) << cmd << "\n" << r.output;
+    EXPECT_NE(r.errors.find("slow.toml:"), std::string::npos) << r.errors;
+    EXPECT_NE(r.errors.find("custom[0].rate_tc: value 1e-300 is below the slowest rate, 1e-12"),
+              std::string::npos)
+        << r.errors;
+  }
+}
+
+}  // namespace
