@@ -757,7 +757,7 @@ dc::ModelParameters ParseParameterText(std::string_view text, std::string_view s
   try {
     common::check_toml_text(text, source);
     doc = toml::parse(text, source);
-  } catch (const std::exception&) {  // a TOML limit or a syntax error
+  } catch (const std::exception&) {                      // a TOML limit or a syntax error
     return dc::ModelParameters::FromToml(text, source);  // its message: line, column, what
   }
   bool extra = false;
@@ -800,7 +800,8 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
     } catch (const common::TomlLimitError& e) {
       throw ReportError(e.what());
     } catch (const toml::parse_error& e) {
-      throw ReportError("parameter file text is not TOML: " + common::printable(e.description(), 300));
+      throw ReportError("parameter file text is not TOML: " +
+                        common::printable(e.description(), 300));
     }
   }
 
