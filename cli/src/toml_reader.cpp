@@ -74,7 +74,8 @@ const toml::node* TableReader::get(const std::string& key) {
 void TableReader::fail(const std::string& key, const std::string& what) const {
   const toml::node* n = table_ ? table_->get(key) : nullptr;
   const toml::source_region r = n ? n->source() : region_;
-  throw ConfigError(location(r) + ": " + path(key) + ": " + what);
+  // Keys and string values of the config may hold control characters: one line whatever they hold.
+  throw ConfigError(common::one_line(location(r) + ": " + path(key) + ": " + what));
 }
 
 double TableReader::number(const std::string& key, double fallback, double lo, double hi,
@@ -238,7 +239,7 @@ void TableReader::finish() const {
     }
     std::string msg = "unknown key";
     if (!best.empty()) msg += "; did you mean '" + path(best) + "'?";
-    throw ConfigError(location(node.source()) + ": " + path(key) + ": " + msg);
+    throw ConfigError(common::one_line(location(node.source()) + ": " + path(key) + ": " + msg));
   }
 }
 

@@ -27,4 +27,18 @@ std::string printable(std::string_view text, std::size_t max_chars) {
   return out;
 }
 
+std::string one_line(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) {
+      out += printable(std::string_view(&ch, 1));
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 }  // namespace demcal::common

@@ -321,7 +321,7 @@ class Reader {
 }  // namespace
 
 ParameterError::ParameterError(std::string key, const std::string& what)
-    : std::runtime_error(what), key_(std::move(key)) {}
+    : std::runtime_error(common::one_line(what)), key_(std::move(key)) {}
 
 std::string_view QuantityName(AnisotropyQuantity q) {
   return kQuantityNames[static_cast<int>(q)];

@@ -320,3 +320,26 @@ TEST(UntrustedConfig, RatesTooSlowForAnyRunAreRefused) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(UntrustedToml, ControlCharactersInKeysAndValuesStayOnOneLine) {
+  // A quoted key or a string value may hold a line break or a terminal escape; the message that
+  // quotes it shows them as \xNN (fuzz_config and fuzz_params found both).
+  const std::string cfg = write_file("ctl_config.toml", "[particles]\n\"a\\nb\\u001b[2J\" = 1\n");
+  const std::string params = write_file("ctl_params.toml", "[isotropic]\n\"a\\nb\" = 1\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"simulate " + cfg + " --dry-run",
+       "ctl_config.toml:2: particles.a\\x0ab\\x1b[2J: unknown key"},
+      {"predict " + params + " --path iso -o " + scratch("ctl.csv").string(),
+       "ctl_params.toml: key 'isotropic.a\\x0ab': unknown key"},
+  };
+  for (const auto& [command, message] : cases) {
+    const Result r = run_demcal(command);
+    EXPECT_EQ(r.code, 2) << command << "\n" << r.output;
+    EXPECT_EQ(lines(r.errors), 1u) << r.errors;
+    EXPECT_NE(r.errors.find(message), std::string::npos) << r.errors;
+  }
+}
+
+}  // namespace

@@ -11,4 +11,8 @@ namespace demcal::common {
 // backslash becomes \\, and text longer than `max_chars` bytes is cut there with "..." appended.
 [[nodiscard]] std::string printable(std::string_view text, std::size_t max_chars = 80);
 
+// `text` kept whole and as it is, except that control characters (0x00-0x1f, 0x7f) become \xNN:
+// for a message built from parts of which some are untrusted and some already printable().
+[[nodiscard]] std::string one_line(std::string_view text);
+
 }  // namespace demcal::common

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/common/printable.hpp"
 #include "demcal/records/record.hpp"
 
 namespace demcal::records {
@@ -19,7 +20,8 @@ namespace demcal::records {
 // applies, the HDF5 path of the offending object.
 class ReadError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  // Control characters of untrusted parts are shown as \xNN, so the message stays one line.
+  explicit ReadError(const std::string& what) : std::runtime_error(common::one_line(what)) {}
 };
 
 // Writes `run` to `path`, crash-safe: the file is written to `path + ".tmp"` in the same
