@@ -242,7 +242,14 @@ class Reader {
     if (!n.is_number()) {
       Fail(key, "expected a number, found " + TypeName(n));
     }
-    return n.value<double>().value();
+    return NumberOf(n);
+  }
+
+  // An integer or a float as a double. toml++'s value<double>() is empty for an integer that a
+  // double cannot hold exactly (above 2^53); the nearest double is what a number means here.
+  static double NumberOf(const toml::node& n) {
+    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+    return n.as_floating_point()->get();
   }
 
   void CheckKnownKeys(const toml::table& t, const std::string& key,
@@ -274,7 +281,7 @@ class Reader {
     p.upper.reset();
     p.std_error.reset();
     if (n->is_number()) {
-      p.value = n->value<double>().value();
+      p.value = NumberOf(*n);
       return;
     }
     if (!n->is_table()) {
