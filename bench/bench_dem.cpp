@@ -1,5 +1,5 @@
-// DEM engine throughput in particle-steps per second for the paper's system (physics-spec section
-// 1, SI values, dt = t_c/50 of the smallest pair):
+// DEM engine throughput in particle-steps per second for the paper's system (docs/theory.md,
+// "Contact law and integration", SI values, dt = t_c/50 of the smallest pair):
 //   BM_StepJammed/N/threads: a packing compressed to nu = 0.70 (about 7.2 contacts per particle),
 //                            on `threads` OpenMP threads (SystemOptions::threads);
 //   BM_StepGas/N:            the random gas at nu = 0.3;

@@ -375,7 +375,8 @@ std::string BoundsText(const dc::Parameter& p) {
 
 void ParameterSection(const dc::ModelParameters& params, std::ostream& os) {
   os << "<p>Values of the parameter file with their standard errors (from calibration, where "
-        "it gave them), next to the paper's values (Kumar et al., physics-spec section 5). "
+        "it gave them), next to the paper's values (Kumar et al.; docs/theory.md, \"Default "
+        "parameters\"). "
         "<i>z</i> = (value - paper) / standard error.</p>\n";
   os << "<table><tr><th>parameter</th><th>meaning</th><th>value</th><th>std. error</th>"
         "<th>rel. error</th><th>held</th><th>bounds</th><th>paper</th><th>value / paper - 1</th>"

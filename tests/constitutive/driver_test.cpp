@@ -1,6 +1,6 @@
-// The material-point driver: kinematics of the modes (physics-spec section 2), the volumetric /
-// deviatoric decomposition, the anisotropy against closed forms and an independent RK4, reversal,
-// symmetry, the jamming limit, and the CSV output.
+// The material-point driver: kinematics of the modes (docs/theory.md, "Cell, strains and modes"),
+// the volumetric / deviatoric decomposition, the anisotropy against closed forms and an independent
+// RK4, reversal, symmetry, the jamming limit, and the CSV output.
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -32,7 +32,7 @@ TEST(Driver, ModeVectorsAndInvariants) {
   EXPECT_EQ(dc::ModeDirection(dc::Mode::kUni), (dc::Vector3{0, 0, 1}));
   EXPECT_EQ(dc::ModeDirection(dc::Mode::kD2), (dc::Vector3{-1, 0, 1}));
   EXPECT_EQ(dc::ModeDirection(dc::Mode::kD3), (dc::Vector3{-0.5, -0.5, 1}));
-  // physics-spec section 2: eps_dev = 0, e, sqrt(3) e, 3/2 e for magnitude e.
+  // docs/theory.md, "Cell, strains and modes": eps_dev = 0, e, sqrt(3) e, 3/2 e for magnitude e.
   EXPECT_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kIso)), 0.0);
   EXPECT_DOUBLE_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kUni)), 1.0);
   EXPECT_DOUBLE_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kD2)), std::sqrt(3.0));

@@ -148,7 +148,7 @@ TEST(TimeStep, DefaultIsFiftiethOfSmallestContactTimeAndLimitsAreEnforced) {
   // Paper values: t_c = pi sqrt(m_red / k) with m_red = rho 4/3 pi r^3 / 2.
   const double m_red = 2000.0 * 4.0 / 3.0 * std::numbers::pi * std::pow(r_min, 3) / 2.0;
   EXPECT_NEAR(t.contact_time_smallest, std::numbers::pi * std::sqrt(m_red / 1e5), 1e-18);
-  EXPECT_NEAR(t.default_dt, 1.44e-7, 0.01e-7);  // physics-spec section 1
+  EXPECT_NEAR(t.default_dt, 1.44e-7, 0.01e-7);  // docs/theory.md, "Contact law and integration"
   EXPECT_NEAR(t.damping_limit, 2.0 * m_red / 1.0, 1e-18);
   std::string error;
   EXPECT_TRUE(check_time_step(m, r_min, t.default_dt, &error));
@@ -163,7 +163,8 @@ TEST(TimeStep, DefaultIsFiftiethOfSmallestContactTimeAndLimitsAreEnforced) {
 TEST(DimensionlessGroups, PaperValuesInSiReading) {
   const Material m;
   const DimensionlessGroups g = dimensionless_groups(m, 0.5e-3, 1e-3, 1.5e-3, 1.44e-7, 5.0, 1e3);
-  // Critical damping of a 0.5 mm pair is 0.46 kg/s < gamma: overdamped (physics-spec section 1).
+  // Critical damping of a 0.5 mm pair is 0.46 kg/s < gamma: overdamped (docs/theory.md, "Pair
+  // oscillator and dimensionless groups").
   EXPECT_GT(g.smallest.damping_ratio, 1.0);
   EXPECT_NEAR(1.0 / g.smallest.damping_ratio, 0.458, 0.002);
   EXPECT_EQ(g.smallest.restitution, 0.0);

@@ -1,7 +1,7 @@
 #pragma once
 // Material-point driver: integrates the constitutive model along a strain path given the way the
-// DEM protocols give it (physics-spec section 2), and returns the series the DEM records, so model
-// and DEM curves can be laid over each other one to one.
+// DEM protocols give it (docs/theory.md, "Cell, strains and modes"), and returns the series the DEM
+// records, so model and DEM curves can be laid over each other one to one.
 //
 // Strain path. A path is a sequence of segments; each has a diagonal direction vector d (the
 // paper's mode vectors, positive entries = compression) and a signed strain magnitude e (negative
@@ -38,7 +38,8 @@ namespace demcal::constitutive {
 
 using Vector3 = std::array<double, 3>;
 
-// The paper's deformation modes (physics-spec section 2), positive = compression.
+// The paper's deformation modes (docs/theory.md, "Cell, strains and modes"), positive =
+// compression.
 enum class Mode { kIso, kUni, kD2, kD3 };
 
 // ISO (1,1,1), UNI (0,0,1), D2 (-1,0,1), D3 (-1/2,-1/2,1).

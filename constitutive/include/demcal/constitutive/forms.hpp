@@ -1,7 +1,7 @@
 #pragma once
 // Volume-fraction dependence of the anisotropy coefficients beta_s, s_max, beta_F, F_max: a small
-// family of named forms in the reduced volume fraction x = nu / nu_c - 1 (physics-spec
-// section 5), chosen by name in the parameter file:
+// family of named forms in the reduced volume fraction x = nu / nu_c - 1 (docs/theory.md,
+// "Volume-fraction dependence"), chosen by name in the parameter file:
 //   "constant":  f(x) = a
 //   "linear":    f(x) = a + b x
 //   "power":     f(x) = a (x + x0)^b      (x0 >= 0; x0 = 0 is the plain power law a x^b)

@@ -6,7 +6,7 @@
 // branch that would evaluate pow(0, alpha) or log(0) is guarded.
 //
 // Sources: Kumar, Imole, Magnanimo, Luding, "Deformation modes for assemblies of frictionless
-// polydisperse spheres" (eqs. 2 and 4), physics-spec section 5. Equations, sign conventions and
+// polydisperse spheres" (eqs. 2 and 4), docs/theory.md. Equations, sign conventions and
 // limits are written out in docs/theory.md ("Constitutive laws").
 //
 // Conventions:
@@ -34,8 +34,8 @@ T ReducedVolumeFraction(const T& nu, const T& nu_c) {
 }
 
 // Volumetric strain measured from jamming, counted positive in compression:
-// -eps_v = ln(nu / nu_c) (physics-spec section 5, below paper eq. 4). Defined for every nu > 0;
-// negative below jamming.
+// -eps_v = ln(nu / nu_c) (docs/theory.md, "Coordination number"; below paper eq. 4). Defined for
+// every nu > 0; negative below jamming.
 template <typename T>
 T CompressiveVolumetricStrain(const T& nu, const T& nu_c) {
   using std::log;
@@ -58,8 +58,8 @@ T CorrectedCoordination(const T& nu, const T& C0, const T& C1, const T& alpha, c
   return C0 + C1 * pow(x, alpha);
 }
 
-// Rattler fraction phi_r = (N - N4) / N (physics-spec section 5; the form of Goncu, Duran and
-// Luding, the paper's ref. [2]):
+// Rattler fraction phi_r = (N - N4) / N (docs/theory.md, "Rattler fraction"; the form of Goncu,
+// Duran and Luding, the paper's ref. [2]):
 //   phi_r(nu) = phi_c exp(-phi_v (nu / nu_c - 1))  for nu >= nu_c,   phi_r(nu < nu_c) = 1.
 template <typename T>
 T RattlerFraction(const T& nu, const T& phi_c, const T& phi_v, const T& nu_c) {
@@ -143,9 +143,9 @@ IsotropicState<T> EvaluateIsotropic(const T& nu, const IsotropicCoefficients<T>&
 }
 
 // ---------------------------------------------------------------------------------------------
-// Evolution of the deviatoric anisotropies under deviatoric strain (physics-spec section 5).
-// One saturation law serves the stress ratio s = sigma_dev / P and the fabric anisotropy
-// F_d = F_dev / tr F:
+// Evolution of the deviatoric anisotropies under deviatoric strain (docs/theory.md, "Default
+// parameters"). One saturation law serves the stress ratio s = sigma_dev / P and the fabric
+// anisotropy F_d = F_dev / tr F:
 //   dy/d(eps_dev) = beta (y_max - y),   y(e) = y_max - (y_max - y0) exp(-beta e),
 // with y = s (beta = beta_s, y_max = s_max) or y = F_d (beta = beta_F, y_max = F_max). Both are
 // signed: positive along the reference loading direction. A deviatoric strain increment of the

@@ -1,6 +1,7 @@
 #pragma once
 // Material parameters, the frictionless contact law, the time-step policy and the dimensionless
-// groups of a run (physics-spec section 1). Units are whatever consistent system the user picks.
+// groups of a run (docs/theory.md, "Pair oscillator and dimensionless groups"). Units are whatever
+// consistent system the user picks.
 #include <string>
 
 namespace demcal::dem {
@@ -63,7 +64,8 @@ struct TimeStepLimits {
 [[nodiscard]] TimeStepLimits time_step_limits(const Material& m, double r_min);
 bool check_time_step(const Material& m, double r_min, double dt, std::string* error);
 
-// The dimensionless groups every run reports (physics-spec section 1).
+// The dimensionless groups every run reports (docs/theory.md, "Pair oscillator and dimensionless
+// groups").
 struct DimensionlessGroups {
   PairOscillator smallest, mean, largest;  // pairs of two equal spheres r_min, <r>, r_max
   double background_relaxation_over_tc;    // (m(<r>) / gamma_b) / t_c(<r>); infinity if gamma_b = 0

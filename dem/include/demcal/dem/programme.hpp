@@ -1,5 +1,6 @@
 #pragma once
-// The paper's programme of element tests (physics-spec section 3) as test plans:
+// The paper's programme of element tests (docs/config.md, the [prepare] to [deviatoric] sections)
+// as test plans:
 //
 //   prepare   gas at nu_init -> isotropic compression to nu_0 -> relax   => snapshot "prepared"
 //   iso       from "prepared": compress to nu_max, decompress to nu_min, snapshots "iso_nu<v>"

@@ -22,7 +22,7 @@
 
 namespace demcal::dem {
 
-// The mode vectors of physics-spec section 2 (positive = compression).
+// The mode vectors of docs/theory.md, "Cell, strains and modes" (positive = compression).
 namespace modes {
 inline Vec3 iso() {
   return Vec3(1.0, 1.0, 1.0);

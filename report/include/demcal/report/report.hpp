@@ -105,8 +105,8 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
 constitutive::ModelParameters ParseParameterText(std::string_view text,
                                                  std::string_view source = "<string>");
 
-// The paper's value of a model parameter (physics-spec section 5), or NaN where the paper gives
-// none (phi_c, phi_v, the anisotropy coefficients).
+// The paper's value of a model parameter (docs/theory.md, "Default parameters"), or NaN where the
+// paper gives none (phi_c, phi_v, the anisotropy coefficients).
 double PaperValue(std::string_view name);
 
 }  // namespace demcal::report
