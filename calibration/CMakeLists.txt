@@ -4,8 +4,12 @@
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)
 demcal_add_library(calibration SOURCES
+  src/anisotropy.cpp
   src/calibrate.cpp
+  src/fit_common.cpp
+  src/isotropic.cpp
   src/least_squares.cpp
+  src/replicas.cpp
   src/report_toml.cpp
   src/selection.cpp
   src/sha256.cpp)

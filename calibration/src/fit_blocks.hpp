@@ -1,0 +1,48 @@
+#pragma once
+// The pieces of Calibrate() shared by its translation units (calibration/src only): helpers of
+// every block, and the blocks themselves (isotropic.cpp, anisotropy.cpp, replicas.cpp).
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "demcal/calibration/calibrate.hpp"
+
+namespace demcal::calibration::detail {
+
+// A number in six significant digits, for messages.
+std::string Num(double v);
+bool Contains(const std::vector<std::string>& v, const std::string& s);
+
+// Inverse scales of the residuals of a set of values under a weighting (calibrate.hpp).
+std::vector<double> InverseScales(const std::vector<double>& y, Weighting w, double floor);
+// RMS, max relative error (floor as in InverseScales) and R^2 of a model against data.
+QualityFigures Quality(const std::vector<double>& model, const std::vector<double>& y,
+                       double floor);
+// A parameter of the model as a least-squares parameter, with default bounds where it has none.
+ParameterSpec SpecFrom(const constitutive::Parameter& p, double lower, double upper);
+// The warnings a fit earns, each naming where: a rank-deficient or failed covariance (parameters
+// the data do not determine), free parameters that ended on a bound, no convergence.
+void AddFitWarnings(const std::string& where, const FitResult& f,
+                    std::vector<std::string>& warnings);
+
+// The isotropic block: C*, phi_r and p* of the selected states (isotropic.cpp).
+void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
+                  constitutive::ModelParameters& params, CalibrationReport& rep);
+// The anisotropy block: saturation law per shear curve, then the forms (anisotropy.cpp).
+void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
+                   constitutive::ModelParameters& params, CalibrationReport& rep);
+
+// One calibration on every test of `run` (calibrate.cpp).
+CalibrationResult CalibrateOnce(const records::RunRecord& run, const CalibrationOptions& options,
+                                const constitutive::ModelParameters& initial);
+// The replica of each test: its "seed" number (tests without one belong to no replica).
+std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run);
+// Each replica fitted alone; the spread of the parameters free in `pooled` and in every replica.
+ReplicaSpread FitReplicas(const records::RunRecord& run,
+                          const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
+                          const CalibrationOptions& options,
+                          const constitutive::ModelParameters& initial,
+                          const constitutive::ModelParameters& pooled);
+
+}  // namespace demcal::calibration::detail
