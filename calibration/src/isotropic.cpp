@@ -126,7 +126,8 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     for (std::size_t i = 0; i < y.size(); ++i) {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<IsoResidual, 1, 1, 1, 1, 1, 1, 1, 1, 1>(
-              new IsoResidual{fit_states[i]->nu, y[i], inv[i], q}));
+              new IsoResidual{fit_states[i]->nu, y[i], inv[i], q}),
+          kIsoQuantities[q]);
     }
   }
   try {

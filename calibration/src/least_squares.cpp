@@ -183,7 +183,8 @@ LeastSquaresProblem::LeastSquaresProblem(std::vector<ParameterSpec> parameters)
 
 LeastSquaresProblem::~LeastSquaresProblem() = default;
 
-void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost) {
+void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost, const std::string& group) {
+  (void)group;
   std::unique_ptr<ceres::CostFunction> owned(cost);
   const auto& sizes = owned->parameter_block_sizes();
   if (sizes.size() != params_.size() ||

@@ -117,8 +117,9 @@ class LeastSquaresProblem {
 
   // Adds a residual block and takes ownership of the cost function, whose parameter blocks must
   // be the problem's parameters, in order, each of size 1 (throws std::invalid_argument
-  // otherwise).
-  void AddResidualBlock(ceres::CostFunction* cost);
+  // otherwise). `group` names the residual group the block belongs to (docs/calibration.md,
+  // "Uncertainties"): with two or more groups Solve estimates a variance per group.
+  void AddResidualBlock(ceres::CostFunction* cost, const std::string& group = "");
   int num_residuals() const { return num_residuals_; }
 
   // Global stage (if enabled), Ceres polish, covariance. Throws std::invalid_argument for invalid
