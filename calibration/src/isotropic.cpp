@@ -4,7 +4,7 @@
 #include <map>
 #include <stdexcept>
 
-#include <ceres/autodiff_cost_function.h>
+#include <ceres/dynamic_autodiff_cost_function.h>
 
 #include "demcal/constitutive/laws.hpp"
 #include "fit_blocks.hpp"
@@ -33,17 +33,20 @@ T IsoModel(const T& nu, const dc::IsotropicCoefficients<T>& c, int q) {
   return dc::Pressure(nu, c);
 }
 
-// One residual of the isotropic block: (law(nu) - y) / scale, the law from laws.hpp.
+// One residual of the isotropic block: (law(nu) - y) / scale, the law from laws.hpp. The cost
+// function takes every parameter of the problem (LeastSquaresProblem); the state's jamming
+// density is the parameter at nu_c_index (its branch), the shared coefficients sit at the indices
+// of kIsoBounds.
 struct IsoResidual {
   double nu;
   double y;
   double inv_scale;
   int q;
+  int nu_c_index;
   template <typename T>
-  bool operator()(const T* C0, const T* C1, const T* alpha, const T* nu_c, const T* phi_c,
-                  const T* phi_v, const T* p0, const T* gamma_p, T* r) const {
-    const dc::IsotropicCoefficients<T> c{C0[0],    C1[0],    alpha[0], nu_c[0],
-                                         phi_c[0], phi_v[0], p0[0],    gamma_p[0]};
+  bool operator()(T const* const* p, T* r) const {
+    const dc::IsotropicCoefficients<T> c{p[0][0], p[1][0], p[2][0], p[nu_c_index][0],
+                                         p[4][0], p[5][0], p[6][0], p[7][0]};
     r[0] = (IsoModel(T(nu), c, q) - T(y)) * T(inv_scale);
     return true;
   }
@@ -54,6 +57,8 @@ struct DefaultBounds {
   double lower;
   double upper;
 };
+// The shared coefficients and the nu_c of the first jamming branch, in parameter order.
+constexpr int kNuCIndex = 3;
 constexpr std::array<DefaultBounds, 8> kIsoBounds = {{{"C0", 4.0, 8.0},
                                                       {"C1", 0.0, 100.0},
                                                       {"alpha", 0.05, 3.0},
@@ -88,29 +93,60 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
                     ", quasi-static, branch and relaxed rules); all points below jamming, or the "
                     "filters too strict?");
   }
-  double nu_lowest = 1.0;
+  // Jamming branches (StateSample::jamming_branch): "compression" first when present (its nu_c
+  // is the model's "nu_c", where a path starts), then in order of first appearance.
+  std::vector<std::string> branches;
+  std::map<std::string, int> branch_index;
+  std::map<std::string, double> branch_lowest;  // lowest nu of each branch's states
   for (const auto* s : fit_states) {
-    nu_lowest = std::min(nu_lowest, s->nu);
+    if (branch_index.emplace(s->jamming_branch, 0).second) {
+      branches.push_back(s->jamming_branch);
+      branch_lowest[s->jamming_branch] = s->nu;
+    }
+    branch_lowest[s->jamming_branch] = std::min(branch_lowest[s->jamming_branch], s->nu);
   }
+  const auto comp = std::find(branches.begin(), branches.end(), "compression");
+  if (comp != branches.end()) {
+    std::rotate(branches.begin(), comp, comp + 1);
+  }
+  // Parameter order: kIsoBounds with the first branch's nu_c in the place of nu_c, then the nu_c
+  // of the other branches.
+  for (std::size_t k = 0; k < branches.size(); ++k) {
+    branch_index[branches[k]] = k == 0 ? kNuCIndex : static_cast<int>(kIsoBounds.size() + k - 1);
+  }
+  const dc::Parameter& plain = params.at("nu_c");
+  auto nu_c_spec = [&](const std::string& branch) {
+    const std::string name = std::string(dc::ModelParameters::kBranchPrefix) + branch;
+    // A held nu_c holds every branch; otherwise the branch's own entry of `params` (an earlier
+    // fit's) gives start, bounds and flag, else nu_c does.
+    const bool own = !plain.fixed && params.Index(name) >= 0;
+    ParameterSpec s = SpecFrom(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
+                               kIsoBounds[kNuCIndex].upper);
+    s.name = name;
+    // Every fitted state stays above jamming for every admissible nu_c of its branch: the
+    // objective is smooth (no state crosses the branch of the laws at x = 0).
+    const double lowest = branch_lowest.at(branch);
+    const double cap = lowest * (1.0 - 1e-9);
+    s.upper = std::min(*s.upper, cap);
+    if (*s.lower > *s.upper) {
+      s.lower = std::min(*s.lower, 0.9 * cap);
+    }
+    if (!s.fixed) {
+      s.value = std::clamp(s.value, *s.lower, *s.upper);
+    } else if (s.value >= lowest) {
+      throw DataError(name + " is fixed at " + Num(s.value) +
+                      ", at or above the lowest selected volume fraction " + Num(lowest) +
+                      " of that branch");
+    }
+    return s;
+  };
   std::vector<ParameterSpec> specs;
   for (const auto& b : kIsoBounds) {
-    ParameterSpec s = SpecFrom(params.at(b.name), b.lower, b.upper);
-    if (std::string(b.name) == "nu_c") {
-      // Every fitted state stays above jamming for every admissible nu_c: the objective is
-      // smooth (no state crosses the branch of the laws at x = 0).
-      const double cap = nu_lowest * (1.0 - 1e-9);
-      s.upper = std::min(*s.upper, cap);
-      if (*s.lower > *s.upper) {
-        s.lower = std::min(*s.lower, 0.9 * cap);
-      }
-      if (!s.fixed) {
-        s.value = std::clamp(s.value, *s.lower, *s.upper);
-      } else if (s.value >= nu_lowest) {
-        throw DataError("nu_c is fixed at " + Num(s.value) +
-                        ", at or above the lowest selected volume fraction " + Num(nu_lowest));
-      }
-    }
-    specs.push_back(s);
+    specs.push_back(std::string(b.name) == "nu_c" ? nu_c_spec(branches.front())
+                                                  : SpecFrom(params.at(b.name), b.lower, b.upper));
+  }
+  for (std::size_t k = 1; k < branches.size(); ++k) {
+    specs.push_back(nu_c_spec(branches[k]));
   }
   LeastSquaresProblem problem(specs);
   const std::array<bool, 3> use = {io.fit_C_star, io.fit_phi_r, io.fit_p_star};
@@ -124,10 +160,13 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     }
     const std::vector<double> inv = InverseScales(y, io.weighting, io.relative_floor);
     for (std::size_t i = 0; i < y.size(); ++i) {
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<IsoResidual, 1, 1, 1, 1, 1, 1, 1, 1, 1>(
-              new IsoResidual{fit_states[i]->nu, y[i], inv[i], q}),
-          kIsoQuantities[q]);
+      auto* cost = new ceres::DynamicAutoDiffCostFunction<IsoResidual, 4>(new IsoResidual{
+          fit_states[i]->nu, y[i], inv[i], q, branch_index.at(fit_states[i]->jamming_branch)});
+      for (std::size_t k = 0; k < specs.size(); ++k) {
+        cost->AddParameterBlock(1);
+      }
+      cost->SetNumResiduals(1);
+      problem.AddResidualBlock(cost, kIsoQuantities[q]);
     }
   }
   try {
@@ -137,17 +176,39 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
                     std::to_string(fit_states.size()) + " selected state(s))");
   }
   const FitResult& f = rep.isotropic;
+  params.ClearBranchNuC();
   for (std::size_t i = 0; i < specs.size(); ++i) {
-    dc::Parameter& p = params.at(specs[i].name);
-    p.value = f.values[i];
-    p.lower = specs[i].lower;
-    p.upper = specs[i].upper;
-    p.std_error = f.std_errors[i];
+    dc::Parameter fitted;
+    fitted.value = f.values[i];
+    fitted.fixed = specs[i].fixed;
+    fitted.lower = specs[i].lower;
+    fitted.upper = specs[i].upper;
+    fitted.std_error = f.std_errors[i];
+    const bool branch = specs[i].name.starts_with(dc::ModelParameters::kBranchPrefix);
+    if (branch) {
+      params.SetBranchNuC(specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size()), fitted);
+    }
+    if (!branch || static_cast<int>(i) == kNuCIndex) {
+      dc::Parameter& p = params.at(branch ? "nu_c" : specs[i].name);
+      p.value = fitted.value;
+      p.lower = fitted.lower;
+      p.upper = fitted.upper;
+      p.std_error = fitted.std_error;
+    }
   }
   AddFitWarnings("isotropic block", f, rep.warnings);
 
-  // Quality per mode (fit or prediction), and end states of the deviatoric tests.
-  const dc::IsotropicCoefficients<double> c = params.Coefficients().iso;
+  // Quality per mode (fit or prediction), and end states of the deviatoric tests: a state of a
+  // fitted branch with its branch's nu_c, any other with nu_c.
+  const dc::IsotropicCoefficients<double> c0 = params.Coefficients().iso;
+  auto coefficients = [&](const StateSample& s) {
+    dc::IsotropicCoefficients<double> c = c0;
+    const auto it = branch_index.find(s.jamming_branch);
+    if (it != branch_index.end() && Contains(o.selection.modes, s.mode)) {
+      c.nu_c = f.values[static_cast<std::size_t>(it->second)];
+    }
+    return c;
+  };
   std::map<std::string, std::vector<const StateSample*>> sets;
   for (const auto& s : data.states) {
     sets[s.mode].push_back(&s);
@@ -161,7 +222,7 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
       std::vector<double> y, m;
       for (const auto* s : states) {
         y.push_back(StateValue(*s, q));
-        m.push_back(IsoModel(s->nu, c, q));
+        m.push_back(IsoModel(s->nu, coefficients(*s), q));
       }
       QualityFigures qf = Quality(m, y, io.relative_floor);
       qf.block = "isotropic";

@@ -182,6 +182,9 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
       return true;
     };
 
+    // The jamming branch of each row (StateSample::jamming_branch): the last volume-changing
+    // branch of the test, counted on every row (also the rows the rules drop).
+    std::string last_branch;
     for (std::size_t i = 0; i < rows; ++i) {
       ++sum.rows_seen;
       if (!std::isfinite(nu[i])) {
@@ -210,6 +213,14 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
         s.branch = std::abs(d) <= 1e-9 * nu[i] || !std::isfinite(d)
                        ? "constant_volume"
                        : (d > 0.0 ? "compression" : "decompression");
+      }
+      if (s.branch != "constant_volume") {
+        last_branch = s.branch;
+      }
+      if (t.mode == "iso") {
+        s.jamming_branch = last_branch.empty() ? "compression" : last_branch;
+      } else {
+        s.jamming_branch = last_branch.empty() ? t.name : t.name + "." + last_branch;
       }
       if (s.branch != "constant_volume" && o.branch != "both" && s.branch != o.branch) {
         ++sum.dropped_branch;

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -126,6 +127,12 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
                              " so that p* of eq. 4 stays positive up to nu = 1");
   }
 
+  for (const Parameter* b : mp.BranchNuC()) {
+    if (!(b->value > 0.0 && b->value < 1.0)) {
+      return fail(*b, "must lie in (0, 1) (jamming volume fraction of a branch)");
+    }
+  }
+
   // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
   const double x_max = 1.0 / nu_c.value - 1.0;
   const ModelCoefficients<double> m = mp.Coefficients();
@@ -180,6 +187,9 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
 
 // Dotted TOML key of a parameter name.
 std::string KeyOf(std::string_view name) {
+  if (name.starts_with(ModelParameters::kBranchPrefix)) {
+    return "jamming.branches." + std::string(name.substr(ModelParameters::kBranchPrefix.size()));
+  }
   for (const auto n : kIsotropicNames) {
     if (n == name) {
       return "isotropic." + std::string(name);
@@ -271,8 +281,14 @@ class Reader {
 
   // A parameter: a plain number, or a table {value, fixed, lower, upper, std_error}.
   void ReadParameter(const toml::table& parent, const std::string& parent_key, Parameter& p) const {
-    const std::string key = Join(parent_key, LastComponent(p.name));
-    const toml::node* n = parent.get(LastComponent(p.name));
+    ReadParameterAt(parent, parent_key, LastComponent(p.name), p);
+  }
+
+  // The same for the entry `entry` of `parent` (a branch name may hold dots).
+  void ReadParameterAt(const toml::table& parent, const std::string& parent_key,
+                       std::string_view entry, Parameter& p) const {
+    const std::string key = Join(parent_key, entry);
+    const toml::node* n = parent.get(entry);
     if (n == nullptr) {
       Fail(key, "missing (expected a number or a table {value = ...})");
     }
@@ -445,6 +461,40 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   RebuildIndex();
 }
 
+void ModelParameters::SetBranchNuC(std::string_view branch, const Parameter& p) {
+  if (branch.empty() || common::printable(std::string(branch), 200) != branch) {
+    throw std::invalid_argument("SetBranchNuC: a branch name must be non-empty printable text");
+  }
+  const std::string name = std::string(kBranchPrefix) + std::string(branch);
+  Parameter q = p;
+  q.name = name;
+  const int i = Index(name);
+  if (i >= 0) {
+    parameters_[i] = std::move(q);
+    return;
+  }
+  // In the order of their names (the order a TOML table reads back in), after everything else.
+  auto pos = std::find_if(parameters_.begin(), parameters_.end(), [&name](const Parameter& other) {
+    return other.name.starts_with(kBranchPrefix) && other.name > name;
+  });
+  parameters_.insert(pos, std::move(q));
+}
+
+std::vector<const Parameter*> ModelParameters::BranchNuC() const {
+  std::vector<const Parameter*> out;
+  for (const auto& p : parameters_) {
+    if (p.name.starts_with(kBranchPrefix)) {
+      out.push_back(&p);
+    }
+  }
+  return out;
+}
+
+void ModelParameters::ClearBranchNuC() {
+  std::erase_if(parameters_, [](const Parameter& p) { return p.name.starts_with(kBranchPrefix); });
+  RebuildIndex();
+}
+
 ModelCoefficients<double> ModelParameters::Coefficients() const {
   const std::vector<double> v = Values();
   return Unpack(v.data());
@@ -460,8 +510,8 @@ bool ModelParameters::IsValid(std::string* error) const {
 
 std::string ModelParameters::ToToml() const {
   std::ostringstream os;
-  auto write_param = [&os](const Parameter& p) {
-    os << Reader::LastComponent(p.name) << " = ";
+  auto write_param_as = [&os](std::string_view key, const Parameter& p) {
+    os << key << " = ";
     if (!p.fixed && !p.lower && !p.upper && !p.std_error) {
       os << FormatNumber(p.value) << "\n";
       return;
@@ -481,6 +531,7 @@ std::string ModelParameters::ToToml() const {
     }
     os << " }\n";
   };
+  auto write_param = [&](const Parameter& p) { write_param_as(Reader::LastComponent(p.name), p); };
   os << "# demcal constitutive model parameters (format: docs/user-guide.md, \"Parameter file\";\n"
      << "# laws: docs/theory.md, \"Constitutive laws\").\n"
      << "schema_version = " << kSchemaVersion << "\n\n"
@@ -494,6 +545,14 @@ std::string ModelParameters::ToToml() const {
        << "form = " << common::toml_basic_string(FormName(forms_[q])) << "\n";
     for (const auto c : FormCoefficientNames(forms_[q])) {
       write_param(at(qn + "." + std::string(c)));
+    }
+  }
+  const auto branches = BranchNuC();
+  if (!branches.empty()) {
+    os << "\n[jamming.branches]\n";
+    for (const Parameter* b : branches) {
+      // Under its branch name as a quoted key (a test name may hold dots or anything else).
+      write_param_as(common::toml_basic_string(b->name.substr(kBranchPrefix.size())), *b);
     }
   }
   if (!metadata_.empty()) {
@@ -526,8 +585,8 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
 
   // [calibration] belongs to the calibration module (its report: docs/parameter-file.md); it is
   // accepted here and not read.
-  static constexpr std::array<std::string_view, 5> kTop = {"schema_version", "isotropic",
-                                                           "anisotropy", "metadata", "calibration"};
+  static constexpr std::array<std::string_view, 6> kTop = {
+      "schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"};
   r.CheckKnownKeys(doc, "", kTop);
   if (const toml::node* sv = doc.get("schema_version")) {
     if (!sv->is_integer()) {
@@ -577,6 +636,32 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
     mp.SetForm(static_cast<AnisotropyQuantity>(q), *kind, zeros);
     for (const auto c : names) {
       r.ReadParameter(qt, qkey, mp.at(qn + "." + std::string(c)));
+    }
+  }
+
+  // [jamming] is optional: files without it (written before the jamming branches) hold no
+  // branch values.
+  if (const toml::node* jn = doc.get("jamming")) {
+    if (!jn->is_table()) {
+      r.Fail("jamming", "expected a table, found " + TypeName(*jn));
+    }
+    const toml::table& jam = *jn->as_table();
+    static constexpr std::array<std::string_view, 1> kJamming = {"branches"};
+    r.CheckKnownKeys(jam, "jamming", kJamming);
+    if (const toml::node* bn = jam.get("branches")) {
+      if (!bn->is_table()) {
+        r.Fail("jamming.branches", "expected a table, found " + TypeName(*bn));
+      }
+      for (const auto& [k, v] : *bn->as_table()) {
+        const std::string branch(k.str());
+        if (branch.empty() || common::printable(branch, 200) != branch) {
+          r.Fail("jamming.branches", "a branch name must be non-empty printable text, found \"" +
+                                         common::printable(branch, 60) + "\"");
+        }
+        Parameter p;
+        r.ReadParameterAt(*bn->as_table(), "jamming.branches", branch, p);
+        mp.SetBranchNuC(branch, p);
+      }
     }
   }
 

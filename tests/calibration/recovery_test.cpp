@@ -87,10 +87,11 @@ TEST(Recovery, ObjectiveValuesAndCorrelationAreRecorded) {
   EXPECT_GT(f.global_evaluations, 0);
   EXPECT_LE(f.final_cost, f.global_cost);
   EXPECT_LE(f.final_cost, f.initial_cost);
-  ASSERT_EQ(f.free_names.size(), 7u);
-  for (int i = 0; i < 7; ++i) {
+  // C1, alpha, phi_c, phi_v, p0, gamma_p and the nu_c of the two jamming branches of ISO.
+  ASSERT_EQ(f.free_names.size(), 8u);
+  for (int i = 0; i < 8; ++i) {
     EXPECT_NEAR(f.correlation(i, i), 1.0, 1e-9);
-    for (int j = 0; j < 7; ++j) {
+    for (int j = 0; j < 8; ++j) {
       EXPECT_NEAR(f.correlation(i, j), f.correlation(j, i), 1e-9);
       EXPECT_LE(std::abs(f.correlation(i, j)), 1.0 + 1e-9);
     }

@@ -361,6 +361,64 @@ TEST(Parameters, BadFilesNameTheKey) {
   ExpectError(WithLine("p0", "p0 = "), "", {"line 11", "syntax"});
 }
 
+// kGoodFile has no [jamming] table, as every file written before the jamming branches: it reads
+// with no branch values. Branches (any printable name, dots included) round-trip exactly.
+TEST(Parameters, JammingBranchesAreOptionalAndRoundTrip) {
+  const auto old = dc::ModelParameters::FromToml(kGoodFile, "old.toml");
+  EXPECT_TRUE(old.BranchNuC().empty());
+  EXPECT_EQ(old.ToToml().find("[jamming"), std::string::npos);
+
+  auto mp = old;
+  dc::Parameter b;
+  b.value = 0.6641;
+  b.lower = 0.5;
+  b.upper = 0.6685;
+  b.std_error = 1.4e-4;
+  mp.SetBranchNuC("decompression", b);
+  b.value = 0.6605;
+  b.std_error.reset();
+  mp.SetBranchNuC("uni.compression", b);
+  mp.SetBranchNuC("d2 \"#[x]", b);
+  b.value = 0.6587;
+  mp.SetBranchNuC("decompression", b);  // replaces
+  // In the byte order of their names, after every other parameter.
+  const auto branches = mp.BranchNuC();
+  ASSERT_EQ(branches.size(), 3U);
+  EXPECT_EQ(branches[0]->name, "nu_c.d2 \"#[x]");
+  EXPECT_EQ(branches[1]->name, "nu_c.decompression");
+  EXPECT_EQ(branches[1]->value, 0.6587);
+  EXPECT_EQ(mp.parameters().back().name, "nu_c.uni.compression");
+  const std::string text = mp.ToToml();
+  EXPECT_NE(text.find("\n\"decompression\" = { value = 0.6587, lower = 0.5, upper = 0.6685 }\n"),
+            std::string::npos)
+      << text;
+  const auto back = dc::ModelParameters::FromToml(text, "branches.toml");
+  EXPECT_EQ(back, mp) << text;
+  EXPECT_EQ(back.ToToml(), text);
+  // The model part before the branches is unchanged: the laws see the same coefficients.
+  EXPECT_EQ(back.Coefficients().iso.nu_c, old.Coefficients().iso.nu_c);
+  mp.ClearBranchNuC();
+  EXPECT_EQ(mp, old);
+  EXPECT_THROW(mp.SetBranchNuC("", b), std::invalid_argument);
+  EXPECT_THROW(mp.SetBranchNuC("line\nbreak", b), std::invalid_argument);
+}
+
+TEST(Parameters, BadJammingBranchesNameTheKey) {
+  const auto with = [](const std::string& table) {
+    return WithLine("[metadata]", table + "\n[metadata]");
+  };
+  ExpectError(with("[jamming.branches]\ncompression = 1.5"), "jamming.branches.compression",
+              {"(0, 1)"});
+  ExpectError(with("[jamming.branches]\ncompression = \"high\""), "jamming.branches.compression",
+              {"expected a number"});
+  ExpectError(with("[jamming.branches]\ncompression = { valu = 0.66 }"),
+              "jamming.branches.compression.valu", {"unknown key"});
+  ExpectError(with("[jamming]\nbranch = 3"), "jamming.branch", {"unknown key"});
+  ExpectError("jamming = 3\n" + std::string(kGoodFile), "jamming", {"expected a table"});
+  ExpectError(with("[jamming]\nbranches = 3"), "jamming.branches", {"expected a table"});
+  ExpectError(with("[jamming.branches]\n\"\" = 0.66"), "jamming.branches", {"printable"});
+}
+
 std::string Repeat(std::string_view s, std::size_t n) {
   std::string out;
   for (std::size_t i = 0; i < n; ++i) {

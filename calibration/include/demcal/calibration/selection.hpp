@@ -57,7 +57,13 @@ struct StateSample {
   std::string mode;
   int row = 0;
   int stage = 0;
-  std::string branch;      // "compression", "decompression" or "constant_volume"
+  std::string branch;  // "compression", "decompression" or "constant_volume"
+  // The jamming branch of the state: the state's nu_c in the isotropic fit is the parameter
+  // "nu_c.<jamming_branch>" (docs/theory.md, "Jamming branches"). Tests of mode iso:
+  // "compression" or "decompression"; other tests: "<test>.compression", "<test>.decompression"
+  // or, for constant-volume rows before any volume change, "<test>" (the test's start state).
+  // Constant-volume rows belong to the branch of the last volume-changing row before them.
+  std::string jamming_branch;
   bool end_state = false;  // last row of its test
   double nu = 0.0;
   double C_star = 0.0;

@@ -10,8 +10,9 @@
 // "gamma_p"; the anisotropy forms use "<quantity>.<coefficient>", e.g. "beta_s.a", "s_max.b",
 // "F_max.x0", where the coefficients are those of the chosen form (see forms.hpp). The order of
 // parameters() is fixed: the eight isotropic parameters, then the coefficients of beta_s, s_max,
-// beta_F, F_max in that order. Unpack() maps a full value vector in that order (double or
-// ceres::Jet) to the coefficient structs the laws take.
+// beta_F, F_max in that order, then the jamming-branch values "nu_c.<branch>" (if any). Unpack()
+// maps a full value vector in that order (double or ceres::Jet) to the coefficient structs the laws
+// take.
 #include <array>
 #include <filesystem>
 #include <map>
@@ -97,6 +98,19 @@ class ModelParameters {
   // (values given in the form's coefficient order; the power form's x0 starts fixed).
   FormKind form(AnisotropyQuantity q) const { return forms_[static_cast<int>(q)]; }
   void SetForm(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
+
+  // Jamming density of each branch of a joint isotropic fit (docs/theory.md, "Jamming density
+  // as a state variable"; docs/parameter-file.md, "[jamming.branches]"): parameters named
+  // "nu_c.<branch>" ("nu_c.compression", "nu_c.decompression", "nu_c.<test>..."), kept after
+  // every other parameter in the byte order of their names. They record what the data say and are
+  // not read by the laws: the model starts a path at "nu_c". SetBranchNuC adds the branch or
+  // replaces its value, flags, bounds and error (p.name is ignored); a branch name must be a
+  // non-empty printable string (std::invalid_argument otherwise).
+  void SetBranchNuC(std::string_view branch, const Parameter& p);
+  // The branch parameters in order (names "nu_c.<branch>").
+  std::vector<const Parameter*> BranchNuC() const;
+  void ClearBranchNuC();
+  static constexpr std::string_view kBranchPrefix = "nu_c.";
 
   // Free-form string metadata carried through the file (e.g. the dataset a calibration used).
   std::map<std::string, std::string>& metadata() { return metadata_; }

@@ -1,0 +1,165 @@
+// Jamming branches: synthetic records whose ISO compression and decompression branches jam at
+// different volume fractions (shared C1, alpha, p0, gamma_p, phi_c, phi_v). The joint isotropic fit
+// gives back each branch's nu_c and the shared coefficients within their standard errors, the
+// selection names the branches, and the parameter file carries them.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "demcal/calibration/calibrate.hpp"
+#include "demcal/calibration/selection.hpp"
+#include "synthetic.hpp"
+
+namespace dcal = demcal::calibration;
+namespace dc = demcal::constitutive;
+
+namespace {
+
+constexpr double kNuCompression = 0.657;
+constexpr double kNuDecompression = 0.664;
+
+synthetic::Truth TruthWith(double nu_c) {
+  synthetic::Truth t;
+  t.iso.gamma_p = 0.08;
+  t.iso.nu_c = nu_c;
+  return t;
+}
+
+// ISO: compression 0.673 -> 0.82 from a state of the compression branch, decompression
+// 0.82 -> 0.64 on the other branch (rows below its nu_c are unjammed); then D2 at two volume
+// fractions of the decompression branch. Relative noise `rel` on C*, phi_r and p*.
+demcal::records::RunRecord BranchRun(double rel, unsigned seed) {
+  const synthetic::Truth comp = TruthWith(kNuCompression);
+  const synthetic::Truth dec = TruthWith(kNuDecompression);
+  synthetic::Generator g(rel, 1e-4, seed);
+  demcal::records::RunRecord run;
+  run.seed = 3;
+  auto iso = synthetic::MakeTest("iso", "iso");
+  const int rows = 60;
+  for (int i = 0; i < rows; ++i) {
+    const double nu = 0.673 + (0.82 - 0.673) * i / (rows - 1);
+    iso.series.append_row(g.StateRow(comp, 0, nu, 0.0, 0.0, 0.0, 1.0));
+  }
+  for (int i = 1; i < rows; ++i) {
+    const double nu = 0.82 + (0.64 - 0.82) * i / (rows - 1);
+    iso.series.append_row(g.StateRow(dec, 1, nu, 0.0, 0.0, 0.0, 1.0));
+  }
+  run.tests.push_back(iso);
+  for (const double nu : {0.70, 0.76}) {
+    run.tests.push_back(g.Shear(dec, "d2", nu, 0.2, 10));
+  }
+  return run;
+}
+
+dcal::CalibrationOptions IsoOnly() {
+  dcal::CalibrationOptions o;
+  o.selection.modes = {"iso"};
+  o.anisotropy.enabled = false;
+  return o;
+}
+
+}  // namespace
+
+TEST(JammingBranches, SelectionNamesTheBranchOfEveryState) {
+  const int rows_of_compression = 60;
+  const auto run = BranchRun(1e-3, 1);
+  const dcal::SelectedData d = dcal::SelectData(run, IsoOnly().selection);
+  int comp = 0, dec = 0, shear = 0;
+  for (const auto& s : d.states) {
+    if (s.test == "iso") {
+      EXPECT_EQ(s.jamming_branch, s.stage == 0 ? "compression" : "decompression") << s.row;
+      comp += s.stage == 0 ? 1 : 0;
+      dec += s.stage == 1 ? 1 : 0;
+    } else {
+      // Constant volume from the start: the test's start state.
+      EXPECT_EQ(s.branch, "constant_volume");
+      EXPECT_EQ(s.jamming_branch, s.test);
+      ++shear;
+    }
+  }
+  EXPECT_EQ(comp, rows_of_compression);
+  EXPECT_GT(dec, 40);
+  EXPECT_EQ(shear, 2 * 12);
+}
+
+TEST(JammingBranches, JointFitGivesBackEachBranchAndTheSharedLaws) {
+  for (const double rel : {3e-3, 3e-4}) {
+    const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(rel, 5), IsoOnly());
+    ASSERT_TRUE(r.report.isotropic.converged) << r.report.isotropic.report;
+    const dc::ModelParameters& p = r.parameters;
+    const auto branches = p.BranchNuC();
+    ASSERT_EQ(branches.size(), 2U);
+    EXPECT_EQ(branches[0]->name, "nu_c.compression");
+    EXPECT_EQ(branches[1]->name, "nu_c.decompression");
+    const synthetic::Truth t = TruthWith(kNuCompression);
+    const std::pair<const char*, double> truth[] = {{"nu_c.compression", kNuCompression},
+                                                    {"nu_c.decompression", kNuDecompression},
+                                                    {"C1", t.iso.C1},
+                                                    {"alpha", t.iso.alpha},
+                                                    {"phi_c", t.iso.phi_c},
+                                                    {"phi_v", t.iso.phi_v},
+                                                    {"p0", t.iso.p0},
+                                                    {"gamma_p", t.iso.gamma_p}};
+    for (const auto& [name, v] : truth) {
+      const dc::Parameter& q = p.at(name);
+      ASSERT_TRUE(q.std_error.has_value()) << name;
+      EXPECT_LE(std::abs(q.value - v), 3.0 * *q.std_error)
+          << name << " = " << q.value << " +- " << *q.std_error << ", truth " << v << " (noise "
+          << rel << ")";
+    }
+    // The two branches are told apart: their difference is many standard errors.
+    EXPECT_GT(kNuDecompression - kNuCompression, 10.0 * *p.at("nu_c.decompression").std_error);
+    // nu_c, where a path starts, is the compression branch's value with its error.
+    EXPECT_EQ(p.value("nu_c"), p.value("nu_c.compression"));
+    EXPECT_EQ(p.at("nu_c").std_error, p.at("nu_c.compression").std_error);
+    // Each branch's upper bound is capped below its own lowest state (compression 0.673,
+    // decompression the lowest jammed state, below 0.67).
+    EXPECT_NEAR(*p.at("nu_c.compression").upper, 0.673, 1e-6);
+    EXPECT_LT(*p.at("nu_c.decompression").upper, 0.67);
+    EXPECT_GT(*p.at("nu_c.decompression").upper, kNuDecompression);
+  }
+}
+
+TEST(JammingBranches, OneBranchSelectedIsOneNuC) {
+  dcal::CalibrationOptions o = IsoOnly();
+  o.selection.branch = "decompression";
+  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 2), o);
+  const auto branches = r.parameters.BranchNuC();
+  ASSERT_EQ(branches.size(), 1U);
+  EXPECT_EQ(branches[0]->name, "nu_c.decompression");
+  EXPECT_NEAR(r.parameters.value("nu_c"), kNuDecompression, 3.0 * *branches[0]->std_error);
+  EXPECT_EQ(r.report.isotropic.free_names.size(), 7U);
+}
+
+TEST(JammingBranches, DeviatoricTestsGetTheNuCOfTheirStartState) {
+  dcal::CalibrationOptions o = IsoOnly();
+  o.selection.modes = {"iso", "d2"};
+  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 3), o);
+  const dc::ModelParameters& p = r.parameters;
+  ASSERT_EQ(p.BranchNuC().size(), 4U);
+  for (const char* name : {"nu_c.d2_nu0.700", "nu_c.d2_nu0.760"}) {
+    const dc::Parameter& q = p.at(name);
+    ASSERT_TRUE(q.std_error.has_value()) << name;
+    EXPECT_LE(std::abs(q.value - kNuDecompression), 3.0 * *q.std_error) << name;
+  }
+}
+
+TEST(JammingBranches, TheParameterFileCarriesTheBranches) {
+  dcal::CalibrationOptions o = IsoOnly();
+  o.selection.modes = {"iso", "d2"};
+  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 4), o);
+  const std::string text = dcal::ParameterFileText(r, o);
+  EXPECT_NE(text.find("[jamming.branches]"), std::string::npos);
+  EXPECT_NE(text.find("\"d2_nu0.700\" = { value = "), std::string::npos);
+  const dc::ModelParameters back = dc::ModelParameters::FromToml(text, "branches.toml");
+  ASSERT_EQ(back.BranchNuC().size(), r.parameters.BranchNuC().size());
+  for (const dc::Parameter* b : r.parameters.BranchNuC()) {
+    EXPECT_EQ(back.at(b->name), *b) << b->name;
+  }
+  // As --initial: the branches start from their own values and the refit lands on the same ones.
+  const dcal::CalibrationResult again = dcal::Calibrate(BranchRun(1e-3, 4), o, back);
+  for (const dc::Parameter* b : r.parameters.BranchNuC()) {
+    EXPECT_NEAR(again.parameters.value(b->name), b->value, 0.1 * *b->std_error) << b->name;
+  }
+}
