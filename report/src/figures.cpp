@@ -7,8 +7,10 @@
 #include <limits>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string_view>
 
 #include "demcal/common/printable.hpp"
@@ -725,8 +727,9 @@ class Builder {
         }
         const std::vector<dc::StrainSegment> path = {
             dc::SegmentByDeviatoricStrain(dir, e_max, mode)};
-        const dc::Prediction pred = dc::Predict(*ctx_.params, path, opt);
-        for (const auto& smp : pred.samples) {
+        const std::optional<dc::Prediction> pred =
+            TryPredict(path, opt, "the model along test '" + t->name + "'");
+        for (const auto& smp : pred ? pred->samples : std::vector<dc::PointSample>{}) {
           model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(e0 + smp.eps_dev);
           model.Cell(fabric ? smp.F_d : smp.s);
         }
@@ -798,6 +801,18 @@ class Builder {
     return x1 > x0 ? y0 + (y1 - y0) * (x - x0) / (x1 - x0) : y1;
   }
 
+  // The model along `path`, or nothing (and a note naming `what`) when the driver refuses the
+  // parameters or the path: a report of a fit that failed validation still shows the data.
+  std::optional<dc::Prediction> TryPredict(const std::vector<dc::StrainSegment>& path,
+                                           const dc::DriverOptions& opt, const std::string& what) {
+    try {
+      return dc::Predict(*ctx_.params, path, opt);
+    } catch (const std::invalid_argument& e) {
+      out_.skipped.push_back(what + ": the model is not drawn: " + std::string(e.what()));
+      return std::nullopt;
+    }
+  }
+
   // Figure 6: the model along the UNI path against the UNI data.
   void UniPrediction() {
     const TestRecord* t = nullptr;
@@ -832,20 +847,30 @@ class Builder {
     const double nu_start = nu.front();
     const double nu_end = nu.back();
     const dc::Vector3 dir = dc::ModeDirection(dc::Mode::kUni);
+    const auto inside = [](double v) { return v > 0.0 && v < 1.0; };
     std::vector<dc::StrainSegment> path;
-    if (nu_top > nu_start)
-      path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
-    if (nu_end < nu_top) path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
+    if (!inside(nu_start) || !inside(nu_top) || !inside(nu_end)) {
+      out_.skipped.push_back(
+          "figure 6 (prediction of UNI): the model is not drawn: the volume "
+          "fractions of test '" +
+          t->name + "' leave (0, 1)");
+    } else {
+      if (nu_top > nu_start)
+        path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
+      if (nu_end < nu_top)
+        path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
+    }
     Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed"});
     std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
-    if (!path.empty() && nu_start > 0.0 && nu_top < 1.0) {
+    if (!path.empty()) {
       dc::DriverOptions opt;
       opt.nu0 = nu_start;
       opt.reference_direction = dir;
       opt.s0 = 0.0;
       opt.max_strain_increment = 2e-4;
-      const dc::Prediction pred = dc::Predict(*ctx_.params, path, opt);
-      for (const auto& smp : pred.samples) {
+      const std::optional<dc::Prediction> pred =
+          TryPredict(path, opt, "figure 6 (prediction of UNI)");
+      for (const auto& smp : pred ? pred->samples : std::vector<dc::PointSample>{}) {
         const int seg = std::max(smp.segment, 0);
         model.Row().Cell(seg == 0 ? "load" : "unload").Cell(smp.nu).Cell(smp.eps_dev);
         model.Cell(smp.p_star).Cell(smp.s);
