@@ -185,6 +185,8 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
     // The jamming branch of each row (StateSample::jamming_branch): the last volume-changing
     // branch of the test, counted on every row (also the rows the rules drop).
     std::string last_branch;
+    const std::vector<double>* eps_dev_all =
+        t.series.has("eps_dev") ? &t.series.at("eps_dev").values : nullptr;
     for (std::size_t i = 0; i < rows; ++i) {
       ++sum.rows_seen;
       if (!std::isfinite(nu[i])) {
@@ -258,6 +260,9 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
       s.C_star = C_star[i];
       s.phi_r = phi_r[i];
       s.p_star = p_star[i];
+      if (eps_dev_all != nullptr && std::isfinite((*eps_dev_all)[i])) {
+        s.eps_dev = (*eps_dev_all)[i];
+      }
       out.states.push_back(std::move(s));
     }
 
@@ -324,6 +329,40 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
     }
     c.nu = nu_sum / nu_n;
     out.curves.push_back(std::move(c));
+  }
+  return out;
+}
+
+JammingDensitySeries MeasureJammingDensity(
+    const SelectedData& data, const constitutive::IsotropicCoefficients<double>& shared) {
+  JammingDensitySeries out;
+  const StateSample* previous = nullptr;
+  JammingDensitySample last;
+  double nu_first = 0.0;
+  for (const StateSample& s : data.states) {
+    JammingDensitySample j;
+    j.state = &s;
+    if (previous == nullptr || previous->test != s.test) {
+      nu_first = s.nu;
+    } else {
+      j.path_volumetric = last.path_volumetric + std::abs(std::log(previous->nu / s.nu));
+      const double d = s.eps_dev - previous->eps_dev;
+      j.path_deviatoric = last.path_deviatoric + (std::isfinite(d) ? std::abs(d) : 0.0);
+    }
+    j.eps_v = std::log(nu_first / s.nu);
+    if (const auto n = constitutive::JammingDensityFromPressure(s.nu, s.p_star, shared)) {
+      j.nu_c_p = *n;
+    } else {
+      ++out.undefined_p;
+    }
+    if (const auto n = constitutive::JammingDensityFromCoordination(s.nu, s.C_star, shared)) {
+      j.nu_c_C = *n;
+    } else {
+      ++out.undefined_C;
+    }
+    out.samples.push_back(j);
+    last = j;
+    previous = &s;
   }
   return out;
 }

@@ -163,3 +163,67 @@ TEST(JammingBranches, TheParameterFileCarriesTheBranches) {
     EXPECT_NEAR(again.parameters.value(b->name), b->value, 0.1 * *b->std_error) << b->name;
   }
 }
+
+// The jamming density of each state: records whose nu_c drifts from row to row (known), p* and C*
+// without noise; inverting the laws with the true shared coefficients gives back each row's nu_c.
+TEST(JammingDensity, EveryStateGivesBackItsOwnNuC) {
+  synthetic::Truth t = TruthWith(kNuCompression);
+  synthetic::Generator g(0.0, 0.0, 1);
+  demcal::records::RunRecord run;
+  auto iso = synthetic::MakeTest("iso", "iso");
+  auto nu_c_of_row = [](int i) { return 0.657 + 0.00015 * i; };
+  const int rows = 40;
+  for (int i = 0; i < rows; ++i) {
+    const double nu = 0.673 + 0.004 * i;
+    t.iso.nu_c = nu_c_of_row(i);
+    iso.series.append_row(g.StateRow(t, 0, nu, 0.0, 0.0, 0.0, 1.0));
+  }
+  run.tests.push_back(iso);
+  dcal::SelectionOptions o = IsoOnly().selection;
+  o.nu_c_guess = 0.665;
+  const dcal::SelectedData d = dcal::SelectData(run, o);
+  ASSERT_EQ(d.states.size(), static_cast<std::size_t>(rows));
+  const dcal::JammingDensitySeries j = dcal::MeasureJammingDensity(d, t.iso);
+  ASSERT_EQ(j.samples.size(), d.states.size());
+  EXPECT_EQ(j.undefined_p, 0);
+  EXPECT_EQ(j.undefined_C, 0);
+  for (const auto& s : j.samples) {
+    const int i = s.state->row;
+    EXPECT_NEAR(s.nu_c_p, nu_c_of_row(i), 1e-12) << i;
+    EXPECT_NEAR(s.nu_c_C, nu_c_of_row(i), 1e-12) << i;
+    EXPECT_NEAR(s.eps_v, std::log(0.673 / s.state->nu), 1e-15);
+    EXPECT_NEAR(s.path_volumetric, -s.eps_v, 1e-12);  // monotonic compression
+    EXPECT_EQ(s.path_deviatoric, 0.0);
+  }
+}
+
+// States where the inversion is not defined are NaN and counted: p* = 0 or C* <= C0, and a p* no
+// nu_c in the bracket reaches.
+TEST(JammingDensity, UndefinedStatesAreCounted) {
+  const synthetic::Truth t = TruthWith(kNuCompression);
+  dcal::SelectedData d;
+  auto add = [&d](double nu, double C_star, double p_star, double eps_dev) {
+    dcal::StateSample s;
+    s.test = "custom";
+    s.mode = "custom";
+    s.nu = nu;
+    s.C_star = C_star;
+    s.p_star = p_star;
+    s.eps_dev = eps_dev;
+    d.states.push_back(s);
+  };
+  const auto state = demcal::constitutive::EvaluateIsotropic(0.70, t.iso);
+  add(0.70, state.C_star, state.p_star, 0.0);
+  add(0.70, 0.0, 0.0, 0.1);    // unjammed
+  add(0.70, 5.0, 50.0, 0.25);  // C* below C0, p* beyond any nu_c
+  const dcal::JammingDensitySeries j = dcal::MeasureJammingDensity(d, t.iso);
+  ASSERT_EQ(j.samples.size(), 3U);
+  EXPECT_NEAR(j.samples[0].nu_c_p, kNuCompression, 1e-12);
+  EXPECT_TRUE(std::isnan(j.samples[1].nu_c_p));
+  EXPECT_TRUE(std::isnan(j.samples[1].nu_c_C));
+  EXPECT_TRUE(std::isnan(j.samples[2].nu_c_p));
+  EXPECT_TRUE(std::isnan(j.samples[2].nu_c_C));
+  EXPECT_EQ(j.undefined_p, 2);
+  EXPECT_EQ(j.undefined_C, 2);
+  EXPECT_NEAR(j.samples[2].path_deviatoric, 0.25, 1e-15);
+}

@@ -3,11 +3,13 @@
 // p*)) and which shear curves enter the anisotropy block (s and F_d against the deviatoric strain
 // of the shear stage). Every rule is a named option with a default; the options are written into
 // the parameter file. Rules and defaults: docs/calibration.md, "Data selection".
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "demcal/constitutive/laws.hpp"
 #include "demcal/records/record.hpp"
 
 namespace demcal::calibration {
@@ -69,6 +71,9 @@ struct StateSample {
   double C_star = 0.0;
   double phi_r = 0.0;
   double p_star = 0.0;
+  // eps_dev of the records (paper eq. 7 of the strain from the test's start); NaN when the
+  // records have no such column or the row holds no finite value.
+  double eps_dev = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The shear stage of one deviatoric test: e = eps_dev - eps_dev at the stage start.
@@ -108,5 +113,32 @@ struct SelectedData {
 // Throws DataError (a column missing, NaN with nan_policy "error") and std::invalid_argument
 // (invalid options).
 SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& options);
+
+// The jamming density of one selected state (docs/theory.md, "The jamming density of each
+// state"), with the strain history of its test up to it.
+struct JammingDensitySample {
+  const StateSample* state = nullptr;  // into the SelectedData given
+  // Strain history from the test's first selected state, along its selected states:
+  double eps_v = 0.0;            // ln(nu_first / nu): volumetric strain, negative in compression
+  double path_volumetric = 0.0;  // sum of |d eps_v|
+  double path_deviatoric = 0.0;  // sum of |d eps_dev| (0 where eps_dev is not finite)
+  // nu_c at which the law through the state's nu gives its p* (bisection) and its C* (closed
+  // form), the other coefficients held; NaN where not defined (p* <= 0, C* <= C0, beyond the
+  // bracket of JammingDensityFromPressure).
+  double nu_c_p = std::numeric_limits<double>::quiet_NaN();
+  double nu_c_C = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct JammingDensitySeries {
+  std::vector<JammingDensitySample> samples;  // every state of `data`, tests in order
+  int undefined_p = 0;                        // states whose nu_c_p is NaN
+  int undefined_C = 0;                        // states whose nu_c_C is NaN
+};
+
+// nu_c of every state of `data` from the shared coefficients `shared` (its nu_c is not used):
+// the series to draw against the strain history of each test, and to fit the evolution law of
+// nu_c on. States are grouped by test in the order of data.states.
+JammingDensitySeries MeasureJammingDensity(
+    const SelectedData& data, const constitutive::IsotropicCoefficients<double>& shared);
 
 }  // namespace demcal::calibration

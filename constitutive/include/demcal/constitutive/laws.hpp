@@ -23,7 +23,10 @@
 //   C = C0 (1 - phi_c), p* = 0. For alpha < 1 the derivative of C* with respect to nu and nu_c is
 //   infinite from above; the value returned at x == 0 carries zero derivative in those directions
 //   (and in alpha and C1, whose derivatives vanish in the limit), never NaN or Inf.
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 
 namespace demcal::constitutive {
 
@@ -140,6 +143,53 @@ IsotropicState<T> EvaluateIsotropic(const T& nu, const IsotropicCoefficients<T>&
   s.C = Coordination(s.C_star, s.phi_r);
   s.p_star = Pressure(nu, c.p0, c.gamma_p, c.nu_c, s.C);
   return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The jamming density of a state (docs/theory.md, "The jamming density of each state"): the nu_c
+// at which the fitted law, with every other coefficient of c held, passes through the measured
+// value at the state's nu. nullopt where that nu_c is not defined.
+
+// From C* (eq. 2), closed form: nu_c = nu / (1 + ((C* - C0) / C1)^(1/alpha)). Defined for
+// C* > C0, C1 > 0, alpha > 0 and finite inputs.
+inline std::optional<double> JammingDensityFromCoordination(
+    double nu, double C_star, const IsotropicCoefficients<double>& c) {
+  if (!(std::isfinite(nu) && std::isfinite(C_star) && nu > 0.0 && C_star > c.C0 && c.C1 > 0.0 &&
+        c.alpha > 0.0)) {
+    return std::nullopt;
+  }
+  const double x = std::pow((C_star - c.C0) / c.C1, 1.0 / c.alpha);
+  return std::isfinite(x) ? std::optional<double>(nu / (1.0 + x)) : std::nullopt;
+}
+
+// From p* (eq. 4 with C = C*(1 - phi_r)), by bisection. On the bracket nu_c in [L, nu), with
+// L = nu max(1/2, exp(-1 / (2 gamma_p))) (the second term for gamma_p > 0 only), p*(nu; nu_c)
+// falls strictly from p*(nu; L) to 0 as nu_c rises (-eps_v = ln(nu / nu_c) stays below the
+// maximum of e (1 - gamma_p e), at e = 1 / (2 gamma_p), and C*, 1 - phi_r and 1 / nu_c all fall),
+// so the root is unique when 0 < p* < p*(nu; L); otherwise nullopt. Accurate to a few ulp of nu.
+inline std::optional<double> JammingDensityFromPressure(double nu, double p_star,
+                                                        const IsotropicCoefficients<double>& c) {
+  if (!(std::isfinite(nu) && std::isfinite(p_star) && nu > 0.0 && nu < 1.0 && p_star > 0.0)) {
+    return std::nullopt;
+  }
+  double lo = 0.5 * nu;
+  if (c.gamma_p > 0.0) {
+    lo = std::max(lo, nu * std::exp(-0.5 / c.gamma_p));
+  }
+  auto p_at = [&](double nu_c) {
+    IsotropicCoefficients<double> k = c;
+    k.nu_c = nu_c;
+    return Pressure(nu, k);
+  };
+  if (!(p_star < p_at(lo))) {
+    return std::nullopt;
+  }
+  double hi = nu;  // p*(nu; nu) = 0 < p_star
+  for (int i = 0; i < 200 && hi - lo > 4.0 * std::numeric_limits<double>::epsilon() * nu; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (p_at(mid) > p_star ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
 }
 
 // ---------------------------------------------------------------------------------------------
