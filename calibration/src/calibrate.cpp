@@ -152,14 +152,8 @@ CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOpti
   CalibrationResult result = detail::CalibrateOnce(run, options, initial);
   const auto replicas = detail::Replicas(run);
   if (replicas.size() >= 2) {
-    ReplicaSpread spread = detail::FitReplicas(run, replicas, options, initial, result.parameters);
-    for (const auto& f : spread.failed) {
-      result.report.warnings.push_back("replica fit failed: " + f);
-    }
-    if (spread.seeds.size() < 2) {
-      result.report.warnings.push_back(
-          "fewer than two replicas could be fitted alone: no sample-to-sample spread");
-    }
+    ReplicaSpread spread = detail::FitReplicas(run, replicas, options, initial, result);
+    detail::AddReplicaWarnings(spread, result.report.warnings);
     result.report.replicas = std::move(spread);
   }
   return result;
@@ -242,7 +236,7 @@ std::string SummaryText(const CalibrationResult& result) {
       if (p.std_error) {
         os << " +- " << *p.std_error;
       }
-      os << "; replicas " << r.mean[j] << " +- " << r.std_dev[j] << "\n";
+      os << "; replicas " << r.mean[j] << " +- " << r.std_dev[j] << " (n = " << r.n[j] << ")\n";
     }
   }
   if (!rep.warnings.empty()) {

@@ -38,11 +38,15 @@ CalibrationResult CalibrateOnce(const records::RunRecord& run, const Calibration
                                 const constitutive::ModelParameters& initial);
 // The replica of each test: its "seed" number (tests without one belong to no replica).
 std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run);
-// Each replica fitted alone; the spread of the parameters free in `pooled` and in every replica.
+// Each replica fitted alone; the spread around the pooled fit, counted as ReplicaSpread says.
 ReplicaSpread FitReplicas(const records::RunRecord& run,
                           const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
                           const CalibrationOptions& options,
                           const constitutive::ModelParameters& initial,
-                          const constitutive::ModelParameters& pooled);
+                          const CalibrationResult& pooled);
+// The warnings of the pooled fit about its replicas: failed replica fits, too few replicas,
+// parameters counted from fewer than all replicas, and how many warnings the replicas' own fits
+// have (their text is in spread.warnings).
+void AddReplicaWarnings(const ReplicaSpread& spread, std::vector<std::string>& warnings);
 
 }  // namespace demcal::calibration::detail

@@ -1,13 +1,89 @@
-// Replicas: each seed's tests fitted alone, and the spread of the values (docs/calibration.md).
+// Replicas: each seed's tests fitted alone, and the spread of the values (docs/calibration.md,
+// "Replicas"; the counting rules are those of ReplicaSpread in calibrate.hpp).
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "fit_blocks.hpp"
 
 namespace demcal::calibration::detail {
 
 namespace dc = demcal::constitutive;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string SeedText(std::uint64_t seed) {
+  std::string s = "seed ";  // not "seed " + ...: GCC 12 warns falsely (-Wrestrict)
+  s += std::to_string(seed);
+  return s;
+}
+
+// The anisotropy quantity of a form coefficient "<quantity>.<coefficient>", or nullopt for an
+// isotropic parameter.
+std::optional<dc::AnisotropyQuantity> QuantityOf(const std::string& name) {
+  const std::string q = name.substr(0, name.find('.'));
+  for (int i = 0; i < dc::kAnisotropyQuantityCount; ++i) {
+    const auto aq = static_cast<dc::AnisotropyQuantity>(i);
+    if (name.find('.') != std::string::npos && dc::QuantityName(aq) == q) {
+      return aq;
+    }
+  }
+  return std::nullopt;
+}
+
+// The form fit a calibration chose for quantity q, or null when it kept the starting form.
+const FormFit* ChosenForm(const CalibrationReport& r, dc::AnisotropyQuantity q) {
+  for (const auto& f : r.forms) {
+    if (f.chosen && f.quantity == dc::QuantityName(q)) {
+      return &f;
+    }
+  }
+  return nullptr;
+}
+
+// Why replica fit `r` does not count for parameter `name` of the pooled fit, or "" when it does.
+std::string WhyNotCounted(const std::string& name, const CalibrationResult& pooled,
+                          const CalibrationResult& r) {
+  const std::string coefficient = name.substr(name.find('.') + 1);
+  const FitResult* fit = &r.report.isotropic;
+  std::string fit_name = name;
+  if (const auto q = QuantityOf(name)) {
+    const std::string qn(dc::QuantityName(*q));
+    const FormFit* chosen = ChosenForm(r.report, *q);
+    if (chosen == nullptr) {
+      const bool tried = std::any_of(r.report.forms.begin(), r.report.forms.end(),
+                                     [&](const FormFit& f) { return f.quantity == qn; });
+      return std::string(tried ? "no admissible form for " : "no shear fit determines ") + qn +
+             ": starting value kept";
+    }
+    const dc::FormKind kind = pooled.parameters.form(*q);
+    if (chosen->kind != kind) {
+      return "chose the " + std::string(dc::FormName(chosen->kind)) + " form of " + qn +
+             ", the pooled fit the " + std::string(dc::FormName(kind)) + " form";
+    }
+    fit = &chosen->fit;
+    fit_name = coefficient;
+  }
+  const int k = r.parameters.Index(name);
+  if (k < 0) {
+    return "has no parameter " + name;
+  }
+  if (r.parameters.parameters()[static_cast<std::size_t>(k)].fixed) {
+    return "held fixed";
+  }
+  if (Contains(fit->unidentifiable, fit_name)) {
+    return "not identifiable";
+  }
+  if (Contains(fit->at_bounds, fit_name)) {
+    return "on a bound";
+  }
+  return "";
+}
+
+}  // namespace
 
 std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run) {
   std::map<std::uint64_t, std::vector<std::size_t>> out;
@@ -25,9 +101,9 @@ std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRec
 ReplicaSpread FitReplicas(const records::RunRecord& run,
                           const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
                           const CalibrationOptions& options, const dc::ModelParameters& initial,
-                          const dc::ModelParameters& pooled) {
+                          const CalibrationResult& pooled) {
   ReplicaSpread spread;
-  std::vector<dc::ModelParameters> fits;
+  std::vector<CalibrationResult> fits;
   for (const auto& [seed, tests] : replicas) {
     // The run's header without its tests and checkpoint (copying the run would copy every
     // snapshot for each replica).
@@ -37,44 +113,94 @@ ReplicaSpread FitReplicas(const records::RunRecord& run,
       one.tests.push_back(run.tests[i]);
     }
     try {
-      fits.push_back(CalibrateOnce(one, options, initial).parameters);
+      fits.push_back(CalibrateOnce(one, options, initial));
       spread.seeds.push_back(seed);
     } catch (const std::exception& e) {
-      spread.failed.push_back("seed " + std::to_string(seed) + ": " + e.what());
+      spread.failed.push_back(SeedText(seed) + ": " + e.what());
     }
   }
-  for (const auto& p : pooled.parameters()) {
-    const bool everywhere = !p.fixed && std::all_of(fits.begin(), fits.end(), [&](const auto& f) {
-      const int k = f.Index(p.name);
-      return k >= 0 && !f.parameters()[static_cast<std::size_t>(k)].fixed;
-    });
-    if (everywhere) {
+  for (std::size_t k = 0; k < fits.size(); ++k) {
+    for (const auto& w : fits[k].report.warnings) {
+      spread.warnings.push_back(SeedText(spread.seeds[k]) + ": " + w);
+    }
+  }
+
+  for (const auto& p : pooled.parameters.parameters()) {
+    const auto q = QuantityOf(p.name);
+    // A form coefficient when the pooled fit chose its form; another parameter when every
+    // replica has it (the jamming branch of one replica's own test has no spread).
+    const bool shared = q ? ChosenForm(pooled.report, *q) != nullptr
+                          : std::all_of(fits.begin(), fits.end(), [&](const CalibrationResult& f) {
+                              return f.parameters.Index(p.name) >= 0;
+                            });
+    if (!p.fixed && shared) {
       spread.parameters.push_back(p.name);
     }
   }
-  for (const auto& f : fits) {
-    std::vector<double> v;
-    for (const auto& name : spread.parameters) {
-      v.push_back(f.value(name));
-    }
-    spread.values.push_back(std::move(v));
-  }
-  const std::size_t n = fits.size();
-  for (std::size_t j = 0; j < spread.parameters.size(); ++j) {
+  const std::size_t m = spread.parameters.size();
+  spread.values.assign(fits.size(), std::vector<double>(m, kNaN));
+  spread.n.assign(m, 0);
+  spread.mean.assign(m, kNaN);
+  spread.std_dev.assign(m, kNaN);
+  spread.left_out.assign(m, {});
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::string& name = spread.parameters[j];
     double sum = 0.0;
-    for (const auto& v : spread.values) {
-      sum += v[j];
+    for (std::size_t k = 0; k < fits.size(); ++k) {
+      const std::string why = WhyNotCounted(name, pooled, fits[k]);
+      if (!why.empty()) {
+        spread.left_out[j].push_back(SeedText(spread.seeds[k]) + ": " + why);
+        continue;
+      }
+      spread.values[k][j] = fits[k].parameters.value(name);
+      sum += spread.values[k][j];
+      ++spread.n[j];
     }
-    const double mean = n > 0 ? sum / static_cast<double>(n) : 0.0;
+    const int n = spread.n[j];
+    if (n == 0) {
+      continue;
+    }
+    const double mean = sum / n;
     double ss = 0.0;
     for (const auto& v : spread.values) {
-      ss += (v[j] - mean) * (v[j] - mean);
+      if (!std::isnan(v[j])) {
+        ss += (v[j] - mean) * (v[j] - mean);
+      }
     }
-    spread.mean.push_back(mean);
-    spread.std_dev.push_back(n > 1 ? std::sqrt(ss / static_cast<double>(n - 1))
-                                   : std::numeric_limits<double>::quiet_NaN());
+    spread.mean[j] = mean;
+    if (n > 1) {
+      spread.std_dev[j] = std::sqrt(ss / (n - 1));
+    }
   }
   return spread;
+}
+
+void AddReplicaWarnings(const ReplicaSpread& spread, std::vector<std::string>& warnings) {
+  for (const auto& f : spread.failed) {
+    warnings.push_back("replica fit failed: " + f);
+  }
+  if (spread.seeds.size() < 2) {
+    warnings.push_back("fewer than two replicas could be fitted alone: no sample-to-sample spread");
+  }
+  std::string partial;
+  for (std::size_t j = 0; j < spread.parameters.size(); ++j) {
+    if (!spread.left_out[j].empty()) {
+      if (!partial.empty()) {
+        partial += ", ";
+      }
+      partial += spread.parameters[j];
+      partial += " (n = " + std::to_string(spread.n[j]) + ")";
+    }
+  }
+  if (!partial.empty()) {
+    warnings.push_back("replica spread from fewer than the " + std::to_string(spread.seeds.size()) +
+                       " replicas fitted alone: " + partial +
+                       "; [calibration.replicas.parameters] left_out says why");
+  }
+  if (!spread.warnings.empty()) {
+    warnings.push_back("the replicas' own fits have " + std::to_string(spread.warnings.size()) +
+                       " warning(s), in [calibration.replicas] warnings");
+  }
 }
 
 }  // namespace demcal::calibration::detail

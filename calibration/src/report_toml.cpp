@@ -1,4 +1,5 @@
 // The [calibration] tables of the parameter file (docs/parameter-file.md), written with toml++.
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <sstream>
@@ -89,6 +90,15 @@ void PutValues(toml::table& t, const FitResult& f, const std::string& prefix,
     if (f.std_errors[i]) {
       t.insert_or_assign(key + "_std_error", *f.std_errors[i]);
     }
+  }
+}
+
+// A seed as a TOML integer, or as a decimal string above the largest TOML integer (2^63 - 1).
+void PushSeed(toml::array& a, std::uint64_t seed) {
+  if (seed <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    a.push_back(static_cast<std::int64_t>(seed));
+  } else {
+    a.push_back(std::to_string(seed));
   }
 }
 
@@ -257,24 +267,34 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   }
   cal.insert_or_assign("quality", std::move(quality));
   if (r.replicas) {
+    // Per parameter only the replicas counted (ReplicaSpread): their seeds and values, n, mean,
+    // std_dev (nan when n < 2) and the replicas left out with the reason.
     const ReplicaSpread& rs = *r.replicas;
     toml::table rep;
     toml::array seeds;
     for (const auto seed : rs.seeds) {
-      seeds.push_back(static_cast<std::int64_t>(seed));
+      PushSeed(seeds, seed);
     }
     rep.insert_or_assign("seeds", std::move(seeds));
     rep.insert_or_assign("failed", Strings(rs.failed));
+    rep.insert_or_assign("warnings", Strings(rs.warnings));
     toml::table params;
     for (std::size_t j = 0; j < rs.parameters.size(); ++j) {
       toml::table t;
+      toml::array counted;
       toml::array values;
-      for (const auto& v : rs.values) {
-        values.push_back(v[j]);
+      for (std::size_t k = 0; k < rs.values.size(); ++k) {
+        if (!std::isnan(rs.values[k][j])) {
+          PushSeed(counted, rs.seeds[k]);
+          values.push_back(rs.values[k][j]);
+        }
       }
+      t.insert_or_assign("n", static_cast<std::int64_t>(rs.n[j]));
+      t.insert_or_assign("seeds", std::move(counted));
       t.insert_or_assign("values", std::move(values));
       t.insert_or_assign("mean", rs.mean[j]);
       t.insert_or_assign("std_dev", rs.std_dev[j]);
+      t.insert_or_assign("left_out", Strings(rs.left_out[j]));
       params.insert_or_assign(rs.parameters[j], std::move(t));
     }
     rep.insert_or_assign("parameters", std::move(params));

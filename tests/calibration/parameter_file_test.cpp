@@ -210,7 +210,10 @@ dcal::CalibrationResult Filled(const std::vector<std::string>& s,
   rs.values = {{1, 2, 3}, {4, 5, 6}};
   rs.mean = {1, 2, 3};
   rs.std_dev = {0.1, 0.2, 0.3};
+  rs.n = {2, 2, 2};
+  rs.left_out = {several(), {}, several()};
   rs.failed = several();
+  rs.warnings = several();
   rep.replicas = rs;
   rep.warnings = several();
   return r;

@@ -125,14 +125,29 @@ struct Provenance {
 // Replicas: tests whose records carry different "seed" numbers come from independent packings
 // (config `seeds = [..]`). The main fit pools them; each replica is also fitted alone, with the
 // same options, and the spread of those values over the replicas is the sample-to-sample
-// uncertainty, beside the pooled fit's standard error.
+// uncertainty, beside the pooled fit's standard error (docs/calibration.md, "Replicas").
+//
+// The spread of a parameter counts only the replicas that fitted it: a form coefficient only
+// from replicas that chose the pooled fit's form for that quantity (a coefficient of another form
+// is another number), and no parameter a replica kept at its starting value (no shear fit
+// determined the quantity, or no form was admissible), held fixed, could not identify or ended on
+// a bound. So each parameter has its own count n, and the replicas left out of it are named.
 struct ReplicaSpread {
-  std::vector<std::uint64_t> seeds;         // replicas fitted alone, in increasing seed order
-  std::vector<std::string> parameters;      // free in the pooled fit and in every replica's fit
-  std::vector<std::vector<double>> values;  // values[k][j]: replica k, parameter j
-  std::vector<double> mean;                 // per parameter, over the replicas
-  std::vector<double> std_dev;              // sample standard deviation (n - 1)
-  std::vector<std::string> failed;          // "seed S: why", replicas whose own fit failed
+  std::vector<std::uint64_t> seeds;  // replicas fitted alone, in increasing seed order
+  // Parameters free in the pooled fit: the form coefficients of the quantities it chose a form
+  // for, and the other parameters every replica has (not the jamming branch of one replica's own
+  // test). The per-parameter vectors below follow this order.
+  std::vector<std::string> parameters;
+  // values[k][j]: the value of parameters[j] in the fit of replica seeds[k]; NaN where that
+  // replica does not count for the parameter (left_out[j] says why).
+  std::vector<std::vector<double>> values;
+  std::vector<int> n;           // per parameter: replicas counted (the non-NaN values[k][j])
+  std::vector<double> mean;     // per parameter, over its n replicas (NaN when n = 0)
+  std::vector<double> std_dev;  // sample standard deviation (n - 1); NaN when n < 2
+  // Per parameter: "seed S: why" for each replica fitted alone but not counted.
+  std::vector<std::vector<std::string>> left_out;
+  std::vector<std::string> failed;    // "seed S: why", replicas whose own fit failed
+  std::vector<std::string> warnings;  // "seed S: ...", the warnings of each replica's own fit
 };
 
 struct CalibrationReport {
