@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <tuple>
 
@@ -47,6 +48,52 @@ struct FormResidual {
     return true;
   }
 };
+
+// The smallest offset x0 of a power form fitted with its offset (FormKind::kPower).
+constexpr double kMinPowerX0 = 1e-6;
+
+// The form `kind` with coefficients `specs` fitted to the values y +- sigma at x.
+FitResult SolveForm(dc::FormKind kind, const std::vector<ParameterSpec>& specs,
+                    const std::vector<double>& x, const std::vector<double>& y,
+                    const std::vector<double>& sigma, const SolverOptions& so) {
+  LeastSquaresProblem problem(specs);
+  const int count = static_cast<int>(specs.size());
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<FormResidual, 4>(
+        new FormResidual{kind, count, x[i], y[i], 1.0 / sigma[i]});
+    for (int k = 0; k < count; ++k) {
+      cost->AddParameterBlock(1);
+    }
+    cost->SetNumResiduals(1);
+    problem.AddResidualBlock(cost);
+  }
+  return problem.Solve(so);
+}
+
+// Start of the fitted offset of a power form a (x + x0)^b: the x0 of a log-spaced grid from 1e-3
+// to 10 whose fit of a and b (x0 held) has the lowest cost. With x0 free from the start, the
+// polish drifts along the valley where a, b and x0 trade off (b -> -infinity, x0 -> infinity is
+// the exponential) and stops far from the minimum; the grid puts it in the right basin.
+double BestPowerOffset(std::vector<ParameterSpec> specs, const std::vector<double>& x,
+                       const std::vector<double>& y, const std::vector<double>& sigma,
+                       const SolverOptions& so) {
+  specs[2].fixed = true;
+  double best = 0.1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= 16; ++i) {
+    specs[2].value = 1e-3 * std::pow(10.0, i / 4.0);
+    try {
+      const FitResult f = SolveForm(dc::FormKind::kPower, specs, x, y, sigma, so);
+      if (f.final_cost < best_cost) {
+        best_cost = f.final_cost;
+        best = specs[2].value;
+      }
+    } catch (const std::exception&) {
+      continue;  // an offset the solver cannot start from; the others decide
+    }
+  }
+  return best;
+}
 
 FitResult FitSaturation(const ShearCurve& c, const std::vector<double>& y,
                         const AnisotropyOptions& ao) {
@@ -169,11 +216,16 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
                    {"b", 0.0, false, std::nullopt, std::nullopt}};
           break;
         case dc::FormKind::kPower: {
+          // x0 = 0: the plain power law, b >= 0 (a falling one is infinite at jamming). x0 > 0,
+          // given or fitted: b of either sign, finite on the whole jammed domain.
           const double a0 = std::max(std::abs(mean), 1e-6);
-          specs = {{"a", a0, false, rate ? 1e-12 : 0.0, std::nullopt},
-                   {"b", 0.0, false, ao.power_x0 == 0.0 ? std::optional<double>(0.0) : std::nullopt,
-                    std::nullopt},
-                   {"x0", ao.power_x0, true, std::nullopt, std::nullopt}};
+          const bool rising_only = ao.power_x0 == 0.0 && !ao.fit_power_x0;
+          specs = {
+              {"a", a0, false, rate ? 1e-12 : 0.0, std::nullopt},
+              {"b", 0.0, false, rising_only ? std::optional<double>(0.0) : std::nullopt,
+               std::nullopt},
+              {"x0", ao.power_x0, !ao.fit_power_x0,
+               ao.fit_power_x0 ? std::optional<double>(kMinPowerX0) : std::nullopt, std::nullopt}};
           break;
         }
         case dc::FormKind::kExponential:
@@ -188,21 +240,13 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
         fits.push_back(std::move(ff));
         continue;
       }
-      LeastSquaresProblem problem(specs);
-      const int count = static_cast<int>(specs.size());
-      for (std::size_t i = 0; i < y.size(); ++i) {
-        auto* cost = new ceres::DynamicAutoDiffCostFunction<FormResidual, 4>(
-            new FormResidual{kind, count, x[i], y[i], 1.0 / sigma[i]});
-        for (int k = 0; k < count; ++k) {
-          cost->AddParameterBlock(1);
-        }
-        cost->SetNumResiduals(1);
-        problem.AddResidualBlock(cost);
-      }
       SolverOptions so = ao.solver;
       so.global.enabled = false;  // forms are smooth in their coefficients; start from the mean
       try {
-        ff.fit = problem.Solve(so);
+        if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
+          specs[2].value = BestPowerOffset(specs, x, y, sigma, so);
+        }
+        ff.fit = SolveForm(kind, specs, x, y, sigma, so);
       } catch (const std::exception& e) {
         ff.note = e.what();
         fits.push_back(std::move(ff));

@@ -186,6 +186,7 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   }
   an.insert_or_assign("forms", std::move(forms));
   an.insert_or_assign("power_x0", ao.power_x0);
+  an.insert_or_assign("power_x0_fitted", ao.fit_power_x0);
   PutSolver(an, ao.solver);
   toml::array tests;
   for (const auto& sf : r.shear_fits) {

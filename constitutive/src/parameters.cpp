@@ -179,6 +179,17 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
         if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
           return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
         }
+        {
+          // Monotone in x, so finite on the domain when finite at both ends (a falling power law
+          // with a tiny x0 overflows at jamming).
+          const double at_jamming = EvaluateForm(f, 0.0);
+          const double at_one = EvaluateForm(f, x_max);
+          if (!(std::isfinite(at_jamming) && std::isfinite(at_one))) {
+            return fail(coef("b"), qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
+                                       FormatNumber(at_jamming) + " at jamming and " +
+                                       FormatNumber(at_one) + " at nu = 1");
+          }
+        }
         break;
     }
   }

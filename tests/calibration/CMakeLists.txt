@@ -10,5 +10,6 @@ demcal_add_test(calibration
     degenerate_test.cpp
     parameter_file_test.cpp
     replicas_test.cpp
+    power_form_test.cpp
     branches_test.cpp
   LIBS demcal::calibration tomlplusplus::tomlplusplus)

@@ -2,6 +2,8 @@
 // limits at and below jamming, and their monotonicity above jamming.
 #include <array>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -157,4 +159,29 @@ TEST(Forms, Names) {
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kConstant), 1);
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kLinear), 2);
   EXPECT_EQ(dc::FormCoefficientCount(dc::FormKind::kPower), 3);
+}
+
+// A power form falls with nu when b < 0; it is admissible exactly where it is finite on the whole
+// jammed domain x in [0, 1/nu_c - 1]: x0 > 0 and no overflow at jamming.
+TEST(Forms, AFallingPowerLawIsAdmissibleWhereItIsFinite) {
+  const auto valid = [](double a, double b, double x0, std::string* why) {
+    dc::ModelParameters mp;
+    mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kPower, std::vector{a, b, x0});
+    return mp.IsValid(why);
+  };
+  std::string why;
+  EXPECT_TRUE(valid(4.0, -0.8, 0.05, &why)) << why;
+  // Python: 4 * 0.05**-0.8, 4 * (1/0.665 - 1 + 0.05)**-0.8
+  EXPECT_DOUBLE_EQ(dc::EvaluateForm<double>(dc::FormKind::kPower, {4.0, -0.8, 0.05}, 0.0),
+                   43.94242173224471);
+  EXPECT_NEAR(dc::EvaluateForm<double>(dc::FormKind::kPower, {4.0, -0.8, 0.05}, 1 / 0.665 - 1),
+              6.41805010348525, 1e-12);
+  EXPECT_TRUE(valid(4.0, -40.0, 1e-3, &why)) << why;  // 4e120 at jamming: large, finite
+  EXPECT_FALSE(valid(4.0, -0.8, 0.0, &why));          // infinite at jamming
+  EXPECT_NE(why.find("beta_s.b"), std::string::npos) << why;
+  EXPECT_FALSE(valid(4.0, -40.0, 1e-10, &why));  // 4e400 overflows
+  EXPECT_NE(why.find("beta_s.b"), std::string::npos) << why;
+  EXPECT_NE(why.find("must be finite"), std::string::npos) << why;
+  EXPECT_FALSE(valid(4.0, 0.5, -0.01, &why));  // a negative offset
+  EXPECT_NE(why.find("beta_s.x0"), std::string::npos) << why;
 }

@@ -55,7 +55,10 @@ struct AnisotropyOptions {
   std::vector<constitutive::FormKind> forms{
       constitutive::FormKind::kConstant, constitutive::FormKind::kLinear,
       constitutive::FormKind::kPower, constitutive::FormKind::kExponential};
-  double power_x0 = 0.0;  // offset of the power form, held fixed (b >= 0 when 0)
+  // Offset x0 of the power form a (x + x0)^b: held at power_x0 (b >= 0 when 0, b of either sign
+  // when > 0, so the form can fall), or fitted (x0 > 0, b of either sign) when fit_power_x0.
+  double power_x0 = 0.0;
+  bool fit_power_x0 = false;
   SolverOptions solver = DefaultSolver();
 
   static SolverOptions DefaultSolver();

@@ -4,7 +4,9 @@
 // "Volume-fraction dependence"), chosen by name in the parameter file:
 //   "constant":  f(x) = a
 //   "linear":    f(x) = a + b x
-//   "power":     f(x) = a (x + x0)^b      (x0 >= 0; x0 = 0 is the plain power law a x^b)
+//   "power":     f(x) = a (x + x0)^b      (x0 >= 0; x0 = 0 is the plain power law a x^b, which
+//                                          needs b >= 0; with x0 > 0 any b, so b < 0 is a
+//                                          power law that falls with nu, finite at jamming)
 //   "exponential": f(x) = a exp(b x)      (keeps the sign of a at every nu: a coefficient that
 //                                          falls with nu without crossing zero)
 // Forms are evaluated at max(x, 0): below jamming the driver carries no anisotropy, and a form
