@@ -200,7 +200,9 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o
       s.test = t.name;
       s.mode = t.mode;
       s.row = static_cast<int>(i);
-      s.stage = std::isfinite(stage[i]) ? static_cast<int>(stage[i]) : -1;
+      // A stage is a small integer; anything else (NaN, 1e300) is no stage (the cast of a double
+      // outside the range of int is undefined).
+      s.stage = std::abs(stage[i]) < 1e6 ? static_cast<int>(stage[i]) : -1;
       s.end_state = i + 1 == rows;
       s.nu = nu[i];
       // Branch.
