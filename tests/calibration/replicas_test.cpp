@@ -182,6 +182,15 @@ bool HasWarning(const std::vector<std::string>& warnings, const std::string& par
 
 const std::vector<double> kNus = {0.68, 0.70, 0.72, 0.74, 0.76, 0.78};
 
+// Without the global stages: the synthetic truth is near the default start, and each test
+// calibrates seven times.
+dcal::CalibrationOptions Fast() {
+  dcal::CalibrationOptions o;
+  o.isotropic.solver.global.enabled = false;
+  o.anisotropy.solver.global.enabled = false;
+  return o;
+}
+
 // Replicas first_seed and first_seed + 1 from the default laws, first_seed + 2 from `third` (noise
 // seeds noise, noise + 1, noise + 2): each alone in *runs, all three in the run returned.
 demcal::records::RunRecord ThreeReplicas(const shear_laws::Laws& third, unsigned noise,
@@ -201,7 +210,7 @@ demcal::records::RunRecord ThreeReplicas(const shear_laws::Laws& third, unsigned
 // Seed 3's fabric saturates at negative F_max, which no linear form may have: it keeps its
 // starting F_max (a linear form, as the pooled fit's, at 0.05 + 0 x), and that is no estimate.
 TEST(Replicas, ACoefficientAReplicaCouldNotFitIsLeftOutOfItsSpread) {
-  dcal::CalibrationOptions o;
+  dcal::CalibrationOptions o = Fast();
   o.anisotropy.forms = {dc::FormKind::kLinear};
   dc::ModelParameters initial;
   initial.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kLinear, std::vector{0.05, 0.0});
@@ -242,7 +251,7 @@ TEST(Replicas, ACoefficientAReplicaCouldNotFitIsLeftOutOfItsSpread) {
 // replicas choose different forms, and a coefficient of one form (beta_s.a is the intercept of
 // the linear form, the prefactor of the exponential) is not averaged with the other's.
 TEST(Replicas, ReplicasThatChoseAnotherFormAreLeftOutOfItsCoefficients) {
-  dcal::CalibrationOptions o;
+  dcal::CalibrationOptions o = Fast();
   o.anisotropy.forms = {dc::FormKind::kLinear, dc::FormKind::kExponential};
   shear_laws::Laws falling;
   falling.beta_s = [](double x) { return 60.0 * std::exp(-8.0 * x); };
