@@ -32,6 +32,7 @@ add_executable(demcal
   src/mpi_world.cpp
   src/output_lock.cpp
   src/cmd_fit.cpp
+  src/fit_options.cpp
   src/cmd_lammps.cpp
   src/cmd_pack.cpp
   src/cmd_predict.cpp

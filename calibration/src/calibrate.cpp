@@ -218,7 +218,7 @@ std::string SummaryText(const CalibrationResult& result) {
          << f.aic << ")\n";
     }
   }
-  os << "quality (block mode quantity role: points, rms, max rel. error, R^2):\n";
+  os << "quality (block mode quantity role: points, rms, max_relative_error, R^2):\n";
   for (const auto& q : rep.quality) {
     os << "  " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": " << q.points
        << ", " << q.rms << ", " << q.max_relative_error << ", " << q.r_squared << "\n";

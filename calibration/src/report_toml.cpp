@@ -130,8 +130,16 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   sel.insert_or_assign("nu_c_guess", ss.nu_c_guess);
   sel.insert_or_assign("nu_c_guess_estimated", ss.nu_c_guess_estimated);
   sel.insert_or_assign("jammed_p_star", so.jammed_p_star);
-  sel.insert_or_assign("max_inertial_number", so.max_inertial_number);
-  sel.insert_or_assign("max_kinetic_ratio", so.max_kinetic_ratio);
+  // The thresholds used (the records' where so asked) and where each came from; a summary not
+  // made by SelectData has no source and shows the options.
+  const bool resolved = !ss.max_inertial_number_source.empty();
+  sel.insert_or_assign("max_inertial_number",
+                       resolved ? ss.max_inertial_number : so.max_inertial_number);
+  sel.insert_or_assign("max_inertial_number_source",
+                       resolved ? ss.max_inertial_number_source : so.max_inertial_number_source);
+  sel.insert_or_assign("max_kinetic_ratio", resolved ? ss.max_kinetic_ratio : so.max_kinetic_ratio);
+  sel.insert_or_assign("max_kinetic_ratio_source",
+                       resolved ? ss.max_kinetic_ratio_source : so.max_kinetic_ratio_source);
   sel.insert_or_assign("relaxed_only", so.relaxed_only);
   sel.insert_or_assign("nan_policy", so.nan_policy);
   sel.insert_or_assign("anisotropy_modes", Strings(so.anisotropy_modes));

@@ -91,13 +91,33 @@ bool SelectionOptions::IsValid(std::string* error) const {
   return true;
 }
 
-SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& o) {
+SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& given) {
   std::string error;
-  if (!o.IsValid(&error)) {
+  if (!given.IsValid(&error)) {
     throw std::invalid_argument(error);
   }
   SelectedData out;
   SelectionSummary& sum = out.summary;
+  // The quasi-static thresholds: the records' where asked for and present.
+  SelectionOptions o = given;
+  auto resolve = [&run](double& value, std::string& source, double recorded) {
+    if (source != SelectionOptions::kFromRecords) {
+      return;
+    }
+    if (run.quasi_static) {
+      value = recorded;
+    } else {
+      source = "default (the records carry no thresholds)";
+    }
+  };
+  const records::QuasiStaticThresholds recorded =
+      run.quasi_static.value_or(records::QuasiStaticThresholds{});
+  resolve(o.max_inertial_number, o.max_inertial_number_source, recorded.max_inertial_number);
+  resolve(o.max_kinetic_ratio, o.max_kinetic_ratio_source, recorded.max_kinetic_ratio);
+  sum.max_inertial_number = o.max_inertial_number;
+  sum.max_kinetic_ratio = o.max_kinetic_ratio;
+  sum.max_inertial_number_source = o.max_inertial_number_source;
+  sum.max_kinetic_ratio_source = o.max_kinetic_ratio_source;
   const bool skip_nan = o.nan_policy == "skip";
 
   // The nu rule's threshold.

@@ -77,6 +77,12 @@ void add_report_command(CLI::App& app) {
   cmd->add_option("--min-p-star", opt->report.min_p_star,
                   "states with p* at or below this count as unjammed")
       ->capture_default_str();
+  cmd->add_option("--max-inertial-number", opt->report.max_inertial_number,
+                  "quasi-static threshold of the diagnostics table (default: the records' "
+                  "[quasi_static] threshold, 1e-2 for records without one, as demcal fit)");
+  cmd->add_option("--max-kinetic-ratio", opt->report.max_kinetic_ratio,
+                  "threshold on E_kin / E_el of the diagnostics table (default: the records', "
+                  "1e-2 for records without one)");
   cmd->add_option("-j,--jobs", opt->report.jobs,
                   "gnuplot processes at once (0: one per hardware thread)")
       ->capture_default_str();

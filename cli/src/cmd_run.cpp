@@ -4,7 +4,8 @@
 //   OUTDIR/parameters.toml  the calibrated parameters with uncertainties and provenance
 //   OUTDIR/report/          the figures, their data and scripts, and index.html
 //
-// Without CONFIG the embedded examples/quick.toml is used.
+// Without CONFIG the embedded examples/quick.toml is used. The config's [fit] takes the options of
+// `demcal fit` (docs/config.md, "[fit]").
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -13,6 +14,7 @@
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "fit_options.hpp"
 #include "mpi_world.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
@@ -43,6 +45,11 @@ int run_all(const RunOptions& o) {
       o.config.empty()
           ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
           : load_simulation_config(o.config);
+  // The fit's options from the config's [fit], checked before anything is simulated.
+  FitCliOptions fit;
+  ApplyFitSettings(config.fit, config.source, fit);
+  const calibration::CalibrationOptions fit_options = BuildFitOptions(fit);
+  const constitutive::ModelParameters initial = InitialParameters(fit);
   // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
   const bool root = mpi::rank() == 0;
   std::optional<OutputLock> lock;
@@ -71,11 +78,10 @@ int run_all(const RunOptions& o) {
   const int code = run_simulation(config, so);
   if (code != 0 || !root) return code;
 
-  // 2. Fit with the default options of docs/calibration.md.
+  // 2. Fit with the options of the config's [fit] (those of `demcal fit` where absent).
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
-  const calibration::CalibrationOptions fit_options;
-  const calibration::CalibrationResult result = calibration::CalibrateFile(
-      records, fit_options, constitutive::ModelParameters{}, RecordReadOptions(o.max_memory));
+  const calibration::CalibrationResult result =
+      calibration::CalibrateFile(records, fit_options, initial, RecordReadOptions(o.max_memory));
   calibration::WriteParameterFile(result, fit_options, params);
   if (!o.quiet) std::cout << calibration::SummaryText(result);
   print_fit_warnings(result, params);

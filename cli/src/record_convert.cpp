@@ -35,6 +35,7 @@ records::RunRecord run_header(const SimulationConfig& config) {
   header.seed = config.gas.seed;
   header.start_time = utc_now();
   header.host = host_name();
+  header.quasi_static = config.quasi_static;
   header.parameters = {
       {"particles.count", static_cast<double>(config.gas.count)},
       {"particles.mean_radius", config.gas.radii.mean},

@@ -1,8 +1,11 @@
 #include "sim_config.hpp"
 
 #include <algorithm>
+#include <array>
+#include <charconv>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
 
 #include "demcal/records/names.hpp"
@@ -186,6 +189,56 @@ void check_box_size(const SimulationConfig& c) {
                     " particles, or a smaller width_ratio or skin_fraction");
 }
 
+// A scalar of [fit] as command-line text: a string as it is, a number in the shortest form that
+// reads back to the same double, a boolean as true / false. nullopt for anything else.
+std::optional<std::string> fit_word(const toml::node& n) {
+  if (const auto* s = n.as_string()) return s->get();
+  if (const auto* i = n.as_integer()) return std::to_string(i->get());
+  if (const auto* b = n.as_boolean()) return std::string(b->get() ? "true" : "false");
+  if (const auto* f = n.as_floating_point()) {
+    std::array<char, 64> buf{};
+    const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), f->get());
+    return std::string(buf.data(), res.ptr);
+  }
+  return std::nullopt;
+}
+
+// The keys of [fit] with their values as text; which keys and values are valid is the business
+// of the fit options (cli/src/fit_options.hpp), not of this reader.
+void read_fit_settings(TableReader& root, const toml::table& root_table, const std::string& source,
+                       std::vector<FitSetting>& out) {
+  const TableReader t = root.table("fit");  // a table or absent
+  if (!t.present()) return;
+  for (const auto& [k, v] : *root_table["fit"].as_table()) {
+    FitSetting s;
+    s.key = std::string(k.str());
+    s.location = source;
+    if (v.source().begin.line > 0) {
+      s.location += ':';
+      s.location += std::to_string(v.source().begin.line);
+    }
+    const std::string expected =
+        "expected a string, a number, true or false, or an array of strings or numbers";
+    if (const auto* a = v.as_array()) {
+      s.is_array = true;
+      for (const toml::node& e : *a) {
+        const auto w = e.is_boolean() ? std::nullopt : fit_word(e);
+        if (!w) {
+          const char* what = e.is_table() ? "a table" : e.is_array() ? "an array" : "a boolean";
+          t.fail(s.key, std::string("got an array holding ") + what + ", " + expected);
+        }
+        s.values.push_back(*w);
+      }
+    } else {
+      const auto w = fit_word(v);
+      if (!w) t.fail(s.key, "got a table, " + expected);
+      s.is_boolean = v.is_boolean();
+      s.values.push_back(*w);
+    }
+    out.push_back(std::move(s));
+  }
+}
+
 }  // namespace
 
 SimulationConfig parse_simulation_config(const std::string& text, const std::string& source) {
@@ -340,6 +393,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     t.finish();
     p.custom.push_back(ct);
   }
+  read_fit_settings(root, root_table, source, c.fit);
   root.finish();
 
   std::string error;

@@ -8,13 +8,22 @@
 #include "demcal/dem/programme.hpp"
 #include "demcal/dem/protocol.hpp"
 #include "demcal/dem/system.hpp"
+#include "demcal/records/record.hpp"
 
 namespace demcal::cli {
 
-struct QuasiStaticThresholds {
-  double max_inertial_number = 1e-3;
-  double max_kinetic_ratio = 1e-2;  // E_kin / E_el
-  double min_p_star = 1e-5;         // states below this p* (unjammed) are not checked
+// [quasi_static]: stored in the records (RunHeader::quasi_static), the default of fit and report.
+using QuasiStaticThresholds = records::QuasiStaticThresholds;
+
+// One key of the config's [fit] table: the option of `demcal fit` of that name (underscores for
+// the dashes of --max-inertial-number), checked and applied by fit_options.hpp, the table of the
+// command line, so that config and command line share one set of options and checks.
+struct FitSetting {
+  std::string key;                  // as written in the config
+  std::string location;             // "CONFIG:LINE" of the value, for messages
+  std::vector<std::string> values;  // the value as command-line text; an array: one per element
+  bool is_array = false;
+  bool is_boolean = false;  // true or false (the values "true" / "false")
 };
 
 struct SimulationConfig {
@@ -28,6 +37,7 @@ struct SimulationConfig {
   dem::SamplingOptions sampling;
   QuasiStaticThresholds quasi_static;
   dem::ProgrammeOptions programme;
+  std::vector<FitSetting> fit;  // [fit], in the config's order; `demcal run` fits with them
 };
 
 // Parses and validates; throws ConfigError naming file, line, key, value and what is allowed.

@@ -22,6 +22,7 @@
 #include "demcal/common/memory.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "fit_options.hpp"
 #include "memory_estimate.hpp"
 #include "mpi_world.hpp"
 #include "option_parsing.hpp"
@@ -627,6 +628,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
         throw ConfigError(options.output + " was made with a different config than " +
                           config.source + "; resume needs the same config (or use --overwrite)");
       header = old;
+      header.quasi_static = config.quasi_static;  // also when the records predate the attribute
       header.tests.clear();
       for (auto& t : old.tests) (t.complete ? done : partial)[t.name] = std::move(t);
     } else {
@@ -878,6 +880,13 @@ void add_simulate_command(CLI::App& app) {
         config->empty()
             ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
             : load_simulation_config(*config);
+    {
+      // simulate does not fit, but a [fit] that `demcal run` would refuse is refused here too.
+      FitCliOptions fit;
+      ApplyFitSettings(c.fit, c.source, fit);
+      static_cast<void>(BuildFitOptions(fit));
+      static_cast<void>(InitialParameters(fit));
+    }
     const int code = run_simulation(c, *opts);
     if (code != 0) throw CLI::RuntimeError(code);
   });

@@ -10,6 +10,7 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -107,6 +108,13 @@ std::string unit_error(const std::string& unit) {
 inline constexpr std::size_t kMaxHeaderTextLength = 256;
 inline constexpr std::size_t kMaxConfigTextBytes = std::size_t{8} << 20;
 
+// The root attributes of the quasi-static thresholds, by name (all three or none in a file).
+std::array<std::pair<const char*, double>, 3> quasi_static_fields(const QuasiStaticThresholds& q) {
+  return {{{"quasi_static_max_inertial_number", q.max_inertial_number},
+           {"quasi_static_max_kinetic_ratio", q.max_kinetic_ratio},
+           {"quasi_static_min_p_star", q.min_p_star}}};
+}
+
 std::string header_error(const RunHeader& run) {
   const std::pair<const char*, const std::string*> fields[] = {
       {"demcal_version", &run.demcal_version},
@@ -121,6 +129,12 @@ std::string header_error(const RunHeader& run) {
   if (run.config_text.size() > kMaxConfigTextBytes)
     return "attribute 'config_text' of / is " + std::to_string(run.config_text.size()) +
            " bytes long, more than " + std::to_string(kMaxConfigTextBytes);
+  if (run.quasi_static) {
+    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static))
+      if (!(v >= 0.0) || !std::isfinite(v))
+        return "attribute '" + std::string(name) + "' of / is " + std::to_string(v) +
+               ", expected a finite number >= 0";
+  }
   return "";
 }
 
@@ -246,6 +260,10 @@ void write_contents(hid_t file, const RunRecord& run, bool compress) {
   h5::write_attr(root, "start_time", run.start_time);
   h5::write_attr(root, "end_time", run.end_time);
   h5::write_attr(root, "host", run.host);
+  if (run.quasi_static) {
+    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static))
+      h5::write_attr(root, name, v);
+  }
   {
     const h5::Group p = h5::create_group(root, "parameters", false);
     const Loc loc{p.get(), "/parameters"};
@@ -428,6 +446,21 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
   run.start_time = h5::read_attr_string(root, "start_time");
   run.end_time = h5::read_attr_string(root, "end_time");
   run.host = h5::read_attr_string(root, "host");
+  {
+    // All three thresholds, or none (records written before they were stored).
+    const auto names = quasi_static_fields(QuasiStaticThresholds{});
+    int present = 0;
+    for (const auto& [name, v] : names) present += h5::has_attr(root, name) ? 1 : 0;
+    if (present == 3) {
+      run.quasi_static = QuasiStaticThresholds{h5::read_attr_double(root, names[0].first),
+                                               h5::read_attr_double(root, names[1].first),
+                                               h5::read_attr_double(root, names[2].first)};
+    } else if (present > 0) {
+      h5::fail(std::string("the root attributes ") + names[0].first + ", " + names[1].first +
+               " and " + names[2].first + " come together; this file has " +
+               std::to_string(present) + " of them");
+    }
+  }
   if (const std::string e = header_error(run); !e.empty()) h5::fail(e);
   {
     const h5::Group p = h5::open_group(root, "parameters");

@@ -231,27 +231,17 @@ FigureInfo MakeInfo(const ReportOptions& o, std::string id, std::string title, s
 
 struct Agreement {
   int n = 0;
-  double sum_rel2 = 0.0, max_rel = 0.0, sum_abs2 = 0.0;
-  void AddRelative(double model, double data) {
-    if (!std::isfinite(model) || !std::isfinite(data) || data == 0.0) return;
-    const double rel = (model - data) / data;
-    ++n;
-    sum_rel2 += rel * rel;
-    max_rel = std::max(max_rel, std::abs(rel));
-    sum_abs2 += (model - data) * (model - data);
-  }
+  double sum_abs2 = 0.0;
   void AddAbsolute(double model, double data) {
     if (!std::isfinite(model) || !std::isfinite(data)) return;
     ++n;
     sum_abs2 += (model - data) * (model - data);
   }
-  AgreementFigures Figures(std::string set, std::string quantity, bool relative) const {
+  AgreementFigures Figures(std::string set, std::string quantity) const {
     AgreementFigures a;
     a.set = std::move(set);
     a.quantity = std::move(quantity);
     a.points = n;
-    a.rms_relative = relative && n ? std::sqrt(sum_rel2 / n) : kNaN;
-    a.max_relative = relative && n ? max_rel : kNaN;
     a.rms_absolute = n ? std::sqrt(sum_abs2 / n) : kNaN;
     return a;
   }
@@ -530,7 +520,6 @@ class Builder {
   void CoordinationFigure() {
     const std::string id = "fig2_cstar_nu";
     Csv data(id + ".csv", {"set", "test", "row", "nu", "C_star", "p_star"});
-    std::map<std::string, Agreement> agree;
     for (const auto& p : States()) {
       const auto* cs = Col(*p.test, "C_star");
       const double nu = At(Col(*p.test, "nu"), p.row);
@@ -539,9 +528,7 @@ class Builder {
       if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) continue;
       data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
       data.Cell(nu).Cell(c).Cell(ps);
-      agree[AgreementSet(p.set)].AddRelative(ModelCStar(nu, model_.iso), c);
     }
-    for (const auto& [set, a] : agree) out_.agreement.push_back(a.Figures(set, "C_star", true));
     if (data.rows() == 0) {
       out_.skipped.push_back(
           "figure 2 (C* against nu): no jammed ISO, UNI or deviatoric state "
@@ -565,12 +552,6 @@ class Builder {
     s.Plot(StateClauses(id + ".csv", "C_star", id + "_model.csv", "C_star"));
     fig.script = s.Text();
     out_.figures.push_back(std::move(fig));
-  }
-
-  static std::string AgreementSet(const std::string& set) {
-    if (set.starts_with("iso")) return "iso";
-    if (set.starts_with("uni")) return "uni";
-    return set;
   }
 
   // One point series of column y against nu per state set present (ISO/UNI loading and
@@ -606,7 +587,6 @@ class Builder {
     const std::string id = "fig3_pstar_nu";
     Csv data(id + ".csv",
              {"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
-    std::map<std::string, Agreement> agree;
     std::vector<double> abs_res;
     for (const auto& p : States()) {
       const auto* pc = Col(*p.test, "p_star");
@@ -618,12 +598,10 @@ class Builder {
       if (Jammed(nu, ps) && std::isfinite(model) && model > 0.0) {
         res = 100.0 * (ps - model) / model;
         abs_res.push_back(std::abs(res));
-        agree[AgreementSet(p.set)].AddRelative(model, ps);
       }
       data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
       data.Cell(nu).Cell(ps).Cell(model).Cell(res);
     }
-    for (const auto& [set, a] : agree) out_.agreement.push_back(a.Figures(set, "p_star", true));
     if (data.rows() == 0) {
       out_.skipped.push_back(
           "figure 3 (p* against nu): no ISO, UNI or deviatoric test with nu "
@@ -744,7 +722,7 @@ class Builder {
           a.AddAbsolute(m, y[k]);
         }
       }
-      out_.agreement.push_back(a.Figures(t->name, fabric ? "F" : "s", false));
+      out_.agreement.push_back(a.Figures(t->name, fabric ? "F" : "s"));
     }
     FigureData fig;
     const std::string title =
@@ -884,7 +862,7 @@ class Builder {
       if (!Jammed(nu[k], ps[k])) continue;
       a.AddAbsolute(Interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
     }
-    out_.agreement.push_back(a.Figures("uni (prediction)", "s", false));
+    out_.agreement.push_back(a.Figures("uni (prediction)", "s"));
 
     FigureData fig;
     fig.info = MakeInfo(

@@ -310,27 +310,102 @@ double MaxOf(const std::vector<double>* c, Keep keep) {
   return m;
 }
 
-// Quasi-static thresholds from the run's config, where it gives them.
-struct Thresholds {
-  double max_inertial_number = kNaN;
-  double max_kinetic_ratio = kNaN;
-  double min_p_star = kNaN;
+// The thresholds of the diagnostics table: the options where given, else the records', else
+// those `demcal fit` applies to records without thresholds. States at or below the records'
+// min_p_star (options.min_p_star for records without one) are not checked.
+ThresholdsUsed EffectiveThresholds(const records::RunRecord& run, const ReportOptions& o) {
+  ThresholdsUsed th;
+  const auto& q = run.quasi_static;
+  const std::string none = "default (the records carry no thresholds)";
+  auto pick = [&q, &none](double option, double recorded, double fallback, double& value,
+                          std::string& source) {
+    if (std::isfinite(option)) {
+      value = option;
+      source = "command line";
+    } else if (q) {
+      value = recorded;
+      source = "records";
+    } else {
+      value = fallback;
+      source = none;
+    }
+  };
+  pick(o.max_inertial_number, q ? q->max_inertial_number : kNaN,
+       records::kMaxInertialNumberWithoutThresholds, th.max_inertial_number,
+       th.max_inertial_number_source);
+  pick(o.max_kinetic_ratio, q ? q->max_kinetic_ratio : kNaN,
+       records::kMaxKineticRatioWithoutThresholds, th.max_kinetic_ratio,
+       th.max_kinetic_ratio_source);
+  th.min_p_star = q ? q->min_p_star : o.min_p_star;
+  return th;
+}
+
+// A number of a TOML table, NaN when absent or not a number.
+double NumberAt(const toml::table* t, std::string_view key) {
+  if (t == nullptr) return kNaN;
+  const toml::node* n = t->get(key);
+  if (n == nullptr) return kNaN;
+  if (const auto* i = n->as_integer()) return static_cast<double>(i->get());
+  if (const auto* f = n->as_floating_point()) return f->get();
+  return kNaN;
+}
+
+std::string StringAt(const toml::table& t, std::string_view key) {
+  const toml::node* n = t.get(key);
+  return n && n->is_string() ? std::string(n->as_string()->get()) : std::string();
+}
+
+// The fit's quality table of the parameter file ([[calibration.quality]]); rows that are not
+// tables are skipped.
+std::vector<QualityRow> ReadQuality(const toml::table& extra) {
+  std::vector<QualityRow> rows;
+  const toml::array* a = extra.at_path("calibration.quality").as_array();
+  if (a == nullptr) return rows;
+  for (const toml::node& e : *a) {
+    const toml::table* t = e.as_table();
+    if (t == nullptr) continue;
+    QualityRow r;
+    r.block = StringAt(*t, "block");
+    r.mode = StringAt(*t, "mode");
+    r.quantity = StringAt(*t, "quantity");
+    r.role = StringAt(*t, "role");
+    const double points = NumberAt(t, "points");
+    r.points =
+        std::isfinite(points) && points >= 0.0 && points < 2e9 ? static_cast<int>(points) : 0;
+    r.rms = NumberAt(t, "rms");
+    r.max_relative_error = NumberAt(t, "max_relative_error");
+    r.r_squared = NumberAt(t, "r_squared");
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+// The replica spread of one parameter ([calibration.replicas.parameters.NAME]).
+struct Spread {
+  double mean = kNaN;
+  double std_dev = kNaN;
+  int n = 0;  // replicas counted
 };
 
-Thresholds ReadThresholds(const std::string& config_text) {
-  Thresholds th;
-  try {
-    common::check_toml_text(config_text, "the records' config_text");
-    const toml::table cfg = toml::parse(config_text);
-    if (const auto* q = cfg["quasi_static"].as_table()) {
-      th.max_inertial_number = (*q)["max_inertial_number"].value<double>().value_or(kNaN);
-      th.max_kinetic_ratio = (*q)["max_kinetic_ratio"].value<double>().value_or(kNaN);
-      th.min_p_star = (*q)["min_p_star"].value<double>().value_or(kNaN);
-    }
-  } catch (const std::exception&) {
-    // Not TOML (another DEM code's input script): no thresholds to show.
+std::map<std::string, Spread> ReadReplicaSpread(const toml::table* extra) {
+  std::map<std::string, Spread> out;
+  if (extra == nullptr) return out;
+  const toml::table* params = extra->at_path("calibration.replicas.parameters").as_table();
+  if (params == nullptr) return out;
+  for (const auto& [k, v] : *params) {
+    const toml::table* t = v.as_table();
+    if (t == nullptr) continue;
+    Spread sp;
+    sp.mean = NumberAt(t, "mean");
+    sp.std_dev = NumberAt(t, "std_dev");
+    const double n = NumberAt(t, "n");
+    const toml::array* values = t->get_as<toml::array>("values");
+    sp.n = std::isfinite(n) && n >= 0.0 && n < 1e9 ? static_cast<int>(n)
+           : values                                ? static_cast<int>(values->size())
+                                                   : 0;
+    out[std::string(k.str())] = sp;
   }
-  return th;
+  return out;
 }
 
 void RunSection(const records::RunRecord& run, const std::string& run_path,
@@ -373,19 +448,36 @@ std::string BoundsText(const dc::Parameter& p) {
   return os.str();
 }
 
-void ParameterSection(const dc::ModelParameters& params, std::ostream& os) {
+void ParameterSection(const dc::ModelParameters& params, const toml::table* extra,
+                      std::ostream& os) {
+  const std::map<std::string, Spread> spread = ReadReplicaSpread(extra);
+  const bool replicas = !spread.empty();
   os << "<p>Values of the parameter file with their standard errors (from calibration, where "
         "it gave them), next to the paper's values (Kumar et al.; docs/theory.md, \"Default "
         "parameters\"). "
-        "<i>z</i> = (value - paper) / standard error.</p>\n";
+        "<i>z</i> = (value - paper) / standard error.";
+  if (replicas) {
+    os << " Replicas: the mean and sample standard deviation of each parameter over the "
+          "replicas fitted alone (n of them; [calibration.replicas]), the sample-to-sample "
+          "spread beside the pooled fit's standard error.";
+  }
+  os << "</p>\n";
   os << "<table><tr><th>parameter</th><th>meaning</th><th>value</th><th>std. error</th>"
-        "<th>rel. error</th><th>held</th><th>bounds</th><th>paper</th><th>value / paper - 1</th>"
+     << (replicas ? "<th>replica mean</th><th>replica std. dev.</th><th>n</th>" : "")
+     << "<th>rel. error</th><th>held</th><th>bounds</th><th>paper</th><th>value / paper - 1</th>"
         "<th>z</th></tr>\n";
   for (const auto& p : params.parameters()) {
     const double paper = PaperValue(p.name);
     const double se = p.std_error.value_or(kNaN);
     os << "<tr><td><code>" << Html(p.name) << "</code></td><td>" << Html(Meaning(p.name)) << "</td>"
-       << NumCell(p.value, 6) << NumCell(se, 3) << "<td class=\"num\">"
+       << NumCell(p.value, 6) << NumCell(se, 3);
+    if (replicas) {
+      const auto it = spread.find(p.name);
+      const Spread sp = it != spread.end() ? it->second : Spread{};
+      os << NumCell(sp.mean, 6) << NumCell(sp.std_dev, 3) << "<td class=\"num\">"
+         << (it != spread.end() ? std::to_string(sp.n) : std::string("–")) << "</td>";
+    }
+    os << "<td class=\"num\">"
        << (std::isfinite(se) && p.value != 0.0 ? Fmt(100.0 * se / std::abs(p.value), 3) + " %"
                                                : std::string("–"))
        << "</td><td>" << (p.fixed ? "fixed" : "") << "</td><td>" << BoundsText(p) << "</td>"
@@ -414,19 +506,36 @@ void ParameterSection(const dc::ModelParameters& params, std::ostream& os) {
 }
 
 void AgreementSection(const ReportSummary& s, std::ostream& os) {
-  os << "<p>Computed by the report from the records and the parameter file: the model's C* and "
-        "p* at the volume fraction of every jammed state, and the saturation law along every "
-        "shear curve (from its first sheared state) and along UNI. The paper reports errors "
-        "below 1 % for ISO and UNI and 1-2 % for the deviatoric end states (p*).</p>\n";
-  os << "<table><tr><th>set</th><th>quantity</th><th>points</th><th>RMS relative error</th>"
-        "<th>max relative error</th><th>RMS error</th></tr>\n";
+  if (s.quality.empty()) {
+    os << "<p>The parameter file has no quality table (<code>[[calibration.quality]]</code>, "
+          "written by <code>demcal fit</code>): no error figures of C*, φ<sub>r</sub> and p* "
+          "on this page.</p>\n";
+  } else {
+    os << "<p>The calibration's quality table, as <code>demcal fit</code> computed and printed "
+          "it (<code>[[calibration.quality]]</code> of the parameter file; docs/calibration.md, "
+          "\"Quality\"): on the states the fit selected, per mode (role <i>fit</i>: a mode of "
+          "the fit; <i>prediction</i>: cross-validation), <code>rms</code> = √(mean (model - "
+          "y)²), <code>max_relative_error</code> = max |model - y| / max(|y|, relative_floor · "
+          "max|y|) and R². The paper reports errors below 1 % for ISO and UNI and 1-2 % for the "
+          "deviatoric end states (p*).</p>\n";
+    os << "<table><tr><th>block</th><th>mode</th><th>quantity</th><th>role</th><th>points</th>"
+          "<th>rms</th><th>max_relative_error</th><th>R²</th></tr>\n";
+    for (const auto& q : s.quality) {
+      os << "<tr><td>" << Html(q.block) << "</td><td>" << Html(q.mode) << "</td><td>"
+         << Html(q.quantity) << "</td><td>" << Html(q.role) << "</td><td class=\"num\">" << q.points
+         << "</td>" << NumCell(q.rms, 3) << NumCell(q.max_relative_error, 3)
+         << NumCell(q.r_squared, 4) << "</tr>\n";
+    }
+    os << "</table>\n";
+  }
+  if (s.agreement.empty()) return;
+  os << "<p>Computed by the report: the calibrated law followed by the material-point driver "
+        "along every shear curve (from its first sheared state) and along UNI, against the DEM "
+        "data.</p>\n";
+  os << "<table><tr><th>path</th><th>quantity</th><th>points</th><th>RMS error</th></tr>\n";
   for (const auto& a : s.agreement) {
     os << "<tr><td>" << Html(a.set) << "</td><td>" << Html(a.quantity) << "</td>"
-       << "<td class=\"num\">" << a.points << "</td><td class=\"num\">"
-       << (std::isfinite(a.rms_relative) ? Fmt(100.0 * a.rms_relative, 3) + " %" : std::string("–"))
-       << "</td><td class=\"num\">"
-       << (std::isfinite(a.max_relative) ? Fmt(100.0 * a.max_relative, 3) + " %" : std::string("–"))
-       << "</td>" << NumCell(a.rms_absolute, 3) << "</tr>\n";
+       << "<td class=\"num\">" << a.points << "</td>" << NumCell(a.rms_absolute, 3) << "</tr>\n";
   }
   os << "</table>\n";
 }
@@ -449,16 +558,24 @@ void FigureSection(const ReportSummary& s, std::ostream& os) {
   }
 }
 
-void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thresholds& th,
-                        double min_p_star, std::ostream& os) {
-  const double p_floor = std::isfinite(th.min_p_star) ? th.min_p_star : min_p_star;
+void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const ThresholdsUsed& th,
+                        const toml::table* extra, std::ostream& os) {
+  const double p_floor = th.min_p_star;
   os << "<p>Per test: the largest inertial number I = rate 2⟨r⟩ √(ρ/P) and kinetic-to-elastic "
         "energy ratio along the test (jammed states only, p* &gt; "
-     << Fmt(p_floor, 3) << ")";
-  if (std::isfinite(th.max_inertial_number) || std::isfinite(th.max_kinetic_ratio)) {
-    os << ", against the config's thresholds I &le; " << Fmt(th.max_inertial_number, 3)
-       << " and E<sub>kin</sub>/E<sub>el</sub> &le; " << Fmt(th.max_kinetic_ratio, 3)
-       << " (cells above them in red)";
+     << Fmt(p_floor, 3) << "), against the thresholds I &le; " << Fmt(th.max_inertial_number, 3)
+     << " (" << Html(th.max_inertial_number_source) << ") and E<sub>kin</sub>/E<sub>el</sub> &le; "
+     << Fmt(th.max_kinetic_ratio, 3) << " (" << Html(th.max_kinetic_ratio_source)
+     << "; cells above them in red)";
+  // The fit's own filter, where the parameter file gives one that differs.
+  const toml::table* sel = extra ? extra->at_path("calibration.selection").as_table() : nullptr;
+  const double fit_i = NumberAt(sel, "max_inertial_number");
+  const double fit_k = NumberAt(sel, "max_kinetic_ratio");
+  if ((std::isfinite(fit_i) && fit_i != th.max_inertial_number) ||
+      (std::isfinite(fit_k) && fit_k != th.max_kinetic_ratio)) {
+    os << "; the fit dropped states above I = " << Fmt(fit_i, 3)
+       << " and E<sub>kin</sub>/E<sub>el</sub> = " << Fmt(fit_k, 3)
+       << " (the parameter file's <code>calibration.selection</code>)";
   }
   os << ". Rows of tests with quasi-static warnings are highlighted; the warnings follow the "
         "table.</p>\n";
@@ -487,10 +604,10 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
        << t->series.rows() << "</td><td class=\"num\">"
        << (nu && !nu->empty() ? Fmt(nu->front(), 4) + " → " + Fmt(nu->back(), 4) : std::string("–"))
        << "</td>" << NumCell(ps && !ps->empty() ? ps->back() : kNaN, 3);
-    os << (std::isfinite(th.max_inertial_number) && max_i > th.max_inertial_number
+    os << (th.max_inertial_number > 0.0 && max_i > th.max_inertial_number
                ? "<td class=\"num bad\">" + Fmt(max_i, 3) + "</td>"
                : NumCell(max_i, 3));
-    os << (std::isfinite(th.max_kinetic_ratio) && max_k > th.max_kinetic_ratio
+    os << (th.max_kinetic_ratio > 0.0 && max_k > th.max_kinetic_ratio
                ? "<td class=\"num bad\">" + Fmt(max_k, 3) + "</td>"
                : NumCell(max_k, 3));
     os << NumCell(num("steps"), 8) << NumCell(num("wall_time_s"), 4)
@@ -541,7 +658,7 @@ void GroupsSection(const std::vector<const TestRecord*>& tests, std::ostream& os
 std::string Page(const records::RunRecord& run, const std::string& run_path,
                  const std::string& params_path, const dc::ModelParameters& params,
                  const toml::table* extra, const std::vector<const TestRecord*>& tests,
-                 const ReportSummary& summary, const ReportOptions& options) {
+                 const ReportSummary& summary) {
   std::ostringstream os;
   os << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
      << "<title>demcal report: " << Html(fs::path(run_path).filename().string())
@@ -555,7 +672,7 @@ std::string Page(const records::RunRecord& run, const std::string& run_path,
   os << "<h2 id=\"run\">Run</h2>\n";
   RunSection(run, run_path, params_path, summary, os);
   os << "<h2 id=\"parameters\">Parameters</h2>\n";
-  ParameterSection(params, os);
+  ParameterSection(params, extra, os);
   os << "<h2 id=\"figures\">Figures</h2>\n";
   FigureSection(summary, os);
   os << "<h2 id=\"agreement\">Model against DEM</h2>\n";
@@ -567,7 +684,7 @@ std::string Page(const records::RunRecord& run, const std::string& run_path,
     RenderTable(*extra, "", 3, os);
   }
   os << "<h2 id=\"diagnostics\">Quasi-static diagnostics</h2>\n";
-  DiagnosticsSection(tests, ReadThresholds(run.config_text), options.min_p_star, os);
+  DiagnosticsSection(tests, summary.thresholds, extra, os);
   os << "<h2 id=\"groups\">Dimensionless groups</h2>\n";
   GroupsSection(tests, os);
   os << "<h2 id=\"config\">Config of the run</h2>\n<pre class=\"config\">" << Html(run.config_text)
@@ -712,6 +829,12 @@ bool ReportOptions::IsValid(std::string* error) const {
     return fail("font_size: must be 0 (automatic) or in [6, 48] points");
   }
   if (!std::isfinite(min_p_star) || min_p_star < 0.0) return fail("min_p_star: must be >= 0");
+  for (const auto& [name, v] : {std::pair{"max_inertial_number", max_inertial_number},
+                                std::pair{"max_kinetic_ratio", max_kinetic_ratio}}) {
+    if (!std::isnan(v) && !(v >= 0.0 && std::isfinite(v))) {
+      return fail(std::string(name) + ": must be a finite number >= 0 (0: no threshold)");
+    }
+  }
   if (jobs < 0) return fail("jobs: must be >= 0 (0: one per hardware thread)");
   return true;
 }
@@ -735,10 +858,17 @@ std::string ReportSummary::FullReport() const {
   for (const auto& s : skipped_figures) os << "  not drawn: " << s << "\n";
   for (const auto& s : skipped_tests) os << "  left out (incomplete): " << s << "\n";
   for (const auto& w : warnings) os << "  warning: " << w << "\n";
-  for (const auto& a : agreement) {
-    if (a.quantity != "p_star" || !std::isfinite(a.rms_relative)) continue;
-    os << "  p* model against " << a.set << ": RMS " << Fmt(100.0 * a.rms_relative, 3) << " %, max "
-       << Fmt(100.0 * a.max_relative, 3) << " % (" << a.points << " states)\n";
+  if (quality.empty()) {
+    os << "  the parameter file has no quality table ([[calibration.quality]] of demcal fit)\n";
+  } else {
+    os << "  quality of the fit (block mode quantity role: points, rms, max_relative_error, R^2; "
+          "the parameter file's [[calibration.quality]]):\n";
+  }
+  for (const auto& q : quality) {
+    if (q.quantity != "p_star") continue;
+    os << "    " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": "
+       << q.points << ", " << Fmt(q.rms, 6) << ", " << Fmt(q.max_relative_error, 6) << ", "
+       << Fmt(q.r_squared, 6) << "\n";
   }
   return os.str();
 }
@@ -824,6 +954,8 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
     }
   }
   summary.warnings = detail::SelectTests(&ctx);
+  summary.thresholds = EffectiveThresholds(run, options);
+  if (has_extra) summary.quality = ReadQuality(extra);
   const detail::FigureSet figs = detail::BuildFigures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;
@@ -831,8 +963,8 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   try {
     folder.Begin();
     WriteOutputs(folder.staging(), shown, gp, figs, options, &summary);
-    const std::string html = Page(run, run_path, params_path, params, has_extra ? &extra : nullptr,
-                                  complete, summary, options);
+    const std::string html =
+        Page(run, run_path, params_path, params, has_extra ? &extra : nullptr, complete, summary);
     detail::WriteFile(folder.staging(), "index.html", html);
     const std::string note = folder.Commit();
     if (!note.empty()) summary.warnings.push_back(note);

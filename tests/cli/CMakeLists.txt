@@ -9,7 +9,7 @@ set_tests_properties(cli.smoke PROPERTIES PASS_REGULAR_EXPRESSION "relaxed .* nu
 # test_inputs.cpp damages records with the HDF5 C API and fits synthetic records
 # (tests/calibration/synthetic.hpp).
 find_package(HDF5 REQUIRED COMPONENTS C)
-demcal_add_test(cli SOURCES test_simulate.cpp test_inputs.cpp test_pack.cpp test_shipped_data.cpp
+demcal_add_test(cli SOURCES test_simulate.cpp test_inputs.cpp test_fit_config.cpp test_pack.cpp test_shipped_data.cpp
                         test_mpi.cpp test_lammps.cpp test_untrusted.cpp
                 LIBS demcal::records demcal::constitutive demcal_lammps_io HDF5::HDF5)
 target_include_directories(test_cli PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration")

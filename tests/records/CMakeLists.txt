@@ -7,4 +7,5 @@ demcal_add_test(records
     hdf5_io_test.cpp
     hdf5_errors_test.cpp
     hostile_files_test.cpp
+    quasi_static_test.cpp
   LIBS demcal::records HDF5::HDF5)

@@ -120,6 +120,7 @@ RunRecord SyntheticRun() {
   run.config_text =
       "# synthetic\n[quasi_static]\nmax_inertial_number = 1e-3\nmax_kinetic_ratio = 1e-2\n"
       "min_p_star = 1e-4\n";
+  run.quasi_static = demcal::records::QuasiStaticThresholds{1e-3, 1e-2, 1e-4};
   run.seed = 7;
   run.host = "testhost";
   run.start_time = "2024-05-01T12:00:00Z";
@@ -291,9 +292,15 @@ class SyntheticReport : public ::testing::Test {
     params_->at("C1").std_error = 0.25;
     text_ = new std::string(params_->ToToml() +
                             "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n"
-                            "seed = 7\n\n[[calibration.quality]]\nmode = \"uni\"\n"
-                            "role = \"prediction\"\nrms = 0.0125\n\n[[calibration.quality]]\n"
-                            "mode = \"iso\"\nrole = \"fit\"\nrms = 0.004\n\n"
+                            "seed = 7\n\n[[calibration.quality]]\nblock = \"isotropic\"\n"
+                            "mode = \"uni\"\nquantity = \"C_star\"\nrole = \"prediction\"\n"
+                            "points = 40\nrms = 0.0125\nmax_relative_error = 0.0375\n"
+                            "r_squared = 0.98\n\n[[calibration.quality]]\n"
+                            "block = \"isotropic\"\nmode = \"iso\"\nquantity = \"p_star\"\n"
+                            "role = \"fit\"\npoints = 141\nrms = 0.004\n"
+                            "max_relative_error = 0.325\nr_squared = 0.998\n\n"
+                            "[calibration.replicas.parameters.C1]\nvalues = [8.0, 8.5]\n"
+                            "mean = 8.25\nstd_dev = 0.353553\nn = 2\n\n"
                             "[calibration.correlation]\nnames = [\"C1\", \"alpha\"]\n"
                             "matrix = [[1.0, -0.75], [-0.75, 1.0]]\n");
     rp::ReportOptions o;
@@ -435,19 +442,15 @@ TEST_F(SyntheticReport, Figure3CsvMatchesTheRecords) {
 
 TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
   // The data are the paper's laws with 2 % scatter, and the parameters are the paper's.
-  bool saw_iso = false;
+  bool saw_d2 = false;
   for (const auto& a : summary_->agreement) {
-    if (a.quantity == "p_star" && a.set == "iso") {
-      saw_iso = true;
-      EXPECT_GT(a.points, 10);
-      EXPECT_LT(a.rms_relative, 0.025);
-      EXPECT_GT(a.rms_relative, 0.001);
-    }
+    EXPECT_TRUE(a.quantity == "s" || a.quantity == "F") << a.quantity;  // no second p* figure
     if (a.quantity == "s" && a.set == "d2_nu0.700") {
+      saw_d2 = true;
       EXPECT_LT(a.rms_absolute, 0.02);
     }
   }
-  EXPECT_TRUE(saw_iso);
+  EXPECT_TRUE(saw_d2);
   const CsvTable m = ReadCsv(fs::path(dir_) / "fig3_pstar_nu_model.csv");
   const int nu = m.col("nu"), model = m.col("p_star_model");
   ASSERT_GE(nu, 0);
@@ -462,6 +465,78 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
     ++checked;
   }
   EXPECT_GT(checked, 100);
+}
+
+// The error figures of C*, phi_r and p* are the calibration's, read from the parameter file's
+// quality table, with its names; `demcal fit` prints the same line.
+TEST_F(SyntheticReport, QualityFiguresAreThoseOfTheParameterFile) {
+  ASSERT_EQ(summary_->quality.size(), 2u);
+  const rp::QualityRow& iso = summary_->quality[1];
+  EXPECT_EQ(iso.block, "isotropic");
+  EXPECT_EQ(iso.mode, "iso");
+  EXPECT_EQ(iso.quantity, "p_star");
+  EXPECT_EQ(iso.role, "fit");
+  EXPECT_EQ(iso.points, 141);
+  EXPECT_EQ(iso.max_relative_error, 0.325);
+  EXPECT_EQ(summary_->quality[0].max_relative_error, 0.0375);
+  const std::string text = summary_->FullReport();
+  EXPECT_NE(text.find("isotropic iso p_star fit: 141, 0.004, 0.325, 0.998"), std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("uni C_star"), std::string::npos) << text;  // p* lines only
+  const std::string html = Html();
+  EXPECT_NE(html.find("<th>max_relative_error</th>"), std::string::npos);
+  EXPECT_NE(html.find(">0.325<"), std::string::npos);
+}
+
+// The replica spread of the parameter file stands next to the standard errors.
+TEST_F(SyntheticReport, ParameterTableShowsTheReplicaSpread) {
+  const std::string html = Html();
+  EXPECT_NE(html.find("<th>replica mean</th><th>replica std. dev.</th><th>n</th>"),
+            std::string::npos);
+  const std::size_t row = html.find("<tr><td><code>C1</code>");
+  ASSERT_NE(row, std::string::npos);
+  const std::string line = html.substr(row, html.find("</tr>", row) - row);
+  EXPECT_NE(line.find(">0.25<"), std::string::npos) << line;   // std. error
+  EXPECT_NE(line.find(">8.25<"), std::string::npos) << line;   // replica mean
+  EXPECT_NE(line.find(">0.354<"), std::string::npos) << line;  // replica std. dev.
+  EXPECT_NE(line.find(">2</td>"), std::string::npos) << line;  // n
+}
+
+// The diagnostics table marks values above the records' thresholds; --max-inertial-number and
+// --max-kinetic-ratio override them; records without thresholds get those of `demcal fit`.
+TEST(ReportThresholds, RecordsThresholdsAreTheDefault) {
+  auto report = [](const RunRecord& run, const rp::ReportOptions& base, const char* name) {
+    rp::ReportOptions o = base;
+    o.output_dir = Scratch(name).string();
+    o.png = false;
+    const rp::ReportSummary s = rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
+    return std::pair{s, ReadFile(fs::path(o.output_dir) / "index.html")};
+  };
+  RunRecord run = SyntheticRun();  // inertial numbers 1e-4, E_kin/E_el 1e-3
+  run.quasi_static = demcal::records::QuasiStaticThresholds{5e-5, 1e-2, 1e-4};
+  const rp::ReportOptions none;
+  auto [recorded, html] = report(run, none, "thresholds_records");
+  EXPECT_EQ(recorded.thresholds.max_inertial_number, 5e-5);
+  EXPECT_EQ(recorded.thresholds.max_inertial_number_source, "records");
+  EXPECT_EQ(recorded.thresholds.max_kinetic_ratio, 1e-2);
+  EXPECT_NE(html.find("<td class=\"num bad\">"), std::string::npos);
+
+  rp::ReportOptions given;
+  given.max_inertial_number = 1e-3;
+  auto [overridden, html2] = report(run, given, "thresholds_given");
+  EXPECT_EQ(overridden.thresholds.max_inertial_number, 1e-3);
+  EXPECT_EQ(overridden.thresholds.max_inertial_number_source, "command line");
+  EXPECT_EQ(html2.find("<td class=\"num bad\">"), std::string::npos);
+
+  run.quasi_static.reset();
+  run.quasi_static = std::nullopt;
+  auto [older, html3] = report(run, none, "thresholds_older");
+  EXPECT_EQ(older.thresholds.max_inertial_number, 1e-2);
+  EXPECT_EQ(older.thresholds.max_kinetic_ratio, 1e-2);
+  EXPECT_EQ(older.thresholds.max_inertial_number_source,
+            "default (the records carry no thresholds)");
+  EXPECT_EQ(older.quality.size(), 0u);
+  EXPECT_NE(html3.find("has no quality table"), std::string::npos);
 }
 
 // ---- failures ----------------------------------------------------------------------------

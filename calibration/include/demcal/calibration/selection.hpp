@@ -38,6 +38,13 @@ struct SelectionOptions {
   // kinetic_ratio (E_kin / E_el) > max_kinetic_ratio are dropped (each rule off when <= 0).
   double max_inertial_number = 1e-2;
   double max_kinetic_ratio = 1e-2;
+  // Where each threshold comes from, written beside it in the parameter file ("command line",
+  // "CONFIG [fit]", ...). kFromRecords: the run's [quasi_static] thresholds
+  // (RunHeader::quasi_static) replace the value when the records carry them; records without
+  // them keep the value, which then reads "default (the records carry no thresholds)".
+  static constexpr const char* kFromRecords = "records";
+  std::string max_inertial_number_source = "given";
+  std::string max_kinetic_ratio_source = "given";
   // Keep only relaxed states (the last row of every run of rows with strain_rate == 0).
   bool relaxed_only = false;
   // A NaN in a column that a sample needs: "error" (default) or "skip" (drop the sample).
@@ -99,6 +106,11 @@ struct SelectionSummary {
   int dropped_not_relaxed = 0;
   int dropped_nan = 0;
   std::vector<std::string> skipped_tests;  // with the reason, "name: reason"
+  // The quasi-static thresholds used and where each came from (SelectionOptions, "records").
+  double max_inertial_number = 0.0;
+  double max_kinetic_ratio = 0.0;
+  std::string max_inertial_number_source;
+  std::string max_kinetic_ratio_source;
 };
 
 // States of every complete test (every mode), filtered by every rule except the mode, so that

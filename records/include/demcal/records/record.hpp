@@ -73,6 +73,20 @@ struct TestRecord {
   std::vector<Snapshot> snapshots;  // states saved during and at the end of the test
 };
 
+// The quasi-static thresholds of the run's config ([quasi_static], docs/config.md): samples with a
+// larger inertial number or E_kin / E_el are not quasi-static (states with p* below min_p_star,
+// unjammed, are not checked). Defaults as in docs/config.md.
+struct QuasiStaticThresholds {
+  double max_inertial_number = 1e-3;
+  double max_kinetic_ratio = 1e-2;
+  double min_p_star = 1e-5;
+};
+
+// What `demcal fit` and `demcal report` apply to records without thresholds (written before they
+// were stored, or by another code): the fit's defaults of that time, I <= 1e-2, E_kin/E_el <= 1e-2.
+inline constexpr double kMaxInertialNumberWithoutThresholds = 1e-2;
+inline constexpr double kMaxKineticRatioWithoutThresholds = 1e-2;
+
 // What describes the whole run, apart from its tests: assigning a RunRecord to a RunHeader copies
 // exactly these (a run made of some of another run's tests starts from its header).
 struct RunHeader {
@@ -83,6 +97,9 @@ struct RunHeader {
   std::string start_time, end_time;  // ISO 8601, UTC
   std::string host;
   std::map<std::string, double> parameters;  // material and particle parameters
+  // The config's thresholds, the default of `demcal fit` and `demcal report`; absent in records
+  // written before they were stored (and by codes that have none).
+  std::optional<QuasiStaticThresholds> quasi_static;
 };
 
 struct RunRecord : RunHeader {

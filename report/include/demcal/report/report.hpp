@@ -12,6 +12,7 @@
 //
 // Records are untrusted input: invalid test, snapshot or mode names are refused, and no text of
 // the records is written into a gnuplot script (they reach gnuplot only as data).
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -42,6 +43,12 @@ struct ReportOptions {
   // model-against-data error figures of the page (they stay in the p* figure's CSV).
   double min_p_star = 1e-4;
   int jobs = 0;  // gnuplot processes at once; 0: one per hardware thread
+  // Quasi-static thresholds of the diagnostics table (cells above them in red); NaN: the records'
+  // ([quasi_static] of their config, RunHeader::quasi_static), or for records without them
+  // records::kMaxInertialNumberWithoutThresholds and kMaxKineticRatioWithoutThresholds, as
+  // `demcal fit` filters by default.
+  double max_inertial_number = std::numeric_limits<double>::quiet_NaN();
+  double max_kinetic_ratio = std::numeric_limits<double>::quiet_NaN();
 
   bool IsValid(std::string* error) const;
   // font_size, or the automatic size when it is 0.
@@ -60,15 +67,38 @@ struct FigureInfo {
   int width = 0, height = 0;     // as requested
 };
 
-// Model-against-data agreement computed by the report (independent of the calibration's own
-// quality tables): for jammed states, or per shear curve.
-struct AgreementFigures {
-  std::string set;       // "iso", "uni", "dev_end", or a test name
-  std::string quantity;  // "p_star", "C_star", "s", "F"
+// The error of the model on the states of the fit: one row of the parameter file's quality table
+// ([[calibration.quality]], calibration::QualityFigures, docs/parameter-file.md), as `demcal fit`
+// computed and printed it. The report shows these figures and computes no other error measure
+// of C*, phi_r or p*, so that fit, parameter file and report give one figure for one state set.
+struct QualityRow {
+  std::string block;     // "isotropic" or "anisotropy"
+  std::string mode;      // "iso", "uni", "d2", "d2_end", ...
+  std::string quantity;  // "C_star", "phi_r", "p_star", "s", "F"
+  std::string role;      // "fit" or "prediction"
   int points = 0;
-  double rms_relative = 0.0;  // sqrt(mean((model - data) / data)^2) (p*, C*); NaN for s, F
-  double max_relative = 0.0;  // max |model - data| / |data| (p*, C*); NaN for s, F
+  double rms = 0.0;
+  double max_relative_error = 0.0;  // max |model - y| / max(|y|, relative_floor * max|y|)
+  double r_squared = 0.0;
+};
+
+// The calibrated law followed along a path by the material-point driver, against the DEM data
+// (computed by the report): along every shear curve from its first sheared state, and along UNI.
+struct AgreementFigures {
+  std::string set;       // a test name, or "uni (prediction)"
+  std::string quantity;  // "s", "F"
+  int points = 0;
   double rms_absolute = 0.0;  // sqrt(mean (model - data)^2)
+};
+
+// The quasi-static thresholds of the diagnostics table and where each came from: "records",
+// "command line" or "default (the records carry no thresholds)".
+struct ThresholdsUsed {
+  double max_inertial_number = 0.0;
+  double max_kinetic_ratio = 0.0;
+  double min_p_star = 0.0;  // states at or below are not checked
+  std::string max_inertial_number_source;
+  std::string max_kinetic_ratio_source;
 };
 
 struct ReportSummary {
@@ -81,10 +111,13 @@ struct ReportSummary {
   // and 2 more rows; those rows are left out of the figures". Also shown on the page.
   std::vector<std::string> warnings;
   std::vector<AgreementFigures> agreement;
+  std::vector<QualityRow> quality;  // of the parameter file; empty when it has no quality table
+  ThresholdsUsed thresholds;
   std::string gnuplot_version;
   std::string png_terminal;  // "pngcairo" or "png"
 
-  // A few lines: the page, the figures, what was skipped and why, the warnings.
+  // A few lines: the page, the figures, what was skipped and why, the warnings, and the fit's
+  // quality figures of p* (the lines `demcal fit` prints for them).
   std::string FullReport() const;
 };
 
