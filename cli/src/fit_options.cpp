@@ -96,6 +96,10 @@ void AddFitOptions(CLI::App& cmd, FitCliOptions& o) {
   cmd.add_option("--loss", o.loss, "robust loss: none, huber or cauchy")->capture_default_str();
   cmd.add_option("--loss-scale", o.loss_scale, "scale of the robust loss")->capture_default_str();
   cmd.add_option("--criterion", o.criterion, "form selection: aic or bic")->capture_default_str();
+  cmd.add_option("--power-x0", o.power_x0,
+                 "offset x0 of the power form a (x + x0)^b: X >= 0 held (X > 0 lets it fall), "
+                 "or fit")
+      ->capture_default_str();
   cmd.add_flag("--no-anisotropy", o.no_anisotropy, "skip the anisotropy block");
 }
 
@@ -207,6 +211,11 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   c.isotropic.weighting = *w;
   c.anisotropy.weighting = *aw;
   c.anisotropy.criterion = *crit;
+  if (o.power_x0 == "fit") {
+    c.anisotropy.fit_power_x0 = true;
+  } else {
+    c.anisotropy.power_x0 = ParseNumber(o.power_x0, name("--power-x0"));
+  }
   c.anisotropy.enabled = !o.no_anisotropy;
   for (auto* solver : {&c.isotropic.solver, &c.anisotropy.solver}) {
     solver->loss = *loss;

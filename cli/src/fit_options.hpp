@@ -47,6 +47,7 @@ struct FitCliOptions {
   std::string criterion = "bic";
   std::string quantities = "C_star,phi_r,p_star";
   bool no_anisotropy = false;
+  std::string power_x0 = "0";  // offset of the power form: a number >= 0 (held), or "fit"
   // How an option is named in messages: "--weighting" on the command line; for the config's
   // [fit], a function giving "CONFIG:LINE: fit.weighting".
   std::function<std::string(const std::string& option)> name_of = [](const std::string& option) {
