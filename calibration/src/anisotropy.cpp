@@ -242,6 +242,7 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       }
       SolverOptions so = ao.solver;
       so.global.enabled = false;  // forms are smooth in their coefficients; start from the mean
+      so.min_covariance_scale = 1.0;  // residuals in units of the tests' standard errors
       try {
         if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
           specs[2].value = BestPowerOffset(specs, x, y, sigma, so);

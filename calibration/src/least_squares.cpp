@@ -57,12 +57,55 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(LossKind kind, double scale) {
   return nullptr;
 }
 
-// The Ceres problem over the parameter values x (one block of size 1 per parameter).
+// A cost function whose residuals and Jacobian rows are those of `inner` times *weight: the
+// residuals of one group weighted by 1 / sigma_g, the weight updated by Solve between polishes.
+class GroupWeightedCost final : public ceres::CostFunction {
+ public:
+  GroupWeightedCost(const ceres::CostFunction* inner, const double* weight)
+      : inner_(inner), weight_(weight) {
+    set_num_residuals(inner->num_residuals());
+    *mutable_parameter_block_sizes() = inner->parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    if (!inner_->Evaluate(parameters, residuals, jacobians)) {
+      return false;
+    }
+    const double w = *weight_;
+    const int m = num_residuals();
+    for (int i = 0; i < m; ++i) {
+      residuals[i] *= w;
+    }
+    if (jacobians != nullptr) {
+      const auto& sizes = parameter_block_sizes();
+      for (std::size_t k = 0; k < sizes.size(); ++k) {
+        if (jacobians[k] != nullptr) {
+          for (int j = 0; j < m * sizes[k]; ++j) {
+            jacobians[k][j] *= w;
+          }
+        }
+      }
+    }
+    return true;
+  }
+
+ private:
+  const ceres::CostFunction* inner_;
+  const double* weight_;
+};
+
+// The Ceres problem over the parameter values x (one block of size 1 per parameter). With two or
+// more residual groups every residual block is a GroupWeightedCost over weights[g], with the
+// robust loss of its group (scale weights[g] c, so that c stays in the units of the unweighted
+// residuals: w^2 rho_c(s / w^2) = rho_{w c}(s) for Huber and Cauchy).
 struct Built {
   std::vector<double> x;
+  std::vector<double> weights;
+  std::vector<std::unique_ptr<ceres::CostFunction>> wrapped;
+  std::vector<std::unique_ptr<ceres::LossFunctionWrapper>> group_losses;
   std::unique_ptr<ceres::LossFunction> loss;
-  std::unique_ptr<ceres::Problem> problem;
-  std::vector<int> free;  // indices of the free parameters
+  std::unique_ptr<ceres::Problem> problem;  // last: destroyed before what it points to
+  std::vector<int> free;                    // indices of the free parameters
 };
 
 double Cost(ceres::Problem& problem) {
@@ -73,6 +116,154 @@ double Cost(ceres::Problem& problem) {
     return kNaN;
   }
   return cost;
+}
+
+std::vector<double*> FreeBlocks(Built& b) {
+  std::vector<double*> blocks;
+  for (const int i : b.free) {
+    blocks.push_back(&b.x[i]);
+  }
+  return blocks;
+}
+
+Eigen::MatrixXd Dense(const ceres::CRSMatrix& crs) {
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int row = 0; row < crs.num_rows; ++row) {
+    for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) {
+      J(row, crs.cols[k]) = crs.values[k];
+    }
+  }
+  return J;
+}
+
+// The groups' sums, degrees of freedom and sigmas at b.x (ResidualGroup), from the unweighted
+// residuals r = r_w / w_g and the hat matrix H = J (J'J)^+ J' of the weighted (and, with a robust
+// loss, corrected) Jacobian J of the free parameters: h_ii = sum_k U_ik^2 over the singular
+// values above rank_tolerance times the largest (U of the thin SVD of the column-scaled J, which
+// spans the same columns). The diagonal sums to the rank of J, p for a full-rank J.
+std::vector<ResidualGroup> EstimateGroups(const SolverOptions& o, Built& b,
+                                          const std::vector<std::string>& names,
+                                          const std::vector<int>& row_group) {
+  std::vector<ResidualGroup> groups(names.size());
+  for (std::size_t g = 0; g < names.size(); ++g) {
+    groups[g].name = names[g];
+  }
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = FreeBlocks(b);
+  eo.num_threads = 1;
+  eo.apply_loss_function = false;
+  std::vector<double> res;
+  if (!b.problem->Evaluate(eo, nullptr, &res, nullptr, nullptr)) {
+    return groups;
+  }
+  for (std::size_t i = 0; i < res.size(); ++i) {
+    ResidualGroup& g = groups[row_group[i]];
+    const double u = res[i] / b.weights[row_group[i]];
+    double rho[3] = {u * u, 1.0, 0.0};
+    if (b.loss != nullptr) {
+      b.loss->Evaluate(u * u, rho);
+    }
+    g.rss += rho[0];
+    ++g.residuals;
+  }
+  eo.apply_loss_function = true;
+  ceres::CRSMatrix crs;
+  if (!b.problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
+    return groups;
+  }
+  Eigen::MatrixXd J = Dense(crs);
+  if (!J.allFinite()) {
+    return groups;
+  }
+  for (int j = 0; j < J.cols(); ++j) {
+    const double nrm = J.col(j).norm();
+    if (nrm > 0.0) {
+      J.col(j) /= nrm;
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinU);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  const double smax = sv.size() > 0 ? sv(0) : 0.0;
+  std::vector<double> leverage(names.size(), 0.0);
+  for (int k = 0; k < sv.size(); ++k) {
+    if (sv(k) > o.rank_tolerance * smax) {
+      for (int i = 0; i < J.rows(); ++i) {
+        leverage[row_group[i]] += svd.matrixU()(i, k) * svd.matrixU()(i, k);
+      }
+    }
+  }
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    ResidualGroup& gr = groups[g];
+    gr.degrees_of_freedom = gr.residuals - leverage[g];
+    // No degrees of freedom (the parameters fit the group exactly, up to rounding) or a zero
+    // residual sum: no variance to estimate.
+    if (gr.degrees_of_freedom > 1e-6 * gr.residuals && gr.rss > 0.0 && std::isfinite(gr.rss)) {
+      gr.sigma = std::sqrt(gr.rss / gr.degrees_of_freedom);
+      gr.estimated = true;
+    }
+  }
+  return groups;
+}
+
+// Feasible generalised least squares over the residual groups, from the polished unweighted fit
+// in b: estimate each group's sigma, weight its residuals by 1 / sigma, polish again (Ceres only),
+// until no sigma changes by more than reweighting_tolerance (relative) or max_reweightings
+// polishes. A group without an estimate keeps its weight. Fills the costs and the reweighting
+// figures of r; `summary` becomes the last polish's.
+std::vector<ResidualGroup> Reweight(const SolverOptions& o, const ceres::Solver::Options& so,
+                                    Built& b, const std::vector<std::string>& names,
+                                    const std::vector<int>& row_group,
+                                    ceres::Solver::Summary& summary, FitResult& r) {
+  std::vector<ResidualGroup> est = EstimateGroups(o, b, names, row_group);
+  std::vector<bool> weighted(names.size(), false);  // weight from an estimate
+  r.reweighting_converged = false;
+  r.reweighting_iterations = 0;
+  for (;;) {
+    if (r.reweighting_iterations > 0) {
+      bool settled = true;
+      for (std::size_t g = 0; g < est.size(); ++g) {
+        if (est[g].estimated != weighted[g] ||
+            (est[g].estimated &&
+             std::abs(est[g].sigma * b.weights[g] - 1.0) >= o.reweighting_tolerance)) {
+          settled = false;
+        }
+      }
+      if (settled) {
+        r.reweighting_converged = true;
+        break;
+      }
+    } else if (std::none_of(est.begin(), est.end(),
+                            [](const ResidualGroup& g) { return g.estimated; })) {
+      r.reweighting_converged = true;  // nothing to weight: the unweighted fit stands
+      break;
+    }
+    if (r.reweighting_iterations >= o.max_reweightings) {
+      break;
+    }
+    for (std::size_t g = 0; g < est.size(); ++g) {
+      if (est[g].estimated) {
+        b.weights[g] = 1.0 / est[g].sigma;
+        weighted[g] = true;
+        if (!b.group_losses.empty()) {
+          b.group_losses[g]->Reset(MakeLoss(o.loss, o.loss_scale * b.weights[g]).release(),
+                                   ceres::TAKE_OWNERSHIP);
+        }
+      }
+    }
+    ceres::Solve(so, b.problem.get(), &summary);
+    ++r.reweighting_iterations;
+    est = EstimateGroups(o, b, names, row_group);
+  }
+  double rss = 0.0;
+  for (const auto& g : est) {
+    rss += g.rss;
+  }
+  for (std::size_t g = 0; g < est.size(); ++g) {
+    est[g].weight = b.weights[g];
+  }
+  r.final_cost = 0.5 * rss;
+  r.weighted_cost = Cost(*b.problem);
+  return est;
 }
 
 }  // namespace
@@ -131,6 +322,15 @@ bool SolverOptions::IsValid(std::string* error) const {
       return fail(std::string(name) + " must lie in (0, 1), is " + Num(v));
     }
   }
+  if (!(reweighting_tolerance > 0.0 && reweighting_tolerance < 1.0)) {
+    return fail("reweighting_tolerance must lie in (0, 1), is " + Num(reweighting_tolerance));
+  }
+  if (!(min_covariance_scale >= 0.0 && std::isfinite(min_covariance_scale))) {
+    return fail("min_covariance_scale must be finite and >= 0, is " + Num(min_covariance_scale));
+  }
+  if (max_reweightings < 1) {
+    return fail("max_reweightings must be >= 1, is " + std::to_string(max_reweightings));
+  }
   return global.IsValid(error);
 }
 
@@ -184,7 +384,6 @@ LeastSquaresProblem::LeastSquaresProblem(std::vector<ParameterSpec> parameters)
 LeastSquaresProblem::~LeastSquaresProblem() = default;
 
 void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost, const std::string& group) {
-  (void)group;
   std::unique_ptr<ceres::CostFunction> owned(cost);
   const auto& sizes = owned->parameter_block_sizes();
   if (sizes.size() != params_.size() ||
@@ -195,6 +394,11 @@ void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost, const std:
   }
   num_residuals_ += owned->num_residuals();
   costs_.push_back(std::move(owned));
+  const auto it = std::find(groups_.begin(), groups_.end(), group);
+  cost_group_.push_back(static_cast<int>(it - groups_.begin()));
+  if (it == groups_.end()) {
+    groups_.push_back(group);
+  }
 }
 
 FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
@@ -229,8 +433,26 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   for (double& v : b.x) {
     blocks.push_back(&v);
   }
-  for (const auto& c : costs_) {
-    b.problem->AddResidualBlock(c.get(), b.loss.get(), blocks);
+  const int num_groups = static_cast<int>(groups_.size());
+  const bool grouped = num_groups >= 2;
+  if (grouped) {
+    b.weights.assign(groups_.size(), 1.0);
+    if (b.loss != nullptr) {
+      for (int g = 0; g < num_groups; ++g) {
+        b.group_losses.push_back(std::make_unique<ceres::LossFunctionWrapper>(
+            MakeLoss(options.loss, options.loss_scale).release(), ceres::TAKE_OWNERSHIP));
+      }
+    }
+    for (std::size_t k = 0; k < costs_.size(); ++k) {
+      const int g = cost_group_[k];
+      b.wrapped.push_back(std::make_unique<GroupWeightedCost>(costs_[k].get(), &b.weights[g]));
+      b.problem->AddResidualBlock(b.wrapped.back().get(),
+                                  b.loss != nullptr ? b.group_losses[g].get() : nullptr, blocks);
+    }
+  } else {
+    for (const auto& c : costs_) {
+      b.problem->AddResidualBlock(c.get(), b.loss.get(), blocks);
+    }
   }
   for (int i = 0; i < n; ++i) {
     double* blk = &b.x[i];
@@ -374,11 +596,31 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   } else {
     r.polished_from = r.global_used ? "global" : "start";
   }
+  r.weighted_cost = r.final_cost;
+  if (grouped) {
+    std::vector<int> row_group;
+    for (std::size_t k = 0; k < costs_.size(); ++k) {
+      row_group.insert(row_group.end(), static_cast<std::size_t>(costs_[k]->num_residuals()),
+                       cost_group_[k]);
+    }
+    r.groups = Reweight(options, so, b, groups_, row_group, summary, r);
+  } else if (!groups_.empty()) {
+    ResidualGroup g;
+    g.name = groups_[0];
+    g.residuals = num_residuals_;
+    g.rss = 2.0 * r.final_cost;
+    g.degrees_of_freedom = num_residuals_ - p;
+    if (g.degrees_of_freedom > 0.0 && g.rss > 0.0 && std::isfinite(g.rss)) {
+      g.sigma = std::sqrt(g.rss / g.degrees_of_freedom);
+      g.estimated = true;
+    }
+    r.groups.push_back(g);
+  }
   r.converged = summary.termination_type == ceres::CONVERGENCE;
   r.termination = summary.message;
   r.report = summary.BriefReport();
   r.values = b.x;
-  r.residual_variance = num_residuals_ > p ? 2.0 * r.final_cost / (num_residuals_ - p) : kNaN;
+  r.residual_variance = num_residuals_ > p ? 2.0 * r.weighted_cost / (num_residuals_ - p) : kNaN;
   for (const int i : b.free) {
     r.free_names.push_back(params_[i].name);
     const double v = b.x[i];
@@ -389,10 +631,7 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   }
 
   // Rank check on the column-scaled Jacobian of the free parameters.
-  std::vector<double*> free_blocks;
-  for (const int i : b.free) {
-    free_blocks.push_back(&b.x[i]);
-  }
+  const std::vector<double*> free_blocks = FreeBlocks(b);
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = free_blocks;
   eo.num_threads = 1;
@@ -403,12 +642,7 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   bool ceres_covariance = true;
   Eigen::MatrixXd jacobian;
   if (b.problem->Evaluate(eo, &cost_at, nullptr, nullptr, &crs)) {
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-    for (int row = 0; row < crs.num_rows; ++row) {
-      for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) {
-        J(row, crs.cols[k]) = crs.values[k];
-      }
-    }
+    Eigen::MatrixXd J = Dense(crs);
     bool finite = J.allFinite();
     if (finite) {
       Eigen::JacobiSVD<Eigen::MatrixXd> raw(J);
@@ -517,6 +751,7 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
       r.covariance_method = "scaled_svd";
     }
     if (have) {
+      const double scale = std::max(options.min_covariance_scale, r.residual_variance);
       for (int a = 0; a < p; ++a) {
         for (int c = a; c < p; ++c) {
           double v = 0.0;
@@ -525,7 +760,7 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
           } else {
             v = scaled_cov(a, c);
           }
-          v *= r.residual_variance;
+          v *= scale;
           if (undetermined[a] || undetermined[c]) {
             v = kNaN;
           }

@@ -1,10 +1,16 @@
-// The least-squares engine: NIST StRD Misra1a (certified values), the NLopt global start on a
-// problem where Levenberg-Marquardt alone stops in a local minimum, and the rank check.
+// The least-squares engine: NIST StRD Misra1a (certified values), the residual groups with their
+// own variances, the NLopt global start on a problem where Levenberg-Marquardt alone stops in a
+// local minimum, and the rank check.
 #include <cmath>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
 #include <vector>
 
 #include <ceres/autodiff_cost_function.h>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "demcal/calibration/least_squares.hpp"
 
@@ -37,11 +43,17 @@ struct Misra1a {
 
 dcal::FitResult SolveMisra(double b1, double b2, const dcal::SolverOptions& o,
                            std::optional<double> lo1 = {}, std::optional<double> hi1 = {},
-                           std::optional<double> lo2 = {}, std::optional<double> hi2 = {}) {
+                           std::optional<double> lo2 = {}, std::optional<double> hi2 = {},
+                           const std::optional<std::string>& group = {}) {
   dcal::LeastSquaresProblem p({{"b1", b1, false, lo1, hi1}, {"b2", b2, false, lo2, hi2}});
   for (int i = 0; i < 14; ++i) {
-    p.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<Misra1a, 1, 1, 1>(new Misra1a{kMisraX[i], kMisraY[i]}));
+    auto* cost =
+        new ceres::AutoDiffCostFunction<Misra1a, 1, 1, 1>(new Misra1a{kMisraX[i], kMisraY[i]});
+    if (group) {
+      p.AddResidualBlock(cost, *group);
+    } else {
+      p.AddResidualBlock(cost);
+    }
   }
   return p.Solve(o);
 }
@@ -92,7 +104,187 @@ struct Sum {
   }
 };
 
+// A straight line a + b x, and a residual on one parameter alone.
+struct Line {
+  double x, y;
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    r[0] = a[0] + b[0] * T(x) - T(y);
+    return true;
+  }
+};
+
+struct Only {
+  int which;  // 0: a, 1: b
+  double y;
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    r[0] = (which == 0 ? a[0] : b[0]) - T(y);
+    return true;
+  }
+};
+
+struct LineGroup {
+  const char* name;
+  int n;
+  double sd;
+};
+
+// Two groups on the line a = 1, b = 2 with x in [0, 1] and Gaussian noise of their own sd.
+dcal::LeastSquaresProblem* LineProblem(const std::vector<LineGroup>& groups, bool one_group,
+                                       std::vector<std::vector<double>>* xs = nullptr,
+                                       std::vector<std::vector<double>>* ys = nullptr) {
+  auto* p = new dcal::LeastSquaresProblem({{"a", 0.0, false, {}, {}}, {"b", 0.0, false, {}, {}}});
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (const auto& g : groups) {
+    std::vector<double> gx, gy;
+    for (int i = 0; i < g.n; ++i) {
+      const double x = (i + 0.5) / g.n;
+      const double y = 1.0 + 2.0 * x + g.sd * noise(rng);
+      p->AddResidualBlock(new ceres::AutoDiffCostFunction<Line, 1, 1, 1>(new Line{x, y}),
+                          one_group ? "" : g.name);
+      gx.push_back(x);
+      gy.push_back(y);
+    }
+    if (xs != nullptr) {
+      xs->push_back(gx);
+      ys->push_back(gy);
+    }
+  }
+  return p;
+}
+
 }  // namespace
+
+// One named group is the plain fit: the same numbers, bit for bit.
+TEST(ResidualGroups, OneNamedGroupIsThePlainFit) {
+  const dcal::FitResult plain = SolveMisra(500.0, 1e-4, dcal::SolverOptions{});
+  const dcal::FitResult named =
+      SolveMisra(500.0, 1e-4, dcal::SolverOptions{}, {}, {}, {}, {}, std::string("y"));
+  EXPECT_EQ(plain.values, named.values);
+  EXPECT_EQ(plain.std_errors, named.std_errors);
+  EXPECT_EQ(plain.final_cost, named.final_cost);
+  EXPECT_EQ(plain.residual_variance, named.residual_variance);
+  EXPECT_TRUE(plain.covariance == named.covariance);
+  ExpectCertified(named);
+  ASSERT_EQ(named.groups.size(), 1U);
+  EXPECT_EQ(named.groups[0].name, "y");
+  EXPECT_EQ(named.groups[0].residuals, 14);
+  EXPECT_EQ(named.groups[0].degrees_of_freedom, 12.0);
+  EXPECT_EQ(named.groups[0].weight, 1.0);
+  EXPECT_NEAR(named.groups[0].sigma * named.groups[0].sigma / named.residual_variance, 1.0, 1e-14);
+  EXPECT_NEAR(named.groups[0].sigma, std::sqrt(kRss / 12.0), 1e-8);
+  EXPECT_EQ(named.reweighting_iterations, 0);
+}
+
+// Two groups of known, different noise: each sigma is its RSS over its degrees of freedom
+// (leverage-corrected, recomputed here from the analytic Jacobian), the values are the weighted
+// least-squares solution with the reported weights, and the errors are those of the weighted
+// problem, near the ones the true sigmas give, far below the pooled fit's.
+TEST(ResidualGroups, TwoGroupsOfDifferentNoiseGiveBackEachSigma) {
+  const std::vector<LineGroup> groups = {{"fine", 100, 0.01}, {"coarse", 40, 0.5}};
+  std::vector<std::vector<double>> xs, ys;
+  std::unique_ptr<dcal::LeastSquaresProblem> p(LineProblem(groups, false, &xs, &ys));
+  const dcal::FitResult r = p->Solve(dcal::SolverOptions{});
+  ASSERT_TRUE(r.converged) << r.report;
+  EXPECT_TRUE(r.reweighting_converged);
+  EXPECT_GE(r.reweighting_iterations, 1);
+  ASSERT_EQ(r.groups.size(), 2U);
+  // The weighted normal equations with the reported weights, solved here.
+  Eigen::MatrixXd J(140, 2);
+  Eigen::VectorXd y(140);
+  Eigen::Index row = 0;
+  for (std::size_t g = 0; g < 2; ++g) {
+    const double w = r.groups[g].weight;
+    EXPECT_NEAR(r.groups[g].sigma * w, 1.0, 1e-3) << groups[g].name;
+    for (std::size_t i = 0; i < xs[g].size(); ++i, ++row) {
+      J(row, 0) = w;
+      J(row, 1) = w * xs[g][i];
+      y(row) = w * ys[g][i];
+    }
+  }
+  const Eigen::MatrixXd inv = (J.transpose() * J).inverse();
+  const Eigen::Vector2d beta = inv * J.transpose() * y;
+  EXPECT_NEAR(r.value("a"), beta(0), 1e-9);
+  EXPECT_NEAR(r.value("b"), beta(1), 1e-9);
+  const Eigen::VectorXd res = J * beta - y;
+  const double s2 = res.squaredNorm() / 138.0;
+  EXPECT_NEAR(r.residual_variance, s2, 1e-9);
+  EXPECT_NEAR(*r.std_errors[0], std::sqrt(s2 * inv(0, 0)), 1e-9 * std::sqrt(inv(0, 0)));
+  EXPECT_NEAR(*r.std_errors[1], std::sqrt(s2 * inv(1, 1)), 1e-9 * std::sqrt(inv(1, 1)));
+  const Eigen::MatrixXd H = J * inv * J.transpose();
+  row = 0;
+  double dof = 0.0;
+  for (std::size_t g = 0; g < 2; ++g) {
+    const auto n = static_cast<Eigen::Index>(xs[g].size());
+    const double w = r.groups[g].weight;
+    const double rss = res.segment(row, n).squaredNorm() / (w * w);
+    const double h = H.diagonal().segment(row, n).sum();
+    row += n;
+    EXPECT_EQ(r.groups[g].name, groups[g].name);
+    EXPECT_EQ(r.groups[g].residuals, groups[g].n);
+    EXPECT_TRUE(r.groups[g].estimated);
+    EXPECT_NEAR(r.groups[g].rss, rss, 1e-9 * rss);
+    EXPECT_NEAR(r.groups[g].degrees_of_freedom, static_cast<double>(n) - h, 1e-9);
+    EXPECT_NEAR(r.groups[g].sigma, std::sqrt(rss / (static_cast<double>(n) - h)),
+                1e-9 * r.groups[g].sigma);
+    // The noise comes back to within its sampling error (about 10 % with 40 residuals).
+    EXPECT_NEAR(r.groups[g].sigma / groups[g].sd, 1.0, 0.25) << groups[g].name;
+    dof += r.groups[g].degrees_of_freedom;
+  }
+  EXPECT_NEAR(dof, 138.0, 1e-9);  // N - p
+  // The error of b with the true sigmas (known-variance weighted least squares).
+  double sw = 0.0, swx = 0.0, swxx = 0.0;
+  for (std::size_t g = 0; g < 2; ++g) {
+    for (const double x : xs[g]) {
+      const double w = 1.0 / (groups[g].sd * groups[g].sd);
+      sw += w;
+      swx += w * x;
+      swxx += w * x * x;
+    }
+  }
+  const double se_b_true = std::sqrt(sw / (sw * swxx - swx * swx));
+  EXPECT_NEAR(*r.std_errors[1] / se_b_true, 1.0, 0.2);
+  std::unique_ptr<dcal::LeastSquaresProblem> pooled(LineProblem(groups, true));
+  const dcal::FitResult rp = pooled->Solve(dcal::SolverOptions{});
+  EXPECT_GT(*rp.std_errors[1], 5.0 * se_b_true);  // the coarse group's scatter, pooled
+}
+
+// A group whose parameters fit it exactly (one residual, the only one on b) has no degrees of
+// freedom: no sigma, weight 1; the other group is still reweighted.
+TEST(ResidualGroups, AGroupWithoutDegreesOfFreedomKeepsWeightOne) {
+  dcal::LeastSquaresProblem p({{"a", 0.0, false, {}, {}}, {"b", 0.0, false, {}, {}}});
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  double sum = 0.0, sq = 0.0;
+  std::vector<double> ya;
+  for (int i = 0; i < 30; ++i) {
+    ya.push_back(1.0 + noise(rng));
+    sum += ya.back();
+    p.AddResidualBlock(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{0, ya.back()}),
+                       "many");
+  }
+  p.AddResidualBlock(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{1, 2.0}), "one");
+  const dcal::FitResult r = p.Solve(dcal::SolverOptions{});
+  ASSERT_EQ(r.groups.size(), 2U);
+  EXPECT_TRUE(r.reweighting_converged);
+  const double mean = sum / 30.0;
+  for (const double v : ya) {
+    sq += (v - mean) * (v - mean);
+  }
+  EXPECT_NEAR(r.value("a"), mean, 1e-7);  // to Ceres' function tolerance
+  EXPECT_NEAR(r.value("b"), 2.0, 1e-7);
+  EXPECT_TRUE(r.groups[0].estimated);
+  EXPECT_NEAR(r.groups[0].degrees_of_freedom, 29.0, 1e-9);
+  EXPECT_NEAR(r.groups[0].sigma, std::sqrt(sq / 29.0), 1e-9);
+  EXPECT_FALSE(r.groups[1].estimated);
+  EXPECT_TRUE(std::isnan(r.groups[1].sigma));
+  EXPECT_EQ(r.groups[1].weight, 1.0);
+  EXPECT_NEAR(r.groups[1].degrees_of_freedom, 0.0, 1e-9);
+  // The standard error of a: the sample standard deviation over sqrt(n).
+  EXPECT_NEAR(*r.std_errors[0], std::sqrt(sq / 29.0 / 30.0), 1e-9);
+}
 
 TEST(NistMisra1a, Start1ReachesCertifiedValues) {
   ExpectCertified(SolveMisra(500.0, 1e-4, dcal::SolverOptions{}));
@@ -164,4 +356,15 @@ TEST(LeastSquares, RejectsBadSetUps) {
   dcal::SolverOptions bad;
   bad.loss_scale = -1.0;
   EXPECT_THROW((void)p.Solve(bad), std::invalid_argument);
+  for (const double tol : {0.0, 1.0}) {
+    dcal::SolverOptions o;
+    o.reweighting_tolerance = tol;
+    EXPECT_THROW((void)p.Solve(o), std::invalid_argument) << tol;
+  }
+  dcal::SolverOptions few;
+  few.max_reweightings = 0;
+  EXPECT_THROW((void)p.Solve(few), std::invalid_argument);
+  dcal::SolverOptions neg;
+  neg.min_covariance_scale = -1.0;
+  EXPECT_THROW((void)p.Solve(neg), std::invalid_argument);
 }

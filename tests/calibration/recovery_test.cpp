@@ -1,12 +1,16 @@
-// Recovery of known parameters from synthetic records: every free parameter within 3 standard
-// errors of the truth, standard errors that shrink with the noise, the form the data support,
-// and the cross-validation of the ISO fit on UNI and the deviatoric end states.
+// Recovery of known parameters from synthetic records: the covariance of the isotropic block
+// against one recomputed from a finite-difference Jacobian, the form the data support, and the
+// cross-validation of the ISO fit on UNI and the deviatoric end states. The coverage of the
+// standard errors over many noise seeds is coverage_test.cpp.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <string>
 #include <utility>
 
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "demcal/calibration/calibrate.hpp"
 #include "synthetic.hpp"
@@ -46,56 +50,146 @@ const dcal::QualityFigures* FindQuality(const dcal::CalibrationReport& r, const 
 
 }  // namespace
 
-TEST(Recovery, IsotropicParametersWithinThreeStandardErrors) {
-  const synthetic::Truth t;
-  const std::map<std::string, double> truth = {{"C1", t.iso.C1},          {"alpha", t.iso.alpha},
-                                               {"nu_c", t.iso.nu_c},      {"phi_c", t.iso.phi_c},
-                                               {"phi_v", t.iso.phi_v},    {"p0", t.iso.p0},
-                                               {"gamma_p", t.iso.gamma_p}};
-  for (const double rel : {1e-2, 1e-3}) {
-    const auto& r = Fit(rel, 1e-3);
-    EXPECT_TRUE(r.report.isotropic.converged) << r.report.isotropic.report;
-    EXPECT_TRUE(r.parameters.at("C0").fixed);
-    EXPECT_EQ(r.parameters.value("C0"), 6.0);
-    for (const auto& [name, v] : truth) {
-      const dc::Parameter& p = r.parameters.at(name);
-      ASSERT_TRUE(p.std_error.has_value()) << name;
-      EXPECT_GT(*p.std_error, 0.0) << name;
-      EXPECT_LE(std::abs(p.value - v), 3.0 * *p.std_error)
-          << name << " = " << p.value << " +- " << *p.std_error << ", truth " << v << " (noise "
-          << rel << ")";
-    }
-  }
-}
-
-TEST(Recovery, StandardErrorsShrinkWithTheNoise) {
-  const auto& big = Fit(1e-2, 1e-3);
-  const auto& small = Fit(1e-3, 1e-4);
-  for (const char* name : {"C1", "alpha", "nu_c", "phi_c", "phi_v", "p0", "gamma_p"}) {
-    const double a = *big.parameters.at(name).std_error;
-    const double b = *small.parameters.at(name).std_error;
-    // Ten times less noise: about ten times smaller errors.
-    EXPECT_LT(b, 0.3 * a) << name;
-    EXPECT_GT(b, 0.03 * a) << name;
-  }
-}
-
-TEST(Recovery, ObjectiveValuesAndCorrelationAreRecorded) {
-  const auto& r = Fit(1e-2, 1e-3);
-  const auto& f = r.report.isotropic;
+// The covariance of the isotropic block recomputed from the residuals written here: central
+// differences of the laws give the Jacobian J of the weighted residuals
+//   r_i = (law_q(nu_i) - y_i) / scale_i * weight_q,   scale_i = max(|y_i|, floor max_j |y_j|),
+// at the fitted values, and cov = s^2 (J'J)^-1 with s^2 = sum r_i^2 / (N - p); each group's sigma
+// is sqrt(RSS_q / (n_q - sum_q h_ii)) of the unweighted residuals, h the hat-matrix diagonal.
+// One jamming branch (compression) so that every state shares one nu_c.
+TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
+  dcal::CalibrationOptions o = Options();
+  o.selection.branch = "compression";
+  const demcal::records::RunRecord run =
+      synthetic::MakeRun(synthetic::Noise{0.003, 0.03, 0.01, 0.002}, 11);
+  const dcal::CalibrationResult r = dcal::Calibrate(run, o);
+  const dcal::FitResult& f = r.report.isotropic;
+  ASSERT_TRUE(f.converged) << f.report;
+  ASSERT_TRUE(f.reweighting_converged);
+  ASSERT_TRUE(f.unidentifiable.empty()) << f.rank_message;
+  ASSERT_TRUE(f.at_bounds.empty());
   EXPECT_TRUE(f.global_used);
-  EXPECT_GT(f.global_evaluations, 0);
-  EXPECT_LE(f.final_cost, f.global_cost);
-  EXPECT_LE(f.final_cost, f.initial_cost);
-  // C1, alpha, phi_c, phi_v, p0, gamma_p and the nu_c of the two jamming branches of ISO.
-  ASSERT_EQ(f.free_names.size(), 8u);
-  for (int i = 0; i < 8; ++i) {
-    EXPECT_NEAR(f.correlation(i, i), 1.0, 1e-9);
-    for (int j = 0; j < 8; ++j) {
-      EXPECT_NEAR(f.correlation(i, j), f.correlation(j, i), 1e-9);
-      EXPECT_LE(std::abs(f.correlation(i, j)), 1.0 + 1e-9);
+  EXPECT_LE(f.final_cost, f.initial_cost);  // both unweighted
+
+  // The states of the fit: the selection's ISO states.
+  std::vector<dcal::StateSample> states;
+  for (const auto& st : dcal::SelectData(run, o.selection).states) {
+    if (st.mode == "iso") {
+      states.push_back(st);
     }
   }
+  ASSERT_EQ(static_cast<int>(states.size()), r.report.isotropic_states);
+  const std::array<const char*, 3> quantities = {"C_star", "phi_r", "p_star"};
+  auto value = [](const dcal::StateSample& st, int q) {
+    return q == 0 ? st.C_star : q == 1 ? st.phi_r : st.p_star;
+  };
+  std::array<double, 3> weight{}, sigma{};
+  ASSERT_EQ(f.groups.size(), 3U);
+  for (int q = 0; q < 3; ++q) {
+    EXPECT_EQ(f.groups[q].name, quantities[q]);
+    EXPECT_EQ(f.groups[q].residuals, static_cast<int>(states.size()));
+    ASSERT_TRUE(f.groups[q].estimated);
+    weight[q] = f.groups[q].weight;
+    sigma[q] = f.groups[q].sigma;
+    EXPECT_NEAR(sigma[q] * weight[q], 1.0, 1e-3) << quantities[q];
+  }
+  std::array<double, 3> floor{};
+  for (int q = 0; q < 3; ++q) {
+    for (const auto& st : states) {
+      floor[q] = std::max(floor[q], o.isotropic.relative_floor * std::abs(value(st, q)));
+    }
+  }
+  // Parameters: all of the fit, the free ones perturbed; every name starting with nu_c is the
+  // (one) jamming density.
+  const std::size_t p = f.free_names.size();
+  auto residuals = [&](const std::vector<double>& values, bool weighted) {
+    dc::IsotropicCoefficients<double> c{};
+    for (std::size_t i = 0; i < f.names.size(); ++i) {
+      const std::string& n = f.names[i];
+      double* slot = n == "C0"                             ? &c.C0
+                     : n == "C1"                           ? &c.C1
+                     : n == "alpha"                        ? &c.alpha
+                     : n.find("nu_c") != std::string::npos ? &c.nu_c
+                     : n == "phi_c"                        ? &c.phi_c
+                     : n == "phi_v"                        ? &c.phi_v
+                     : n == "p0"                           ? &c.p0
+                                                           : &c.gamma_p;
+      *slot = values[i];
+    }
+    Eigen::VectorXd res(3 * static_cast<Eigen::Index>(states.size()));
+    Eigen::Index k = 0;
+    for (int q = 0; q < 3; ++q) {
+      for (const auto& st : states) {
+        const double y = value(st, q);
+        const double model = q == 0   ? dc::CorrectedCoordination(st.nu, c)
+                             : q == 1 ? dc::RattlerFraction(st.nu, c)
+                                      : dc::Pressure(st.nu, c);
+        res(k++) = (model - y) / std::max(std::abs(y), floor[q]) * (weighted ? weight[q] : 1.0);
+      }
+    }
+    return res;
+  };
+  std::vector<std::size_t> free_index;
+  for (const auto& n : f.free_names) {
+    free_index.push_back(static_cast<std::size_t>(f.Index(n)));
+  }
+  const Eigen::VectorXd r0 = residuals(f.values, true);
+  const Eigen::Index m = r0.size();
+  Eigen::MatrixXd J(m, static_cast<Eigen::Index>(p));
+  for (std::size_t j = 0; j < p; ++j) {
+    std::vector<double> plus = f.values, minus = f.values;
+    const double h = 1e-6 * std::max(std::abs(f.values[free_index[j]]), 1e-2);
+    plus[free_index[j]] += h;
+    minus[free_index[j]] -= h;
+    J.col(static_cast<Eigen::Index>(j)) =
+        (residuals(plus, true) - residuals(minus, true)) / (2 * h);
+  }
+  const double s2 = r0.squaredNorm() / static_cast<double>(m - static_cast<Eigen::Index>(p));
+  EXPECT_NEAR(s2, f.residual_variance, 1e-9 * s2);
+  EXPECT_NEAR(s2, 1.0, 0.01);  // residuals weighted to unit variance
+  EXPECT_NEAR(0.5 * r0.squaredNorm(), f.weighted_cost, 1e-9 * f.weighted_cost);
+  EXPECT_NEAR(0.5 * residuals(f.values, false).squaredNorm(), f.final_cost, 1e-9 * f.final_cost);
+  const Eigen::MatrixXd cov = s2 * (J.transpose() * J).inverse();
+  ASSERT_EQ(f.covariance.rows(), static_cast<Eigen::Index>(p));
+  for (Eigen::Index a = 0; a < cov.rows(); ++a) {
+    for (Eigen::Index b = 0; b < cov.cols(); ++b) {
+      const double scale = std::sqrt(cov(a, a) * cov(b, b));
+      EXPECT_NEAR(f.covariance(a, b), cov(a, b), 1e-4 * scale)
+          << f.free_names[a] << ", " << f.free_names[b];
+      EXPECT_NEAR(f.correlation(a, b), cov(a, b) / scale, 1e-4)
+          << f.free_names[a] << ", " << f.free_names[b];
+    }
+    EXPECT_NEAR(*r.parameters.at(f.free_names[a]).std_error, std::sqrt(cov(a, a)),
+                1e-4 * std::sqrt(cov(a, a)));
+  }
+  // Each group's sigma: its unweighted RSS over its degrees of freedom.
+  const Eigen::MatrixXd H = J * (J.transpose() * J).inverse() * J.transpose();
+  const Eigen::VectorXd u = residuals(f.values, false);
+  const Eigen::Index n = static_cast<Eigen::Index>(states.size());
+  double leverage = 0.0;
+  for (int q = 0; q < 3; ++q) {
+    const double rss = u.segment(q * n, n).squaredNorm();
+    const double h = H.diagonal().segment(q * n, n).sum();
+    leverage += h;
+    EXPECT_NEAR(f.groups[q].degrees_of_freedom, static_cast<double>(n) - h, 1e-6) << quantities[q];
+    EXPECT_NEAR(f.groups[q].sigma, std::sqrt(rss / (static_cast<double>(n) - h)),
+                1e-6 * f.groups[q].sigma)
+        << quantities[q];
+  }
+  EXPECT_NEAR(leverage, static_cast<double>(p), 1e-6);
+  // The three noises (relative 0.3 %, 3 %, 1 %) come back as the groups' sigmas, to within the
+  // sampling error of about 60 residuals each (about 10 %).
+  EXPECT_NEAR(sigma[0] / 0.003, 1.0, 0.3);
+  EXPECT_NEAR(sigma[1] / 0.03, 1.0, 0.3);
+  EXPECT_NEAR(sigma[2] / 0.01, 1.0, 0.3);
+  // C1 and alpha trade off along C* = C0 + C1 x^alpha (x < 1: a larger alpha lowers x^alpha, a
+  // larger C1 makes up for it): their estimates are positively correlated.
+  auto at = [&](const char* name) {
+    return static_cast<Eigen::Index>(std::find(f.free_names.begin(), f.free_names.end(), name) -
+                                     f.free_names.begin());
+  };
+  const Eigen::Index c1 = at("C1"), al = at("alpha");
+  ASSERT_LT(std::max(c1, al), static_cast<Eigen::Index>(p));
+  EXPECT_GT(cov(c1, al) / std::sqrt(cov(c1, c1) * cov(al, al)), 0.5);
 }
 
 TEST(Recovery, QualityAndCrossValidation) {

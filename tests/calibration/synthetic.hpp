@@ -43,13 +43,23 @@ inline demcal::records::TestRecord MakeTest(const std::string& name, const std::
   return t;
 }
 
+// Standard deviations of the noise: relative on each isotropic quantity (y (1 + sd n)), absolute
+// on the stress ratio and the fabric anisotropy.
+struct Noise {
+  double C_star = 0.0;
+  double phi_r = 0.0;
+  double p_star = 0.0;
+  double shear = 0.0;
+};
+
 class Generator {
  public:
   Generator(double rel_noise, double abs_noise, unsigned seed)
-      : rel_(rel_noise), abs_(abs_noise), rng_(seed) {}
+      : Generator(Noise{rel_noise, rel_noise, rel_noise, abs_noise}, seed) {}
+  Generator(const Noise& noise, unsigned seed) : noise_(noise), rng_(seed) {}
 
-  double Rel(double y) { return y * (1.0 + rel_ * n_(rng_)); }
-  double Abs(double y) { return y + abs_ * n_(rng_); }
+  double Rel(double y, double sd) { return y * (1.0 + sd * n_(rng_)); }
+  double Abs(double y) { return y + noise_.shear * n_(rng_); }
 
   // A row of an isotropic-like state at nu (noise relative on C*, phi_r, p*).
   std::vector<double> StateRow(const Truth& t, int stage, double nu, double eps_dev, double s,
@@ -59,9 +69,9 @@ class Generator {
     return {static_cast<double>(stage),
             nu,
             eps_dev,
-            jammed ? Rel(st.C_star) : 0.0,
-            jammed ? Rel(st.phi_r) : 1.0,
-            jammed ? Rel(st.p_star) : 0.0,
+            jammed ? Rel(st.C_star, noise_.C_star) : 0.0,
+            jammed ? Rel(st.phi_r, noise_.phi_r) : 1.0,
+            jammed ? Rel(st.p_star, noise_.p_star) : 0.0,
             s,
             F,
             1e-4,
@@ -105,15 +115,15 @@ class Generator {
   }
 
  private:
-  double rel_, abs_;
+  Noise noise_;
   std::mt19937 rng_;
   std::normal_distribution<double> n_{0.0, 1.0};
 };
 
 // ISO (fit), UNI (prediction) and D2/D3 at six volume fractions.
-inline demcal::records::RunRecord MakeRun(double rel_noise, double abs_noise, unsigned seed,
+inline demcal::records::RunRecord MakeRun(const Noise& noise, unsigned seed,
                                           const Truth& t = Truth{}) {
-  Generator g(rel_noise, abs_noise, seed);
+  Generator g(noise, seed);
   demcal::records::RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
@@ -124,6 +134,11 @@ inline demcal::records::RunRecord MakeRun(double rel_noise, double abs_noise, un
     run.tests.push_back(g.Shear(t, "d3", nu, 0.3, 30));
   }
   return run;
+}
+
+inline demcal::records::RunRecord MakeRun(double rel_noise, double abs_noise, unsigned seed,
+                                          const Truth& t = Truth{}) {
+  return MakeRun(Noise{rel_noise, rel_noise, rel_noise, abs_noise}, seed, t);
 }
 
 }  // namespace synthetic

@@ -5,6 +5,7 @@
 // starting point, a Ceres polish (Levenberg-Marquardt), and the covariance of the estimate with a
 // rank check that names the parameters the data cannot determine. The NIST StRD tests, the
 // isotropic block and the anisotropy block all go through it. Method: docs/calibration.md.
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -58,8 +59,38 @@ struct SolverOptions {
   // The column-scaled Jacobian is rank deficient when its smallest singular value is below
   // rank_tolerance times its largest.
   double rank_tolerance = 1e-8;
+  // Residual groups (two or more): the reweighting stops when every group's sigma changes by
+  // less than reweighting_tolerance (relative) from one polish to the next, or after
+  // max_reweightings polishes (FitResult::reweighting_converged false).
+  double reweighting_tolerance = 1e-3;
+  int max_reweightings = 20;
+  // The covariance is (J'J)^-1 times max(min_covariance_scale, residual_variance). 0: the
+  // residual variance, the scale of residuals in arbitrary units. 1 for residuals already divided
+  // by their standard errors: a scatter above those errors widens the covariance, a residual
+  // variance below 1 (chance, with few residuals) does not narrow it.
+  double min_covariance_scale = 0.0;
 
   bool IsValid(std::string* error) const;
+};
+
+// One group of residuals with its own variance (LeastSquaresProblem::AddResidualBlock).
+struct ResidualGroup {
+  std::string name;
+  int residuals = 0;
+  // At the solution, from the unweighted residuals r (as the cost functions return them):
+  // rss = sum rho(r^2), degrees_of_freedom = residuals - sum of the hat-matrix diagonal over the
+  // group's rows, sigma = sqrt(rss / degrees_of_freedom) in the units of r. With one group
+  // degrees_of_freedom = num_residuals - num_free and sigma^2 = residual_variance.
+  double rss = 0.0;
+  double degrees_of_freedom = 0.0;
+  double sigma = std::numeric_limits<double>::quiet_NaN();
+  // false (sigma NaN) when the group has no degrees of freedom or a zero RSS: its residuals keep
+  // weight 1 (docs/calibration.md, "Uncertainties").
+  bool estimated = false;
+  // The factor of the group's residuals and Jacobian rows in the last polish and the covariance:
+  // 1 / sigma of the estimate before that polish (within reweighting_tolerance of 1 / sigma when
+  // the reweighting converged); 1 with one group or without an estimate.
+  double weight = 1.0;
 };
 
 struct FitResult {
@@ -74,12 +105,17 @@ struct FitResult {
                                         // a parameter is not determined)
   Eigen::MatrixXd covariance;           // covariance of the free parameters (same rows)
 
-  double initial_cost = 0.0;  // Ceres cost 1/2 sum rho(r^2) at the starting point
+  // Costs 1/2 sum rho(r^2) of the unweighted residuals r (as the cost functions return them),
+  // whatever the group weights.
+  double initial_cost = 0.0;  // at the starting point
   bool global_used = false;
-  double global_cost = 0.0;  // cost at the point the global stage returned (if used)
+  double global_cost = 0.0;  // at the point the global stage returned (if used)
   int global_evaluations = 0;
   std::string global_status;  // NLopt's result code, in words
-  double final_cost = 0.0;    // after the Ceres polish
+  double final_cost = 0.0;    // at the solution
+  // With two or more groups, 1/2 sum rho((r / sigma_g)^2) at the solution, the objective of the
+  // last polish (sigma_g the weights it ran with); with one group, final_cost.
+  double weighted_cost = 0.0;
   // Where the kept polish started: "start", or "global" (with the global stage on, Ceres
   // polishes both the start and the global result and keeps the lower minimum).
   std::string polished_from;
@@ -88,7 +124,14 @@ struct FitResult {
   std::string covariance_method;
   int num_residuals = 0;
   int num_free = 0;
-  double residual_variance = 0.0;  // 2 final_cost / (num_residuals - num_free)
+  // 2 weighted_cost / (num_residuals - num_free) (about 1 with two or more groups, whose
+  // residuals are then weighted to unit variance); the covariance is (J'J)^-1 times
+  // max(SolverOptions::min_covariance_scale, residual_variance).
+  double residual_variance = 0.0;
+  // One entry per group, in the order of their first residual block.
+  std::vector<ResidualGroup> groups;
+  int reweighting_iterations = 0;     // polishes after the first one (0 with one group)
+  bool reweighting_converged = true;  // false: max_reweightings reached first
   bool converged = false;
   std::string termination;  // Ceres' termination message
   std::string report;       // Ceres' BriefReport()
@@ -118,11 +161,13 @@ class LeastSquaresProblem {
   // Adds a residual block and takes ownership of the cost function, whose parameter blocks must
   // be the problem's parameters, in order, each of size 1 (throws std::invalid_argument
   // otherwise). `group` names the residual group the block belongs to (docs/calibration.md,
-  // "Uncertainties"): with two or more groups Solve estimates a variance per group.
+  // "Uncertainties"): with one group (the default) the fit is ordinary least squares; with two or
+  // more, Solve estimates each group's variance from its own residuals and reweights.
   void AddResidualBlock(ceres::CostFunction* cost, const std::string& group = "");
   int num_residuals() const { return num_residuals_; }
 
-  // Global stage (if enabled), Ceres polish, covariance. Throws std::invalid_argument for invalid
+  // Global stage (if enabled), Ceres polish, the per-group reweighting (two or more groups),
+  // covariance. Throws std::invalid_argument for invalid
   // options (or a global stage over a free parameter without both bounds) and
   // std::runtime_error when there are fewer residuals than free parameters or the cost is not
   // finite at the start.
@@ -131,6 +176,8 @@ class LeastSquaresProblem {
  private:
   std::vector<ParameterSpec> params_;
   std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
+  std::vector<int> cost_group_;      // group index of each cost
+  std::vector<std::string> groups_;  // group names, in order of first use
   int num_residuals_ = 0;
 };
 
