@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "demcal/calibration/sha256.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
 #include "errors.hpp"
@@ -35,6 +36,7 @@ void RunReport(const ReportCommandOptions& o) {
   std::string error;
   if (!ro.IsValid(&error)) throw ConfigError(error);
   const OutputLock lock(ro.output_dir);
+  ro.records_sha256 = calibration::Sha256File(o.records);
   const records::RunRecord run = records::read_run(o.records, RecordReadOptions(o.max_memory));
   const std::string text = read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);

@@ -92,6 +92,7 @@ int run_all(const RunOptions& o) {
   report::ReportOptions ro;
   ro.output_dir = report_dir;
   ro.gnuplot = o.gnuplot;
+  ro.records_sha256 = result.report.provenance.records_sha256;
   const std::string text = read_text_file(params, "parameter file");
   const report::ReportSummary summary =
       report::write_report(records::read_run(records, RecordReadOptions(o.max_memory)), records,

@@ -956,6 +956,14 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   summary.warnings = detail::SelectTests(&ctx);
   summary.thresholds = EffectiveThresholds(run, options);
   if (has_extra) summary.quality = ReadQuality(extra);
+  if (const auto fitted =
+          extra.at_path("calibration.provenance.records_sha256").value<std::string>();
+      fitted && !options.records_sha256.empty() && *fitted != options.records_sha256) {
+    summary.warnings.push_back(
+        "the parameter file was fitted on other records (SHA-256 " +
+        common::printable(*fitted, 80) + " in its provenance, " + options.records_sha256 +
+        " here): its quality figures and replica spread are of those records");
+  }
   const detail::FigureSet figs = detail::BuildFigures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;

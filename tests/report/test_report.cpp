@@ -539,6 +539,24 @@ TEST(ReportThresholds, RecordsThresholdsAreTheDefault) {
   EXPECT_NE(html3.find("has no quality table"), std::string::npos);
 }
 
+// A parameter file fitted on other records (its provenance's SHA-256) is warned about.
+TEST(ReportProvenance, QualityOfOtherRecordsIsWarnedAbout) {
+  const std::string text =
+      dc::ModelParameters().ToToml() + "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n";
+  for (const std::string sha : {"abc123", "def456"}) {
+    rp::ReportOptions o;
+    o.output_dir = Scratch("provenance_" + sha).string();
+    o.png = false;
+    o.records_sha256 = sha;
+    const rp::ReportSummary s =
+        rp::write_report(SyntheticRun(), "run.h5", dc::ModelParameters(), text, o);
+    const bool warned = std::any_of(s.warnings.begin(), s.warnings.end(), [](const auto& w) {
+      return w.find("fitted on other records (SHA-256 abc123") != std::string::npos;
+    });
+    EXPECT_EQ(warned, sha != "abc123") << sha;
+  }
+}
+
 // ---- failures ----------------------------------------------------------------------------
 
 TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {

@@ -49,6 +49,9 @@ struct ReportOptions {
   // `demcal fit` filters by default.
   double max_inertial_number = std::numeric_limits<double>::quiet_NaN();
   double max_kinetic_ratio = std::numeric_limits<double>::quiet_NaN();
+  // SHA-256 of the records file, when known (demcal report computes it): a parameter file whose
+  // provenance names other records gets a warning, its quality figures being of those records.
+  std::string records_sha256;
 
   bool IsValid(std::string* error) const;
   // font_size, or the automatic size when it is 0.
