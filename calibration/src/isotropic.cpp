@@ -1,7 +1,10 @@
 // The isotropic block of the calibration (docs/calibration.md, "Isotropic block").
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
 #include <map>
+#include <span>
 #include <stdexcept>
 
 #include <ceres/dynamic_autodiff_cost_function.h>
@@ -68,6 +71,158 @@ constexpr std::array<DefaultBounds, 8> kIsoBounds = {{{"C0", 4.0, 8.0},
                                                       {"p0", 1e-6, 10.0},
                                                       {"gamma_p", -5.0, 1.0}}};
 
+// The evolution law of nu_c along one test (docs/theory.md, "Evolution of the jamming density"):
+// integrated from `start` over the test's selected states in order, one residual
+// (nu_c(law) - nu_c(measured)) / kJammingScale per state with a measured value. Parameters: nu_c
+// (the start of a path, nu_c0 of the law), then the seven of dc::JammingParameterNames().
+constexpr double kJammingScale = 1e-3;
+struct JammingResidual {
+  std::vector<double> nu, eps_dev, measured;  // measured NaN: no residual
+  double start;                               // the test's own start; NaN: nu_c (p[0])
+  template <typename T>
+  bool operator()(T const* const* p, T* r) const {
+    const dc::JammingCoefficients<T> c{p[0][0], p[1][0], p[2][0], p[3][0],
+                                       p[4][0], p[5][0], p[6][0], p[7][0]};
+    T n = std::isfinite(start) ? T(start) : p[0][0];
+    int k = 0;
+    for (std::size_t i = 0; i < nu.size(); ++i) {
+      if (i > 0) {
+        const double dd = eps_dev[i] - eps_dev[i - 1];
+        n = dc::JammingStep(n, T(std::log(nu[i - 1] / nu[i])), T(std::isfinite(dd) ? dd : 0.0),
+                            T(std::sqrt(nu[i] * nu[i - 1])), c);
+      }
+      if (std::isfinite(measured[i])) {
+        r[k++] = (n - T(measured[i])) / T(kJammingScale);
+      }
+    }
+    return true;
+  }
+};
+
+constexpr std::array<DefaultBounds, 8> kJammingBounds = {{{"nu_c", 0.5, 0.9},
+                                                          {"nu_c_compression", 0.5, 0.9},
+                                                          {"nu_c_decompression", 0.5, 0.9},
+                                                          {"beta_v", 0.0, 1000.0},
+                                                          {"beta_d", 0.0, 1000.0},
+                                                          {"nu_c_shear", 0.5, 0.9},
+                                                          {"delta_shear", -0.2, 0.2},
+                                                          {"k_shear", 0.0, 1000.0}}};
+
+// Fits the evolution law of nu_c to the jamming density of every state (MeasureJammingDensity)
+// of the tests of the fitted and the anisotropy modes; tests of other modes (UNI by default) stay
+// out, as its cross-validation. A test of mode iso starts at nu_c, fitted with the law (the start
+// of a path, from the packing compressed out of the gas), any other at the mean of its values
+// before any strain. The law is adopted when the fit converges and the data determine every
+// parameter; otherwise nu_c stays constant (the file has no [jamming] law, which says so: records
+// whose nu_c does not move, or too few states, are no fault of the fit).
+void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
+                   dc::ModelParameters& params, CalibrationReport& rep) {
+  const dc::IsotropicCoefficients<double> shared = params.Coefficients().iso;
+  const JammingDensitySeries series = MeasureJammingDensity(data, shared);
+  std::vector<JammingResidual> tests;
+  int residuals = 0;
+  for (std::size_t i = 0; i < series.samples.size();) {
+    const StateSample& first = *series.samples[i].state;
+    std::size_t end = i;
+    while (end < series.samples.size() && series.samples[end].state->test == first.test) {
+      ++end;
+    }
+    const bool fitted = Contains(o.selection.modes, first.mode) ||
+                        Contains(o.selection.anisotropy_modes, first.mode);
+    JammingResidual t;
+    double sum = 0.0;
+    int n_start = 0, defined = 0;
+    for (std::size_t k = i; k < end; ++k) {
+      const JammingDensitySample& j = series.samples[k];
+      t.nu.push_back(j.state->nu);
+      t.eps_dev.push_back(j.state->eps_dev);
+      t.measured.push_back(j.nu_c_p);
+      if (std::isfinite(j.nu_c_p)) {
+        ++defined;
+        if (j.path_volumetric == 0.0 && j.path_deviatoric == 0.0) {
+          sum += j.nu_c_p;
+          ++n_start;
+        }
+      }
+    }
+    i = end;
+    if (!fitted || defined < 2) {
+      continue;
+    }
+    if (first.mode == "iso") {
+      t.start = std::numeric_limits<double>::quiet_NaN();
+    } else if (n_start > 0) {
+      t.start = sum / n_start;
+    } else {
+      t.start = *std::find_if(t.measured.begin(), t.measured.end(),
+                              [](double v) { return std::isfinite(v); });
+    }
+    residuals += defined;
+    tests.push_back(std::move(t));
+  }
+  if (tests.empty() || residuals <= static_cast<int>(kJammingBounds.size())) {
+    return;
+  }
+  // Start: the law of `params` when it has one, else targets at the branch values or nu_c.
+  auto value_or = [&params](const std::string& name, double fallback) {
+    return params.Index(name) >= 0 ? params.value(name) : fallback;
+  };
+  const bool evolving = params.jamming_law() == dc::JammingLaw::kEvolving;
+  const std::array<double, 8> guess = {shared.nu_c,
+                                       value_or("nu_c.compression", shared.nu_c),
+                                       value_or("nu_c.decompression", shared.nu_c),
+                                       10.0,
+                                       10.0,
+                                       shared.nu_c,
+                                       0.0,
+                                       10.0};
+  std::vector<ParameterSpec> specs;
+  for (std::size_t k = 0; k < kJammingBounds.size(); ++k) {
+    const std::string name =
+        k == 0 ? std::string("nu_c")
+               : std::string(dc::ModelParameters::kJammingPrefix) + kJammingBounds[k].name;
+    dc::Parameter start;
+    start.name = name;
+    start.value = guess[k];
+    // nu_c keeps the flag and the bounds of the joint fit (capped below the lowest state).
+    const bool given = k == 0 || evolving;
+    specs.push_back(SpecFrom(given ? params.at(name) : start, kJammingBounds[k].lower,
+                             kJammingBounds[k].upper));
+  }
+  LeastSquaresProblem problem(specs);
+  for (auto& t : tests) {
+    const int n = static_cast<int>(std::count_if(t.measured.begin(), t.measured.end(),
+                                                 [](double v) { return std::isfinite(v); }));
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<JammingResidual, 8>(
+        new JammingResidual(std::move(t)));
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      cost->AddParameterBlock(1);
+    }
+    cost->SetNumResiduals(n);
+    problem.AddResidualBlock(cost, "nu_c");
+  }
+  FitResult f;
+  try {
+    f = problem.Solve(o.isotropic.solver);
+  } catch (const std::runtime_error&) {
+    return;
+  }
+  if (!f.converged || !f.unidentifiable.empty()) {
+    return;
+  }
+  params.SetJammingLaw(dc::JammingLaw::kEvolving,
+                       std::span<const double>(f.values).subspan(1, specs.size() - 1));
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    dc::Parameter& p = params.at(specs[k].name);
+    p.value = f.values[k];
+    p.fixed = specs[k].fixed;
+    p.lower = specs[k].lower;
+    p.upper = specs[k].upper;
+    p.std_error = f.std_errors[k];
+  }
+  AddFitWarnings("jamming law", f, rep.warnings);
+}
+
 }  // namespace
 
 // Isotropic block.
@@ -116,10 +271,13 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
   }
   const dc::Parameter& plain = params.at("nu_c");
   auto nu_c_spec = [&](const std::string& branch) {
-    const std::string name = std::string(dc::ModelParameters::kBranchPrefix) + branch;
-    // A held nu_c holds every branch; otherwise the branch's own entry of `params` (an earlier
+    // The first branch is nu_c itself (where a path starts); the others are "nu_c.<branch>". A
+    // held nu_c holds every branch; otherwise another branch's own entry of `params` (an earlier
     // fit's) gives start, bounds and flag, else nu_c does.
-    const bool own = !plain.fixed && params.Index(name) >= 0;
+    const bool first = branch == branches.front();
+    const std::string name =
+        first ? std::string("nu_c") : std::string(dc::ModelParameters::kBranchPrefix) + branch;
+    const bool own = !first && !plain.fixed && params.Index(name) >= 0;
     ParameterSpec s = SpecFrom(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
                                kIsoBounds[kNuCIndex].upper);
     s.name = name;
@@ -185,11 +343,13 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     fitted.upper = specs[i].upper;
     fitted.std_error = f.std_errors[i];
     const bool branch = specs[i].name.starts_with(dc::ModelParameters::kBranchPrefix);
-    if (branch) {
-      params.SetBranchNuC(specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size()), fitted);
+    if (branch || static_cast<int>(i) == kNuCIndex) {
+      params.SetBranchNuC(branch ? specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size())
+                                 : branches.front(),
+                          fitted);
     }
-    if (!branch || static_cast<int>(i) == kNuCIndex) {
-      dc::Parameter& p = params.at(branch ? "nu_c" : specs[i].name);
+    if (!branch) {
+      dc::Parameter& p = params.at(specs[i].name);
       p.value = fitted.value;
       p.lower = fitted.lower;
       p.upper = fitted.upper;
@@ -232,6 +392,7 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
       rep.quality.push_back(qf);
     }
   }
+  FitJammingLaw(data, o, params, rep);
 }
 
 }  // namespace demcal::calibration::detail

@@ -43,6 +43,7 @@ struct PredictOptions {
   double nu0 = 0.673;
   double s0 = 0.0;
   double F0 = 0.0;
+  std::optional<double> nu_c0;
   double max_increment = 1e-3;
 };
 
@@ -258,6 +259,10 @@ void RunPredict(const PredictOptions& o) {
   opt.max_strain_increment = o.max_increment;
   opt.s0 = o.s0;
   opt.F0 = o.F0;
+  if (o.nu_c0) {
+    CheckVolumeFraction(*o.nu_c0, "--nu-c0");
+    opt.nu_c0 = o.nu_c0;
+  }
   if (!o.reference_direction.empty()) {
     opt.reference_direction = ParseDirection(o.reference_direction, "--reference-direction");
   }
@@ -284,7 +289,8 @@ void RunPredict(const PredictOptions& o) {
   const dc::PointSample& last = pred.samples.back();
   std::cout << "wrote " << pred.samples.size() << " rows to " << out.string() << " (" << path.size()
             << " segment" << (path.size() == 1 ? "" : "s") << "; final nu = " << last.nu
-            << ", p* = " << last.p_star << ", s = " << last.s << ", C* = " << last.C_star << ")\n";
+            << ", p* = " << last.p_star << ", s = " << last.s << ", C* = " << last.C_star
+            << ", nu_c = " << last.nu_c << ")\n";
 }
 
 }  // namespace
@@ -320,6 +326,9 @@ void add_predict_command(CLI::App& app) {
                   "deviatoric segment)");
   cmd->add_option("--s0", opts->s0, "Initial stress ratio")->capture_default_str();
   cmd->add_option("--F0", opts->F0, "Initial fabric anisotropy")->capture_default_str();
+  cmd->add_option("--nu-c0", opts->nu_c0,
+                  "Jamming density at the start (default: nu_c of the parameter file; e.g. "
+                  "nu_c.decompression of [jamming.branches] for a state of the decompression)");
   cmd->add_option("--max-increment", opts->max_increment,
                   "Largest strain increment |d eps_ii| of one step")
       ->capture_default_str();

@@ -14,12 +14,23 @@ namespace demcal::constitutive {
 
 namespace {
 
-constexpr std::array<std::string_view, 16> kColumns = {"step",   "segment",        "nu",
-                                                       "eps_xx", "eps_yy",         "eps_zz",
-                                                       "eps_v",  "eps_dev",        "eps_dev_signed",
-                                                       "p_star", "sigma_dev_star", "s",
-                                                       "C_star", "phi_r",          "C",
-                                                       "F_d"};
+constexpr std::array<std::string_view, 17> kColumns = {"step",
+                                                       "segment",
+                                                       "nu",
+                                                       "eps_xx",
+                                                       "eps_yy",
+                                                       "eps_zz",
+                                                       "eps_v",
+                                                       "eps_dev",
+                                                       "eps_dev_signed",
+                                                       "p_star",
+                                                       "sigma_dev_star",
+                                                       "s",
+                                                       "C_star",
+                                                       "phi_r",
+                                                       "C",
+                                                       "F_d",
+                                                       "nu_c"};
 
 Vector3 Deviator(const Vector3& a) {
   const double m = (a[0] + a[1] + a[2]) / 3.0;
@@ -158,6 +169,9 @@ bool DriverOptions::IsValid(std::string* error) const {
   if (!std::isfinite(F0)) {
     return fail("F0 must be finite");
   }
+  if (nu_c0 && !(*nu_c0 > 0.0 && *nu_c0 < 1.0)) {
+    return fail("nu_c0 = " + Num(*nu_c0) + ": must lie in (0, 1)");
+  }
   return true;
 }
 
@@ -178,7 +192,9 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
   }
 
   const ModelCoefficients<double> m = params.Coefficients();
-  auto reduced = [&m](double nu) { return ReducedVolumeFraction(nu, m.iso.nu_c); };
+  // The jamming density, a state variable (constant under the constant law).
+  double nu_c = options.nu_c0.value_or(m.iso.nu_c);
+  auto reduced = [&nu_c](double nu) { return ReducedVolumeFraction(nu, nu_c); };
 
   Prediction out;
   // Reference direction: given, or the first segment with a deviatoric part, signed by its
@@ -214,7 +230,10 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
     p.nu = options.nu0 * std::exp(-p.eps_v);
     p.eps_dev = DeviatoricNorm(eps);
     p.eps_dev_signed = eps_dev_signed;
-    const IsotropicState<double> iso = EvaluateIsotropic(p.nu, m.iso);
+    IsotropicCoefficients<double> c = m.iso;
+    c.nu_c = nu_c;
+    const IsotropicState<double> iso = EvaluateIsotropic(p.nu, c);
+    p.nu_c = nu_c;
     p.p_star = iso.p_star;
     p.C_star = iso.C_star;
     p.phi_r = iso.phi_r;
@@ -273,6 +292,7 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
       }
       const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
       eps_dev_signed = eps_dev_signed_start + kk * de_dev;
+      nu_c = JammingStep(nu_c, eps_v_new - eps_v_old, inc_norm, nu_mid, m.jamming);
       if (!(reduced(nu_new) > 0.0)) {
         s = 0.0;
         F = 0.0;
@@ -304,7 +324,7 @@ void WriteCsv(std::ostream& os, const Prediction& prediction) {
        << Num(p.eps[1]) << ',' << Num(p.eps[2]) << ',' << Num(p.eps_v) << ',' << Num(p.eps_dev)
        << ',' << Num(p.eps_dev_signed) << ',' << Num(p.p_star) << ',' << Num(p.sigma_dev_star)
        << ',' << Num(p.s) << ',' << Num(p.C_star) << ',' << Num(p.phi_r) << ',' << Num(p.C) << ','
-       << Num(p.F_d) << '\n';
+       << Num(p.F_d) << ',' << Num(p.nu_c) << '\n';
   }
 }
 

@@ -27,6 +27,9 @@ constexpr std::array<std::string_view, 8> kIsotropicNames = {"C0",    "C1",    "
                                                              "phi_c", "phi_v", "p0",    "gamma_p"};
 constexpr std::array<std::string_view, kAnisotropyQuantityCount> kQuantityNames = {
     "beta_s", "s_max", "beta_F", "F_max"};
+constexpr std::array<std::string_view, 7> kJammingNames = {
+    "nu_c_compression", "nu_c_decompression", "beta_v", "beta_d",
+    "nu_c_shear",       "delta_shear",        "k_shear"};
 constexpr int kSchemaVersion = 1;
 
 // Shortest decimal text that reads back to the same double; integral values get ".0" so the TOML
@@ -133,8 +136,35 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
     }
   }
 
+  // The evolving law keeps nu_c between its start and its targets (each step is a convex
+  // combination of them): all in (0, 1) keeps it there; the forms are checked up to the largest
+  // x it allows.
+  double lowest_nu_c = nu_c.value;
+  if (mp.jamming_law() == JammingLaw::kEvolving) {
+    auto jp = [&mp](std::string_view n) -> const Parameter& {
+      return mp.at(std::string(ModelParameters::kJammingPrefix) + std::string(n));
+    };
+    for (const char* n : {"nu_c_compression", "nu_c_decompression", "nu_c_shear"}) {
+      if (!(jp(n).value > 0.0 && jp(n).value < 1.0)) {
+        return fail(jp(n), "must lie in (0, 1) (a target of the jamming density)");
+      }
+      lowest_nu_c = std::min(lowest_nu_c, jp(n).value);
+    }
+    for (const char* n : {"beta_v", "beta_d", "k_shear"}) {
+      if (!(jp(n).value >= 0.0)) {
+        return fail(jp(n), "must be >= 0 (a rate of the evolution law of nu_c)");
+      }
+    }
+    const double at_jamming = jp("nu_c_shear").value - jp("delta_shear").value;
+    if (!(at_jamming > 0.0 && at_jamming < 1.0)) {
+      return fail(jp("delta_shear"), "nu_c_shear - delta_shear = " + FormatNumber(at_jamming) +
+                                         " must lie in (0, 1) (the shear target at jamming)");
+    }
+    lowest_nu_c = std::min(lowest_nu_c, at_jamming);
+  }
+
   // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
-  const double x_max = 1.0 / nu_c.value - 1.0;
+  const double x_max = 1.0 / lowest_nu_c - 1.0;
   const ModelCoefficients<double> m = mp.Coefficients();
   const std::array<const Form<double>*, kAnisotropyQuantityCount> forms = {
       &m.aniso.beta_s, &m.aniso.s_max, &m.aniso.beta_F, &m.aniso.F_max};
@@ -198,6 +228,9 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
 
 // Dotted TOML key of a parameter name.
 std::string KeyOf(std::string_view name) {
+  if (name.starts_with(ModelParameters::kJammingPrefix)) {
+    return std::string(name);
+  }
   if (name.starts_with(ModelParameters::kBranchPrefix)) {
     return "jamming.branches." + std::string(name.substr(ModelParameters::kBranchPrefix.size()));
   }
@@ -365,6 +398,24 @@ std::span<const std::string_view> IsotropicParameterNames() {
   return kIsotropicNames;
 }
 
+std::string_view JammingLawName(JammingLaw law) {
+  return law == JammingLaw::kEvolving ? "evolving" : "constant";
+}
+
+std::optional<JammingLaw> ParseJammingLaw(std::string_view name) {
+  if (name == "constant") {
+    return JammingLaw::kConstant;
+  }
+  if (name == "evolving") {
+    return JammingLaw::kEvolving;
+  }
+  return std::nullopt;
+}
+
+std::span<const std::string_view> JammingParameterNames() {
+  return kJammingNames;
+}
+
 ModelParameters::ModelParameters() {
   auto add = [this](std::string_view name, double value, bool fixed = false) {
     Parameter p;
@@ -390,6 +441,11 @@ ModelParameters::ModelParameters() {
 }
 
 void ModelParameters::RebuildIndex() {
+  for (std::size_t k = 0; k < kJammingNames.size(); ++k) {
+    jamming_index_[k] = jamming_law_ == JammingLaw::kEvolving
+                            ? Index(std::string(kJammingPrefix) + std::string(kJammingNames[k]))
+                            : -1;
+  }
   for (auto& row : form_index_) {
     row.fill(-1);
   }
@@ -469,6 +525,29 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   }
   parameters_.insert(pos, block.begin(), block.end());
   forms_[qi] = kind;
+  RebuildIndex();
+}
+
+void ModelParameters::SetJammingLaw(JammingLaw law, std::span<const double> values) {
+  const std::size_t want = law == JammingLaw::kEvolving ? kJammingNames.size() : 0;
+  if (values.size() != want) {
+    throw std::invalid_argument("SetJammingLaw: the " + std::string(JammingLawName(law)) +
+                                " law takes " + std::to_string(want) + " values, got " +
+                                std::to_string(values.size()));
+  }
+  std::erase_if(parameters_, [](const Parameter& p) { return p.name.starts_with(kJammingPrefix); });
+  // After the anisotropy coefficients, before the branch values.
+  auto pos = std::find_if(parameters_.begin(), parameters_.end(),
+                          [](const Parameter& p) { return p.name.starts_with(kBranchPrefix); });
+  std::vector<Parameter> block;
+  for (std::size_t k = 0; k < want; ++k) {
+    Parameter p;
+    p.name = std::string(kJammingPrefix) + std::string(kJammingNames[k]);
+    p.value = values[k];
+    block.push_back(std::move(p));
+  }
+  parameters_.insert(pos, block.begin(), block.end());
+  jamming_law_ = law;
   RebuildIndex();
 }
 
@@ -556,6 +635,12 @@ std::string ModelParameters::ToToml() const {
        << "form = " << common::toml_basic_string(FormName(forms_[q])) << "\n";
     for (const auto c : FormCoefficientNames(forms_[q])) {
       write_param(at(qn + "." + std::string(c)));
+    }
+  }
+  if (jamming_law_ == JammingLaw::kEvolving) {
+    os << "\n[jamming]\nlaw = " << common::toml_basic_string(JammingLawName(jamming_law_)) << "\n";
+    for (const auto n : kJammingNames) {
+      write_param(at(std::string(kJammingPrefix) + std::string(n)));
     }
   }
   const auto branches = BranchNuC();
@@ -657,8 +742,31 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
       r.Fail("jamming", "expected a table, found " + TypeName(*jn));
     }
     const toml::table& jam = *jn->as_table();
-    static constexpr std::array<std::string_view, 1> kJamming = {"branches"};
-    r.CheckKnownKeys(jam, "jamming", kJamming);
+    JammingLaw law = JammingLaw::kConstant;
+    if (const toml::node* ln = jam.get("law")) {
+      const auto parsed =
+          ln->is_string() ? ParseJammingLaw(ln->value<std::string>().value()) : std::nullopt;
+      if (!parsed) {
+        const std::string found =
+            ln->is_string()
+                ? std::string("\"") + common::printable(ln->value<std::string>().value(), 40) + "\""
+                : TypeName(*ln);
+        r.Fail("jamming.law", "expected \"constant\" or \"evolving\", found " + found);
+      }
+      law = *parsed;
+    }
+    std::vector<std::string_view> allowed = {"law", "branches"};
+    if (law == JammingLaw::kEvolving) {
+      allowed.insert(allowed.end(), kJammingNames.begin(), kJammingNames.end());
+    }
+    r.CheckKnownKeys(jam, "jamming", allowed);
+    if (law == JammingLaw::kEvolving) {
+      const std::vector<double> zeros(kJammingNames.size(), 0.0);
+      mp.SetJammingLaw(law, zeros);
+      for (const auto n : kJammingNames) {
+        r.ReadParameter(jam, "jamming", mp.at(std::string(kJammingPrefix) + std::string(n)));
+      }
+    }
     if (const toml::node* bn = jam.get("branches")) {
       if (!bn->is_table()) {
         r.Fail("jamming.branches", "expected a table, found " + TypeName(*bn));

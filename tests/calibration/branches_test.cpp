@@ -227,3 +227,94 @@ TEST(JammingDensity, UndefinedStatesAreCounted) {
   EXPECT_EQ(j.undefined_C, 2);
   EXPECT_NEAR(j.samples[2].path_deviatoric, 0.25, 1e-15);
 }
+
+// The evolution law of nu_c, recovered from records whose every row jams at the nu_c the law
+// gives along its path (p*, C*, phi_r from that nu_c, no noise): ISO compression and
+// decompression from nu_c0, D2 at constant volume from states of the decompression.
+namespace {
+
+dc::JammingCoefficients<double> TrueLaw() {
+  return {0.658, 0.661, 0.6655, 8.0, 11.0, 0.6615, 0.008, 20.0};
+}
+
+demcal::records::RunRecord EvolvingRun() {
+  synthetic::Truth t = TruthWith(0.658);
+  const dc::JammingCoefficients<double> law = TrueLaw();
+  synthetic::Generator g(0.0, 0.0, 1);
+  demcal::records::RunRecord run;
+  auto iso = synthetic::MakeTest("iso", "iso");
+  double n = law.nu_c0, nu_prev = 0.673;
+  std::vector<std::pair<double, double>> decompression;  // (nu, nu_c)
+  auto row = [&](demcal::records::TestRecord& test, int stage, double nu, double eps_dev) {
+    t.iso.nu_c = n;
+    test.series.append_row(g.StateRow(t, stage, nu, eps_dev, 0.0, 0.0, 1.0));
+  };
+  for (int i = 0; i < 50; ++i) {
+    const double nu = 0.673 + (0.82 - 0.673) * i / 49;
+    n = dc::JammingStep(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
+    nu_prev = nu;
+    row(iso, 0, nu, 0.0);
+  }
+  for (int i = 1; i < 50; ++i) {
+    const double nu = 0.82 + (0.675 - 0.82) * i / 49;
+    n = dc::JammingStep(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
+    nu_prev = nu;
+    row(iso, 1, nu, 0.0);
+    decompression.emplace_back(nu, n);
+  }
+  run.tests.push_back(iso);
+  for (const std::size_t k : {5U, 25U, 45U}) {
+    const auto [nu, start] = decompression[k];
+    char name[32];
+    std::snprintf(name, sizeof name, "d2_nu%.3f", nu);
+    auto d2 = synthetic::MakeTest(name, "d2");
+    n = start;
+    row(d2, 0, nu, 0.0);
+    row(d2, 0, nu, 0.0);
+    for (int i = 1; i <= 30; ++i) {
+      n = dc::JammingStep(n, 0.0, 0.01, nu, law);
+      row(d2, 1, nu, 0.01 * i);
+    }
+    run.tests.push_back(d2);
+  }
+  return run;
+}
+
+}  // namespace
+
+TEST(JammingLaw, CalibrationRecoversTheEvolutionLaw) {
+  dcal::CalibrationOptions o = IsoOnly();
+  o.selection.nu_c_guess = 0.66;
+  const dcal::CalibrationResult r = dcal::Calibrate(EvolvingRun(), o);
+  const dc::ModelParameters& p = r.parameters;
+  ASSERT_EQ(p.jamming_law(), dc::JammingLaw::kEvolving);
+  const auto law = TrueLaw();
+  const auto fitted = p.Coefficients().jamming;
+  // The shared coefficients come from the joint fit with one nu_c per branch, which the drift
+  // of nu_c within each branch biases a little: the targets to 1e-3 (they lie 3e-3 and 7.5e-3
+  // from the start), the start to 5e-4.
+  EXPECT_NEAR(p.value("nu_c"), law.nu_c0, 5e-4);
+  EXPECT_NEAR(fitted.nu_c_compression, law.nu_c_compression, 1e-3);
+  EXPECT_NEAR(fitted.nu_c_decompression, law.nu_c_decompression, 1e-3);
+  EXPECT_GT(fitted.nu_c_decompression - fitted.nu_c_compression, 0.003);
+  EXPECT_NEAR(fitted.beta_v, law.beta_v, 0.2 * law.beta_v);
+  EXPECT_NEAR(fitted.beta_d, law.beta_d, 0.2 * law.beta_d);
+  for (const double nu : {0.66, 0.70, 0.75, 0.80}) {
+    EXPECT_NEAR(dc::JammingShearTarget(nu, fitted), dc::JammingShearTarget(nu, law), 5e-4) << nu;
+  }
+  for (const auto name : dc::JammingParameterNames()) {
+    EXPECT_TRUE(p.at("jamming." + std::string(name)).std_error.has_value()) << name;
+  }
+}
+
+// Records whose nu_c does not move within a branch (the synthetic run of the other tests) do not
+// determine the rates: the law is not adopted and nu_c stays constant, which is no fault of the
+// fit (no warning); the file then has no [jamming] law.
+TEST(JammingLaw, ConstantJammingDensityKeepsTheConstantLaw) {
+  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 8), IsoOnly());
+  EXPECT_EQ(r.parameters.jamming_law(), dc::JammingLaw::kConstant);
+  for (const auto& w : r.report.warnings) {
+    EXPECT_EQ(w.find("jamming"), std::string::npos) << w;
+  }
+  EXPECT_EQ(dcal::ParameterFileText(r, IsoOnly()).find("law = "), std::string::npos);
+}

@@ -296,7 +296,7 @@ TEST(Driver, CsvHasHeaderAndOneRowPerSample) {
   ASSERT_TRUE(std::getline(in, line));
   EXPECT_EQ(line,
             "step,segment,nu,eps_xx,eps_yy,eps_zz,eps_v,eps_dev,eps_dev_signed,p_star,"
-            "sigma_dev_star,s,C_star,phi_r,C,F_d");
+            "sigma_dev_star,s,C_star,phi_r,C,F_d,nu_c");
   std::size_t rows = 0;
   std::string last;
   while (std::getline(in, line)) {
@@ -309,10 +309,11 @@ TEST(Driver, CsvHasHeaderAndOneRowPerSample) {
   std::vector<double> v;
   std::string cell;
   while (std::getline(row, cell, ',')) v.push_back(std::stod(cell));
-  ASSERT_EQ(v.size(), 16u);
+  ASSERT_EQ(v.size(), 17u);
   EXPECT_EQ(v[2], pred.samples.back().nu);
   EXPECT_EQ(v[5], pred.samples.back().eps[2]);
   EXPECT_EQ(v[11], pred.samples.back().s);
+  EXPECT_EQ(v[16], pred.samples.back().nu_c);
 }
 
 TEST(Driver, RejectsPathsBeyondFullPacking) {
@@ -323,4 +324,48 @@ TEST(Driver, RejectsPathsBeyondFullPacking) {
     EXPECT_NE(std::string(e.what()).find("too far"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(">= 1"), std::string::npos) << e.what();
   }
+}
+
+// nu_c as a state variable: with the constant law the driver is the constant-nu_c model; with
+// the evolving law an ISO compression follows the closed form of the law, the isotropic laws use
+// the moving nu_c, and --nu-c0 (DriverOptions::nu_c0) starts it elsewhere.
+TEST(Driver, JammingDensityFollowsItsLaw) {
+  dc::ModelParameters constant;
+  dc::DriverOptions opt;
+  opt.nu0 = 0.673;
+  const std::vector<dc::StrainSegment> iso = {
+      dc::SegmentToVolumeFraction(dc::ModeDirection(dc::Mode::kIso), 0.673, 0.80, "load")};
+  const dc::Prediction a = dc::Predict(constant, iso, opt);
+  for (const auto& p : a.samples) {
+    EXPECT_EQ(p.nu_c, constant.value("nu_c"));
+  }
+
+  dc::ModelParameters evolving;
+  const std::vector<double> law = {0.667, 0.6672, 8.0, 11.0, 0.6615, 0.008, 20.0};
+  evolving.SetJammingLaw(dc::JammingLaw::kEvolving, law);
+  ASSERT_TRUE(evolving.IsValid(nullptr));
+  const dc::Prediction b = dc::Predict(evolving, iso, opt);
+  const double n0 = evolving.value("nu_c");
+  for (const auto& p : b.samples) {
+    const double e = -p.eps_v;  // |eps_v| along the compression
+    EXPECT_NEAR(p.nu_c, law[0] + (n0 - law[0]) * std::exp(-law[2] * e), 1e-13) << p.step;
+    dc::IsotropicCoefficients<double> c = evolving.Coefficients().iso;
+    c.nu_c = p.nu_c;
+    EXPECT_DOUBLE_EQ(p.p_star, dc::Pressure(p.nu, c)) << p.step;
+  }
+  EXPECT_GT(b.samples.back().nu_c, n0 + 0.7 * (law[0] - n0));
+
+  // D2 at constant volume from a decompression state: towards the shear target, rate beta_d.
+  opt.nu0 = 0.70;
+  opt.nu_c0 = 0.6642;
+  const std::vector<dc::StrainSegment> d2 = {
+      dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kD2), 0.3, "shear")};
+  const dc::Prediction s = dc::Predict(evolving, d2, opt);
+  const double target = dc::JammingShearTarget(0.70, evolving.Coefficients().jamming);
+  EXPECT_EQ(s.samples.front().nu_c, 0.6642);
+  for (const auto& p : s.samples) {
+    EXPECT_NEAR(p.nu_c, target + (0.6642 - target) * std::exp(-law[3] * p.eps_dev), 1e-13);
+  }
+  opt.nu_c0 = 1.5;
+  EXPECT_THROW((void)dc::Predict(evolving, d2, opt), std::invalid_argument);
 }

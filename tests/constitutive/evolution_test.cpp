@@ -94,3 +94,61 @@ TEST(Evolution, SignSymmetry) {
   }
   EXPECT_EQ(dc::SaturationStep(0.1, 0.0, beta, y_max), 0.1);
 }
+
+// The evolution law of the jamming density (docs/theory.md, "Evolution of the jamming density").
+namespace {
+
+dc::JammingCoefficients<double> Jamming() {
+  return {0.658, 0.661, 0.6655, 8.0, 11.0, 0.6615, 0.008, 20.0};
+}
+
+}  // namespace
+
+// Steps of one kind at fixed targets compose to the closed form t + (n0 - t) exp(-beta e):
+// isotropic compression (target nu_c_compression, rate beta_v per |eps_v|), decompression
+// (nu_c_decompression), and shear at constant volume (the shear target at that nu, beta_d).
+TEST(JammingEvolution, StepsComposeToTheClosedForm) {
+  const auto c = Jamming();
+  struct Case {
+    double d_eps_v, d_eps_dev, target, rate;
+  };
+  const double nu = 0.70;
+  const double shear = c.nu_c_shear - c.delta_shear * std::exp(-c.k_shear * (nu / c.nu_c0 - 1.0));
+  for (const Case& k :
+       {Case{-1e-3, 0.0, c.nu_c_compression, c.beta_v},
+        Case{1e-3, 0.0, c.nu_c_decompression, c.beta_v}, Case{0.0, 1e-3, shear, c.beta_d}}) {
+    double n = 0.6602;
+    for (int i = 0; i < 150; ++i) {
+      n = dc::JammingStep(n, k.d_eps_v, k.d_eps_dev, nu, c);
+    }
+    const double e = 0.15;
+    EXPECT_NEAR(n, k.target + (0.6602 - k.target) * std::exp(-k.rate * e), 1e-14) << k.target;
+  }
+  EXPECT_NEAR(dc::JammingShearTarget(nu, c), shear, 1e-15);
+  // Below the start's jamming density the shear target is its value at x0 = 0.
+  EXPECT_NEAR(dc::JammingShearTarget(0.6, c), c.nu_c_shear - c.delta_shear, 1e-15);
+  // No strain, no change.
+  EXPECT_EQ(dc::JammingStep(0.6602, 0.0, 0.0, nu, c), 0.6602);
+}
+
+// Combined increments (UNI: volume and shear together) against RK4 of the ODE
+// dn/de = beta_v (t_v - n) |eps_v'| + beta_d (t_d(nu(e)) - n) |eps_dev'| with nu rising along the
+// path; the driver's update freezes the targets at the mid-step nu (second order).
+TEST(JammingEvolution, CombinedIncrementsMatchRk4) {
+  const auto c = Jamming();
+  const double nu0 = 0.673, e_end = 0.15;  // UNI: |d eps_v| = |d eps_dev| = de
+  auto nu_at = [&](double e) { return nu0 * std::exp(e); };
+  auto rhs = [&](double e, double n) {
+    return c.beta_v * (c.nu_c_compression - n) +
+           c.beta_d * (dc::JammingShearTarget(nu_at(e), c) - n);
+  };
+  const double ref = Rk4(rhs, c.nu_c0, e_end, 4000);
+  for (const int steps : {150, 1500}) {
+    const double h = e_end / steps;
+    double n = c.nu_c0;
+    for (int i = 0; i < steps; ++i) {
+      n = dc::JammingStep(n, -h, h, nu_at((i + 0.5) * h), c);
+    }
+    EXPECT_NEAR(n, ref, steps == 150 ? 1e-7 : 1e-9) << steps;
+  }
+}

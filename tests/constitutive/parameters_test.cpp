@@ -419,6 +419,79 @@ TEST(Parameters, BadJammingBranchesNameTheKey) {
   ExpectError(with("[jamming.branches]\n\"\" = 0.66"), "jamming.branches", {"printable"});
 }
 
+// The evolving law of nu_c: its parameters after the anisotropy coefficients and before the
+// branches, in the file under [jamming] with law = "evolving"; files without it (kGoodFile) have
+// the constant law, whose coefficients leave nu_c where it is.
+TEST(Parameters, JammingLawLayoutRoundTripAndOldFiles) {
+  const auto old = dc::ModelParameters::FromToml(kGoodFile, "old.toml");
+  EXPECT_EQ(old.jamming_law(), dc::JammingLaw::kConstant);
+  const auto c = old.Coefficients().jamming;
+  EXPECT_EQ(c.nu_c0, 0.665);
+  EXPECT_EQ(c.nu_c_compression, 0.665);
+  EXPECT_EQ(c.beta_v, 0.0);
+  EXPECT_EQ(dc::JammingStep(0.661, -0.01, 0.02, 0.7, c), 0.661);
+
+  auto mp = old;
+  dc::Parameter b;
+  b.value = 0.664;
+  mp.SetBranchNuC("decompression", b);
+  const std::vector<double> law = {0.6608, 0.6656, 8.4, 11.4, 0.6616, 0.0083, 19.5};
+  mp.SetJammingLaw(dc::JammingLaw::kEvolving, law);
+  const auto names = dc::JammingParameterNames();
+  ASSERT_EQ(names.size(), law.size());
+  const int first = mp.Index("jamming.nu_c_compression");
+  EXPECT_EQ(first, mp.Index("F_max.a") + 1);
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    EXPECT_EQ(mp.parameters()[first + k].name, "jamming." + std::string(names[k]));
+  }
+  EXPECT_EQ(mp.parameters().back().name, "nu_c.decompression");
+  const auto e = mp.Coefficients().jamming;
+  EXPECT_EQ(e.nu_c_decompression, 0.6656);
+  EXPECT_EQ(e.k_shear, 19.5);
+  // A form set afterwards goes before the law and leaves it whole.
+  mp.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  EXPECT_EQ(mp.Coefficients().jamming.nu_c_shear, 0.6616);
+  mp.at("jamming.beta_v").std_error = 1.1;
+  const std::string text = mp.ToToml();
+  EXPECT_NE(text.find("[jamming]\nlaw = \"evolving\"\nnu_c_compression = 0.6608\n"),
+            std::string::npos)
+      << text;
+  const auto back = dc::ModelParameters::FromToml(text, "law.toml");
+  EXPECT_EQ(back, mp) << text;
+  EXPECT_EQ(back.ToToml(), text);
+  mp.SetJammingLaw(dc::JammingLaw::kConstant);
+  EXPECT_EQ(mp.Index("jamming.beta_v"), -1);
+  EXPECT_EQ(mp.Coefficients().jamming.beta_d, 0.0);
+  EXPECT_THROW(mp.SetJammingLaw(dc::JammingLaw::kEvolving, std::vector{1.0}),
+               std::invalid_argument);
+  // law = "constant" written by hand is the same as no law.
+  EXPECT_EQ(dc::ModelParameters::FromToml(
+                WithLine("[metadata]", "[jamming]\nlaw = \"constant\"\n[metadata]")),
+            old);
+}
+
+TEST(Parameters, BadJammingLawsNameTheKey) {
+  const std::string law =
+      "[jamming]\nlaw = \"evolving\"\nnu_c_compression = 0.661\nnu_c_decompression = 0.665\n"
+      "beta_v = 8.0\nbeta_d = 11.0\nnu_c_shear = 0.6615\ndelta_shear = 0.008\nk_shear = 20.0\n";
+  const auto with = [&law](const std::string& from, const std::string& to) {
+    std::string t = law;
+    t.replace(t.find(from), from.size(), to);
+    return WithLine("[metadata]", t + "[metadata]");
+  };
+  EXPECT_NO_THROW((void)dc::ModelParameters::FromToml(with("law", "law"), "ok.toml"));
+  ExpectError(with("\"evolving\"", "\"fast\""), "jamming.law", {"constant", "evolving", "fast"});
+  ExpectError(with("\"evolving\"", "3"), "jamming.law", {"an integer"});
+  // The first unknown key in the order toml++ lists them.
+  ExpectError(with("\"evolving\"", "\"constant\""), "jamming.beta_d", {"unknown key"});
+  ExpectError(with("k_shear = 20.0\n", ""), "jamming.k_shear", {"missing"});
+  ExpectError(with("beta_v = 8.0", "beta_v = -1.0"), "jamming.beta_v", {">= 0"});
+  ExpectError(with("nu_c_shear = 0.6615", "nu_c_shear = 1.2"), "jamming.nu_c_shear", {"(0, 1)"});
+  ExpectError(with("delta_shear = 0.008", "delta_shear = 0.9"), "jamming.delta_shear",
+              {"(0, 1)", "at jamming"});
+  ExpectError(with("k_shear = 20.0", "k_shear = 20.0\nk = 1"), "jamming.k", {"unknown key"});
+}
+
 std::string Repeat(std::string_view s, std::size_t n) {
   std::string out;
   for (std::size_t i = 0; i < n; ++i) {

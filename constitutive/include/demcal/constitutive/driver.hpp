@@ -22,6 +22,11 @@
 // at fixed nu). The component of an increment orthogonal to n_ref does not enter the scalar
 // model; Prediction::max_off_axis_fraction reports how large it was.
 //
+// Jamming density. nu_c is a state variable: each step first moves it by the exact update of
+// JammingStep (laws.hpp) over the step's volumetric increment and deviatoric magnitude, with the
+// targets at the mid-point volume fraction; then p*, C*, phi_r, C and the anisotropy forms use the
+// new nu_c. Under the constant law of the parameters it never moves.
+//
 // Below jamming (x = nu/nu_c - 1 <= 0) there is no contact network and no stress: s and F_d are
 // reset to 0 and restart from 0 when the path jams again.
 #include <array>
@@ -76,6 +81,9 @@ struct DriverOptions {
   Vector3 reference_direction{0.0, 0.0, 0.0};
   double s0 = 0.0;  // initial stress ratio (used if the start is jammed)
   double F0 = 0.0;  // initial fabric anisotropy (used if the start is jammed)
+  // Jamming density at the start (a state on another branch, e.g. a D2 test from a snapshot of
+  // the ISO decompression); unset: the parameters' nu_c.
+  std::optional<double> nu_c0;
 
   bool IsValid(std::string* error) const;
 };
@@ -96,6 +104,7 @@ struct PointSample {
   double phi_r = 0.0;           // rattler fraction
   double C = 0.0;               // coordination number C* (1 - phi_r)
   double F_d = 0.0;             // signed fabric anisotropy F_dev / tr F
+  double nu_c = 0.0;            // jamming density of the state (docs/theory.md)
 };
 
 struct Prediction {

@@ -193,6 +193,56 @@ inline std::optional<double> JammingDensityFromPressure(double nu, double p_star
 }
 
 // ---------------------------------------------------------------------------------------------
+// The jamming density as a state variable (docs/theory.md, "Evolution of the jamming density").
+// Over a strain increment with volumetric part d eps_v (negative in compression) and deviatoric
+// magnitude |d eps_dev| (eq. 7 of the increment),
+//   d nu_c = beta_v (nu_v - nu_c) |d eps_v| + beta_d (nu_d(nu) - nu_c) |d eps_dev|,
+//   nu_v = nu_c_compression for d eps_v < 0, nu_c_decompression for d eps_v > 0,
+//   nu_d(nu) = nu_c_shear - delta_shear exp(-k_shear x0),  x0 = max(nu / nu_c0 - 1, 0),
+// with nu_c0 the jamming density at the start of a path (isotropic nu_c).
+template <typename T>
+struct JammingCoefficients {
+  T nu_c0;               // start of a path (the isotropic nu_c)
+  T nu_c_compression;    // target under isotropic compression
+  T nu_c_decompression;  // target under isotropic decompression
+  T beta_v;              // rate per unit volumetric strain
+  T beta_d;              // rate per unit deviatoric strain
+  T nu_c_shear;          // shear target far above jamming
+  T delta_shear;         // how far below nu_c_shear the shear target lies at x0 = 0
+  T k_shear;             // decay of that offset with x0
+};
+
+// The shear target nu_d(nu).
+template <typename T>
+T JammingShearTarget(const T& nu, const JammingCoefficients<T>& c) {
+  using std::exp;
+  using std::max;
+  const T x0 = max(nu / c.nu_c0 - T(1.0), T(0.0));
+  return c.nu_c_shear - c.delta_shear * exp(-c.k_shear * x0);
+}
+
+// Exact update of nu_c over one increment at targets frozen at nu_mid (the law is linear in
+// nu_c): with k = beta_v |d eps_v| + beta_d |d eps_dev| and the weighted target
+// t = (beta_v |d eps_v| nu_v + beta_d |d eps_dev| nu_d) / k,  nu_c_new = t + (nu_c - t) exp(-k).
+// No change when k = 0. Composing steps of one kind reproduces the closed form
+// nu_c = t + (nu_c0 - t) exp(-beta e) of a monotonic path exactly.
+template <typename T>
+T JammingStep(const T& nu_c, const T& d_eps_v, const T& d_eps_dev_abs, const T& nu_mid,
+              const JammingCoefficients<T>& c) {
+  using std::abs;
+  using std::exp;
+  const T wv = c.beta_v * abs(d_eps_v);
+  const T wd = c.beta_d * abs(d_eps_dev_abs);
+  const T k = wv + wd;
+  if (!(k > T(0.0))) {
+    return nu_c;
+  }
+  const T nu_v = d_eps_v < T(0.0) ? c.nu_c_compression : c.nu_c_decompression;
+  const T target = (wv * nu_v + wd * JammingShearTarget(nu_mid, c)) / k;
+  return target + (nu_c - target) * exp(-k);
+}
+
+// ---------------------------------------------------------------------------------------------
 // Evolution of the deviatoric anisotropies under deviatoric strain (docs/theory.md, "Default
 // parameters"). One saturation law serves the stress ratio s = sigma_dev / P and the fabric
 // anisotropy F_d = F_dev / tr F:

@@ -10,7 +10,8 @@
 // "gamma_p"; the anisotropy forms use "<quantity>.<coefficient>", e.g. "beta_s.a", "s_max.b",
 // "F_max.x0", where the coefficients are those of the chosen form (see forms.hpp). The order of
 // parameters() is fixed: the eight isotropic parameters, then the coefficients of beta_s, s_max,
-// beta_F, F_max in that order, then the jamming-branch values "nu_c.<branch>" (if any). Unpack()
+// beta_F, F_max in that order, then the parameters of the evolving jamming law "jamming.<name>"
+// (if any), then the jamming-branch values "nu_c.<branch>" (if any). Unpack()
 // maps a full value vector in that order (double or ceres::Jet) to the coefficient structs the laws
 // take.
 #include <array>
@@ -50,11 +51,26 @@ std::string_view QuantityName(AnisotropyQuantity q);
 // Names of the isotropic parameters in order: C0, C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p.
 std::span<const std::string_view> IsotropicParameterNames();
 
+// How nu_c behaves along a path (docs/theory.md, "Evolution of the jamming density"):
+// kConstant, nu_c = isotropic nu_c throughout (every file without a [jamming] law); kEvolving, a
+// state variable under the evolution law of laws.hpp, with the parameters
+// JammingParameterNames() named "jamming.<name>".
+enum class JammingLaw { kConstant, kEvolving };
+// "constant", "evolving".
+std::string_view JammingLawName(JammingLaw law);
+std::optional<JammingLaw> ParseJammingLaw(std::string_view name);
+// nu_c_compression, nu_c_decompression, beta_v, beta_d, nu_c_shear, delta_shear, k_shear: the
+// fields of JammingCoefficients after nu_c0, in order.
+std::span<const std::string_view> JammingParameterNames();
+
 // Coefficients of the whole model for the laws of laws.hpp and forms.hpp.
 template <typename T>
 struct ModelCoefficients {
   IsotropicCoefficients<T> iso;
   AnisotropyCoefficients<T> aniso;
+  // nu_c0 = iso.nu_c; with the constant law every target is iso.nu_c and both rates are 0, so
+  // JammingStep leaves nu_c where it is.
+  JammingCoefficients<T> jamming;
 };
 
 // A parameter file or string that cannot be read: the message names the key (e.g.
@@ -98,6 +114,14 @@ class ModelParameters {
   // (values given in the form's coefficient order; the power form's x0 starts fixed).
   FormKind form(AnisotropyQuantity q) const { return forms_[static_cast<int>(q)]; }
   void SetForm(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
+
+  // The evolution law of nu_c. SetJammingLaw(kEvolving, values) adds (or replaces) the seven
+  // free parameters "jamming.<name>" with the values in JammingParameterNames() order, after the
+  // anisotropy coefficients; SetJammingLaw(kConstant) removes them. std::invalid_argument for a
+  // wrong number of values.
+  JammingLaw jamming_law() const { return jamming_law_; }
+  void SetJammingLaw(JammingLaw law, std::span<const double> values = {});
+  static constexpr std::string_view kJammingPrefix = "jamming.";
 
   // Jamming density of each branch of a joint isotropic fit (docs/theory.md, "Jamming density
   // as a state variable"; docs/parameter-file.md, "[jamming.branches]"): parameters named
@@ -146,6 +170,9 @@ class ModelParameters {
   // Index into parameters_ of each coefficient of each quantity's form (-1 where unused).
   std::array<std::array<int, kMaxFormCoefficients>, kAnisotropyQuantityCount> form_index_{};
   std::map<std::string, std::string> metadata_;
+  JammingLaw jamming_law_ = JammingLaw::kConstant;
+  // Index into parameters_ of each jamming parameter (-1 with the constant law).
+  std::array<int, 7> jamming_index_{-1, -1, -1, -1, -1, -1, -1};
 };
 
 // Read a parameter file; errors name the file, the key and what was expected (ParameterError).
@@ -172,6 +199,15 @@ ModelCoefficients<T> ModelParameters::Unpack(const T* v) const {
   m.iso.phi_v = v[5];
   m.iso.p0 = v[6];
   m.iso.gamma_p = v[7];
+  std::array<T*, 7> jam = {&m.jamming.nu_c_compression, &m.jamming.nu_c_decompression,
+                           &m.jamming.beta_v,           &m.jamming.beta_d,
+                           &m.jamming.nu_c_shear,       &m.jamming.delta_shear,
+                           &m.jamming.k_shear};
+  m.jamming.nu_c0 = v[3];
+  const std::array<T, 7> constant = {v[3], v[3], T(0.0), T(0.0), v[3], T(0.0), T(0.0)};
+  for (int k = 0; k < 7; ++k) {
+    *jam[k] = jamming_index_[k] >= 0 ? v[jamming_index_[k]] : constant[k];
+  }
   std::array<Form<T>*, kAnisotropyQuantityCount> out = {&m.aniso.beta_s, &m.aniso.s_max,
                                                         &m.aniso.beta_F, &m.aniso.F_max};
   for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
