@@ -97,6 +97,11 @@ void AddFitWarnings(const std::string& where, const FitResult& f,
   if (!f.converged) {
     warnings.push_back(where + ": Ceres did not converge: " + f.termination);
   }
+  if (!f.reweighting_converged) {
+    warnings.push_back(where + ": the residual groups' sigmas still changed after " +
+                       std::to_string(f.reweighting_iterations) +
+                       " reweighted polishes; the standard errors are approximate");
+  }
 }
 
 }  // namespace demcal::calibration::detail

@@ -179,6 +179,24 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   iso.insert_or_assign("relative_floor", io.relative_floor);
   PutSolver(iso, io.solver);
   PutFit(iso, r.isotropic);
+  // The residual groups, each with its own variance (docs/calibration.md, "Uncertainties").
+  iso.insert_or_assign("weighted_cost", r.isotropic.weighted_cost);
+  iso.insert_or_assign("reweighting_iterations",
+                       static_cast<std::int64_t>(r.isotropic.reweighting_iterations));
+  iso.insert_or_assign("reweighting_converged", r.isotropic.reweighting_converged);
+  toml::array groups;
+  for (const auto& g : r.isotropic.groups) {
+    toml::table t;
+    t.insert_or_assign("name", g.name);
+    t.insert_or_assign("residuals", static_cast<std::int64_t>(g.residuals));
+    t.insert_or_assign("sigma", g.sigma);
+    t.insert_or_assign("degrees_of_freedom", g.degrees_of_freedom);
+    t.insert_or_assign("rss", g.rss);
+    t.insert_or_assign("weight", g.weight);
+    t.insert_or_assign("estimated", g.estimated);
+    groups.push_back(std::move(t));
+  }
+  iso.insert_or_assign("groups", std::move(groups));
   iso.insert_or_assign("correlation", Correlation(r.isotropic));
   cal.insert_or_assign("isotropic", std::move(iso));
 

@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <utility>
 
 #include <gtest/gtest.h>
+#include <toml++/toml.h>
 #include <Eigen/Dense>
 
 #include "demcal/calibration/calibrate.hpp"
@@ -190,6 +192,27 @@ TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
   const Eigen::Index c1 = at("C1"), al = at("alpha");
   ASSERT_LT(std::max(c1, al), static_cast<Eigen::Index>(p));
   EXPECT_GT(cov(c1, al) / std::sqrt(cov(c1, c1) * cov(al, al)), 0.5);
+}
+
+// The parameter file carries each residual group of the isotropic fit with its sigma.
+TEST(Recovery, TheParameterFileCarriesEachGroupsSigma) {
+  const dcal::CalibrationResult& r = Fit(1e-2, 1e-3);
+  const toml::table file = toml::parse(dcal::ParameterFileText(r, Options()));
+  const toml::array* groups = file["calibration"]["isotropic"]["groups"].as_array();
+  ASSERT_NE(groups, nullptr);
+  ASSERT_EQ(groups->size(), 3U);
+  for (std::size_t g = 0; g < 3; ++g) {
+    const toml::table& t = *groups->at(g).as_table();
+    const dcal::ResidualGroup& want = r.report.isotropic.groups[g];
+    EXPECT_EQ(t["name"].value<std::string>(), want.name);
+    EXPECT_EQ(t["residuals"].value<std::int64_t>(), want.residuals);
+    EXPECT_EQ(t["sigma"].value<double>(), want.sigma);
+    EXPECT_EQ(t["weight"].value<double>(), want.weight);
+    EXPECT_EQ(t["estimated"].value<bool>(), true);
+    // Relative noise of 1 % on every quantity.
+    EXPECT_NEAR(want.sigma / 0.01, 1.0, 0.3) << want.name;
+  }
+  EXPECT_EQ(file["calibration"]["isotropic"]["reweighting_converged"].value<bool>(), true);
 }
 
 TEST(Recovery, QualityAndCrossValidation) {
