@@ -255,13 +255,14 @@ std::vector<ResidualGroup> Reweight(const SolverOptions& o, const ceres::Solver:
     est = EstimateGroups(o, b, names, row_group);
   }
   double rss = 0.0;
-  for (const auto& g : est) {
-    rss += g.rss;
-  }
+  std::size_t counted = 0;
   for (std::size_t g = 0; g < est.size(); ++g) {
+    rss += est[g].rss;
+    counted += static_cast<std::size_t>(est[g].residuals);
     est[g].weight = b.weights[g];
   }
-  r.final_cost = 0.5 * rss;
+  // (The residuals could not be evaluated at the solution when none were counted.)
+  r.final_cost = counted == row_group.size() ? 0.5 * rss : kNaN;
   r.weighted_cost = Cost(*b.problem);
   return est;
 }
