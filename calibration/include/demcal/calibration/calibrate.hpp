@@ -1,8 +1,10 @@
 #pragma once
 // Calibration of the constitutive model of constitutive/ on DEM records:
 //   1. SelectData (selection.hpp) picks the states and the shear curves.
-//   2. Isotropic block: one least-squares problem for C*(nu), phi_r(nu) and p*(nu) with a shared
-//      nu_c (parameters C0 (fixed by default), C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p).
+//   2. Isotropic block: one least-squares problem for C*(nu), phi_r(nu) and p*(nu), one nu_c per
+//      jamming branch and C0 (fixed by default), C1, alpha, phi_c, phi_v, p0, gamma_p shared,
+//      each quantity a residual group with its own variance; then the evolution law of nu_c
+//      fitted to the jamming density of every state.
 //   3. Anisotropy block: per deviatoric test the saturation laws of s and F_d (y_max, y0, beta),
 //      then the nu-dependence of beta_s, s_max, beta_F, F_max with every form of forms.hpp,
 //      chosen by AIC or BIC.
