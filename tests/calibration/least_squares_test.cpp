@@ -251,6 +251,53 @@ TEST(ResidualGroups, TwoGroupsOfDifferentNoiseGiveBackEachSigma) {
   EXPECT_GT(*rp.std_errors[1], 5.0 * se_b_true);  // the coarse group's scatter, pooled
 }
 
+// With a robust loss, its scale c stays in the units of the unweighted residuals: the weighted
+// problem minimises sum_g w_g^2 sum_i rho_c(r_i^2) (Huber: w^2 rho_c(s / w^2) = rho_{w c}(s)),
+// whose gradient, by central differences here, vanishes at the solution. c = 0.1 is 10 sigma of
+// the fine group (Huber quadratic there) and 0.2 sigma of the coarse one (linear there).
+TEST(ResidualGroups, ARobustLossKeepsTheScaleOfTheUnweightedResiduals) {
+  const std::vector<LineGroup> groups = {{"fine", 100, 0.01}, {"coarse", 40, 0.5}};
+  std::vector<std::vector<double>> xs, ys;
+  std::unique_ptr<dcal::LeastSquaresProblem> p(LineProblem(groups, false, &xs, &ys));
+  dcal::SolverOptions o;
+  o.loss = dcal::LossKind::kHuber;
+  o.loss_scale = 0.1;
+  const dcal::FitResult r = p->Solve(o);
+  ASSERT_TRUE(r.converged) << r.report;
+  ASSERT_EQ(r.groups.size(), 2U);
+  const double c = o.loss_scale;
+  auto huber = [c](double s) { return s <= c * c ? s : 2.0 * c * std::sqrt(s) - c * c; };
+  auto objective = [&](double a, double b, bool weighted) {
+    double f = 0.0;
+    for (std::size_t g = 0; g < 2; ++g) {
+      const double w2 = weighted ? r.groups[g].weight * r.groups[g].weight : 1.0;
+      for (std::size_t i = 0; i < xs[g].size(); ++i) {
+        const double res = a + b * xs[g][i] - ys[g][i];
+        f += w2 * huber(res * res);
+      }
+    }
+    return f;
+  };
+  auto gradient = [&](double a, double b) {
+    const double h = 1e-7;
+    return std::hypot((objective(a + h, b, true) - objective(a - h, b, true)) / (2 * h),
+                      (objective(a, b + h, true) - objective(a, b - h, true)) / (2 * h));
+  };
+  const double a = r.value("a"), b = r.value("b");
+  ASSERT_TRUE(r.std_errors[0].has_value());
+  EXPECT_LT(gradient(a, b), 1e-4 * gradient(a + 10.0 * *r.std_errors[0], b));
+  // The costs and each group's RSS use rho_c of the unweighted residuals.
+  EXPECT_NEAR(r.final_cost, 0.5 * objective(a, b, false), 1e-9 * r.final_cost);
+  for (std::size_t g = 0; g < 2; ++g) {
+    double rss = 0.0;
+    for (std::size_t i = 0; i < xs[g].size(); ++i) {
+      const double res = a + b * xs[g][i] - ys[g][i];
+      rss += huber(res * res);
+    }
+    EXPECT_NEAR(r.groups[g].rss, rss, 1e-9 * rss) << groups[g].name;
+  }
+}
+
 // A group whose parameters fit it exactly (one residual, the only one on b) has no degrees of
 // freedom: no sigma, weight 1; the other group is still reweighted.
 TEST(ResidualGroups, AGroupWithoutDegreesOfFreedomKeepsWeightOne) {
