@@ -197,7 +197,12 @@ std::string Points(std::string_view file, std::string_view x, std::string_view y
                    std::string_view colour, int pt, double ps, std::string_view title) {
   std::ostringstream s;
   s << Quote(file) << " using " << Quote(x) << ":" << yexpr << " with points pt " << pt << " ps "
-    << ps << " lc rgb " << Quote(colour) << " title " << Quote(title) << " noenhanced";
+    << ps << " lc rgb " << Quote(colour);
+  if (title.empty()) {
+    s << " notitle";
+  } else {
+    s << " title " << Quote(title) << " noenhanced";
+  }
   return s.str();
 }
 
@@ -276,6 +281,7 @@ class Builder {
     Anisotropy("d2", d2_, true, "5a");
     Anisotropy("d3", d3_, true, "5b");
     UniPrediction();
+    JammingDensityFigure();
     return std::move(out_);
   }
 
@@ -906,6 +912,135 @@ class Builder {
             Line(id + "_model.csv", "eps_dev", WhereSet("segment", "unload", "s_signed"), "#000000",
                  2.0, 2, "model, unloading")});
     s << "unset multiplot";
+    fig.script = s.Text();
+    out_.figures.push_back(std::move(fig));
+  }
+
+  // Figure 7: the jamming density of every ISO, UNI, D2, D3 state against the accumulated strain
+  // path, measured (eq. 4 inverted in nu_c with the shared coefficients, docs/theory.md,
+  // "Jamming density as a state variable") and the model's (docs/theory.md, "Evolution of the
+  // jamming density"). The strain path of row k is the sum over the rows before it of
+  // |d eps_v| + |d eps_dev|, d eps_v = ln(nu_prev / nu). The model starts at the test's first
+  // state with a measured value: an iso test at nu_c, any other at the mean of the measured
+  // values before any strain (the states at the start's strain path), as FitJammingLaw of the
+  // calibration does; JammingStep then follows the rows in order (increment d eps_v,
+  // |d eps_dev|, targets at sqrt(nu_prev nu)). Without an evolving law the model is nu_c.
+  void JammingDensityFigure() {
+    const std::string id = "fig7_jamming_density";
+    const bool evolving = ctx_.params->jamming_law() == dc::JammingLaw::kEvolving;
+    Csv data(id + ".csv",
+             {"test", "test_index", "mode", "row", "nu", "p_star", "strain_path", "nu_c"});
+    Csv model(id + "_model.csv",
+              {"test", "test_index", "mode", "row", "strain_path", "nu_c_model"});
+    std::vector<const TestRecord*> drawn;
+    int unjammed = 0, undefined = 0;
+    double path_top = 0.0;
+    for (const TestRecord* t : ctx_.tests) {
+      if (t->mode != "iso" && t->mode != "uni" && t->mode != "d2" && t->mode != "d3") continue;
+      const auto* nu = Col(*t, "nu");
+      const auto* ps = Col(*t, "p_star");
+      if (!nu || !ps) continue;
+      const auto* eps = Col(*t, "eps_dev");
+      const std::size_t n = t->series.rows();
+      std::vector<double> path(n, 0.0), measured(n, kNaN);
+      for (std::size_t k = 0; k < n; ++k) {
+        if (k > 0) {
+          const double dv = std::log((*nu)[k - 1] / (*nu)[k]);
+          const double dd = At(eps, k) - At(eps, k - 1);
+          path[k] = path[k - 1] + (std::isfinite(dv) ? std::abs(dv) : 0.0) +
+                    (std::isfinite(dd) ? std::abs(dd) : 0.0);
+        }
+        if (!(std::isfinite((*ps)[k]) && (*ps)[k] > o_.min_p_star)) {
+          ++unjammed;
+          continue;
+        }
+        if (const auto v = dc::JammingDensityFromPressure((*nu)[k], (*ps)[k], model_.iso)) {
+          measured[k] = *v;
+        } else {
+          ++undefined;
+        }
+      }
+      std::size_t start = n;
+      for (std::size_t k = 0; k < n && start == n; ++k) {
+        if (std::isfinite(measured[k])) start = k;
+      }
+      if (start == n) continue;
+      drawn.push_back(t);
+      for (std::size_t k = start; k < n; ++k) {
+        path_top = std::max(path_top, path[k]);
+        if (!std::isfinite(measured[k])) continue;
+        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
+        data.Cell((*nu)[k]).Cell((*ps)[k]).Cell(path[k]).Cell(measured[k]);
+      }
+      double nu_c = model_.iso.nu_c;
+      if (evolving && t->mode != "iso") {
+        double sum = 0.0;
+        int count = 0;
+        for (std::size_t k = start; k < n && path[k] == path[start]; ++k) {
+          if (std::isfinite(measured[k])) {
+            sum += measured[k];
+            ++count;
+          }
+        }
+        nu_c = sum / count;  // count >= 1: the start has a measured value
+      }
+      for (std::size_t k = start; k < n; ++k) {
+        if (evolving && k > start) {
+          const double dd = At(eps, k) - At(eps, k - 1);
+          nu_c = dc::JammingStep(nu_c, std::log((*nu)[k - 1] / (*nu)[k]),
+                                 std::isfinite(dd) ? std::abs(dd) : 0.0,
+                                 std::sqrt((*nu)[k] * (*nu)[k - 1]), model_.jamming);
+        }
+        model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
+        model.Cell(path[k]).Cell(nu_c);
+      }
+    }
+    if (drawn.empty()) {
+      out_.skipped.push_back(
+          "figure 7 (jamming density): no ISO, UNI, D2 or D3 state with a jamming density from "
+          "p* (nu and p_star columns, p* > " +
+          Fmt(o_.min_p_star, 3) + ")");
+      return;
+    }
+    FigureData fig;
+    fig.info = MakeInfo(
+        o_, id, "Figure 7: jamming density along the strain history of each test",
+        "The jamming density nu_c of every jammed state (p* > " + Fmt(o_.min_p_star, 3) +
+            ") of the ISO, UNI, D2 and D3 tests, measured by inverting eq. 4 in nu_c with the "
+            "calibrated shared coefficients (points, one colour per mode), against the "
+            "accumulated strain path sum |d eps_v| + |d eps_dev| from the start of each test. "
+            "Lines: " +
+            (evolving ? std::string("the fitted evolution law of nu_c followed row by row from "
+                                    "each test's first jammed state (ISO: from nu_c; the others: "
+                                    "from the mean measured value before any strain)")
+                      : std::string("nu_c = " + Fmt(model_.iso.nu_c, 5) +
+                                    ", constant (the parameter file has no evolving jamming "
+                                    "law)")) +
+            ". " + std::to_string(undefined) +
+            " jammed states where eq. 4 has no root in nu_c are left out" +
+            (unjammed ? "; " + std::to_string(unjammed) +
+                            " states at or below the p* threshold are unjammed and not shown"
+                      : std::string()) +
+            ".",
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    Script s(fig.info, o_);
+    s << "set xlabel 'accumulated strain path Σ (|dε_v| + |dε_{dev}|)'";
+    s << "set ylabel 'jamming density ν_c'";
+    s << "set key outside right top Left reverse width -1";
+    s << "set xrange [0:" + ScriptNum(path_top > 0.0 ? path_top : 1.0) + "]";
+    std::vector<std::string> clauses;
+    std::set<std::string> titled;
+    for (const TestRecord* t : drawn) {
+      const std::string colour = ModeColour(t->mode);
+      const std::string title = titled.insert(t->mode).second ? ModeTitle(t->mode) : "";
+      clauses.push_back(
+          Points(id + ".csv", "strain_path", WhereTest(Index(t), "nu_c"), colour, 7, 0.5, title));
+      clauses.push_back(Line(id + "_model.csv", "strain_path", WhereTest(Index(t), "nu_c_model"),
+                             colour, 2.0, 1, ""));
+    }
+    clauses.push_back("NaN with lines lw 2 lc rgb '#000000' title 'model (lines)'");
+    s.Plot(clauses);
     fig.script = s.Text();
     out_.figures.push_back(std::move(fig));
   }

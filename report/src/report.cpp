@@ -40,7 +40,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Top-level tables of the parameter file that ModelParameters reads itself.
 bool IsModelKey(std::string_view key) {
-  return key == "schema_version" || key == "isotropic" || key == "anisotropy" || key == "metadata";
+  return key == "schema_version" || key == "isotropic" || key == "anisotropy" || key == "jamming" ||
+         key == "metadata";
 }
 
 std::string NowUtc() {

@@ -335,9 +335,9 @@ std::string SyntheticReport::dir_;
 TEST_F(SyntheticReport, WritesEveryFigureWithItsDataAndScript) {
   std::vector<std::string> ids;
   for (const auto& f : summary_->figures) ids.push_back(f.id);
-  const std::vector<std::string> expected = {"fig1_nu_time", "fig2_cstar_nu",      "fig3_pstar_nu",
-                                             "fig4a_s_d2",   "fig4b_s_d3",         "fig5a_F_d2",
-                                             "fig5b_F_d3",   "fig6_uni_prediction"};
+  const std::vector<std::string> expected = {
+      "fig1_nu_time", "fig2_cstar_nu", "fig3_pstar_nu",       "fig4a_s_d2",          "fig4b_s_d3",
+      "fig5a_F_d2",   "fig5b_F_d3",    "fig6_uni_prediction", "fig7_jamming_density"};
   EXPECT_EQ(ids, expected);
   EXPECT_TRUE(summary_->skipped_figures.empty());
   for (const auto& f : summary_->figures) {
@@ -354,7 +354,7 @@ TEST_F(SyntheticReport, WritesEveryFigureWithItsDataAndScript) {
 }
 
 TEST_F(SyntheticReport, EveryFigureIsAValidPngAndSvgOfTheRequestedSize) {
-  ASSERT_EQ(summary_->figures.size(), 8u);
+  ASSERT_EQ(summary_->figures.size(), 9u);
   for (const auto& f : summary_->figures) {
     EXPECT_EQ(f.width, kWidth);
     EXPECT_EQ(f.height, kHeight);
@@ -625,7 +625,7 @@ TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
   o.height = 300;
   o.svg = false;
   const rp::ReportSummary s = rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
-  EXPECT_EQ(s.figures.size(), 5u);
+  EXPECT_EQ(s.figures.size(), 6u);
   ASSERT_EQ(s.skipped_figures.size(), 3u);
   EXPECT_NE(s.skipped_figures[0].find("figure 4b"), std::string::npos) << s.skipped_figures[0];
   EXPECT_NE(s.skipped_figures[2].find("figure 6"), std::string::npos) << s.skipped_figures[2];
@@ -700,6 +700,87 @@ std::string Scripts(const fs::path& dir) {
     if (e.path().extension() == ".gp") all += ReadFile(e.path());
   }
   return all;
+}
+
+// Figure 7: records whose p* is eq. 4 at a known nu_c path give that path back as the measured
+// jamming density, and the evolving law's closed form (docs/theory.md, "Evolution of the jamming
+// density") as the model: ISO compresses from nu_c toward nu_c_compression at rate beta_v per
+// unit |eps_v|, D2 shears at constant volume from its start value toward the shear target at
+// rate beta_d per unit eps_dev.
+TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
+  dc::ModelParameters params;
+  // nu_c_compression, nu_c_decompression, beta_v, beta_d, nu_c_shear, delta_shear, k_shear
+  params.SetJammingLaw(dc::JammingLaw::kEvolving,
+                       std::vector<double>{0.655, 0.668, 12.0, 9.0, 0.662, 0.008, 20.0});
+  // The law survives the report's reading of a calibrated file (extra tables set aside).
+  EXPECT_EQ(
+      rp::ParseParameterText(params.ToToml() + "\n[calibration]\nstatus = \"ok\"\n").jamming_law(),
+      dc::JammingLaw::kEvolving);
+  const auto c = params.Coefficients();
+  auto p_star = [&c](double nu, double nu_c) {
+    dc::IsotropicCoefficients<double> k = c.iso;
+    k.nu_c = nu_c;
+    return dc::Pressure(nu, k);
+  };
+  std::map<std::pair<std::string, int>, double> truth;  // (test, row) -> nu_c
+  std::map<std::pair<std::string, int>, double> path_truth;
+  RunRecord run = SyntheticRun();
+  std::erase_if(run.tests, [](const TestRecord& t) { return t.mode != "prepare"; });
+  std::vector<Row> iso;
+  const double nu_first = 0.675;
+  for (int k = 0; k <= 20; ++k) {
+    const double nu = nu_first * std::exp(0.005 * k);
+    const double e = std::log(nu / nu_first);  // |eps_v| from the start
+    const double nu_c = c.jamming.nu_c_compression +
+                        (c.iso.nu_c - c.jamming.nu_c_compression) * std::exp(-12.0 * e);
+    truth[{"iso", k}] = nu_c;
+    path_truth[{"iso", k}] = e;
+    iso.push_back({0.1 + 0.01 * k, 0, nu, 0.0, p_star(nu, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
+  }
+  run.tests.push_back(MakeTest("iso", "iso", {1, 1, 1}, "", iso));
+  std::vector<Row> d2;
+  const double nu0 = 0.70, start = 0.664;
+  const double target = dc::JammingShearTarget(nu0, c.jamming);
+  for (int k = 0; k <= 25; ++k) {
+    const double e = 0.004 * k;
+    const double nu_c = target + (start - target) * std::exp(-9.0 * e);
+    truth[{"d2", k}] = nu_c;
+    path_truth[{"d2", k}] = e;
+    d2.push_back({0.4 + 0.01 * k, 1, nu0, e, p_star(nu0, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
+  }
+  run.tests.push_back(MakeTest("d2", "d2", {-1, 0, 1}, "", d2));
+  rp::ReportOptions o = QuickOptions(Scratch("jamming"));
+  const rp::ReportSummary s = rp::write_report(run, "run.h5", params, "", o);
+  EXPECT_NE(std::find_if(s.figures.begin(), s.figures.end(),
+                         [](const rp::FigureInfo& f) { return f.id == "fig7_jamming_density"; }),
+            s.figures.end());
+  EXPECT_NE(ReadFile(s.index_html).find("fig7_jamming_density.svg"), std::string::npos);
+  for (const std::string file : {"fig7_jamming_density.csv", "fig7_jamming_density_model.csv"}) {
+    const CsvTable t = ReadCsv(fs::path(o.output_dir) / file);
+    const int test = t.col("test"), row = t.col("row"), path = t.col("strain_path");
+    const int nu_c = t.col(file.find("model") != std::string::npos ? "nu_c_model" : "nu_c");
+    ASSERT_GE(test, 0);
+    ASSERT_GE(row, 0);
+    ASSERT_GE(path, 0);
+    ASSERT_GE(nu_c, 0);
+    std::set<std::pair<std::string, int>> seen;
+    for (const auto& r : t.rows) {
+      const std::pair<std::string, int> key{r[test], std::atoi(r[row].c_str())};
+      ASSERT_EQ(truth.count(key), 1u) << file << ": " << key.first << " " << key.second;
+      EXPECT_NEAR(std::strtod(r[nu_c].c_str(), nullptr), truth[key], 1e-12) << file;
+      EXPECT_NEAR(std::strtod(r[path].c_str(), nullptr), path_truth[key], 1e-12) << file;
+      seen.insert(key);
+    }
+    EXPECT_EQ(seen.size(), truth.size()) << file;
+  }
+  // Without an evolving law the model is nu_c throughout.
+  o.output_dir = Scratch("jamming_constant").string();
+  rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
+  const CsvTable m = ReadCsv(fs::path(o.output_dir) / "fig7_jamming_density_model.csv");
+  ASSERT_FALSE(m.rows.empty());
+  for (const auto& r : m.rows) {
+    EXPECT_EQ(std::strtod(r[m.col("nu_c_model")].c_str(), nullptr), c.iso.nu_c);
+  }
 }
 
 TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
@@ -799,7 +880,7 @@ TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
   const fs::path out = Scratch("unusual_names");
   const rp::ReportSummary s =
       rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
-  EXPECT_EQ(s.figures.size(), 8u);
+  EXPECT_EQ(s.figures.size(), 9u);
   const std::string scripts = Scripts(out);
   ASSERT_FALSE(scripts.empty());
   const std::string marks = ReadFile(out / "fig1_nu_time_marks.csv");
@@ -1058,7 +1139,7 @@ TEST(ReportData, NonFiniteRowsAreLeftOutWithOneWarningPerTestAndColumn) {
       "test 'iso': time is NaN at row 17 and 2 more rows; those rows are left out of the figures",
       "test 'iso': p_star is inf at row 5; that row is left out of the figures"};
   EXPECT_EQ(s.warnings, expected);
-  EXPECT_EQ(s.figures.size(), 3u);
+  EXPECT_EQ(s.figures.size(), 4u);  // figures 1, 2, 3 and 7
   const std::string html = ReadFile(out / "index.html");
   EXPECT_NE(html.find("<div class=\"warnbox\">test &#39;iso&#39;: time is NaN at row 17 and 2 "
                       "more rows; those rows are left out of the figures</div>"),
