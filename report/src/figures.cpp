@@ -797,6 +797,131 @@ class Builder {
     }
   }
 
+  // Standard deviation of the model's p* at every sample of `base` (the prediction of `path`
+  // under the file's parameters), by first-order propagation: var = J C J' with J the Jacobian of
+  // p* in the free isotropic parameters and, with an evolving law, the jamming law's (those with
+  // a standard error), by central differences of dc::Predict with a step of 1e-2 standard errors
+  // (the calibration bounds set aside: they bound the fit, not the law), and
+  // C_ij = rho_ij sigma_i sigma_j, rho from the file's correlation matrix; a parameter that it
+  // does not cover (or covers with NaN) is taken as uncorrelated. Empty when no parameter has a
+  // standard error. *note says what was propagated, for the caption.
+  std::vector<double> PStarSigma(const std::vector<dc::StrainSegment>& path,
+                                 const dc::DriverOptions& opt, const dc::Prediction& base,
+                                 std::string* note) const {
+    std::vector<std::string> names;
+    for (const std::string_view n : dc::IsotropicParameterNames()) names.emplace_back(n);
+    if (ctx_.params->jamming_law() == dc::JammingLaw::kEvolving) {
+      for (const std::string_view n : dc::JammingParameterNames()) {
+        names.push_back(std::string(dc::ModelParameters::kJammingPrefix) + std::string(n));
+      }
+    }
+    const std::size_t n_samples = base.samples.size();
+    std::vector<std::string> used, failed, uncorrelated;
+    std::vector<double> sigma;
+    std::vector<std::vector<double>> jac;  // per used parameter, dp*/dtheta at every sample
+    for (const std::string& name : names) {
+      const dc::Parameter& p = ctx_.params->at(name);
+      if (p.fixed || !p.std_error || !std::isfinite(*p.std_error) || !(*p.std_error > 0.0)) {
+        continue;
+      }
+      const double h = 1e-2 * *p.std_error;
+      std::array<std::vector<double>, 2> side;
+      bool ok = true;
+      for (int k = 0; k < 2 && ok; ++k) {
+        dc::ModelParameters q = *ctx_.params;
+        dc::Parameter& qp = q.at(name);
+        qp.lower.reset();
+        qp.upper.reset();
+        qp.value = p.value + (k == 0 ? h : -h);
+        try {
+          const dc::Prediction pred = dc::Predict(q, path, opt);
+          ok = pred.samples.size() == n_samples;
+          for (const auto& smp : pred.samples) side[k].push_back(smp.p_star);
+        } catch (const std::invalid_argument&) {
+          ok = false;
+        }
+      }
+      if (!ok) {
+        failed.push_back(name);
+        continue;
+      }
+      std::vector<double>& d = jac.emplace_back(n_samples);
+      for (std::size_t i = 0; i < n_samples; ++i) d[i] = (side[0][i] - side[1][i]) / (2.0 * h);
+      used.push_back(name);
+      sigma.push_back(*p.std_error);
+    }
+    const std::size_t m = used.size();
+    // rho of the used parameters; off-diagonal 0 where the file has no finite value.
+    std::vector<std::vector<double>> rho(m, std::vector<double>(m, 0.0));
+    std::vector<int> at(m, -1);
+    const ParameterCorrelation* corr = ctx_.correlation;
+    for (std::size_t a = 0; a < m; ++a) {
+      rho[a][a] = 1.0;
+      if (corr) {
+        const auto it = std::find(corr->names.begin(), corr->names.end(), used[a]);
+        if (it != corr->names.end()) at[a] = static_cast<int>(it - corr->names.begin());
+      }
+    }
+    for (std::size_t a = 0; a < m; ++a) {
+      bool covered = at[a] >= 0;
+      for (std::size_t b = 0; b < m && covered; ++b) {
+        if (b == a) continue;
+        const double r =
+            at[b] >= 0
+                ? corr->matrix[static_cast<std::size_t>(at[a])][static_cast<std::size_t>(at[b])]
+                : kNaN;
+        if (at[b] >= 0 && !std::isfinite(r)) covered = false;
+        if (std::isfinite(r)) rho[a][b] = r;
+      }
+      if (!covered) uncorrelated.push_back(used[a]);
+    }
+    auto list = [](const std::vector<std::string>& v) {
+      std::string s;
+      for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
+      return s;
+    };
+    if (m == 0) {
+      *note =
+          "No band: the parameter file gives no standard error of a free isotropic or "
+          "jamming-law parameter.";
+      return {};
+    }
+    std::vector<double> out(n_samples, 0.0);
+    double widest = 0.0;  // largest 2 sigma / p* over the jammed samples
+    for (std::size_t i = 0; i < n_samples; ++i) {
+      double var = 0.0;
+      for (std::size_t a = 0; a < m; ++a) {
+        for (std::size_t b = 0; b < m; ++b) {
+          var += jac[a][i] * rho[a][b] * sigma[a] * sigma[b] * jac[b][i];
+        }
+      }
+      out[i] = std::sqrt(std::max(var, 0.0));
+      if (base.samples[i].p_star > o_.min_p_star) {
+        widest = std::max(widest, 2.0 * out[i] / base.samples[i].p_star);
+      }
+    }
+    *note =
+        "Grey band: model p* +- 2 sigma, sigma propagated to first order from the standard "
+        "errors of " +
+        list(used) + " (Jacobian by central differences of the driver, var = J C J')";
+    if (!corr) {
+      *note +=
+          "; the parameter file has no correlation matrix "
+          "([calibration.isotropic.correlation]): the covariance is diagonal";
+    } else if (!uncorrelated.empty()) {
+      *note += "; the correlation matrix of the file does not cover " + list(uncorrelated) +
+               ": they are taken as uncorrelated (diagonal only)";
+    } else {
+      *note += " with the correlation matrix of the file";
+    }
+    if (!failed.empty()) {
+      *note += "; left out, the driver refused a step of " + list(failed);
+    }
+    *note += ". Where p* > " + Fmt(o_.min_p_star, 3) + ", 2 sigma is at most " +
+             Fmt(100.0 * widest, 3) + " % of p*.";
+    return out;
+  }
+
   // Figure 6: the model along the UNI path against the UNI data.
   void UniPrediction() {
     const TestRecord* t = nullptr;
@@ -844,8 +969,11 @@ class Builder {
       if (nu_end < nu_top)
         path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
     }
-    Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed"});
+    Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed", "p_star_sigma",
+                                  "p_star_lo", "p_star_hi"});
     std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
+    std::string band_note;
+    bool band = false;
     if (!path.empty()) {
       dc::DriverOptions opt;
       opt.nu0 = nu_start;
@@ -854,10 +982,17 @@ class Builder {
       opt.max_strain_increment = 2e-4;
       const std::optional<dc::Prediction> pred =
           TryPredict(path, opt, "figure 6 (prediction of UNI)");
-      for (const auto& smp : pred ? pred->samples : std::vector<dc::PointSample>{}) {
+      const std::vector<double> sigma =
+          pred ? PStarSigma(path, opt, *pred, &band_note) : std::vector<double>{};
+      band = !sigma.empty();
+      for (std::size_t i = 0; pred && i < pred->samples.size(); ++i) {
+        const dc::PointSample& smp = pred->samples[i];
         const int seg = std::max(smp.segment, 0);
+        // The first sample (segment -1) starts the loading segment.
         model.Row().Cell(seg == 0 ? "load" : "unload").Cell(smp.nu).Cell(smp.eps_dev);
         model.Cell(smp.p_star).Cell(smp.s);
+        const double sd = band ? sigma[i] : kNaN;
+        model.Cell(sd).Cell(smp.p_star - 2.0 * sd).Cell(smp.p_star + 2.0 * sd);
         if (seg < 2) s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
       }
       for (auto& v : s_of_nu) std::sort(v.begin(), v.end());
@@ -877,7 +1012,8 @@ class Builder {
         "the test's first state to its largest volume fraction, then back), against the UNI "
         "data it was not necessarily fitted to. Left: p* against nu (the model's p* depends on "
         "nu only: UNI collapses on the isotropic law). Right: stress ratio against deviatoric "
-        "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading.",
+        "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading." +
+            (band_note.empty() ? std::string() : " " + band_note),
         {id + ".csv", id + "_model.csv"});
     fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
     Script s(fig.info, o_);
@@ -891,11 +1027,23 @@ class Builder {
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
     s << "set key top left";
-    s.Plot({Points(id + ".csv", "nu", WhereSet("set", "uni_load", "p_star"), kUniColour, 7, 0.6,
-                   "UNI loading"),
-            Points(id + ".csv", "nu", WhereSet("set", "uni_unload", "p_star"), kUniColour, 6, 0.6,
-                   "UNI unloading"),
-            Line(id + "_model.csv", "nu", Column("p_star"), "#000000", 2.0, 1, "model")});
+    std::vector<std::string> pressure;
+    if (band) {
+      // The band of each segment between its two columns (below it the points and the line).
+      for (const std::string seg : {"load", "unload"}) {
+        pressure.push_back(
+            Quote(id + "_model.csv") + " using " + Quote("nu") + ":" +
+            WhereSet("segment", seg, "p_star_lo") + ":" + WhereSet("segment", seg, "p_star_hi") +
+            " with filledcurves fc rgb '#b0b0b0' fs transparent solid 0.5 noborder " +
+            (seg == "load" ? "title 'model ± 2σ'" : "notitle"));
+      }
+    }
+    pressure.push_back(Points(id + ".csv", "nu", WhereSet("set", "uni_load", "p_star"), kUniColour,
+                              7, 0.6, "UNI loading"));
+    pressure.push_back(Points(id + ".csv", "nu", WhereSet("set", "uni_unload", "p_star"),
+                              kUniColour, 6, 0.6, "UNI unloading"));
+    pressure.push_back(Line(id + "_model.csv", "nu", Column("p_star"), "#000000", 2.0, 1, "model"));
+    s.Plot(pressure);
     s << "set lmargin at screen 0.60";
     s << "set rmargin at screen 0.98";
     s << "set xtics " + ScriptNum(NiceStep(eps_top, 4));

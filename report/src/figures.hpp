@@ -32,8 +32,19 @@ struct TestSource {
   std::vector<std::size_t> rows;
 };
 
+// The correlation matrix of the fitted parameters of the isotropic block
+// ([calibration.isotropic.correlation] of the parameter file, docs/parameter-file.md): names[i]
+// is the parameter of row and column i; an entry may be NaN (a parameter not determined).
+struct ParameterCorrelation {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> matrix;  // names.size() rows of names.size() entries
+};
+
 struct FigureContext {
   const records::RunRecord* run = nullptr;
+  // Of the parameter file, when it has a well-formed one (square, one name per row); nullptr
+  // otherwise: figure 6's band then uses the standard errors alone.
+  const ParameterCorrelation* correlation = nullptr;
   const constitutive::ModelParameters* params = nullptr;
   const ReportOptions* options = nullptr;
   // The complete tests, in run order: the records' own, or a copy without the rows where a

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <system_error>
@@ -379,6 +380,29 @@ std::vector<QualityRow> ReadQuality(const toml::table& extra) {
     rows.push_back(std::move(r));
   }
   return rows;
+}
+
+// [calibration.isotropic.correlation]: a square number matrix with one string name per row, or
+// nothing (absent or of another shape: the report then propagates the standard errors alone).
+std::optional<detail::ParameterCorrelation> ReadCorrelation(const toml::table& extra) {
+  const toml::array* names = extra.at_path("calibration.isotropic.correlation.names").as_array();
+  const toml::array* m = extra.at_path("calibration.isotropic.correlation.matrix").as_array();
+  if (names == nullptr || m == nullptr || names->size() != m->size() || !IsMatrix(*m)) {
+    return std::nullopt;
+  }
+  detail::ParameterCorrelation c;
+  for (const toml::node& n : *names) {
+    const auto v = n.value<std::string>();
+    if (!v) return std::nullopt;
+    c.names.push_back(*v);
+  }
+  for (const toml::node& row : *m) {
+    const toml::array& r = *row.as_array();
+    if (r.size() != names->size()) return std::nullopt;
+    std::vector<double>& out = c.matrix.emplace_back();
+    for (const toml::node& v : r) out.push_back(NumberOf(v));
+  }
+  return c;
 }
 
 // The replica spread of one parameter ([calibration.replicas.parameters.NAME]).
@@ -965,6 +989,9 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
         common::printable(*fitted, 80) + " in its provenance, " + options.records_sha256 +
         " here): its quality figures and replica spread are of those records");
   }
+  const std::optional<detail::ParameterCorrelation> correlation =
+      has_extra ? ReadCorrelation(extra) : std::nullopt;
+  if (correlation) ctx.correlation = &*correlation;
   const detail::FigureSet figs = detail::BuildFigures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;

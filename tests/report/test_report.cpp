@@ -783,6 +783,77 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
   }
 }
 
+// Figure 6's band: the propagated standard deviation of p* against the closed form of eq. 4
+// (docs/theory.md) at one state, with free C1, alpha (correlated in the file) and p0 (not in the
+// file's correlation matrix: uncorrelated), and with no correlation matrix at all (diagonal).
+TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
+  dc::ModelParameters params;
+  for (const std::string_view n : dc::IsotropicParameterNames()) params.at(n).fixed = true;
+  const std::map<std::string, double> se = {{"C1", 0.2}, {"alpha", 0.01}, {"p0", 0.001}};
+  for (const auto& [n, s] : se) {
+    params.at(n).fixed = false;
+    params.at(n).std_error = s;
+  }
+  const double rho = -0.75;
+  const std::string corr =
+      "\n[calibration.isotropic.correlation]\nnames = [\"C1\", \"alpha\"]\n"
+      "matrix = [[1.0, -0.75], [-0.75, 1.0]]\n";
+  const auto c = params.Coefficients().iso;
+  // Eq. 4 with C = C*(1 - phi_r) and its derivatives in C1, alpha and p0.
+  struct Eq4 {
+    double p, d_C1, d_alpha, d_p0;
+  };
+  auto eq4 = [&c](double nu) {
+    const double x = nu / c.nu_c - 1.0, e = std::log(nu / c.nu_c);
+    const double phi_r = c.phi_c * std::exp(-c.phi_v * x);
+    const double g = c.p0 * nu / c.nu_c * e * (1.0 - c.gamma_p * e) * (1.0 - phi_r);
+    const double xa = std::pow(x, c.alpha);
+    const double p = g * (c.C0 + c.C1 * xa);
+    return Eq4{p, g * xa, g * c.C1 * xa * std::log(x), p / c.p0};
+  };
+  const RunRecord run = SyntheticRun();
+  for (const bool with_corr : {true, false}) {
+    rp::ReportOptions o = QuickOptions(Scratch(with_corr ? "band" : "band_diagonal"));
+    const rp::ReportSummary s =
+        rp::write_report(run, "run.h5", params, params.ToToml() + (with_corr ? corr : ""), o);
+    const auto fig = std::find_if(s.figures.begin(), s.figures.end(), [](const rp::FigureInfo& f) {
+      return f.id == "fig6_uni_prediction";
+    });
+    ASSERT_NE(fig, s.figures.end());
+    if (with_corr) {
+      EXPECT_NE(fig->caption.find("does not cover p0"), std::string::npos) << fig->caption;
+    } else {
+      EXPECT_NE(fig->caption.find("no correlation matrix"), std::string::npos) << fig->caption;
+    }
+    const CsvTable m = ReadCsv(fs::path(o.output_dir) / "fig6_uni_prediction_model.csv");
+    const int nu_col = m.col("nu"), p_col = m.col("p_star"), lo = m.col("p_star_lo"),
+              hi = m.col("p_star_hi"), seg = m.col("segment");
+    ASSERT_TRUE(nu_col >= 0 && p_col >= 0 && lo >= 0 && hi >= 0 && seg >= 0);
+    // The loading state nearest nu = 0.72.
+    const std::vector<std::string>* row = nullptr;
+    for (const auto& r : m.rows) {
+      if (r[seg] != "load") continue;
+      const double v = std::strtod(r[nu_col].c_str(), nullptr);
+      if (!row ||
+          std::abs(v - 0.72) < std::abs(std::strtod((*row)[nu_col].c_str(), nullptr) - 0.72)) {
+        row = &r;
+      }
+    }
+    ASSERT_NE(row, nullptr);
+    const double nu = std::strtod((*row)[nu_col].c_str(), nullptr);
+    ASSERT_NEAR(nu, 0.72, 0.01);
+    const Eq4 q = eq4(nu);
+    EXPECT_NEAR(std::strtod((*row)[p_col].c_str(), nullptr), q.p, 1e-12 * q.p);
+    const double s1 = se.at("C1") * q.d_C1, s2 = se.at("alpha") * q.d_alpha,
+                 s3 = se.at("p0") * q.d_p0;
+    const double sigma =
+        std::sqrt(s1 * s1 + s2 * s2 + s3 * s3 + (with_corr ? 2.0 * rho * s1 * s2 : 0.0));
+    const double half =
+        0.5 * (std::strtod((*row)[hi].c_str(), nullptr) - std::strtod((*row)[lo].c_str(), nullptr));
+    EXPECT_NEAR(half, 2.0 * sigma, 1e-6 * sigma) << (with_corr ? "correlated" : "diagonal");
+  }
+}
+
 TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
   const fs::path marker = Scratch("hostile_marker");
   fs::remove(marker);
