@@ -64,6 +64,13 @@ std::string Meaning(std::string_view name) {
       {"phi_v", "decay rate of the rattler fraction"},
       {"p0", "pressure prefactor (eq. 4)"},
       {"gamma_p", "pressure softening (eq. 4)"},
+      {"jamming.nu_c_compression", "target of nu_c under compression"},
+      {"jamming.nu_c_decompression", "target of nu_c under decompression"},
+      {"jamming.beta_v", "rate of nu_c per unit volumetric strain"},
+      {"jamming.beta_d", "rate of nu_c per unit deviatoric strain"},
+      {"jamming.nu_c_shear", "shear target of nu_c far above jamming"},
+      {"jamming.delta_shear", "shear target below nu_c_shear at jamming"},
+      {"jamming.k_shear", "decay of that offset with nu / nu_c - 1"},
   };
   if (const auto it = kMeaning.find(name); it != kMeaning.end()) return it->second;
   const std::string_view q = name.substr(0, name.find('.'));
@@ -71,6 +78,7 @@ std::string Meaning(std::string_view name) {
   if (q == "s_max") return "saturated stress ratio";
   if (q == "beta_F") return "rate of the fabric law";
   if (q == "F_max") return "saturated fabric anisotropy";
+  if (q == "nu_c") return "jamming density of one branch (not read by the model)";
   return "";
 }
 
