@@ -1134,10 +1134,14 @@ class Builder {
       }
       for (std::size_t k = start; k < n; ++k) {
         if (evolving && k > start) {
+          // An increment that is not finite (a volume fraction not positive) counts as 0, as in
+          // the strain path.
           const double dd = At(eps, k) - At(eps, k - 1);
-          nu_c = dc::JammingStep(nu_c, std::log((*nu)[k - 1] / (*nu)[k]),
+          const double dv = std::log((*nu)[k - 1] / (*nu)[k]);
+          const double mid = std::sqrt((*nu)[k] * (*nu)[k - 1]);
+          nu_c = dc::JammingStep(nu_c, std::isfinite(dv) ? dv : 0.0,
                                  std::isfinite(dd) ? std::abs(dd) : 0.0,
-                                 std::sqrt((*nu)[k] * (*nu)[k - 1]), model_.jamming);
+                                 std::isfinite(mid) ? mid : (*nu)[k], model_.jamming);
         }
         model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
         model.Cell(path[k]).Cell(nu_c);
