@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <tuple>
 
 #include <ceres/autodiff_cost_function.h>
@@ -30,6 +31,32 @@ struct SaturationResidual {
   }
 };
 
+// One residual of a shear curve under the overshoot law of laws.hpp.
+struct OvershootResidual {
+  double e;
+  double y;
+  double inv_scale;
+  template <typename T>
+  bool operator()(const T* y_max, const T* y0, const T* beta, const T* dy, const T* k, T* r) const {
+    r[0] = (dc::OvershootClosedForm(T(e), y0[0], beta[0], y_max[0], dy[0], k[0]) - T(y)) *
+           T(inv_scale);
+    return true;
+  }
+};
+
+// The overshoot law with the softening rate tied to the rise rate, k = beta.
+struct TiedOvershootResidual {
+  double e;
+  double y;
+  double inv_scale;
+  template <typename T>
+  bool operator()(const T* y_max, const T* y0, const T* beta, const T* dy, T* r) const {
+    r[0] = (dc::OvershootClosedForm(T(e), y0[0], beta[0], y_max[0], dy[0], beta[0]) - T(y)) *
+           T(inv_scale);
+    return true;
+  }
+};
+
 // One residual of a form fit: f(x) - y with f from forms.hpp.
 // (form(x) - y) / sigma: one test's value of a coefficient, weighted by its standard error.
 struct FormResidual {
@@ -45,6 +72,33 @@ struct FormResidual {
       c[k] = k < count ? p[k][0] : T(0.0);
     }
     r[0] = (dc::EvaluateForm(kind, c, T(x)) - T(y)) * T(inv_sigma);
+    return true;
+  }
+};
+
+// One point of one curve in the joint fit of the overshoot law's forms: the forms of beta, y_max,
+// dy, k (coefficients first, in that order), then every curve's y0, of which this curve's.
+struct JointOvershootResidual {
+  std::array<dc::FormKind, 4> kinds;
+  std::array<int, 4> counts;
+  int y0_index;
+  double x;
+  double e;
+  double y;
+  double inv_scale;
+  template <typename T>
+  bool operator()(T const* const* p, T* r) const {
+    std::array<T, 4> v;
+    int i = 0;
+    for (int q = 0; q < 4; ++q) {
+      std::array<T, dc::kMaxFormCoefficients> c{};
+      for (int k = 0; k < counts[q]; ++k) {
+        c[k] = p[i++][0];
+      }
+      v[q] = dc::EvaluateForm(kinds[q], c, T(x));
+    }
+    r[0] = (dc::OvershootClosedForm(T(e), p[y0_index][0], v[0], v[1], v[2], v[3]) - T(y)) *
+           T(inv_scale);
     return true;
   }
 };
@@ -109,73 +163,216 @@ FitResult FitSaturation(const ShearCurve& c, const std::vector<double>& y,
   return problem.Solve(ao.solver);
 }
 
+// The overshoot law fitted to one curve, as the better by BIC of two variants: k free, and k
+// tied to beta. The curve is y_max + A exp(-beta e) + B exp(-k e): swapping the two rates (with
+// A, B) gives the same curve, so a free fit is taken with beta >= k (refitted from the swapped
+// point when it lands on k > beta); at beta = k the Jacobian of the free variant loses a rank,
+// and the tied variant (4 coefficients, k = beta, reported with beta's standard error) is the
+// one that determines it. k >= 1 / e_max: a slower softening is a drift the curve cannot tell
+// from the plateau. Start: the mean of the last third as y_max, the excess of the largest value
+// over it as dy, rates from the strain e_p of that value (beta = 3 / e_p, k = 1 / e_p).
+FitResult FitOvershootVariant(const ShearCurve& c, const std::vector<double>& y,
+                              const AnisotropyOptions& ao, bool tied,
+                              const std::vector<double>* start, bool global) {
+  const std::size_t n = y.size();
+  double plateau = 0.0;
+  for (std::size_t i = 2 * n / 3; i < n; ++i) {
+    plateau += y[i];
+  }
+  plateau /= static_cast<double>(n - 2 * n / 3);
+  const auto peak = std::max_element(y.begin(), y.end());
+  const double e_p = std::max(c.e[static_cast<std::size_t>(peak - y.begin())], 1e-3);
+  const double e_max = std::max(*std::max_element(c.e.begin(), c.e.end()), 1e-3);
+  const double k_min = std::min(1.0 / e_max, 100.0);
+  std::vector<ParameterSpec> specs = {
+      {"y_max", std::clamp(plateau, -2.0, 2.0), false, -2.0, 2.0},
+      {"y0", std::clamp(y.front(), -2.0, 2.0), false, -2.0, 2.0},
+      {"beta", std::clamp(3.0 / e_p, 2.0 * k_min, 900.0), false, 0.1, 1000.0},
+      {"dy", std::clamp(*peak - plateau, 0.0, 1.0), false, 0.0, 2.0}};
+  if (!tied) {
+    specs.push_back({"k", std::clamp(1.0 / e_p, 1.5 * k_min, 900.0), false, k_min, 1000.0});
+  }
+  if (start != nullptr) {
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      specs[i].value = std::clamp((*start)[i], *specs[i].lower, *specs[i].upper);
+    }
+  }
+  LeastSquaresProblem problem(specs);
+  const std::vector<double> inv = InverseScales(y, ao.weighting, ao.relative_floor);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (tied) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<TiedOvershootResidual, 1, 1, 1, 1, 1>(
+              new TiedOvershootResidual{c.e[i], y[i], inv[i]}));
+    } else {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<OvershootResidual, 1, 1, 1, 1, 1, 1>(
+          new OvershootResidual{c.e[i], y[i], inv[i]}));
+    }
+  }
+  SolverOptions so = ao.solver;
+  so.global.enabled = so.global.enabled && global;
+  FitResult f = problem.Solve(so);
+  if (tied) {
+    // k = beta, with beta's standard error.
+    const std::size_t b = static_cast<std::size_t>(f.Index("beta"));
+    f.names.push_back("k");
+    f.values.push_back(f.values[b]);
+    f.fixed.push_back(false);
+    f.std_errors.push_back(f.std_errors[b]);
+    if (std::find(f.at_bounds.begin(), f.at_bounds.end(), "beta") != f.at_bounds.end()) {
+      f.at_bounds.push_back("k");
+    }
+    if (std::find(f.unidentifiable.begin(), f.unidentifiable.end(), "beta") !=
+        f.unidentifiable.end()) {
+      f.unidentifiable.push_back("k");
+    }
+  }
+  return f;
+}
+
+double CurveBic(const std::vector<double>& y, const FitResult& f);
+
+// Both variants of the overshoot law on one curve: the tied one, and the free one where it
+// converges with beta >= k (nullopt otherwise).
+std::pair<FitResult, std::optional<FitResult>> FitOvershoot(const ShearCurve& c,
+                                                            const std::vector<double>& y,
+                                                            const AnisotropyOptions& ao) {
+  FitResult tied = FitOvershootVariant(c, y, ao, true, nullptr, true);
+  std::optional<FitResult> free;
+  try {
+    free = FitOvershootVariant(c, y, ao, false, nullptr, true);
+    const double b = free->value("beta");
+    const double k = free->value("k");
+    if (k > b) {
+      // The same curve with the rates swapped: A = y0 - y_max - B, B = beta dy / (beta - k);
+      // as the rise, k takes the part A: dy' = A (k - beta) / k.
+      const double y_max = free->value("y_max");
+      const double y0 = free->value("y0");
+      const double B = b * free->value("dy") / (b - k);
+      const double A = y0 - y_max - B;
+      const std::vector<double> swapped = {y_max, y0, k, A * (k - b) / k, b};
+      free = FitOvershootVariant(c, y, ao, false, &swapped, false);
+    }
+  } catch (const std::exception&) {
+    free.reset();
+  }
+  if (free && !(free->converged && free->value("k") <= free->value("beta"))) {
+    free.reset();
+  }
+  return {std::move(tied), std::move(free)};
+}
+
+bool IsOvershootFit(const FitResult& f) {
+  return f.Index("dy") >= 0;
+}
+
+// The curve of a fit of either law at the strains e.
+std::vector<double> CurveModel(const std::vector<double>& e, const FitResult& f) {
+  std::vector<double> m;
+  for (const double ei : e) {
+    m.push_back(
+        IsOvershootFit(f)
+            ? dc::OvershootClosedForm(ei, f.value("y0"), f.value("beta"), f.value("y_max"),
+                                      f.value("dy"), f.value("k"))
+            : dc::SaturationClosedForm(ei, f.value("y0"), f.value("beta"), f.value("y_max")));
+  }
+  return m;
+}
+
+// BIC of a curve fit, n ln(RSS / n) + p ln n, with the RSS of the weighted residuals floored at
+// residuals of 1e-9 of the data's scale: on exact data both laws fit to rounding, and rounding
+// must not choose the larger law.
+double CurveBic(const std::vector<double>& y, const FitResult& f) {
+  const double n = static_cast<double>(y.size());
+  double scale = 0.0;
+  for (const double v : y) {
+    scale = std::max(scale, std::abs(v));
+  }
+  const double floor = n * std::pow(1e-9 * std::max(scale, 1e-300), 2);
+  const double rss = std::max(2.0 * f.final_cost, floor);
+  return n * std::log(rss / n) + static_cast<double>(f.num_free) * std::log(n);
+}
+
 std::pair<double, double> CurveQuality(const ShearCurve& c, const std::vector<double>& y,
                                        const FitResult& f) {
-  std::vector<double> m;
-  for (const double e : c.e) {
-    m.push_back(dc::SaturationClosedForm(e, f.value("y0"), f.value("beta"), f.value("y_max")));
-  }
+  const std::vector<double> m = CurveModel(c.e, f);
   const QualityFigures q = Quality(m, y, 0.05);
   return {q.rms, q.r_squared};
 }
 
-}  // namespace
+// Each curve under both laws.
+struct CurveFits {
+  const ShearCurve* curve;
+  std::array<FitResult, 2> saturation;
+  std::array<std::optional<FitResult>, 2> overshoot;   // the variant chosen for the variable
+  std::array<std::optional<FitResult>, 2> tied, free;  // the two variants
+};
 
-// Anisotropy block.
-void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
-                   dc::ModelParameters& params, CalibrationReport& rep) {
-  const AnisotropyOptions& ao = o.anisotropy;
-  for (const auto& c : data.curves) {
-    ShearFit sf;
-    sf.test = c.test;
-    sf.mode = c.mode;
-    sf.nu = c.nu;
-    sf.points = static_cast<int>(c.e.size());
-    try {
-      sf.stress = FitSaturation(c, c.s, ao);
-      sf.fabric = FitSaturation(c, c.F, ao);
-    } catch (const std::exception& e) {
-      rep.warnings.push_back("anisotropy: test '" + c.test + "' not fitted: " + e.what());
+struct QuantitySource {
+  dc::AnisotropyQuantity q;
+  bool stress;
+  const char* coefficient;
+};
+
+// The inverse scales of curve t's points in the joint fit: InverseScales over all curves of the
+// variable pooled, so that each point counts as in the pooled quality figures (with per-curve
+// scales, the small anisotropies far from jamming would weigh as much as the large ones).
+std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits, bool stress,
+                                        std::size_t t, const AnisotropyOptions& ao) {
+  std::vector<double> pooled;
+  std::size_t first = 0;
+  for (std::size_t i = 0; i < curve_fits.size(); ++i) {
+    const std::vector<double>& y = stress ? curve_fits[i].curve->s : curve_fits[i].curve->F;
+    if (i == t) {
+      first = pooled.size();
+    }
+    pooled.insert(pooled.end(), y.begin(), y.end());
+  }
+  const std::vector<double> inv = InverseScales(pooled, ao.weighting, ao.relative_floor);
+  const std::size_t n = (stress ? curve_fits[t].curve->s : curve_fits[t].curve->F).size();
+  return std::vector<double>(inv.begin() + static_cast<std::ptrdiff_t>(first),
+                             inv.begin() + static_cast<std::ptrdiff_t>(first + n));
+}
+
+// The forms of variable v (0: s, 1: F_d) from the per-curve fits in shear_fits, chosen by the
+// criterion one coefficient at a time into params; with the overshoot law, then their joint fit
+// to the curves. Returns the joint fit's cost (infinity with the saturation law).
+double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
+                        const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
+                        const std::vector<CurveFits>& curve_fits, double nu_c,
+                        const AnisotropyOptions& ao, dc::ModelParameters& params,
+                        std::vector<FormFit>& forms_out, std::vector<std::string>& warnings) {
+  for (const auto& src : sources) {
+    if (src.stress != (v == 0)) {
       continue;
     }
-    std::tie(sf.stress_rms, sf.stress_r_squared) = CurveQuality(c, c.s, sf.stress);
-    std::tie(sf.fabric_rms, sf.fabric_r_squared) = CurveQuality(c, c.F, sf.fabric);
-    AddFitWarnings("anisotropy: test '" + c.test + "', saturation of s", sf.stress, rep.warnings);
-    AddFitWarnings("anisotropy: test '" + c.test + "', saturation of F_d", sf.fabric, rep.warnings);
-    rep.shear_fits.push_back(std::move(sf));
-  }
-  if (rep.shear_fits.empty()) {
-    rep.warnings.push_back(
-        "anisotropy: no deviatoric test to fit; the anisotropy coefficients keep their starting "
-        "values");
-    return;
-  }
-
-  const double nu_c = params.value("nu_c");
-  struct QuantitySource {
-    dc::AnisotropyQuantity q;
-    bool stress;
-    const char* coefficient;
-  };
-  const std::array<QuantitySource, 4> sources = {{{dc::AnisotropyQuantity::kBetaS, true, "beta"},
-                                                  {dc::AnisotropyQuantity::kSMax, true, "y_max"},
-                                                  {dc::AnisotropyQuantity::kBetaF, false, "beta"},
-                                                  {dc::AnisotropyQuantity::kFMax, false, "y_max"}}};
-  for (const auto& src : sources) {
     const std::string qn(dc::QuantityName(src.q));
     std::vector<double> x, y, sigma;
     std::vector<std::string> left_out;
-    for (const auto& sf : rep.shear_fits) {
+    for (const auto& sf : shear_fits) {
       const FitResult& f = src.stress ? sf.stress : sf.fabric;
       std::string why;
-      if (!f.converged) {
-        why = "saturation fit not converged";
-      } else if (!f.at_bounds.empty()) {
-        why = "'" + f.at_bounds.front() + "' on a bound";
-      } else if (!f.unidentifiable.empty()) {
-        why = "'" + f.unidentifiable.front() + "' not identifiable";
+      // A saturation fit counts only with every coefficient determined; an overshoot fit for
+      // each coefficient alone (a curve without overshoot leaves dy near 0 and k undetermined,
+      // and its rate and plateau still count).
+      const bool alone = IsOvershootFit(f);
+      auto named = [&](const std::vector<std::string>& names) {
+        return alone ? std::find(names.begin(), names.end(), src.coefficient) != names.end()
+                     : !names.empty();
+      };
+      if (f.Index(src.coefficient) < 0) {
+        why = "fitted by the saturation law";
+      } else if (!f.converged) {
+        why = alone ? "overshoot fit not converged" : "saturation fit not converged";
+      } else if (named(f.at_bounds)) {
+        why = "'" + (alone ? std::string(src.coefficient) : f.at_bounds.front()) + "' on a bound";
+      } else if (named(f.unidentifiable)) {
+        why = "'" + (alone ? std::string(src.coefficient) : f.unidentifiable.front()) +
+              "' not identifiable";
       }
-      const auto& se = f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))];
+      const std::optional<double> se =
+          why.empty() ? f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))]
+                      : std::nullopt;
       if (why.empty() && !(se && std::isfinite(*se) && *se > 0.0)) {
         why = "no standard error";
       }
@@ -188,13 +385,13 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       sigma.push_back(*se);
     }
     if (y.empty()) {
-      rep.warnings.push_back("anisotropy: no shear fit determines " + qn +
-                             "; it keeps its starting form and values");
+      warnings.push_back("anisotropy: no shear fit determines " + qn +
+                         "; it keeps its starting form and values");
       continue;
     }
     double mean = 0.0;
-    for (const double v : y) {
-      mean += v;
+    for (const double value : y) {
+      mean += value;
     }
     mean /= static_cast<double>(y.size());
     std::vector<FormFit> fits;
@@ -205,8 +402,10 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       ff.n = static_cast<int>(y.size());
       ff.left_out = left_out;
       std::vector<ParameterSpec> specs;
-      const bool rate =
-          src.q == dc::AnisotropyQuantity::kBetaS || src.q == dc::AnisotropyQuantity::kBetaF;
+      const bool rate = src.q == dc::AnisotropyQuantity::kBetaS ||
+                        src.q == dc::AnisotropyQuantity::kBetaF ||
+                        src.q == dc::AnisotropyQuantity::kSSoftening ||
+                        src.q == dc::AnisotropyQuantity::kFSoftening;
       switch (kind) {
         case dc::FormKind::kConstant:
           specs = {{"a", mean, false, std::nullopt, std::nullopt}};
@@ -241,7 +440,7 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
         continue;
       }
       SolverOptions so = ao.solver;
-      so.global.enabled = false;  // forms are smooth in their coefficients; start from the mean
+      so.global.enabled = false;      // forms are smooth in their coefficients; start from the mean
       so.min_covariance_scale = 1.0;  // residuals in units of the tests' standard errors
       try {
         if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
@@ -295,12 +494,12 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       }
     }
     if (chosen == nullptr) {
-      rep.warnings.push_back("anisotropy: no admissible form for " + qn +
-                             "; it keeps its starting form and values");
+      warnings.push_back("anisotropy: no admissible form for " + qn +
+                         "; it keeps its starting form and values");
     } else {
       chosen->chosen = true;
       AddFitWarnings("anisotropy: " + std::string(dc::FormName(chosen->kind)) + " form of " + qn,
-                     chosen->fit, rep.warnings);
+                     chosen->fit, warnings);
       params.SetForm(src.q, chosen->kind, chosen->fit.values);
       const auto names = dc::FormCoefficientNames(chosen->kind);
       for (std::size_t k = 0; k < names.size(); ++k) {
@@ -310,8 +509,283 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       }
     }
     for (auto& ff : fits) {
+      forms_out.push_back(std::move(ff));
+    }
+  }
+
+  if (!overshoot) {
+    return std::numeric_limits<double>::infinity();
+  }
+  // The overshoot law's forms, chosen one coefficient at a time, refitted jointly to the curves
+  // (docs/calibration.md, "Overshoot law"): per curve, beta trades off against k and dy, so forms
+  // fitted to the per-curve values alone need not reproduce the curves. Kept when the joint fit
+  // converges to a lower cost with admissible forms.
+  double joint_cost = std::numeric_limits<double>::infinity();
+  {
+    const bool stress = v == 0;
+    const std::array<dc::AnisotropyQuantity, 4> qs =
+        stress
+            ? std::array{dc::AnisotropyQuantity::kBetaS, dc::AnisotropyQuantity::kSMax,
+                         dc::AnisotropyQuantity::kSOvershoot, dc::AnisotropyQuantity::kSSoftening}
+            : std::array{dc::AnisotropyQuantity::kBetaF, dc::AnisotropyQuantity::kFMax,
+                         dc::AnisotropyQuantity::kFOvershoot, dc::AnisotropyQuantity::kFSoftening};
+    std::vector<ParameterSpec> specs;
+    std::array<dc::FormKind, 4> kinds{};
+    std::array<int, 4> counts{};
+    for (int q = 0; q < 4; ++q) {
+      kinds[q] = params.form(qs[q]);
+      const auto names = dc::FormCoefficientNames(kinds[q]);
+      counts[q] = static_cast<int>(names.size());
+      for (const auto n : names) {
+        const dc::Parameter& p =
+            params.at(std::string(dc::QuantityName(qs[q])) + "." + std::string(n));
+        specs.push_back({p.name, p.value, p.fixed, std::nullopt, std::nullopt});
+      }
+    }
+    const int form_count = static_cast<int>(specs.size());
+    for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+      const ShearFit& sf = shear_fits[first_fit + t];
+      const FitResult& f = stress ? sf.stress : sf.fabric;
+      specs.push_back({"y0 " + sf.test, f.value("y0"), false, std::nullopt, std::nullopt});
+    }
+    try {
+      LeastSquaresProblem problem(specs);
+      double start_cost = 0.0;
+      for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+        const ShearFit& sf = shear_fits[first_fit + t];
+        const ShearCurve& c = *curve_fits[t].curve;
+        const std::vector<double>& y = stress ? c.s : c.F;
+        const std::vector<double> inv = PooledInverseScales(curve_fits, stress, t, ao);
+        const double x = sf.nu / nu_c - 1.0;
+        for (std::size_t i = 0; i < y.size(); ++i) {
+          auto* cost = new ceres::DynamicAutoDiffCostFunction<JointOvershootResidual, 8>(
+              new JointOvershootResidual{kinds, counts, form_count + static_cast<int>(t), x, c.e[i],
+                                         y[i], inv[i]});
+          for (std::size_t k = 0; k < specs.size(); ++k) {
+            cost->AddParameterBlock(1);
+          }
+          cost->SetNumResiduals(1);
+          problem.AddResidualBlock(cost);
+        }
+      }
+      SolverOptions so = ao.solver;
+      so.global.enabled = false;  // a polish from the per-coefficient forms
+      const FitResult joint = problem.Solve(so);
+      start_cost = joint.initial_cost;
+      // The joint minimum, or where its forms leave the admissible domain (a rate falling below
+      // zero beyond the data), the longest admissible step toward it that lowers the cost.
+      auto cost_at = [&](const std::vector<double>& values) {
+        double cost = 0.0;
+        for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+          const ShearCurve& c = *curve_fits[t].curve;
+          const std::vector<double>& y = stress ? c.s : c.F;
+          const std::vector<double> inv = PooledInverseScales(curve_fits, stress, t, ao);
+          const JointOvershootResidual res{kinds,
+                                           counts,
+                                           form_count + static_cast<int>(t),
+                                           shear_fits[first_fit + t].nu / nu_c - 1.0,
+                                           0.0,
+                                           0.0,
+                                           1.0};
+          std::vector<const double*> blocks;
+          for (const double& value : values) {
+            blocks.push_back(&value);
+          }
+          for (std::size_t i = 0; i < y.size(); ++i) {
+            JointOvershootResidual r = res;
+            r.e = c.e[i];
+            r.y = y[i];
+            r.inv_scale = inv[i];
+            double ri = 0.0;
+            r(blocks.data(), &ri);
+            cost += 0.5 * ri * ri;
+          }
+        }
+        return cost;
+      };
+      std::vector<double> start;
+      for (const auto& s : specs) {
+        start.push_back(s.value);
+      }
+      std::string why;
+      double step = 1.0;
+      bool kept = false;
+      dc::ModelParameters trial = params;
+      std::vector<double> values(start.size());
+      for (int tries = 0; tries < 12 && joint.converged && !kept; ++tries, step *= 0.5) {
+        for (std::size_t k = 0; k < start.size(); ++k) {
+          values[k] = start[k] + step * (joint.values[k] - start[k]);
+        }
+        for (int k = 0; k < form_count; ++k) {
+          trial.at(specs[k].name).value = values[k];
+        }
+        why.clear();
+        kept = trial.IsValid(&why) && cost_at(values) < start_cost;
+      }
+      if (kept) {
+        joint_cost = cost_at(values);
+        for (int k = 0; k < form_count; ++k) {
+          dc::Parameter& p = params.at(specs[k].name);
+          p.value = values[k];
+          // Standard errors of the joint minimum; of a shortened step, none.
+          p.std_error = step == 1.0 ? joint.std_errors[k] : std::nullopt;
+        }
+        AddFitWarnings(
+            std::string("anisotropy: joint fit of the overshoot law of ") + (stress ? "s" : "F_d"),
+            joint, warnings);
+      } else {
+        joint_cost = start_cost;
+        warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
+                           (stress ? "s" : "F_d") +
+                           " not kept (not converged, no lower cost or not admissible" +
+                           (why.empty() ? std::string() : ": " + why) +
+                           "); the forms keep their per-coefficient fits");
+      }
+    } catch (const std::exception& e) {
+      warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
+                         (stress ? "s" : "F_d") + " failed: " + e.what());
+    }
+  }
+
+  return joint_cost;
+}
+
+}  // namespace
+
+// Anisotropy block.
+void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
+                   dc::ModelParameters& params, CalibrationReport& rep) {
+  const AnisotropyOptions& ao = o.anisotropy;
+
+  std::vector<CurveFits> curve_fits;
+  for (const auto& c : data.curves) {
+    CurveFits cf{&c, {}, {}, {}, {}};
+    try {
+      cf.saturation = {FitSaturation(c, c.s, ao), FitSaturation(c, c.F, ao)};
+    } catch (const std::exception& e) {
+      rep.warnings.push_back("anisotropy: test '" + c.test + "' not fitted: " + e.what());
+      continue;
+    }
+    for (int v = 0; v < 2; ++v) {
+      try {
+        std::tie(cf.tied[v], cf.free[v]) = FitOvershoot(c, v == 0 ? c.s : c.F, ao);
+      } catch (const std::exception&) {
+        cf.tied[v].reset();  // the saturation law then serves this curve
+      }
+    }
+    curve_fits.push_back(std::move(cf));
+  }
+  // The law of each variable (docs/calibration.md, "Overshoot law"): the overshoot law when the
+  // sum over the curves of BIC(overshoot) - BIC(saturation) is negative, counting the curves whose
+  // overshoot fit converged (the others add nothing); otherwise the saturation law.
+  std::array<bool, 2> overshoot{false, false};
+  for (int v = 0; v < 2; ++v) {
+    // Each curve's variant by the criterion: k free where BIC(free) < BIC(tied).
+    for (CurveFits& cf : curve_fits) {
+      const std::vector<double>& y = v == 0 ? cf.curve->s : cf.curve->F;
+      cf.overshoot[v] =
+          cf.tied[v] && cf.free[v] && CurveBic(y, *cf.free[v]) < CurveBic(y, *cf.tied[v])
+              ? cf.free[v]
+              : cf.tied[v];
+    }
+    double delta = 0.0;
+    for (const CurveFits& cf : curve_fits) {
+      if (cf.overshoot[v] && cf.overshoot[v]->converged) {
+        const std::vector<double>& y = v == 0 ? cf.curve->s : cf.curve->F;
+        delta += CurveBic(y, *cf.overshoot[v]) - CurveBic(y, cf.saturation[v]);
+      }
+    }
+    overshoot[v] = delta < 0.0;
+  }
+  const std::size_t first_fit = rep.shear_fits.size();  // rep.shear_fits[first_fit + i]: curve i
+  for (CurveFits& cf : curve_fits) {
+    const ShearCurve& c = *cf.curve;
+    ShearFit sf;
+    sf.test = c.test;
+    sf.mode = c.mode;
+    sf.nu = c.nu;
+    sf.points = static_cast<int>(c.e.size());
+    for (int v = 0; v < 2; ++v) {
+      const std::vector<double>& y = v == 0 ? c.s : c.F;
+      const bool over = overshoot[v] && cf.overshoot[v].has_value();
+      // The curve's own choice by the criterion, reported whatever the variable's law.
+      const bool own = cf.overshoot[v] && cf.overshoot[v]->converged &&
+                       CurveBic(y, *cf.overshoot[v]) < CurveBic(y, cf.saturation[v]);
+      FitResult& f = v == 0 ? sf.stress : sf.fabric;
+      f = over ? *cf.overshoot[v] : cf.saturation[v];
+      (v == 0 ? sf.stress_law : sf.fabric_law) = own ? "overshoot" : "saturation";
+      double& rms = v == 0 ? sf.stress_rms : sf.fabric_rms;
+      double& r2 = v == 0 ? sf.stress_r_squared : sf.fabric_r_squared;
+      std::tie(rms, r2) = CurveQuality(c, y, f);
+      const char* what = v == 0 ? "s" : "F_d";
+      AddFitWarnings("anisotropy: test '" + c.test + "', " +
+                         (over ? "overshoot law of " : "saturation of ") + what,
+                     f, rep.warnings);
+    }
+    rep.shear_fits.push_back(std::move(sf));
+  }
+  if (rep.shear_fits.empty()) {
+    rep.warnings.push_back(
+        "anisotropy: no deviatoric test to fit; the anisotropy coefficients keep their starting "
+        "values");
+    return;
+  }
+
+  const double nu_c = params.value("nu_c");
+  const std::array<QuantitySource, 8> all_sources = {
+      {{dc::AnisotropyQuantity::kBetaS, true, "beta"},
+       {dc::AnisotropyQuantity::kSMax, true, "y_max"},
+       {dc::AnisotropyQuantity::kBetaF, false, "beta"},
+       {dc::AnisotropyQuantity::kFMax, false, "y_max"},
+       {dc::AnisotropyQuantity::kSOvershoot, true, "dy"},
+       {dc::AnisotropyQuantity::kSSoftening, true, "k"},
+       {dc::AnisotropyQuantity::kFOvershoot, false, "dy"},
+       {dc::AnisotropyQuantity::kFSoftening, false, "k"}}};
+  for (int v = 0; v < 2; ++v) {
+    params.SetOvershoot(static_cast<dc::AnisotropyVariable>(v), overshoot[v]);
+  }
+  std::vector<QuantitySource> sources;
+  for (const auto& src : all_sources) {
+    if (params.HasQuantity(src.q)) {
+      sources.push_back(src);
+    }
+  }
+  // Each variable's forms; with the overshoot law from two sets of per-curve fits, each curve's
+  // variant chosen by the criterion and the tied variant on every curve, keeping the forms whose
+  // joint fit reaches the lower cost. The shear fits reported stay each curve's own choice.
+  for (int v = 0; v < 2; ++v) {
+    std::vector<FormFit> forms;
+    std::vector<std::string> warnings;
+    const double cost = FitVariableForms(v, overshoot[v], sources, rep.shear_fits, first_fit,
+                                         curve_fits, nu_c, ao, params, forms, warnings);
+    if (overshoot[v]) {
+      std::vector<ShearFit> tied_fits = rep.shear_fits;
+      bool differs = false;
+      for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+        const CurveFits& cf = curve_fits[t];
+        FitResult& f = v == 0 ? tied_fits[first_fit + t].stress : tied_fits[first_fit + t].fabric;
+        if (cf.tied[v] && IsOvershootFit(f) && f.num_free != cf.tied[v]->num_free) {
+          f = *cf.tied[v];
+          differs = true;
+        }
+      }
+      if (differs) {
+        dc::ModelParameters p2 = params;
+        std::vector<FormFit> forms2;
+        std::vector<std::string> warnings2;
+        const double cost2 = FitVariableForms(v, true, sources, tied_fits, first_fit, curve_fits,
+                                              nu_c, ao, p2, forms2, warnings2);
+        if (cost2 < cost) {
+          params = std::move(p2);
+          forms = std::move(forms2);
+          warnings = std::move(warnings2);
+        }
+      }
+    }
+    for (auto& ff : forms) {
       rep.forms.push_back(std::move(ff));
     }
+    rep.warnings.insert(rep.warnings.end(), warnings.begin(), warnings.end());
   }
 
   // Quality of the calibrated model (forms at each test's nu, the test's own y0) per mode.
@@ -327,14 +801,24 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     const double xr = sf.nu / m.iso.nu_c - 1.0;
     auto& set = sets[sf.mode];
+    // Each variable by its law.
+    auto model = [&](double e, double y0, bool with_overshoot, const dc::Form<double>& beta,
+                     const dc::Form<double>& y_max, const dc::Form<double>& dy,
+                     const dc::Form<double>& k) {
+      return with_overshoot ? dc::OvershootClosedForm(
+                                  e, y0, dc::EvaluateForm(beta, xr), dc::EvaluateForm(y_max, xr),
+                                  dc::EvaluateForm(dy, xr), dc::EvaluateForm(k, xr))
+                            : dc::SaturationClosedForm(e, y0, dc::EvaluateForm(beta, xr),
+                                                       dc::EvaluateForm(y_max, xr));
+    };
     for (std::size_t i = 0; i < c->e.size(); ++i) {
-      set[0].first.push_back(dc::SaturationClosedForm(c->e[i], sf.stress.value("y0"),
-                                                      dc::EvaluateForm(m.aniso.beta_s, xr),
-                                                      dc::EvaluateForm(m.aniso.s_max, xr)));
+      set[0].first.push_back(model(c->e[i], sf.stress.value("y0"), m.aniso.stress_overshoot,
+                                   m.aniso.beta_s, m.aniso.s_max, m.aniso.s_overshoot,
+                                   m.aniso.s_softening));
       set[0].second.push_back(c->s[i]);
-      set[1].first.push_back(dc::SaturationClosedForm(c->e[i], sf.fabric.value("y0"),
-                                                      dc::EvaluateForm(m.aniso.beta_F, xr),
-                                                      dc::EvaluateForm(m.aniso.F_max, xr)));
+      set[1].first.push_back(model(c->e[i], sf.fabric.value("y0"), m.aniso.fabric_overshoot,
+                                   m.aniso.beta_F, m.aniso.F_max, m.aniso.F_overshoot,
+                                   m.aniso.F_softening));
       set[1].second.push_back(c->F[i]);
     }
   }

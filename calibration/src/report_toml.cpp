@@ -221,8 +221,10 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     t.insert_or_assign("mode", sf.mode);
     t.insert_or_assign("nu", sf.nu);
     t.insert_or_assign("points", static_cast<std::int64_t>(sf.points));
-    PutValues(t, sf.stress, "", {"s_max", "s0", "beta_s"});
-    PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F"});
+    PutValues(t, sf.stress, "", {"s_max", "s0", "beta_s", "s_overshoot", "s_softening"});
+    PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F", "F_overshoot", "F_softening"});
+    t.insert_or_assign("stress_law", sf.stress_law);
+    t.insert_or_assign("fabric_law", sf.fabric_law);
     t.insert_or_assign("stress_rms", sf.stress_rms);
     t.insert_or_assign("stress_r_squared", sf.stress_r_squared);
     t.insert_or_assign("fabric_rms", sf.fabric_rms);

@@ -220,6 +220,9 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
   const bool jammed0 = reduced(options.nu0) > 0.0;
   double s = jammed0 ? options.s0 : 0.0;
   double F = jammed0 ? options.F0 : 0.0;
+  // Deviatoric strain accumulated since the contact network formed: the softening variable of
+  // the overshoot law (OvershootStep), reset with s and F_d below jamming.
+  double w = 0.0;
 
   auto record = [&](int step, int segment) {
     PointSample p;
@@ -296,12 +299,24 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
       if (!(reduced(nu_new) > 0.0)) {
         s = 0.0;
         F = 0.0;
+        w = 0.0;
       } else {
         const double x = std::max(0.0, reduced(nu_mid));
-        s = SaturationStep(s, de_dev, EvaluateForm(m.aniso.beta_s, x),
-                           EvaluateForm(m.aniso.s_max, x));
-        F = SaturationStep(F, de_dev, EvaluateForm(m.aniso.beta_F, x),
-                           EvaluateForm(m.aniso.F_max, x));
+        // The saturation law unless the parameters set the overshoot law (then dy = 0 would
+        // agree with it to rounding; the branch keeps old parameter sets bit for bit).
+        auto advance = [&](double y, bool overshoot, const Form<double>& beta,
+                           const Form<double>& y_max, const Form<double>& dy,
+                           const Form<double>& softening) {
+          return overshoot
+                     ? OvershootStep(y, w, de_dev, EvaluateForm(beta, x), EvaluateForm(y_max, x),
+                                     EvaluateForm(dy, x), EvaluateForm(softening, x))
+                     : SaturationStep(y, de_dev, EvaluateForm(beta, x), EvaluateForm(y_max, x));
+        };
+        s = advance(s, m.aniso.stress_overshoot, m.aniso.beta_s, m.aniso.s_max, m.aniso.s_overshoot,
+                    m.aniso.s_softening);
+        F = advance(F, m.aniso.fabric_overshoot, m.aniso.beta_F, m.aniso.F_max, m.aniso.F_overshoot,
+                    m.aniso.F_softening);
+        w += std::abs(de_dev);
       }
       ++step;
       record(step, static_cast<int>(si));

@@ -25,8 +25,9 @@ namespace {
 
 constexpr std::array<std::string_view, 8> kIsotropicNames = {"C0",    "C1",    "alpha", "nu_c",
                                                              "phi_c", "phi_v", "p0",    "gamma_p"};
-constexpr std::array<std::string_view, kAnisotropyQuantityCount> kQuantityNames = {
-    "beta_s", "s_max", "beta_F", "F_max"};
+constexpr std::array<std::string_view, kAllAnisotropyQuantityCount> kQuantityNames = {
+    "beta_s",      "s_max",       "beta_F",      "F_max",
+    "s_overshoot", "s_softening", "F_overshoot", "F_softening"};
 constexpr std::array<std::string_view, 7> kJammingNames = {
     "nu_c_compression", "nu_c_decompression", "beta_v", "beta_d",
     "nu_c_shear",       "delta_shear",        "k_shear"};
@@ -52,7 +53,9 @@ std::string FormatNumber(double v) {
 
 bool IsRateQuantity(int q) {
   return q == static_cast<int>(AnisotropyQuantity::kBetaS) ||
-         q == static_cast<int>(AnisotropyQuantity::kBetaF);
+         q == static_cast<int>(AnisotropyQuantity::kBetaF) ||
+         q == static_cast<int>(AnisotropyQuantity::kSSoftening) ||
+         q == static_cast<int>(AnisotropyQuantity::kFSoftening);
 }
 
 // Validation result: the offending parameter name and the message, or nothing.
@@ -166,9 +169,13 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
   // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
   const double x_max = 1.0 / lowest_nu_c - 1.0;
   const ModelCoefficients<double> m = mp.Coefficients();
-  const std::array<const Form<double>*, kAnisotropyQuantityCount> forms = {
-      &m.aniso.beta_s, &m.aniso.s_max, &m.aniso.beta_F, &m.aniso.F_max};
-  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+  const std::array<const Form<double>*, kAllAnisotropyQuantityCount> forms = {
+      &m.aniso.beta_s,      &m.aniso.s_max,       &m.aniso.beta_F,      &m.aniso.F_max,
+      &m.aniso.s_overshoot, &m.aniso.s_softening, &m.aniso.F_overshoot, &m.aniso.F_softening};
+  for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
+    if (!mp.HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+      continue;
+    }
     const std::string qn(kQuantityNames[q]);
     const Form<double>& f = *forms[q];
     const bool rate = IsRateQuantity(q);
@@ -449,7 +456,10 @@ void ModelParameters::RebuildIndex() {
   for (auto& row : form_index_) {
     row.fill(-1);
   }
-  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+  for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
+    if (!HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+      continue;
+    }
     const auto names = FormCoefficientNames(forms_[q]);
     for (int k = 0; k < static_cast<int>(names.size()); ++k) {
       form_index_[q][k] = Index(std::string(kQuantityNames[q]) + "." + std::string(names[k]));
@@ -500,6 +510,10 @@ void ModelParameters::SetValues(std::span<const double> values) {
 void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
                               std::span<const double> coefficients) {
   const int qi = static_cast<int>(q);
+  if (!HasQuantity(q)) {
+    throw std::invalid_argument("SetForm: " + std::string(kQuantityNames[qi]) +
+                                " belongs to the overshoot law, which is not set (SetOvershoot)");
+  }
   const auto names = FormCoefficientNames(kind);
   if (coefficients.size() != names.size()) {
     throw std::invalid_argument("SetForm: the " + std::string(FormName(kind)) + " form of " +
@@ -513,7 +527,9 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   std::erase_if(parameters_, [&](const Parameter& p) { return p.name.starts_with(prefix); });
   auto pos = parameters_.begin() + static_cast<std::ptrdiff_t>(kIsotropicNames.size());
   for (int earlier = 0; earlier < qi; ++earlier) {
-    pos += FormCoefficientCount(forms_[earlier]);
+    if (HasQuantity(static_cast<AnisotropyQuantity>(earlier))) {
+      pos += FormCoefficientCount(forms_[earlier]);
+    }
   }
   std::vector<Parameter> block;
   for (std::size_t k = 0; k < names.size(); ++k) {
@@ -525,6 +541,47 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   }
   parameters_.insert(pos, block.begin(), block.end());
   forms_[qi] = kind;
+  RebuildIndex();
+}
+
+bool ModelParameters::HasQuantity(AnisotropyQuantity q) const {
+  const int qi = static_cast<int>(q);
+  return qi < kAnisotropyQuantityCount || overshoot_[(qi - kAnisotropyQuantityCount) / 2];
+}
+
+void ModelParameters::SetOvershoot(AnisotropyVariable v, bool on) {
+  const int vi = static_cast<int>(v);
+  if (overshoot_[vi] == on) {
+    return;
+  }
+  const int first = kAnisotropyQuantityCount + 2 * vi;  // the overshoot, then the softening rate
+  if (on) {
+    overshoot_[vi] = true;
+    forms_[first] = FormKind::kConstant;
+    forms_[first + 1] = FormKind::kConstant;
+    // Placeholders until SetForm: the block goes in before the later quantities' coefficients.
+    const std::array<double, 2> defaults = {0.0, 10.0};
+    for (int k = 0; k < 2; ++k) {
+      const std::string name = std::string(kQuantityNames[first + k]) + ".a";
+      auto pos = parameters_.begin() + static_cast<std::ptrdiff_t>(kIsotropicNames.size());
+      for (int earlier = 0; earlier < first + k; ++earlier) {
+        if (HasQuantity(static_cast<AnisotropyQuantity>(earlier))) {
+          pos += FormCoefficientCount(forms_[earlier]);
+        }
+      }
+      Parameter p;
+      p.name = name;
+      p.value = defaults[k];
+      parameters_.insert(pos, p);
+    }
+  } else {
+    for (int k = 0; k < 2; ++k) {
+      const std::string prefix = std::string(kQuantityNames[first + k]) + ".";
+      std::erase_if(parameters_, [&](const Parameter& p) { return p.name.starts_with(prefix); });
+      forms_[first + k] = FormKind::kConstant;
+    }
+    overshoot_[vi] = false;
+  }
   RebuildIndex();
 }
 
@@ -629,7 +686,10 @@ std::string ModelParameters::ToToml() const {
   for (const auto name : kIsotropicNames) {
     write_param(at(name));
   }
-  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+  for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
+    if (!HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+      continue;
+    }
     const std::string qn(kQuantityNames[q]);
     os << "\n[anisotropy." << qn << "]\n"
        << "form = " << common::toml_basic_string(FormName(forms_[q])) << "\n";
@@ -703,7 +763,17 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
 
   const toml::table& an = r.RequireTable(doc, "", "anisotropy");
   r.CheckKnownKeys(an, "anisotropy", kQuantityNames);
-  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+  // The overshoot law of a variable is on when either of its tables is there; both are required.
+  for (int v = 0; v < 2; ++v) {
+    const int first = kAnisotropyQuantityCount + 2 * v;
+    if (an.contains(kQuantityNames[first]) || an.contains(kQuantityNames[first + 1])) {
+      mp.SetOvershoot(static_cast<AnisotropyVariable>(v), true);
+    }
+  }
+  for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
+    if (!mp.HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+      continue;
+    }
     const std::string qn(kQuantityNames[q]);
     const std::string qkey = "anisotropy." + qn;
     const toml::table& qt = r.RequireTable(an, "anisotropy", qn);

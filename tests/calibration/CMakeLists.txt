@@ -14,4 +14,5 @@ demcal_add_test(calibration
     replicas_test.cpp
     power_form_test.cpp
     branches_test.cpp
+    overshoot_test.cpp
   LIBS demcal::calibration tomlplusplus::tomlplusplus)

@@ -10,6 +10,7 @@ demcal_add_test(constitutive
     property_test.cpp
     parameters_test.cpp
     driver_test.cpp
+    overshoot_test.cpp
   LIBS demcal::constitutive Ceres::ceres)
 # This module's own data files (parameter files) live beside its tests.
 target_compile_definitions(test_constitutive PRIVATE

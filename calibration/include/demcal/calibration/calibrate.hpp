@@ -93,10 +93,13 @@ struct ShearFit {
   std::string mode;
   double nu = 0.0;
   int points = 0;
-  FitResult stress;  // parameters y_max, y0, beta of s
-  FitResult fabric;  // parameters y_max, y0, beta of F_d
+  FitResult stress;  // parameters y_max, y0, beta (, dy, k with the overshoot law) of s
+  FitResult fabric;  // parameters y_max, y0, beta (, dy, k with the overshoot law) of F_d
   double stress_rms = 0.0, stress_r_squared = 0.0;
   double fabric_rms = 0.0, fabric_r_squared = 0.0;
+  // The law this curve alone prefers by BIC ("saturation" or "overshoot"); the fits above are of
+  // the law chosen for the variable over all curves (docs/calibration.md, "Overshoot law").
+  std::string stress_law = "saturation", fabric_law = "saturation";
 };
 
 // One form fitted to the per-test values of one coefficient.

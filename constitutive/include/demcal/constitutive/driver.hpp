@@ -12,7 +12,8 @@
 //
 // Decomposition. The volumetric part sets nu; the isotropic laws give p*, C*, phi_r, C at that nu.
 // The deviatoric part drives the stress ratio s and the fabric anisotropy F_d through the
-// saturation law of laws.hpp, with the signed deviatoric increment
+// saturation law of laws.hpp (or its overshoot law, whose target softens with the deviatoric
+// strain w accumulated since the path jammed, sum |de_dev|), with the signed deviatoric increment
 //   de_dev = < -d eps, n_ref >_dev,   <a, b>_dev = (3/2) dev(a) . dev(b),
 // the projection of the compression-positive strain increment on the unit reference loading
 // direction n_ref (|n_ref|_dev = 1; |a|_dev is the invariant of paper eq. 7). The reference
@@ -27,8 +28,8 @@
 // targets at the mid-point volume fraction; then p*, C*, phi_r, C and the anisotropy forms use the
 // new nu_c. Under the constant law of the parameters it never moves.
 //
-// Below jamming (x = nu/nu_c - 1 <= 0) there is no contact network and no stress: s and F_d are
-// reset to 0 and restart from 0 when the path jams again.
+// Below jamming (x = nu/nu_c - 1 <= 0) there is no contact network and no stress: s, F_d and w
+// are reset to 0 and restart from 0 when the path jams again.
 #include <array>
 #include <iosfwd>
 #include <optional>

@@ -1,5 +1,6 @@
 #pragma once
-// Volume-fraction dependence of the anisotropy coefficients beta_s, s_max, beta_F, F_max: a small
+// Volume-fraction dependence of the anisotropy coefficients beta_s, s_max, beta_F, F_max (and of
+// the overshoot law's s_overshoot, s_softening, F_overshoot, F_softening): a small
 // family of named forms in the reduced volume fraction x = nu / nu_c - 1 (docs/theory.md,
 // "Volume-fraction dependence"), chosen by name in the parameter file:
 //   "constant":  f(x) = a
@@ -87,6 +88,15 @@ struct AnisotropyCoefficients {
   Form<T> s_max;   // saturated stress ratio sigma_dev / P
   Form<T> beta_F;  // rate of the fabric law
   Form<T> F_max;   // saturated fabric anisotropy F_dev / tr F
+  // The overshoot law of laws.hpp (docs/theory.md, "Overshoot near jamming"), per variable: with
+  // stress_overshoot false the stress ratio follows the saturation law and s_overshoot,
+  // s_softening are unused (constant 0); likewise for the fabric.
+  bool stress_overshoot = false;
+  bool fabric_overshoot = false;
+  Form<T> s_overshoot;  // excess dy of the target over s_max at the start of shear
+  Form<T> s_softening;  // rate k of the target's softening per unit deviatoric strain
+  Form<T> F_overshoot;  // the same for the fabric anisotropy
+  Form<T> F_softening;
 };
 
 }  // namespace demcal::constitutive

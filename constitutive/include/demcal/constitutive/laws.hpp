@@ -279,4 +279,51 @@ T SaturationStep(const T& y, const T& de, const T& beta, const T& y_max) {
   return y_max + (y - y_max) * exp(-beta * de);
 }
 
+// ---------------------------------------------------------------------------------------------
+// The overshoot law (docs/theory.md, "Overshoot near jamming"): the same rate equation with a
+// target that softens with the accumulated deviatoric strain w (w = e on a monotonic path),
+//   dy/d(eps_dev) = beta (y_t(w) - y),   y_t(w) = y_max + dy exp(-k w),
+// so y rises toward y_max + dy, peaks and settles at y_max (for dy > 0). dy = 0 is the saturation
+// law. Closed form from y0 at w = 0 (any beta, k; the bracket is finite at beta == k):
+//   y(e) = y_max + (y0 - y_max) exp(-beta e) + beta dy e exp(-k e) Phi((beta - k) e),
+//   Phi(z) = (1 - exp(-z)) / z,   Phi(0) = 1.
+
+// Phi(z) = (1 - exp(-z)) / z, by its series near z = 0 (error below 1e-18 for |z| < 1e-3).
+template <typename T>
+T OvershootPhi(const T& z) {
+  using std::abs;
+  using std::expm1;
+  if (abs(z) < T(1e-3)) {
+    return T(1.0) - z * (T(0.5) - z * (T(1.0 / 6.0) - z * (T(1.0 / 24.0) - z * T(1.0 / 120.0))));
+  }
+  return -expm1(-z) / z;
+}
+
+// Closed-form solution of the overshoot law for monotonic loading by e >= 0 from y0 at w = 0.
+template <typename T>
+T OvershootClosedForm(const T& e, const T& y0, const T& beta, const T& y_max, const T& dy,
+                      const T& k) {
+  using std::exp;
+  return y_max + (y0 - y_max) * exp(-beta * e) +
+         beta * dy * e * exp(-k * e) * OvershootPhi((beta - k) * e);
+}
+
+// Exact update of y over a signed deviatoric strain increment de from the state (y, w) at fixed
+// coefficients; the caller advances w by |de|. The target's softening part is
+// h = dy exp(-k w) at the start of the step. The target is +(y_max + h exp(-k w')) for de >= 0 and
+// -(y_max + h exp(-k w')) for de < 0 (w' the strain since the step's start): a reversal drives y
+// toward the opposite target with the softening already accumulated, it does not restart it.
+// Composing steps at fixed coefficients reproduces OvershootClosedForm exactly (the law is
+// autonomous in (y, w)).
+template <typename T>
+T OvershootStep(const T& y, const T& w, const T& de, const T& beta, const T& y_max, const T& dy,
+                const T& k) {
+  using std::exp;
+  const T h = dy * exp(-k * w);
+  if (de < T(0.0)) {
+    return -OvershootClosedForm(-de, -y, beta, y_max, h, k);
+  }
+  return OvershootClosedForm(de, y, beta, y_max, h, k);
+}
+
 }  // namespace demcal::constitutive

@@ -10,7 +10,9 @@
 // "gamma_p"; the anisotropy forms use "<quantity>.<coefficient>", e.g. "beta_s.a", "s_max.b",
 // "F_max.x0", where the coefficients are those of the chosen form (see forms.hpp). The order of
 // parameters() is fixed: the eight isotropic parameters, then the coefficients of beta_s, s_max,
-// beta_F, F_max in that order, then the parameters of the evolving jamming law "jamming.<name>"
+// beta_F, F_max in that order, then those of s_overshoot, s_softening (with the overshoot law of
+// s) and F_overshoot, F_softening (with that of F), then the parameters of the evolving jamming
+// law "jamming.<name>"
 // (if any), then the jamming-branch values "nu_c.<branch>" (if any). Unpack()
 // maps a full value vector in that order (double or ceres::Jet) to the coefficient structs the laws
 // take.
@@ -41,12 +43,28 @@ struct Parameter {
   bool operator==(const Parameter&) const = default;
 };
 
-// The four anisotropy quantities, in parameter order.
-enum class AnisotropyQuantity { kBetaS = 0, kSMax = 1, kBetaF = 2, kFMax = 3 };
+// The anisotropy quantities, in parameter order: the four of the saturation law, present in
+// every parameter set (kAnisotropyQuantityCount), then the two of the overshoot law of s and the
+// two of that of F, present only with that law (docs/theory.md, "Overshoot near jamming").
+enum class AnisotropyQuantity {
+  kBetaS = 0,
+  kSMax = 1,
+  kBetaF = 2,
+  kFMax = 3,
+  kSOvershoot = 4,
+  kSSoftening = 5,
+  kFOvershoot = 6,
+  kFSoftening = 7
+};
 inline constexpr int kAnisotropyQuantityCount = 4;
+inline constexpr int kAllAnisotropyQuantityCount = 8;
 
-// "beta_s", "s_max", "beta_F", "F_max".
+// "beta_s", "s_max", "beta_F", "F_max", "s_overshoot", "s_softening", "F_overshoot",
+// "F_softening".
 std::string_view QuantityName(AnisotropyQuantity q);
+
+// The two anisotropy variables: the stress ratio s and the fabric anisotropy F_d.
+enum class AnisotropyVariable { kStress = 0, kFabric = 1 };
 
 // Names of the isotropic parameters in order: C0, C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p.
 std::span<const std::string_view> IsotropicParameterNames();
@@ -112,8 +130,18 @@ class ModelParameters {
 
   // The form of an anisotropy quantity; SetForm replaces its coefficients by new free parameters
   // (values given in the form's coefficient order; the power form's x0 starts fixed).
+  // SetForm of an overshoot quantity needs that law (std::invalid_argument otherwise).
   FormKind form(AnisotropyQuantity q) const { return forms_[static_cast<int>(q)]; }
   void SetForm(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
+  // Whether the quantity is part of the parameter set (the four saturation quantities always).
+  bool HasQuantity(AnisotropyQuantity q) const;
+
+  // The law of a variable: the saturation law (false, the default and every file without the
+  // overshoot tables) or the overshoot law (true). SetOvershoot(v, true) adds its two quantities
+  // with constant forms, overshoot 0 (the saturation law's prediction) and softening rate 10,
+  // unless present; SetOvershoot(v, false) removes them.
+  bool overshoot(AnisotropyVariable v) const { return overshoot_[static_cast<int>(v)]; }
+  void SetOvershoot(AnisotropyVariable v, bool on);
 
   // The evolution law of nu_c. SetJammingLaw(kEvolving, values) adds (or replaces) the seven
   // free parameters "jamming.<name>" with the values in JammingParameterNames() order, after the
@@ -166,9 +194,10 @@ class ModelParameters {
   void RebuildIndex();
 
   std::vector<Parameter> parameters_;
-  std::array<FormKind, kAnisotropyQuantityCount> forms_{};
+  std::array<FormKind, kAllAnisotropyQuantityCount> forms_{};
   // Index into parameters_ of each coefficient of each quantity's form (-1 where unused).
-  std::array<std::array<int, kMaxFormCoefficients>, kAnisotropyQuantityCount> form_index_{};
+  std::array<std::array<int, kMaxFormCoefficients>, kAllAnisotropyQuantityCount> form_index_{};
+  std::array<bool, 2> overshoot_{false, false};
   std::map<std::string, std::string> metadata_;
   JammingLaw jamming_law_ = JammingLaw::kConstant;
   // Index into parameters_ of each jamming parameter (-1 with the constant law).
@@ -208,9 +237,12 @@ ModelCoefficients<T> ModelParameters::Unpack(const T* v) const {
   for (int k = 0; k < 7; ++k) {
     *jam[k] = jamming_index_[k] >= 0 ? v[jamming_index_[k]] : constant[k];
   }
-  std::array<Form<T>*, kAnisotropyQuantityCount> out = {&m.aniso.beta_s, &m.aniso.s_max,
-                                                        &m.aniso.beta_F, &m.aniso.F_max};
-  for (int q = 0; q < kAnisotropyQuantityCount; ++q) {
+  std::array<Form<T>*, kAllAnisotropyQuantityCount> out = {
+      &m.aniso.beta_s,      &m.aniso.s_max,       &m.aniso.beta_F,      &m.aniso.F_max,
+      &m.aniso.s_overshoot, &m.aniso.s_softening, &m.aniso.F_overshoot, &m.aniso.F_softening};
+  m.aniso.stress_overshoot = overshoot_[0];
+  m.aniso.fabric_overshoot = overshoot_[1];
+  for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
     out[q]->kind = forms_[q];
     for (int k = 0; k < kMaxFormCoefficients; ++k) {
       const int i = form_index_[q][k];

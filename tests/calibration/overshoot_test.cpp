@@ -1,0 +1,141 @@
+// The overshoot law of the stress ratio (docs/theory.md, "Overshoot near jamming"): synthetic
+// shear curves whose s peaks and softens to its plateau, with an overshoot that fades with nu,
+// make the calibration choose the overshoot law for s (and keep the saturation law for the
+// monotone F_d); each curve's fitted overshoot dy and softening rate k lie within three standard
+// errors of the truth, and the calibrated model, through the driver, follows the true curves.
+// Curves without an overshoot keep the saturation law for both variables.
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "demcal/calibration/calibrate.hpp"
+#include "demcal/constitutive/driver.hpp"
+#include "demcal/constitutive/laws.hpp"
+#include "synthetic.hpp"
+
+namespace dcal = demcal::calibration;
+namespace dc = demcal::constitutive;
+
+namespace {
+
+const std::vector<double> kNus = {0.67, 0.68, 0.69, 0.70, 0.72, 0.74, 0.77};
+
+// s: beta_s = 50, s_max = 0.22 - 0.2 x, dy = 0.15 exp(-12 x), k = 8; F_d: saturation law with
+// beta_F = 20, F_max = 0.05 + 0.2 x.
+struct Truth {
+  double overshoot_scale = 0.15;
+  double beta_s = 50.0;
+  double k = 8.0;
+  double s_max(double x) const { return 0.22 - 0.2 * x; }
+  double dy(double x) const { return overshoot_scale * std::exp(-12.0 * x); }
+  double beta_F = 20.0;
+  double F_max(double x) const { return 0.05 + 0.2 * x; }
+};
+
+constexpr double kS0 = 0.01;
+constexpr double kF0 = -0.005;
+
+double TrueS(const Truth& law, double x, double e) {
+  return dc::OvershootClosedForm(e, kS0, law.beta_s, law.s_max(x), law.dy(x), law.k);
+}
+
+demcal::records::TestRecord Curve(synthetic::Generator& g, const synthetic::Truth& t,
+                                  const Truth& law, const std::string& mode, double nu) {
+  std::array<char, 32> name{};
+  std::snprintf(name.data(), name.size(), "%s_nu%.3f", mode.c_str(), nu);
+  demcal::records::TestRecord test = synthetic::MakeTest(name.data(), mode);
+  const double x = nu / t.iso.nu_c - 1.0;
+  test.series.append_row(g.StateRow(t, 0, nu, 0.0, g.Abs(kS0), g.Abs(kF0), 0.0));
+  test.series.append_row(g.StateRow(t, 0, nu, 0.0, g.Abs(kS0), g.Abs(kF0), 0.0));
+  const int rows = 60;
+  for (int i = 1; i <= rows; ++i) {
+    const double e = 0.4 * i / rows;
+    const double F = dc::SaturationClosedForm(e, kF0, law.beta_F, law.F_max(x));
+    test.series.append_row(g.StateRow(t, 1, nu, e, g.Abs(TrueS(law, x, e)), g.Abs(F), 1.0));
+  }
+  return test;
+}
+
+demcal::records::RunRecord MakeRun(const Truth& law, unsigned seed) {
+  const synthetic::Truth t;
+  synthetic::Generator g(1e-3, 2e-3, seed);
+  demcal::records::RunRecord run;
+  run.seed = 42;
+  run.demcal_version = "synthetic";
+  run.tests.push_back(g.Volumetric(t, "iso", 0.655, 0.82, 0.64, 60));
+  run.tests.push_back(g.Volumetric(t, "uni", 0.672, 0.80, 0.67, 30));
+  for (const double nu : kNus) {
+    run.tests.push_back(Curve(g, t, law, "d2", nu));
+    run.tests.push_back(Curve(g, t, law, "d3", nu));
+  }
+  return run;
+}
+
+TEST(Overshoot, AnOvershootIsRecoveredAndTheOvershootLawChosenForSOnly) {
+  const Truth law;
+  const dcal::CalibrationOptions o;
+  const dcal::CalibrationResult r = dcal::Calibrate(MakeRun(law, 7), o);
+  EXPECT_TRUE(r.parameters.overshoot(dc::AnisotropyVariable::kStress));
+  EXPECT_FALSE(r.parameters.overshoot(dc::AnisotropyVariable::kFabric));
+  const double nu_c = r.parameters.value("nu_c");
+  int checked = 0;
+  for (const auto& sf : r.report.shear_fits) {
+    const double x = sf.nu / synthetic::Truth{}.iso.nu_c - 1.0;
+    EXPECT_EQ(sf.fabric_law, "saturation") << sf.test;
+    if (law.dy(x) < 0.05) {
+      continue;  // a small overshoot: its rate is poorly determined
+    }
+    EXPECT_EQ(sf.stress_law, "overshoot") << sf.test;
+    ASSERT_GE(sf.stress.Index("dy"), 0) << sf.test;
+    for (const auto& [name, truth] : {std::pair{"dy", law.dy(x)}, std::pair{"k", law.k}}) {
+      const auto& se = sf.stress.std_errors[static_cast<std::size_t>(sf.stress.Index(name))];
+      ASSERT_TRUE(se.has_value()) << sf.test << " " << name;
+      EXPECT_LE(std::abs(sf.stress.value(name) - truth), 3.0 * *se)
+          << sf.test << " " << name << " = " << sf.stress.value(name) << " +- " << *se << ", truth "
+          << truth;
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 4);
+
+  // The parameter file, read back as `demcal predict` reads it, drives D2 paths at constant
+  // volume that follow the true curve (peak and plateau) to well within the peak's height.
+  const dc::ModelParameters back = dc::ModelParameters::FromToml(dcal::ParameterFileText(r, o));
+  EXPECT_TRUE(back.overshoot(dc::AnisotropyVariable::kStress));
+  for (const double nu : {0.67, 0.70, 0.74}) {
+    dc::DriverOptions opt;
+    opt.nu0 = nu;
+    opt.s0 = kS0;
+    const std::vector<dc::StrainSegment> path = {
+        dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kD2), 0.4)};
+    const dc::Prediction pred = dc::Predict(back, path, opt);
+    const double x = nu / synthetic::Truth{}.iso.nu_c - 1.0;
+    double peak_model = -1.0, peak_true = -1.0;
+    for (const auto& p : pred.samples) {
+      const double truth = TrueS(law, x, p.eps_dev);
+      EXPECT_NEAR(p.s, truth, 0.01) << "nu = " << nu << ", eps_dev = " << p.eps_dev;
+      peak_model = std::max(peak_model, p.s);
+      peak_true = std::max(peak_true, truth);
+    }
+    EXPECT_NEAR(peak_model, peak_true, 0.006) << "nu = " << nu << ", nu_c = " << nu_c;
+  }
+}
+
+TEST(Overshoot, MonotoneCurvesKeepTheSaturationLaw) {
+  Truth law;
+  law.overshoot_scale = 0.0;
+  const dcal::CalibrationOptions o;
+  const dcal::CalibrationResult r = dcal::Calibrate(MakeRun(law, 8), o);
+  EXPECT_FALSE(r.parameters.overshoot(dc::AnisotropyVariable::kStress));
+  EXPECT_FALSE(r.parameters.overshoot(dc::AnisotropyVariable::kFabric));
+  EXPECT_LT(r.parameters.Index("s_overshoot.a"), 0);
+  const std::string text = dcal::ParameterFileText(r, o);
+  EXPECT_EQ(text.find("[anisotropy.s_overshoot]"), std::string::npos);
+  EXPECT_EQ(text.find("[anisotropy.F_overshoot]"), std::string::npos);
+}
+
+}  // namespace
