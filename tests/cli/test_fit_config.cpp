@@ -4,7 +4,7 @@
 // calibrates as `fit` does; and fit and report show one error figure for one state set.
 #include <gtest/gtest.h>
 
-#include <regex>
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -43,21 +43,32 @@ std::string RecordsFile(const std::string& name, const RunRecord& run) {
   return path;
 }
 
-// The value of `key = ...` in the [calibration.selection] part of a parameter file.
+// The rest of the line that starts with `head` (after leading blanks), at or after `from`.
+std::string LineAfter(const std::string& text, const std::string& head, std::size_t from = 0) {
+  for (std::size_t at = from; at < text.size();) {
+    const std::size_t end = std::min(text.find('\n', at), text.size());
+    const std::size_t first = text.find_first_not_of(" \t", at);
+    if (first < end && text.compare(first, head.size(), head) == 0) {
+      return text.substr(first + head.size(), end - first - head.size());
+    }
+    at = end + 1;
+  }
+  return "";
+}
+
+// The value of `key = ...` in the [calibration.selection] part of a parameter file (no
+// std::regex: GCC 12 warns inside it under the sanitizers).
 std::string SelectionValue(const std::string& params, const std::string& key) {
   const std::size_t sel = params.find("[calibration.selection]");
   if (sel == std::string::npos) return "";
-  const std::regex re("\\n\\s*" + key + " = ([^\\n]*)");
-  std::smatch m;
-  const std::string tail = params.substr(sel);
-  return std::regex_search(tail, m, re) ? m[1].str() : "";
+  return LineAfter(params, key + " = ", sel);
 }
 
 // The line "isotropic iso p_star fit: N, rms, max_relative_error, R^2" of an output.
 std::string IsoPStarLine(const std::string& output) {
-  const std::regex re("isotropic iso p_star fit: [^\\n]*");
-  std::smatch m;
-  return std::regex_search(output, m, re) ? m[0].str() : "";
+  const std::string head = "isotropic iso p_star fit: ";
+  const std::string rest = LineAfter(output, head);
+  return rest.empty() ? "" : head + rest;
 }
 
 TEST(FitThresholds, RecordsThresholdsAreTheDefaultAndTheCommandLineOverrides) {
