@@ -612,7 +612,10 @@ double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>
       bool kept = false;
       dc::ModelParameters trial = params;
       std::vector<double> values(start.size());
+      // (The loop's increment halves `step` once more after the step that is kept.)
+      double kept_step = 0.0;
       for (int tries = 0; tries < 12 && joint.converged && !kept; ++tries, step *= 0.5) {
+        kept_step = step;
         for (std::size_t k = 0; k < start.size(); ++k) {
           values[k] = start[k] + step * (joint.values[k] - start[k]);
         }
@@ -628,7 +631,7 @@ double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>
           dc::Parameter& p = params.at(specs[k].name);
           p.value = values[k];
           // Standard errors of the joint minimum; of a shortened step, none.
-          p.std_error = step == 1.0 ? joint.std_errors[k] : std::nullopt;
+          p.std_error = kept_step == 1.0 ? joint.std_errors[k] : std::nullopt;
         }
         AddFitWarnings(
             std::string("anisotropy: joint fit of the overshoot law of ") + (stress ? "s" : "F_d"),

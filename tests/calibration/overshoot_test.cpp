@@ -101,6 +101,12 @@ TEST(Overshoot, AnOvershootIsRecoveredAndTheOvershootLawChosenForSOnly) {
     ++checked;
   }
   EXPECT_GE(checked, 4);
+  // The joint fit of the forms reaches its minimum on this data (no shortened step), so every
+  // free coefficient of the overshoot law of s has a standard error.
+  for (const char* name : {"s_overshoot.a", "s_softening.a", "s_max.a"}) {
+    const auto& p = r.parameters.at(name);
+    EXPECT_TRUE(p.fixed || (p.std_error && *p.std_error > 0.0)) << name;
+  }
 
   // The parameter file, read back as `demcal predict` reads it, drives D2 paths at constant
   // volume that follow the true curve (peak and plateau) to well within the peak's height.
