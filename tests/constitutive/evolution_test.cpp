@@ -6,27 +6,11 @@
 #include <gtest/gtest.h>
 
 #include "demcal/constitutive/laws.hpp"
+#include "rk4.hpp"
 
 namespace dc = demcal::constitutive;
 
-namespace {
-
-// Classical RK4 for dy/de = g(e, y) from e = 0 to e_end in n steps.
-double Rk4(const std::function<double(double, double)>& g, double y0, double e_end, int n) {
-  const double h = e_end / n;
-  double y = y0;
-  for (int i = 0; i < n; ++i) {
-    const double e = i * h;
-    const double k1 = g(e, y);
-    const double k2 = g(e + 0.5 * h, y + 0.5 * h * k1);
-    const double k3 = g(e + 0.5 * h, y + 0.5 * h * k2);
-    const double k4 = g(e + h, y + h * k3);
-    y += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
-  return y;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST(Evolution, ClosedFormMatchesIndependentValues) {
   // Python: ym - (ym - y0)*math.exp(-b*e)

@@ -12,6 +12,7 @@
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/laws.hpp"
 #include "demcal/constitutive/parameters.hpp"
+#include "rk4.hpp"
 
 namespace dc = demcal::constitutive;
 
@@ -19,18 +20,8 @@ namespace {
 
 // RK4 of dy/de = beta (y_max + dy exp(-k e) - y) from y0 to e, n steps.
 double Rk4(double e, double y0, double beta, double y_max, double dy, double k, int n) {
-  auto f = [&](double ee, double y) { return beta * (y_max + dy * std::exp(-k * ee) - y); };
-  const double h = e / n;
-  double y = y0;
-  for (int i = 0; i < n; ++i) {
-    const double t = i * h;
-    const double k1 = f(t, y);
-    const double k2 = f(t + 0.5 * h, y + 0.5 * h * k1);
-    const double k3 = f(t + 0.5 * h, y + 0.5 * h * k2);
-    const double k4 = f(t + h, y + h * k3);
-    y += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
-  return y;
+  return ::Rk4([&](double ee, double y) { return beta * (y_max + dy * std::exp(-k * ee) - y); }, y0,
+               e, n);
 }
 
 TEST(OvershootLaw, ClosedFormSolvesTheRateEquation) {
