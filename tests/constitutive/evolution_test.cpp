@@ -1,7 +1,6 @@
 // The saturation law of the stress ratio and the fabric: numerical integration (RK4, written
 // here) against the closed form, exactness of composed steps, reversal and symmetry.
 #include <cmath>
-#include <functional>
 
 #include <gtest/gtest.h>
 
