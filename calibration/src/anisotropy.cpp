@@ -336,12 +336,14 @@ std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits
 
 // The forms of variable v (0: s, 1: F_d) from the per-curve fits in shear_fits, chosen by the
 // criterion one coefficient at a time into params; with the overshoot law, then their joint fit
-// to the curves. Returns the joint fit's cost (infinity with the saturation law).
+// to the curves. Returns the joint fit's cost (infinity with the saturation law); joint_y0 gets
+// the start value of each curve fitted with the forms (empty when no joint fit is kept).
 double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
                         const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
                         const std::vector<CurveFits>& curve_fits, double nu_c,
                         const AnisotropyOptions& ao, dc::ModelParameters& params,
-                        std::vector<FormFit>& forms_out, std::vector<std::string>& warnings) {
+                        std::vector<FormFit>& forms_out, std::vector<std::string>& warnings,
+                        std::vector<double>& joint_y0) {
   for (const auto& src : sources) {
     if (src.stress != (v == 0)) {
       continue;
@@ -625,8 +627,10 @@ double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>
         why.clear();
         kept = trial.IsValid(&why) && cost_at(values) < start_cost;
       }
+      joint_y0.clear();
       if (kept) {
         joint_cost = cost_at(values);
+        joint_y0.assign(values.begin() + form_count, values.end());
         for (int k = 0; k < form_count; ++k) {
           dc::Parameter& p = params.at(specs[k].name);
           p.value = values[k];
@@ -759,8 +763,9 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
   for (int v = 0; v < 2; ++v) {
     std::vector<FormFit> forms;
     std::vector<std::string> warnings;
+    std::vector<double> joint_y0;
     const double cost = FitVariableForms(v, overshoot[v], sources, rep.shear_fits, first_fit,
-                                         curve_fits, nu_c, ao, params, forms, warnings);
+                                         curve_fits, nu_c, ao, params, forms, warnings, joint_y0);
     if (overshoot[v]) {
       std::vector<ShearFit> tied_fits = rep.shear_fits;
       bool differs = false;
@@ -776,14 +781,20 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
         dc::ModelParameters p2 = params;
         std::vector<FormFit> forms2;
         std::vector<std::string> warnings2;
+        std::vector<double> joint_y0_2;
         const double cost2 = FitVariableForms(v, true, sources, tied_fits, first_fit, curve_fits,
-                                              nu_c, ao, p2, forms2, warnings2);
+                                              nu_c, ao, p2, forms2, warnings2, joint_y0_2);
         if (cost2 < cost) {
           params = std::move(p2);
           forms = std::move(forms2);
           warnings = std::move(warnings2);
+          joint_y0 = std::move(joint_y0_2);
         }
       }
+    }
+    for (std::size_t t = 0; t < joint_y0.size() && first_fit + t < rep.shear_fits.size(); ++t) {
+      ShearFit& sf = rep.shear_fits[first_fit + t];
+      (v == 0 ? sf.stress_model_y0 : sf.fabric_model_y0) = joint_y0[t];
     }
     for (auto& ff : forms) {
       rep.forms.push_back(std::move(ff));
@@ -791,7 +802,9 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     rep.warnings.insert(rep.warnings.end(), warnings.begin(), warnings.end());
   }
 
-  // Quality of the calibrated model (forms at each test's nu, the test's own y0) per mode.
+  // Quality of the calibrated model per mode: the forms at each test's nu from the test's start
+  // value y0, the one fitted with the forms where the joint overshoot fit is kept, else the
+  // curve's own.
   const dc::ModelCoefficients<double> m = params.Coefficients();
   std::map<std::string, std::array<std::pair<std::vector<double>, std::vector<double>>, 2>> sets;
   for (std::size_t t = 0; t < rep.shear_fits.size(); ++t) {
@@ -815,13 +828,13 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
                                                        dc::EvaluateForm(y_max, xr));
     };
     for (std::size_t i = 0; i < c->e.size(); ++i) {
-      set[0].first.push_back(model(c->e[i], sf.stress.value("y0"), m.aniso.stress_overshoot,
-                                   m.aniso.beta_s, m.aniso.s_max, m.aniso.s_overshoot,
-                                   m.aniso.s_softening));
+      set[0].first.push_back(model(c->e[i], sf.stress_model_y0.value_or(sf.stress.value("y0")),
+                                   m.aniso.stress_overshoot, m.aniso.beta_s, m.aniso.s_max,
+                                   m.aniso.s_overshoot, m.aniso.s_softening));
       set[0].second.push_back(c->s[i]);
-      set[1].first.push_back(model(c->e[i], sf.fabric.value("y0"), m.aniso.fabric_overshoot,
-                                   m.aniso.beta_F, m.aniso.F_max, m.aniso.F_overshoot,
-                                   m.aniso.F_softening));
+      set[1].first.push_back(model(c->e[i], sf.fabric_model_y0.value_or(sf.fabric.value("y0")),
+                                   m.aniso.fabric_overshoot, m.aniso.beta_F, m.aniso.F_max,
+                                   m.aniso.F_overshoot, m.aniso.F_softening));
       set[1].second.push_back(c->F[i]);
     }
   }

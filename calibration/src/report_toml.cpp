@@ -225,6 +225,12 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
     PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F", "F_overshoot", "F_softening"});
     t.insert_or_assign("stress_law", sf.stress_law);
     t.insert_or_assign("fabric_law", sf.fabric_law);
+    if (sf.stress_model_y0) {
+      t.insert_or_assign("s0_model", *sf.stress_model_y0);
+    }
+    if (sf.fabric_model_y0) {
+      t.insert_or_assign("F0_model", *sf.fabric_model_y0);
+    }
     t.insert_or_assign("stress_rms", sf.stress_rms);
     t.insert_or_assign("stress_r_squared", sf.stress_r_squared);
     t.insert_or_assign("fabric_rms", sf.fabric_rms);

@@ -108,6 +108,12 @@ TEST(Overshoot, AnOvershootIsRecoveredAndTheOvershootLawChosenForSOnly) {
     EXPECT_TRUE(p.fixed || (p.std_error && *p.std_error > 0.0)) << name;
   }
 
+  // The quality figures start each curve where the joint fit puts it; the file says where.
+  for (const auto& sf : r.report.shear_fits) {
+    EXPECT_TRUE(sf.stress_model_y0.has_value()) << sf.test;
+  }
+  EXPECT_NE(dcal::ParameterFileText(r, o).find("s0_model = "), std::string::npos);
+
   // The parameter file, read back as `demcal predict` reads it, drives D2 paths at constant
   // volume that follow the true curve (peak and plateau) to well within the peak's height.
   const dc::ModelParameters back = dc::ModelParameters::FromToml(dcal::ParameterFileText(r, o));

@@ -100,6 +100,10 @@ struct ShearFit {
   // The law this curve alone prefers by BIC ("saturation" or "overshoot"); the fits above are of
   // the law chosen for the variable over all curves (docs/calibration.md, "Overshoot law").
   std::string stress_law = "saturation", fabric_law = "saturation";
+  // The start value y0 of this curve fitted jointly with the forms (the overshoot law's joint
+  // fit, when kept): the start the quality figures of the calibrated model use; unset, y0 of the
+  // fits above.
+  std::optional<double> stress_model_y0, fabric_model_y0;
 };
 
 // One form fitted to the per-test values of one coefficient.
