@@ -78,6 +78,10 @@ std::string Meaning(std::string_view name) {
   if (q == "s_max") return "saturated stress ratio";
   if (q == "beta_F") return "rate of the fabric law";
   if (q == "F_max") return "saturated fabric anisotropy";
+  if (q == "s_overshoot") return "excess of the stress ratio's target at the start of shear";
+  if (q == "s_softening") return "softening rate of that overshoot per deviatoric strain";
+  if (q == "F_overshoot") return "excess of the fabric's target at the start of shear";
+  if (q == "F_softening") return "softening rate of that overshoot per deviatoric strain";
   if (q == "nu_c") return "jamming density of one branch (not read by the model)";
   return "";
 }
