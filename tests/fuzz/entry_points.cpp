@@ -58,7 +58,11 @@ bool same_bits(const std::optional<double>& a, const std::optional<double>& b) {
 // Equal parameters, every number bit for bit (operator== has NaN != NaN and 0.0 == -0.0).
 bool same(const constitutive::ModelParameters& a, const constitutive::ModelParameters& b) {
   if (a.size() != b.size() || a.metadata() != b.metadata()) return false;
-  for (int q = 0; q < constitutive::kAnisotropyQuantityCount; ++q) {
+  if (a.jamming_law() != b.jamming_law()) return false;
+  for (const auto v :
+       {constitutive::AnisotropyVariable::kStress, constitutive::AnisotropyVariable::kFabric})
+    if (a.overshoot(v) != b.overshoot(v)) return false;
+  for (int q = 0; q < constitutive::kAllAnisotropyQuantityCount; ++q) {
     const auto aq = static_cast<constitutive::AnisotropyQuantity>(q);
     if (a.form(aq) != b.form(aq)) return false;
   }
