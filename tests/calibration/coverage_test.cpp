@@ -21,7 +21,15 @@ namespace dc = demcal::constitutive;
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+// The sanitize preset runs the same path on a few seeds for memory and undefined-behaviour errors;
+// the statistics need the 400 seeds of the normal build, which would take the sanitizers minutes.
+constexpr int kSeeds = 20;
+constexpr bool kCheckStatistics = false;
+#else
 constexpr int kSeeds = 400;
+constexpr bool kCheckStatistics = true;
+#endif
 
 // The noise of each isotropic quantity differs (the fit estimates one variance per quantity), and
 // is relative, as the relative weighting assumes. The floor of the relative weighting is below
@@ -120,9 +128,11 @@ TEST(Coverage, PullsOfEveryFreeParameterHaveUnitSpread) {
     const double within = static_cast<double>(pl.within_two) / kSeeds;
     std::printf("pull %-10s mean %+.3f  sd %.3f  rms %.3f  within 2 SE %.2f\n", name.c_str(), mean,
                 sd, rms, within);
-    EXPECT_GE(rms, 0.8) << name;
-    EXPECT_LE(rms, 1.25) << name;
-    EXPECT_GE(within, 0.9) << name;
+    if (kCheckStatistics) {
+      EXPECT_GE(rms, 0.8) << name;
+      EXPECT_LE(rms, 1.25) << name;
+      EXPECT_GE(within, 0.9) << name;
+    }
   }
   // Each group's sigma estimates its own noise (relative weighting: the relative sd).
   const std::map<std::string, double> noise = {
@@ -133,6 +143,8 @@ TEST(Coverage, PullsOfEveryFreeParameterHaveUnitSpread) {
     for (const double v : s) {
       mean += v / static_cast<double>(s.size());
     }
-    EXPECT_NEAR(mean / noise.at(name), 1.0, 0.05) << name;
+    if (kCheckStatistics) {
+      EXPECT_NEAR(mean / noise.at(name), 1.0, 0.05) << name;
+    }
   }
 }
