@@ -27,6 +27,13 @@ include(cmake/Version.cmake)
 include(cmake/Warnings.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+# Under AddressSanitizer Eigen stops trusting malloc's alignment and allocates with its own
+# offset scheme, while Debian's libceres (built without it) frees with std::free: one Eigen
+# template instantiated on each side (BDCSVD calling JacobiSVD in Ceres' covariance) then frees
+# what the other allocated. Our code keeps libceres' assumption, which glibc and ASan both meet.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
