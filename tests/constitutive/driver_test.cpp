@@ -12,6 +12,7 @@
 #include "demcal/constitutive/forms.hpp"
 #include "demcal/constitutive/laws.hpp"
 #include "demcal/constitutive/parameters.hpp"
+#include "rk4.hpp"
 
 namespace dc = demcal::constitutive;
 
@@ -133,11 +134,7 @@ TEST(Driver, UniFollowsExpOfStrainAndMatchesRk4WithNuDependentForms) {
   double s = 0.0;
   for (int i = 0; i < steps * sub; ++i) {
     const double e = i * h;
-    const double k1 = g(e, s);
-    const double k2 = g(e + 0.5 * h, s + 0.5 * h * k1);
-    const double k3 = g(e + 0.5 * h, s + 0.5 * h * k2);
-    const double k4 = g(e + h, s + h * k3);
-    s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    s = Rk4Step(g, e, s, h);
     if ((i + 1) % sub == 0) {
       const auto& p = pred.samples[static_cast<std::size_t>((i + 1) / sub)];
       ASSERT_NEAR(-p.eps[2], e + h, 1e-12);
