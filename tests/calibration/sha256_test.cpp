@@ -1,4 +1,5 @@
-// SHA-256 against the examples of FIPS 180-2 (appendix B) and NIST's "one million a".
+// SHA-256 against the examples of FIPS 180-2 (appendix B, and the one million "a" of B.3): the
+// independent check of the OpenSSL-backed digest.
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -47,4 +48,12 @@ TEST(Sha256, IncrementalUpdatesAndFileMatchOneShot) {
             "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   std::filesystem::remove(path);
   EXPECT_THROW((void)dcal::Sha256File(path), std::runtime_error);
+}
+
+TEST(Sha256, UseAfterFinalIsRefused) {
+  dcal::Sha256 h;
+  h.Update("abc");
+  (void)h.Final();
+  EXPECT_THROW(h.Update("d"), std::runtime_error);
+  EXPECT_THROW((void)h.Final(), std::runtime_error);
 }

@@ -1,17 +1,20 @@
 #pragma once
 // SHA-256 (FIPS 180-4) for the provenance of a parameter file: the digest of the records file a
-// calibration read. Small and self-contained; tested against the FIPS 180 examples.
+// calibration read. Computed by OpenSSL's EVP interface; tested against the FIPS 180 examples.
 #include <array>
-#include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
 
+struct evp_md_ctx_st;  // OpenSSL's EVP_MD_CTX, kept out of this header
+
 namespace demcal::calibration {
 
-// Incremental SHA-256: Update() any number of times, then Final() once.
+// Incremental SHA-256: Update() any number of times, then Final() once. Every OpenSSL failure
+// (allocation, a digest call refused, Final() called twice) throws std::runtime_error.
 class Sha256 {
  public:
   Sha256();
@@ -21,12 +24,11 @@ class Sha256 {
   std::array<std::uint8_t, 32> Final();
 
  private:
-  void Block(const std::uint8_t* p);
-
-  std::array<std::uint32_t, 8> h_{};
-  std::array<std::uint8_t, 64> buffer_{};
-  std::size_t buffered_ = 0;
-  std::uint64_t length_ = 0;  // bytes hashed so far
+  struct FreeContext {
+    void operator()(evp_md_ctx_st* ctx) const noexcept;
+  };
+  std::unique_ptr<evp_md_ctx_st, FreeContext> ctx_;
+  bool final_ = false;
 };
 
 // Lower-case hexadecimal digest of a byte string.
