@@ -596,7 +596,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   const double r_min = config.gas.radii.r_min();
   const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const double tc = limits.contact_time_smallest;
-  const double dt = config.system.dt > 0 ? config.system.dt : limits.default_dt;
+  const double dt = config.system.dt;  // resolved by parse_simulation_config (default t_c/50)
   const std::vector<dem::TestPlan> plans = build_test_plans(config);
 
   // Setup: the other ranks wait for its outcome (-1: go on; else the exit code).
