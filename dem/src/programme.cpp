@@ -2,17 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <set>
 #include <sstream>
 
 namespace demcal::dem {
-
-std::string snapshot_name(const std::string& prefix, double nu) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "_nu%.3f", nu);
-  return prefix + buf;
-}
 
 namespace {
 

@@ -1,7 +1,6 @@
 #include "demcal/dem/protocol.hpp"
 
 #include "demcal/dem/contact_loop.hpp"
-#include "demcal/dem/programme.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -26,6 +25,12 @@ Mat3 deviator_of(const Vec3& d) {
 }
 
 }  // namespace
+
+std::string snapshot_name(const std::string& prefix, double nu) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "_nu%.3f", nu);
+  return prefix + buf;
+}
 
 double StrainStage::scale() const {
   switch (measure) {

@@ -77,9 +77,6 @@ struct ProgrammeOptions {
   bool IsValid(double nu_init, std::string* error) const;
 };
 
-// The name of the snapshot of the state at volume fraction nu ("iso_nu0.700").
-[[nodiscard]] std::string snapshot_name(const std::string& prefix, double nu);
-
 // The plans, in an order where every test comes after the test that makes its start state.
 // tc: contact time of the smallest pair, for rates given as rate * t_c.
 [[nodiscard]] std::vector<TestPlan> build_programme(const ProgrammeOptions& o, double tc);

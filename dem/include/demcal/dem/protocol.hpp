@@ -54,7 +54,7 @@ struct StrainStage {
   StopKind stop = StopKind::kVolumeFraction;
   double target = 0.0;
   // Snapshots taken when nu crosses each of these values during the stage (names
-  // "<prefix>_nu<value with 3 decimals>").
+  // snapshot_name(snapshot_prefix, value)).
   std::vector<double> snapshot_at_nu;
   std::string snapshot_prefix;
 
@@ -188,6 +188,10 @@ struct StrainStagePath {
 // asked to stop.
 bool run_test(const TestPlan& plan, System& sys, const SamplingOptions& sampling,
               TestObserver& observer, Cursor cursor = {});
+
+// The name of the snapshot of the state at volume fraction nu: "<prefix>_nu<nu with 3 decimals>"
+// ("iso_nu0.700").
+[[nodiscard]] std::string snapshot_name(const std::string& prefix, double nu);
 
 // Sign of the projection of the deviator of a onto the deviator of the direction d (+1 when d is
 // isotropic).
