@@ -1,10 +1,14 @@
-# End-to-end checks of the demcal executable.
-add_test(NAME cli.version COMMAND demcal --version)
-set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "^demcal [0-9]+\\.[0-9]+\\.[0-9]+")
+# End-to-end checks of the demcal executable. tests/common/expect_success.sh requires exit status 0
+# and a line of output matching the pattern (PASS_REGULAR_EXPRESSION alone ignores the status).
+set(_expect_success "${PROJECT_SOURCE_DIR}/tests/common/expect_success.sh")
+add_test(NAME cli.version
+  COMMAND sh "${_expect_success}" "^demcal [0-9]+\\.[0-9]+\\.[0-9]+"
+          $<TARGET_FILE:demcal> --version)
 add_test(NAME cli.no_subcommand COMMAND demcal)
 set_tests_properties(cli.no_subcommand PROPERTIES WILL_FAIL TRUE)
-add_test(NAME cli.smoke COMMAND demcal smoke -n 200 --nu 0.7 --rate-tc 1e-3)
-set_tests_properties(cli.smoke PROPERTIES PASS_REGULAR_EXPRESSION "relaxed .* nu 0\\.70")
+add_test(NAME cli.smoke
+  COMMAND sh "${_expect_success}" "^relaxed .* nu 0\\.70"
+          $<TARGET_FILE:demcal> smoke -n 200 --nu 0.7 --rate-tc 1e-3)
 
 # test_inputs.cpp damages records with the HDF5 C API and fits synthetic records
 # (tests/calibration/synthetic.hpp).
