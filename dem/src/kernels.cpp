@@ -63,10 +63,13 @@ inline double wrap_near(double x, double l) {
 namespace {
 
 // The body of add_contact_forces(), inlined into each instruction-set version; Halo = false
-// leaves the partner test out of the serial pass 2, Masked picks its form (see there).
-template <bool Halo, bool Masked>
-[[gnu::always_inline]] inline void contact_forces(const ForceKernelInput& in, std::uint32_t i_begin,
-                                                  std::uint32_t i_end, const ForceTargets& out) {
+// leaves the partner test out of the serial pass 2, Masked picks its form (see there). The law
+// gives the normal force of each pair from its overlap and overlap rate, in the vector loop.
+template <CentralContactLaw Law, bool Halo, bool Masked>
+[[gnu::always_inline]] inline void contact_forces(const ForceKernelInput& in, const Law& law_in,
+                                                  std::uint32_t i_begin, std::uint32_t i_end,
+                                                  const ForceTargets& out) {
+  const Law law = law_in;  // a local copy: its fields stay in registers through the loops
   double* const fx = out.fx;
   double* const fy = out.fy;
   double* const fz = out.fz;
@@ -82,8 +85,6 @@ template <bool Halo, bool Masked>
   const double lx = in.lx, ly = in.ly, lz = in.lz;
   const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz;
   const double ex = in.ex, ey = in.ey, ez = in.ez;
-  const double k = in.k, gamma = in.gamma;
-  const bool clip = in.clip;
   // Pass 1 (vector) writes the force of each pair of a chunk to a; pass 2 (scalar) adds them up.
   constexpr std::uint32_t kChunk = 256;
   alignas(64) double ax[kChunk], ay[kChunk], az[kChunk];
@@ -117,8 +118,7 @@ template <bool Halo, bool Masked>
       const double rvy = vy[a] - vy[b] + ey * dy;
       const double rvz = vz[a] - vz[b] + ez * dz;
       const double overlap_rate = -(rvx * nx + rvy * ny + rvz * nz);
-      double f = k * (rsum - dist) + gamma * overlap_rate;
-      f = (clip && f < 0.0) ? 0.0 : f;
+      double f = law.normal_force(rsum - dist, overlap_rate);
       f = touching ? f : 0.0;
       ax[t] = f * nx;
       ay[t] = f * ny;
@@ -191,23 +191,33 @@ template <bool Halo, bool Masked>
   }
 }
 
-}  // namespace
-
-DEMCAL_KERNEL_CLONES
-void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
-                        const ForceTargets& out) {
+// The kernel's four forms for one law, chosen per call; each overload of add_contact_forces() is
+// this for its law, built for each instruction set.
+template <CentralContactLaw Law>
+[[gnu::always_inline]] inline void dispatch_contact_forces(const ForceKernelInput& in,
+                                                           const Law& law, std::uint32_t i_begin,
+                                                           std::uint32_t i_end,
+                                                           const ForceTargets& out) {
   const bool masked = in.offsets[i_end] - in.offsets[i_begin] >= in.masked_from_pairs;
   if (out.hx != nullptr) {
     if (masked)
-      contact_forces<true, true>(in, i_begin, i_end, out);
+      contact_forces<Law, true, true>(in, law, i_begin, i_end, out);
     else
-      contact_forces<true, false>(in, i_begin, i_end, out);
+      contact_forces<Law, true, false>(in, law, i_begin, i_end, out);
   } else {
     if (masked)
-      contact_forces<false, true>(in, i_begin, i_end, out);
+      contact_forces<Law, false, true>(in, law, i_begin, i_end, out);
     else
-      contact_forces<false, false>(in, i_begin, i_end, out);
+      contact_forces<Law, false, false>(in, law, i_begin, i_end, out);
   }
+}
+
+}  // namespace
+
+DEMCAL_KERNEL_CLONES
+void add_contact_forces(const ForceKernelInput& in, const LinearSpringDashpot& law,
+                        std::uint32_t i_begin, std::uint32_t i_end, const ForceTargets& out) {
+  dispatch_contact_forces(in, law, i_begin, i_end, out);
 }
 
 namespace {

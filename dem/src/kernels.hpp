@@ -11,8 +11,9 @@
 // 256-bit vectors (faster on Skylake-SP; dem/CMakeLists.txt, docs/benchmarks.md).
 //
 // The force kernel visits the same pairs as for_each_contact() and uses the same contact definition
-// (a listed pair with minimum-image distance below r_i + r_j) and the same linear spring-dashpot
-// law, but it is written for speed rather than generality:
+// (a listed pair with minimum-image distance below r_i + r_j); it is a template over the contact
+// law (contact_law.hpp), which it calls for every listed pair, and written for speed rather than
+// generality:
 //   - branch-free: every listed pair is evaluated and a pair out of contact contributes a force of
 //     exactly zero, so the roughly one-in-three non-contacts cost no branch mispredictions;
 //   - the pair forces are computed in one flat OpenMP SIMD loop over all listed pairs (chunk by
@@ -27,6 +28,7 @@
 #include <vector>
 
 #include "demcal/dem/cell.hpp"
+#include "demcal/dem/contact_law.hpp"
 
 namespace demcal::dem::detail {
 
@@ -74,8 +76,6 @@ struct ForceKernelInput {
   const double* rsum;              // contact distance r_i + r_j of each listed pair
   double lx, ly, lz;               // box lengths
   double ex, ey, ez;               // strain rates d(ln L)/dt of the cell (affine relative velocity)
-  double k, gamma;                 // spring stiffness and dashpot coefficient
-  bool clip;                       // clip attractive total normal forces to zero
   // Calls with at least this many pairs sum the forces on the first particles without a branch
   // (SystemOptions::masked_sums_from_pairs).
   std::uint32_t masked_from_pairs;
@@ -94,10 +94,11 @@ struct ForceTargets {
   std::uint32_t split;
 };
 
-// Adds the contact forces of particles i in [i_begin, i_end) and of their listed partners j to the
-// targets. With split >= i_end every force on an i lands in f.
-void add_contact_forces(const ForceKernelInput& in, std::uint32_t i_begin, std::uint32_t i_end,
-                        const ForceTargets& out);
+// Adds the contact forces of law `law` of particles i in [i_begin, i_end) and of their listed
+// partners j to the targets. With split >= i_end every force on an i lands in f. One overload per
+// law, each an instance of the one kernel template in kernels.cpp.
+void add_contact_forces(const ForceKernelInput& in, const LinearSpringDashpot& law,
+                        std::uint32_t i_begin, std::uint32_t i_end, const ForceTargets& out);
 
 // The arrays of the particles that the integrator updates.
 struct MotionArrays {

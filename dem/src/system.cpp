@@ -62,7 +62,10 @@ System System::restore(Particles particles, PeriodicCell cell, const SystemOptio
 }
 
 System::System(Particles particles, PeriodicCell cell, const SystemOptions& options, bool forces)
-    : particles_(std::move(particles)), cell_(std::move(cell)), options_(options) {
+    : particles_(std::move(particles)),
+      cell_(std::move(cell)),
+      options_(options),
+      law_(options.material) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
   if (!cell_.IsValid(&error)) throw std::invalid_argument(error);
@@ -106,7 +109,6 @@ namespace {
 
 detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& cell,
                                       const NeighborList& nl, const SystemOptions& o) {
-  const Material& m = o.material;
   const Vec3 L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   return {p.x.data(),
@@ -125,9 +127,6 @@ detail::ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& ce
           rate.x(),
           rate.y(),
           rate.z(),
-          m.stiffness,
-          m.damping,
-          m.clip_attraction,
           o.masked_sums_from_pairs};
 }
 
@@ -155,6 +154,7 @@ detail::MotionArrays motion_arrays(Particles& p) {
 struct ForcePhases {
   Particles& p;
   const NeighborList& nl;
+  const LinearSpringDashpot& law;
   std::vector<double>& halo;  // T - 1 buffers of 3 N, zero between force computations
   double damping;
   double dt;
@@ -207,7 +207,7 @@ struct ForcePhases {
     auto add = [&](std::size_t a, std::size_t b) {
       auto kernel = [&](std::size_t u, std::size_t v, const detail::ForceTargets& to) {
         if (u < v)
-          detail::add_contact_forces(whole, static_cast<std::uint32_t>(u),
+          detail::add_contact_forces(whole, law, static_cast<std::uint32_t>(u),
                                      static_cast<std::uint32_t>(v), to);
       };
       for (const auto& [r0, r1] : free_runs) {
@@ -315,8 +315,8 @@ void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c
 void System::compute_forces(bool kick) {
   const auto nt = static_cast<std::size_t>(options_.threads);
   halo_.resize(3 * particles_.size() * (nt - 1), 0.0);
-  const ForcePhases phases{particles_, neighbors_, halo_, options_.material.background_damping,
-                           dt_};
+  const ForcePhases phases{
+      particles_, neighbors_, law_, halo_, options_.material.background_damping, dt_};
   const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
   on_threads(options_.threads, [&](std::size_t t) {
     phases.contacts(in, t, ForcePhases::Part::kAll, true);
@@ -367,7 +367,7 @@ void System::run(std::int64_t n) {
   const bool team = nt > 1;
   const bool oversubscribed = nt > omp_get_num_procs();
   const std::unique_ptr<Progress[]> progress(team ? new Progress[unt] : nullptr);
-  const ForcePhases phases{p, neighbors_, halo_, gb, dt_};
+  const ForcePhases phases{p, neighbors_, law_, halo_, gb, dt_};
   // Whether the step with this number (steps_ + 1 for the next) ends with a sort.
   auto sort_due = [this](std::int64_t number) {
     return options_.sort_every > 0 && number % options_.sort_every == 0;

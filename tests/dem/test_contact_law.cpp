@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "demcal/dem/contact_law.hpp"
 #include "demcal/dem/material.hpp"
 #include "demcal/dem/system.hpp"
 
@@ -139,6 +140,29 @@ TEST(ContactLaw, LawIsSpringPlusDashpot) {
   EXPECT_DOUBLE_EQ(law(0.1, -2.0), -0.3);
   m.clip_attraction = true;
   EXPECT_DOUBLE_EQ(LinearSpringDashpot(m)(0.1, -2.0), 0.0);
+  // Without clipping an attractive total force stays attractive; the visitor call and the
+  // kernel's call are one function.
+  const LinearSpringDashpot plain(7.0, 0.5, false), clipped(7.0, 0.5, true);
+  EXPECT_DOUBLE_EQ(plain.normal_force(0.1, -2.0), -0.3);
+  EXPECT_EQ(clipped.normal_force(0.1, -2.0), clipped(0.1, -2.0));
+  EXPECT_DOUBLE_EQ(clipped.normal_force(0.1, 0.0), 0.7);
+}
+
+// The engine evaluates the law of its material: System::law() carries the material's stiffness,
+// damping and clipping, and the law declares no per-contact history and no torques (the
+// frictionless kernel's requirements).
+TEST(ContactLaw, EngineLawIsTheMaterials) {
+  Material m;
+  m.stiffness = 3.0e4;
+  m.damping = 0.25;
+  m.clip_attraction = true;
+  m.background_damping = 0.0;
+  const System s = make_pair(m, 1e-3, 1e-3, 0.01);
+  EXPECT_EQ(s.law().k, m.stiffness);
+  EXPECT_EQ(s.law().gamma, m.damping);
+  EXPECT_TRUE(s.law().clip);
+  static_assert(CentralContactLaw<LinearSpringDashpot>);
+  static_assert(!LinearSpringDashpot::kTorques);
 }
 
 TEST(TimeStep, DefaultIsFiftiethOfSmallestContactTimeAndLimitsAreEnforced) {

@@ -11,14 +11,14 @@
 namespace demcal::dem {
 namespace {
 
-// Forces summed independently of the kernel: for_each_contact() visits only touching pairs and
-// the law is LinearSpringDashpot, each reaction added pair by pair.
+// Forces summed independently of the kernel's loop: for_each_contact() visits only touching pairs
+// and evaluates the engine's own law object (System::law()), each reaction added pair by pair.
 std::vector<Vec3> loop_forces(const System& s) {
   const Particles& p = s.particles();
   std::vector<Vec3> f(p.size());
   const double gb = s.material().background_damping;
   for (std::size_t i = 0; i < p.size(); ++i) f[i] = -gb * Vec3(p.vx[i], p.vy[i], p.vz[i]);
-  const LinearSpringDashpot law(s.material());
+  const LinearSpringDashpot& law = s.law();
   for_each_contact(p, s.cell(), s.neighbor_list(), [&](const Contact& c) {
     const Vec3 a = law(c.overlap, c.overlap_rate) * Vec3(c.nx, c.ny, c.nz);
     f[c.i] += a;

@@ -1,7 +1,7 @@
 #pragma once
-// Material parameters, the frictionless contact law, the time-step policy and the dimensionless
-// groups of a run (docs/theory.md, "Pair oscillator and dimensionless groups"). Units are whatever
-// consistent system the user picks.
+// Material parameters, the time-step policy and the dimensionless groups of a run (docs/theory.md,
+// "Pair oscillator and dimensionless groups"). Units are whatever consistent system the user picks.
+// The contact law that these parameters define is evaluated in contact_law.hpp.
 #include <string>
 
 namespace demcal::dem {
@@ -14,23 +14,6 @@ struct Material {
   bool clip_attraction = false;     // clip the attractive (negative) total normal force to 0
 
   bool IsValid(std::string* error) const;
-};
-
-// Linear normal spring-dashpot: f_n = k delta + gamma d(delta)/dt along the unit normal,
-// optionally clipped at zero so that the dashpot never pulls particles together.
-struct LinearSpringDashpot {
-  double k;
-  double gamma;
-  bool clip;
-
-  explicit LinearSpringDashpot(const Material& m)
-      : k(m.stiffness), gamma(m.damping), clip(m.clip_attraction) {}
-
-  // Normal force magnitude (positive = repulsive) for overlap > 0 and overlap rate.
-  [[nodiscard]] double operator()(double overlap, double overlap_rate) const {
-    const double f = k * overlap + gamma * overlap_rate;
-    return (clip && f < 0.0) ? 0.0 : f;
-  }
 };
 
 // The damped linear oscillator of one pair of spheres (radii r1, r2): the reference for contact

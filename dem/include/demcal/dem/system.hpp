@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "demcal/dem/cell.hpp"
+#include "demcal/dem/contact_law.hpp"
 #include "demcal/dem/material.hpp"
 #include "demcal/dem/neighbor_list.hpp"
 #include "demcal/dem/particles.hpp"
@@ -93,6 +94,8 @@ class System {
   [[nodiscard]] PeriodicCell& mutable_cell() { return cell_; }
   [[nodiscard]] const NeighborList& neighbor_list() const { return neighbors_; }
   [[nodiscard]] const Material& material() const { return options_.material; }
+  // The contact law of the material, the one the engine's forces are computed with.
+  [[nodiscard]] const LinearSpringDashpot& law() const { return law_; }
   [[nodiscard]] const SystemOptions& options() const { return options_; }
 
   [[nodiscard]] double dt() const { return dt_; }
@@ -123,6 +126,7 @@ class System {
   Particles particles_;
   PeriodicCell cell_;
   SystemOptions options_;
+  LinearSpringDashpot law_;
   NeighborList neighbors_;
   double dt_ = 0.0;
   double time_ = 0.0;
