@@ -10,6 +10,7 @@ demcal_add_library(dem SOURCES
   src/programme.cpp
   src/protocol.cpp
   src/system.cpp
+  src/thread_schedule.cpp
   src/kernels.cpp
   src/huge_pages.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

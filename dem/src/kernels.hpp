@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <vector>
 
 #include "demcal/dem/cell.hpp"
@@ -185,7 +186,7 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
 // in parallel (one range per thread) when there are several. Returns the largest value f
 // returned (f returns double).
 template <class F>
-double max_over_ranges(const std::vector<std::size_t>& bounds, F&& f) {
+double max_over_ranges(std::span<const std::size_t> bounds, F&& f) {
   const std::size_t nt = bounds.size() - 1;
   if (nt <= 1) return f(bounds.front(), bounds.back());
   double worst = -std::numeric_limits<double>::infinity();

@@ -161,7 +161,8 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   return order;
 }
 
-void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads) {
+void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads,
+                         std::span<const std::size_t> search_ranges) {
   if (!extra_set_ || extra_.size() != p.size()) grow_skins(p, cell);
   extra_set_ = false;
   bin(p, cell);
@@ -264,14 +265,15 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
     // concatenated in order, which gives exactly the serial list. The copies before and the
     // concatenation and fill after are split over the threads too: done serially they took a
     // fifth of a two-thread build (docs/benchmarks.md, "Partner search").
-    // The search's ranges are those the last build balanced for the same particles and threads
-    // (which the list does not depend on): its work per particle is higher at the first slab,
-    // whose particles' candidates include the last slab's across the periodic boundary, and with
-    // equal ranges the first of two threads searched for 1075 us against 889.
+    // The search's ranges are the caller's (the schedule balanced on the last build, which the
+    // list does not depend on), else equal ones: its work per particle is higher at the first
+    // slab, whose particles' candidates include the last slab's across the periodic boundary.
     part_.resize(nt);
-    const bool balanced = bounds_.size() == nt + 1 && bounds_.back() == n;
-    auto lo_of = [this, n, nt, balanced](std::size_t t) {
-      return balanced ? bounds_[t] : n * t / nt;
+    const bool balanced = search_ranges.size() == nt + 1 && search_ranges.front() == 0 &&
+                          search_ranges.back() == n &&
+                          std::is_sorted(search_ranges.begin(), search_ranges.end());
+    auto lo_of = [search_ranges, n, nt, balanced](std::size_t t) {
+      return balanced ? search_ranges[t] : n * t / nt;
     };
 #pragma omp parallel num_threads(threads)
     {
@@ -298,7 +300,6 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
       }
     }
   }
-  balance_ranges(nt);
   build_lengths_ = L;
   ++builds_;
   // The arrays the steps read (a no-op below a few MB each, N below about 5e5).
@@ -316,142 +317,16 @@ double NeighborList::displacement_allowance(const PeriodicCell& cell) const {
   return 0.5 * skin_ - std::max(0.0, 1.0 - lambda_min) * (r_max_ + 0.5 * skin_);
 }
 
-void NeighborList::balance_ranges(std::size_t nt) {
-  const std::size_t n = offsets_.size() - 1;
-  bounds_.assign(nt + 1, n);
-  bounds_[0] = 0;
-  early_.assign(2 * nt, 0);
-  halo_partners_.resize(nt > 1 ? nt : 0);
-  boundary_runs_.assign(nt, {});
-  halo_free_runs_.assign(nt, {});
-  if (nt == 1) return;
-  // Ranges of equal particle counts are not equal work in a half list: the pairs that wrap across
-  // the periodic boundary between the first and the last slab are all listed at the first slab's
-  // particles (their lower indices), so the first thread of two had 12 % more pairs, and its
-  // pairs reaching into the other range cost it more again (remote lines, halo writes), while the
-  // later range adds up the halo of those pairs. So each range in turn is grown until it costs as
-  // much as the average of the ranges after it: pairs + kRangeParticleCost particles +
-  // kRangeCrossCost pairs reaching beyond it + kRangeHaloCost partners handed to it by the
-  // earlier ranges; theirs estimated without the cross pairs and with every partner beyond them
-  // of the pairs before them as their halo. One pass over each range's pairs. The bounds depend on
-  // the list alone, so a deterministic run stays deterministic.
-  const auto cost = [this](std::size_t a, std::size_t b) {
-    return static_cast<double>(offsets_[b] - offsets_[a]) +
-           kRangeParticleCost * static_cast<double>(b - a);
-  };
-  // inbound_[j]: the pairs listed in the range being grown, [a, b), with partner j; reached_[j]:
-  // 1 when j is a partner of a pair listed in an earlier range, 2 when only of one in [a, b).
-  inbound_.assign(n, 0);
-  reached_.assign(n, 0);
-  for (std::size_t t = 0; t + 1 < nt; ++t) {
-    const std::size_t a = bounds_[t];
-    const auto later = static_cast<double>(nt - t - 1);
-    std::size_t b = a;
-    double cross = 0.0;    // pairs listed at [a, b) with partners from b on
-    double halo_in = 0.0;  // partners in [a, b) of pairs listed before a
-    auto rest_halo = static_cast<double>(std::count_if(
-        reached_.begin() + static_cast<std::ptrdiff_t>(a), reached_.end(),
-        [](std::uint8_t r) { return r != 0; }));  // partners from b on of pairs listed before b
-    while (b < n && cost(a, b) + kRangeCrossCost * cross + kRangeHaloCost * halo_in <
-                        (cost(b, n) + kRangeHaloCost * rest_halo) / later) {
-      cross += static_cast<double>(offsets_[b + 1] - offsets_[b]) - inbound_[b];
-      if (reached_[b] == 1) halo_in += 1.0;
-      if (reached_[b] != 0) rest_halo -= 1.0;
-      for (std::size_t q = offsets_[b]; q < offsets_[b + 1]; ++q) {
-        const std::uint32_t j = neighbors_[q];
-        ++inbound_[j];
-        if (reached_[j] == 0) {
-          reached_[j] = 2;
-          rest_halo += 1.0;
-        }
-      }
-      ++b;
-    }
-    bounds_[t + 1] = b;
-    // The distinct partners beyond the range, ascending; then the counts are cleared for the next
-    // range (those below b are not read again).
-    std::vector<std::uint32_t>& h = halo_partners_[t];
-    h.clear();
-    for (std::size_t j = b; j < n; ++j) {
-      if (inbound_[j] != 0) h.push_back(static_cast<std::uint32_t>(j));
-      inbound_[j] = 0;
-    }
-    for (std::size_t j = a; j < n; ++j) reached_[j] = reached_[j] != 0 ? 1 : 0;
-  }
-  halo_partners_[nt - 1].clear();
-  // Each range's boundary runs: its particles that the earlier ranges' pairs reach.
-  for (std::size_t t = 1; t < nt; ++t) {
-    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
-    std::vector<std::uint32_t> read;
-    for (std::size_t s = 0; s < t; ++s) {
-      const std::vector<std::uint32_t>& h = halo_partners_[s];
-      read.insert(read.end(), std::lower_bound(h.begin(), h.end(), lo),
-                  std::lower_bound(h.begin(), h.end(), hi));
-    }
-    std::sort(read.begin(), read.end());
-    auto& runs = boundary_runs_[t];
-    for (const std::uint32_t j : read) {
-      if (!runs.empty() && j < runs.back().second + kBoundaryGap)
-        runs.back().second = std::max<std::size_t>(runs.back().second, j + 1);
-      else
-        runs.emplace_back(j, j + 1);
-    }
-  }
-  // The early ranges: each range's work before its boundary runs are moved is at most its
-  // kick-drift and the halo sums of the partners the earlier ranges hand to it; a range with less
-  // takes on the contact forces of particles whose partners all lie in the range (so it reads
-  // nothing another thread moves), up to the difference.
-  auto before = [this](std::size_t t) {
-    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
-    double received = 0.0;
-    for (std::size_t s = 0; s < t; ++s) {
-      const std::vector<std::uint32_t>& h = halo_partners_[s];
-      received += static_cast<double>(std::lower_bound(h.begin(), h.end(), hi) -
-                                      std::lower_bound(h.begin(), h.end(), lo));
-    }
-    return kKickDriftCost * static_cast<double>(hi - lo) + kRangeHaloCost * received;
-  };
-  double most = 0.0;
-  for (std::size_t t = 0; t < nt; ++t) most = std::max(most, before(t));
-  for (std::size_t t = 0; t < nt; ++t) {
-    const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
-    auto inside = [&](std::size_t i) {
-      return offsets_[i + 1] == offsets_[i] || neighbors_[offsets_[i + 1] - 1] < hi;
-    };
-    // From the start of the longest run of such particles (the middle of the slab: near its
-    // faces they alternate with particles that have partners beyond). The runs of at least
-    // kHaloFreeRun of them are the range's halo-free runs.
-    std::size_t e0 = lo, run = 0;
-    auto& free_runs = halo_free_runs_[t];
-    for (std::size_t i = lo, start = lo; i <= hi; ++i) {
-      if (i == hi || !inside(i)) {
-        if (t + 1 < nt && i - start >= kHaloFreeRun) free_runs.emplace_back(start, i);
-        start = i + 1;
-      } else if (i + 1 - start > run) {
-        run = i + 1 - start;
-        e0 = start;
-      }
-    }
-    const double budget = most - before(t);
-    std::size_t e1 = e0;
-    double work = 0.0;
-    while (e1 < e0 + run && work < budget) {
-      work += static_cast<double>(offsets_[e1 + 1] - offsets_[e1]) + kRangeParticleCost -
-              kKickDriftCost;
-      ++e1;
-    }
-    early_[2 * t] = e0;
-    early_[2 * t + 1] = e1;
-  }
-}
-
-double NeighborList::max_excess2(const Particles& p, const PeriodicCell& cell) const {
+double NeighborList::max_excess2(const Particles& p, const PeriodicCell& cell,
+                                 std::span<const std::size_t> ranges) const {
   const Vec3 L = cell.lengths();
   const double l[3] = {L.x(), L.y(), L.z()};
   const double c = displacement_allowance(cell);
   const detail::BuildFractions s0{sx0_.data(), sy0_.data(), sz0_.data(), extra_.data()};
   // Fractional coordinates are in [0, 1), so their differences are below 1 in magnitude.
-  return detail::max_over_ranges(bounds_, [&](std::size_t lo, std::size_t hi) {
+  const std::size_t serial[2] = {0, p.size()};
+  const bool split = ranges.size() > 2 && ranges.front() == 0 && ranges.back() == p.size();
+  return detail::max_over_ranges(split ? ranges : serial, [&](std::size_t lo, std::size_t hi) {
     return detail::max_excess2(p.x.data(), p.y.data(), p.z.data(), s0, lo, hi, l, c);
   });
 }
@@ -473,10 +348,6 @@ std::size_t NeighborList::other_bytes() const {
   std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(extra_) + bytes(cell_start_) +
                   bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
                   bytes(binned_r_) + bytes(binned_index_);
-  for (const auto& v : halo_partners_) b += bytes(v);
-  for (const auto& v : boundary_runs_) b += bytes(v);
-  for (const auto& v : halo_free_runs_) b += bytes(v);
-  b += bytes(bounds_) + bytes(early_) + bytes(inbound_) + bytes(reached_);
   return b;
 }
 

@@ -91,7 +91,7 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     particles_.y[i] = cell_.wrap(particles_.y[i], 1);
     particles_.z[i] = cell_.wrap(particles_.z[i], 2);
   }
-  neighbors_.build(particles_, cell_, options_.threads);
+  build_list();
   use_huge_pages();
   if (forces) compute_forces(false);
 }
@@ -100,8 +100,13 @@ void System::use_huge_pages() {
   for (const auto* a : std::as_const(particles_).arrays()) detail::advise_huge_pages(*a);
 }
 
+void System::build_list() {
+  neighbors_.build(particles_, cell_, options_.threads, schedule_.bounds());
+  schedule_.build(neighbors_, static_cast<std::size_t>(options_.threads));
+}
+
 void System::refresh() {
-  neighbors_.build(particles_, cell_, options_.threads);
+  build_list();
   compute_forces(false);
 }
 
@@ -153,17 +158,17 @@ detail::MotionArrays motion_arrays(Particles& p) {
 // as well.
 struct ForcePhases {
   Particles& p;
-  const NeighborList& nl;
+  const ThreadSchedule& schedule;
   const LinearSpringDashpot& law;
   std::vector<double>& halo;  // T - 1 buffers of 3 N, zero between force computations
   double damping;
   double dt;
 
   [[nodiscard]] std::pair<std::size_t, std::size_t> range(std::size_t t) const {
-    return {nl.thread_bounds()[t], nl.thread_bounds()[t + 1]};
+    return {schedule.bounds()[t], schedule.bounds()[t + 1]};
   }
 
-  // Which of thread t's pairs contacts() adds: those of its early range (NeighborList::
+  // Which of thread t's pairs contacts() adds: those of its early range (ThreadSchedule::
   // early_range(), before its thread waits for the later threads' boundary runs), the rest, or all
   // (early first, so in the order of the other two).
   enum class Part { kEarly, kRest, kAll };
@@ -189,7 +194,7 @@ struct ForcePhases {
                                         nullptr,
                                         static_cast<std::uint32_t>(n)};
     detail::ForceTargets f = in_place;
-    if (t + 2 < nl.thread_bounds().size()) {  // not the last range: reactions beyond go to halo t
+    if (t + 2 < schedule.bounds().size()) {  // not the last range: reactions beyond go to halo t
       double* h = halo.data() + 3 * n * t;
       f.hx = h;
       f.hy = h + n;
@@ -202,8 +207,8 @@ struct ForcePhases {
     whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
                                   ? 0
                                   : std::numeric_limits<std::uint32_t>::max();
-    const auto& free_runs = nl.halo_free_runs(t);  // none for the last range
-    const auto [e0, e1] = nl.early_range(t);
+    const auto& free_runs = schedule.halo_free_runs(t);  // none for the last range
+    const auto [e0, e1] = schedule.early_range(t);
     auto add = [&](std::size_t a, std::size_t b) {
       auto kernel = [&](std::size_t u, std::size_t v, const detail::ForceTargets& to) {
         if (u < v)
@@ -239,7 +244,7 @@ struct ForcePhases {
       double* hy = hx + n;
       double* hz = hy + n;
       // Only the partners thread s wrote to, not the whole range: the rest are zero.
-      const std::vector<std::uint32_t>& touched = nl.halo_partners(s);
+      const std::vector<std::uint32_t>& touched = schedule.halo_partners(s);
       const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
       for (auto q = first; q != touched.end() && *q < hi; ++q) {
         const std::uint32_t i = *q;
@@ -257,12 +262,12 @@ struct ForcePhases {
   void clear_halo(std::size_t s) const {
     const std::size_t n = p.size();
     double* h = halo.data() + 3 * n * s;
-    for (const std::uint32_t j : nl.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
+    for (const std::uint32_t j : schedule.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
   }
 
   // Zeroes every thread's halo buffer, for forces that are dropped.
   void clear_halos() const {
-    for (std::size_t s = 0; s + 2 < nl.thread_bounds().size(); ++s) clear_halo(s);
+    for (std::size_t s = 0; s + 2 < schedule.bounds().size(); ++s) clear_halo(s);
   }
 };
 
@@ -315,8 +320,8 @@ void wait_until(const Progress* progress, std::atomic<std::int64_t> Progress::*c
 void System::compute_forces(bool kick) {
   const auto nt = static_cast<std::size_t>(options_.threads);
   halo_.resize(3 * particles_.size() * (nt - 1), 0.0);
-  const ForcePhases phases{
-      particles_, neighbors_, law_, halo_, options_.material.background_damping, dt_};
+  const ForcePhases phases{particles_, schedule_, law_, halo_, options_.material.background_damping,
+                           dt_};
   const detail::ForceKernelInput in = kernel_input(particles_, cell_, neighbors_, options_);
   on_threads(options_.threads, [&](std::size_t t) {
     phases.contacts(in, t, ForcePhases::Part::kAll, true);
@@ -328,7 +333,7 @@ void System::compute_forces(bool kick) {
 void System::sort_spatially() {
   particles_.permute(neighbors_.spatial_order(particles_, cell_));
   use_huge_pages();  // the permutation moved the arrays
-  neighbors_.build(particles_, cell_, options_.threads);
+  build_list();
 }
 
 void System::step() {
@@ -342,8 +347,8 @@ void System::step() {
 // the steps were grouped into calls. The steps between two list builds run in one parallel
 // region, one thread per range of the list. Thread t's step k: once the earlier threads have
 // finished the contact forces of step k - 1, the halo sums of those forces; the kick-drift of its
-// boundary runs (NeighborList::boundary_runs(): the particles the earlier threads read), then of
-// the rest of its range; the contact forces of its early range (NeighborList::early_range(): they
+// boundary runs (ThreadSchedule::boundary_runs(): the particles the earlier threads read), then of
+// the rest of its range; the contact forces of its early range (ThreadSchedule::early_range(): they
 // read only the thread's own particles); once the later threads have moved their boundary runs
 // (and so summed its halo of step k - 1), the zeroing of its halo buffer and the rest of its
 // contact forces; once every thread has finished its kick-drift, the rebuild decision (all read
@@ -367,7 +372,7 @@ void System::run(std::int64_t n) {
   const bool team = nt > 1;
   const bool oversubscribed = nt > omp_get_num_procs();
   const std::unique_ptr<Progress[]> progress(team ? new Progress[unt] : nullptr);
-  const ForcePhases phases{p, neighbors_, law_, halo_, gb, dt_};
+  const ForcePhases phases{p, schedule_, law_, halo_, gb, dt_};
   // Whether the step with this number (steps_ + 1 for the next) ends with a sort.
   auto sort_due = [this](std::int64_t number) {
     return options_.sort_every > 0 && number % options_.sort_every == 0;
@@ -409,7 +414,7 @@ void System::run(std::int64_t n) {
           if (from < to)
             m = std::max(m, detail::kick_drift(a, from, to, dt_, s, l, s0, allowance, gb, finish));
         };
-        const auto& runs = neighbors_.boundary_runs(t);
+        const auto& runs = schedule_.boundary_runs(t);
         for (const auto& [b0, b1] : runs) drift(b0, b1);
         if (team) progress[t].bounded.store(k, std::memory_order_release);
         std::size_t from = lo;
@@ -482,12 +487,12 @@ void System::run(std::int64_t n) {
         p.y[i] = cell_.wrap(p.y[i], 1);
         p.z[i] = cell_.wrap(p.z[i], 2);
       }
-      moved2 = neighbors_.max_excess2(p, cell_);
+      moved2 = neighbors_.max_excess2(p, cell_, schedule_.bounds());
     }
     if (sort_due(steps_ + 1)) {
       sort_spatially();
     } else if (NeighborList::needs_rebuild(neighbors_.displacement_allowance(cell_), moved2)) {
-      neighbors_.build(p, cell_, nt);
+      build_list();
     }
     // Afresh, damping forces included: the stopped step's contacts were added to those kick_drift
     // set (the same damping forces, bitwise: -gamma_b v of the same v).
@@ -500,7 +505,7 @@ void System::run(std::int64_t n) {
 }
 
 std::size_t System::state_bytes() const {
-  std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes();
+  std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes() + schedule_.bytes();
   for (const auto* a : particles_.arrays()) b += a->capacity() * sizeof(double);
   return b;
 }

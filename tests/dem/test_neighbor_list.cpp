@@ -7,6 +7,7 @@
 
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/system.hpp"
+#include "demcal/dem/thread_schedule.hpp"
 #include "helpers.hpp"
 
 namespace demcal::dem {
@@ -59,14 +60,16 @@ struct SortedPacking {
         nl(s.neighbor_list().skin()) {
     p.permute(nl.spatial_order(p, s.cell()));
   }
-  // The list built with this many threads.
-  const NeighborList& build(int threads) {
-    nl.build(p, s.cell(), threads);
-    return nl;
+  // The list built with this many threads, and its schedule for them.
+  const ThreadSchedule& build(int threads) {
+    nl.build(p, s.cell(), threads, schedule.bounds());
+    schedule.build(nl, static_cast<std::size_t>(threads));
+    return schedule;
   }
   System s;
   Particles p;
   NeighborList nl;
+  ThreadSchedule schedule;
 };
 
 TEST(NeighborList, AgreesWithBruteForceOnDenseRandomPackings) {
@@ -115,24 +118,27 @@ TEST(NeighborList, ListsEveryPairWithinReachInOrderAlsoForVeryManyPartners) {
   EXPECT_GT(most, 256u);
 }
 
-// A build on T threads gives the serial list, and for each of its thread ranges the distinct
-// partners beyond it, which the engine's halo exchange visits: taken here from the serial list by
-// their definition.
-TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt) {
+// A build on T threads gives the serial list, and its schedule for each of the thread ranges the
+// distinct partners beyond it, which the engine's halo exchange visits: taken here from the
+// serial list by their definition.
+TEST(ThreadSchedule, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt) {
   const System s = ghost_packing(1500, 0.5, 3.0, 29, 0.0);
   NeighborList serial(s.neighbor_list().skin()), parallel(s.neighbor_list().skin());
   serial.build(s.particles(), s.cell());
   const std::size_t n = s.particles().size();
-  EXPECT_EQ(serial.thread_bounds(), (std::vector<std::size_t>{0, n}));
-  // Each thread count twice: the second build searches the ranges the first one balanced.
+  EXPECT_EQ(ThreadSchedule(serial, 1).bounds(), (std::vector<std::size_t>{0, n}));
+  ThreadSchedule schedule;
+  // Each thread count twice: the second build searches the ranges the first one balanced (and
+  // the third searches those balanced for another thread count, which it must ignore).
   for (int threads : {2, 2, 3, 3, 7, 7}) {
-    parallel.build(s.particles(), s.cell(), threads);
+    parallel.build(s.particles(), s.cell(), threads, schedule.bounds());
+    schedule.build(parallel, static_cast<std::size_t>(threads));
     ASSERT_EQ(parallel.offsets(), serial.offsets());
     ASSERT_EQ(parallel.neighbors(), serial.neighbors());
     ASSERT_EQ(parallel.firsts(), serial.firsts());
     ASSERT_EQ(parallel.contact_distances(), serial.contact_distances());
     const auto nt = static_cast<std::size_t>(threads);
-    const std::vector<std::size_t>& bounds = parallel.thread_bounds();
+    const std::vector<std::size_t>& bounds = schedule.bounds();
     ASSERT_EQ(bounds.size(), nt + 1);
     EXPECT_EQ(bounds.front(), 0u);
     EXPECT_EQ(bounds.back(), n);
@@ -144,14 +150,14 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
       for (std::size_t q = serial.offsets()[lo]; q < serial.offsets()[hi]; ++q)
         if (serial.neighbors()[q] >= hi) beyond.insert(serial.neighbors()[q]);
       const std::vector<std::uint32_t> expected(beyond.begin(), beyond.end());
-      EXPECT_EQ(parallel.halo_partners(t), expected) << "T = " << threads << ", range " << t;
+      EXPECT_EQ(schedule.halo_partners(t), expected) << "T = " << threads << ", range " << t;
       handed += expected.size();
     }
     EXPECT_GT(handed, 0u) << "T = " << threads;
     // The boundary runs of range t: ascending, disjoint runs inside the range, separated by at
     // least kBoundaryGap, each beginning and ending at a particle that some pair of an earlier
     // range reaches, and together holding every such particle.
-    EXPECT_TRUE(parallel.boundary_runs(0).empty());
+    EXPECT_TRUE(schedule.boundary_runs(0).empty());
     for (std::size_t t = 1; t < nt; ++t) {
       const std::size_t lo = bounds[t], hi = bounds[t + 1];
       std::set<std::uint32_t> read;
@@ -159,13 +165,13 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
         const std::uint32_t j = serial.neighbors()[q];
         if (j >= lo && j < hi) read.insert(j);
       }
-      const auto& runs = parallel.boundary_runs(t);
+      const auto& runs = schedule.boundary_runs(t);
       std::size_t covered = 0, end = 0;
       for (std::size_t r = 0; r < runs.size(); ++r) {
         const auto [a, b] = runs[r];
         ASSERT_TRUE(lo <= a && a < b && b <= hi) << "T = " << threads << ", range " << t;
         if (r > 0) {
-          EXPECT_GE(a, end + NeighborList::kBoundaryGap);
+          EXPECT_GE(a, end + ThreadSchedule::kBoundaryGap);
         }
         EXPECT_EQ(read.count(static_cast<std::uint32_t>(a)), 1u);
         EXPECT_EQ(read.count(static_cast<std::uint32_t>(b - 1)), 1u);
@@ -186,33 +192,35 @@ TEST(NeighborList, ParallelBuildGivesTheSerialListAndEachRangesPartnersBeyondIt)
 // engine's spatial order the pairs that wrap across the periodic boundary between the first and
 // the last slab are listed at the first slab, so of two ranges the first must hold fewer
 // particles than the second.
-TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond) {
+TEST(ThreadSchedule, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond) {
   SortedPacking sp(41);
   const std::size_t n = sp.p.size();
   for (int threads : {2, 3, 5}) {
-    const NeighborList& nl = sp.build(threads);
+    const ThreadSchedule& ts = sp.build(threads);
+    const NeighborList& nl = sp.nl;
     const std::vector<std::uint32_t>& off = nl.offsets();
     const std::vector<std::uint32_t>& nb = nl.neighbors();
     auto cost = [&](std::size_t a, std::size_t b) {
       return static_cast<double>(off[b] - off[a]) +
-             NeighborList::kRangeParticleCost * static_cast<double>(b - a);
+             ThreadSchedule::kRangeParticleCost * static_cast<double>(b - a);
     };
     auto cross = [&](std::size_t a, std::size_t b) {
       double c = 0.0;
       for (std::size_t q = off[a]; q < off[b]; ++q) c += nb[q] >= b ? 1.0 : 0.0;
       return c;
     };
-    const std::vector<std::size_t>& bounds = nl.thread_bounds();
+    const std::vector<std::size_t>& bounds = ts.bounds();
     const auto nt = static_cast<std::size_t>(threads);
     for (std::size_t t = 0; t + 1 < nt; ++t) {
       const std::size_t a = bounds[t], b = bounds[t + 1];
       const auto later = static_cast<double>(nt - t - 1);
       auto mine = [&](std::size_t e) {
-        return cost(a, e) + NeighborList::kRangeCrossCost * cross(a, e) +
-               NeighborList::kRangeHaloCost * partners_reached(nl, a, a, e);
+        return cost(a, e) + ThreadSchedule::kRangeCrossCost * cross(a, e) +
+               ThreadSchedule::kRangeHaloCost * partners_reached(nl, a, a, e);
       };
       auto rest = [&](std::size_t e) {
-        return (cost(e, n) + NeighborList::kRangeHaloCost * partners_reached(nl, e, e, n)) / later;
+        return (cost(e, n) + ThreadSchedule::kRangeHaloCost * partners_reached(nl, e, e, n)) /
+               later;
       };
       ASSERT_GT(b, a) << "T = " << threads << ", range " << t;
       EXPECT_GE(mine(b), rest(b)) << "T = " << threads << ", range " << t;
@@ -228,33 +236,34 @@ TEST(NeighborList, ThreadRangesBalanceTheirPairsParticlesAndPairsReachingBeyond)
 // against the range): exactly the maximal runs of at least kHaloFreeRun particles whose partners
 // all lie inside the range, taken here from the list by their definition; none for the last range
 // and after a serial build.
-TEST(NeighborList, HaloFreeRunsAreTheLongRunsOfParticlesWithAllPartnersInsideTheirRange) {
+TEST(ThreadSchedule, HaloFreeRunsAreTheLongRunsOfParticlesWithAllPartnersInsideTheirRange) {
   SortedPacking sp(47);
   EXPECT_TRUE(sp.build(1).halo_free_runs(0).empty());
   for (int threads : {2, 3, 5}) {
-    const NeighborList& nl = sp.build(threads);
+    const ThreadSchedule& ts = sp.build(threads);
+    const NeighborList& nl = sp.nl;
     // Whether every partner of particle i lies below hi.
     auto inside = [&nl](std::size_t i, std::size_t hi) {
       for (std::size_t q = nl.offsets()[i]; q < nl.offsets()[i + 1]; ++q)
         if (nl.neighbors()[q] >= hi) return false;
       return true;
     };
-    const std::size_t last = nl.thread_bounds().size() - 2;
+    const std::size_t last = ts.bounds().size() - 2;
     std::size_t covered = 0;
     for (std::size_t t = 0; t <= last; ++t) {
       SCOPED_TRACE("T = " + std::to_string(threads) + ", range " + std::to_string(t));
-      const std::size_t lo = nl.thread_bounds()[t], hi = nl.thread_bounds()[t + 1];
+      const std::size_t lo = ts.bounds()[t], hi = ts.bounds()[t + 1];
       std::vector<std::pair<std::size_t, std::size_t>> expected;
       for (std::size_t i = lo, start = lo; t < last && i <= hi; ++i) {
         if (i < hi && inside(i, hi)) continue;
-        if (i - start >= NeighborList::kHaloFreeRun) expected.emplace_back(start, i);
+        if (i - start >= ThreadSchedule::kHaloFreeRun) expected.emplace_back(start, i);
         start = i + 1;
       }
-      EXPECT_EQ(nl.halo_free_runs(t), expected);
+      EXPECT_EQ(ts.halo_free_runs(t), expected);
       for (const auto& [a, b] : expected) covered += nl.offsets()[b] - nl.offsets()[a];
     }
     // The runs hold a good part of the pairs (the middle of each slab but the last).
-    EXPECT_GT(covered, nl.offsets()[nl.thread_bounds()[last]] / 4) << "T = " << threads;
+    EXPECT_GT(covered, nl.offsets()[ts.bounds()[last]] / 4) << "T = " << threads;
   }
 }
 
@@ -264,26 +273,27 @@ TEST(NeighborList, HaloFreeRunsAreTheLongRunsOfParticlesWithAllPartnersInsideThe
 // and kRangeParticleCost - kKickDriftCost per particle) just up to the difference between the
 // range's work before that wait (kKickDriftCost per particle, kRangeHaloCost per partner handed to
 // it by an earlier range) and the most of any range, unless the run of such particles ends first.
-TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheWait) {
+TEST(ThreadSchedule, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBeforeTheWait) {
   SortedPacking sp(43);
   EXPECT_EQ(sp.build(1).early_range(0), (std::pair<std::size_t, std::size_t>{0, 0}));
   for (int threads : {2, 3, 5}) {
-    const NeighborList& nl = sp.build(threads);
+    const ThreadSchedule& ts = sp.build(threads);
+    const NeighborList& nl = sp.nl;
     const std::vector<std::uint32_t>& off = nl.offsets();
     const std::vector<std::uint32_t>& nb = nl.neighbors();
-    const std::vector<std::size_t>& bounds = nl.thread_bounds();
+    const std::vector<std::size_t>& bounds = ts.bounds();
     const auto nt = static_cast<std::size_t>(threads);
     std::vector<double> before(nt);
     for (std::size_t t = 0; t < nt; ++t) {
-      before[t] =
-          NeighborList::kKickDriftCost * static_cast<double>(bounds[t + 1] - bounds[t]) +
-          NeighborList::kRangeHaloCost * partners_reached(nl, bounds[t], bounds[t], bounds[t + 1]);
+      before[t] = ThreadSchedule::kKickDriftCost * static_cast<double>(bounds[t + 1] - bounds[t]) +
+                  ThreadSchedule::kRangeHaloCost *
+                      partners_reached(nl, bounds[t], bounds[t], bounds[t + 1]);
     }
     const double most = *std::max_element(before.begin(), before.end());
     std::size_t nonempty = 0;
     for (std::size_t t = 0; t < nt; ++t) {
       SCOPED_TRACE("T = " + std::to_string(threads) + ", range " + std::to_string(t));
-      const auto [e0, e1] = nl.early_range(t);
+      const auto [e0, e1] = ts.early_range(t);
       const std::size_t lo = bounds[t], hi = bounds[t + 1];
       ASSERT_LE(lo, e0);
       ASSERT_LE(e0, e1);
@@ -291,7 +301,7 @@ TEST(NeighborList, EarlyRangesHoldOnlyPairsInsideTheirRangeAndMakeUpTheWorkBefor
       for (std::size_t q = off[e0]; q < off[e1]; ++q) EXPECT_LT(nb[q], hi);
       auto work = [&](std::size_t e) {
         return static_cast<double>(off[e] - off[e0]) +
-               (NeighborList::kRangeParticleCost - NeighborList::kKickDriftCost) *
+               (ThreadSchedule::kRangeParticleCost - ThreadSchedule::kKickDriftCost) *
                    static_cast<double>(e - e0);
       };
       if (before[t] == most) {

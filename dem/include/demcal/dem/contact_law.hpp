@@ -4,10 +4,12 @@
 // visitors (measure(), the tests) and the protocols call inline, so the engine's forces, the
 // measured stress and the tests' references evaluate the same expression.
 //
-// What a law declares, so that the loop around it knows what to carry and to produce:
-//   - History: the per-contact state it keeps from step to step (NoHistory for none). A law with
-//     history gets one History per listed pair, which the loop owns and moves with its pair
-//     across list rebuilds and spatial sorts.
+// What a law declares, so that the loop around it knows what to carry and to produce (the same
+// declarations as the frictional laws of contact_laws.hpp):
+//   - kHistory: how many doubles of per-contact state it keeps from step to step (0 for none). A
+//     law with history gets kHistory doubles per listed pair (ContactHistory,
+//     contact_history.hpp), which the loop owns and moves with its pair across list rebuilds and
+//     spatial sorts.
 //   - kTorques: whether it produces torques (then the particles carry rotational degrees of
 //     freedom and the loop adds the torques too).
 //   - normal_force(overlap, overlap_rate): for a law with neither, the normal force magnitude
@@ -20,14 +22,11 @@
 
 namespace demcal::dem {
 
-// The per-contact state of a law that keeps none.
-struct NoHistory {};
-
 // Linear normal spring-dashpot (docs/theory.md, "Contact law and integration"):
 // f_n = k delta + gamma d(delta)/dt along the unit normal, optionally clipped at zero so that
 // the dashpot never pulls particles together.
 struct LinearSpringDashpot {
-  using History = NoHistory;
+  static constexpr int kHistory = 0;
   static constexpr bool kTorques = false;
 
   double k;
@@ -53,8 +52,8 @@ struct LinearSpringDashpot {
 // A law the frictionless kernel can evaluate: no per-contact history, no torques, a normal force
 // from overlap and overlap rate.
 template <class Law>
-concept CentralContactLaw = std::same_as<typename Law::History, NoHistory> && !Law::kTorques &&
-                            requires(const Law& law, double overlap, double rate) {
+concept CentralContactLaw =
+    Law::kHistory == 0 && !Law::kTorques && requires(const Law& law, double overlap, double rate) {
   { law.normal_force(overlap, rate) } -> std::same_as<double>;
 };
 

@@ -7,7 +7,7 @@
 // is listed when its minimum-image distance is below (r_i + e_i) + (r_j + e_j) + skin at build
 // time. Which non-touching pairs are listed never changes the forces of a serial engine (they add
 // exact zeros); with threads, the thread ranges balanced on the list set the order of some
-// additions (thread_bounds()).
+// additions (ThreadSchedule, thread_schedule.hpp, built from the finished list).
 //
 // Rebuild criterion (exact bound, also under box deformation): let s be fractional coordinates,
 // u_i = (s_i - s_i,build) * L the non-affine displacement since the build expressed in the current
@@ -35,6 +35,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -62,8 +63,11 @@ class NeighborList {
 
   // Builds the list for the current positions and box. Throws std::runtime_error when the box is
   // too small for the minimum-image convention (2 r_max + skin must stay below half of every box
-  // length). threads > 1 searches index ranges in parallel (same list).
-  void build(const Particles& p, const PeriodicCell& cell, int threads = 1);
+  // length). threads > 1 searches index ranges in parallel (same list): search_ranges, the
+  // threads + 1 bounds of a schedule balanced on the last build (ThreadSchedule::bounds()), when
+  // it has that many and covers the particles, else equal ranges.
+  void build(const Particles& p, const PeriodicCell& cell, int threads = 1,
+             std::span<const std::size_t> search_ranges = {});
 
   // The particle indices in cell order (cells of the list's size in row order, the longest box
   // axis slowest; by index within a cell): a spatial ordering that keeps neighbours close in
@@ -77,10 +81,11 @@ class NeighborList {
   // displacements while it moves the particles: the allowance c = skin/2 - max(0, 1 -
   // lambda_min) (r_max + skin/2) in the current box (the list must be rebuilt once it is not
   // positive), and the largest excess |u_i|^2 - (c + e_i)^2 over the particles (scanned over the
-  // thread ranges of the last build, in parallel when it had several; same answer), which must
-  // stay negative. needs_rebuild() puts the two together.
+  // index ranges `ranges`, bounds as ThreadSchedule::bounds(), in parallel when there are several;
+  // same answer), which must stay negative. needs_rebuild() puts the two together.
   [[nodiscard]] double displacement_allowance(const PeriodicCell& cell) const;
-  [[nodiscard]] double max_excess2(const Particles& p, const PeriodicCell& cell) const;
+  [[nodiscard]] double max_excess2(const Particles& p, const PeriodicCell& cell,
+                                   std::span<const std::size_t> ranges = {}) const;
   [[nodiscard]] static bool needs_rebuild(double allowance, double max_excess2) {
     return !(allowance > 0.0 && max_excess2 < 0.0);
   }
@@ -100,60 +105,11 @@ class NeighborList {
   // streams it instead of loading two radii per pair from scattered particles.
   [[nodiscard]] const std::vector<double>& contact_distances() const { return contact_; }
   [[nodiscard]] std::size_t pair_count() const { return neighbors_.size(); }
-  // The T + 1 bounds of the contiguous index ranges that the T threads of the last build own
-  // (range t is [bounds[t], bounds[t + 1])), balanced by the list: each range costs about the
-  // same in a whole step, counting one per listed pair, kRangeParticleCost per particle,
-  // kRangeCrossCost more per pair whose partner lies beyond the range and kRangeHaloCost per
-  // partner that an earlier range hands to it (see balance_ranges()). {0, n} after a serial
-  // build.
-  [[nodiscard]] const std::vector<std::size_t>& thread_bounds() const { return bounds_; }
-  // The costs balance_ranges() weighs the ranges with, in units of the force of one listed pair
-  // (measured: docs/benchmarks.md, "Balanced thread ranges"). kKickDriftCost is the part of
-  // kRangeParticleCost that is the kick-drift.
-  static constexpr double kRangeParticleCost = 1.5;
-  static constexpr double kKickDriftCost = 0.5;
-  static constexpr double kRangeCrossCost = 1.0;
-  static constexpr double kRangeHaloCost = 1.25;
-  // A sub-range [first, second) of range t whose particles have all their partners inside range t,
-  // so that the thread owning it can add their contact forces before the later threads have moved
-  // their boundary runs: as many as make up, at the costs above, the difference between range t's
-  // kick-drift and halo sums and the largest of any range (the most the later threads can take
-  // before their boundary runs are moved). Empty for the range with the most such work and after
-  // a serial build.
-  [[nodiscard]] std::pair<std::size_t, std::size_t> early_range(std::size_t t) const {
-    return {early_.at(2 * t), early_.at(2 * t + 1)};
-  }
-  // After a build with T > 1 threads: the distinct partners j beyond range t of its particles,
-  // ascending (the particles whose forces an engine thread owning range t must hand to later
-  // threads), for t < T. A serial build keeps none.
-  [[nodiscard]] const std::vector<std::uint32_t>& halo_partners(std::size_t t) const {
-    return halo_partners_.at(t);
-  }
-  // After a build with T > 1 threads: the runs [first, second) of range t, ascending, that hold
-  // the partners of the earlier ranges' pairs (their halo partners, runs closer than
-  // kBoundaryGap merged), for 0 < t < T: the particles of range t that other threads read, which
-  // an engine thread moves first. None for t = 0 and after a serial build.
-  [[nodiscard]] const std::vector<std::pair<std::size_t, std::size_t>>& boundary_runs(
-      std::size_t t) const {
-    return boundary_runs_.at(t);
-  }
-  static constexpr std::size_t kBoundaryGap = 64;
-  // After a build with T > 1 threads: the runs [first, second) of range t, ascending, of at least
-  // kHaloFreeRun particles whose partners all lie inside range t, for t < T - 1: the pairs whose
-  // reactions an engine thread adds in place without testing each partner against the range
-  // (about half of the first of two ranges' pairs, the middle of its slab). None after a serial
-  // build.
-  [[nodiscard]] const std::vector<std::pair<std::size_t, std::size_t>>& halo_free_runs(
-      std::size_t t) const {
-    return halo_free_runs_.at(t);
-  }
-  static constexpr std::size_t kHaloFreeRun = 32;
   [[nodiscard]] std::size_t builds() const { return builds_; }
 
   // Heap bytes held: the list itself (offsets, neighbours, firsts, contact distances, and the
   // per-thread parts a parallel build assembles it from) and the per-particle rest (cell bins
-  // and the binned copies of the search, fractional positions and extra skins at the build, the
-  // halo partners).
+  // and the binned copies of the search, fractional positions and extra skins at the build).
   [[nodiscard]] std::size_t list_bytes() const;
   [[nodiscard]] std::size_t other_bytes() const;
 
@@ -175,14 +131,7 @@ class NeighborList {
   std::vector<std::uint32_t> binned_index_;
   std::vector<double> binned_x_, binned_y_, binned_z_, binned_r_;
   std::vector<std::vector<std::uint32_t>> part_;  // per-thread lists of a parallel build
-  std::vector<std::vector<std::uint32_t>> halo_partners_;
-  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> boundary_runs_{{}};
-  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> halo_free_runs_{{}};
-  std::vector<std::size_t> bounds_{0, 0};    // thread ranges (thread_bounds())
-  std::vector<std::size_t> early_{0, 0};     // early ranges (early_range()), two per thread
-  std::vector<std::uint32_t> inbound_;       // scratch of balance_ranges()
-  std::vector<std::uint8_t> reached_;        // scratch of balance_ranges()
-  std::array<std::vector<int>, 3> wrapped_;  // periodic stencil neighbours per axis
+  std::array<std::vector<int>, 3> wrapped_;       // periodic stencil neighbours per axis
   std::size_t builds_ = 0;
   std::array<int, 3> nc_{};
 
@@ -191,8 +140,6 @@ class NeighborList {
   // Sets extra_ from the displacements since the last build (before bin() overwrites sx0_..):
   // all zero without growth, at the first build, or when the particle count changed.
   void grow_skins(const Particles& p, const PeriodicCell& cell);
-  // Sets bounds_ for nt threads from the built list, then the halo partners of those ranges.
-  void balance_ranges(std::size_t nt);
 };
 
 }  // namespace demcal::dem

@@ -21,6 +21,7 @@
 #include "demcal/dem/material.hpp"
 #include "demcal/dem/neighbor_list.hpp"
 #include "demcal/dem/particles.hpp"
+#include "demcal/dem/thread_schedule.hpp"
 
 namespace demcal::dem {
 
@@ -93,6 +94,8 @@ class System {
   [[nodiscard]] const PeriodicCell& cell() const { return cell_; }
   [[nodiscard]] PeriodicCell& mutable_cell() { return cell_; }
   [[nodiscard]] const NeighborList& neighbor_list() const { return neighbors_; }
+  // How the threads share the steps, built with the list (one range for a serial engine).
+  [[nodiscard]] const ThreadSchedule& schedule() const { return schedule_; }
   [[nodiscard]] const Material& material() const { return options_.material; }
   // The contact law of the material, the one the engine's forces are computed with.
   [[nodiscard]] const LinearSpringDashpot& law() const { return law_; }
@@ -120,6 +123,8 @@ class System {
   // half kick.
   void compute_forces(bool kick);
   void sort_spatially();
+  // Builds the list (its parallel search over the last schedule's ranges), then the schedule.
+  void build_list();
   // Asks for 2 MB pages for the particle arrays (large systems only; dem/src/huge_pages.hpp).
   void use_huge_pages();
 
@@ -128,6 +133,7 @@ class System {
   SystemOptions options_;
   LinearSpringDashpot law_;
   NeighborList neighbors_;
+  ThreadSchedule schedule_;
   double dt_ = 0.0;
   double time_ = 0.0;
   std::int64_t steps_ = 0;
