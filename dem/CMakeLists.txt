@@ -9,6 +9,7 @@ demcal_add_library(dem SOURCES
   src/particles.cpp
   src/programme.cpp
   src/protocol.cpp
+  src/step_phases.cpp
   src/system.cpp
   src/thread_schedule.cpp
   src/kernels.cpp

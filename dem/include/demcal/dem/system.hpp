@@ -125,6 +125,11 @@ class System {
   void sort_spatially();
   // Builds the list (its parallel search over the last schedule's ranges), then the schedule.
   void build_list();
+  // The clock and the cell after `steps` more steps.
+  void advance_clock(std::int64_t steps, const PeriodicCell& cell);
+  // After a step that stopped for a new list (moved2: its largest excess of a displacement, or
+  // +infinity when some particle left the box): wraps if needed, then sorts or builds as due.
+  void renew_list(double moved2);
   // Asks for 2 MB pages for the particle arrays (large systems only; dem/src/huge_pages.hpp).
   void use_huge_pages();
 
@@ -141,9 +146,6 @@ class System {
   // Halo buffers of threads 0 .. T-2 (threads T > 1), 3 N each: forces on partners owned by a
   // later thread. All zero between force computations.
   std::vector<double> halo_;
-  // Each thread's largest excess of a displacement (NeighborList::max_excess2()) in run(), two
-  // slots per thread (by the parity of the step), read by all once every thread has moved.
-  std::vector<double> moved_;
 };
 
 }  // namespace demcal::dem
