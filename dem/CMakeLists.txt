@@ -2,6 +2,8 @@
 # measurements. Knows nothing of calibration or files.
 demcal_add_library(dem SOURCES
   src/cell.cpp
+  src/contact_history.cpp
+  src/contact_model.cpp
   src/generate.cpp
   src/material.cpp
   src/measure.cpp

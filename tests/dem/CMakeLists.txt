@@ -2,6 +2,7 @@ demcal_add_test(dem
   SOURCES
     test_cell.cpp
     test_contact_law.cpp
+    test_contact_laws.cpp
     test_energy.cpp
     test_force_kernel.cpp
     test_generate.cpp
