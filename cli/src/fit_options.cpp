@@ -121,17 +121,12 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
     const CLI::Option* opt =
         s.key.find('-') == std::string::npos ? app.get_option_no_throw(name) : nullptr;
     if (opt == nullptr) {
-      std::string best;
-      std::size_t best_d = 4;  // suggest only near misses
+      std::vector<std::string> keys;
       for (const CLI::Option* cand : app.get_options()) {
-        if (cand->get_lnames().empty()) continue;
-        const std::string key = KeyName(std::string("--") + cand->get_lnames().front());
-        const std::size_t d = edit_distance(s.key, key);
-        if (d < best_d) {
-          best_d = d;
-          best = key;
-        }
+        if (!cand->get_lnames().empty())
+          keys.push_back(KeyName(std::string("--") + cand->get_lnames().front()));
       }
+      const std::string best = common::nearest_key(s.key, keys);
       fail("unknown fit option (the keys are the options of demcal fit, with _ for -" +
            (best.empty() ? std::string(")") : std::string("); did you mean 'fit.") + best + "'?"));
     }

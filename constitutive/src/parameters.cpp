@@ -8,15 +8,15 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <utility>
 
 #include <toml++/toml.h>
 
 #include "demcal/common/printable.hpp"
-#include "demcal/common/toml_guard.hpp"
+#include "demcal/common/toml_reader.hpp"
 #include "demcal/common/toml_string.hpp"
 
 namespace demcal::constitutive {
@@ -249,148 +249,56 @@ std::string KeyOf(std::string_view name) {
   return "anisotropy." + std::string(name);
 }
 
-std::string TypeName(const toml::node& node) {
-  switch (node.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-    case toml::node_type::time:
-    case toml::node_type::date_time:
-      return "a date/time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
+std::string_view LastComponent(std::string_view name) {
+  const auto dot = name.rfind('.');
+  return dot == std::string_view::npos ? name : name.substr(dot + 1);
 }
 
-// Reads TOML into ModelParameters, naming keys in every error.
-class Reader {
- public:
-  explicit Reader(std::string_view source) : source_(source) {}
+std::vector<std::string> Strings(std::span<const std::string_view> names) {
+  return {names.begin(), names.end()};
+}
 
-  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
-    std::string msg = source_ + ": ";
-    if (!key.empty()) {
-      msg += "key '" + key + "': ";
-    }
-    throw ParameterError(key, msg + what);
+// The errors of the shared reader (demcal/common/toml_reader.hpp) as ParameterError. An error of
+// a key keeps the form "FILE: key 'KEY': DETAIL" of docs/troubleshooting.md, which tests of the
+// demcal executable pin; the others (limits, syntax, the file) read as the reader writes them.
+[[noreturn]] void RaiseParameterError(const common::TomlError& e) {
+  if (e.key().empty()) {
+    throw ParameterError("", e.what());
   }
+  throw ParameterError(e.key(), e.source() + ": key '" + e.key() + "': " + e.detail());
+}
 
-  const toml::table& RequireTable(const toml::table& parent, const std::string& parent_key,
-                                  std::string_view name) const {
-    const std::string key = Join(parent_key, name);
-    const toml::node* n = parent.get(name);
-    if (n == nullptr) {
-      Fail(key, "missing (expected a table)");
-    }
-    if (!n->is_table()) {
-      Fail(key, "expected a table, found " + TypeName(*n));
-    }
-    return *n->as_table();
+// A parameter `entry` of table `t`: a plain number, or a table {value, fixed, lower, upper,
+// std_error}. Any TOML number is taken (nan and inf too): Validate() judges the values. Returns
+// the line of the entry, for the errors of Validate().
+std::size_t ReadParameter(common::TableReader& t, const std::string& entry, Parameter& p) {
+  static const std::string kExpected = "a number or a table {value = ...}";
+  const toml::node* n = t.node(entry);
+  if (n == nullptr) {
+    t.fail(entry, "missing, expected " + kExpected);
   }
-
-  double RequireNumber(const toml::node& n, const std::string& key) const {
-    if (!n.is_number()) {
-      Fail(key, "expected a number, found " + TypeName(n));
-    }
-    return NumberOf(n);
+  p.fixed = false;
+  p.lower.reset();
+  p.upper.reset();
+  p.std_error.reset();
+  if (n->is_number()) {
+    p.value = *t.optional_number(entry);
+    return t.line_of(entry);
   }
-
-  // An integer or a float as a double. toml++'s value<double>() is empty for an integer that a
-  // double cannot hold exactly (above 2^53); the nearest double is what a number means here.
-  static double NumberOf(const toml::node& n) {
-    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
-    return n.as_floating_point()->get();
+  if (!n->is_table()) {
+    t.fail(entry, "got " + common::show_value(*n) + ", expected " + kExpected);
   }
-
-  void CheckKnownKeys(const toml::table& t, const std::string& key,
-                      std::span<const std::string_view> allowed) const {
-    for (const auto& [k, v] : t) {
-      bool ok = false;
-      for (const auto a : allowed) {
-        ok = ok || a == k.str();
-      }
-      if (!ok) {
-        std::string list;
-        for (const auto a : allowed) {
-          list += (list.empty() ? "" : ", ") + std::string(a);
-        }
-        Fail(Join(key, k.str()), "unknown key (expected one of: " + list + ")");
-      }
-    }
-  }
-
-  // A parameter: a plain number, or a table {value, fixed, lower, upper, std_error}.
-  void ReadParameter(const toml::table& parent, const std::string& parent_key, Parameter& p) const {
-    ReadParameterAt(parent, parent_key, LastComponent(p.name), p);
-  }
-
-  // The same for the entry `entry` of `parent` (a branch name may hold dots).
-  void ReadParameterAt(const toml::table& parent, const std::string& parent_key,
-                       std::string_view entry, Parameter& p) const {
-    const std::string key = Join(parent_key, entry);
-    const toml::node* n = parent.get(entry);
-    if (n == nullptr) {
-      Fail(key, "missing (expected a number or a table {value = ...})");
-    }
-    p.fixed = false;
-    p.lower.reset();
-    p.upper.reset();
-    p.std_error.reset();
-    if (n->is_number()) {
-      p.value = NumberOf(*n);
-      return;
-    }
-    if (!n->is_table()) {
-      Fail(key, "expected a number or a table {value = ...}, found " + TypeName(*n));
-    }
-    const toml::table& t = *n->as_table();
-    static constexpr std::array<std::string_view, 5> kAllowed = {"value", "fixed", "lower", "upper",
-                                                                 "std_error"};
-    CheckKnownKeys(t, key, kAllowed);
-    const toml::node* v = t.get("value");
-    if (v == nullptr) {
-      Fail(key + ".value", "missing (expected a number)");
-    }
-    p.value = RequireNumber(*v, key + ".value");
-    if (const toml::node* f = t.get("fixed")) {
-      if (!f->is_boolean()) {
-        Fail(key + ".fixed", "expected a boolean, found " + TypeName(*f));
-      }
-      p.fixed = f->value<bool>().value();
-    }
-    if (const toml::node* lo = t.get("lower")) {
-      p.lower = RequireNumber(*lo, key + ".lower");
-    }
-    if (const toml::node* up = t.get("upper")) {
-      p.upper = RequireNumber(*up, key + ".upper");
-    }
-    if (const toml::node* se = t.get("std_error")) {
-      p.std_error = RequireNumber(*se, key + ".std_error");
-    }
-  }
-
-  static std::string Join(const std::string& a, std::string_view b) {
-    return a.empty() ? std::string(b) : a + "." + std::string(b);
-  }
-  static std::string_view LastComponent(std::string_view name) {
-    const auto dot = name.rfind('.');
-    return dot == std::string_view::npos ? name : name.substr(dot + 1);
-  }
-
- private:
-  std::string source_;
-};
+  common::TableReader pt = t.table(entry);
+  pt.accept({"value", "fixed", "lower", "upper", "std_error"});
+  pt.finish();
+  pt.require("value", "a number");
+  p.value = *pt.optional_number("value");
+  p.fixed = pt.boolean("fixed", false);
+  p.lower = pt.optional_number("lower");
+  p.upper = pt.optional_number("upper");
+  p.std_error = pt.optional_number("std_error");
+  return t.line_of(entry);
+}
 
 }  // namespace
 
@@ -678,7 +586,7 @@ std::string ModelParameters::ToToml() const {
     }
     os << " }\n";
   };
-  auto write_param = [&](const Parameter& p) { write_param_as(Reader::LastComponent(p.name), p); };
+  auto write_param = [&](const Parameter& p) { write_param_as(LastComponent(p.name), p); };
   os << "# demcal constitutive model parameters (format: docs/user-guide.md, \"Parameter file\";\n"
      << "# laws: docs/theory.md, \"Constitutive laws\").\n"
      << "schema_version = " << kSchemaVersion << "\n\n"
@@ -721,178 +629,117 @@ std::string ModelParameters::ToToml() const {
 }
 
 ModelParameters ModelParameters::FromToml(std::string_view text, std::string_view source) {
-  const Reader r(source);
-  // toml++ recurses once per level of the document without a limit (a 50,000-level key crashes
-  // it): the limits of common::check_toml_text() first (docs/parameter-file.md, "Limits").
-  try {
-    common::check_toml_text(text, source);
-  } catch (const common::TomlLimitError& e) {
-    throw ParameterError("", e.what());  // "SOURCE:LINE: what was exceeded and the limit"
-  }
-  toml::table doc;
-  try {
-    doc = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream msg;
-    msg << "line " << e.source().begin.line << ", column " << e.source().begin.column
-        << ": TOML syntax error: " << common::printable(e.description(), 300);
-    r.Fail("", msg.str());
-  }
-
-  // [calibration] belongs to the calibration module (its report: docs/parameter-file.md); it is
-  // accepted here and not read.
-  static constexpr std::array<std::string_view, 6> kTop = {
-      "schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"};
-  r.CheckKnownKeys(doc, "", kTop);
-  if (const toml::node* sv = doc.get("schema_version")) {
-    if (!sv->is_integer()) {
-      r.Fail("schema_version", "expected an integer, found " + TypeName(*sv));
-    }
-    if (sv->value<std::int64_t>().value() != kSchemaVersion) {
-      r.Fail("schema_version", "expected " + std::to_string(kSchemaVersion) + ", found " +
-                                   std::to_string(sv->value<std::int64_t>().value()));
-    }
-  }
+  const std::string src(source);
+  // The limits of common::check_toml_text() first: toml++ recurses once per level of the document
+  // without a limit (docs/parameter-file.md, "Limits").
+  const toml::table doc = common::parse_toml(text, src, &RaiseParameterError);
+  common::TableReader root(&doc, "", src, {}, &RaiseParameterError);
+  // Unknown keys of each table are refused before its values are read. [calibration] belongs to
+  // the calibration module (its report: docs/parameter-file.md); it is accepted here and not read.
+  root.accept({"schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"});
+  root.finish();
+  const std::string schema = std::to_string(kSchemaVersion);
+  (void)root.integer("schema_version", kSchemaVersion, kSchemaVersion, kSchemaVersion,
+                     schema.c_str());
 
   ModelParameters mp;
-  const toml::table& iso = r.RequireTable(doc, "", "isotropic");
-  r.CheckKnownKeys(iso, "isotropic", kIsotropicNames);
+  std::map<std::string, std::size_t> lines;  // parameter name -> line, for Validate()'s errors
+  root.require("isotropic", "a table [isotropic]");
+  common::TableReader iso = root.table("isotropic");
+  iso.accept(Strings(kIsotropicNames));
+  iso.finish();
   for (const auto name : kIsotropicNames) {
-    r.ReadParameter(iso, "isotropic", mp.at(name));
+    lines[std::string(name)] = ReadParameter(iso, std::string(name), mp.at(name));
   }
 
-  const toml::table& an = r.RequireTable(doc, "", "anisotropy");
-  r.CheckKnownKeys(an, "anisotropy", kQuantityNames);
+  root.require("anisotropy", "a table [anisotropy]");
+  common::TableReader an = root.table("anisotropy");
+  an.accept(Strings(kQuantityNames));
+  an.finish();
   // The overshoot law of a variable is on when either of its tables is there; both are required.
   for (int v = 0; v < 2; ++v) {
     const int first = kAnisotropyQuantityCount + 2 * v;
-    if (an.contains(kQuantityNames[first]) || an.contains(kQuantityNames[first + 1])) {
+    if (an.has(std::string(kQuantityNames[first])) ||
+        an.has(std::string(kQuantityNames[first + 1]))) {
       mp.SetOvershoot(static_cast<AnisotropyVariable>(v), true);
     }
+  }
+  std::vector<std::string> form_names;
+  for (const FormKind k :
+       {FormKind::kConstant, FormKind::kLinear, FormKind::kPower, FormKind::kExponential}) {
+    form_names.emplace_back(FormName(k));
   }
   for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
     if (!mp.HasQuantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
     const std::string qn(kQuantityNames[q]);
-    const std::string qkey = "anisotropy." + qn;
-    const toml::table& qt = r.RequireTable(an, "anisotropy", qn);
-    const toml::node* fn = qt.get("form");
-    if (fn == nullptr) {
-      r.Fail(qkey + ".form",
-             "missing (expected \"constant\", \"linear\", \"power\" or \"exponential\")");
-    }
-    if (!fn->is_string()) {
-      r.Fail(qkey + ".form",
-             "expected a string (\"constant\", \"linear\", \"power\" or \"exponential\"), found " +
-                 TypeName(*fn));
-    }
-    const std::string form_name = fn->value<std::string>().value();
-    const auto kind = ParseFormKind(form_name);
-    if (!kind) {
-      r.Fail(qkey + ".form",
-             "unknown form \"" + form_name +
-                 "\" (expected \"constant\", \"linear\", \"power\" or \"exponential\")");
-    }
+    an.require(qn, "a table [anisotropy." + qn + "]");
+    common::TableReader qt = an.table(qn);
+    qt.require("form", "one of " + common::quoted_list(form_names));
+    const auto kind = ParseFormKind(qt.string("form", "", form_names));
     const auto names = FormCoefficientNames(*kind);
-    std::vector<std::string_view> allowed = {"form"};
-    allowed.insert(allowed.end(), names.begin(), names.end());
-    r.CheckKnownKeys(qt, qkey, allowed);
+    qt.accept(Strings(names));
+    qt.finish();
     const std::vector<double> zeros(names.size(), 0.0);
     mp.SetForm(static_cast<AnisotropyQuantity>(q), *kind, zeros);
     for (const auto c : names) {
-      r.ReadParameter(qt, qkey, mp.at(qn + "." + std::string(c)));
+      const std::string name = qn + "." + std::string(c);
+      lines[name] = ReadParameter(qt, std::string(c), mp.at(name));
     }
   }
 
   // [jamming] is optional: files without it (written before the jamming branches) hold no
   // branch values.
-  if (const toml::node* jn = doc.get("jamming")) {
-    if (!jn->is_table()) {
-      r.Fail("jamming", "expected a table, found " + TypeName(*jn));
-    }
-    const toml::table& jam = *jn->as_table();
-    JammingLaw law = JammingLaw::kConstant;
-    if (const toml::node* ln = jam.get("law")) {
-      const auto parsed =
-          ln->is_string() ? ParseJammingLaw(ln->value<std::string>().value()) : std::nullopt;
-      if (!parsed) {
-        const std::string found =
-            ln->is_string()
-                ? std::string("\"") + common::printable(ln->value<std::string>().value(), 40) + "\""
-                : TypeName(*ln);
-        r.Fail("jamming.law", "expected \"constant\" or \"evolving\", found " + found);
-      }
-      law = *parsed;
-    }
-    std::vector<std::string_view> allowed = {"law", "branches"};
+  if (root.has("jamming")) {
+    common::TableReader jam = root.table("jamming");
+    const auto law = *ParseJammingLaw(jam.string("law", "constant", {"constant", "evolving"}));
+    jam.accept({"branches"});
     if (law == JammingLaw::kEvolving) {
-      allowed.insert(allowed.end(), kJammingNames.begin(), kJammingNames.end());
+      jam.accept(Strings(kJammingNames));
     }
-    r.CheckKnownKeys(jam, "jamming", allowed);
+    jam.finish();
     if (law == JammingLaw::kEvolving) {
       const std::vector<double> zeros(kJammingNames.size(), 0.0);
       mp.SetJammingLaw(law, zeros);
       for (const auto n : kJammingNames) {
-        r.ReadParameter(jam, "jamming", mp.at(std::string(kJammingPrefix) + std::string(n)));
+        const std::string name = std::string(kJammingPrefix) + std::string(n);
+        lines[name] = ReadParameter(jam, std::string(n), mp.at(name));
       }
     }
-    if (const toml::node* bn = jam.get("branches")) {
-      if (!bn->is_table()) {
-        r.Fail("jamming.branches", "expected a table, found " + TypeName(*bn));
-      }
-      for (const auto& [k, v] : *bn->as_table()) {
-        const std::string branch(k.str());
+    if (jam.has("branches")) {
+      common::TableReader branches = jam.table("branches");
+      for (const std::string& branch : branches.keys()) {
         if (branch.empty() || common::printable(branch, 200) != branch) {
-          r.Fail("jamming.branches", "a branch name must be non-empty printable text, found \"" +
-                                         common::printable(branch, 60) + "\"");
+          jam.fail("branches", "a branch name must be non-empty printable text, found \"" +
+                                   common::printable(branch, 60) + "\"");
         }
         Parameter p;
-        r.ReadParameterAt(*bn->as_table(), "jamming.branches", branch, p);
+        const std::size_t line = ReadParameter(branches, branch, p);
         mp.SetBranchNuC(branch, p);
+        lines[std::string(kBranchPrefix) + branch] = line;
       }
     }
   }
 
-  if (const toml::node* md = doc.get("metadata")) {
-    if (!md->is_table()) {
-      r.Fail("metadata", "expected a table, found " + TypeName(*md));
-    }
-    for (const auto& [k, v] : *md->as_table()) {
-      const std::string key = "metadata." + std::string(k.str());
-      if (!v.is_string()) {
-        r.Fail(key, "expected a string, found " + TypeName(v));
-      }
-      mp.metadata_[std::string(k.str())] = v.value<std::string>().value();
+  if (root.has("metadata")) {
+    common::TableReader md = root.table("metadata");
+    for (const std::string& key : md.keys()) {
+      mp.metadata_[key] = md.string(key, "");
     }
   }
 
   if (const auto violation = Validate(mp)) {
-    r.Fail(KeyOf(violation->name), violation->message);
+    const auto it = lines.find(violation->name);
+    RaiseParameterError(common::TomlError(src, it == lines.end() ? 0 : it->second,
+                                          KeyOf(violation->name), violation->message));
   }
   return mp;
 }
 
 ModelParameters ReadParameterFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw ParameterError("", path.string() + ": cannot open parameter file");
-  }
-  // Read in chunks up to the size limit of TOML text: a larger file (or /dev/zero) is refused
-  // without being read whole.
-  const std::size_t max = common::TomlLimits{}.max_bytes;
-  std::string text;
-  std::vector<char> chunk(64 * 1024);
-  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
-    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
-    if (text.size() > max) {
-      throw ParameterError("", path.string() + ": parameter file larger than the limit of " +
-                                   std::to_string(max) + " bytes of TOML text");
-    }
-  }
-  if (in.bad()) {
-    throw ParameterError("", path.string() + ": cannot read parameter file");
-  }
+  const std::string text =
+      common::read_text_file(path.string(), "parameter file", &RaiseParameterError);
   return ModelParameters::FromToml(text, path.string());
 }
 

@@ -332,17 +332,23 @@ TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
 TEST(Parameters, BadFilesNameTheKey) {
   ExpectError(WithLine("alpha", ""), "isotropic.alpha", {"missing"});
   ExpectError(WithLine("alpha", "alpha = \"fast\""), "isotropic.alpha",
-              {"expected a number", "string"});
+              {"got \"fast\"", "expected a number"});
   ExpectError(WithLine("nu_c", "nu_c = 1.2"), "isotropic.nu_c", {"(0, 1)"});
   ExpectError(WithLine("alpha", "alpha = 0.0"), "isotropic.alpha", {"> 0"});
   ExpectError(WithLine("alpha", "alpha = -1"), "isotropic.alpha", {"> 0"});
   ExpectError(WithLine("C1", "C1 = { fixed = true }"), "isotropic.C1.value", {"missing"});
   ExpectError(WithLine("C1", "C1 = { value = 8.0, fixd = true }"), "isotropic.C1.fixd",
               {"unknown key", "fixed"});
-  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixed = 1 }"), "isotropic.C1.fixed", {"boolean"});
+  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixed = 1 }"), "isotropic.C1.fixed",
+              {"got 1", "true or false"});
   ExpectError(WithLine("C1", "C2 = 8.0"), "isotropic.C2", {"unknown key"});
+  // A near miss gets the nearest key, anything else the keys of the table.
+  ExpectError(WithLine("alpha", "alpah = 0.57"), "isotropic.alpah",
+              {"unknown key; did you mean 'isotropic.alpha'?"});
+  ExpectError(WithLine("alpha", "volume = 0.57"), "isotropic.volume",
+              {"unknown key; expected one of: C0, C1, alpha, gamma_p, nu_c, p0, phi_c, phi_v"});
   ExpectError(WithLine("form = \"linear\"", "form = \"cubic\""), "anisotropy.beta_s.form",
-              {"unknown form", "cubic"});
+              {"\"cubic\" is not allowed", "\"constant\", \"linear\", \"power\", \"exponential\""});
   ExpectError(WithLine("form = \"linear\"", "form = 3"), "anisotropy.beta_s.form",
               {"expected a string"});
   ExpectError(WithLine("form = \"linear\"", ""), "anisotropy.beta_s.form", {"missing"});
@@ -358,7 +364,7 @@ TEST(Parameters, BadFilesNameTheKey) {
   ExpectError("[isotropic]\nC0 = 6\n", "isotropic.C1", {"missing"});
   ExpectError("schema_version = 1\n", "isotropic", {"missing", "table"});
   ExpectError("isotropic = 3\n", "isotropic", {"expected a table"});
-  ExpectError(WithLine("p0", "p0 = "), "", {"line 11", "syntax"});
+  ExpectError(WithLine("p0", "p0 = "), "", {"test.toml:11:", "TOML syntax error"});
 }
 
 // kGoodFile has no [jamming] table, as every file written before the jamming branches: it reads
@@ -401,6 +407,18 @@ TEST(Parameters, JammingBranchesAreOptionalAndRoundTrip) {
   EXPECT_EQ(mp, old);
   EXPECT_THROW(mp.SetBranchNuC("", b), std::invalid_argument);
   EXPECT_THROW(mp.SetBranchNuC("line\nbreak", b), std::invalid_argument);
+}
+
+// The whole line: the file, the key, what was found and what is expected.
+TEST(Parameters, KeyErrorsNameTheFileAndTheKey) {
+  try {
+    (void)dc::ModelParameters::FromToml(WithLine("alpha", ""), "test.toml");
+    ADD_FAILURE() << "no error";
+  } catch (const dc::ParameterError& e) {
+    EXPECT_STREQ(e.what(),
+                 "test.toml: key 'isotropic.alpha': missing, expected a number or a table "
+                 "{value = ...}");
+  }
 }
 
 TEST(Parameters, BadJammingBranchesNameTheKey) {
@@ -481,7 +499,7 @@ TEST(Parameters, BadJammingLawsNameTheKey) {
   };
   EXPECT_NO_THROW((void)dc::ModelParameters::FromToml(with("law", "law"), "ok.toml"));
   ExpectError(with("\"evolving\"", "\"fast\""), "jamming.law", {"constant", "evolving", "fast"});
-  ExpectError(with("\"evolving\"", "3"), "jamming.law", {"an integer"});
+  ExpectError(with("\"evolving\"", "3"), "jamming.law", {"got 3", "expected a string"});
   // The first unknown key in the order toml++ lists them.
   ExpectError(with("\"evolving\"", "\"constant\""), "jamming.beta_d", {"unknown key"});
   ExpectError(with("k_shear = 20.0\n", ""), "jamming.k_shear", {"missing"});
@@ -559,9 +577,9 @@ TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
     (void)dc::ReadParameterFile(big);
     ADD_FAILURE() << "no error for " << big;
   } catch (const dc::ParameterError& e) {
-    EXPECT_EQ(
-        std::string(e.what()),
-        big.string() + ": parameter file larger than the limit of 8388608 bytes of TOML text");
+    EXPECT_EQ(std::string(e.what()),
+              "parameter file '" + big.string() +
+                  "' is larger than the limit of 8388608 bytes of TOML text");
   }
   std::filesystem::remove_all(dir);
 }

@@ -182,10 +182,12 @@ class ModelParameters {
   // shortest form that reads back to the same double; strings (the metadata) as basic strings in
   // printable ASCII (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
   std::string ToToml() const;
-  // Parse a TOML document; `source` names it in messages. Throws ParameterError naming the key for
-  // a missing key, a wrong type, an unknown key or form, or a value that fails IsValid; and, before
-  // parsing, for a text beyond the limits of common::check_toml_text() (key "", the message
-  // "SOURCE:LINE: ..." naming the limit).
+  // Parse a TOML document with the shared strict reader (common::TableReader); `source` names it
+  // in messages. Throws ParameterError "SOURCE: key 'KEY': ..." naming the key for a missing key,
+  // a wrong type, an unknown key (with the nearest valid one) or form, or a value that fails
+  // IsValid; and with key "" for a syntax error ("SOURCE:LINE:COLUMN: ...") and, before parsing,
+  // for a text beyond the limits of common::check_toml_text() ("SOURCE:LINE: ..." naming the
+  // limit).
   static ModelParameters FromToml(std::string_view text, std::string_view source = "<string>");
 
   bool operator==(const ModelParameters&) const = default;
@@ -204,7 +206,9 @@ class ModelParameters {
   std::array<int, 7> jamming_index_{-1, -1, -1, -1, -1, -1, -1};
 };
 
-// Read a parameter file; errors name the file, the key and what was expected (ParameterError).
+// Read a parameter file; errors name the file, the key and what was expected (ParameterError; a
+// missing or oversized file: "cannot open parameter file 'PATH'", "parameter file 'PATH' is
+// larger than the limit of N bytes of TOML text").
 ModelParameters ReadParameterFile(const std::filesystem::path& path);
 
 // Writes text to PATH.tmp, flushes it to the disk (fsync) and renames it over PATH, so that a
