@@ -3,17 +3,22 @@
 // computations, conservation laws, the exchange symmetry of a pair, brute-force references and the
 // analytic periods of two spheres in contact.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <initializer_list>
 #include <iterator>
 #include <map>
 #include <numbers>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -756,6 +761,134 @@ TEST(ContactHistory, RefusesMismatchedParticles) {
   none.reset(a.offsets, a.neighbors);
   none.rebuild(a.offsets, a.neighbors);
   EXPECT_EQ(none.pair_count(), 2u);
+}
+
+// ---- LAMMPS `pair_style granular` on the same contact.
+
+bool have_lmp() {
+  return std::system("command -v lmp > /dev/null 2>&1") == 0;
+}
+
+struct DumpAtom {
+  double x[3], v[3], w[3], f[3], t[3];
+};
+
+// Two spheres (radii 1 mm and 1.5 mm, spun, overlapping by 5 um) moved by `fix move linear` so
+// that the normal turns, the overlap shrinks until the contact opens and every slider slips, run
+// for 300 steps by LAMMPS with the model's `pair_coeff`; returns the states and forces dumped at
+// each step and the LAMMPS version line.
+std::vector<std::array<DumpAtom, 2>> lammps_contact_run(const Material& m, const ContactModel& c,
+                                                        const std::string& tag,
+                                                        std::string* version) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() /
+      ("demcal_contact_laws_" + tag + "_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream in(dir / "in.laws");
+  in << "units si\natom_style sphere\nboundary f f f\natom_modify map array\ncomm_modify vel yes\n"
+        "region box block -0.02 0.02 -0.02 0.02 -0.02 0.02\ncreate_box 1 box\n"
+        "variable d equal 1e-3+1.5e-3-5e-6\nvariable nx equal 1.0/sqrt(1+4+0.25)\n"
+        "create_atoms 1 single 0 0 0\n"
+        "create_atoms 1 single $(v_d*v_nx:%.17g) $(2*v_d*v_nx:%.17g) $(-0.5*v_d*v_nx:%.17g)\n"
+        "set atom 1 diameter 2e-3 density 2000\nset atom 2 diameter 3e-3 density 2000\n"
+        "set atom 1 omega 12.0 -30.0 7.5\nset atom 2 omega -5.0 20.0 40.0\n"
+        "group a1 id 1\ngroup a2 id 2\nneighbor 1e-3 bin\npair_style granular\n"
+     << "pair_coeff * * " << lammps_pair_coeff(m, c) << "\n"
+     << "fix m1 a1 move linear 0.01 -0.02 0.005\nfix m2 a2 move linear -0.04 0.03 0.02\n"
+        "timestep 1e-6\n"
+        "dump 1 all custom 1 dump.txt id x y z vx vy vz omegax omegay omegaz fx fy fz tqx tqy tqz\n"
+        "dump_modify 1 format float %.17g sort id\nrun 300\n";
+  in.close();
+  const std::string cmd =
+      "cd '" + dir.string() + "' && lmp -in in.laws -log log.lammps -screen none > /dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream log(dir / "log.lammps");
+  std::getline(log, *version);
+  std::vector<std::array<DumpAtom, 2>> steps;
+  std::ifstream dump(dir / "dump.txt");
+  std::string line;
+  while (std::getline(dump, line)) {
+    if (line.rfind("ITEM: ATOMS", 0) != 0) continue;
+    std::array<DumpAtom, 2> atoms{};
+    for (int k = 0; k < 2; ++k) {
+      std::getline(dump, line);
+      std::istringstream is(line);
+      int id = 0;
+      is >> id;
+      DumpAtom& a = atoms.at(static_cast<std::size_t>(id - 1));
+      for (double* p : {a.x, a.v, a.w, a.f, a.t})
+        for (int d = 0; d < 3; ++d) is >> p[d];
+    }
+    steps.push_back(atoms);
+  }
+  std::filesystem::remove_all(dir);
+  return steps;
+}
+
+// demcal's evaluators, stepped along LAMMPS' states (geometry from the dumped positions as
+// LAMMPS computes it), give LAMMPS' forces and torques. Bitwise for the release the evaluators
+// follow (29 Sep 2021, Debian 12's package), to 1e-12 otherwise. The setup step 0 is skipped:
+// LAMMPS does not advance the history there.
+TEST(ContactLawsLammps, ForcesAndTorquesOfAContactThatSlidesRollsAndTwists) {
+  if (!have_lmp()) GTEST_SKIP() << "`lmp` (LAMMPS) is not on PATH";
+  Material m = material(0.5);
+  for (int variant = 0; variant < 2; ++variant) {
+    ContactModel c = full_model();
+    c.friction = 0.3;
+    if (variant == 1) {
+      c.normal = NormalLaw::kHertz;
+      c.hertz_modulus = 1e9;
+      m.clip_attraction = true;
+    }
+    std::string version;
+    const auto steps = lammps_contact_run(m, c, std::to_string(variant), &version);
+    ASSERT_EQ(steps.size(), 301u) << version;
+    const bool bitwise = version.find("29 Sep 2021") != std::string::npos;
+    const double tol = bitwise ? 0.0 : 1e-12;
+    int touching = 0, slid = 0, rolled = 0, twisted = 0;
+    with_contact_law(m, c, [&](const auto& law) {
+      std::vector<double> h(7, 0.0);
+      for (std::size_t s = 1; s < steps.size(); ++s) {
+        const DumpAtom &i = steps[s][0], &j = steps[s][1];
+        const double ri = 1e-3, rj = 1.5e-3;
+        const double dx = i.x[0] - j.x[0], dy = i.x[1] - j.x[1], dz = i.x[2] - j.x[2];
+        const double rsq = dx * dx + dy * dy + dz * dz;
+        if (!(rsq < (ri + rj) * (ri + rj))) {  // opened: LAMMPS zeroes the history
+          std::fill(h.begin(), h.end(), 0.0);
+          for (int d = 0; d < 3; ++d) EXPECT_EQ(i.f[d], 0.0);
+          continue;
+        }
+        const double r = std::sqrt(rsq), rinv = 1.0 / r;
+        ContactGeometry g;
+        g.n = Vec3(dx * rinv, dy * rinv, dz * rinv);
+        g.overlap = (ri + rj) - r;
+        g.v_rel = Vec3(i.v[0] - j.v[0], i.v[1] - j.v[1], i.v[2] - j.v[2]);
+        g.omega_i = Vec3(i.w[0], i.w[1], i.w[2]);
+        g.omega_j = Vec3(j.w[0], j.w[1], j.w[2]);
+        g.radius_i = ri;
+        g.radius_j = rj;
+        const ContactOutput out = law(g, h.data(), 1e-6);
+        ++touching;
+        slid += out.sliding;
+        rolled += out.rolling_slips;
+        twisted += out.twisting_slips;
+        const Vec3 f(i.f[0], i.f[1], i.f[2]), ti(i.t[0], i.t[1], i.t[2]),
+            tj(j.t[0], j.t[1], j.t[2]);
+        EXPECT_LE((out.force - f).norm(), tol * f.norm()) << "step " << s << " " << version;
+        EXPECT_LE((out.torque_i - ti).norm(), tol * ti.norm()) << "step " << s;
+        EXPECT_LE((out.torque_j - tj).norm(), tol * tj.norm()) << "step " << s;
+      }
+    });
+    // The contact lasted, opened, and every slider slipped (and, with the linear law, also stuck).
+    EXPECT_GT(touching, 200);
+    EXPECT_LT(touching, 300);
+    for (int n : {slid, rolled, twisted}) {
+      EXPECT_GT(n, 10);
+      if (variant == 0) {
+        EXPECT_LT(n, touching);
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -7,7 +7,8 @@
 // Conventions: n is the unit normal from j to i, delta = a_i + a_j - |r_i - r_j| > 0 the overlap,
 // v_rel = v_i - v_j (the affine part of the relative velocity included). The force returned acts
 // on i and -force on j. The arithmetic follows LAMMPS `pair_style granular` (GRANULAR package of
-// the 2022 releases) operation by operation, so that a first step agrees with it to round-off:
+// LAMMPS 29 Sep 2021) operation by operation, so that the forces and torques agree bit for bit
+// (tested against `lmp`):
 //   - the relative velocity at the contact point uses the full radii, v_c = v_rel - (a_i w_i +
 //     a_j w_j) x n, while the lever arms of the tangential torques are a - delta/2 (so that
 //     tau_i + tau_j + (r_i - r_j) x f = 0 holds exactly);
