@@ -171,44 +171,9 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   // the extra skins came in.
   for (std::size_t i = 0; i < n; ++i)
     extra_[i] = std::min(extra_[i], float_at_most((r_max_ - p.radius[i]) * (1.0 - 0x1p-20)));
+  const std::array<int, 3> noff = fold_stencil();
   const Vec3 L = cell.lengths();
-  const std::array<int, 3>& nc = nc_;
-  std::array<std::array<int, 3>, 3> off{};
-  std::array<int, 3> noff{};
-  for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc[k], off[k]);
-  const double lx = L.x(), ly = L.y(), lz = L.z();
-  // wrapped_[k][3 c + a]: the a-th stencil neighbour of cell coordinate c along axis k, folded
-  // periodically (a table, so the search makes no integer divisions).
-  for (std::size_t k = 0; k < 3; ++k) {
-    wrapped_[k].resize(3 * static_cast<std::size_t>(nc[k]));
-    for (int c = 0; c < nc[k]; ++c)
-      for (int a = 0; a < 3; ++a)
-        wrapped_[k][static_cast<std::size_t>(3 * c + a)] =
-            (c + off[k][static_cast<std::size_t>(a)] + nc[k]) % nc[k];
-  }
-
-  // The copies of the positions and radii in cell order that the search streams through (only
-  // a build needs them, not spatial_order()), padded for its last group of candidates with
-  // particles out of everybody's reach.
-  const std::size_t padded = n + detail::kSearchGroup;
-  const double far = std::numeric_limits<double>::infinity();
-  binned_x_.resize(padded);
-  binned_y_.resize(padded);
-  binned_z_.resize(padded);
-  binned_r_.resize(padded);
-  auto copy_binned = [&](std::size_t lo, std::size_t hi) {
-    for (std::size_t q = lo; q < hi; ++q) {
-      const std::uint32_t i = binned_index_[q];
-      binned_x_[q] = p.x[i];
-      binned_y_[q] = p.y[i];
-      binned_z_[q] = p.z[i];
-      binned_r_[q] = p.radius[i] + static_cast<double>(extra_[i]);
-    }
-  };
-  for (std::size_t q = n; q < padded; ++q) {
-    binned_x_[q] = binned_y_[q] = binned_z_[q] = far;
-    binned_r_[q] = 0.0;
-  }
+  pad_binned(n);
   const detail::PartnerSearch search{binned_x_.data(),
                                      binned_y_.data(),
                                      binned_z_.data(),
@@ -222,83 +187,22 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
                                      p.radius.data(),
                                      extra_.data(),
                                      {wrapped_[0].data(), wrapped_[1].data(), wrapped_[2].data()},
-                                     {nc[0], nc[1], nc[2]},
+                                     {nc_[0], nc_[1], nc_[2]},
                                      {noff[0], noff[1], noff[2]},
-                                     lx,
-                                     ly,
-                                     lz,
+                                     L.x(),
+                                     L.y(),
+                                     L.z(),
                                      skin_};
-  // The partners j > i of particles [lo, hi), appended to out, each list sorted; offsets_[i + 1]
-  // = its length, for now.
-  auto find = [&](std::size_t lo, std::size_t hi, std::vector<std::uint32_t>& out) {
-    detail::find_partners(search, lo, hi, out, offsets_.data() + 1);
-  };
-  // offsets_ from the partner counts find() left in it, and the per-pair arrays sized to the
-  // list (the serial search has sized neighbors_ itself).
-  auto size_list = [&] {
-    for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
-    resize_with_slack(neighbors_, offsets_[n]);
-    resize_with_slack(firsts_, offsets_[n]);
-    resize_with_slack(contact_, offsets_[n]);
-  };
-  // The first particle and the contact distance of each pair of particles [lo, hi).
-  auto fill = [&](std::size_t lo, std::size_t hi) {
-    for (std::size_t i = lo; i < hi; ++i) {
-      const double ri = p.radius[i];
-      for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
-        firsts_[q] = static_cast<std::uint32_t>(i);
-        contact_[q] = ri + p.radius[neighbors_[q]];
-      }
-    }
-  };
-
   offsets_.assign(n + 1, 0);
   const auto nt = static_cast<std::size_t>(std::max(1, threads));
   if (nt == 1) {
-    copy_binned(0, n);
+    copy_binned(p, 0, n);
     neighbors_.clear();
-    find(0, n, neighbors_);
+    detail::find_partners(search, 0, n, neighbors_, offsets_.data() + 1);
     size_list();
-    fill(0, n);
+    fill_pairs(p, 0, n);
   } else {
-    // Each thread lists a contiguous index range into its own buffer; the buffers are then
-    // concatenated in order, which gives exactly the serial list. The copies before and the
-    // concatenation and fill after are split over the threads too: done serially they took a
-    // fifth of a two-thread build (docs/benchmarks.md, "Partner search").
-    // The search's ranges are the caller's (the schedule balanced on the last build, which the
-    // list does not depend on), else equal ones: its work per particle is higher at the first
-    // slab, whose particles' candidates include the last slab's across the periodic boundary.
-    part_.resize(nt);
-    const bool balanced = search_ranges.size() == nt + 1 && search_ranges.front() == 0 &&
-                          search_ranges.back() == n &&
-                          std::is_sorted(search_ranges.begin(), search_ranges.end());
-    auto lo_of = [search_ranges, n, nt, balanced](std::size_t t) {
-      return balanced ? search_ranges[t] : n * t / nt;
-    };
-#pragma omp parallel num_threads(threads)
-    {
-#pragma omp for schedule(static)
-      for (std::size_t t = 0; t < nt; ++t) copy_binned(lo_of(t), lo_of(t + 1));
-#pragma omp for schedule(static)
-      for (std::size_t t = 0; t < nt; ++t) {
-        // Filled as vectors on this thread's stack and swapped back (keeping the capacity): the
-        // vector objects in part_ share cache lines between the threads, and writing their end
-        // pointer on every append made the two-thread build hardly faster than the serial one.
-        std::vector<std::uint32_t> out;
-        out.swap(part_[t]);
-        out.clear();
-        find(lo_of(t), lo_of(t + 1), out);
-        out.swap(part_[t]);
-      }
-#pragma omp single
-      size_list();
-#pragma omp for schedule(static)
-      for (std::size_t t = 0; t < nt; ++t) {
-        std::copy(part_[t].begin(), part_[t].end(),
-                  neighbors_.begin() + static_cast<std::ptrdiff_t>(offsets_[lo_of(t)]));
-        fill(lo_of(t), lo_of(t + 1));
-      }
-    }
+    search_in_parallel(p, search, nt, search_ranges);
   }
   build_lengths_ = L;
   ++builds_;
@@ -309,6 +213,100 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   detail::advise_huge_pages(contact_);
   for (const auto* s0 : {&sx0_, &sy0_, &sz0_}) detail::advise_huge_pages(*s0);
   detail::advise_huge_pages(extra_);
+}
+
+std::array<int, 3> NeighborList::fold_stencil() {
+  std::array<std::array<int, 3>, 3> off{};
+  std::array<int, 3> noff{};
+  for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc_[k], off[k]);
+  // wrapped_[k][3 c + a]: the a-th stencil neighbour of cell coordinate c along axis k, folded
+  // periodically (a table, so the search makes no integer divisions).
+  for (std::size_t k = 0; k < 3; ++k) {
+    const int nc = nc_[k];
+    wrapped_[k].resize(3 * static_cast<std::size_t>(nc));
+    for (int c = 0; c < nc; ++c)
+      for (int a = 0; a < 3; ++a)
+        wrapped_[k][static_cast<std::size_t>(3 * c + a)] =
+            (c + off[k][static_cast<std::size_t>(a)] + nc) % nc;
+  }
+  return noff;
+}
+
+void NeighborList::pad_binned(std::size_t n) {
+  // The copies of the positions and radii in cell order that the search streams through (only
+  // a build needs them, not spatial_order()), padded for its last group of candidates with
+  // particles out of everybody's reach.
+  const std::size_t padded = n + detail::kSearchGroup;
+  const double far = std::numeric_limits<double>::infinity();
+  binned_x_.resize(padded);
+  binned_y_.resize(padded);
+  binned_z_.resize(padded);
+  binned_r_.resize(padded);
+  for (std::size_t q = n; q < padded; ++q) {
+    binned_x_[q] = binned_y_[q] = binned_z_[q] = far;
+    binned_r_[q] = 0.0;
+  }
+}
+
+void NeighborList::copy_binned(const Particles& p, std::size_t lo, std::size_t hi) {
+  for (std::size_t q = lo; q < hi; ++q) {
+    const std::uint32_t i = binned_index_[q];
+    binned_x_[q] = p.x[i];
+    binned_y_[q] = p.y[i];
+    binned_z_[q] = p.z[i];
+    binned_r_[q] = p.radius[i] + static_cast<double>(extra_[i]);
+  }
+}
+
+void NeighborList::size_list() {
+  const std::size_t n = offsets_.size() - 1;
+  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  resize_with_slack(neighbors_, offsets_[n]);
+  resize_with_slack(firsts_, offsets_[n]);
+  resize_with_slack(contact_, offsets_[n]);
+}
+
+void NeighborList::fill_pairs(const Particles& p, std::size_t lo, std::size_t hi) {
+  for (std::size_t i = lo; i < hi; ++i) {
+    const double ri = p.radius[i];
+    for (std::size_t q = offsets_[i]; q < offsets_[i + 1]; ++q) {
+      firsts_[q] = static_cast<std::uint32_t>(i);
+      contact_[q] = ri + p.radius[neighbors_[q]];
+    }
+  }
+}
+
+void NeighborList::search_in_parallel(const Particles& p, const detail::PartnerSearch& search,
+                                      std::size_t nt, std::span<const std::size_t> ranges) {
+  const std::size_t n = p.size();
+  part_.resize(nt);
+  // The caller's ranges when they fit, else equal ones (the list does not depend on them).
+  const bool given = ranges.size() == nt + 1 && ranges.front() == 0 && ranges.back() == n &&
+                     std::is_sorted(ranges.begin(), ranges.end());
+  auto lo_of = [ranges, n, nt, given](std::size_t t) { return given ? ranges[t] : n * t / nt; };
+#pragma omp parallel num_threads(static_cast <int>(nt))
+  {
+#pragma omp for schedule(static)
+    for (std::size_t t = 0; t < nt; ++t) copy_binned(p, lo_of(t), lo_of(t + 1));
+#pragma omp for schedule(static)
+    for (std::size_t t = 0; t < nt; ++t) {
+      // Filled as a vector on this thread's stack and swapped back (keeping the capacity): the
+      // vector objects in part_ share cache lines between the threads.
+      std::vector<std::uint32_t> out;
+      out.swap(part_[t]);
+      out.clear();
+      detail::find_partners(search, lo_of(t), lo_of(t + 1), out, offsets_.data() + 1);
+      out.swap(part_[t]);
+    }
+#pragma omp single
+    size_list();
+#pragma omp for schedule(static)
+    for (std::size_t t = 0; t < nt; ++t) {
+      std::copy(part_[t].begin(), part_[t].end(),
+                neighbors_.begin() + static_cast<std::ptrdiff_t>(offsets_[lo_of(t)]));
+      fill_pairs(p, lo_of(t), lo_of(t + 1));
+    }
+  }
 }
 
 double NeighborList::displacement_allowance(const PeriodicCell& cell) const {

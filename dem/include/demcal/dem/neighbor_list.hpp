@@ -44,6 +44,10 @@
 
 namespace demcal::dem {
 
+namespace detail {
+struct PartnerSearch;  // dem/src/kernels.hpp
+}  // namespace detail
+
 class NeighborList {
  public:
   // skin: extra distance added to the contact distance r_i + r_j (half of it per particle, plus
@@ -140,6 +144,22 @@ class NeighborList {
   // Sets extra_ from the displacements since the last build (before bin() overwrites sx0_..):
   // all zero without growth, at the first build, or when the particle count changed.
   void grow_skins(const Particles& p, const PeriodicCell& cell);
+  // Fills wrapped_ for the cells of bin(); returns the distinct stencil offsets per axis.
+  std::array<int, 3> fold_stencil();
+  // Sizes the binned copies for n particles and fills their padding.
+  void pad_binned(std::size_t n);
+  // The binned copies [lo, hi) of the positions and reach radii r + e.
+  void copy_binned(const Particles& p, std::size_t lo, std::size_t hi);
+  // offsets_ from the partner counts the search left in offsets_[i + 1]; the per-pair arrays
+  // sized to the list.
+  void size_list();
+  // The first particle and the contact distance of each pair of particles [lo, hi).
+  void fill_pairs(const Particles& p, std::size_t lo, std::size_t hi);
+  // The search over nt index ranges (those of `ranges` when it has nt + 1 bounds over the
+  // particles), one thread each, each into its own buffer; the buffers concatenated in order
+  // give exactly the serial list.
+  void search_in_parallel(const Particles& p, const detail::PartnerSearch& search, std::size_t nt,
+                          std::span<const std::size_t> ranges);
 };
 
 }  // namespace demcal::dem

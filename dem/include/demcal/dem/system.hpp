@@ -52,13 +52,12 @@ struct SystemOptions {
   // about 4000; docs/benchmarks.md). 0: always without the branch.
   std::uint32_t masked_sums_from_pairs = 20000;
   // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
-  // particles are split into T index ranges, each thread owning one for the whole step; the
-  // reactions on partners in later ranges go through per-thread halo buffers added in a fixed
-  // order: trajectories are bitwise reproducible for a given T but differ in rounding from those
-  // of another T. run() keeps the threads in one parallel region between list builds, where they
-  // wait for each other's progress on per-thread step counters (spinning briefly, then yielding)
-  // instead of OpenMP barriers, so OMP_WAIT_POLICY=passive, at whose barriers threads sleep,
-  // costs only at the region's ends (docs/benchmarks.md).
+  // particles are split into the T index ranges of a ThreadSchedule, each thread owning one for
+  // the whole step; the reactions on partners in later ranges go through per-thread halo buffers
+  // added in a fixed order: trajectories are bitwise reproducible for a given T but differ in
+  // rounding from those of another T. run() keeps the threads in one parallel region between
+  // list builds, where they wait for each other's progress on per-thread step counters (spinning
+  // briefly, then yielding) instead of OpenMP barriers (docs/engine.md).
   int threads = 1;
 
   bool IsValid(std::string* error) const;
