@@ -752,7 +752,8 @@ class Importer {
     if (!last) throw ConfigError(manifest_.path() + ": test '" + plan.name + "' has no stages");
     rec.snapshots.push_back(to_snapshot(plan.name + ".end", *last));
     rec.complete = true;
-    const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
+    const double pressure =
+        rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
     store_groups(dem::dimensionless_groups(config_.system.material, last->r_min(), last->r_mean(),
                                            last->r_max(), dt, max_rate, pressure),
                  rec.numbers);

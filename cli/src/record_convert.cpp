@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <ctime>
-#include <functional>
 #include <stdexcept>
 
 #include "demcal/version.hpp"
@@ -26,6 +25,8 @@ std::string host_name() {
 }
 
 records::RunRecord run_header(const SimulationConfig& config) {
+  if (!(config.system.dt > 0.0))
+    throw std::logic_error("run_header: the config's time step is not resolved");
   const double r_min = config.gas.radii.r_min();
   const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const dem::Material& m = config.system.material;
@@ -48,7 +49,7 @@ records::RunRecord run_header(const SimulationConfig& config) {
       {"material.damping", m.damping},
       {"material.background_damping", m.background_damping},
       {"material.clip_attraction", m.clip_attraction ? 1.0 : 0.0},
-      {"integration.dt", config.system.dt > 0 ? config.system.dt : limits.default_dt},
+      {"integration.dt", config.system.dt},
       {"integration.skin_fraction", config.system.skin_fraction},
       {"contact_time_smallest_pair", limits.contact_time_smallest},
   };
@@ -57,71 +58,122 @@ records::RunRecord run_header(const SimulationConfig& config) {
 
 namespace {
 
-struct Column {
-  std::string name;
-  std::string unit;
-  std::function<double(const dem::Sample&)> get;
-};
-
-const std::vector<Column>& columns() {
-  using S = dem::Sample;
-  static const std::vector<Column> cols = [] {
-    std::vector<Column> c = {
-        {"time", "s", [](const S& s) { return s.m.time; }},
-        {"step", "1", [](const S& s) { return static_cast<double>(s.m.step); }},
-        {"stage", "1", [](const S& s) { return static_cast<double>(s.stage); }},
-        {"nu", "1", [](const S& s) { return s.m.nu; }},
-        {"L_x", "m", [](const S& s) { return s.m.lengths.x(); }},
-        {"L_y", "m", [](const S& s) { return s.m.lengths.y(); }},
-        {"L_z", "m", [](const S& s) { return s.m.lengths.z(); }},
-        {"eps_xx", "1", [](const S& s) { return s.m.strain.x(); }},
-        {"eps_yy", "1", [](const S& s) { return s.m.strain.y(); }},
-        {"eps_zz", "1", [](const S& s) { return s.m.strain.z(); }},
-        {"eps_v", "1", [](const S& s) { return s.m.eps_v; }},
-        {"eps_dev", "1", [](const S& s) { return s.m.eps_dev; }},
-    };
-    const char* comp[6] = {"xx", "yy", "zz", "xy", "yz", "zx"};
-    const int ia[6] = {0, 1, 2, 0, 1, 2}, ib[6] = {0, 1, 2, 1, 2, 0};
-    for (int part = 0; part < 3; ++part)
-      for (int k = 0; k < 6; ++k) {
-        const char* pre = part == 0 ? "sigma_c_" : part == 1 ? "sigma_k_" : "F_";
-        const int a = ia[k], b = ib[k];
-        std::function<double(const S&)> f;
-        if (part == 0) f = [a, b](const S& s) { return s.m.stress.contact(a, b); };
-        if (part == 1) f = [a, b](const S& s) { return s.m.stress.kinetic(a, b); };
-        if (part == 2) f = [a, b](const S& s) { return s.m.fabric(a, b); };
-        c.push_back({std::string(pre) + comp[k], part == 2 ? "1" : "Pa", f});
-      }
-    const std::vector<Column> rest = {
-        {"P", "Pa", [](const S& s) { return s.m.pressure; }},
-        {"p_star", "1", [](const S& s) { return s.m.p_star; }},
-        {"sigma_dev", "Pa", [](const S& s) { return s.m.sigma_dev; }},
-        {"s", "1", [](const S& s) { return s.m.stress_ratio; }},
-        {"s_signed", "1", [](const S& s) { return s.s_signed; }},
-        {"contacts", "1", [](const S& s) { return static_cast<double>(s.m.contacts); }},
-        {"coordination", "1", [](const S& s) { return s.m.coordination; }},
-        {"N4", "1", [](const S& s) { return static_cast<double>(s.m.N4); }},
-        {"M4", "1", [](const S& s) { return static_cast<double>(s.m.M4); }},
-        {"C_star", "1", [](const S& s) { return s.m.C_star; }},
-        {"phi_r", "1", [](const S& s) { return s.m.phi_r; }},
-        {"C", "1", [](const S& s) { return s.m.C; }},
-        {"phi_r_recursive", "1", [](const S& s) { return s.m.phi_r_recursive; }},
-        {"F_trace", "1", [](const S& s) { return s.m.fabric_trace; }},
-        {"F_dev", "1", [](const S& s) { return s.m.fabric_dev; }},
-        {"F_ratio", "1", [](const S& s) { return s.m.fabric_ratio; }},
-        {"F_signed", "1", [](const S& s) { return s.fabric_signed; }},
-        {"E_kin", "J", [](const S& s) { return s.m.kinetic_energy; }},
-        {"E_el", "J", [](const S& s) { return s.m.elastic_energy; }},
-        {"overlap_mean", "1", [](const S& s) { return s.m.mean_overlap; }},
-        {"overlap_max", "1", [](const S& s) { return s.m.max_overlap; }},
-        {"strain_rate", "1/s", [](const S& s) { return s.strain_rate; }},
-        {"inertial_number", "1", [](const S& s) { return s.inertial_number; }},
-        {"kinetic_ratio", "1", [](const S& s) { return s.kinetic_ratio; }},
-    };
-    c.insert(c.end(), rest.begin(), rest.end());
-    return c;
-  }();
-  return cols;
+// The value of a standard column (records/schema.hpp) for a sample. No default: a column added
+// to the schema without a value here fails to compile (-Wswitch, an error in CI).
+double column_value(records::Column column, const dem::Sample& s) {
+  using C = records::Column;
+  const dem::Measurements& m = s.m;
+  switch (column) {
+    case C::kTime:
+      return m.time;
+    case C::kStep:
+      return static_cast<double>(m.step);
+    case C::kStage:
+      return static_cast<double>(s.stage);
+    case C::kNu:
+      return m.nu;
+    case C::kLx:
+      return m.lengths.x();
+    case C::kLy:
+      return m.lengths.y();
+    case C::kLz:
+      return m.lengths.z();
+    case C::kEpsXx:
+      return m.strain.x();
+    case C::kEpsYy:
+      return m.strain.y();
+    case C::kEpsZz:
+      return m.strain.z();
+    case C::kEpsV:
+      return m.eps_v;
+    case C::kEpsDev:
+      return m.eps_dev;
+    case C::kSigmaCXx:
+      return m.stress.contact(0, 0);
+    case C::kSigmaCYy:
+      return m.stress.contact(1, 1);
+    case C::kSigmaCZz:
+      return m.stress.contact(2, 2);
+    case C::kSigmaCXy:
+      return m.stress.contact(0, 1);
+    case C::kSigmaCYz:
+      return m.stress.contact(1, 2);
+    case C::kSigmaCZx:
+      return m.stress.contact(2, 0);
+    case C::kSigmaKXx:
+      return m.stress.kinetic(0, 0);
+    case C::kSigmaKYy:
+      return m.stress.kinetic(1, 1);
+    case C::kSigmaKZz:
+      return m.stress.kinetic(2, 2);
+    case C::kSigmaKXy:
+      return m.stress.kinetic(0, 1);
+    case C::kSigmaKYz:
+      return m.stress.kinetic(1, 2);
+    case C::kSigmaKZx:
+      return m.stress.kinetic(2, 0);
+    case C::kFXx:
+      return m.fabric(0, 0);
+    case C::kFYy:
+      return m.fabric(1, 1);
+    case C::kFZz:
+      return m.fabric(2, 2);
+    case C::kFXy:
+      return m.fabric(0, 1);
+    case C::kFYz:
+      return m.fabric(1, 2);
+    case C::kFZx:
+      return m.fabric(2, 0);
+    case C::kP:
+      return m.pressure;
+    case C::kPStar:
+      return m.p_star;
+    case C::kSigmaDev:
+      return m.sigma_dev;
+    case C::kS:
+      return m.stress_ratio;
+    case C::kSSigned:
+      return s.s_signed;
+    case C::kContacts:
+      return static_cast<double>(m.contacts);
+    case C::kCoordination:
+      return m.coordination;
+    case C::kN4:
+      return static_cast<double>(m.N4);
+    case C::kM4:
+      return static_cast<double>(m.M4);
+    case C::kCStar:
+      return m.C_star;
+    case C::kPhiR:
+      return m.phi_r;
+    case C::kC:
+      return m.C;
+    case C::kPhiRRecursive:
+      return m.phi_r_recursive;
+    case C::kFTrace:
+      return m.fabric_trace;
+    case C::kFDev:
+      return m.fabric_dev;
+    case C::kFRatio:
+      return m.fabric_ratio;
+    case C::kFSigned:
+      return s.fabric_signed;
+    case C::kEKin:
+      return m.kinetic_energy;
+    case C::kEEl:
+      return m.elastic_energy;
+    case C::kOverlapMean:
+      return m.mean_overlap;
+    case C::kOverlapMax:
+      return m.max_overlap;
+    case C::kStrainRate:
+      return s.strain_rate;
+    case C::kInertialNumber:
+      return s.inertial_number;
+    case C::kKineticRatio:
+      return s.kinetic_ratio;
+  }
+  throw std::logic_error("column_value: not a records::Column");
 }
 
 }  // namespace
@@ -145,7 +197,8 @@ void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, doubl
 records::TestRecord empty_record(const dem::TestPlan& plan) {
   records::TestRecord rec;
   rec.name = plan.name;
-  rec.mode = plan.mode;
+  // The engine's mode string as the schema's (std::invalid_argument if the schema lacks it).
+  rec.mode = std::string(records::to_string(records::parse_mode(plan.mode)));
   for (int k = 0; k < 3; ++k) rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
   rec.start_state = plan.start;
   std::string stages;
@@ -157,13 +210,14 @@ records::TestRecord empty_record(const dem::TestPlan& plan) {
 }
 
 void add_standard_columns(records::SeriesTable& table) {
-  for (const Column& c : columns()) table.add_column(c.name, c.unit);
+  for (const records::ColumnSpec& c : records::kStandardColumns) table.add_column(c.column);
 }
 
 std::vector<double> standard_row(const dem::Sample& s) {
   std::vector<double> row;
-  row.reserve(columns().size());
-  for (const Column& c : columns()) row.push_back(c.get(s));
+  row.reserve(records::kStandardColumns.size());
+  for (const records::ColumnSpec& c : records::kStandardColumns)
+    row.push_back(column_value(c.column, s));
   return row;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Conversions between the DEM engine's state and samples and the records module's types: the
-// standard series columns of a test (docs/data-format.md) and particle snapshots.
+// standard series columns of a test (records/schema.hpp, docs/data-format.md) and particle
+// snapshots.
 #include <string>
 #include <vector>
 
@@ -16,7 +17,8 @@ std::string utc_now();
 std::string host_name();
 
 // The header of a run of `config`: version, config text, seed, start time, host and the
-// material, particle and integration parameters (docs/data-format.md); no tests.
+// material, particle and integration parameters (docs/data-format.md); no tests. The time step
+// is the config's, resolved by parse_simulation_config() (std::logic_error if it is not > 0).
 records::RunRecord run_header(const SimulationConfig& config);
 
 // The dimensionless groups of a test as its numbers "groups.*".
@@ -26,9 +28,9 @@ void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, doubl
 // labels ("stages") and the standard columns, empty.
 records::TestRecord empty_record(const dem::TestPlan& plan);
 
-// Adds the standard columns to an empty table.
+// Adds the standard columns to an empty table: records::kStandardColumns, in its order.
 void add_standard_columns(records::SeriesTable& table);
-// One row of the standard columns for a sample.
+// One row of the standard columns for a sample, in the order of records::kStandardColumns.
 std::vector<double> standard_row(const dem::Sample& s);
 
 records::Snapshot to_snapshot(const std::string& name, const dem::System& sys);

@@ -66,12 +66,6 @@ std::string name_error(const std::string& what, const std::string& name) {
          " characters from A-Z a-z 0-9 _ . + -, the first a letter, digit or _";
 }
 
-// "" when `mode` is one of kModes, else why not.
-std::string mode_error(const std::string& mode) {
-  if (is_mode(mode)) return "";
-  return "mode '" + common::printable(mode) + "' is not one of " + mode_list();
-}
-
 // Units are free text for labels ("Pa", "1/s", "kg/m^3", "µm"), but one line and short.
 inline constexpr std::size_t kMaxUnitLength = 64;
 
@@ -160,7 +154,7 @@ void check_test(const std::string& what, const TestRecord& t) {
   refuse_if("", name_error(what + " name", t.name));
   const std::string in = what + " '" + t.name + "': ";
   const std::string of = " of " + what + " '" + t.name + "'";
-  refuse_if(in, mode_error(t.mode));
+  refuse_if(in, mode_problem(t.mode));
   if (!t.start_state.empty()) refuse_if(in, name_error("start_state", t.start_state));
   check_attr_names("numbers" + of, t.numbers);
   check_attr_names("strings" + of, t.strings);
@@ -366,7 +360,7 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   TestRecord t;
   t.name = name;
   t.mode = h5::read_attr_string(g, "mode");
-  if (!is_mode(t.mode)) h5::fail("attribute 'mode' of " + g.path + ": " + mode_error(t.mode));
+  if (!is_mode(t.mode)) h5::fail("attribute 'mode' of " + g.path + ": " + mode_problem(t.mode));
   t.direction = h5::read_attr_double3(g, "direction");
   t.start_state = h5::read_attr_string(g, "start_state");
   if (!t.start_state.empty()) {

@@ -1,6 +1,5 @@
 #include "demcal/records/names.hpp"
 
-#include <algorithm>
 #include <stdexcept>
 
 #include "demcal/common/printable.hpp"
@@ -42,19 +41,6 @@ void check_name(std::string_view what, std::string_view name) {
                               "; names are 1 to " + std::to_string(kMaxNameLength) +
                               " characters from A-Z a-z 0-9 _ . + -, the first a letter, digit "
                               "or _");
-}
-
-bool is_mode(std::string_view mode) {
-  return std::find(kModes.begin(), kModes.end(), mode) != kModes.end();
-}
-
-std::string mode_list() {
-  std::string out;
-  for (std::size_t i = 0; i < kModes.size(); ++i) {
-    if (i > 0) out += i + 1 == kModes.size() ? " or " : ", ";
-    out += kModes[i];
-  }
-  return out;
 }
 
 }  // namespace demcal::records

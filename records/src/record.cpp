@@ -29,6 +29,10 @@ void SeriesTable::add_column(const std::string& name, const std::string& unit) {
   columns_.push_back(Series{name, unit, {}});
 }
 
+void SeriesTable::add_column(Column column) {
+  add_column(std::string(column_name(column)), std::string(column_unit(column)));
+}
+
 void SeriesTable::append_row(const std::vector<double>& row) {
   if (columns_.empty())
     throw std::invalid_argument("cannot append a row to a table without columns");
@@ -57,6 +61,14 @@ bool SeriesTable::has(const std::string& name) const {
   for (const Series& s : columns_)
     if (s.name == name) return true;
   return false;
+}
+
+bool SeriesTable::has(Column column) const {
+  return has(std::string(column_name(column)));
+}
+
+const Series& SeriesTable::at(Column column) const {
+  return at(std::string(column_name(column)));
 }
 
 const Series& SeriesTable::at(const std::string& name) const {

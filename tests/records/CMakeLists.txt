@@ -1,11 +1,25 @@
-# test_records: the record types, HDF5 round trips, crash safety of the writer, and the
-# reader's refusals. The tests damage files with the HDF5 C API directly, hence HDF5 here too.
+# test_records: the record types, the schema tables, HDF5 round trips, crash safety of the
+# writer, and the reader's refusals. The tests damage files with the HDF5 C API directly, hence
+# HDF5 here too. schema_test.cpp reads docs/data-format.md and the shipped data/paper.h5.
 find_package(HDF5 REQUIRED COMPONENTS C)
 demcal_add_test(records
   SOURCES
     record_test.cpp
+    schema_test.cpp
     hdf5_io_test.cpp
     hdf5_errors_test.cpp
     hostile_files_test.cpp
     quasi_static_test.cpp
   LIBS demcal::records HDF5::HDF5)
+target_compile_definitions(test_records PRIVATE DEMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                DEMCAL_SHIPPED_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+# test_records_writer: the writer of the standard columns (cli/src/record_convert.cpp) against
+# the schema, compiled from the executable's own source.
+demcal_add_test(records_writer
+  SOURCES
+    writer_test.cpp
+    ${PROJECT_SOURCE_DIR}/cli/src/record_convert.cpp
+  LIBS demcal_cli_config demcal::dem demcal::records)
+target_include_directories(test_records_writer PRIVATE "${PROJECT_BINARY_DIR}/generated")
+add_dependencies(test_records_writer demcal_version)

@@ -411,6 +411,20 @@ TEST_F(HostileFiles, UnknownModeIsRefused) {
   EXPECT_EQ(refusal(path), path +
                                ": attribute 'mode' of /tests/iso: mode 'iso`id`' is not one of "
                                "prepare, iso, uni, d2, d3 or custom");
+  // Every mode of the schema in capitals (case counts), in the checkpoint too: one line naming
+  // the file and the HDF5 path.
+  for (const ModeName& m : kModes) {
+    std::string upper(m.name);
+    for (char& c : upper)
+      if (c >= 'a' && c <= 'z') c = static_cast<char>(c - 'a' + 'A');
+    for (const std::string where : {"/tests/d2_nu0.700", "/checkpoint"}) {
+      const std::string file_name = upper + (where == "/checkpoint" ? "_cp.h5" : ".h5");
+      const std::string p =
+          edited([&](hid_t f) { set_string(f, where.c_str(), "mode", upper.c_str()); }, file_name);
+      EXPECT_EQ(refusal(p), p + ": attribute 'mode' of " + where + ": mode '" + upper +
+                                "' is not one of prepare, iso, uni, d2, d3 or custom");
+    }
+  }
 }
 
 TEST_F(HostileFiles, UnitsWithControlCharactersOrTooLongAreRefused) {
@@ -510,10 +524,10 @@ TEST_F(HostileFiles, WriterRefusesBadNamesModesAndUnits) {
 TEST_F(HostileFiles, NamesAtTheEdgesOfTheSetAreWrittenAndRead) {
   RunRecord run;
   int i = 0;
-  for (const std::string_view mode : kModes) {
+  for (const ModeName& m : kModes) {
     TestRecord t;
-    t.name = std::string(mode) + "_" + std::to_string(i++);
-    t.mode = std::string(mode);
+    t.name = std::string(m.name) + "_" + std::to_string(i++);
+    t.mode = std::string(m.name);
     run.tests.push_back(t);
   }
   run.tests[0].name = std::string(64, 'a');

@@ -31,10 +31,10 @@ class ReadError : public std::runtime_error {
 //
 // Refuses (before creating any file) a record that the layout cannot hold or the reader would
 // refuse: a test, snapshot, series column, start_state or checkpoint name that fails
-// name_problem() (names.hpp; an empty start_state is fine); a mode that fails is_mode(); a unit
-// of more than 64 bytes or with a control character; duplicate test or snapshot names; snapshot
-// arrays of unequal length; strings with a NUL character; a schema_version other than
-// kSchemaVersion.
+// name_problem() (names.hpp; an empty start_state is fine); a mode that fails is_mode()
+// (schema.hpp); a unit of more than 64 bytes or with a control character; duplicate test or
+// snapshot names; snapshot arrays of unequal length; strings with a NUL character; a
+// schema_version other than kSchemaVersion.
 //
 // An error of the system while writing (disk full, file too large, I/O error) is one line with
 // the file and the system's reason: "cannot write records file RUN.h5: RUN.h5.tmp: No space
@@ -69,7 +69,8 @@ struct ReadOptions {
 // deflate, shuffle and fletcher32, numeric datasets whose stored bytes cannot hold the values
 // they claim, and a file whose numeric datasets claim more than options.max_bytes. Names of
 // tests, snapshots, columns, start states and the checkpoint must pass name_problem() (names.hpp),
-// modes is_mode(), units be at most 64 bytes without control characters (docs/data-format.md).
+// modes is_mode() (schema.hpp), units be at most 64 bytes without control characters
+// (docs/data-format.md).
 //
 // Every failure, corrupt bytes included, is a ReadError. HDF5 itself can crash on a corrupt file
 // (it does not check every heap reference it follows), so the file is first read in a forked child

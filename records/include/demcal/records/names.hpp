@@ -1,12 +1,14 @@
 #pragma once
-// The character set of record names and the known test modes (docs/data-format.md, "Names";
-// docs/security.md). Names of tests, snapshots and series columns reach other languages (gnuplot
-// scripts, HTML, TOML, shell scripts, LAMMPS decks) through the report and the exports, so they
-// are checked where they enter: the config reader, the records reader and the importers.
-#include <array>
+// The character set of record names (docs/data-format.md, "Names"; docs/security.md). The test
+// modes are in schema.hpp, included here for is_mode() and mode_list(). Names of tests, snapshots
+// and series columns reach other languages (gnuplot scripts, HTML, TOML, shell scripts, LAMMPS
+// decks) through the report and the exports, so they are checked where they enter: the config
+// reader, the records reader and the importers.
 #include <cstddef>
 #include <string>
 #include <string_view>
+
+#include "demcal/records/schema.hpp"
 
 namespace demcal::records {
 
@@ -24,12 +26,5 @@ inline constexpr std::size_t kMaxNameLength = 64;
 // Throws std::invalid_argument("<what> '<name>' <why>; names are ...") when `name` is not valid;
 // the name is quoted with common::printable().
 void check_name(std::string_view what, std::string_view name);
-
-// The test modes of the schema, in programme order.
-inline constexpr std::array<std::string_view, 6> kModes = {"prepare", "iso", "uni",
-                                                           "d2",      "d3",  "custom"};
-[[nodiscard]] bool is_mode(std::string_view mode);
-// "prepare, iso, uni, d2, d3 or custom", for messages.
-[[nodiscard]] std::string mode_list();
 
 }  // namespace demcal::records

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "demcal/records/schema.hpp"
+
 namespace demcal::records {
 
 // Version of the HDF5 layout written by this build. Readers refuse other major versions.
@@ -29,6 +31,8 @@ class SeriesTable {
  public:
   // Adds an empty column; throws std::invalid_argument if the name exists or rows were added.
   void add_column(const std::string& name, const std::string& unit);
+  // A standard column (schema.hpp) with its name and unit.
+  void add_column(Column column);
   // Appends one row; values in column order; throws std::invalid_argument if the size differs
   // from the column count or the table has no columns.
   void append_row(const std::vector<double>& row);
@@ -39,8 +43,10 @@ class SeriesTable {
   [[nodiscard]] std::size_t rows() const;
   [[nodiscard]] const std::vector<Series>& columns() const { return columns_; }
   [[nodiscard]] bool has(const std::string& name) const;
+  [[nodiscard]] bool has(Column column) const;
   // The column by name; throws std::out_of_range naming the missing column.
   [[nodiscard]] const Series& at(const std::string& name) const;
+  [[nodiscard]] const Series& at(Column column) const;
   // Drops rows from index n on (used when resuming from a checkpoint); n >= rows() does nothing.
   void truncate(std::size_t n);
 
@@ -63,7 +69,7 @@ struct Snapshot {
 
 struct TestRecord {
   std::string name;                   // e.g. "iso", "uni", "d2_nu0.700"
-  std::string mode;                   // "prepare", "iso", "uni", "d2", "d3", "custom"
+  std::string mode;                   // the name of a Mode (schema.hpp): "iso", "d2", ...
   std::array<double, 3> direction{};  // strain-rate direction, positive = compression
   std::string start_state;            // name of the snapshot the test starts from ("" = gas)
   bool complete = false;
@@ -71,6 +77,9 @@ struct TestRecord {
   std::map<std::string, std::string> strings;  // stage list, warnings, free text
   SeriesTable series;
   std::vector<Snapshot> snapshots;  // states saved during and at the end of the test
+
+  // Whether `mode` is the name of m (false for a string that names no mode).
+  [[nodiscard]] bool has_mode(Mode m) const { return mode == to_string(m); }
 };
 
 // The quasi-static thresholds of the run's config ([quasi_static], docs/config.md): samples with a
