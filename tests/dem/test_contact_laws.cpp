@@ -18,6 +18,7 @@
 #include <map>
 #include <numbers>
 #include <random>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -25,10 +26,12 @@
 #include <utility>
 #include <vector>
 
+#include "demcal/dem/cell.hpp"
 #include "demcal/dem/contact_history.hpp"
 #include "demcal/dem/contact_laws.hpp"
 #include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/material.hpp"
+#include "demcal/dem/neighbor_list.hpp"
 #include "demcal/dem/particles.hpp"
 
 namespace demcal::dem {
@@ -761,6 +764,57 @@ TEST(ContactHistory, RefusesMismatchedParticles) {
   none.reset(a.offsets, a.neighbors);
   none.rebuild(a.offsets, a.neighbors);
   EXPECT_EQ(none.pair_count(), 2u);
+}
+
+// End to end with the engine's list: histories keyed by the particles' identities (odd and even
+// functions of the pair) survive a displacement, a spatial sort (Particles::permute into
+// NeighborList::spatial_order) and the rebuild after it.
+TEST(ContactHistory, FollowsTheNeighbourListAcrossASpatialSort) {
+  const std::vector<double> signs(FullLaw::kSwapSigns.begin(), FullLaw::kSwapSigns.end());
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double L = 12.0;
+  Particles p;
+  for (int k = 0; k < 400; ++k) p.add(L * u(rng), L * u(rng), L * u(rng), 0.4 + 0.2 * u(rng), 1.0);
+  const PeriodicCell cell(Vec3::Constant(L));
+  NeighborList nl(0.3);
+  nl.build(p, cell);
+  std::vector<double> id(p.size());
+  for (std::size_t k = 0; k < id.size(); ++k) id[k] = static_cast<double>(k);
+  ContactHistory store(signs.size(), signs);
+  store.reset(nl);
+  std::set<Pair> held;  // old index pairs with a history
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) {
+      if (k % 5 == 0) continue;  // not touching
+      const std::uint32_t j = nl.neighbors()[k];
+      double* h = store.pair(k);
+      for (int s = 0; s < 3; ++s) h[s] = id[i] - id[j];  // odd, as the tangential spring
+      for (int s = 3; s < 7; ++s) h[s] = id[i] + id[j];  // even, as rolling and twisting
+      held.emplace(i, j);
+    }
+  for (auto* x : {&p.x, &p.y, &p.z})
+    for (double& v : *x) v = std::fmod(v + 0.2 * (u(rng) - 0.5) + L, L);
+  const std::vector<std::size_t> order = nl.spatial_order(p, cell);
+  p.permute(order);
+  std::vector<double> moved(id.size());
+  for (std::size_t k = 0; k < id.size(); ++k) moved[k] = id[order[k]];
+  nl.build(p, cell);
+  store.permute_rebuild(order, nl);
+  int carried = 0, swapped_pairs = 0;
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t k = nl.offsets()[i]; k < nl.offsets()[i + 1]; ++k) {
+      const std::uint32_t j = nl.neighbors()[k];
+      const auto a = static_cast<std::uint32_t>(moved[i]), b = static_cast<std::uint32_t>(moved[j]);
+      const bool had = held.count({std::min(a, b), std::max(a, b)}) > 0;
+      const double* h = store.pair(k);
+      for (int s = 0; s < 7; ++s)
+        EXPECT_EQ(h[s], !had ? 0.0 : s < 3 ? moved[i] - moved[j] : moved[i] + moved[j]);
+      carried += had;
+      swapped_pairs += had && a > b;
+    }
+  EXPECT_GT(carried, 200);
+  EXPECT_GT(swapped_pairs, 50);
 }
 
 // ---- LAMMPS `pair_style granular` on the same contact.
