@@ -149,7 +149,7 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
     if (!fitted || defined < 2) {
       continue;
     }
-    if (first.mode == "iso") {
+    if (first.mode == records::to_string(records::Mode::kIso)) {
       t.start = std::numeric_limits<double>::quiet_NaN();
     } else if (n_start > 0) {
       t.start = sum / n_start;
@@ -372,7 +372,8 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
   std::map<std::string, std::vector<const StateSample*>> sets;
   for (const auto& s : data.states) {
     sets[s.mode].push_back(&s);
-    if (s.end_state && (s.mode == "d2" || s.mode == "d3")) {
+    if (s.end_state && (s.mode == records::to_string(records::Mode::kD2) ||
+                        s.mode == records::to_string(records::Mode::kD3))) {
       sets[s.mode + "_end"].push_back(&s);
     }
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string_view>
 
 namespace demcal::calibration {
 
@@ -20,6 +21,7 @@ std::string Num(double v) {
   return os.str();
 }
 
+// The column `name` of the test, or a DataError naming it.
 const std::vector<double>& Column(const records::TestRecord& t, const std::string& name) {
   if (!t.series.has(name)) {
     throw DataError("test '" + t.name + "': the records have no column '" + name +
@@ -27,13 +29,16 @@ const std::vector<double>& Column(const records::TestRecord& t, const std::strin
   }
   return t.series.at(name).values;
 }
+const std::vector<double>& Column(const records::TestRecord& t, records::Column column) {
+  return Column(t, std::string(records::column_name(column)));
+}
 
 // A NaN or an infinity where the fit needs a number.
-[[noreturn]] void NanError(const records::TestRecord& t, const std::string& column, std::size_t row,
+[[noreturn]] void NanError(const records::TestRecord& t, std::string_view column, std::size_t row,
                            double value) {
   const std::string what = std::isnan(value) ? "NaN" : value > 0 ? "Inf" : "-Inf";
-  throw DataError("test '" + t.name + "', column '" + column + "', row " + std::to_string(row) +
-                  ": value is " + what +
+  throw DataError("test '" + t.name + "', column '" + std::string(column) + "', row " +
+                  std::to_string(row) + ": value is " + what +
                   " (set selection.nan_policy = \"skip\" to drop such rows)");
 }
 
@@ -46,19 +51,19 @@ bool SelectionOptions::IsValid(std::string* error) const {
     }
     return false;
   };
-  static const std::vector<std::string> kModes = {"prepare", "iso", "uni", "d2", "d3", "custom"};
   if (modes.empty()) {
     return fail("selection.modes: give at least one mode");
   }
   for (const auto& m : modes) {
-    if (!Contains(kModes, m)) {
-      return fail("selection.modes: unknown mode \"" + m +
-                  "\" (expected iso, uni, d2, d3, custom or prepare)");
+    if (!records::is_mode(m)) {
+      return fail("selection.modes: unknown mode \"" + m + "\" (expected " + records::mode_list() +
+                  ")");
     }
   }
   for (const auto& m : anisotropy_modes) {
-    if (!Contains(kModes, m)) {
-      return fail("selection.anisotropy_modes: unknown mode \"" + m + "\"");
+    if (!records::is_mode(m)) {
+      return fail("selection.anisotropy_modes: unknown mode \"" + m + "\" (expected " +
+                  records::mode_list() + ")");
     }
   }
   if (branch != "both" && branch != "compression" && branch != "decompression") {
@@ -129,8 +134,8 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       if (!t.complete || !Contains(o.modes, t.mode) || t.series.rows() == 0) {
         continue;
       }
-      const auto& nu = Column(t, "nu");
-      const auto& p = Column(t, "p_star");
+      const auto& nu = Column(t, records::Column::kNu);
+      const auto& p = Column(t, records::Column::kPStar);
       for (std::size_t i = 0; i < nu.size(); ++i) {
         if (std::isfinite(nu[i]) && std::isfinite(p[i]) && p[i] > o.jammed_p_star) {
           lowest = std::min(lowest, nu[i]);
@@ -154,20 +159,21 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       continue;
     }
     const std::size_t rows = t.series.rows();
-    if (rows == 0 || t.mode == "prepare") {
+    if (rows == 0 || t.has_mode(records::Mode::kPrepare)) {
       continue;
     }
-    const bool iso_like = t.mode == "iso" || t.mode == "uni";
-    const auto& nu = Column(t, "nu");
-    const auto& stage = Column(t, "stage");
-    const auto& C_star = Column(t, "C_star");
-    const auto& phi_r = Column(t, "phi_r");
-    const auto& p_star = Column(t, "p_star");
+    const bool iso_like = t.has_mode(records::Mode::kIso) || t.has_mode(records::Mode::kUni);
+    const auto& nu = Column(t, records::Column::kNu);
+    const auto& stage = Column(t, records::Column::kStage);
+    const auto& C_star = Column(t, records::Column::kCStar);
+    const auto& phi_r = Column(t, records::Column::kPhiR);
+    const auto& p_star = Column(t, records::Column::kPStar);
     const std::vector<double>* inertial =
-        o.max_inertial_number > 0.0 ? &Column(t, "inertial_number") : nullptr;
+        o.max_inertial_number > 0.0 ? &Column(t, records::Column::kInertialNumber) : nullptr;
     const std::vector<double>* kinetic =
-        o.max_kinetic_ratio > 0.0 ? &Column(t, "kinetic_ratio") : nullptr;
-    const std::vector<double>* rate = o.relaxed_only ? &Column(t, "strain_rate") : nullptr;
+        o.max_kinetic_ratio > 0.0 ? &Column(t, records::Column::kKineticRatio) : nullptr;
+    const std::vector<double>* rate =
+        o.relaxed_only ? &Column(t, records::Column::kStrainRate) : nullptr;
 
     // Per-row rules shared by both blocks; returns false (and counts why) for a dropped row.
     auto quasi_static_ok = [&](std::size_t i, bool count) {
@@ -175,7 +181,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
         const double v = (*inertial)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, "inertial_number", i, v);
+            NanError(t, records::column_name(records::Column::kInertialNumber), i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -189,7 +195,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
         const double v = (*kinetic)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, "kinetic_ratio", i, v);
+            NanError(t, records::column_name(records::Column::kKineticRatio), i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -205,13 +211,14 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
     // The jamming branch of each row (StateSample::jamming_branch): the last volume-changing
     // branch of the test, counted on every row (also the rows the rules drop).
     std::string last_branch;
-    const std::vector<double>* eps_dev_all =
-        t.series.has("eps_dev") ? &t.series.at("eps_dev").values : nullptr;
+    const std::vector<double>* eps_dev_all = t.series.has(records::Column::kEpsDev)
+                                                 ? &t.series.at(records::Column::kEpsDev).values
+                                                 : nullptr;
     for (std::size_t i = 0; i < rows; ++i) {
       ++sum.rows_seen;
       if (!std::isfinite(nu[i])) {
         if (!skip_nan) {
-          NanError(t, "nu", i, nu[i]);
+          NanError(t, records::column_name(records::Column::kNu), i, nu[i]);
         }
         ++sum.dropped_nan;
         continue;
@@ -241,7 +248,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       if (s.branch != "constant_volume") {
         last_branch = s.branch;
       }
-      if (t.mode == "iso") {
+      if (t.has_mode(records::Mode::kIso)) {
         s.jamming_branch = last_branch.empty() ? "compression" : last_branch;
       } else {
         s.jamming_branch = last_branch.empty() ? t.name : t.name + "." + last_branch;
@@ -266,11 +273,12 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
         }
       }
       bool has_nan = false;
-      for (const auto& [name, col] : {std::pair{"C_star", &C_star}, std::pair{"phi_r", &phi_r},
-                                      std::pair{"p_star", &p_star}}) {
+      for (const auto& [column, col] :
+           {std::pair{records::Column::kCStar, &C_star}, std::pair{records::Column::kPhiR, &phi_r},
+            std::pair{records::Column::kPStar, &p_star}}) {
         if (!std::isfinite((*col)[i])) {
           if (!skip_nan) {
-            NanError(t, name, i, (*col)[i]);
+            NanError(t, records::column_name(column), i, (*col)[i]);
           }
           has_nan = true;
         }
@@ -293,7 +301,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
     if (!Contains(o.anisotropy_modes, t.mode)) {
       continue;
     }
-    const auto& eps_dev = Column(t, "eps_dev");
+    const auto& eps_dev = Column(t, records::Column::kEpsDev);
     const auto& sc = Column(t, o.stress_column);
     const auto& fc = Column(t, o.fabric_column);
     double max_stage = 0.0;
@@ -323,9 +331,10 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       if (i >= first && stage[i] != shear_stage) {
         break;
       }
-      for (const auto& [name, col] :
-           {std::pair{"eps_dev", &eps_dev}, std::pair{o.stress_column.c_str(), &sc},
-            std::pair{o.fabric_column.c_str(), &fc}}) {
+      for (const auto& [name, col] : {std::pair<std::string_view, const std::vector<double>*>{
+                                          records::column_name(records::Column::kEpsDev), &eps_dev},
+                                      {o.stress_column, &sc},
+                                      {o.fabric_column, &fc}}) {
         if (!std::isfinite((*col)[i]) && !skip_nan) {
           NanError(t, name, i, (*col)[i]);
         }

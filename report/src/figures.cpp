@@ -24,7 +24,10 @@ namespace demcal::report::detail {
 namespace {
 
 namespace dc = demcal::constitutive;
+using records::Mode;
 using records::TestRecord;
+// The records' standard columns (records/schema.hpp).
+using RC = records::Column;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -40,8 +43,8 @@ constexpr const char* kPrepareColour = "#7f7f7f";
 constexpr const char* kCustomColour = "#9467bd";
 constexpr const char* kPaperColour = "#888888";
 
-const std::vector<double>* Col(const TestRecord& t, const std::string& name) {
-  return t.series.has(name) ? &t.series.at(name).values : nullptr;
+const std::vector<double>* Col(const TestRecord& t, RC column) {
+  return t.series.has(column) ? &t.series.at(column).values : nullptr;
 }
 
 double At(const std::vector<double>* c, std::size_t k) {
@@ -54,28 +57,44 @@ std::string NuLabel(double nu) {
   return buf.data();
 }
 
+// Colour and legend title of a test's mode; a string that names no mode is drawn as custom.
+struct ModeStyle {
+  const char* colour;
+  const char* title;
+};
+ModeStyle StyleOf(const std::string& mode) {
+  switch (records::find_mode(mode).value_or(Mode::kCustom)) {
+    case Mode::kPrepare:
+      return {kPrepareColour, "preparation"};
+    case Mode::kIso:
+      return {kIsoColour, "ISO"};
+    case Mode::kUni:
+      return {kUniColour, "UNI"};
+    case Mode::kD2:
+      return {kD2Colour, "D2"};
+    case Mode::kD3:
+      return {kD3Colour, "D3"};
+    case Mode::kCustom:
+      break;
+  }
+  return {kCustomColour, "custom"};
+}
 std::string ModeColour(const std::string& mode) {
-  if (mode == "prepare") return kPrepareColour;
-  if (mode == "iso") return kIsoColour;
-  if (mode == "uni") return kUniColour;
-  if (mode == "d2") return kD2Colour;
-  if (mode == "d3") return kD3Colour;
-  return kCustomColour;
+  return StyleOf(mode).colour;
+}
+std::string ModeTitle(const std::string& mode) {
+  return StyleOf(mode).title;
 }
 
-std::string ModeTitle(const std::string& mode) {
-  if (mode == "prepare") return "preparation";
-  if (mode == "iso") return "ISO";
-  if (mode == "uni") return "UNI";
-  if (mode == "d2") return "D2";
-  if (mode == "d3") return "D3";
-  return "custom";
+// The name of a state set of figures 2 and 3: the mode's name and a suffix ("iso_load").
+std::string SetName(Mode mode, std::string_view suffix) {
+  return std::string(records::to_string(mode)).append(suffix);
 }
 
 // Rows of the shear stage of a deviatoric test: stage >= 1 when a stage column says so, else all.
 std::vector<std::size_t> ShearRows(const TestRecord& t) {
   std::vector<std::size_t> rows;
-  const auto* stage = Col(t, "stage");
+  const auto* stage = Col(t, RC::kStage);
   const std::size_t n = t.series.rows();
   bool staged = false;
   if (stage) {
@@ -92,9 +111,9 @@ std::vector<std::size_t> ShearRows(const TestRecord& t) {
 std::vector<bool> LoadingFlags(const TestRecord& t) {
   const std::size_t n = t.series.rows();
   std::vector<bool> loading(n, true);
-  if (const auto* stage = Col(t, "stage")) {
+  if (const auto* stage = Col(t, RC::kStage)) {
     for (std::size_t k = 0; k < n; ++k) loading[k] = (*stage)[k] < 0.5;
-  } else if (const auto* nu = Col(t, "nu"); nu && !nu->empty()) {
+  } else if (const auto* nu = Col(t, RC::kNu); nu && !nu->empty()) {
     const auto top =
         static_cast<std::size_t>(std::max_element(nu->begin(), nu->end()) - nu->begin());
     for (std::size_t k = top + 1; k < n; ++k) loading[k] = false;
@@ -104,12 +123,12 @@ std::vector<bool> LoadingFlags(const TestRecord& t) {
 
 // The scalar stress ratio and fabric anisotropy columns, signed where available.
 const std::vector<double>* StressRatio(const TestRecord& t) {
-  if (const auto* c = Col(t, "s_signed")) return c;
-  return Col(t, "s");
+  if (const auto* c = Col(t, RC::kSSigned)) return c;
+  return Col(t, RC::kS);
 }
 const std::vector<double>* Fabric(const TestRecord& t) {
-  if (const auto* c = Col(t, "F_signed")) return c;
-  return Col(t, "F_ratio");
+  if (const auto* c = Col(t, RC::kFSigned)) return c;
+  return Col(t, RC::kFRatio);
 }
 
 // The gnuplot script of one figure: a preamble that renders every format of `formats`, the
@@ -260,10 +279,10 @@ class Builder {
         model_(ctx.params->Coefficients()),
         paper_(dc::ModelParameters().Coefficients()) {
     for (const TestRecord* t : ctx.tests) {
-      if (t->mode == "iso") iso_.push_back(t);
-      if (t->mode == "uni") uni_.push_back(t);
-      if (t->mode == "d2") d2_.push_back(t);
-      if (t->mode == "d3") d3_.push_back(t);
+      if (t->has_mode(Mode::kIso)) iso_.push_back(t);
+      if (t->has_mode(Mode::kUni)) uni_.push_back(t);
+      if (t->has_mode(Mode::kD2)) d2_.push_back(t);
+      if (t->has_mode(Mode::kD3)) d3_.push_back(t);
     }
     auto by_nu = [](const TestRecord* a, const TestRecord* b) {
       return ShearStartNu(*a) < ShearStartNu(*b);
@@ -276,10 +295,10 @@ class Builder {
     NuTime();
     CoordinationFigure();
     PressureFigure();
-    Anisotropy("d2", d2_, false, "4a");
-    Anisotropy("d3", d3_, false, "4b");
-    Anisotropy("d2", d2_, true, "5a");
-    Anisotropy("d3", d3_, true, "5b");
+    Anisotropy(Mode::kD2, d2_, false, "4a");
+    Anisotropy(Mode::kD3, d3_, false, "4b");
+    Anisotropy(Mode::kD2, d2_, true, "5a");
+    Anisotropy(Mode::kD3, d3_, true, "5b");
     UniPrediction();
     JammingDensityFigure();
     return std::move(out_);
@@ -298,7 +317,7 @@ class Builder {
 
   static double ShearStartNu(const TestRecord& t) {
     const auto rows = ShearRows(t);
-    return rows.empty() ? kNaN : At(Col(t, "nu"), rows.front());
+    return rows.empty() ? kNaN : At(Col(t, RC::kNu), rows.front());
   }
 
   double ModelCStar(double nu, const dc::IsotropicCoefficients<double>& c) const {
@@ -321,41 +340,44 @@ class Builder {
   std::vector<StatePoint> States() const {
     std::vector<StatePoint> pts;
     for (const auto& [mode, tests] :
-         {std::pair<std::string, const std::vector<const TestRecord*>*>{"iso", &iso_},
-          {"uni", &uni_}}) {
+         {std::pair<Mode, const std::vector<const TestRecord*>*>{Mode::kIso, &iso_},
+          {Mode::kUni, &uni_}}) {
       for (const TestRecord* t : *tests) {
         const auto loading = LoadingFlags(*t);
         for (std::size_t k = 0; k < t->series.rows(); ++k) {
-          pts.push_back({mode + (loading[k] ? "_load" : "_unload"), t, k});
+          pts.push_back({SetName(mode, loading[k] ? "_load" : "_unload"), t, k});
         }
       }
     }
     for (const auto& [mode, tests] :
-         {std::pair<std::string, const std::vector<const TestRecord*>*>{"d2", &d2_},
-          {"d3", &d3_}}) {
+         {std::pair<Mode, const std::vector<const TestRecord*>*>{Mode::kD2, &d2_},
+          {Mode::kD3, &d3_}}) {
       for (const TestRecord* t : *tests) {
-        if (t->series.rows() > 0) pts.push_back({mode + "_end", t, t->series.rows() - 1});
+        if (t->series.rows() > 0) pts.push_back({SetName(mode, "_end"), t, t->series.rows() - 1});
       }
     }
     return pts;
   }
 
   static std::vector<std::pair<std::string, std::string>> StateSets() {
-    return {{"iso_load", "ISO loading"}, {"iso_unload", "ISO unloading"},
-            {"uni_load", "UNI loading"}, {"uni_unload", "UNI unloading"},
-            {"d2_end", "D2 end states"}, {"d3_end", "D3 end states"}};
+    return {{SetName(Mode::kIso, "_load"), "ISO loading"},
+            {SetName(Mode::kIso, "_unload"), "ISO unloading"},
+            {SetName(Mode::kUni, "_load"), "UNI loading"},
+            {SetName(Mode::kUni, "_unload"), "UNI unloading"},
+            {SetName(Mode::kD2, "_end"), "D2 end states"},
+            {SetName(Mode::kD3, "_end"), "D3 end states"}};
   }
   static void SetStyle(const std::string& set, std::string* colour, int* pt, double* ps) {
     *ps = 0.7;
-    if (set.starts_with("iso")) *colour = kIsoColour;
-    if (set.starts_with("uni")) *colour = kUniColour;
+    if (set.starts_with(records::to_string(Mode::kIso))) *colour = kIsoColour;
+    if (set.starts_with(records::to_string(Mode::kUni))) *colour = kUniColour;
     *pt = set.ends_with("_unload") ? 6 : 7;
-    if (set == "d2_end") {
+    if (set == SetName(Mode::kD2, "_end")) {
       *colour = kD2Colour;
       *pt = 9;
       *ps = 1.8;
     }
-    if (set == "d3_end") {
+    if (set == SetName(Mode::kD3, "_end")) {
       *colour = kD3Colour;
       *pt = 5;
       *ps = 1.4;
@@ -386,8 +408,8 @@ class Builder {
   double MaxNu() const {
     double hi = 0.0;
     for (const TestRecord* t : ctx_.tests) {
-      if (t->mode == "prepare") continue;
-      if (const auto* nu = Col(*t, "nu")) {
+      if (t->has_mode(Mode::kPrepare)) continue;
+      if (const auto* nu = Col(*t, RC::kNu)) {
         for (const double v : *nu) {
           if (std::isfinite(v)) hi = std::max(hi, v);
         }
@@ -399,8 +421,8 @@ class Builder {
   double MinNu() const {
     double lo = 1.0;
     for (const TestRecord* t : ctx_.tests) {
-      if (t->mode == "prepare") continue;
-      if (const auto* nu = Col(*t, "nu")) {
+      if (t->has_mode(Mode::kPrepare)) continue;
+      if (const auto* nu = Col(*t, RC::kNu)) {
         for (const double v : *nu) {
           if (std::isfinite(v)) lo = std::min(lo, v);
         }
@@ -425,7 +447,7 @@ class Builder {
   void NuTime() {
     std::vector<const TestRecord*> tests;
     for (const TestRecord* t : ctx_.tests) {
-      if (Col(*t, "time") && Col(*t, "nu") && t->series.rows() > 0) tests.push_back(t);
+      if (Col(*t, RC::kTime) && Col(*t, RC::kNu) && t->series.rows() > 0) tests.push_back(t);
     }
     if (tests.empty()) {
       out_.skipped.push_back("figure 1 (nu against time): no test with time and nu columns");
@@ -446,8 +468,8 @@ class Builder {
     std::vector<double> bounds;                     // programme time of each test's start
     double offset = 0.0;
     for (const TestRecord* t : tests) {
-      const auto& time = *Col(*t, "time");
-      const auto& nu = *Col(*t, "nu");
+      const auto& time = *Col(*t, RC::kTime);
+      const auto& nu = *Col(*t, RC::kNu);
       const double t0 = time.front();
       offset_of[t] = offset - t0;
       bounds.push_back(offset);
@@ -466,9 +488,9 @@ class Builder {
     // Marks: the start states of deviatoric tests, in the test that saved them, and the starts.
     std::set<std::string> marked;
     for (const TestRecord* t : tests) {
-      if (t->mode != "d2" && t->mode != "d3") continue;
+      if (!t->has_mode(Mode::kD2) && !t->has_mode(Mode::kD3)) continue;
       marks.Row(t->name).Cell("test_start").Cell(t->name).Cell(t->name);
-      marks.Cell(offset_of[t] + Col(*t, "time")->front()).Cell(Col(*t, "nu")->front());
+      marks.Cell(offset_of[t] + Col(*t, RC::kTime)->front()).Cell(Col(*t, RC::kNu)->front());
       if (t->start_state.empty() || !marked.insert(t->start_state).second) continue;
       for (const TestRecord* owner : tests) {
         for (const auto& snap : Original(owner)->snapshots) {
@@ -527,9 +549,9 @@ class Builder {
     const std::string id = "fig2_cstar_nu";
     Csv data(id + ".csv", {"set", "test", "row", "nu", "C_star", "p_star"});
     for (const auto& p : States()) {
-      const auto* cs = Col(*p.test, "C_star");
-      const double nu = At(Col(*p.test, "nu"), p.row);
-      const double ps = At(Col(*p.test, "p_star"), p.row);
+      const auto* cs = Col(*p.test, RC::kCStar);
+      const double nu = At(Col(*p.test, RC::kNu), p.row);
+      const double ps = At(Col(*p.test, RC::kPStar), p.row);
       const double c = At(cs, p.row);
       if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) continue;
       data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
@@ -595,9 +617,9 @@ class Builder {
              {"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
     std::vector<double> abs_res;
     for (const auto& p : States()) {
-      const auto* pc = Col(*p.test, "p_star");
-      if (!pc || !Col(*p.test, "nu")) continue;
-      const double nu = At(Col(*p.test, "nu"), p.row);
+      const auto* pc = Col(*p.test, RC::kPStar);
+      if (!pc || !Col(*p.test, RC::kNu)) continue;
+      const double nu = At(Col(*p.test, RC::kNu), p.row);
       const double ps = At(pc, p.row);
       const double model = ModelPStar(nu, model_.iso);
       double res = kNaN;
@@ -660,16 +682,17 @@ class Builder {
   }
 
   // Figures 4 and 5: s (fabric == false) or F_d (true) against eps_dev for one mode.
-  void Anisotropy(const std::string& mode, const std::vector<const TestRecord*>& tests, bool fabric,
+  void Anisotropy(Mode d_mode, const std::vector<const TestRecord*>& tests, bool fabric,
                   const std::string& number) {
+    const std::string mode(records::to_string(d_mode));
     const std::string what = fabric ? "fabric anisotropy" : "stress ratio";
-    const std::string mode_up = mode == "d2" ? "D2" : "D3";
+    const std::string mode_up = ModeTitle(mode);
     const std::string id =
         "fig" + number + (fabric ? "_F_" : "_s_") + mode;  // fig4a_s_d2, fig5b_F_d3
     const std::string ycol = fabric ? "F_signed" : "s_signed";
     std::vector<const TestRecord*> usable;
     for (const TestRecord* t : tests) {
-      if (Col(*t, "eps_dev") && (fabric ? Fabric(*t) : StressRatio(*t)) && Col(*t, "nu") &&
+      if (Col(*t, RC::kEpsDev) && (fabric ? Fabric(*t) : StressRatio(*t)) && Col(*t, RC::kNu) &&
           !ShearRows(*t).empty()) {
         usable.push_back(t);
       }
@@ -681,12 +704,13 @@ class Builder {
     }
     Csv data(id + ".csv", {"test", "test_index", "nu", "row", "eps_dev", ycol});
     Csv model(id + "_model.csv", {"test", "test_index", "nu", "eps_dev", ycol + "_model"});
-    const dc::Vector3 mode_dir = dc::ModeDirection(mode == "d2" ? dc::Mode::kD2 : dc::Mode::kD3);
+    const dc::Vector3 mode_dir =
+        dc::ModeDirection(d_mode == Mode::kD2 ? dc::Mode::kD2 : dc::Mode::kD3);
     for (const TestRecord* t : usable) {
       // The test's own direction, which s_signed and F_signed are signed along.
       const dc::Vector3 dir = dc::DeviatoricNorm(t->direction) > 0.0 ? t->direction : mode_dir;
       const auto rows = ShearRows(*t);
-      const auto& eps = *Col(*t, "eps_dev");
+      const auto& eps = *Col(*t, RC::kEpsDev);
       const auto& y = fabric ? *Fabric(*t) : *StressRatio(*t);
       const double nu0 = ShearStartNu(*t);
       const double e0 = eps[rows.front()];
@@ -753,7 +777,7 @@ class Builder {
     double e_top = 0.0;
     for (const TestRecord* t : usable) {
       for (const std::size_t k : ShearRows(*t)) {
-        const double e = Col(*t, "eps_dev")->at(k);
+        const double e = Col(*t, RC::kEpsDev)->at(k);
         if (std::isfinite(e)) e_top = std::max(e_top, e);
       }
     }
@@ -926,7 +950,7 @@ class Builder {
   void UniPrediction() {
     const TestRecord* t = nullptr;
     for (const TestRecord* u : uni_) {
-      if (Col(*u, "nu") && Col(*u, "p_star") && Col(*u, "eps_dev") && StressRatio(*u) &&
+      if (Col(*u, RC::kNu) && Col(*u, RC::kPStar) && Col(*u, RC::kEpsDev) && StressRatio(*u) &&
           u->series.rows() > 1) {
         t = u;
         break;
@@ -939,9 +963,9 @@ class Builder {
       return;
     }
     const std::string id = "fig6_uni_prediction";
-    const auto& nu = *Col(*t, "nu");
-    const auto& ps = *Col(*t, "p_star");
-    const auto& eps = *Col(*t, "eps_dev");
+    const auto& nu = *Col(*t, RC::kNu);
+    const auto& ps = *Col(*t, RC::kPStar);
+    const auto& eps = *Col(*t, RC::kEpsDev);
     const auto& sr = *StressRatio(*t);
     const auto loading = LoadingFlags(*t);
     Csv data(id + ".csv", {"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
@@ -1084,11 +1108,14 @@ class Builder {
     int unjammed = 0, undefined = 0;
     double path_top = 0.0;
     for (const TestRecord* t : ctx_.tests) {
-      if (t->mode != "iso" && t->mode != "uni" && t->mode != "d2" && t->mode != "d3") continue;
-      const auto* nu = Col(*t, "nu");
-      const auto* ps = Col(*t, "p_star");
+      if (!t->has_mode(Mode::kIso) && !t->has_mode(Mode::kUni) && !t->has_mode(Mode::kD2) &&
+          !t->has_mode(Mode::kD3)) {
+        continue;
+      }
+      const auto* nu = Col(*t, RC::kNu);
+      const auto* ps = Col(*t, RC::kPStar);
       if (!nu || !ps) continue;
-      const auto* eps = Col(*t, "eps_dev");
+      const auto* eps = Col(*t, RC::kEpsDev);
       const std::size_t n = t->series.rows();
       std::vector<double> path(n, 0.0), measured(n, kNaN);
       for (std::size_t k = 0; k < n; ++k) {
@@ -1121,7 +1148,7 @@ class Builder {
         data.Cell((*nu)[k]).Cell((*ps)[k]).Cell(path[k]).Cell(measured[k]);
       }
       double nu_c = model_.iso.nu_c;
-      if (evolving && t->mode != "iso") {
+      if (evolving && !t->has_mode(Mode::kIso)) {
         double sum = 0.0;
         int count = 0;
         for (std::size_t k = start; k < n && path[k] == path[start]; ++k) {
@@ -1206,15 +1233,16 @@ class Builder {
 };
 
 // The columns of test t that the figures read, of those it has.
-std::vector<std::string> FigureColumns(const TestRecord& t) {
-  std::vector<std::string> cols = {"time", "nu", "stage"};
-  const bool sheared = t.mode == "uni" || t.mode == "d2" || t.mode == "d3";
-  if (t.mode == "iso" || sheared) cols.insert(cols.end(), {"p_star", "C_star"});
-  if (sheared) cols.insert(cols.end(), {"eps_dev", t.series.has("s_signed") ? "s_signed" : "s"});
-  if (t.mode == "d2" || t.mode == "d3") {
-    cols.push_back(t.series.has("F_signed") ? "F_signed" : "F_ratio");
+std::vector<RC> FigureColumns(const TestRecord& t) {
+  std::vector<RC> cols = {RC::kTime, RC::kNu, RC::kStage};
+  const bool deviatoric = t.has_mode(Mode::kD2) || t.has_mode(Mode::kD3);
+  const bool sheared = t.has_mode(Mode::kUni) || deviatoric;
+  if (t.has_mode(Mode::kIso) || sheared) cols.insert(cols.end(), {RC::kPStar, RC::kCStar});
+  if (sheared) {
+    cols.insert(cols.end(), {RC::kEpsDev, t.series.has(RC::kSSigned) ? RC::kSSigned : RC::kS});
   }
-  std::erase_if(cols, [&t](const std::string& c) { return !t.series.has(c); });
+  if (deviatoric) cols.push_back(t.series.has(RC::kFSigned) ? RC::kFSigned : RC::kFRatio);
+  std::erase_if(cols, [&t](RC c) { return !t.series.has(c); });
   return cols;
 }
 
@@ -1234,7 +1262,7 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
     const std::size_t n = t.series.rows();
     std::vector<bool> keep(n, true);
     bool any = false;
-    for (const auto& c : FigureColumns(t)) {
+    for (const RC c : FigureColumns(t)) {
       const auto& v = t.series.at(c).values;
       std::size_t first = 0, count = 0;
       for (std::size_t k = 0; k < n && k < v.size(); ++k) {
@@ -1244,7 +1272,8 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
       }
       if (count == 0) continue;
       any = true;
-      std::string w = "test '" + common::printable(t.name) + "': " + c + " is " +
+      std::string w = "test '" + common::printable(t.name) +
+                      "': " + std::string(records::column_name(c)) + " is " +
                       NonFiniteName(v[first]) + " at row " + std::to_string(first);
       if (count == 1) {
         w += "; that row is left out of the figures";

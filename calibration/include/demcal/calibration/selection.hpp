@@ -22,8 +22,9 @@ class DataError : public std::runtime_error {
 };
 
 struct SelectionOptions {
-  // Test modes whose states enter the isotropic block ("iso", "uni", "d2", "d3", "custom").
-  std::vector<std::string> modes{"iso"};
+  // Test modes whose states enter the isotropic block (names of records::Mode: "iso", "uni",
+  // "d2", "d3", "custom").
+  std::vector<std::string> modes{std::string(records::to_string(records::Mode::kIso))};
   // "both", "compression" or "decompression". Applies to samples whose volume changes (the
   // stage index for iso and uni tests: 0 compresses, 1 decompresses; the sign of d nu between
   // neighbouring rows otherwise); constant-volume samples (relaxation, D2/D3 shear) always pass.
@@ -51,9 +52,10 @@ struct SelectionOptions {
   std::string nan_policy = "error";
 
   // Anisotropy block: test modes whose shear stage is fitted, the stress and fabric columns.
-  std::vector<std::string> anisotropy_modes{"d2", "d3"};
-  std::string stress_column = "s_signed";
-  std::string fabric_column = "F_signed";
+  std::vector<std::string> anisotropy_modes{std::string(records::to_string(records::Mode::kD2)),
+                                            std::string(records::to_string(records::Mode::kD3))};
+  std::string stress_column{records::column_name(records::Column::kSSigned)};
+  std::string fabric_column{records::column_name(records::Column::kFSigned)};
   int min_shear_points = 4;  // shear curves with fewer rows (after filtering) are skipped
 
   // The error names the option ("selection.branch", ...).
