@@ -402,29 +402,34 @@ void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost, const std:
   }
 }
 
-FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("solver options: " + error);
-  }
-  const int n = static_cast<int>(params_.size());
+namespace {
+
+// What Solve reads of a LeastSquaresProblem.
+struct ProblemData {
+  const std::vector<ParameterSpec>& params;
+  const std::vector<std::unique_ptr<ceres::CostFunction>>& costs;
+  const std::vector<int>& cost_group;      // group index of each cost
+  const std::vector<std::string>& groups;  // group names
+  int num_residuals;
+};
+
+// b.x at the parameters' start values and b.free the indices of the free ones; no problem yet.
+Built StartPoint(const std::vector<ParameterSpec>& params) {
+  const int n = static_cast<int>(params.size());
   Built b;
-  b.x.resize(params_.size());
+  b.x.resize(params.size());
   for (int i = 0; i < n; ++i) {
-    b.x[i] = params_[i].value;
-    if (!params_[i].fixed) {
+    b.x[i] = params[i].value;
+    if (!params[i].fixed) {
       b.free.push_back(i);
     }
   }
-  const int p = static_cast<int>(b.free.size());
-  if (p == 0) {
-    throw std::invalid_argument("no free parameters to fit");
-  }
-  if (num_residuals_ < p) {
-    throw std::runtime_error("too few data: " + std::to_string(num_residuals_) + " residuals for " +
-                             std::to_string(p) + " free parameters");
-  }
+  return b;
+}
 
+// The Ceres problem over b.x (see Built) with every cost of d, and with the options' loss: with
+// two or more groups each cost wrapped in a GroupWeightedCost of its group at weight 1.
+void AddCosts(const SolverOptions& options, const ProblemData& d, Built& b) {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -434,134 +439,167 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   for (double& v : b.x) {
     blocks.push_back(&v);
   }
-  const int num_groups = static_cast<int>(groups_.size());
-  const bool grouped = num_groups >= 2;
-  if (grouped) {
-    b.weights.assign(groups_.size(), 1.0);
-    if (b.loss != nullptr) {
-      for (int g = 0; g < num_groups; ++g) {
-        b.group_losses.push_back(std::make_unique<ceres::LossFunctionWrapper>(
-            MakeLoss(options.loss, options.loss_scale).release(), ceres::TAKE_OWNERSHIP));
-      }
-    }
-    for (std::size_t k = 0; k < costs_.size(); ++k) {
-      const int g = cost_group_[k];
-      b.wrapped.push_back(std::make_unique<GroupWeightedCost>(costs_[k].get(), &b.weights[g]));
-      b.problem->AddResidualBlock(b.wrapped.back().get(),
-                                  b.loss != nullptr ? b.group_losses[g].get() : nullptr, blocks);
-    }
-  } else {
-    for (const auto& c : costs_) {
+  const int num_groups = static_cast<int>(d.groups.size());
+  if (num_groups < 2) {
+    for (const auto& c : d.costs) {
       b.problem->AddResidualBlock(c.get(), b.loss.get(), blocks);
     }
+    return;
   }
+  b.weights.assign(d.groups.size(), 1.0);
+  if (b.loss != nullptr) {
+    for (int g = 0; g < num_groups; ++g) {
+      b.group_losses.push_back(std::make_unique<ceres::LossFunctionWrapper>(
+          MakeLoss(options.loss, options.loss_scale).release(), ceres::TAKE_OWNERSHIP));
+    }
+  }
+  for (std::size_t k = 0; k < d.costs.size(); ++k) {
+    const int g = d.cost_group[k];
+    b.wrapped.push_back(std::make_unique<GroupWeightedCost>(d.costs[k].get(), &b.weights[g]));
+    b.problem->AddResidualBlock(b.wrapped.back().get(),
+                                b.loss != nullptr ? b.group_losses[g].get() : nullptr, blocks);
+  }
+}
+
+// Fixed parameters held constant, free ones within their bounds (a parameter no cost function
+// reads is not in the problem and keeps its start value).
+void SetBounds(const std::vector<ParameterSpec>& params, Built& b) {
+  const int n = static_cast<int>(params.size());
   for (int i = 0; i < n; ++i) {
     double* blk = &b.x[i];
     if (!b.problem->HasParameterBlock(blk)) {
       continue;
     }
-    if (params_[i].fixed) {
+    if (params[i].fixed) {
       b.problem->SetParameterBlockConstant(blk);
       continue;
     }
-    if (params_[i].lower) {
-      b.problem->SetParameterLowerBound(blk, 0, *params_[i].lower);
+    if (params[i].lower) {
+      b.problem->SetParameterLowerBound(blk, 0, *params[i].lower);
     }
-    if (params_[i].upper) {
-      b.problem->SetParameterUpperBound(blk, 0, *params_[i].upper);
+    if (params[i].upper) {
+      b.problem->SetParameterUpperBound(blk, 0, *params[i].upper);
     }
   }
+}
 
+// The result's names, flags and sizes, and the cost at the start (which must be finite unless a
+// global stage follows: std::runtime_error otherwise).
+FitResult StartResult(const SolverOptions& options, const ProblemData& d, Built& b) {
   FitResult r;
-  for (const auto& ps : params_) {
+  for (const auto& ps : d.params) {
     r.names.push_back(ps.name);
     r.fixed.push_back(ps.fixed);
   }
-  r.num_residuals = num_residuals_;
-  r.num_free = p;
+  r.num_residuals = d.num_residuals;
+  r.num_free = static_cast<int>(b.free.size());
   r.initial_cost = Cost(*b.problem);
   if (!std::isfinite(r.initial_cost) && !options.global.enabled) {
     throw std::runtime_error("the cost is not finite at the starting point");
   }
+  return r;
+}
 
-  bool polish_from_start_too = false;
-  std::vector<double> start_values;
-  // Global stage: NLopt over the free parameters within their bounds.
-  if (options.global.enabled) {
-    std::vector<double> lo, hi, x0;
-    for (const int i : b.free) {
-      const ParameterSpec& ps = params_[i];
-      if (!ps.lower || !ps.upper) {
-        throw std::invalid_argument(
-            "the global start needs both bounds on every free "
-            "parameter; '" +
-            ps.name + "' has " + (ps.lower ? "no upper" : "no lower") + " bound");
-      }
-      lo.push_back(*ps.lower);
-      hi.push_back(*ps.upper);
-      x0.push_back(b.x[i]);
+// The box and start of the global stage over the free parameters; std::invalid_argument for a
+// free parameter without both bounds.
+struct GlobalBox {
+  std::vector<double> lo, hi, x0;
+};
+
+GlobalBox GlobalBounds(const std::vector<ParameterSpec>& params, const Built& b) {
+  GlobalBox box;
+  for (const int i : b.free) {
+    const ParameterSpec& ps = params[i];
+    if (!ps.lower || !ps.upper) {
+      throw std::invalid_argument(
+          "the global start needs both bounds on every free "
+          "parameter; '" +
+          ps.name + "' has " + (ps.lower ? "no upper" : "no lower") + " bound");
     }
-    const auto np = static_cast<unsigned>(p);
-    const bool mlsl = options.global.algorithm == GlobalAlgorithm::kMlsl;
-    nlopt::opt opt(mlsl ? nlopt::G_MLSL_LDS : nlopt::GN_CRS2_LM, np);
-    nlopt::opt local(nlopt::LN_BOBYQA, np);
-    if (mlsl) {
-      local.set_xtol_rel(1e-6);
-      local.set_maxeval(std::max(50, options.global.max_evaluations / 20));
-      opt.set_local_optimizer(local);
-    }
-    opt.set_lower_bounds(lo);
-    opt.set_upper_bounds(hi);
-    opt.set_maxeval(options.global.max_evaluations);
-    opt.set_xtol_rel(1e-10);
-    struct Ctx {
-      Built* b;
-      int evaluations = 0;
-    } ctx{&b};
-    auto objective = [](const std::vector<double>& xs, std::vector<double>& /*grad*/,
-                        void* data) -> double {
-      auto* c = static_cast<Ctx*>(data);
-      for (std::size_t k = 0; k < xs.size(); ++k) {
-        c->b->x[c->b->free[k]] = xs[k];
-      }
-      ++c->evaluations;
-      const double cost = Cost(*c->b->problem);
-      return std::isfinite(cost) ? cost : std::numeric_limits<double>::max();
-    };
-    opt.set_min_objective(objective, &ctx);
-    nlopt::srand(options.global.seed);
-    std::vector<double> xg = x0;
-    double fg = 0.0;
-    try {
-      const nlopt::result res = opt.optimize(xg, fg);
-      r.global_status = NloptResultName(res);
-    } catch (const nlopt::roundoff_limited&) {
-      r.global_status = "roundoff limited";
-    } catch (const std::exception& e) {
-      r.global_status = std::string("failed: ") + e.what();
-    }
-    r.global_used = true;
-    r.global_evaluations = ctx.evaluations;
-    for (std::size_t k = 0; k < xg.size(); ++k) {
-      b.x[b.free[k]] = xg[k];
-    }
-    r.global_cost = Cost(*b.problem);
-    if (!std::isfinite(r.global_cost)) {
-      if (!std::isfinite(r.initial_cost)) {
-        throw std::runtime_error(
-            "the cost is not finite at the starting point, nor at the point "
-            "the global stage found");
-      }
-      for (std::size_t k = 0; k < x0.size(); ++k) {
-        b.x[b.free[k]] = x0[k];
-      }
-    } else if (std::isfinite(r.initial_cost)) {
-      polish_from_start_too = true;
-    }
-    start_values.assign(x0.begin(), x0.end());
+    box.lo.push_back(*ps.lower);
+    box.hi.push_back(*ps.upper);
+    box.x0.push_back(b.x[i]);
   }
+  return box;
+}
 
-  // Ceres polish.
+// NLopt (CRS2, or MLSL with BOBYQA local searches) minimising the cost over the box from its
+// start, with the options' budget and seed; a non-finite cost counts as the largest double.
+// Returns the point it found (the start where it found none) and fills r's global figures.
+std::vector<double> RunGlobal(const GlobalOptions& g, const GlobalBox& box, Built& b,
+                              FitResult& r) {
+  const auto np = static_cast<unsigned>(box.x0.size());
+  const bool mlsl = g.algorithm == GlobalAlgorithm::kMlsl;
+  nlopt::opt opt(mlsl ? nlopt::G_MLSL_LDS : nlopt::GN_CRS2_LM, np);
+  nlopt::opt local(nlopt::LN_BOBYQA, np);
+  if (mlsl) {
+    local.set_xtol_rel(1e-6);
+    local.set_maxeval(std::max(50, g.max_evaluations / 20));
+    opt.set_local_optimizer(local);
+  }
+  opt.set_lower_bounds(box.lo);
+  opt.set_upper_bounds(box.hi);
+  opt.set_maxeval(g.max_evaluations);
+  opt.set_xtol_rel(1e-10);
+  struct Ctx {
+    Built* b;
+    int evaluations = 0;
+  } ctx{&b};
+  auto objective = [](const std::vector<double>& xs, std::vector<double>& /*grad*/,
+                      void* data) -> double {
+    auto* c = static_cast<Ctx*>(data);
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      c->b->x[c->b->free[k]] = xs[k];
+    }
+    ++c->evaluations;
+    const double cost = Cost(*c->b->problem);
+    return std::isfinite(cost) ? cost : std::numeric_limits<double>::max();
+  };
+  opt.set_min_objective(objective, &ctx);
+  nlopt::srand(g.seed);
+  std::vector<double> xg = box.x0;
+  double fg = 0.0;
+  try {
+    const nlopt::result res = opt.optimize(xg, fg);
+    r.global_status = NloptResultName(res);
+  } catch (const nlopt::roundoff_limited&) {
+    r.global_status = "roundoff limited";
+  } catch (const std::exception& e) {
+    r.global_status = std::string("failed: ") + e.what();
+  }
+  r.global_used = true;
+  r.global_evaluations = ctx.evaluations;
+  return xg;
+}
+
+// The global stage: b.x becomes the point NLopt found, or the start again where the cost is not
+// finite there (std::runtime_error when it is finite at neither). Returns the start values of
+// the free parameters when both costs are finite, for the polish to start from as well; else
+// nothing.
+std::vector<double> GlobalStage(const SolverOptions& options,
+                                const std::vector<ParameterSpec>& params, Built& b, FitResult& r) {
+  const GlobalBox box = GlobalBounds(params, b);
+  const std::vector<double> xg = RunGlobal(options.global, box, b, r);
+  for (std::size_t k = 0; k < xg.size(); ++k) {
+    b.x[b.free[k]] = xg[k];
+  }
+  r.global_cost = Cost(*b.problem);
+  if (!std::isfinite(r.global_cost)) {
+    if (!std::isfinite(r.initial_cost)) {
+      throw std::runtime_error(
+          "the cost is not finite at the starting point, nor at the point "
+          "the global stage found");
+    }
+    for (std::size_t k = 0; k < box.x0.size(); ++k) {
+      b.x[b.free[k]] = box.x0[k];
+    }
+    return {};
+  }
+  return std::isfinite(r.initial_cost) ? box.x0 : std::vector<double>{};
+}
+
+// Levenberg-Marquardt with dense QR, single-threaded and silent, at the options' tolerances.
+ceres::Solver::Options PolishOptions(const SolverOptions& options) {
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -573,216 +611,331 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
+  return so;
+}
+
+// The Ceres polish from b.x; with `also_from` (start values of the free parameters, from
+// GlobalStage) a second polish from there, the lower minimum kept in b.x. Sets r.final_cost and
+// r.polished_from; returns the summary of the polish kept.
+ceres::Solver::Summary Polish(const ceres::Solver::Options& so,
+                              const std::vector<double>& also_from, Built& b, FitResult& r) {
   ceres::Solver::Summary summary;
   ceres::Solve(so, b.problem.get(), &summary);
   r.final_cost = Cost(*b.problem);
-  if (polish_from_start_too) {
-    // Polish the plain start as well and keep the better minimum: the global stage, with its
-    // budget of evaluations, can end farther from the minimum than the start was.
-    const std::vector<double> x_global = b.x;
-    for (std::size_t k = 0; k < start_values.size(); ++k) {
-      b.x[b.free[k]] = start_values[k];
-    }
-    ceres::Solver::Summary other;
-    ceres::Solve(so, b.problem.get(), &other);
-    const double cost = Cost(*b.problem);
-    if (cost < r.final_cost) {
-      r.final_cost = cost;
-      summary = other;
-      r.polished_from = "start";
-    } else {
-      b.x = x_global;
-      r.polished_from = "global";
-    }
-  } else {
+  if (also_from.empty()) {
     r.polished_from = r.global_used ? "global" : "start";
+    return summary;
   }
-  r.weighted_cost = r.final_cost;
-  if (grouped) {
+  // Polish the plain start as well and keep the better minimum: the global stage, with its
+  // budget of evaluations, can end farther from the minimum than the start was.
+  const std::vector<double> x_global = b.x;
+  for (std::size_t k = 0; k < also_from.size(); ++k) {
+    b.x[b.free[k]] = also_from[k];
+  }
+  ceres::Solver::Summary other;
+  ceres::Solve(so, b.problem.get(), &other);
+  const double cost = Cost(*b.problem);
+  if (cost < r.final_cost) {
+    r.final_cost = cost;
+    summary = other;
+    r.polished_from = "start";
+  } else {
+    b.x = x_global;
+    r.polished_from = "global";
+  }
+  return summary;
+}
+
+// r.groups after the polish: with two or more groups the reweighting (Reweight, which polishes
+// again and replaces `summary` and the costs), with one its sigma from the unweighted fit, with
+// none (no residual block) nothing.
+void ResidualGroups(const SolverOptions& options, const ceres::Solver::Options& so,
+                    const ProblemData& d, Built& b, ceres::Solver::Summary& summary, FitResult& r) {
+  const int p = r.num_free;
+  if (d.groups.size() >= 2) {
     std::vector<int> row_group;
-    for (std::size_t k = 0; k < costs_.size(); ++k) {
-      row_group.insert(row_group.end(), static_cast<std::size_t>(costs_[k]->num_residuals()),
-                       cost_group_[k]);
+    for (std::size_t k = 0; k < d.costs.size(); ++k) {
+      row_group.insert(row_group.end(), static_cast<std::size_t>(d.costs[k]->num_residuals()),
+                       d.cost_group[k]);
     }
-    r.groups = Reweight(options, so, b, groups_, row_group, summary, r);
-  } else if (!groups_.empty()) {
+    r.groups = Reweight(options, so, b, d.groups, row_group, summary, r);
+  } else if (!d.groups.empty()) {
     ResidualGroup g;
-    g.name = groups_[0];
-    g.residuals = num_residuals_;
+    g.name = d.groups[0];
+    g.residuals = d.num_residuals;
     g.rss = 2.0 * r.final_cost;
-    g.degrees_of_freedom = num_residuals_ - p;
+    g.degrees_of_freedom = d.num_residuals - p;
     if (g.degrees_of_freedom > 0.0 && g.rss > 0.0 && std::isfinite(g.rss)) {
       g.sigma = std::sqrt(g.rss / g.degrees_of_freedom);
       g.estimated = true;
     }
     r.groups.push_back(g);
   }
+}
+
+// Ceres' verdict, the solution, the residual variance and the free parameters on a bound.
+void Conclude(const ceres::Solver::Summary& summary, const ProblemData& d, const Built& b,
+              FitResult& r) {
+  const int p = r.num_free;
   r.converged = summary.termination_type == ceres::CONVERGENCE;
   r.termination = summary.message;
   r.report = summary.BriefReport();
   r.values = b.x;
-  r.residual_variance = num_residuals_ > p ? 2.0 * r.weighted_cost / (num_residuals_ - p) : kNaN;
+  r.residual_variance = d.num_residuals > p ? 2.0 * r.weighted_cost / (d.num_residuals - p) : kNaN;
   for (const int i : b.free) {
-    r.free_names.push_back(params_[i].name);
+    const ParameterSpec& ps = d.params[i];
+    r.free_names.push_back(ps.name);
     const double v = b.x[i];
-    if ((params_[i].lower && v <= *params_[i].lower) ||
-        (params_[i].upper && v >= *params_[i].upper)) {
-      r.at_bounds.push_back(params_[i].name);
+    if ((ps.lower && v <= *ps.lower) || (ps.upper && v >= *ps.upper)) {
+      r.at_bounds.push_back(ps.name);
     }
   }
+}
 
-  // Rank check on the column-scaled Jacobian of the free parameters.
-  const std::vector<double*> free_blocks = FreeBlocks(b);
+// The rank check of the Jacobian of the free parameters at the solution.
+struct RankCheck {
+  std::vector<bool> undetermined;  // per free parameter: no standard error
+  bool rank_deficient = false;
+  bool ceres_covariance = true;  // J'J conditioned well enough for ceres::Covariance
+  Eigen::MatrixXd jacobian;      // unscaled; empty unless it was evaluated and finite
+};
+
+// Marks in rc the parameters J does not determine: a zero column, or a component above 0.1 of a
+// right singular vector of the column-scaled J whose singular value is at most tol times the
+// largest. J finite; rc.ceres_covariance from the condition of the unscaled J.
+void MarkUndetermined(Eigen::MatrixXd J, double tol, RankCheck& rc) {
+  const int p = static_cast<int>(J.cols());
+  Eigen::JacobiSVD<Eigen::MatrixXd> raw(J);
+  const Eigen::VectorXd& rs = raw.singularValues();
+  const double ratio = rs.size() > 0 && rs(0) > 0.0 ? rs(rs.size() - 1) / rs(0) : 0.0;
+  rc.ceres_covariance = ratio * ratio >= 1e-14;
+  rc.jacobian = J;
+  for (int j = 0; j < p; ++j) {
+    const double nrm = J.col(j).norm();
+    if (nrm > 0.0) {
+      J.col(j) /= nrm;
+    } else {
+      rc.undetermined[j] = true;
+      rc.rank_deficient = true;
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeFullV);
+  const Eigen::VectorXd& s = svd.singularValues();
+  const double smax = s.size() > 0 ? s(0) : 0.0;
+  for (int k = 0; k < s.size(); ++k) {
+    if (!(s(k) > tol * smax)) {
+      rc.rank_deficient = true;
+      const Eigen::VectorXd v = svd.matrixV().col(k);
+      for (int j = 0; j < p; ++j) {
+        if (std::abs(v(j)) > 0.1) {
+          rc.undetermined[j] = true;
+        }
+      }
+    }
+  }
+}
+
+// The rank check at b.x, with r.unidentifiable and r.rank_message: a Jacobian that cannot be
+// evaluated or is not finite leaves every free parameter undetermined.
+RankCheck CheckRank(const SolverOptions& options, const ProblemData& d, Built& b,
+                    const std::vector<double*>& free_blocks, FitResult& r) {
+  const int p = r.num_free;
+  RankCheck rc;
+  rc.undetermined.assign(static_cast<std::size_t>(p), false);
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = free_blocks;
   eo.num_threads = 1;
   ceres::CRSMatrix crs;
   double cost_at = 0.0;
-  std::vector<bool> undetermined(static_cast<std::size_t>(p), false);
-  bool rank_deficient = false;
-  bool ceres_covariance = true;
-  Eigen::MatrixXd jacobian;
-  if (b.problem->Evaluate(eo, &cost_at, nullptr, nullptr, &crs)) {
-    Eigen::MatrixXd J = Dense(crs);
-    bool finite = J.allFinite();
-    if (finite) {
-      Eigen::JacobiSVD<Eigen::MatrixXd> raw(J);
-      const Eigen::VectorXd& rs = raw.singularValues();
-      const double ratio = rs.size() > 0 && rs(0) > 0.0 ? rs(rs.size() - 1) / rs(0) : 0.0;
-      ceres_covariance = ratio * ratio >= 1e-14;
-      jacobian = J;
-      for (int j = 0; j < p; ++j) {
-        const double nrm = J.col(j).norm();
-        if (nrm > 0.0) {
-          J.col(j) /= nrm;
-        } else {
-          undetermined[j] = true;
-          rank_deficient = true;
-        }
-      }
-      Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeFullV);
-      const Eigen::VectorXd& s = svd.singularValues();
-      const double smax = s.size() > 0 ? s(0) : 0.0;
-      for (int k = 0; k < s.size(); ++k) {
-        if (!(s(k) > options.rank_tolerance * smax)) {
-          rank_deficient = true;
-          const Eigen::VectorXd v = svd.matrixV().col(k);
-          for (int j = 0; j < p; ++j) {
-            if (std::abs(v(j)) > 0.1) {
-              undetermined[j] = true;
-            }
-          }
-        }
-      }
-    } else {
-      r.rank_message = "the Jacobian is not finite at the solution; no covariance";
-    }
-    if (rank_deficient) {
-      std::string list;
-      for (int j = 0; j < p; ++j) {
-        if (undetermined[j]) {
-          r.unidentifiable.push_back(params_[b.free[j]].name);
-          list += (list.empty() ? "" : ", ") + params_[b.free[j]].name;
-        }
-      }
-      r.rank_message = "the Jacobian is rank deficient: the data do not determine " + list +
-                       " (hold one of them fixed or add data that separates them); their "
-                       "standard errors are not reported";
-    }
-    if (!finite) {
-      rank_deficient = true;
-      std::fill(undetermined.begin(), undetermined.end(), true);
-    }
-  } else {
+  if (!b.problem->Evaluate(eo, &cost_at, nullptr, nullptr, &crs)) {
     r.rank_message = "the Jacobian could not be evaluated at the solution; no covariance";
-    rank_deficient = true;
-    std::fill(undetermined.begin(), undetermined.end(), true);
+    rc.rank_deficient = true;
+    std::fill(rc.undetermined.begin(), rc.undetermined.end(), true);
+    return rc;
   }
+  const Eigen::MatrixXd J = Dense(crs);
+  const bool finite = J.allFinite();
+  if (finite) {
+    MarkUndetermined(J, options.rank_tolerance, rc);
+  } else {
+    r.rank_message = "the Jacobian is not finite at the solution; no covariance";
+  }
+  if (rc.rank_deficient) {
+    std::string list;
+    for (int j = 0; j < p; ++j) {
+      if (rc.undetermined[j]) {
+        r.unidentifiable.push_back(d.params[b.free[j]].name);
+        list += (list.empty() ? "" : ", ") + d.params[b.free[j]].name;
+      }
+    }
+    r.rank_message = "the Jacobian is rank deficient: the data do not determine " + list +
+                     " (hold one of them fixed or add data that separates them); their "
+                     "standard errors are not reported";
+  }
+  if (!finite) {
+    rc.rank_deficient = true;
+    std::fill(rc.undetermined.begin(), rc.undetermined.end(), true);
+  }
+  return rc;
+}
 
-  // Covariance (Ceres), scaled by the residual variance.
-  r.std_errors.assign(params_.size(), std::nullopt);
+// (J'J)^+ from the column-scaled Jacobian: J_s = J D^-1 (D the column norms), V S^-2 V' over the
+// singular values of J_s above tol times the largest, unscaled to D^-1 (.) D^-1 (NaN in the rows
+// and columns of zero columns).
+Eigen::MatrixXd ScaledSvdCovariance(const Eigen::MatrixXd& jacobian, double tol) {
+  const int p = static_cast<int>(jacobian.cols());
+  Eigen::VectorXd d(p);
+  Eigen::MatrixXd Js = jacobian;
+  for (int j = 0; j < p; ++j) {
+    d(j) = Js.col(j).norm();
+    if (d(j) > 0.0) {
+      Js.col(j) /= d(j);
+    }
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeFullV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(sv.size());
+  for (int k = 0; k < sv.size(); ++k) {
+    if (sv(k) > tol * sv(0)) {
+      inv2(k) = 1.0 / (sv(k) * sv(k));
+    }
+  }
+  Eigen::MatrixXd scaled_cov = svd.matrixV() * inv2.asDiagonal() * svd.matrixV().transpose();
+  for (int a = 0; a < p; ++a) {
+    for (int c = 0; c < p; ++c) {
+      scaled_cov(a, c) = d(a) > 0.0 && d(c) > 0.0 ? scaled_cov(a, c) / (d(a) * d(c)) : kNaN;
+    }
+  }
+  return scaled_cov;
+}
+
+// The unscaled covariance (J'J)^-1 of the free parameters into `out` (the entries a <= c are
+// set): by ceres::Covariance (DENSE_SVD) where rc allows it and it succeeds ("ceres"), else the
+// same pseudo-inverse of the column-scaled Jacobian ("scaled_svd"): the unscaled J'J is too
+// ill-conditioned for Ceres with parameters of very different magnitudes. Returns the method,
+// empty when neither applies.
+std::string UnscaledCovariance(const SolverOptions& options, Built& b,
+                               const std::vector<double*>& free_blocks, const RankCheck& rc,
+                               Eigen::MatrixXd& out) {
+  const int p = static_cast<int>(free_blocks.size());
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = rc.rank_deficient ? -1 : 0;
+  co.min_reciprocal_condition_number = 1e-14;
+  co.num_threads = 1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (int a = 0; a < p; ++a) {
+    for (int c = a; c < p; ++c) {
+      pairs.emplace_back(free_blocks[a], free_blocks[c]);
+    }
+  }
+  if (rc.ceres_covariance && cov.Compute(pairs, b.problem.get())) {
+    out = Eigen::MatrixXd::Zero(p, p);
+    for (int a = 0; a < p; ++a) {
+      for (int c = a; c < p; ++c) {
+        double v = 0.0;
+        cov.GetCovarianceBlock(free_blocks[a], free_blocks[c], &v);
+        out(a, c) = v;
+      }
+    }
+    return "ceres";
+  }
+  if (rc.jacobian.size() > 0) {
+    out = ScaledSvdCovariance(rc.jacobian, options.rank_tolerance);
+    return "scaled_svd";
+  }
+  return "";
+}
+
+// r.covariance, r.correlation and r.std_errors from the unscaled covariance times
+// max(min_covariance_scale, residual_variance); NaN in the rows and columns of the parameters
+// the rank check left undetermined.
+void StoreCovariance(const SolverOptions& options, const Eigen::MatrixXd& unscaled,
+                     const RankCheck& rc, const Built& b, FitResult& r) {
+  const int p = r.num_free;
+  const double scale = std::max(options.min_covariance_scale, r.residual_variance);
+  for (int a = 0; a < p; ++a) {
+    for (int c = a; c < p; ++c) {
+      double v = unscaled(a, c);
+      v *= scale;
+      if (rc.undetermined[a] || rc.undetermined[c]) {
+        v = kNaN;
+      }
+      r.covariance(a, c) = v;
+      r.covariance(c, a) = v;
+    }
+  }
+  for (int a = 0; a < p; ++a) {
+    const double va = r.covariance(a, a);
+    if (std::isfinite(va) && va >= 0.0) {
+      r.std_errors[b.free[a]] = std::sqrt(va);
+    }
+    for (int c = 0; c < p; ++c) {
+      r.correlation(a, c) = r.covariance(a, c) / std::sqrt(r.covariance(a, a) * r.covariance(c, c));
+    }
+  }
+}
+
+// The covariance of the free parameters, scaled by the residual variance, with their standard
+// errors and correlations (NaN, nullopt where not determined); none when no parameter is
+// determined or the residual variance is not finite.
+void EstimateCovariance(const SolverOptions& options, Built& b,
+                        const std::vector<double*>& free_blocks, const RankCheck& rc,
+                        FitResult& r) {
+  const int p = r.num_free;
+  r.std_errors.assign(r.names.size(), std::nullopt);
   r.covariance = Eigen::MatrixXd::Constant(p, p, kNaN);
   r.correlation = Eigen::MatrixXd::Constant(p, p, kNaN);
   const bool all_undetermined =
-      std::all_of(undetermined.begin(), undetermined.end(), [](bool u) { return u; });
-  if (!all_undetermined && std::isfinite(r.residual_variance)) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = rank_deficient ? -1 : 0;
-    co.min_reciprocal_condition_number = 1e-14;
-    co.num_threads = 1;
-    ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> pairs;
-    for (int a = 0; a < p; ++a) {
-      for (int c = a; c < p; ++c) {
-        pairs.emplace_back(free_blocks[a], free_blocks[c]);
-      }
-    }
-    Eigen::MatrixXd scaled_cov;
-    bool have = false;
-    if (ceres_covariance && cov.Compute(pairs, b.problem.get())) {
-      have = true;
-      r.covariance_method = "ceres";
-    } else if (jacobian.size() > 0) {
-      // The unscaled J'J is too ill-conditioned for Ceres (parameters of very different
-      // magnitudes): the same pseudo-inverse on the column-scaled Jacobian, unscaled after.
-      Eigen::VectorXd d(p);
-      Eigen::MatrixXd Js = jacobian;
-      for (int j = 0; j < p; ++j) {
-        d(j) = Js.col(j).norm();
-        if (d(j) > 0.0) {
-          Js.col(j) /= d(j);
-        }
-      }
-      Eigen::JacobiSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeFullV);
-      const Eigen::VectorXd& sv = svd.singularValues();
-      Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(sv.size());
-      for (int k = 0; k < sv.size(); ++k) {
-        if (sv(k) > options.rank_tolerance * sv(0)) {
-          inv2(k) = 1.0 / (sv(k) * sv(k));
-        }
-      }
-      scaled_cov = svd.matrixV() * inv2.asDiagonal() * svd.matrixV().transpose();
-      for (int a = 0; a < p; ++a) {
-        for (int c = 0; c < p; ++c) {
-          scaled_cov(a, c) = d(a) > 0.0 && d(c) > 0.0 ? scaled_cov(a, c) / (d(a) * d(c)) : kNaN;
-        }
-      }
-      have = true;
-      r.covariance_method = "scaled_svd";
-    }
-    if (have) {
-      const double scale = std::max(options.min_covariance_scale, r.residual_variance);
-      for (int a = 0; a < p; ++a) {
-        for (int c = a; c < p; ++c) {
-          double v = 0.0;
-          if (r.covariance_method == "ceres") {
-            cov.GetCovarianceBlock(free_blocks[a], free_blocks[c], &v);
-          } else {
-            v = scaled_cov(a, c);
-          }
-          v *= scale;
-          if (undetermined[a] || undetermined[c]) {
-            v = kNaN;
-          }
-          r.covariance(a, c) = v;
-          r.covariance(c, a) = v;
-        }
-      }
-      for (int a = 0; a < p; ++a) {
-        const double va = r.covariance(a, a);
-        if (std::isfinite(va) && va >= 0.0) {
-          r.std_errors[b.free[a]] = std::sqrt(va);
-        }
-        for (int c = 0; c < p; ++c) {
-          r.correlation(a, c) =
-              r.covariance(a, c) / std::sqrt(r.covariance(a, a) * r.covariance(c, c));
-        }
-      }
-    } else if (r.rank_message.empty()) {
-      r.rank_message = "the covariance could not be computed (ill-conditioned Jacobian)";
-    }
+      std::all_of(rc.undetermined.begin(), rc.undetermined.end(), [](bool u) { return u; });
+  if (all_undetermined || !std::isfinite(r.residual_variance)) {
+    return;
   }
+  Eigen::MatrixXd unscaled;
+  r.covariance_method = UnscaledCovariance(options, b, free_blocks, rc, unscaled);
+  if (!r.covariance_method.empty()) {
+    StoreCovariance(options, unscaled, rc, b, r);
+  } else if (r.rank_message.empty()) {
+    r.rank_message = "the covariance could not be computed (ill-conditioned Jacobian)";
+  }
+}
+
+}  // namespace
+
+// The stages of the fit, each above with its contract: the problem, the global stage, the polish,
+// the residual groups, the rank check and the covariance.
+FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("solver options: " + error);
+  }
+  const ProblemData d{params_, costs_, cost_group_, groups_, num_residuals_};
+  Built b = StartPoint(params_);
+  const int p = static_cast<int>(b.free.size());
+  if (p == 0) {
+    throw std::invalid_argument("no free parameters to fit");
+  }
+  if (num_residuals_ < p) {
+    throw std::runtime_error("too few data: " + std::to_string(num_residuals_) + " residuals for " +
+                             std::to_string(p) + " free parameters");
+  }
+  AddCosts(options, d, b);
+  SetBounds(params_, b);
+  FitResult r = StartResult(options, d, b);
+  // Global stage: NLopt over the free parameters within their bounds.
+  std::vector<double> also_from;
+  if (options.global.enabled) {
+    also_from = GlobalStage(options, params_, b, r);
+  }
+  const ceres::Solver::Options so = PolishOptions(options);
+  ceres::Solver::Summary summary = Polish(so, also_from, b, r);
+  r.weighted_cost = r.final_cost;
+  ResidualGroups(options, so, d, b, summary, r);
+  Conclude(summary, d, b, r);
+  const std::vector<double*> free_blocks = FreeBlocks(b);
+  const RankCheck rank = CheckRank(options, d, b, free_blocks, r);
+  EstimateCovariance(options, b, free_blocks, rank, r);
   return r;
 }
 
