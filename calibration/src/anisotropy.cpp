@@ -334,6 +334,403 @@ std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits
                              inv.begin() + static_cast<std::ptrdiff_t>(first + n));
 }
 
+// Why the fit f of one test does not count toward `coefficient` (empty: it counts). A saturation
+// fit counts only with every coefficient determined; an overshoot fit for each coefficient alone
+// (a curve without overshoot leaves dy near 0 and k undetermined, and its rate and plateau still
+// count). A counted value needs a finite, positive standard error.
+std::string WhyLeftOut(const FitResult& f, const char* coefficient) {
+  const bool alone = IsOvershootFit(f);
+  auto named = [&](const std::vector<std::string>& names) {
+    return alone ? std::find(names.begin(), names.end(), coefficient) != names.end()
+                 : !names.empty();
+  };
+  std::string why;
+  if (f.Index(coefficient) < 0) {
+    why = "fitted by the saturation law";
+  } else if (!f.converged) {
+    why = alone ? "overshoot fit not converged" : "saturation fit not converged";
+  } else if (named(f.at_bounds)) {
+    why = "'" + (alone ? std::string(coefficient) : f.at_bounds.front()) + "' on a bound";
+  } else if (named(f.unidentifiable)) {
+    why =
+        "'" + (alone ? std::string(coefficient) : f.unidentifiable.front()) + "' not identifiable";
+  }
+  if (why.empty()) {
+    const std::optional<double> se = f.std_errors[static_cast<std::size_t>(f.Index(coefficient))];
+    if (!(se && std::isfinite(*se) && *se > 0.0)) {
+      why = "no standard error";
+    }
+  }
+  return why;
+}
+
+// One coefficient's per-test values: x = nu / nu_c - 1, the value y and its standard error sigma
+// of each shear fit that counts (WhyLeftOut), and "test: why" of each that does not.
+struct CoefficientData {
+  std::vector<double> x, y, sigma;
+  std::vector<std::string> left_out;
+};
+
+CoefficientData CollectCoefficient(const QuantitySource& src,
+                                   const std::vector<ShearFit>& shear_fits, double nu_c) {
+  CoefficientData d;
+  for (const auto& sf : shear_fits) {
+    const FitResult& f = src.stress ? sf.stress : sf.fabric;
+    const std::string why = WhyLeftOut(f, src.coefficient);
+    if (!why.empty()) {
+      d.left_out.push_back(sf.test + ": " + why);
+      continue;
+    }
+    d.x.push_back(sf.nu / nu_c - 1.0);
+    d.y.push_back(f.value(src.coefficient));
+    d.sigma.push_back(*f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))]);
+  }
+  return d;
+}
+
+// The coefficients of form `kind` for quantity q, started from the mean of its values: a rate's
+// factor a > 0, the power form's offset x0 as the options give it.
+std::vector<ParameterSpec> FormStart(dc::FormKind kind, dc::AnisotropyQuantity q, double mean,
+                                     const AnisotropyOptions& ao) {
+  const bool rate = q == dc::AnisotropyQuantity::kBetaS || q == dc::AnisotropyQuantity::kBetaF ||
+                    q == dc::AnisotropyQuantity::kSSoftening ||
+                    q == dc::AnisotropyQuantity::kFSoftening;
+  switch (kind) {
+    case dc::FormKind::kConstant:
+      return {{"a", mean, false, std::nullopt, std::nullopt}};
+    case dc::FormKind::kLinear:
+      return {{"a", mean, false, std::nullopt, std::nullopt},
+              {"b", 0.0, false, std::nullopt, std::nullopt}};
+    case dc::FormKind::kPower: {
+      // x0 = 0: the plain power law, b >= 0 (a falling one is infinite at jamming). x0 > 0,
+      // given or fitted: b of either sign, finite on the whole jammed domain.
+      const double a0 = std::max(std::abs(mean), 1e-6);
+      const bool rising_only = ao.power_x0 == 0.0 && !ao.fit_power_x0;
+      return {
+          {"a", a0, false, rate ? 1e-12 : 0.0, std::nullopt},
+          {"b", 0.0, false, rising_only ? std::optional<double>(0.0) : std::nullopt, std::nullopt},
+          {"x0", ao.power_x0, !ao.fit_power_x0,
+           ao.fit_power_x0 ? std::optional<double>(kMinPowerX0) : std::nullopt, std::nullopt}};
+    }
+    case dc::FormKind::kExponential:
+      return {{"a", std::max(std::abs(mean), 1e-6), false, rate ? 1e-12 : 0.0, std::nullopt},
+              {"b", 0.0, false, std::nullopt, std::nullopt}};
+  }
+  return {};
+}
+
+// Form `kind` of quantity qn fitted to the coefficient's values (weighted by their standard
+// errors, from the mean): fitted with its RSS, AIC and BIC, or a note saying why not (too few
+// tests, a failed or rank-deficient fit).
+FormFit FitForm(dc::FormKind kind, const std::string& qn, dc::AnisotropyQuantity q,
+                const CoefficientData& d, double mean, const AnisotropyOptions& ao) {
+  FormFit ff;
+  ff.quantity = qn;
+  ff.kind = kind;
+  ff.n = static_cast<int>(d.y.size());
+  ff.left_out = d.left_out;
+  std::vector<ParameterSpec> specs = FormStart(kind, q, mean, ao);
+  ff.k = static_cast<int>(
+      std::count_if(specs.begin(), specs.end(), [](const ParameterSpec& s) { return !s.fixed; }));
+  if (ff.n <= ff.k) {
+    ff.note = "needs more than " + std::to_string(ff.k) + " tests, has " + std::to_string(ff.n);
+    return ff;
+  }
+  SolverOptions so = ao.solver;
+  so.global.enabled = false;      // forms are smooth in their coefficients; start from the mean
+  so.min_covariance_scale = 1.0;  // residuals in units of the tests' standard errors
+  try {
+    if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
+      specs[2].value = BestPowerOffset(specs, d.x, d.y, d.sigma, so);
+    }
+    ff.fit = SolveForm(kind, specs, d.x, d.y, d.sigma, so);
+  } catch (const std::exception& e) {
+    ff.note = e.what();
+    return ff;
+  }
+  if (!ff.fit.unidentifiable.empty()) {
+    ff.note = ff.fit.rank_message;
+    return ff;
+  }
+  ff.fitted = true;
+  ff.rss = 2.0 * ff.fit.final_cost;
+  const double n = ff.n;
+  const double l = n * std::log(std::max(ff.rss, 1e-300) / n);
+  ff.aic = l + 2.0 * ff.k;
+  ff.bic = l + ff.k * std::log(n);
+  return ff;
+}
+
+// The form chosen for quantity q: of the fitted ones, ordered by the criterion, the first that
+// leaves params admissible (ModelParameters::IsValid); nullptr when none. Marks each fitted
+// form's admissibility, with the reason in its note where it is not.
+FormFit* ChooseForm(std::vector<FormFit>& fits, dc::AnisotropyQuantity q,
+                    const dc::ModelParameters& params, Criterion criterion) {
+  std::vector<FormFit*> order;
+  for (auto& ff : fits) {
+    if (ff.fitted) {
+      dc::ModelParameters trial = params;
+      std::vector<double> coeffs;
+      for (std::size_t k = 0; k < ff.fit.values.size(); ++k) {
+        coeffs.push_back(ff.fit.values[k]);
+      }
+      trial.SetForm(q, ff.kind, coeffs);
+      std::string why;
+      ff.admissible = trial.IsValid(&why);
+      if (!ff.admissible) {
+        ff.note = "not admissible: " + why;
+      }
+      order.push_back(&ff);
+    }
+  }
+  std::stable_sort(order.begin(), order.end(), [&](const FormFit* a, const FormFit* b) {
+    return criterion == Criterion::kAic ? a->aic < b->aic : a->bic < b->bic;
+  });
+  for (FormFit* ff : order) {
+    if (ff->admissible) {
+      return ff;
+    }
+  }
+  return nullptr;
+}
+
+// One quantity's forms fitted to its per-test values, the chosen one set in params with its
+// standard errors and warnings; every form tried appended to forms_out. Without values, or
+// without an admissible form, the quantity keeps its form and values (a warning says so).
+void FitQuantityForms(const QuantitySource& src, const std::vector<ShearFit>& shear_fits,
+                      double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
+                      std::vector<FormFit>& forms_out, std::vector<std::string>& warnings) {
+  const std::string qn(dc::QuantityName(src.q));
+  const CoefficientData d = CollectCoefficient(src, shear_fits, nu_c);
+  if (d.y.empty()) {
+    warnings.push_back("anisotropy: no shear fit determines " + qn +
+                       "; it keeps its starting form and values");
+    return;
+  }
+  double mean = 0.0;
+  for (const double value : d.y) {
+    mean += value;
+  }
+  mean /= static_cast<double>(d.y.size());
+  std::vector<FormFit> fits;
+  for (const dc::FormKind kind : ao.forms) {
+    fits.push_back(FitForm(kind, qn, src.q, d, mean, ao));
+  }
+  FormFit* chosen = ChooseForm(fits, src.q, params, ao.criterion);
+  if (chosen == nullptr) {
+    warnings.push_back("anisotropy: no admissible form for " + qn +
+                       "; it keeps its starting form and values");
+  } else {
+    chosen->chosen = true;
+    AddFitWarnings("anisotropy: " + std::string(dc::FormName(chosen->kind)) + " form of " + qn,
+                   chosen->fit, warnings);
+    params.SetForm(src.q, chosen->kind, chosen->fit.values);
+    const auto names = dc::FormCoefficientNames(chosen->kind);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      dc::Parameter& p = params.at(qn + "." + std::string(names[k]));
+      p.std_error = chosen->fit.std_errors[k];
+      p.fixed = chosen->fit.fixed[k];
+    }
+  }
+  for (auto& ff : fits) {
+    forms_out.push_back(std::move(ff));
+  }
+}
+
+// The parameters of the joint fit of one variable's overshoot law: the coefficients of its four
+// forms (beta, y_max, dy, k; present values and flags, no bounds), then each curve's y0 (from its
+// own fit in shear_fits[first_fit + t]).
+struct JointLayout {
+  std::array<dc::FormKind, 4> kinds{};
+  std::array<int, 4> counts{};
+  int form_count = 0;  // specs[0, form_count): the forms' coefficients
+  std::vector<ParameterSpec> specs;
+};
+
+JointLayout MakeJointLayout(bool stress, const dc::ModelParameters& params,
+                            const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
+                            std::size_t curves) {
+  const std::array<dc::AnisotropyQuantity, 4> qs =
+      stress ? std::array{dc::AnisotropyQuantity::kBetaS, dc::AnisotropyQuantity::kSMax,
+                          dc::AnisotropyQuantity::kSOvershoot, dc::AnisotropyQuantity::kSSoftening}
+             : std::array{dc::AnisotropyQuantity::kBetaF, dc::AnisotropyQuantity::kFMax,
+                          dc::AnisotropyQuantity::kFOvershoot, dc::AnisotropyQuantity::kFSoftening};
+  JointLayout l;
+  for (int q = 0; q < 4; ++q) {
+    l.kinds[q] = params.form(qs[q]);
+    const auto names = dc::FormCoefficientNames(l.kinds[q]);
+    l.counts[q] = static_cast<int>(names.size());
+    for (const auto n : names) {
+      const dc::Parameter& p =
+          params.at(std::string(dc::QuantityName(qs[q])) + "." + std::string(n));
+      l.specs.push_back({p.name, p.value, p.fixed, std::nullopt, std::nullopt});
+    }
+  }
+  l.form_count = static_cast<int>(l.specs.size());
+  for (std::size_t t = 0; t < curves; ++t) {
+    const ShearFit& sf = shear_fits[first_fit + t];
+    const FitResult& f = stress ? sf.stress : sf.fabric;
+    l.specs.push_back({"y0 " + sf.test, f.value("y0"), false, std::nullopt, std::nullopt});
+  }
+  return l;
+}
+
+// One curve of the joint fit: its strains and values of the variable, the pooled inverse scales
+// of its points (PooledInverseScales) and x = nu / nu_c - 1 of its test.
+struct JointCurve {
+  const std::vector<double>* e;
+  const std::vector<double>* y;
+  std::vector<double> inv;
+  double x;
+};
+
+std::vector<JointCurve> MakeJointCurves(bool stress, const std::vector<ShearFit>& shear_fits,
+                                        std::size_t first_fit,
+                                        const std::vector<CurveFits>& curve_fits, double nu_c,
+                                        const AnisotropyOptions& ao) {
+  std::vector<JointCurve> curves;
+  for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+    const ShearCurve& c = *curve_fits[t].curve;
+    curves.push_back({&c.e, stress ? &c.s : &c.F, PooledInverseScales(curve_fits, stress, t, ao),
+                      shear_fits[first_fit + t].nu / nu_c - 1.0});
+  }
+  return curves;
+}
+
+// The joint fit's residuals, one per point of every curve, into problem.
+void AddJointResiduals(const JointLayout& l, const std::vector<JointCurve>& curves,
+                       LeastSquaresProblem& problem) {
+  for (std::size_t t = 0; t < curves.size(); ++t) {
+    const JointCurve& c = curves[t];
+    for (std::size_t i = 0; i < c.y->size(); ++i) {
+      auto* cost = new ceres::DynamicAutoDiffCostFunction<JointOvershootResidual, 8>(
+          new JointOvershootResidual{l.kinds, l.counts, l.form_count + static_cast<int>(t), c.x,
+                                     (*c.e)[i], (*c.y)[i], c.inv[i]});
+      for (std::size_t k = 0; k < l.specs.size(); ++k) {
+        cost->AddParameterBlock(1);
+      }
+      cost->SetNumResiduals(1);
+      problem.AddResidualBlock(cost);
+    }
+  }
+}
+
+// The joint fit's cost 1/2 sum r^2 at the parameter values `values` (in the order of l.specs).
+double JointCost(const std::vector<double>& values, const JointLayout& l,
+                 const std::vector<JointCurve>& curves) {
+  double cost = 0.0;
+  for (std::size_t t = 0; t < curves.size(); ++t) {
+    const JointCurve& c = curves[t];
+    const JointOvershootResidual res{
+        l.kinds, l.counts, l.form_count + static_cast<int>(t), c.x, 0.0, 0.0, 1.0};
+    std::vector<const double*> blocks;
+    for (const double& value : values) {
+      blocks.push_back(&value);
+    }
+    for (std::size_t i = 0; i < c.y->size(); ++i) {
+      JointOvershootResidual r = res;
+      r.e = (*c.e)[i];
+      r.y = (*c.y)[i];
+      r.inv_scale = c.inv[i];
+      double ri = 0.0;
+      r(blocks.data(), &ri);
+      cost += 0.5 * ri * ri;
+    }
+  }
+  return cost;
+}
+
+// The step kept from the start (l.specs' values) toward the joint minimum: the full step, or
+// where the forms leave the admissible domain there (a rate falling below zero beyond the data),
+// the longest of up to 12 halvings whose forms are admissible and whose cost is below
+// start_cost. Returns whether one is kept (never when the joint fit did not converge), with its
+// values and length; `why` holds the last step's inadmissibility.
+bool ChooseJointStep(const FitResult& joint, const JointLayout& l,
+                     const std::vector<JointCurve>& curves, const dc::ModelParameters& params,
+                     double start_cost, std::vector<double>& values, double& kept_step,
+                     std::string& why) {
+  std::vector<double> start;
+  for (const auto& s : l.specs) {
+    start.push_back(s.value);
+  }
+  double step = 1.0;
+  bool kept = false;
+  dc::ModelParameters trial = params;
+  values.assign(start.size(), 0.0);
+  // (The loop's increment halves `step` once more after the step that is kept.)
+  kept_step = 0.0;
+  for (int tries = 0; tries < 12 && joint.converged && !kept; ++tries, step *= 0.5) {
+    kept_step = step;
+    for (std::size_t k = 0; k < start.size(); ++k) {
+      values[k] = start[k] + step * (joint.values[k] - start[k]);
+    }
+    for (int k = 0; k < l.form_count; ++k) {
+      trial.at(l.specs[k].name).value = values[k];
+    }
+    why.clear();
+    kept = trial.IsValid(&why) && JointCost(values, l, curves) < start_cost;
+  }
+  return kept;
+}
+
+// The joint fit from the per-coefficient forms (a polish), and its step kept into params (with
+// the standard errors of the joint minimum when the full step is kept, else none) and joint_y0;
+// or a warning that it is not kept. Returns the cost at the kept step, else at the start.
+double JointFit(bool stress, const JointLayout& l, const std::vector<JointCurve>& curves,
+                const AnisotropyOptions& ao, dc::ModelParameters& params,
+                std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
+  LeastSquaresProblem problem(l.specs);
+  AddJointResiduals(l, curves, problem);
+  SolverOptions so = ao.solver;
+  so.global.enabled = false;  // a polish from the per-coefficient forms
+  const FitResult joint = problem.Solve(so);
+  const double start_cost = joint.initial_cost;
+  std::vector<double> values;
+  double kept_step = 0.0;
+  std::string why;
+  const bool kept = ChooseJointStep(joint, l, curves, params, start_cost, values, kept_step, why);
+  joint_y0.clear();
+  const std::string what =
+      std::string("anisotropy: joint fit of the overshoot law of ") + (stress ? "s" : "F_d");
+  if (!kept) {
+    warnings.push_back(what + " not kept (not converged, no lower cost or not admissible" +
+                       (why.empty() ? std::string() : ": " + why) +
+                       "); the forms keep their per-coefficient fits");
+    return start_cost;
+  }
+  const double joint_cost = JointCost(values, l, curves);
+  joint_y0.assign(values.begin() + l.form_count, values.end());
+  for (int k = 0; k < l.form_count; ++k) {
+    dc::Parameter& p = params.at(l.specs[k].name);
+    p.value = values[k];
+    // Standard errors of the joint minimum; of a shortened step, none.
+    p.std_error = kept_step == 1.0 ? joint.std_errors[k] : std::nullopt;
+  }
+  AddFitWarnings(what, joint, warnings);
+  return joint_cost;
+}
+
+// The overshoot law's forms, chosen one coefficient at a time, refitted jointly to the curves
+// (docs/calibration.md, "Overshoot law"): per curve, beta trades off against k and dy, so forms
+// fitted to the per-curve values alone need not reproduce the curves. Kept when the joint fit
+// converges to a lower cost with admissible forms (JointFit). Returns the cost JointFit returns,
+// infinity when the fit fails (with a warning).
+double FitJointOvershoot(bool stress, const std::vector<ShearFit>& shear_fits,
+                         std::size_t first_fit, const std::vector<CurveFits>& curve_fits,
+                         double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
+                         std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
+  const JointLayout l = MakeJointLayout(stress, params, shear_fits, first_fit, curve_fits.size());
+  try {
+    const std::vector<JointCurve> curves =
+        MakeJointCurves(stress, shear_fits, first_fit, curve_fits, nu_c, ao);
+    return JointFit(stress, l, curves, ao, params, warnings, joint_y0);
+  } catch (const std::exception& e) {
+    warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
+                       (stress ? "s" : "F_d") + " failed: " + e.what());
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
 // The forms of variable v (0: s, 1: F_d) from the per-curve fits in shear_fits, chosen by the
 // criterion one coefficient at a time into params; with the overshoot law, then their joint fit
 // to the curves. Returns the joint fit's cost (infinity with the saturation law); joint_y0 gets
@@ -345,332 +742,29 @@ double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>
                         std::vector<FormFit>& forms_out, std::vector<std::string>& warnings,
                         std::vector<double>& joint_y0) {
   for (const auto& src : sources) {
-    if (src.stress != (v == 0)) {
-      continue;
-    }
-    const std::string qn(dc::QuantityName(src.q));
-    std::vector<double> x, y, sigma;
-    std::vector<std::string> left_out;
-    for (const auto& sf : shear_fits) {
-      const FitResult& f = src.stress ? sf.stress : sf.fabric;
-      std::string why;
-      // A saturation fit counts only with every coefficient determined; an overshoot fit for
-      // each coefficient alone (a curve without overshoot leaves dy near 0 and k undetermined,
-      // and its rate and plateau still count).
-      const bool alone = IsOvershootFit(f);
-      auto named = [&](const std::vector<std::string>& names) {
-        return alone ? std::find(names.begin(), names.end(), src.coefficient) != names.end()
-                     : !names.empty();
-      };
-      if (f.Index(src.coefficient) < 0) {
-        why = "fitted by the saturation law";
-      } else if (!f.converged) {
-        why = alone ? "overshoot fit not converged" : "saturation fit not converged";
-      } else if (named(f.at_bounds)) {
-        why = "'" + (alone ? std::string(src.coefficient) : f.at_bounds.front()) + "' on a bound";
-      } else if (named(f.unidentifiable)) {
-        why = "'" + (alone ? std::string(src.coefficient) : f.unidentifiable.front()) +
-              "' not identifiable";
-      }
-      const std::optional<double> se =
-          why.empty() ? f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))]
-                      : std::nullopt;
-      if (why.empty() && !(se && std::isfinite(*se) && *se > 0.0)) {
-        why = "no standard error";
-      }
-      if (!why.empty()) {
-        left_out.push_back(sf.test + ": " + why);
-        continue;
-      }
-      x.push_back(sf.nu / nu_c - 1.0);
-      y.push_back(f.value(src.coefficient));
-      sigma.push_back(*se);
-    }
-    if (y.empty()) {
-      warnings.push_back("anisotropy: no shear fit determines " + qn +
-                         "; it keeps its starting form and values");
-      continue;
-    }
-    double mean = 0.0;
-    for (const double value : y) {
-      mean += value;
-    }
-    mean /= static_cast<double>(y.size());
-    std::vector<FormFit> fits;
-    for (const dc::FormKind kind : ao.forms) {
-      FormFit ff;
-      ff.quantity = qn;
-      ff.kind = kind;
-      ff.n = static_cast<int>(y.size());
-      ff.left_out = left_out;
-      std::vector<ParameterSpec> specs;
-      const bool rate = src.q == dc::AnisotropyQuantity::kBetaS ||
-                        src.q == dc::AnisotropyQuantity::kBetaF ||
-                        src.q == dc::AnisotropyQuantity::kSSoftening ||
-                        src.q == dc::AnisotropyQuantity::kFSoftening;
-      switch (kind) {
-        case dc::FormKind::kConstant:
-          specs = {{"a", mean, false, std::nullopt, std::nullopt}};
-          break;
-        case dc::FormKind::kLinear:
-          specs = {{"a", mean, false, std::nullopt, std::nullopt},
-                   {"b", 0.0, false, std::nullopt, std::nullopt}};
-          break;
-        case dc::FormKind::kPower: {
-          // x0 = 0: the plain power law, b >= 0 (a falling one is infinite at jamming). x0 > 0,
-          // given or fitted: b of either sign, finite on the whole jammed domain.
-          const double a0 = std::max(std::abs(mean), 1e-6);
-          const bool rising_only = ao.power_x0 == 0.0 && !ao.fit_power_x0;
-          specs = {
-              {"a", a0, false, rate ? 1e-12 : 0.0, std::nullopt},
-              {"b", 0.0, false, rising_only ? std::optional<double>(0.0) : std::nullopt,
-               std::nullopt},
-              {"x0", ao.power_x0, !ao.fit_power_x0,
-               ao.fit_power_x0 ? std::optional<double>(kMinPowerX0) : std::nullopt, std::nullopt}};
-          break;
-        }
-        case dc::FormKind::kExponential:
-          specs = {{"a", std::max(std::abs(mean), 1e-6), false, rate ? 1e-12 : 0.0, std::nullopt},
-                   {"b", 0.0, false, std::nullopt, std::nullopt}};
-          break;
-      }
-      ff.k = static_cast<int>(std::count_if(specs.begin(), specs.end(),
-                                            [](const ParameterSpec& s) { return !s.fixed; }));
-      if (ff.n <= ff.k) {
-        ff.note = "needs more than " + std::to_string(ff.k) + " tests, has " + std::to_string(ff.n);
-        fits.push_back(std::move(ff));
-        continue;
-      }
-      SolverOptions so = ao.solver;
-      so.global.enabled = false;      // forms are smooth in their coefficients; start from the mean
-      so.min_covariance_scale = 1.0;  // residuals in units of the tests' standard errors
-      try {
-        if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
-          specs[2].value = BestPowerOffset(specs, x, y, sigma, so);
-        }
-        ff.fit = SolveForm(kind, specs, x, y, sigma, so);
-      } catch (const std::exception& e) {
-        ff.note = e.what();
-        fits.push_back(std::move(ff));
-        continue;
-      }
-      if (!ff.fit.unidentifiable.empty()) {
-        ff.note = ff.fit.rank_message;
-        fits.push_back(std::move(ff));
-        continue;
-      }
-      ff.fitted = true;
-      ff.rss = 2.0 * ff.fit.final_cost;
-      const double n = ff.n;
-      const double l = n * std::log(std::max(ff.rss, 1e-300) / n);
-      ff.aic = l + 2.0 * ff.k;
-      ff.bic = l + ff.k * std::log(n);
-      fits.push_back(std::move(ff));
-    }
-    // Choose by the criterion, the first admissible form.
-    std::vector<FormFit*> order;
-    for (auto& ff : fits) {
-      if (ff.fitted) {
-        dc::ModelParameters trial = params;
-        std::vector<double> coeffs;
-        for (std::size_t k = 0; k < ff.fit.values.size(); ++k) {
-          coeffs.push_back(ff.fit.values[k]);
-        }
-        trial.SetForm(src.q, ff.kind, coeffs);
-        std::string why;
-        ff.admissible = trial.IsValid(&why);
-        if (!ff.admissible) {
-          ff.note = "not admissible: " + why;
-        }
-        order.push_back(&ff);
-      }
-    }
-    std::stable_sort(order.begin(), order.end(), [&](const FormFit* a, const FormFit* b) {
-      return ao.criterion == Criterion::kAic ? a->aic < b->aic : a->bic < b->bic;
-    });
-    FormFit* chosen = nullptr;
-    for (FormFit* ff : order) {
-      if (ff->admissible) {
-        chosen = ff;
-        break;
-      }
-    }
-    if (chosen == nullptr) {
-      warnings.push_back("anisotropy: no admissible form for " + qn +
-                         "; it keeps its starting form and values");
-    } else {
-      chosen->chosen = true;
-      AddFitWarnings("anisotropy: " + std::string(dc::FormName(chosen->kind)) + " form of " + qn,
-                     chosen->fit, warnings);
-      params.SetForm(src.q, chosen->kind, chosen->fit.values);
-      const auto names = dc::FormCoefficientNames(chosen->kind);
-      for (std::size_t k = 0; k < names.size(); ++k) {
-        dc::Parameter& p = params.at(qn + "." + std::string(names[k]));
-        p.std_error = chosen->fit.std_errors[k];
-        p.fixed = chosen->fit.fixed[k];
-      }
-    }
-    for (auto& ff : fits) {
-      forms_out.push_back(std::move(ff));
+    if (src.stress == (v == 0)) {
+      FitQuantityForms(src, shear_fits, nu_c, ao, params, forms_out, warnings);
     }
   }
-
   if (!overshoot) {
     return std::numeric_limits<double>::infinity();
   }
-  // The overshoot law's forms, chosen one coefficient at a time, refitted jointly to the curves
-  // (docs/calibration.md, "Overshoot law"): per curve, beta trades off against k and dy, so forms
-  // fitted to the per-curve values alone need not reproduce the curves. Kept when the joint fit
-  // converges to a lower cost with admissible forms.
-  double joint_cost = std::numeric_limits<double>::infinity();
-  {
-    const bool stress = v == 0;
-    const std::array<dc::AnisotropyQuantity, 4> qs =
-        stress
-            ? std::array{dc::AnisotropyQuantity::kBetaS, dc::AnisotropyQuantity::kSMax,
-                         dc::AnisotropyQuantity::kSOvershoot, dc::AnisotropyQuantity::kSSoftening}
-            : std::array{dc::AnisotropyQuantity::kBetaF, dc::AnisotropyQuantity::kFMax,
-                         dc::AnisotropyQuantity::kFOvershoot, dc::AnisotropyQuantity::kFSoftening};
-    std::vector<ParameterSpec> specs;
-    std::array<dc::FormKind, 4> kinds{};
-    std::array<int, 4> counts{};
-    for (int q = 0; q < 4; ++q) {
-      kinds[q] = params.form(qs[q]);
-      const auto names = dc::FormCoefficientNames(kinds[q]);
-      counts[q] = static_cast<int>(names.size());
-      for (const auto n : names) {
-        const dc::Parameter& p =
-            params.at(std::string(dc::QuantityName(qs[q])) + "." + std::string(n));
-        specs.push_back({p.name, p.value, p.fixed, std::nullopt, std::nullopt});
-      }
-    }
-    const int form_count = static_cast<int>(specs.size());
-    for (std::size_t t = 0; t < curve_fits.size(); ++t) {
-      const ShearFit& sf = shear_fits[first_fit + t];
-      const FitResult& f = stress ? sf.stress : sf.fabric;
-      specs.push_back({"y0 " + sf.test, f.value("y0"), false, std::nullopt, std::nullopt});
-    }
-    try {
-      LeastSquaresProblem problem(specs);
-      double start_cost = 0.0;
-      for (std::size_t t = 0; t < curve_fits.size(); ++t) {
-        const ShearFit& sf = shear_fits[first_fit + t];
-        const ShearCurve& c = *curve_fits[t].curve;
-        const std::vector<double>& y = stress ? c.s : c.F;
-        const std::vector<double> inv = PooledInverseScales(curve_fits, stress, t, ao);
-        const double x = sf.nu / nu_c - 1.0;
-        for (std::size_t i = 0; i < y.size(); ++i) {
-          auto* cost = new ceres::DynamicAutoDiffCostFunction<JointOvershootResidual, 8>(
-              new JointOvershootResidual{kinds, counts, form_count + static_cast<int>(t), x, c.e[i],
-                                         y[i], inv[i]});
-          for (std::size_t k = 0; k < specs.size(); ++k) {
-            cost->AddParameterBlock(1);
-          }
-          cost->SetNumResiduals(1);
-          problem.AddResidualBlock(cost);
-        }
-      }
-      SolverOptions so = ao.solver;
-      so.global.enabled = false;  // a polish from the per-coefficient forms
-      const FitResult joint = problem.Solve(so);
-      start_cost = joint.initial_cost;
-      // The joint minimum, or where its forms leave the admissible domain (a rate falling below
-      // zero beyond the data), the longest admissible step toward it that lowers the cost.
-      auto cost_at = [&](const std::vector<double>& values) {
-        double cost = 0.0;
-        for (std::size_t t = 0; t < curve_fits.size(); ++t) {
-          const ShearCurve& c = *curve_fits[t].curve;
-          const std::vector<double>& y = stress ? c.s : c.F;
-          const std::vector<double> inv = PooledInverseScales(curve_fits, stress, t, ao);
-          const JointOvershootResidual res{kinds,
-                                           counts,
-                                           form_count + static_cast<int>(t),
-                                           shear_fits[first_fit + t].nu / nu_c - 1.0,
-                                           0.0,
-                                           0.0,
-                                           1.0};
-          std::vector<const double*> blocks;
-          for (const double& value : values) {
-            blocks.push_back(&value);
-          }
-          for (std::size_t i = 0; i < y.size(); ++i) {
-            JointOvershootResidual r = res;
-            r.e = c.e[i];
-            r.y = y[i];
-            r.inv_scale = inv[i];
-            double ri = 0.0;
-            r(blocks.data(), &ri);
-            cost += 0.5 * ri * ri;
-          }
-        }
-        return cost;
-      };
-      std::vector<double> start;
-      for (const auto& s : specs) {
-        start.push_back(s.value);
-      }
-      std::string why;
-      double step = 1.0;
-      bool kept = false;
-      dc::ModelParameters trial = params;
-      std::vector<double> values(start.size());
-      // (The loop's increment halves `step` once more after the step that is kept.)
-      double kept_step = 0.0;
-      for (int tries = 0; tries < 12 && joint.converged && !kept; ++tries, step *= 0.5) {
-        kept_step = step;
-        for (std::size_t k = 0; k < start.size(); ++k) {
-          values[k] = start[k] + step * (joint.values[k] - start[k]);
-        }
-        for (int k = 0; k < form_count; ++k) {
-          trial.at(specs[k].name).value = values[k];
-        }
-        why.clear();
-        kept = trial.IsValid(&why) && cost_at(values) < start_cost;
-      }
-      joint_y0.clear();
-      if (kept) {
-        joint_cost = cost_at(values);
-        joint_y0.assign(values.begin() + form_count, values.end());
-        for (int k = 0; k < form_count; ++k) {
-          dc::Parameter& p = params.at(specs[k].name);
-          p.value = values[k];
-          // Standard errors of the joint minimum; of a shortened step, none.
-          p.std_error = kept_step == 1.0 ? joint.std_errors[k] : std::nullopt;
-        }
-        AddFitWarnings(
-            std::string("anisotropy: joint fit of the overshoot law of ") + (stress ? "s" : "F_d"),
-            joint, warnings);
-      } else {
-        joint_cost = start_cost;
-        warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
-                           (stress ? "s" : "F_d") +
-                           " not kept (not converged, no lower cost or not admissible" +
-                           (why.empty() ? std::string() : ": " + why) +
-                           "); the forms keep their per-coefficient fits");
-      }
-    } catch (const std::exception& e) {
-      warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
-                         (stress ? "s" : "F_d") + " failed: " + e.what());
-    }
-  }
-
-  return joint_cost;
+  return FitJointOvershoot(v == 0, shear_fits, first_fit, curve_fits, nu_c, ao, params, warnings,
+                           joint_y0);
 }
 
-}  // namespace
-
-// Anisotropy block.
-void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
-                   dc::ModelParameters& params, CalibrationReport& rep) {
-  const AnisotropyOptions& ao = o.anisotropy;
-
+// Each curve fitted under the saturation law and both variants of the overshoot law. A curve
+// whose saturation fit fails is left out (a warning says so); one whose overshoot fit fails has
+// no overshoot fit of that variable, and the saturation law serves it.
+std::vector<CurveFits> FitCurves(const SelectedData& data, const AnisotropyOptions& ao,
+                                 std::vector<std::string>& warnings) {
   std::vector<CurveFits> curve_fits;
   for (const auto& c : data.curves) {
     CurveFits cf{&c, {}, {}, {}, {}};
     try {
       cf.saturation = {FitSaturation(c, c.s, ao), FitSaturation(c, c.F, ao)};
     } catch (const std::exception& e) {
-      rep.warnings.push_back("anisotropy: test '" + c.test + "' not fitted: " + e.what());
+      warnings.push_back("anisotropy: test '" + c.test + "' not fitted: " + e.what());
       continue;
     }
     for (int v = 0; v < 2; ++v) {
@@ -682,12 +776,16 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     curve_fits.push_back(std::move(cf));
   }
-  // The law of each variable (docs/calibration.md, "Overshoot law"): the overshoot law when the
-  // sum over the curves of BIC(overshoot) - BIC(saturation) is negative, counting the curves whose
-  // overshoot fit converged (the others add nothing); otherwise the saturation law.
+  return curve_fits;
+}
+
+// The law of each variable (docs/calibration.md, "Overshoot law"): the overshoot law when the
+// sum over the curves of BIC(overshoot) - BIC(saturation) is negative, counting the curves whose
+// overshoot fit converged (the others add nothing); otherwise the saturation law. Sets each
+// curve's overshoot variant by the criterion: k free where BIC(free) < BIC(tied).
+std::array<bool, 2> ChooseLaws(std::vector<CurveFits>& curve_fits) {
   std::array<bool, 2> overshoot{false, false};
   for (int v = 0; v < 2; ++v) {
-    // Each curve's variant by the criterion: k free where BIC(free) < BIC(tied).
     for (CurveFits& cf : curve_fits) {
       const std::vector<double>& y = v == 0 ? cf.curve->s : cf.curve->F;
       cf.overshoot[v] =
@@ -704,8 +802,14 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     overshoot[v] = delta < 0.0;
   }
-  const std::size_t first_fit = rep.shear_fits.size();  // rep.shear_fits[first_fit + i]: curve i
-  for (CurveFits& cf : curve_fits) {
+  return overshoot;
+}
+
+// Each curve's shear fit appended to rep.shear_fits: the fits of the variable's law, their
+// quality and warnings, and the law the curve alone prefers.
+void ReportShearFits(const std::vector<CurveFits>& curve_fits, const std::array<bool, 2>& overshoot,
+                     CalibrationReport& rep) {
+  for (const CurveFits& cf : curve_fits) {
     const ShearCurve& c = *cf.curve;
     ShearFit sf;
     sf.test = c.test;
@@ -731,14 +835,11 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     rep.shear_fits.push_back(std::move(sf));
   }
-  if (rep.shear_fits.empty()) {
-    rep.warnings.push_back(
-        "anisotropy: no deviatoric test to fit; the anisotropy coefficients keep their starting "
-        "values");
-    return;
-  }
+}
 
-  const double nu_c = params.value("nu_c");
+// The quantities of params' anisotropy laws, each with the coefficient of the curve fits that
+// gives its per-test values.
+std::vector<QuantitySource> Sources(const dc::ModelParameters& params) {
   const std::array<QuantitySource, 8> all_sources = {
       {{dc::AnisotropyQuantity::kBetaS, true, "beta"},
        {dc::AnisotropyQuantity::kSMax, true, "y_max"},
@@ -748,67 +849,89 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
        {dc::AnisotropyQuantity::kSSoftening, true, "k"},
        {dc::AnisotropyQuantity::kFOvershoot, false, "dy"},
        {dc::AnisotropyQuantity::kFSoftening, false, "k"}}};
-  for (int v = 0; v < 2; ++v) {
-    params.SetOvershoot(static_cast<dc::AnisotropyVariable>(v), overshoot[v]);
-  }
   std::vector<QuantitySource> sources;
   for (const auto& src : all_sources) {
     if (params.HasQuantity(src.q)) {
       sources.push_back(src);
     }
   }
-  // Each variable's forms; with the overshoot law from two sets of per-curve fits, each curve's
-  // variant chosen by the criterion and the tied variant on every curve, keeping the forms whose
-  // joint fit reaches the lower cost. The shear fits reported stay each curve's own choice.
-  for (int v = 0; v < 2; ++v) {
-    std::vector<FormFit> forms;
-    std::vector<std::string> warnings;
-    std::vector<double> joint_y0;
-    const double cost = FitVariableForms(v, overshoot[v], sources, rep.shear_fits, first_fit,
-                                         curve_fits, nu_c, ao, params, forms, warnings, joint_y0);
-    if (overshoot[v]) {
-      std::vector<ShearFit> tied_fits = rep.shear_fits;
-      bool differs = false;
-      for (std::size_t t = 0; t < curve_fits.size(); ++t) {
-        const CurveFits& cf = curve_fits[t];
-        FitResult& f = v == 0 ? tied_fits[first_fit + t].stress : tied_fits[first_fit + t].fabric;
-        if (cf.tied[v] && IsOvershootFit(f) && f.num_free != cf.tied[v]->num_free) {
-          f = *cf.tied[v];
-          differs = true;
-        }
-      }
-      if (differs) {
-        dc::ModelParameters p2 = params;
-        std::vector<FormFit> forms2;
-        std::vector<std::string> warnings2;
-        std::vector<double> joint_y0_2;
-        const double cost2 = FitVariableForms(v, true, sources, tied_fits, first_fit, curve_fits,
-                                              nu_c, ao, p2, forms2, warnings2, joint_y0_2);
-        if (cost2 < cost) {
-          params = std::move(p2);
-          forms = std::move(forms2);
-          warnings = std::move(warnings2);
-          joint_y0 = std::move(joint_y0_2);
-        }
-      }
-    }
-    for (std::size_t t = 0; t < joint_y0.size() && first_fit + t < rep.shear_fits.size(); ++t) {
-      ShearFit& sf = rep.shear_fits[first_fit + t];
-      (v == 0 ? sf.stress_model_y0 : sf.fabric_model_y0) = joint_y0[t];
-    }
-    for (auto& ff : forms) {
-      rep.forms.push_back(std::move(ff));
-    }
-    rep.warnings.insert(rep.warnings.end(), warnings.begin(), warnings.end());
-  }
+  return sources;
+}
 
-  // Quality of the calibrated model per mode: the forms at each test's nu from the test's start
-  // value y0, the one fitted with the forms where the joint overshoot fit is kept, else the
-  // curve's own.
+// The shear fits with variable v of each curve replaced by its tied overshoot variant where the
+// reported fit is the free one; false when no curve differs.
+bool TiedShearFits(int v, const std::vector<CurveFits>& curve_fits, std::size_t first_fit,
+                   std::vector<ShearFit>& tied_fits) {
+  bool differs = false;
+  for (std::size_t t = 0; t < curve_fits.size(); ++t) {
+    const CurveFits& cf = curve_fits[t];
+    FitResult& f = v == 0 ? tied_fits[first_fit + t].stress : tied_fits[first_fit + t].fabric;
+    if (cf.tied[v] && IsOvershootFit(f) && f.num_free != cf.tied[v]->num_free) {
+      f = *cf.tied[v];
+      differs = true;
+    }
+  }
+  return differs;
+}
+
+// Variable v's forms into params, with rep's forms, warnings and the curves' model y0. With the
+// overshoot law from two sets of per-curve fits, each curve's variant chosen by the criterion
+// and the tied variant on every curve, keeping the forms whose joint fit reaches the lower cost.
+// The shear fits reported stay each curve's own choice.
+void FitForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
+              std::size_t first_fit, const std::vector<CurveFits>& curve_fits, double nu_c,
+              const AnisotropyOptions& ao, dc::ModelParameters& params, CalibrationReport& rep) {
+  std::vector<FormFit> forms;
+  std::vector<std::string> warnings;
+  std::vector<double> joint_y0;
+  const double cost = FitVariableForms(v, overshoot, sources, rep.shear_fits, first_fit, curve_fits,
+                                       nu_c, ao, params, forms, warnings, joint_y0);
+  if (overshoot) {
+    std::vector<ShearFit> tied_fits = rep.shear_fits;
+    dc::ModelParameters p2 = params;
+    std::vector<FormFit> forms2;
+    std::vector<std::string> warnings2;
+    std::vector<double> joint_y0_2;
+    if (TiedShearFits(v, curve_fits, first_fit, tied_fits) &&
+        FitVariableForms(v, true, sources, tied_fits, first_fit, curve_fits, nu_c, ao, p2, forms2,
+                         warnings2, joint_y0_2) < cost) {
+      params = std::move(p2);
+      forms = std::move(forms2);
+      warnings = std::move(warnings2);
+      joint_y0 = std::move(joint_y0_2);
+    }
+  }
+  for (std::size_t t = 0; t < joint_y0.size() && first_fit + t < rep.shear_fits.size(); ++t) {
+    ShearFit& sf = rep.shear_fits[first_fit + t];
+    (v == 0 ? sf.stress_model_y0 : sf.fabric_model_y0) = joint_y0[t];
+  }
+  for (auto& ff : forms) {
+    rep.forms.push_back(std::move(ff));
+  }
+  rep.warnings.insert(rep.warnings.end(), warnings.begin(), warnings.end());
+}
+
+// One variable of the calibrated model at strain e from start y0, by its law, with the forms
+// evaluated at x = nu / nu_c - 1.
+double ModelCurve(double e, double y0, double x, bool with_overshoot, const dc::Form<double>& beta,
+                  const dc::Form<double>& y_max, const dc::Form<double>& dy,
+                  const dc::Form<double>& k) {
+  return with_overshoot
+             ? dc::OvershootClosedForm(e, y0, dc::EvaluateForm(beta, x), dc::EvaluateForm(y_max, x),
+                                       dc::EvaluateForm(dy, x), dc::EvaluateForm(k, x))
+             : dc::SaturationClosedForm(e, y0, dc::EvaluateForm(beta, x),
+                                        dc::EvaluateForm(y_max, x));
+}
+
+// Quality of the calibrated model per mode: the forms at each test's nu from the test's start
+// value y0, the one fitted with the forms where the joint overshoot fit is kept, else the
+// curve's own.
+void ModelQuality(const SelectedData& data, const dc::ModelParameters& params,
+                  const AnisotropyOptions& ao, CalibrationReport& rep) {
   const dc::ModelCoefficients<double> m = params.Coefficients();
+  const dc::AnisotropyCoefficients<double>& a = m.aniso;
   std::map<std::string, std::array<std::pair<std::vector<double>, std::vector<double>>, 2>> sets;
-  for (std::size_t t = 0; t < rep.shear_fits.size(); ++t) {
-    const ShearFit& sf = rep.shear_fits[t];
+  for (const ShearFit& sf : rep.shear_fits) {
     const ShearCurve* c = nullptr;
     for (const auto& cc : data.curves) {
       if (cc.test == sf.test) {
@@ -817,24 +940,14 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
     }
     const double xr = sf.nu / m.iso.nu_c - 1.0;
     auto& set = sets[sf.mode];
-    // Each variable by its law.
-    auto model = [&](double e, double y0, bool with_overshoot, const dc::Form<double>& beta,
-                     const dc::Form<double>& y_max, const dc::Form<double>& dy,
-                     const dc::Form<double>& k) {
-      return with_overshoot ? dc::OvershootClosedForm(
-                                  e, y0, dc::EvaluateForm(beta, xr), dc::EvaluateForm(y_max, xr),
-                                  dc::EvaluateForm(dy, xr), dc::EvaluateForm(k, xr))
-                            : dc::SaturationClosedForm(e, y0, dc::EvaluateForm(beta, xr),
-                                                       dc::EvaluateForm(y_max, xr));
-    };
+    const double y0_s = sf.stress_model_y0.value_or(sf.stress.value("y0"));
+    const double y0_f = sf.fabric_model_y0.value_or(sf.fabric.value("y0"));
     for (std::size_t i = 0; i < c->e.size(); ++i) {
-      set[0].first.push_back(model(c->e[i], sf.stress_model_y0.value_or(sf.stress.value("y0")),
-                                   m.aniso.stress_overshoot, m.aniso.beta_s, m.aniso.s_max,
-                                   m.aniso.s_overshoot, m.aniso.s_softening));
+      set[0].first.push_back(ModelCurve(c->e[i], y0_s, xr, a.stress_overshoot, a.beta_s, a.s_max,
+                                        a.s_overshoot, a.s_softening));
       set[0].second.push_back(c->s[i]);
-      set[1].first.push_back(model(c->e[i], sf.fabric_model_y0.value_or(sf.fabric.value("y0")),
-                                   m.aniso.fabric_overshoot, m.aniso.beta_F, m.aniso.F_max,
-                                   m.aniso.F_overshoot, m.aniso.F_softening));
+      set[1].first.push_back(ModelCurve(c->e[i], y0_f, xr, a.fabric_overshoot, a.beta_F, a.F_max,
+                                        a.F_overshoot, a.F_softening));
       set[1].second.push_back(c->F[i]);
     }
   }
@@ -848,6 +961,34 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
       rep.quality.push_back(qf);
     }
   }
+}
+
+}  // namespace
+
+// Anisotropy block: the curve fits, each variable's law, the shear fits reported, the forms of
+// each variable and the quality of the calibrated model.
+void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
+                   dc::ModelParameters& params, CalibrationReport& rep) {
+  const AnisotropyOptions& ao = o.anisotropy;
+  std::vector<CurveFits> curve_fits = FitCurves(data, ao, rep.warnings);
+  const std::array<bool, 2> overshoot = ChooseLaws(curve_fits);
+  const std::size_t first_fit = rep.shear_fits.size();  // rep.shear_fits[first_fit + i]: curve i
+  ReportShearFits(curve_fits, overshoot, rep);
+  if (rep.shear_fits.empty()) {
+    rep.warnings.push_back(
+        "anisotropy: no deviatoric test to fit; the anisotropy coefficients keep their starting "
+        "values");
+    return;
+  }
+  const double nu_c = params.value("nu_c");
+  for (int v = 0; v < 2; ++v) {
+    params.SetOvershoot(static_cast<dc::AnisotropyVariable>(v), overshoot[v]);
+  }
+  const std::vector<QuantitySource> sources = Sources(params);
+  for (int v = 0; v < 2; ++v) {
+    FitForms(v, overshoot[v], sources, first_fit, curve_fits, nu_c, ao, params, rep);
+  }
+  ModelQuality(data, params, ao, rep);
 }
 
 }  // namespace demcal::calibration::detail
