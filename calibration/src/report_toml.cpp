@@ -102,27 +102,44 @@ void PushSeed(toml::array& a, std::uint64_t seed) {
   }
 }
 
-}  // namespace
-
-std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o) {
-  toml::table cal;
-  cal.insert_or_assign("schema_version", kReportSchemaVersion);
-
+// [calibration.provenance]: the records, their seed and versions, and the time of the fit.
+toml::table ProvenanceTable(const Provenance& p) {
   toml::table prov;
-  prov.insert_or_assign("records_path", r.provenance.records_path);
-  prov.insert_or_assign("records_sha256", r.provenance.records_sha256);
-  if (r.provenance.seed <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-    prov.insert_or_assign("seed", static_cast<std::int64_t>(r.provenance.seed));
+  prov.insert_or_assign("records_path", p.records_path);
+  prov.insert_or_assign("records_sha256", p.records_sha256);
+  if (p.seed <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    prov.insert_or_assign("seed", static_cast<std::int64_t>(p.seed));
   } else {
-    prov.insert_or_assign("seed", std::to_string(r.provenance.seed));
+    prov.insert_or_assign("seed", std::to_string(p.seed));
   }
-  prov.insert_or_assign("records_demcal_version", r.provenance.records_demcal_version);
-  prov.insert_or_assign("demcal_version", r.provenance.demcal_version);
-  prov.insert_or_assign("date", r.provenance.date);
-  cal.insert_or_assign("provenance", std::move(prov));
+  prov.insert_or_assign("records_demcal_version", p.records_demcal_version);
+  prov.insert_or_assign("demcal_version", p.demcal_version);
+  prov.insert_or_assign("date", p.date);
+  return prov;
+}
 
-  const SelectionOptions& so = o.selection;
-  const SelectionSummary& ss = r.selection;
+// [calibration.selection.counts]: the rows seen, the states fitted and the rows dropped, by
+// reason.
+toml::table SelectionCounts(const SelectionSummary& ss, int isotropic_states) {
+  toml::table counts;
+  counts.insert_or_assign("rows_seen", static_cast<std::int64_t>(ss.rows_seen));
+  counts.insert_or_assign("states_fitted", static_cast<std::int64_t>(isotropic_states));
+  counts.insert_or_assign("dropped_incomplete_tests",
+                          static_cast<std::int64_t>(ss.dropped_incomplete_tests));
+  counts.insert_or_assign("dropped_other_modes", static_cast<std::int64_t>(ss.dropped_mode));
+  counts.insert_or_assign("dropped_branch", static_cast<std::int64_t>(ss.dropped_branch));
+  counts.insert_or_assign("dropped_jamming", static_cast<std::int64_t>(ss.dropped_jamming));
+  counts.insert_or_assign("dropped_quasi_static",
+                          static_cast<std::int64_t>(ss.dropped_quasi_static));
+  counts.insert_or_assign("dropped_not_relaxed", static_cast<std::int64_t>(ss.dropped_not_relaxed));
+  counts.insert_or_assign("dropped_nan", static_cast<std::int64_t>(ss.dropped_nan));
+  counts.insert_or_assign("skipped_tests", Strings(ss.skipped_tests));
+  return counts;
+}
+
+// [calibration.selection]: the selection options, the thresholds used and the counts.
+toml::table SelectionTable(const SelectionOptions& so, const SelectionSummary& ss,
+                           int isotropic_states) {
   toml::table sel;
   sel.insert_or_assign("modes", Strings(so.modes));
   sel.insert_or_assign("branch", so.branch);
@@ -146,23 +163,35 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   sel.insert_or_assign("stress_column", so.stress_column);
   sel.insert_or_assign("fabric_column", so.fabric_column);
   sel.insert_or_assign("min_shear_points", static_cast<std::int64_t>(so.min_shear_points));
-  toml::table counts;
-  counts.insert_or_assign("rows_seen", static_cast<std::int64_t>(ss.rows_seen));
-  counts.insert_or_assign("states_fitted", static_cast<std::int64_t>(r.isotropic_states));
-  counts.insert_or_assign("dropped_incomplete_tests",
-                          static_cast<std::int64_t>(ss.dropped_incomplete_tests));
-  counts.insert_or_assign("dropped_other_modes", static_cast<std::int64_t>(ss.dropped_mode));
-  counts.insert_or_assign("dropped_branch", static_cast<std::int64_t>(ss.dropped_branch));
-  counts.insert_or_assign("dropped_jamming", static_cast<std::int64_t>(ss.dropped_jamming));
-  counts.insert_or_assign("dropped_quasi_static",
-                          static_cast<std::int64_t>(ss.dropped_quasi_static));
-  counts.insert_or_assign("dropped_not_relaxed", static_cast<std::int64_t>(ss.dropped_not_relaxed));
-  counts.insert_or_assign("dropped_nan", static_cast<std::int64_t>(ss.dropped_nan));
-  counts.insert_or_assign("skipped_tests", Strings(ss.skipped_tests));
-  sel.insert_or_assign("counts", std::move(counts));
-  cal.insert_or_assign("selection", std::move(sel));
+  sel.insert_or_assign("counts", SelectionCounts(ss, isotropic_states));
+  return sel;
+}
 
-  const IsotropicOptions& io = o.isotropic;
+// One table per element of v, table(element) each, in order.
+template <typename T, typename Table>
+toml::array TableArray(const std::vector<T>& v, Table table) {
+  toml::array a;
+  for (const T& e : v) {
+    a.push_back(table(e));
+  }
+  return a;
+}
+
+// One residual group of a fit, with its own variance (docs/calibration.md, "Uncertainties").
+toml::table GroupTable(const ResidualGroup& g) {
+  toml::table t;
+  t.insert_or_assign("name", g.name);
+  t.insert_or_assign("residuals", static_cast<std::int64_t>(g.residuals));
+  t.insert_or_assign("sigma", g.sigma);
+  t.insert_or_assign("degrees_of_freedom", g.degrees_of_freedom);
+  t.insert_or_assign("rss", g.rss);
+  t.insert_or_assign("weight", g.weight);
+  t.insert_or_assign("estimated", g.estimated);
+  return t;
+}
+
+// [calibration.isotropic]: the options of the isotropic block and its fit.
+toml::table IsotropicTable(const IsotropicOptions& io, const FitResult& f) {
   toml::table iso;
   std::vector<std::string> quantities;
   if (io.fit_C_star) {
@@ -178,29 +207,92 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   iso.insert_or_assign("weighting", std::string(WeightingName(io.weighting)));
   iso.insert_or_assign("relative_floor", io.relative_floor);
   PutSolver(iso, io.solver);
-  PutFit(iso, r.isotropic);
-  // The residual groups, each with its own variance (docs/calibration.md, "Uncertainties").
-  iso.insert_or_assign("weighted_cost", r.isotropic.weighted_cost);
+  PutFit(iso, f);
+  iso.insert_or_assign("weighted_cost", f.weighted_cost);
   iso.insert_or_assign("reweighting_iterations",
-                       static_cast<std::int64_t>(r.isotropic.reweighting_iterations));
-  iso.insert_or_assign("reweighting_converged", r.isotropic.reweighting_converged);
-  toml::array groups;
-  for (const auto& g : r.isotropic.groups) {
-    toml::table t;
-    t.insert_or_assign("name", g.name);
-    t.insert_or_assign("residuals", static_cast<std::int64_t>(g.residuals));
-    t.insert_or_assign("sigma", g.sigma);
-    t.insert_or_assign("degrees_of_freedom", g.degrees_of_freedom);
-    t.insert_or_assign("rss", g.rss);
-    t.insert_or_assign("weight", g.weight);
-    t.insert_or_assign("estimated", g.estimated);
-    groups.push_back(std::move(t));
-  }
-  iso.insert_or_assign("groups", std::move(groups));
-  iso.insert_or_assign("correlation", Correlation(r.isotropic));
-  cal.insert_or_assign("isotropic", std::move(iso));
+                       static_cast<std::int64_t>(f.reweighting_iterations));
+  iso.insert_or_assign("reweighting_converged", f.reweighting_converged);
+  iso.insert_or_assign("groups", TableArray(f.groups, GroupTable));
+  iso.insert_or_assign("correlation", Correlation(f));
+  return iso;
+}
 
-  const AnisotropyOptions& ao = o.anisotropy;
+// One entry of [[calibration.anisotropy.tests]]: a curve's fits of s and F_d, their laws,
+// quality, costs, convergence and rank check.
+toml::table ShearFitTable(const ShearFit& sf) {
+  toml::table t;
+  t.insert_or_assign("test", sf.test);
+  t.insert_or_assign("mode", sf.mode);
+  t.insert_or_assign("nu", sf.nu);
+  t.insert_or_assign("points", static_cast<std::int64_t>(sf.points));
+  PutValues(t, sf.stress, "", {"s_max", "s0", "beta_s", "s_overshoot", "s_softening"});
+  PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F", "F_overshoot", "F_softening"});
+  t.insert_or_assign("stress_law", sf.stress_law);
+  t.insert_or_assign("fabric_law", sf.fabric_law);
+  if (sf.stress_model_y0) {
+    t.insert_or_assign("s0_model", *sf.stress_model_y0);
+  }
+  if (sf.fabric_model_y0) {
+    t.insert_or_assign("F0_model", *sf.fabric_model_y0);
+  }
+  t.insert_or_assign("stress_rms", sf.stress_rms);
+  t.insert_or_assign("stress_r_squared", sf.stress_r_squared);
+  t.insert_or_assign("fabric_rms", sf.fabric_rms);
+  t.insert_or_assign("fabric_r_squared", sf.fabric_r_squared);
+  t.insert_or_assign("stress_initial_cost", sf.stress.initial_cost);
+  t.insert_or_assign("stress_global_cost", sf.stress.global_used ? sf.stress.global_cost : 0.0);
+  t.insert_or_assign("stress_final_cost", sf.stress.final_cost);
+  t.insert_or_assign("fabric_initial_cost", sf.fabric.initial_cost);
+  t.insert_or_assign("fabric_global_cost", sf.fabric.global_used ? sf.fabric.global_cost : 0.0);
+  t.insert_or_assign("fabric_final_cost", sf.fabric.final_cost);
+  t.insert_or_assign("stress_converged", sf.stress.converged);
+  t.insert_or_assign("fabric_converged", sf.fabric.converged);
+  t.insert_or_assign("stress_at_bounds", Strings(sf.stress.at_bounds));
+  t.insert_or_assign("fabric_at_bounds", Strings(sf.fabric.at_bounds));
+  std::vector<std::string> und = sf.stress.unidentifiable;
+  for (const auto& n : sf.fabric.unidentifiable) {
+    und.push_back("F:" + n);
+  }
+  t.insert_or_assign("unidentifiable", Strings(und));
+  return t;
+}
+
+// One entry of [[calibration.anisotropy.forms_tried]]: a form of one quantity, whether it was
+// fitted, chosen and admissible, and (fitted) its criteria, coefficients and correlation.
+toml::table FormFitTable(const FormFit& f) {
+  toml::table t;
+  t.insert_or_assign("quantity", f.quantity);
+  t.insert_or_assign("form", std::string(dc::FormName(f.kind)));
+  t.insert_or_assign("fitted", f.fitted);
+  t.insert_or_assign("chosen", f.chosen);
+  t.insert_or_assign("admissible", f.admissible);
+  t.insert_or_assign("note", f.note);
+  t.insert_or_assign("tests", static_cast<std::int64_t>(f.n));
+  t.insert_or_assign("left_out", Strings(f.left_out));
+  t.insert_or_assign("free_coefficients", static_cast<std::int64_t>(f.k));
+  if (!f.fitted) {
+    return t;
+  }
+  t.insert_or_assign("converged", f.fit.converged);
+  t.insert_or_assign("rss", f.rss);
+  t.insert_or_assign("aic", f.aic);
+  t.insert_or_assign("bic", f.bic);
+  toml::table coeffs;
+  toml::table errors;
+  for (std::size_t i = 0; i < f.fit.values.size(); ++i) {
+    coeffs.insert_or_assign(f.fit.names[i], f.fit.values[i]);
+    if (f.fit.std_errors[i]) {
+      errors.insert_or_assign(f.fit.names[i], *f.fit.std_errors[i]);
+    }
+  }
+  t.insert_or_assign("coefficients", std::move(coeffs));
+  t.insert_or_assign("std_errors", std::move(errors));
+  t.insert_or_assign("correlation", Correlation(f.fit));
+  return t;
+}
+
+// [calibration.anisotropy]: the options of the anisotropy block, the shear fits and the forms.
+toml::table AnisotropyTable(const AnisotropyOptions& ao, const CalibrationReport& r) {
   toml::table an;
   an.insert_or_assign("enabled", ao.enabled);
   an.insert_or_assign("weighting", std::string(WeightingName(ao.weighting)));
@@ -214,126 +306,73 @@ std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o
   an.insert_or_assign("power_x0", ao.power_x0);
   an.insert_or_assign("power_x0_fitted", ao.fit_power_x0);
   PutSolver(an, ao.solver);
-  toml::array tests;
-  for (const auto& sf : r.shear_fits) {
-    toml::table t;
-    t.insert_or_assign("test", sf.test);
-    t.insert_or_assign("mode", sf.mode);
-    t.insert_or_assign("nu", sf.nu);
-    t.insert_or_assign("points", static_cast<std::int64_t>(sf.points));
-    PutValues(t, sf.stress, "", {"s_max", "s0", "beta_s", "s_overshoot", "s_softening"});
-    PutValues(t, sf.fabric, "", {"F_max", "F0", "beta_F", "F_overshoot", "F_softening"});
-    t.insert_or_assign("stress_law", sf.stress_law);
-    t.insert_or_assign("fabric_law", sf.fabric_law);
-    if (sf.stress_model_y0) {
-      t.insert_or_assign("s0_model", *sf.stress_model_y0);
-    }
-    if (sf.fabric_model_y0) {
-      t.insert_or_assign("F0_model", *sf.fabric_model_y0);
-    }
-    t.insert_or_assign("stress_rms", sf.stress_rms);
-    t.insert_or_assign("stress_r_squared", sf.stress_r_squared);
-    t.insert_or_assign("fabric_rms", sf.fabric_rms);
-    t.insert_or_assign("fabric_r_squared", sf.fabric_r_squared);
-    t.insert_or_assign("stress_initial_cost", sf.stress.initial_cost);
-    t.insert_or_assign("stress_global_cost", sf.stress.global_used ? sf.stress.global_cost : 0.0);
-    t.insert_or_assign("stress_final_cost", sf.stress.final_cost);
-    t.insert_or_assign("fabric_initial_cost", sf.fabric.initial_cost);
-    t.insert_or_assign("fabric_global_cost", sf.fabric.global_used ? sf.fabric.global_cost : 0.0);
-    t.insert_or_assign("fabric_final_cost", sf.fabric.final_cost);
-    t.insert_or_assign("stress_converged", sf.stress.converged);
-    t.insert_or_assign("fabric_converged", sf.fabric.converged);
-    t.insert_or_assign("stress_at_bounds", Strings(sf.stress.at_bounds));
-    t.insert_or_assign("fabric_at_bounds", Strings(sf.fabric.at_bounds));
-    std::vector<std::string> und = sf.stress.unidentifiable;
-    for (const auto& n : sf.fabric.unidentifiable) {
-      und.push_back("F:" + n);
-    }
-    t.insert_or_assign("unidentifiable", Strings(und));
-    tests.push_back(std::move(t));
-  }
-  an.insert_or_assign("tests", std::move(tests));
-  toml::array ffs;
-  for (const auto& f : r.forms) {
-    toml::table t;
-    t.insert_or_assign("quantity", f.quantity);
-    t.insert_or_assign("form", std::string(dc::FormName(f.kind)));
-    t.insert_or_assign("fitted", f.fitted);
-    t.insert_or_assign("chosen", f.chosen);
-    t.insert_or_assign("admissible", f.admissible);
-    t.insert_or_assign("note", f.note);
-    t.insert_or_assign("tests", static_cast<std::int64_t>(f.n));
-    t.insert_or_assign("left_out", Strings(f.left_out));
-    t.insert_or_assign("free_coefficients", static_cast<std::int64_t>(f.k));
-    if (f.fitted) {
-      t.insert_or_assign("converged", f.fit.converged);
-      t.insert_or_assign("rss", f.rss);
-      t.insert_or_assign("aic", f.aic);
-      t.insert_or_assign("bic", f.bic);
-      toml::table coeffs;
-      toml::table errors;
-      for (std::size_t i = 0; i < f.fit.values.size(); ++i) {
-        coeffs.insert_or_assign(f.fit.names[i], f.fit.values[i]);
-        if (f.fit.std_errors[i]) {
-          errors.insert_or_assign(f.fit.names[i], *f.fit.std_errors[i]);
-        }
-      }
-      t.insert_or_assign("coefficients", std::move(coeffs));
-      t.insert_or_assign("std_errors", std::move(errors));
-      t.insert_or_assign("correlation", Correlation(f.fit));
-    }
-    ffs.push_back(std::move(t));
-  }
-  an.insert_or_assign("forms_tried", std::move(ffs));
-  cal.insert_or_assign("anisotropy", std::move(an));
+  an.insert_or_assign("tests", TableArray(r.shear_fits, ShearFitTable));
+  an.insert_or_assign("forms_tried", TableArray(r.forms, FormFitTable));
+  return an;
+}
 
-  toml::array quality;
-  for (const auto& q : r.quality) {
-    toml::table t;
-    t.insert_or_assign("block", q.block);
-    t.insert_or_assign("mode", q.mode);
-    t.insert_or_assign("quantity", q.quantity);
-    t.insert_or_assign("role", q.role);
-    t.insert_or_assign("points", static_cast<std::int64_t>(q.points));
-    t.insert_or_assign("rms", q.rms);
-    t.insert_or_assign("max_relative_error", q.max_relative_error);
-    t.insert_or_assign("r_squared", q.r_squared);
-    quality.push_back(std::move(t));
+// One entry of [[calibration.quality]]: the fit quality of one block, mode, quantity and role.
+toml::table QualityTable(const QualityFigures& q) {
+  toml::table t;
+  t.insert_or_assign("block", q.block);
+  t.insert_or_assign("mode", q.mode);
+  t.insert_or_assign("quantity", q.quantity);
+  t.insert_or_assign("role", q.role);
+  t.insert_or_assign("points", static_cast<std::int64_t>(q.points));
+  t.insert_or_assign("rms", q.rms);
+  t.insert_or_assign("max_relative_error", q.max_relative_error);
+  t.insert_or_assign("r_squared", q.r_squared);
+  return t;
+}
+
+// [calibration.replicas]: the seeds, failed fits and warnings of the replicas, and per parameter
+// only the replicas counted (ReplicaSpread): their seeds and values, n, mean, std_dev (nan when
+// n < 2) and the replicas left out with the reason.
+toml::table ReplicasTable(const ReplicaSpread& rs) {
+  toml::table rep;
+  toml::array seeds;
+  for (const auto seed : rs.seeds) {
+    PushSeed(seeds, seed);
   }
-  cal.insert_or_assign("quality", std::move(quality));
-  if (r.replicas) {
-    // Per parameter only the replicas counted (ReplicaSpread): their seeds and values, n, mean,
-    // std_dev (nan when n < 2) and the replicas left out with the reason.
-    const ReplicaSpread& rs = *r.replicas;
-    toml::table rep;
-    toml::array seeds;
-    for (const auto seed : rs.seeds) {
-      PushSeed(seeds, seed);
-    }
-    rep.insert_or_assign("seeds", std::move(seeds));
-    rep.insert_or_assign("failed", Strings(rs.failed));
-    rep.insert_or_assign("warnings", Strings(rs.warnings));
-    toml::table params;
-    for (std::size_t j = 0; j < rs.parameters.size(); ++j) {
-      toml::table t;
-      toml::array counted;
-      toml::array values;
-      for (std::size_t k = 0; k < rs.values.size(); ++k) {
-        if (!std::isnan(rs.values[k][j])) {
-          PushSeed(counted, rs.seeds[k]);
-          values.push_back(rs.values[k][j]);
-        }
+  rep.insert_or_assign("seeds", std::move(seeds));
+  rep.insert_or_assign("failed", Strings(rs.failed));
+  rep.insert_or_assign("warnings", Strings(rs.warnings));
+  toml::table params;
+  for (std::size_t j = 0; j < rs.parameters.size(); ++j) {
+    toml::table t;
+    toml::array counted;
+    toml::array values;
+    for (std::size_t k = 0; k < rs.values.size(); ++k) {
+      if (!std::isnan(rs.values[k][j])) {
+        PushSeed(counted, rs.seeds[k]);
+        values.push_back(rs.values[k][j]);
       }
-      t.insert_or_assign("n", static_cast<std::int64_t>(rs.n[j]));
-      t.insert_or_assign("seeds", std::move(counted));
-      t.insert_or_assign("values", std::move(values));
-      t.insert_or_assign("mean", rs.mean[j]);
-      t.insert_or_assign("std_dev", rs.std_dev[j]);
-      t.insert_or_assign("left_out", Strings(rs.left_out[j]));
-      params.insert_or_assign(rs.parameters[j], std::move(t));
     }
-    rep.insert_or_assign("parameters", std::move(params));
-    cal.insert_or_assign("replicas", std::move(rep));
+    t.insert_or_assign("n", static_cast<std::int64_t>(rs.n[j]));
+    t.insert_or_assign("seeds", std::move(counted));
+    t.insert_or_assign("values", std::move(values));
+    t.insert_or_assign("mean", rs.mean[j]);
+    t.insert_or_assign("std_dev", rs.std_dev[j]);
+    t.insert_or_assign("left_out", Strings(rs.left_out[j]));
+    params.insert_or_assign(rs.parameters[j], std::move(t));
+  }
+  rep.insert_or_assign("parameters", std::move(params));
+  return rep;
+}
+
+}  // namespace
+
+// The [calibration] table, one sub-table per part of the report (each above), and the status.
+std::string ReportToToml(const CalibrationReport& r, const CalibrationOptions& o) {
+  toml::table cal;
+  cal.insert_or_assign("schema_version", kReportSchemaVersion);
+  cal.insert_or_assign("provenance", ProvenanceTable(r.provenance));
+  cal.insert_or_assign("selection", SelectionTable(o.selection, r.selection, r.isotropic_states));
+  cal.insert_or_assign("isotropic", IsotropicTable(o.isotropic, r.isotropic));
+  cal.insert_or_assign("anisotropy", AnisotropyTable(o.anisotropy, r));
+  cal.insert_or_assign("quality", TableArray(r.quality, QualityTable));
+  if (r.replicas) {
+    cal.insert_or_assign("replicas", ReplicasTable(*r.replicas));
   }
   cal.insert_or_assign("status", std::string(r.warnings.empty() ? "ok" : "warnings"));
   cal.insert_or_assign("warnings", Strings(r.warnings));
