@@ -83,6 +83,87 @@ std::string WhyNotCounted(const std::string& name, const CalibrationResult& pool
   return "";
 }
 
+// Each replica's tests fitted alone (a run record of the run's header and those tests; copying
+// the run would copy every snapshot for each replica): the fits, in the order of spread.seeds,
+// with each fit's warnings in spread.warnings and each failure in spread.failed.
+std::vector<CalibrationResult> FitEachReplica(
+    const records::RunRecord& run,
+    const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
+    const CalibrationOptions& options, const dc::ModelParameters& initial, ReplicaSpread& spread) {
+  std::vector<CalibrationResult> fits;
+  for (const auto& [seed, tests] : replicas) {
+    records::RunRecord one;
+    static_cast<records::RunHeader&>(one) = run;
+    for (const std::size_t i : tests) {
+      one.tests.push_back(run.tests[i]);
+    }
+    try {
+      fits.push_back(CalibrateOnce(one, options, initial));
+      spread.seeds.push_back(seed);
+    } catch (const std::exception& e) {
+      spread.failed.push_back(SeedText(seed) + ": " + e.what());
+    }
+  }
+  for (std::size_t k = 0; k < fits.size(); ++k) {
+    for (const auto& w : fits[k].report.warnings) {
+      spread.warnings.push_back(SeedText(spread.seeds[k]) + ": " + w);
+    }
+  }
+  return fits;
+}
+
+// The free parameters of the pooled fit that have a spread: a form coefficient when the pooled
+// fit chose its form; another parameter when every replica has it (the jamming branch of one
+// replica's own test has no spread).
+std::vector<std::string> SpreadParameters(const CalibrationResult& pooled,
+                                          const std::vector<CalibrationResult>& fits) {
+  std::vector<std::string> names;
+  for (const auto& p : pooled.parameters.parameters()) {
+    const auto q = QuantityOf(p.name);
+    const bool shared = q ? ChosenForm(pooled.report, *q) != nullptr
+                          : std::all_of(fits.begin(), fits.end(), [&](const CalibrationResult& f) {
+                              return f.parameters.Index(p.name) >= 0;
+                            });
+    if (!p.fixed && shared) {
+      names.push_back(p.name);
+    }
+  }
+  return names;
+}
+
+// Parameter j of the spread over the replica fits that count for it (WhyNotCounted): their
+// values, n, the mean and (n > 1) the sample standard deviation; the others in left_out[j].
+void CountParameter(std::size_t j, const CalibrationResult& pooled,
+                    const std::vector<CalibrationResult>& fits, ReplicaSpread& spread) {
+  const std::string& name = spread.parameters[j];
+  double sum = 0.0;
+  for (std::size_t k = 0; k < fits.size(); ++k) {
+    const std::string why = WhyNotCounted(name, pooled, fits[k]);
+    if (!why.empty()) {
+      spread.left_out[j].push_back(SeedText(spread.seeds[k]) + ": " + why);
+      continue;
+    }
+    spread.values[k][j] = fits[k].parameters.value(name);
+    sum += spread.values[k][j];
+    ++spread.n[j];
+  }
+  const int n = spread.n[j];
+  if (n == 0) {
+    return;
+  }
+  const double mean = sum / n;
+  double ss = 0.0;
+  for (const auto& v : spread.values) {
+    if (!std::isnan(v[j])) {
+      ss += (v[j] - mean) * (v[j] - mean);
+    }
+  }
+  spread.mean[j] = mean;
+  if (n > 1) {
+    spread.std_dev[j] = std::sqrt(ss / (n - 1));
+  }
+}
+
 }  // namespace
 
 std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run) {
@@ -103,40 +184,9 @@ ReplicaSpread FitReplicas(const records::RunRecord& run,
                           const CalibrationOptions& options, const dc::ModelParameters& initial,
                           const CalibrationResult& pooled) {
   ReplicaSpread spread;
-  std::vector<CalibrationResult> fits;
-  for (const auto& [seed, tests] : replicas) {
-    // The run's header without its tests and checkpoint (copying the run would copy every
-    // snapshot for each replica).
-    records::RunRecord one;
-    static_cast<records::RunHeader&>(one) = run;
-    for (const std::size_t i : tests) {
-      one.tests.push_back(run.tests[i]);
-    }
-    try {
-      fits.push_back(CalibrateOnce(one, options, initial));
-      spread.seeds.push_back(seed);
-    } catch (const std::exception& e) {
-      spread.failed.push_back(SeedText(seed) + ": " + e.what());
-    }
-  }
-  for (std::size_t k = 0; k < fits.size(); ++k) {
-    for (const auto& w : fits[k].report.warnings) {
-      spread.warnings.push_back(SeedText(spread.seeds[k]) + ": " + w);
-    }
-  }
-
-  for (const auto& p : pooled.parameters.parameters()) {
-    const auto q = QuantityOf(p.name);
-    // A form coefficient when the pooled fit chose its form; another parameter when every
-    // replica has it (the jamming branch of one replica's own test has no spread).
-    const bool shared = q ? ChosenForm(pooled.report, *q) != nullptr
-                          : std::all_of(fits.begin(), fits.end(), [&](const CalibrationResult& f) {
-                              return f.parameters.Index(p.name) >= 0;
-                            });
-    if (!p.fixed && shared) {
-      spread.parameters.push_back(p.name);
-    }
-  }
+  const std::vector<CalibrationResult> fits =
+      FitEachReplica(run, replicas, options, initial, spread);
+  spread.parameters = SpreadParameters(pooled, fits);
   const std::size_t m = spread.parameters.size();
   spread.values.assign(fits.size(), std::vector<double>(m, kNaN));
   spread.n.assign(m, 0);
@@ -144,33 +194,7 @@ ReplicaSpread FitReplicas(const records::RunRecord& run,
   spread.std_dev.assign(m, kNaN);
   spread.left_out.assign(m, {});
   for (std::size_t j = 0; j < m; ++j) {
-    const std::string& name = spread.parameters[j];
-    double sum = 0.0;
-    for (std::size_t k = 0; k < fits.size(); ++k) {
-      const std::string why = WhyNotCounted(name, pooled, fits[k]);
-      if (!why.empty()) {
-        spread.left_out[j].push_back(SeedText(spread.seeds[k]) + ": " + why);
-        continue;
-      }
-      spread.values[k][j] = fits[k].parameters.value(name);
-      sum += spread.values[k][j];
-      ++spread.n[j];
-    }
-    const int n = spread.n[j];
-    if (n == 0) {
-      continue;
-    }
-    const double mean = sum / n;
-    double ss = 0.0;
-    for (const auto& v : spread.values) {
-      if (!std::isnan(v[j])) {
-        ss += (v[j] - mean) * (v[j] - mean);
-      }
-    }
-    spread.mean[j] = mean;
-    if (n > 1) {
-      spread.std_dev[j] = std::sqrt(ss / (n - 1));
-    }
+    CountParameter(j, pooled, fits, spread);
   }
   return spread;
 }
