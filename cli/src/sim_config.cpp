@@ -239,70 +239,76 @@ void read_fit_settings(TableReader& root, const toml::table& root_table, const s
   }
 }
 
-}  // namespace
+// particles.seed or particles.seeds (replicas: distinct, at least one) into c.seeds and
+// c.gas.seed (the first).
+void read_seeds(TableReader& t, SimulationConfig& c) {
+  constexpr std::int64_t kMaxSeed = std::numeric_limits<std::int64_t>::max();
+  c.gas.seed = static_cast<std::uint64_t>(t.integer("seed", 1, 0, kMaxSeed));
+  if (!t.has("seeds")) {
+    c.seeds = {c.gas.seed};
+    return;
+  }
+  if (t.has("seed")) t.fail("seeds", "give either seed or seeds (replicas), not both");
+  const std::vector<std::int64_t> seeds = t.integers("seeds", 0, kMaxSeed);
+  if (seeds.empty()) t.fail("seeds", "expected at least one seed");
+  c.seeds.clear();
+  for (std::size_t i = 0; i < seeds.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j)
+      if (seeds[j] == seeds[i])
+        t.fail("seeds", "seed " + std::to_string(seeds[i]) +
+                            " is listed twice; replicas need different seeds");
+    c.seeds.push_back(static_cast<std::uint64_t>(seeds[i]));
+  }
+  c.gas.seed = c.seeds.front();
+}
 
-SimulationConfig parse_simulation_config(const std::string& text, const std::string& source) {
-  const toml::table root_table = parse_toml(text, source);
-  TableReader root(&root_table, "", source);
-  SimulationConfig c;
-  c.source = source;
-  c.text = text;
+// [particles]: the gas (count, radii, density, seeds, starting volume fraction).
+void read_particles(TableReader& root, SimulationConfig& c) {
+  TableReader t = root.table("particles");
+  c.gas.count = static_cast<std::size_t>(t.integer("count", 1000, 8, 100000000));
+  c.gas.radii.mean = t.positive("mean_radius", c.gas.radii.mean);
+  c.gas.radii.width_ratio = t.number("width_ratio", c.gas.radii.width_ratio, 1.0, 20.0);
+  c.gas.density = t.positive("density", c.gas.density);
+  read_seeds(t, c);
+  c.gas.volume_fraction = t.number("nu_init", 0.3, 1e-3, 0.45);
+  t.finish();
+}
 
-  {
-    TableReader t = root.table("particles");
-    c.gas.count = static_cast<std::size_t>(t.integer("count", 1000, 8, 100000000));
-    c.gas.radii.mean = t.positive("mean_radius", c.gas.radii.mean);
-    c.gas.radii.width_ratio = t.number("width_ratio", c.gas.radii.width_ratio, 1.0, 20.0);
-    c.gas.density = t.positive("density", c.gas.density);
-    constexpr std::int64_t kMaxSeed = std::numeric_limits<std::int64_t>::max();
-    c.gas.seed = static_cast<std::uint64_t>(t.integer("seed", 1, 0, kMaxSeed));
-    if (t.has("seeds")) {
-      if (t.has("seed")) t.fail("seeds", "give either seed or seeds (replicas), not both");
-      const std::vector<std::int64_t> seeds = t.integers("seeds", 0, kMaxSeed);
-      if (seeds.empty()) t.fail("seeds", "expected at least one seed");
-      c.seeds.clear();
-      for (std::size_t i = 0; i < seeds.size(); ++i) {
-        for (std::size_t j = 0; j < i; ++j)
-          if (seeds[j] == seeds[i])
-            t.fail("seeds", "seed " + std::to_string(seeds[i]) +
-                                " is listed twice; replicas need different seeds");
-        c.seeds.push_back(static_cast<std::uint64_t>(seeds[i]));
-      }
-      c.gas.seed = c.seeds.front();
-    } else {
-      c.seeds = {c.gas.seed};
-    }
-    c.gas.volume_fraction = t.number("nu_init", 0.3, 1e-3, 0.45);
-    t.finish();
+// [material]: the contact law; the density is the particles'.
+void read_material(TableReader& root, SimulationConfig& c) {
+  TableReader t = root.table("material");
+  dem::Material& m = c.system.material;
+  m.density = c.gas.density;
+  m.stiffness = t.positive("stiffness", m.stiffness);
+  m.damping = t.number("damping", m.damping, 0.0, kBig, "a finite number >= 0");
+  m.background_damping =
+      t.number("background_damping", m.background_damping, 0.0, kBig, "a finite number >= 0");
+  m.clip_attraction = t.boolean("clip_attraction", m.clip_attraction);
+  t.finish();
+}
+
+// [integration]: the time step (checked against the damping and stability limits of the
+// smallest pair, or t_c/50 of it) and the neighbour-list skin. Needs the material and radii.
+void read_integration(TableReader& root, SimulationConfig& c) {
+  TableReader t = root.table("integration");
+  c.system.dt = t.number("dt", 0.0, 0.0, kBig, "0 (t_c/50 of the smallest pair) or a step > 0");
+  c.system.skin_fraction = t.number("skin_fraction", c.system.skin_fraction, 0.01, 2.0);
+  t.finish();
+  if (c.system.dt > 0.0) {
+    std::string error;
+    if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error))
+      t.fail("dt", error);
+  } else {
+    // t_c/50 of the smallest pair the radius distribution allows (2 r_min), fixed here rather
+    // than by each gas's drawn radii: the header, the plan, every replica and an export to
+    // LAMMPS share one step.
+    c.system.dt = dem::time_step_limits(c.system.material, c.gas.radii.r_min()).default_dt;
   }
-  {
-    TableReader t = root.table("material");
-    dem::Material& m = c.system.material;
-    m.density = c.gas.density;
-    m.stiffness = t.positive("stiffness", m.stiffness);
-    m.damping = t.number("damping", m.damping, 0.0, kBig, "a finite number >= 0");
-    m.background_damping =
-        t.number("background_damping", m.background_damping, 0.0, kBig, "a finite number >= 0");
-    m.clip_attraction = t.boolean("clip_attraction", m.clip_attraction);
-    t.finish();
-  }
-  {
-    TableReader t = root.table("integration");
-    c.system.dt = t.number("dt", 0.0, 0.0, kBig, "0 (t_c/50 of the smallest pair) or a step > 0");
-    c.system.skin_fraction = t.number("skin_fraction", c.system.skin_fraction, 0.01, 2.0);
-    t.finish();
-    // The time step against the damping and stability limits of the smallest pair.
-    if (c.system.dt > 0.0) {
-      std::string error;
-      if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error))
-        t.fail("dt", error);
-    } else {
-      // t_c/50 of the smallest pair the radius distribution allows (2 r_min), fixed here rather
-      // than by each gas's drawn radii: the header, the plan, every replica and an export to
-      // LAMMPS share one step.
-      c.system.dt = dem::time_step_limits(c.system.material, c.gas.radii.r_min()).default_dt;
-    }
-  }
+}
+
+// [sampling], [safety] and [quasi_static]: what is recorded, the run's abort limits and the
+// thresholds stored for fit and report.
+void read_sampling(TableReader& root, SimulationConfig& c) {
   {
     TableReader t = root.table("sampling");
     c.sampling.every_steps = t.integer("every_steps", c.sampling.every_steps, 1, 1000000000);
@@ -318,17 +324,17 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
         t.number("max_kinetic_energy", c.sampling.max_kinetic_energy, 1e-12, 1e6);
     t.finish();
   }
-  {
-    TableReader t = root.table("quasi_static");
-    auto& q = c.quasi_static;
-    q.max_inertial_number = t.positive("max_inertial_number", q.max_inertial_number);
-    q.max_kinetic_ratio = t.positive("max_kinetic_ratio", q.max_kinetic_ratio);
-    q.min_p_star = t.number("min_p_star", q.min_p_star, 0.0, 1.0);
-    t.finish();
-  }
-  dem::ProgrammeOptions& p = c.programme;
-  const double tc =
-      dem::time_step_limits(c.system.material, c.gas.radii.r_min()).contact_time_smallest;
+  TableReader t = root.table("quasi_static");
+  auto& q = c.quasi_static;
+  q.max_inertial_number = t.positive("max_inertial_number", q.max_inertial_number);
+  q.max_kinetic_ratio = t.positive("max_kinetic_ratio", q.max_kinetic_ratio);
+  q.min_p_star = t.number("min_p_star", q.min_p_star, 0.0, 1.0);
+  t.finish();
+}
+
+// [prepare], [iso], [uni] and [deviatoric]: the standard programme; `tc` (t_c of the smallest
+// pair) bounds the rates.
+void read_programme(TableReader& root, double tc, dem::ProgrammeOptions& p) {
   {
     TableReader t = root.table("prepare");
     p.prepare.nu_0 = t.number("nu_0", p.prepare.nu_0, 0.01, 0.99);
@@ -352,47 +358,69 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
     p.uni.rate = read_rate(t, "rate", p.uni.rate, tc);
     t.finish();
   }
-  {
-    TableReader t = root.table("deviatoric");
-    p.deviatoric.modes = t.strings("modes", p.deviatoric.modes, {"d2", "d3"});
-    p.deviatoric.eps_dev = t.number("eps_dev", p.deviatoric.eps_dev, 1e-6, 2.0);
-    p.deviatoric.deviatoric_rate =
-        read_rate(t, "deviatoric_rate", p.deviatoric.deviatoric_rate, tc);
-    p.deviatoric.relax = read_relax(t, p.deviatoric.relax);
-    t.finish();
+  TableReader t = root.table("deviatoric");
+  p.deviatoric.modes = t.strings("modes", p.deviatoric.modes, {"d2", "d3"});
+  p.deviatoric.eps_dev = t.number("eps_dev", p.deviatoric.eps_dev, 1e-6, 2.0);
+  p.deviatoric.deviatoric_rate = read_rate(t, "deviatoric_rate", p.deviatoric.deviatoric_rate, tc);
+  p.deviatoric.relax = read_relax(t, p.deviatoric.relax);
+  t.finish();
+}
+
+// One [[custom]] test: a name (and start) that are record names, a direction of three numbers,
+// a rate, and exactly one stop condition (strain, eps_dev or nu).
+dem::CustomTest read_custom(TableReader& t, double tc) {
+  dem::CustomTest ct;
+  ct.name = t.string("name", "");
+  if (ct.name.empty()) t.fail("name", "every custom test needs a name");
+  check_config_name(t, "name", ct.name);
+  ct.start = t.string("start", ct.start);
+  if (!ct.start.empty()) check_config_name(t, "start", ct.start);
+  const std::vector<double> d = t.numbers("direction", {}, -1e6, 1e6);
+  if (d.size() != 3)
+    t.fail("direction", "expected three numbers [x, y, z], positive = compression");
+  ct.direction = dem::Vec3(d[0], d[1], d[2]);
+  ct.rate = read_rate(t, "rate", dem::Rate{}, tc);
+  if (!ct.rate.is_set()) t.fail("rate", "a custom test needs rate or rate_tc");
+  const auto strain = t.optional_positive("strain");
+  const auto eps_dev = t.optional_positive("eps_dev");
+  const auto nu = t.optional_positive("nu");
+  if ((strain ? 1 : 0) + (eps_dev ? 1 : 0) + (nu ? 1 : 0) != 1)
+    t.fail("strain", "give exactly one stop condition: strain, eps_dev or nu");
+  if (strain) {
+    ct.stop = dem::StopKind::kStrain;
+    ct.target = *strain;
+  } else if (eps_dev) {
+    ct.stop = dem::StopKind::kDeviatoricStrain;
+    ct.target = *eps_dev;
+  } else {
+    ct.stop = dem::StopKind::kVolumeFraction;
+    ct.target = *nu;
   }
-  for (TableReader& t : root.tables("custom")) {
-    dem::CustomTest ct;
-    ct.name = t.string("name", "");
-    if (ct.name.empty()) t.fail("name", "every custom test needs a name");
-    check_config_name(t, "name", ct.name);
-    ct.start = t.string("start", ct.start);
-    if (!ct.start.empty()) check_config_name(t, "start", ct.start);
-    const std::vector<double> d = t.numbers("direction", {}, -1e6, 1e6);
-    if (d.size() != 3)
-      t.fail("direction", "expected three numbers [x, y, z], positive = compression");
-    ct.direction = dem::Vec3(d[0], d[1], d[2]);
-    ct.rate = read_rate(t, "rate", dem::Rate{}, tc);
-    if (!ct.rate.is_set()) t.fail("rate", "a custom test needs rate or rate_tc");
-    const auto strain = t.optional_positive("strain");
-    const auto eps_dev = t.optional_positive("eps_dev");
-    const auto nu = t.optional_positive("nu");
-    if ((strain ? 1 : 0) + (eps_dev ? 1 : 0) + (nu ? 1 : 0) != 1)
-      t.fail("strain", "give exactly one stop condition: strain, eps_dev or nu");
-    if (strain) {
-      ct.stop = dem::StopKind::kStrain;
-      ct.target = *strain;
-    } else if (eps_dev) {
-      ct.stop = dem::StopKind::kDeviatoricStrain;
-      ct.target = *eps_dev;
-    } else {
-      ct.stop = dem::StopKind::kVolumeFraction;
-      ct.target = *nu;
-    }
-    ct.relax_first = t.boolean("relax_first", false);
-    t.finish();
-    p.custom.push_back(ct);
-  }
+  ct.relax_first = t.boolean("relax_first", false);
+  t.finish();
+  return ct;
+}
+
+}  // namespace
+
+// The tables in the order of their dependencies (the time step needs the material and radii,
+// the rates t_c), each read by its function above; then unknown keys, the programme, the gas and
+// the box size are checked.
+SimulationConfig parse_simulation_config(const std::string& text, const std::string& source) {
+  const toml::table root_table = parse_toml(text, source);
+  TableReader root(&root_table, "", source);
+  SimulationConfig c;
+  c.source = source;
+  c.text = text;
+  read_particles(root, c);
+  read_material(root, c);
+  read_integration(root, c);
+  read_sampling(root, c);
+  dem::ProgrammeOptions& p = c.programme;
+  const double tc =
+      dem::time_step_limits(c.system.material, c.gas.radii.r_min()).contact_time_smallest;
+  read_programme(root, tc, p);
+  for (TableReader& t : root.tables("custom")) p.custom.push_back(read_custom(t, tc));
   read_fit_settings(root, root_table, source, c.fit);
   root.finish();
 
