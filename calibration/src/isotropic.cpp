@@ -108,19 +108,39 @@ constexpr std::array<DefaultBounds, 8> kJammingBounds = {{{"nu_c", 0.5, 0.9},
                                                           {"delta_shear", -0.2, 0.2},
                                                           {"k_shear", 0.0, 1000.0}}};
 
-// Fits the evolution law of nu_c to the jamming density of every state (MeasureJammingDensity)
-// of the tests of the fitted and the anisotropy modes; tests of other modes (UNI by default) stay
-// out, as its cross-validation. A test of mode iso starts at nu_c, fitted with the law (the start
-// of a path, from the packing compressed out of the gas), any other at the mean of its values
-// before any strain. The law is adopted when the fit converges and the data determine every
-// parameter; otherwise nu_c stays constant (the file has no [jamming] law, which says so: records
-// whose nu_c does not move, or too few states, are no fault of the fit).
-void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
-                   dc::ModelParameters& params, CalibrationReport& rep) {
-  const dc::IsotropicCoefficients<double> shared = params.Coefficients().iso;
-  const JammingDensitySeries series = MeasureJammingDensity(data, shared);
+// The states of one test, series.samples[first, end), as the evolution law's residual: their
+// nu, eps_dev and measured nu_c (from p*); `defined` counts the finite ones, and the start is the
+// mean of those before any strain (NaN: set by the caller).
+JammingResidual JammingTest(const JammingDensitySeries& series, std::size_t first, std::size_t end,
+                            int& defined, int& n_start, double& sum) {
+  JammingResidual t;
+  sum = 0.0;
+  n_start = 0;
+  defined = 0;
+  for (std::size_t k = first; k < end; ++k) {
+    const JammingDensitySample& j = series.samples[k];
+    t.nu.push_back(j.state->nu);
+    t.eps_dev.push_back(j.state->eps_dev);
+    t.measured.push_back(j.nu_c_p);
+    if (std::isfinite(j.nu_c_p)) {
+      ++defined;
+      if (j.path_volumetric == 0.0 && j.path_deviatoric == 0.0) {
+        sum += j.nu_c_p;
+        ++n_start;
+      }
+    }
+  }
+  return t;
+}
+
+// The tests whose states the evolution law is fitted to: those of the fitted and the anisotropy
+// modes with at least two measured values. A test of mode iso starts at nu_c (NaN), any other at
+// the mean of its values before any strain, else at its first value. `residuals`: the measured
+// values of the tests kept.
+std::vector<JammingResidual> JammingTests(const JammingDensitySeries& series,
+                                          const CalibrationOptions& o, int& residuals) {
   std::vector<JammingResidual> tests;
-  int residuals = 0;
+  residuals = 0;
   for (std::size_t i = 0; i < series.samples.size();) {
     const StateSample& first = *series.samples[i].state;
     std::size_t end = i;
@@ -129,22 +149,9 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
     }
     const bool fitted = Contains(o.selection.modes, first.mode) ||
                         Contains(o.selection.anisotropy_modes, first.mode);
-    JammingResidual t;
+    int defined = 0, n_start = 0;
     double sum = 0.0;
-    int n_start = 0, defined = 0;
-    for (std::size_t k = i; k < end; ++k) {
-      const JammingDensitySample& j = series.samples[k];
-      t.nu.push_back(j.state->nu);
-      t.eps_dev.push_back(j.state->eps_dev);
-      t.measured.push_back(j.nu_c_p);
-      if (std::isfinite(j.nu_c_p)) {
-        ++defined;
-        if (j.path_volumetric == 0.0 && j.path_deviatoric == 0.0) {
-          sum += j.nu_c_p;
-          ++n_start;
-        }
-      }
-    }
+    JammingResidual t = JammingTest(series, i, end, defined, n_start, sum);
     i = end;
     if (!fitted || defined < 2) {
       continue;
@@ -160,10 +167,14 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
     residuals += defined;
     tests.push_back(std::move(t));
   }
-  if (tests.empty() || residuals <= static_cast<int>(kJammingBounds.size())) {
-    return;
-  }
-  // Start: the law of `params` when it has one, else targets at the branch values or nu_c.
+  return tests;
+}
+
+// The parameters of the evolution law (kJammingBounds), started from the law of `params` when it
+// has one, else at targets of the branch values or nu_c; nu_c keeps the flag and the bounds of
+// the joint fit (capped below the lowest state).
+std::vector<ParameterSpec> JammingSpecs(const dc::ModelParameters& params,
+                                        const dc::IsotropicCoefficients<double>& shared) {
   auto value_or = [&params](const std::string& name, double fallback) {
     return params.Index(name) >= 0 ? params.value(name) : fallback;
   };
@@ -184,11 +195,47 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
     dc::Parameter start;
     start.name = name;
     start.value = guess[k];
-    // nu_c keeps the flag and the bounds of the joint fit (capped below the lowest state).
     const bool given = k == 0 || evolving;
     specs.push_back(SpecFrom(given ? params.at(name) : start, kJammingBounds[k].lower,
                              kJammingBounds[k].upper));
   }
+  return specs;
+}
+
+// The fitted law into params: the evolving law with its coefficients, each parameter with its
+// value, flag, bounds and standard error; and the fit's warnings.
+void AdoptJammingLaw(const FitResult& f, const std::vector<ParameterSpec>& specs,
+                     dc::ModelParameters& params, CalibrationReport& rep) {
+  params.SetJammingLaw(dc::JammingLaw::kEvolving,
+                       std::span<const double>(f.values).subspan(1, specs.size() - 1));
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    dc::Parameter& p = params.at(specs[k].name);
+    p.value = f.values[k];
+    p.fixed = specs[k].fixed;
+    p.lower = specs[k].lower;
+    p.upper = specs[k].upper;
+    p.std_error = f.std_errors[k];
+  }
+  AddFitWarnings("jamming law", f, rep.warnings);
+}
+
+// Fits the evolution law of nu_c to the jamming density of every state (MeasureJammingDensity)
+// of the tests of the fitted and the anisotropy modes; tests of other modes (UNI by default) stay
+// out, as its cross-validation. A test of mode iso starts at nu_c, fitted with the law (the start
+// of a path, from the packing compressed out of the gas), any other at the mean of its values
+// before any strain. The law is adopted when the fit converges and the data determine every
+// parameter; otherwise nu_c stays constant (the file has no [jamming] law, which says so: records
+// whose nu_c does not move, or too few states, are no fault of the fit).
+void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
+                   dc::ModelParameters& params, CalibrationReport& rep) {
+  const dc::IsotropicCoefficients<double> shared = params.Coefficients().iso;
+  const JammingDensitySeries series = MeasureJammingDensity(data, shared);
+  int residuals = 0;
+  std::vector<JammingResidual> tests = JammingTests(series, o, residuals);
+  if (tests.empty() || residuals <= static_cast<int>(kJammingBounds.size())) {
+    return;
+  }
+  const std::vector<ParameterSpec> specs = JammingSpecs(params, shared);
   LeastSquaresProblem problem(specs);
   for (auto& t : tests) {
     const int n = static_cast<int>(std::count_if(t.measured.begin(), t.measured.end(),
@@ -210,25 +257,13 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
   if (!f.converged || !f.unidentifiable.empty()) {
     return;
   }
-  params.SetJammingLaw(dc::JammingLaw::kEvolving,
-                       std::span<const double>(f.values).subspan(1, specs.size() - 1));
-  for (std::size_t k = 0; k < specs.size(); ++k) {
-    dc::Parameter& p = params.at(specs[k].name);
-    p.value = f.values[k];
-    p.fixed = specs[k].fixed;
-    p.lower = specs[k].lower;
-    p.upper = specs[k].upper;
-    p.std_error = f.std_errors[k];
-  }
-  AddFitWarnings("jamming law", f, rep.warnings);
+  AdoptJammingLaw(f, specs, params, rep);
 }
 
-}  // namespace
-
-// Isotropic block.
-void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
-                  dc::ModelParameters& params, CalibrationReport& rep) {
-  const IsotropicOptions& io = o.isotropic;
+// The states of the fitted modes (rep.isotropic_states, and rep.selection.dropped_mode the
+// others); DataError when there are none.
+std::vector<const StateSample*> FitStates(const SelectedData& data, const CalibrationOptions& o,
+                                          CalibrationReport& rep) {
   std::vector<const StateSample*> fit_states;
   for (const auto& s : data.states) {
     if (Contains(o.selection.modes, s.mode)) {
@@ -248,66 +283,74 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
                     ", quasi-static, branch and relaxed rules); all points below jamming, or the "
                     "filters too strict?");
   }
-  // Jamming branches (StateSample::jamming_branch): "compression" first when present (its nu_c
-  // is the model's "nu_c", where a path starts), then in order of first appearance.
-  std::vector<std::string> branches;
-  std::map<std::string, int> branch_index;
-  std::map<std::string, double> branch_lowest;  // lowest nu of each branch's states
+  return fit_states;
+}
+
+// The jamming branches of the fitted states (StateSample::jamming_branch): "compression" first
+// when present (its nu_c is the model's "nu_c", where a path starts), then in order of first
+// appearance; the parameter index of each branch's nu_c (kIsoBounds with the first branch's
+// nu_c in the place of nu_c, then the nu_c of the other branches); the lowest nu of each.
+struct Branches {
+  std::vector<std::string> names;
+  std::map<std::string, int> index;
+  std::map<std::string, double> lowest;
+};
+
+Branches JammingBranches(const std::vector<const StateSample*>& fit_states) {
+  Branches b;
   for (const auto* s : fit_states) {
-    if (branch_index.emplace(s->jamming_branch, 0).second) {
-      branches.push_back(s->jamming_branch);
-      branch_lowest[s->jamming_branch] = s->nu;
+    if (b.index.emplace(s->jamming_branch, 0).second) {
+      b.names.push_back(s->jamming_branch);
+      b.lowest[s->jamming_branch] = s->nu;
     }
-    branch_lowest[s->jamming_branch] = std::min(branch_lowest[s->jamming_branch], s->nu);
+    b.lowest[s->jamming_branch] = std::min(b.lowest[s->jamming_branch], s->nu);
   }
-  const auto comp = std::find(branches.begin(), branches.end(), "compression");
-  if (comp != branches.end()) {
-    std::rotate(branches.begin(), comp, comp + 1);
+  const auto comp = std::find(b.names.begin(), b.names.end(), "compression");
+  if (comp != b.names.end()) {
+    std::rotate(b.names.begin(), comp, comp + 1);
   }
-  // Parameter order: kIsoBounds with the first branch's nu_c in the place of nu_c, then the nu_c
-  // of the other branches.
-  for (std::size_t k = 0; k < branches.size(); ++k) {
-    branch_index[branches[k]] = k == 0 ? kNuCIndex : static_cast<int>(kIsoBounds.size() + k - 1);
+  for (std::size_t k = 0; k < b.names.size(); ++k) {
+    b.index[b.names[k]] = k == 0 ? kNuCIndex : static_cast<int>(kIsoBounds.size() + k - 1);
   }
+  return b;
+}
+
+// The nu_c of one branch. The first branch is nu_c itself (where a path starts); the others are
+// "nu_c.<branch>". A held nu_c holds every branch; otherwise another branch's own entry of
+// `params` (an earlier fit's) gives start, bounds and flag, else nu_c does. Every fitted state
+// stays above jamming for every admissible nu_c of its branch: the objective is smooth (no state
+// crosses the branch of the laws at x = 0). DataError for a fixed nu_c at or above that state.
+ParameterSpec BranchNuCSpec(const std::string& branch, const Branches& branches,
+                            const dc::ModelParameters& params) {
   const dc::Parameter& plain = params.at("nu_c");
-  auto nu_c_spec = [&](const std::string& branch) {
-    // The first branch is nu_c itself (where a path starts); the others are "nu_c.<branch>". A
-    // held nu_c holds every branch; otherwise another branch's own entry of `params` (an earlier
-    // fit's) gives start, bounds and flag, else nu_c does.
-    const bool first = branch == branches.front();
-    const std::string name =
-        first ? std::string("nu_c") : std::string(dc::ModelParameters::kBranchPrefix) + branch;
-    const bool own = !first && !plain.fixed && params.Index(name) >= 0;
-    ParameterSpec s = SpecFrom(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
-                               kIsoBounds[kNuCIndex].upper);
-    s.name = name;
-    // Every fitted state stays above jamming for every admissible nu_c of its branch: the
-    // objective is smooth (no state crosses the branch of the laws at x = 0).
-    const double lowest = branch_lowest.at(branch);
-    const double cap = lowest * (1.0 - 1e-9);
-    s.upper = std::min(*s.upper, cap);
-    if (*s.lower > *s.upper) {
-      s.lower = std::min(*s.lower, 0.9 * cap);
-    }
-    if (!s.fixed) {
-      s.value = std::clamp(s.value, *s.lower, *s.upper);
-    } else if (s.value >= lowest) {
-      throw DataError(name + " is fixed at " + Num(s.value) +
-                      ", at or above the lowest selected volume fraction " + Num(lowest) +
-                      " of that branch");
-    }
-    return s;
-  };
-  std::vector<ParameterSpec> specs;
-  for (const auto& b : kIsoBounds) {
-    specs.push_back(std::string(b.name) == "nu_c" ? nu_c_spec(branches.front())
-                                                  : SpecFrom(params.at(b.name), b.lower, b.upper));
+  const bool first = branch == branches.names.front();
+  const std::string name =
+      first ? std::string("nu_c") : std::string(dc::ModelParameters::kBranchPrefix) + branch;
+  const bool own = !first && !plain.fixed && params.Index(name) >= 0;
+  ParameterSpec s = SpecFrom(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
+                             kIsoBounds[kNuCIndex].upper);
+  s.name = name;
+  const double lowest = branches.lowest.at(branch);
+  const double cap = lowest * (1.0 - 1e-9);
+  s.upper = std::min(*s.upper, cap);
+  if (*s.lower > *s.upper) {
+    s.lower = std::min(*s.lower, 0.9 * cap);
   }
-  for (std::size_t k = 1; k < branches.size(); ++k) {
-    specs.push_back(nu_c_spec(branches[k]));
+  if (!s.fixed) {
+    s.value = std::clamp(s.value, *s.lower, *s.upper);
+  } else if (s.value >= lowest) {
+    throw DataError(name + " is fixed at " + Num(s.value) +
+                    ", at or above the lowest selected volume fraction " + Num(lowest) +
+                    " of that branch");
   }
-  LeastSquaresProblem problem(specs);
-  const std::array<bool, 3> use = {io.fit_C_star, io.fit_phi_r, io.fit_p_star};
+  return s;
+}
+
+// The residuals of the isotropic block: one per fitted state and quantity in use, grouped by
+// quantity, scaled as io.weighting says.
+void AddIsoResiduals(const std::vector<const StateSample*>& fit_states, const Branches& branches,
+                     const IsotropicOptions& io, const std::array<bool, 3>& use,
+                     std::size_t num_params, LeastSquaresProblem& problem) {
   for (int q = 0; q < 3; ++q) {
     if (!use[q]) {
       continue;
@@ -319,21 +362,20 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     const std::vector<double> inv = InverseScales(y, io.weighting, io.relative_floor);
     for (std::size_t i = 0; i < y.size(); ++i) {
       auto* cost = new ceres::DynamicAutoDiffCostFunction<IsoResidual, 4>(new IsoResidual{
-          fit_states[i]->nu, y[i], inv[i], q, branch_index.at(fit_states[i]->jamming_branch)});
-      for (std::size_t k = 0; k < specs.size(); ++k) {
+          fit_states[i]->nu, y[i], inv[i], q, branches.index.at(fit_states[i]->jamming_branch)});
+      for (std::size_t k = 0; k < num_params; ++k) {
         cost->AddParameterBlock(1);
       }
       cost->SetNumResiduals(1);
       problem.AddResidualBlock(cost, kIsoQuantities[q]);
     }
   }
-  try {
-    rep.isotropic = problem.Solve(io.solver);
-  } catch (const std::runtime_error& e) {
-    throw DataError(std::string("isotropic block: ") + e.what() + " (" +
-                    std::to_string(fit_states.size()) + " selected state(s))");
-  }
-  const FitResult& f = rep.isotropic;
+}
+
+// The isotropic fit into params: the shared coefficients with their values, bounds and standard
+// errors, and every branch's nu_c (the first also as nu_c).
+void StoreIsoFit(const FitResult& f, const std::vector<ParameterSpec>& specs,
+                 const Branches& branches, dc::ModelParameters& params) {
   params.ClearBranchNuC();
   for (std::size_t i = 0; i < specs.size(); ++i) {
     dc::Parameter fitted;
@@ -345,7 +387,7 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
     const bool branch = specs[i].name.starts_with(dc::ModelParameters::kBranchPrefix);
     if (branch || static_cast<int>(i) == kNuCIndex) {
       params.SetBranchNuC(branch ? specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size())
-                                 : branches.front(),
+                                 : branches.names.front(),
                           fitted);
     }
     if (!branch) {
@@ -356,15 +398,19 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
       p.std_error = fitted.std_error;
     }
   }
-  AddFitWarnings("isotropic block", f, rep.warnings);
+}
 
-  // Quality per mode (fit or prediction), and end states of the deviatoric tests: a state of a
-  // fitted branch with its branch's nu_c, any other with nu_c.
+// Quality per mode (fit or prediction), and of the end states of the deviatoric tests: a state
+// of a fitted branch with its branch's nu_c, any other with nu_c.
+void IsoQuality(const SelectedData& data, const CalibrationOptions& o, const Branches& branches,
+                const std::array<bool, 3>& use, const dc::ModelParameters& params,
+                CalibrationReport& rep) {
+  const FitResult& f = rep.isotropic;
   const dc::IsotropicCoefficients<double> c0 = params.Coefficients().iso;
   auto coefficients = [&](const StateSample& s) {
     dc::IsotropicCoefficients<double> c = c0;
-    const auto it = branch_index.find(s.jamming_branch);
-    if (it != branch_index.end() && Contains(o.selection.modes, s.mode)) {
+    const auto it = branches.index.find(s.jamming_branch);
+    if (it != branches.index.end() && Contains(o.selection.modes, s.mode)) {
       c.nu_c = f.values[static_cast<std::size_t>(it->second)];
     }
     return c;
@@ -385,7 +431,7 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
         y.push_back(StateValue(*s, q));
         m.push_back(IsoModel(s->nu, coefficients(*s), q));
       }
-      QualityFigures qf = Quality(m, y, io.relative_floor);
+      QualityFigures qf = Quality(m, y, o.isotropic.relative_floor);
       qf.block = "isotropic";
       qf.mode = mode;
       qf.quantity = kIsoQuantities[q];
@@ -393,6 +439,39 @@ void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
       rep.quality.push_back(qf);
     }
   }
+}
+
+}  // namespace
+
+// Isotropic block: the fitted states and their jamming branches, the joint fit of C*, phi_r and
+// p* over the shared coefficients and each branch's nu_c, its quality, then the evolution law of
+// nu_c (FitJammingLaw).
+void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
+                  dc::ModelParameters& params, CalibrationReport& rep) {
+  const IsotropicOptions& io = o.isotropic;
+  const std::vector<const StateSample*> fit_states = FitStates(data, o, rep);
+  const Branches branches = JammingBranches(fit_states);
+  std::vector<ParameterSpec> specs;
+  for (const auto& b : kIsoBounds) {
+    specs.push_back(std::string(b.name) == "nu_c"
+                        ? BranchNuCSpec(branches.names.front(), branches, params)
+                        : SpecFrom(params.at(b.name), b.lower, b.upper));
+  }
+  for (std::size_t k = 1; k < branches.names.size(); ++k) {
+    specs.push_back(BranchNuCSpec(branches.names[k], branches, params));
+  }
+  LeastSquaresProblem problem(specs);
+  const std::array<bool, 3> use = {io.fit_C_star, io.fit_phi_r, io.fit_p_star};
+  AddIsoResiduals(fit_states, branches, io, use, specs.size(), problem);
+  try {
+    rep.isotropic = problem.Solve(io.solver);
+  } catch (const std::runtime_error& e) {
+    throw DataError(std::string("isotropic block: ") + e.what() + " (" +
+                    std::to_string(fit_states.size()) + " selected state(s))");
+  }
+  StoreIsoFit(rep.isotropic, specs, branches, params);
+  AddFitWarnings("isotropic block", rep.isotropic, rep.warnings);
+  IsoQuality(data, o, branches, use, params, rep);
   FitJammingLaw(data, o, params, rep);
 }
 
