@@ -9,6 +9,10 @@ double sphere_volume(double r) {
   return 4.0 / 3.0 * std::numbers::pi * r * r * r;
 }
 
+double solid_sphere_inverse_inertia(double m, double r) {
+  return 1.0 / (0.4 * m * r * r);
+}
+
 void Particles::add(double px, double py, double pz, double r, double density) {
   x.push_back(px);
   y.push_back(py);
@@ -23,12 +27,23 @@ void Particles::add(double px, double py, double pz, double r, double density) {
   const double m = density * sphere_volume(r);
   mass.push_back(m);
   inv_mass.push_back(1.0 / m);
+  if (rotating_) {
+    for (auto* a : rotational_arrays()) a->push_back(0.0);
+    inv_inertia.back() = solid_sphere_inverse_inertia(m, r);
+  }
+}
+
+void Particles::enable_rotation() {
+  if (rotating_) return;
+  rotating_ = true;
+  const std::size_t n = size();
+  for (auto* a : rotational_arrays()) a->assign(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    inv_inertia[i] = solid_sphere_inverse_inertia(mass[i], radius[i]);
 }
 
 void Particles::clear_forces() {
-  std::fill(fx.begin(), fx.end(), 0.0);
-  std::fill(fy.begin(), fy.end(), 0.0);
-  std::fill(fz.begin(), fz.end(), 0.0);
+  for (auto* a : {&fx, &fy, &fz, &tx, &ty, &tz}) std::fill(a->begin(), a->end(), 0.0);
 }
 
 void Particles::permute(const std::vector<std::size_t>& order) {
@@ -38,6 +53,8 @@ void Particles::permute(const std::vector<std::size_t>& order) {
     a.swap(b);
   };
   for (auto* a : arrays()) apply(*a);
+  if (rotating_)
+    for (auto* a : rotational_arrays()) apply(*a);
 }
 
 }  // namespace demcal::dem

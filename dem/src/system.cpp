@@ -93,6 +93,7 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
 
 void System::use_huge_pages() {
   for (const auto* a : std::as_const(particles_).arrays()) detail::advise_huge_pages(*a);
+  for (const auto* a : std::as_const(particles_).rotational_arrays()) detail::advise_huge_pages(*a);
 }
 
 void System::build_list() {
@@ -185,6 +186,7 @@ void System::renew_list(double moved2) {
 std::size_t System::state_bytes() const {
   std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes() + schedule_.bytes();
   for (const auto* a : particles_.arrays()) b += a->capacity() * sizeof(double);
+  for (const auto* a : particles_.rotational_arrays()) b += a->capacity() * sizeof(double);
   return b;
 }
 

@@ -11,6 +11,7 @@ demcal_add_test(dem
     test_neighbor_list.cpp
     test_protocol.cpp
     test_reference.cpp
+    test_rotation.cpp
   LIBS demcal::dem)
 # test_huge_pages.cpp tests an internal helper of the engine.
 target_include_directories(test_dem PRIVATE ${PROJECT_SOURCE_DIR}/dem/src)
