@@ -24,13 +24,19 @@ namespace {
 namespace fs = std::filesystem;
 using demcal::fuzz::Verdict;
 
+// The files of tests/fuzz/<dir>/ but README.md, sorted. A folder that is missing or holds no input
+// is a failure of the calling test (a renamed folder must not make its replay pass vacuously).
 std::vector<fs::path> inputs(const std::string& dir) {
   std::vector<fs::path> out;
   const fs::path d = fs::path(DEMCAL_FUZZ_DIR) / dir;
-  if (!fs::is_directory(d)) return out;
+  if (!fs::is_directory(d)) {
+    ADD_FAILURE() << d << " is not a folder";
+    return out;
+  }
   for (const auto& e : fs::directory_iterator(d))
     if (e.is_regular_file() && e.path().filename() != "README.md") out.push_back(e.path());
   std::sort(out.begin(), out.end());
+  if (out.empty()) ADD_FAILURE() << d << " holds no input";
   return out;
 }
 
@@ -91,40 +97,60 @@ TEST(FuzzCorpus, LammpsNamesSeedsAreAccepted) {
   expect_seed_verdicts(demcal::fuzz::lammps_names_input, "corpus/lammps_names", 4);
 }
 
-// The inputs a fuzzer found: each is refused with one line naming the input (or accepted), and
-// none crashes.
-TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
-  for (const auto& p : inputs("crashes/config")) {
+// True when `msg` is one line of text: not empty, no control byte but a tab (the rule of the entry
+// points, fuzz_util.hpp, checked here again on what they hand back).
+bool one_line(const std::string& msg) {
+  return !msg.empty() && std::none_of(msg.begin(), msg.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return (u < 0x20 && c != '\t') || u == 0x7f;
+  });
+}
+
+// How a refusal names its input.
+enum class Names { kAtStart, kWithin };
+
+// Every input of `dir` (at least `at_least`) is refused, without an exception, with one line that
+// starts with (or holds) `input_name`, the name the entry point gives the input.
+template <class Entry>
+void expect_refused_with_one_line(Entry entry, const std::string& dir, std::size_t at_least,
+                                  const std::string& input_name, Names where) {
+  const auto found = inputs(dir);
+  ASSERT_GE(found.size(), at_least) << dir;
+  for (const auto& p : found) {
     std::string msg;
-    if (feed(demcal::fuzz::config_input, p, &msg) == Verdict::kRefused) {
-      EXPECT_EQ(msg.rfind("fuzz.toml", 0), 0u) << p << ": " << msg;
-      EXPECT_EQ(msg.find('\n'), std::string::npos) << p << ": " << msg;
+    Verdict v = Verdict::kAccepted;
+    ASSERT_NO_THROW(v = feed(entry, p, &msg)) << p;
+    EXPECT_EQ(v, Verdict::kRefused) << p;
+    EXPECT_TRUE(one_line(msg)) << p << ": " << msg;
+    if (where == Names::kAtStart) {
+      EXPECT_EQ(msg.rfind(input_name, 0), 0u) << p << ": " << msg;
+    } else {
+      EXPECT_NE(msg.find(input_name), std::string::npos) << p << ": " << msg;
     }
   }
 }
 
+// The config texts a fuzzer found (a control byte or line break inside a value or at a TOML syntax
+// error, echoed into the message): all invalid, so each is refused with one line that starts with
+// the config's name.
+TEST(FuzzCrashes, ConfigInputsGiveAOneLineError) {
+  expect_refused_with_one_line(demcal::fuzz::config_input, "crashes/config", 3,
+                               "fuzz.toml:", Names::kAtStart);
+}
+
+// The records files a fuzzer or a reviewer made (HDF5 crashes and overflows, external links and
+// storage, a hostile test name, unallocated data): none is a valid records file, so each is
+// refused with one line naming the file read (demcal_fuzz_run.h5).
 TEST(FuzzCrashes, RecordsInputsGiveAOneLineError) {
-  for (const auto& p : inputs("crashes/records")) {
-    std::string msg;
-    if (feed(demcal::fuzz::records_input, p, &msg) == Verdict::kRefused) {
-      EXPECT_NE(msg.find("demcal_fuzz_"), std::string::npos) << p << ": " << msg;
-      EXPECT_EQ(msg.find('\n'), std::string::npos) << p << ": " << msg;
-    }
-  }
+  expect_refused_with_one_line(demcal::fuzz::records_input, "crashes/records", 10,
+                               "demcal_fuzz_run.h5", Names::kWithin);
 }
 
 // Parameter files that crashed toml++ (50,000-level dotted keys and table headers: a stack
 // overflow) and others a fuzzer found: refused, with one line naming the file.
 TEST(FuzzCrashes, ParamsInputsGiveAOneLineError) {
-  const auto found = inputs("crashes/params");
-  ASSERT_GE(found.size(), 2u);
-  for (const auto& p : found) {
-    std::string msg;
-    Verdict v = Verdict::kAccepted;
-    ASSERT_NO_THROW(v = feed(demcal::fuzz::params_input, p, &msg)) << p;
-    EXPECT_EQ(v, Verdict::kRefused) << p;
-    EXPECT_EQ(msg.rfind("fuzz_params.toml", 0), 0u) << p << ": " << msg;
-  }
+  expect_refused_with_one_line(demcal::fuzz::params_input, "crashes/params", 2, "fuzz_params.toml",
+                               Names::kAtStart);
 }
 
 // Edit scripts and names that once crashed or escaped: accepted, or refused with one line (the
