@@ -38,11 +38,30 @@ Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* m
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
     f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   }
+  records::RunRecord run;
   try {
-    static_cast<void>(records::read_run(path.string()));
+    run = records::read_run(path.string());
   } catch (const records::ReadError& e) {
     return detail::refuse("read_run", e.what(), message);
   }
+  // What read_run accepts, write_run writes and read_run reads back to the same record, every
+  // number bit for bit.
+  const fs::path again = dir / "demcal_fuzz_again.h5";
+  try {
+    records::write_run(run, again.string());
+  } catch (const std::exception& e) {
+    throw std::logic_error("write_run refused a record that read_run accepted: " +
+                           detail::shown(e.what()));
+  }
+  records::RunRecord back;
+  try {
+    back = records::read_run(again.string());
+  } catch (const records::ReadError& e) {
+    throw std::logic_error("read_run refused what write_run wrote of an accepted record: " +
+                           detail::shown(e.what()));
+  }
+  if (const std::string d = detail::record_difference(run, back); !d.empty())
+    throw std::logic_error("write_run and read_run of an accepted record change its " + d);
   return Verdict::kAccepted;
 }
 

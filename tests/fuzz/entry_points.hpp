@@ -21,7 +21,9 @@ enum class Verdict { kAccepted, kRefused };
 Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
 // A records file as `demcal fit` and `demcal report` read it: the bytes are written to a temporary
-// file and read with records::read_run. Refused means a records::ReadError.
+// file and read with records::read_run. Refused means a records::ReadError. An accepted record
+// must round-trip: records::write_run writes it to another file, which read_run reads back to
+// the same record, every number bit for bit (or a std::logic_error escapes).
 Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
 // A parameter file as `demcal predict PARAMS` (constitutive::ModelParameters::FromToml) and

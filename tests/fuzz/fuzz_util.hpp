@@ -6,6 +6,7 @@
 #include <string>
 #include <string_view>
 
+#include "demcal/records/record.hpp"
 #include "entry_points.hpp"
 
 namespace demcal::fuzz::detail {
@@ -42,6 +43,10 @@ void check_marker(std::string_view stage);
 
 // The names of the entries of `dir` (none when it does not exist).
 std::set<std::string> entries(const std::filesystem::path& dir);
+
+// Where `b` differs from `a` ("" when they are equal): every field of the header, the tests and
+// the checkpoint, every number bit for bit (NaN payloads and the sign of zero included).
+std::string record_difference(const records::RunRecord& a, const records::RunRecord& b);
 
 // `s` through common::printable(), cut to 200 bytes, for the messages of the checks.
 std::string shown(std::string_view s);
