@@ -1,11 +1,13 @@
 // End-to-end tests of `demcal simulate`: a tiny programme, its records, resume, config errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "cli_helpers.hpp"
 #include "demcal/records/hdf5_io.hpp"
@@ -21,6 +23,30 @@ const std::string kTiny = tiny_config();
 
 const std::vector<double>& col(const TestRecord& t, const std::string& name) {
   return t.series.at(name).values;
+}
+
+// `b` holds the tests of `a`, complete, in the same order, with every column bitwise equal and the
+// same end states (positions and velocities of each test's end snapshot): the engine is
+// deterministic whatever the thread count, and a resumed test restarts from its checkpoint's
+// exact state.
+void expect_same_series_and_end_states(const RunRecord& a, const RunRecord& b) {
+  ASSERT_EQ(b.tests.size(), a.tests.size());
+  for (std::size_t i = 0; i < a.tests.size(); ++i) {
+    const TestRecord &x = a.tests[i], &y = b.tests[i];
+    ASSERT_EQ(x.name, y.name);
+    EXPECT_TRUE(y.complete) << y.name;
+    ASSERT_EQ(x.series.columns().size(), y.series.columns().size()) << x.name;
+    for (std::size_t c = 0; c < x.series.columns().size(); ++c) {
+      EXPECT_EQ(x.series.columns()[c].name, y.series.columns()[c].name) << x.name;
+      EXPECT_EQ(x.series.columns()[c].values, y.series.columns()[c].values)
+          << x.name << " column " << x.series.columns()[c].name;
+    }
+    const std::string end = x.name + ".end";
+    ASSERT_NE(a.find_snapshot(end), nullptr) << end;
+    ASSERT_NE(b.find_snapshot(end), nullptr) << end;
+    EXPECT_EQ(a.find_snapshot(end)->x, b.find_snapshot(end)->x) << end;
+    EXPECT_EQ(a.find_snapshot(end)->vz, b.find_snapshot(end)->vz) << end;
+  }
 }
 
 class TinyRun : public ::testing::Test {
@@ -86,28 +112,63 @@ TEST_F(TinyRun, DeviatoricTestsConserveVolumeAndUniaxialMovesOnlyZ) {
   EXPECT_NEAR(*std::max_element(col(uni, "nu").begin(), col(uni, "nu").end()), 0.76, 1e-4);
 }
 
+// ISO from the prepared state (nu = 0.673, jammed) to 0.76 and back to 0.64, sampled every
+// delta nu = 0.007 or so.
 TEST_F(TinyRun, PressureRisesAboveJammingAndVanishesInTheGas) {
-  const TestRecord& prep = test("prepare");
-  EXPECT_LT(std::abs(col(prep, "p_star").front()), 1e-9);  // gas at nu = 0.3
+  // The gas at nu = 0.3 starts at rest without overlaps: no contact and no kinetic stress.
+  EXPECT_LE(std::abs(col(test("prepare"), "p_star").front()), 1e-15);
   const TestRecord& iso = test("iso");
   const auto& nu = col(iso, "nu");
   const auto& ps = col(iso, "p_star");
-  const std::size_t top = std::max_element(nu.begin(), nu.end()) - nu.begin();
-  EXPECT_GT(ps[top], 1e-2);  // well above jamming at nu = 0.76
-  // On compression p* grows with nu.
-  for (std::size_t k = 1; k <= top; ++k) EXPECT_GT(ps[k], 0.5 * ps[k - 1]) << k;
-  // Decompressed to nu = 0.64 below jamming: the packing unjams.
-  EXPECT_LT(ps.back(), 1e-4);
-  // Near jamming the corrected coordination number approaches the isostatic 6: take the
-  // lowest-pressure jammed state of the decompression branch.
-  double c_near = 0.0, p_near = 1e9;
   const auto& cs = col(iso, "C_star");
-  for (std::size_t k = top; k < nu.size(); ++k)
-    if (ps[k] > 1e-4 && ps[k] < p_near) {
-      p_near = ps[k];
-      c_near = cs[k];
-    }
-  EXPECT_NEAR(c_near, 6.0, 0.8);
+  const auto& phi = col(iso, "phi_r");
+  const auto& kr = col(iso, "kinetic_ratio");
+  const std::size_t top = std::max_element(nu.begin(), nu.end()) - nu.begin();
+  ASSERT_GT(top, 5u);
+  ASSERT_GT(nu.size(), top + 5);
+  // A jammed packing is stiff: p* rises at every sample of the compression and falls at every
+  // sample of the decompression while the network lasts (C* > 0). Each sample moves p* by about
+  // p* delta nu / (nu - nu_c), over 5 % here, far above the fluctuations of states at E_kin/E_el
+  // of 1e-2 or less.
+  for (std::size_t k = 1; k <= top; ++k) EXPECT_GT(ps[k], ps[k - 1]) << "compression, sample " << k;
+  for (std::size_t k = top + 1; k < nu.size() && cs[k] > 0.0; ++k)
+    EXPECT_LT(ps[k], ps[k - 1]) << "decompression, sample " << k;
+  // Decompressed to nu = 0.64, below jamming: no particle keeps 4 contacts (C* = 0, phi_r = 1),
+  // and what pressure is left is a gas's: mostly kinetic (sigma_k, m v v / V), 5 orders of
+  // magnitude below the jammed pressure at the top.
+  EXPECT_EQ(cs.back(), 0.0);
+  EXPECT_EQ(phi.back(), 1.0);
+  EXPECT_LT(ps.back(), 1e-5 * ps[top]);
+  const double kinetic =
+      col(iso, "sigma_k_xx").back() + col(iso, "sigma_k_yy").back() + col(iso, "sigma_k_zz").back();
+  EXPECT_GT(kinetic, 0.5 * 3.0 * col(iso, "P").back());
+  // Frictionless spheres jam isostatic, C* -> 6 as p* -> 0 (docs/theory.md), and with linear
+  // contacts the excess coordination grows as sqrt(p*). So over the quasi-static jammed states
+  // (E_kin/E_el <= 1e-2, p* > 1e-4) C* = C_J + A sqrt(p*) with C_J the isostatic 6 (a finite
+  // packing of N4 particles in a periodic cell needs 3 (N4 - 1) + 1 contacts, C* >= 6 - 4 / N4),
+  // A > 0, and every state within a few tenths of that line. States off equilibrium (the
+  // decompression near unjamming, E_kin/E_el up to 0.6) may be hypostatic and are left out.
+  const double n = run_->parameters.at("particles.count");
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  std::vector<std::size_t> quasi_static;
+  for (std::size_t k = 0; k < nu.size(); ++k) {
+    if (!(ps[k] > 1e-4 && kr[k] <= 1e-2)) continue;
+    quasi_static.push_back(k);
+    EXPECT_GE(cs[k], 6.0 - 4.0 / (n * (1.0 - phi[k]))) << "sample " << k;
+    const double x = std::sqrt(ps[k]);
+    sx += x;
+    sy += cs[k];
+    sxx += x * x;
+    sxy += x * cs[k];
+  }
+  ASSERT_GE(quasi_static.size(), 15u);
+  const double m = static_cast<double>(quasi_static.size());
+  const double slope = (sxy - sx * sy / m) / (sxx - sx * sx / m);
+  const double c_j = (sy - slope * sx) / m;
+  EXPECT_NEAR(c_j, 6.0, 0.3) << "C* extrapolated to p* = 0 (slope " << slope << ")";
+  EXPECT_GT(slope, 0.0);
+  for (const std::size_t k : quasi_static)
+    EXPECT_NEAR(cs[k], c_j + slope * std::sqrt(ps[k]), 0.3) << "sample " << k;
 }
 
 TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
@@ -122,22 +183,7 @@ TEST_F(TinyRun, ResumeAfterInterruptionGivesBitwiseTheSameRecords) {
   EXPECT_TRUE(any_incomplete);
   r = run_demcal("simulate " + config_ + " -o " + path + " -q --resume --threads 1");
   ASSERT_EQ(r.code, 0) << r.output;
-  const RunRecord resumed = demcal::records::read_run(path);
-  ASSERT_EQ(resumed.tests.size(), run_->tests.size());
-  for (std::size_t i = 0; i < resumed.tests.size(); ++i) {
-    const TestRecord &a = run_->tests[i], &b = resumed.tests[i];
-    ASSERT_EQ(a.name, b.name);
-    ASSERT_TRUE(b.complete);
-    ASSERT_EQ(a.series.columns().size(), b.series.columns().size());
-    for (std::size_t c = 0; c < a.series.columns().size(); ++c)
-      EXPECT_EQ(a.series.columns()[c].values, b.series.columns()[c].values)
-          << a.name << " column " << a.series.columns()[c].name;
-    const std::string end = a.name + ".end";
-    ASSERT_NE(run_->find_snapshot(end), nullptr);
-    ASSERT_NE(resumed.find_snapshot(end), nullptr);
-    EXPECT_EQ(run_->find_snapshot(end)->x, resumed.find_snapshot(end)->x) << end;
-    EXPECT_EQ(run_->find_snapshot(end)->vz, resumed.find_snapshot(end)->vz) << end;
-  }
+  expect_same_series_and_end_states(*run_, demcal::records::read_run(path));
 }
 
 // seeds = [3, 4]: two replicas in one file, each test and snapshot prefixed "s<seed>."; replica
@@ -174,7 +220,8 @@ TEST_F(TinyRun, ReplicasAreTheRunsOfTheirSeedsUnderPrefixedNames) {
   EXPECT_NE(rep.find_snapshot("s4.iso_nu0.700"), nullptr);
 }
 
-// `demcal run`: records, parameters and report from one command; an interrupted run resumes.
+// `demcal run`: records, parameters and report from one command; an interrupted run resumes to
+// the records of the uninterrupted run (`demcal simulate` of the same config), bitwise.
 TEST(Run, TinyProgrammeEndToEndAndResume) {
   const std::string cfg = write_file("run.toml", kTiny);
   const fs::path out = scratch("run_out");
@@ -185,12 +232,19 @@ TEST(Run, TinyProgrammeEndToEndAndResume) {
             std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(out / "parameters.toml"));
+  bool interrupted = false;
+  for (const auto& t : demcal::records::read_run((out / "records.h5").string()).tests)
+    interrupted |= !t.complete;
+  EXPECT_TRUE(interrupted) << "the first run finished: nothing was resumed";
   r = run_demcal("run " + cfg + " -o " + out.string() + " -q --resume");
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"records.h5", "parameters.toml", "report/index.html"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
-  const RunRecord run = demcal::records::read_run((out / "records.h5").string());
-  for (const auto& t : run.tests) EXPECT_TRUE(t.complete) << t.name;
+  const std::string whole = scratch("run_whole.h5").string();
+  r = run_demcal("simulate " + cfg + " -o " + whole + " --overwrite -q");
+  ASSERT_EQ(r.code, 0) << r.output;
+  expect_same_series_and_end_states(demcal::records::read_run(whole),
+                                    demcal::records::read_run((out / "records.h5").string()));
   std::ifstream p(out / "parameters.toml");
   const std::string params((std::istreambuf_iterator<char>(p)), std::istreambuf_iterator<char>());
   EXPECT_NE(params.find("nu_c"), std::string::npos);
