@@ -440,31 +440,106 @@ TEST_F(SyntheticReport, Figure3CsvMatchesTheRecords) {
   EXPECT_EQ(per_test.count("prepare"), 0u);
 }
 
+// A parameter file far from the defaults that made the data (every isotropic coefficient moved,
+// a linear s_max, other rates): the model curves of figures 2, 3 and 4a and the agreement
+// figures are those of the file, not of the defaults (a report that ignored its parameters and
+// drew the defaults, which equal the paper's curves, would pass with the default parameters).
 TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
-  // The data are the paper's laws with 2 % scatter, and the parameters are the paper's.
+  const std::string text =
+      "schema_version = 1\n[isotropic]\nC0 = { value = 6.0, fixed = true }\nC1 = 7.0\n"
+      "alpha = 0.62\nnu_c = 0.658\nphi_c = 0.2\nphi_v = 10.0\np0 = 0.05\ngamma_p = 0.05\n"
+      "[anisotropy.beta_s]\nform = \"constant\"\na = 25.0\n"
+      "[anisotropy.s_max]\nform = \"linear\"\na = 0.3\nb = 0.5\n"
+      "[anisotropy.beta_F]\nform = \"constant\"\na = 20.0\n"
+      "[anisotropy.F_max]\nform = \"constant\"\na = 0.08\n"
+      "[calibration.provenance]\nrecords_sha256 = \"abc123\"\n";
+  const dc::ModelParameters file = rp::ParseParameterText(text, "other.toml");
+  const auto c = file.Coefficients();
+  const auto defaults = dc::ModelParameters().Coefficients();
+  ASSERT_NE(c.iso.nu_c, defaults.iso.nu_c);
+  rp::ReportOptions o;
+  o.output_dir = Scratch("other_parameters").string();
+  o.width = kWidth;
+  o.height = kHeight;
+  o.png = false;
+  const rp::ReportSummary sum =
+      rp::write_report(*run_, "synthetic.h5", file, text, o, "other.toml");
+  const fs::path dir = o.output_dir;
+  // Figures 2 and 3: the file's laws at every nu of the model curve, where the paper's differ.
+  for (const auto& [csv, q] : std::vector<std::pair<std::string, std::string>>{
+           {"fig2_cstar_nu_model.csv", "C_star"}, {"fig3_pstar_nu_model.csv", "p_star"}}) {
+    const CsvTable m = ReadCsv(dir / csv);
+    const int nu = m.col("nu"), model = m.col(q + "_model"), paper = m.col(q + "_paper");
+    ASSERT_GE(nu, 0) << csv;
+    ASSERT_GE(model, 0) << csv;
+    ASSERT_GE(paper, 0) << csv;
+    int checked = 0, apart = 0;
+    for (const auto& r : m.rows) {
+      const double v = std::strtod(r[nu].c_str(), nullptr);
+      const double y = std::strtod(r[model].c_str(), nullptr);
+      if (!std::isfinite(y)) continue;
+      const auto st = dc::EvaluateIsotropic(v, c.iso);
+      EXPECT_DOUBLE_EQ(y, q == "p_star" ? st.p_star : st.C_star) << csv << " nu " << v;
+      const double p = std::strtod(r[paper].c_str(), nullptr);
+      if (std::abs(y - p) > 0.01 * std::abs(p)) ++apart;
+      ++checked;
+    }
+    EXPECT_GT(checked, 100) << csv;
+    EXPECT_GT(apart, checked / 2) << csv << ": the file's curve should differ from the paper's";
+  }
+  // Figure 4a (D2): the driver's curve from the first shear state is the closed form of the
+  // saturation law with the file's beta_s and s_max at that nu (exact at constant volume), and the
+  // agreement figure is the rms distance of the data from that closed form.
+  const CsvTable data = ReadCsv(dir / "fig4a_s_d2.csv");
+  const CsvTable model = ReadCsv(dir / "fig4a_s_d2_model.csv");
+  const int dt = data.col("test"), dnu = data.col("nu"), de = data.col("eps_dev"),
+            dy = data.col("s_signed");
+  const int mt = model.col("test"), me = model.col("eps_dev"), my = model.col("s_signed_model");
+  ASSERT_TRUE(dt >= 0 && dnu >= 0 && de >= 0 && dy >= 0 && mt >= 0 && me >= 0 && my >= 0);
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& r : data.rows)
+    if (r[dt] == "d2_nu0.700") rows.push_back(r);
+  ASSERT_GT(rows.size(), 10u);
+  const double nu0 = std::strtod(rows.front()[dnu].c_str(), nullptr);
+  const double e0 = std::strtod(rows.front()[de].c_str(), nullptr);
+  const double y0 = std::strtod(rows.front()[dy].c_str(), nullptr);
+  const double x = dc::ReducedVolumeFraction(nu0, c.iso.nu_c);
+  const double beta = dc::EvaluateForm(c.aniso.beta_s, x);
+  const double s_max = dc::EvaluateForm(c.aniso.s_max, x);
+  EXPECT_NEAR(beta, 25.0, 0.0);
+  EXPECT_NEAR(s_max, 0.3 + 0.5 * x, 1e-15);
+  auto law = [&](double e) { return dc::SaturationClosedForm(e - e0, y0, beta, s_max); };
+  int on_curve = 0;
+  for (const auto& r : model.rows) {
+    if (r[mt] != "d2_nu0.700") continue;
+    const double e = std::strtod(r[me].c_str(), nullptr);
+    EXPECT_NEAR(std::strtod(r[my].c_str(), nullptr), law(e), 1e-9) << "eps_dev " << e;
+    ++on_curve;
+  }
+  EXPECT_GT(on_curve, 10);
+  double sum2 = 0.0;
+  for (const auto& r : rows) {
+    const double d = law(std::strtod(r[de].c_str(), nullptr)) - std::strtod(r[dy].c_str(), nullptr);
+    sum2 += d * d;
+  }
+  const double rms = std::sqrt(sum2 / static_cast<double>(rows.size()));
   bool saw_d2 = false;
-  for (const auto& a : summary_->agreement) {
+  for (const auto& a : sum.agreement) {
     EXPECT_TRUE(a.quantity == "s" || a.quantity == "F") << a.quantity;  // no second p* figure
+    if (a.quantity != "s" || a.set != "d2_nu0.700") continue;
+    saw_d2 = true;
+    EXPECT_EQ(a.points, static_cast<int>(rows.size()));
+    EXPECT_NEAR(a.rms_absolute, rms, 1e-12 * rms);
+  }
+  EXPECT_TRUE(saw_d2);
+  // The data follow the defaults (s_max = 0.25, beta_s = 15, 0.005 of scatter): the fixture's
+  // report, with the defaults, agrees to 0.02; the file's s_max is 0.3 + 0.5 x, above by more.
+  for (const auto& a : summary_->agreement) {
     if (a.quantity == "s" && a.set == "d2_nu0.700") {
-      saw_d2 = true;
       EXPECT_LT(a.rms_absolute, 0.02);
     }
   }
-  EXPECT_TRUE(saw_d2);
-  const CsvTable m = ReadCsv(fs::path(dir_) / "fig3_pstar_nu_model.csv");
-  const int nu = m.col("nu"), model = m.col("p_star_model");
-  ASSERT_GE(nu, 0);
-  ASSERT_GE(model, 0);
-  const auto c = params_->Coefficients();
-  int checked = 0;
-  for (const auto& r : m.rows) {
-    const double v = std::strtod(r[nu].c_str(), nullptr);
-    const double p = std::strtod(r[model].c_str(), nullptr);
-    if (!std::isfinite(p)) continue;
-    EXPECT_DOUBLE_EQ(p, dc::Pressure(v, c.iso));
-    ++checked;
-  }
-  EXPECT_GT(checked, 100);
+  EXPECT_GT(rms, 0.04);
 }
 
 // The error figures of C*, phi_r and p* are the calibration's, read from the parameter file's
