@@ -46,6 +46,15 @@ void Particles::clear_forces() {
   for (auto* a : {&fx, &fy, &fz, &tx, &ty, &tz}) std::fill(a->begin(), a->end(), 0.0);
 }
 
+void Particles::kick_rotation(double h) {
+  for (std::size_t i = 0; i < wx.size(); ++i) {
+    const double c = h * inv_inertia[i];
+    wx[i] += c * tx[i];
+    wy[i] += c * ty[i];
+    wz[i] += c * tz[i];
+  }
+}
+
 void Particles::permute(const std::vector<std::size_t>& order) {
   auto apply = [&order](std::vector<double>& a) {
     std::vector<double> b(a.size());

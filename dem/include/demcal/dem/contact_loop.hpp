@@ -7,6 +7,8 @@
 #include <utility>
 
 #include "demcal/dem/cell.hpp"
+#include "demcal/dem/contact_history.hpp"
+#include "demcal/dem/contact_laws.hpp"
 #include "demcal/dem/neighbor_list.hpp"
 #include "demcal/dem/particles.hpp"
 
@@ -80,6 +82,60 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
                              Visitor&& visit) {
   for_each_contact(p, cell, nl, 0, static_cast<std::uint32_t>(p.size()),
                    std::forward<Visitor>(visit));
+}
+
+// The serial contact loop of a law with history and torques (FrictionalContactLaw of
+// contact_laws.hpp): for every listed pair k, a touching pair gets law(geometry, history of k,
+// dt) added, its force to i and the opposite to j, its torques to i and j; a listed pair out of
+// contact forgets its history. The history is aligned with the list (ContactHistory::reset(),
+// rebuild() or permute_rebuild() after each build); the particles rotate (enable_rotation()). The
+// relative velocity includes the affine part rate (*) d, as for_each_contact()'s overlap rate.
+template <class Law>
+void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
+                             const Law& law, ContactHistory& history, double dt) {
+  const Vec3 L = cell.lengths();
+  const Vec3 rate = cell.strain_rates();
+  const auto& off = nl.offsets();
+  const auto& nb = nl.neighbors();
+  for (std::uint32_t i = 0; i + 1 < off.size(); ++i) {
+    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+      const std::uint32_t j = nb[k];
+      const double dx = minimum_image_1d(p.x[i] - p.x[j], L.x(), 0.5 * L.x());
+      const double dy = minimum_image_1d(p.y[i] - p.y[j], L.y(), 0.5 * L.y());
+      const double dz = minimum_image_1d(p.z[i] - p.z[j], L.z(), 0.5 * L.z());
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      const double rsum = p.radius[i] + p.radius[j];
+      if (d2 >= rsum * rsum) {
+        if constexpr (Law::kHistory > 0) history.clear(k);
+        continue;
+      }
+      const double dist = std::sqrt(d2);
+      ContactGeometry g;
+      g.n = Vec3(dx, dy, dz) / dist;
+      g.overlap = rsum - dist;
+      g.v_rel = Vec3(p.vx[i] - p.vx[j] + rate.x() * dx, p.vy[i] - p.vy[j] + rate.y() * dy,
+                     p.vz[i] - p.vz[j] + rate.z() * dz);
+      g.omega_i = Vec3(p.wx[i], p.wy[i], p.wz[i]);
+      g.omega_j = Vec3(p.wx[j], p.wy[j], p.wz[j]);
+      g.radius_i = p.radius[i];
+      g.radius_j = p.radius[j];
+      const ContactOutput c = law(g, Law::kHistory > 0 ? history.pair(k) : nullptr, dt);
+      p.fx[i] += c.force.x();
+      p.fy[i] += c.force.y();
+      p.fz[i] += c.force.z();
+      p.fx[j] -= c.force.x();
+      p.fy[j] -= c.force.y();
+      p.fz[j] -= c.force.z();
+      if constexpr (Law::kTorques) {
+        p.tx[i] += c.torque_i.x();
+        p.ty[i] += c.torque_i.y();
+        p.tz[i] += c.torque_i.z();
+        p.tx[j] += c.torque_j.x();
+        p.ty[j] += c.torque_j.y();
+        p.tz[j] += c.torque_j.z();
+      }
+    }
+  }
 }
 
 }  // namespace demcal::dem

@@ -44,6 +44,8 @@ struct Particles {
 
   // Sets every force (and torque) to zero.
   void clear_forces();
+  // Half kick of the angular velocities, w += h t / I (h = dt/2); nothing unless rotates().
+  void kick_rotation(double h);
 
   // Reorders all arrays so that new index k holds old particle order[k].
   void permute(const std::vector<std::size_t>& order);
