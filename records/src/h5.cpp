@@ -20,12 +20,18 @@ struct StackReport {
 };
 
 herr_t scan_error(unsigned n, const H5E_error2_t* err, void* data) {
-  if (err == nullptr || err->desc == nullptr) return 0;
+  if (err == nullptr || err->desc == nullptr) {
+    return 0;
+  }
   auto* report = static_cast<StackReport*>(data);
-  if (n == 0) report->innermost = err->desc;
+  if (n == 0) {
+    report->innermost = err->desc;
+  }
   if (report->error_number == 0) {
     const char* at = std::strstr(err->desc, "errno = ");
-    if (at != nullptr) report->error_number = std::atoi(at + std::strlen("errno = "));
+    if (at != nullptr) {
+      report->error_number = std::atoi(at + std::strlen("errno = "));
+    }
   }
   return 0;
 }
@@ -49,26 +55,33 @@ herr_t collect_attr_name(hid_t /*loc*/, const char* name, const H5A_info_t* /*in
 // Variable-length UTF-8 string type (file and memory alike).
 Type vlen_string_type(H5T_cset_t cset = H5T_CSET_UTF8) {
   Type t(H5Tcopy(H5T_C_S1));
-  if (!t || H5Tset_size(t.get(), H5T_VARIABLE) < 0 || H5Tset_cset(t.get(), cset) < 0)
+  if (!t || H5Tset_size(t.get(), H5T_VARIABLE) < 0 || H5Tset_cset(t.get(), cset) < 0) {
     fail("cannot make a string type");
+  }
   return t;
 }
 
 Attribute create_attr(const Loc& obj, const std::string& name, hid_t file_type, hid_t space) {
   Attribute a(H5Acreate2(obj.id, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT));
-  if (!a) fail("cannot create attribute '" + name + "' of " + obj.path);
+  if (!a) {
+    fail("cannot create attribute '" + name + "' of " + obj.path);
+  }
   return a;
 }
 
 Space scalar_space() {
   Space s(H5Screate(H5S_SCALAR));
-  if (!s) fail("cannot make a scalar dataspace");
+  if (!s) {
+    fail("cannot make a scalar dataspace");
+  }
   return s;
 }
 
 Space vector_space(hsize_t n) {
   Space s(H5Screate_simple(1, &n, nullptr));
-  if (!s) fail("cannot make a dataspace of " + std::to_string(n) + " elements");
+  if (!s) {
+    fail("cannot make a dataspace of " + std::to_string(n) + " elements");
+  }
   return s;
 }
 
@@ -77,8 +90,9 @@ void write_scalar(const Loc& obj, const std::string& name, hid_t file_type, hid_
                   const T& value) {
   const Space space = scalar_space();
   const Attribute a = create_attr(obj, name, file_type, space.get());
-  if (H5Awrite(a.get(), mem_type, &value) < 0)
+  if (H5Awrite(a.get(), mem_type, &value) < 0) {
     fail("cannot write attribute '" + name + "' of " + obj.path);
+  }
 }
 
 std::string attr_where(const Loc& obj, const std::string& name) {
@@ -86,9 +100,13 @@ std::string attr_where(const Loc& obj, const std::string& name) {
 }
 
 Attribute open_attr(const Loc& obj, const std::string& name) {
-  if (!has_attr(obj, name)) fail("missing " + attr_where(obj, name));
+  if (!has_attr(obj, name)) {
+    fail("missing " + attr_where(obj, name));
+  }
   Attribute a(H5Aopen(obj.id, name.c_str(), H5P_DEFAULT));
-  if (!a) fail("cannot open " + attr_where(obj, name));
+  if (!a) {
+    fail("cannot open " + attr_where(obj, name));
+  }
   return a;
 }
 
@@ -102,12 +120,15 @@ struct AttrShape {
 AttrShape shape_of(const Attribute& a, const Loc& obj, const std::string& name) {
   Type t(H5Aget_type(a.get()));
   const Space s(H5Aget_space(a.get()));
-  if (!t || !s) fail("cannot inspect " + attr_where(obj, name));
+  if (!t || !s) {
+    fail("cannot inspect " + attr_where(obj, name));
+  }
   const H5T_class_t cls = H5Tget_class(t.get());
   const hssize_t n = H5Sget_simple_extent_npoints(s.get());
   const int rank = H5Sget_simple_extent_ndims(s.get());
-  if (n < 0 || rank < 0 || rank > 1)
+  if (n < 0 || rank < 0 || rank > 1) {
     fail(attr_where(obj, name) + " must be a scalar or a 1-D array");
+  }
   return AttrShape{std::move(t), cls, n};
 }
 
@@ -118,13 +139,17 @@ std::vector<T> read_numbers(const Loc& obj, const std::string& name, hid_t mem_t
   const Attribute a = open_attr(obj, name);
   const AttrShape sh = shape_of(a, obj, name);
   const bool ok = sh.cls == H5T_INTEGER || (!integer_only && sh.cls == H5T_FLOAT);
-  if (!ok)
+  if (!ok) {
     fail(attr_where(obj, name) + (integer_only ? " must be an integer" : " must be a number"));
-  if (sh.points != count)
+  }
+  if (sh.points != count) {
     fail(attr_where(obj, name) + " has " + std::to_string(sh.points) + " elements, expected " +
          std::to_string(count));
+  }
   std::vector<T> v(static_cast<std::size_t>(count));
-  if (H5Aread(a.get(), mem_type, v.data()) < 0) fail("cannot read " + attr_where(obj, name));
+  if (H5Aread(a.get(), mem_type, v.data()) < 0) {
+    fail("cannot read " + attr_where(obj, name));
+  }
   return v;
 }
 
@@ -183,7 +208,9 @@ std::string reason() {
 
 void fail(const std::string& what) {
   const StackReport r = scan_stack();
-  if (r.error_number > 0) throw IoError(what, std::strerror(r.error_number));
+  if (r.error_number > 0) {
+    throw IoError(what, std::strerror(r.error_number));
+  }
   throw std::runtime_error(r.innermost.empty() ? what : what + " (HDF5: " + r.innermost + ")");
 }
 
@@ -191,12 +218,17 @@ void fail(const std::string& what) {
 
 Group create_group(const Loc& parent, const std::string& name, bool ordered) {
   Plist gcpl(H5Pcreate(H5P_GROUP_CREATE));
-  if (!gcpl) fail("cannot make group properties");
+  if (!gcpl) {
+    fail("cannot make group properties");
+  }
   if (ordered &&
-      H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED) < 0)
+      H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED) < 0) {
     fail("cannot track creation order");
+  }
   Group g(H5Gcreate2(parent.id, name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT));
-  if (!g) fail("cannot create group " + parent.child(name));
+  if (!g) {
+    fail("cannot create group " + parent.child(name));
+  }
   return g;
 }
 
@@ -207,8 +239,9 @@ void write_attr(const Loc& obj, const std::string& name, double value) {
 void write_attr(const Loc& obj, const std::string& name, const std::array<double, 3>& value) {
   const Space space = vector_space(3);
   const Attribute a = create_attr(obj, name, H5T_IEEE_F64LE, space.get());
-  if (H5Awrite(a.get(), H5T_NATIVE_DOUBLE, value.data()) < 0)
+  if (H5Awrite(a.get(), H5T_NATIVE_DOUBLE, value.data()) < 0) {
     fail("cannot write " + attr_where(obj, name));
+  }
 }
 
 void write_attr_int32(const Loc& obj, const std::string& name, std::int32_t value) {
@@ -235,8 +268,12 @@ void write_attr(const Loc& obj, const std::string& name, const std::vector<std::
   const Attribute a = create_attr(obj, name, t.get(), space.get());
   std::vector<const char*> p;
   p.reserve(values.size());
-  for (const std::string& s : values) p.push_back(s.c_str());
-  if (H5Awrite(a.get(), t.get(), p.data()) < 0) fail("cannot write " + attr_where(obj, name));
+  for (const std::string& s : values) {
+    p.push_back(s.c_str());
+  }
+  if (H5Awrite(a.get(), t.get(), p.data()) < 0) {
+    fail("cannot write " + attr_where(obj, name));
+  }
 }
 
 Dataset write_doubles(const Loc& parent, const std::string& name, const std::vector<double>& v,
@@ -249,18 +286,24 @@ Dataset write_doubles(const Loc& parent, const std::string& name, const std::vec
   // checkpoint. Compressed (one chunk of up to 2^16 values, byte shuffle, deflate level 6) for
   // files written once to be shared; short columns gain nothing and stay contiguous.
   Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
-  if (!dcpl) fail("cannot make dataset properties for " + where);
+  if (!dcpl) {
+    fail("cannot make dataset properties for " + where);
+  }
   if (compress && n >= 256) {
     const hsize_t chunk = std::min<hsize_t>(n, hsize_t{1} << 16);
     if (H5Pset_chunk(dcpl.get(), 1, &chunk) < 0 || H5Pset_shuffle(dcpl.get()) < 0 ||
-        H5Pset_deflate(dcpl.get(), 6) < 0)
+        H5Pset_deflate(dcpl.get(), 6) < 0) {
       fail("cannot set compression for " + where);
+    }
   }
   Dataset d(H5Dcreate2(parent.id, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT,
                        dcpl.get(), H5P_DEFAULT));
-  if (!d) fail("cannot create dataset " + where);
-  if (n > 0 && H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+  if (!d) {
+    fail("cannot create dataset " + where);
+  }
+  if (n > 0 && H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) {
     fail("cannot write dataset " + where);
+  }
   return d;
 }
 
@@ -268,29 +311,38 @@ Dataset write_doubles(const Loc& parent, const std::string& name, const std::vec
 
 bool has_link(const Loc& parent, const std::string& name) {
   const htri_t r = H5Lexists(parent.id, name.c_str(), H5P_DEFAULT);
-  if (r < 0) fail("cannot look up " + parent.child(name));
+  if (r < 0) {
+    fail("cannot look up " + parent.child(name));
+  }
   return r > 0;
 }
 
 bool has_attr(const Loc& obj, const std::string& name) {
   const htri_t r = H5Aexists(obj.id, name.c_str());
-  if (r < 0) fail("cannot look up " + attr_where(obj, name));
+  if (r < 0) {
+    fail("cannot look up " + attr_where(obj, name));
+  }
   return r > 0;
 }
 
 std::vector<std::string> link_names(const Loc& group) {
   H5G_info_t info;
-  if (H5Gget_info(group.id, &info) < 0) fail("cannot list the members of " + group.path);
+  if (H5Gget_info(group.id, &info) < 0) {
+    fail("cannot list the members of " + group.path);
+  }
   std::vector<std::string> names;
   names.reserve(info.nlinks);
   for (hsize_t i = 0; i < info.nlinks; ++i) {
     const ssize_t len =
         H5Lget_name_by_idx(group.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
-    if (len < 0) fail("cannot list the members of " + group.path);
+    if (len < 0) {
+      fail("cannot list the members of " + group.path);
+    }
     std::string name(static_cast<std::size_t>(len) + 1, '\0');
     if (H5Lget_name_by_idx(group.id, ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size(),
-                           H5P_DEFAULT) < 0)
+                           H5P_DEFAULT) < 0) {
       fail("cannot list the members of " + group.path);
+    }
     name.resize(static_cast<std::size_t>(len));
     names.push_back(std::move(name));
   }
@@ -300,24 +352,33 @@ std::vector<std::string> link_names(const Loc& group) {
 std::vector<std::string> attr_names(const Loc& obj) {
   std::vector<std::string> names;
   hsize_t idx = 0;
-  if (H5Aiterate2(obj.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_attr_name, &names) < 0)
+  if (H5Aiterate2(obj.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_attr_name, &names) < 0) {
     fail("cannot list the attributes of " + obj.path);
+  }
   return names;
 }
 
 Group open_group(const Loc& parent, const std::string& name) {
   const std::string where = parent.child(name);
-  if (!has_link(parent, name)) fail("missing group " + where);
+  if (!has_link(parent, name)) {
+    fail("missing group " + where);
+  }
   Group g(H5Gopen2(parent.id, name.c_str(), H5P_DEFAULT));
-  if (!g) fail(where + " is not a group");
+  if (!g) {
+    fail(where + " is not a group");
+  }
   return g;
 }
 
 Dataset open_dataset(const Loc& parent, const std::string& name) {
   const std::string where = parent.child(name);
-  if (!has_link(parent, name)) fail("missing dataset " + where);
+  if (!has_link(parent, name)) {
+    fail("missing dataset " + where);
+  }
   Dataset d(H5Dopen2(parent.id, name.c_str(), H5P_DEFAULT));
-  if (!d) fail(where + " is not a dataset");
+  if (!d) {
+    fail(where + " is not a dataset");
+  }
   return d;
 }
 
@@ -337,10 +398,12 @@ std::int64_t read_attr_int64(const Loc& obj, const std::string& name) {
     if (sh.cls == H5T_INTEGER && H5Tget_sign(sh.type.get()) == H5T_SGN_NONE &&
         H5Tget_size(sh.type.get()) >= 8) {
       std::uint64_t u = 0;
-      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_UINT64, &u) < 0)
+      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_UINT64, &u) < 0) {
         fail("cannot read " + attr_where(obj, name));
-      if (u > static_cast<std::uint64_t>(INT64_MAX))
+      }
+      if (u > static_cast<std::uint64_t>(INT64_MAX)) {
         fail(attr_where(obj, name) + " is out of range: " + std::to_string(u));
+      }
       return static_cast<std::int64_t>(u);
     }
   }
@@ -353,9 +416,12 @@ std::uint64_t read_attr_uint64(const Loc& obj, const std::string& name) {
     const AttrShape sh = shape_of(a, obj, name);
     if (sh.cls == H5T_INTEGER && H5Tget_sign(sh.type.get()) != H5T_SGN_NONE) {
       std::int64_t s = 0;
-      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_INT64, &s) < 0)
+      if (sh.points != 1 || H5Aread(a.get(), H5T_NATIVE_INT64, &s) < 0) {
         fail("cannot read " + attr_where(obj, name));
-      if (s < 0) fail(attr_where(obj, name) + " is negative: " + std::to_string(s));
+      }
+      if (s < 0) {
+        fail(attr_where(obj, name) + " is negative: " + std::to_string(s));
+      }
       return static_cast<std::uint64_t>(s);
     }
   }
@@ -371,35 +437,45 @@ bool read_attr_bool(const Loc& obj, const std::string& name) {
       // h5py stores numpy booleans as an enum over int8 (FALSE = 0, TRUE = 1).
       const Type native(H5Tget_native_type(sh.type.get(), H5T_DIR_ASCEND));
       const std::size_t size = native ? H5Tget_size(native.get()) : 0;
-      if (sh.points != 1 || (size != 1 && size != 2 && size != 4 && size != 8))
+      if (sh.points != 1 || (size != 1 && size != 2 && size != 4 && size != 8)) {
         fail("cannot read " + attr_where(obj, name));
+      }
       std::array<unsigned char, 8> raw{};
-      if (H5Aread(a.get(), native.get(), raw.data()) < 0)
+      if (H5Aread(a.get(), native.get(), raw.data()) < 0) {
         fail("cannot read " + attr_where(obj, name));
+      }
       v = native_integer(raw.data(), size, H5Tget_sign(native.get()) != H5T_SGN_NONE);
     }
   }
-  if (!v) v = read_numbers<std::int64_t>(obj, name, H5T_NATIVE_INT64, 1, true).front();
-  if (*v != 0 && *v != 1)
+  if (!v) {
+    v = read_numbers<std::int64_t>(obj, name, H5T_NATIVE_INT64, 1, true).front();
+  }
+  if (*v != 0 && *v != 1) {
     fail(attr_where(obj, name) + " must be 0 or 1, found " + std::to_string(*v));
+  }
   return *v == 1;
 }
 
 std::vector<std::string> read_attr_strings(const Loc& obj, const std::string& name) {
   const Attribute a = open_attr(obj, name);
   const AttrShape sh = shape_of(a, obj, name);
-  if (sh.cls != H5T_STRING) fail(attr_where(obj, name) + " must be a string");
+  if (sh.cls != H5T_STRING) {
+    fail(attr_where(obj, name) + " must be a string");
+  }
   const auto n = static_cast<std::size_t>(sh.points);
   const H5T_cset_t cset = H5Tget_cset(sh.type.get());
   std::vector<std::string> out;
   out.reserve(n);
   const htri_t variable = H5Tis_variable_str(sh.type.get());
-  if (variable < 0) fail("cannot inspect " + attr_where(obj, name));
+  if (variable < 0) {
+    fail("cannot inspect " + attr_where(obj, name));
+  }
   if (variable > 0) {
     const Type mem = vlen_string_type(cset);
     std::vector<char*> p(n, nullptr);
-    if (n > 0 && H5Aread(a.get(), mem.get(), p.data()) < 0)
+    if (n > 0 && H5Aread(a.get(), mem.get(), p.data()) < 0) {
       fail("cannot read " + attr_where(obj, name));
+    }
     for (char* s : p) {
       out.emplace_back(s != nullptr ? s : "");
       H5free_memory(s);
@@ -408,14 +484,18 @@ std::vector<std::string> read_attr_strings(const Loc& obj, const std::string& na
   }
   const std::size_t size = H5Tget_size(sh.type.get());
   const H5T_str_t pad = H5Tget_strpad(sh.type.get());
-  if (size == 0) fail("cannot inspect " + attr_where(obj, name));
+  if (size == 0) {
+    fail("cannot inspect " + attr_where(obj, name));
+  }
   Type mem(H5Tcopy(H5T_C_S1));
   if (!mem || H5Tset_size(mem.get(), size) < 0 || H5Tset_cset(mem.get(), cset) < 0 ||
-      H5Tset_strpad(mem.get(), pad) < 0)
+      H5Tset_strpad(mem.get(), pad) < 0) {
     fail("cannot make a string type");
+  }
   std::vector<char> buf(n * size);
-  if (n > 0 && H5Aread(a.get(), mem.get(), buf.data()) < 0)
+  if (n > 0 && H5Aread(a.get(), mem.get(), buf.data()) < 0) {
     fail("cannot read " + attr_where(obj, name));
+  }
   for (std::size_t i = 0; i < n; ++i) {
     std::string s(buf.data() + i * size, size);
     if (pad == H5T_STR_SPACEPAD) {
@@ -430,8 +510,9 @@ std::vector<std::string> read_attr_strings(const Loc& obj, const std::string& na
 
 std::string read_attr_string(const Loc& obj, const std::string& name) {
   std::vector<std::string> v = read_attr_strings(obj, name);
-  if (v.size() != 1)
+  if (v.size() != 1) {
     fail(attr_where(obj, name) + " must be a single string, found " + std::to_string(v.size()));
+  }
   return std::move(v.front());
 }
 
@@ -473,8 +554,9 @@ std::string describe_link(hid_t group, const LinkEntry& link) {
         const char* file = nullptr;
         const char* object = nullptr;
         if (H5Lunpack_elink_val(value.data(), value.size(), &flags, &file, &object) >= 0 &&
-            file != nullptr && object != nullptr)
+            file != nullptr && object != nullptr) {
           target = std::string(file) + ":" + object;
+        }
       }
     }
   }
@@ -492,7 +574,9 @@ std::string describe_link(hid_t group, const LinkEntry& link) {
 
 // a * b, or nullopt when it does not fit in 64 bits.
 std::optional<std::uint64_t> times(std::uint64_t a, std::uint64_t b) {
-  if (a != 0 && b > UINT64_MAX / a) return std::nullopt;
+  if (a != 0 && b > UINT64_MAX / a) {
+    return std::nullopt;
+  }
   return a * b;
 }
 
@@ -502,36 +586,46 @@ class TreeCheck {
     // A userblock before the superblock shifts every address: the data must end before the file.
     const Plist fcpl(H5Fget_create_plist(file));
     hsize_t userblock = 0;
-    if (!fcpl || H5Pget_userblock(fcpl.get(), &userblock) < 0)
+    if (!fcpl || H5Pget_userblock(fcpl.get(), &userblock) < 0) {
       fail("cannot inspect the file's creation properties");
+    }
     room_ = userblock < file_size ? file_size - userblock : 0;
     H5O_info_t info;
-    if (H5Oget_info2(file, &info, H5O_INFO_BASIC) < 0) fail("cannot inspect the root group");
+    if (H5Oget_info2(file, &info, H5O_INFO_BASIC) < 0) {
+      fail("cannot inspect the root group");
+    }
     seen_.emplace(info.addr, "/");
   }
 
   void group(const Loc& g, int depth) {
-    if (depth > kMaxDepth)
+    if (depth > kMaxDepth) {
       fail(g.path + " is nested more than " + std::to_string(kMaxDepth) + " groups deep");
+    }
     std::vector<LinkEntry> links;
     hsize_t idx = 0;
-    if (H5Literate(g.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_link, &links) < 0)
+    if (H5Literate(g.id, H5_INDEX_NAME, H5_ITER_INC, &idx, collect_link, &links) < 0) {
       fail("cannot list the members of " + g.path);
+    }
     for (const LinkEntry& link : links) {
       const std::string where = g.child(link.name);
       // HDF5 takes a name with '/' as a path, whose links it would follow.
-      if (link.name.empty() || link.name == "." || link.name.find('/') != std::string::npos)
+      if (link.name.empty() || link.name == "." || link.name.find('/') != std::string::npos) {
         fail(g.path + " has a member named '" + common::printable(link.name) + "' (corrupt file?)");
+      }
       // The schema uses hard links only; any other kind is followed by HDF5 when opened, to
       // another place in the file or to another file.
-      if (link.type != H5L_TYPE_HARD)
+      if (link.type != H5L_TYPE_HARD) {
         fail(where + " is " + describe_link(g.id, link) + "; records files use hard links only");
+      }
       const auto [first, fresh] = seen_.emplace(link.address, where);
-      if (!fresh)
+      if (!fresh) {
         fail(where + " links to the object already linked as " + first->second +
              "; records files link every object once");
+      }
       const Object o(H5Oopen(g.id, link.name.c_str(), H5P_DEFAULT));
-      if (!o) fail("cannot open " + where);
+      if (!o) {
+        fail("cannot open " + where);
+      }
       switch (H5Iget_type(o.get())) {
         case H5I_GROUP:
           group(Loc{o.get(), where}, depth + 1);
@@ -550,17 +644,22 @@ class TreeCheck {
  private:
   void dataset(hid_t d, const std::string& where) {
     const Plist dcpl(H5Dget_create_plist(d));
-    if (!dcpl) fail("cannot inspect dataset " + where);
+    if (!dcpl) {
+      fail("cannot inspect dataset " + where);
+    }
     // External storage and virtual datasets take their bytes from other files: a records file
     // could copy any file the reader can read into the record, and on into reports.
     const int external = H5Pget_external_count(dcpl.get());
-    if (external < 0) fail("cannot inspect dataset " + where);
+    if (external < 0) {
+      fail("cannot inspect dataset " + where);
+    }
     if (external > 0) {
       std::vector<char> name(kMaxFileName + 1);
       off_t offset = 0;
       hsize_t size = 0;
-      if (H5Pget_external(dcpl.get(), 0, name.size() - 1, name.data(), &offset, &size) < 0)
+      if (H5Pget_external(dcpl.get(), 0, name.size() - 1, name.data(), &offset, &size) < 0) {
         name[0] = '\0';
+      }
       fail("dataset " + where + " is stored in the external file '" +
            common::printable(name.data(), kMaxFileName) +
            "'; records files keep their data inside");
@@ -568,7 +667,9 @@ class TreeCheck {
     const H5D_layout_t layout = H5Pget_layout(dcpl.get());
     if (layout == H5D_VIRTUAL) {
       std::vector<char> name(kMaxFileName + 1);
-      if (H5Pget_virtual_filename(dcpl.get(), 0, name.data(), name.size()) < 0) name[0] = '\0';
+      if (H5Pget_virtual_filename(dcpl.get(), 0, name.data(), name.size()) < 0) {
+        name[0] = '\0';
+      }
       fail("dataset " + where + " is a virtual dataset (mapped from '" +
            common::printable(name.data(), kMaxFileName) +
            "'); records files keep their data inside");
@@ -577,55 +678,75 @@ class TreeCheck {
 
     const Type t(H5Dget_type(d));
     const Space space(H5Dget_space(d));
-    if (!t || !space) fail("cannot inspect dataset " + where);
+    if (!t || !space) {
+      fail("cannot inspect dataset " + where);
+    }
     const H5T_class_t cls = H5Tget_class(t.get());
     const std::size_t type_size = H5Tget_size(t.get());
     const bool numeric = cls == H5T_FLOAT || cls == H5T_INTEGER;
-    if (cls == H5T_FLOAT && type_size != 4 && type_size != 8)
+    if (cls == H5T_FLOAT && type_size != 4 && type_size != 8) {
       fail("dataset " + where + " has a floating-point type of " + std::to_string(type_size) +
            " bytes; the reader takes 4 or 8");
-    if (cls == H5T_INTEGER && (type_size == 0 || type_size > 8))
+    }
+    if (cls == H5T_INTEGER && (type_size == 0 || type_size > 8)) {
       fail("dataset " + where + " has an integer type of " + std::to_string(type_size) +
            " bytes; the reader takes 1 to 8");
+    }
 
     const int rank = H5Sget_simple_extent_ndims(space.get());
-    if (rank < 0 || rank > H5S_MAX_RANK) fail("cannot inspect dataset " + where);
-    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
+    if (rank < 0 || rank > H5S_MAX_RANK) {
       fail("cannot inspect dataset " + where);
+    }
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0) {
+      fail("cannot inspect dataset " + where);
+    }
     std::uint64_t values = H5Sget_simple_extent_type(space.get()) == H5S_NULL ? 0 : 1;
     for (const hsize_t n : dims) {
       const auto v = times(values, n);
-      if (!v) fail("dataset " + where + " claims more than 2^64 values (corrupt file?)");
+      if (!v) {
+        fail("dataset " + where + " claims more than 2^64 values (corrupt file?)");
+      }
       values = *v;
     }
     if (!numeric) {
       // Never read (the reader refuses such a dataset where the schema needs numbers); only its
       // storage must lie inside the file.
-      if (layout == H5D_CONTIGUOUS) check_contiguous_inside(d, where);
+      if (layout == H5D_CONTIGUOUS) {
+        check_contiguous_inside(d, where);
+      }
       return;
     }
     const auto bytes = times(values, type_size);
-    if (!bytes) fail("dataset " + where + " claims more than 2^64 bytes (corrupt file?)");
+    if (!bytes) {
+      fail("dataset " + where + " claims more than 2^64 bytes (corrupt file?)");
+    }
     const std::string claims = "dataset " + where + " claims " + std::to_string(values) + " values";
     switch (layout) {
       case H5D_COMPACT: {
         const hsize_t stored = H5Dget_storage_size(d);
-        if (stored != *bytes)
+        if (stored != *bytes) {
           fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
                std::to_string(stored));
+        }
         break;
       }
       case H5D_CONTIGUOUS: {
-        if (values == 0) break;  // may have no storage at all
+        if (values == 0) {
+          break;  // may have no storage at all
+        }
         H5D_space_status_t status{};
-        if (H5Dget_space_status(d, &status) < 0) fail("cannot inspect dataset " + where);
-        if (status != H5D_SPACE_STATUS_ALLOCATED)
+        if (H5Dget_space_status(d, &status) < 0) {
+          fail("cannot inspect dataset " + where);
+        }
+        if (status != H5D_SPACE_STATUS_ALLOCATED) {
           fail(claims + " but has no storage in the file (it would read as fill values)");
+        }
         const hsize_t stored = H5Dget_storage_size(d);
-        if (stored != *bytes)
+        if (stored != *bytes) {
           fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
                std::to_string(stored));
+        }
         check_contiguous_inside(d, where);
         break;
       }
@@ -646,7 +767,9 @@ class TreeCheck {
   // or decode with unknown expansion; demcal and h5py's gzip write only these three.
   static void check_filters(hid_t dcpl, const std::string& where) {
     const int n = H5Pget_nfilters(dcpl);
-    if (n < 0) fail("cannot inspect dataset " + where);
+    if (n < 0) {
+      fail("cannot inspect dataset " + where);
+    }
     for (int i = 0; i < n; ++i) {
       unsigned flags = 0;
       std::size_t cd_count = 0;
@@ -654,8 +777,9 @@ class TreeCheck {
       std::array<char, 128> name{};
       const H5Z_filter_t id = H5Pget_filter2(dcpl, static_cast<unsigned>(i), &flags, &cd_count,
                                              nullptr, name.size(), name.data(), &config);
-      if (id == H5Z_FILTER_DEFLATE || id == H5Z_FILTER_SHUFFLE || id == H5Z_FILTER_FLETCHER32)
+      if (id == H5Z_FILTER_DEFLATE || id == H5Z_FILTER_SHUFFLE || id == H5Z_FILTER_FLETCHER32) {
         continue;
+      }
       fail("dataset " + where + " uses the HDF5 filter " + std::to_string(id) + " ('" +
            common::printable(name.data()) + "'); the reader takes deflate, shuffle and fletcher32");
     }
@@ -663,44 +787,58 @@ class TreeCheck {
 
   void check_contiguous_inside(hid_t d, const std::string& where) const {
     const hsize_t stored = H5Dget_storage_size(d);
-    if (stored == 0) return;
+    if (stored == 0) {
+      return;
+    }
     const haddr_t offset = H5Dget_offset(d);
-    if (offset == HADDR_UNDEF || offset > room_ || stored > room_ - offset)
+    if (offset == HADDR_UNDEF || offset > room_ || stored > room_ - offset) {
       fail("dataset " + where + " has " + std::to_string(stored) + " bytes of storage at offset " +
            (offset == HADDR_UNDEF ? std::string("(none)") : std::to_string(offset)) +
            ", beyond the end of the " + std::to_string(file_size_) + "-byte file");
+    }
   }
 
   void check_chunks(hid_t d, hid_t dcpl, hid_t space, const std::vector<hsize_t>& dims,
                     std::uint64_t bytes, const std::string& claims,
                     const std::string& where) const {
-    if (bytes == 0) return;
+    if (bytes == 0) {
+      return;
+    }
     std::vector<hsize_t> chunk(dims.size());
     if (H5Pget_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data()) !=
-        static_cast<int>(chunk.size()))
+        static_cast<int>(chunk.size())) {
       fail("cannot inspect the chunks of dataset " + where);
+    }
     std::uint64_t expected = 1;
     for (std::size_t i = 0; i < dims.size(); ++i) {
-      if (chunk[i] == 0) fail("dataset " + where + " has a chunk dimension of 0 (corrupt file?)");
+      if (chunk[i] == 0) {
+        fail("dataset " + where + " has a chunk dimension of 0 (corrupt file?)");
+      }
       const auto e = times(expected, dims[i] / chunk[i] + (dims[i] % chunk[i] != 0 ? 1 : 0));
-      if (!e) fail(claims + " in more than 2^64 chunks (corrupt file?)");
+      if (!e) {
+        fail(claims + " in more than 2^64 chunks (corrupt file?)");
+      }
       expected = *e;
     }
     // The dataset's own dataspace, not H5S_ALL, which HDF5 1.10 mishandles here.
     hsize_t stored_chunks = 0;
-    if (H5Dget_num_chunks(d, space, &stored_chunks) < 0)
+    if (H5Dget_num_chunks(d, space, &stored_chunks) < 0) {
       fail("cannot count the chunks of dataset " + where);
-    if (stored_chunks != expected)
+    }
+    if (stored_chunks != expected) {
       fail(claims + " in " + std::to_string(expected) + " chunks but stores " +
            std::to_string(stored_chunks) + " (missing chunks would read as fill values)");
+    }
     const hsize_t stored = H5Dget_storage_size(d);
-    if (stored > room_)
+    if (stored > room_) {
       fail("dataset " + where + " claims " + std::to_string(stored) +
            " bytes of chunks, more than the " + std::to_string(file_size_) + "-byte file holds");
+    }
     const auto most = times(stored, kDeflateMaxRatio);
-    if (most && bytes > *most + kChunkSlackBytes)
+    if (most && bytes > *most + kChunkSlackBytes) {
       fail(claims + " (" + std::to_string(bytes) + " bytes) from " + std::to_string(stored) +
            " stored bytes, more than deflate can expand");
+    }
   }
 
   std::uint64_t file_size_;
@@ -722,18 +860,28 @@ std::vector<double> read_doubles(const Loc& parent, const std::string& name) {
   const Dataset d = open_dataset(parent, name);
   const Type t(H5Dget_type(d.get()));
   const Space s(H5Dget_space(d.get()));
-  if (!t || !s) fail("cannot inspect dataset " + where);
+  if (!t || !s) {
+    fail("cannot inspect dataset " + where);
+  }
   const H5T_class_t cls = H5Tget_class(t.get());
-  if (cls != H5T_FLOAT && cls != H5T_INTEGER) fail("dataset " + where + " must be numeric");
-  if (H5Sget_simple_extent_ndims(s.get()) != 1) fail("dataset " + where + " must be 1-D");
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) {
+    fail("dataset " + where + " must be numeric");
+  }
+  if (H5Sget_simple_extent_ndims(s.get()) != 1) {
+    fail("dataset " + where + " must be 1-D");
+  }
   hsize_t n = 0;
-  if (H5Sget_simple_extent_dims(s.get(), &n, nullptr) < 0) fail("cannot inspect dataset " + where);
+  if (H5Sget_simple_extent_dims(s.get(), &n, nullptr) < 0) {
+    fail("cannot inspect dataset " + where);
+  }
   // A corrupt dataspace can claim any size; no records column comes near 2^34 values (128 GiB).
-  if (n > (hsize_t{1} << 34))
+  if (n > (hsize_t{1} << 34)) {
     fail("dataset " + where + " claims " + std::to_string(n) + " values (corrupt file?)");
+  }
   std::vector<double> v(static_cast<std::size_t>(n));
-  if (n > 0 && H5Dread(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0)
+  if (n > 0 && H5Dread(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) {
     fail("cannot read dataset " + where);
+  }
   return v;
 }
 

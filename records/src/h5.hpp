@@ -48,7 +48,9 @@ class Handle {
   }
   // Closes, ignoring errors (destructor and unwinding paths).
   void reset() {
-    if (valid()) static_cast<void>(Close(id_));
+    if (valid()) {
+      static_cast<void>(Close(id_));
+    }
     id_ = H5I_INVALID_HID;
   }
 

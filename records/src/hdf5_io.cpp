@@ -60,7 +60,9 @@ constexpr std::array<ArrayField, 10> kSnapshotArrays{{{"x", &Snapshot::x},
 // hold them to the one character set.
 std::string name_error(const std::string& what, const std::string& name) {
   const std::string why = name_problem(name);
-  if (why.empty()) return "";
+  if (why.empty()) {
+    return "";
+  }
   return what + " '" + common::printable(name) + "' " + why + "; names are 1 to " +
          std::to_string(kMaxNameLength) +
          " characters from A-Z a-z 0-9 _ . + -, the first a letter, digit or _";
@@ -84,11 +86,14 @@ std::string short_text_error(const std::string& kind, const std::string& text,
     const bool c1 = c == 0xC2 && i + 1 < text.size() &&
                     static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
                     static_cast<unsigned char>(text[i + 1]) <= 0x9F;
-    if (c < 0x20 || c == 0x7F || c1)
+    if (c < 0x20 || c == 0x7F || c1) {
       why = "contains the control character " +
             common::printable(std::string_view(text).substr(i, c1 ? 2 : 1));
+    }
   }
-  if (why.empty()) return "";
+  if (why.empty()) {
+    return "";
+  }
   return kind + " '" + common::printable(text) + "' " + why;
 }
 
@@ -118,33 +123,43 @@ std::string header_error(const RunHeader& run) {
   for (const auto& [name, text] : fields) {
     std::string e =
         short_text_error(std::string("attribute '") + name + "' of /", *text, kMaxHeaderTextLength);
-    if (!e.empty()) return e;
+    if (!e.empty()) {
+      return e;
+    }
   }
-  if (run.config_text.size() > kMaxConfigTextBytes)
+  if (run.config_text.size() > kMaxConfigTextBytes) {
     return "attribute 'config_text' of / is " + std::to_string(run.config_text.size()) +
            " bytes long, more than " + std::to_string(kMaxConfigTextBytes);
+  }
   if (run.quasi_static) {
-    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static))
-      if (!(v >= 0.0) || !std::isfinite(v))
+    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static)) {
+      if (!(v >= 0.0) || !std::isfinite(v)) {
         return "attribute '" + std::string(name) + "' of / is " + std::to_string(v) +
                ", expected a finite number >= 0";
+      }
+    }
   }
   return "";
 }
 
 // Throws std::invalid_argument(context + problem) when `problem` is not empty.
 void refuse_if(const std::string& context, const std::string& problem) {
-  if (!problem.empty()) throw std::invalid_argument(context + problem);
+  if (!problem.empty()) {
+    throw std::invalid_argument(context + problem);
+  }
 }
 
 void check_text(const std::string& what, const std::string& text) {
-  if (text.find('\0') != std::string::npos)
+  if (text.find('\0') != std::string::npos) {
     throw std::invalid_argument(what + " contains a NUL character");
+  }
 }
 
 void check_attr_names(const std::string& what, const auto& map) {
   for (const auto& [key, value] : map) {
-    if (key.empty()) throw std::invalid_argument(what + " has an entry with an empty name");
+    if (key.empty()) {
+      throw std::invalid_argument(what + " has an entry with an empty name");
+    }
     check_text(what + " entry name '" + key + "'", key);
   }
 }
@@ -155,48 +170,60 @@ void check_test(const std::string& what, const TestRecord& t) {
   const std::string in = what + " '" + t.name + "': ";
   const std::string of = " of " + what + " '" + t.name + "'";
   refuse_if(in, mode_problem(t.mode));
-  if (!t.start_state.empty()) refuse_if(in, name_error("start_state", t.start_state));
+  if (!t.start_state.empty()) {
+    refuse_if(in, name_error("start_state", t.start_state));
+  }
   check_attr_names("numbers" + of, t.numbers);
   check_attr_names("strings" + of, t.strings);
-  for (const auto& [key, value] : t.strings) check_text("string '" + key + "'" + of, value);
+  for (const auto& [key, value] : t.strings) {
+    check_text("string '" + key + "'" + of, value);
+  }
   const std::size_t rows = t.series.rows();
   for (const Series& s : t.series.columns()) {
     refuse_if(in, name_error("series column name", s.name));
     refuse_if(in + "series column '" + s.name + "': ", unit_error(s.unit));
-    if (s.values.size() != rows)
+    if (s.values.size() != rows) {
       throw std::invalid_argument("series column '" + s.name + "'" + of + " has " +
                                   std::to_string(s.values.size()) + " rows, expected " +
                                   std::to_string(rows));
+    }
   }
   std::set<std::string> names;
   for (const Snapshot& s : t.snapshots) {
     refuse_if(in, name_error("snapshot name", s.name));
-    if (!names.insert(s.name).second)
+    if (!names.insert(s.name).second) {
       throw std::invalid_argument("duplicate snapshot name '" + s.name + "'" + of);
+    }
     const std::size_t n = s.x.size();
-    for (const ArrayField& f : kSnapshotArrays)
-      if ((s.*f.member).size() != n)
+    for (const ArrayField& f : kSnapshotArrays) {
+      if ((s.*f.member).size() != n) {
         throw std::invalid_argument("snapshot '" + s.name + "'" + of + ": array " + f.name +
                                     " has " + std::to_string((s.*f.member).size()) +
                                     " values, x has " + std::to_string(n));
+      }
+    }
   }
 }
 
 void check_run(const RunRecord& run) {
-  if (run.schema_version != kSchemaVersion)
+  if (run.schema_version != kSchemaVersion) {
     throw std::invalid_argument(
         "the record has schema_version " + std::to_string(run.schema_version) +
         ", this build writes schema version " + std::to_string(kSchemaVersion) + " only");
+  }
   check_text("config_text", run.config_text);
   refuse_if("", header_error(run));
   check_attr_names("parameters", run.parameters);
   std::set<std::string> names;
   for (const TestRecord& t : run.tests) {
     check_test("test", t);
-    if (!names.insert(t.name).second)
+    if (!names.insert(t.name).second) {
       throw std::invalid_argument("duplicate test name '" + t.name + "'");
+    }
   }
-  if (run.checkpoint) check_test("checkpoint", *run.checkpoint);
+  if (run.checkpoint) {
+    check_test("checkpoint", *run.checkpoint);
+  }
 }
 
 // ---- writing ----
@@ -209,19 +236,27 @@ void write_test(const Loc& g, const TestRecord& t, bool compress) {
   {
     const h5::Group numbers = h5::create_group(g, "numbers", false);
     const Loc loc{numbers.get(), g.child("numbers")};
-    for (const auto& [key, value] : t.numbers) h5::write_attr(loc, key, value);
+    for (const auto& [key, value] : t.numbers) {
+      h5::write_attr(loc, key, value);
+    }
   }
   {
     const h5::Group strings = h5::create_group(g, "strings", false);
     const Loc loc{strings.get(), g.child("strings")};
-    for (const auto& [key, value] : t.strings) h5::write_attr(loc, key, value);
+    for (const auto& [key, value] : t.strings) {
+      h5::write_attr(loc, key, value);
+    }
   }
   {
     const h5::Group series = h5::create_group(g, "series", true);
     const Loc loc{series.get(), g.child("series")};
     std::vector<std::string> names;
-    for (const Series& s : t.series.columns()) names.push_back(s.name);
-    if (!names.empty()) h5::write_attr(loc, "columns", names);
+    for (const Series& s : t.series.columns()) {
+      names.push_back(s.name);
+    }
+    if (!names.empty()) {
+      h5::write_attr(loc, "columns", names);
+    }
     for (const Series& s : t.series.columns()) {
       const h5::Dataset d = h5::write_doubles(loc, s.name, s.values, compress);
       h5::write_attr(Loc{d.get(), loc.child(s.name)}, "unit", s.unit);
@@ -230,8 +265,12 @@ void write_test(const Loc& g, const TestRecord& t, bool compress) {
   const h5::Group snapshots = h5::create_group(g, "snapshots", true);
   const Loc loc{snapshots.get(), g.child("snapshots")};
   std::vector<std::string> names;
-  for (const Snapshot& s : t.snapshots) names.push_back(s.name);
-  if (!names.empty()) h5::write_attr(loc, "order", names);
+  for (const Snapshot& s : t.snapshots) {
+    names.push_back(s.name);
+  }
+  if (!names.empty()) {
+    h5::write_attr(loc, "order", names);
+  }
   for (const Snapshot& s : t.snapshots) {
     const h5::Group sg = h5::create_group(loc, s.name, false);
     const Loc sl{sg.get(), loc.child(s.name)};
@@ -240,8 +279,9 @@ void write_test(const Loc& g, const TestRecord& t, bool compress) {
     h5::write_attr(sl, "lengths", s.lengths);
     h5::write_attr(sl, "reference_lengths", s.reference_lengths);
     h5::write_attr(sl, "density", s.density);
-    for (const ArrayField& f : kSnapshotArrays)
+    for (const ArrayField& f : kSnapshotArrays) {
       h5::write_doubles(sl, f.name, s.*f.member, compress);
+    }
   }
 }
 
@@ -255,20 +295,27 @@ void write_contents(hid_t file, const RunRecord& run, bool compress) {
   h5::write_attr(root, "end_time", run.end_time);
   h5::write_attr(root, "host", run.host);
   if (run.quasi_static) {
-    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static))
+    for (const auto& [name, v] : quasi_static_fields(*run.quasi_static)) {
       h5::write_attr(root, name, v);
+    }
   }
   {
     const h5::Group p = h5::create_group(root, "parameters", false);
     const Loc loc{p.get(), "/parameters"};
-    for (const auto& [key, value] : run.parameters) h5::write_attr(loc, key, value);
+    for (const auto& [key, value] : run.parameters) {
+      h5::write_attr(loc, key, value);
+    }
   }
   {
     const h5::Group tests = h5::create_group(root, "tests", true);
     const Loc loc{tests.get(), "/tests"};
     std::vector<std::string> names;
-    for (const TestRecord& t : run.tests) names.push_back(t.name);
-    if (!names.empty()) h5::write_attr(loc, "order", names);
+    for (const TestRecord& t : run.tests) {
+      names.push_back(t.name);
+    }
+    if (!names.empty()) {
+      h5::write_attr(loc, "order", names);
+    }
     for (const TestRecord& t : run.tests) {
       const h5::Group g = h5::create_group(loc, t.name, false);
       write_test(Loc{g.get(), loc.child(t.name)}, t, compress);
@@ -292,13 +339,17 @@ void sync_file(const std::string& path) {
   const int r = ::fsync(fd);
   const int err = errno;
   ::close(fd);
-  if (r != 0) throw std::runtime_error("cannot fsync " + path + ": " + std::strerror(err));
+  if (r != 0) {
+    throw std::runtime_error("cannot fsync " + path + ": " + std::strerror(err));
+  }
 }
 
 // Makes a rename durable; best effort (not every file system can sync a directory).
 void sync_directory(const fs::path& dir) {
   const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;
+  if (fd < 0) {
+    return;
+  }
   static_cast<void>(::fsync(fd));
   ::close(fd);
 }
@@ -312,7 +363,9 @@ std::vector<std::string> ordered_members(const Loc& g, const std::string& attr,
                                          const std::string& kind, const std::string& what) {
   const std::vector<std::string> members = h5::link_names(g);
   if (!h5::has_attr(g, attr)) {
-    if (members.empty()) return {};
+    if (members.empty()) {
+      return {};
+    }
     h5::fail("missing attribute '" + attr + "' of " + g.path + " (lists its " + kind +
              "s in order)");
   }
@@ -320,22 +373,30 @@ std::vector<std::string> ordered_members(const Loc& g, const std::string& attr,
   std::set<std::string> seen;
   for (const std::string& name : order) {
     const std::string bad = name_error(what, name);
-    if (!bad.empty()) h5::fail("attribute '" + attr + "' of " + g.path + ": " + bad);
-    if (!seen.insert(name).second)
+    if (!bad.empty()) {
+      h5::fail("attribute '" + attr + "' of " + g.path + ": " + bad);
+    }
+    if (!seen.insert(name).second) {
       h5::fail("attribute '" + attr + "' of " + g.path + " lists '" + name + "' twice");
-    if (!h5::has_link(g, name))
+    }
+    if (!h5::has_link(g, name)) {
       h5::fail("missing " + kind + " " + g.child(name) + " (listed in attribute '" + attr +
                "' of " + g.path + ")");
+    }
   }
-  for (const std::string& m : members)
-    if (seen.count(m) == 0)
+  for (const std::string& m : members) {
+    if (seen.count(m) == 0) {
       h5::fail(g.child(m) + " is not listed in attribute '" + attr + "' of " + g.path);
+    }
+  }
   return order;
 }
 
 std::map<std::string, double> read_number_attrs(const Loc& g) {
   std::map<std::string, double> out;
-  for (const std::string& key : h5::attr_names(g)) out[key] = h5::read_attr_double(g, key);
+  for (const std::string& key : h5::attr_names(g)) {
+    out[key] = h5::read_attr_double(g, key);
+  }
   return out;
 }
 
@@ -349,9 +410,10 @@ Snapshot read_snapshot(const Loc& g, const std::string& name) {
   s.density = h5::read_attr_double(g, "density");
   for (const ArrayField& f : kSnapshotArrays) {
     s.*f.member = h5::read_doubles(g, f.name);
-    if ((s.*f.member).size() != s.x.size())
+    if ((s.*f.member).size() != s.x.size()) {
       h5::fail("dataset " + g.child(f.name) + " has " + std::to_string((s.*f.member).size()) +
                " values, " + g.child("x") + " has " + std::to_string(s.x.size()));
+    }
   }
   return s;
 }
@@ -360,12 +422,16 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   TestRecord t;
   t.name = name;
   t.mode = h5::read_attr_string(g, "mode");
-  if (!is_mode(t.mode)) h5::fail("attribute 'mode' of " + g.path + ": " + mode_problem(t.mode));
+  if (!is_mode(t.mode)) {
+    h5::fail("attribute 'mode' of " + g.path + ": " + mode_problem(t.mode));
+  }
   t.direction = h5::read_attr_double3(g, "direction");
   t.start_state = h5::read_attr_string(g, "start_state");
   if (!t.start_state.empty()) {
     const std::string bad = name_error("snapshot name", t.start_state);
-    if (!bad.empty()) h5::fail("attribute 'start_state' of " + g.path + ": " + bad);
+    if (!bad.empty()) {
+      h5::fail("attribute 'start_state' of " + g.path + ": " + bad);
+    }
   }
   t.complete = h5::read_attr_bool(g, "complete");
   if (h5::has_link(g, "numbers")) {
@@ -375,8 +441,9 @@ TestRecord read_test(const Loc& g, const std::string& name) {
   if (h5::has_link(g, "strings")) {
     const h5::Group strings = h5::open_group(g, "strings");
     const Loc loc{strings.get(), g.child("strings")};
-    for (const std::string& key : h5::attr_names(loc))
+    for (const std::string& key : h5::attr_names(loc)) {
       t.strings[key] = h5::read_attr_string(loc, key);
+    }
   }
   {
     const h5::Group series = h5::open_group(g, "series");
@@ -389,7 +456,9 @@ TestRecord read_test(const Loc& g, const std::string& name) {
       const h5::Dataset d = h5::open_dataset(loc, col);
       s.unit = h5::read_attr_string(Loc{d.get(), loc.child(col)}, "unit");
       const std::string bad = unit_error(s.unit);
-      if (!bad.empty()) h5::fail("attribute 'unit' of " + loc.child(col) + ": " + bad);
+      if (!bad.empty()) {
+        h5::fail("attribute 'unit' of " + loc.child(col) + ": " + bad);
+      }
       if (first.empty()) {
         first = col;
       } else if (s.values.size() != t.series.rows()) {
@@ -414,14 +483,16 @@ TestRecord read_test(const Loc& g, const std::string& name) {
 // `max_bytes`: the memory budget of ReadOptions.
 RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_bytes) {
   const Loc root{file, "/"};
-  if (!h5::has_attr(root, "schema_version"))
+  if (!h5::has_attr(root, "schema_version")) {
     h5::fail("missing root attribute 'schema_version' (expected schema version " +
              std::to_string(kSchemaVersion) + "); not a demcal records file?");
+  }
   const std::int64_t version = h5::read_attr_int64(root, "schema_version");
-  if (version != kSchemaVersion)
+  if (version != kSchemaVersion) {
     h5::fail("records schema version " + std::to_string(version) +
              " is not supported: this build of demcal reads schema version " +
              std::to_string(kSchemaVersion));
+  }
   // Before any value: links, storage and claimed sizes of the whole file.
   const h5::TreeSummary claimed = h5::check_tree(file, file_size);
   if (claimed.values > max_bytes / sizeof(double)) {
@@ -444,7 +515,9 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
     // All three thresholds, or none (records written before they were stored).
     const auto names = quasi_static_fields(QuasiStaticThresholds{});
     int present = 0;
-    for (const auto& [name, v] : names) present += h5::has_attr(root, name) ? 1 : 0;
+    for (const auto& [name, v] : names) {
+      present += h5::has_attr(root, name) ? 1 : 0;
+    }
     if (present == 3) {
       run.quasi_static = QuasiStaticThresholds{h5::read_attr_double(root, names[0].first),
                                                h5::read_attr_double(root, names[1].first),
@@ -455,7 +528,9 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
                std::to_string(present) + " of them");
     }
   }
-  if (const std::string e = header_error(run); !e.empty()) h5::fail(e);
+  if (const std::string e = header_error(run); !e.empty()) {
+    h5::fail(e);
+  }
   {
     const h5::Group p = h5::open_group(root, "parameters");
     run.parameters = read_number_attrs(Loc{p.get(), "/parameters"});
@@ -473,7 +548,9 @@ RunRecord read_contents(hid_t file, std::uint64_t file_size, std::uint64_t max_b
     const Loc loc{g.get(), "/checkpoint"};
     const std::string name = h5::read_attr_string(loc, "name");
     const std::string bad = name_error("test name", name);
-    if (!bad.empty()) h5::fail("attribute 'name' of /checkpoint: " + bad);
+    if (!bad.empty()) {
+      h5::fail("attribute 'name' of /checkpoint: " + bad);
+    }
     run.checkpoint = read_test(loc, name);
   }
   return run;
@@ -487,9 +564,13 @@ RunRecord read_opened(const std::string& name, const std::string& what, std::uin
   try {
     const h5::Plist fapl = make_fapl();
     h5::File file(H5Fopen(name.c_str(), H5F_ACC_RDONLY, fapl.get()));
-    if (!file) h5::fail(unopenable);
+    if (!file) {
+      h5::fail(unopenable);
+    }
     RunRecord run = read_contents(file.get(), file_size, max_bytes);
-    if (file.close() < 0) h5::fail("cannot close the file");
+    if (file.close() < 0) {
+      h5::fail("cannot close the file");
+    }
     return run;
   } catch (const std::bad_alloc&) {
     throw ReadError(what + ": out of memory (corrupt dataset sizes?)");
@@ -504,13 +585,16 @@ RunRecord read_opened(const std::string& name, const std::string& what, std::uin
 RunRecord read_file(const std::string& path, const ReadOptions& options) {
   std::error_code ec;
   const std::uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw ReadError("cannot open records file " + path + ": " + ec.message());
+  if (ec) {
+    throw ReadError("cannot open records file " + path + ": " + ec.message());
+  }
   return read_opened(
       path, path, size, options.max_bytes,
       [] {
         h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
-        if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+        if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0) {
           h5::fail("cannot make file access properties");
+        }
         return fapl;
       },
       "the HDF5 file is corrupt or truncated");
@@ -522,7 +606,9 @@ RunRecord read_file(const std::string& path, const ReadOptions& options) {
 // child's error ("" when it read the file).
 std::string read_in_child(const std::string& path, const ReadOptions& options) {
   int fds[2];
-  if (::pipe(fds) != 0) return "";  // no isolation possible; read in this process
+  if (::pipe(fds) != 0) {
+    return "";  // no isolation possible; read in this process
+  }
   std::fflush(nullptr);
   const pid_t child = ::fork();
   if (child < 0) {
@@ -533,7 +619,9 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
   if (child == 0) {
     ::close(fds[0]);
     // A crash here must end only this process, not run the parent's crash handlers.
-    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) std::signal(sig, SIG_DFL);
+    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) {
+      std::signal(sig, SIG_DFL);
+    }
     int code = 0;
     std::string msg;
     try {
@@ -544,7 +632,9 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
     }
     for (std::size_t done = 0; done < msg.size();) {
       const ssize_t n = ::write(fds[1], msg.data() + done, msg.size() - done);
-      if (n <= 0) break;
+      if (n <= 0) {
+        break;
+      }
       done += static_cast<std::size_t>(n);
     }
     ::_exit(code);
@@ -558,7 +648,9 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
   long seconds = 60 + (ec ? 0 : static_cast<long>(size >> 20));
   if (const char* env = std::getenv("DEMCAL_READ_TIMEOUT_S")) {
     const long v = std::strtol(env, nullptr, 10);
-    if (v > 0) seconds = v;
+    if (v > 0) {
+      seconds = v;
+    }
   }
   const auto limit = std::chrono::seconds(seconds);
   const auto deadline = std::chrono::steady_clock::now() + limit;
@@ -576,7 +668,9 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
       break;
     }
     if (ready < 0) {
-      if (errno == EINTR) continue;
+      if (errno == EINTR) {
+        continue;
+      }
       break;
     }
     const ssize_t n = ::read(fds[0], buf, sizeof buf);
@@ -590,11 +684,16 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
   int status = 0;
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
-  if (timed_out)
+  if (timed_out) {
     return path + ": the HDF5 file is corrupt (the HDF5 library did not finish reading it in " +
            std::to_string(limit.count()) + " s)";
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return "";
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) return msg;
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    return "";
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) {
+    return msg;
+  }
   return path + ": the HDF5 file is corrupt (the HDF5 library failed reading it" +
          (WIFSIGNALED(status) ? ", signal " + std::to_string(WTERMSIG(status)) : std::string()) +
          ")";
@@ -613,27 +712,34 @@ void write_run(const RunRecord& run, const std::string& path, const WriteOptions
   }
   const fs::path dir = fs::path(path).parent_path();
   std::error_code ec;
-  if (!dir.empty() && !fs::is_directory(dir, ec))
+  if (!dir.empty() && !fs::is_directory(dir, ec)) {
     throw std::runtime_error(prefix + dir.string() +
                              (fs::exists(dir, ec) ? " is not a directory" : " does not exist"));
+  }
 
   const std::string tmp = path + ".tmp";
   bool created = false;  // only a temporary this call created is removed on failure
   try {
     {
       const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
-      if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
+      if (!fapl || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0) {
         h5::fail("cannot make file access properties");
+      }
       // Compressed files use the HDF5 1.10 format, whose single-chunk index spares each chunked
       // dataset the B-tree that the 1.8 format needs (a few kB each, more than deflate saves).
       if (options.compress &&
-          H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0)
+          H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0) {
         h5::fail("cannot select the HDF5 1.10 file format");
+      }
       h5::File file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
-      if (!file) h5::fail("cannot create " + tmp);
+      if (!file) {
+        h5::fail("cannot create " + tmp);
+      }
       created = true;
       write_contents(file.get(), run, options.compress);
-      if (file.close() < 0) h5::fail("cannot close " + tmp);
+      if (file.close() < 0) {
+        h5::fail("cannot close " + tmp);
+      }
     }
     sync_file(tmp);
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
@@ -643,13 +749,19 @@ void write_run(const RunRecord& run, const std::string& path, const WriteOptions
   } catch (const h5::IoError& e) {
     // Disk full, file too large, I/O error: the system's reason and the file it failed on, not
     // the HDF5 call that met it ("cannot create" keeps its own words: nothing was written yet).
-    if (created) fs::remove(tmp, ec);
+    if (created) {
+      fs::remove(tmp, ec);
+    }
     throw std::runtime_error(prefix + (created ? tmp + ": " + e.system_error() : e.what()));
   } catch (const std::runtime_error& e) {
-    if (created) fs::remove(tmp, ec);
+    if (created) {
+      fs::remove(tmp, ec);
+    }
     throw std::runtime_error(prefix + e.what());
   } catch (const std::bad_alloc&) {
-    if (created) fs::remove(tmp, ec);
+    if (created) {
+      fs::remove(tmp, ec);
+    }
     throw std::runtime_error(prefix + "out of memory");
   }
   sync_directory(dir);
@@ -662,18 +774,28 @@ std::vector<unsigned char> encode_run(const RunRecord& run) {
     check_run(run);
     const h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
     // The core driver without a backing store: the file lives in memory only.
-    if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0)
+    if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0) {
       h5::fail("cannot make in-memory file access properties");
+    }
     h5::File file(H5Fcreate("demcal-image.h5", H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
-    if (!file) h5::fail("cannot create an in-memory file");
+    if (!file) {
+      h5::fail("cannot create an in-memory file");
+    }
     write_contents(file.get(), run, false);
-    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) h5::fail("cannot flush the in-memory file");
+    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) {
+      h5::fail("cannot flush the in-memory file");
+    }
     const ssize_t size = H5Fget_file_image(file.get(), nullptr, 0);
-    if (size <= 0) h5::fail("cannot size the file image");
+    if (size <= 0) {
+      h5::fail("cannot size the file image");
+    }
     std::vector<unsigned char> image(static_cast<std::size_t>(size));
-    if (H5Fget_file_image(file.get(), image.data(), image.size()) != size)
+    if (H5Fget_file_image(file.get(), image.data(), image.size()) != size) {
       h5::fail("cannot copy the file image");
-    if (file.close() < 0) h5::fail("cannot close the in-memory file");
+    }
+    if (file.close() < 0) {
+      h5::fail("cannot close the in-memory file");
+    }
     return image;
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("cannot encode a run record: ") + e.what());
@@ -683,7 +805,9 @@ std::vector<unsigned char> encode_run(const RunRecord& run) {
 RunRecord decode_run(const std::vector<unsigned char>& image, const std::string& what) {
   const std::lock_guard<std::mutex> lock(h5::library_mutex());
   h5::silence_errors();
-  if (image.empty()) throw ReadError(what + ": empty file image");
+  if (image.empty()) {
+    throw ReadError(what + ": empty file image");
+  }
   return read_opened(
       "demcal-image.h5", what, image.size(), UINT64_MAX,
       [&image] {
@@ -691,8 +815,9 @@ RunRecord decode_run(const std::vector<unsigned char>& image, const std::string&
         h5::Plist fapl(H5Pcreate(H5P_FILE_ACCESS));
         if (!fapl || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0 ||
             H5Pset_file_image(fapl.get(), const_cast<unsigned char*>(image.data()), image.size()) <
-                0)
+                0) {
           h5::fail("cannot make in-memory file access properties");
+        }
         return fapl;
       },
       "not an HDF5 file image");
@@ -704,13 +829,19 @@ RunRecord read_run(const std::string& path, const ReadOptions& options) {
   const std::string prefix = "cannot open records file " + path + ": ";
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) throw ReadError(prefix + "no such file");
-  if (fs::is_directory(st)) throw ReadError(prefix + "is a directory");
+  if (!fs::exists(st)) {
+    throw ReadError(prefix + "no such file");
+  }
+  if (fs::is_directory(st)) {
+    throw ReadError(prefix + "is a directory");
+  }
   {
     errno = 0;
     const std::ifstream probe(path, std::ios::binary);
     const int err = errno;
-    if (!probe) throw ReadError(prefix + (err != 0 ? std::strerror(err) : "unreadable"));
+    if (!probe) {
+      throw ReadError(prefix + (err != 0 ? std::strerror(err) : "unreadable"));
+    }
   }
 #if H5_VERSION_GE(1, 12, 0)
   const htri_t is_hdf5 = H5Fis_accessible(path.c_str(), H5P_DEFAULT);
@@ -722,14 +853,18 @@ RunRecord read_run(const std::string& path, const ReadOptions& options) {
     throw ReadError(path + " is not an HDF5 file");
   }
   const std::string child_error = read_in_child(path, options);
-  if (!child_error.empty()) throw ReadError(child_error);
+  if (!child_error.empty()) {
+    throw ReadError(child_error);
+  }
   return read_file(path, options);
 }
 
 std::uint64_t default_max_memory() {
   constexpr std::uint64_t kGiB = std::uint64_t{1} << 30;
   const std::optional<std::uint64_t> available = common::available_memory();
-  if (!available) return 4 * kGiB;
+  if (!available) {
+    return 4 * kGiB;
+  }
   return std::max(*available / 2, kGiB);
 }
 

@@ -8,7 +8,9 @@ namespace demcal::records {
 
 std::optional<Mode> find_mode(std::string_view name) {
   for (const ModeName& m : kModes) {
-    if (m.name == name) return m.mode;
+    if (m.name == name) {
+      return m.mode;
+    }
   }
   return std::nullopt;
 }
@@ -18,19 +20,25 @@ bool is_mode(std::string_view name) {
 }
 
 std::string mode_problem(std::string_view name) {
-  if (is_mode(name)) return "";
+  if (is_mode(name)) {
+    return "";
+  }
   return "mode '" + common::printable(name) + "' is not one of " + mode_list();
 }
 
 Mode parse_mode(std::string_view name) {
-  if (const std::optional<Mode> m = find_mode(name)) return *m;
+  if (const std::optional<Mode> m = find_mode(name)) {
+    return *m;
+  }
   throw std::invalid_argument(mode_problem(name));
 }
 
 std::string mode_list() {
   std::string out;
   for (std::size_t i = 0; i < kModes.size(); ++i) {
-    if (i > 0) out += i + 1 == kModes.size() ? " or " : ", ";
+    if (i > 0) {
+      out += i + 1 == kModes.size() ? " or " : ", ";
+    }
     out += kModes[i].name;
   }
   return out;
@@ -38,7 +46,9 @@ std::string mode_list() {
 
 std::optional<Column> find_column(std::string_view name) {
   for (const ColumnSpec& c : kStandardColumns) {
-    if (c.name == name) return c.column;
+    if (c.name == name) {
+      return c.column;
+    }
   }
   return std::nullopt;
 }

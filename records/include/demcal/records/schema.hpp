@@ -191,7 +191,9 @@ namespace detail {
 template <class Table, class Entry, class Enum>
 constexpr bool in_enum_order(const Table& table, Enum Entry::*id) {
   for (std::size_t i = 0; i < table.size(); ++i) {
-    if (static_cast<std::size_t>(table[i].*id) != i) return false;
+    if (static_cast<std::size_t>(table[i].*id) != i) {
+      return false;
+    }
   }
   return true;
 }
