@@ -98,10 +98,14 @@ std::vector<std::size_t> ShearRows(const TestRecord& t) {
   const std::size_t n = t.series.rows();
   bool staged = false;
   if (stage) {
-    for (const double s : *stage) staged = staged || s >= 1.0;
+    for (const double s : *stage) {
+      staged = staged || s >= 1.0;
+    }
   }
   for (std::size_t k = 0; k < n; ++k) {
-    if (!staged || (*stage)[k] >= 1.0) rows.push_back(k);
+    if (!staged || (*stage)[k] >= 1.0) {
+      rows.push_back(k);
+    }
   }
   return rows;
 }
@@ -112,22 +116,30 @@ std::vector<bool> LoadingFlags(const TestRecord& t) {
   const std::size_t n = t.series.rows();
   std::vector<bool> loading(n, true);
   if (const auto* stage = Col(t, RC::kStage)) {
-    for (std::size_t k = 0; k < n; ++k) loading[k] = (*stage)[k] < 0.5;
+    for (std::size_t k = 0; k < n; ++k) {
+      loading[k] = (*stage)[k] < 0.5;
+    }
   } else if (const auto* nu = Col(t, RC::kNu); nu && !nu->empty()) {
     const auto top =
         static_cast<std::size_t>(std::max_element(nu->begin(), nu->end()) - nu->begin());
-    for (std::size_t k = top + 1; k < n; ++k) loading[k] = false;
+    for (std::size_t k = top + 1; k < n; ++k) {
+      loading[k] = false;
+    }
   }
   return loading;
 }
 
 // The scalar stress ratio and fabric anisotropy columns, signed where available.
 const std::vector<double>* StressRatio(const TestRecord& t) {
-  if (const auto* c = Col(t, RC::kSSigned)) return c;
+  if (const auto* c = Col(t, RC::kSSigned)) {
+    return c;
+  }
   return Col(t, RC::kS);
 }
 const std::vector<double>* Fabric(const TestRecord& t) {
-  if (const auto* c = Col(t, RC::kFSigned)) return c;
+  if (const auto* c = Col(t, RC::kFSigned)) {
+    return c;
+  }
   return Col(t, RC::kFRatio);
 }
 
@@ -138,7 +150,9 @@ class Script {
   Script(const FigureInfo& info, const ReportOptions& o) {
     head_ << "# " << info.title << "\n";
     std::istringstream cap(info.caption);
-    for (std::string line; std::getline(cap, line);) head_ << "# " << line << "\n";
+    for (std::string line; std::getline(cap, line);) {
+      head_ << "# " << line << "\n";
+    }
     head_ << "#\n# Written by demcal report. Re-render in this folder with\n"
           << "#   gnuplot " << info.script << "\n"
           << "# which writes " << info.id << ".png and " << info.id << ".svg; variables change"
@@ -149,7 +163,9 @@ class Script {
           << "# Data: " <<
         [&info] {
           std::string s;
-          for (const auto& c : info.csv) s += c + " ";
+          for (const auto& c : info.csv) {
+            s += c + " ";
+          }
           return s;
         }()
           << "\n\n";
@@ -183,7 +199,9 @@ class Script {
   Script& Plot(const std::vector<std::string>& clauses) {
     body_ << "  plot ";
     for (std::size_t i = 0; i < clauses.size(); ++i) {
-      if (i) body_ << ", \\\n       ";
+      if (i) {
+        body_ << ", \\\n       ";
+      }
       body_ << clauses[i];
     }
     body_ << "\n";
@@ -238,16 +256,20 @@ std::string Line(std::string_view file, std::string_view x, std::string_view yex
   return s.str();
 }
 
-FigureInfo MakeInfo(const ReportOptions& o, std::string id, std::string title, std::string caption,
-                    std::vector<std::string> csv) {
+FigureInfo MakeInfo(const ReportOptions& o, const std::string& id, std::string title,
+                    std::string caption, std::vector<std::string> csv) {
   FigureInfo f;
   f.id = id;
   f.title = std::move(title);
   f.caption = std::move(caption);
   f.script = id + ".gp";
   f.csv = std::move(csv);
-  if (o.png) f.png = id + ".png";
-  if (o.svg) f.svg = id + ".svg";
+  if (o.png) {
+    f.png = id + ".png";
+  }
+  if (o.svg) {
+    f.svg = id + ".svg";
+  }
   f.width = o.width;
   f.height = o.height;
   return f;
@@ -257,7 +279,9 @@ struct Agreement {
   int n = 0;
   double sum_abs2 = 0.0;
   void AddAbsolute(double model, double data) {
-    if (!std::isfinite(model) || !std::isfinite(data)) return;
+    if (!std::isfinite(model) || !std::isfinite(data)) {
+      return;
+    }
     ++n;
     sum_abs2 += (model - data) * (model - data);
   }
@@ -279,10 +303,18 @@ class Builder {
         model_(ctx.params->Coefficients()),
         paper_(dc::ModelParameters().Coefficients()) {
     for (const TestRecord* t : ctx.tests) {
-      if (t->has_mode(Mode::kIso)) iso_.push_back(t);
-      if (t->has_mode(Mode::kUni)) uni_.push_back(t);
-      if (t->has_mode(Mode::kD2)) d2_.push_back(t);
-      if (t->has_mode(Mode::kD3)) d3_.push_back(t);
+      if (t->has_mode(Mode::kIso)) {
+        iso_.push_back(t);
+      }
+      if (t->has_mode(Mode::kUni)) {
+        uni_.push_back(t);
+      }
+      if (t->has_mode(Mode::kD2)) {
+        d2_.push_back(t);
+      }
+      if (t->has_mode(Mode::kD3)) {
+        d3_.push_back(t);
+      }
     }
     auto by_nu = [](const TestRecord* a, const TestRecord* b) {
       return ShearStartNu(*a) < ShearStartNu(*b);
@@ -353,7 +385,9 @@ class Builder {
          {std::pair<Mode, const std::vector<const TestRecord*>*>{Mode::kD2, &d2_},
           {Mode::kD3, &d3_}}) {
       for (const TestRecord* t : *tests) {
-        if (t->series.rows() > 0) pts.push_back({SetName(mode, "_end"), t, t->series.rows() - 1});
+        if (t->series.rows() > 0) {
+          pts.push_back({SetName(mode, "_end"), t, t->series.rows() - 1});
+        }
       }
     }
     return pts;
@@ -369,8 +403,12 @@ class Builder {
   }
   static void SetStyle(const std::string& set, std::string* colour, int* pt, double* ps) {
     *ps = 0.7;
-    if (set.starts_with(records::to_string(Mode::kIso))) *colour = kIsoColour;
-    if (set.starts_with(records::to_string(Mode::kUni))) *colour = kUniColour;
+    if (set.starts_with(records::to_string(Mode::kIso))) {
+      *colour = kIsoColour;
+    }
+    if (set.starts_with(records::to_string(Mode::kUni))) {
+      *colour = kUniColour;
+    }
     *pt = set.ends_with("_unload") ? 6 : 7;
     if (set == SetName(Mode::kD2, "_end")) {
       *colour = kD2Colour;
@@ -408,10 +446,14 @@ class Builder {
   double MaxNu() const {
     double hi = 0.0;
     for (const TestRecord* t : ctx_.tests) {
-      if (t->has_mode(Mode::kPrepare)) continue;
+      if (t->has_mode(Mode::kPrepare)) {
+        continue;
+      }
       if (const auto* nu = Col(*t, RC::kNu)) {
         for (const double v : *nu) {
-          if (std::isfinite(v)) hi = std::max(hi, v);
+          if (std::isfinite(v)) {
+            hi = std::max(hi, v);
+          }
         }
       }
     }
@@ -421,10 +463,14 @@ class Builder {
   double MinNu() const {
     double lo = 1.0;
     for (const TestRecord* t : ctx_.tests) {
-      if (t->has_mode(Mode::kPrepare)) continue;
+      if (t->has_mode(Mode::kPrepare)) {
+        continue;
+      }
       if (const auto* nu = Col(*t, RC::kNu)) {
         for (const double v : *nu) {
-          if (std::isfinite(v)) lo = std::min(lo, v);
+          if (std::isfinite(v)) {
+            lo = std::min(lo, v);
+          }
         }
       }
     }
@@ -433,12 +479,18 @@ class Builder {
 
   // A tick step of 1, 2 or 5 times a power of ten giving about `ticks` ticks over `range`.
   static double NiceStep(double range, int ticks) {
-    if (!(range > 0.0) || !std::isfinite(range)) return 1.0;
+    if (!(range > 0.0) || !std::isfinite(range)) {
+      return 1.0;
+    }
     const double raw = range / ticks;
     const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-    if (!(mag > 0.0) || !std::isfinite(mag)) return 1.0;  // below or above double's range
+    if (!(mag > 0.0) || !std::isfinite(mag)) {
+      return 1.0;  // below or above double's range
+    }
     for (const double m : {1.0, 2.0, 5.0}) {
-      if (m * mag >= raw) return m * mag;
+      if (m * mag >= raw) {
+        return m * mag;
+      }
     }
     return 10.0 * mag;
   }
@@ -447,7 +499,9 @@ class Builder {
   void NuTime() {
     std::vector<const TestRecord*> tests;
     for (const TestRecord* t : ctx_.tests) {
-      if (Col(*t, RC::kTime) && Col(*t, RC::kNu) && t->series.rows() > 0) tests.push_back(t);
+      if (Col(*t, RC::kTime) && Col(*t, RC::kNu) && t->series.rows() > 0) {
+        tests.push_back(t);
+      }
     }
     if (tests.empty()) {
       out_.skipped.push_back("figure 1 (nu against time): no test with time and nu columns");
@@ -488,19 +542,29 @@ class Builder {
     // Marks: the start states of deviatoric tests, in the test that saved them, and the starts.
     std::set<std::string> marked;
     for (const TestRecord* t : tests) {
-      if (!t->has_mode(Mode::kD2) && !t->has_mode(Mode::kD3)) continue;
+      if (!t->has_mode(Mode::kD2) && !t->has_mode(Mode::kD3)) {
+        continue;
+      }
       marks.Row(t->name).Cell("test_start").Cell(t->name).Cell(t->name);
       marks.Cell(offset_of[t] + Col(*t, RC::kTime)->front()).Cell(Col(*t, RC::kNu)->front());
-      if (t->start_state.empty() || !marked.insert(t->start_state).second) continue;
+      if (t->start_state.empty() || !marked.insert(t->start_state).second) {
+        continue;
+      }
       for (const TestRecord* owner : tests) {
         for (const auto& snap : Original(owner)->snapshots) {
-          if (snap.name != t->start_state) continue;
+          if (snap.name != t->start_state) {
+            continue;
+          }
           double vp = 0.0;
-          for (const double r : snap.radius) vp += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+          for (const double r : snap.radius) {
+            vp += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+          }
           const double vol = snap.lengths[0] * snap.lengths[1] * snap.lengths[2];
           const double nu = vol > 0.0 ? vp / vol : kNaN;
           const double at = offset_of[owner] + snap.time;
-          if (!std::isfinite(nu) || !std::isfinite(at)) continue;
+          if (!std::isfinite(nu) || !std::isfinite(at)) {
+            continue;
+          }
           marks.Row(owner->name).Cell("start_state").Cell(snap.name).Cell(owner->name);
           marks.Cell(at).Cell(nu);
         }
@@ -553,7 +617,9 @@ class Builder {
       const double nu = At(Col(*p.test, RC::kNu), p.row);
       const double ps = At(Col(*p.test, RC::kPStar), p.row);
       const double c = At(cs, p.row);
-      if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) continue;
+      if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) {
+        continue;
+      }
       data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
       data.Cell(nu).Cell(c).Cell(ps);
     }
@@ -587,9 +653,13 @@ class Builder {
   std::vector<std::string> SetPointClauses(const std::string& file, const std::string& y) const {
     std::vector<std::string> clauses;
     std::set<std::string> present;
-    for (const auto& p : States()) present.insert(p.set);
+    for (const auto& p : States()) {
+      present.insert(p.set);
+    }
     for (const auto& [set, title] : StateSets()) {
-      if (!present.count(set)) continue;
+      if (!present.count(set)) {
+        continue;
+      }
       std::string colour;
       int pt = 7;
       double ps = 0.7;
@@ -618,7 +688,9 @@ class Builder {
     std::vector<double> abs_res;
     for (const auto& p : States()) {
       const auto* pc = Col(*p.test, RC::kPStar);
-      if (!pc || !Col(*p.test, RC::kNu)) continue;
+      if (!pc || !Col(*p.test, RC::kNu)) {
+        continue;
+      }
       const double nu = At(Col(*p.test, RC::kNu), p.row);
       const double ps = At(pc, p.row);
       const double model = ModelPStar(nu, model_.iso);
@@ -718,7 +790,9 @@ class Builder {
       for (const std::size_t k : rows) {
         data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(RowOf(t, k));
         data.Cell(eps[k]).Cell(y[k]);
-        if (std::isfinite(eps[k])) e_max = std::max(e_max, eps[k] - e0);
+        if (std::isfinite(eps[k])) {
+          e_max = std::max(e_max, eps[k] - e0);
+        }
       }
       // The calibrated law from the first shear state, through the material-point driver.
       const double y0 = std::isfinite(y[rows.front()]) ? y[rows.front()] : 0.0;
@@ -778,7 +852,9 @@ class Builder {
     for (const TestRecord* t : usable) {
       for (const std::size_t k : ShearRows(*t)) {
         const double e = Col(*t, RC::kEpsDev)->at(k);
-        if (std::isfinite(e)) e_top = std::max(e_top, e);
+        if (std::isfinite(e)) {
+          e_top = std::max(e_top, e);
+        }
       }
     }
     s << "set xrange [0:" + ScriptNum(e_top > 0.0 ? e_top : 1.0) + "]";
@@ -803,7 +879,9 @@ class Builder {
       return kNaN;
     }
     auto it = std::lower_bound(xy.begin(), xy.end(), std::make_pair(x, -1e300));
-    if (it == xy.begin()) return it->second;
+    if (it == xy.begin()) {
+      return it->second;
+    }
     const auto& [x1, y1] = *it;
     const auto& [x0, y0] = *(it - 1);
     return x1 > x0 ? y0 + (y1 - y0) * (x - x0) / (x1 - x0) : y1;
@@ -833,7 +911,9 @@ class Builder {
                                  const dc::DriverOptions& opt, const dc::Prediction& base,
                                  std::string* note) const {
     std::vector<std::string> names;
-    for (const std::string_view n : dc::IsotropicParameterNames()) names.emplace_back(n);
+    for (const std::string_view n : dc::IsotropicParameterNames()) {
+      names.emplace_back(n);
+    }
     if (ctx_.params->jamming_law() == dc::JammingLaw::kEvolving) {
       for (const std::string_view n : dc::JammingParameterNames()) {
         names.push_back(std::string(dc::ModelParameters::kJammingPrefix) + std::string(n));
@@ -860,7 +940,9 @@ class Builder {
         try {
           const dc::Prediction pred = dc::Predict(q, path, opt);
           ok = pred.samples.size() == n_samples;
-          for (const auto& smp : pred.samples) side[k].push_back(smp.p_star);
+          for (const auto& smp : pred.samples) {
+            side[k].push_back(smp.p_star);
+          }
         } catch (const std::invalid_argument&) {
           ok = false;
         }
@@ -870,7 +952,9 @@ class Builder {
         continue;
       }
       std::vector<double>& d = jac.emplace_back(n_samples);
-      for (std::size_t i = 0; i < n_samples; ++i) d[i] = (side[0][i] - side[1][i]) / (2.0 * h);
+      for (std::size_t i = 0; i < n_samples; ++i) {
+        d[i] = (side[0][i] - side[1][i]) / (2.0 * h);
+      }
       used.push_back(name);
       sigma.push_back(*p.std_error);
     }
@@ -883,25 +967,37 @@ class Builder {
       rho[a][a] = 1.0;
       if (corr) {
         const auto it = std::find(corr->names.begin(), corr->names.end(), used[a]);
-        if (it != corr->names.end()) at[a] = static_cast<int>(it - corr->names.begin());
+        if (it != corr->names.end()) {
+          at[a] = static_cast<int>(it - corr->names.begin());
+        }
       }
     }
     for (std::size_t a = 0; a < m; ++a) {
       bool covered = at[a] >= 0;
       for (std::size_t b = 0; b < m && covered; ++b) {
-        if (b == a) continue;
+        if (b == a) {
+          continue;
+        }
         const double r =
             at[b] >= 0
                 ? corr->matrix[static_cast<std::size_t>(at[a])][static_cast<std::size_t>(at[b])]
                 : kNaN;
-        if (at[b] >= 0 && !std::isfinite(r)) covered = false;
-        if (std::isfinite(r)) rho[a][b] = r;
+        if (at[b] >= 0 && !std::isfinite(r)) {
+          covered = false;
+        }
+        if (std::isfinite(r)) {
+          rho[a][b] = r;
+        }
       }
-      if (!covered) uncorrelated.push_back(used[a]);
+      if (!covered) {
+        uncorrelated.push_back(used[a]);
+      }
     }
     auto list = [](const std::vector<std::string>& v) {
       std::string s;
-      for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        s += (i ? ", " : "") + v[i];
+      }
       return s;
     };
     if (m == 0) {
@@ -974,8 +1070,12 @@ class Builder {
     for (std::size_t k = 0; k < nu.size(); ++k) {
       data.Row(t->name).Cell(loading[k] ? "uni_load" : "uni_unload").Cell(RowOf(t, k));
       data.Cell(nu[k]).Cell(eps[k]).Cell(ps[k]).Cell(sr[k]);
-      if (std::isfinite(nu[k])) nu_top = std::max(nu_top, nu[k]);
-      if (std::isfinite(eps[k])) eps_top = std::max(eps_top, eps[k]);
+      if (std::isfinite(nu[k])) {
+        nu_top = std::max(nu_top, nu[k]);
+      }
+      if (std::isfinite(eps[k])) {
+        eps_top = std::max(eps_top, eps[k]);
+      }
     }
     const double nu_start = nu.front();
     const double nu_end = nu.back();
@@ -988,10 +1088,12 @@ class Builder {
           "fractions of test '" +
           t->name + "' leave (0, 1)");
     } else {
-      if (nu_top > nu_start)
+      if (nu_top > nu_start) {
         path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
-      if (nu_end < nu_top)
+      }
+      if (nu_end < nu_top) {
         path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
+      }
     }
     Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed", "p_star_sigma",
                                   "p_star_lo", "p_star_hi"});
@@ -1017,14 +1119,20 @@ class Builder {
         model.Cell(smp.p_star).Cell(smp.s);
         const double sd = band ? sigma[i] : kNaN;
         model.Cell(sd).Cell(smp.p_star - 2.0 * sd).Cell(smp.p_star + 2.0 * sd);
-        if (seg < 2) s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
+        if (seg < 2) {
+          s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
+        }
       }
-      for (auto& v : s_of_nu) std::sort(v.begin(), v.end());
+      for (auto& v : s_of_nu) {
+        std::sort(v.begin(), v.end());
+      }
     }
     // Agreement of the stress ratio along the UNI path (jammed states), by branch.
     Agreement a;
     for (std::size_t k = 0; k < nu.size(); ++k) {
-      if (!Jammed(nu[k], ps[k])) continue;
+      if (!Jammed(nu[k], ps[k])) {
+        continue;
+      }
       a.AddAbsolute(Interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
     }
     out_.agreement.push_back(a.Figures("uni (prediction)", "s"));
@@ -1114,7 +1222,9 @@ class Builder {
       }
       const auto* nu = Col(*t, RC::kNu);
       const auto* ps = Col(*t, RC::kPStar);
-      if (!nu || !ps) continue;
+      if (!nu || !ps) {
+        continue;
+      }
       const auto* eps = Col(*t, RC::kEpsDev);
       const std::size_t n = t->series.rows();
       std::vector<double> path(n, 0.0), measured(n, kNaN);
@@ -1137,13 +1247,19 @@ class Builder {
       }
       std::size_t start = n;
       for (std::size_t k = 0; k < n && start == n; ++k) {
-        if (std::isfinite(measured[k])) start = k;
+        if (std::isfinite(measured[k])) {
+          start = k;
+        }
       }
-      if (start == n) continue;
+      if (start == n) {
+        continue;
+      }
       drawn.push_back(t);
       for (std::size_t k = start; k < n; ++k) {
         path_top = std::max(path_top, path[k]);
-        if (!std::isfinite(measured[k])) continue;
+        if (!std::isfinite(measured[k])) {
+          continue;
+        }
         data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
         data.Cell((*nu)[k]).Cell((*ps)[k]).Cell(path[k]).Cell(measured[k]);
       }
@@ -1237,17 +1353,23 @@ std::vector<RC> FigureColumns(const TestRecord& t) {
   std::vector<RC> cols = {RC::kTime, RC::kNu, RC::kStage};
   const bool deviatoric = t.has_mode(Mode::kD2) || t.has_mode(Mode::kD3);
   const bool sheared = t.has_mode(Mode::kUni) || deviatoric;
-  if (t.has_mode(Mode::kIso) || sheared) cols.insert(cols.end(), {RC::kPStar, RC::kCStar});
+  if (t.has_mode(Mode::kIso) || sheared) {
+    cols.insert(cols.end(), {RC::kPStar, RC::kCStar});
+  }
   if (sheared) {
     cols.insert(cols.end(), {RC::kEpsDev, t.series.has(RC::kSSigned) ? RC::kSSigned : RC::kS});
   }
-  if (deviatoric) cols.push_back(t.series.has(RC::kFSigned) ? RC::kFSigned : RC::kFRatio);
+  if (deviatoric) {
+    cols.push_back(t.series.has(RC::kFSigned) ? RC::kFSigned : RC::kFRatio);
+  }
   std::erase_if(cols, [&t](RC c) { return !t.series.has(c); });
   return cols;
 }
 
 const char* NonFiniteName(double v) {
-  if (std::isnan(v)) return "NaN";
+  if (std::isnan(v)) {
+    return "NaN";
+  }
   return v > 0 ? "inf" : "-inf";
 }
 
@@ -1258,7 +1380,9 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
   const auto& tests = ctx->run->tests;
   for (std::size_t i = 0; i < tests.size(); ++i) {
     const TestRecord& t = tests[i];
-    if (!t.complete) continue;
+    if (!t.complete) {
+      continue;
+    }
     const std::size_t n = t.series.rows();
     std::vector<bool> keep(n, true);
     bool any = false;
@@ -1266,11 +1390,17 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
       const auto& v = t.series.at(c).values;
       std::size_t first = 0, count = 0;
       for (std::size_t k = 0; k < n && k < v.size(); ++k) {
-        if (std::isfinite(v[k])) continue;
-        if (count++ == 0) first = k;
+        if (std::isfinite(v[k])) {
+          continue;
+        }
+        if (count++ == 0) {
+          first = k;
+        }
         keep[k] = false;
       }
-      if (count == 0) continue;
+      if (count == 0) {
+        continue;
+      }
       any = true;
       std::string w = "test '" + common::printable(t.name) +
                       "': " + std::string(records::column_name(c)) + " is " +
@@ -1299,12 +1429,16 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
     copy.strings = t.strings;
     TestSource source{&t, i, {}};
     for (std::size_t k = 0; k < n; ++k) {
-      if (keep[k]) source.rows.push_back(k);
+      if (keep[k]) {
+        source.rows.push_back(k);
+      }
     }
     for (const auto& col : t.series.columns()) {
       records::Series kept{col.name, col.unit, {}};
       kept.values.reserve(source.rows.size());
-      for (const std::size_t k : source.rows) kept.values.push_back(col.values.at(k));
+      for (const std::size_t k : source.rows) {
+        kept.values.push_back(col.values.at(k));
+      }
       copy.series.add_series(std::move(kept));
     }
     ctx->tests.push_back(&copy);

@@ -30,10 +30,16 @@ std::string FindOnPath(const std::string& name) {
   while (true) {
     const std::size_t colon = rest.find(':');
     std::string_view dir = rest.substr(0, colon);
-    if (dir.empty()) dir = ".";
+    if (dir.empty()) {
+      dir = ".";
+    }
     const fs::path candidate = fs::path(dir) / name;
-    if (IsExecutableFile(candidate)) return candidate.string();
-    if (colon == std::string_view::npos) break;
+    if (IsExecutableFile(candidate)) {
+      return candidate.string();
+    }
+    if (colon == std::string_view::npos) {
+      break;
+    }
     rest.remove_prefix(colon + 1);
   }
   return {};
@@ -43,8 +49,12 @@ std::string FindOnPath(const std::string& name) {
 
 std::string OutputTail(const std::string& text, std::size_t max_chars) {
   std::string t = text;
-  while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) t.pop_back();
-  if (t.size() > max_chars) t = "..." + t.substr(t.size() - max_chars);
+  while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) {
+    t.pop_back();
+  }
+  if (t.size() > max_chars) {
+    t = "..." + t.substr(t.size() - max_chars);
+  }
   return t;
 }
 
@@ -55,13 +65,17 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
   storage.push_back(exe);
   storage.insert(storage.end(), args.begin(), args.end());
   std::vector<char*> argv;
-  for (auto& s : storage) argv.push_back(s.data());
+  for (auto& s : storage) {
+    argv.push_back(s.data());
+  }
   argv.push_back(nullptr);
   const std::string dir = cwd.string();
 
   int out_pipe[2];
   int err_pipe[2];  // carries errno of a failed chdir/exec; closed on exec
-  if (::pipe(out_pipe) != 0) throw ReportError("cannot start " + what + ": pipe failed");
+  if (::pipe(out_pipe) != 0) {
+    throw ReportError("cannot start " + what + ": pipe failed");
+  }
   if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
     ::close(out_pipe[0]);
     ::close(out_pipe[1]);
@@ -69,14 +83,18 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
   }
   const pid_t pid = ::fork();
   if (pid < 0) {
-    for (int fd : {out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) ::close(fd);
+    for (int fd : {out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) {
+      ::close(fd);
+    }
     throw ReportError("cannot start " + what + ": fork failed: " + std::strerror(errno));
   }
   if (pid == 0) {
     ::close(out_pipe[0]);
     ::close(err_pipe[0]);
     const int devnull = ::open("/dev/null", O_RDONLY);
-    if (devnull >= 0) ::dup2(devnull, 0);
+    if (devnull >= 0) {
+      ::dup2(devnull, 0);
+    }
     ::dup2(out_pipe[1], 1);
     ::dup2(out_pipe[1], 2);
     int code = 0;
@@ -112,7 +130,9 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
   ::close(err_pipe[0]);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) break;
+    if (errno != EINTR) {
+      break;
+    }
   }
   if (got == static_cast<ssize_t>(sizeof child_errno)) {
     throw ReportError("cannot run " + what + " (" + exe + ") in " + dir + ": " +
@@ -129,7 +149,9 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
 Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, bool need_png,
                      bool need_svg) {
   Gnuplot gp;
-  if (name_or_path.empty()) throw ReportError("no gnuplot executable given");
+  if (name_or_path.empty()) {
+    throw ReportError("no gnuplot executable given");
+  }
   if (name_or_path.find('/') != std::string::npos) {
     if (!IsExecutableFile(name_or_path)) {
       throw ReportError("gnuplot not found: " + name_or_path +
@@ -148,7 +170,9 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
   // Absolute: scripts run with the report folder as the working directory.
   std::error_code ec;
   const fs::path absolute = fs::absolute(gp.path, ec);
-  if (!ec) gp.path = absolute.lexically_normal().string();
+  if (!ec) {
+    gp.path = absolute.lexically_normal().string();
+  }
   // One probe: the version, and which of the terminals exist.
   const std::string probe =
       "print sprintf('%g patchlevel %s', GPVAL_VERSION, GPVAL_PATCHLEVEL); "

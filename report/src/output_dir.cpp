@@ -57,7 +57,9 @@ bool Unsupported(int err) {
 bool Inside(const fs::path& p, const fs::path& dir) {
   auto q = p.begin();
   for (const auto& part : dir) {
-    if (q == p.end() || *q != part) return false;
+    if (q == p.end() || *q != part) {
+      return false;
+    }
     ++q;
   }
   return true;
@@ -73,18 +75,24 @@ bool IsStagingName(const std::string& entry_name, const std::string& name, long*
   std::size_t i = prefix.size();
   long value = 0;
   while (i < entry_name.size() && entry_name[i] >= '0' && entry_name[i] <= '9') {
-    if (value > 100'000'000) return false;
+    if (value > 100'000'000) {
+      return false;
+    }
     value = value * 10 + (entry_name[i] - '0');
     ++i;
   }
-  if (i == prefix.size() || (i < entry_name.size() && entry_name[i] != '-')) return false;
+  if (i == prefix.size() || (i < entry_name.size() && entry_name[i] != '-')) {
+    return false;
+  }
   *pid = value;
   return true;
 }
 
 StagedFolder::StagedFolder(const std::string& output_dir) {
   std::string path = output_dir;
-  while (path.size() > 1 && path.back() == '/') path.pop_back();
+  while (path.size() > 1 && path.back() == '/') {
+    path.pop_back();
+  }
   const fs::path given(path);
   const std::string name = given.filename().string();
   if (name.empty() || name == "." || name == ".." || path == "/") {
@@ -117,7 +125,9 @@ StagedFolder::StagedFolder(const std::string& output_dir) {
   }
   name_ = target_.filename().string();
   parent_ = target_.parent_path();
-  if (parent_.empty()) parent_ = ".";
+  if (parent_.empty()) {
+    parent_ = ".";
+  }
   if (existed_) {
     struct stat self {};
     struct stat up {};
@@ -139,7 +149,9 @@ StagedFolder::StagedFolder(const std::string& output_dir) {
 }
 
 StagedFolder::~StagedFolder() {
-  if (committed_ || staging_.empty()) return;
+  if (committed_ || staging_.empty()) {
+    return;
+  }
   std::error_code ec;
   fs::remove_all(staging_, ec);
 }
@@ -154,8 +166,12 @@ void StagedFolder::Begin() {
   // Staging folders of runs that were killed (their process is gone); a live one is left alone.
   for (fs::directory_iterator it(parent_, ec), end; !ec && it != end; it.increment(ec)) {
     long pid = 0;
-    if (!IsStagingName(it->path().filename().string(), name_, &pid)) continue;
-    if (pid == static_cast<long>(::getpid())) continue;
+    if (!IsStagingName(it->path().filename().string(), name_, &pid)) {
+      continue;
+    }
+    if (pid == static_cast<long>(::getpid())) {
+      continue;
+    }
     if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
       std::error_code ignored;
       fs::remove_all(it->path(), ignored);
@@ -190,7 +206,9 @@ void StagedFolder::Begin() {
   if (existed_) {
     // The new folder gets the permissions of the one it replaces.
     const fs::file_status old = fs::status(target_, ec);
-    if (!ec) fs::permissions(staging_, old.permissions(), ec);
+    if (!ec) {
+      fs::permissions(staging_, old.permissions(), ec);
+    }
   }
 }
 
@@ -214,15 +232,21 @@ std::string StagedFolder::Commit() {
       err = errno;
     }
     // Created meanwhile: exchange it like any existing folder.
-    if (err != EEXIST && err != ENOTEMPTY) throw fail(err);
+    if (err != EEXIST && err != ENOTEMPTY) {
+      throw fail(err);
+    }
   }
   fs::path old = staging_;  // after the exchange, the previous report is there
   if (RenameAt2(staging_, target_, RENAME_EXCHANGE) != 0) {
     const int err = errno;
-    if (!Unsupported(err)) throw fail(err);
+    if (!Unsupported(err)) {
+      throw fail(err);
+    }
     // No atomic exchange on this file system: move the old folder aside, then the new one in.
     old = staging_.string() + "-old";
-    if (::rename(target_.c_str(), old.c_str()) != 0) throw fail(errno);
+    if (::rename(target_.c_str(), old.c_str()) != 0) {
+      throw fail(errno);
+    }
     if (::rename(staging_.c_str(), target_.c_str()) != 0) {
       const int err2 = errno;
       ::rename(old.c_str(), target_.c_str());

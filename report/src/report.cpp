@@ -72,27 +72,55 @@ std::string Meaning(std::string_view name) {
       {"jamming.delta_shear", "shear target below nu_c_shear at jamming"},
       {"jamming.k_shear", "decay of that offset with nu / nu_c - 1"},
   };
-  if (const auto it = kMeaning.find(name); it != kMeaning.end()) return it->second;
+  if (const auto it = kMeaning.find(name); it != kMeaning.end()) {
+    return it->second;
+  }
   const std::string_view q = name.substr(0, name.find('.'));
-  if (q == "beta_s") return "rate of the stress-ratio law";
-  if (q == "s_max") return "saturated stress ratio";
-  if (q == "beta_F") return "rate of the fabric law";
-  if (q == "F_max") return "saturated fabric anisotropy";
-  if (q == "s_overshoot") return "excess of the stress ratio's target at the start of shear";
-  if (q == "s_softening") return "softening rate of that overshoot per deviatoric strain";
-  if (q == "F_overshoot") return "excess of the fabric's target at the start of shear";
-  if (q == "F_softening") return "softening rate of that overshoot per deviatoric strain";
-  if (q == "nu_c") return "jamming density of one branch (not read by the model)";
+  if (q == "beta_s") {
+    return "rate of the stress-ratio law";
+  }
+  if (q == "s_max") {
+    return "saturated stress ratio";
+  }
+  if (q == "beta_F") {
+    return "rate of the fabric law";
+  }
+  if (q == "F_max") {
+    return "saturated fabric anisotropy";
+  }
+  if (q == "s_overshoot") {
+    return "excess of the stress ratio's target at the start of shear";
+  }
+  if (q == "s_softening") {
+    return "softening rate of that overshoot per deviatoric strain";
+  }
+  if (q == "F_overshoot") {
+    return "excess of the fabric's target at the start of shear";
+  }
+  if (q == "F_softening") {
+    return "softening rate of that overshoot per deviatoric strain";
+  }
+  if (q == "nu_c") {
+    return "jamming density of one branch (not read by the model)";
+  }
   return "";
 }
 
 // ---- generic rendering of TOML tables --------------------------------------------------------
 
 std::string ScalarText(const toml::node& n) {
-  if (const auto* s = n.as_string()) return s->get();
-  if (const auto* i = n.as_integer()) return std::to_string(i->get());
-  if (const auto* f = n.as_floating_point()) return Fmt(f->get(), 6);
-  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  if (const auto* s = n.as_string()) {
+    return s->get();
+  }
+  if (const auto* i = n.as_integer()) {
+    return std::to_string(i->get());
+  }
+  if (const auto* f = n.as_floating_point()) {
+    return Fmt(f->get(), 6);
+  }
+  if (const auto* b = n.as_boolean()) {
+    return b->get() ? "true" : "false";
+  }
   std::ostringstream os;
   n.visit([&os](const auto& v) { os << v; });
   return os.str();
@@ -108,20 +136,32 @@ bool IsNumberArray(const toml::array& a) {
 
 // An array of equally long arrays of numbers.
 bool IsMatrix(const toml::array& a) {
-  if (a.empty()) return false;
+  if (a.empty()) {
+    return false;
+  }
   std::size_t cols = 0;
   for (const auto& row : a) {
     const auto* r = row.as_array();
-    if (!r || r->empty() || !IsNumberArray(*r)) return false;
-    if (cols == 0) cols = r->size();
-    if (r->size() != cols) return false;
+    if (!r || r->empty() || !IsNumberArray(*r)) {
+      return false;
+    }
+    if (cols == 0) {
+      cols = r->size();
+    }
+    if (r->size() != cols) {
+      return false;
+    }
   }
   return true;
 }
 
 double NumberOf(const toml::node& n) {
-  if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
-  if (const auto* f = n.as_floating_point()) return f->get();
+  if (const auto* i = n.as_integer()) {
+    return static_cast<double>(i->get());
+  }
+  if (const auto* f = n.as_floating_point()) {
+    return f->get();
+  }
   return kNaN;
 }
 
@@ -134,7 +174,9 @@ std::string ArrayText(const toml::array& a) {
         s += ", ... (" + std::to_string(a.size()) + " values)";
         break;
       }
-      if (i++) s += ", ";
+      if (i++) {
+        s += ", ";
+      }
       s += ScalarText(e);
     }
     return "[" + s + "]";
@@ -145,7 +187,9 @@ std::string ArrayText(const toml::array& a) {
 }
 
 std::string CellText(const toml::node& n) {
-  if (const auto* a = n.as_array()) return Html(ArrayText(*a));
+  if (const auto* a = n.as_array()) {
+    return Html(ArrayText(*a));
+  }
   if (n.is_table()) {
     std::ostringstream os;
     os << *n.as_table();
@@ -159,7 +203,9 @@ void RenderMatrix(const toml::array& m, const std::vector<std::string>& labels, 
   const bool square = cols == m.size();
   bool unit = true;
   for (const auto& row : m) {
-    for (const auto& v : *row.as_array()) unit = unit && std::abs(NumberOf(v)) <= 1.0 + 1e-12;
+    for (const auto& v : *row.as_array()) {
+      unit = unit && std::abs(NumberOf(v)) <= 1.0 + 1e-12;
+    }
   }
   const bool labelled = labels.size() == m.size();
   os << "<table class=\"matrix\"><tr><th></th>";
@@ -208,11 +254,15 @@ void RenderArrayOfTables(const toml::array& a, std::ostream& os) {
     rows.emplace_back();
     FlattenCells(*e.as_table(), "", &rows.back());
     for (const auto& [key, v] : rows.back()) {
-      if (std::find(cols.begin(), cols.end(), key) == cols.end()) cols.push_back(key);
+      if (std::find(cols.begin(), cols.end(), key) == cols.end()) {
+        cols.push_back(key);
+      }
     }
   }
   os << "<table><tr>";
-  for (const auto& c : cols) os << "<th>" << Html(c) << "</th>";
+  for (const auto& c : cols) {
+    os << "<th>" << Html(c) << "</th>";
+  }
   os << "</tr>\n";
   for (const auto& r : rows) {
     os << "<tr>";
@@ -231,17 +281,25 @@ void RenderTable(const toml::table& t, const std::string& path, int level, std::
   bool any = false;
   for (const auto& [k, v] : t) {
     const auto* arr = v.as_array();
-    if (v.is_table() || (arr && (arr->is_array_of_tables() || IsMatrix(*arr)))) continue;
-    if (!any) os << "<table class=\"kv\">\n";
+    if (v.is_table() || (arr && (arr->is_array_of_tables() || IsMatrix(*arr)))) {
+      continue;
+    }
+    if (!any) {
+      os << "<table class=\"kv\">\n";
+    }
     any = true;
     os << "<tr><th>" << Html(k.str()) << "</th><td>" << CellText(v) << "</td></tr>\n";
   }
-  if (any) os << "</table>\n";
+  if (any) {
+    os << "</table>\n";
+  }
   const int h = std::min(level, 5);
   // Sub-sections: quality and cross-validation first, then the rest in key order.
   std::vector<std::pair<std::string_view, const toml::node*>> order;
   for (const std::string_view first : {"quality", "cross_validation", "provenance"}) {
-    if (const toml::node* n = t.get(first)) order.emplace_back(first, n);
+    if (const toml::node* n = t.get(first)) {
+      order.emplace_back(first, n);
+    }
   }
   for (const auto& [k, v] : t) {
     if (k.str() != "quality" && k.str() != "cross_validation" && k.str() != "provenance") {
@@ -266,7 +324,9 @@ void RenderTable(const toml::table& t, const std::string& path, int level, std::
                          [](const toml::node& e) { return e.is_string(); })) {
           continue;
         }
-        for (const auto& e : *a2) labels.push_back(std::string(e.as_string()->get()));
+        for (const auto& e : *a2) {
+          labels.push_back(std::string(e.as_string()->get()));
+        }
         break;
       }
       os << "<h" << h << "><code>" << Html(sub) << "</code></h" << h << ">\n";
@@ -316,10 +376,14 @@ const std::vector<double>* Col(const TestRecord& t, const std::string& name) {
 template <typename Keep>
 double MaxOf(const std::vector<double>* c, Keep keep) {
   double m = kNaN;
-  if (!c) return m;
+  if (!c) {
+    return m;
+  }
   for (std::size_t k = 0; k < c->size(); ++k) {
     const double v = (*c)[k];
-    if (std::isfinite(v) && keep(k) && !(v <= m)) m = v;
+    if (std::isfinite(v) && keep(k) && !(v <= m)) {
+      m = v;
+    }
   }
   return m;
 }
@@ -356,11 +420,19 @@ ThresholdsUsed EffectiveThresholds(const records::RunRecord& run, const ReportOp
 
 // A number of a TOML table, NaN when absent or not a number.
 double NumberAt(const toml::table* t, std::string_view key) {
-  if (t == nullptr) return kNaN;
+  if (t == nullptr) {
+    return kNaN;
+  }
   const toml::node* n = t->get(key);
-  if (n == nullptr) return kNaN;
-  if (const auto* i = n->as_integer()) return static_cast<double>(i->get());
-  if (const auto* f = n->as_floating_point()) return f->get();
+  if (n == nullptr) {
+    return kNaN;
+  }
+  if (const auto* i = n->as_integer()) {
+    return static_cast<double>(i->get());
+  }
+  if (const auto* f = n->as_floating_point()) {
+    return f->get();
+  }
   return kNaN;
 }
 
@@ -374,10 +446,14 @@ std::string StringAt(const toml::table& t, std::string_view key) {
 std::vector<QualityRow> ReadQuality(const toml::table& extra) {
   std::vector<QualityRow> rows;
   const toml::array* a = extra.at_path("calibration.quality").as_array();
-  if (a == nullptr) return rows;
+  if (a == nullptr) {
+    return rows;
+  }
   for (const toml::node& e : *a) {
     const toml::table* t = e.as_table();
-    if (t == nullptr) continue;
+    if (t == nullptr) {
+      continue;
+    }
     QualityRow r;
     r.block = StringAt(*t, "block");
     r.mode = StringAt(*t, "mode");
@@ -405,14 +481,20 @@ std::optional<detail::ParameterCorrelation> ReadCorrelation(const toml::table& e
   detail::ParameterCorrelation c;
   for (const toml::node& n : *names) {
     const auto v = n.value<std::string>();
-    if (!v) return std::nullopt;
+    if (!v) {
+      return std::nullopt;
+    }
     c.names.push_back(*v);
   }
   for (const toml::node& row : *m) {
     const toml::array& r = *row.as_array();
-    if (r.size() != names->size()) return std::nullopt;
+    if (r.size() != names->size()) {
+      return std::nullopt;
+    }
     std::vector<double>& out = c.matrix.emplace_back();
-    for (const toml::node& v : r) out.push_back(NumberOf(v));
+    for (const toml::node& v : r) {
+      out.push_back(NumberOf(v));
+    }
   }
   return c;
 }
@@ -426,12 +508,18 @@ struct Spread {
 
 std::map<std::string, Spread> ReadReplicaSpread(const toml::table* extra) {
   std::map<std::string, Spread> out;
-  if (extra == nullptr) return out;
+  if (extra == nullptr) {
+    return out;
+  }
   const toml::table* params = extra->at_path("calibration.replicas.parameters").as_table();
-  if (params == nullptr) return out;
+  if (params == nullptr) {
+    return out;
+  }
   for (const auto& [k, v] : *params) {
     const toml::table* t = v.as_table();
-    if (t == nullptr) continue;
+    if (t == nullptr) {
+      continue;
+    }
     Spread sp;
     sp.mean = NumberAt(t, "mean");
     sp.std_dev = NumberAt(t, "std_dev");
@@ -452,7 +540,9 @@ void RunSection(const records::RunRecord& run, const std::string& run_path,
     os << "<tr><th>" << Html(k) << "</th><td>" << Html(v) << "</td></tr>\n";
   };
   kv("records file", run_path);
-  if (!params_path.empty()) kv("parameter file", params_path);
+  if (!params_path.empty()) {
+    kv("parameter file", params_path);
+  }
   kv("written by", run.demcal_version);
   kv("seed", std::to_string(run.seed));
   kv("host", run.host);
@@ -472,13 +562,17 @@ void RunSection(const records::RunRecord& run, const std::string& run_path,
     os << "<div class=\"warnbox\">Test <b>" << Html(s)
        << "</b> is incomplete and is left out of the figures and tables.</div>\n";
   }
-  for (const auto& w : summary.warnings) os << "<div class=\"warnbox\">" << Html(w) << "</div>\n";
+  for (const auto& w : summary.warnings) {
+    os << "<div class=\"warnbox\">" << Html(w) << "</div>\n";
+  }
 }
 
 // "[lower, upper]" or "" without bounds (built with a stream: GCC 12 misreports the string
 // concatenation as an overlapping memcpy, -Wrestrict).
 std::string BoundsText(const dc::Parameter& p) {
-  if (!p.lower && !p.upper) return "";
+  if (!p.lower && !p.upper) {
+    return "";
+  }
   std::ostringstream os;
   os << '[' << (p.lower ? Fmt(*p.lower, 4) : "-inf") << ", " << (p.upper ? Fmt(*p.upper, 4) : "inf")
      << ']';
@@ -565,7 +659,9 @@ void AgreementSection(const ReportSummary& s, std::ostream& os) {
     }
     os << "</table>\n";
   }
-  if (s.agreement.empty()) return;
+  if (s.agreement.empty()) {
+    return;
+  }
   os << "<p>Computed by the report: the calibrated law followed by the material-point driver "
         "along every shear curve (from its first sheared state) and along UNI, against the DEM "
         "data.</p>\n";
@@ -584,9 +680,15 @@ void FigureSection(const ReportSummary& s, std::ostream& os) {
     os << "<img src=\"" << Html(img) << "\" width=\"" << f.width << "\" alt=\"" << Html(f.title)
        << "\">\n";
     os << "<figcaption>" << Html(f.caption) << "<div class=\"links\">";
-    if (!f.png.empty()) os << "<a href=\"" << Html(f.png) << "\">PNG</a>";
-    if (!f.svg.empty()) os << "<a href=\"" << Html(f.svg) << "\">SVG</a>";
-    for (const auto& c : f.csv) os << "<a href=\"" << Html(c) << "\">" << Html(c) << "</a>";
+    if (!f.png.empty()) {
+      os << "<a href=\"" << Html(f.png) << "\">PNG</a>";
+    }
+    if (!f.svg.empty()) {
+      os << "<a href=\"" << Html(f.svg) << "\">SVG</a>";
+    }
+    for (const auto& c : f.csv) {
+      os << "<a href=\"" << Html(c) << "\">" << Html(c) << "</a>";
+    }
     os << "<a href=\"" << Html(f.script) << "\">" << Html(f.script) << "</a></div></figcaption>\n"
        << "</figure>\n";
   }
@@ -628,7 +730,9 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
     const double max_i = MaxOf(Col(*t, "inertial_number"), jammed);
     const double max_k = MaxOf(Col(*t, "kinetic_ratio"), jammed);
     std::string warnings;
-    if (const auto it = t->strings.find("warnings"); it != t->strings.end()) warnings = it->second;
+    if (const auto it = t->strings.find("warnings"); it != t->strings.end()) {
+      warnings = it->second;
+    }
     const auto count = static_cast<long>(std::count(warnings.begin(), warnings.end(), '\n') +
                                          (!warnings.empty() && warnings.back() != '\n' ? 1 : 0));
     auto num = [t](const char* key) {
@@ -654,7 +758,9 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
   os << "</table>\n";
   for (const TestRecord* t : tests) {
     const auto it = t->strings.find("warnings");
-    if (it == t->strings.end() || it->second.empty()) continue;
+    if (it == t->strings.end() || it->second.empty()) {
+      continue;
+    }
     os << "<div class=\"warnbox\" id=\"test-" << Html(t->name) << "\"><b>" << Html(t->name)
        << "</b>: quasi-static warnings<pre>" << Html(it->second) << "</pre></div>\n";
   }
@@ -679,7 +785,9 @@ void GroupsSection(const std::vector<const TestRecord*>& tests, std::ostream& os
         "mean and largest pairs, background relaxation time, time step and strain rate in units "
         "of the contact duration, and the inertial number at the end of the test.</p>\n";
   os << "<table><tr><th>group</th>";
-  for (const TestRecord* t : tests) os << "<th>" << Html(t->name) << "</th>";
+  for (const TestRecord* t : tests) {
+    os << "<th>" << Html(t->name) << "</th>";
+  }
   os << "</tr>\n";
   for (const auto& k : keys) {
     os << "<tr><th>" << Html(k.substr(7)) << "</th>";
@@ -759,11 +867,19 @@ void CheckRecordNames(const records::RunRecord& run) {
       throw ReportError("records: " + label + "the mode '" + common::printable(t.mode) +
                         "' is not one of " + records::mode_list() + "; no report is written");
     }
-    if (!t.start_state.empty()) name(label + "the start state name", t.start_state);
-    for (const auto& snap : t.snapshots) name(label + "the snapshot name", snap.name);
+    if (!t.start_state.empty()) {
+      name(label + "the start state name", t.start_state);
+    }
+    for (const auto& snap : t.snapshots) {
+      name(label + "the snapshot name", snap.name);
+    }
   };
-  for (const auto& t : run.tests) test(t, "");
-  if (run.checkpoint) test(*run.checkpoint, "the checkpoint: ");
+  for (const auto& t : run.tests) {
+    test(t, "");
+  }
+  if (run.checkpoint) {
+    test(*run.checkpoint, "the checkpoint: ");
+  }
 }
 
 // What is wrong with a figure file gnuplot was to write: "" when it is complete (a PNG ends with
@@ -772,7 +888,9 @@ void CheckRecordNames(const records::RunRecord& run) {
 std::string FigureFileProblem(const fs::path& dir, const std::string& file) {
   std::error_code ec;
   const auto size = fs::file_size(dir / file, ec);
-  if (ec || size == 0 || !fs::is_regular_file(dir / file, ec)) return "no " + file;
+  if (ec || size == 0 || !fs::is_regular_file(dir / file, ec)) {
+    return "no " + file;
+  }
   std::ifstream in(dir / file, std::ios::binary);
   const std::size_t tail = std::min<std::size_t>(size, 64);
   in.seekg(static_cast<std::streamoff>(size - tail));
@@ -781,7 +899,9 @@ std::string FigureFileProblem(const fs::path& dir, const std::string& file) {
   const bool png = file.ends_with(".png");
   const bool complete = in && (png ? end.ends_with(std::string_view("IEND\xae\x42\x60\x82", 8))
                                    : end.find("</svg>") != std::string::npos);
-  if (complete) return "";
+  if (complete) {
+    return "";
+  }
   return "an incomplete " + file + " (" + std::to_string(size) + " bytes, without the end of " +
          (png ? "a PNG file)" : "an SVG document)");
 }
@@ -792,8 +912,12 @@ std::string NoOutputMessage(const fs::path& dir, const std::string& problem,
                             const std::string& script, const std::string& gnuplot_output) {
   std::string why = detail::WhyNotWritable(dir);
   const std::string said = detail::OutputTail(gnuplot_output, 600);
-  if (!said.empty()) why += (why.empty() ? "" : "; ") + std::string("gnuplot printed: ") + said;
-  if (why.empty()) why = "gnuplot exited with status 0 and printed nothing";
+  if (!said.empty()) {
+    why += (why.empty() ? "" : "; ") + std::string("gnuplot printed: ") + said;
+  }
+  if (why.empty()) {
+    why = "gnuplot exited with status 0 and printed nothing";
+  }
   return "gnuplot wrote " + problem + " from " + script + ": " + why;
 }
 
@@ -804,12 +928,18 @@ void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnup
                   const detail::FigureSet& figs, const ReportOptions& options,
                   ReportSummary* summary) {
   for (const auto& f : figs.figures) {
-    for (const auto& [name, content] : f.csv) detail::WriteFile(dir, name, content);
+    for (const auto& [name, content] : f.csv) {
+      detail::WriteFile(dir, name, content);
+    }
     detail::WriteFile(dir, f.info.script, f.script);
   }
   std::string formats;
-  if (options.png) formats += "png";
-  if (options.svg) formats += formats.empty() ? "svg" : " svg";
+  if (options.png) {
+    formats += "png";
+  }
+  if (options.svg) {
+    formats += formats.empty() ? "svg" : " svg";
+  }
   const std::string settings = "formats='" + formats + "'; pngterm='" +
                                (gp.png_terminal.empty() ? "png" : gp.png_terminal) + "'";
   struct Job {
@@ -817,16 +947,22 @@ void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnup
     std::exception_ptr error;
   };
   std::vector<Job> jobs;
-  for (const auto& f : figs.figures) jobs.push_back({&f, nullptr});
+  for (const auto& f : figs.figures) {
+    jobs.push_back({&f, nullptr});
+  }
   auto render = [&](Job& j) {
     try {
       const FigureInfo& info = j.fig->info;
       const std::string script = (shown / info.script).string();
       const std::string output = detail::RunGnuplotScript(gp, dir, info.script, settings, script);
       for (const std::string* file : {&info.png, &info.svg}) {
-        if (file->empty()) continue;
+        if (file->empty()) {
+          continue;
+        }
         const std::string problem = FigureFileProblem(dir, *file);
-        if (!problem.empty()) throw ReportError(NoOutputMessage(dir, problem, script, output));
+        if (!problem.empty()) {
+          throw ReportError(NoOutputMessage(dir, problem, script, output));
+        }
       }
     } catch (...) {
       j.error = std::current_exception();
@@ -839,45 +975,73 @@ void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnup
   std::vector<std::thread> pool;
   for (std::size_t w = 1; w < workers; ++w) {
     pool.emplace_back([&] {
-      for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
+      for (std::size_t i = next++; i < jobs.size(); i = next++) {
+        render(jobs[i]);
+      }
     });
   }
-  for (std::size_t i = next++; i < jobs.size(); i = next++) render(jobs[i]);
-  for (auto& t : pool) t.join();
-  for (const auto& j : jobs) {
-    if (j.error) std::rethrow_exception(j.error);  // the first failing figure
+  for (std::size_t i = next++; i < jobs.size(); i = next++) {
+    render(jobs[i]);
   }
-  for (const auto& j : jobs) summary->figures.push_back(j.fig->info);
+  for (auto& t : pool) {
+    t.join();
+  }
+  for (const auto& j : jobs) {
+    if (j.error) {
+      std::rethrow_exception(j.error);  // the first failing figure
+    }
+  }
+  for (const auto& j : jobs) {
+    summary->figures.push_back(j.fig->info);
+  }
 }
 
 }  // namespace
 
 bool ReportOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& what) {
-    if (error) *error = what;
+    if (error) {
+      *error = what;
+    }
     return false;
   };
-  if (output_dir.empty()) return fail("output_dir: must not be empty");
-  if (gnuplot.empty()) return fail("gnuplot: must not be empty");
-  if (!png && !svg) return fail("png, svg: at least one format must be on");
-  if (width < 200 || width > 10000) return fail("width: must be in [200, 10000] pixels");
-  if (height < 150 || height > 10000) return fail("height: must be in [150, 10000] pixels");
+  if (output_dir.empty()) {
+    return fail("output_dir: must not be empty");
+  }
+  if (gnuplot.empty()) {
+    return fail("gnuplot: must not be empty");
+  }
+  if (!png && !svg) {
+    return fail("png, svg: at least one format must be on");
+  }
+  if (width < 200 || width > 10000) {
+    return fail("width: must be in [200, 10000] pixels");
+  }
+  if (height < 150 || height > 10000) {
+    return fail("height: must be in [150, 10000] pixels");
+  }
   if (font_size != 0 && (font_size < 6 || font_size > 48)) {
     return fail("font_size: must be 0 (automatic) or in [6, 48] points");
   }
-  if (!std::isfinite(min_p_star) || min_p_star < 0.0) return fail("min_p_star: must be >= 0");
+  if (!std::isfinite(min_p_star) || min_p_star < 0.0) {
+    return fail("min_p_star: must be >= 0");
+  }
   for (const auto& [name, v] : {std::pair{"max_inertial_number", max_inertial_number},
                                 std::pair{"max_kinetic_ratio", max_kinetic_ratio}}) {
     if (!std::isnan(v) && !(v >= 0.0 && std::isfinite(v))) {
       return fail(std::string(name) + ": must be a finite number >= 0 (0: no threshold)");
     }
   }
-  if (jobs < 0) return fail("jobs: must be >= 0 (0: one per hardware thread)");
+  if (jobs < 0) {
+    return fail("jobs: must be >= 0 (0: one per hardware thread)");
+  }
   return true;
 }
 
 int ReportOptions::EffectiveFontSize() const {
-  if (font_size > 0) return font_size;
+  if (font_size > 0) {
+    return font_size;
+  }
   const double scale = std::min(width / 1000.0, height / 700.0);
   return std::clamp(static_cast<int>(std::lround(13.0 * scale)), 7, 48);
 }
@@ -889,12 +1053,20 @@ std::string ReportSummary::FullReport() const {
   for (const auto& f : figures) {
     os << "  " << f.id << ": " << (f.png.empty() ? "" : f.png + " ")
        << (f.svg.empty() ? "" : f.svg + " ") << f.script;
-    for (const auto& c : f.csv) os << " " << c;
+    for (const auto& c : f.csv) {
+      os << " " << c;
+    }
     os << "\n";
   }
-  for (const auto& s : skipped_figures) os << "  not drawn: " << s << "\n";
-  for (const auto& s : skipped_tests) os << "  left out (incomplete): " << s << "\n";
-  for (const auto& w : warnings) os << "  warning: " << w << "\n";
+  for (const auto& s : skipped_figures) {
+    os << "  not drawn: " << s << "\n";
+  }
+  for (const auto& s : skipped_tests) {
+    os << "  left out (incomplete): " << s << "\n";
+  }
+  for (const auto& w : warnings) {
+    os << "  warning: " << w << "\n";
+  }
   if (quality.empty()) {
     os << "  the parameter file has no quality table ([[calibration.quality]] of demcal fit)\n";
   } else {
@@ -902,7 +1074,9 @@ std::string ReportSummary::FullReport() const {
           "the parameter file's [[calibration.quality]]):\n";
   }
   for (const auto& q : quality) {
-    if (q.quantity != "p_star") continue;
+    if (q.quantity != "p_star") {
+      continue;
+    }
     os << "    " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": "
        << q.points << ", " << Fmt(q.rms, 6) << ", " << Fmt(q.max_relative_error, 6) << ", "
        << Fmt(q.r_squared, 6) << "\n";
@@ -911,12 +1085,24 @@ std::string ReportSummary::FullReport() const {
 }
 
 double PaperValue(std::string_view name) {
-  if (name == "C0") return 6.0;
-  if (name == "C1") return 8.164;
-  if (name == "alpha") return 0.57;
-  if (name == "nu_c") return 0.665;
-  if (name == "p0") return 0.039;
-  if (name == "gamma_p") return 0.011;
+  if (name == "C0") {
+    return 6.0;
+  }
+  if (name == "C1") {
+    return 8.164;
+  }
+  if (name == "alpha") {
+    return 0.57;
+  }
+  if (name == "nu_c") {
+    return 0.665;
+  }
+  if (name == "p0") {
+    return 0.039;
+  }
+  if (name == "gamma_p") {
+    return 0.011;
+  }
   return kNaN;
 }
 
@@ -929,11 +1115,17 @@ dc::ModelParameters ParseParameterText(std::string_view text, std::string_view s
     return dc::ModelParameters::FromToml(text, source);  // its message: line, column, what
   }
   bool extra = false;
-  for (const auto& [k, v] : doc) extra = extra || !IsModelKey(k.str());
-  if (!extra) return dc::ModelParameters::FromToml(text, source);
+  for (const auto& [k, v] : doc) {
+    extra = extra || !IsModelKey(k.str());
+  }
+  if (!extra) {
+    return dc::ModelParameters::FromToml(text, source);
+  }
   toml::table model;
   for (const auto& [k, v] : doc) {
-    if (IsModelKey(k.str())) model.insert(k, v);
+    if (IsModelKey(k.str())) {
+      model.insert(k, v);
+    }
   }
   std::ostringstream os;
   os << model;
@@ -944,7 +1136,9 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
                            const dc::ModelParameters& params, const std::string& params_toml_text,
                            const ReportOptions& options, const std::string& params_path) {
   std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("report options: " + error);
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("report options: " + error);
+  }
   // Nothing is written before the inputs, the output folder and gnuplot are known to be usable.
   CheckRecordNames(run);
   detail::StagedFolder folder(options.output_dir);
@@ -992,7 +1186,9 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   }
   summary.warnings = detail::SelectTests(&ctx);
   summary.thresholds = EffectiveThresholds(run, options);
-  if (has_extra) summary.quality = ReadQuality(extra);
+  if (has_extra) {
+    summary.quality = ReadQuality(extra);
+  }
   if (const auto fitted =
           extra.at_path("calibration.provenance.records_sha256").value<std::string>();
       fitted && !options.records_sha256.empty() && *fitted != options.records_sha256) {
@@ -1003,7 +1199,9 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   }
   const std::optional<detail::ParameterCorrelation> correlation =
       has_extra ? ReadCorrelation(extra) : std::nullopt;
-  if (correlation) ctx.correlation = &*correlation;
+  if (correlation) {
+    ctx.correlation = &*correlation;
+  }
   const detail::FigureSet figs = detail::BuildFigures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;
@@ -1015,7 +1213,9 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
         Page(run, run_path, params_path, params, has_extra ? &extra : nullptr, complete, summary);
     detail::WriteFile(folder.staging(), "index.html", html);
     const std::string note = folder.Commit();
-    if (!note.empty()) summary.warnings.push_back(note);
+    if (!note.empty()) {
+      summary.warnings.push_back(note);
+    }
   } catch (const ReportError& e) {
     // The staging folder is removed by `folder`; say what became of the report folder.
     throw ReportError(std::string(e.what()) + "; " +

@@ -27,7 +27,9 @@ int WriteAll(int fd, std::string_view content) {
   while (left > 0) {
     const ssize_t n = ::write(fd, p, left);
     if (n < 0) {
-      if (errno == EINTR) continue;
+      if (errno == EINTR) {
+        continue;
+      }
       return errno;
     }
     p += n;
@@ -37,7 +39,9 @@ int WriteAll(int fd, std::string_view content) {
 }
 
 std::string Bytes(unsigned long long n) {
-  if (n < 1000) return std::to_string(n) + " bytes";
+  if (n < 1000) {
+    return std::to_string(n) + " bytes";
+  }
   const char* unit[] = {"kB", "MB", "GB", "TB", "PB"};
   double v = static_cast<double>(n);
   int u = -1;
@@ -51,8 +55,12 @@ std::string Bytes(unsigned long long n) {
 }  // namespace
 
 std::string Num(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  if (std::isnan(v)) {
+    return "nan";
+  }
+  if (std::isinf(v)) {
+    return v > 0 ? "inf" : "-inf";
+  }
   std::array<char, 64> buf{};
   const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), res.ptr);
@@ -85,7 +93,9 @@ std::string Quote(std::string_view s) {
 }
 
 std::string Fmt(double v, int digits) {
-  if (std::isnan(v)) return "nan";
+  if (std::isnan(v)) {
+    return "nan";
+  }
   std::array<char, 64> buf{};
   std::snprintf(buf.data(), buf.size(), "%.*g", digits, v);
   return buf.data();
@@ -129,7 +139,9 @@ Csv& Csv::Row(std::string_view test) {
 }
 
 Csv& Csv::Cell(std::string_view text) {
-  if (rows_.empty()) throw std::logic_error("Csv::Cell before Row");
+  if (rows_.empty()) {
+    throw std::logic_error("Csv::Cell before Row");
+  }
   if (text.find_first_of(",\"\n\r") != std::string_view::npos) {
     const std::size_t col = rows_.back().size();
     throw ReportError(
@@ -155,7 +167,9 @@ std::string Csv::Text() const {
   std::string out;
   auto line = [&out](const std::vector<std::string>& cells) {
     for (std::size_t i = 0; i < cells.size(); ++i) {
-      if (i) out += ',';
+      if (i) {
+        out += ',';
+      }
       out += cells[i];
     }
     out += '\n';
@@ -179,7 +193,9 @@ void WriteFile(const std::filesystem::path& dir, const std::string& name,
     throw ReportError("cannot write " + path.string() + ": " + std::strerror(errno));
   }
   int err = WriteAll(fd, content);
-  if (::close(fd) != 0 && err == 0) err = errno;
+  if (::close(fd) != 0 && err == 0) {
+    err = errno;
+  }
   if (err != 0) {
     ::unlink(path.c_str());
     throw ReportError("cannot write " + path.string() + ": " + std::strerror(err));
@@ -197,13 +213,19 @@ std::string WhyNotWritable(const std::filesystem::path& dir) {
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   int err = fd < 0 ? errno : 0;
   if (fd >= 0) {
-    const std::string block(64 * 1024, '\0');
+    const std::string block(std::size_t{64} * 1024, '\0');
     err = WriteAll(fd, block);
-    if (err == 0 && ::fsync(fd) != 0) err = errno;
-    if (::close(fd) != 0 && err == 0) err = errno;
+    if (err == 0 && ::fsync(fd) != 0) {
+      err = errno;
+    }
+    if (::close(fd) != 0 && err == 0) {
+      err = errno;
+    }
     ::unlink(probe.c_str());
   }
-  if (err == 0) return "";
+  if (err == 0) {
+    return "";
+  }
   return "writing in " + dir.string() + " fails: " + std::strerror(err) +
          (free_space.empty() ? std::string() : " (" + free_space + ")");
 }
