@@ -17,7 +17,9 @@ std::optional<std::uint64_t> meminfo_available() {
   std::string unit;
   while (in >> key >> kb) {
     std::getline(in, unit);
-    if (key == "MemAvailable:") return kb * 1024;
+    if (key == "MemAvailable:") {
+      return kb * 1024;
+    }
   }
   return std::nullopt;
 }
@@ -27,10 +29,14 @@ std::optional<std::uint64_t> meminfo_available() {
 std::optional<std::uint64_t> cgroup_value(const std::string& path) {
   std::ifstream in(path);
   std::string text;
-  if (!(in >> text) || text == "max") return std::nullopt;
+  if (!(in >> text) || text == "max") {
+    return std::nullopt;
+  }
   try {
     const std::uint64_t v = std::stoull(text);
-    if (v >= (std::uint64_t{1} << 62)) return std::nullopt;
+    if (v >= (std::uint64_t{1} << 62)) {
+      return std::nullopt;
+    }
     return v;
   } catch (...) {
     return std::nullopt;
@@ -44,7 +50,9 @@ std::optional<std::uint64_t> room_under(const std::string& mount, const std::str
                                         const char* limit, const char* usage) {
   for (const std::string& dir : {mount + path, mount}) {
     const auto l = cgroup_value(dir + "/" + limit);
-    if (!l) continue;
+    if (!l) {
+      continue;
+    }
     const std::uint64_t u = cgroup_value(dir + "/" + usage).value_or(0);
     return *l > u ? *l - u : 0;
   }
@@ -60,7 +68,9 @@ std::optional<std::uint64_t> cgroup_room() {
   while (std::getline(self, line)) {
     const std::size_t colon = line.find(':');
     const std::size_t second = line.find(':', colon + 1);
-    if (colon == std::string::npos || second == std::string::npos) continue;
+    if (colon == std::string::npos || second == std::string::npos) {
+      continue;
+    }
     const std::string controllers = line.substr(colon + 1, second - colon - 1);
     const std::string path = line.substr(second + 1);
     std::optional<std::uint64_t> r;
@@ -70,7 +80,9 @@ std::optional<std::uint64_t> cgroup_room() {
       r = room_under("/sys/fs/cgroup/memory", path, "memory.limit_in_bytes",
                      "memory.usage_in_bytes");
     }
-    if (r && (!room || *r < *room)) room = r;
+    if (r && (!room || *r < *room)) {
+      room = r;
+    }
   }
   return room;
 }
@@ -80,7 +92,9 @@ std::optional<std::uint64_t> cgroup_room() {
 std::optional<std::uint64_t> available_memory() {
   const auto mem = meminfo_available();
   const auto room = cgroup_room();
-  if (mem && room) return std::min(*mem, *room);
+  if (mem && room) {
+    return std::min(*mem, *room);
+  }
   return mem ? mem : room;
 }
 

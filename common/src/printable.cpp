@@ -8,7 +8,9 @@ std::string printable(std::string_view text, std::size_t max_chars) {
   static constexpr std::array<char, 16> kHex = {'0', '1', '2', '3', '4', '5', '6', '7',
                                                 '8', '9', 'a', 'b', 'c', 'd', 'e', 'f'};
   const bool cut = text.size() > max_chars;
-  if (cut) text = text.substr(0, max_chars);
+  if (cut) {
+    text = text.substr(0, max_chars);
+  }
   std::string out;
   out.reserve(text.size() + 3);
   for (const char ch : text) {
@@ -23,7 +25,9 @@ std::string printable(std::string_view text, std::size_t max_chars) {
       out += kHex[c & 0xf];
     }
   }
-  if (cut) out += "...";
+  if (cut) {
+    out += "...";
+  }
   return out;
 }
 

@@ -66,9 +66,10 @@ class Scanner {
   }
 
   void check_depth(std::size_t depth) const {
-    if (depth > limits_.max_depth)
+    if (depth > limits_.max_depth) {
       fail("TOML nesting depth exceeds the limit of " + std::to_string(limits_.max_depth) +
            " (each segment of a dotted key or [table] header and each open [ or { counts one)");
+    }
   }
 
   // Depth of the keys being read: the header's at the top level, the inline table's inside one.
@@ -83,9 +84,10 @@ class Scanner {
 
   void end_line() const {
     const std::size_t length = i_ - line_start_;
-    if (length > limits_.max_line_bytes)
+    if (length > limits_.max_line_bytes) {
       fail("line of " + std::to_string(length) + " bytes exceeds the limit of " +
            std::to_string(limits_.max_line_bytes) + " bytes");
+    }
   }
 
   // At a line break outside a string or inside a multi-line one (i_ on the '\n').
@@ -100,12 +102,16 @@ class Scanner {
   }
 
   void skip_comment() {
-    while (i_ < text_.size() && text_[i_] != '\n') ++i_;
+    while (i_ < text_.size() && text_[i_] != '\n') {
+      ++i_;
+    }
   }
 
   [[nodiscard]] std::size_t run_length(char q) const {
     std::size_t n = 0;
-    while (i_ + n < text_.size() && text_[i_ + n] == q) ++n;
+    while (i_ + n < text_.size() && text_[i_ + n] == q) {
+      ++n;
+    }
     return n;
   }
 
@@ -119,13 +125,17 @@ class Scanner {
     while (i_ < text_.size()) {
       const char c = text_[i_];
       if (c == '\n') {
-        if (!multi_line) break;
+        if (!multi_line) {
+          break;
+        }
         newline();
         ++i_;
       } else if (basic && c == '\\') {
         ++i_;  // the escaped byte, a line break included (line-ending backslash)
         if (i_ < text_.size()) {
-          if (text_[i_] == '\n') newline();
+          if (text_[i_] == '\n') {
+            newline();
+          }
           ++i_;
         }
       } else if (c == q) {
@@ -163,7 +173,9 @@ class Scanner {
           // A table header: at the start of a line for valid TOML; anywhere else it is a syntax
           // error, and counting it as a header never counts less.
           header_ = true;
-          if (i_ + 1 < text_.size() && text_[i_ + 1] == '[') ++i_;
+          if (i_ + 1 < text_.size() && text_[i_ + 1] == '[') {
+            ++i_;
+          }
           header_depth_ = 1;
           check_depth(header_depth_);
         }
@@ -200,8 +212,6 @@ class Scanner {
         break;
       }
       case ']':
-        close();
-        break;
       case '}':
         close();
         break;
@@ -223,10 +233,14 @@ class Scanner {
   // that closes nothing open, or the other kind, is a syntax error where toml++ stops; popping
   // anyway changes the count only after that point.
   void close() {
-    if (stack_.empty()) return;
+    if (stack_.empty()) {
+      return;
+    }
     stack_.pop_back();
     key_ = false;
-    if (!stack_.empty() && stack_.back().kind == Kind::kArray) value_depth_ = stack_.back().depth;
+    if (!stack_.empty() && stack_.back().kind == Kind::kArray) {
+      value_depth_ = stack_.back().depth;
+    }
   }
 
   std::string_view text_;

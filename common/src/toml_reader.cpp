@@ -5,6 +5,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "demcal/common/printable.hpp"
 #include "demcal/common/toml_guard.hpp"
@@ -16,11 +17,19 @@ namespace {
 std::string compose(const std::string& source, std::size_t line, std::size_t column,
                     const std::string& key, const std::string& detail) {
   std::string s = source;
-  if (line > 0) s.append(":").append(std::to_string(line));
-  if (line > 0 && column > 0) s.append(":").append(std::to_string(column));
+  if (line > 0) {
+    s.append(":").append(std::to_string(line));
+  }
+  if (line > 0 && column > 0) {
+    s.append(":").append(std::to_string(column));
+  }
   for (const std::string* part : {&key, &detail}) {
-    if (part->empty()) continue;
-    if (!s.empty()) s += ": ";
+    if (part->empty()) {
+      continue;
+    }
+    if (!s.empty()) {
+      s += ": ";
+    }
     s += *part;
   }
   return one_line(s);
@@ -28,8 +37,12 @@ std::string compose(const std::string& source, std::size_t line, std::size_t col
 
 std::optional<double> number_of(const toml::node& n) {
   // An integer that a double cannot hold exactly (above 2^53) means the nearest double.
-  if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
-  if (const auto* f = n.as_floating_point()) return f->get();
+  if (const auto* i = n.as_integer()) {
+    return static_cast<double>(i->get());
+  }
+  if (const auto* f = n.as_floating_point()) {
+    return f->get();
+  }
   return std::nullopt;
 }
 
@@ -45,7 +58,9 @@ TomlError::TomlError(std::string source, std::size_t line, std::string key, std:
       detail_(std::move(detail)) {}
 
 void raise_toml_error(const TomlError& error, TomlRaise raise) {
-  if (raise != nullptr) raise(error);
+  if (raise != nullptr) {
+    raise(error);
+  }
   throw error;
 }
 
@@ -57,11 +72,14 @@ std::string format_number(double v) {
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t j = 0; j <= b.size(); ++j) {
+    prev[j] = j;
+  }
   for (std::size_t i = 1; i <= a.size(); ++i) {
     cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j)
+    for (std::size_t j = 1; j <= b.size(); ++j) {
       cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    }
     std::swap(prev, cur);
   }
   return prev[b.size()];
@@ -82,7 +100,9 @@ std::string nearest_key(std::string_view key, const std::vector<std::string>& ca
 
 std::string quoted_list(const std::vector<std::string>& v) {
   std::string s;
-  for (const auto& x : v) s += (s.empty() ? "\"" : ", \"") + x + "\"";
+  for (const auto& x : v) {
+    s += (s.empty() ? "\"" : ", \"") + x + "\"";
+  }
   return s;
 }
 
@@ -105,9 +125,11 @@ TableReader::TableReader(const toml::table* table, std::string prefix, std::stri
     : table_(table),
       prefix_(std::move(prefix)),
       source_(std::move(source)),
-      region_(region),
+      region_(std::move(region)),
       raise_(raise) {
-  if (table_) region_ = table_->source();
+  if (table_) {
+    region_ = table_->source();
+  }
 }
 
 std::string TableReader::path(const std::string& key) const {
@@ -133,7 +155,9 @@ void TableReader::fail(const std::string& key, const std::string& what) const {
 }
 
 void TableReader::require(const std::string& key, const std::string& what) const {
-  if (!has(key)) fail(key, "missing, expected " + what);
+  if (!has(key)) {
+    fail(key, "missing, expected " + what);
+  }
 }
 
 void TableReader::accept(const std::vector<std::string>& keys) {
@@ -146,8 +170,12 @@ const toml::node* TableReader::node(const std::string& key) {
 
 std::vector<std::string> TableReader::keys() {
   std::vector<std::string> out;
-  if (!table_) return out;
-  for (const auto& [k, v] : *table_) out.emplace_back(k.str());
+  if (!table_) {
+    return out;
+  }
+  for (const auto& [k, v] : *table_) {
+    out.emplace_back(k.str());
+  }
   accept(out);
   return out;
 }
@@ -155,24 +183,32 @@ std::vector<std::string> TableReader::keys() {
 double TableReader::number(const std::string& key, double fallback, double lo, double hi,
                            const char* expected) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
+  if (!n) {
+    return fallback;
+  }
   const std::optional<double> v = number_of(*n);
   const std::string allowed =
       expected ? std::string(expected)
                : "a number in [" + format_number(lo) + ", " + format_number(hi) + "]";
-  if (!v) fail(key, "got " + show_value(*n) + ", expected " + allowed);
-  if (!std::isfinite(*v) || *v < lo || *v > hi)
+  if (!v) {
+    fail(key, "got " + show_value(*n) + ", expected " + allowed);
+  }
+  if (!std::isfinite(*v) || *v < lo || *v > hi) {
     fail(key, "value " + show_value(*n) + " is out of range, expected " + allowed);
+  }
   return *v;
 }
 
 double TableReader::positive(const std::string& key, double fallback) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
+  if (!n) {
+    return fallback;
+  }
   const double v = number(key, fallback, -std::numeric_limits<double>::max(),
                           std::numeric_limits<double>::max(), "a finite number > 0");
-  if (!(v > 0.0))
+  if (!(v > 0.0)) {
     fail(key, "value " + show_value(*n) + " is out of range, expected a finite number > 0");
+  }
   return v;
 }
 
@@ -186,41 +222,59 @@ std::optional<double> TableReader::optional_positive(const std::string& key) {
 
 std::optional<double> TableReader::optional_number(const std::string& key) {
   const toml::node* n = get(key);
-  if (!n) return std::nullopt;
+  if (!n) {
+    return std::nullopt;
+  }
   const std::optional<double> v = number_of(*n);
-  if (!v) fail(key, "got " + show_value(*n) + ", expected a number");
+  if (!v) {
+    fail(key, "got " + show_value(*n) + ", expected a number");
+  }
   return v;
 }
 
 std::int64_t TableReader::integer(const std::string& key, std::int64_t fallback, std::int64_t lo,
                                   std::int64_t hi, const char* expected) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
+  if (!n) {
+    return fallback;
+  }
   const std::string allowed =
       expected ? std::string(expected)
                : "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-  if (!n->is_integer()) fail(key, "got " + show_value(*n) + ", expected " + allowed);
+  if (!n->is_integer()) {
+    fail(key, "got " + show_value(*n) + ", expected " + allowed);
+  }
   const std::int64_t v = n->as_integer()->get();
-  if (v < lo || v > hi)
+  if (v < lo || v > hi) {
     fail(key, "value " + show_value(*n) + " is out of range, expected " + allowed);
+  }
   return v;
 }
 
 bool TableReader::boolean(const std::string& key, bool fallback) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
-  if (!n->is_boolean()) fail(key, "got " + show_value(*n) + ", expected true or false");
+  if (!n) {
+    return fallback;
+  }
+  if (!n->is_boolean()) {
+    fail(key, "got " + show_value(*n) + ", expected true or false");
+  }
   return n->as_boolean()->get();
 }
 
 std::string TableReader::string(const std::string& key, const std::string& fallback,
                                 const std::vector<std::string>& allowed) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
-  if (!n->is_string()) fail(key, "got " + show_value(*n) + ", expected a string");
+  if (!n) {
+    return fallback;
+  }
+  if (!n->is_string()) {
+    fail(key, "got " + show_value(*n) + ", expected a string");
+  }
   std::string v = n->as_string()->get();
-  if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end())
+  if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
     fail(key, "value \"" + v + "\" is not allowed, expected one of " + quoted_list(allowed));
+  }
   return v;
 }
 
@@ -228,15 +282,20 @@ std::vector<double> TableReader::numbers(const std::string& key,
                                          const std::vector<double>& fallback, double lo,
                                          double hi) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
+  if (!n) {
+    return fallback;
+  }
   const toml::array* a = n->as_array();
-  if (!a) fail(key, "got " + show_value(*n) + ", expected an array of numbers");
+  if (!a) {
+    fail(key, "got " + show_value(*n) + ", expected an array of numbers");
+  }
   std::vector<double> out;
   for (const toml::node& e : *a) {
     const std::optional<double> v = number_of(e);
-    if (!v || !std::isfinite(*v) || *v < lo || *v > hi)
+    if (!v || !std::isfinite(*v) || *v < lo || *v > hi) {
       fail(key, "entry " + show_value(e) + " is not allowed, expected numbers in [" +
                     format_number(lo) + ", " + format_number(hi) + "]");
+    }
     out.push_back(*v);
   }
   return out;
@@ -245,15 +304,20 @@ std::vector<double> TableReader::numbers(const std::string& key,
 std::vector<std::int64_t> TableReader::integers(const std::string& key, std::int64_t lo,
                                                 std::int64_t hi) {
   const toml::node* n = get(key);
-  if (!n) return {};
+  if (!n) {
+    return {};
+  }
   const toml::array* a = n->as_array();
   const std::string allowed =
       "integers in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-  if (!a) fail(key, "got " + show_value(*n) + ", expected an array of " + allowed);
+  if (!a) {
+    fail(key, "got " + show_value(*n) + ", expected an array of " + allowed);
+  }
   std::vector<std::int64_t> out;
   for (const toml::node& e : *a) {
-    if (!e.is_integer() || e.as_integer()->get() < lo || e.as_integer()->get() > hi)
+    if (!e.is_integer() || e.as_integer()->get() < lo || e.as_integer()->get() > hi) {
       fail(key, "entry " + show_value(e) + " is not allowed, expected " + allowed);
+    }
     out.push_back(e.as_integer()->get());
   }
   return out;
@@ -263,15 +327,22 @@ std::vector<std::string> TableReader::strings(const std::string& key,
                                               const std::vector<std::string>& fallback,
                                               const std::vector<std::string>& allowed) {
   const toml::node* n = get(key);
-  if (!n) return fallback;
+  if (!n) {
+    return fallback;
+  }
   const toml::array* a = n->as_array();
-  if (!a) fail(key, "got " + show_value(*n) + ", expected an array of strings");
+  if (!a) {
+    fail(key, "got " + show_value(*n) + ", expected an array of strings");
+  }
   std::vector<std::string> out;
   for (const toml::node& e : *a) {
-    if (!e.is_string()) fail(key, "entry " + show_value(e) + " is not a string");
+    if (!e.is_string()) {
+      fail(key, "entry " + show_value(e) + " is not a string");
+    }
     const std::string v = e.as_string()->get();
-    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end())
+    if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
       fail(key, "entry \"" + v + "\" is not allowed, expected one of " + quoted_list(allowed));
+    }
     out.push_back(v);
   }
   return out;
@@ -279,18 +350,22 @@ std::vector<std::string> TableReader::strings(const std::string& key,
 
 TableReader TableReader::table(const std::string& key) {
   const toml::node* n = get(key);
-  if (n && !n->is_table())
+  if (n && !n->is_table()) {
     fail(key, "got " + show_value(*n) + ", expected a table [" + path(key) + "]");
+  }
   return TableReader(n ? n->as_table() : nullptr, path(key), source_, region_, raise_);
 }
 
 std::vector<TableReader> TableReader::tables(const std::string& key) {
   const toml::node* n = get(key);
   std::vector<TableReader> out;
-  if (!n) return out;
+  if (!n) {
+    return out;
+  }
   const toml::array* a = n->as_array();
-  if (!a || !a->is_array_of_tables())
+  if (!a || !a->is_array_of_tables()) {
     fail(key, "expected an array of tables [[" + path(key) + "]]");
+  }
   std::size_t k = 0;
   for (const toml::node& e : *a) {
     out.emplace_back(e.as_table(), path(key) + "[" + std::to_string(k++) + "]", source_, region_,
@@ -300,10 +375,14 @@ std::vector<TableReader> TableReader::tables(const std::string& key) {
 }
 
 void TableReader::finish() const {
-  if (!table_) return;
+  if (!table_) {
+    return;
+  }
   for (const auto& [k, node] : *table_) {
     const std::string key(k.str());
-    if (known_.count(key)) continue;
+    if (known_.count(key)) {
+      continue;
+    }
     const std::vector<std::string> known(known_.begin(), known_.end());
     const std::string best = nearest_key(key, known);
     std::string msg = "unknown key";
@@ -311,7 +390,9 @@ void TableReader::finish() const {
       msg += "; did you mean '" + path(best) + "'?";
     } else if (!known.empty()) {
       msg += "; expected one of: ";
-      for (std::size_t i = 0; i < known.size(); ++i) msg += (i ? ", " : "") + known[i];
+      for (std::size_t i = 0; i < known.size(); ++i) {
+        msg += (i ? ", " : "") + known[i];
+      }
     }
     raise_toml_error(TomlError(source_, node.source().begin.line, path(key), msg), raise_);
   }
@@ -338,12 +419,14 @@ std::string read_text_file(const std::string& path, const char* what, TomlRaise 
     raise_toml_error(TomlError("", 0, "", detail), raise);
   };
   std::ifstream f(path, std::ios::binary);
-  if (!f) fail("cannot open " + std::string(what) + " '" + path + "'");
+  if (!f) {
+    fail("cannot open " + std::string(what) + " '" + path + "'");
+  }
   // Read in chunks up to the size limit of TOML text: a larger file (or /dev/zero) is refused
   // without being read whole.
   const std::size_t max = TomlLimits{}.max_bytes;
   std::string text;
-  std::vector<char> chunk(64 * 1024);
+  std::vector<char> chunk(std::size_t{64} * 1024);
   while (f.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || f.gcount() > 0) {
     text.append(chunk.data(), static_cast<std::size_t>(f.gcount()));
     if (text.size() > max) {
@@ -351,7 +434,9 @@ std::string read_text_file(const std::string& path, const char* what, TomlRaise 
            std::to_string(max) + " bytes of TOML text");
     }
   }
-  if (f.bad()) fail("cannot read " + std::string(what) + " '" + path + "'");
+  if (f.bad()) {
+    fail("cannot read " + std::string(what) + " '" + path + "'");
+  }
   return text;
 }
 

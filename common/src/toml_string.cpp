@@ -8,7 +8,9 @@ namespace {
 
 void append_hex(std::string& out, std::uint32_t v, int digits) {
   static constexpr char kHex[] = "0123456789ABCDEF";
-  for (int shift = 4 * (digits - 1); shift >= 0; shift -= 4) out += kHex[(v >> shift) & 0xf];
+  for (int shift = 4 * (digits - 1); shift >= 0; shift -= 4) {
+    out += kHex[(v >> shift) & 0xf];
+  }
 }
 
 void append_code_point(std::string& out, std::uint32_t cp) {
@@ -36,13 +38,19 @@ std::size_t utf8_sequence(std::string_view text, std::size_t i, std::uint32_t* c
   } else {
     return 0;
   }
-  if (i + n > text.size()) return 0;
+  if (i + n > text.size()) {
+    return 0;
+  }
   for (std::size_t k = 1; k < n; ++k) {
     const auto b = static_cast<unsigned char>(text[i + k]);
-    if ((b & 0xc0) != 0x80) return 0;
+    if ((b & 0xc0) != 0x80) {
+      return 0;
+    }
     v = (v << 6) | (b & 0x3f);
   }
-  if (v < min || v > 0x10ffff || (v >= 0xd800 && v <= 0xdfff)) return 0;
+  if (v < min || v > 0x10ffff || (v >= 0xd800 && v <= 0xdfff)) {
+    return 0;
+  }
   *cp = v;
   return n;
 }

@@ -23,10 +23,10 @@ struct TomlLimits {
   std::size_t max_depth = 32;
   // Bytes of one line, without its line break. Every line demcal writes is far shorter; the
   // longest is a string value: a path of PATH_MAX (4096) bytes escaped is at most 24 KiB.
-  std::size_t max_line_bytes = 64 * 1024;
+  std::size_t max_line_bytes = std::size_t{64} * 1024;
   // Bytes of the whole text: about 200 times the shipped parameter file of the paper's programme
   // (42 kB with 12 shear tests), and thousands of times any config.
-  std::size_t max_bytes = 8 * 1024 * 1024;
+  std::size_t max_bytes = std::size_t{8} * 1024 * 1024;
 };
 
 // A text beyond a limit. what() is one line, "SOURCE:LINE: DETAIL", where DETAIL names the
