@@ -71,6 +71,7 @@ add_subdirectory(records)
 add_subdirectory(constitutive)
 add_subdirectory(calibration)
 add_subdirectory(report)
+add_subdirectory(run)
 add_subdirectory(cli)
 
 if(DEMCAL_BUILD_TESTS)

@@ -1,4 +1,5 @@
-# The demcal executable: subcommands, config loading and validation, progress output.
+# The demcal executable: subcommands, option parsing, config loading and validation; the
+# application logic of `demcal simulate` is demcal::run (run/).
 
 # examples/quick.toml compiled in: the default programme of `demcal run` and `simulate`.
 set(_quick "${PROJECT_SOURCE_DIR}/examples/quick.toml")
@@ -29,7 +30,6 @@ target_link_libraries(demcal_lammps_io PUBLIC demcal::dem)
 add_executable(demcal
   src/main.cpp
   src/memory_estimate.cpp
-  src/mpi_world.cpp
   src/output_lock.cpp
   src/cmd_fit.cpp
   src/fit_options.cpp
@@ -40,17 +40,14 @@ add_executable(demcal
   src/cmd_run.cpp
   src/cmd_smoke.cpp
   src/record_convert.cpp
-  src/simulate.cpp)
+  src/simulate.cpp
+  src/test_execution.cpp)
 demcal_set_warnings(demcal)
 target_include_directories(demcal PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_link_libraries(demcal PRIVATE demcal_cli_config demcal_lammps_io demcal::dem demcal::constitutive
-                                     demcal::records demcal::calibration demcal::report
+                                     demcal::records demcal::calibration demcal::report demcal::run
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
-# MPI (found by the top-level CMakeLists.txt): `mpirun -np K demcal simulate` spreads the tests
-# over the ranks (docs/scale-out.md).
-if(DEMCAL_HAVE_MPI)
-  target_link_libraries(demcal PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(demcal PRIVATE DEMCAL_HAVE_MPI)
-endif()
+# MPI comes with demcal::run (its private dependency): `mpirun -np K demcal simulate` spreads the
+# tests over the ranks (docs/scale-out.md).
 install(TARGETS demcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_dependencies(demcal demcal_version)

@@ -1,5 +1,5 @@
-# One GoogleTest binary per module (tests/<module>/), end-to-end tests of the CLI, and the
-# regression test of the fuzz targets (tests/fuzz/).
+# One GoogleTest binary per module (tests/<module>/, tests/run/ for the application layer run/),
+# end-to-end tests of the CLI, and the regression test of the fuzz targets (tests/fuzz/).
 
 # demcal_add_test(<module> SOURCES ... LIBS ...): builds test_<module> and registers its tests.
 function(demcal_add_test module)
@@ -21,5 +21,6 @@ add_subdirectory(records)
 add_subdirectory(constitutive)
 add_subdirectory(calibration)
 add_subdirectory(report)
+add_subdirectory(run)
 add_subdirectory(cli)
 add_subdirectory(fuzz)

@@ -14,8 +14,8 @@
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "demcal/run/mpi_world.hpp"
 #include "fit_options.hpp"
-#include "mpi_world.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
 #include "simulate.hpp"
@@ -24,6 +24,8 @@
 namespace demcal::cli {
 
 namespace {
+
+namespace mpi = run::mpi;
 
 struct RunOptions {
   std::string config;

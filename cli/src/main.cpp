@@ -7,16 +7,16 @@
 #include "commands.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/run/mpi_world.hpp"
 #include "demcal/version.hpp"
 #include "errors.hpp"
-#include "mpi_world.hpp"
 #include "simulate.hpp"
 
 int main(int argc, char** argv) {
-  // MPI only when a launcher (mpirun, srun) started this process; see mpi_world.hpp.
-  const demcal::cli::mpi::Session mpi_session(argc, argv);
+  // MPI only when a launcher (mpirun, srun) started this process; see demcal/run/mpi_world.hpp.
+  const demcal::run::mpi::Session mpi_session(argc, argv);
   // Input errors are the same on every rank (the same config and files): rank 0 reports them.
-  const bool report_input_errors = demcal::cli::mpi::rank() == 0;
+  const bool report_input_errors = demcal::run::mpi::rank() == 0;
   CLI::App app{"demcal: calibrate continuum models of granular materials from DEM element tests"};
   app.set_version_flag("--version", std::string("demcal ") + demcal::kVersion);
   app.require_subcommand(1);

@@ -1,4 +1,4 @@
-#include "mpi_world.hpp"
+#include "demcal/run/mpi_world.hpp"
 
 #include <chrono>
 #include <climits>
@@ -10,7 +10,7 @@
 #include <mpi.h>
 #endif
 
-namespace demcal::cli::mpi {
+namespace demcal::run::mpi {
 
 namespace {
 
@@ -153,4 +153,4 @@ int local_size() {
   return g_local_size;
 }
 
-}  // namespace demcal::cli::mpi
+}  // namespace demcal::run::mpi

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace demcal::cli::mpi {
+namespace demcal::run::mpi {
 
 // Initialises MPI (MPI_THREAD_MULTIPLE: several threads of a rank send and receive) when a
 // launcher started this process, and finalises it on destruction. One per process, in main().
@@ -44,4 +44,4 @@ void send(int dest, int tag, const std::vector<unsigned char>& bytes);
 // Ends every rank at once (MPI_Abort): for a failure that leaves other ranks waiting.
 [[noreturn]] void abort(int code);
 
-}  // namespace demcal::cli::mpi
+}  // namespace demcal::run::mpi

@@ -1,0 +1,13 @@
+# test_run: the application layer of `demcal simulate` (run/): the checkpoint store against the
+# files it writes, the scheduler with fake executors, the typed MPI messages (round trips and
+# refusals), the slot layout and tags, the signal scope, and the summary. The MPI exchange itself
+# runs end to end in tests/cli/test_mpi.cpp.
+demcal_add_test(run
+  SOURCES
+    checkpoint_store_test.cpp
+    messages_test.cpp
+    mpi_executor_test.cpp
+    progress_test.cpp
+    scheduler_test.cpp
+    stop_signal_test.cpp
+  LIBS demcal::run demcal::records)
