@@ -57,16 +57,19 @@ constexpr const char* kHostFile = "lammps-host.txt";
 // when it is a record name (records/names.hpp; the config reader has refused others already).
 const std::string& deck_name(const std::string& name) {
   const std::string why = records::name_problem(name);
-  if (!why.empty())
+  if (!why.empty()) {
     throw std::logic_error("name '" + common::printable(name) + "' " + why +
                            " reached the LAMMPS export");
+  }
   return name;
 }
 
 // `s` as one POSIX shell word: single quotes, in which the shell expands nothing.
 std::string shell_word(const std::string& s) {
   std::string out = "'";
-  for (const char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  for (const char c : s) {
+    out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  }
   return out + "'";
 }
 
@@ -133,7 +136,9 @@ class DeckWriter {
     write_model(sys);
     lengths_[""] = sys.cell().lengths();
     std::vector<TestEntry> tests;
-    for (const dem::TestPlan& p : plans) tests.push_back(write_test(p));
+    for (const dem::TestPlan& p : plans) {
+      tests.push_back(write_test(p));
+    }
     write_run_script(plans);
     write_manifest(tests, sys.particles().size());  // last: an export without it is incomplete
     std::cout << "export lammps: " << tests.size() << " tests, N = " << sys.particles().size()
@@ -145,13 +150,19 @@ class DeckWriter {
  private:
   void prepare_directory() {
     std::error_code ec;
-    if (fs::exists(dir_) && !fs::is_directory(dir_))
+    if (fs::exists(dir_) && !fs::is_directory(dir_)) {
       FailOption("-o", dir_.string() + " exists and is not a directory");
-    if (fs::exists(dir_) && !fs::is_empty(dir_) && !o_.overwrite)
+    }
+    if (fs::exists(dir_) && !fs::is_empty(dir_) && !o_.overwrite) {
       FailOption("-o", dir_.string() + " is not empty (use --overwrite)");
-    if (fs::exists(dir_ / kManifest)) fs::remove(dir_ / kManifest);
+    }
+    if (fs::exists(dir_ / kManifest)) {
+      fs::remove(dir_ / kManifest);
+    }
     fs::create_directories(dir_, ec);
-    if (ec) FailOption("-o", "cannot create " + dir_.string() + ": " + ec.message());
+    if (ec) {
+      FailOption("-o", "cannot create " + dir_.string() + ": " + ec.message());
+    }
   }
 
   void write_model(const dem::System& sys) {
@@ -171,20 +182,25 @@ class DeckWriter {
         << "\"\n"
         << "thermo_style custom step time lx ly lz c_demcal_ke v_demcal_eel\n"
         << "thermo_modify norm no\n";
-    if (!out) throw std::runtime_error("cannot write " + (dir_ / kModelFile).string());
+    if (!out) {
+      throw std::runtime_error("cannot write " + (dir_ / kModelFile).string());
+    }
   }
 
   TestEntry write_test(const dem::TestPlan& plan) {
     TestEntry t;
     t.name = deck_name(plan.name);
-    if (!plan.start.empty()) deck_name(plan.start);
+    if (!plan.start.empty()) {
+      deck_name(plan.start);
+    }
     t.input = "in." + plan.name + ".lammps";
     t.log = "log." + plan.name + ".lammps";
     t.start_data = plan.start.empty() ? "gas.data" : plan.start + ".data";
     const auto it = lengths_.find(plan.start);
-    if (it == lengths_.end())
+    if (it == lengths_.end()) {
       throw std::runtime_error("test '" + plan.name + "' starts from '" + plan.start +
                                "', which no earlier test makes");
+    }
     dem::Vec3 L = it->second;
     std::ofstream out(dir_ / t.input);
     out << "# demcal export lammps: test '" << plan.name << "' (mode " << plan.mode << "), from "
@@ -207,15 +223,19 @@ class DeckWriter {
         e.snapshots = path.snapshot_names;
         e.snapshot_steps = path.snapshot_steps;
         std::string deform;
-        for (int a = 0; a < 3; ++a)
-          if (s->direction[a] != 0.0)
+        for (int a = 0; a < 3; ++a) {
+          if (s->direction[a] != 0.0) {
             deform += std::string(" ") + "xyz"[a] + " trate " + num(-lambda * s->direction[a]);
+          }
+        }
         out << "# d ln L / dt =" << deform << "; exactly " << path.steps
             << " steps (the stop condition applied to the box path)\n";
         begin_stage(out, e);
         std::int64_t at = 0;
         auto run_to = [&](std::int64_t step) {
-          if (step == at) return;
+          if (step == at) {
+            return;
+          }
           out << "fix demcal_deform all deform 1" << deform << " remap x\n"
               << "run " << step - at << "\nunfix demcal_deform\n";
           at = step;
@@ -231,7 +251,9 @@ class DeckWriter {
         cell.set_strain_rates(-lambda * s->direction);
         std::int64_t step = 0;
         for (std::size_t m = 0; m < path.snapshot_steps.size(); ++m) {
-          for (; step < path.snapshot_steps[m]; ++step) cell.advance(dt_);
+          for (; step < path.snapshot_steps[m]; ++step) {
+            cell.advance(dt_);
+          }
           lengths_[path.snapshot_names[m]] = cell.lengths();
         }
         L = path.end_lengths;
@@ -259,7 +281,9 @@ class DeckWriter {
       }
       t.stages.push_back(std::move(e));
     }
-    if (!out) throw std::runtime_error("cannot write " + (dir_ / t.input).string());
+    if (!out) {
+      throw std::runtime_error("cannot write " + (dir_ / t.input).string());
+    }
     return t;
   }
 
@@ -296,12 +320,15 @@ class DeckWriter {
         << "  echo \"run.sh: test $1\"\n"
         << "  $MPIRUN $LMP -in \"in.$1.lammps\" -log \"log.$1.lammps\" -screen none\n"
         << "}\n";
-    for (const dem::TestPlan& p : plans)
+    for (const dem::TestPlan& p : plans) {
       out << "run_test " << shell_word(deck_name(p.name)) << "  # after "
           << (p.start.empty() ? "nothing" : "the test that makes " + p.start) << "\n";
+    }
     out << "echo \"run.sh: done\"\n";
     out.close();
-    if (!out) throw std::runtime_error("cannot write " + path.string());
+    if (!out) {
+      throw std::runtime_error("cannot write " + path.string());
+    }
     fs::permissions(path, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
                     fs::perm_options::add);
   }
@@ -320,8 +347,12 @@ class DeckWriter {
       toml::array stages;
       for (const StageEntry& e : t.stages) {
         toml::array names, steps;
-        for (const std::string& name : e.snapshots) names.push_back(name);
-        for (const std::int64_t step : e.snapshot_steps) steps.push_back(step);
+        for (const std::string& name : e.snapshots) {
+          names.push_back(name);
+        }
+        for (const std::int64_t step : e.snapshot_steps) {
+          steps.push_back(step);
+        }
         stages.push_back(toml::table{{"kind", e.kind},
                                      {"dump", e.dump},
                                      {"steps", e.steps},
@@ -340,7 +371,9 @@ class DeckWriter {
     out << "# Written by demcal export lammps; read by demcal import lammps.\n"
         << toml::toml_formatter(root, kTomlFlags) << "\n";
     out.close();
-    if (!out) throw std::runtime_error("cannot write " + path.string());
+    if (!out) {
+      throw std::runtime_error("cannot write " + path.string());
+    }
   }
 
   const SimulationConfig& config_;
@@ -362,13 +395,15 @@ struct ImportOptions {
 class Manifest {
  public:
   explicit Manifest(const fs::path& dir) : path_((dir / kManifest).string()) {
-    if (!fs::is_directory(dir))
+    if (!fs::is_directory(dir)) {
       throw ConfigError(dir.string() +
                         ": not a directory (expected the folder of a LAMMPS export)");
-    if (!fs::exists(path_))
+    }
+    if (!fs::exists(path_)) {
       throw ConfigError(path_ +
                         ": missing (expected the manifest that demcal export lammps writes "
                         "last; is the export complete?)");
+    }
     try {
       const std::string text = read_text_file(path_, "manifest");
       common::check_toml_text(text, path_);
@@ -380,30 +415,39 @@ class Manifest {
                         ": not valid TOML: " + common::printable(e.description(), 300));
     }
     if (str(table_, "format", "") != kManifestFormat ||
-        integer(table_, "version", "") != kManifestVersion)
+        integer(table_, "version", "") != kManifestVersion) {
       fail("", "format = \"" + std::string(kManifestFormat) +
                    "\" and version = " + std::to_string(kManifestVersion));
+    }
     particles = integer(table_, "particles", "");
     dt = number(table_, "dt", "");
     config = file_name(str(table_, "config", ""), "config");
     sample_thinning = integer(table_, "sample_thinning", "");
     const toml::array* arr = table_["test"].as_array();
-    if (!arr) fail("test", "an array of [[test]] tables");
+    if (!arr) {
+      fail("test", "an array of [[test]] tables");
+    }
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table* t = (*arr)[i].as_table();
       const std::string where = "test[" + std::to_string(i) + "]";
-      if (!t) fail(where, "a table");
+      if (!t) {
+        fail(where, "a table");
+      }
       TestEntry e;
       e.name = name(str(*t, "name", where), where + ".name");
       e.input = file_name(str(*t, "input", where), where + ".input");
       e.log = file_name(str(*t, "log", where), where + ".log");
       e.start_data = file_name(str(*t, "start_data", where), where + ".start_data");
       const toml::array* st = (*t)["stage"].as_array();
-      if (!st) fail(where + ".stage", "an array of [[test.stage]] tables");
+      if (!st) {
+        fail(where + ".stage", "an array of [[test.stage]] tables");
+      }
       for (std::size_t k = 0; k < st->size(); ++k) {
         const std::string w = where + ".stage[" + std::to_string(k) + "]";
         const toml::table* s = (*st)[k].as_table();
-        if (!s) fail(w, "a table");
+        if (!s) {
+          fail(w, "a table");
+        }
         StageEntry se;
         se.kind = str(*s, "kind", w);
         se.dump = file_name(str(*s, "dump", w), w + ".dump");
@@ -411,17 +455,21 @@ class Manifest {
         se.every = integer(*s, "every", w);
         const toml::array* names = (*s)["snapshots"].as_array();
         const toml::array* steps = (*s)["snapshot_steps"].as_array();
-        if (!names || !steps || names->size() != steps->size())
+        if (!names || !steps || names->size() != steps->size()) {
           fail(w, "arrays snapshots and snapshot_steps of equal length");
+        }
         for (std::size_t m = 0; m < names->size(); ++m) {
           const auto n = (*names)[m].value<std::string>();
           const auto v = (*steps)[m].value<std::int64_t>();
-          if (!n || !v) fail(w + ".snapshots", "names and integer steps");
+          if (!n || !v) {
+            fail(w + ".snapshots", "names and integer steps");
+          }
           se.snapshots.push_back(name(*n, w + ".snapshots"));
           se.snapshot_steps.push_back(*v);
         }
-        if ((se.kind == "strain" || se.kind == "relax") && (se.steps < 1 || se.every < 1))
+        if ((se.kind == "strain" || se.kind == "relax") && (se.steps < 1 || se.every < 1)) {
           fail(w, "steps >= 1 and every >= 1");
+        }
         e.stages.push_back(std::move(se));
       }
       tests.push_back(std::move(e));
@@ -441,33 +489,41 @@ class Manifest {
  private:
   std::string str(const toml::table& t, const char* key, const std::string& where) const {
     const auto v = t[key].value<std::string>();
-    if (!v) fail(where.empty() ? key : where + "." + key, "a string");
+    if (!v) {
+      fail(where.empty() ? key : where + "." + key, "a string");
+    }
     return *v;
   }
   // A test or snapshot name of the export: a record name (records/names.hpp).
   std::string name(const std::string& v, const std::string& key) const {
     const std::string why = records::name_problem(v);
-    if (!why.empty())
+    if (!why.empty()) {
       fail(key, "a test or snapshot name, found '" + common::printable(v) + "', which " + why);
+    }
     return v;
   }
   // A file of the export: a plain name inside the export folder, of the record-name characters
   // (so no '/', no leading '.', no "..").
   std::string file_name(const std::string& v, const std::string& key) const {
     const std::string why = records::name_problem(v, 255);
-    if (!why.empty())
+    if (!why.empty()) {
       fail(key, "a plain file name inside the export folder, found '" + common::printable(v) +
                     "', which " + why);
+    }
     return v;
   }
   std::int64_t integer(const toml::table& t, const char* key, const std::string& where) const {
     const auto v = t[key].value<std::int64_t>();
-    if (!v) fail(where.empty() ? key : where + "." + key, "an integer");
+    if (!v) {
+      fail(where.empty() ? key : where + "." + key, "an integer");
+    }
     return *v;
   }
   double number(const toml::table& t, const char* key, const std::string& where) const {
     const auto v = t[key].value<double>();
-    if (!v || !std::isfinite(*v)) fail(where.empty() ? key : where + "." + key, "a number");
+    if (!v || !std::isfinite(*v)) {
+      fail(where.empty() ? key : where + "." + key, "a number");
+    }
     return *v;
   }
 
@@ -479,29 +535,38 @@ class Manifest {
 std::string lammps_version(const fs::path& log) {
   std::ifstream in(log);
   std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("LAMMPS (", 0) == 0) return line;
+  while (std::getline(in, line)) {
+    if (line.rfind("LAMMPS (", 0) == 0) {
+      return line;
+    }
+  }
   return "";
 }
 
 class Importer {
  public:
-  Importer(const ImportOptions& o) : o_(o), dir_(o.input), manifest_(dir_) {}
+  Importer(const ImportOptions& o) : dir_(o.input), manifest_(dir_) {}
 
   records::RunRecord run() {
     const fs::path config_path = dir_ / manifest_.config;
-    if (!fs::exists(config_path))
+    if (!fs::exists(config_path)) {
       throw ConfigError(config_path.string() + ": missing (expected the config the export copied)");
+    }
     config_ = load_simulation_config(config_path.string());
     plans_ = build_test_plans(config_);
     check_manifest();
     records::RunRecord run = run_header(config_);
     std::string host;
     std::ifstream(dir_ / kHostFile) >> host;
-    if (!records::name_problem(host, 128).empty()) host.clear();  // a host name, or unknown
+    if (!records::name_problem(host, 128).empty()) {
+      host.clear();  // a host name, or unknown
+    }
     std::string version;
-    for (const TestEntry& t : manifest_.tests)
-      if (version.empty()) version = lammps_version(dir_ / t.log);
+    for (const TestEntry& t : manifest_.tests) {
+      if (version.empty()) {
+        version = lammps_version(dir_ / t.log);
+      }
+    }
     engine_ = (version.empty() ? std::string("LAMMPS") : version) + ", imported by demcal " +
               kVersion + " from " + dir_.string();
     run.host = (host.empty() ? std::string("unknown") : host) + " (LAMMPS; imported on " +
@@ -509,8 +574,9 @@ class Importer {
     run.parameters["engine.lammps"] = 1.0;
     run.parameters["integration.dt"] = manifest_.dt;  // the step the decks ran with
     run.parameters["export.sample_thinning"] = static_cast<double>(manifest_.sample_thinning);
-    for (std::size_t i = 0; i < plans_.size(); ++i)
+    for (std::size_t i = 0; i < plans_.size(); ++i) {
       run.tests.push_back(import_test(plans_[i], manifest_.tests[i]));
+    }
     run.end_time = utc_now();
     return run;
   }
@@ -518,33 +584,39 @@ class Importer {
  private:
   void check_manifest() {
     const std::string& mp = manifest_.path();
-    if (manifest_.particles != static_cast<std::int64_t>(config_.gas.count))
+    if (manifest_.particles != static_cast<std::int64_t>(config_.gas.count)) {
       throw ConfigError(mp + ": particles = " + std::to_string(manifest_.particles) +
                         ", expected " + std::to_string(config_.gas.count) + " from the config");
+    }
     dem::Gas gas = dem::random_gas(config_.gas);
     const dem::System probe(gas.particles, gas.cell, config_.system);
-    if (std::abs(manifest_.dt - probe.dt()) > 1e-12 * probe.dt())
+    if (std::abs(manifest_.dt - probe.dt()) > 1e-12 * probe.dt()) {
       throw ConfigError(mp + ": dt = " + num(manifest_.dt) + ", expected " + num(probe.dt()) +
                         " from the config");
-    if (manifest_.tests.size() != plans_.size())
+    }
+    if (manifest_.tests.size() != plans_.size()) {
       throw ConfigError(mp + ": " + std::to_string(manifest_.tests.size()) + " tests, expected " +
                         std::to_string(plans_.size()) + " from the config");
+    }
     for (std::size_t i = 0; i < plans_.size(); ++i) {
       const TestEntry& t = manifest_.tests[i];
       const dem::TestPlan& p = plans_[i];
-      if (t.name != p.name)
+      if (t.name != p.name) {
         throw ConfigError(mp + ": test " + std::to_string(i + 1) + " is '" + t.name +
                           "', expected '" + p.name + "' from the config");
-      if (t.stages.size() != p.stages.size())
+      }
+      if (t.stages.size() != p.stages.size()) {
         throw ConfigError(mp + ": test '" + t.name + "' has " + std::to_string(t.stages.size()) +
                           " stages, expected " + std::to_string(p.stages.size()));
+      }
       for (std::size_t k = 0; k < p.stages.size(); ++k) {
         const char* kind = std::holds_alternative<dem::StrainStage>(p.stages[k])  ? "strain"
                            : std::holds_alternative<dem::RelaxStage>(p.stages[k]) ? "relax"
                                                                                   : "snapshot";
-        if (t.stages[k].kind != kind)
+        if (t.stages[k].kind != kind) {
           throw ConfigError(mp + ": test '" + t.name + "' stage " + std::to_string(k + 1) +
                             " is '" + t.stages[k].kind + "', expected '" + kind + "'");
+        }
       }
     }
   }
@@ -552,10 +624,11 @@ class Importer {
   // The state of a frame as a System in a cell with the given reference lengths and strain rates.
   dem::System state(const lammps::DumpFrame& f, const std::string& file, const dem::Vec3& ref,
                     const dem::Vec3& rates) const {
-    if (f.size() != config_.gas.count)
+    if (f.size() != config_.gas.count) {
       throw ConfigError(file + ": frame at step " + std::to_string(f.step) + " has " +
                         std::to_string(f.size()) + " atoms, expected " +
                         std::to_string(config_.gas.count));
+    }
     dem::PeriodicCell cell(f.hi - f.lo);
     cell.set_reference_lengths(ref);
     cell.set_strain_rates(rates);
@@ -582,20 +655,25 @@ class Importer {
   template <class Visit>
   std::size_t for_each_frame(const std::string& name, Visit&& visit) const {
     const std::string path = (dir_ / name).string();
-    if (!fs::exists(path))
+    if (!fs::exists(path)) {
       throw ConfigError(path + ": missing (expected the dump of the LAMMPS run; run run.sh first)");
+    }
     try {
       lammps::DumpReader reader(path);
       lammps::DumpFrame f;
       std::size_t n = 0;
       std::int64_t prev = -1;
       while (reader.next(f)) {
-        if (n > 0 && f.step == prev) continue;
+        if (n > 0 && f.step == prev) {
+          continue;
+        }
         prev = f.step;
         ++n;
         visit(f);
       }
-      if (n == 0) throw ConfigError(path + ": expected at least one frame, found none");
+      if (n == 0) {
+        throw ConfigError(path + ": expected at least one frame, found none");
+      }
       return n;
     } catch (const ConfigError&) {
       throw;
@@ -608,9 +686,10 @@ class Importer {
   lammps::DumpFrame single_frame(const std::string& name) const {
     lammps::DumpFrame one;
     const std::size_t n = for_each_frame(name, [&](const lammps::DumpFrame& f) { one = f; });
-    if (n != 1)
+    if (n != 1) {
       throw ConfigError((dir_ / name).string() + ": expected one frame, found " +
                         std::to_string(n));
+    }
     return one;
   }
 
@@ -621,9 +700,10 @@ class Importer {
     std::int64_t offset = 0;  // absolute step of the stage's start
     if (!plan.start.empty()) {
       const auto it = snapshot_steps_.find(plan.start);
-      if (it == snapshot_steps_.end())
+      if (it == snapshot_steps_.end()) {
         throw ConfigError(manifest_.path() + ": test '" + plan.name + "' starts from '" +
                           plan.start + "', which no earlier test made");
+      }
       offset = it->second;
     }
     const std::int64_t first_step = offset;
@@ -636,7 +716,9 @@ class Importer {
       const StageEntry& e = entry.stages[k];
       const std::string file = (dir_ / e.dump).string();
       if (const auto* snap = std::get_if<dem::SnapshotStage>(&plan.stages[k])) {
-        if (!last) throw ConfigError(file + ": a snapshot before any stage ran");
+        if (!last) {
+          throw ConfigError(file + ": a snapshot before any stage ran");
+        }
         dem::System s = state(single_frame(e.dump), file, *ref, dem::Vec3::Zero());
         s.set_time(last->time(), last->steps());
         rec.snapshots.push_back(to_snapshot(snap->name, s));
@@ -646,10 +728,11 @@ class Importer {
       const auto* strain = std::get_if<dem::StrainStage>(&plan.stages[k]);
       const double lambda = strain ? strain->scale() : 0.0;
       const dem::Vec3 rates = strain ? dem::Vec3(-lambda * strain->direction) : dem::Vec3::Zero();
-      if (strain)
+      if (strain) {
         max_rate = std::max(
             max_rate, lambda * std::max(std::abs(strain->direction.sum()),
                                         dem::deviatoric_invariant_diagonal(strain->direction)));
+      }
       // The sample points: the test's start (stage 0 only), multiples of `every` before the
       // stage's end, then the end. A frame is checked and measured once the next one shows
       // whether it is the last; later stages drop the copy of the previous stage's end that
@@ -657,10 +740,14 @@ class Importer {
       std::optional<lammps::DumpFrame> pending;
       // The box follows the stage's path exactly: L_start exp(rate step dt), to round-off.
       std::optional<dem::Vec3> stage_box;
-      if (last) stage_box = last->cell().lengths();
+      if (last) {
+        stage_box = last->cell().lengths();
+      }
       auto check_box = [&](const lammps::DumpFrame& f, const std::string& where) {
         const dem::Vec3 box = f.hi - f.lo;
-        if (!stage_box) stage_box = box;
+        if (!stage_box) {
+          stage_box = box;
+        }
         for (int a = 0; a < 3; ++a) {
           const double expected =
               (*stage_box)[a] * std::exp(rates[a] * static_cast<double>(f.step) * dt);
@@ -679,22 +766,28 @@ class Importer {
       std::size_t index = 0;
       auto take = [&](const lammps::DumpFrame& f, bool is_last) {
         ++index;
-        if (!is_last && f.step != next)
+        if (!is_last && f.step != next) {
           throw ConfigError(file + ": frame " + std::to_string(index) + " at step " +
                             std::to_string(f.step) + ", expected step " + std::to_string(next));
-        if (is_last && strain && f.step != e.steps)
+        }
+        if (is_last && strain && f.step != e.steps) {
           throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
                             ", expected " + std::to_string(e.steps) +
                             " (the stage's end; truncated dump?)");
-        if (is_last && !strain && (f.step < 1 || f.step > e.steps))
+        }
+        if (is_last && !strain && (f.step < 1 || f.step > e.steps)) {
           throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
                             ", expected the relaxation's end in 1.." + std::to_string(e.steps));
-        if (is_last && (f.step > next || f.step <= previous))
+        }
+        if (is_last && (f.step > next || f.step <= previous)) {
           throw ConfigError(file + ": last frame at step " + std::to_string(f.step) +
                             ", expected a frame at step " + std::to_string(next) +
                             " before it (frames missing?)");
+        }
         check_box(f, file);
-        if (!ref) ref = f.hi - f.lo;  // strains are measured from the test's start
+        if (!ref) {
+          ref = f.hi - f.lo;  // strains are measured from the test's start
+        }
         const bool first = k == 0 && f.step == 0;
         dem::System s = state(f, file, *ref, first ? dem::Vec3::Zero() : rates);
         const std::int64_t step = offset + f.step;
@@ -705,21 +798,27 @@ class Importer {
         last.emplace(std::move(s));
       };
       for_each_frame(e.dump, [&](const lammps::DumpFrame& f) {
-        if (k > 0 && f.step == 0 && !pending && index == 0) return;
-        if (pending) take(*pending, false);
+        if (k > 0 && f.step == 0 && !pending && index == 0) {
+          return;
+        }
+        if (pending) {
+          take(*pending, false);
+        }
         pending = f;
       });
-      if (!pending)
+      if (!pending) {
         throw ConfigError(file + ": expected frames after step 0, found none (truncated dump?)");
+      }
       take(*pending, true);
       const std::int64_t end = pending->step;
       // Snapshots at volume-fraction crossings.
       for (std::size_t m = 0; m < e.snapshots.size(); ++m) {
         const std::string name = e.snapshots[m] + ".snap.dump";
         const lammps::DumpFrame f = single_frame(name);
-        if (f.step != e.snapshot_steps[m])
+        if (f.step != e.snapshot_steps[m]) {
           throw ConfigError((dir_ / name).string() + ": frame at step " + std::to_string(f.step) +
                             ", expected step " + std::to_string(e.snapshot_steps[m]));
+        }
         check_box(f, (dir_ / name).string());
         dem::System s = state(f, (dir_ / name).string(), *ref, rates);
         const std::int64_t step = offset + f.step;
@@ -744,12 +843,15 @@ class Importer {
       // A snapshot stage right after this one stores the same state under its own name.
       const bool named_next = k + 1 < plan.stages.size() &&
                               std::holds_alternative<dem::SnapshotStage>(plan.stages[k + 1]);
-      if (!named_next)
+      if (!named_next) {
         rec.snapshots.push_back(to_snapshot(
             plan.name + ".stage" + std::to_string(k + 1) + "." + dem::stage_label(plan.stages[k]),
             *last));
+      }
     }
-    if (!last) throw ConfigError(manifest_.path() + ": test '" + plan.name + "' has no stages");
+    if (!last) {
+      throw ConfigError(manifest_.path() + ": test '" + plan.name + "' has no stages");
+    }
     rec.snapshots.push_back(to_snapshot(plan.name + ".end", *last));
     rec.complete = true;
     const double pressure =
@@ -765,13 +867,14 @@ class Importer {
       std::cerr << "demcal: warning: " << w << "\n";
       all += (all.empty() ? "" : "\n") + w;
     }
-    if (!all.empty()) rec.strings["warnings"] = all;
+    if (!all.empty()) {
+      rec.strings["warnings"] = all;
+    }
     std::cout << "import lammps: " << plan.name << ": " << rec.series.rows() << " samples, "
               << offset - first_step << " steps\n";
     return rec;
   }
 
-  const ImportOptions& o_;
   fs::path dir_;
   Manifest manifest_;
   SimulationConfig config_;
@@ -781,8 +884,9 @@ class Importer {
 };
 
 void run_import(const ImportOptions& o) {
-  if (fs::exists(o.output) && !o.overwrite)
+  if (fs::exists(o.output) && !o.overwrite) {
     FailOption("-o", o.output + " exists (use --overwrite)");
+  }
   const OutputLock lock(o.output);
   Importer importer(o);
   const records::RunRecord run = importer.run();

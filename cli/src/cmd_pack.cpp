@@ -24,18 +24,23 @@ struct PackOptions {
 
 void run_pack(const PackOptions& o) {
   namespace fs = std::filesystem;
-  if (fs::exists(o.output) && !o.overwrite)
+  if (fs::exists(o.output) && !o.overwrite) {
     FailOption("-o", o.output + " exists (use --overwrite)");
+  }
   std::error_code same;
-  if (fs::equivalent(o.input, o.output, same))
+  if (fs::equivalent(o.input, o.output, same)) {
     FailOption("-o", "the output must not be the input file " + o.input);
+  }
   const OutputLock lock(o.output);
   records::RunRecord run = records::read_run(o.input, RecordReadOptions(o.max_memory));
   std::size_t dropped = 0, kept = 0;
   if (!o.all_snapshots) {
     std::set<std::string> starts;
-    for (const auto& t : run.tests)
-      if (!t.start_state.empty()) starts.insert(t.start_state);
+    for (const auto& t : run.tests) {
+      if (!t.start_state.empty()) {
+        starts.insert(t.start_state);
+      }
+    }
     for (auto& t : run.tests) {
       const auto before = t.snapshots.size();
       std::erase_if(t.snapshots,
@@ -50,7 +55,9 @@ void run_pack(const PackOptions& o) {
   records::write_run(run, o.output, w);
   std::cout << "pack: " << o.input << " -> " << o.output << " (" << fs::file_size(o.input) << " -> "
             << fs::file_size(o.output) << " bytes";
-  if (!o.all_snapshots) std::cout << "; kept " << kept << " start snapshots, dropped " << dropped;
+  if (!o.all_snapshots) {
+    std::cout << "; kept " << kept << " start snapshots, dropped " << dropped;
+  }
   std::cout << ")\n";
 }
 

@@ -34,7 +34,9 @@ void RunReport(const ReportCommandOptions& o) {
   ro.png = !o.no_png;
   ro.svg = !o.no_svg;
   std::string error;
-  if (!ro.IsValid(&error)) throw ConfigError(error);
+  if (!ro.IsValid(&error)) {
+    throw ConfigError(error);
+  }
   const OutputLock lock(ro.output_dir);
   ro.records_sha256 = calibration::Sha256File(o.records);
   const records::RunRecord run = records::read_run(o.records, RecordReadOptions(o.max_memory));
@@ -46,8 +48,9 @@ void RunReport(const ReportCommandOptions& o) {
     std::cout << summary.FullReport();
   } else {
     // The page shows them too; with -q they still reach the terminal.
-    for (const std::string& w : summary.warnings)
+    for (const std::string& w : summary.warnings) {
       std::cerr << "demcal: warning: report: " << w << "\n";
+    }
   }
 }
 

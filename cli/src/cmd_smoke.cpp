@@ -50,13 +50,17 @@ void run_smoke(const SmokeOptions& o) {
   const double rate = o.rate_tc / groups.smallest.contact_time;  // volumetric, compression
   sys.mutable_cell().set_strain_rates(dem::Vec3::Constant(-rate / 3.0));
   print_state("gas", dem::measure(sys));
-  while (dem::volume_fraction(sys.particles(), sys.cell()) < o.nu_target) sys.run(100);
+  while (dem::volume_fraction(sys.particles(), sys.cell()) < o.nu_target) {
+    sys.run(100);
+  }
   print_state("compressed", dem::measure(sys));
   sys.mutable_cell().set_strain_rates(dem::Vec3::Zero());
   for (int k = 0; k < 200; ++k) {
     sys.run(500);
     const dem::Measurements m = dem::measure(sys);
-    if (m.kinetic_energy < 1e-6 * m.elastic_energy) break;
+    if (m.kinetic_energy < 1e-6 * m.elastic_energy) {
+      break;
+    }
   }
   const dem::Measurements m = dem::measure(sys);
   print_state("relaxed", m);

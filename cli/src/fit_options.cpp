@@ -22,8 +22,12 @@ std::vector<std::string> SplitList(const std::string& text) {
     const std::size_t comma = text.find(',', start);
     const std::string part =
         text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    if (!part.empty()) out.push_back(part);
-    if (comma == std::string::npos) break;
+    if (!part.empty()) {
+      out.push_back(part);
+    }
+    if (comma == std::string::npos) {
+      break;
+    }
     start = comma + 1;
   }
   return out;
@@ -41,14 +45,18 @@ bool IsListOption(const std::string& name) {
 // "max_inertial_number" -> "--max-inertial-number".
 std::string OptionName(const std::string& key) {
   std::string name = "--";
-  for (const char ch : key) name += ch == '_' ? '-' : ch;
+  for (const char ch : key) {
+    name += ch == '_' ? '-' : ch;
+  }
   return name;
 }
 
 // "--max-inertial-number" -> "max_inertial_number".
 std::string KeyName(const std::string& option) {
   std::string key;
-  for (const char ch : option.substr(2)) key += ch == '-' ? '_' : ch;
+  for (const char ch : option.substr(2)) {
+    key += ch == '-' ? '_' : ch;
+  }
   return key;
 }
 
@@ -104,8 +112,12 @@ void AddFitOptions(CLI::App& cmd, FitCliOptions& o) {
 }
 
 void MarkCommandLineSources(const CLI::App& cmd, FitCliOptions& o) {
-  if (cmd.count("--max-inertial-number") > 0) o.max_inertial_number_source = "command line";
-  if (cmd.count("--max-kinetic-ratio") > 0) o.max_kinetic_ratio_source = "command line";
+  if (cmd.count("--max-inertial-number") > 0) {
+    o.max_inertial_number_source = "command line";
+  }
+  if (cmd.count("--max-kinetic-ratio") > 0) {
+    o.max_kinetic_ratio_source = "command line";
+  }
 }
 
 void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string& config_source,
@@ -123,8 +135,9 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
     if (opt == nullptr) {
       std::vector<std::string> keys;
       for (const CLI::Option* cand : app.get_options()) {
-        if (!cand->get_lnames().empty())
+        if (!cand->get_lnames().empty()) {
           keys.push_back(KeyName(std::string("--") + cand->get_lnames().front()));
+        }
       }
       const std::string best = common::nearest_key(s.key, keys);
       fail("unknown fit option (the keys are the options of demcal fit, with _ for -" +
@@ -132,17 +145,27 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
     }
     std::vector<std::string> args;       // the command line of this one option
     if (opt->get_expected_max() == 0) {  // a flag
-      if (!s.is_boolean)
+      if (!s.is_boolean) {
         fail(std::string("got \"") + s.values.front() + "\", expected true or false");
-      if (s.values.front() == "true") args.push_back(name);
+      }
+      if (s.values.front() == "true") {
+        args.push_back(name);
+      }
     } else {
-      if (s.is_boolean)
+      if (s.is_boolean) {
         fail(std::string("got ") + s.values.front() + ", expected " + opt->get_description());
-      if (s.is_array && !IsListOption(name)) fail("got an array, expected a single value");
-      if (s.is_array && s.values.empty()) fail("got an empty array, expected at least one value");
+      }
+      if (s.is_array && !IsListOption(name)) {
+        fail("got an array, expected a single value");
+      }
+      if (s.is_array && s.values.empty()) {
+        fail("got an empty array, expected at least one value");
+      }
       std::string joined;
       for (const std::string& v : s.values) {
-        if (!joined.empty()) joined += ',';
+        if (!joined.empty()) {
+          joined += ',';
+        }
         joined += v;
       }
       args = {name, joined};
@@ -154,8 +177,12 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
       fail(e.what());
     }
     where[name] = label;
-    if (name == "--max-inertial-number") o.max_inertial_number_source = config_source + " [fit]";
-    if (name == "--max-kinetic-ratio") o.max_kinetic_ratio_source = config_source + " [fit]";
+    if (name == "--max-inertial-number") {
+      o.max_inertial_number_source = config_source + " [fit]";
+    }
+    if (name == "--max-kinetic-ratio") {
+      o.max_kinetic_ratio_source = config_source + " [fit]";
+    }
   }
   o.context = config_source + ": fit";
   o.name_of = [where, config_source](const std::string& option) {
@@ -172,7 +199,9 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   s.anisotropy_modes = SplitList(o.anisotropy_modes);
   s.branch = o.branch;
   s.nu_margin = o.nu_margin;
-  if (o.nu_c_guess > 0.0) s.nu_c_guess = o.nu_c_guess;
+  if (o.nu_c_guess > 0.0) {
+    s.nu_c_guess = o.nu_c_guess;
+  }
   s.jammed_p_star = o.jammed_p_star;
   s.max_inertial_number = o.max_inertial_number;
   s.max_kinetic_ratio = o.max_kinetic_ratio;
@@ -184,17 +213,22 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   s.fabric_column = o.fabric_column;
 
   const auto w = dcal::ParseWeighting(o.weighting);
-  if (!w)
+  if (!w) {
     FailOption(name("--weighting"), "expected relative or absolute, got \"" + o.weighting + "\"");
+  }
   const auto aw = dcal::ParseWeighting(o.anisotropy_weighting);
   if (!aw) {
     FailOption(name("--anisotropy-weighting"),
                "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
   }
   const auto loss = dcal::ParseLoss(o.loss);
-  if (!loss) FailOption(name("--loss"), "expected none, huber or cauchy, got \"" + o.loss + "\"");
+  if (!loss) {
+    FailOption(name("--loss"), "expected none, huber or cauchy, got \"" + o.loss + "\"");
+  }
   const auto crit = dcal::ParseCriterion(o.criterion);
-  if (!crit) FailOption(name("--criterion"), "expected aic or bic, got \"" + o.criterion + "\"");
+  if (!crit) {
+    FailOption(name("--criterion"), "expected aic or bic, got \"" + o.criterion + "\"");
+  }
   const auto alg = dcal::ParseGlobalAlgorithm(o.global_algorithm);
   if (!alg) {
     FailOption(name("--global-algorithm"),
@@ -218,7 +252,9 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
     solver->global.enabled = o.global == "on";
     solver->global.algorithm = *alg;
     solver->global.seed = o.seed;
-    if (o.global_evaluations > 0) solver->global.max_evaluations = o.global_evaluations;
+    if (o.global_evaluations > 0) {
+      solver->global.max_evaluations = o.global_evaluations;
+    }
   }
   const auto q = SplitList(o.quantities);
   for (const auto& n : q) {
@@ -239,7 +275,9 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
     CLI::App app;
     FitCliOptions table;
     AddFitOptions(app, table);
-    if (app.get_option_no_throw(option) != nullptr) FailOption(name(option), error);
+    if (app.get_option_no_throw(option) != nullptr) {
+      FailOption(name(option), error);
+    }
     throw ConfigError(o.context.empty() ? error : o.context + ": " + error);
   }
   return c;
@@ -247,12 +285,16 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
 
 dc::ModelParameters InitialParameters(const FitCliOptions& o) {
   dc::ModelParameters params;
-  if (!o.initial.empty()) params = dc::ReadParameterFile(o.initial);
+  if (!o.initial.empty()) {
+    params = dc::ReadParameterFile(o.initial);
+  }
   for (const auto& entry : o.fix) {
     for (const auto& item : SplitList(entry)) {
       const auto eq = item.find('=');
       const std::string n = item.substr(0, eq);
-      if (params.Index(n) < 0) FailOption(o.name_of("--fix"), "no parameter named '" + n + "'");
+      if (params.Index(n) < 0) {
+        FailOption(o.name_of("--fix"), "no parameter named '" + n + "'");
+      }
       dc::Parameter& p = params.at(n);
       if (eq != std::string::npos) {
         p.value = ParseNumber(std::string_view(item).substr(eq + 1), o.name_of("--fix") + " " + n);
@@ -262,7 +304,9 @@ dc::ModelParameters InitialParameters(const FitCliOptions& o) {
   }
   for (const auto& entry : o.free) {
     for (const auto& n : SplitList(entry)) {
-      if (params.Index(n) < 0) FailOption(o.name_of("--free"), "no parameter named '" + n + "'");
+      if (params.Index(n) < 0) {
+        FailOption(o.name_of("--free"), "no parameter named '" + n + "'");
+      }
       params.at(n).fixed = false;
     }
   }

@@ -48,8 +48,11 @@ inline std::uint64_t ParseByteSize(std::string_view text, const std::string& opt
                                                                    {"MiB", 1048576.0},
                                                                    {"GiB", 1073741824.0},
                                                                    {"TiB", 1099511627776.0}};
-  for (const auto& [name, factor] : kUnits)
-    if (unit == name) scale = factor;
+  for (const auto& [name, factor] : kUnits) {
+    if (unit == name) {
+      scale = factor;
+    }
+  }
   const std::string_view number = text.substr(0, text.size() - unit.size());
   double v = 0.0;
   const auto res = std::from_chars(number.data(), number.data() + number.size(), v);
@@ -65,7 +68,9 @@ inline std::uint64_t ParseByteSize(std::string_view text, const std::string& opt
 // The reading options of a records file from --max-memory ("" for the default budget).
 inline records::ReadOptions RecordReadOptions(const std::string& max_memory) {
   records::ReadOptions o;
-  if (!max_memory.empty()) o.max_bytes = ParseByteSize(max_memory, "--max-memory");
+  if (!max_memory.empty()) {
+    o.max_bytes = ParseByteSize(max_memory, "--max-memory");
+  }
   return o;
 }
 

@@ -20,13 +20,16 @@ std::string utc_now() {
 
 std::string host_name() {
   char buf[256] = {0};
-  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  if (gethostname(buf, sizeof buf - 1) != 0) {
+    return "unknown";
+  }
   return buf;
 }
 
 records::RunRecord run_header(const SimulationConfig& config) {
-  if (!(config.system.dt > 0.0))
+  if (!(config.system.dt > 0.0)) {
     throw std::logic_error("run_header: the config's time step is not resolved");
+  }
   const double r_min = config.gas.radii.r_min();
   const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const dem::Material& m = config.system.material;
@@ -199,25 +202,31 @@ records::TestRecord empty_record(const dem::TestPlan& plan) {
   rec.name = plan.name;
   // The engine's mode string as the schema's (std::invalid_argument if the schema lacks it).
   rec.mode = std::string(records::to_string(records::parse_mode(plan.mode)));
-  for (int k = 0; k < 3; ++k) rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
+  for (int k = 0; k < 3; ++k) {
+    rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
+  }
   rec.start_state = plan.start;
   std::string stages;
-  for (const dem::Stage& st : plan.stages)
+  for (const dem::Stage& st : plan.stages) {
     stages += (stages.empty() ? "" : "; ") + dem::stage_label(st);
+  }
   rec.strings["stages"] = stages;
   add_standard_columns(rec.series);
   return rec;
 }
 
 void add_standard_columns(records::SeriesTable& table) {
-  for (const records::ColumnSpec& c : records::kStandardColumns) table.add_column(c.column);
+  for (const records::ColumnSpec& c : records::kStandardColumns) {
+    table.add_column(c.column);
+  }
 }
 
 std::vector<double> standard_row(const dem::Sample& s) {
   std::vector<double> row;
   row.reserve(records::kStandardColumns.size());
-  for (const records::ColumnSpec& c : records::kStandardColumns)
+  for (const records::ColumnSpec& c : records::kStandardColumns) {
     row.push_back(column_value(c.column, s));
+  }
   return row;
 }
 
@@ -246,10 +255,11 @@ records::Snapshot to_snapshot(const std::string& name, const dem::System& sys) {
 }
 
 dem::System from_snapshot(const records::Snapshot& s, const dem::SystemOptions& options) {
-  if (s.density != options.material.density)
+  if (s.density != options.material.density) {
     throw std::runtime_error("snapshot '" + s.name + "' was made with density " +
                              std::to_string(s.density) + ", the config has " +
                              std::to_string(options.material.density));
+  }
   dem::Particles p;
   for (std::size_t i = 0; i < s.radius.size(); ++i) {
     p.add(s.x[i], s.y[i], s.z[i], s.radius[i], s.density);
@@ -279,9 +289,10 @@ void store_cursor(const dem::Cursor& c, std::map<std::string, double>& n) {
 dem::Cursor load_cursor(const std::map<std::string, double>& n, const std::string& test) {
   auto get = [&](const char* key) {
     const auto it = n.find(key);
-    if (it == n.end())
+    if (it == n.end()) {
       throw std::runtime_error("interrupted test '" + test + "' has no '" + key +
                                "' in its numbers; cannot resume it");
+    }
     return it->second;
   };
   dem::Cursor c;

@@ -10,7 +10,7 @@ void raise_config_error(const common::TomlError& e) {
 
 TableReader::TableReader(const toml::table* table, std::string prefix, std::string source,
                          toml::source_region region)
-    : common::TableReader(table, std::move(prefix), std::move(source), region,
+    : common::TableReader(table, std::move(prefix), std::move(source), std::move(region),
                           &raise_config_error) {}
 
 TableReader::TableReader(common::TableReader reader) : common::TableReader(std::move(reader)) {}
@@ -21,7 +21,9 @@ TableReader TableReader::table(const std::string& key) {
 
 std::vector<TableReader> TableReader::tables(const std::string& key) {
   std::vector<TableReader> out;
-  for (common::TableReader& t : common::TableReader::tables(key)) out.push_back(TableReader(t));
+  for (common::TableReader& t : common::TableReader::tables(key)) {
+    out.push_back(TableReader(t));
+  }
   return out;
 }
 
