@@ -22,7 +22,9 @@ std::uint64_t rotl(std::uint64_t x, int k) {
 }  // namespace
 
 Random::Random(std::uint64_t seed) {
-  for (auto& s : s_) s = splitmix64(seed);
+  for (auto& s : s_) {
+    s = splitmix64(seed);
+  }
 }
 
 std::uint64_t Random::next() {
@@ -43,36 +45,55 @@ double Random::uniform() {
 
 bool RadiusDistribution::IsValid(std::string* error) const {
   if (!(std::isfinite(mean) && mean > 0.0)) {
-    if (error) *error = "radii.mean must be finite and > 0";
+    if (error) {
+      *error = "radii.mean must be finite and > 0";
+    }
     return false;
   }
   if (!(std::isfinite(width_ratio) && width_ratio >= 1.0)) {
-    if (error) *error = "radii.width_ratio (r_max / r_min) must be finite and >= 1";
+    if (error) {
+      *error = "radii.width_ratio (r_max / r_min) must be finite and >= 1";
+    }
     return false;
   }
   return true;
 }
 
 bool GasOptions::IsValid(std::string* error) const {
-  if (!radii.IsValid(error)) return false;
+  if (!radii.IsValid(error)) {
+    return false;
+  }
   auto fail = [error](const std::string& msg) {
-    if (error) *error = msg;
+    if (error) {
+      *error = msg;
+    }
     return false;
   };
-  if (count < 2) return fail("gas.count must be at least 2");
-  if (!(volume_fraction > 0.0 && volume_fraction <= 0.45))
+  if (count < 2) {
+    return fail("gas.count must be at least 2");
+  }
+  if (!(volume_fraction > 0.0 && volume_fraction <= 0.45)) {
     return fail("gas.volume_fraction must be in (0, 0.45] (random insertion jams above)");
-  if (!(density > 0.0 && std::isfinite(density))) return fail("gas.density must be > 0");
-  for (int k = 0; k < 3; ++k)
-    if (!(aspect[k] > 0.0 && std::isfinite(aspect[k])))
+  }
+  if (!(density > 0.0 && std::isfinite(density))) {
+    return fail("gas.density must be > 0");
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!(aspect[k] > 0.0 && std::isfinite(aspect[k]))) {
       return fail("gas.aspect entries must be finite and > 0");
-  if (max_attempts_per_particle < 1) return fail("gas.max_attempts_per_particle must be >= 1");
+    }
+  }
+  if (max_attempts_per_particle < 1) {
+    return fail("gas.max_attempts_per_particle must be >= 1");
+  }
   return true;
 }
 
 Gas random_gas(const GasOptions& o) {
   std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  if (!o.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
   Random rng(o.seed);
   const double r_min = o.radii.r_min(), r_max = o.radii.r_max();
   std::vector<double> radii(o.count);
@@ -91,12 +112,20 @@ Gas random_gas(const GasOptions& o) {
 
   // Insertion grid with cells no smaller than the largest contact distance 2 r_max.
   std::array<int, 3> nc{};
-  for (int k = 0; k < 3; ++k)
+  for (int k = 0; k < 3; ++k) {
     nc[static_cast<std::size_t>(k)] = std::max(1, static_cast<int>(L[k] / (2.0 * r_max)));
+  }
   std::vector<std::vector<std::uint32_t>> grid(static_cast<std::size_t>(nc[0]) * nc[1] * nc[2]);
   auto cell_of = [&](const Vec3& x, int k) {
     const int c = static_cast<int>(x[k] / L[k] * nc[static_cast<std::size_t>(k)]);
     return std::clamp(c, 0, nc[static_cast<std::size_t>(k)] - 1);
+  };
+  // Index in grid of the cell (x, y, z), each in [0, nc), computed in std::size_t.
+  auto grid_index = [&nc](int x, int y, int z) {
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(nc[1]) +
+            static_cast<std::size_t>(y)) *
+               static_cast<std::size_t>(nc[0]) +
+           static_cast<std::size_t>(x);
   };
 
   Particles p;
@@ -107,13 +136,13 @@ Gas random_gas(const GasOptions& o) {
       const Vec3 x(rng.uniform() * L.x(), rng.uniform() * L.y(), rng.uniform() * L.z());
       const int cx = cell_of(x, 0), cy = cell_of(x, 1), cz = cell_of(x, 2);
       bool overlap = false;
-      for (int a = -1; a <= 1 && !overlap; ++a)
-        for (int b = -1; b <= 1 && !overlap; ++b)
+      for (int a = -1; a <= 1 && !overlap; ++a) {
+        for (int b = -1; b <= 1 && !overlap; ++b) {
           for (int c = -1; c <= 1 && !overlap; ++c) {
             const int zz = ((cz + a) % nc[2] + nc[2]) % nc[2];
             const int yy = ((cy + b) % nc[1] + nc[1]) % nc[1];
             const int xx = ((cx + c) % nc[0] + nc[0]) % nc[0];
-            for (std::uint32_t j : grid[static_cast<std::size_t>((zz * nc[1] + yy) * nc[0] + xx)]) {
+            for (std::uint32_t j : grid[grid_index(xx, yy, zz)]) {
               const Vec3 d = cell.minimum_image(x - Vec3(p.x[j], p.y[j], p.z[j]));
               const double reach = r + p.radius[j];
               if (d.squaredNorm() < reach * reach) {
@@ -122,9 +151,10 @@ Gas random_gas(const GasOptions& o) {
               }
             }
           }
+        }
+      }
       if (!overlap) {
-        grid[static_cast<std::size_t>((cz * nc[1] + cy) * nc[0] + cx)].push_back(
-            static_cast<std::uint32_t>(p.size()));
+        grid[grid_index(cx, cy, cz)].push_back(static_cast<std::uint32_t>(p.size()));
         p.add(x.x(), x.y(), x.z(), r, o.density);
         placed = true;
       }

@@ -28,10 +28,14 @@ double deviatoric_invariant_diagonal(const Vec3& d) {
 double solid_volume(const Particles& p) {
   // Summed in sorted order: the result does not depend on the particle order.
   std::vector<double> v(p.radius.size());
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = sphere_volume(p.radius[i]);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    v[i] = sphere_volume(p.radius[i]);
+  }
   std::sort(v.begin(), v.end());
   double sum = 0.0;
-  for (double x : v) sum += x;
+  for (double x : v) {
+    sum += x;
+  }
   return sum;
 }
 
@@ -41,8 +45,9 @@ double volume_fraction(const Particles& p, const PeriodicCell& cell) {
 
 double kinetic_energy(const Particles& p) {
   double e = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i)
+  for (std::size_t i = 0; i < p.size(); ++i) {
     e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+  }
   return e;
 }
 
@@ -67,7 +72,9 @@ std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
     ++start[i + 1];
     ++start[j + 1];
   }
-  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    start[i + 1] += start[i];
+  }
   {
     std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
     for (const auto& [i, j] : pairs) {
@@ -77,18 +84,21 @@ std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
   }
   std::vector<char> removed(n, 0);
   std::vector<std::uint32_t> stack;
-  for (std::uint32_t i = 0; i < n; ++i)
+  for (std::uint32_t i = 0; i < n; ++i) {
     if (count[i] < 4) {
       removed[i] = 1;
       stack.push_back(i);
     }
+  }
   std::size_t total = stack.size();
   while (!stack.empty()) {
     const std::uint32_t i = stack.back();
     stack.pop_back();
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
       const std::uint32_t j = adj[k];
-      if (removed[j]) continue;
+      if (removed[j]) {
+        continue;
+      }
       if (--count[j] < 4) {
         removed[j] = 1;
         stack.push_back(j);

@@ -10,7 +10,9 @@ namespace demcal::dem {
 namespace {
 
 bool fail(std::string* error, const std::string& msg) {
-  if (error) *error = msg;
+  if (error) {
+    *error = msg;
+  }
   return false;
 }
 
@@ -35,58 +37,86 @@ StrainStage volumetric(const std::string& label, const Vec3& dir, double rate, d
 
 bool ProgrammeOptions::IsValid(double nu_init, std::string* error) const {
   const auto& p = prepare;
-  if (!(p.nu_0 > nu_init && p.nu_0 < 1.0))
+  if (!(p.nu_0 > nu_init && p.nu_0 < 1.0)) {
     return fail(error, "prepare.nu_0 = " + num(p.nu_0) +
                            ": expected a value in (nu_init = " + num(nu_init) + ", 1)");
-  if (!p.volumetric_rate.is_set()) return fail(error, "prepare.volumetric_rate must be > 0");
+  }
+  if (!p.volumetric_rate.is_set()) {
+    return fail(error, "prepare.volumetric_rate must be > 0");
+  }
   std::string e;
-  if (!p.relax.IsValid(&e)) return fail(error, "prepare." + e);
+  if (!p.relax.IsValid(&e)) {
+    return fail(error, "prepare." + e);
+  }
   if (iso.enabled) {
-    if (!(iso.nu_max > p.nu_0 && iso.nu_max < 1.0))
+    if (!(iso.nu_max > p.nu_0 && iso.nu_max < 1.0)) {
       return fail(error, "iso.nu_max = " + num(iso.nu_max) +
                              ": expected a value in (prepare.nu_0 = " + num(p.nu_0) + ", 1)");
-    if (!(iso.nu_min > 0.0 && iso.nu_min < iso.nu_max))
+    }
+    if (!(iso.nu_min > 0.0 && iso.nu_min < iso.nu_max)) {
       return fail(error, "iso.nu_min = " + num(iso.nu_min) +
                              ": expected a value in (0, iso.nu_max = " + num(iso.nu_max) + ")");
-    if (!iso.volumetric_rate.is_set()) return fail(error, "iso.volumetric_rate must be > 0");
+    }
+    if (!iso.volumetric_rate.is_set()) {
+      return fail(error, "iso.volumetric_rate must be > 0");
+    }
     std::set<std::string> names;
     for (double v : iso.snapshots) {
-      if (!(v > iso.nu_min && v <= iso.nu_max))
+      if (!(v > iso.nu_min && v <= iso.nu_max)) {
         return fail(error, "iso.snapshots: " + num(v) + " is outside (iso.nu_min = " +
                                num(iso.nu_min) + ", iso.nu_max = " + num(iso.nu_max) + ")");
-      if (!names.insert(snapshot_name("iso", v)).second)
+      }
+      if (!names.insert(snapshot_name("iso", v)).second) {
         return fail(error, "iso.snapshots: " + num(v) +
                                " repeats another entry to 3 decimals (snapshot names use 3)");
+      }
     }
   } else if (!iso.snapshots.empty() && !deviatoric.modes.empty()) {
     return fail(error, "deviatoric tests start from iso.snapshots, but iso.enabled = false");
   }
   if (uni.enabled) {
-    if (!(uni.nu_max > p.nu_0 && uni.nu_max < 1.0))
+    if (!(uni.nu_max > p.nu_0 && uni.nu_max < 1.0)) {
       return fail(error, "uni.nu_max = " + num(uni.nu_max) +
                              ": expected a value in (prepare.nu_0 = " + num(p.nu_0) + ", 1)");
-    if (!uni.rate.is_set()) return fail(error, "uni.rate must be > 0");
+    }
+    if (!uni.rate.is_set()) {
+      return fail(error, "uni.rate must be > 0");
+    }
   }
-  for (const std::string& m : deviatoric.modes)
-    if (m != "d2" && m != "d3")
+  for (const std::string& m : deviatoric.modes) {
+    if (m != "d2" && m != "d3") {
       return fail(error, "deviatoric.modes: '" + m + "' is not a mode; expected \"d2\" or \"d3\"");
+    }
+  }
   if (!deviatoric.modes.empty()) {
-    if (!(deviatoric.eps_dev > 0.0 && deviatoric.eps_dev <= 2.0))
+    if (!(deviatoric.eps_dev > 0.0 && deviatoric.eps_dev <= 2.0)) {
       return fail(error, "deviatoric.eps_dev = " + num(deviatoric.eps_dev) + ": expected (0, 2]");
-    if (!deviatoric.deviatoric_rate.is_set())
+    }
+    if (!deviatoric.deviatoric_rate.is_set()) {
       return fail(error, "deviatoric.deviatoric_rate must be > 0");
-    if (!deviatoric.relax.IsValid(&e)) return fail(error, "deviatoric." + e);
+    }
+    if (!deviatoric.relax.IsValid(&e)) {
+      return fail(error, "deviatoric." + e);
+    }
   }
   std::set<std::string> custom_names;
   for (const CustomTest& c : custom) {
     const std::string where = "custom test '" + c.name + "': ";
-    if (c.name.empty() || c.name.find('/') != std::string::npos)
+    if (c.name.empty() || c.name.find('/') != std::string::npos) {
       return fail(error, "custom test: name must be non-empty and contain no '/'");
-    if (!custom_names.insert(c.name).second) return fail(error, where + "name used twice");
-    if (!c.direction.allFinite() || c.direction.isZero())
+    }
+    if (!custom_names.insert(c.name).second) {
+      return fail(error, where + "name used twice");
+    }
+    if (!c.direction.allFinite() || c.direction.isZero()) {
       return fail(error, where + "direction must be three finite numbers, not all zero");
-    if (!c.rate.is_set()) return fail(error, where + "rate must be > 0");
-    if (!(c.target > 0.0)) return fail(error, where + "target must be > 0");
+    }
+    if (!c.rate.is_set()) {
+      return fail(error, where + "rate must be > 0");
+    }
+    if (!(c.target > 0.0)) {
+      return fail(error, where + "target must be > 0");
+    }
   }
   return true;
 }
@@ -140,7 +170,9 @@ std::vector<TestPlan> build_programme(const ProgrammeOptions& o, double tc) {
   }
   for (const CustomTest& c : o.custom) {
     TestPlan t{c.name, "custom", c.direction, c.start, {}};
-    if (c.relax_first) t.stages.push_back(o.deviatoric.relax);
+    if (c.relax_first) {
+      t.stages.push_back(o.deviatoric.relax);
+    }
     StrainStage s;
     s.label = "strain";
     s.direction = c.direction;

@@ -8,13 +8,16 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace demcal::dem {
 
 namespace {
 
 bool fail(std::string* error, const std::string& msg) {
-  if (error) *error = msg;
+  if (error) {
+    *error = msg;
+  }
   return false;
 }
 
@@ -46,45 +49,64 @@ double StrainStage::scale() const {
 
 bool StrainStage::IsValid(std::string* error) const {
   const std::string where = "stage '" + label + "': ";
-  if (!direction.allFinite() || direction.isZero())
+  if (!direction.allFinite() || direction.isZero()) {
     return fail(error, where + "direction must be finite and not zero");
-  if (!(std::isfinite(rate) && rate > 0.0))
+  }
+  if (!(std::isfinite(rate) && rate > 0.0)) {
     return fail(error, where + "rate must be finite and > 0 (the sign comes from the direction)");
-  if (measure == RateMeasure::kVolumetric && std::abs(direction.sum()) < 1e-12)
+  }
+  if (measure == RateMeasure::kVolumetric && std::abs(direction.sum()) < 1e-12) {
     return fail(error, where +
                            "a volumetric rate needs a direction that changes the volume; use a "
                            "deviatoric rate for volume-conserving directions");
-  if (measure == RateMeasure::kDeviatoric && deviatoric_invariant_diagonal(direction) < 1e-12)
+  }
+  if (measure == RateMeasure::kDeviatoric && deviatoric_invariant_diagonal(direction) < 1e-12) {
     return fail(error, where + "a deviatoric rate needs a direction with a deviatoric part");
-  if (!(std::isfinite(target) && target > 0.0))
+  }
+  if (!(std::isfinite(target) && target > 0.0)) {
     return fail(error, where + "target must be finite and > 0");
-  if (stop == StopKind::kVolumeFraction && !(target < 1.0))
+  }
+  if (stop == StopKind::kVolumeFraction && !(target < 1.0)) {
     return fail(error, where + "target volume fraction must be in (0, 1)");
-  if (stop == StopKind::kVolumeFraction && std::abs(direction.sum()) < 1e-12)
+  }
+  if (stop == StopKind::kVolumeFraction && std::abs(direction.sum()) < 1e-12) {
     return fail(error, where + "a volume-conserving direction cannot reach a volume fraction");
-  if (!snapshot_at_nu.empty() && snapshot_prefix.empty())
+  }
+  if (!snapshot_at_nu.empty() && snapshot_prefix.empty()) {
     return fail(error, where + "snapshot_at_nu needs a snapshot_prefix");
+  }
   return true;
 }
 
 bool RelaxStage::IsValid(std::string* error) const {
-  if (!(std::isfinite(tolerance) && tolerance > 0.0))
+  if (!(std::isfinite(tolerance) && tolerance > 0.0)) {
     return fail(error, "relax: tolerance must be finite and > 0");
-  if (max_steps < 1) return fail(error, "relax: max_steps must be >= 1");
-  if (check_every < 1) return fail(error, "relax: check_every must be >= 1");
+  }
+  if (max_steps < 1) {
+    return fail(error, "relax: max_steps must be >= 1");
+  }
+  if (check_every < 1) {
+    return fail(error, "relax: check_every must be >= 1");
+  }
   return true;
 }
 
 bool SamplingOptions::IsValid(std::string* error) const {
-  if (every_steps < 1) return fail(error, "sampling.every_steps must be >= 1");
-  if (!(std::isfinite(every_strain) && every_strain >= 0.0))
+  if (every_steps < 1) {
+    return fail(error, "sampling.every_steps must be >= 1");
+  }
+  if (!(std::isfinite(every_strain) && every_strain >= 0.0)) {
     return fail(error, "sampling.every_strain must be finite and >= 0 (0: use every_steps)");
-  if (!(std::isfinite(max_overlap) && max_overlap > 0.0))
+  }
+  if (!(std::isfinite(max_overlap) && max_overlap > 0.0)) {
     return fail(error, "max_overlap must be finite and > 0 (a fraction of the mean radius)");
-  if (!(std::isfinite(max_kinetic_energy) && max_kinetic_energy > 0.0))
+  }
+  if (!(std::isfinite(max_kinetic_energy) && max_kinetic_energy > 0.0)) {
     return fail(error, "max_kinetic_energy must be finite and > 0 (a multiple of N 1/2 k <r>^2)");
-  if (checkpoint_every_samples < 0)
+  }
+  if (checkpoint_every_samples < 0) {
     return fail(error, "sampling.checkpoint_every_samples must be >= 0 (0: no checkpoints)");
+  }
   return true;
 }
 
@@ -103,7 +125,9 @@ std::string stage_label(const Stage& s) {
 
 double deviatoric_sign(const Mat3& a, const Vec3& d) {
   const Mat3 dd = deviator_of(d);
-  if (dd.norm() < 1e-12) return 1.0;
+  if (dd.norm() < 1e-12) {
+    return 1.0;
+  }
   const Mat3 da = a - Mat3::Identity() * (a.trace() / 3.0);
   return (da.cwiseProduct(dd).sum() >= 0.0) ? 1.0 : -1.0;
 }
@@ -124,7 +148,9 @@ class StageGoal {
         marks_(s.snapshot_at_nu) {
     // Sorted in the order the stage crosses them.
     std::sort(marks_.begin(), marks_.end());
-    if (!compress_) std::reverse(marks_.begin(), marks_.end());
+    if (!compress_) {
+      std::reverse(marks_.begin(), marks_.end());
+    }
   }
 
   // Throws when a volume-fraction target lies behind the start; `where` names the stage.
@@ -187,7 +213,9 @@ class StageGoal {
                               : s_.target;
     // At most 2^62 steps (no run gets there): a tiny rate must not overflow the conversion.
     double steps = 2.0 * needed / (lambda * dt);
-    if (!(steps < 0x1p62)) steps = 0x1p62;
+    if (!(steps < 0x1p62)) {
+      steps = 0x1p62;
+    }
     return static_cast<std::int64_t>(steps) + 10;
   }
 
@@ -211,9 +239,10 @@ class StageGoal {
 }  // namespace
 
 std::int64_t strain_sample_every(const SamplingOptions& sampling, double lambda, double dt) {
-  if (sampling.every_strain > 0.0)
+  if (sampling.every_strain > 0.0) {
     return std::max<std::int64_t>(
         1, static_cast<std::int64_t>(std::llround(sampling.every_strain / (lambda * dt))));
+  }
   return sampling.every_steps;
 }
 
@@ -221,7 +250,9 @@ StrainStagePath strain_stage_path(const StrainStage& s, const Vec3& start_length
                                   double solid_volume, double dt) {
   const std::string where = "stage '" + s.label + "'";
   std::string error;
-  if (!s.IsValid(&error)) throw std::runtime_error(where + ": " + error);
+  if (!s.IsValid(&error)) {
+    throw std::runtime_error(where + ": " + error);
+  }
   const StageGoal goal(s, start_lengths, solid_volume);
   goal.check_start(where);
   const double lambda = s.scale();
@@ -241,7 +272,9 @@ StrainStagePath strain_stage_path(const StrainStage& s, const Vec3& start_length
       path.end_lengths = cell.lengths();
       return path;
     }
-    if (k > cap) goal.fail_cap(where, k, lambda, dt);
+    if (k > cap) {
+      goal.fail_cap(where, k, lambda, dt);
+    }
   }
 }
 
@@ -278,12 +311,16 @@ class Runner {
     for (; c.stage < plan_.stages.size(); ++c.stage) {
       if (!c.started) {
         // Strains of a test are measured from its start state.
-        if (c.stage == 0) sys_.mutable_cell().set_reference_to_current();
+        if (c.stage == 0) {
+          sys_.mutable_cell().set_reference_to_current();
+        }
         c.started = true;
         c.stage_start_step = sys_.steps();
         c.stage_start_lengths = sys_.cell().lengths();
         c.snapshots_taken = 0;
-        if (c.stage == 0) sample(c, 0.0);
+        if (c.stage == 0) {
+          sample(c, 0.0);
+        }
       }
       const Stage& st = plan_.stages[c.stage];
       bool done = true;
@@ -294,8 +331,12 @@ class Runner {
       } else {
         obs_.on_snapshot(std::get<SnapshotStage>(st).name, sys_);
       }
-      if (!done) return false;
-      if (!std::holds_alternative<SnapshotStage>(st)) obs_.on_stage_end(c.stage, sys_);
+      if (!done) {
+        return false;
+      }
+      if (!std::holds_alternative<SnapshotStage>(st)) {
+        obs_.on_stage_end(c.stage, sys_);
+      }
       c.started = false;
     }
     sys_.mutable_cell().set_strain_rates(Vec3::Zero());
@@ -390,13 +431,17 @@ class Runner {
     obs_.on_progress(p);
     const std::int64_t ck = sampling_.checkpoint_every_samples;
     const bool stop = obs_.should_stop();
-    if (stop || (ck > 0 && (k / every) % ck == 0)) obs_.on_checkpoint(sys_, c);
+    if (stop || (ck > 0 && (k / every) % ck == 0)) {
+      obs_.on_checkpoint(sys_, c);
+    }
     return !stop;
   }
 
   bool strain(const StrainStage& s, Cursor& c) {
     std::string error;
-    if (!s.IsValid(&error)) throw std::runtime_error(where(c) + ": " + error);
+    if (!s.IsValid(&error)) {
+      throw std::runtime_error(where(c) + ": " + error);
+    }
     const double lambda = s.scale();
     const double dt = sys_.dt();
     const StageGoal goal(s, c.stage_start_lengths, solid_volume_);
@@ -416,8 +461,9 @@ class Runner {
         ahead.advance(dt);
         const std::int64_t k = k0 + ++m;
         if (goal.crossed(ahead.lengths(), c.snapshots_taken) ||
-            goal.reached(ahead.lengths(), k, lambda, dt) || k > cap || k % every == 0)
+            goal.reached(ahead.lengths(), k, lambda, dt) || k > cap || k % every == 0) {
           break;
+        }
       }
       sys_.run(m);
       const std::int64_t k = sys_.steps() - c.stage_start_step;
@@ -430,15 +476,20 @@ class Runner {
         sample(c, lambda);
         return true;
       }
-      if (k > cap) goal.fail_cap(where(c), k, lambda, dt);
-      if (k % every == 0 && !regular_sample(c, k, every, lambda, goal.progress(L, k, lambda, dt)))
+      if (k > cap) {
+        goal.fail_cap(where(c), k, lambda, dt);
+      }
+      if (k % every == 0 && !regular_sample(c, k, every, lambda, goal.progress(L, k, lambda, dt))) {
         return false;
+      }
     }
   }
 
   bool relax(const RelaxStage& r, Cursor& c) {
     std::string error;
-    if (!r.IsValid(&error)) throw std::runtime_error(where(c) + ": " + error);
+    if (!r.IsValid(&error)) {
+      throw std::runtime_error(where(c) + ": " + error);
+    }
     sys_.mutable_cell().set_strain_rates(Vec3::Zero());
     const double floor = static_cast<double>(sys_.particles().size()) * 0.5 *
                          sys_.material().stiffness * std::pow(1e-4 * sys_.r_mean(), 2);
@@ -466,8 +517,9 @@ class Runner {
       }
       if (k % every == 0 &&
           !regular_sample(c, k, every, 0.0,
-                          static_cast<double>(k) / static_cast<double>(r.max_steps)))
+                          static_cast<double>(k) / static_cast<double>(r.max_steps))) {
         return false;
+      }
     }
   }
 
@@ -484,9 +536,11 @@ class Runner {
 bool run_test(const TestPlan& plan, System& sys, const SamplingOptions& sampling,
               TestObserver& observer, Cursor cursor) {
   std::string error;
-  if (!sampling.IsValid(&error)) throw std::invalid_argument(error);
+  if (!sampling.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
   Runner runner(plan, sys, sampling, observer);
-  return runner.run(cursor);
+  return runner.run(std::move(cursor));
 }
 
 }  // namespace demcal::dem
