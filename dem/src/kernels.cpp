@@ -177,7 +177,9 @@ template <CentralContactLaw Law, bool Halo, bool Masked>
       const std::uint32_t q_next = q0 + m;
       for (; i < i_end && offsets[i + 1] <= q_next; ++i) {
         const std::uint32_t e = offsets[i + 1];
-        if (e == offsets[i]) continue;  // no pairs
+        if (e == offsets[i]) {
+          continue;  // no pairs
+        }
         fx[i] += ax[e - 1 - q0];
         fy[i] += ay[e - 1 - q0];
         fz[i] += az[e - 1 - q0];
@@ -200,15 +202,17 @@ template <CentralContactLaw Law>
                                                            const ForceTargets& out) {
   const bool masked = in.offsets[i_end] - in.offsets[i_begin] >= in.masked_from_pairs;
   if (out.hx != nullptr) {
-    if (masked)
+    if (masked) {
       contact_forces<Law, true, true>(in, law, i_begin, i_end, out);
-    else
+    } else {
       contact_forces<Law, true, false>(in, law, i_begin, i_end, out);
+    }
   } else {
-    if (masked)
+    if (masked) {
       contact_forces<Law, false, true>(in, law, i_begin, i_end, out);
-    else
+    } else {
       contact_forces<Law, false, false>(in, law, i_begin, i_end, out);
+    }
   }
 }
 
@@ -295,8 +299,9 @@ DEMCAL_KERNEL_CLONES
 double kick_drift(const MotionArrays& a, std::size_t i_begin, std::size_t i_end, double dt,
                   const double stretch[3], const double lengths[3], const BuildFractions& s0,
                   double allowance, double damping, bool finish_kick) {
-  if (finish_kick)
+  if (finish_kick) {
     return advance<true, true>(a, i_begin, i_end, dt, stretch, lengths, &s0, allowance, damping);
+  }
   return advance<true, false>(a, i_begin, i_end, dt, stretch, lengths, &s0, allowance, damping);
 }
 
@@ -313,8 +318,9 @@ namespace {
   static_assert(kSearchGroup == 8);
 #if defined(__SSE2__)
   unsigned mask = 0;
-  for (unsigned t = 0; t < kSearchGroup; t += 2)
+  for (unsigned t = 0; t < kSearchGroup; t += 2) {
     mask |= static_cast<unsigned>(_mm_movemask_pd(_mm_load_pd(flags + t))) << t;
+  }
   return mask;
 #else
   unsigned mask = 0;
@@ -341,7 +347,7 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
   // index) reuses them: the cells it could drop are a superset, and the few candidates j < i
   // left in are rejected by the index test, so the partners found are the same.
   // (q, q_end) of at most two runs (a row wraps around at most once) in each of the 3 x 3 rows.
-  std::array<std::uint32_t, 2 * 2 * 9> runs;
+  std::array<std::uint32_t, std::size_t{36}> runs;  // 2 runs x (q, q_end) x 9 rows
   std::size_t n_runs = 0;
   std::uint32_t runs_cell = std::numeric_limits<std::uint32_t>::max();
   for (std::size_t i = i_begin; i < i_end; ++i) {
@@ -354,22 +360,26 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
     if (c != runs_cell) {
       runs_cell = c;
       n_runs = 0;
-      const int* wx = s.wrapped[0] + 3 * (c % nx);
-      const int* wy = s.wrapped[1] + 3 * (c / nx % ny);
-      const int* wz = s.wrapped[2] + 3 * (c / nx / ny);
+      const int* wx = s.wrapped[0] + std::size_t{3} * (c % nx);
+      const int* wy = s.wrapped[1] + std::size_t{3} * (c / nx % ny);
+      const int* wz = s.wrapped[2] + std::size_t{3} * (c / nx / ny);
       for (int a = 0; a < s.noff[2]; ++a) {
         for (int b = 0; b < s.noff[1]; ++b) {
           const std::uint32_t row =
               (static_cast<std::uint32_t>(wz[a]) * ny + static_cast<std::uint32_t>(wy[b])) * nx;
           for (int k = 0; k < s.noff[0];) {
             int e = k + 1;
-            while (e < s.noff[0] && wx[e] == wx[e - 1] + 1) ++e;
+            while (e < s.noff[0] && wx[e] == wx[e - 1] + 1) {
+              ++e;
+            }
             // A cell holds its particles in increasing index order: the run's leading cells with
             // no particle beyond i are dropped at once (whole rows, in about half the stencil,
             // once the particles are sorted).
             while (k < e) {
               const std::uint32_t cell = row + static_cast<std::uint32_t>(wx[k]);
-              if (start[cell + 1] > start[cell] && bindex[start[cell + 1] - 1] > i) break;
+              if (start[cell + 1] > start[cell] && bindex[start[cell + 1] - 1] > i) {
+                break;
+              }
               ++k;
             }
             const std::uint32_t q_end = start[row + static_cast<std::uint32_t>(wx[e - 1]) + 1];
@@ -410,7 +420,9 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
         // About one candidate in twenty is taken: visit the set bits of each group's mask.
         for (std::uint32_t g = 0; g < m; g += kSearchGroup) {
           unsigned mask = group_mask(take + g);
-          if (m - g < kSearchGroup) mask &= (1u << (m - g)) - 1u;
+          if (m - g < kSearchGroup) {
+            mask &= (1u << (m - g)) - 1u;
+          }
           while (mask != 0) {
             found[count++] = bindex[q + g + static_cast<unsigned>(std::countr_zero(mask))];
             mask &= mask - 1;
@@ -428,7 +440,9 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
     for (std::size_t a = first + 1; a < out.size(); ++a) {
       const std::uint32_t v = out[a];
       std::size_t b = a;
-      for (; b > first && out[b - 1] > v; --b) out[b] = out[b - 1];
+      for (; b > first && out[b - 1] > v; --b) {
+        out[b] = out[b - 1];
+      }
       out[b] = v;
     }
     counts[i] = static_cast<std::uint32_t>(out.size() - first);

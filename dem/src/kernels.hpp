@@ -188,7 +188,9 @@ void find_partners(const PartnerSearch& s, std::size_t i_begin, std::size_t i_en
 template <class F>
 double max_over_ranges(std::span<const std::size_t> bounds, F&& f) {
   const std::size_t nt = bounds.size() - 1;
-  if (nt <= 1) return f(bounds.front(), bounds.back());
+  if (nt <= 1) {
+    return f(bounds.front(), bounds.back());
+  }
   double worst = -std::numeric_limits<double>::infinity();
   const int threads = static_cast<int>(nt);
 #pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)

@@ -37,7 +37,9 @@ int cell_coordinate(double s, int nc) {
 // the pair count changes by a little from build to build.
 template <class T>
 void resize_with_slack(std::vector<T>& v, std::size_t n) {
-  if (v.capacity() < n) v.reserve(n + n / 8);
+  if (v.capacity() < n) {
+    v.reserve(n + n / 8);
+  }
   v.resize(n);
 }
 
@@ -50,7 +52,9 @@ double fractional(double x, double inv_l) {
 // e rounded to a float no larger than e (e >= 0).
 float float_at_most(double e) {
   float f = static_cast<float>(e);
-  if (static_cast<double>(f) > e) f = std::nextafter(f, 0.0f);
+  if (static_cast<double>(f) > e) {
+    f = std::nextafter(f, 0.0f);
+  }
   return f;
 }
 
@@ -62,7 +66,7 @@ void NeighborList::grow_skins(const Particles& p, const PeriodicCell& cell) {
     extra_.assign(n, 0.0f);
     return;
   }
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
   const double half = 0.5 * skin_;
   const double from = kSkinGrowthFrom * half, most = (kMaxHalfSkin - 1.0) * half;
@@ -80,7 +84,7 @@ void NeighborList::grow_skins(const Particles& p, const PeriodicCell& cell) {
 
 void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
   const std::size_t n = p.size();
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   r_max_ = n ? *std::max_element(p.radius.begin(), p.radius.end()) : 0.0;
   const double cutoff = 2.0 * r_max_ + skin_;
   for (int k = 0; k < 3; ++k) {
@@ -94,7 +98,9 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
   }
 
   std::array<int, 3>& nc = nc_;
-  for (int k = 0; k < 3; ++k) nc[static_cast<std::size_t>(k)] = static_cast<int>(L[k] / cutoff);
+  for (int k = 0; k < 3; ++k) {
+    nc[static_cast<std::size_t>(k)] = static_cast<int>(L[k] / cutoff);
+  }
   const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
   const Vec3 inv_l(1.0 / L.x(), 1.0 / L.y(), 1.0 / L.z());
 
@@ -114,12 +120,15 @@ void NeighborList::bin(const Particles& p, const PeriodicCell& cell) {
     particle_cell_[i] = c;
     ++cell_start_[c + 1];
   }
-  for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  for (std::size_t c = 0; c < ncell; ++c) {
+    cell_start_[c + 1] += cell_start_[c];
+  }
   // The particles in cell order, padded like the search's binned positions (build()).
   binned_index_.assign(n + detail::kSearchGroup, 0);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     binned_index_[fill[particle_cell_[i]]++] = static_cast<std::uint32_t>(i);
+  }
 }
 
 std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const PeriodicCell& cell) {
@@ -132,7 +141,7 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   // ranges of an engine with T threads are slabs whose only neighbours in the other ranges sit
   // in one or two boundary layers, contiguous in memory (a Morton curve scatters them: two
   // threads were slower than one with it).
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   std::array<int, 3> axis{0, 1, 2};  // fastest to slowest; ties keep x faster than y than z
   std::stable_sort(axis.begin(), axis.end(), [&L](int a, int b) { return L[a] < L[b]; });
   std::array<std::size_t, 3> stride{};  // of each axis's cell coordinate in the row index
@@ -150,12 +159,16 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
   }
   std::vector<std::size_t> order;
   order.reserve(p.size());
-  for (const std::uint32_t c : cell_of_row)
-    for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q)
+  for (const std::uint32_t c : cell_of_row) {
+    for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
       order.push_back(binned_index_[q]);
+    }
+  }
   // In the new order, for the build that follows the permutation.
   std::vector<float> extra(order.size());
-  for (std::size_t k = 0; k < order.size(); ++k) extra[k] = extra_[order[k]];
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    extra[k] = extra_[order[k]];
+  }
   extra_.swap(extra);
   extra_set_ = true;
   return order;
@@ -163,16 +176,19 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const P
 
 void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threads,
                          std::span<const std::size_t> search_ranges) {
-  if (!extra_set_ || extra_.size() != p.size()) grow_skins(p, cell);
+  if (!extra_set_ || extra_.size() != p.size()) {
+    grow_skins(p, cell);
+  }
   extra_set_ = false;
   bin(p, cell);
   const std::size_t n = p.size();
   // Capped with these radii, just below r_max - r_i, so that r_i + e_i <= r_max whatever order
   // the extra skins came in.
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     extra_[i] = std::min(extra_[i], float_at_most((r_max_ - p.radius[i]) * (1.0 - 0x1p-20)));
+  }
   const std::array<int, 3> noff = fold_stencil();
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   pad_binned(n);
   const detail::PartnerSearch search{binned_x_.data(),
                                      binned_y_.data(),
@@ -211,23 +227,29 @@ void NeighborList::build(const Particles& p, const PeriodicCell& cell, int threa
   detail::advise_huge_pages(neighbors_);
   detail::advise_huge_pages(firsts_);
   detail::advise_huge_pages(contact_);
-  for (const auto* s0 : {&sx0_, &sy0_, &sz0_}) detail::advise_huge_pages(*s0);
+  for (const auto* s0 : {&sx0_, &sy0_, &sz0_}) {
+    detail::advise_huge_pages(*s0);
+  }
   detail::advise_huge_pages(extra_);
 }
 
 std::array<int, 3> NeighborList::fold_stencil() {
   std::array<std::array<int, 3>, 3> off{};
   std::array<int, 3> noff{};
-  for (std::size_t k = 0; k < 3; ++k) noff[k] = stencil(nc_[k], off[k]);
+  for (std::size_t k = 0; k < 3; ++k) {
+    noff[k] = stencil(nc_[k], off[k]);
+  }
   // wrapped_[k][3 c + a]: the a-th stencil neighbour of cell coordinate c along axis k, folded
   // periodically (a table, so the search makes no integer divisions).
   for (std::size_t k = 0; k < 3; ++k) {
     const int nc = nc_[k];
     wrapped_[k].resize(3 * static_cast<std::size_t>(nc));
-    for (int c = 0; c < nc; ++c)
-      for (int a = 0; a < 3; ++a)
-        wrapped_[k][static_cast<std::size_t>(3 * c + a)] =
+    for (int c = 0; c < nc; ++c) {
+      for (int a = 0; a < 3; ++a) {
+        wrapped_[k][3 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a)] =
             (c + off[k][static_cast<std::size_t>(a)] + nc) % nc;
+      }
+    }
   }
   return noff;
 }
@@ -260,7 +282,9 @@ void NeighborList::copy_binned(const Particles& p, std::size_t lo, std::size_t h
 
 void NeighborList::size_list() {
   const std::size_t n = offsets_.size() - 1;
-  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    offsets_[i + 1] += offsets_[i];
+  }
   resize_with_slack(neighbors_, offsets_[n]);
   resize_with_slack(firsts_, offsets_[n]);
   resize_with_slack(contact_, offsets_[n]);
@@ -287,7 +311,9 @@ void NeighborList::search_in_parallel(const Particles& p, const detail::PartnerS
 #pragma omp parallel num_threads(static_cast <int>(nt))
   {
 #pragma omp for schedule(static)
-    for (std::size_t t = 0; t < nt; ++t) copy_binned(p, lo_of(t), lo_of(t + 1));
+    for (std::size_t t = 0; t < nt; ++t) {
+      copy_binned(p, lo_of(t), lo_of(t + 1));
+    }
 #pragma omp for schedule(static)
     for (std::size_t t = 0; t < nt; ++t) {
       // Filled as a vector on this thread's stack and swapped back (keeping the capacity): the
@@ -310,14 +336,14 @@ void NeighborList::search_in_parallel(const Particles& p, const detail::PartnerS
 }
 
 double NeighborList::displacement_allowance(const PeriodicCell& cell) const {
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const double lambda_min = (L.array() / build_lengths_.array()).minCoeff();
   return 0.5 * skin_ - std::max(0.0, 1.0 - lambda_min) * (r_max_ + 0.5 * skin_);
 }
 
 double NeighborList::max_excess2(const Particles& p, const PeriodicCell& cell,
                                  std::span<const std::size_t> ranges) const {
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const double l[3] = {L.x(), L.y(), L.z()};
   const double c = displacement_allowance(cell);
   const detail::BuildFractions s0{sx0_.data(), sy0_.data(), sz0_.data(), extra_.data()};
@@ -338,7 +364,9 @@ std::size_t bytes(const std::vector<T>& v) {
 
 std::size_t NeighborList::list_bytes() const {
   std::size_t b = bytes(offsets_) + bytes(neighbors_) + bytes(firsts_) + bytes(contact_);
-  for (const auto& v : part_) b += bytes(v);
+  for (const auto& v : part_) {
+    b += bytes(v);
+  }
   return b;
 }
 

@@ -28,22 +28,31 @@ void Particles::add(double px, double py, double pz, double r, double density) {
   mass.push_back(m);
   inv_mass.push_back(1.0 / m);
   if (rotating_) {
-    for (auto* a : rotational_arrays()) a->push_back(0.0);
+    for (auto* a : rotational_arrays()) {
+      a->push_back(0.0);
+    }
     inv_inertia.back() = solid_sphere_inverse_inertia(m, r);
   }
 }
 
 void Particles::enable_rotation() {
-  if (rotating_) return;
+  if (rotating_) {
+    return;
+  }
   rotating_ = true;
   const std::size_t n = size();
-  for (auto* a : rotational_arrays()) a->assign(n, 0.0);
-  for (std::size_t i = 0; i < n; ++i)
+  for (auto* a : rotational_arrays()) {
+    a->assign(n, 0.0);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
     inv_inertia[i] = solid_sphere_inverse_inertia(mass[i], radius[i]);
+  }
 }
 
 void Particles::clear_forces() {
-  for (auto* a : {&fx, &fy, &fz, &tx, &ty, &tz}) std::fill(a->begin(), a->end(), 0.0);
+  for (auto* a : {&fx, &fy, &fz, &tx, &ty, &tz}) {
+    std::fill(a->begin(), a->end(), 0.0);
+  }
 }
 
 void Particles::kick_rotation(double h) {
@@ -58,12 +67,19 @@ void Particles::kick_rotation(double h) {
 void Particles::permute(const std::vector<std::size_t>& order) {
   auto apply = [&order](std::vector<double>& a) {
     std::vector<double> b(a.size());
-    for (std::size_t k = 0; k < order.size(); ++k) b[k] = a[order[k]];
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      b[k] = a[order[k]];
+    }
     a.swap(b);
   };
-  for (auto* a : arrays()) apply(*a);
-  if (rotating_)
-    for (auto* a : rotational_arrays()) apply(*a);
+  for (auto* a : arrays()) {
+    apply(*a);
+  }
+  if (rotating_) {
+    for (auto* a : rotational_arrays()) {
+      apply(*a);
+    }
+  }
 }
 
 }  // namespace demcal::dem

@@ -8,7 +8,7 @@ namespace demcal::dem::detail {
 
 ForceKernelInput kernel_input(const Particles& p, const PeriodicCell& cell,
                               const NeighborList& list, std::uint32_t masked_from_pairs) {
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   return {p.x.data(),
           p.y.data(),
@@ -68,7 +68,9 @@ void ForcePhases::contacts(const ForceKernelInput& in, std::size_t t, Part part,
   }
   // Every reaction in place for the last range and for the halo-free runs of the others (their
   // pairs without the partner test).
-  const auto [f, in_place] = targets(t);
+  const std::pair<ForceTargets, ForceTargets> both = targets(t);
+  const ForceTargets& f = both.first;
+  const ForceTargets& in_place = both.second;
   // The sums without the branch for all parts of a long range, or for none.
   ForceKernelInput whole = in;
   whole.masked_from_pairs = in.offsets[hi] - in.offsets[lo] >= in.masked_from_pairs
@@ -76,14 +78,19 @@ void ForcePhases::contacts(const ForceKernelInput& in, std::size_t t, Part part,
                                 : std::numeric_limits<std::uint32_t>::max();
   const auto& free_runs = schedule.halo_free_runs(t);  // none for the last range
   auto kernel = [&](std::size_t u, std::size_t v, const ForceTargets& to) {
-    if (u < v)
+    if (u < v) {
       add_contact_forces(whole, law, static_cast<std::uint32_t>(u), static_cast<std::uint32_t>(v),
                          to);
+    }
   };
   auto add = [&](std::size_t a, std::size_t b) {
     for (const auto& [r0, r1] : free_runs) {
-      if (r1 <= a) continue;
-      if (r0 >= b) break;
+      if (r1 <= a) {
+        continue;
+      }
+      if (r0 >= b) {
+        break;
+      }
       const std::size_t u = std::max(a, r0), v = std::min(b, r1);
       kernel(a, u, f);
       kernel(u, v, in_place);
@@ -92,7 +99,9 @@ void ForcePhases::contacts(const ForceKernelInput& in, std::size_t t, Part part,
     kernel(a, b, f);
   };
   const auto [e0, e1] = schedule.early_range(t);
-  if (part != Part::kRest) add(e0, e1);
+  if (part != Part::kRest) {
+    add(e0, e1);
+  }
   if (part != Part::kEarly) {
     add(lo, e0);
     add(e1, hi);
@@ -115,24 +124,34 @@ void ForcePhases::halo_sums(std::size_t t, bool then_kick, bool zero) const {
     const auto first = std::lower_bound(touched.begin(), touched.end(), lo);
     for (auto q = first; q != touched.end() && *q < hi; ++q) {
       const std::uint32_t i = *q;
-      for (double* a : written) prefetch_for_write(a + i);
+      for (double* a : written) {
+        prefetch_for_write(a + i);
+      }
       p.fx[i] += hx[i];
       p.fy[i] += hy[i];
       p.fz[i] += hz[i];
-      if (zero) hx[i] = hy[i] = hz[i] = 0.0;
+      if (zero) {
+        hx[i] = hy[i] = hz[i] = 0.0;
+      }
     }
   }
-  if (then_kick) kick(motion_arrays(p), lo, hi, dt);
+  if (then_kick) {
+    kick(motion_arrays(p), lo, hi, dt);
+  }
 }
 
 void ForcePhases::clear_halo(std::size_t s) const {
   const std::size_t n = p.size();
   double* h = halo.data() + 3 * n * s;
-  for (const std::uint32_t j : schedule.halo_partners(s)) h[j] = h[n + j] = h[2 * n + j] = 0.0;
+  for (const std::uint32_t j : schedule.halo_partners(s)) {
+    h[j] = h[n + j] = h[2 * n + j] = 0.0;
+  }
 }
 
 void ForcePhases::clear_halos() const {
-  for (std::size_t s = 0; s + 1 < schedule.threads(); ++s) clear_halo(s);
+  for (std::size_t s = 0; s + 1 < schedule.threads(); ++s) {
+    clear_halo(s);
+  }
 }
 
 // ---- Waiting on the other threads
@@ -185,7 +204,9 @@ StretchEnd ThreadStep::run(std::int64_t n, std::int64_t steps, const PeriodicCel
 }
 
 void ThreadStep::drop_forces() const {
-  if (team_) phases_.clear_halos();
+  if (team_) {
+    phases_.clear_halos();
+  }
 }
 
 void ThreadStep::thread_steps(std::size_t t) {
@@ -194,14 +215,20 @@ void ThreadStep::thread_steps(std::size_t t) {
     halo_sums(th);
     kick_drift_boundary(th);
     kick_drift_rest(th);
-    if (!team_ && decide_rebuild(th)) return;
+    if (!team_ && decide_rebuild(th)) {
+      return;
+    }
     // A team computes the contact forces ahead of the decision, while the other threads finish
     // their kick-drift; if the step needs a new list, they are dropped.
     const ForceKernelInput in = kernel_input(e_.p, th.cell, e_.list, e_.masked_from_pairs);
     contacts_early(th, in);
     contacts_rest(th, in);
-    if (team_ && decide_rebuild(th)) return;
-    if (team_) progress_[t].forced.store(th.k, std::memory_order_release);
+    if (team_ && decide_rebuild(th)) {
+      return;
+    }
+    if (team_) {
+      progress_[t].forced.store(th.k, std::memory_order_release);
+    }
     if (th.k + 1 == n_) {
       last_kick(th);
       return;
@@ -211,7 +238,9 @@ void ThreadStep::thread_steps(std::size_t t) {
 }
 
 void ThreadStep::halo_sums(const Thread& th) const {
-  if (!team_ || th.k == 0 || th.t == 0) return;
+  if (!team_ || th.k == 0 || th.t == 0) {
+    return;
+  }
   // The earlier threads have written their buffers of step k - 1 and are done reading this
   // thread's positions and velocities of that step.
   wait_until(progress_.get(), &Progress::forced, 0, th.t, th.k - 1, oversubscribed_);
@@ -219,9 +248,10 @@ void ThreadStep::halo_sums(const Thread& th) const {
 }
 
 void ThreadStep::kick_drift(Thread& th, std::size_t from, std::size_t to) const {
-  if (from < to)
+  if (from < to) {
     th.moved = std::max(th.moved, detail::kick_drift(a_, from, to, e_.dt, th.stretch, th.lengths,
                                                      s0_, th.allowance, e_.damping, th.finish));
+  }
 }
 
 void ThreadStep::kick_drift_boundary(Thread& th) const {
@@ -233,8 +263,12 @@ void ThreadStep::kick_drift_boundary(Thread& th) const {
   }
   th.allowance = e_.list.displacement_allowance(th.cell);
   th.moved = -std::numeric_limits<double>::infinity();
-  for (const auto& [b0, b1] : e_.schedule.boundary_runs(th.t)) kick_drift(th, b0, b1);
-  if (team_) progress_[th.t].bounded.store(th.k, std::memory_order_release);
+  for (const auto& [b0, b1] : e_.schedule.boundary_runs(th.t)) {
+    kick_drift(th, b0, b1);
+  }
+  if (team_) {
+    progress_[th.t].bounded.store(th.k, std::memory_order_release);
+  }
 }
 
 void ThreadStep::kick_drift_rest(Thread& th) {
@@ -245,7 +279,9 @@ void ThreadStep::kick_drift_rest(Thread& th) {
   }
   kick_drift(th, from, e_.schedule.range(th.t).second);
   moved_[2 * th.t + (th.k & 1)] = th.moved;
-  if (team_) progress_[th.t].drifted.store(th.k, std::memory_order_release);
+  if (team_) {
+    progress_[th.t].drifted.store(th.k, std::memory_order_release);
+  }
 }
 
 void ThreadStep::contacts_early(const Thread& th, const ForceKernelInput& in) const {
@@ -257,25 +293,39 @@ void ThreadStep::contacts_rest(const Thread& th, const ForceKernelInput& in) con
     wait_until(progress_.get(), &Progress::bounded, th.t + 1, nt_, th.k, oversubscribed_);
     // The later threads have summed this thread's halo of step k - 1 (before moving their
     // boundary runs): the owner zeroes it, so that its lines stay in the owner's cache.
-    if (th.k > 0 && th.t + 1 < nt_) phases_.clear_halo(th.t);
+    if (th.k > 0 && th.t + 1 < nt_) {
+      phases_.clear_halo(th.t);
+    }
   }
   phases_.contacts(in, th.t, ForcePhases::Part::kRest);
 }
 
 bool ThreadStep::decide_rebuild(const Thread& th) {
-  if (team_) wait_until(progress_.get(), &Progress::drifted, 0, nt_, th.k, oversubscribed_);
+  if (team_) {
+    wait_until(progress_.get(), &Progress::drifted, 0, nt_, th.k, oversubscribed_);
+  }
   double m2 = -std::numeric_limits<double>::infinity();
-  for (std::size_t u = 0; u < nt_; ++u) m2 = std::max(m2, moved_[2 * u + (th.k & 1)]);
-  if (!sort_due(e_.sort_every, steps_ + th.k + 1) && !NeighborList::needs_rebuild(th.allowance, m2))
+  for (std::size_t u = 0; u < nt_; ++u) {
+    m2 = std::max(m2, moved_[2 * u + (th.k & 1)]);
+  }
+  if (!sort_due(e_.sort_every, steps_ + th.k + 1) &&
+      !NeighborList::needs_rebuild(th.allowance, m2)) {
     return false;
-  if (th.t == 0) end_ = StretchEnd{th.k, true, m2, th.cell};
+  }
+  if (th.t == 0) {
+    end_ = StretchEnd{th.k, true, m2, th.cell};
+  }
   return true;
 }
 
 void ThreadStep::last_kick(const Thread& th) {
-  if (team_) wait_until(progress_.get(), &Progress::forced, 0, th.t, th.k, oversubscribed_);
+  if (team_) {
+    wait_until(progress_.get(), &Progress::forced, 0, th.t, th.k, oversubscribed_);
+  }
   phases_.halo_sums(th.t, true, true);
-  if (th.t == 0) end_ = StretchEnd{n_, false, 0.0, th.cell};
+  if (th.t == 0) {
+    end_ = StretchEnd{n_, false, 0.0, th.cell};
+  }
 }
 
 }  // namespace demcal::dem::detail

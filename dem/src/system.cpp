@@ -14,17 +14,25 @@
 namespace demcal::dem {
 
 bool SystemOptions::IsValid(std::string* error) const {
-  if (!material.IsValid(error)) return false;
+  if (!material.IsValid(error)) {
+    return false;
+  }
   if (!(std::isfinite(dt) && dt >= 0.0)) {
-    if (error) *error = "dt must be finite and >= 0 (0 selects t_c/50 of the smallest pair)";
+    if (error) {
+      *error = "dt must be finite and >= 0 (0 selects t_c/50 of the smallest pair)";
+    }
     return false;
   }
   if (threads < 1 || threads > 1024) {
-    if (error) *error = "threads must be in [1, 1024]";
+    if (error) {
+      *error = "threads must be in [1, 1024]";
+    }
     return false;
   }
   if (sort_every < 0) {
-    if (error) *error = "sort_every must be >= 0 (0: never sort)";
+    if (error) {
+      *error = "sort_every must be >= 0 (0: never sort)";
+    }
     return false;
   }
   if (!(std::isfinite(skin_growth) && skin_growth >= 0.0 && skin_growth <= 100.0)) {
@@ -62,9 +70,15 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
       options_(options),
       law_(options.material) {
   std::string error;
-  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
-  if (!cell_.IsValid(&error)) throw std::invalid_argument(error);
-  if (particles_.size() == 0) throw std::invalid_argument("system: no particles");
+  if (!options_.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  if (!cell_.IsValid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  if (particles_.size() == 0) {
+    throw std::invalid_argument("system: no particles");
+  }
   const auto& r = particles_.radius;
   const auto [lo, hi] = std::minmax_element(r.begin(), r.end());
   r_min_ = *lo;
@@ -74,10 +88,14 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
   std::vector<double> sorted(r.begin(), r.end());
   std::sort(sorted.begin(), sorted.end());
   r_mean_ = std::accumulate(sorted.begin(), sorted.end(), 0.0) / static_cast<double>(r.size());
-  if (!(r_min_ > 0.0)) throw std::invalid_argument("system: every radius must be > 0");
+  if (!(r_min_ > 0.0)) {
+    throw std::invalid_argument("system: every radius must be > 0");
+  }
 
   dt_ = options_.dt > 0.0 ? options_.dt : time_step_limits(options_.material, r_min_).default_dt;
-  if (!check_time_step(options_.material, r_min_, dt_, &error)) throw std::invalid_argument(error);
+  if (!check_time_step(options_.material, r_min_, dt_, &error)) {
+    throw std::invalid_argument(error);
+  }
 
   neighbors_.set_skin(options_.skin_fraction * r_mean_);
   neighbors_.set_skin_growth(options_.skin_growth);
@@ -88,12 +106,18 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
   }
   build_list();
   use_huge_pages();
-  if (forces) compute_forces(false);
+  if (forces) {
+    compute_forces(false);
+  }
 }
 
 void System::use_huge_pages() {
-  for (const auto* a : std::as_const(particles_).arrays()) detail::advise_huge_pages(*a);
-  for (const auto* a : std::as_const(particles_).rotational_arrays()) detail::advise_huge_pages(*a);
+  for (const auto* a : std::as_const(particles_).arrays()) {
+    detail::advise_huge_pages(*a);
+  }
+  for (const auto* a : std::as_const(particles_).rotational_arrays()) {
+    detail::advise_huge_pages(*a);
+  }
 }
 
 void System::build_list() {
@@ -146,7 +170,9 @@ void System::run(std::int64_t n) {
     advance_clock(end.done, end.cell);
     n -= end.done;
     pending = pending || end.done > 0;
-    if (!end.stopped) continue;
+    if (!end.stopped) {
+      continue;
+    }
     // The stopped step: its contact forces are dropped; after the new list, the forces afresh
     // from the damping forces of the same velocities (bitwise what its kick-drift set).
     stepper.drop_forces();
@@ -160,7 +186,9 @@ void System::run(std::int64_t n) {
 
 void System::advance_clock(std::int64_t steps, const PeriodicCell& cell) {
   cell_ = cell;
-  for (std::int64_t k = 0; k < steps; ++k) time_ += dt_;
+  for (std::int64_t k = 0; k < steps; ++k) {
+    time_ += dt_;
+  }
   steps_ += steps;
 }
 
@@ -185,8 +213,12 @@ void System::renew_list(double moved2) {
 
 std::size_t System::state_bytes() const {
   std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes() + schedule_.bytes();
-  for (const auto* a : particles_.arrays()) b += a->capacity() * sizeof(double);
-  for (const auto* a : particles_.rotational_arrays()) b += a->capacity() * sizeof(double);
+  for (const auto* a : particles_.arrays()) {
+    b += a->capacity() * sizeof(double);
+  }
+  for (const auto* a : particles_.rotational_arrays()) {
+    b += a->capacity() * sizeof(double);
+  }
   return b;
 }
 

@@ -14,7 +14,9 @@ void ThreadSchedule::build(const NeighborList& list, std::size_t threads) {
   halo_partners_.resize(nt > 1 ? nt : 0);
   boundary_runs_.assign(nt, {});
   halo_free_runs_.assign(nt, {});
-  if (nt == 1) return;
+  if (nt == 1) {
+    return;
+  }
   balance(off, nb, nt);
   find_boundary_runs();
   find_inside_runs(off, nb);
@@ -52,8 +54,12 @@ void ThreadSchedule::balance(std::span<const std::uint32_t> off, std::span<const
     while (b < n && cost(a, b) + kRangeCrossCost * cross + kRangeHaloCost * halo_in <
                         (cost(b, n) + kRangeHaloCost * rest_halo) / later) {
       cross += static_cast<double>(off[b + 1] - off[b]) - inbound_[b];
-      if (reached_[b] == 1) halo_in += 1.0;
-      if (reached_[b] != 0) rest_halo -= 1.0;
+      if (reached_[b] == 1) {
+        halo_in += 1.0;
+      }
+      if (reached_[b] != 0) {
+        rest_halo -= 1.0;
+      }
       for (std::size_t q = off[b]; q < off[b + 1]; ++q) {
         const std::uint32_t j = nb[q];
         ++inbound_[j];
@@ -70,10 +76,14 @@ void ThreadSchedule::balance(std::span<const std::uint32_t> off, std::span<const
     std::vector<std::uint32_t>& h = halo_partners_[t];
     h.clear();
     for (std::size_t j = b; j < n; ++j) {
-      if (inbound_[j] != 0) h.push_back(static_cast<std::uint32_t>(j));
+      if (inbound_[j] != 0) {
+        h.push_back(static_cast<std::uint32_t>(j));
+      }
       inbound_[j] = 0;
     }
-    for (std::size_t j = a; j < n; ++j) reached_[j] = reached_[j] != 0 ? 1 : 0;
+    for (std::size_t j = a; j < n; ++j) {
+      reached_[j] = reached_[j] != 0 ? 1 : 0;
+    }
   }
   halo_partners_[nt - 1].clear();
 }
@@ -92,10 +102,11 @@ void ThreadSchedule::find_boundary_runs() {
     std::sort(read.begin(), read.end());
     auto& runs = boundary_runs_[t];
     for (const std::uint32_t j : read) {
-      if (!runs.empty() && j < runs.back().second + kBoundaryGap)
+      if (!runs.empty() && j < runs.back().second + kBoundaryGap) {
         runs.back().second = std::max<std::size_t>(runs.back().second, j + 1);
-      else
+      } else {
         runs.emplace_back(j, j + 1);
+      }
     }
   }
 }
@@ -118,7 +129,9 @@ void ThreadSchedule::find_inside_runs(std::span<const std::uint32_t> off,
     return kKickDriftCost * static_cast<double>(hi - lo) + kRangeHaloCost * received;
   };
   double most = 0.0;
-  for (std::size_t t = 0; t < nt; ++t) most = std::max(most, before(t));
+  for (std::size_t t = 0; t < nt; ++t) {
+    most = std::max(most, before(t));
+  }
   for (std::size_t t = 0; t < nt; ++t) {
     const std::size_t lo = bounds_[t], hi = bounds_[t + 1];
     auto inside = [&](std::size_t i) { return off[i + 1] == off[i] || nb[off[i + 1] - 1] < hi; };
@@ -129,7 +142,9 @@ void ThreadSchedule::find_inside_runs(std::span<const std::uint32_t> off,
     auto& free_runs = halo_free_runs_[t];
     for (std::size_t i = lo, start = lo; i <= hi; ++i) {
       if (i == hi || !inside(i)) {
-        if (t + 1 < nt && i - start >= kHaloFreeRun) free_runs.emplace_back(start, i);
+        if (t + 1 < nt && i - start >= kHaloFreeRun) {
+          free_runs.emplace_back(start, i);
+        }
         start = i + 1;
       } else if (i + 1 - start > run) {
         run = i + 1 - start;
@@ -157,9 +172,15 @@ std::size_t bytes_of(const std::vector<T>& v) {
 
 std::size_t ThreadSchedule::bytes() const {
   std::size_t b = bytes_of(bounds_) + bytes_of(early_) + bytes_of(inbound_) + bytes_of(reached_);
-  for (const auto& v : halo_partners_) b += bytes_of(v);
-  for (const auto& v : boundary_runs_) b += bytes_of(v);
-  for (const auto& v : halo_free_runs_) b += bytes_of(v);
+  for (const auto& v : halo_partners_) {
+    b += bytes_of(v);
+  }
+  for (const auto& v : boundary_runs_) {
+    b += bytes_of(v);
+  }
+  for (const auto& v : halo_free_runs_) {
+    b += bytes_of(v);
+  }
   return b;
 }
 
