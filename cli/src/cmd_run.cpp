@@ -55,10 +55,16 @@ int run_all(const RunOptions& o) {
   // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
   const bool root = mpi::rank() == 0;
   std::optional<OutputLock> lock;
-  if (root) lock.emplace(o.output_dir);
+  if (root) {
+    lock.emplace(o.output_dir);
+  }
   std::error_code ec;
-  if (root) fs::create_directories(o.output_dir, ec);
-  if (ec) throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
+  if (root) {
+    fs::create_directories(o.output_dir, ec);
+  }
+  if (ec) {
+    throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
+  }
   const fs::path dir(o.output_dir);
   const std::string records = (dir / "records.h5").string();
   const std::string params = (dir / "parameters.toml").string();
@@ -76,16 +82,22 @@ int run_all(const RunOptions& o) {
   so.progress_seconds = o.progress_seconds;
   so.resume_hint = mpi::launch_prefix() + "demcal run " + (o.config.empty() ? "" : o.config + " ") +
                    "-o " + o.output_dir + " --resume";
-  if (root) std::cout << "== 1/3 simulate -> " << records << std::endl;
+  if (root) {
+    std::cout << "== 1/3 simulate -> " << records << std::endl;
+  }
   const int code = run_simulation(config, so);
-  if (code != 0 || !root) return code;
+  if (code != 0 || !root) {
+    return code;
+  }
 
   // 2. Fit with the options of the config's [fit] (those of `demcal fit` where absent).
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
   const calibration::CalibrationResult result =
       calibration::CalibrateFile(records, fit_options, initial, RecordReadOptions(o.max_memory));
   calibration::WriteParameterFile(result, fit_options, params);
-  if (!o.quiet) std::cout << calibration::SummaryText(result);
+  if (!o.quiet) {
+    std::cout << calibration::SummaryText(result);
+  }
   print_fit_warnings(result, params);
 
   // 3. Report.
@@ -129,7 +141,9 @@ void add_run_command(CLI::App& app) {
       ->group("Testing");
   cmd->callback([opts] {
     const int code = run_all(*opts);
-    if (code != 0) throw CLI::RuntimeError(code);
+    if (code != 0) {
+      throw CLI::RuntimeError(code);
+    }
   });
 }
 

@@ -43,13 +43,19 @@ int main(int argc, char** argv) {
   } catch (const demcal::cli::ConfigError& e) {
     // Usage, config and input-file errors (exit code 2, docs/troubleshooting.md): the message
     // names the option, or the file, line and key.
-    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) {
+      std::cerr << "demcal: error: " << e.what() << "\n";
+    }
     return 2;
   } catch (const demcal::records::ReadError& e) {
-    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) {
+      std::cerr << "demcal: error: " << e.what() << "\n";
+    }
     return 2;
   } catch (const demcal::constitutive::ParameterError& e) {
-    if (report_input_errors) std::cerr << "demcal: error: " << e.what() << "\n";
+    if (report_input_errors) {
+      std::cerr << "demcal: error: " << e.what() << "\n";
+    }
     return 2;
   } catch (const std::exception& e) {
     // The work failed after it started: a test, the calibration, an output, gnuplot.

@@ -47,40 +47,52 @@ void open_store(const SimulationConfig& config, const SimulateOptions& options,
   namespace fs = std::filesystem;
   check_simulation_memory(memory, config.source, options.force);
   const bool exists = fs::exists(options.output);
-  if (exists && !options.resume && !options.overwrite)
+  if (exists && !options.resume && !options.overwrite) {
     throw ConfigError(options.output +
                       " exists; use --resume to continue that run or --overwrite to replace it");
+  }
   run::ResumedRun resumed;
   if (options.resume && exists) {
     resumed = run::split_resumed(
         records::read_run(options.output, RecordReadOptions(options.max_memory)));
-    if (resumed.header.config_text != config.text)
+    if (resumed.header.config_text != config.text) {
       throw ConfigError(options.output + " was made with a different config than " + config.source +
                         "; resume needs the same config (or use --overwrite)");
+    }
     resumed.header.quasi_static = config.quasi_static;  // also when the records predate it
   } else {
     resumed.header = run_header(config);
   }
   resumed.header.end_time.clear();
   std::vector<std::string> order;
-  for (const auto& p : plans) order.push_back(p.name);
+  for (const auto& p : plans) {
+    order.push_back(p.name);
+  }
   setup.store.emplace(std::move(resumed.header), order, options.output);
-  for (const auto& p : plans) setup.kept += resumed.done.count(p.name);
-  for (auto& [name, test] : resumed.done) setup.store->preload_done(std::move(test));
+  for (const auto& p : plans) {
+    setup.kept += resumed.done.count(p.name);
+  }
+  for (auto& [name, test] : resumed.done) {
+    setup.store->preload_done(std::move(test));
+  }
   setup.partial = std::move(resumed.partial);
   setup.store->flush();  // fail early on an unwritable output path
 }
 
 std::vector<run::ScheduledTest> scheduled(const std::vector<dem::TestPlan>& plans) {
   std::vector<run::ScheduledTest> tests;
-  for (const auto& p : plans) tests.push_back({p.name, p.start});
+  for (const auto& p : plans) {
+    tests.push_back({p.name, p.start});
+  }
   return tests;
 }
 
 // A rank other than 0: serve jobs on each slot until rank 0 says stop; returns the run's exit code.
 int serve_remote(const SimulationConfig& config, const SimulateOptions& options) {
   const int status = mpi::broadcast(0);  // rank 0's setup: -1 proceed, else its exit code
-  if (status >= 0) return status;
+  if (status >= 0) {
+    return status;
+  }
   const std::vector<dem::TestPlan> plans = build_test_plans(config);
   const run::SlotLayout layout{mpi::all_gather(run::slots_of_this_rank(options.threads))};
   run::Printer printer(options.quiet);
@@ -137,10 +149,13 @@ std::string banner(const SimulationConfig& config, std::size_t tests, const run:
   std::snprintf(buf, sizeof buf, "demcal simulate: %zu tests, N = %zu, dt = %.4g (t_c/%.1f)", tests,
                 config.gas.count, dt, tc / dt);
   std::string line = buf;
-  if (mpi::size() > 1)
+  if (mpi::size() > 1) {
     line += ", " + std::to_string(mpi::size()) + " MPI ranks with " +
             std::to_string(layout.total()) + " test slots";
-  if (kept > 0) line += ", " + std::to_string(kept) + " already complete";
+  }
+  if (kept > 0) {
+    line += ", " + std::to_string(kept) + " already complete";
+  }
   return line + " -> " + output;
 }
 
@@ -151,7 +166,9 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   const std::vector<dem::TestPlan> plans = build_test_plans(config);
   Setup setup;
   std::optional<OutputLock> output_lock;
-  if (!prepare(config, options, plans, setup, output_lock)) return 0;
+  if (!prepare(config, options, plans, setup, output_lock)) {
+    return 0;
+  }
   run::RunStore& store = *setup.store;
   const run::SlotLayout layout{mpi::all_gather(run::slots_of_this_rank(options.threads))};
   printer.always(banner(config, plans.size(), layout, setup.kept, options.output));
@@ -162,13 +179,16 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
       static_cast<std::size_t>(layout.slots[0]), [&](std::size_t i, run::TestJob job) {
         return execute_test(plans[i], job, store, printer, config, options.progress_seconds);
       });
-  for (const auto& [g, r] : layout.remote_slots())
+  for (const auto& [g, r] : layout.remote_slots()) {
     slots.push_back(run::remote_executor(g, r, store));
+  }
   run::clear_stop();
   // The testing aid counts the checkpoints of the whole run, from every rank.
   int checkpoints_left = options.stop_after_checkpoints;
   store.on_checkpoint([&checkpoints_left] {
-    if (checkpoints_left > 0 && --checkpoints_left == 0) run::request_stop();
+    if (checkpoints_left > 0 && --checkpoints_left == 0) {
+      run::request_stop();
+    }
   });
   {
     const run::SignalScope signals;
@@ -191,7 +211,9 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
 }  // namespace
 
 int run_simulation(const SimulationConfig& config, const SimulateOptions& options) {
-  if (mpi::size() > 1 && mpi::rank() != 0) return serve_remote(config, options);
+  if (mpi::size() > 1 && mpi::rank() != 0) {
+    return serve_remote(config, options);
+  }
   return run_root(config, options);
 }
 
@@ -220,8 +242,9 @@ void add_simulate_command(CLI::App& app) {
                   "testing aid: act as if interrupted after N checkpoints")
       ->group("Testing");
   cmd->callback([opts, config, out] {
-    if (!opts->dry_run && out->count() == 0)
+    if (!opts->dry_run && out->count() == 0) {
       throw CLI::ValidationError("--output", "the records file is required (or use --dry-run)");
+    }
     opts->resume_hint = mpi::launch_prefix() + "demcal simulate " +
                         (config->empty() ? "" : *config + " ") + "-o " + opts->output + " --resume";
     const SimulationConfig c =
@@ -236,7 +259,9 @@ void add_simulate_command(CLI::App& app) {
       static_cast<void>(InitialParameters(fit));
     }
     const int code = run_simulation(c, *opts);
-    if (code != 0) throw CLI::RuntimeError(code);
+    if (code != 0) {
+      throw CLI::RuntimeError(code);
+    }
   });
 }
 

@@ -25,10 +25,12 @@ namespace mpi = run::mpi;
 // deviatoric magnitude of the direction.
 double max_rate(const dem::TestPlan& plan) {
   double r = 0.0;
-  for (const dem::Stage& st : plan.stages)
-    if (const auto* s = std::get_if<dem::StrainStage>(&st))
+  for (const dem::Stage& st : plan.stages) {
+    if (const auto* s = std::get_if<dem::StrainStage>(&st)) {
       r = std::max(r, s->scale() * std::max(std::abs(s->direction.sum()),
                                             dem::deviatoric_invariant_diagonal(s->direction)));
+    }
+  }
   return r;
 }
 
@@ -37,7 +39,9 @@ std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
                                                const QuasiStaticThresholds& q) {
   std::vector<std::string> out;
   const auto& t = rec.series;
-  if (t.rows() == 0) return out;
+  if (t.rows() == 0) {
+    return out;
+  }
   const auto& nu = t.at("nu").values;
   const auto& ed = t.at("eps_dev").values;
   const auto& ps = t.at("p_star").values;
@@ -56,7 +60,9 @@ std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
       }
       std::size_t e = k;
       double worst = v[k];
-      while (e + 1 < v.size() && bad(e + 1)) worst = std::max(worst, v[++e]);
+      while (e + 1 < v.size() && bad(e + 1)) {
+        worst = std::max(worst, v[++e]);
+      }
       std::ostringstream os;
       os << "test '" << rec.name << "': " << what << " above " << limit << " (max " << worst
          << ") for nu " << nu[k] << " to " << nu[e] << ", eps_dev " << ed[k] << " to " << ed[e]
@@ -85,8 +91,9 @@ class TestRun : public dem::TestObserver {
     rec_ = std::move(partial);
     const std::string ck = plan_.name + ".checkpoint";
     std::erase_if(rec_.snapshots, [&](const records::Snapshot& s) { return s.name == ck; });
-    for (auto it = rec_.numbers.begin(); it != rec_.numbers.end();)
+    for (auto it = rec_.numbers.begin(); it != rec_.numbers.end();) {
       it = it->first.rfind("cursor.", 0) == 0 ? rec_.numbers.erase(it) : std::next(it);
+    }
   }
 
   void on_sample(const dem::Sample& s) override {
@@ -99,8 +106,9 @@ class TestRun : public dem::TestObserver {
   void on_stage_end(std::size_t stage, const dem::System& sys) override {
     // A snapshot stage right after this one stores the same state under its own name.
     if (stage + 1 < plan_.stages.size() &&
-        std::holds_alternative<dem::SnapshotStage>(plan_.stages[stage + 1]))
+        std::holds_alternative<dem::SnapshotStage>(plan_.stages[stage + 1])) {
       return;
+    }
     rec_.snapshots.push_back(to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) + "." +
                                              dem::stage_label(plan_.stages[stage]),
                                          sys));
@@ -119,13 +127,17 @@ class TestRun : public dem::TestObserver {
       stage_begin_ = now;
       stage_steps_ = p.m.step;
     }
-    if (std::chrono::duration<double>(now - last_print_).count() < every_) return;
+    if (std::chrono::duration<double>(now - last_print_).count() < every_) {
+      return;
+    }
     const double in_stage = std::chrono::duration<double>(now - stage_begin_).count();
     const double eta = p.fraction > 0.0 ? in_stage * (1.0 - p.fraction) / p.fraction : -1.0;
     const double ps = in_stage > 0 ? static_cast<double>(p.m.step - stage_steps_) *
                                          static_cast<double>(n_) / in_stage
                                    : 0.0;
-    if (ps <= 0.0) return;  // the first report of a stage has no rate yet
+    if (ps <= 0.0) {
+      return;  // the first report of a stage has no rate yet
+    }
     last_print_ = now;
     char buf[256];
     std::snprintf(
@@ -162,7 +174,9 @@ class TestRun : public dem::TestObserver {
 
 // " on rank R (HOST)" under MPI, for the progress lines of a test; "" otherwise.
 std::string where() {
-  if (mpi::size() <= 1) return "";
+  if (mpi::size() <= 1) {
+    return "";
+  }
   return " on rank " + std::to_string(mpi::rank()) + " (" + host_name() + ")";
 }
 
@@ -181,9 +195,14 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
     dem::Cursor cursor;
     if (job.partial) {
       const records::Snapshot* ck = nullptr;
-      for (const auto& s : job.partial->snapshots)
-        if (s.name == plan.name + ".checkpoint") ck = &s;
-      if (!ck) throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
+      for (const auto& s : job.partial->snapshots) {
+        if (s.name == plan.name + ".checkpoint") {
+          ck = &s;
+        }
+      }
+      if (!ck) {
+        throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
+      }
       sys.emplace(from_snapshot(*ck, config.system));
       cursor = load_cursor(job.partial->numbers, plan.name);
       obs.resume_from(*job.partial);
@@ -195,16 +214,18 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
       dem::Gas gas = dem::random_gas(gas_options);
       sys.emplace(std::move(gas.particles), gas.cell, config.system);
     } else {
-      if (!job.start)
+      if (!job.start) {
         throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
                                  "' is missing");
+      }
       sys.emplace(from_snapshot(*job.start, config.system));
     }
     obs.set_particles(sys->particles().size());
     const std::int64_t step0 = sys->steps();
-    if (!job.partial)
+    if (!job.partial) {
       printer.line("[" + plan.name + "] start" +
                    (plan.start.empty() ? " from the random gas" : " from " + plan.start) + where());
+    }
     if (!dem::run_test(plan, *sys, config.sampling, obs, cursor)) {
       out.interrupted = true;
       printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys->steps()) +
@@ -231,8 +252,12 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
                                     ? static_cast<double>(out.steps) *
                                           static_cast<double>(sys->particles().size()) / out.wall
                                     : 0.0;
-    for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) obs.on_warning(w);
-    if (!obs.warnings().empty()) rec.strings["warnings"] = run::join_lines(obs.warnings());
+    for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) {
+      obs.on_warning(w);
+    }
+    if (!obs.warnings().empty()) {
+      rec.strings["warnings"] = run::join_lines(obs.warnings());
+    }
     char buf[200];
     std::snprintf(buf, sizeof buf,
                   "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
@@ -268,8 +293,9 @@ double print_plan(const std::vector<dem::TestPlan>& plans, const SimulationConfi
         if (s->stop == dem::StopKind::kVolumeFraction && nu > 0.0) {
           steps +=
               std::abs(std::log(s->target / nu)) / (lambda * std::abs(s->direction.sum()) * dt);
-          for (double v : s->snapshot_at_nu)
+          for (double v : s->snapshot_at_nu) {
             start_nu[dem::snapshot_name(s->snapshot_prefix, v)] = v;
+          }
           nu = s->target;
         } else if (s->stop == dem::StopKind::kDeviatoricStrain) {
           steps += s->target / (lambda * dem::deviatoric_invariant_diagonal(s->direction) * dt);

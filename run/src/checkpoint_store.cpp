@@ -18,7 +18,9 @@ void RunStore::checkpoint(records::TestRecord rec) {
   std::lock_guard<std::mutex> lock(mu_);
   partial_[rec.name] = std::move(rec);
   write_locked();
-  if (hook_) hook_();
+  if (hook_) {
+    hook_();
+  }
 }
 
 void RunStore::finish(const std::string& end_time) {
@@ -38,15 +40,21 @@ void RunStore::on_checkpoint(std::function<void()> hook) {
 }
 
 const records::Snapshot* RunStore::find_snapshot_locked(const std::string& name) const {
-  for (const auto& [n, rec] : done_)
-    for (const auto& s : rec.snapshots)
-      if (s.name == name) return &s;
+  for (const auto& [n, rec] : done_) {
+    for (const auto& s : rec.snapshots) {
+      if (s.name == name) {
+        return &s;
+      }
+    }
+  }
   return nullptr;
 }
 
 std::optional<records::Snapshot> RunStore::snapshot(const std::string& name) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (const records::Snapshot* s = find_snapshot_locked(name)) return *s;
+  if (const records::Snapshot* s = find_snapshot_locked(name)) {
+    return *s;
+  }
   return std::nullopt;
 }
 
@@ -78,7 +86,9 @@ void RunStore::write_locked() {
 
 ResumedRun split_resumed(records::RunRecord old) {
   ResumedRun r;
-  for (auto& t : old.tests) (t.complete ? r.done : r.partial)[t.name] = std::move(t);
+  for (auto& t : old.tests) {
+    (t.complete ? r.done : r.partial)[t.name] = std::move(t);
+  }
   old.tests.clear();
   r.header = std::move(old);
   return r;

@@ -11,7 +11,9 @@ namespace demcal::run {
 std::string join_lines(const std::vector<std::string>& lines) {
   std::string all;
   for (const std::string& l : lines) {
-    if (!all.empty()) all += '\n';
+    if (!all.empty()) {
+      all += '\n';
+    }
     all += l;
   }
   return all;
@@ -20,7 +22,9 @@ std::string join_lines(const std::vector<std::string>& lines) {
 std::vector<std::string> split_lines(const std::string& text) {
   std::vector<std::string> out;
   std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) out.push_back(line);
+  for (std::string line; std::getline(in, line);) {
+    out.push_back(line);
+  }
   return out;
 }
 
@@ -65,19 +69,24 @@ struct Received {
 
   double number(const char* key) const {
     const auto it = w.body.numbers.find(key);
-    if (it == w.body.numbers.end()) malformed(source, std::string("no ") + key);
+    if (it == w.body.numbers.end()) {
+      malformed(source, std::string("no ") + key);
+    }
     return it->second;
   }
   // A count: a whole number in [0, 2^53].
   std::int64_t count(const char* key) const {
     const double v = number(key);
-    if (!(v >= 0.0 && v <= 9007199254740992.0) || std::floor(v) != v)
+    if (!(v >= 0.0 && v <= 9007199254740992.0) || std::floor(v) != v) {
       malformed(source, std::string(key) + " is not a count");
+    }
     return static_cast<std::int64_t>(v);
   }
   bool flag(const char* key) const {
     const double v = number(key);
-    if (v != 0.0 && v != 1.0) malformed(source, std::string(key) + " is not 0 or 1");
+    if (v != 0.0 && v != 1.0) {
+      malformed(source, std::string(key) + " is not 0 or 1");
+    }
     return v == 1.0;
   }
   std::string text(const char* key) const {
@@ -93,10 +102,14 @@ Received receive_wire(const std::vector<unsigned char>& bytes, int source) {
   } catch (const std::exception& e) {
     malformed(source, e.what());
   }
-  if (run.tests.size() != 1 || run.tests[0].name != "message") malformed(source, "no message");
+  if (run.tests.size() != 1 || run.tests[0].name != "message") {
+    malformed(source, "no message");
+  }
   Received r{MessageKind::kJob, Wire{std::move(run.tests[0]), std::move(run.checkpoint)}, source};
   const double k = r.number(kKind);
-  if (!(k >= 1.0 && k <= 6.0) || std::floor(k) != k) malformed(source, "unknown kind");
+  if (!(k >= 1.0 && k <= 6.0) || std::floor(k) != k) {
+    malformed(source, "unknown kind");
+  }
   r.kind = static_cast<MessageKind>(static_cast<int>(k));
   return r;
 }
@@ -110,7 +123,9 @@ Received receive_wire(const std::vector<unsigned char>& bytes, int source) {
 std::vector<unsigned char> encode(const JobMessage& m) {
   Wire w = wire(MessageKind::kJob);
   w.body.numbers["index"] = static_cast<double>(m.index);
-  if (m.job.start) w.body.snapshots.push_back(*m.job.start);
+  if (m.job.start) {
+    w.body.snapshots.push_back(*m.job.start);
+  }
   w.record = m.job.partial;
   return encode_wire(std::move(w));
 }
@@ -133,9 +148,15 @@ std::vector<unsigned char> encode(const ResultMessage& m) {
   n["interrupted"] = o.interrupted ? 1.0 : 0.0;
   n["wall"] = o.wall;
   n["steps"] = static_cast<double>(o.steps);
-  if (!o.error.empty()) w.body.strings["error"] = o.error;
-  if (!o.warnings.empty()) w.body.strings["warnings"] = join_lines(o.warnings);
-  if (o.ok) w.record = o.record;
+  if (!o.error.empty()) {
+    w.body.strings["error"] = o.error;
+  }
+  if (!o.warnings.empty()) {
+    w.body.strings["warnings"] = join_lines(o.warnings);
+  }
+  if (o.ok) {
+    w.record = o.record;
+  }
   return encode_wire(std::move(w));
 }
 
@@ -145,24 +166,38 @@ std::vector<unsigned char> encode(const HaltMessage& m) {
 
 JobChannel decode_job(const std::vector<unsigned char>& bytes, int source) {
   Received r = receive_wire(bytes, source);
-  if (r.kind == MessageKind::kStop) return StopMessage{};
-  if (r.kind != MessageKind::kJob) wrong_channel(source);
+  if (r.kind == MessageKind::kStop) {
+    return StopMessage{};
+  }
+  if (r.kind != MessageKind::kJob) {
+    wrong_channel(source);
+  }
   JobMessage m;
   m.index = static_cast<std::size_t>(r.count("index"));
-  if (r.w.body.snapshots.size() > 1) malformed(source, "a job with several start states");
-  if (!r.w.body.snapshots.empty()) m.job.start = std::move(r.w.body.snapshots.front());
+  if (r.w.body.snapshots.size() > 1) {
+    malformed(source, "a job with several start states");
+  }
+  if (!r.w.body.snapshots.empty()) {
+    m.job.start = std::move(r.w.body.snapshots.front());
+  }
   m.job.partial = std::move(r.w.record);
-  if (m.job.start && m.job.partial) malformed(source, "a job with a start and a checkpoint");
+  if (m.job.start && m.job.partial) {
+    malformed(source, "a job with a start and a checkpoint");
+  }
   return m;
 }
 
 ReplyChannel decode_reply(const std::vector<unsigned char>& bytes, int source) {
   Received r = receive_wire(bytes, source);
   if (r.kind == MessageKind::kCheckpoint) {
-    if (!r.w.record) malformed(source, "a checkpoint without its record");
+    if (!r.w.record) {
+      malformed(source, "a checkpoint without its record");
+    }
     return CheckpointMessage{std::move(*r.w.record)};
   }
-  if (r.kind != MessageKind::kResult) wrong_channel(source);
+  if (r.kind != MessageKind::kResult) {
+    wrong_channel(source);
+  }
   ResultMessage m;
   Outcome& o = m.outcome;
   o.ok = r.flag("ok");
@@ -171,14 +206,20 @@ ReplyChannel decode_reply(const std::vector<unsigned char>& bytes, int source) {
   o.steps = r.count("steps");
   o.error = r.text("error");
   o.warnings = split_lines(r.text("warnings"));
-  if (o.ok != r.w.record.has_value()) malformed(source, "a result's record does not match ok");
-  if (r.w.record) o.record = std::move(*r.w.record);
+  if (o.ok != r.w.record.has_value()) {
+    malformed(source, "a result's record does not match ok");
+  }
+  if (r.w.record) {
+    o.record = std::move(*r.w.record);
+  }
   return m;
 }
 
 HaltMessage decode_halt(const std::vector<unsigned char>& bytes, int source) {
   const Received r = receive_wire(bytes, source);
-  if (r.kind != MessageKind::kHalt && r.kind != MessageKind::kDone) wrong_channel(source);
+  if (r.kind != MessageKind::kHalt && r.kind != MessageKind::kDone) {
+    wrong_channel(source);
+  }
   return HaltMessage{r.kind == MessageKind::kHalt};
 }
 

@@ -19,20 +19,26 @@ int SlotLayout::total() const {
 
 int SlotLayout::first_remote(int rank) const {
   int first = 0;
-  for (int r = 1; r < rank; ++r) first += slots[static_cast<std::size_t>(r)];
+  for (int r = 1; r < rank; ++r) {
+    first += slots[static_cast<std::size_t>(r)];
+  }
   return first;
 }
 
 std::vector<std::pair<int, int>> SlotLayout::remote_slots() const {
   std::vector<std::pair<int, int>> out;
-  for (int r = 1; r < static_cast<int>(slots.size()); ++r)
-    for (int s = 0; s < slots[static_cast<std::size_t>(r)]; ++s)
+  for (int r = 1; r < static_cast<int>(slots.size()); ++r) {
+    for (int s = 0; s < slots[static_cast<std::size_t>(r)]; ++s) {
       out.emplace_back(first_remote(r) + s, r);
+    }
+  }
   return out;
 }
 
 int slots_of_this_rank(int threads) {
-  if (threads > 0) return threads;
+  if (threads > 0) {
+    return threads;
+  }
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   return std::max(1, hw / std::max(1, mpi::local_size()));
 }
@@ -56,13 +62,19 @@ void ForwardSink::checkpoint(records::TestRecord rec) {
 }
 
 HaltRelay::HaltRelay(const SlotLayout& layout) : layout_(layout) {
-  if (mpi::size() <= 1) return;
+  if (mpi::size() <= 1) {
+    return;
+  }
   monitor_ = std::thread([this] {
     auto tell = [](bool halt) {
-      for (int r = 1; r < mpi::size(); ++r) mpi::send(r, kHaltTag, encode(HaltMessage{halt}));
+      for (int r = 1; r < mpi::size(); ++r) {
+        mpi::send(r, kHaltTag, encode(HaltMessage{halt}));
+      }
     };
     while (!done_.load()) {
-      if (stop_requested()) return tell(true);
+      if (stop_requested()) {
+        return tell(true);
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     tell(false);
@@ -70,16 +82,24 @@ HaltRelay::HaltRelay(const SlotLayout& layout) : layout_(layout) {
 }
 
 void HaltRelay::close() {
-  if (closed_) return;
+  if (closed_) {
+    return;
+  }
   closed_ = true;
   done_.store(true);
-  if (monitor_.joinable()) monitor_.join();
-  for (const auto& [g, r] : layout_.remote_slots()) mpi::send(r, job_tag(g), encode(StopMessage{}));
+  if (monitor_.joinable()) {
+    monitor_.join();
+  }
+  for (const auto& [g, r] : layout_.remote_slots()) {
+    mpi::send(r, job_tag(g), encode(StopMessage{}));
+  }
 }
 
 HaltRelay::~HaltRelay() {
   done_.store(true);
-  if (monitor_.joinable()) monitor_.join();
+  if (monitor_.joinable()) {
+    monitor_.join();
+  }
 }
 
 namespace {
@@ -96,10 +116,13 @@ void serve_slots(const SlotLayout& layout, std::size_t tests, const SlotWork& wo
     try {
       for (;;) {
         JobChannel message = decode_job(mpi::receive(0, job_tag(g)), 0);
-        if (std::holds_alternative<StopMessage>(message)) return;
+        if (std::holds_alternative<StopMessage>(message)) {
+          return;
+        }
         JobMessage& job = std::get<JobMessage>(message);
-        if (job.index >= tests)
+        if (job.index >= tests) {
           throw std::runtime_error("job for test " + std::to_string(job.index));
+        }
         ForwardSink sink(g);
         ResultMessage reply{work(job.index, std::move(job.job), sink)};
         mpi::send(0, reply_tag(g), encode(reply));
@@ -110,16 +133,21 @@ void serve_slots(const SlotLayout& layout, std::size_t tests, const SlotWork& wo
   };
   std::thread watcher([] {
     try {
-      if (decode_halt(mpi::receive(0, kHaltTag), 0).halt) request_stop();
+      if (decode_halt(mpi::receive(0, kHaltTag), 0).halt) {
+        request_stop();
+      }
     } catch (const std::exception& e) {
       fail_rank(e);
     }
   });
   std::vector<std::thread> pool;
   const int first = layout.first_remote(mpi::rank());
-  for (int s = 0; s < layout.slots[static_cast<std::size_t>(mpi::rank())]; ++s)
+  for (int s = 0; s < layout.slots[static_cast<std::size_t>(mpi::rank())]; ++s) {
     pool.emplace_back(serve, first + s);
-  for (auto& t : pool) t.join();
+  }
+  for (auto& t : pool) {
+    t.join();
+  }
   watcher.join();
 }
 

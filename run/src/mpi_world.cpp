@@ -20,8 +20,11 @@ int g_rank = 0, g_size = 1, g_local_size = 1;
 // A launcher's rank variable: OpenMPI's mpirun, PMIx (OpenMPI 4+, Slurm's srun --mpi=pmix),
 // PMI-1/2 (MPICH's hydra, srun --mpi=pmi2).
 bool launched() {
-  for (const char* v : {"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"})
-    if (std::getenv(v) != nullptr) return true;
+  for (const char* v : {"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"}) {
+    if (std::getenv(v) != nullptr) {
+      return true;
+    }
+  }
   return false;
 }
 
@@ -38,7 +41,9 @@ bool built_with_mpi() {
 #ifdef DEMCAL_HAVE_MPI
 
 Session::Session(int& argc, char**& argv) {
-  if (!launched()) return;
+  if (!launched()) {
+    return;
+  }
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
   g_active = true;
@@ -49,45 +54,59 @@ Session::Session(int& argc, char**& argv) {
   MPI_Comm_size(node, &g_local_size);
   MPI_Comm_free(&node);
   if (provided < MPI_THREAD_MULTIPLE && g_size > 1) {
-    if (g_rank == 0)
+    if (g_rank == 0) {
       std::fprintf(stderr,
                    "demcal: error: the MPI library does not support MPI_THREAD_MULTIPLE, which "
                    "demcal needs to run tests on several threads of a rank\n");
+    }
     MPI_Abort(MPI_COMM_WORLD, 2);
   }
 }
 
 Session::~Session() {
-  if (g_active) MPI_Finalize();
+  if (g_active) {
+    MPI_Finalize();
+  }
   g_active = false;
 }
 
 int broadcast(int value) {
-  if (g_active) MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  if (g_active) {
+    MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  }
   return value;
 }
 
 std::vector<int> all_gather(int value) {
   std::vector<int> all(static_cast<std::size_t>(g_size), value);
-  if (g_active) MPI_Allgather(&value, 1, MPI_INT, all.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  if (g_active) {
+    MPI_Allgather(&value, 1, MPI_INT, all.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  }
   return all;
 }
 
 void send(int dest, int tag, const std::vector<unsigned char>& bytes) {
-  if (!g_active) throw std::runtime_error("mpi::send without MPI");
-  if (bytes.size() > static_cast<std::size_t>(INT_MAX))
+  if (!g_active) {
+    throw std::runtime_error("mpi::send without MPI");
+  }
+  if (bytes.size() > static_cast<std::size_t>(INT_MAX)) {
     throw std::runtime_error("message of " + std::to_string(bytes.size()) +
                              " bytes is larger than one MPI message can be (2 GiB)");
+  }
   MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
 }
 
 std::vector<unsigned char> receive(int source, int tag) {
-  if (!g_active) throw std::runtime_error("mpi::receive without MPI");
+  if (!g_active) {
+    throw std::runtime_error("mpi::receive without MPI");
+  }
   MPI_Message message;
   MPI_Status status;
   for (int flag = 0;;) {
     MPI_Improbe(source, tag, MPI_COMM_WORLD, &flag, &message, &status);
-    if (flag) break;
+    if (flag) {
+      break;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   int count = 0;
@@ -98,7 +117,9 @@ std::vector<unsigned char> receive(int source, int tag) {
 }
 
 void abort(int code) {
-  if (g_active) MPI_Abort(MPI_COMM_WORLD, code);
+  if (g_active) {
+    MPI_Abort(MPI_COMM_WORLD, code);
+  }
   std::_Exit(code);
 }
 

@@ -9,7 +9,9 @@
 namespace demcal::run {
 
 std::string hms(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "--:--:--";
+  if (!std::isfinite(seconds) || seconds < 0) {
+    return "--:--:--";
+  }
   const auto s = static_cast<long long>(seconds + 0.5);
   char buf[32];
   std::snprintf(buf, sizeof buf, "%lld:%02lld:%02lld", s / 3600, (s / 60) % 60, s % 60);
@@ -17,7 +19,9 @@ std::string hms(double seconds) {
 }
 
 void Printer::line(const std::string& s) {
-  if (quiet_) return;
+  if (quiet_) {
+    return;
+  }
   always(s);
 }
 
@@ -32,10 +36,13 @@ void Printer::warn(const std::string& s) {
 }
 
 RunEnd run_end(const std::vector<TestState>& states, bool stop_requested) {
-  if (stop_requested || std::count(states.begin(), states.end(), TestState::kStopped) > 0)
+  if (stop_requested || std::count(states.begin(), states.end(), TestState::kStopped) > 0) {
     return RunEnd::kInterrupted;
-  if (std::any_of(states.begin(), states.end(), [](TestState s) { return s != TestState::kDone; }))
+  }
+  if (std::any_of(states.begin(), states.end(),
+                  [](TestState s) { return s != TestState::kDone; })) {
     return RunEnd::kIncomplete;
+  }
   return RunEnd::kComplete;
 }
 
@@ -79,7 +86,9 @@ EndReport end_report(RunEnd end, const std::vector<TestState>& states,
                      const std::vector<Outcome>& outcomes, const std::string& output,
                      const std::string& resume_hint, int interrupted_code) {
   std::size_t n_warn = 0;
-  for (const Outcome& o : outcomes) n_warn += o.warnings.size();
+  for (const Outcome& o : outcomes) {
+    n_warn += o.warnings.size();
+  }
   const auto n_bad = std::count_if(states.begin(), states.end(),
                                    [](TestState s) { return s != TestState::kDone; });
   std::ostringstream os;

@@ -24,15 +24,22 @@ Scheduler::Scheduler(std::vector<ScheduledTest> tests, RunStore& store,
       partial_(std::move(partial)),
       state_(tests_.size(), TestState::kPending),
       outcomes_(tests_.size()) {
-  for (std::size_t i = 0; i < tests_.size(); ++i)
-    if (store_.completed(tests_[i].name)) state_[i] = TestState::kDone;
+  for (std::size_t i = 0; i < tests_.size(); ++i) {
+    if (store_.completed(tests_[i].name)) {
+      state_[i] = TestState::kDone;
+    }
+  }
 }
 
 void Scheduler::run(const std::vector<Executor>& slots) {
   Shared shared;
   std::vector<std::thread> pool;
-  for (const Executor& e : slots) pool.emplace_back([&, ex = &e] { work(*ex, shared); });
-  for (auto& t : pool) t.join();
+  for (const Executor& e : slots) {
+    pool.emplace_back([&, ex = &e] { work(*ex, shared); });
+  }
+  for (auto& t : pool) {
+    t.join();
+  }
 }
 
 void Scheduler::work(const Executor& execute, Shared& shared) {
@@ -45,12 +52,15 @@ void Scheduler::work(const Executor& execute, Shared& shared) {
   for (;;) {
     std::size_t pick = none;
     shared.cv.wait(lock, [&] {
-      if (shared.failed) return true;
-      for (std::size_t i = 0; i < tests_.size(); ++i)
+      if (shared.failed) {
+        return true;
+      }
+      for (std::size_t i = 0; i < tests_.size(); ++i) {
         if (ready(i)) {
           pick = i;
           return true;
         }
+      }
       const bool pending =
           std::find(state_.begin(), state_.end(), TestState::kPending) != state_.end();
       return !pending || shared.running == 0;
@@ -64,14 +74,17 @@ void Scheduler::work(const Executor& execute, Shared& shared) {
     lock.unlock();
     const ScheduledTest& test = tests_[pick];
     TestJob job;
-    if (auto it = partial_.find(test.name); it != partial_.end())
+    if (auto it = partial_.find(test.name); it != partial_.end()) {
       job.partial = it->second;
-    else if (!test.start.empty())
+    } else if (!test.start.empty()) {
       job.start = store_.snapshot(test.start);
+    }
     Outcome o;
     try {
       o = execute(pick, std::move(job));
-      if (o.ok) store_.complete(std::move(o.record));
+      if (o.ok) {
+        store_.complete(std::move(o.record));
+      }
     } catch (const std::exception& e) {
       // Only the store or MPI fail here: the run cannot go on consistently.
       std::cerr << "demcal: error: test '" << test.name << "': " << e.what() << std::endl;
@@ -82,7 +95,9 @@ void Scheduler::work(const Executor& execute, Shared& shared) {
     state_[pick] = o.ok            ? TestState::kDone
                    : o.interrupted ? TestState::kStopped
                                    : TestState::kFailed;
-    if (!o.ok) shared.failed = true;
+    if (!o.ok) {
+      shared.failed = true;
+    }
     outcomes_[pick] = std::move(o);
     --shared.running;
     shared.cv.notify_all();
