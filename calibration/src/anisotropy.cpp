@@ -175,11 +175,12 @@ FitResult FitOvershootVariant(const ShearCurve& c, const std::vector<double>& y,
                               const AnisotropyOptions& ao, bool tied,
                               const std::vector<double>* start, bool global) {
   const std::size_t n = y.size();
+  const std::size_t last_third = 2 * n / 3;  // index where the last third begins
   double plateau = 0.0;
-  for (std::size_t i = 2 * n / 3; i < n; ++i) {
+  for (std::size_t i = last_third; i < n; ++i) {
     plateau += y[i];
   }
-  plateau /= static_cast<double>(n - 2 * n / 3);
+  plateau /= static_cast<double>(n - last_third);
   const auto peak = std::max_element(y.begin(), y.end());
   const double e_p = std::max(c.e[static_cast<std::size_t>(peak - y.begin())], 1e-3);
   const double e_max = std::max(*std::max_element(c.e.begin(), c.e.end()), 1e-3);
