@@ -27,18 +27,25 @@ constexpr double kMinRateTimesTc = 1e-12;
 dem::Rate read_rate(TableReader& t, const std::string& key, dem::Rate fallback, double tc) {
   const auto direct = t.optional_positive(key);
   const auto scaled = t.optional_positive(key + "_tc");
-  if (direct && scaled)
+  if (direct && scaled) {
     t.fail(key + "_tc", "give either " + t.path(key) + " (1/time) or " + t.path(key + "_tc") +
                             " (rate times t_c), not both");
-  if (scaled && *scaled < kMinRateTimesTc)
+  }
+  if (scaled && *scaled < kMinRateTimesTc) {
     t.fail(key + "_tc", "value " + format_number(*scaled) + " is below the slowest rate, " +
                             format_number(kMinRateTimesTc) + " (rate times t_c)");
-  if (direct && *direct * tc < kMinRateTimesTc)
+  }
+  if (direct && *direct * tc < kMinRateTimesTc) {
     t.fail(key, "value " + format_number(*direct) + " is below the slowest rate, " +
                     format_number(kMinRateTimesTc / tc) + " (" + format_number(kMinRateTimesTc) +
                     " / t_c)");
-  if (direct) return dem::Rate{*direct, 0.0};
-  if (scaled) return dem::Rate{0.0, *scaled};
+  }
+  if (direct) {
+    return dem::Rate{*direct, 0.0};
+  }
+  if (scaled) {
+    return dem::Rate{0.0, *scaled};
+  }
   return fallback;
 }
 
@@ -54,9 +61,14 @@ dem::RelaxStage read_relax(TableReader& t, const dem::RelaxStage& fallback) {
 std::set<std::string> produced_snapshots(const dem::TestPlan& plan) {
   std::set<std::string> out;
   for (const dem::Stage& st : plan.stages) {
-    if (const auto* s = std::get_if<dem::SnapshotStage>(&st)) out.insert(s->name);
-    if (const auto* s = std::get_if<dem::StrainStage>(&st))
-      for (double nu : s->snapshot_at_nu) out.insert(dem::snapshot_name(s->snapshot_prefix, nu));
+    if (const auto* s = std::get_if<dem::SnapshotStage>(&st)) {
+      out.insert(s->name);
+    }
+    if (const auto* s = std::get_if<dem::StrainStage>(&st)) {
+      for (double nu : s->snapshot_at_nu) {
+        out.insert(dem::snapshot_name(s->snapshot_prefix, nu));
+      }
+    }
   }
   return out;
 }
@@ -70,10 +82,14 @@ dem::TestPlan replica_plan(dem::TestPlan p, std::uint64_t seed) {
   // insert(0, ...) rather than prefix + name: GCC 12 warns falsely (-Wrestrict) on the latter.
   p.seed = seed;
   p.name.insert(0, prefix);
-  if (!p.start.empty()) p.start.insert(0, prefix);
+  if (!p.start.empty()) {
+    p.start.insert(0, prefix);
+  }
   for (dem::Stage& st : p.stages) {
     if (auto* s = std::get_if<dem::StrainStage>(&st)) {
-      if (!s->snapshot_at_nu.empty()) s->snapshot_prefix.insert(0, prefix);
+      if (!s->snapshot_at_nu.empty()) {
+        s->snapshot_prefix.insert(0, prefix);
+      }
     } else if (auto* snap = std::get_if<dem::SnapshotStage>(&st)) {
       snap->name.insert(0, prefix);
     }
@@ -99,7 +115,9 @@ std::vector<std::string> record_names(const dem::TestPlan& p) {
   const auto made = produced_snapshots(p);
   names.insert(names.end(), made.begin(), made.end());
   for (std::size_t k = 0; k < p.stages.size(); ++k) {
-    if (std::holds_alternative<dem::SnapshotStage>(p.stages[k])) continue;
+    if (std::holds_alternative<dem::SnapshotStage>(p.stages[k])) {
+      continue;
+    }
     names.push_back(p.name + ".stage" + std::to_string(k + 1) + "." +
                     dem::stage_label(p.stages[k]));
   }
@@ -110,8 +128,9 @@ void check_plan_names(const dem::TestPlan& p, const std::string& source) {
   try {
     records::check_name("test name", p.name);
     const std::vector<std::string> names = record_names(p);
-    for (std::size_t i = 1; i < names.size(); ++i)
+    for (std::size_t i = 1; i < names.size(); ++i) {
       records::check_name("test '" + p.name + "' makes the snapshot", names[i]);
+    }
   } catch (const std::invalid_argument& e) {
     throw ConfigError(source + ": " + e.what());
   }
@@ -121,11 +140,14 @@ void check_starts(const std::vector<dem::TestPlan>& plans, const std::string& so
   std::set<std::string> available, names;
   for (const dem::TestPlan& p : plans) {
     check_plan_names(p, source);
-    if (!names.insert(p.name).second)
+    if (!names.insert(p.name).second) {
       throw ConfigError(source + ": test name '" + p.name + "' is used twice");
+    }
     if (!p.start.empty() && !available.count(p.start)) {
       std::string known;
-      for (const auto& a : available) known += (known.empty() ? "" : ", ") + a;
+      for (const auto& a : available) {
+        known += (known.empty() ? "" : ", ") + a;
+      }
       throw ConfigError(source + ": test '" + p.name + "' starts from '" + p.start +
                         "', which no earlier test produces (available: " + known + ")");
     }
@@ -155,27 +177,35 @@ void check_box_size(const SimulationConfig& c) {
     std::string where;
   };
   std::vector<Case> cases{{side(p.prepare.nu_0), "prepare.nu_0"}};
-  if (p.iso.enabled) cases.push_back({side(p.iso.nu_max), "iso.nu_max"});
-  if (p.uni.enabled)
+  if (p.iso.enabled) {
+    cases.push_back({side(p.iso.nu_max), "iso.nu_max"});
+  }
+  if (p.uni.enabled) {
     cases.push_back({side(p.prepare.nu_0) * p.prepare.nu_0 / p.uni.nu_max, "uni.nu_max (z side)"});
-  if (p.iso.enabled)
+  }
+  if (p.iso.enabled) {
     for (const std::string& m : p.deviatoric.modes) {
       const dem::Vec3 d = m == "d2" ? dem::modes::d2() : dem::modes::d3();
       const double scale = p.deviatoric.eps_dev / dem::deviatoric_invariant_diagonal(d);
-      for (double nu : p.iso.snapshots)
+      for (double nu : p.iso.snapshots) {
         cases.push_back(
             {side(nu) * std::exp(-d.maxCoeff() * scale),
              m + " from iso.snapshots " + format_number(nu) + " at deviatoric.eps_dev"});
+      }
     }
+  }
   const Case& k = *std::min_element(
       cases.begin(), cases.end(), [](const Case& x, const Case& y) { return x.length < y.length; });
   // A radius whose cube underflows or overflows double precision gives no box at all.
-  if (!(k.length > 0.0) || !std::isfinite(k.length) || !std::isfinite(cutoff))
+  if (!(k.length > 0.0) || !std::isfinite(k.length) || !std::isfinite(cutoff)) {
     throw ConfigError(c.source + ": particles.mean_radius = " + format_number(rd.mean) +
                       " gives a box side of " + format_number(k.length) + " at " + k.where +
                       ", outside double precision; give the radii in units where <r> is "
                       "within a few orders of magnitude of 1");
-  if (cutoff < 0.5 * k.length * 1.02) return;
+  }
+  if (cutoff < 0.5 * k.length * 1.02) {
+    return;
+  }
   const double need = static_cast<double>(c.gas.count) * std::pow(2.0 * cutoff / k.length, 3.0);
   const std::string how_many =
       need < 1e15
@@ -192,9 +222,15 @@ void check_box_size(const SimulationConfig& c) {
 // A scalar of [fit] as command-line text: a string as it is, a number in the shortest form that
 // reads back to the same double, a boolean as true / false. nullopt for anything else.
 std::optional<std::string> fit_word(const toml::node& n) {
-  if (const auto* s = n.as_string()) return s->get();
-  if (const auto* i = n.as_integer()) return std::to_string(i->get());
-  if (const auto* b = n.as_boolean()) return std::string(b->get() ? "true" : "false");
+  if (const auto* s = n.as_string()) {
+    return s->get();
+  }
+  if (const auto* i = n.as_integer()) {
+    return std::to_string(i->get());
+  }
+  if (const auto* b = n.as_boolean()) {
+    return std::string(b->get() ? "true" : "false");
+  }
   if (const auto* f = n.as_floating_point()) {
     std::array<char, 64> buf{};
     const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), f->get());
@@ -208,7 +244,9 @@ std::optional<std::string> fit_word(const toml::node& n) {
 void read_fit_settings(TableReader& root, const toml::table& root_table, const std::string& source,
                        std::vector<FitSetting>& out) {
   const TableReader t = root.table("fit");  // a table or absent
-  if (!t.present()) return;
+  if (!t.present()) {
+    return;
+  }
   for (const auto& [k, v] : *root_table["fit"].as_table()) {
     FitSetting s;
     s.key = std::string(k.str());
@@ -231,7 +269,9 @@ void read_fit_settings(TableReader& root, const toml::table& root_table, const s
       }
     } else {
       const auto w = fit_word(v);
-      if (!w) t.fail(s.key, "got a table, " + expected);
+      if (!w) {
+        t.fail(s.key, "got a table, " + expected);
+      }
       s.is_boolean = v.is_boolean();
       s.values.push_back(*w);
     }
@@ -248,15 +288,21 @@ void read_seeds(TableReader& t, SimulationConfig& c) {
     c.seeds = {c.gas.seed};
     return;
   }
-  if (t.has("seed")) t.fail("seeds", "give either seed or seeds (replicas), not both");
+  if (t.has("seed")) {
+    t.fail("seeds", "give either seed or seeds (replicas), not both");
+  }
   const std::vector<std::int64_t> seeds = t.integers("seeds", 0, kMaxSeed);
-  if (seeds.empty()) t.fail("seeds", "expected at least one seed");
+  if (seeds.empty()) {
+    t.fail("seeds", "expected at least one seed");
+  }
   c.seeds.clear();
   for (std::size_t i = 0; i < seeds.size(); ++i) {
-    for (std::size_t j = 0; j < i; ++j)
-      if (seeds[j] == seeds[i])
+    for (std::size_t j = 0; j < i; ++j) {
+      if (seeds[j] == seeds[i]) {
         t.fail("seeds", "seed " + std::to_string(seeds[i]) +
                             " is listed twice; replicas need different seeds");
+      }
+    }
     c.seeds.push_back(static_cast<std::uint64_t>(seeds[i]));
   }
   c.gas.seed = c.seeds.front();
@@ -296,8 +342,9 @@ void read_integration(TableReader& root, SimulationConfig& c) {
   t.finish();
   if (c.system.dt > 0.0) {
     std::string error;
-    if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error))
+    if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error)) {
       t.fail("dt", error);
+    }
   } else {
     // t_c/50 of the smallest pair the radius distribution allows (2 r_min), fixed here rather
     // than by each gas's drawn radii: the header, the plan, every replica and an export to
@@ -371,21 +418,29 @@ void read_programme(TableReader& root, double tc, dem::ProgrammeOptions& p) {
 dem::CustomTest read_custom(TableReader& t, double tc) {
   dem::CustomTest ct;
   ct.name = t.string("name", "");
-  if (ct.name.empty()) t.fail("name", "every custom test needs a name");
+  if (ct.name.empty()) {
+    t.fail("name", "every custom test needs a name");
+  }
   check_config_name(t, "name", ct.name);
   ct.start = t.string("start", ct.start);
-  if (!ct.start.empty()) check_config_name(t, "start", ct.start);
+  if (!ct.start.empty()) {
+    check_config_name(t, "start", ct.start);
+  }
   const std::vector<double> d = t.numbers("direction", {}, -1e6, 1e6);
-  if (d.size() != 3)
+  if (d.size() != 3) {
     t.fail("direction", "expected three numbers [x, y, z], positive = compression");
+  }
   ct.direction = dem::Vec3(d[0], d[1], d[2]);
   ct.rate = read_rate(t, "rate", dem::Rate{}, tc);
-  if (!ct.rate.is_set()) t.fail("rate", "a custom test needs rate or rate_tc");
+  if (!ct.rate.is_set()) {
+    t.fail("rate", "a custom test needs rate or rate_tc");
+  }
   const auto strain = t.optional_positive("strain");
   const auto eps_dev = t.optional_positive("eps_dev");
   const auto nu = t.optional_positive("nu");
-  if ((strain ? 1 : 0) + (eps_dev ? 1 : 0) + (nu ? 1 : 0) != 1)
+  if ((strain ? 1 : 0) + (eps_dev ? 1 : 0) + (nu ? 1 : 0) != 1) {
     t.fail("strain", "give exactly one stop condition: strain, eps_dev or nu");
+  }
   if (strain) {
     ct.stop = dem::StopKind::kStrain;
     ct.target = *strain;
@@ -420,13 +475,19 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   const double tc =
       dem::time_step_limits(c.system.material, c.gas.radii.r_min()).contact_time_smallest;
   read_programme(root, tc, p);
-  for (TableReader& t : root.tables("custom")) p.custom.push_back(read_custom(t, tc));
+  for (TableReader& t : root.tables("custom")) {
+    p.custom.push_back(read_custom(t, tc));
+  }
   read_fit_settings(root, root_table, source, c.fit);
   root.finish();
 
   std::string error;
-  if (!p.IsValid(c.gas.volume_fraction, &error)) throw ConfigError(source + ": " + error);
-  if (!c.gas.IsValid(&error)) throw ConfigError(source + ": " + error);
+  if (!p.IsValid(c.gas.volume_fraction, &error)) {
+    throw ConfigError(source + ": " + error);
+  }
+  if (!c.gas.IsValid(&error)) {
+    throw ConfigError(source + ": " + error);
+  }
   check_box_size(c);
   return c;
 }
@@ -438,10 +499,15 @@ std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config) {
   std::vector<dem::TestPlan> plans;
   if (config.seeds.size() == 1) {
     plans = programme;
-    for (dem::TestPlan& p : plans) p.seed = config.seeds.front();
+    for (dem::TestPlan& p : plans) {
+      p.seed = config.seeds.front();
+    }
   } else {
-    for (const std::uint64_t seed : config.seeds)
-      for (const dem::TestPlan& p : programme) plans.push_back(replica_plan(p, seed));
+    for (const std::uint64_t seed : config.seeds) {
+      for (const dem::TestPlan& p : programme) {
+        plans.push_back(replica_plan(p, seed));
+      }
+    }
   }
   check_starts(plans, config.source);
   return plans;
