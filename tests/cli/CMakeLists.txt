@@ -10,11 +10,11 @@ add_test(NAME cli.smoke
   COMMAND sh "${_expect_success}" "^relaxed .* nu 0\\.70"
           $<TARGET_FILE:demcal> smoke -n 200 --nu 0.7 --rate-tc 1e-3)
 
-# test_inputs.cpp damages records with the HDF5 C API and fits synthetic records
+# inputs_test.cpp damages records with the HDF5 C API and fits synthetic records
 # (tests/calibration/synthetic.hpp).
 find_package(HDF5 REQUIRED COMPONENTS C)
-demcal_add_test(cli SOURCES test_simulate.cpp test_inputs.cpp test_fit_config.cpp test_pack.cpp test_shipped_data.cpp
-                        test_mpi.cpp test_lammps.cpp test_untrusted.cpp
+demcal_add_test(cli SOURCES simulate_test.cpp inputs_test.cpp fit_config_test.cpp pack_test.cpp shipped_data_test.cpp
+                        mpi_test.cpp lammps_test.cpp untrusted_test.cpp
                 LIBS demcal::records demcal::constitutive demcal_lammps_io HDF5::HDF5)
 target_include_directories(test_cli PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration")
 target_compile_definitions(test_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>"

@@ -1,17 +1,17 @@
 demcal_add_test(dem
   SOURCES
-    test_cell.cpp
-    test_contact_law.cpp
-    test_contact_laws.cpp
-    test_energy.cpp
-    test_force_kernel.cpp
-    test_generate.cpp
-    test_huge_pages.cpp
-    test_measure.cpp
-    test_neighbor_list.cpp
-    test_protocol.cpp
-    test_reference.cpp
-    test_rotation.cpp
+    cell_test.cpp
+    contact_law_test.cpp
+    contact_laws_test.cpp
+    energy_test.cpp
+    force_kernel_test.cpp
+    generate_test.cpp
+    huge_pages_test.cpp
+    measure_test.cpp
+    neighbor_list_test.cpp
+    protocol_test.cpp
+    reference_test.cpp
+    rotation_test.cpp
   LIBS demcal::dem)
-# test_huge_pages.cpp tests an internal helper of the engine.
+# huge_pages_test.cpp tests an internal helper of the engine.
 target_include_directories(test_dem PRIVATE ${PROJECT_SOURCE_DIR}/dem/src)

@@ -1,7 +1,7 @@
 # test_run: the application layer of `demcal simulate` (run/): the checkpoint store against the
 # files it writes, the scheduler with fake executors, the typed MPI messages (round trips and
 # refusals), the slot layout and tags, the signal scope, and the summary. The MPI exchange itself
-# runs end to end in tests/cli/test_mpi.cpp.
+# runs end to end in tests/cli/mpi_test.cpp.
 demcal_add_test(run
   SOURCES
     checkpoint_store_test.cpp

@@ -1,5 +1,5 @@
 // The slot layout over the ranks and the tags: remote slots numbered over ranks 1.. in rank
-// order, and no two channels on one tag. (The exchange runs end to end in tests/cli/test_mpi.cpp.)
+// order, and no two channels on one tag. (The exchange runs end to end in tests/cli/mpi_test.cpp.)
 #include <gtest/gtest.h>
 
 #include <set>

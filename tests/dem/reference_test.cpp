@@ -68,7 +68,7 @@ System engine(const Reference& ref) {
 void write(const Reference& ref, const System& s) {
   std::ofstream f(kPath);
   f << std::setprecision(17);
-  f << "# demcal reference forces, format 1: see tests/dem/test_reference.cpp\n";
+  f << "# demcal reference forces, format 1: see tests/dem/reference_test.cpp\n";
   const Material& m = ref.material;
   f << "material " << m.density << ' ' << m.stiffness << ' ' << m.damping << ' '
     << m.background_damping << ' ' << (m.clip_attraction ? 1 : 0) << '\n';
