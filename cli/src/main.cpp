@@ -1,4 +1,5 @@
 // demcal: calibrate continuum models of granular materials from DEM element tests.
+#include <cstdio>
 #include <exception>
 #include <iostream>
 
@@ -12,7 +13,11 @@
 #include "errors.hpp"
 #include "simulate.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+// The command line: parses, runs the subcommand and maps its errors to exit codes
+// (docs/troubleshooting.md).
+int run_demcal(int argc, char** argv) {
   // MPI only when a launcher (mpirun, srun) started this process; see demcal/run/mpi_world.hpp.
   const demcal::run::mpi::Session mpi_session(argc, argv);
   // Input errors are the same on every rank (the same config and files): rank 0 reports them.
@@ -63,4 +68,21 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+// What escapes run_demcal (MPI start-up, the set-up of the command line) is reported as an error
+// of the work, never as a crash.
+int main(int argc, char** argv) {
+  try {
+    return run_demcal(argc, argv);
+  } catch (const std::exception& e) {
+    std::fputs("demcal: error: ", stderr);
+    std::fputs(e.what(), stderr);
+    std::fputs("\n", stderr);
+  } catch (...) {
+    std::fputs("demcal: error: unknown exception\n", stderr);
+  }
+  return 1;
 }

@@ -32,10 +32,14 @@ std::size_t snapshots_kept(const dem::TestPlan& p) {
       ++n;
       continue;
     }
-    if (const auto* s = std::get_if<dem::StrainStage>(&st)) n += s->snapshot_at_nu.size();
+    if (const auto* s = std::get_if<dem::StrainStage>(&st)) {
+      n += s->snapshot_at_nu.size();
+    }
     const bool snapshot_next =
         k + 1 < p.stages.size() && std::holds_alternative<dem::SnapshotStage>(p.stages[k + 1]);
-    if (!snapshot_next) ++n;
+    if (!snapshot_next) {
+      ++n;
+    }
   }
   return n;
 }
@@ -48,7 +52,9 @@ MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
   const auto engines = static_cast<std::uint64_t>(
       std::clamp<std::size_t>(static_cast<std::size_t>(std::max(slots, 1)), 1, plans.size()));
   std::uint64_t kept = 0;
-  for (const dem::TestPlan& p : plans) kept += snapshots_kept(p);
+  for (const dem::TestPlan& p : plans) {
+    kept += snapshots_kept(p);
+  }
   const std::uint64_t per_particle =
       engines * (kEngineBytesPerParticle + 2 * kSnapshotBytesPerParticle) +
       kept * kCopiesPerSnapshot * kSnapshotBytesPerParticle;
@@ -63,7 +69,9 @@ MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
 void check_simulation_memory(const MemoryEstimate& estimate, const std::string& source,
                              bool force) {
   const auto available = common::available_memory();
-  if (!available || estimate.bytes <= *available) return;
+  if (!available || estimate.bytes <= *available) {
+    return;
+  }
   const std::string what =
       source + ": the run needs about " + common::format_bytes(estimate.bytes) + " of memory (" +
       estimate.breakdown + "), more than the " + common::format_bytes(*available) + " available";

@@ -21,9 +21,13 @@ namespace fs = std::filesystem;
 // ".<name>.lock" beside the output; a trailing '/' of a folder is ignored.
 std::string lock_path_of(const std::string& output) {
   fs::path p(output);
-  if (!p.has_filename()) p = p.parent_path();
+  if (!p.has_filename()) {
+    p = p.parent_path();
+  }
   p = fs::absolute(p).lexically_normal();
-  if (!p.has_filename()) p = p.parent_path();
+  if (!p.has_filename()) {
+    p = p.parent_path();
+  }
   std::string name = p.filename().string();
   name.insert(0, 1, '.');  // not "." + name: GCC 12 warns falsely (-Wrestrict) on that
   name += ".lock";
@@ -34,9 +38,14 @@ std::string read_holder(int fd) {
   char buf[128] = {};
   const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
   std::string s(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  for (char& c : s)
-    if (c < 0x20 || c > 0x7e) c = '?';
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) {
+    s.pop_back();
+  }
+  for (char& c : s) {
+    if (c < 0x20 || c > 0x7e) {
+      c = '?';
+    }
+  }
   return s.empty() ? "pid unknown" : s;
 }
 
@@ -56,9 +65,10 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
       const int err = errno;
       const std::string holder = read_holder(fd);
       ::close(fd);
-      if (err == EWOULDBLOCK)
+      if (err == EWOULDBLOCK) {
         throw ConfigError(output + " is being written by another demcal process (" + holder +
                           ", lock " + path_ + "); wait for it to finish or choose another output");
+      }
       throw ConfigError("cannot lock the output " + output + ": " + path_ + ": " +
                         std::strerror(err));
     }
@@ -71,13 +81,15 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
     }
     ::close(fd);
   }
-  if (fd_ < 0)
+  if (fd_ < 0) {
     throw ConfigError("cannot lock the output " + output + ": " + path_ + " keeps changing");
+  }
   // Holding the lock, no other demcal writes this output: a temporary file of the writers
   // (records, parameter files: OUTPUT.tmp) is left over from a killed run.
   std::error_code ignored;
-  if (fs::is_regular_file(output + ".tmp", ignored) || fs::is_symlink(output + ".tmp", ignored))
+  if (fs::is_regular_file(output + ".tmp", ignored) || fs::is_symlink(output + ".tmp", ignored)) {
     fs::remove(output + ".tmp", ignored);
+  }
   char host[256] = {};
   ::gethostname(host, sizeof host - 1);
   const std::string who = "pid " + std::to_string(::getpid()) + " on " + host + "\n";
@@ -87,7 +99,9 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
 }
 
 OutputLock::~OutputLock() {
-  if (fd_ < 0) return;
+  if (fd_ < 0) {
+    return;
+  }
   // Unlink while still holding the lock: a process that opened the old file sees the inode
   // change and retries on a new one.
   ::unlink(path_.c_str());

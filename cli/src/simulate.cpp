@@ -99,10 +99,11 @@ int serve_remote(const SimulationConfig& config, const SimulateOptions& options)
   run::clear_stop();
   {
     const run::SignalScope signals;
-    run::serve_slots(
-        layout, plans.size(), [&](std::size_t i, run::TestJob job, run::CheckpointSink& sink) {
-          return execute_test(plans[i], job, sink, printer, config, options.progress_seconds);
-        });
+    run::serve_slots(layout, plans.size(),
+                     [&](std::size_t i, const run::TestJob& job, run::CheckpointSink& sink) {
+                       return execute_test(plans[i], job, sink, printer, config,
+                                           options.progress_seconds);
+                     });
   }
   return mpi::broadcast(0);  // rank 0's exit code
 }
@@ -176,7 +177,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   const std::vector<run::ScheduledTest> tests = scheduled(plans);
   run::Scheduler scheduler(tests, store, std::move(setup.partial));
   std::vector<run::Executor> slots(
-      static_cast<std::size_t>(layout.slots[0]), [&](std::size_t i, run::TestJob job) {
+      static_cast<std::size_t>(layout.slots[0]), [&](std::size_t i, const run::TestJob& job) {
         return execute_test(plans[i], job, store, printer, config, options.progress_seconds);
       });
   for (const auto& [g, r] : layout.remote_slots()) {

@@ -8,7 +8,9 @@ namespace demcal::dem {
 PeriodicCell::PeriodicCell(const Vec3& lengths) : lengths_(lengths), reference_(lengths) {}
 
 void PeriodicCell::set_strain_rates(const Vec3& rates) {
-  for (int k = 0; k < 3; ++k) set_control(k, AxisControl{AxisMode::kStrainRate, rates[k]});
+  for (int k = 0; k < 3; ++k) {
+    set_control(k, AxisControl{AxisMode::kStrainRate, rates[k]});
+  }
 }
 
 Vec3 PeriodicCell::strain_rates() const {
@@ -41,15 +43,21 @@ Vec3 PeriodicCell::log_strain() const {
 
 Vec3 PeriodicCell::minimum_image(const Vec3& d) const {
   Vec3 m;
-  for (int k = 0; k < 3; ++k) m[k] = d[k] - lengths_[k] * std::nearbyint(d[k] / lengths_[k]);
+  for (int k = 0; k < 3; ++k) {
+    m[k] = d[k] - lengths_[k] * std::nearbyint(d[k] / lengths_[k]);
+  }
   return m;
 }
 
 double PeriodicCell::wrap(double x, int axis) const {
   const double l = lengths_[axis];
   double w = x - l * std::floor(x / l);
-  if (w >= l) w -= l;  // x / l rounding just below an integer
-  if (w < 0.0) w = 0.0;
+  if (w >= l) {
+    w -= l;  // x / l rounding just below an integer
+  }
+  if (w < 0.0) {
+    w = 0.0;
+  }
   return w;
 }
 
@@ -66,7 +74,9 @@ bool PeriodicCell::IsValid(std::string* error) const {
       return false;
     }
     if (!std::isfinite(control_[static_cast<std::size_t>(k)].value)) {
-      if (error) *error = std::string("cell: strain rate of axis ") + "xyz"[k] + " is not finite";
+      if (error) {
+        *error = std::string("cell: strain rate of axis ") + "xyz"[k] + " is not finite";
+      }
       return false;
     }
   }

@@ -22,9 +22,12 @@ std::size_t capacity_bytes(const std::vector<T>& v) {
 
 ContactHistory::ContactHistory(std::size_t width, std::vector<double> swap_signs)
     : width_(width), signs_(std::move(swap_signs)) {
-  if (signs_.empty()) signs_.assign(width_, 1.0);
-  if (signs_.size() != width_)
+  if (signs_.empty()) {
+    signs_.assign(width_, 1.0);
+  }
+  if (signs_.size() != width_) {
     throw std::invalid_argument("ContactHistory: one swap sign per history slot expected");
+  }
 }
 
 void ContactHistory::reset(std::span<const std::uint32_t> offsets,
@@ -40,21 +43,25 @@ void ContactHistory::clear(std::size_t k) {
 
 void ContactHistory::rebuild(std::span<const std::uint32_t> offsets,
                              std::span<const std::uint32_t> neighbors) {
-  if (particle_count() != 0 && rows(offsets) != particle_count())
+  if (particle_count() != 0 && rows(offsets) != particle_count()) {
     throw std::invalid_argument("ContactHistory::rebuild: the particle count changed");
+  }
   transfer({}, offsets, neighbors);
 }
 
 void ContactHistory::permute_rebuild(std::span<const std::size_t> order,
                                      std::span<const std::uint32_t> offsets,
                                      std::span<const std::uint32_t> neighbors) {
-  if (order.size() != rows(offsets) || (particle_count() != 0 && order.size() != particle_count()))
+  if (order.size() != rows(offsets) ||
+      (particle_count() != 0 && order.size() != particle_count())) {
     throw std::invalid_argument(
         "ContactHistory::permute_rebuild: order, old and new list disagree on the particle count");
+  }
   inverse_.assign(order.size(), kNoSlot);
   for (std::size_t k = 0; k < order.size(); ++k) {
-    if (order[k] >= order.size() || inverse_[order[k]] != kNoSlot)
+    if (order[k] >= order.size() || inverse_[order[k]] != kNoSlot) {
       throw std::invalid_argument("ContactHistory::permute_rebuild: order is not a permutation");
+    }
     inverse_[order[k]] = static_cast<std::uint32_t>(k);
   }
   transfer(inverse_, offsets, neighbors);
@@ -67,38 +74,57 @@ void ContactHistory::transfer(std::span<const std::uint32_t> inverse,
   // The old pairs that hold some history, in the new indices.
   carried_.clear();
   if (width_ > 0) {
-    for (std::size_t i = 0; i < particle_count(); ++i)
+    for (std::size_t i = 0; i < particle_count(); ++i) {
       for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
         const double* h = pair(k);
-        if (std::all_of(h, h + width_, [](double v) { return v == 0.0; })) continue;
+        if (std::all_of(h, h + width_, [](double v) { return v == 0.0; })) {
+          continue;
+        }
         const std::uint32_t a = inverse.empty() ? static_cast<std::uint32_t>(i) : inverse[i];
         const std::uint32_t b = inverse.empty() ? neighbors_[k] : inverse[neighbors_[k]];
         carried_.push_back(a < b ? Carried{a, b, k, false} : Carried{b, a, k, true});
       }
+    }
   }
   // Counting sort by the new first index: bucket_[i] .. bucket_[i + 1] after the placement loop
   // has moved each start to the next.
   bucket_.assign(n + 1, 0);
-  for (const Carried& c : carried_) ++bucket_[c.i + 1];
-  for (std::size_t i = 0; i < n; ++i) bucket_[i + 1] += bucket_[i];
+  for (const Carried& c : carried_) {
+    ++bucket_[c.i + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    bucket_[i + 1] += bucket_[i];
+  }
   sorted_.resize(carried_.size());
-  for (const Carried& c : carried_) sorted_[bucket_[c.i]++] = c;
+  for (const Carried& c : carried_) {
+    sorted_[bucket_[c.i]++] = c;
+  }
 
   old_values_.swap(values_);
   values_.assign(neighbors.size() * width_, 0.0);
-  if (slot_.size() != n) slot_.assign(n, kNoSlot);
+  if (slot_.size() != n) {
+    slot_.assign(n, kNoSlot);
+  }
   std::size_t next = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) slot_[neighbors[k]] = k;
+    for (std::uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
+      slot_[neighbors[k]] = k;
+    }
     for (; next < bucket_[i]; ++next) {
       const Carried& c = sorted_[next];
       const std::uint32_t k = slot_[c.j];
-      if (k == kNoSlot) continue;  // the pair left the list
+      if (k == kNoSlot) {
+        continue;  // the pair left the list
+      }
       const double* from = old_values_.data() + std::size_t{c.k} * width_;
       double* to = values_.data() + std::size_t{k} * width_;
-      for (std::size_t s = 0; s < width_; ++s) to[s] = c.swapped ? signs_[s] * from[s] : from[s];
+      for (std::size_t s = 0; s < width_; ++s) {
+        to[s] = c.swapped ? signs_[s] * from[s] : from[s];
+      }
     }
-    for (std::uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) slot_[neighbors[k]] = kNoSlot;
+    for (std::uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
+      slot_[neighbors[k]] = kNoSlot;
+    }
   }
   offsets_.assign(offsets.begin(), offsets.end());
   neighbors_.assign(neighbors.begin(), neighbors.end());

@@ -31,15 +31,18 @@ constexpr std::array<std::string_view, 2> kSdsNames{"none", "sds"};
 template <class Law, std::size_t N>
 bool parse_name(std::string_view name, const std::array<std::string_view, N>& names,
                 const char* what, Law* law, std::string* error) {
-  for (std::size_t k = 0; k < N; ++k)
+  for (std::size_t k = 0; k < N; ++k) {
     if (names[k] == name) {
       *law = static_cast<Law>(k);
       return true;
     }
+  }
   if (error) {
     error->clear();
     append(*error, "unknown ", what, " law '", name, "': expected one of");
-    for (std::size_t k = 0; k < N; ++k) append(*error, k == 0 ? " " : ", ", names[k]);
+    for (std::size_t k = 0; k < N; ++k) {
+      append(*error, k == 0 ? " " : ", ", names[k]);
+    }
   }
   return false;
 }
@@ -140,7 +143,9 @@ bool parse_law(std::string_view name, TwistingLaw* law, std::string* error) {
 
 bool ContactModel::IsValid(std::string* error) const {
   auto check = [error](const char* key, double v, double lo, bool strict) {
-    if (finite_at_least(v, lo) && !(strict && v == lo)) return true;
+    if (finite_at_least(v, lo) && !(strict && v == lo)) {
+      return true;
+    }
     if (error) {
       error->clear();
       append(*error, "contact.", key, " = ", number(v), ": expected a finite value ",
@@ -150,13 +155,15 @@ bool ContactModel::IsValid(std::string* error) const {
   };
   if (normal == NormalLaw::kHertz &&
       !(check("hertz_modulus", hertz_modulus, 0.0, true) &&
-        check("hertz_overlap_limit", hertz_overlap_limit, 0.0, true)))
+        check("hertz_overlap_limit", hertz_overlap_limit, 0.0, true))) {
     return false;
+  }
   if (tangential == TangentialLaw::kLinearHistory &&
       !(check("tangential_stiffness_ratio", tangential_stiffness_ratio, 0.0, true) &&
         check("tangential_damping_ratio", tangential_damping_ratio, 0.0, false) &&
-        check("friction", friction, 0.0, false)))
+        check("friction", friction, 0.0, false))) {
     return false;
+  }
   // A spring-dashpot-slider: "<law>_stiffness" > 0, "<law>_damping" and "<law>_friction" >= 0.
   auto sds = [&check](const char* law, double k, double gamma, double mu) {
     const std::string l(law);
@@ -165,11 +172,13 @@ bool ContactModel::IsValid(std::string* error) const {
            check((l + "_friction").c_str(), mu, 0.0, false);
   };
   if (rolling == RollingLaw::kSds &&
-      !sds("rolling", rolling_stiffness, rolling_damping, rolling_friction))
+      !sds("rolling", rolling_stiffness, rolling_damping, rolling_friction)) {
     return false;
+  }
   if (twisting == TwistingLaw::kSds &&
-      !sds("twisting", twisting_stiffness, twisting_damping, twisting_friction))
+      !sds("twisting", twisting_stiffness, twisting_damping, twisting_friction)) {
     return false;
+  }
   return true;
 }
 
@@ -181,43 +190,53 @@ double hertz_modulus(double youngs_modulus, double poisson_ratio) {
 std::string describe(const ContactModel& c) {
   std::string s;
   append(s, "normal=", law_name(c.normal));
-  if (c.normal == NormalLaw::kHertz)
+  if (c.normal == NormalLaw::kHertz) {
     append(s, "(k_h=", number(c.hertz_modulus), ",overlap_limit=", number(c.hertz_overlap_limit),
            ")");
+  }
   append(s, " tangential=", law_name(c.tangential));
-  if (c.tangential != TangentialLaw::kNone)
+  if (c.tangential != TangentialLaw::kNone) {
     append(s, "(k_t/k=", number(c.tangential_stiffness_ratio),
            ",gamma_t/gamma=", number(c.tangential_damping_ratio), ",mu=", number(c.friction), ")");
+  }
   append(s, " rolling=", law_name(c.rolling));
-  if (c.rolling != RollingLaw::kNone)
+  if (c.rolling != RollingLaw::kNone) {
     append(s, "(k_r=", number(c.rolling_stiffness), ",gamma_r=", number(c.rolling_damping),
            ",mu_r=", number(c.rolling_friction), ")");
+  }
   append(s, " twisting=", law_name(c.twisting));
-  if (c.twisting != TwistingLaw::kNone)
+  if (c.twisting != TwistingLaw::kNone) {
     append(s, "(k_tw=", number(c.twisting_stiffness), ",gamma_tw=", number(c.twisting_damping),
            ",mu_tw=", number(c.twisting_friction), ")");
+  }
   return s;
 }
 
 std::string lammps_pair_coeff(const Material& m, const ContactModel& c) {
   std::string s;
-  if (c.normal == NormalLaw::kHertz)
+  if (c.normal == NormalLaw::kHertz) {
     append(s, "hertz ", number(c.hertz_modulus));
-  else
+  } else {
     append(s, "hooke ", number(m.stiffness));
+  }
   append(s, " ", number(m.damping), " damping velocity");
-  if (c.tangential == TangentialLaw::kLinearHistory)
+  if (c.tangential == TangentialLaw::kLinearHistory) {
     append(s, " tangential linear_history ", number(c.tangential_stiffness_ratio * m.stiffness),
            " ", number(c.tangential_damping_ratio), " ", number(c.friction));
-  else
+  } else {
     append(s, " tangential linear_nohistory 0 0");
-  if (c.rolling == RollingLaw::kSds)
+  }
+  if (c.rolling == RollingLaw::kSds) {
     append(s, " rolling sds ", number(c.rolling_stiffness), " ", number(c.rolling_damping), " ",
            number(c.rolling_friction));
-  if (c.twisting == TwistingLaw::kSds)
+  }
+  if (c.twisting == TwistingLaw::kSds) {
     append(s, " twisting sds ", number(c.twisting_stiffness), " ", number(c.twisting_damping), " ",
            number(c.twisting_friction));
-  if (m.clip_attraction) append(s, " limit_damping");
+  }
+  if (m.clip_attraction) {
+    append(s, " limit_damping");
+  }
   return s;
 }
 
@@ -236,7 +255,9 @@ ContactTimeStep contact_time_step(const Material& m, const ContactModel& c, doub
       fastest.mode = p.mode;
     }
     fastest.damping_rate = std::max(fastest.damping_rate, p.damping_rate);
-    if (ratio == 1.0) break;
+    if (ratio == 1.0) {
+      break;
+    }
   }
   ContactTimeStep t{};
   t.omega_max = std::sqrt(fastest.omega2);
@@ -264,7 +285,9 @@ bool check_contact_time_step(const Material& m, const ContactModel& c, double r_
   } else {
     return true;
   }
-  if (error) *error = os.str();
+  if (error) {
+    *error = os.str();
+  }
   return false;
 }
 

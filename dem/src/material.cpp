@@ -29,11 +29,18 @@ bool Material::IsValid(std::string* error) const {
     }
     return false;
   };
-  if (!positive(density)) return fail("density", density, "a finite value > 0");
-  if (!positive(stiffness)) return fail("stiffness", stiffness, "a finite value > 0");
-  if (!non_negative(damping)) return fail("damping", damping, "a finite value >= 0");
-  if (!non_negative(background_damping))
+  if (!positive(density)) {
+    return fail("density", density, "a finite value > 0");
+  }
+  if (!positive(stiffness)) {
+    return fail("stiffness", stiffness, "a finite value > 0");
+  }
+  if (!non_negative(damping)) {
+    return fail("damping", damping, "a finite value >= 0");
+  }
+  if (!non_negative(background_damping)) {
     return fail("background_damping", background_damping, "a finite value >= 0");
+  }
   return true;
 }
 
@@ -83,12 +90,16 @@ bool check_time_step(const Material& m, double r_min, double dt, std::string* er
   } else {
     return true;
   }
-  if (error) *error = os.str();
+  if (error) {
+    *error = os.str();
+  }
   return false;
 }
 
 double inertial_number(double strain_rate, double r_mean, double density, double pressure) {
-  if (!(pressure > 0.0)) return kInf;
+  if (!(pressure > 0.0)) {
+    return kInf;
+  }
   return std::abs(strain_rate) * 2.0 * r_mean * std::sqrt(density / pressure);
 }
 

@@ -12,7 +12,7 @@ std::string hms(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) {
     return "--:--:--";
   }
-  const auto s = static_cast<long long>(seconds + 0.5);
+  const long long s = std::llround(seconds);
   char buf[32];
   std::snprintf(buf, sizeof buf, "%lld:%02lld:%02lld", s / 3600, (s / 60) % 60, s % 60);
   return buf;

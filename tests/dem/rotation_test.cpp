@@ -22,7 +22,9 @@ TEST(Rotation, TheFrictionlessEngineHoldsNoRotationalArrays) {
   System s = testing::packing(200, 0.6, 3);
   s.run(1200);  // a sort at step 1000 permutes every array
   EXPECT_FALSE(s.particles().rotates());
-  for (const auto* a : s.particles().rotational_arrays()) EXPECT_TRUE(a->empty());
+  for (const auto* a : s.particles().rotational_arrays()) {
+    EXPECT_TRUE(a->empty());
+  }
 }
 
 // I = integral of rho (x^2 + y^2) dV over the ball = (8/15) pi rho r^5 = 2/5 m r^2.
@@ -45,7 +47,9 @@ TEST(Rotation, MomentsOfInertiaAreThoseOfSolidSpheres) {
 
 TEST(Rotation, PermutationCarriesTheRotationalState) {
   Particles p;
-  for (int k = 0; k < 50; ++k) p.add(0.1 * k, 0.0, 0.0, 0.01 * (k + 1), 1000.0);
+  for (int k = 0; k < 50; ++k) {
+    p.add(0.1 * k, 0.0, 0.0, 0.01 * (k + 1), 1000.0);
+  }
   p.enable_rotation();
   for (std::size_t i = 0; i < p.size(); ++i) {
     p.wx[i] = static_cast<double>(i);
@@ -184,7 +188,9 @@ TEST(FrictionalLoop, HistoryFollowsItsPairThroughASortAndIsForgottenWhenTheConta
   ASSERT_EQ(lb.pair_count(), 1u);
   step(b, lb, hb);
   EXPECT_EQ(force(b, 2), Vec3::Zero());
-  for (const double v : hb.values()) EXPECT_EQ(v, 0.0);
+  for (const double v : hb.values()) {
+    EXPECT_EQ(v, 0.0);
+  }
 }
 
 // The half kick of the angular velocities: w += (dt/2) tau / I.

@@ -101,11 +101,17 @@ struct Kinematics {
   f[1] = -k * xi[1] - gamma * v[1];
   f[2] = -k * xi[2] - gamma * v[2];
   const double fmag = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-  if (!(fmag > limit)) return false;
+  if (!(fmag > limit)) {
+    return false;
+  }
   const double xi2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2];
   if (xi2 != 0.0) {
-    for (int d = 0; d < 3; ++d) xi[d] = -1.0 / k * (limit * f[d] / fmag + gamma * v[d]);
-    for (int d = 0; d < 3; ++d) f[d] *= limit / fmag;
+    for (int d = 0; d < 3; ++d) {
+      xi[d] = -1.0 / k * (limit * f[d] / fmag + gamma * v[d]);
+    }
+    for (int d = 0; d < 3; ++d) {
+      f[d] *= limit / fmag;
+    }
   } else {
     f[0] = f[1] = f[2] = 0.0;
   }
@@ -120,9 +126,15 @@ constexpr std::array<double, A + B + C> concat(const std::array<double, A>& a,
                                                const std::array<double, C>& c) {
   std::array<double, A + B + C> s{};
   std::size_t at = 0;
-  for (double v : a) s[at++] = v;
-  for (double v : b) s[at++] = v;
-  for (double v : c) s[at++] = v;
+  for (double v : a) {
+    s[at++] = v;
+  }
+  for (double v : b) {
+    s[at++] = v;
+  }
+  for (double v : c) {
+    s[at++] = v;
+  }
   return s;
 }
 
@@ -266,9 +278,10 @@ struct FrictionalContactLaw {
       out.sliding = contact_detail::plane_spring(c, c.vtr, t.k, t.gamma, t.mu * c.fncrit, xi, fs,
                                                  &out.slip_energy);
       out.spring_energy += 0.5 * t.k * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-      if (!out.sliding)
+      if (!out.sliding) {
         out.dashpot_power +=
             t.gamma * (c.vtr[0] * c.vtr[0] + c.vtr[1] * c.vtr[1] + c.vtr[2] * c.vtr[2]);
+      }
     }
     if constexpr (Rolling::kHistory > 0 || Twisting::kHistory > 0) {
       c.relrot[0] = g.omega_i.x() - g.omega_j.x();
@@ -286,8 +299,9 @@ struct FrictionalContactLaw {
       out.rolling_slips = contact_detail::plane_spring(c, vrl, r.k, r.gamma, r.mu * c.fncrit, xi,
                                                        fr, &out.slip_energy);
       out.spring_energy += 0.5 * r.k * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-      if (!out.rolling_slips)
+      if (!out.rolling_slips) {
         out.dashpot_power += r.gamma * (vrl[0] * vrl[0] + vrl[1] * vrl[1] + vrl[2] * vrl[2]);
+      }
       torroll[0] = c.reff * (c.ny * fr[2] - c.nz * fr[1]);
       torroll[1] = c.reff * (c.nz * fr[0] - c.nx * fr[2]);
       torroll[2] = c.reff * (c.nx * fr[1] - c.ny * fr[0]);
@@ -335,29 +349,33 @@ struct FrictionalContactLaw {
 template <class F>
 void with_contact_law(const Material& m, const ContactModel& c, F&& f) {
   auto with_twisting = [&](auto normal, auto tangential, auto rolling) {
-    if (c.twisting == TwistingLaw::kSds)
+    if (c.twisting == TwistingLaw::kSds) {
       f(FrictionalContactLaw<decltype(normal), decltype(tangential), decltype(rolling),
                              SdsTwisting>{normal, tangential, rolling, SdsTwisting(c)});
-    else
+    } else {
       f(FrictionalContactLaw<decltype(normal), decltype(tangential), decltype(rolling), NoLaw>{
           normal, tangential, rolling, NoLaw{}});
+    }
   };
   auto with_rolling = [&](auto normal, auto tangential) {
-    if (c.rolling == RollingLaw::kSds)
+    if (c.rolling == RollingLaw::kSds) {
       with_twisting(normal, tangential, SdsRolling(c));
-    else
+    } else {
       with_twisting(normal, tangential, NoLaw{});
+    }
   };
   auto with_tangential = [&](auto normal) {
-    if (c.tangential == TangentialLaw::kLinearHistory)
+    if (c.tangential == TangentialLaw::kLinearHistory) {
       with_rolling(normal, LinearHistoryTangential(m, c));
-    else
+    } else {
       with_rolling(normal, NoLaw{});
+    }
   };
-  if (c.normal == NormalLaw::kHertz)
+  if (c.normal == NormalLaw::kHertz) {
     with_tangential(HertzNormal(m, c));
-  else
+  } else {
     with_tangential(LinearNormal(m));
+  }
 }
 
 }  // namespace demcal::dem

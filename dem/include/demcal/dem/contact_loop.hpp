@@ -30,7 +30,7 @@ struct Contact {
 template <class Visitor>
 inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const NeighborList& nl,
                              std::uint32_t i_begin, std::uint32_t i_end, Visitor&& visit) {
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   const double lx = L.x(), ly = L.y(), lz = L.z();
   const double hx = 0.5 * lx, hy = 0.5 * ly, hz = 0.5 * lz;
@@ -46,7 +46,9 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
   for (std::uint32_t i = i_begin; i < i_end; ++i) {
     const double xi = x[i], yi = y[i], zi = z[i], ri = r[i];
     const double vxi = vx[i], vyi = vy[i], vzi = vz[i];
-    if constexpr (requires { visit.begin(i); }) visit.begin(i);
+    if constexpr (requires { visit.begin(i); }) {
+      visit.begin(i);
+    }
     for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
       const std::uint32_t j = nb[k];
       // Positions are wrapped into the box, so each component differs by less than L.
@@ -55,7 +57,9 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
       const double dz = minimum_image_1d(zi - z[j], lz, hz);
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rsum = ri + r[j];
-      if (d2 >= rsum * rsum) continue;
+      if (d2 >= rsum * rsum) {
+        continue;
+      }
       const double dist = std::sqrt(d2);
       const double inv = 1.0 / dist;
       Contact c;
@@ -73,7 +77,9 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
       c.overlap_rate = -(rvx * c.nx + rvy * c.ny + rvz * c.nz);
       visit(c);
     }
-    if constexpr (requires { visit.end(i); }) visit.end(i);
+    if constexpr (requires { visit.end(i); }) {
+      visit.end(i);
+    }
   }
 }
 
@@ -93,7 +99,7 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
 template <class Law>
 void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
                              const Law& law, ContactHistory& history, double dt) {
-  const Vec3 L = cell.lengths();
+  const Vec3& L = cell.lengths();
   const Vec3 rate = cell.strain_rates();
   const auto& off = nl.offsets();
   const auto& nb = nl.neighbors();
@@ -106,7 +112,9 @@ void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const Neigh
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rsum = p.radius[i] + p.radius[j];
       if (d2 >= rsum * rsum) {
-        if constexpr (Law::kHistory > 0) history.clear(k);
+        if constexpr (Law::kHistory > 0) {
+          history.clear(k);
+        }
         continue;
       }
       const double dist = std::sqrt(d2);
