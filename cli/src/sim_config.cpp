@@ -108,7 +108,7 @@ void check_config_name(const TableReader& t, const std::string& key, const std::
 }
 
 // Every name the records of a plan will hold: its test, the snapshots it makes or starts from,
-// and those the run adds (cli/src/simulate.cpp: "<test>.end", "<test>.checkpoint" and
+// and those the run adds (cli/src/test_execution.cpp: "<test>.end", "<test>.checkpoint" and
 // "<test>.stage<k>.<label>" at the end of a stage that no snapshot stage follows).
 std::vector<std::string> record_names(const dem::TestPlan& p) {
   std::vector<std::string> names = {p.name, p.name + ".end", p.name + ".checkpoint"};

@@ -90,8 +90,8 @@ std::string config_text(std::uint8_t flags, const std::vector<std::string>& fiel
 }
 
 // Every name the plans give a test or a snapshot, and every name that a run of them stores in
-// its records (simulate.cpp, the import of cmd_lammps.cpp), is a record name: the config reader
-// must have refused any config that makes another.
+// its records (test_execution.cpp, the import of cmd_lammps.cpp), is a record name: the config
+// reader must have refused any config that makes another.
 void check_plan_names(const cli::SimulationConfig& config,
                       const std::vector<dem::TestPlan>& plans) {
   auto need = [](const std::string& what, const std::string& name) {

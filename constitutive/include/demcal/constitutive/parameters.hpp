@@ -3,8 +3,9 @@
 // calibration: every scalar parameter by name with its value, whether it is held fixed, optional
 // bounds and an optional standard error (filled in by calibration), plus the chosen form of each
 // nu-dependent anisotropy coefficient. Validation follows the Ceres convention
-// (IsValid(std::string* error)); the TOML file format is described in docs/user-guide.md
-// ("Parameter file").
+// (IsValid(std::string* error)); the TOML file format is described in docs/parameter-file.md
+// (every table, [jamming] and the overshoot tables included) and docs/user-guide.md ("Parameter
+// file": the required keys, with the defaults).
 //
 // Parameter names: the isotropic laws use "C0", "C1", "alpha", "nu_c", "phi_c", "phi_v", "p0",
 // "gamma_p"; the anisotropy forms use "<quantity>.<coefficient>", e.g. "beta_s.a", "s_max.b",
@@ -178,9 +179,9 @@ class ModelParameters {
   // otherwise false with *error (if not null) naming the parameter and the requirement.
   bool IsValid(std::string* error) const;
 
-  // The TOML document (docs/user-guide.md, "Parameter file"). Numbers are written in the
-  // shortest form that reads back to the same double; strings (the metadata) as basic strings in
-  // printable ASCII (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
+  // The TOML document (docs/parameter-file.md). Numbers are written in the shortest form that
+  // reads back to the same double; strings (the metadata) as basic strings in printable ASCII
+  // (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
   std::string ToToml() const;
   // Parse a TOML document with the shared strict reader (common::TableReader); `source` names it
   // in messages. Throws ParameterError "SOURCE: key 'KEY': ..." naming the key for a missing key,
