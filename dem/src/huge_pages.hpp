@@ -3,13 +3,12 @@
 // particles' positions, velocities and forces, the neighbour list, the build fractions) take
 // about 200 MB in some twenty arrays, and the contact loop works in each at several places at
 // once (the particle, its partners in the same and in the next cell layer): with 4 KB pages
-// that is a few hundred pages in use at a time, with 2 MB pages a few dozen. Measured, the
-// kick-drift and contact loop of N = 1e6 ran about 3 % faster on 2 MB pages (docs/benchmarks.md,
-// "2 MB pages"). Linux with transparent huge pages in "madvise" mode, as Debian ships it, gives a
-// mapping 2 MB pages only where the process asks for them: advise_huge_pages() asks
-// (MADV_HUGEPAGE) and has the part already in memory collapsed into 2 MB pages at once
-// (MADV_COLLAPSE, Linux 6.1 and later). A hint only: the data do not change, and where the kernel
-// refuses, or on another system, nothing happens.
+// that is a few hundred pages in use at a time, with 2 MB pages a few dozen (the gain is measured
+// in docs/benchmarks.md, "2 MB pages"). Linux with transparent huge pages in "madvise" mode, as
+// Debian ships it, gives a mapping 2 MB pages only where the process asks for them:
+// advise_huge_pages() asks (MADV_HUGEPAGE) and has the part already in memory collapsed into 2 MB
+// pages at once (MADV_COLLAPSE, Linux 6.1 and later). A hint only: the data do not change, and
+// where the kernel refuses, or on another system, nothing happens.
 #include <cstddef>
 #include <vector>
 

@@ -8,7 +8,7 @@
 // run time, so one binary uses the vector instructions of the machine it runs on. The file is
 // compiled with -fno-trapping-math, without which GCC leaves the loops with minimum images
 // scalar on AVX2 and SSE2, and with -mprefer-vector-width=256, so that the AVX-512 version uses
-// 256-bit vectors (faster on Skylake-SP; dem/CMakeLists.txt, docs/benchmarks.md).
+// 256-bit vectors (the reason is in dem/CMakeLists.txt).
 //
 // The force kernel visits the same pairs as for_each_contact() and uses the same contact definition
 // (a listed pair with minimum-image distance below r_i + r_j); it is a template over the contact

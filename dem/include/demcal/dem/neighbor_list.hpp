@@ -24,12 +24,11 @@
 //
 // Extra skins. In a dense packing a few particles (mostly small rattlers in their cages) move
 // much further between builds than the rest, and with one skin for all they alone set the
-// interval between builds: on the jammed benchmark packing the largest displacement reaches the
-// limit when the tenth largest is at a third to two thirds of it and the median at a twentieth
-// (docs/benchmarks.md, "Extra skins"). So each build gives a particle that moved more than
-// kSkinGrowthFrom of skin/2 since the last build the half skin growth * u_i (capped:
-// e_i <= r_max - r_i, and the half skin at kMaxHalfSkin skin/2), the others skin/2, and every
-// particle keeps at least half its last extra skin (a short interval, such as one ended by a
+// interval between builds: the largest displacement reaches the limit while most particles have
+// moved a small fraction of it (docs/benchmarks.md, "Extra skins"). So each build gives a particle
+// that moved more than kSkinGrowthFrom of skin/2 since the last build the half skin growth * u_i
+// (capped: e_i <= r_max - r_i, and the half skin at kMaxHalfSkin skin/2), the others skin/2, and
+// every particle keeps at least half its last extra skin (a short interval, such as one ended by a
 // sort, does not take it away at once). The list grows by the few partners of the few fast
 // particles.
 #include <array>

@@ -37,8 +37,8 @@ struct SystemOptions {
   // skin_growth times that displacement (capped), the others skin/2, so that a few rattlers no
   // longer set the interval between builds. Only the speed of a serial engine depends on it (the
   // forces do not depend on which non-touching pairs are listed); with threads > 1 the thread
-  // ranges follow the list, so the rounding does too. 0 gives every particle skin/2. Default 4,
-  // measured on the jammed benchmark packing (docs/benchmarks.md, "Extra skins").
+  // ranges follow the list, so the rounding does too. 0 gives every particle skin/2. The default
+  // 4 is the measured best on a jammed packing (docs/benchmarks.md, "Extra skins").
   double skin_growth = 4.0;
   // Steps between spatial sorts of the particles into cell order (keeps neighbours close in
   // memory); 0 never sorts. Sorts happen at step counts that are multiples of this, so a resumed
@@ -48,8 +48,8 @@ struct SystemOptions {
   // first particle, which the CPU predicts well for a short list (the pattern repeats every step
   // between rebuilds) and badly for a long one; a thread's share of the list with at least this
   // many pairs is summed without the branch instead. Both give bitwise the same forces: this
-  // only tunes speed (measured crossover on a Sapphire Rapids-class VM about 20000 pairs, N of
-  // about 4000; docs/benchmarks.md). 0: always without the branch.
+  // only tunes speed (the default is the measured crossover, docs/benchmarks.md). 0: always
+  // without the branch.
   std::uint32_t masked_sums_from_pairs = 20000;
   // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
   // particles are split into the T index ranges of a ThreadSchedule, each thread owning one for
