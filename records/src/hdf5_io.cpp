@@ -160,7 +160,7 @@ void check_attr_names(const std::string& what, const auto& map) {
     if (key.empty()) {
       throw std::invalid_argument(what + " has an entry with an empty name");
     }
-    check_text(what + " entry name '" + key + "'", key);
+    check_text(what + " entry name '" + common::printable(key) + "'", key);
   }
 }
 
@@ -176,7 +176,7 @@ void check_test(const std::string& what, const TestRecord& t) {
   check_attr_names("numbers" + of, t.numbers);
   check_attr_names("strings" + of, t.strings);
   for (const auto& [key, value] : t.strings) {
-    check_text("string '" + key + "'" + of, value);
+    check_text("string '" + common::printable(key) + "'" + of, value);
   }
   const std::size_t rows = t.series.rows();
   for (const Series& s : t.series.columns()) {
