@@ -1,4 +1,5 @@
 #include "demcal/dem/contact_history.hpp"
+#include "heap_bytes.hpp"
 
 #include <algorithm>
 #include <limits>
@@ -14,10 +15,6 @@ std::size_t rows(std::span<const std::uint32_t> offsets) {
   return offsets.empty() ? 0 : offsets.size() - 1;
 }
 
-template <class T>
-std::size_t capacity_bytes(const std::vector<T>& v) {
-  return v.capacity() * sizeof(T);
-}
 }  // namespace
 
 ContactHistory::ContactHistory(std::size_t width, std::vector<double> swap_signs)
@@ -131,10 +128,10 @@ void ContactHistory::transfer(std::span<const std::uint32_t> inverse,
 }
 
 std::size_t ContactHistory::bytes() const {
-  return capacity_bytes(signs_) + capacity_bytes(offsets_) + capacity_bytes(neighbors_) +
-         capacity_bytes(values_) + capacity_bytes(carried_) + capacity_bytes(sorted_) +
-         capacity_bytes(bucket_) + capacity_bytes(slot_) + capacity_bytes(inverse_) +
-         capacity_bytes(old_values_);
+  return detail::heap_bytes(signs_) + detail::heap_bytes(offsets_) +
+         detail::heap_bytes(neighbors_) + detail::heap_bytes(values_) +
+         detail::heap_bytes(carried_) + detail::heap_bytes(sorted_) + detail::heap_bytes(bucket_) +
+         detail::heap_bytes(slot_) + detail::heap_bytes(inverse_) + detail::heap_bytes(old_values_);
 }
 
 }  // namespace demcal::dem

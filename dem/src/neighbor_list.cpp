@@ -1,4 +1,5 @@
 #include "demcal/dem/neighbor_list.hpp"
+#include "heap_bytes.hpp"
 
 #include "huge_pages.hpp"
 #include "kernels.hpp"
@@ -355,25 +356,21 @@ double NeighborList::max_excess2(const Particles& p, const PeriodicCell& cell,
   });
 }
 
-namespace {
-template <class T>
-std::size_t bytes(const std::vector<T>& v) {
-  return v.capacity() * sizeof(T);
-}
-}  // namespace
-
 std::size_t NeighborList::list_bytes() const {
-  std::size_t b = bytes(offsets_) + bytes(neighbors_) + bytes(firsts_) + bytes(contact_);
+  std::size_t b = detail::heap_bytes(offsets_) + detail::heap_bytes(neighbors_) +
+                  detail::heap_bytes(firsts_) + detail::heap_bytes(contact_);
   for (const auto& v : part_) {
-    b += bytes(v);
+    b += detail::heap_bytes(v);
   }
   return b;
 }
 
 std::size_t NeighborList::other_bytes() const {
-  std::size_t b = bytes(sx0_) + bytes(sy0_) + bytes(sz0_) + bytes(extra_) + bytes(cell_start_) +
-                  bytes(particle_cell_) + bytes(binned_x_) + bytes(binned_y_) + bytes(binned_z_) +
-                  bytes(binned_r_) + bytes(binned_index_);
+  std::size_t b = detail::heap_bytes(sx0_) + detail::heap_bytes(sy0_) + detail::heap_bytes(sz0_) +
+                  detail::heap_bytes(extra_) + detail::heap_bytes(cell_start_) +
+                  detail::heap_bytes(particle_cell_) + detail::heap_bytes(binned_x_) +
+                  detail::heap_bytes(binned_y_) + detail::heap_bytes(binned_z_) +
+                  detail::heap_bytes(binned_r_) + detail::heap_bytes(binned_index_);
   return b;
 }
 

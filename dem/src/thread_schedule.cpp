@@ -1,4 +1,5 @@
 #include "demcal/dem/thread_schedule.hpp"
+#include "heap_bytes.hpp"
 
 #include <algorithm>
 
@@ -163,23 +164,17 @@ void ThreadSchedule::find_inside_runs(std::span<const std::uint32_t> off,
   }
 }
 
-namespace {
-template <class T>
-std::size_t bytes_of(const std::vector<T>& v) {
-  return v.capacity() * sizeof(T);
-}
-}  // namespace
-
 std::size_t ThreadSchedule::bytes() const {
-  std::size_t b = bytes_of(bounds_) + bytes_of(early_) + bytes_of(inbound_) + bytes_of(reached_);
+  std::size_t b = detail::heap_bytes(bounds_) + detail::heap_bytes(early_) +
+                  detail::heap_bytes(inbound_) + detail::heap_bytes(reached_);
   for (const auto& v : halo_partners_) {
-    b += bytes_of(v);
+    b += detail::heap_bytes(v);
   }
   for (const auto& v : boundary_runs_) {
-    b += bytes_of(v);
+    b += detail::heap_bytes(v);
   }
   for (const auto& v : halo_free_runs_) {
-    b += bytes_of(v);
+    b += detail::heap_bytes(v);
   }
   return b;
 }
