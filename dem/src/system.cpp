@@ -14,7 +14,14 @@
 namespace demcal::dem {
 
 bool SystemOptions::IsValid(std::string* error) const {
-  if (!material.IsValid(error)) {
+  if (!material.IsValid(error) || !contact.IsValid(error)) {
+    return false;
+  }
+  if (contact.normal != NormalLaw::kLinear || contact.needs_rotation()) {
+    if (error) {
+      *error = "contact model " + describe(contact) +
+               ": the engine runs only the frictionless linear law so far";
+    }
     return false;
   }
   if (!(std::isfinite(dt) && dt >= 0.0)) {

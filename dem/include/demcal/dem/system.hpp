@@ -18,6 +18,7 @@
 
 #include "demcal/dem/cell.hpp"
 #include "demcal/dem/contact_law.hpp"
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/material.hpp"
 #include "demcal/dem/neighbor_list.hpp"
 #include "demcal/dem/particles.hpp"
@@ -27,6 +28,9 @@ namespace demcal::dem {
 
 struct SystemOptions {
   Material material;
+  // The normal, tangential, rolling and twisting laws (docs/theory.md, "Contact laws"). The
+  // default is the frictionless linear spring-dashpot of the material alone.
+  ContactModel contact;
   // Time step; 0 picks the default t_c/50 of the smallest pair. Refused above the limits of
   // check_time_step().
   double dt = 0.0;
@@ -99,6 +103,7 @@ class System {
   // The contact law of the material, the one the engine's forces are computed with.
   [[nodiscard]] const LinearSpringDashpot& law() const { return law_; }
   [[nodiscard]] const SystemOptions& options() const { return options_; }
+  [[nodiscard]] const ContactModel& contact_model() const { return options_.contact; }
 
   [[nodiscard]] double dt() const { return dt_; }
   // Heap bytes held by the engine: particle arrays, neighbour-list bookkeeping and force buffers
