@@ -1,5 +1,5 @@
-# The demcal executable: subcommands, option parsing, config loading and validation; the
-# application logic of `demcal simulate` is demcal::run (run/).
+# The demcal executable: subcommands and option parsing; the application logic of `demcal
+# simulate`, the config reader included, is demcal::run (run/).
 
 # examples/quick.toml compiled in: the default programme of `demcal run` and `simulate`.
 set(_quick "${PROJECT_SOURCE_DIR}/examples/quick.toml")
@@ -8,13 +8,11 @@ file(READ "${_quick}" DEMCAL_QUICK_TOML)
 configure_file(src/embedded_configs.hpp.in
   "${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_configs.hpp" @ONLY)
 
-# Config reading and validation (the path `demcal simulate` takes from text to test plans), a
-# library of its own so that the fuzz target and the tests of bad input call exactly that code.
-add_library(demcal_cli_config STATIC src/sim_config.cpp src/toml_reader.cpp)
-demcal_set_warnings(demcal_cli_config)
-target_include_directories(demcal_cli_config PUBLIC src "${CMAKE_CURRENT_BINARY_DIR}/generated")
-target_link_libraries(demcal_cli_config PUBLIC demcal::dem demcal::records demcal::common
-                                               tomlplusplus::tomlplusplus)
+# cli's own headers and the embedded config over demcal::run, whose config reader (sim_config.hpp)
+# the fuzz targets and the tests of bad input call: one interface target for them and demcal.
+add_library(demcal_cli_config INTERFACE)
+target_include_directories(demcal_cli_config INTERFACE src "${CMAKE_CURRENT_BINARY_DIR}/generated")
+target_link_libraries(demcal_cli_config INTERFACE demcal::run)
 
 if(DEMCAL_FUZZ)
   return()  # the fuzz build needs only the config library

@@ -1,15 +1,18 @@
 # demcal::run: the application layer of `demcal simulate` between the modules and the command
-# line: the checkpoint store, the programme scheduler, the typed MPI messages and executor, the
-# signal handling and the progress and summary output. cli/ parses options and calls it.
+# line: the simulation config (sim_config.hpp, read through config_reader.hpp), the checkpoint
+# store, the programme scheduler, the typed MPI messages and executor, the signal handling and
+# the progress and summary output. cli/ parses options and calls it.
 demcal_add_library(run SOURCES
   src/checkpoint_store.cpp
+  src/config_reader.cpp
   src/messages.cpp
   src/mpi_executor.cpp
   src/mpi_world.cpp
   src/progress.cpp
   src/scheduler.cpp
+  src/sim_config.cpp
   src/stop_signal.cpp)
-target_link_libraries(demcal_run PUBLIC demcal::records demcal::common)
+target_link_libraries(demcal_run PUBLIC demcal::dem demcal::records demcal::common)
 # MPI (found by the top-level CMakeLists.txt) stays private: the headers do not include mpi.h.
 if(DEMCAL_HAVE_MPI)
   target_link_libraries(demcal_run PRIVATE MPI::MPI_CXX)

@@ -31,6 +31,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/names.hpp"
 #include "demcal/version.hpp"
+#include "embedded_configs.hpp"
 #include "errors.hpp"
 #include "lammps_io.hpp"
 #include "option_parsing.hpp"

@@ -15,6 +15,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
 #include "demcal/run/mpi_world.hpp"
+#include "embedded_configs.hpp"
 #include "fit_options.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"

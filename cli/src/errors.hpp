@@ -1,19 +1,10 @@
 #pragma once
-// The error the demcal executable reports with exit code 2: the command line, the config or an
-// input file is wrong, and nothing was computed (docs/troubleshooting.md, "Exit codes").
-#include <stdexcept>
-#include <string>
-
-#include "demcal/common/printable.hpp"
+// cli's name for the error reported with exit code 2 (demcal/run/config_error.hpp): a usage,
+// config or input-file error, nothing computed.
+#include "demcal/run/config_error.hpp"
 
 namespace demcal::cli {
 
-// A usage, config or input-file error; what() is the full one-line message (for a config: file,
-// line, key, the value given and what is allowed). Control characters of untrusted parts (a key,
-// a value) are shown as \xNN, so the message stays one line.
-class ConfigError : public std::runtime_error {
- public:
-  explicit ConfigError(const std::string& what) : std::runtime_error(common::one_line(what)) {}
-};
+using run::ConfigError;
 
 }  // namespace demcal::cli

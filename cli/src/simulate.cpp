@@ -16,6 +16,7 @@
 #include "demcal/run/progress.hpp"
 #include "demcal/run/scheduler.hpp"
 #include "demcal/run/stop_signal.hpp"
+#include "embedded_configs.hpp"
 #include "fit_options.hpp"
 #include "memory_estimate.hpp"
 #include "option_parsing.hpp"

@@ -1,8 +1,8 @@
-#include "toml_reader.hpp"
+#include "demcal/run/config_reader.hpp"
 
 #include <utility>
 
-namespace demcal::cli {
+namespace demcal::run {
 
 void raise_config_error(const common::TomlError& e) {
   throw ConfigError(e.what());
@@ -35,4 +35,4 @@ std::string read_text_file(const std::string& path, const char* what) {
   return common::read_text_file(path, what, &raise_config_error);
 }
 
-}  // namespace demcal::cli
+}  // namespace demcal::run

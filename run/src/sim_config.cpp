@@ -1,4 +1,4 @@
-#include "sim_config.hpp"
+#include "demcal/run/sim_config.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,10 +9,9 @@
 #include <set>
 
 #include "demcal/records/names.hpp"
-#include "embedded_configs.hpp"
-#include "toml_reader.hpp"
+#include "demcal/run/config_reader.hpp"
 
-namespace demcal::cli {
+namespace demcal::run {
 
 namespace {
 
@@ -108,7 +107,7 @@ void check_config_name(const TableReader& t, const std::string& key, const std::
 }
 
 // Every name the records of a plan will hold: its test, the snapshots it makes or starts from,
-// and those the run adds (cli/src/test_execution.cpp: "<test>.end", "<test>.checkpoint" and
+// and those the run adds (test_execution.cpp: "<test>.end", "<test>.checkpoint" and
 // "<test>.stage<k>.<label>" at the end of a stage that no snapshot stage follows).
 std::vector<std::string> record_names(const dem::TestPlan& p) {
   std::vector<std::string> names = {p.name, p.name + ".end", p.name + ".checkpoint"};
@@ -517,9 +516,4 @@ SimulationConfig load_simulation_config(const std::string& path) {
   return parse_simulation_config(read_text_file(path, "config file"), path);
 }
 
-const std::string& embedded_quick_config() {
-  static const std::string text(kEmbeddedQuickToml);
-  return text;
-}
-
-}  // namespace demcal::cli
+}  // namespace demcal::run
