@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace demcal::dem {
@@ -125,6 +126,59 @@ void ContactHistory::transfer(std::span<const std::uint32_t> inverse,
   }
   offsets_.assign(offsets.begin(), offsets.end());
   neighbors_.assign(neighbors.begin(), neighbors.end());
+}
+
+SavedContactHistory ContactHistory::saved() const {
+  SavedContactHistory out;
+  out.width = width_;
+  for (std::size_t i = 0; i < particle_count() && width_ > 0; ++i) {
+    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
+      const double* h = pair(k);
+      if (std::all_of(h, h + width_, [](double v) { return v == 0.0; })) {
+        continue;
+      }
+      out.i.push_back(static_cast<std::uint32_t>(i));
+      out.j.push_back(neighbors_[k]);
+      out.values.insert(out.values.end(), h, h + width_);
+    }
+  }
+  return out;
+}
+
+void ContactHistory::restore(const SavedContactHistory& saved,
+                             std::span<const std::uint32_t> offsets,
+                             std::span<const std::uint32_t> neighbors) {
+  const std::size_t n = rows(offsets), m = saved.i.size();
+  auto refuse = [](const std::string& why) {
+    throw std::invalid_argument("contact history: " + why);
+  };
+  if (saved.width != width_ && m > 0) {
+    refuse("saved with " + std::to_string(saved.width) +
+           " values per pair, the contact model has " + std::to_string(width_));
+  }
+  if (saved.j.size() != m || saved.values.size() != m * width_) {
+    refuse("the pair and value arrays disagree in size");
+  }
+  for (std::size_t q = 0; q < m; ++q) {
+    const bool ordered = q == 0 || saved.i[q - 1] < saved.i[q] ||
+                         (saved.i[q - 1] == saved.i[q] && saved.j[q - 1] < saved.j[q]);
+    if (!(saved.i[q] < saved.j[q] && saved.j[q] < n && ordered)) {
+      refuse("pair " + std::to_string(q) + " (" + std::to_string(saved.i[q]) + ", " +
+             std::to_string(saved.j[q]) + ") is not a pair i < j < " + std::to_string(n) +
+             " in list order");
+    }
+  }
+  // The saved pairs as the aligned list of a transfer to the new one.
+  offsets_.assign(n + 1, 0);
+  for (std::size_t q = 0; q < m; ++q) {
+    ++offsets_[saved.i[q] + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    offsets_[i + 1] += offsets_[i];
+  }
+  neighbors_ = saved.j;
+  values_ = saved.values;
+  transfer({}, offsets, neighbors);
 }
 
 std::size_t ContactHistory::bytes() const {

@@ -6,8 +6,10 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
+#include "demcal/dem/contact_loop.hpp"
 #include "huge_pages.hpp"
 #include "step_phases.hpp"
 
@@ -17,10 +19,10 @@ bool SystemOptions::IsValid(std::string* error) const {
   if (!material.IsValid(error) || !contact.IsValid(error)) {
     return false;
   }
-  if (contact.normal != NormalLaw::kLinear || contact.needs_rotation()) {
+  if (frictional() && threads > 1) {
     if (error) {
       *error = "contact model " + describe(contact) +
-               ": the engine runs only the frictionless linear law so far";
+               ": threads > 1 is not yet supported with friction; use threads = 1";
     }
     return false;
   }
@@ -61,12 +63,21 @@ bool SystemOptions::IsValid(std::string* error) const {
   return true;
 }
 
+bool SystemOptions::frictional() const {
+  return contact.normal != NormalLaw::kLinear || contact.needs_rotation();
+}
+
 System::System(Particles particles, PeriodicCell cell, const SystemOptions& options)
     : System(std::move(particles), std::move(cell), options, true) {}
 
 System System::restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
-                       double time, std::int64_t steps) {
+                       double time, std::int64_t steps, const SavedContactHistory& history) {
+  if (options.contact.needs_rotation() && !particles.rotates()) {
+    throw std::invalid_argument("restore: contact model " + describe(options.contact) +
+                                " needs the angular velocities and torques of the particles");
+  }
   System s(std::move(particles), std::move(cell), options, false);
+  s.history_.restore(history, s.neighbors_);
   s.set_time(time, steps);
   return s;
 }
@@ -75,7 +86,8 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     : particles_(std::move(particles)),
       cell_(std::move(cell)),
       options_(options),
-      law_(options.material) {
+      law_(options.material),
+      frictional_(options.frictional()) {
   std::string error;
   if (!options_.IsValid(&error)) {
     throw std::invalid_argument(error);
@@ -99,9 +111,31 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
     throw std::invalid_argument("system: every radius must be > 0");
   }
 
-  dt_ = options_.dt > 0.0 ? options_.dt : time_step_limits(options_.material, r_min_).default_dt;
-  if (!check_time_step(options_.material, r_min_, dt_, &error)) {
-    throw std::invalid_argument(error);
+  if (frictional_) {
+    // The rotational arrays, unless restored ones came with the particles.
+    if (options_.contact.needs_rotation()) {
+      particles_.enable_rotation();
+      for (std::size_t i = 0; i < particles_.size(); ++i) {
+        particles_.inv_inertia[i] =
+            solid_sphere_inverse_inertia(particles_.mass[i], particles_.radius[i]);
+      }
+    }
+    with_contact_law(options_.material, options_.contact, [this](const auto& law) {
+      using Law = std::decay_t<decltype(law)>;
+      history_ = ContactHistory(
+          Law::kHistory, std::vector<double>(Law::kSwapSigns.begin(), Law::kSwapSigns.end()));
+    });
+    const ContactModel& c = options_.contact;
+    dt_ = options_.dt > 0.0 ? options_.dt
+                            : contact_time_step(options_.material, c, r_min_, r_max_).default_dt;
+    if (!check_contact_time_step(options_.material, c, r_min_, r_max_, dt_, &error)) {
+      throw std::invalid_argument(error);
+    }
+  } else {
+    dt_ = options_.dt > 0.0 ? options_.dt : time_step_limits(options_.material, r_min_).default_dt;
+    if (!check_time_step(options_.material, r_min_, dt_, &error)) {
+      throw std::invalid_argument(error);
+    }
   }
 
   neighbors_.set_skin(options_.skin_fraction * r_mean_);
@@ -114,7 +148,11 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
   build_list();
   use_huge_pages();
   if (forces) {
-    compute_forces(false);
+    if (frictional_) {
+      frictional_forces();
+    } else {
+      compute_forces(false);
+    }
   }
 }
 
@@ -127,14 +165,81 @@ void System::use_huge_pages() {
   }
 }
 
-void System::build_list() {
+void System::build_list(const std::vector<std::size_t>* order) {
   neighbors_.build(particles_, cell_, options_.threads, schedule_.bounds());
   schedule_.build(neighbors_, static_cast<std::size_t>(options_.threads));
+  if (history_.width() > 0) {
+    if (order) {
+      history_.permute_rebuild(*order, neighbors_);
+    } else {
+      history_.rebuild(neighbors_);
+    }
+  }
 }
 
 void System::refresh() {
   build_list();
-  compute_forces(false);
+  if (frictional_) {
+    frictional_forces();
+  } else {
+    compute_forces(false);
+  }
+}
+
+void System::frictional_forces() {
+  Particles& p = particles_;
+  const double damping = options_.material.background_damping;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.fx[i] = -damping * p.vx[i];
+    p.fy[i] = -damping * p.vy[i];
+    p.fz[i] = -damping * p.vz[i];
+  }
+  std::fill(p.tx.begin(), p.tx.end(), 0.0);
+  std::fill(p.ty.begin(), p.ty.end(), 0.0);
+  std::fill(p.tz.begin(), p.tz.end(), 0.0);
+  with_contact_law(options_.material, options_.contact, [&](const auto& law) {
+    add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_, false);
+  });
+}
+
+void System::run_frictional(std::int64_t n) {
+  with_contact_law(options_.material, options_.contact, [&](const auto& law) {
+    for (std::int64_t k = 0; k < n; ++k) {
+      frictional_step(law);
+    }
+  });
+}
+
+// One whole step of the frictional path, in the order of the frictionless one (system.hpp): the
+// first half kicks, the drift and the affine motion with the damping forces of the half-step
+// velocities (detail::kick_drift), a new list or a sort when due (the history carried), the
+// contact forces and torques at the half-step velocities, the second half kicks.
+template <class Law>
+void System::frictional_step(const Law& law) {
+  Particles& p = particles_;
+  const std::size_t n = p.size();
+  const double h = 0.5 * dt_;
+  p.kick_rotation(h);
+  const Vec3 stretch = cell_.advance(dt_);
+  const Vec3 L = cell_.lengths();
+  const double st[3] = {stretch.x(), stretch.y(), stretch.z()};
+  const double lengths[3] = {L.x(), L.y(), L.z()};
+  const detail::BuildFractions s0{
+      neighbors_.build_fractions(0).data(), neighbors_.build_fractions(1).data(),
+      neighbors_.build_fractions(2).data(), neighbors_.extra_skins().data()};
+  const double moved = detail::kick_drift(detail::motion_arrays(p), 0, n, dt_, st, lengths, s0,
+                                          neighbors_.displacement_allowance(cell_),
+                                          options_.material.background_damping, false);
+  renew_list(moved);
+  if constexpr (Law::kTorques) {
+    std::fill(p.tx.begin(), p.tx.end(), 0.0);
+    std::fill(p.ty.begin(), p.ty.end(), 0.0);
+    std::fill(p.tz.begin(), p.tz.end(), 0.0);
+  }
+  add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
+  detail::kick(detail::motion_arrays(p), 0, n, dt_);
+  p.kick_rotation(h);
+  advance_clock(1, cell_);
 }
 
 void System::compute_forces(bool kick) {
@@ -152,9 +257,10 @@ void System::compute_forces(bool kick) {
 }
 
 void System::sort_spatially() {
-  particles_.permute(neighbors_.spatial_order(particles_, cell_));
+  const std::vector<std::size_t> order = neighbors_.spatial_order(particles_, cell_);
+  particles_.permute(order);
   use_huge_pages();  // the permutation moved the arrays
-  build_list();
+  build_list(&order);
 }
 
 void System::step() {
@@ -166,6 +272,10 @@ void System::step() {
 // is given in the next step's kick-drift pass, so the state between calls does not depend on how
 // the steps were grouped into calls.
 void System::run(std::int64_t n) {
+  if (frictional_) {
+    run_frictional(n);
+    return;
+  }
   const auto nt = static_cast<std::size_t>(options_.threads);
   halo_.resize(3 * particles_.size() * (nt - 1), 0.0);
   detail::ThreadStep stepper(
@@ -219,7 +329,8 @@ void System::renew_list(double moved2) {
 }
 
 std::size_t System::state_bytes() const {
-  std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes() + schedule_.bytes();
+  std::size_t b = halo_.capacity() * sizeof(double) + neighbors_.other_bytes() + schedule_.bytes() +
+                  history_.bytes();
   for (const auto* a : particles_.arrays()) {
     b += a->capacity() * sizeof(double);
   }

@@ -25,6 +25,15 @@
 
 namespace demcal::dem {
 
+// The histories of the pairs that hold some (the pairs in contact), keyed by their particles, as
+// a checkpoint stores them: pair q is (i[q], j[q]), i < j, in list order (i ascending, then j),
+// with values[q * width ..] its width doubles.
+struct SavedContactHistory {
+  std::size_t width = 0;
+  std::vector<std::uint32_t> i, j;
+  std::vector<double> values;
+};
+
 class ContactHistory {
  public:
   // width doubles per pair; swap_signs (width entries, each +1 or -1) the factors of each slot
@@ -52,6 +61,17 @@ class ContactHistory {
                        std::span<const std::uint32_t> neighbors);
   void permute_rebuild(std::span<const std::size_t> order, const NeighborList& list) {
     permute_rebuild(order, list.offsets(), list.neighbors());
+  }
+
+  // The pairs with some non-zero history, keyed by their particles.
+  [[nodiscard]] SavedContactHistory saved() const;
+  // Aligns with the list, the saved pairs that are listed getting their history and the rest
+  // zero. Throws std::invalid_argument when the width differs, the arrays disagree in size, or
+  // the pairs are not in list order with i < j < the particle count of the list.
+  void restore(const SavedContactHistory& saved, std::span<const std::uint32_t> offsets,
+               std::span<const std::uint32_t> neighbors);
+  void restore(const SavedContactHistory& saved, const NeighborList& list) {
+    restore(saved, list.offsets(), list.neighbors());
   }
 
   // The history of pair k of the aligned list (width doubles).

@@ -2,6 +2,8 @@
 // The one contact loop of the engine. Forces, stress, fabric, contact counts and energies all
 // visit contacts through for_each_contact(), so a contact is defined in exactly one place:
 // a listed pair with minimum-image distance below r_i + r_j.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <utility>
@@ -16,16 +18,19 @@ namespace demcal::dem {
 
 struct Contact {
   std::uint32_t i, j;
-  double nx, ny, nz;    // unit normal from j to i
-  double distance;      // |x_i - x_j| (minimum image)
-  double overlap;       // delta = r_i + r_j - distance > 0
-  double overlap_rate;  // d(delta)/dt including the affine flow of the cell
+  std::uint32_t k;       // the pair's index in the list
+  double nx, ny, nz;     // unit normal from j to i
+  double distance;       // |x_i - x_j| (minimum image)
+  double overlap;        // delta = r_i + r_j - distance > 0
+  double overlap_rate;   // d(delta)/dt including the affine flow of the cell
+  double rvx, rvy, rvz;  // relative velocity v_i - v_j + rate (*) d, the affine part included
 };
 
 // Calls visit(const Contact&) for every contact, grouped by i (the contacts of i with j > i come
 // together, i ascending, j ascending). A visitor may also have begin(i) and end(i), called around
-// the contacts of each i, e.g. to accumulate the force on i in registers. The relative velocity of
-// a contact is v_i - v_j + rate (*) d, rate the cell's strain-rate diagonal.
+// the contacts of each i, e.g. to accumulate the force on i in registers, and apart(k), called for
+// each listed pair k out of contact. The relative velocity of a contact is v_i - v_j + rate (*) d,
+// rate the cell's strain-rate diagonal.
 // The contacts of particles i in [i_begin, i_end) with their listed partners j > i.
 template <class Visitor>
 inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const NeighborList& nl,
@@ -58,6 +63,9 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
       const double d2 = dx * dx + dy * dy + dz * dz;
       const double rsum = ri + r[j];
       if (d2 >= rsum * rsum) {
+        if constexpr (requires { visit.apart(k); }) {
+          visit.apart(k);
+        }
         continue;
       }
       const double dist = std::sqrt(d2);
@@ -65,16 +73,17 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
       Contact c;
       c.i = i;
       c.j = j;
+      c.k = k;
       c.nx = dx * inv;
       c.ny = dy * inv;
       c.nz = dz * inv;
       c.distance = dist;
       c.overlap = rsum - dist;
       // d(delta)/dt = -n . (v_i - v_j + rate (*) d)
-      const double rvx = vxi - vx[j] + rate.x() * dx;
-      const double rvy = vyi - vy[j] + rate.y() * dy;
-      const double rvz = vzi - vz[j] + rate.z() * dz;
-      c.overlap_rate = -(rvx * c.nx + rvy * c.ny + rvz * c.nz);
+      c.rvx = vxi - vx[j] + rate.x() * dx;
+      c.rvy = vyi - vy[j] + rate.y() * dy;
+      c.rvz = vzi - vz[j] + rate.z() * dz;
+      c.overlap_rate = -(c.rvx * c.nx + c.rvy * c.ny + c.rvz * c.nz);
       visit(c);
     }
     if constexpr (requires { visit.end(i); }) {
@@ -90,60 +99,90 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
                    std::forward<Visitor>(visit));
 }
 
-// The serial contact loop of a law with history and torques (FrictionalContactLaw of
-// contact_laws.hpp): for every listed pair k, a touching pair gets law(geometry, history of k,
-// dt) added, its force to i and the opposite to j, its torques to i and j; a listed pair out of
-// contact forgets its history. The history is aligned with the list (ContactHistory::reset(),
-// rebuild() or permute_rebuild() after each build); the particles rotate (enable_rotation()). The
-// relative velocity includes the affine part rate (*) d, as for_each_contact()'s overlap rate.
-template <class Law>
-void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
-                             const Law& law, ContactHistory& history, double dt) {
-  const Vec3& L = cell.lengths();
-  const Vec3 rate = cell.strain_rates();
-  const auto& off = nl.offsets();
-  const auto& nb = nl.neighbors();
-  for (std::uint32_t i = 0; i + 1 < off.size(); ++i) {
-    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
-      const std::uint32_t j = nb[k];
-      const double dx = minimum_image_1d(p.x[i] - p.x[j], L.x(), 0.5 * L.x());
-      const double dy = minimum_image_1d(p.y[i] - p.y[j], L.y(), 0.5 * L.y());
-      const double dz = minimum_image_1d(p.z[i] - p.z[j], L.z(), 0.5 * L.z());
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      const double rsum = p.radius[i] + p.radius[j];
-      if (d2 >= rsum * rsum) {
-        if constexpr (Law::kHistory > 0) {
+// The geometry of a contact as the frictional laws read it (contact_laws.hpp); the angular
+// velocities zero unless the particles rotate.
+[[nodiscard]] inline ContactGeometry contact_geometry(const Particles& p, const Contact& c) {
+  ContactGeometry g;
+  g.n = Vec3(c.nx, c.ny, c.nz);
+  g.overlap = c.overlap;
+  g.v_rel = Vec3(c.rvx, c.rvy, c.rvz);
+  g.omega_i = g.omega_j = Vec3::Zero();
+  if (p.rotates()) {
+    g.omega_i = Vec3(p.wx[c.i], p.wy[c.i], p.wz[c.i]);
+    g.omega_j = Vec3(p.wx[c.j], p.wy[c.j], p.wz[c.j]);
+  }
+  g.radius_i = p.radius[c.i];
+  g.radius_j = p.radius[c.j];
+  return g;
+}
+
+// Calls visit(const Contact&, const ContactOutput&) for every contact of a law with history and
+// torques (FrictionalContactLaw of contact_laws.hpp), the law evaluated with the history of the
+// contact's pair k over the step dt. update_history: the history is advanced (and that of a listed
+// pair out of contact forgotten), as in a step; otherwise each law sees a copy and the history is
+// left as it is (forces and measurements of the present state). The history is aligned with the
+// list (ContactHistory::reset(), rebuild() or permute_rebuild() after each build); a law with
+// torques needs rotating particles (enable_rotation()).
+template <class Law, class Visit>
+void for_each_frictional_contact(const Particles& p, const PeriodicCell& cell,
+                                 const NeighborList& nl, const Law& law, ContactHistory& history,
+                                 double dt, bool update_history, Visit&& visit) {
+  struct Visitor {
+    const Particles& p;
+    const Law& law;
+    ContactHistory& history;
+    double dt;
+    bool update;
+    Visit& visit;
+    void apart(std::uint32_t k) const {
+      if constexpr (Law::kHistory > 0) {
+        if (update) {
           history.clear(k);
         }
-        continue;
-      }
-      const double dist = std::sqrt(d2);
-      ContactGeometry g;
-      g.n = Vec3(dx, dy, dz) / dist;
-      g.overlap = rsum - dist;
-      g.v_rel = Vec3(p.vx[i] - p.vx[j] + rate.x() * dx, p.vy[i] - p.vy[j] + rate.y() * dy,
-                     p.vz[i] - p.vz[j] + rate.z() * dz);
-      g.omega_i = Vec3(p.wx[i], p.wy[i], p.wz[i]);
-      g.omega_j = Vec3(p.wx[j], p.wy[j], p.wz[j]);
-      g.radius_i = p.radius[i];
-      g.radius_j = p.radius[j];
-      const ContactOutput c = law(g, Law::kHistory > 0 ? history.pair(k) : nullptr, dt);
-      p.fx[i] += c.force.x();
-      p.fy[i] += c.force.y();
-      p.fz[i] += c.force.z();
-      p.fx[j] -= c.force.x();
-      p.fy[j] -= c.force.y();
-      p.fz[j] -= c.force.z();
-      if constexpr (Law::kTorques) {
-        p.tx[i] += c.torque_i.x();
-        p.ty[i] += c.torque_i.y();
-        p.tz[i] += c.torque_i.z();
-        p.tx[j] += c.torque_j.x();
-        p.ty[j] += c.torque_j.y();
-        p.tz[j] += c.torque_j.z();
       }
     }
-  }
+    void operator()(const Contact& c) const {
+      std::array<double, (Law::kHistory > 0 ? Law::kHistory : 1)> copy{};
+      double* h = nullptr;
+      if constexpr (Law::kHistory > 0) {
+        h = history.pair(c.k);
+        if (!update) {
+          std::copy_n(h, Law::kHistory, copy.begin());
+          h = copy.data();
+        }
+      }
+      visit(c, law(contact_geometry(p, c), h, dt));
+    }
+  };
+  for_each_contact(p, cell, nl, Visitor{p, law, history, dt, update_history, visit});
+}
+
+// The serial contact loop of a law with history and torques: for every listed pair k, a touching
+// pair gets law(geometry, history of k, dt) added, its force to i and the opposite to j, its
+// torques to i and j; a listed pair out of contact forgets its history (as
+// for_each_frictional_contact() with update_history).
+template <class Law>
+void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
+                             const Law& law, ContactHistory& history, double dt,
+                             bool update_history = true) {
+  for_each_frictional_contact(p, cell, nl, law, history, dt, update_history,
+                              [&p](const Contact& ct, const ContactOutput& c) {
+                                const std::uint32_t i = ct.i, j = ct.j;
+                                p.fx[i] += c.force.x();
+                                p.fy[i] += c.force.y();
+                                p.fz[i] += c.force.z();
+                                p.fx[j] -= c.force.x();
+                                p.fy[j] -= c.force.y();
+                                p.fz[j] -= c.force.z();
+                                if constexpr (Law::kTorques) {
+                                  p.tx[i] += c.torque_i.x();
+                                  p.ty[i] += c.torque_i.y();
+                                  p.tz[i] += c.torque_i.z();
+                                  p.tx[j] += c.torque_j.x();
+                                  p.ty[j] += c.torque_j.y();
+                                  p.tz[j] += c.torque_j.z();
+                                }
+                              });
 }
 
 }  // namespace demcal::dem

@@ -10,6 +10,11 @@
 //      list rebuilt when a sort is due
 //   5. forces        contacts at the half-step velocities, background damping -gamma_b v
 //   6. half kick     v += dt/2 f/m
+// With a frictional contact model (any ContactModel but the frictionless linear default) the
+// particles rotate as solid spheres and the angular velocities get their half kicks w += dt/2 t/I
+// in steps 1 and 6; the contact forces and torques of step 5 come from the model's law with its
+// per-contact history (ContactHistory), carried across list builds and spatial sorts. That path
+// is serial and takes every step on its own (docs/engine.md, "Frictional contacts").
 // Velocities are fluctuations about the affine flow; the overlap rate of a contact includes the
 // affine relative velocity rate (*) branch, so the dashpot sees the true d(delta)/dt.
 #include <cstdint>
@@ -17,6 +22,7 @@
 #include <vector>
 
 #include "demcal/dem/cell.hpp"
+#include "demcal/dem/contact_history.hpp"
 #include "demcal/dem/contact_law.hpp"
 #include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/material.hpp"
@@ -31,8 +37,9 @@ struct SystemOptions {
   // The normal, tangential, rolling and twisting laws (docs/theory.md, "Contact laws"). The
   // default is the frictionless linear spring-dashpot of the material alone.
   ContactModel contact;
-  // Time step; 0 picks the default t_c/50 of the smallest pair. Refused above the limits of
-  // check_time_step().
+  // Time step; 0 picks the default t_c/50 of the smallest pair (for a frictional model, of its
+  // fastest mode: contact_time_step()). Refused above the limits of check_time_step() (of
+  // check_contact_time_step() for a frictional model).
   double dt = 0.0;
   // Verlet skin as a fraction of the mean radius.
   double skin_fraction = 0.2;
@@ -55,7 +62,8 @@ struct SystemOptions {
   // only tunes speed (the default is the measured crossover, docs/benchmarks.md). 0: always
   // without the branch.
   std::uint32_t masked_sums_from_pairs = 20000;
-  // OpenMP threads of the engine. 1 (default) is the deterministic serial engine. With T > 1 the
+  // OpenMP threads of the engine. 1 (default) is the deterministic serial engine; a frictional
+  // contact model runs only serially so far. With T > 1 the
   // particles are split into the T index ranges of a ThreadSchedule, each thread owning one for
   // the whole step; the reactions on partners in later ranges go through per-thread halo buffers
   // added in a fixed order: trajectories are bitwise reproducible for a given T but differ in
@@ -65,6 +73,9 @@ struct SystemOptions {
   int threads = 1;
 
   bool IsValid(std::string* error) const;
+  // Whether the contact model is other than the frictionless linear default, so that the engine
+  // takes its frictional path.
+  [[nodiscard]] bool frictional() const;
 };
 
 class System {
@@ -77,8 +88,12 @@ class System {
   // the previous step's forces, whose dashpot part used half-step velocities), only the neighbour
   // list is rebuilt. Bitwise the uninterrupted run for a serial engine; with threads > 1 the
   // rebuilt list can give other thread ranges, and so other rounding.
+  // A frictional model also needs the particles' angular velocities and torques (particles that
+  // rotate) and the saved contact history (contact_history().saved() of the run saved), which
+  // must name pairs of these particles and have the model's width; refused otherwise
+  // (std::invalid_argument).
   static System restore(Particles particles, PeriodicCell cell, const SystemOptions& options,
-                        double time, std::int64_t steps);
+                        double time, std::int64_t steps, const SavedContactHistory& history = {});
 
   // Advances n steps: bitwise the state of n calls of step(), in fewer passes over the particles
   // (the second half kick of each step but the last shares the next step's kick-drift pass) and,
@@ -104,10 +119,12 @@ class System {
   [[nodiscard]] const LinearSpringDashpot& law() const { return law_; }
   [[nodiscard]] const SystemOptions& options() const { return options_; }
   [[nodiscard]] const ContactModel& contact_model() const { return options_.contact; }
+  // The per-contact history of a frictional model, aligned with the list (width 0 otherwise).
+  [[nodiscard]] const ContactHistory& contact_history() const { return history_; }
 
   [[nodiscard]] double dt() const { return dt_; }
   // Heap bytes held by the engine: particle arrays, neighbour-list bookkeeping and force buffers
-  // (everything but the list itself), and the neighbour list.
+  // (everything but the list itself), the contact history, and the neighbour list.
   [[nodiscard]] std::size_t state_bytes() const;
   [[nodiscard]] std::size_t list_bytes() const { return neighbors_.list_bytes(); }
   [[nodiscard]] double time() const { return time_; }
@@ -126,9 +143,16 @@ class System {
   // The forces of the current state, damping forces included. kick: then gives the step's second
   // half kick.
   void compute_forces(bool kick);
+  // The frictional path (options_.frictional()): the forces and torques of the present state,
+  // the history left as it is, and n steps of the model's law.
+  void frictional_forces();
+  void run_frictional(std::int64_t n);
+  template <class Law>
+  void frictional_step(const Law& law);
   void sort_spatially();
-  // Builds the list (its parallel search over the last schedule's ranges), then the schedule.
-  void build_list();
+  // Builds the list (its parallel search over the last schedule's ranges), then the schedule,
+  // and carries the contact history to it (order: the permutation of a sort that came before).
+  void build_list(const std::vector<std::size_t>* order = nullptr);
   // The clock and the cell after `steps` more steps.
   void advance_clock(std::int64_t steps, const PeriodicCell& cell);
   // After a step that stopped for a new list (moved2: its largest excess of a displacement, or
@@ -141,6 +165,8 @@ class System {
   PeriodicCell cell_;
   SystemOptions options_;
   LinearSpringDashpot law_;
+  bool frictional_ = false;
+  ContactHistory history_;
   NeighborList neighbors_;
   ThreadSchedule schedule_;
   double dt_ = 0.0;
