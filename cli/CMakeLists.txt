@@ -37,7 +37,6 @@ add_executable(demcal
   src/cmd_report.cpp
   src/cmd_run.cpp
   src/cmd_smoke.cpp
-  src/record_convert.cpp
   src/simulate.cpp
   src/test_execution.cpp)
 demcal_set_warnings(demcal)

@@ -1,7 +1,8 @@
 # demcal::run: the application layer of `demcal simulate` between the modules and the command
-# line: the simulation config (sim_config.hpp, read through config_reader.hpp), the checkpoint
-# store, the programme scheduler, the typed MPI messages and executor, the signal handling and
-# the progress and summary output. cli/ parses options and calls it.
+# line: the simulation config (sim_config.hpp, read through config_reader.hpp), the conversion
+# of the engine's samples and states to records (record_convert.hpp), the checkpoint store, the
+# programme scheduler, the typed MPI messages and executor, the signal handling and the progress
+# and summary output. cli/ parses options and calls it.
 demcal_add_library(run SOURCES
   src/checkpoint_store.cpp
   src/config_reader.cpp
@@ -9,10 +10,12 @@ demcal_add_library(run SOURCES
   src/mpi_executor.cpp
   src/mpi_world.cpp
   src/progress.cpp
+  src/record_convert.cpp
   src/scheduler.cpp
   src/sim_config.cpp
   src/stop_signal.cpp)
 target_link_libraries(demcal_run PUBLIC demcal::dem demcal::records demcal::common)
+add_dependencies(demcal_run demcal_version)  # record_convert.cpp: demcal/version.hpp
 # MPI (found by the top-level CMakeLists.txt) stays private: the headers do not include mpi.h.
 if(DEMCAL_HAVE_MPI)
   target_link_libraries(demcal_run PRIVATE MPI::MPI_CXX)

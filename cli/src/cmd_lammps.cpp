@@ -30,13 +30,13 @@
 #include "demcal/dem/measure.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/names.hpp"
+#include "demcal/run/record_convert.hpp"
 #include "demcal/version.hpp"
 #include "embedded_configs.hpp"
 #include "errors.hpp"
 #include "lammps_io.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "record_convert.hpp"
 #include "sim_config.hpp"
 #include "toml_reader.hpp"
 
@@ -556,7 +556,7 @@ class Importer {
     config_ = load_simulation_config(config_path.string());
     plans_ = build_test_plans(config_);
     check_manifest();
-    records::RunRecord run = run_header(config_);
+    records::RunRecord run = run::run_header(config_);
     std::string host;
     std::ifstream(dir_ / kHostFile) >> host;
     if (!records::name_problem(host, 128).empty()) {
@@ -571,14 +571,14 @@ class Importer {
     engine_ = (version.empty() ? std::string("LAMMPS") : version) + ", imported by demcal " +
               kVersion + " from " + dir_.string();
     run.host = (host.empty() ? std::string("unknown") : host) + " (LAMMPS; imported on " +
-               host_name() + ")";
+               run::host_name() + ")";
     run.parameters["engine.lammps"] = 1.0;
     run.parameters["integration.dt"] = manifest_.dt;  // the step the decks ran with
     run.parameters["export.sample_thinning"] = static_cast<double>(manifest_.sample_thinning);
     for (std::size_t i = 0; i < plans_.size(); ++i) {
       run.tests.push_back(import_test(plans_[i], manifest_.tests[i]));
     }
-    run.end_time = utc_now();
+    run.end_time = run::utc_now();
     return run;
   }
 
@@ -695,7 +695,7 @@ class Importer {
   }
 
   records::TestRecord import_test(const dem::TestPlan& plan, const TestEntry& entry) {
-    records::TestRecord rec = empty_record(plan);
+    records::TestRecord rec = run::empty_record(plan);
     rec.strings["engine"] = engine_;
 
     std::int64_t offset = 0;  // absolute step of the stage's start
@@ -722,7 +722,7 @@ class Importer {
         }
         dem::System s = state(single_frame(e.dump), file, *ref, dem::Vec3::Zero());
         s.set_time(last->time(), last->steps());
-        rec.snapshots.push_back(to_snapshot(snap->name, s));
+        rec.snapshots.push_back(run::to_snapshot(snap->name, s));
         snapshot_steps_[snap->name] = last->steps();
         continue;
       }
@@ -793,7 +793,8 @@ class Importer {
         dem::System s = state(f, file, *ref, first ? dem::Vec3::Zero() : rates);
         const std::int64_t step = offset + f.step;
         s.set_time(static_cast<double>(step) * dt, step);
-        rec.series.append_row(standard_row(dem::make_sample(s, plan, k, first ? 0.0 : lambda)));
+        rec.series.append_row(
+            run::standard_row(dem::make_sample(s, plan, k, first ? 0.0 : lambda)));
         previous = f.step;
         next = f.step + e.every;
         last.emplace(std::move(s));
@@ -824,7 +825,7 @@ class Importer {
         dem::System s = state(f, (dir_ / name).string(), *ref, rates);
         const std::int64_t step = offset + f.step;
         s.set_time(static_cast<double>(step) * dt, step);
-        rec.snapshots.push_back(to_snapshot(e.snapshots[m], s));
+        rec.snapshots.push_back(run::to_snapshot(e.snapshots[m], s));
         snapshot_steps_[e.snapshots[m]] = step;
       }
       if (const auto* r = std::get_if<dem::RelaxStage>(&plan.stages[k]); r && end >= r->max_steps) {
@@ -845,7 +846,7 @@ class Importer {
       const bool named_next = k + 1 < plan.stages.size() &&
                               std::holds_alternative<dem::SnapshotStage>(plan.stages[k + 1]);
       if (!named_next) {
-        rec.snapshots.push_back(to_snapshot(
+        rec.snapshots.push_back(run::to_snapshot(
             plan.name + ".stage" + std::to_string(k + 1) + "." + dem::stage_label(plan.stages[k]),
             *last));
       }
@@ -853,13 +854,14 @@ class Importer {
     if (!last) {
       throw ConfigError(manifest_.path() + ": test '" + plan.name + "' has no stages");
     }
-    rec.snapshots.push_back(to_snapshot(plan.name + ".end", *last));
+    rec.snapshots.push_back(run::to_snapshot(plan.name + ".end", *last));
     rec.complete = true;
     const double pressure =
         rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
-    store_groups(dem::dimensionless_groups(config_.system.material, last->r_min(), last->r_mean(),
-                                           last->r_max(), dt, max_rate, pressure),
-                 rec.numbers);
+    run::store_groups(
+        dem::dimensionless_groups(config_.system.material, last->r_min(), last->r_mean(),
+                                  last->r_max(), dt, max_rate, pressure),
+        rec.numbers);
     rec.numbers["max_strain_rate"] = max_rate;
     rec.numbers["steps"] = static_cast<double>(offset);
     rec.numbers["test_steps"] = static_cast<double>(offset - first_step);

@@ -14,6 +14,7 @@
 #include "demcal/run/mpi_executor.hpp"
 #include "demcal/run/mpi_world.hpp"
 #include "demcal/run/progress.hpp"
+#include "demcal/run/record_convert.hpp"
 #include "demcal/run/scheduler.hpp"
 #include "demcal/run/stop_signal.hpp"
 #include "embedded_configs.hpp"
@@ -21,7 +22,6 @@
 #include "memory_estimate.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "record_convert.hpp"
 #include "test_execution.hpp"
 #include "toml_reader.hpp"
 
@@ -62,7 +62,7 @@ void open_store(const SimulationConfig& config, const SimulateOptions& options,
     }
     resumed.header.quasi_static = config.quasi_static;  // also when the records predate it
   } else {
-    resumed.header = run_header(config);
+    resumed.header = run::run_header(config);
   }
   resumed.header.end_time.clear();
   std::vector<std::string> order;
@@ -198,7 +198,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
     scheduler.run(slots);
     relay.close();
   }
-  store.finish(utc_now());
+  store.finish(run::utc_now());
 
   const double wall = std::chrono::duration<double>(Clock::now() - t_start).count();
   printer.always(
@@ -256,9 +256,9 @@ void add_simulate_command(CLI::App& app) {
     {
       // simulate does not fit, but a [fit] that `demcal run` would refuse is refused here too.
       FitCliOptions fit;
-      ApplyFitSettings(c.fit, c.source, fit);
-      static_cast<void>(BuildFitOptions(fit));
-      static_cast<void>(InitialParameters(fit));
+      apply_fit_settings(c.fit, c.source, fit);
+      static_cast<void>(build_fit_options(fit));
+      static_cast<void>(initial_parameters(fit));
     }
     const int code = run_simulation(c, *opts);
     if (code != 0) {

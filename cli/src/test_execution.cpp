@@ -9,8 +9,8 @@
 
 #include "demcal/dem/generate.hpp"
 #include "demcal/run/mpi_world.hpp"
+#include "demcal/run/record_convert.hpp"
 #include "demcal/run/stop_signal.hpp"
-#include "record_convert.hpp"
 
 namespace demcal::cli {
 
@@ -85,7 +85,7 @@ class TestRun : public dem::TestObserver {
         store_(store),
         printer_(printer),
         every_(progress_seconds),
-        rec_(empty_record(plan)) {}
+        rec_(run::empty_record(plan)) {}
   // Continue an interrupted test: its record so far, without the checkpoint snapshot.
   void resume_from(records::TestRecord partial) {
     rec_ = std::move(partial);
@@ -97,11 +97,11 @@ class TestRun : public dem::TestObserver {
   }
 
   void on_sample(const dem::Sample& s) override {
-    rec_.series.append_row(standard_row(s));
+    rec_.series.append_row(run::standard_row(s));
     last_ = s;
   }
   void on_snapshot(const std::string& name, const dem::System& sys) override {
-    rec_.snapshots.push_back(to_snapshot(name, sys));
+    rec_.snapshots.push_back(run::to_snapshot(name, sys));
   }
   void on_stage_end(std::size_t stage, const dem::System& sys) override {
     // A snapshot stage right after this one stores the same state under its own name.
@@ -109,15 +109,15 @@ class TestRun : public dem::TestObserver {
         std::holds_alternative<dem::SnapshotStage>(plan_.stages[stage + 1])) {
       return;
     }
-    rec_.snapshots.push_back(to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) + "." +
-                                             dem::stage_label(plan_.stages[stage]),
-                                         sys));
+    rec_.snapshots.push_back(run::to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) +
+                                                  "." + dem::stage_label(plan_.stages[stage]),
+                                              sys));
   }
   void on_checkpoint(const dem::System& sys, const dem::Cursor& cursor) override {
     records::TestRecord copy = rec_;
     copy.complete = false;
-    copy.snapshots.push_back(to_snapshot(plan_.name + ".checkpoint", sys));
-    store_cursor(cursor, copy.numbers);
+    copy.snapshots.push_back(run::to_snapshot(plan_.name + ".checkpoint", sys));
+    run::store_cursor(cursor, copy.numbers);
     store_.checkpoint(std::move(copy));
   }
   void on_progress(const dem::Progress& p) override {
@@ -177,7 +177,7 @@ std::string where() {
   if (mpi::size() <= 1) {
     return "";
   }
-  return " on rank " + std::to_string(mpi::rank()) + " (" + host_name() + ")";
+  return " on rank " + std::to_string(mpi::rank()) + " (" + run::host_name() + ")";
 }
 
 }  // namespace
@@ -203,8 +203,8 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
       if (!ck) {
         throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
       }
-      sys.emplace(from_snapshot(*ck, config.system));
-      cursor = load_cursor(job.partial->numbers, plan.name);
+      sys.emplace(run::from_snapshot(*ck, config.system));
+      cursor = run::load_cursor(job.partial->numbers, plan.name);
       obs.resume_from(*job.partial);
       printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()) +
                    where());
@@ -218,7 +218,7 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
         throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
                                  "' is missing");
       }
-      sys.emplace(from_snapshot(*job.start, config.system));
+      sys.emplace(run::from_snapshot(*job.start, config.system));
     }
     obs.set_particles(sys->particles().size());
     const std::int64_t step0 = sys->steps();
@@ -237,13 +237,13 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
 
     records::TestRecord& rec = obs.record();
     rec.complete = true;
-    rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
+    rec.snapshots.push_back(run::to_snapshot(plan.name + ".end", *sys));
     const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
     const dem::DimensionlessGroups g =
         dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(), sys->r_max(),
                                   sys->dt(), max_rate(plan), pressure);
     auto& n = rec.numbers;
-    store_groups(g, n);
+    run::store_groups(g, n);
     n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
     n["max_strain_rate"] = max_rate(plan);
     n["steps"] = static_cast<double>(sys->steps());

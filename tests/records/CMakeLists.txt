@@ -14,12 +14,3 @@ demcal_add_test(records
 target_compile_definitions(test_records PRIVATE DEMCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 DEMCAL_SHIPPED_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
-# test_records_writer: the writer of the standard columns (cli/src/record_convert.cpp) against
-# the schema, compiled from the executable's own source.
-demcal_add_test(records_writer
-  SOURCES
-    writer_test.cpp
-    ${PROJECT_SOURCE_DIR}/cli/src/record_convert.cpp
-  LIBS demcal_cli_config demcal::dem demcal::records)
-target_include_directories(test_records_writer PRIVATE "${PROJECT_BINARY_DIR}/generated")
-add_dependencies(test_records_writer demcal_version)

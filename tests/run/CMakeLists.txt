@@ -1,5 +1,5 @@
-# test_run: the application layer of `demcal simulate` (run/): the checkpoint store against the
-# files it writes, the scheduler with fake executors, the typed MPI messages (round trips and
+# test_run: the application layer of `demcal simulate` (run/): the standard columns of the
+# records against the schema, the checkpoint store against the files it writes, the scheduler with fake executors, the typed MPI messages (round trips and
 # refusals), the slot layout and tags, the signal scope, and the summary. The MPI exchange itself
 # runs end to end in tests/cli/mpi_test.cpp.
 demcal_add_test(run
@@ -8,6 +8,7 @@ demcal_add_test(run
     messages_test.cpp
     mpi_executor_test.cpp
     progress_test.cpp
+    record_convert_test.cpp
     scheduler_test.cpp
     stop_signal_test.cpp
-  LIBS demcal::run demcal::records)
+  LIBS demcal::run demcal::dem demcal::records)

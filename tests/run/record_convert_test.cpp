@@ -1,4 +1,4 @@
-// The writer of the standard columns (cli/src/record_convert.cpp): it emits the columns of the
+// The writer of the standard columns (run/src/record_convert.cpp): it emits the columns of the
 // schema (records/schema.hpp) with their units, in their order, each holding the quantity that
 // docs/data-format.md gives it; and a test's mode is a schema mode.
 #include <gtest/gtest.h>
@@ -8,9 +8,9 @@
 #include <string>
 
 #include "demcal/records/schema.hpp"
-#include "record_convert.hpp"
+#include "demcal/run/record_convert.hpp"
 
-namespace demcal::cli {
+namespace demcal::run {
 namespace {
 
 using records::Column;
@@ -155,4 +155,4 @@ TEST(StandardColumns, AnEmptyRecordHasTheSchemasModeAndColumns) {
 }
 
 }  // namespace
-}  // namespace demcal::cli
+}  // namespace demcal::run

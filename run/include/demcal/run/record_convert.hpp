@@ -2,15 +2,16 @@
 // Conversions between the DEM engine's state and samples and the records module's types: the
 // standard series columns of a test (records/schema.hpp, docs/data-format.md) and particle
 // snapshots.
+#include <map>
 #include <string>
 #include <vector>
 
 #include "demcal/dem/protocol.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/record.hpp"
-#include "sim_config.hpp"
+#include "demcal/run/sim_config.hpp"
 
-namespace demcal::cli {
+namespace demcal::run {
 
 // The current time, ISO 8601 UTC ("2026-12-13T22:00:00Z"), and this machine's host name.
 std::string utc_now();
@@ -41,4 +42,4 @@ dem::System from_snapshot(const records::Snapshot& snap, const dem::SystemOption
 void store_cursor(const dem::Cursor& c, std::map<std::string, double>& numbers);
 dem::Cursor load_cursor(const std::map<std::string, double>& numbers, const std::string& test);
 
-}  // namespace demcal::cli
+}  // namespace demcal::run

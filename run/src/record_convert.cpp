@@ -1,13 +1,15 @@
-#include "record_convert.hpp"
+#include "demcal/run/record_convert.hpp"
 
 #include <unistd.h>
 
+#include <array>
+#include <cstddef>
 #include <ctime>
 #include <stdexcept>
 
 #include "demcal/version.hpp"
 
-namespace demcal::cli {
+namespace demcal::run {
 
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
@@ -61,122 +63,132 @@ records::RunRecord run_header(const SimulationConfig& config) {
 
 namespace {
 
-// The value of a standard column (records/schema.hpp) for a sample. No default: a column added
-// to the schema without a value here fails to compile (-Wswitch, an error in CI).
-double column_value(records::Column column, const dem::Sample& s) {
-  using C = records::Column;
-  const dem::Measurements& m = s.m;
-  switch (column) {
-    case C::kTime:
-      return m.time;
-    case C::kStep:
-      return static_cast<double>(m.step);
-    case C::kStage:
-      return static_cast<double>(s.stage);
-    case C::kNu:
-      return m.nu;
-    case C::kLx:
-      return m.lengths.x();
-    case C::kLy:
-      return m.lengths.y();
-    case C::kLz:
-      return m.lengths.z();
-    case C::kEpsXx:
-      return m.strain.x();
-    case C::kEpsYy:
-      return m.strain.y();
-    case C::kEpsZz:
-      return m.strain.z();
-    case C::kEpsV:
-      return m.eps_v;
-    case C::kEpsDev:
-      return m.eps_dev;
-    case C::kSigmaCXx:
-      return m.stress.contact(0, 0);
-    case C::kSigmaCYy:
-      return m.stress.contact(1, 1);
-    case C::kSigmaCZz:
-      return m.stress.contact(2, 2);
-    case C::kSigmaCXy:
-      return m.stress.contact(0, 1);
-    case C::kSigmaCYz:
-      return m.stress.contact(1, 2);
-    case C::kSigmaCZx:
-      return m.stress.contact(2, 0);
-    case C::kSigmaKXx:
-      return m.stress.kinetic(0, 0);
-    case C::kSigmaKYy:
-      return m.stress.kinetic(1, 1);
-    case C::kSigmaKZz:
-      return m.stress.kinetic(2, 2);
-    case C::kSigmaKXy:
-      return m.stress.kinetic(0, 1);
-    case C::kSigmaKYz:
-      return m.stress.kinetic(1, 2);
-    case C::kSigmaKZx:
-      return m.stress.kinetic(2, 0);
-    case C::kFXx:
-      return m.fabric(0, 0);
-    case C::kFYy:
-      return m.fabric(1, 1);
-    case C::kFZz:
-      return m.fabric(2, 2);
-    case C::kFXy:
-      return m.fabric(0, 1);
-    case C::kFYz:
-      return m.fabric(1, 2);
-    case C::kFZx:
-      return m.fabric(2, 0);
-    case C::kP:
-      return m.pressure;
-    case C::kPStar:
-      return m.p_star;
-    case C::kSigmaDev:
-      return m.sigma_dev;
-    case C::kS:
-      return m.stress_ratio;
-    case C::kSSigned:
-      return s.s_signed;
-    case C::kContacts:
-      return static_cast<double>(m.contacts);
-    case C::kCoordination:
-      return m.coordination;
-    case C::kN4:
-      return static_cast<double>(m.N4);
-    case C::kM4:
-      return static_cast<double>(m.M4);
-    case C::kCStar:
-      return m.C_star;
-    case C::kPhiR:
-      return m.phi_r;
-    case C::kC:
-      return m.C;
-    case C::kPhiRRecursive:
-      return m.phi_r_recursive;
-    case C::kFTrace:
-      return m.fabric_trace;
-    case C::kFDev:
-      return m.fabric_dev;
-    case C::kFRatio:
-      return m.fabric_ratio;
-    case C::kFSigned:
-      return s.fabric_signed;
-    case C::kEKin:
-      return m.kinetic_energy;
-    case C::kEEl:
-      return m.elastic_energy;
-    case C::kOverlapMean:
-      return m.mean_overlap;
-    case C::kOverlapMax:
-      return m.max_overlap;
-    case C::kStrainRate:
-      return s.strain_rate;
-    case C::kInertialNumber:
-      return s.inertial_number;
-    case C::kKineticRatio:
-      return s.kinetic_ratio;
+// How a sample gives the value of one standard column.
+struct ColumnValue {
+  records::Column column = records::Column::kTime;
+  double (*value)(const dem::Sample&) = nullptr;
+};
+using S = const dem::Sample&;
+using C = records::Column;
+
+// The columns by the step of the measurement that gives them (docs/theory.md, "DEM
+// measurements"); kByColumn below checks at compile time that together they give every column
+// of records::kStandardColumns exactly once.
+
+// The clock, the box and its log strains.
+constexpr std::array<ColumnValue, 12> kBoxColumns = {{
+    {C::kTime, [](S s) { return s.m.time; }},
+    {C::kStep, [](S s) { return static_cast<double>(s.m.step); }},
+    {C::kStage, [](S s) { return static_cast<double>(s.stage); }},
+    {C::kNu, [](S s) { return s.m.nu; }},
+    {C::kLx, [](S s) { return s.m.lengths.x(); }},
+    {C::kLy, [](S s) { return s.m.lengths.y(); }},
+    {C::kLz, [](S s) { return s.m.lengths.z(); }},
+    {C::kEpsXx, [](S s) { return s.m.strain.x(); }},
+    {C::kEpsYy, [](S s) { return s.m.strain.y(); }},
+    {C::kEpsZz, [](S s) { return s.m.strain.z(); }},
+    {C::kEpsV, [](S s) { return s.m.eps_v; }},
+    {C::kEpsDev, [](S s) { return s.m.eps_dev; }},
+}};
+
+// The contact and kinetic stress tensors (components xx, yy, zz, xy, yz, zx) and the invariants
+// of their sum; s_signed is the protocol's sign of the deviator along the test's direction.
+constexpr std::array<ColumnValue, 17> kStressColumns = {{
+    {C::kSigmaCXx, [](S s) { return s.m.stress.contact(0, 0); }},
+    {C::kSigmaCYy, [](S s) { return s.m.stress.contact(1, 1); }},
+    {C::kSigmaCZz, [](S s) { return s.m.stress.contact(2, 2); }},
+    {C::kSigmaCXy, [](S s) { return s.m.stress.contact(0, 1); }},
+    {C::kSigmaCYz, [](S s) { return s.m.stress.contact(1, 2); }},
+    {C::kSigmaCZx, [](S s) { return s.m.stress.contact(2, 0); }},
+    {C::kSigmaKXx, [](S s) { return s.m.stress.kinetic(0, 0); }},
+    {C::kSigmaKYy, [](S s) { return s.m.stress.kinetic(1, 1); }},
+    {C::kSigmaKZz, [](S s) { return s.m.stress.kinetic(2, 2); }},
+    {C::kSigmaKXy, [](S s) { return s.m.stress.kinetic(0, 1); }},
+    {C::kSigmaKYz, [](S s) { return s.m.stress.kinetic(1, 2); }},
+    {C::kSigmaKZx, [](S s) { return s.m.stress.kinetic(2, 0); }},
+    {C::kP, [](S s) { return s.m.pressure; }},
+    {C::kPStar, [](S s) { return s.m.p_star; }},
+    {C::kSigmaDev, [](S s) { return s.m.sigma_dev; }},
+    {C::kS, [](S s) { return s.m.stress_ratio; }},
+    {C::kSSigned, [](S s) { return s.s_signed; }},
+}};
+
+// The contact counts and the rattlers.
+constexpr std::array<ColumnValue, 8> kContactColumns = {{
+    {C::kContacts, [](S s) { return static_cast<double>(s.m.contacts); }},
+    {C::kCoordination, [](S s) { return s.m.coordination; }},
+    {C::kN4, [](S s) { return static_cast<double>(s.m.N4); }},
+    {C::kM4, [](S s) { return static_cast<double>(s.m.M4); }},
+    {C::kCStar, [](S s) { return s.m.C_star; }},
+    {C::kPhiR, [](S s) { return s.m.phi_r; }},
+    {C::kC, [](S s) { return s.m.C; }},
+    {C::kPhiRRecursive, [](S s) { return s.m.phi_r_recursive; }},
+}};
+
+// The fabric tensor and its invariants; F_signed as s_signed.
+constexpr std::array<ColumnValue, 10> kFabricColumns = {{
+    {C::kFXx, [](S s) { return s.m.fabric(0, 0); }},
+    {C::kFYy, [](S s) { return s.m.fabric(1, 1); }},
+    {C::kFZz, [](S s) { return s.m.fabric(2, 2); }},
+    {C::kFXy, [](S s) { return s.m.fabric(0, 1); }},
+    {C::kFYz, [](S s) { return s.m.fabric(1, 2); }},
+    {C::kFZx, [](S s) { return s.m.fabric(2, 0); }},
+    {C::kFTrace, [](S s) { return s.m.fabric_trace; }},
+    {C::kFDev, [](S s) { return s.m.fabric_dev; }},
+    {C::kFRatio, [](S s) { return s.m.fabric_ratio; }},
+    {C::kFSigned, [](S s) { return s.fabric_signed; }},
+}};
+
+// The energies and overlaps, and the protocol's rate measures of the stage.
+constexpr std::array<ColumnValue, 7> kEnergyAndRateColumns = {{
+    {C::kEKin, [](S s) { return s.m.kinetic_energy; }},
+    {C::kEEl, [](S s) { return s.m.elastic_energy; }},
+    {C::kOverlapMean, [](S s) { return s.m.mean_overlap; }},
+    {C::kOverlapMax, [](S s) { return s.m.max_overlap; }},
+    {C::kStrainRate, [](S s) { return s.strain_rate; }},
+    {C::kInertialNumber, [](S s) { return s.inertial_number; }},
+    {C::kKineticRatio, [](S s) { return s.kinetic_ratio; }},
+}};
+
+using ValueTable = std::array<double (*)(const dem::Sample&), records::kStandardColumns.size()>;
+
+// The getters indexed by column; an empty slot marks a column given twice or given by no step.
+template <std::size_t... N>
+constexpr ValueTable index_by_column(const std::array<ColumnValue, N>&... steps) {
+  ValueTable table{};
+  std::array<int, records::kStandardColumns.size()> count{};
+  const auto place = [&](const auto& step) {
+    for (const ColumnValue& c : step) {
+      const auto k = static_cast<std::size_t>(c.column);
+      table[k] = c.value;
+      ++count[k];
+    }
+  };
+  (place(steps), ...);
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    if (count[k] != 1) {
+      table[k] = nullptr;
+    }
   }
-  throw std::logic_error("column_value: not a records::Column");
+  return table;
+}
+
+constexpr ValueTable kByColumn = index_by_column(kBoxColumns, kStressColumns, kContactColumns,
+                                                 kFabricColumns, kEnergyAndRateColumns);
+
+constexpr bool every_column_once(const ValueTable& table) {
+  for (auto* value : table) {
+    if (value == nullptr) {
+      return false;
+    }
+  }
+  return true;
+}
+static_assert(every_column_once(kByColumn),
+              "the measurement steps give every standard column exactly once");
+
+double column_value(records::Column column, const dem::Sample& s) {
+  return kByColumn[static_cast<std::size_t>(column)](s);
 }
 
 }  // namespace
@@ -305,4 +317,4 @@ dem::Cursor load_cursor(const std::map<std::string, double>& n, const std::strin
   return c;
 }
 
-}  // namespace demcal::cli
+}  // namespace demcal::run
