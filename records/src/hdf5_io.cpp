@@ -21,7 +21,9 @@
 #include <optional>
 #include <set>
 #include <stdexcept>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "demcal/common/memory.hpp"
 #include "demcal/common/printable.hpp"
@@ -50,6 +52,55 @@ constexpr std::array<ArrayField, 10> kSnapshotArrays{{{"x", &Snapshot::x},
                                                       {"fy", &Snapshot::fy},
                                                       {"fz", &Snapshot::fz},
                                                       {"radius", &Snapshot::radius}}};
+// The rotational arrays of a frictional run's snapshot: all or none.
+constexpr std::array<ArrayField, 6> kRotationArrays{{{"wx", &Snapshot::wx},
+                                                     {"wy", &Snapshot::wy},
+                                                     {"wz", &Snapshot::wz},
+                                                     {"tx", &Snapshot::tx},
+                                                     {"ty", &Snapshot::ty},
+                                                     {"tz", &Snapshot::tz}}};
+
+// "" when the rotational arrays and the contact history of s have consistent sizes (n particles),
+// else what is wrong.
+std::string frictional_state_error(const Snapshot& s) {
+  const std::size_t n = s.x.size();
+  const bool rotates = !s.wx.empty();
+  for (const ArrayField& f : kRotationArrays) {
+    const std::size_t m = (s.*f.member).size();
+    if (m != (rotates ? n : 0)) {
+      return std::string("array ") + f.name + " has " + std::to_string(m) + " values, expected " +
+             (rotates ? std::to_string(n) + " (one per particle, as wx)" : "0 (as wx)");
+    }
+  }
+  const std::size_t pairs = s.contact_i.size();
+  if (s.contact_j.size() != pairs || s.contact_history.size() != pairs * s.history_width) {
+    return "contact history of " + std::to_string(pairs) + " pairs (contact_i) has " +
+           std::to_string(s.contact_j.size()) + " partners (contact_j) and " +
+           std::to_string(s.contact_history.size()) + " values, expected " + std::to_string(pairs) +
+           " and " + std::to_string(pairs) + " x " + std::to_string(s.history_width);
+  }
+  for (std::size_t q = 0; q < pairs; ++q) {
+    if (!(s.contact_i[q] < s.contact_j[q] && s.contact_j[q] < n)) {
+      return "contact pair " + std::to_string(q) + " (" + std::to_string(s.contact_i[q]) + ", " +
+             std::to_string(s.contact_j[q]) + ") is not i < j < " + std::to_string(n);
+    }
+  }
+  return "";
+}
+
+// The contact indices stored as doubles (exact below 2^53): each a whole number in [0, 2^32).
+std::vector<std::uint32_t> read_indices(const Loc& g, const std::string& name) {
+  const std::vector<double> v = h5::read_doubles(g, name);
+  std::vector<std::uint32_t> out(v.size());
+  for (std::size_t q = 0; q < v.size(); ++q) {
+    if (!(v[q] >= 0.0 && v[q] < 4294967296.0 && std::floor(v[q]) == v[q])) {
+      h5::fail("dataset " + g.child(name) + " value " + std::to_string(q) + " is " +
+               std::to_string(v[q]) + ", expected a particle index");
+    }
+    out[q] = static_cast<std::uint32_t>(v[q]);
+  }
+  return out;
+}
 
 // ---- validation before writing ----
 
@@ -202,6 +253,7 @@ void check_test(const std::string& what, const TestRecord& t) {
                                     " values, x has " + std::to_string(n));
       }
     }
+    refuse_if("snapshot '" + s.name + "'" + of + ": ", frictional_state_error(s));
   }
 }
 
@@ -281,6 +333,19 @@ void write_test(const Loc& g, const TestRecord& t, bool compress) {
     h5::write_attr(sl, "density", s.density);
     for (const ArrayField& f : kSnapshotArrays) {
       h5::write_doubles(sl, f.name, s.*f.member, compress);
+    }
+    for (const ArrayField& f : kRotationArrays) {
+      if (!s.wx.empty()) {
+        h5::write_doubles(sl, f.name, s.*f.member, compress);
+      }
+    }
+    if (!s.contact_i.empty()) {
+      h5::write_attr_int64(sl, "history_width", static_cast<std::int64_t>(s.history_width));
+      h5::write_doubles(sl, "contact_i",
+                        std::vector<double>(s.contact_i.begin(), s.contact_i.end()), compress);
+      h5::write_doubles(sl, "contact_j",
+                        std::vector<double>(s.contact_j.begin(), s.contact_j.end()), compress);
+      h5::write_doubles(sl, "contact_history", s.contact_history, compress);
     }
   }
 }
@@ -414,6 +479,27 @@ Snapshot read_snapshot(const Loc& g, const std::string& name) {
       h5::fail("dataset " + g.child(f.name) + " has " + std::to_string((s.*f.member).size()) +
                " values, " + g.child("x") + " has " + std::to_string(s.x.size()));
     }
+  }
+  // A frictional run's state; absent in frictionless snapshots and older files.
+  if (h5::has_link(g, "wx")) {
+    for (const ArrayField& f : kRotationArrays) {
+      s.*f.member = h5::read_doubles(g, f.name);
+    }
+  }
+  if (h5::has_link(g, "contact_i")) {
+    const std::int64_t width = h5::read_attr_int64(g, "history_width");
+    if (width < 1 || width > 64) {
+      h5::fail("attribute history_width of " + g.path + " is " + std::to_string(width) +
+               ", expected 1 to 64");
+    }
+    s.history_width = static_cast<std::size_t>(width);
+    s.contact_i = read_indices(g, "contact_i");
+    s.contact_j = read_indices(g, "contact_j");
+    s.contact_history = h5::read_doubles(g, "contact_history");
+  }
+  const std::string bad = frictional_state_error(s);
+  if (!bad.empty()) {
+    h5::fail("snapshot " + g.path + ": " + bad);
   }
   return s;
 }

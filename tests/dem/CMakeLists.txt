@@ -1,6 +1,7 @@
 demcal_add_test(dem
   SOURCES
     cell_test.cpp
+    checkpoint_test.cpp
     contact_law_test.cpp
     contact_laws_test.cpp
     energy_test.cpp
@@ -13,6 +14,6 @@ demcal_add_test(dem
     protocol_test.cpp
     reference_test.cpp
     rotation_test.cpp
-  LIBS demcal::dem)
+  LIBS demcal::dem demcal::records)
 # huge_pages_test.cpp tests an internal helper of the engine.
 target_include_directories(test_dem PRIVATE ${PROJECT_SOURCE_DIR}/dem/src)

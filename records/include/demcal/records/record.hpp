@@ -7,6 +7,7 @@
 // Plain standard-library types only, so that readers and writers in other modules need no
 // Eigen or HDF5 headers.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -65,6 +66,15 @@ struct Snapshot {
   std::vector<double> x, y, z, vx, vy, vz, fx, fy, fz, radius;
   // Density of the material (masses are density * 4/3 pi r^3).
   double density = 0.0;
+  // A frictional run's rotational state: angular velocities and the torques of the last step
+  // (each empty, or one value per particle, all six alike). Empty for a frictionless run.
+  std::vector<double> wx, wy, wz, tx, ty, tz;
+  // Its per-contact history (dem::SavedContactHistory): pair q is particles (contact_i[q],
+  // contact_j[q]), i < j in list order, holding contact_history[q * history_width ..]. Empty
+  // without pairs that hold some history.
+  std::size_t history_width = 0;
+  std::vector<std::uint32_t> contact_i, contact_j;
+  std::vector<double> contact_history;
 };
 
 struct TestRecord {
