@@ -3,10 +3,13 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <ctime>
 #include <stdexcept>
+#include <string_view>
 
+#include "demcal/common/toml_reader.hpp"
 #include "demcal/version.hpp"
 
 namespace demcal::run {
@@ -58,7 +61,135 @@ records::RunRecord run_header(const SimulationConfig& config) {
       {"integration.skin_fraction", config.system.skin_fraction},
       {"contact_time_smallest_pair", limits.contact_time_smallest},
   };
+  store_contact_model(config.system.contact, header.parameters);
   return header;
+}
+
+namespace {
+
+// One parameter of a law in the records: its name there and the model's field.
+struct ContactParameter {
+  const char* key;
+  double dem::ContactModel::*field;
+};
+
+// A law in the records: "contact.<law>", the index of its name (0 ... last), and the parameters
+// it carries when it is not the first of its list ("linear" or "none").
+template <class Law, std::size_t N>
+struct ContactLaw {
+  const char* key;
+  Law dem::ContactModel::*field;
+  Law last;
+  std::array<ContactParameter, N> parameters;
+};
+
+using Model = dem::ContactModel;
+constexpr ContactLaw<dem::NormalLaw, 2> kNormalLaw{
+    "contact.normal",
+    &Model::normal,
+    dem::NormalLaw::kHertz,
+    {{{"contact.hertz_modulus", &Model::hertz_modulus},
+      {"contact.hertz_overlap_limit", &Model::hertz_overlap_limit}}}};
+constexpr ContactLaw<dem::TangentialLaw, 3> kTangentialLaw{
+    "contact.tangential",
+    &Model::tangential,
+    dem::TangentialLaw::kLinearHistory,
+    {{{"contact.tangential_stiffness_ratio", &Model::tangential_stiffness_ratio},
+      {"contact.tangential_damping_ratio", &Model::tangential_damping_ratio},
+      {"contact.friction", &Model::friction}}}};
+constexpr ContactLaw<dem::RollingLaw, 3> kRollingLaw{
+    "contact.rolling",
+    &Model::rolling,
+    dem::RollingLaw::kSds,
+    {{{"contact.rolling_stiffness", &Model::rolling_stiffness},
+      {"contact.rolling_damping", &Model::rolling_damping},
+      {"contact.rolling_friction", &Model::rolling_friction}}}};
+constexpr ContactLaw<dem::TwistingLaw, 3> kTwistingLaw{
+    "contact.twisting",
+    &Model::twisting,
+    dem::TwistingLaw::kSds,
+    {{{"contact.twisting_stiffness", &Model::twisting_stiffness},
+      {"contact.twisting_damping", &Model::twisting_damping},
+      {"contact.twisting_friction", &Model::twisting_friction}}}};
+
+template <class Law, std::size_t N>
+void store_law(const ContactLaw<Law, N>& law, const Model& m, std::map<std::string, double>& out) {
+  const Law chosen = m.*law.field;
+  out[law.key] = static_cast<double>(chosen);
+  if (static_cast<int>(chosen) != 0) {
+    for (const ContactParameter& p : law.parameters) {
+      out[p.key] = m.*p.field;
+    }
+  }
+}
+
+// "0 (none) or 1 (sds)": a law's indices and names, for messages.
+template <class Law, std::size_t N>
+std::string law_indices(const ContactLaw<Law, N>& law) {
+  std::string out;
+  const int last = static_cast<int>(law.last);
+  for (int k = 0; k <= last; ++k) {
+    out.append(k == 0 ? "" : k == last ? " or " : ", ").append(std::to_string(k)).append(" (");
+    out.append(dem::law_name(static_cast<Law>(k))).append(")");
+  }
+  return out;
+}
+
+template <class Law, std::size_t N>
+void load_law(const ContactLaw<Law, N>& law, const std::map<std::string, double>& in, Model& m) {
+  const std::string what = std::string("records parameter ") + law.key;
+  const auto it = in.find(law.key);
+  if (it == in.end()) {
+    throw std::runtime_error(what +
+                             " is missing (records with contact.* parameters name all "
+                             "four laws)");
+  }
+  const double index = it->second;
+  if (!(index >= 0.0 && index <= static_cast<double>(law.last) && index == std::floor(index))) {
+    throw std::runtime_error(what + " = " + common::format_number(index) + ": expected " +
+                             law_indices(law));
+  }
+  const Law chosen = static_cast<Law>(static_cast<int>(index));
+  m.*law.field = chosen;
+  if (static_cast<int>(chosen) == 0) {
+    return;
+  }
+  for (const ContactParameter& p : law.parameters) {
+    const auto v = in.find(p.key);
+    if (v == in.end()) {
+      throw std::runtime_error(std::string("records parameter ") + p.key +
+                               " is missing: " + law.key + " = " + common::format_number(index) +
+                               " (" + std::string(dem::law_name(chosen)) + ") needs it");
+    }
+    m.*p.field = v->second;
+  }
+}
+
+}  // namespace
+
+void store_contact_model(const dem::ContactModel& m, std::map<std::string, double>& parameters) {
+  store_law(kNormalLaw, m, parameters);
+  store_law(kTangentialLaw, m, parameters);
+  store_law(kRollingLaw, m, parameters);
+  store_law(kTwistingLaw, m, parameters);
+}
+
+dem::ContactModel load_contact_model(const std::map<std::string, double>& parameters) {
+  dem::ContactModel m;
+  const std::string prefix = "contact.";
+  const auto first = parameters.lower_bound(prefix);
+  if (first == parameters.end() || first->first.compare(0, prefix.size(), prefix) != 0) {
+    return m;  // no "contact.*" parameter: the frictionless linear model
+  }
+  load_law(kNormalLaw, parameters, m);
+  load_law(kTangentialLaw, parameters, m);
+  load_law(kRollingLaw, parameters, m);
+  load_law(kTwistingLaw, parameters, m);
+  std::string error;
+  if (!m.IsValid(&error)) {  // "contact.friction = -1: expected a finite value >= 0"
+    throw std::runtime_error("records parameter " + error);
+  }
+  return m;
 }
 
 namespace {

@@ -7,6 +7,7 @@
 #include <limits>
 #include <optional>
 #include <set>
+#include <string_view>
 
 #include "demcal/records/names.hpp"
 #include "demcal/run/config_reader.hpp"
@@ -332,14 +333,144 @@ void read_material(TableReader& root, SimulationConfig& c) {
   t.finish();
 }
 
+// The law named by `key` (the fallback's name when absent); an unknown name is refused with the
+// list of the known ones (dem::parse_law).
+template <class Law>
+Law read_law(TableReader& t, const std::string& key, Law fallback) {
+  const std::string name = t.string(key, std::string(dem::law_name(fallback)));
+  Law law = fallback;
+  std::string error;
+  if (!dem::parse_law(name, &law, &error)) {
+    t.fail(key, error);
+  }
+  return law;
+}
+
+// The parameters of a law that is not chosen are likely mistakes (a friction given without a
+// tangential law would be ignored without a word): the first one present is refused, naming the
+// law that would use it.
+void refuse_unused(const TableReader& t, const std::string& law_key, std::string_view chosen,
+                   std::string_view user, const std::vector<std::string>& keys) {
+  for (const std::string& key : keys) {
+    if (!t.has(key)) {
+      continue;
+    }
+    std::string what = "given, but ";
+    what.append(t.path(law_key)).append(" is \"").append(chosen).append("\", which has no ");
+    what.append(key).append("; set ").append(t.path(law_key)).append(" = \"").append(user);
+    what.append("\" or remove it");
+    t.fail(key, what);
+  }
+}
+
+// A stiffness without a default: it must be given, finite and > 0.
+double required_positive(TableReader& t, const std::string& key, const std::string& what) {
+  t.require(key, what);
+  return t.positive(key, 0.0);
+}
+
+// A spring-dashpot-slider law (rolling, twisting) by name, into `law`, and its parameters:
+// "<law>_stiffness" and "<law>_friction" must be given (no value of either is a sensible
+// default), "<law>_damping" defaults to 0. With "none", each of them is refused.
+template <class Law>
+void read_sds(TableReader& t, const std::string& law_key, Law& law, double& stiffness,
+              double& damping, double& friction, const char* stiffness_unit,
+              const char* friction_meaning) {
+  law = read_law(t, law_key, law);
+  const std::string k = law_key + "_stiffness", g = law_key + "_damping",
+                    mu = law_key + "_friction";
+  if (law == Law::kNone) {
+    refuse_unused(t, law_key, "none", "sds", {k, g, mu});
+    return;
+  }
+  const std::string sds = std::string(" for ") + law_key + " = \"sds\"";
+  stiffness =
+      required_positive(t, k, std::string("a stiffness > 0 (") + stiffness_unit + ")" + sds);
+  damping = t.number(g, 0.0, 0.0, kBig, "a finite number >= 0");
+  t.require(mu, std::string(friction_meaning) + " >= 0" + sds);
+  friction = t.number(mu, 0.0, 0.0, kBig, "a finite number >= 0");
+}
+
+// [contact]: the normal, tangential, rolling and twisting laws and their parameters
+// (docs/config.md, "[contact]"). Absent: the frictionless linear model of the material.
+void read_contact(TableReader& root, SimulationConfig& c) {
+  TableReader t = root.table("contact");
+  dem::ContactModel& m = c.system.contact;
+  m.normal = read_law(t, "normal", m.normal);
+  if (m.normal == dem::NormalLaw::kHertz) {
+    const std::string hertz = " for normal = \"hertz\"";
+    const double e = required_positive(
+        t, "youngs_modulus", std::string("Young's modulus E > 0 (force / length^2)") + hertz);
+    t.require("poisson_ratio", std::string("Poisson's ratio in [0, 0.5]") + hertz);
+    const double nu = t.number("poisson_ratio", 0.0, 0.0, 0.5);
+    m.hertz_modulus = dem::hertz_modulus(e, nu);
+    m.hertz_overlap_limit =
+        t.number("hertz_overlap_limit", m.hertz_overlap_limit, 0.0, 1.0, "a number in (0, 1]");
+    if (!(m.hertz_overlap_limit > 0.0)) {
+      t.fail("hertz_overlap_limit", "value 0 is out of range, expected a number in (0, 1]");
+    }
+  } else {
+    refuse_unused(t, "normal", "linear", "hertz",
+                  {"youngs_modulus", "poisson_ratio", "hertz_overlap_limit"});
+  }
+  m.tangential = read_law(t, "tangential", m.tangential);
+  if (m.tangential == dem::TangentialLaw::kLinearHistory) {
+    m.tangential_stiffness_ratio =
+        t.positive("tangential_stiffness_ratio", m.tangential_stiffness_ratio);
+    m.tangential_damping_ratio = t.number("tangential_damping_ratio", m.tangential_damping_ratio,
+                                          0.0, kBig, "a finite number >= 0");
+    m.friction = t.number("friction", m.friction, 0.0, kBig, "a finite number >= 0");
+  } else {
+    refuse_unused(t, "tangential", "none", "linear_history",
+                  {"tangential_stiffness_ratio", "tangential_damping_ratio", "friction"});
+  }
+  read_sds(t, "rolling", m.rolling, m.rolling_stiffness, m.rolling_damping, m.rolling_friction,
+           "force / length", "mu_r");
+  read_sds(t, "twisting", m.twisting, m.twisting_stiffness, m.twisting_damping, m.twisting_friction,
+           "torque / radian", "mu_tw (a length)");
+  t.finish();
+  std::string error;
+  if (!m.IsValid(&error)) {  // the reads above enforce the same ranges; a guard against drift
+    throw ConfigError(c.source + ": " + error);
+  }
+}
+
+// The time step of a frictional model (SystemOptions::frictional(); the frictionless linear one
+// keeps the material's step, bitwise that of a config without [contact]): its fastest mode
+// (dem::contact_time_step) over the pairs the radius distribution allows sets the default,
+// (pi / omega_max) / 50, and the limits a given step is checked against. A step above the
+// damping limit is refused with the fastest mode's Verlet limit too, so that the message always
+// names the fastest mode.
+void resolve_contact_time_step(const TableReader& t, SimulationConfig& c) {
+  const dem::RadiusDistribution& rd = c.gas.radii;
+  const dem::ContactTimeStep ts =
+      dem::contact_time_step(c.system.material, c.system.contact, rd.r_min(), rd.r_max());
+  if (!(c.system.dt > 0.0)) {
+    c.system.dt = ts.default_dt;
+    return;
+  }
+  std::string error;
+  if (!dem::check_contact_time_step(c.system.material, c.system.contact, rd.r_min(), rd.r_max(),
+                                    c.system.dt, &error)) {
+    if (c.system.dt > ts.damping_limit) {
+      error.append("; the fastest (").append(ts.fastest_mode).append(") mode's Verlet limit is ");
+      error.append(format_number(ts.stability_limit));
+    }
+    t.fail("dt", error);
+  }
+}
+
 // [integration]: the time step (checked against the damping and stability limits of the
-// smallest pair, or t_c/50 of it) and the neighbour-list skin. Needs the material and radii.
+// smallest pair, or t_c/50 of it; for a frictional model those of its fastest mode) and the
+// neighbour-list skin. Needs the material, the contact model and the radii.
 void read_integration(TableReader& root, SimulationConfig& c) {
   TableReader t = root.table("integration");
   c.system.dt = t.number("dt", 0.0, 0.0, kBig, "0 (t_c/50 of the smallest pair) or a step > 0");
   c.system.skin_fraction = t.number("skin_fraction", c.system.skin_fraction, 0.01, 2.0);
   t.finish();
-  if (c.system.dt > 0.0) {
+  if (c.system.frictional()) {
+    resolve_contact_time_step(t, c);
+  } else if (c.system.dt > 0.0) {
     std::string error;
     if (!dem::check_time_step(c.system.material, c.gas.radii.r_min(), c.system.dt, &error)) {
       t.fail("dt", error);
@@ -457,9 +588,9 @@ dem::CustomTest read_custom(TableReader& t, double tc) {
 
 }  // namespace
 
-// The tables in the order of their dependencies (the time step needs the material and radii,
-// the rates t_c), each read by its function above; then unknown keys, the programme, the gas and
-// the box size are checked.
+// The tables in the order of their dependencies (the time step needs the material, the contact
+// model and the radii, the rates t_c), each read by its function above; then unknown keys, the
+// programme, the gas and the box size are checked.
 SimulationConfig parse_simulation_config(const std::string& text, const std::string& source) {
   const toml::table root_table = parse_toml(text, source);
   TableReader root(&root_table, "", source);
@@ -468,6 +599,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   c.text = text;
   read_particles(root, c);
   read_material(root, c);
+  read_contact(root, c);
   read_integration(root, c);
   read_sampling(root, c);
   dem::ProgrammeOptions& p = c.programme;

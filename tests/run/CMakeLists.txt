@@ -5,6 +5,7 @@
 demcal_add_test(run
   SOURCES
     checkpoint_store_test.cpp
+    contact_config_test.cpp
     messages_test.cpp
     mpi_executor_test.cpp
     progress_test.cpp

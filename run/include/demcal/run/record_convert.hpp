@@ -18,9 +18,22 @@ std::string utc_now();
 std::string host_name();
 
 // The header of a run of `config`: version, config text, seed, start time, host and the
-// material, particle and integration parameters (docs/data-format.md); no tests. The time step
-// is the config's, resolved by parse_simulation_config() (std::logic_error if it is not > 0).
+// material, contact model, particle and integration parameters (docs/data-format.md); no tests. The
+// time step is the config's, resolved by parse_simulation_config() (std::logic_error if it is not >
+// 0).
 records::RunRecord run_header(const SimulationConfig& config);
+
+// The contact model as the run's parameters "contact.*" (docs/data-format.md, "/parameters"):
+// each law as the index of its name in its list, and the parameters of the laws chosen.
+// run_header() writes them.
+void store_contact_model(const dem::ContactModel& model, std::map<std::string, double>& parameters);
+// The contact model of a run's parameters. Records without any "contact.*" parameter (written
+// before the model was stored, or by another code) hold the frictionless linear model. Otherwise
+// the four laws must be there, each the index of a name, with the parameters of the laws they
+// choose; a missing one, another index or a value the model refuses (ContactModel::IsValid) is a
+// std::runtime_error naming the parameter ("records parameter contact.rolling = 2: expected 0
+// (none) or 1 (sds)").
+dem::ContactModel load_contact_model(const std::map<std::string, double>& parameters);
 
 // The dimensionless groups of a test as its numbers "groups.*".
 void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& numbers);

@@ -1,6 +1,6 @@
 #pragma once
-// The simulation config (TOML): particles, material, integration, sampling, quasi-static
-// thresholds and the programme of element tests. docs/config.md documents every key.
+// The simulation config (TOML): particles, material, contact model, integration, sampling,
+// quasi-static thresholds and the programme of element tests. docs/config.md documents every key.
 #include <string>
 #include <vector>
 
