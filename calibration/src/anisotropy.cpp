@@ -26,7 +26,7 @@ struct SaturationResidual {
   double inv_scale;
   template <typename T>
   bool operator()(const T* y_max, const T* y0, const T* beta, T* r) const {
-    r[0] = (dc::SaturationClosedForm(T(e), y0[0], beta[0], y_max[0]) - T(y)) * T(inv_scale);
+    r[0] = (dc::saturation_closed_form(T(e), y0[0], beta[0], y_max[0]) - T(y)) * T(inv_scale);
     return true;
   }
 };
@@ -38,7 +38,7 @@ struct OvershootResidual {
   double inv_scale;
   template <typename T>
   bool operator()(const T* y_max, const T* y0, const T* beta, const T* dy, const T* k, T* r) const {
-    r[0] = (dc::OvershootClosedForm(T(e), y0[0], beta[0], y_max[0], dy[0], k[0]) - T(y)) *
+    r[0] = (dc::overshoot_closed_form(T(e), y0[0], beta[0], y_max[0], dy[0], k[0]) - T(y)) *
            T(inv_scale);
     return true;
   }
@@ -51,7 +51,7 @@ struct TiedOvershootResidual {
   double inv_scale;
   template <typename T>
   bool operator()(const T* y_max, const T* y0, const T* beta, const T* dy, T* r) const {
-    r[0] = (dc::OvershootClosedForm(T(e), y0[0], beta[0], y_max[0], dy[0], beta[0]) - T(y)) *
+    r[0] = (dc::overshoot_closed_form(T(e), y0[0], beta[0], y_max[0], dy[0], beta[0]) - T(y)) *
            T(inv_scale);
     return true;
   }
@@ -71,7 +71,7 @@ struct FormResidual {
     for (int k = 0; k < dc::kMaxFormCoefficients; ++k) {
       c[k] = k < count ? p[k][0] : T(0.0);
     }
-    r[0] = (dc::EvaluateForm(kind, c, T(x)) - T(y)) * T(inv_sigma);
+    r[0] = (dc::evaluate_form(kind, c, T(x)) - T(y)) * T(inv_sigma);
     return true;
   }
 };
@@ -95,9 +95,9 @@ struct JointOvershootResidual {
       for (int k = 0; k < counts[q]; ++k) {
         c[k] = p[i++][0];
       }
-      v[q] = dc::EvaluateForm(kinds[q], c, T(x));
+      v[q] = dc::evaluate_form(kinds[q], c, T(x));
     }
-    r[0] = (dc::OvershootClosedForm(T(e), p[y0_index][0], v[0], v[1], v[2], v[3]) - T(y)) *
+    r[0] = (dc::overshoot_closed_form(T(e), p[y0_index][0], v[0], v[1], v[2], v[3]) - T(y)) *
            T(inv_scale);
     return true;
   }
@@ -107,9 +107,9 @@ struct JointOvershootResidual {
 constexpr double kMinPowerX0 = 1e-6;
 
 // The form `kind` with coefficients `specs` fitted to the values y +- sigma at x.
-FitResult SolveForm(dc::FormKind kind, const std::vector<ParameterSpec>& specs,
-                    const std::vector<double>& x, const std::vector<double>& y,
-                    const std::vector<double>& sigma, const SolverOptions& so) {
+FitResult solve_form(dc::FormKind kind, const std::vector<ParameterSpec>& specs,
+                     const std::vector<double>& x, const std::vector<double>& y,
+                     const std::vector<double>& sigma, const SolverOptions& so) {
   LeastSquaresProblem problem(specs);
   const int count = static_cast<int>(specs.size());
   for (std::size_t i = 0; i < y.size(); ++i) {
@@ -119,25 +119,25 @@ FitResult SolveForm(dc::FormKind kind, const std::vector<ParameterSpec>& specs,
       cost->AddParameterBlock(1);
     }
     cost->SetNumResiduals(1);
-    problem.AddResidualBlock(cost);
+    problem.add_residual_block(cost);
   }
-  return problem.Solve(so);
+  return problem.solve(so);
 }
 
 // Start of the fitted offset of a power form a (x + x0)^b: the x0 of a log-spaced grid from 1e-3
 // to 10 whose fit of a and b (x0 held) has the lowest cost. With x0 free from the start, the
 // polish drifts along the valley where a, b and x0 trade off (b -> -infinity, x0 -> infinity is
 // the exponential) and stops far from the minimum; the grid puts it in the right basin.
-double BestPowerOffset(std::vector<ParameterSpec> specs, const std::vector<double>& x,
-                       const std::vector<double>& y, const std::vector<double>& sigma,
-                       const SolverOptions& so) {
+double best_power_offset(std::vector<ParameterSpec> specs, const std::vector<double>& x,
+                         const std::vector<double>& y, const std::vector<double>& sigma,
+                         const SolverOptions& so) {
   specs[2].fixed = true;
   double best = 0.1;
   double best_cost = std::numeric_limits<double>::infinity();
   for (int i = 0; i <= 16; ++i) {
     specs[2].value = 1e-3 * std::pow(10.0, i / 4.0);
     try {
-      const FitResult f = SolveForm(dc::FormKind::kPower, specs, x, y, sigma, so);
+      const FitResult f = solve_form(dc::FormKind::kPower, specs, x, y, sigma, so);
       if (f.final_cost < best_cost) {
         best_cost = f.final_cost;
         best = specs[2].value;
@@ -149,18 +149,18 @@ double BestPowerOffset(std::vector<ParameterSpec> specs, const std::vector<doubl
   return best;
 }
 
-FitResult FitSaturation(const ShearCurve& c, const std::vector<double>& y,
-                        const AnisotropyOptions& ao) {
+FitResult fit_saturation(const ShearCurve& c, const std::vector<double>& y,
+                         const AnisotropyOptions& ao) {
   std::vector<ParameterSpec> specs = {{"y_max", std::clamp(y.back(), -2.0, 2.0), false, -2.0, 2.0},
                                       {"y0", std::clamp(y.front(), -2.0, 2.0), false, -2.0, 2.0},
                                       {"beta", 10.0, false, 0.1, 1000.0}};
   LeastSquaresProblem problem(specs);
-  const std::vector<double> inv = InverseScales(y, ao.weighting, ao.relative_floor);
+  const std::vector<double> inv = inverse_scales(y, ao.weighting, ao.relative_floor);
   for (std::size_t i = 0; i < y.size(); ++i) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SaturationResidual, 1, 1, 1, 1>(
+    problem.add_residual_block(new ceres::AutoDiffCostFunction<SaturationResidual, 1, 1, 1, 1>(
         new SaturationResidual{c.e[i], y[i], inv[i]}));
   }
-  return problem.Solve(ao.solver);
+  return problem.solve(ao.solver);
 }
 
 // The overshoot law fitted to one curve, as the better by BIC of two variants: k free, and k
@@ -171,9 +171,9 @@ FitResult FitSaturation(const ShearCurve& c, const std::vector<double>& y,
 // one that determines it. k >= 1 / e_max: a slower softening is a drift the curve cannot tell
 // from the plateau. Start: the mean of the last third as y_max, the excess of the largest value
 // over it as dy, rates from the strain e_p of that value (beta = 3 / e_p, k = 1 / e_p).
-FitResult FitOvershootVariant(const ShearCurve& c, const std::vector<double>& y,
-                              const AnisotropyOptions& ao, bool tied,
-                              const std::vector<double>* start, bool global) {
+FitResult fit_overshoot_variant(const ShearCurve& c, const std::vector<double>& y,
+                                const AnisotropyOptions& ao, bool tied,
+                                const std::vector<double>* start, bool global) {
   const std::size_t n = y.size();
   const std::size_t last_third = 2 * n / 3;  // index where the last third begins
   double plateau = 0.0;
@@ -199,23 +199,24 @@ FitResult FitOvershootVariant(const ShearCurve& c, const std::vector<double>& y,
     }
   }
   LeastSquaresProblem problem(specs);
-  const std::vector<double> inv = InverseScales(y, ao.weighting, ao.relative_floor);
+  const std::vector<double> inv = inverse_scales(y, ao.weighting, ao.relative_floor);
   for (std::size_t i = 0; i < n; ++i) {
     if (tied) {
-      problem.AddResidualBlock(
+      problem.add_residual_block(
           new ceres::AutoDiffCostFunction<TiedOvershootResidual, 1, 1, 1, 1, 1>(
               new TiedOvershootResidual{c.e[i], y[i], inv[i]}));
     } else {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<OvershootResidual, 1, 1, 1, 1, 1, 1>(
-          new OvershootResidual{c.e[i], y[i], inv[i]}));
+      problem.add_residual_block(
+          new ceres::AutoDiffCostFunction<OvershootResidual, 1, 1, 1, 1, 1, 1>(
+              new OvershootResidual{c.e[i], y[i], inv[i]}));
     }
   }
   SolverOptions so = ao.solver;
   so.global.enabled = so.global.enabled && global;
-  FitResult f = problem.Solve(so);
+  FitResult f = problem.solve(so);
   if (tied) {
     // k = beta, with beta's standard error.
-    const std::size_t b = static_cast<std::size_t>(f.Index("beta"));
+    const std::size_t b = static_cast<std::size_t>(f.index("beta"));
     f.names.push_back("k");
     f.values.push_back(f.values[b]);
     f.fixed.push_back(false);
@@ -231,17 +232,17 @@ FitResult FitOvershootVariant(const ShearCurve& c, const std::vector<double>& y,
   return f;
 }
 
-double CurveBic(const std::vector<double>& y, const FitResult& f);
+double curve_bic(const std::vector<double>& y, const FitResult& f);
 
 // Both variants of the overshoot law on one curve: the tied one, and the free one where it
 // converges with beta >= k (nullopt otherwise).
-std::pair<FitResult, std::optional<FitResult>> FitOvershoot(const ShearCurve& c,
-                                                            const std::vector<double>& y,
-                                                            const AnisotropyOptions& ao) {
-  FitResult tied = FitOvershootVariant(c, y, ao, true, nullptr, true);
+std::pair<FitResult, std::optional<FitResult>> fit_overshoot(const ShearCurve& c,
+                                                             const std::vector<double>& y,
+                                                             const AnisotropyOptions& ao) {
+  FitResult tied = fit_overshoot_variant(c, y, ao, true, nullptr, true);
   std::optional<FitResult> free;
   try {
-    free = FitOvershootVariant(c, y, ao, false, nullptr, true);
+    free = fit_overshoot_variant(c, y, ao, false, nullptr, true);
     const double b = free->value("beta");
     const double k = free->value("k");
     if (k > b) {
@@ -252,7 +253,7 @@ std::pair<FitResult, std::optional<FitResult>> FitOvershoot(const ShearCurve& c,
       const double B = b * free->value("dy") / (b - k);
       const double A = y0 - y_max - B;
       const std::vector<double> swapped = {y_max, y0, k, A * (k - b) / k, b};
-      free = FitOvershootVariant(c, y, ao, false, &swapped, false);
+      free = fit_overshoot_variant(c, y, ao, false, &swapped, false);
     }
   } catch (const std::exception&) {
     free.reset();
@@ -263,19 +264,19 @@ std::pair<FitResult, std::optional<FitResult>> FitOvershoot(const ShearCurve& c,
   return {std::move(tied), std::move(free)};
 }
 
-bool IsOvershootFit(const FitResult& f) {
-  return f.Index("dy") >= 0;
+bool is_overshoot_fit(const FitResult& f) {
+  return f.index("dy") >= 0;
 }
 
 // The curve of a fit of either law at the strains e.
-std::vector<double> CurveModel(const std::vector<double>& e, const FitResult& f) {
+std::vector<double> curve_model(const std::vector<double>& e, const FitResult& f) {
   std::vector<double> m;
   for (const double ei : e) {
     m.push_back(
-        IsOvershootFit(f)
-            ? dc::OvershootClosedForm(ei, f.value("y0"), f.value("beta"), f.value("y_max"),
-                                      f.value("dy"), f.value("k"))
-            : dc::SaturationClosedForm(ei, f.value("y0"), f.value("beta"), f.value("y_max")));
+        is_overshoot_fit(f)
+            ? dc::overshoot_closed_form(ei, f.value("y0"), f.value("beta"), f.value("y_max"),
+                                        f.value("dy"), f.value("k"))
+            : dc::saturation_closed_form(ei, f.value("y0"), f.value("beta"), f.value("y_max")));
   }
   return m;
 }
@@ -283,7 +284,7 @@ std::vector<double> CurveModel(const std::vector<double>& e, const FitResult& f)
 // BIC of a curve fit, n ln(RSS / n) + p ln n, with the RSS of the weighted residuals floored at
 // residuals of 1e-9 of the data's scale: on exact data both laws fit to rounding, and rounding
 // must not choose the larger law.
-double CurveBic(const std::vector<double>& y, const FitResult& f) {
+double curve_bic(const std::vector<double>& y, const FitResult& f) {
   const double n = static_cast<double>(y.size());
   double scale = 0.0;
   for (const double v : y) {
@@ -294,10 +295,10 @@ double CurveBic(const std::vector<double>& y, const FitResult& f) {
   return n * std::log(rss / n) + static_cast<double>(f.num_free) * std::log(n);
 }
 
-std::pair<double, double> CurveQuality(const ShearCurve& c, const std::vector<double>& y,
-                                       const FitResult& f) {
-  const std::vector<double> m = CurveModel(c.e, f);
-  const QualityFigures q = Quality(m, y, 0.05);
+std::pair<double, double> curve_quality(const ShearCurve& c, const std::vector<double>& y,
+                                        const FitResult& f) {
+  const std::vector<double> m = curve_model(c.e, f);
+  const QualityFigures q = quality(m, y, 0.05);
   return {q.rms, q.r_squared};
 }
 
@@ -315,11 +316,11 @@ struct QuantitySource {
   const char* coefficient;
 };
 
-// The inverse scales of curve t's points in the joint fit: InverseScales over all curves of the
+// The inverse scales of curve t's points in the joint fit: inverse_scales over all curves of the
 // variable pooled, so that each point counts as in the pooled quality figures (with per-curve
 // scales, the small anisotropies far from jamming would weigh as much as the large ones).
-std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits, bool stress,
-                                        std::size_t t, const AnisotropyOptions& ao) {
+std::vector<double> pooled_inverse_scales(const std::vector<CurveFits>& curve_fits, bool stress,
+                                          std::size_t t, const AnisotropyOptions& ao) {
   std::vector<double> pooled;
   std::size_t first = 0;
   for (std::size_t i = 0; i < curve_fits.size(); ++i) {
@@ -329,7 +330,7 @@ std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits
     }
     pooled.insert(pooled.end(), y.begin(), y.end());
   }
-  const std::vector<double> inv = InverseScales(pooled, ao.weighting, ao.relative_floor);
+  const std::vector<double> inv = inverse_scales(pooled, ao.weighting, ao.relative_floor);
   const std::size_t n = (stress ? curve_fits[t].curve->s : curve_fits[t].curve->F).size();
   return std::vector<double>(inv.begin() + static_cast<std::ptrdiff_t>(first),
                              inv.begin() + static_cast<std::ptrdiff_t>(first + n));
@@ -339,14 +340,14 @@ std::vector<double> PooledInverseScales(const std::vector<CurveFits>& curve_fits
 // fit counts only with every coefficient determined; an overshoot fit for each coefficient alone
 // (a curve without overshoot leaves dy near 0 and k undetermined, and its rate and plateau still
 // count). A counted value needs a finite, positive standard error.
-std::string WhyLeftOut(const FitResult& f, const char* coefficient) {
-  const bool alone = IsOvershootFit(f);
+std::string why_left_out(const FitResult& f, const char* coefficient) {
+  const bool alone = is_overshoot_fit(f);
   auto named = [&](const std::vector<std::string>& names) {
     return alone ? std::find(names.begin(), names.end(), coefficient) != names.end()
                  : !names.empty();
   };
   std::string why;
-  if (f.Index(coefficient) < 0) {
+  if (f.index(coefficient) < 0) {
     why = "fitted by the saturation law";
   } else if (!f.converged) {
     why = alone ? "overshoot fit not converged" : "saturation fit not converged";
@@ -357,7 +358,7 @@ std::string WhyLeftOut(const FitResult& f, const char* coefficient) {
         "'" + (alone ? std::string(coefficient) : f.unidentifiable.front()) + "' not identifiable";
   }
   if (why.empty()) {
-    const std::optional<double> se = f.std_errors[static_cast<std::size_t>(f.Index(coefficient))];
+    const std::optional<double> se = f.std_errors[static_cast<std::size_t>(f.index(coefficient))];
     if (!(se && std::isfinite(*se) && *se > 0.0)) {
       why = "no standard error";
     }
@@ -366,33 +367,33 @@ std::string WhyLeftOut(const FitResult& f, const char* coefficient) {
 }
 
 // One coefficient's per-test values: x = nu / nu_c - 1, the value y and its standard error sigma
-// of each shear fit that counts (WhyLeftOut), and "test: why" of each that does not.
+// of each shear fit that counts (why_left_out), and "test: why" of each that does not.
 struct CoefficientData {
   std::vector<double> x, y, sigma;
   std::vector<std::string> left_out;
 };
 
-CoefficientData CollectCoefficient(const QuantitySource& src,
-                                   const std::vector<ShearFit>& shear_fits, double nu_c) {
+CoefficientData collect_coefficient(const QuantitySource& src,
+                                    const std::vector<ShearFit>& shear_fits, double nu_c) {
   CoefficientData d;
   for (const auto& sf : shear_fits) {
     const FitResult& f = src.stress ? sf.stress : sf.fabric;
-    const std::string why = WhyLeftOut(f, src.coefficient);
+    const std::string why = why_left_out(f, src.coefficient);
     if (!why.empty()) {
       d.left_out.push_back(sf.test + ": " + why);
       continue;
     }
     d.x.push_back(sf.nu / nu_c - 1.0);
     d.y.push_back(f.value(src.coefficient));
-    d.sigma.push_back(*f.std_errors[static_cast<std::size_t>(f.Index(src.coefficient))]);
+    d.sigma.push_back(*f.std_errors[static_cast<std::size_t>(f.index(src.coefficient))]);
   }
   return d;
 }
 
 // The coefficients of form `kind` for quantity q, started from the mean of its values: a rate's
 // factor a > 0, the power form's offset x0 as the options give it.
-std::vector<ParameterSpec> FormStart(dc::FormKind kind, dc::AnisotropyQuantity q, double mean,
-                                     const AnisotropyOptions& ao) {
+std::vector<ParameterSpec> form_start(dc::FormKind kind, dc::AnisotropyQuantity q, double mean,
+                                      const AnisotropyOptions& ao) {
   const bool rate = q == dc::AnisotropyQuantity::kBetaS || q == dc::AnisotropyQuantity::kBetaF ||
                     q == dc::AnisotropyQuantity::kSSoftening ||
                     q == dc::AnisotropyQuantity::kFSoftening;
@@ -423,14 +424,14 @@ std::vector<ParameterSpec> FormStart(dc::FormKind kind, dc::AnisotropyQuantity q
 // Form `kind` of quantity qn fitted to the coefficient's values (weighted by their standard
 // errors, from the mean): fitted with its RSS, AIC and BIC, or a note saying why not (too few
 // tests, a failed or rank-deficient fit).
-FormFit FitForm(dc::FormKind kind, const std::string& qn, dc::AnisotropyQuantity q,
-                const CoefficientData& d, double mean, const AnisotropyOptions& ao) {
+FormFit fit_form(dc::FormKind kind, const std::string& qn, dc::AnisotropyQuantity q,
+                 const CoefficientData& d, double mean, const AnisotropyOptions& ao) {
   FormFit ff;
   ff.quantity = qn;
   ff.kind = kind;
   ff.n = static_cast<int>(d.y.size());
   ff.left_out = d.left_out;
-  std::vector<ParameterSpec> specs = FormStart(kind, q, mean, ao);
+  std::vector<ParameterSpec> specs = form_start(kind, q, mean, ao);
   ff.k = static_cast<int>(
       std::count_if(specs.begin(), specs.end(), [](const ParameterSpec& s) { return !s.fixed; }));
   if (ff.n <= ff.k) {
@@ -442,9 +443,9 @@ FormFit FitForm(dc::FormKind kind, const std::string& qn, dc::AnisotropyQuantity
   so.min_covariance_scale = 1.0;  // residuals in units of the tests' standard errors
   try {
     if (kind == dc::FormKind::kPower && ao.fit_power_x0) {
-      specs[2].value = BestPowerOffset(specs, d.x, d.y, d.sigma, so);
+      specs[2].value = best_power_offset(specs, d.x, d.y, d.sigma, so);
     }
-    ff.fit = SolveForm(kind, specs, d.x, d.y, d.sigma, so);
+    ff.fit = solve_form(kind, specs, d.x, d.y, d.sigma, so);
   } catch (const std::exception& e) {
     ff.note = e.what();
     return ff;
@@ -463,10 +464,10 @@ FormFit FitForm(dc::FormKind kind, const std::string& qn, dc::AnisotropyQuantity
 }
 
 // The form chosen for quantity q: of the fitted ones, ordered by the criterion, the first that
-// leaves params admissible (ModelParameters::IsValid); nullptr when none. Marks each fitted
+// leaves params admissible (ModelParameters::is_valid); nullptr when none. Marks each fitted
 // form's admissibility, with the reason in its note where it is not.
-FormFit* ChooseForm(std::vector<FormFit>& fits, dc::AnisotropyQuantity q,
-                    const dc::ModelParameters& params, Criterion criterion) {
+FormFit* choose_form(std::vector<FormFit>& fits, dc::AnisotropyQuantity q,
+                     const dc::ModelParameters& params, Criterion criterion) {
   std::vector<FormFit*> order;
   for (auto& ff : fits) {
     if (ff.fitted) {
@@ -475,9 +476,9 @@ FormFit* ChooseForm(std::vector<FormFit>& fits, dc::AnisotropyQuantity q,
       for (std::size_t k = 0; k < ff.fit.values.size(); ++k) {
         coeffs.push_back(ff.fit.values[k]);
       }
-      trial.SetForm(q, ff.kind, coeffs);
+      trial.set_form(q, ff.kind, coeffs);
       std::string why;
-      ff.admissible = trial.IsValid(&why);
+      ff.admissible = trial.is_valid(&why);
       if (!ff.admissible) {
         ff.note = "not admissible: " + why;
       }
@@ -498,11 +499,11 @@ FormFit* ChooseForm(std::vector<FormFit>& fits, dc::AnisotropyQuantity q,
 // One quantity's forms fitted to its per-test values, the chosen one set in params with its
 // standard errors and warnings; every form tried appended to forms_out. Without values, or
 // without an admissible form, the quantity keeps its form and values (a warning says so).
-void FitQuantityForms(const QuantitySource& src, const std::vector<ShearFit>& shear_fits,
-                      double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
-                      std::vector<FormFit>& forms_out, std::vector<std::string>& warnings) {
-  const std::string qn(dc::QuantityName(src.q));
-  const CoefficientData d = CollectCoefficient(src, shear_fits, nu_c);
+void fit_quantity_forms(const QuantitySource& src, const std::vector<ShearFit>& shear_fits,
+                        double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
+                        std::vector<FormFit>& forms_out, std::vector<std::string>& warnings) {
+  const std::string qn(dc::quantity_name(src.q));
+  const CoefficientData d = collect_coefficient(src, shear_fits, nu_c);
   if (d.y.empty()) {
     warnings.push_back("anisotropy: no shear fit determines " + qn +
                        "; it keeps its starting form and values");
@@ -515,18 +516,18 @@ void FitQuantityForms(const QuantitySource& src, const std::vector<ShearFit>& sh
   mean /= static_cast<double>(d.y.size());
   std::vector<FormFit> fits;
   for (const dc::FormKind kind : ao.forms) {
-    fits.push_back(FitForm(kind, qn, src.q, d, mean, ao));
+    fits.push_back(fit_form(kind, qn, src.q, d, mean, ao));
   }
-  FormFit* chosen = ChooseForm(fits, src.q, params, ao.criterion);
+  FormFit* chosen = choose_form(fits, src.q, params, ao.criterion);
   if (chosen == nullptr) {
     warnings.push_back("anisotropy: no admissible form for " + qn +
                        "; it keeps its starting form and values");
   } else {
     chosen->chosen = true;
-    AddFitWarnings("anisotropy: " + std::string(dc::FormName(chosen->kind)) + " form of " + qn,
-                   chosen->fit, warnings);
-    params.SetForm(src.q, chosen->kind, chosen->fit.values);
-    const auto names = dc::FormCoefficientNames(chosen->kind);
+    add_fit_warnings("anisotropy: " + std::string(dc::form_name(chosen->kind)) + " form of " + qn,
+                     chosen->fit, warnings);
+    params.set_form(src.q, chosen->kind, chosen->fit.values);
+    const auto names = dc::form_coefficient_names(chosen->kind);
     for (std::size_t k = 0; k < names.size(); ++k) {
       dc::Parameter& p = params.at(qn + "." + std::string(names[k]));
       p.std_error = chosen->fit.std_errors[k];
@@ -548,9 +549,9 @@ struct JointLayout {
   std::vector<ParameterSpec> specs;
 };
 
-JointLayout MakeJointLayout(bool stress, const dc::ModelParameters& params,
-                            const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
-                            std::size_t curves) {
+JointLayout make_joint_layout(bool stress, const dc::ModelParameters& params,
+                              const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
+                              std::size_t curves) {
   const std::array<dc::AnisotropyQuantity, 4> qs =
       stress ? std::array{dc::AnisotropyQuantity::kBetaS, dc::AnisotropyQuantity::kSMax,
                           dc::AnisotropyQuantity::kSOvershoot, dc::AnisotropyQuantity::kSSoftening}
@@ -559,11 +560,11 @@ JointLayout MakeJointLayout(bool stress, const dc::ModelParameters& params,
   JointLayout l;
   for (int q = 0; q < 4; ++q) {
     l.kinds[q] = params.form(qs[q]);
-    const auto names = dc::FormCoefficientNames(l.kinds[q]);
+    const auto names = dc::form_coefficient_names(l.kinds[q]);
     l.counts[q] = static_cast<int>(names.size());
     for (const auto n : names) {
       const dc::Parameter& p =
-          params.at(std::string(dc::QuantityName(qs[q])) + "." + std::string(n));
+          params.at(std::string(dc::quantity_name(qs[q])) + "." + std::string(n));
       l.specs.push_back({p.name, p.value, p.fixed, std::nullopt, std::nullopt});
     }
   }
@@ -577,7 +578,7 @@ JointLayout MakeJointLayout(bool stress, const dc::ModelParameters& params,
 }
 
 // One curve of the joint fit: its strains and values of the variable, the pooled inverse scales
-// of its points (PooledInverseScales) and x = nu / nu_c - 1 of its test.
+// of its points (pooled_inverse_scales) and x = nu / nu_c - 1 of its test.
 struct JointCurve {
   const std::vector<double>* e;
   const std::vector<double>* y;
@@ -585,22 +586,22 @@ struct JointCurve {
   double x;
 };
 
-std::vector<JointCurve> MakeJointCurves(bool stress, const std::vector<ShearFit>& shear_fits,
-                                        std::size_t first_fit,
-                                        const std::vector<CurveFits>& curve_fits, double nu_c,
-                                        const AnisotropyOptions& ao) {
+std::vector<JointCurve> make_joint_curves(bool stress, const std::vector<ShearFit>& shear_fits,
+                                          std::size_t first_fit,
+                                          const std::vector<CurveFits>& curve_fits, double nu_c,
+                                          const AnisotropyOptions& ao) {
   std::vector<JointCurve> curves;
   for (std::size_t t = 0; t < curve_fits.size(); ++t) {
     const ShearCurve& c = *curve_fits[t].curve;
-    curves.push_back({&c.e, stress ? &c.s : &c.F, PooledInverseScales(curve_fits, stress, t, ao),
+    curves.push_back({&c.e, stress ? &c.s : &c.F, pooled_inverse_scales(curve_fits, stress, t, ao),
                       shear_fits[first_fit + t].nu / nu_c - 1.0});
   }
   return curves;
 }
 
 // The joint fit's residuals, one per point of every curve, into problem.
-void AddJointResiduals(const JointLayout& l, const std::vector<JointCurve>& curves,
-                       LeastSquaresProblem& problem) {
+void add_joint_residuals(const JointLayout& l, const std::vector<JointCurve>& curves,
+                         LeastSquaresProblem& problem) {
   for (std::size_t t = 0; t < curves.size(); ++t) {
     const JointCurve& c = curves[t];
     for (std::size_t i = 0; i < c.y->size(); ++i) {
@@ -611,14 +612,14 @@ void AddJointResiduals(const JointLayout& l, const std::vector<JointCurve>& curv
         cost->AddParameterBlock(1);
       }
       cost->SetNumResiduals(1);
-      problem.AddResidualBlock(cost);
+      problem.add_residual_block(cost);
     }
   }
 }
 
 // The joint fit's cost 1/2 sum r^2 at the parameter values `values` (in the order of l.specs).
-double JointCost(const std::vector<double>& values, const JointLayout& l,
-                 const std::vector<JointCurve>& curves) {
+double evaluate_joint_cost(const std::vector<double>& values, const JointLayout& l,
+                           const std::vector<JointCurve>& curves) {
   double cost = 0.0;
   for (std::size_t t = 0; t < curves.size(); ++t) {
     const JointCurve& c = curves[t];
@@ -646,10 +647,10 @@ double JointCost(const std::vector<double>& values, const JointLayout& l,
 // the longest of up to 12 halvings whose forms are admissible and whose cost is below
 // start_cost. Returns whether one is kept (never when the joint fit did not converge), with its
 // values and length; `why` holds the last step's inadmissibility.
-bool ChooseJointStep(const FitResult& joint, const JointLayout& l,
-                     const std::vector<JointCurve>& curves, const dc::ModelParameters& params,
-                     double start_cost, std::vector<double>& values, double& kept_step,
-                     std::string& why) {
+bool choose_joint_step(const FitResult& joint, const JointLayout& l,
+                       const std::vector<JointCurve>& curves, const dc::ModelParameters& params,
+                       double start_cost, std::vector<double>& values, double& kept_step,
+                       std::string& why) {
   std::vector<double> start;
   for (const auto& s : l.specs) {
     start.push_back(s.value);
@@ -669,7 +670,7 @@ bool ChooseJointStep(const FitResult& joint, const JointLayout& l,
       trial.at(l.specs[k].name).value = values[k];
     }
     why.clear();
-    kept = trial.IsValid(&why) && JointCost(values, l, curves) < start_cost;
+    kept = trial.is_valid(&why) && evaluate_joint_cost(values, l, curves) < start_cost;
   }
   return kept;
 }
@@ -677,19 +678,19 @@ bool ChooseJointStep(const FitResult& joint, const JointLayout& l,
 // The joint fit from the per-coefficient forms (a polish), and its step kept into params (with
 // the standard errors of the joint minimum when the full step is kept, else none) and joint_y0;
 // or a warning that it is not kept. Returns the cost at the kept step, else at the start.
-double JointFit(bool stress, const JointLayout& l, const std::vector<JointCurve>& curves,
-                const AnisotropyOptions& ao, dc::ModelParameters& params,
-                std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
+double joint_fit(bool stress, const JointLayout& l, const std::vector<JointCurve>& curves,
+                 const AnisotropyOptions& ao, dc::ModelParameters& params,
+                 std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
   LeastSquaresProblem problem(l.specs);
-  AddJointResiduals(l, curves, problem);
+  add_joint_residuals(l, curves, problem);
   SolverOptions so = ao.solver;
   so.global.enabled = false;  // a polish from the per-coefficient forms
-  const FitResult joint = problem.Solve(so);
+  const FitResult joint = problem.solve(so);
   const double start_cost = joint.initial_cost;
   std::vector<double> values;
   double kept_step = 0.0;
   std::string why;
-  const bool kept = ChooseJointStep(joint, l, curves, params, start_cost, values, kept_step, why);
+  const bool kept = choose_joint_step(joint, l, curves, params, start_cost, values, kept_step, why);
   joint_y0.clear();
   const std::string what =
       std::string("anisotropy: joint fit of the overshoot law of ") + (stress ? "s" : "F_d");
@@ -699,7 +700,7 @@ double JointFit(bool stress, const JointLayout& l, const std::vector<JointCurve>
                        "); the forms keep their per-coefficient fits");
     return start_cost;
   }
-  const double joint_cost = JointCost(values, l, curves);
+  const double joint_cost = evaluate_joint_cost(values, l, curves);
   joint_y0.assign(values.begin() + l.form_count, values.end());
   for (int k = 0; k < l.form_count; ++k) {
     dc::Parameter& p = params.at(l.specs[k].name);
@@ -707,24 +708,24 @@ double JointFit(bool stress, const JointLayout& l, const std::vector<JointCurve>
     // Standard errors of the joint minimum; of a shortened step, none.
     p.std_error = kept_step == 1.0 ? joint.std_errors[k] : std::nullopt;
   }
-  AddFitWarnings(what, joint, warnings);
+  add_fit_warnings(what, joint, warnings);
   return joint_cost;
 }
 
 // The overshoot law's forms, chosen one coefficient at a time, refitted jointly to the curves
 // (docs/calibration.md, "Overshoot law"): per curve, beta trades off against k and dy, so forms
 // fitted to the per-curve values alone need not reproduce the curves. Kept when the joint fit
-// converges to a lower cost with admissible forms (JointFit). Returns the cost JointFit returns,
+// converges to a lower cost with admissible forms (joint_fit). Returns the cost joint_fit returns,
 // infinity when the fit fails (with a warning).
-double FitJointOvershoot(bool stress, const std::vector<ShearFit>& shear_fits,
-                         std::size_t first_fit, const std::vector<CurveFits>& curve_fits,
-                         double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
-                         std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
-  const JointLayout l = MakeJointLayout(stress, params, shear_fits, first_fit, curve_fits.size());
+double fit_joint_overshoot(bool stress, const std::vector<ShearFit>& shear_fits,
+                           std::size_t first_fit, const std::vector<CurveFits>& curve_fits,
+                           double nu_c, const AnisotropyOptions& ao, dc::ModelParameters& params,
+                           std::vector<std::string>& warnings, std::vector<double>& joint_y0) {
+  const JointLayout l = make_joint_layout(stress, params, shear_fits, first_fit, curve_fits.size());
   try {
     const std::vector<JointCurve> curves =
-        MakeJointCurves(stress, shear_fits, first_fit, curve_fits, nu_c, ao);
-    return JointFit(stress, l, curves, ao, params, warnings, joint_y0);
+        make_joint_curves(stress, shear_fits, first_fit, curve_fits, nu_c, ao);
+    return joint_fit(stress, l, curves, ao, params, warnings, joint_y0);
   } catch (const std::exception& e) {
     warnings.push_back(std::string("anisotropy: joint fit of the overshoot law of ") +
                        (stress ? "s" : "F_d") + " failed: " + e.what());
@@ -736,41 +737,41 @@ double FitJointOvershoot(bool stress, const std::vector<ShearFit>& shear_fits,
 // criterion one coefficient at a time into params; with the overshoot law, then their joint fit
 // to the curves. Returns the joint fit's cost (infinity with the saturation law); joint_y0 gets
 // the start value of each curve fitted with the forms (empty when no joint fit is kept).
-double FitVariableForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
-                        const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
-                        const std::vector<CurveFits>& curve_fits, double nu_c,
-                        const AnisotropyOptions& ao, dc::ModelParameters& params,
-                        std::vector<FormFit>& forms_out, std::vector<std::string>& warnings,
-                        std::vector<double>& joint_y0) {
+double fit_variable_forms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
+                          const std::vector<ShearFit>& shear_fits, std::size_t first_fit,
+                          const std::vector<CurveFits>& curve_fits, double nu_c,
+                          const AnisotropyOptions& ao, dc::ModelParameters& params,
+                          std::vector<FormFit>& forms_out, std::vector<std::string>& warnings,
+                          std::vector<double>& joint_y0) {
   for (const auto& src : sources) {
     if (src.stress == (v == 0)) {
-      FitQuantityForms(src, shear_fits, nu_c, ao, params, forms_out, warnings);
+      fit_quantity_forms(src, shear_fits, nu_c, ao, params, forms_out, warnings);
     }
   }
   if (!overshoot) {
     return std::numeric_limits<double>::infinity();
   }
-  return FitJointOvershoot(v == 0, shear_fits, first_fit, curve_fits, nu_c, ao, params, warnings,
-                           joint_y0);
+  return fit_joint_overshoot(v == 0, shear_fits, first_fit, curve_fits, nu_c, ao, params, warnings,
+                             joint_y0);
 }
 
 // Each curve fitted under the saturation law and both variants of the overshoot law. A curve
 // whose saturation fit fails is left out (a warning says so); one whose overshoot fit fails has
 // no overshoot fit of that variable, and the saturation law serves it.
-std::vector<CurveFits> FitCurves(const SelectedData& data, const AnisotropyOptions& ao,
-                                 std::vector<std::string>& warnings) {
+std::vector<CurveFits> fit_curves(const SelectedData& data, const AnisotropyOptions& ao,
+                                  std::vector<std::string>& warnings) {
   std::vector<CurveFits> curve_fits;
   for (const auto& c : data.curves) {
     CurveFits cf{&c, {}, {}, {}, {}};
     try {
-      cf.saturation = {FitSaturation(c, c.s, ao), FitSaturation(c, c.F, ao)};
+      cf.saturation = {fit_saturation(c, c.s, ao), fit_saturation(c, c.F, ao)};
     } catch (const std::exception& e) {
       warnings.push_back("anisotropy: test '" + c.test + "' not fitted: " + e.what());
       continue;
     }
     for (int v = 0; v < 2; ++v) {
       try {
-        std::tie(cf.tied[v], cf.free[v]) = FitOvershoot(c, v == 0 ? c.s : c.F, ao);
+        std::tie(cf.tied[v], cf.free[v]) = fit_overshoot(c, v == 0 ? c.s : c.F, ao);
       } catch (const std::exception&) {
         cf.tied[v].reset();  // the saturation law then serves this curve
       }
@@ -784,13 +785,13 @@ std::vector<CurveFits> FitCurves(const SelectedData& data, const AnisotropyOptio
 // sum over the curves of BIC(overshoot) - BIC(saturation) is negative, counting the curves whose
 // overshoot fit converged (the others add nothing); otherwise the saturation law. Sets each
 // curve's overshoot variant by the criterion: k free where BIC(free) < BIC(tied).
-std::array<bool, 2> ChooseLaws(std::vector<CurveFits>& curve_fits) {
+std::array<bool, 2> choose_laws(std::vector<CurveFits>& curve_fits) {
   std::array<bool, 2> overshoot{false, false};
   for (int v = 0; v < 2; ++v) {
     for (CurveFits& cf : curve_fits) {
       const std::vector<double>& y = v == 0 ? cf.curve->s : cf.curve->F;
       cf.overshoot[v] =
-          cf.tied[v] && cf.free[v] && CurveBic(y, *cf.free[v]) < CurveBic(y, *cf.tied[v])
+          cf.tied[v] && cf.free[v] && curve_bic(y, *cf.free[v]) < curve_bic(y, *cf.tied[v])
               ? cf.free[v]
               : cf.tied[v];
     }
@@ -798,7 +799,7 @@ std::array<bool, 2> ChooseLaws(std::vector<CurveFits>& curve_fits) {
     for (const CurveFits& cf : curve_fits) {
       if (cf.overshoot[v] && cf.overshoot[v]->converged) {
         const std::vector<double>& y = v == 0 ? cf.curve->s : cf.curve->F;
-        delta += CurveBic(y, *cf.overshoot[v]) - CurveBic(y, cf.saturation[v]);
+        delta += curve_bic(y, *cf.overshoot[v]) - curve_bic(y, cf.saturation[v]);
       }
     }
     overshoot[v] = delta < 0.0;
@@ -808,8 +809,8 @@ std::array<bool, 2> ChooseLaws(std::vector<CurveFits>& curve_fits) {
 
 // Each curve's shear fit appended to rep.shear_fits: the fits of the variable's law, their
 // quality and warnings, and the law the curve alone prefers.
-void ReportShearFits(const std::vector<CurveFits>& curve_fits, const std::array<bool, 2>& overshoot,
-                     CalibrationReport& rep) {
+void report_shear_fits(const std::vector<CurveFits>& curve_fits,
+                       const std::array<bool, 2>& overshoot, CalibrationReport& rep) {
   for (const CurveFits& cf : curve_fits) {
     const ShearCurve& c = *cf.curve;
     ShearFit sf;
@@ -822,17 +823,17 @@ void ReportShearFits(const std::vector<CurveFits>& curve_fits, const std::array<
       const bool over = overshoot[v] && cf.overshoot[v].has_value();
       // The curve's own choice by the criterion, reported whatever the variable's law.
       const bool own = cf.overshoot[v] && cf.overshoot[v]->converged &&
-                       CurveBic(y, *cf.overshoot[v]) < CurveBic(y, cf.saturation[v]);
+                       curve_bic(y, *cf.overshoot[v]) < curve_bic(y, cf.saturation[v]);
       FitResult& f = v == 0 ? sf.stress : sf.fabric;
       f = over ? *cf.overshoot[v] : cf.saturation[v];
       (v == 0 ? sf.stress_law : sf.fabric_law) = own ? "overshoot" : "saturation";
       double& rms = v == 0 ? sf.stress_rms : sf.fabric_rms;
       double& r2 = v == 0 ? sf.stress_r_squared : sf.fabric_r_squared;
-      std::tie(rms, r2) = CurveQuality(c, y, f);
+      std::tie(rms, r2) = curve_quality(c, y, f);
       const char* what = v == 0 ? "s" : "F_d";
-      AddFitWarnings("anisotropy: test '" + c.test + "', " +
-                         (over ? "overshoot law of " : "saturation of ") + what,
-                     f, rep.warnings);
+      add_fit_warnings("anisotropy: test '" + c.test + "', " +
+                           (over ? "overshoot law of " : "saturation of ") + what,
+                       f, rep.warnings);
     }
     rep.shear_fits.push_back(std::move(sf));
   }
@@ -840,7 +841,7 @@ void ReportShearFits(const std::vector<CurveFits>& curve_fits, const std::array<
 
 // The quantities of params' anisotropy laws, each with the coefficient of the curve fits that
 // gives its per-test values.
-std::vector<QuantitySource> Sources(const dc::ModelParameters& params) {
+std::vector<QuantitySource> quantity_sources(const dc::ModelParameters& params) {
   const std::array<QuantitySource, 8> all_sources = {
       {{dc::AnisotropyQuantity::kBetaS, true, "beta"},
        {dc::AnisotropyQuantity::kSMax, true, "y_max"},
@@ -852,7 +853,7 @@ std::vector<QuantitySource> Sources(const dc::ModelParameters& params) {
        {dc::AnisotropyQuantity::kFSoftening, false, "k"}}};
   std::vector<QuantitySource> sources;
   for (const auto& src : all_sources) {
-    if (params.HasQuantity(src.q)) {
+    if (params.has_quantity(src.q)) {
       sources.push_back(src);
     }
   }
@@ -861,13 +862,13 @@ std::vector<QuantitySource> Sources(const dc::ModelParameters& params) {
 
 // The shear fits with variable v of each curve replaced by its tied overshoot variant where the
 // reported fit is the free one; false when no curve differs.
-bool TiedShearFits(int v, const std::vector<CurveFits>& curve_fits, std::size_t first_fit,
-                   std::vector<ShearFit>& tied_fits) {
+bool tied_shear_fits(int v, const std::vector<CurveFits>& curve_fits, std::size_t first_fit,
+                     std::vector<ShearFit>& tied_fits) {
   bool differs = false;
   for (std::size_t t = 0; t < curve_fits.size(); ++t) {
     const CurveFits& cf = curve_fits[t];
     FitResult& f = v == 0 ? tied_fits[first_fit + t].stress : tied_fits[first_fit + t].fabric;
-    if (cf.tied[v] && IsOvershootFit(f) && f.num_free != cf.tied[v]->num_free) {
+    if (cf.tied[v] && is_overshoot_fit(f) && f.num_free != cf.tied[v]->num_free) {
       f = *cf.tied[v];
       differs = true;
     }
@@ -879,23 +880,23 @@ bool TiedShearFits(int v, const std::vector<CurveFits>& curve_fits, std::size_t 
 // overshoot law from two sets of per-curve fits, each curve's variant chosen by the criterion
 // and the tied variant on every curve, keeping the forms whose joint fit reaches the lower cost.
 // The shear fits reported stay each curve's own choice.
-void FitForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
-              std::size_t first_fit, const std::vector<CurveFits>& curve_fits, double nu_c,
-              const AnisotropyOptions& ao, dc::ModelParameters& params, CalibrationReport& rep) {
+void fit_forms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
+               std::size_t first_fit, const std::vector<CurveFits>& curve_fits, double nu_c,
+               const AnisotropyOptions& ao, dc::ModelParameters& params, CalibrationReport& rep) {
   std::vector<FormFit> forms;
   std::vector<std::string> warnings;
   std::vector<double> joint_y0;
-  const double cost = FitVariableForms(v, overshoot, sources, rep.shear_fits, first_fit, curve_fits,
-                                       nu_c, ao, params, forms, warnings, joint_y0);
+  const double cost = fit_variable_forms(v, overshoot, sources, rep.shear_fits, first_fit,
+                                         curve_fits, nu_c, ao, params, forms, warnings, joint_y0);
   if (overshoot) {
     std::vector<ShearFit> tied_fits = rep.shear_fits;
     dc::ModelParameters p2 = params;
     std::vector<FormFit> forms2;
     std::vector<std::string> warnings2;
     std::vector<double> joint_y0_2;
-    if (TiedShearFits(v, curve_fits, first_fit, tied_fits) &&
-        FitVariableForms(v, true, sources, tied_fits, first_fit, curve_fits, nu_c, ao, p2, forms2,
-                         warnings2, joint_y0_2) < cost) {
+    if (tied_shear_fits(v, curve_fits, first_fit, tied_fits) &&
+        fit_variable_forms(v, true, sources, tied_fits, first_fit, curve_fits, nu_c, ao, p2, forms2,
+                           warnings2, joint_y0_2) < cost) {
       params = std::move(p2);
       forms = std::move(forms2);
       warnings = std::move(warnings2);
@@ -914,22 +915,22 @@ void FitForms(int v, bool overshoot, const std::vector<QuantitySource>& sources,
 
 // One variable of the calibrated model at strain e from start y0, by its law, with the forms
 // evaluated at x = nu / nu_c - 1.
-double ModelCurve(double e, double y0, double x, bool with_overshoot, const dc::Form<double>& beta,
-                  const dc::Form<double>& y_max, const dc::Form<double>& dy,
-                  const dc::Form<double>& k) {
-  return with_overshoot
-             ? dc::OvershootClosedForm(e, y0, dc::EvaluateForm(beta, x), dc::EvaluateForm(y_max, x),
-                                       dc::EvaluateForm(dy, x), dc::EvaluateForm(k, x))
-             : dc::SaturationClosedForm(e, y0, dc::EvaluateForm(beta, x),
-                                        dc::EvaluateForm(y_max, x));
+double model_curve(double e, double y0, double x, bool with_overshoot, const dc::Form<double>& beta,
+                   const dc::Form<double>& y_max, const dc::Form<double>& dy,
+                   const dc::Form<double>& k) {
+  return with_overshoot ? dc::overshoot_closed_form(
+                              e, y0, dc::evaluate_form(beta, x), dc::evaluate_form(y_max, x),
+                              dc::evaluate_form(dy, x), dc::evaluate_form(k, x))
+                        : dc::saturation_closed_form(e, y0, dc::evaluate_form(beta, x),
+                                                     dc::evaluate_form(y_max, x));
 }
 
 // Quality of the calibrated model per mode: the forms at each test's nu from the test's start
 // value y0, the one fitted with the forms where the joint overshoot fit is kept, else the
 // curve's own.
-void ModelQuality(const SelectedData& data, const dc::ModelParameters& params,
-                  const AnisotropyOptions& ao, CalibrationReport& rep) {
-  const dc::ModelCoefficients<double> m = params.Coefficients();
+void model_quality(const SelectedData& data, const dc::ModelParameters& params,
+                   const AnisotropyOptions& ao, CalibrationReport& rep) {
+  const dc::ModelCoefficients<double> m = params.coefficients();
   const dc::AnisotropyCoefficients<double>& a = m.aniso;
   std::map<std::string, std::array<std::pair<std::vector<double>, std::vector<double>>, 2>> sets;
   for (const ShearFit& sf : rep.shear_fits) {
@@ -944,17 +945,17 @@ void ModelQuality(const SelectedData& data, const dc::ModelParameters& params,
     const double y0_s = sf.stress_model_y0.value_or(sf.stress.value("y0"));
     const double y0_f = sf.fabric_model_y0.value_or(sf.fabric.value("y0"));
     for (std::size_t i = 0; i < c->e.size(); ++i) {
-      set[0].first.push_back(ModelCurve(c->e[i], y0_s, xr, a.stress_overshoot, a.beta_s, a.s_max,
-                                        a.s_overshoot, a.s_softening));
+      set[0].first.push_back(model_curve(c->e[i], y0_s, xr, a.stress_overshoot, a.beta_s, a.s_max,
+                                         a.s_overshoot, a.s_softening));
       set[0].second.push_back(c->s[i]);
-      set[1].first.push_back(ModelCurve(c->e[i], y0_f, xr, a.fabric_overshoot, a.beta_F, a.F_max,
-                                        a.F_overshoot, a.F_softening));
+      set[1].first.push_back(model_curve(c->e[i], y0_f, xr, a.fabric_overshoot, a.beta_F, a.F_max,
+                                         a.F_overshoot, a.F_softening));
       set[1].second.push_back(c->F[i]);
     }
   }
   for (const auto& [mode, set] : sets) {
     for (int k = 0; k < 2; ++k) {
-      QualityFigures qf = Quality(set[k].first, set[k].second, ao.relative_floor);
+      QualityFigures qf = quality(set[k].first, set[k].second, ao.relative_floor);
       qf.block = "anisotropy";
       qf.mode = mode;
       qf.quantity = k == 0 ? "s" : "F";
@@ -968,13 +969,13 @@ void ModelQuality(const SelectedData& data, const dc::ModelParameters& params,
 
 // Anisotropy block: the curve fits, each variable's law, the shear fits reported, the forms of
 // each variable and the quality of the calibrated model.
-void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
-                   dc::ModelParameters& params, CalibrationReport& rep) {
+void fit_anisotropy(const SelectedData& data, const CalibrationOptions& o,
+                    dc::ModelParameters& params, CalibrationReport& rep) {
   const AnisotropyOptions& ao = o.anisotropy;
-  std::vector<CurveFits> curve_fits = FitCurves(data, ao, rep.warnings);
-  const std::array<bool, 2> overshoot = ChooseLaws(curve_fits);
+  std::vector<CurveFits> curve_fits = fit_curves(data, ao, rep.warnings);
+  const std::array<bool, 2> overshoot = choose_laws(curve_fits);
   const std::size_t first_fit = rep.shear_fits.size();  // rep.shear_fits[first_fit + i]: curve i
-  ReportShearFits(curve_fits, overshoot, rep);
+  report_shear_fits(curve_fits, overshoot, rep);
   if (rep.shear_fits.empty()) {
     rep.warnings.push_back(
         "anisotropy: no deviatoric test to fit; the anisotropy coefficients keep their starting "
@@ -983,13 +984,13 @@ void FitAnisotropy(const SelectedData& data, const CalibrationOptions& o,
   }
   const double nu_c = params.value("nu_c");
   for (int v = 0; v < 2; ++v) {
-    params.SetOvershoot(static_cast<dc::AnisotropyVariable>(v), overshoot[v]);
+    params.set_overshoot(static_cast<dc::AnisotropyVariable>(v), overshoot[v]);
   }
-  const std::vector<QuantitySource> sources = Sources(params);
+  const std::vector<QuantitySource> sources = quantity_sources(params);
   for (int v = 0; v < 2; ++v) {
-    FitForms(v, overshoot[v], sources, first_fit, curve_fits, nu_c, ao, params, rep);
+    fit_forms(v, overshoot[v], sources, first_fit, curve_fits, nu_c, ao, params, rep);
   }
-  ModelQuality(data, params, ao, rep);
+  model_quality(data, params, ao, rep);
 }
 
 }  // namespace demcal::calibration::detail

@@ -22,11 +22,11 @@ namespace demcal::calibration {
 
 namespace dc = demcal::constitutive;
 
-using detail::Num;
+using detail::num;
 
 namespace {
 
-std::string UtcNow() {
+std::string utc_now() {
   const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm tm{};
   gmtime_r(&t, &tm);
@@ -41,37 +41,37 @@ constexpr detail::EnumNames<Criterion, 2> kCriteria{
     {{Criterion::kAic, "aic"}, {Criterion::kBic, "bic"}}};
 }  // namespace
 
-std::string_view WeightingName(Weighting w) {
-  return detail::NameOf(kWeightings, w);
+std::string_view weighting_name(Weighting w) {
+  return detail::name_of(kWeightings, w);
 }
 
-std::optional<Weighting> ParseWeighting(std::string_view name) {
-  return detail::ValueOf(kWeightings, name);
+std::optional<Weighting> parse_weighting(std::string_view name) {
+  return detail::value_of(kWeightings, name);
 }
 
-std::string_view CriterionName(Criterion c) {
-  return detail::NameOf(kCriteria, c);
+std::string_view criterion_name(Criterion c) {
+  return detail::name_of(kCriteria, c);
 }
 
-std::optional<Criterion> ParseCriterion(std::string_view name) {
-  return detail::ValueOf(kCriteria, name);
+std::optional<Criterion> parse_criterion(std::string_view name) {
+  return detail::value_of(kCriteria, name);
 }
 
-SolverOptions IsotropicOptions::DefaultSolver() {
+SolverOptions IsotropicOptions::default_solver() {
   SolverOptions s;
   s.global.enabled = true;
   s.global.max_evaluations = 6000;
   return s;
 }
 
-SolverOptions AnisotropyOptions::DefaultSolver() {
+SolverOptions AnisotropyOptions::default_solver() {
   SolverOptions s;
   s.global.enabled = true;
   s.global.max_evaluations = 1500;
   return s;
 }
 
-bool IsotropicOptions::IsValid(std::string* error) const {
+bool IsotropicOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& m) {
     if (error != nullptr) {
       *error = m;
@@ -82,16 +82,16 @@ bool IsotropicOptions::IsValid(std::string* error) const {
     return fail("isotropic: fit at least one of C_star, phi_r, p_star");
   }
   if (!(relative_floor > 0.0 && relative_floor <= 1.0)) {
-    return fail("isotropic.relative_floor must lie in (0, 1], is " + Num(relative_floor));
+    return fail("isotropic.relative_floor must lie in (0, 1], is " + num(relative_floor));
   }
   std::string e;
-  if (!solver.IsValid(&e)) {
+  if (!solver.is_valid(&e)) {
     return fail("isotropic." + e);
   }
   return true;
 }
 
-bool AnisotropyOptions::IsValid(std::string* error) const {
+bool AnisotropyOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& m) {
     if (error != nullptr) {
       *error = m;
@@ -102,75 +102,76 @@ bool AnisotropyOptions::IsValid(std::string* error) const {
     return fail("anisotropy.forms: give at least one form");
   }
   if (!(relative_floor > 0.0 && relative_floor <= 1.0)) {
-    return fail("anisotropy.relative_floor must lie in (0, 1], is " + Num(relative_floor));
+    return fail("anisotropy.relative_floor must lie in (0, 1], is " + num(relative_floor));
   }
   if (!(power_x0 >= 0.0 && std::isfinite(power_x0))) {
-    return fail("anisotropy.power_x0 must be finite and >= 0, is " + Num(power_x0));
+    return fail("anisotropy.power_x0 must be finite and >= 0, is " + num(power_x0));
   }
   std::string e;
-  if (!solver.IsValid(&e)) {
+  if (!solver.is_valid(&e)) {
     return fail("anisotropy." + e);
   }
   return true;
 }
 
-bool CalibrationOptions::IsValid(std::string* error) const {
-  return selection.IsValid(error) && isotropic.IsValid(error) && anisotropy.IsValid(error);
+bool CalibrationOptions::is_valid(std::string* error) const {
+  return selection.is_valid(error) && isotropic.is_valid(error) && anisotropy.is_valid(error);
 }
 
-CalibrationResult detail::CalibrateOnce(const records::RunRecord& run,
-                                        const CalibrationOptions& options,
-                                        const dc::ModelParameters& initial) {
+CalibrationResult detail::calibrate_once(const records::RunRecord& run,
+                                         const CalibrationOptions& options,
+                                         const dc::ModelParameters& initial) {
   CalibrationResult result;
   result.parameters = initial;
   CalibrationReport& rep = result.report;
   rep.provenance.seed = run.seed;
   rep.provenance.records_demcal_version = run.demcal_version;
   rep.provenance.demcal_version = kVersion;
-  rep.provenance.date = UtcNow();
+  rep.provenance.date = utc_now();
   rep.fitted_modes = options.selection.modes;
 
-  const SelectedData data = SelectData(run, options.selection);
+  const SelectedData data = select_data(run, options.selection);
   rep.selection = data.summary;
-  detail::FitIsotropic(data, options, result.parameters, rep);
+  detail::fit_isotropic(data, options, result.parameters, rep);
   if (options.anisotropy.enabled) {
-    detail::FitAnisotropy(data, options, result.parameters, rep);
+    detail::fit_anisotropy(data, options, result.parameters, rep);
   }
   std::string why;
-  if (!result.parameters.IsValid(&why)) {
+  if (!result.parameters.is_valid(&why)) {
     rep.warnings.push_back("the calibrated parameters fail validation: " + why);
   }
   return result;
 }
 
-CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
+CalibrationResult calibrate(const records::RunRecord& run, const CalibrationOptions& options,
                             const dc::ModelParameters& initial) {
   std::string error;
-  if (!options.IsValid(&error)) {
+  if (!options.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
-  CalibrationResult result = detail::CalibrateOnce(run, options, initial);
-  const auto replicas = detail::Replicas(run);
+  CalibrationResult result = detail::calibrate_once(run, options, initial);
+  const auto replicas = detail::replicas(run);
   if (replicas.size() >= 2) {
-    ReplicaSpread spread = detail::FitReplicas(run, replicas, options, initial, result);
-    detail::AddReplicaWarnings(spread, result.report.warnings);
+    ReplicaSpread spread = detail::fit_replicas(run, replicas, options, initial, result);
+    detail::add_replica_warnings(spread, result.report.warnings);
     result.report.replicas = std::move(spread);
   }
   return result;
 }
 
-CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
-                                const CalibrationOptions& options,
-                                const dc::ModelParameters& initial,
-                                const records::ReadOptions& read_options) {
+CalibrationResult calibrate_file(const std::filesystem::path& records_path,
+                                 const CalibrationOptions& options,
+                                 const dc::ModelParameters& initial,
+                                 const records::ReadOptions& read_options) {
   const records::RunRecord run = records::read_run(records_path.string(), read_options);
-  CalibrationResult r = Calibrate(run, options, initial);
+  CalibrationResult r = calibrate(run, options, initial);
   r.report.provenance.records_path = std::filesystem::absolute(records_path).string();
-  r.report.provenance.records_sha256 = Sha256File(records_path);
+  r.report.provenance.records_sha256 = sha256_file(records_path);
   return r;
 }
 
-std::string ParameterFileText(const CalibrationResult& result, const CalibrationOptions& options) {
+std::string parameter_file_text(const CalibrationResult& result,
+                                const CalibrationOptions& options) {
   std::string head;
   const auto& warnings = result.report.warnings;
   if (!warnings.empty()) {
@@ -181,15 +182,15 @@ std::string ParameterFileText(const CalibrationResult& result, const Calibration
       head += "#   " + common::printable(w, 2000) + "\n";  // one line, printable
     }
   }
-  return head + result.parameters.ToToml() + "\n" + ReportToToml(result.report, options);
+  return head + result.parameters.to_toml() + "\n" + report_to_toml(result.report, options);
 }
 
-void WriteParameterFile(const CalibrationResult& result, const CalibrationOptions& options,
-                        const std::filesystem::path& path) {
-  constitutive::WriteTextFileAtomically(path, ParameterFileText(result, options));
+void write_parameter_file(const CalibrationResult& result, const CalibrationOptions& options,
+                          const std::filesystem::path& path) {
+  constitutive::write_text_file_atomically(path, parameter_file_text(result, options));
 }
 
-std::string SummaryText(const CalibrationResult& result) {
+std::string summary_text(const CalibrationResult& result) {
   const CalibrationReport& rep = result.report;
   std::ostringstream os;
   os.precision(6);
@@ -214,7 +215,7 @@ std::string SummaryText(const CalibrationResult& result) {
   os << "anisotropy block: " << rep.shear_fits.size() << " shear curves\n";
   for (const auto& f : rep.forms) {
     if (f.chosen) {
-      os << "  " << f.quantity << ": " << dc::FormName(f.kind) << " (BIC " << f.bic << ", AIC "
+      os << "  " << f.quantity << ": " << dc::form_name(f.kind) << " (BIC " << f.bic << ", AIC "
          << f.aic << ")\n";
     }
   }

@@ -13,7 +13,7 @@ using EnumNames = std::array<std::pair<E, std::string_view>, N>;
 
 // The name of `value` (the first entry's name if the table lacks it).
 template <typename E, std::size_t N>
-std::string_view NameOf(const EnumNames<E, N>& table, E value) {
+std::string_view name_of(const EnumNames<E, N>& table, E value) {
   for (const auto& [v, name] : table) {
     if (v == value) {
       return name;
@@ -24,7 +24,7 @@ std::string_view NameOf(const EnumNames<E, N>& table, E value) {
 
 // The value named `name`, or nullopt.
 template <typename E, std::size_t N>
-std::optional<E> ValueOf(const EnumNames<E, N>& table, std::string_view name) {
+std::optional<E> value_of(const EnumNames<E, N>& table, std::string_view name) {
   for (const auto& [v, n] : table) {
     if (n == name) {
       return v;

@@ -8,18 +8,18 @@
 
 namespace demcal::calibration::detail {
 
-std::string Num(double v) {
+std::string num(double v) {
   std::ostringstream os;
   os.precision(6);
   os << v;
   return os.str();
 }
 
-bool Contains(const std::vector<std::string>& v, const std::string& s) {
+bool contains(const std::vector<std::string>& v, const std::string& s) {
   return std::find(v.begin(), v.end(), s) != v.end();
 }
 
-std::vector<double> InverseScales(const std::vector<double>& y, Weighting w, double floor) {
+std::vector<double> inverse_scales(const std::vector<double>& y, Weighting w, double floor) {
   std::vector<double> inv(y.size(), 1.0);
   if (y.empty()) {
     return inv;
@@ -42,7 +42,7 @@ std::vector<double> InverseScales(const std::vector<double>& y, Weighting w, dou
   return inv;
 }
 
-QualityFigures Quality(const std::vector<double>& model, const std::vector<double>& y,
+QualityFigures quality(const std::vector<double>& model, const std::vector<double>& y,
                        double floor) {
   QualityFigures q;
   q.points = static_cast<int>(y.size());
@@ -72,22 +72,22 @@ QualityFigures Quality(const std::vector<double>& model, const std::vector<doubl
   return q;
 }
 
-ParameterSpec SpecFrom(const constitutive::Parameter& p, double lower, double upper) {
+ParameterSpec spec_from(const constitutive::Parameter& p, double lower, double upper) {
   ParameterSpec s;
   s.name = p.name;
   s.fixed = p.fixed;
   s.lower = p.lower ? *p.lower : lower;
   s.upper = p.upper ? *p.upper : upper;
   if (*s.lower > *s.upper) {
-    throw std::invalid_argument("parameter '" + p.name + "': the bounds [" + Num(*s.lower) + ", " +
-                                Num(*s.upper) + "] are empty");
+    throw std::invalid_argument("parameter '" + p.name + "': the bounds [" + num(*s.lower) + ", " +
+                                num(*s.upper) + "] are empty");
   }
   s.value = p.fixed ? p.value : std::clamp(p.value, *s.lower, *s.upper);
   return s;
 }
 
-void AddFitWarnings(const std::string& where, const FitResult& f,
-                    std::vector<std::string>& warnings) {
+void add_fit_warnings(const std::string& where, const FitResult& f,
+                      std::vector<std::string>& warnings) {
   if (!f.rank_message.empty()) {
     warnings.push_back(where + ": " + f.rank_message);
   }

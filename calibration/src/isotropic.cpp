@@ -21,19 +21,19 @@ namespace {
 // Isotropic quantities: 0 = C*, 1 = phi_r, 2 = p*.
 constexpr std::array<const char*, 3> kIsoQuantities = {"C_star", "phi_r", "p_star"};
 
-double StateValue(const StateSample& s, int q) {
+double state_value(const StateSample& s, int q) {
   return q == 0 ? s.C_star : q == 1 ? s.phi_r : s.p_star;
 }
 
 template <typename T>
-T IsoModel(const T& nu, const dc::IsotropicCoefficients<T>& c, int q) {
+T iso_model(const T& nu, const dc::IsotropicCoefficients<T>& c, int q) {
   if (q == 0) {
-    return dc::CorrectedCoordination(nu, c);
+    return dc::corrected_coordination(nu, c);
   }
   if (q == 1) {
-    return dc::RattlerFraction(nu, c);
+    return dc::rattler_fraction(nu, c);
   }
-  return dc::Pressure(nu, c);
+  return dc::pressure(nu, c);
 }
 
 // One residual of the isotropic block: (law(nu) - y) / scale, the law from laws.hpp. The cost
@@ -50,7 +50,7 @@ struct IsoResidual {
   bool operator()(T const* const* p, T* r) const {
     const dc::IsotropicCoefficients<T> c{p[0][0], p[1][0], p[2][0], p[nu_c_index][0],
                                          p[4][0], p[5][0], p[6][0], p[7][0]};
-    r[0] = (IsoModel(T(nu), c, q) - T(y)) * T(inv_scale);
+    r[0] = (iso_model(T(nu), c, q) - T(y)) * T(inv_scale);
     return true;
   }
 };
@@ -74,7 +74,7 @@ constexpr std::array<DefaultBounds, 8> kIsoBounds = {{{"C0", 4.0, 8.0},
 // The evolution law of nu_c along one test (docs/theory.md, "Evolution of the jamming density"):
 // integrated from `start` over the test's selected states in order, one residual
 // (nu_c(law) - nu_c(measured)) / kJammingScale per state with a measured value. Parameters: nu_c
-// (the start of a path, nu_c0 of the law), then the seven of dc::JammingParameterNames().
+// (the start of a path, nu_c0 of the law), then the seven of dc::jamming_parameter_names().
 constexpr double kJammingScale = 1e-3;
 struct JammingResidual {
   std::vector<double> nu, eps_dev, measured;  // measured NaN: no residual
@@ -88,8 +88,8 @@ struct JammingResidual {
     for (std::size_t i = 0; i < nu.size(); ++i) {
       if (i > 0) {
         const double dd = eps_dev[i] - eps_dev[i - 1];
-        n = dc::JammingStep(n, T(std::log(nu[i - 1] / nu[i])), T(std::isfinite(dd) ? dd : 0.0),
-                            T(std::sqrt(nu[i] * nu[i - 1])), c);
+        n = dc::jamming_step(n, T(std::log(nu[i - 1] / nu[i])), T(std::isfinite(dd) ? dd : 0.0),
+                             T(std::sqrt(nu[i] * nu[i - 1])), c);
       }
       if (std::isfinite(measured[i])) {
         r[k++] = (n - T(measured[i])) / T(kJammingScale);
@@ -111,8 +111,8 @@ constexpr std::array<DefaultBounds, 8> kJammingBounds = {{{"nu_c", 0.5, 0.9},
 // The states of one test, series.samples[first, end), as the evolution law's residual: their
 // nu, eps_dev and measured nu_c (from p*); `defined` counts the finite ones, and the start is the
 // mean of those before any strain (NaN: set by the caller).
-JammingResidual JammingTest(const JammingDensitySeries& series, std::size_t first, std::size_t end,
-                            int& defined, int& n_start, double& sum) {
+JammingResidual jamming_test(const JammingDensitySeries& series, std::size_t first, std::size_t end,
+                             int& defined, int& n_start, double& sum) {
   JammingResidual t;
   sum = 0.0;
   n_start = 0;
@@ -137,8 +137,8 @@ JammingResidual JammingTest(const JammingDensitySeries& series, std::size_t firs
 // modes with at least two measured values. A test of mode iso starts at nu_c (NaN), any other at
 // the mean of its values before any strain, else at its first value. `residuals`: the measured
 // values of the tests kept.
-std::vector<JammingResidual> JammingTests(const JammingDensitySeries& series,
-                                          const CalibrationOptions& o, int& residuals) {
+std::vector<JammingResidual> jamming_tests(const JammingDensitySeries& series,
+                                           const CalibrationOptions& o, int& residuals) {
   std::vector<JammingResidual> tests;
   residuals = 0;
   for (std::size_t i = 0; i < series.samples.size();) {
@@ -147,11 +147,11 @@ std::vector<JammingResidual> JammingTests(const JammingDensitySeries& series,
     while (end < series.samples.size() && series.samples[end].state->test == first.test) {
       ++end;
     }
-    const bool fitted = Contains(o.selection.modes, first.mode) ||
-                        Contains(o.selection.anisotropy_modes, first.mode);
+    const bool fitted = contains(o.selection.modes, first.mode) ||
+                        contains(o.selection.anisotropy_modes, first.mode);
     int defined = 0, n_start = 0;
     double sum = 0.0;
-    JammingResidual t = JammingTest(series, i, end, defined, n_start, sum);
+    JammingResidual t = jamming_test(series, i, end, defined, n_start, sum);
     i = end;
     if (!fitted || defined < 2) {
       continue;
@@ -173,10 +173,10 @@ std::vector<JammingResidual> JammingTests(const JammingDensitySeries& series,
 // The parameters of the evolution law (kJammingBounds), started from the law of `params` when it
 // has one, else at targets of the branch values or nu_c; nu_c keeps the flag and the bounds of
 // the joint fit (capped below the lowest state).
-std::vector<ParameterSpec> JammingSpecs(const dc::ModelParameters& params,
-                                        const dc::IsotropicCoefficients<double>& shared) {
+std::vector<ParameterSpec> jamming_specs(const dc::ModelParameters& params,
+                                         const dc::IsotropicCoefficients<double>& shared) {
   auto value_or = [&params](const std::string& name, double fallback) {
-    return params.Index(name) >= 0 ? params.value(name) : fallback;
+    return params.index(name) >= 0 ? params.value(name) : fallback;
   };
   const bool evolving = params.jamming_law() == dc::JammingLaw::kEvolving;
   const std::array<double, 8> guess = {shared.nu_c,
@@ -196,18 +196,18 @@ std::vector<ParameterSpec> JammingSpecs(const dc::ModelParameters& params,
     start.name = name;
     start.value = guess[k];
     const bool given = k == 0 || evolving;
-    specs.push_back(SpecFrom(given ? params.at(name) : start, kJammingBounds[k].lower,
-                             kJammingBounds[k].upper));
+    specs.push_back(spec_from(given ? params.at(name) : start, kJammingBounds[k].lower,
+                              kJammingBounds[k].upper));
   }
   return specs;
 }
 
 // The fitted law into params: the evolving law with its coefficients, each parameter with its
 // value, flag, bounds and standard error; and the fit's warnings.
-void AdoptJammingLaw(const FitResult& f, const std::vector<ParameterSpec>& specs,
-                     dc::ModelParameters& params, CalibrationReport& rep) {
-  params.SetJammingLaw(dc::JammingLaw::kEvolving,
-                       std::span<const double>(f.values).subspan(1, specs.size() - 1));
+void adopt_jamming_law(const FitResult& f, const std::vector<ParameterSpec>& specs,
+                       dc::ModelParameters& params, CalibrationReport& rep) {
+  params.set_jamming_law(dc::JammingLaw::kEvolving,
+                         std::span<const double>(f.values).subspan(1, specs.size() - 1));
   for (std::size_t k = 0; k < specs.size(); ++k) {
     dc::Parameter& p = params.at(specs[k].name);
     p.value = f.values[k];
@@ -216,26 +216,26 @@ void AdoptJammingLaw(const FitResult& f, const std::vector<ParameterSpec>& specs
     p.upper = specs[k].upper;
     p.std_error = f.std_errors[k];
   }
-  AddFitWarnings("jamming law", f, rep.warnings);
+  add_fit_warnings("jamming law", f, rep.warnings);
 }
 
-// Fits the evolution law of nu_c to the jamming density of every state (MeasureJammingDensity)
+// Fits the evolution law of nu_c to the jamming density of every state (measure_jamming_density)
 // of the tests of the fitted and the anisotropy modes; tests of other modes (UNI by default) stay
 // out, as its cross-validation. A test of mode iso starts at nu_c, fitted with the law (the start
 // of a path, from the packing compressed out of the gas), any other at the mean of its values
 // before any strain. The law is adopted when the fit converges and the data determine every
 // parameter; otherwise nu_c stays constant (the file has no [jamming] law, which says so: records
 // whose nu_c does not move, or too few states, are no fault of the fit).
-void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
-                   dc::ModelParameters& params, CalibrationReport& rep) {
-  const dc::IsotropicCoefficients<double> shared = params.Coefficients().iso;
-  const JammingDensitySeries series = MeasureJammingDensity(data, shared);
+void fit_jamming_law(const SelectedData& data, const CalibrationOptions& o,
+                     dc::ModelParameters& params, CalibrationReport& rep) {
+  const dc::IsotropicCoefficients<double> shared = params.coefficients().iso;
+  const JammingDensitySeries series = measure_jamming_density(data, shared);
   int residuals = 0;
-  std::vector<JammingResidual> tests = JammingTests(series, o, residuals);
+  std::vector<JammingResidual> tests = jamming_tests(series, o, residuals);
   if (tests.empty() || residuals <= static_cast<int>(kJammingBounds.size())) {
     return;
   }
-  const std::vector<ParameterSpec> specs = JammingSpecs(params, shared);
+  const std::vector<ParameterSpec> specs = jamming_specs(params, shared);
   LeastSquaresProblem problem(specs);
   for (auto& t : tests) {
     const int n = static_cast<int>(std::count_if(t.measured.begin(), t.measured.end(),
@@ -246,27 +246,28 @@ void FitJammingLaw(const SelectedData& data, const CalibrationOptions& o,
       cost->AddParameterBlock(1);
     }
     cost->SetNumResiduals(n);
-    problem.AddResidualBlock(cost, "nu_c");
+    problem.add_residual_block(cost, "nu_c");
   }
   FitResult f;
   try {
-    f = problem.Solve(o.isotropic.solver);
+    f = problem.solve(o.isotropic.solver);
   } catch (const std::runtime_error&) {
     return;
   }
   if (!f.converged || !f.unidentifiable.empty()) {
     return;
   }
-  AdoptJammingLaw(f, specs, params, rep);
+  adopt_jamming_law(f, specs, params, rep);
 }
 
 // The states of the fitted modes (rep.isotropic_states, and rep.selection.dropped_mode the
 // others); DataError when there are none.
-std::vector<const StateSample*> FitStates(const SelectedData& data, const CalibrationOptions& o,
-                                          CalibrationReport& rep) {
+std::vector<const StateSample*> select_fit_states(const SelectedData& data,
+                                                  const CalibrationOptions& o,
+                                                  CalibrationReport& rep) {
   std::vector<const StateSample*> fit_states;
   for (const auto& s : data.states) {
-    if (Contains(o.selection.modes, s.mode)) {
+    if (contains(o.selection.modes, s.mode)) {
       fit_states.push_back(&s);
     }
   }
@@ -279,7 +280,7 @@ std::vector<const StateSample*> FitStates(const SelectedData& data, const Calibr
     }
     throw DataError("no state of the modes " + modes +
                     " passes the selection (nu > nu_c_guess + nu_margin = " +
-                    Num(rep.selection.nu_c_guess + o.selection.nu_margin) +
+                    num(rep.selection.nu_c_guess + o.selection.nu_margin) +
                     ", quasi-static, branch and relaxed rules); all points below jamming, or the "
                     "filters too strict?");
   }
@@ -296,7 +297,7 @@ struct Branches {
   std::map<std::string, double> lowest;
 };
 
-Branches JammingBranches(const std::vector<const StateSample*>& fit_states) {
+Branches jamming_branches(const std::vector<const StateSample*>& fit_states) {
   Branches b;
   for (const auto* s : fit_states) {
     if (b.index.emplace(s->jamming_branch, 0).second) {
@@ -320,15 +321,15 @@ Branches JammingBranches(const std::vector<const StateSample*>& fit_states) {
 // `params` (an earlier fit's) gives start, bounds and flag, else nu_c does. Every fitted state
 // stays above jamming for every admissible nu_c of its branch: the objective is smooth (no state
 // crosses the branch of the laws at x = 0). DataError for a fixed nu_c at or above that state.
-ParameterSpec BranchNuCSpec(const std::string& branch, const Branches& branches,
-                            const dc::ModelParameters& params) {
+ParameterSpec branch_nu_c_spec(const std::string& branch, const Branches& branches,
+                               const dc::ModelParameters& params) {
   const dc::Parameter& plain = params.at("nu_c");
   const bool first = branch == branches.names.front();
   const std::string name =
       first ? std::string("nu_c") : std::string(dc::ModelParameters::kBranchPrefix) + branch;
-  const bool own = !first && !plain.fixed && params.Index(name) >= 0;
-  ParameterSpec s = SpecFrom(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
-                             kIsoBounds[kNuCIndex].upper);
+  const bool own = !first && !plain.fixed && params.index(name) >= 0;
+  ParameterSpec s = spec_from(own ? params.at(name) : plain, kIsoBounds[kNuCIndex].lower,
+                              kIsoBounds[kNuCIndex].upper);
   s.name = name;
   const double lowest = branches.lowest.at(branch);
   const double cap = lowest * (1.0 - 1e-9);
@@ -339,8 +340,8 @@ ParameterSpec BranchNuCSpec(const std::string& branch, const Branches& branches,
   if (!s.fixed) {
     s.value = std::clamp(s.value, *s.lower, *s.upper);
   } else if (s.value >= lowest) {
-    throw DataError(name + " is fixed at " + Num(s.value) +
-                    ", at or above the lowest selected volume fraction " + Num(lowest) +
+    throw DataError(name + " is fixed at " + num(s.value) +
+                    ", at or above the lowest selected volume fraction " + num(lowest) +
                     " of that branch");
   }
   return s;
@@ -348,18 +349,18 @@ ParameterSpec BranchNuCSpec(const std::string& branch, const Branches& branches,
 
 // The residuals of the isotropic block: one per fitted state and quantity in use, grouped by
 // quantity, scaled as io.weighting says.
-void AddIsoResiduals(const std::vector<const StateSample*>& fit_states, const Branches& branches,
-                     const IsotropicOptions& io, const std::array<bool, 3>& use,
-                     std::size_t num_params, LeastSquaresProblem& problem) {
+void add_iso_residuals(const std::vector<const StateSample*>& fit_states, const Branches& branches,
+                       const IsotropicOptions& io, const std::array<bool, 3>& use,
+                       std::size_t num_params, LeastSquaresProblem& problem) {
   for (int q = 0; q < 3; ++q) {
     if (!use[q]) {
       continue;
     }
     std::vector<double> y;
     for (const auto* s : fit_states) {
-      y.push_back(StateValue(*s, q));
+      y.push_back(state_value(*s, q));
     }
-    const std::vector<double> inv = InverseScales(y, io.weighting, io.relative_floor);
+    const std::vector<double> inv = inverse_scales(y, io.weighting, io.relative_floor);
     for (std::size_t i = 0; i < y.size(); ++i) {
       auto* cost = new ceres::DynamicAutoDiffCostFunction<IsoResidual, 4>(new IsoResidual{
           fit_states[i]->nu, y[i], inv[i], q, branches.index.at(fit_states[i]->jamming_branch)});
@@ -367,16 +368,16 @@ void AddIsoResiduals(const std::vector<const StateSample*>& fit_states, const Br
         cost->AddParameterBlock(1);
       }
       cost->SetNumResiduals(1);
-      problem.AddResidualBlock(cost, kIsoQuantities[q]);
+      problem.add_residual_block(cost, kIsoQuantities[q]);
     }
   }
 }
 
 // The isotropic fit into params: the shared coefficients with their values, bounds and standard
 // errors, and every branch's nu_c (the first also as nu_c).
-void StoreIsoFit(const FitResult& f, const std::vector<ParameterSpec>& specs,
-                 const Branches& branches, dc::ModelParameters& params) {
-  params.ClearBranchNuC();
+void store_iso_fit(const FitResult& f, const std::vector<ParameterSpec>& specs,
+                   const Branches& branches, dc::ModelParameters& params) {
+  params.clear_branch_nu_c();
   for (std::size_t i = 0; i < specs.size(); ++i) {
     dc::Parameter fitted;
     fitted.value = f.values[i];
@@ -386,9 +387,10 @@ void StoreIsoFit(const FitResult& f, const std::vector<ParameterSpec>& specs,
     fitted.std_error = f.std_errors[i];
     const bool branch = specs[i].name.starts_with(dc::ModelParameters::kBranchPrefix);
     if (branch || static_cast<int>(i) == kNuCIndex) {
-      params.SetBranchNuC(branch ? specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size())
+      params.set_branch_nu_c(branch
+                                 ? specs[i].name.substr(dc::ModelParameters::kBranchPrefix.size())
                                  : branches.names.front(),
-                          fitted);
+                             fitted);
     }
     if (!branch) {
       dc::Parameter& p = params.at(specs[i].name);
@@ -402,15 +404,15 @@ void StoreIsoFit(const FitResult& f, const std::vector<ParameterSpec>& specs,
 
 // Quality per mode (fit or prediction), and of the end states of the deviatoric tests: a state
 // of a fitted branch with its branch's nu_c, any other with nu_c.
-void IsoQuality(const SelectedData& data, const CalibrationOptions& o, const Branches& branches,
-                const std::array<bool, 3>& use, const dc::ModelParameters& params,
-                CalibrationReport& rep) {
+void iso_quality(const SelectedData& data, const CalibrationOptions& o, const Branches& branches,
+                 const std::array<bool, 3>& use, const dc::ModelParameters& params,
+                 CalibrationReport& rep) {
   const FitResult& f = rep.isotropic;
-  const dc::IsotropicCoefficients<double> c0 = params.Coefficients().iso;
+  const dc::IsotropicCoefficients<double> c0 = params.coefficients().iso;
   auto coefficients = [&](const StateSample& s) {
     dc::IsotropicCoefficients<double> c = c0;
     const auto it = branches.index.find(s.jamming_branch);
-    if (it != branches.index.end() && Contains(o.selection.modes, s.mode)) {
+    if (it != branches.index.end() && contains(o.selection.modes, s.mode)) {
       c.nu_c = f.values[static_cast<std::size_t>(it->second)];
     }
     return c;
@@ -428,14 +430,14 @@ void IsoQuality(const SelectedData& data, const CalibrationOptions& o, const Bra
     for (int q = 0; q < 3; ++q) {
       std::vector<double> y, m;
       for (const auto* s : states) {
-        y.push_back(StateValue(*s, q));
-        m.push_back(IsoModel(s->nu, coefficients(*s), q));
+        y.push_back(state_value(*s, q));
+        m.push_back(iso_model(s->nu, coefficients(*s), q));
       }
-      QualityFigures qf = Quality(m, y, o.isotropic.relative_floor);
+      QualityFigures qf = quality(m, y, o.isotropic.relative_floor);
       qf.block = "isotropic";
       qf.mode = mode;
       qf.quantity = kIsoQuantities[q];
-      qf.role = Contains(o.selection.modes, base) && use[q] ? "fit" : "prediction";
+      qf.role = contains(o.selection.modes, base) && use[q] ? "fit" : "prediction";
       rep.quality.push_back(qf);
     }
   }
@@ -445,34 +447,34 @@ void IsoQuality(const SelectedData& data, const CalibrationOptions& o, const Bra
 
 // Isotropic block: the fitted states and their jamming branches, the joint fit of C*, phi_r and
 // p* over the shared coefficients and each branch's nu_c, its quality, then the evolution law of
-// nu_c (FitJammingLaw).
-void FitIsotropic(const SelectedData& data, const CalibrationOptions& o,
-                  dc::ModelParameters& params, CalibrationReport& rep) {
+// nu_c (fit_jamming_law).
+void fit_isotropic(const SelectedData& data, const CalibrationOptions& o,
+                   dc::ModelParameters& params, CalibrationReport& rep) {
   const IsotropicOptions& io = o.isotropic;
-  const std::vector<const StateSample*> fit_states = FitStates(data, o, rep);
-  const Branches branches = JammingBranches(fit_states);
+  const std::vector<const StateSample*> fit_states = select_fit_states(data, o, rep);
+  const Branches branches = jamming_branches(fit_states);
   std::vector<ParameterSpec> specs;
   for (const auto& b : kIsoBounds) {
     specs.push_back(std::string(b.name) == "nu_c"
-                        ? BranchNuCSpec(branches.names.front(), branches, params)
-                        : SpecFrom(params.at(b.name), b.lower, b.upper));
+                        ? branch_nu_c_spec(branches.names.front(), branches, params)
+                        : spec_from(params.at(b.name), b.lower, b.upper));
   }
   for (std::size_t k = 1; k < branches.names.size(); ++k) {
-    specs.push_back(BranchNuCSpec(branches.names[k], branches, params));
+    specs.push_back(branch_nu_c_spec(branches.names[k], branches, params));
   }
   LeastSquaresProblem problem(specs);
   const std::array<bool, 3> use = {io.fit_C_star, io.fit_phi_r, io.fit_p_star};
-  AddIsoResiduals(fit_states, branches, io, use, specs.size(), problem);
+  add_iso_residuals(fit_states, branches, io, use, specs.size(), problem);
   try {
-    rep.isotropic = problem.Solve(io.solver);
+    rep.isotropic = problem.solve(io.solver);
   } catch (const std::runtime_error& e) {
     throw DataError(std::string("isotropic block: ") + e.what() + " (" +
                     std::to_string(fit_states.size()) + " selected state(s))");
   }
-  StoreIsoFit(rep.isotropic, specs, branches, params);
-  AddFitWarnings("isotropic block", rep.isotropic, rep.warnings);
-  IsoQuality(data, o, branches, use, params, rep);
-  FitJammingLaw(data, o, params, rep);
+  store_iso_fit(rep.isotropic, specs, branches, params);
+  add_fit_warnings("isotropic block", rep.isotropic, rep.warnings);
+  iso_quality(data, o, branches, use, params, rep);
+  fit_jamming_law(data, o, params, rep);
 }
 
 }  // namespace demcal::calibration::detail

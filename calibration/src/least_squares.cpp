@@ -19,14 +19,14 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string Num(double v) {
+std::string num(double v) {
   std::ostringstream os;
   os.precision(6);
   os << v;
   return os.str();
 }
 
-std::string NloptResultName(nlopt::result r) {
+std::string nlopt_result_name(nlopt::result r) {
   switch (r) {
     case nlopt::SUCCESS:
       return "success";
@@ -45,7 +45,7 @@ std::string NloptResultName(nlopt::result r) {
   }
 }
 
-std::unique_ptr<ceres::LossFunction> MakeLoss(LossKind kind, double scale) {
+std::unique_ptr<ceres::LossFunction> make_loss(LossKind kind, double scale) {
   switch (kind) {
     case LossKind::kNone:
       return nullptr;
@@ -108,7 +108,7 @@ struct Built {
   std::vector<int> free;                    // indices of the free parameters
 };
 
-double Cost(ceres::Problem& problem) {
+double evaluate_cost(ceres::Problem& problem) {
   double cost = 0.0;
   ceres::Problem::EvaluateOptions eo;
   eo.num_threads = 1;
@@ -118,7 +118,7 @@ double Cost(ceres::Problem& problem) {
   return cost;
 }
 
-std::vector<double*> FreeBlocks(Built& b) {
+std::vector<double*> free_parameter_blocks(Built& b) {
   std::vector<double*> blocks;
   for (const int i : b.free) {
     blocks.push_back(&b.x[i]);
@@ -126,7 +126,7 @@ std::vector<double*> FreeBlocks(Built& b) {
   return blocks;
 }
 
-Eigen::MatrixXd Dense(const ceres::CRSMatrix& crs) {
+Eigen::MatrixXd dense(const ceres::CRSMatrix& crs) {
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
   for (int row = 0; row < crs.num_rows; ++row) {
     for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) {
@@ -141,15 +141,15 @@ Eigen::MatrixXd Dense(const ceres::CRSMatrix& crs) {
 // loss, corrected) Jacobian J of the free parameters: h_ii = sum_k U_ik^2 over the singular
 // values above rank_tolerance times the largest (U of the thin SVD of the column-scaled J, which
 // spans the same columns). The diagonal sums to the rank of J, p for a full-rank J.
-std::vector<ResidualGroup> EstimateGroups(const SolverOptions& o, Built& b,
-                                          const std::vector<std::string>& names,
-                                          const std::vector<int>& row_group) {
+std::vector<ResidualGroup> estimate_groups(const SolverOptions& o, Built& b,
+                                           const std::vector<std::string>& names,
+                                           const std::vector<int>& row_group) {
   std::vector<ResidualGroup> groups(names.size());
   for (std::size_t g = 0; g < names.size(); ++g) {
     groups[g].name = names[g];
   }
   ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = FreeBlocks(b);
+  eo.parameter_blocks = free_parameter_blocks(b);
   eo.num_threads = 1;
   eo.apply_loss_function = false;
   std::vector<double> res;
@@ -171,7 +171,7 @@ std::vector<ResidualGroup> EstimateGroups(const SolverOptions& o, Built& b,
   if (!b.problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
     return groups;
   }
-  Eigen::MatrixXd J = Dense(crs);
+  Eigen::MatrixXd J = dense(crs);
   if (!J.allFinite()) {
     return groups;
   }
@@ -210,11 +210,11 @@ std::vector<ResidualGroup> EstimateGroups(const SolverOptions& o, Built& b,
 // until no sigma changes by more than reweighting_tolerance (relative) or max_reweightings
 // polishes. A group without an estimate keeps its weight. Fills the costs and the reweighting
 // figures of r; `summary` becomes the last polish's.
-std::vector<ResidualGroup> Reweight(const SolverOptions& o, const ceres::Solver::Options& so,
+std::vector<ResidualGroup> reweight(const SolverOptions& o, const ceres::Solver::Options& so,
                                     Built& b, const std::vector<std::string>& names,
                                     const std::vector<int>& row_group,
                                     ceres::Solver::Summary& summary, FitResult& r) {
-  std::vector<ResidualGroup> est = EstimateGroups(o, b, names, row_group);
+  std::vector<ResidualGroup> est = estimate_groups(o, b, names, row_group);
   std::vector<bool> weighted(names.size(), false);  // weight from an estimate
   r.reweighting_converged = false;
   r.reweighting_iterations = 0;
@@ -245,14 +245,14 @@ std::vector<ResidualGroup> Reweight(const SolverOptions& o, const ceres::Solver:
         b.weights[g] = 1.0 / est[g].sigma;
         weighted[g] = true;
         if (!b.group_losses.empty()) {
-          b.group_losses[g]->Reset(MakeLoss(o.loss, o.loss_scale * b.weights[g]).release(),
+          b.group_losses[g]->Reset(make_loss(o.loss, o.loss_scale * b.weights[g]).release(),
                                    ceres::TAKE_OWNERSHIP);
         }
       }
     }
     ceres::Solve(so, b.problem.get(), &summary);
     ++r.reweighting_iterations;
-    est = EstimateGroups(o, b, names, row_group);
+    est = estimate_groups(o, b, names, row_group);
   }
   double rss = 0.0;
   std::size_t counted = 0;
@@ -263,7 +263,7 @@ std::vector<ResidualGroup> Reweight(const SolverOptions& o, const ceres::Solver:
   }
   // (The residuals could not be evaluated at the solution when none were counted.)
   r.final_cost = counted == row_group.size() ? 0.5 * rss : kNaN;
-  r.weighted_cost = Cost(*b.problem);
+  r.weighted_cost = evaluate_cost(*b.problem);
   return est;
 }
 
@@ -276,23 +276,23 @@ constexpr detail::EnumNames<GlobalAlgorithm, 2> kGlobalAlgorithms{
     {{GlobalAlgorithm::kCrs2, "crs2"}, {GlobalAlgorithm::kMlsl, "mlsl"}}};
 }  // namespace
 
-std::string_view LossName(LossKind kind) {
-  return detail::NameOf(kLosses, kind);
+std::string_view loss_name(LossKind kind) {
+  return detail::name_of(kLosses, kind);
 }
 
-std::optional<LossKind> ParseLoss(std::string_view name) {
-  return detail::ValueOf(kLosses, name);
+std::optional<LossKind> parse_loss(std::string_view name) {
+  return detail::value_of(kLosses, name);
 }
 
-std::string_view GlobalAlgorithmName(GlobalAlgorithm a) {
-  return detail::NameOf(kGlobalAlgorithms, a);
+std::string_view global_algorithm_name(GlobalAlgorithm a) {
+  return detail::name_of(kGlobalAlgorithms, a);
 }
 
-std::optional<GlobalAlgorithm> ParseGlobalAlgorithm(std::string_view name) {
-  return detail::ValueOf(kGlobalAlgorithms, name);
+std::optional<GlobalAlgorithm> parse_global_algorithm(std::string_view name) {
+  return detail::value_of(kGlobalAlgorithms, name);
 }
 
-bool GlobalOptions::IsValid(std::string* error) const {
+bool GlobalOptions::is_valid(std::string* error) const {
   if (max_evaluations < 1) {
     if (error != nullptr) {
       *error = "global.max_evaluations must be >= 1, is " + std::to_string(max_evaluations);
@@ -302,7 +302,7 @@ bool GlobalOptions::IsValid(std::string* error) const {
   return true;
 }
 
-bool SolverOptions::IsValid(std::string* error) const {
+bool SolverOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& m) {
     if (error != nullptr) {
       *error = m;
@@ -310,7 +310,7 @@ bool SolverOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!(loss_scale > 0.0 && std::isfinite(loss_scale))) {
-    return fail("loss_scale must be finite and > 0, is " + Num(loss_scale));
+    return fail("loss_scale must be finite and > 0, is " + num(loss_scale));
   }
   if (max_iterations < 1) {
     return fail("max_iterations must be >= 1, is " + std::to_string(max_iterations));
@@ -320,22 +320,22 @@ bool SolverOptions::IsValid(std::string* error) const {
                                 std::pair{"parameter_tolerance", parameter_tolerance},
                                 std::pair{"rank_tolerance", rank_tolerance}}) {
     if (!(v > 0.0 && v < 1.0)) {
-      return fail(std::string(name) + " must lie in (0, 1), is " + Num(v));
+      return fail(std::string(name) + " must lie in (0, 1), is " + num(v));
     }
   }
   if (!(reweighting_tolerance > 0.0 && reweighting_tolerance < 1.0)) {
-    return fail("reweighting_tolerance must lie in (0, 1), is " + Num(reweighting_tolerance));
+    return fail("reweighting_tolerance must lie in (0, 1), is " + num(reweighting_tolerance));
   }
   if (!(min_covariance_scale >= 0.0 && std::isfinite(min_covariance_scale))) {
-    return fail("min_covariance_scale must be finite and >= 0, is " + Num(min_covariance_scale));
+    return fail("min_covariance_scale must be finite and >= 0, is " + num(min_covariance_scale));
   }
   if (max_reweightings < 1) {
     return fail("max_reweightings must be >= 1, is " + std::to_string(max_reweightings));
   }
-  return global.IsValid(error);
+  return global.is_valid(error);
 }
 
-int FitResult::Index(std::string_view name) const {
+int FitResult::index(std::string_view name) const {
   for (std::size_t i = 0; i < names.size(); ++i) {
     if (names[i] == name) {
       return static_cast<int>(i);
@@ -345,7 +345,7 @@ int FitResult::Index(std::string_view name) const {
 }
 
 double FitResult::value(std::string_view name) const {
-  const int i = Index(name);
+  const int i = index(name);
   if (i < 0) {
     throw std::out_of_range("no fitted parameter named '" + std::string(name) + "'");
   }
@@ -366,17 +366,17 @@ LeastSquaresProblem::LeastSquaresProblem(std::vector<ParameterSpec> parameters)
       }
     }
     if (!std::isfinite(p.value)) {
-      throw std::invalid_argument(what + ": start value " + Num(p.value) + " is not finite");
+      throw std::invalid_argument(what + ": start value " + num(p.value) + " is not finite");
     }
     if ((p.lower && std::isnan(*p.lower)) || (p.upper && std::isnan(*p.upper))) {
       throw std::invalid_argument(what + ": a bound is NaN");
     }
     if (p.lower && p.upper && *p.lower > *p.upper) {
-      throw std::invalid_argument(what + ": lower bound " + Num(*p.lower) +
-                                  " exceeds upper bound " + Num(*p.upper));
+      throw std::invalid_argument(what + ": lower bound " + num(*p.lower) +
+                                  " exceeds upper bound " + num(*p.upper));
     }
     if ((p.lower && p.value < *p.lower) || (p.upper && p.value > *p.upper)) {
-      throw std::invalid_argument(what + ": start value " + Num(p.value) +
+      throw std::invalid_argument(what + ": start value " + num(p.value) +
                                   " lies outside its bounds");
     }
   }
@@ -384,12 +384,12 @@ LeastSquaresProblem::LeastSquaresProblem(std::vector<ParameterSpec> parameters)
 
 LeastSquaresProblem::~LeastSquaresProblem() = default;
 
-void LeastSquaresProblem::AddResidualBlock(ceres::CostFunction* cost, const std::string& group) {
+void LeastSquaresProblem::add_residual_block(ceres::CostFunction* cost, const std::string& group) {
   std::unique_ptr<ceres::CostFunction> owned(cost);
   const auto& sizes = owned->parameter_block_sizes();
   if (sizes.size() != params_.size() ||
       std::any_of(sizes.begin(), sizes.end(), [](int s) { return s != 1; })) {
-    throw std::invalid_argument("AddResidualBlock: the cost function must take " +
+    throw std::invalid_argument("add_residual_block: the cost function must take " +
                                 std::to_string(params_.size()) +
                                 " parameter blocks of size 1, one per parameter");
   }
@@ -414,7 +414,7 @@ struct ProblemData {
 };
 
 // b.x at the parameters' start values and b.free the indices of the free ones; no problem yet.
-Built StartPoint(const std::vector<ParameterSpec>& params) {
+Built start_point(const std::vector<ParameterSpec>& params) {
   const int n = static_cast<int>(params.size());
   Built b;
   b.x.resize(params.size());
@@ -429,12 +429,12 @@ Built StartPoint(const std::vector<ParameterSpec>& params) {
 
 // The Ceres problem over b.x (see Built) with every cost of d, and with the options' loss: with
 // two or more groups each cost wrapped in a GroupWeightedCost of its group at weight 1.
-void AddCosts(const SolverOptions& options, const ProblemData& d, Built& b) {
+void add_costs(const SolverOptions& options, const ProblemData& d, Built& b) {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   b.problem = std::make_unique<ceres::Problem>(po);
-  b.loss = MakeLoss(options.loss, options.loss_scale);
+  b.loss = make_loss(options.loss, options.loss_scale);
   std::vector<double*> blocks;
   for (double& v : b.x) {
     blocks.push_back(&v);
@@ -450,7 +450,7 @@ void AddCosts(const SolverOptions& options, const ProblemData& d, Built& b) {
   if (b.loss != nullptr) {
     for (int g = 0; g < num_groups; ++g) {
       b.group_losses.push_back(std::make_unique<ceres::LossFunctionWrapper>(
-          MakeLoss(options.loss, options.loss_scale).release(), ceres::TAKE_OWNERSHIP));
+          make_loss(options.loss, options.loss_scale).release(), ceres::TAKE_OWNERSHIP));
     }
   }
   for (std::size_t k = 0; k < d.costs.size(); ++k) {
@@ -463,7 +463,7 @@ void AddCosts(const SolverOptions& options, const ProblemData& d, Built& b) {
 
 // Fixed parameters held constant, free ones within their bounds (a parameter no cost function
 // reads is not in the problem and keeps its start value).
-void SetBounds(const std::vector<ParameterSpec>& params, Built& b) {
+void set_bounds(const std::vector<ParameterSpec>& params, Built& b) {
   const int n = static_cast<int>(params.size());
   for (int i = 0; i < n; ++i) {
     double* blk = &b.x[i];
@@ -485,7 +485,7 @@ void SetBounds(const std::vector<ParameterSpec>& params, Built& b) {
 
 // The result's names, flags and sizes, and the cost at the start (which must be finite unless a
 // global stage follows: std::runtime_error otherwise).
-FitResult StartResult(const SolverOptions& options, const ProblemData& d, Built& b) {
+FitResult start_result(const SolverOptions& options, const ProblemData& d, Built& b) {
   FitResult r;
   for (const auto& ps : d.params) {
     r.names.push_back(ps.name);
@@ -493,7 +493,7 @@ FitResult StartResult(const SolverOptions& options, const ProblemData& d, Built&
   }
   r.num_residuals = d.num_residuals;
   r.num_free = static_cast<int>(b.free.size());
-  r.initial_cost = Cost(*b.problem);
+  r.initial_cost = evaluate_cost(*b.problem);
   if (!std::isfinite(r.initial_cost) && !options.global.enabled) {
     throw std::runtime_error("the cost is not finite at the starting point");
   }
@@ -506,7 +506,7 @@ struct GlobalBox {
   std::vector<double> lo, hi, x0;
 };
 
-GlobalBox GlobalBounds(const std::vector<ParameterSpec>& params, const Built& b) {
+GlobalBox global_bounds(const std::vector<ParameterSpec>& params, const Built& b) {
   GlobalBox box;
   for (const int i : b.free) {
     const ParameterSpec& ps = params[i];
@@ -526,8 +526,8 @@ GlobalBox GlobalBounds(const std::vector<ParameterSpec>& params, const Built& b)
 // NLopt (CRS2, or MLSL with BOBYQA local searches) minimising the cost over the box from its
 // start, with the options' budget and seed; a non-finite cost counts as the largest double.
 // Returns the point it found (the start where it found none) and fills r's global figures.
-std::vector<double> RunGlobal(const GlobalOptions& g, const GlobalBox& box, Built& b,
-                              FitResult& r) {
+std::vector<double> run_global(const GlobalOptions& g, const GlobalBox& box, Built& b,
+                               FitResult& r) {
   const auto np = static_cast<unsigned>(box.x0.size());
   const bool mlsl = g.algorithm == GlobalAlgorithm::kMlsl;
   nlopt::opt opt(mlsl ? nlopt::G_MLSL_LDS : nlopt::GN_CRS2_LM, np);
@@ -552,7 +552,7 @@ std::vector<double> RunGlobal(const GlobalOptions& g, const GlobalBox& box, Buil
       c->b->x[c->b->free[k]] = xs[k];
     }
     ++c->evaluations;
-    const double cost = Cost(*c->b->problem);
+    const double cost = evaluate_cost(*c->b->problem);
     return std::isfinite(cost) ? cost : std::numeric_limits<double>::max();
   };
   opt.set_min_objective(objective, &ctx);
@@ -561,7 +561,7 @@ std::vector<double> RunGlobal(const GlobalOptions& g, const GlobalBox& box, Buil
   double fg = 0.0;
   try {
     const nlopt::result res = opt.optimize(xg, fg);
-    r.global_status = NloptResultName(res);
+    r.global_status = nlopt_result_name(res);
   } catch (const nlopt::roundoff_limited&) {
     r.global_status = "roundoff limited";
   } catch (const std::exception& e) {
@@ -576,14 +576,14 @@ std::vector<double> RunGlobal(const GlobalOptions& g, const GlobalBox& box, Buil
 // finite there (std::runtime_error when it is finite at neither). Returns the start values of
 // the free parameters when both costs are finite, for the polish to start from as well; else
 // nothing.
-std::vector<double> GlobalStage(const SolverOptions& options,
-                                const std::vector<ParameterSpec>& params, Built& b, FitResult& r) {
-  const GlobalBox box = GlobalBounds(params, b);
-  const std::vector<double> xg = RunGlobal(options.global, box, b, r);
+std::vector<double> global_stage(const SolverOptions& options,
+                                 const std::vector<ParameterSpec>& params, Built& b, FitResult& r) {
+  const GlobalBox box = global_bounds(params, b);
+  const std::vector<double> xg = run_global(options.global, box, b, r);
   for (std::size_t k = 0; k < xg.size(); ++k) {
     b.x[b.free[k]] = xg[k];
   }
-  r.global_cost = Cost(*b.problem);
+  r.global_cost = evaluate_cost(*b.problem);
   if (!std::isfinite(r.global_cost)) {
     if (!std::isfinite(r.initial_cost)) {
       throw std::runtime_error(
@@ -599,7 +599,7 @@ std::vector<double> GlobalStage(const SolverOptions& options,
 }
 
 // Levenberg-Marquardt with dense QR, single-threaded and silent, at the options' tolerances.
-ceres::Solver::Options PolishOptions(const SolverOptions& options) {
+ceres::Solver::Options polish_options(const SolverOptions& options) {
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -615,13 +615,13 @@ ceres::Solver::Options PolishOptions(const SolverOptions& options) {
 }
 
 // The Ceres polish from b.x; with `also_from` (start values of the free parameters, from
-// GlobalStage) a second polish from there, the lower minimum kept in b.x. Sets r.final_cost and
+// global_stage) a second polish from there, the lower minimum kept in b.x. Sets r.final_cost and
 // r.polished_from; returns the summary of the polish kept.
-ceres::Solver::Summary Polish(const ceres::Solver::Options& so,
+ceres::Solver::Summary polish(const ceres::Solver::Options& so,
                               const std::vector<double>& also_from, Built& b, FitResult& r) {
   ceres::Solver::Summary summary;
   ceres::Solve(so, b.problem.get(), &summary);
-  r.final_cost = Cost(*b.problem);
+  r.final_cost = evaluate_cost(*b.problem);
   if (also_from.empty()) {
     r.polished_from = r.global_used ? "global" : "start";
     return summary;
@@ -634,7 +634,7 @@ ceres::Solver::Summary Polish(const ceres::Solver::Options& so,
   }
   ceres::Solver::Summary other;
   ceres::Solve(so, b.problem.get(), &other);
-  const double cost = Cost(*b.problem);
+  const double cost = evaluate_cost(*b.problem);
   if (cost < r.final_cost) {
     r.final_cost = cost;
     summary = other;
@@ -649,8 +649,9 @@ ceres::Solver::Summary Polish(const ceres::Solver::Options& so,
 // r.groups after the polish: with two or more groups the reweighting (Reweight, which polishes
 // again and replaces `summary` and the costs), with one its sigma from the unweighted fit, with
 // none (no residual block) nothing.
-void ResidualGroups(const SolverOptions& options, const ceres::Solver::Options& so,
-                    const ProblemData& d, Built& b, ceres::Solver::Summary& summary, FitResult& r) {
+void residual_groups(const SolverOptions& options, const ceres::Solver::Options& so,
+                     const ProblemData& d, Built& b, ceres::Solver::Summary& summary,
+                     FitResult& r) {
   const int p = r.num_free;
   if (d.groups.size() >= 2) {
     std::vector<int> row_group;
@@ -658,7 +659,7 @@ void ResidualGroups(const SolverOptions& options, const ceres::Solver::Options& 
       row_group.insert(row_group.end(), static_cast<std::size_t>(d.costs[k]->num_residuals()),
                        d.cost_group[k]);
     }
-    r.groups = Reweight(options, so, b, d.groups, row_group, summary, r);
+    r.groups = reweight(options, so, b, d.groups, row_group, summary, r);
   } else if (!d.groups.empty()) {
     ResidualGroup g;
     g.name = d.groups[0];
@@ -674,7 +675,7 @@ void ResidualGroups(const SolverOptions& options, const ceres::Solver::Options& 
 }
 
 // Ceres' verdict, the solution, the residual variance and the free parameters on a bound.
-void Conclude(const ceres::Solver::Summary& summary, const ProblemData& d, const Built& b,
+void conclude(const ceres::Solver::Summary& summary, const ProblemData& d, const Built& b,
               FitResult& r) {
   const int p = r.num_free;
   r.converged = summary.termination_type == ceres::CONVERGENCE;
@@ -703,7 +704,7 @@ struct RankCheck {
 // Marks in rc the parameters J does not determine: a zero column, or a component above 0.1 of a
 // right singular vector of the column-scaled J whose singular value is at most tol times the
 // largest. J finite; rc.ceres_covariance from the condition of the unscaled J.
-void MarkUndetermined(Eigen::MatrixXd J, double tol, RankCheck& rc) {
+void mark_undetermined(Eigen::MatrixXd J, double tol, RankCheck& rc) {
   const int p = static_cast<int>(J.cols());
   Eigen::JacobiSVD<Eigen::MatrixXd> raw(J);
   const Eigen::VectorXd& rs = raw.singularValues();
@@ -737,8 +738,8 @@ void MarkUndetermined(Eigen::MatrixXd J, double tol, RankCheck& rc) {
 
 // The rank check at b.x, with r.unidentifiable and r.rank_message: a Jacobian that cannot be
 // evaluated or is not finite leaves every free parameter undetermined.
-RankCheck CheckRank(const SolverOptions& options, const ProblemData& d, Built& b,
-                    const std::vector<double*>& free_blocks, FitResult& r) {
+RankCheck check_rank(const SolverOptions& options, const ProblemData& d, Built& b,
+                     const std::vector<double*>& free_blocks, FitResult& r) {
   const int p = r.num_free;
   RankCheck rc;
   rc.undetermined.assign(static_cast<std::size_t>(p), false);
@@ -753,10 +754,10 @@ RankCheck CheckRank(const SolverOptions& options, const ProblemData& d, Built& b
     std::fill(rc.undetermined.begin(), rc.undetermined.end(), true);
     return rc;
   }
-  const Eigen::MatrixXd J = Dense(crs);
+  const Eigen::MatrixXd J = dense(crs);
   const bool finite = J.allFinite();
   if (finite) {
-    MarkUndetermined(J, options.rank_tolerance, rc);
+    mark_undetermined(J, options.rank_tolerance, rc);
   } else {
     r.rank_message = "the Jacobian is not finite at the solution; no covariance";
   }
@@ -782,17 +783,17 @@ RankCheck CheckRank(const SolverOptions& options, const ProblemData& d, Built& b
 // (J'J)^+ from the column-scaled Jacobian: J_s = J D^-1 (D the column norms), V S^-2 V' over the
 // singular values of J_s above tol times the largest, unscaled to D^-1 (.) D^-1 (NaN in the rows
 // and columns of zero columns).
-Eigen::MatrixXd ScaledSvdCovariance(const Eigen::MatrixXd& jacobian, double tol) {
+Eigen::MatrixXd scaled_svd_covariance(const Eigen::MatrixXd& jacobian, double tol) {
   const int p = static_cast<int>(jacobian.cols());
   Eigen::VectorXd d(p);
-  Eigen::MatrixXd Js = jacobian;
+  Eigen::MatrixXd js = jacobian;
   for (int j = 0; j < p; ++j) {
-    d(j) = Js.col(j).norm();
+    d(j) = js.col(j).norm();
     if (d(j) > 0.0) {
-      Js.col(j) /= d(j);
+      js.col(j) /= d(j);
     }
   }
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(js, Eigen::ComputeFullV);
   const Eigen::VectorXd& sv = svd.singularValues();
   Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(sv.size());
   for (int k = 0; k < sv.size(); ++k) {
@@ -814,9 +815,9 @@ Eigen::MatrixXd ScaledSvdCovariance(const Eigen::MatrixXd& jacobian, double tol)
 // same pseudo-inverse of the column-scaled Jacobian ("scaled_svd"): the unscaled J'J is too
 // ill-conditioned for Ceres with parameters of very different magnitudes. Returns the method,
 // empty when neither applies.
-std::string UnscaledCovariance(const SolverOptions& options, Built& b,
-                               const std::vector<double*>& free_blocks, const RankCheck& rc,
-                               Eigen::MatrixXd& out) {
+std::string unscaled_covariance(const SolverOptions& options, Built& b,
+                                const std::vector<double*>& free_blocks, const RankCheck& rc,
+                                Eigen::MatrixXd& out) {
   const int p = static_cast<int>(free_blocks.size());
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
@@ -842,7 +843,7 @@ std::string UnscaledCovariance(const SolverOptions& options, Built& b,
     return "ceres";
   }
   if (rc.jacobian.size() > 0) {
-    out = ScaledSvdCovariance(rc.jacobian, options.rank_tolerance);
+    out = scaled_svd_covariance(rc.jacobian, options.rank_tolerance);
     return "scaled_svd";
   }
   return "";
@@ -851,8 +852,8 @@ std::string UnscaledCovariance(const SolverOptions& options, Built& b,
 // r.covariance, r.correlation and r.std_errors from the unscaled covariance times
 // max(min_covariance_scale, residual_variance); NaN in the rows and columns of the parameters
 // the rank check left undetermined.
-void StoreCovariance(const SolverOptions& options, const Eigen::MatrixXd& unscaled,
-                     const RankCheck& rc, const Built& b, FitResult& r) {
+void store_covariance(const SolverOptions& options, const Eigen::MatrixXd& unscaled,
+                      const RankCheck& rc, const Built& b, FitResult& r) {
   const int p = r.num_free;
   const double scale = std::max(options.min_covariance_scale, r.residual_variance);
   for (int a = 0; a < p; ++a) {
@@ -880,9 +881,9 @@ void StoreCovariance(const SolverOptions& options, const Eigen::MatrixXd& unscal
 // The covariance of the free parameters, scaled by the residual variance, with their standard
 // errors and correlations (NaN, nullopt where not determined); none when no parameter is
 // determined or the residual variance is not finite.
-void EstimateCovariance(const SolverOptions& options, Built& b,
-                        const std::vector<double*>& free_blocks, const RankCheck& rc,
-                        FitResult& r) {
+void estimate_covariance(const SolverOptions& options, Built& b,
+                         const std::vector<double*>& free_blocks, const RankCheck& rc,
+                         FitResult& r) {
   const int p = r.num_free;
   r.std_errors.assign(r.names.size(), std::nullopt);
   r.covariance = Eigen::MatrixXd::Constant(p, p, kNaN);
@@ -893,9 +894,9 @@ void EstimateCovariance(const SolverOptions& options, Built& b,
     return;
   }
   Eigen::MatrixXd unscaled;
-  r.covariance_method = UnscaledCovariance(options, b, free_blocks, rc, unscaled);
+  r.covariance_method = unscaled_covariance(options, b, free_blocks, rc, unscaled);
   if (!r.covariance_method.empty()) {
-    StoreCovariance(options, unscaled, rc, b, r);
+    store_covariance(options, unscaled, rc, b, r);
   } else if (r.rank_message.empty()) {
     r.rank_message = "the covariance could not be computed (ill-conditioned Jacobian)";
   }
@@ -905,13 +906,13 @@ void EstimateCovariance(const SolverOptions& options, Built& b,
 
 // The stages of the fit, each above with its contract: the problem, the global stage, the polish,
 // the residual groups, the rank check and the covariance.
-FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
+FitResult LeastSquaresProblem::solve(const SolverOptions& options) const {
   std::string error;
-  if (!options.IsValid(&error)) {
+  if (!options.is_valid(&error)) {
     throw std::invalid_argument("solver options: " + error);
   }
   const ProblemData d{params_, costs_, cost_group_, groups_, num_residuals_};
-  Built b = StartPoint(params_);
+  Built b = start_point(params_);
   const int p = static_cast<int>(b.free.size());
   if (p == 0) {
     throw std::invalid_argument("no free parameters to fit");
@@ -920,22 +921,22 @@ FitResult LeastSquaresProblem::Solve(const SolverOptions& options) const {
     throw std::runtime_error("too few data: " + std::to_string(num_residuals_) + " residuals for " +
                              std::to_string(p) + " free parameters");
   }
-  AddCosts(options, d, b);
-  SetBounds(params_, b);
-  FitResult r = StartResult(options, d, b);
+  add_costs(options, d, b);
+  set_bounds(params_, b);
+  FitResult r = start_result(options, d, b);
   // Global stage: NLopt over the free parameters within their bounds.
   std::vector<double> also_from;
   if (options.global.enabled) {
-    also_from = GlobalStage(options, params_, b, r);
+    also_from = global_stage(options, params_, b, r);
   }
-  const ceres::Solver::Options so = PolishOptions(options);
-  ceres::Solver::Summary summary = Polish(so, also_from, b, r);
+  const ceres::Solver::Options so = polish_options(options);
+  ceres::Solver::Summary summary = polish(so, also_from, b, r);
   r.weighted_cost = r.final_cost;
-  ResidualGroups(options, so, d, b, summary, r);
-  Conclude(summary, d, b, r);
-  const std::vector<double*> free_blocks = FreeBlocks(b);
-  const RankCheck rank = CheckRank(options, d, b, free_blocks, r);
-  EstimateCovariance(options, b, free_blocks, rank, r);
+  residual_groups(options, so, d, b, summary, r);
+  conclude(summary, d, b, r);
+  const std::vector<double*> free_blocks = free_parameter_blocks(b);
+  const RankCheck rank = check_rank(options, d, b, free_blocks, r);
+  estimate_covariance(options, b, free_blocks, rank, r);
   return r;
 }
 

@@ -15,7 +15,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string SeedText(std::uint64_t seed) {
+std::string seed_text(std::uint64_t seed) {
   std::string s = "seed ";  // not "seed " + ...: GCC 12 warns falsely (-Wrestrict)
   s += std::to_string(seed);
   return s;
@@ -23,11 +23,11 @@ std::string SeedText(std::uint64_t seed) {
 
 // The anisotropy quantity of a form coefficient "<quantity>.<coefficient>", or nullopt for an
 // isotropic parameter.
-std::optional<dc::AnisotropyQuantity> QuantityOf(const std::string& name) {
+std::optional<dc::AnisotropyQuantity> quantity_of(const std::string& name) {
   const std::string q = name.substr(0, name.find('.'));
   for (int i = 0; i < dc::kAnisotropyQuantityCount; ++i) {
     const auto aq = static_cast<dc::AnisotropyQuantity>(i);
-    if (name.find('.') != std::string::npos && dc::QuantityName(aq) == q) {
+    if (name.find('.') != std::string::npos && dc::quantity_name(aq) == q) {
       return aq;
     }
   }
@@ -35,9 +35,9 @@ std::optional<dc::AnisotropyQuantity> QuantityOf(const std::string& name) {
 }
 
 // The form fit a calibration chose for quantity q, or null when it kept the starting form.
-const FormFit* ChosenForm(const CalibrationReport& r, dc::AnisotropyQuantity q) {
+const FormFit* chosen_form(const CalibrationReport& r, dc::AnisotropyQuantity q) {
   for (const auto& f : r.forms) {
-    if (f.chosen && f.quantity == dc::QuantityName(q)) {
+    if (f.chosen && f.quantity == dc::quantity_name(q)) {
       return &f;
     }
   }
@@ -45,14 +45,14 @@ const FormFit* ChosenForm(const CalibrationReport& r, dc::AnisotropyQuantity q) 
 }
 
 // Why replica fit `r` does not count for parameter `name` of the pooled fit, or "" when it does.
-std::string WhyNotCounted(const std::string& name, const CalibrationResult& pooled,
-                          const CalibrationResult& r) {
+std::string why_not_counted(const std::string& name, const CalibrationResult& pooled,
+                            const CalibrationResult& r) {
   const std::string coefficient = name.substr(name.find('.') + 1);
   const FitResult* fit = &r.report.isotropic;
   std::string fit_name = name;
-  if (const auto q = QuantityOf(name)) {
-    const std::string qn(dc::QuantityName(*q));
-    const FormFit* chosen = ChosenForm(r.report, *q);
+  if (const auto q = quantity_of(name)) {
+    const std::string qn(dc::quantity_name(*q));
+    const FormFit* chosen = chosen_form(r.report, *q);
     if (chosen == nullptr) {
       const bool tried = std::any_of(r.report.forms.begin(), r.report.forms.end(),
                                      [&](const FormFit& f) { return f.quantity == qn; });
@@ -61,23 +61,23 @@ std::string WhyNotCounted(const std::string& name, const CalibrationResult& pool
     }
     const dc::FormKind kind = pooled.parameters.form(*q);
     if (chosen->kind != kind) {
-      return "chose the " + std::string(dc::FormName(chosen->kind)) + " form of " + qn +
-             ", the pooled fit the " + std::string(dc::FormName(kind)) + " form";
+      return "chose the " + std::string(dc::form_name(chosen->kind)) + " form of " + qn +
+             ", the pooled fit the " + std::string(dc::form_name(kind)) + " form";
     }
     fit = &chosen->fit;
     fit_name = coefficient;
   }
-  const int k = r.parameters.Index(name);
+  const int k = r.parameters.index(name);
   if (k < 0) {
     return "has no parameter " + name;
   }
   if (r.parameters.parameters()[static_cast<std::size_t>(k)].fixed) {
     return "held fixed";
   }
-  if (Contains(fit->unidentifiable, fit_name)) {
+  if (contains(fit->unidentifiable, fit_name)) {
     return "not identifiable";
   }
-  if (Contains(fit->at_bounds, fit_name)) {
+  if (contains(fit->at_bounds, fit_name)) {
     return "on a bound";
   }
   return "";
@@ -86,7 +86,7 @@ std::string WhyNotCounted(const std::string& name, const CalibrationResult& pool
 // Each replica's tests fitted alone (a run record of the run's header and those tests; copying
 // the run would copy every snapshot for each replica): the fits, in the order of spread.seeds,
 // with each fit's warnings in spread.warnings and each failure in spread.failed.
-std::vector<CalibrationResult> FitEachReplica(
+std::vector<CalibrationResult> fit_each_replica(
     const records::RunRecord& run,
     const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
     const CalibrationOptions& options, const dc::ModelParameters& initial, ReplicaSpread& spread) {
@@ -98,15 +98,15 @@ std::vector<CalibrationResult> FitEachReplica(
       one.tests.push_back(run.tests[i]);
     }
     try {
-      fits.push_back(CalibrateOnce(one, options, initial));
+      fits.push_back(calibrate_once(one, options, initial));
       spread.seeds.push_back(seed);
     } catch (const std::exception& e) {
-      spread.failed.push_back(SeedText(seed) + ": " + e.what());
+      spread.failed.push_back(seed_text(seed) + ": " + e.what());
     }
   }
   for (std::size_t k = 0; k < fits.size(); ++k) {
     for (const auto& w : fits[k].report.warnings) {
-      spread.warnings.push_back(SeedText(spread.seeds[k]) + ": " + w);
+      spread.warnings.push_back(seed_text(spread.seeds[k]) + ": " + w);
     }
   }
   return fits;
@@ -115,14 +115,14 @@ std::vector<CalibrationResult> FitEachReplica(
 // The free parameters of the pooled fit that have a spread: a form coefficient when the pooled
 // fit chose its form; another parameter when every replica has it (the jamming branch of one
 // replica's own test has no spread).
-std::vector<std::string> SpreadParameters(const CalibrationResult& pooled,
-                                          const std::vector<CalibrationResult>& fits) {
+std::vector<std::string> spread_parameters(const CalibrationResult& pooled,
+                                           const std::vector<CalibrationResult>& fits) {
   std::vector<std::string> names;
   for (const auto& p : pooled.parameters.parameters()) {
-    const auto q = QuantityOf(p.name);
-    const bool shared = q ? ChosenForm(pooled.report, *q) != nullptr
+    const auto q = quantity_of(p.name);
+    const bool shared = q ? chosen_form(pooled.report, *q) != nullptr
                           : std::all_of(fits.begin(), fits.end(), [&](const CalibrationResult& f) {
-                              return f.parameters.Index(p.name) >= 0;
+                              return f.parameters.index(p.name) >= 0;
                             });
     if (!p.fixed && shared) {
       names.push_back(p.name);
@@ -131,16 +131,16 @@ std::vector<std::string> SpreadParameters(const CalibrationResult& pooled,
   return names;
 }
 
-// Parameter j of the spread over the replica fits that count for it (WhyNotCounted): their
+// Parameter j of the spread over the replica fits that count for it (why_not_counted): their
 // values, n, the mean and (n > 1) the sample standard deviation; the others in left_out[j].
-void CountParameter(std::size_t j, const CalibrationResult& pooled,
-                    const std::vector<CalibrationResult>& fits, ReplicaSpread& spread) {
+void count_parameter(std::size_t j, const CalibrationResult& pooled,
+                     const std::vector<CalibrationResult>& fits, ReplicaSpread& spread) {
   const std::string& name = spread.parameters[j];
   double sum = 0.0;
   for (std::size_t k = 0; k < fits.size(); ++k) {
-    const std::string why = WhyNotCounted(name, pooled, fits[k]);
+    const std::string why = why_not_counted(name, pooled, fits[k]);
     if (!why.empty()) {
-      spread.left_out[j].push_back(SeedText(spread.seeds[k]) + ": " + why);
+      spread.left_out[j].push_back(seed_text(spread.seeds[k]) + ": " + why);
       continue;
     }
     spread.values[k][j] = fits[k].parameters.value(name);
@@ -166,7 +166,7 @@ void CountParameter(std::size_t j, const CalibrationResult& pooled,
 
 }  // namespace
 
-std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRecord& run) {
+std::map<std::uint64_t, std::vector<std::size_t>> replicas(const records::RunRecord& run) {
   std::map<std::uint64_t, std::vector<std::size_t>> out;
   for (std::size_t i = 0; i < run.tests.size(); ++i) {
     const auto it = run.tests[i].numbers.find("seed");
@@ -179,14 +179,14 @@ std::map<std::uint64_t, std::vector<std::size_t>> Replicas(const records::RunRec
   return out;
 }
 
-ReplicaSpread FitReplicas(const records::RunRecord& run,
-                          const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
-                          const CalibrationOptions& options, const dc::ModelParameters& initial,
-                          const CalibrationResult& pooled) {
+ReplicaSpread fit_replicas(const records::RunRecord& run,
+                           const std::map<std::uint64_t, std::vector<std::size_t>>& replicas,
+                           const CalibrationOptions& options, const dc::ModelParameters& initial,
+                           const CalibrationResult& pooled) {
   ReplicaSpread spread;
   const std::vector<CalibrationResult> fits =
-      FitEachReplica(run, replicas, options, initial, spread);
-  spread.parameters = SpreadParameters(pooled, fits);
+      fit_each_replica(run, replicas, options, initial, spread);
+  spread.parameters = spread_parameters(pooled, fits);
   const std::size_t m = spread.parameters.size();
   spread.values.assign(fits.size(), std::vector<double>(m, kNaN));
   spread.n.assign(m, 0);
@@ -194,12 +194,12 @@ ReplicaSpread FitReplicas(const records::RunRecord& run,
   spread.std_dev.assign(m, kNaN);
   spread.left_out.assign(m, {});
   for (std::size_t j = 0; j < m; ++j) {
-    CountParameter(j, pooled, fits, spread);
+    count_parameter(j, pooled, fits, spread);
   }
   return spread;
 }
 
-void AddReplicaWarnings(const ReplicaSpread& spread, std::vector<std::string>& warnings) {
+void add_replica_warnings(const ReplicaSpread& spread, std::vector<std::string>& warnings) {
   for (const auto& f : spread.failed) {
     warnings.push_back("replica fit failed: " + f);
   }

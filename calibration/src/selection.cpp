@@ -10,11 +10,11 @@ namespace demcal::calibration {
 
 namespace {
 
-bool Contains(const std::vector<std::string>& v, const std::string& s) {
+bool contains(const std::vector<std::string>& v, const std::string& s) {
   return std::find(v.begin(), v.end(), s) != v.end();
 }
 
-std::string Num(double v) {
+std::string num(double v) {
   std::ostringstream os;
   os.precision(6);
   os << v;
@@ -22,20 +22,20 @@ std::string Num(double v) {
 }
 
 // The column `name` of the test, or a DataError naming it.
-const std::vector<double>& Column(const records::TestRecord& t, const std::string& name) {
+const std::vector<double>& column_values(const records::TestRecord& t, const std::string& name) {
   if (!t.series.has(name)) {
     throw DataError("test '" + t.name + "': the records have no column '" + name +
                     "' (needed by calibration; see docs/calibration.md)");
   }
   return t.series.at(name).values;
 }
-const std::vector<double>& Column(const records::TestRecord& t, records::Column column) {
-  return Column(t, std::string(records::column_name(column)));
+const std::vector<double>& column_values(const records::TestRecord& t, records::Column column) {
+  return column_values(t, std::string(records::column_name(column)));
 }
 
 // A NaN or an infinity where the fit needs a number.
-[[noreturn]] void NanError(const records::TestRecord& t, std::string_view column, std::size_t row,
-                           double value) {
+[[noreturn]] void nan_error(const records::TestRecord& t, std::string_view column, std::size_t row,
+                            double value) {
   const std::string what = std::isnan(value) ? "NaN" : value > 0 ? "Inf" : "-Inf";
   throw DataError("test '" + t.name + "', column '" + std::string(column) + "', row " +
                   std::to_string(row) + ": value is " + what +
@@ -44,7 +44,7 @@ const std::vector<double>& Column(const records::TestRecord& t, records::Column 
 
 }  // namespace
 
-bool SelectionOptions::IsValid(std::string* error) const {
+bool SelectionOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& m) {
     if (error != nullptr) {
       *error = m;
@@ -72,13 +72,13 @@ bool SelectionOptions::IsValid(std::string* error) const {
         branch + "\"");
   }
   if (!(nu_margin >= 0.0 && nu_margin < 0.5)) {
-    return fail("selection.nu_margin must lie in [0, 0.5), is " + Num(nu_margin));
+    return fail("selection.nu_margin must lie in [0, 0.5), is " + num(nu_margin));
   }
   if (nu_c_guess && !(*nu_c_guess > 0.0 && *nu_c_guess < 1.0)) {
-    return fail("selection.nu_c_guess must lie in (0, 1), is " + Num(*nu_c_guess));
+    return fail("selection.nu_c_guess must lie in (0, 1), is " + num(*nu_c_guess));
   }
   if (!(jammed_p_star >= 0.0 && std::isfinite(jammed_p_star))) {
-    return fail("selection.jammed_p_star must be finite and >= 0, is " + Num(jammed_p_star));
+    return fail("selection.jammed_p_star must be finite and >= 0, is " + num(jammed_p_star));
   }
   if (std::isnan(max_inertial_number) || std::isnan(max_kinetic_ratio)) {
     return fail("selection.max_inertial_number and max_kinetic_ratio must not be NaN");
@@ -96,9 +96,9 @@ bool SelectionOptions::IsValid(std::string* error) const {
   return true;
 }
 
-SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& given) {
+SelectedData select_data(const records::RunRecord& run, const SelectionOptions& given) {
   std::string error;
-  if (!given.IsValid(&error)) {
+  if (!given.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
   SelectedData out;
@@ -131,11 +131,11 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
   } else {
     double lowest = std::numeric_limits<double>::infinity();
     for (const auto& t : run.tests) {
-      if (!t.complete || !Contains(o.modes, t.mode) || t.series.rows() == 0) {
+      if (!t.complete || !contains(o.modes, t.mode) || t.series.rows() == 0) {
         continue;
       }
-      const auto& nu = Column(t, records::Column::kNu);
-      const auto& p = Column(t, records::Column::kPStar);
+      const auto& nu = column_values(t, records::Column::kNu);
+      const auto& p = column_values(t, records::Column::kPStar);
       for (std::size_t i = 0; i < nu.size(); ++i) {
         if (std::isfinite(nu[i]) && std::isfinite(p[i]) && p[i] > o.jammed_p_star) {
           lowest = std::min(lowest, nu[i]);
@@ -143,7 +143,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       }
     }
     if (!std::isfinite(lowest)) {
-      throw DataError("no jammed state (p* > selection.jammed_p_star = " + Num(o.jammed_p_star) +
+      throw DataError("no jammed state (p* > selection.jammed_p_star = " + num(o.jammed_p_star) +
                       ") in the complete tests of the selected modes; cannot estimate nu_c "
                       "(all points below jamming?)");
     }
@@ -163,17 +163,17 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       continue;
     }
     const bool iso_like = t.has_mode(records::Mode::kIso) || t.has_mode(records::Mode::kUni);
-    const auto& nu = Column(t, records::Column::kNu);
-    const auto& stage = Column(t, records::Column::kStage);
-    const auto& C_star = Column(t, records::Column::kCStar);
-    const auto& phi_r = Column(t, records::Column::kPhiR);
-    const auto& p_star = Column(t, records::Column::kPStar);
+    const auto& nu = column_values(t, records::Column::kNu);
+    const auto& stage = column_values(t, records::Column::kStage);
+    const auto& C_star = column_values(t, records::Column::kCStar);
+    const auto& phi_r = column_values(t, records::Column::kPhiR);
+    const auto& p_star = column_values(t, records::Column::kPStar);
     const std::vector<double>* inertial =
-        o.max_inertial_number > 0.0 ? &Column(t, records::Column::kInertialNumber) : nullptr;
+        o.max_inertial_number > 0.0 ? &column_values(t, records::Column::kInertialNumber) : nullptr;
     const std::vector<double>* kinetic =
-        o.max_kinetic_ratio > 0.0 ? &Column(t, records::Column::kKineticRatio) : nullptr;
+        o.max_kinetic_ratio > 0.0 ? &column_values(t, records::Column::kKineticRatio) : nullptr;
     const std::vector<double>* rate =
-        o.relaxed_only ? &Column(t, records::Column::kStrainRate) : nullptr;
+        o.relaxed_only ? &column_values(t, records::Column::kStrainRate) : nullptr;
 
     // Per-row rules shared by both blocks; returns false (and counts why) for a dropped row.
     auto quasi_static_ok = [&](std::size_t i, bool count) {
@@ -181,7 +181,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
         const double v = (*inertial)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, records::column_name(records::Column::kInertialNumber), i, v);
+            nan_error(t, records::column_name(records::Column::kInertialNumber), i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -195,7 +195,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
         const double v = (*kinetic)[i];
         if (std::isnan(v)) {
           if (!skip_nan) {
-            NanError(t, records::column_name(records::Column::kKineticRatio), i, v);
+            nan_error(t, records::column_name(records::Column::kKineticRatio), i, v);
           }
           sum.dropped_nan += count ? 1 : 0;
           return false;
@@ -218,7 +218,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
       ++sum.rows_seen;
       if (!std::isfinite(nu[i])) {
         if (!skip_nan) {
-          NanError(t, records::column_name(records::Column::kNu), i, nu[i]);
+          nan_error(t, records::column_name(records::Column::kNu), i, nu[i]);
         }
         ++sum.dropped_nan;
         continue;
@@ -278,7 +278,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
             std::pair{records::Column::kPStar, &p_star}}) {
         if (!std::isfinite((*col)[i])) {
           if (!skip_nan) {
-            NanError(t, records::column_name(column), i, (*col)[i]);
+            nan_error(t, records::column_name(column), i, (*col)[i]);
           }
           has_nan = true;
         }
@@ -298,12 +298,12 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
 
     // Shear curve of a deviatoric test: the stage with strain_rate > 0 after the relaxation
     // (stage 1), or stage 0 when the test has a single stage.
-    if (!Contains(o.anisotropy_modes, t.mode)) {
+    if (!contains(o.anisotropy_modes, t.mode)) {
       continue;
     }
-    const auto& eps_dev = Column(t, records::Column::kEpsDev);
-    const auto& sc = Column(t, o.stress_column);
-    const auto& fc = Column(t, o.fabric_column);
+    const auto& eps_dev = column_values(t, records::Column::kEpsDev);
+    const auto& sc = column_values(t, o.stress_column);
+    const auto& fc = column_values(t, o.fabric_column);
     double max_stage = 0.0;
     for (const double v : stage) {
       max_stage = std::max(max_stage, std::isfinite(v) ? v : 0.0);
@@ -336,7 +336,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
                                       {o.stress_column, &sc},
                                       {o.fabric_column, &fc}}) {
         if (!std::isfinite((*col)[i]) && !skip_nan) {
-          NanError(t, name, i, (*col)[i]);
+          nan_error(t, name, i, (*col)[i]);
         }
       }
       if (!std::isfinite(eps_dev[i]) || !std::isfinite(sc[i]) || !std::isfinite(fc[i]) ||
@@ -364,7 +364,7 @@ SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& g
   return out;
 }
 
-JammingDensitySeries MeasureJammingDensity(
+JammingDensitySeries measure_jamming_density(
     const SelectedData& data, const constitutive::IsotropicCoefficients<double>& shared) {
   JammingDensitySeries out;
   const StateSample* previous = nullptr;
@@ -381,12 +381,12 @@ JammingDensitySeries MeasureJammingDensity(
       j.path_deviatoric = last.path_deviatoric + (std::isfinite(d) ? std::abs(d) : 0.0);
     }
     j.eps_v = std::log(nu_first / s.nu);
-    if (const auto n = constitutive::JammingDensityFromPressure(s.nu, s.p_star, shared)) {
+    if (const auto n = constitutive::jamming_density_from_pressure(s.nu, s.p_star, shared)) {
       j.nu_c_p = *n;
     } else {
       ++out.undefined_p;
     }
-    if (const auto n = constitutive::JammingDensityFromCoordination(s.nu, s.C_star, shared)) {
+    if (const auto n = constitutive::jamming_density_from_coordination(s.nu, s.C_star, shared)) {
       j.nu_c_C = *n;
     } else {
       ++out.undefined_C;

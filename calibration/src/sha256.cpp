@@ -12,7 +12,7 @@ namespace demcal::calibration {
 namespace {
 
 // Throws naming the EVP call that failed and OpenSSL's first queued reason, if any.
-[[noreturn]] void Fail(const char* call) {
+[[noreturn]] void fail(const char* call) {
   std::string what = std::string("SHA-256: ") + call + " failed";
   if (const unsigned long code = ERR_get_error(); code != 0) {
     std::array<char, 256> reason{};
@@ -31,35 +31,35 @@ void Sha256::FreeContext::operator()(evp_md_ctx_st* ctx) const noexcept {
 
 Sha256::Sha256() : ctx_(EVP_MD_CTX_new()) {
   if (!ctx_) {
-    Fail("EVP_MD_CTX_new");
+    fail("EVP_MD_CTX_new");
   }
   if (EVP_DigestInit_ex(ctx_.get(), EVP_sha256(), nullptr) != 1) {
-    Fail("EVP_DigestInit_ex");
+    fail("EVP_DigestInit_ex");
   }
 }
 
-void Sha256::Update(std::span<const std::uint8_t> data) {
+void Sha256::update(std::span<const std::uint8_t> data) {
   if (final_) {
     throw std::runtime_error("SHA-256: Update() after Final()");
   }
   if (EVP_DigestUpdate(ctx_.get(), data.data(), data.size()) != 1) {
-    Fail("EVP_DigestUpdate");
+    fail("EVP_DigestUpdate");
   }
 }
 
-void Sha256::Update(std::string_view text) {
-  Update(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()),
+void Sha256::update(std::string_view text) {
+  update(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()),
                                        text.size()));
 }
 
-std::array<std::uint8_t, 32> Sha256::Final() {
+std::array<std::uint8_t, 32> Sha256::final() {
   if (final_) {
     throw std::runtime_error("SHA-256: Final() called twice");
   }
   std::array<std::uint8_t, 32> out{};
   unsigned int n = 0;
   if (EVP_DigestFinal_ex(ctx_.get(), out.data(), &n) != 1) {
-    Fail("EVP_DigestFinal_ex");
+    fail("EVP_DigestFinal_ex");
   }
   if (n != out.size()) {
     throw std::runtime_error("SHA-256: EVP_DigestFinal_ex gave " + std::to_string(n) + " bytes");
@@ -69,7 +69,7 @@ std::array<std::uint8_t, 32> Sha256::Final() {
 }
 
 namespace {
-std::string Hex(const std::array<std::uint8_t, 32>& d) {
+std::string hex(const std::array<std::uint8_t, 32>& d) {
   static constexpr char kHex[] = "0123456789abcdef";
   std::string s;
   for (const std::uint8_t b : d) {
@@ -80,13 +80,13 @@ std::string Hex(const std::array<std::uint8_t, 32>& d) {
 }
 }  // namespace
 
-std::string Sha256Hex(std::string_view data) {
+std::string sha256_hex(std::string_view data) {
   Sha256 h;
-  h.Update(data);
-  return Hex(h.Final());
+  h.update(data);
+  return hex(h.final());
 }
 
-std::string Sha256File(const std::filesystem::path& path) {
+std::string sha256_file(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw std::runtime_error(path.string() + ": cannot open for reading");
@@ -97,13 +97,13 @@ std::string Sha256File(const std::filesystem::path& path) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
     const auto n = in.gcount();
     if (n > 0) {
-      h.Update(std::string_view(buf.data(), static_cast<std::size_t>(n)));
+      h.update(std::string_view(buf.data(), static_cast<std::size_t>(n)));
     }
   }
   if (in.bad()) {
     throw std::runtime_error(path.string() + ": read error");
   }
-  return Hex(h.Final());
+  return hex(h.final());
 }
 
 }  // namespace demcal::calibration

@@ -35,19 +35,19 @@ struct FitCommandOptions {
   bool quiet = false;
 };
 
-void RunFit(const FitCommandOptions& o) {
+void run_fit(const FitCommandOptions& o) {
   const std::filesystem::path out(o.output);
   if (std::filesystem::exists(out) && !o.overwrite) {
     FailOption("-o", out.string() + " exists (use --overwrite)");
   }
   const OutputLock lock(out.string());
-  const dcal::CalibrationOptions options = BuildFitOptions(o.fit);
-  const dc::ModelParameters initial = InitialParameters(o.fit);
+  const dcal::CalibrationOptions options = build_fit_options(o.fit);
+  const dc::ModelParameters initial = initial_parameters(o.fit);
   const dcal::CalibrationResult result =
-      dcal::CalibrateFile(o.records, options, initial, RecordReadOptions(o.max_memory));
-  dcal::WriteParameterFile(result, options, out);
+      dcal::calibrate_file(o.records, options, initial, RecordReadOptions(o.max_memory));
+  dcal::write_parameter_file(result, options, out);
   if (!o.quiet) {
-    std::cout << dcal::SummaryText(result);
+    std::cout << dcal::summary_text(result);
   }
   std::cout << "wrote " << out.string() << std::endl;
   print_fit_warnings(result, out.string());
@@ -77,13 +77,13 @@ void add_fit_command(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", opts->output, "parameter file to write (TOML)")->required();
-  AddFitOptions(*cmd, opts->fit);
+  add_fit_options(*cmd, opts->fit);
   cmd->add_flag("--overwrite", opts->overwrite, "replace an existing output file");
   cmd->add_option("--max-memory", opts->max_memory, kMaxMemoryHelp);
   cmd->add_flag("-q,--quiet", opts->quiet, "print only the output path");
   cmd->callback([opts, cmd]() {
-    MarkCommandLineSources(*cmd, opts->fit);
-    RunFit(*opts);
+    mark_command_line_sources(*cmd, opts->fit);
+    run_fit(*opts);
   });
 }
 

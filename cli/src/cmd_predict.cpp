@@ -47,16 +47,16 @@ struct PredictOptions {
   double max_increment = 1e-3;
 };
 
-std::string Num(double v) {
+std::string num(double v) {
   std::array<char, 64> buf{};
   const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), res.ptr);
 }
 
 // "iso", "uni", "d2", "d3" or "a,b,c" (positive = compression).
-dc::Vector3 ParseDirection(std::string_view text, const std::string& option) {
-  if (const auto mode = dc::ParseMode(text)) {
-    return dc::ModeDirection(*mode);
+dc::Vector3 parse_direction(std::string_view text, const std::string& option) {
+  if (const auto mode = dc::parse_mode(text)) {
+    return dc::mode_direction(*mode);
   }
   dc::Vector3 d{};
   std::size_t start = 0;
@@ -78,38 +78,38 @@ dc::Vector3 ParseDirection(std::string_view text, const std::string& option) {
   return d;
 }
 
-bool ChangesVolume(const dc::Vector3& d) {
-  return std::abs(d[0] + d[1] + d[2]) > 1e-12 * std::max(1.0, dc::DeviatoricNorm(d));
+bool changes_volume(const dc::Vector3& d) {
+  return std::abs(d[0] + d[1] + d[2]) > 1e-12 * std::max(1.0, dc::deviatoric_norm(d));
 }
 
-double VolumeFractionAfter(const dc::StrainSegment& s, double nu) {
-  return nu * std::exp(-dc::VolumetricRate(s.direction) * s.magnitude);
+double volume_fraction_after(const dc::StrainSegment& s, double nu) {
+  return nu * std::exp(-dc::volumetric_rate(s.direction) * s.magnitude);
 }
 
-void CheckVolumeFraction(double nu, const std::string& option) {
+void check_volume_fraction(double nu, const std::string& option) {
   if (!(nu > 0.0 && nu < 1.0)) {
-    FailOption(option, Num(nu) + " must lie in (0, 1)");
+    FailOption(option, num(nu) + " must lie in (0, 1)");
   }
 }
 
 // --segment MODE:AMOUNT with AMOUNT a signed strain magnitude e, "nu=V" (to volume fraction V) or
 // "dev=E" (signed deviatoric strain E).
-dc::StrainSegment ParseSegment(const std::string& spec, double nu_now, int index) {
+dc::StrainSegment parse_segment(const std::string& spec, double nu_now, int index) {
   const std::string option = "--segment " + std::to_string(index + 1) + " (\"" + spec + "\")";
   const auto colon = spec.rfind(':');
   if (colon == std::string::npos) {
     FailOption(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
   }
-  const dc::Vector3 d = ParseDirection(std::string_view(spec).substr(0, colon), option);
+  const dc::Vector3 d = parse_direction(std::string_view(spec).substr(0, colon), option);
   const std::string amount = spec.substr(colon + 1);
   try {
     if (amount.rfind("nu=", 0) == 0) {
       const double target = ParseNumber(std::string_view(amount).substr(3), option);
-      CheckVolumeFraction(target, option);
-      return dc::SegmentToVolumeFraction(d, nu_now, target, spec);
+      check_volume_fraction(target, option);
+      return dc::segment_to_volume_fraction(d, nu_now, target, spec);
     }
     if (amount.rfind("dev=", 0) == 0) {
-      return dc::SegmentByDeviatoricStrain(
+      return dc::segment_by_deviatoric_strain(
           d, ParseNumber(std::string_view(amount).substr(4), option), spec);
     }
   } catch (const std::invalid_argument& e) {
@@ -119,14 +119,14 @@ dc::StrainSegment ParseSegment(const std::string& spec, double nu_now, int index
 }
 
 // The loading segment of --path/--direction and its optional reversal.
-std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
+std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
   const bool by_mode = !o.path.empty();
   const std::string dir_option = by_mode ? "--path" : "--direction";
-  const dc::Vector3 d = ParseDirection(by_mode ? o.path : o.direction, dir_option);
-  if (by_mode && !dc::ParseMode(o.path)) {
+  const dc::Vector3 d = parse_direction(by_mode ? o.path : o.direction, dir_option);
+  if (by_mode && !dc::parse_mode(o.path)) {
     FailOption("--path", "expected iso, uni, d2 or d3");
   }
-  const bool volumetric = ChangesVolume(d);
+  const bool volumetric = changes_volume(d);
   const int given = (o.nu_max ? 1 : 0) + (o.eps_dev ? 1 : 0) + (o.strain ? 1 : 0);
   if (given > 1) {
     FailOption("--nu-max/--eps-dev/--strain", "give at most one of them");
@@ -137,19 +137,19 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
     if (o.strain) {
       path.push_back({d, *o.strain, "load"});
     } else if (o.eps_dev) {
-      if (dc::DeviatoricNorm(d) <= 1e-12) {
+      if (dc::deviatoric_norm(d) <= 1e-12) {
         FailOption("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
       }
-      path.push_back(dc::SegmentByDeviatoricStrain(d, *o.eps_dev, "load"));
+      path.push_back(dc::segment_by_deviatoric_strain(d, *o.eps_dev, "load"));
     } else if (volumetric) {
       const double target = o.nu_max.value_or(0.82);
-      CheckVolumeFraction(target, "--nu-max");
-      path.push_back(dc::SegmentToVolumeFraction(d, o.nu0, target, "load"));
+      check_volume_fraction(target, "--nu-max");
+      path.push_back(dc::segment_to_volume_fraction(d, o.nu0, target, "load"));
     } else {
       if (o.nu_max) {
         FailOption("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
       }
-      path.push_back(dc::SegmentByDeviatoricStrain(d, 0.5, "load"));
+      path.push_back(dc::segment_by_deviatoric_strain(d, 0.5, "load"));
     }
   } catch (const std::invalid_argument& e) {
     FailOption(dir_option, e.what());
@@ -158,27 +158,27 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
   if (o.reverse) {
     const dc::StrainSegment& load = path.front();
     if (volumetric) {
-      const double nu_end = VolumeFractionAfter(load, o.nu0);
+      const double nu_end = volume_fraction_after(load, o.nu0);
       const double target = o.reverse_to.value_or(o.nu0);
-      CheckVolumeFraction(target, "--reverse-to");
+      check_volume_fraction(target, "--reverse-to");
       try {
-        path.push_back(dc::SegmentToVolumeFraction(d, nu_end, target, "reverse"));
+        path.push_back(dc::segment_to_volume_fraction(d, nu_end, target, "reverse"));
       } catch (const std::invalid_argument& e) {
         FailOption("--reverse-to", e.what());
       }
       if (path.back().magnitude * load.magnitude > 0.0) {
         FailOption("--reverse-to",
-                   "volume fraction " + Num(target) +
+                   "volume fraction " + num(target) +
                        " lies beyond the end of loading, not back toward the start");
       }
     } else {
-      const double loaded = load.magnitude * dc::DeviatoricNorm(d);  // signed eps_dev reached
+      const double loaded = load.magnitude * dc::deviatoric_norm(d);  // signed eps_dev reached
       const double target = o.reverse_to.value_or(-loaded);
       if ((target - loaded) * loaded >= 0.0) {
-        FailOption("--reverse-to", "deviatoric strain " + Num(target) +
-                                       " does not lie back toward the start from " + Num(loaded));
+        FailOption("--reverse-to", "deviatoric strain " + num(target) +
+                                       " does not lie back toward the start from " + num(loaded));
       }
-      path.push_back(dc::SegmentByDeviatoricStrain(d, target - loaded, "reverse"));
+      path.push_back(dc::segment_by_deviatoric_strain(d, target - loaded, "reverse"));
     }
   } else if (o.reverse_to) {
     FailOption("--reverse-to", "needs --reverse");
@@ -187,14 +187,14 @@ std::vector<dc::StrainSegment> PresetPath(const PredictOptions& o) {
 }
 
 // A failure to write is an output error (exit code 1), not a usage error.
-void WriteAtomically(const std::filesystem::path& out, const dc::Prediction& pred) {
+void write_atomically(const std::filesystem::path& out, const dc::Prediction& pred) {
   const std::filesystem::path tmp = out.string() + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) {
       throw std::runtime_error("cannot open " + tmp.string() + " for writing");
     }
-    dc::WriteCsv(f, pred);
+    dc::write_csv(f, pred);
     f.flush();
     if (!f) {
       throw std::runtime_error("write to " + tmp.string() + " failed");
@@ -208,9 +208,9 @@ void WriteAtomically(const std::filesystem::path& out, const dc::Prediction& pre
   }
 }
 
-void RunPredict(const PredictOptions& o) {
+void run_predict(const PredictOptions& o) {
   if (!o.write_defaults.empty()) {
-    dc::WriteParameterFile(dc::ModelParameters{}, o.write_defaults);
+    dc::write_parameter_file(dc::ModelParameters{}, o.write_defaults);
     std::cout << "wrote the default parameters to " << o.write_defaults << "\n";
     if (o.params.empty()) {
       return;
@@ -229,10 +229,10 @@ void RunPredict(const PredictOptions& o) {
                "predict writes CSV only (HDF5 records hold DEM runs, not model paths); give a "
                ".csv file");
   }
-  CheckVolumeFraction(o.nu0, "--nu0");
+  check_volume_fraction(o.nu0, "--nu0");
   const OutputLock lock(o.output);
 
-  const dc::ModelParameters params = dc::ReadParameterFile(o.params);
+  const dc::ModelParameters params = dc::read_parameter_file(o.params);
 
   std::vector<dc::StrainSegment> path;
   if (!o.segments.empty()) {
@@ -244,14 +244,14 @@ void RunPredict(const PredictOptions& o) {
     }
     double nu = o.nu0;
     for (std::size_t i = 0; i < o.segments.size(); ++i) {
-      path.push_back(ParseSegment(o.segments[i], nu, static_cast<int>(i)));
-      nu = VolumeFractionAfter(path.back(), nu);
+      path.push_back(parse_segment(o.segments[i], nu, static_cast<int>(i)));
+      nu = volume_fraction_after(path.back(), nu);
     }
   } else {
     if (o.path.empty() == o.direction.empty()) {
       FailOption("--path", "give exactly one of --path, --direction or --segment");
     }
-    path = PresetPath(o);
+    path = preset_path(o);
   }
 
   dc::DriverOptions opt;
@@ -260,14 +260,14 @@ void RunPredict(const PredictOptions& o) {
   opt.s0 = o.s0;
   opt.F0 = o.F0;
   if (o.nu_c0) {
-    CheckVolumeFraction(*o.nu_c0, "--nu-c0");
+    check_volume_fraction(*o.nu_c0, "--nu-c0");
     opt.nu_c0 = o.nu_c0;
   }
   if (!o.reference_direction.empty()) {
-    opt.reference_direction = ParseDirection(o.reference_direction, "--reference-direction");
+    opt.reference_direction = parse_direction(o.reference_direction, "--reference-direction");
   }
   std::string error;
-  if (!opt.IsValid(&error)) {
+  if (!opt.is_valid(&error)) {
     // Driver option names map onto the command-line options.
     if (error.rfind("max_strain_increment", 0) == 0) {
       FailOption("--max-increment", error);
@@ -278,14 +278,14 @@ void RunPredict(const PredictOptions& o) {
     FailOption("options", error);
   }
 
-  const dc::Prediction pred = dc::Predict(params, path, opt);
+  const dc::Prediction pred = dc::predict(params, path, opt);
   if (pred.max_off_axis_fraction > 1e-9) {
     std::cerr << "demcal: warning: the path is not coaxial with the reference loading direction "
                  "(largest off-axis fraction "
               << pred.max_off_axis_fraction
               << "); the scalar anisotropy model uses only the projection on it\n";
   }
-  WriteAtomically(out, pred);
+  write_atomically(out, pred);
   const dc::PointSample& last = pred.samples.back();
   std::cout << "wrote " << pred.samples.size() << " rows to " << out.string() << " (" << path.size()
             << " segment" << (path.size() == 1 ? "" : "s") << "; final nu = " << last.nu
@@ -332,7 +332,7 @@ void add_predict_command(CLI::App& app) {
   cmd->add_option("--max-increment", opts->max_increment,
                   "Largest strain increment |d eps_ii| of one step")
       ->capture_default_str();
-  cmd->callback([opts] { RunPredict(*opts); });
+  cmd->callback([opts] { run_predict(*opts); });
 }
 
 }  // namespace demcal::cli

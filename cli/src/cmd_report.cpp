@@ -29,23 +29,23 @@ struct ReportCommandOptions {
   std::string max_memory;  // --max-memory, "" for the default budget
 };
 
-void RunReport(const ReportCommandOptions& o) {
+void run_report(const ReportCommandOptions& o) {
   report::ReportOptions ro = o.report;
   ro.png = !o.no_png;
   ro.svg = !o.no_svg;
   std::string error;
-  if (!ro.IsValid(&error)) {
+  if (!ro.is_valid(&error)) {
     throw ConfigError(error);
   }
   const OutputLock lock(ro.output_dir);
-  ro.records_sha256 = calibration::Sha256File(o.records);
+  ro.records_sha256 = calibration::sha256_file(o.records);
   const records::RunRecord run = records::read_run(o.records, RecordReadOptions(o.max_memory));
   const std::string text = read_text_file(o.params, "parameter file");
-  const constitutive::ModelParameters params = report::ParseParameterText(text, o.params);
+  const constitutive::ModelParameters params = report::parse_parameter_text(text, o.params);
   const report::ReportSummary summary =
       report::write_report(run, o.records, params, text, ro, o.params);
   if (!o.quiet) {
-    std::cout << summary.FullReport();
+    std::cout << summary.full_report();
   } else {
     // The page shows them too; with -q they still reach the terminal.
     for (const std::string& w : summary.warnings) {
@@ -95,7 +95,7 @@ void add_report_command(CLI::App& app) {
   cmd->add_flag("--no-svg", opt->no_svg, "do not render SVG");
   cmd->add_flag("-q,--quiet", opt->quiet, "print nothing on success");
   cmd->add_option("--max-memory", opt->max_memory, kMaxMemoryHelp);
-  cmd->callback([opt] { RunReport(*opt); });
+  cmd->callback([opt] { run_report(*opt); });
 }
 
 }  // namespace demcal::cli

@@ -50,9 +50,9 @@ int run_all(const RunOptions& o) {
           : load_simulation_config(o.config);
   // The fit's options from the config's [fit], checked before anything is simulated.
   FitCliOptions fit;
-  ApplyFitSettings(config.fit, config.source, fit);
-  const calibration::CalibrationOptions fit_options = BuildFitOptions(fit);
-  const constitutive::ModelParameters initial = InitialParameters(fit);
+  apply_fit_settings(config.fit, config.source, fit);
+  const calibration::CalibrationOptions fit_options = build_fit_options(fit);
+  const constitutive::ModelParameters initial = initial_parameters(fit);
   // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
   const bool root = mpi::rank() == 0;
   std::optional<OutputLock> lock;
@@ -94,10 +94,10 @@ int run_all(const RunOptions& o) {
   // 2. Fit with the options of the config's [fit] (those of `demcal fit` where absent).
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
   const calibration::CalibrationResult result =
-      calibration::CalibrateFile(records, fit_options, initial, RecordReadOptions(o.max_memory));
-  calibration::WriteParameterFile(result, fit_options, params);
+      calibration::calibrate_file(records, fit_options, initial, RecordReadOptions(o.max_memory));
+  calibration::write_parameter_file(result, fit_options, params);
   if (!o.quiet) {
-    std::cout << calibration::SummaryText(result);
+    std::cout << calibration::summary_text(result);
   }
   print_fit_warnings(result, params);
 
@@ -111,8 +111,8 @@ int run_all(const RunOptions& o) {
   const std::string text = read_text_file(params, "parameter file");
   const report::ReportSummary summary =
       report::write_report(records::read_run(records, RecordReadOptions(o.max_memory)), records,
-                           report::ParseParameterText(text, params), text, ro, params);
-  std::cout << summary.FullReport() << "\ndone: open " << summary.index_html << std::endl;
+                           report::parse_parameter_text(text, params), text, ro, params);
+  std::cout << summary.full_report() << "\ndone: open " << summary.index_html << std::endl;
   return 0;
 }
 

@@ -15,7 +15,7 @@ namespace {
 namespace dcal = demcal::calibration;
 namespace dc = demcal::constitutive;
 
-std::vector<std::string> SplitList(const std::string& text) {
+std::vector<std::string> split_list(const std::string& text) {
   std::vector<std::string> out;
   std::size_t start = 0;
   while (start <= text.size()) {
@@ -38,12 +38,12 @@ std::vector<std::string> SplitList(const std::string& text) {
 constexpr std::array<std::string_view, 5> kListOptions = {"--modes", "--anisotropy-modes",
                                                           "--quantities", "--fix", "--free"};
 
-bool IsListOption(const std::string& name) {
+bool is_list_option(const std::string& name) {
   return std::find(kListOptions.begin(), kListOptions.end(), name) != kListOptions.end();
 }
 
 // "max_inertial_number" -> "--max-inertial-number".
-std::string OptionName(const std::string& key) {
+std::string option_name(const std::string& key) {
   std::string name = "--";
   for (const char ch : key) {
     name += ch == '_' ? '-' : ch;
@@ -52,7 +52,7 @@ std::string OptionName(const std::string& key) {
 }
 
 // "--max-inertial-number" -> "max_inertial_number".
-std::string KeyName(const std::string& option) {
+std::string key_name(const std::string& option) {
   std::string key;
   for (const char ch : option.substr(2)) {
     key += ch == '-' ? '_' : ch;
@@ -62,7 +62,7 @@ std::string KeyName(const std::string& option) {
 
 }  // namespace
 
-void AddFitOptions(CLI::App& cmd, FitCliOptions& o) {
+void add_fit_options(CLI::App& cmd, FitCliOptions& o) {
   cmd.add_option("--initial", o.initial,
                  "starting values, fixed flags and bounds (a parameter file)");
   cmd.add_option("--modes", o.modes, "modes of the isotropic fit, e.g. iso,uni")
@@ -111,7 +111,7 @@ void AddFitOptions(CLI::App& cmd, FitCliOptions& o) {
   cmd.add_flag("--no-anisotropy", o.no_anisotropy, "skip the anisotropy block");
 }
 
-void MarkCommandLineSources(const CLI::App& cmd, FitCliOptions& o) {
+void mark_command_line_sources(const CLI::App& cmd, FitCliOptions& o) {
   if (cmd.count("--max-inertial-number") > 0) {
     o.max_inertial_number_source = "command line";
   }
@@ -120,23 +120,23 @@ void MarkCommandLineSources(const CLI::App& cmd, FitCliOptions& o) {
   }
 }
 
-void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string& config_source,
-                      FitCliOptions& o) {
+void apply_fit_settings(const std::vector<FitSetting>& settings, const std::string& config_source,
+                        FitCliOptions& o) {
   std::map<std::string, std::string> where;  // option -> "CONFIG:LINE: fit.KEY"
   for (const FitSetting& s : settings) {
     const std::string label = s.location + ": fit." + s.key;
     auto fail = [&label](const std::string& what) { throw ConfigError(label + ": " + what); };
     // The option table itself, on an application of its own, bound to `o`.
     CLI::App app;
-    AddFitOptions(app, o);
-    const std::string name = OptionName(s.key);
+    add_fit_options(app, o);
+    const std::string name = option_name(s.key);
     const CLI::Option* opt =
         s.key.find('-') == std::string::npos ? app.get_option_no_throw(name) : nullptr;
     if (opt == nullptr) {
       std::vector<std::string> keys;
       for (const CLI::Option* cand : app.get_options()) {
         if (!cand->get_lnames().empty()) {
-          keys.push_back(KeyName(std::string("--") + cand->get_lnames().front()));
+          keys.push_back(key_name(std::string("--") + cand->get_lnames().front()));
         }
       }
       const std::string best = common::nearest_key(s.key, keys);
@@ -155,7 +155,7 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
       if (s.is_boolean) {
         fail(std::string("got ") + s.values.front() + ", expected " + opt->get_description());
       }
-      if (s.is_array && !IsListOption(name)) {
+      if (s.is_array && !is_list_option(name)) {
         fail("got an array, expected a single value");
       }
       if (s.is_array && s.values.empty()) {
@@ -187,16 +187,16 @@ void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string
   o.context = config_source + ": fit";
   o.name_of = [where, config_source](const std::string& option) {
     const auto it = where.find(option);
-    return it != where.end() ? it->second : config_source + ": fit." + KeyName(option);
+    return it != where.end() ? it->second : config_source + ": fit." + key_name(option);
   };
 }
 
-dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
+dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
   const auto& name = o.name_of;
   dcal::CalibrationOptions c;
   auto& s = c.selection;
-  s.modes = SplitList(o.modes);
-  s.anisotropy_modes = SplitList(o.anisotropy_modes);
+  s.modes = split_list(o.modes);
+  s.anisotropy_modes = split_list(o.anisotropy_modes);
   s.branch = o.branch;
   s.nu_margin = o.nu_margin;
   if (o.nu_c_guess > 0.0) {
@@ -212,24 +212,24 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   s.stress_column = o.stress_column;
   s.fabric_column = o.fabric_column;
 
-  const auto w = dcal::ParseWeighting(o.weighting);
+  const auto w = dcal::parse_weighting(o.weighting);
   if (!w) {
     FailOption(name("--weighting"), "expected relative or absolute, got \"" + o.weighting + "\"");
   }
-  const auto aw = dcal::ParseWeighting(o.anisotropy_weighting);
+  const auto aw = dcal::parse_weighting(o.anisotropy_weighting);
   if (!aw) {
     FailOption(name("--anisotropy-weighting"),
                "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
   }
-  const auto loss = dcal::ParseLoss(o.loss);
+  const auto loss = dcal::parse_loss(o.loss);
   if (!loss) {
     FailOption(name("--loss"), "expected none, huber or cauchy, got \"" + o.loss + "\"");
   }
-  const auto crit = dcal::ParseCriterion(o.criterion);
+  const auto crit = dcal::parse_criterion(o.criterion);
   if (!crit) {
     FailOption(name("--criterion"), "expected aic or bic, got \"" + o.criterion + "\"");
   }
-  const auto alg = dcal::ParseGlobalAlgorithm(o.global_algorithm);
+  const auto alg = dcal::parse_global_algorithm(o.global_algorithm);
   if (!alg) {
     FailOption(name("--global-algorithm"),
                "expected crs2 or mlsl, got \"" + o.global_algorithm + "\"");
@@ -256,7 +256,7 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
       solver->global.max_evaluations = o.global_evaluations;
     }
   }
-  const auto q = SplitList(o.quantities);
+  const auto q = split_list(o.quantities);
   for (const auto& n : q) {
     if (n != "C_star" && n != "phi_r" && n != "p_star") {
       FailOption(name("--quantities"),
@@ -268,13 +268,13 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   c.isotropic.fit_phi_r = has("phi_r");
   c.isotropic.fit_p_star = has("p_star");
   std::string error;
-  if (!c.IsValid(&error)) {
+  if (!c.is_valid(&error)) {
     // "selection.nu_margin must lie in [0, 0.5), is 0.7": named after the option's field.
     const std::string field = error.substr(0, error.find_first_of(" :"));
-    const std::string option = OptionName(field.substr(field.find('.') + 1));
+    const std::string option = option_name(field.substr(field.find('.') + 1));
     CLI::App app;
     FitCliOptions table;
-    AddFitOptions(app, table);
+    add_fit_options(app, table);
     if (app.get_option_no_throw(option) != nullptr) {
       FailOption(name(option), error);
     }
@@ -283,16 +283,16 @@ dcal::CalibrationOptions BuildFitOptions(const FitCliOptions& o) {
   return c;
 }
 
-dc::ModelParameters InitialParameters(const FitCliOptions& o) {
+dc::ModelParameters initial_parameters(const FitCliOptions& o) {
   dc::ModelParameters params;
   if (!o.initial.empty()) {
-    params = dc::ReadParameterFile(o.initial);
+    params = dc::read_parameter_file(o.initial);
   }
   for (const auto& entry : o.fix) {
-    for (const auto& item : SplitList(entry)) {
+    for (const auto& item : split_list(entry)) {
       const auto eq = item.find('=');
       const std::string n = item.substr(0, eq);
-      if (params.Index(n) < 0) {
+      if (params.index(n) < 0) {
         FailOption(o.name_of("--fix"), "no parameter named '" + n + "'");
       }
       dc::Parameter& p = params.at(n);
@@ -303,8 +303,8 @@ dc::ModelParameters InitialParameters(const FitCliOptions& o) {
     }
   }
   for (const auto& entry : o.free) {
-    for (const auto& n : SplitList(entry)) {
-      if (params.Index(n) < 0) {
+    for (const auto& n : split_list(entry)) {
+      if (params.index(n) < 0) {
         FailOption(o.name_of("--free"), "no parameter named '" + n + "'");
       }
       params.at(n).fixed = false;

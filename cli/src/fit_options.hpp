@@ -15,7 +15,7 @@
 
 namespace demcal::cli {
 
-// The values of the fit options, as given (text for the names checked by BuildFitOptions).
+// The values of the fit options, as given (text for the names checked by build_fit_options).
 struct FitCliOptions {
   std::string initial;
   std::string modes = "iso";
@@ -57,22 +57,22 @@ struct FitCliOptions {
 };
 
 // Registers every fit option on `cmd`, bound to `o` (the defaults shown in --help).
-void AddFitOptions(CLI::App& cmd, FitCliOptions& o);
+void add_fit_options(CLI::App& cmd, FitCliOptions& o);
 
-// After parsing the command line of `cmd` (with AddFitOptions): the thresholds given there are
+// After parsing the command line of `cmd` (with add_fit_options): the thresholds given there are
 // marked as coming from the command line.
-void MarkCommandLineSources(const CLI::App& cmd, FitCliOptions& o);
+void mark_command_line_sources(const CLI::App& cmd, FitCliOptions& o);
 
 // Applies the [fit] settings of a config to `o` through the same option table; an unknown key,
 // a value of the wrong kind or one the option refuses is a ConfigError "CONFIG:LINE: fit.KEY:
 // ..." (one line). The thresholds set there are marked "CONFIG [fit]".
-void ApplyFitSettings(const std::vector<FitSetting>& settings, const std::string& config_source,
-                      FitCliOptions& o);
+void apply_fit_settings(const std::vector<FitSetting>& settings, const std::string& config_source,
+                        FitCliOptions& o);
 
 // The calibration options of the values (names checked; errors name the option by o.name_of).
-calibration::CalibrationOptions BuildFitOptions(const FitCliOptions& o);
+calibration::CalibrationOptions build_fit_options(const FitCliOptions& o);
 
 // The starting parameters: --initial (a parameter file) or the defaults, with --fix and --free.
-constitutive::ModelParameters InitialParameters(const FitCliOptions& o);
+constitutive::ModelParameters initial_parameters(const FitCliOptions& o);
 
 }  // namespace demcal::cli

@@ -32,31 +32,31 @@ constexpr std::array<std::string_view, 17> kColumns = {"step",
                                                        "F_d",
                                                        "nu_c"};
 
-Vector3 Deviator(const Vector3& a) {
+Vector3 deviator(const Vector3& a) {
   const double m = (a[0] + a[1] + a[2]) / 3.0;
   return {a[0] - m, a[1] - m, a[2] - m};
 }
 
 // <a, b>_dev = (3/2) dev(a) . dev(b); <a, a>_dev is the square of the eq. 7 invariant.
-double DevDot(const Vector3& a, const Vector3& b) {
-  const Vector3 da = Deviator(a);
-  const Vector3 db = Deviator(b);
+double dev_dot(const Vector3& a, const Vector3& b) {
+  const Vector3 da = deviator(a);
+  const Vector3 db = deviator(b);
   return 1.5 * (da[0] * db[0] + da[1] * db[1] + da[2] * db[2]);
 }
 
-std::string Num(double v) {
+std::string num(double v) {
   std::array<char, 64> buf{};
   const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), res.ptr);
 }
 
-bool AllFinite(const Vector3& v) {
+bool all_finite(const Vector3& v) {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
 
 }  // namespace
 
-Vector3 ModeDirection(Mode mode) {
+Vector3 mode_direction(Mode mode) {
   switch (mode) {
     case Mode::kIso:
       return {1.0, 1.0, 1.0};
@@ -70,7 +70,7 @@ Vector3 ModeDirection(Mode mode) {
   return {0.0, 0.0, 0.0};
 }
 
-std::optional<Mode> ParseMode(std::string_view name) {
+std::optional<Mode> parse_mode(std::string_view name) {
   std::string lower(name);
   std::transform(lower.begin(), lower.end(), lower.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -89,7 +89,7 @@ std::optional<Mode> ParseMode(std::string_view name) {
   return std::nullopt;
 }
 
-std::string_view ModeName(Mode mode) {
+std::string_view mode_name(Mode mode) {
   switch (mode) {
     case Mode::kIso:
       return "iso";
@@ -103,27 +103,27 @@ std::string_view ModeName(Mode mode) {
   return "iso";
 }
 
-double VolumetricRate(const Vector3& d) {
+double volumetric_rate(const Vector3& d) {
   return -(d[0] + d[1] + d[2]);
 }
 
-double DeviatoricNorm(const Vector3& d) {
-  return std::sqrt(std::max(0.0, DevDot(d, d)));
+double deviatoric_norm(const Vector3& d) {
+  return std::sqrt(std::max(0.0, dev_dot(d, d)));
 }
 
-StrainSegment SegmentToVolumeFraction(const Vector3& d, double nu_from, double nu_to,
-                                      std::string label) {
-  if (!AllFinite(d)) {
+StrainSegment segment_to_volume_fraction(const Vector3& d, double nu_from, double nu_to,
+                                         std::string label) {
+  if (!all_finite(d)) {
     throw std::invalid_argument("segment direction must be finite");
   }
   if (!(nu_from > 0.0 && nu_from < 1.0)) {
-    throw std::invalid_argument("start volume fraction " + Num(nu_from) + " must lie in (0, 1)");
+    throw std::invalid_argument("start volume fraction " + num(nu_from) + " must lie in (0, 1)");
   }
   if (!(nu_to > 0.0 && nu_to < 1.0)) {
-    throw std::invalid_argument("target volume fraction " + Num(nu_to) + " must lie in (0, 1)");
+    throw std::invalid_argument("target volume fraction " + num(nu_to) + " must lie in (0, 1)");
   }
   const double sum = d[0] + d[1] + d[2];
-  if (std::abs(sum) < 1e-12 * std::max(1.0, DeviatoricNorm(d))) {
+  if (std::abs(sum) < 1e-12 * std::max(1.0, deviatoric_norm(d))) {
     throw std::invalid_argument(
         "a volume-conserving direction cannot reach a target volume fraction");
   }
@@ -131,11 +131,11 @@ StrainSegment SegmentToVolumeFraction(const Vector3& d, double nu_from, double n
   return StrainSegment{d, std::log(nu_to / nu_from) / sum, std::move(label)};
 }
 
-StrainSegment SegmentByDeviatoricStrain(const Vector3& d, double eps_dev, std::string label) {
-  if (!AllFinite(d) || !std::isfinite(eps_dev)) {
+StrainSegment segment_by_deviatoric_strain(const Vector3& d, double eps_dev, std::string label) {
+  if (!all_finite(d) || !std::isfinite(eps_dev)) {
     throw std::invalid_argument("segment direction and deviatoric strain must be finite");
   }
-  const double n = DeviatoricNorm(d);
+  const double n = deviatoric_norm(d);
   if (!(n > 1e-12)) {
     throw std::invalid_argument(
         "a direction without deviatoric part cannot reach a target eps_dev");
@@ -143,7 +143,7 @@ StrainSegment SegmentByDeviatoricStrain(const Vector3& d, double eps_dev, std::s
   return StrainSegment{d, eps_dev / n, std::move(label)};
 }
 
-bool DriverOptions::IsValid(std::string* error) const {
+bool DriverOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& msg) {
     if (error != nullptr) {
       *error = msg;
@@ -151,16 +151,16 @@ bool DriverOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!(nu0 > 0.0 && nu0 < 1.0)) {
-    return fail("nu0 = " + Num(nu0) + ": must lie in (0, 1)");
+    return fail("nu0 = " + num(nu0) + ": must lie in (0, 1)");
   }
   if (!(max_strain_increment > 0.0 && max_strain_increment <= 0.1)) {
-    return fail("max_strain_increment = " + Num(max_strain_increment) + ": must lie in (0, 0.1]");
+    return fail("max_strain_increment = " + num(max_strain_increment) + ": must lie in (0, 0.1]");
   }
-  if (!AllFinite(reference_direction)) {
+  if (!all_finite(reference_direction)) {
     return fail("reference_direction must be finite");
   }
   const bool zero = reference_direction == Vector3{0.0, 0.0, 0.0};
-  if (!zero && !(DeviatoricNorm(reference_direction) > 0.0)) {
+  if (!zero && !(deviatoric_norm(reference_direction) > 0.0)) {
     return fail("reference_direction has no deviatoric part (it must not be isotropic)");
   }
   if (!std::isfinite(s0)) {
@@ -170,48 +170,48 @@ bool DriverOptions::IsValid(std::string* error) const {
     return fail("F0 must be finite");
   }
   if (nu_c0 && !(*nu_c0 > 0.0 && *nu_c0 < 1.0)) {
-    return fail("nu_c0 = " + Num(*nu_c0) + ": must lie in (0, 1)");
+    return fail("nu_c0 = " + num(*nu_c0) + ": must lie in (0, 1)");
   }
   return true;
 }
 
-Prediction Predict(const ModelParameters& params, std::span<const StrainSegment> path,
+Prediction predict(const ModelParameters& params, std::span<const StrainSegment> path,
                    const DriverOptions& options) {
   std::string error;
-  if (!params.IsValid(&error)) {
+  if (!params.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
-  if (!options.IsValid(&error)) {
+  if (!options.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
   for (std::size_t i = 0; i < path.size(); ++i) {
-    if (!AllFinite(path[i].direction) || !std::isfinite(path[i].magnitude)) {
+    if (!all_finite(path[i].direction) || !std::isfinite(path[i].magnitude)) {
       throw std::invalid_argument("segment " + std::to_string(i) +
                                   ": direction and magnitude must be finite");
     }
   }
 
-  const ModelCoefficients<double> m = params.Coefficients();
+  const ModelCoefficients<double> m = params.coefficients();
   // The jamming density, a state variable (constant under the constant law).
   double nu_c = options.nu_c0.value_or(m.iso.nu_c);
-  auto reduced = [&nu_c](double nu) { return ReducedVolumeFraction(nu, nu_c); };
+  auto reduced = [&nu_c](double nu) { return reduced_volume_fraction(nu, nu_c); };
 
   Prediction out;
   // Reference direction: given, or the first segment with a deviatoric part, signed by its
   // magnitude, or (a purely isotropic path) the D3 direction, which then never matters.
   Vector3 ref = options.reference_direction;
   if (ref == Vector3{0.0, 0.0, 0.0}) {
-    ref = ModeDirection(Mode::kD3);
+    ref = mode_direction(Mode::kD3);
     for (const auto& seg : path) {
-      if (seg.magnitude != 0.0 && DeviatoricNorm(seg.direction) > 1e-12) {
+      if (seg.magnitude != 0.0 && deviatoric_norm(seg.direction) > 1e-12) {
         const double sign = seg.magnitude > 0.0 ? 1.0 : -1.0;
         ref = {sign * seg.direction[0], sign * seg.direction[1], sign * seg.direction[2]};
         break;
       }
     }
   }
-  const Vector3 dref = Deviator(ref);
-  const double nref = DeviatoricNorm(ref);
+  const Vector3 dref = deviator(ref);
+  const double nref = deviatoric_norm(ref);
   out.reference_direction = {dref[0] / nref, dref[1] / nref, dref[2] / nref};
   const Vector3& n = out.reference_direction;
 
@@ -221,7 +221,7 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
   double s = jammed0 ? options.s0 : 0.0;
   double F = jammed0 ? options.F0 : 0.0;
   // Deviatoric strain accumulated since the contact network formed: the softening variable of
-  // the overshoot law (OvershootStep), reset with s and F_d below jamming.
+  // the overshoot law (overshoot_step), reset with s and F_d below jamming.
   double w = 0.0;
 
   auto record = [&](int step, int segment) {
@@ -231,11 +231,11 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
     p.eps = eps;
     p.eps_v = eps[0] + eps[1] + eps[2];
     p.nu = options.nu0 * std::exp(-p.eps_v);
-    p.eps_dev = DeviatoricNorm(eps);
+    p.eps_dev = deviatoric_norm(eps);
     p.eps_dev_signed = eps_dev_signed;
     IsotropicCoefficients<double> c = m.iso;
     c.nu_c = nu_c;
-    const IsotropicState<double> iso = EvaluateIsotropic(p.nu, c);
+    const IsotropicState<double> iso = evaluate_isotropic(p.nu, c);
     p.nu_c = nu_c;
     p.p_star = iso.p_star;
     p.C_star = iso.C_star;
@@ -268,13 +268,13 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
     const double de = seg.magnitude / static_cast<double>(nsteps);
     // Compression-positive increment per step, and its deviatoric projection on n_ref.
     const Vector3 inc = {d[0] * de, d[1] * de, d[2] * de};
-    const double de_dev = DevDot(inc, n);
-    const double inc_norm = DeviatoricNorm(inc);
+    const double de_dev = dev_dot(inc, n);
+    const double inc_norm = deviatoric_norm(inc);
     if (inc_norm > 0.0) {
       // Orthogonal part computed directly (not as sqrt(|inc|^2 - de_dev^2), which cancels).
       const Vector3 off = {inc[0] - de_dev * n[0], inc[1] - de_dev * n[1], inc[2] - de_dev * n[2]};
       out.max_off_axis_fraction =
-          std::max(out.max_off_axis_fraction, DeviatoricNorm(off) / inc_norm);
+          std::max(out.max_off_axis_fraction, deviatoric_norm(off) / inc_norm);
     }
     const Vector3 eps_start = eps;
     const double eps_dev_signed_start = eps_dev_signed;
@@ -290,12 +290,12 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
       if (!(nu_new < 1.0)) {
         throw std::invalid_argument("segment " + std::to_string(si) +
                                     (seg.label.empty() ? "" : " (" + seg.label + ")") +
-                                    ": the volume fraction reaches " + Num(nu_new) +
+                                    ": the volume fraction reaches " + num(nu_new) +
                                     " >= 1; the laws are defined for nu < 1");
       }
       const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
       eps_dev_signed = eps_dev_signed_start + kk * de_dev;
-      nu_c = JammingStep(nu_c, eps_v_new - eps_v_old, inc_norm, nu_mid, m.jamming);
+      nu_c = jamming_step(nu_c, eps_v_new - eps_v_old, inc_norm, nu_mid, m.jamming);
       if (!(reduced(nu_new) > 0.0)) {
         s = 0.0;
         F = 0.0;
@@ -308,9 +308,9 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
                            const Form<double>& y_max, const Form<double>& dy,
                            const Form<double>& softening) {
           return overshoot
-                     ? OvershootStep(y, w, de_dev, EvaluateForm(beta, x), EvaluateForm(y_max, x),
-                                     EvaluateForm(dy, x), EvaluateForm(softening, x))
-                     : SaturationStep(y, de_dev, EvaluateForm(beta, x), EvaluateForm(y_max, x));
+                     ? overshoot_step(y, w, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x),
+                                      evaluate_form(dy, x), evaluate_form(softening, x))
+                     : saturation_step(y, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x));
         };
         s = advance(s, m.aniso.stress_overshoot, m.aniso.beta_s, m.aniso.s_max, m.aniso.s_overshoot,
                     m.aniso.s_softening);
@@ -325,21 +325,21 @@ Prediction Predict(const ModelParameters& params, std::span<const StrainSegment>
   return out;
 }
 
-std::span<const std::string_view> CsvColumns() {
+std::span<const std::string_view> csv_columns() {
   return kColumns;
 }
 
-void WriteCsv(std::ostream& os, const Prediction& prediction) {
+void write_csv(std::ostream& os, const Prediction& prediction) {
   for (std::size_t i = 0; i < kColumns.size(); ++i) {
     os << (i ? "," : "") << kColumns[i];
   }
   os << "\n";
   for (const PointSample& p : prediction.samples) {
-    os << p.step << ',' << p.segment << ',' << Num(p.nu) << ',' << Num(p.eps[0]) << ','
-       << Num(p.eps[1]) << ',' << Num(p.eps[2]) << ',' << Num(p.eps_v) << ',' << Num(p.eps_dev)
-       << ',' << Num(p.eps_dev_signed) << ',' << Num(p.p_star) << ',' << Num(p.sigma_dev_star)
-       << ',' << Num(p.s) << ',' << Num(p.C_star) << ',' << Num(p.phi_r) << ',' << Num(p.C) << ','
-       << Num(p.F_d) << ',' << Num(p.nu_c) << '\n';
+    os << p.step << ',' << p.segment << ',' << num(p.nu) << ',' << num(p.eps[0]) << ','
+       << num(p.eps[1]) << ',' << num(p.eps[2]) << ',' << num(p.eps_v) << ',' << num(p.eps_dev)
+       << ',' << num(p.eps_dev_signed) << ',' << num(p.p_star) << ',' << num(p.sigma_dev_star)
+       << ',' << num(p.s) << ',' << num(p.C_star) << ',' << num(p.phi_r) << ',' << num(p.C) << ','
+       << num(p.F_d) << ',' << num(p.nu_c) << '\n';
   }
 }
 

@@ -10,7 +10,7 @@ constexpr std::array<std::string_view, 3> kPowerNames = {"a", "b", "x0"};
 
 }  // namespace
 
-std::string_view FormName(FormKind kind) {
+std::string_view form_name(FormKind kind) {
   switch (kind) {
     case FormKind::kConstant:
       return "constant";
@@ -24,7 +24,7 @@ std::string_view FormName(FormKind kind) {
   return "constant";
 }
 
-std::optional<FormKind> ParseFormKind(std::string_view name) {
+std::optional<FormKind> parse_form_kind(std::string_view name) {
   if (name == "constant") {
     return FormKind::kConstant;
   }
@@ -40,11 +40,11 @@ std::optional<FormKind> ParseFormKind(std::string_view name) {
   return std::nullopt;
 }
 
-int FormCoefficientCount(FormKind kind) {
-  return static_cast<int>(FormCoefficientNames(kind).size());
+int form_coefficient_count(FormKind kind) {
+  return static_cast<int>(form_coefficient_names(kind).size());
 }
 
-std::span<const std::string_view> FormCoefficientNames(FormKind kind) {
+std::span<const std::string_view> form_coefficient_names(FormKind kind) {
   switch (kind) {
     case FormKind::kConstant:
       return kConstantNames;

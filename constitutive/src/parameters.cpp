@@ -35,7 +35,7 @@ constexpr int kSchemaVersion = 1;
 
 // Shortest decimal text that reads back to the same double; integral values get ".0" so the TOML
 // type stays float.
-std::string FormatNumber(double v) {
+std::string format_number(double v) {
   if (std::isnan(v)) {
     return "nan";
   }
@@ -51,7 +51,7 @@ std::string FormatNumber(double v) {
   return s;
 }
 
-bool IsRateQuantity(int q) {
+bool is_rate_quantity(int q) {
   return q == static_cast<int>(AnisotropyQuantity::kBetaS) ||
          q == static_cast<int>(AnisotropyQuantity::kBetaF) ||
          q == static_cast<int>(AnisotropyQuantity::kSSoftening) ||
@@ -64,14 +64,14 @@ struct Violation {
   std::string message;
 };
 
-std::string Describe(const Parameter& p) {
-  return "parameter '" + p.name + "' = " + FormatNumber(p.value);
+std::string describe(const Parameter& p) {
+  return "parameter '" + p.name + "' = " + format_number(p.value);
 }
 
-std::optional<Violation> Validate(const ModelParameters& mp) {
+std::optional<Violation> validate(const ModelParameters& mp) {
   const auto& ps = mp.parameters();
   auto fail = [](const Parameter& p, const std::string& requirement) {
-    return Violation{p.name, Describe(p) + ": " + requirement};
+    return Violation{p.name, describe(p) + ": " + requirement};
   };
   for (const Parameter& p : ps) {
     if (!std::isfinite(p.value)) {
@@ -84,17 +84,17 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
       return fail(p, "upper bound is NaN");
     }
     if (p.lower && p.upper && *p.lower > *p.upper) {
-      return fail(p, "lower bound " + FormatNumber(*p.lower) + " exceeds upper bound " +
-                         FormatNumber(*p.upper));
+      return fail(p, "lower bound " + format_number(*p.lower) + " exceeds upper bound " +
+                         format_number(*p.upper));
     }
     if (p.lower && p.value < *p.lower) {
-      return fail(p, "below its lower bound " + FormatNumber(*p.lower));
+      return fail(p, "below its lower bound " + format_number(*p.lower));
     }
     if (p.upper && p.value > *p.upper) {
-      return fail(p, "above its upper bound " + FormatNumber(*p.upper));
+      return fail(p, "above its upper bound " + format_number(*p.upper));
     }
     if (p.std_error && !(std::isfinite(*p.std_error) && *p.std_error >= 0.0)) {
-      return fail(p, "std_error must be finite and >= 0, is " + FormatNumber(*p.std_error));
+      return fail(p, "std_error must be finite and >= 0, is " + format_number(*p.std_error));
     }
   }
 
@@ -129,11 +129,11 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
   }
   const double max_strain = std::log(1.0 / nu_c.value);  // -eps_v at nu = 1
   if (!(gamma_p.value * max_strain < 1.0)) {
-    return fail(gamma_p, "must be < 1/ln(1/nu_c) = " + FormatNumber(1.0 / max_strain) +
+    return fail(gamma_p, "must be < 1/ln(1/nu_c) = " + format_number(1.0 / max_strain) +
                              " so that p* of eq. 4 stays positive up to nu = 1");
   }
 
-  for (const Parameter* b : mp.BranchNuC()) {
+  for (const Parameter* b : mp.branch_nu_c()) {
     if (!(b->value > 0.0 && b->value < 1.0)) {
       return fail(*b, "must lie in (0, 1) (jamming volume fraction of a branch)");
     }
@@ -160,7 +160,7 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
     }
     const double at_jamming = jp("nu_c_shear").value - jp("delta_shear").value;
     if (!(at_jamming > 0.0 && at_jamming < 1.0)) {
-      return fail(jp("delta_shear"), "nu_c_shear - delta_shear = " + FormatNumber(at_jamming) +
+      return fail(jp("delta_shear"), "nu_c_shear - delta_shear = " + format_number(at_jamming) +
                                          " must lie in (0, 1) (the shear target at jamming)");
     }
     lowest_nu_c = std::min(lowest_nu_c, at_jamming);
@@ -168,17 +168,17 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
 
   // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
   const double x_max = 1.0 / lowest_nu_c - 1.0;
-  const ModelCoefficients<double> m = mp.Coefficients();
+  const ModelCoefficients<double> m = mp.coefficients();
   const std::array<const Form<double>*, kAllAnisotropyQuantityCount> forms = {
       &m.aniso.beta_s,      &m.aniso.s_max,       &m.aniso.beta_F,      &m.aniso.F_max,
       &m.aniso.s_overshoot, &m.aniso.s_softening, &m.aniso.F_overshoot, &m.aniso.F_softening};
   for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
-    if (!mp.HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+    if (!mp.has_quantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
     const std::string qn(kQuantityNames[q]);
     const Form<double>& f = *forms[q];
-    const bool rate = IsRateQuantity(q);
+    const bool rate = is_rate_quantity(q);
     auto coef = [&](std::string_view c) -> const Parameter& {
       return mp.at(qn + "." + std::string(c));
     };
@@ -198,7 +198,7 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
         if (!(end >= 0.0)) {
           return fail(coef("b"),
                       qn + " = a + b x must stay >= 0 up to nu = 1, but a + b (1/nu_c - 1) = " +
-                          FormatNumber(end));
+                          format_number(end));
         }
         if (rate && !(f.c[0] + end > 0.0)) {
           return fail(coef("a"), qn + " = a + b x must not vanish everywhere" + what);
@@ -219,12 +219,12 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
         {
           // Monotone in x, so finite on the domain when finite at both ends (a falling power law
           // with a tiny x0 overflows at jamming).
-          const double at_jamming = EvaluateForm(f, 0.0);
-          const double at_one = EvaluateForm(f, x_max);
+          const double at_jamming = evaluate_form(f, 0.0);
+          const double at_one = evaluate_form(f, x_max);
           if (!(std::isfinite(at_jamming) && std::isfinite(at_one))) {
             return fail(coef("b"), qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
-                                       FormatNumber(at_jamming) + " at jamming and " +
-                                       FormatNumber(at_one) + " at nu = 1");
+                                       format_number(at_jamming) + " at jamming and " +
+                                       format_number(at_one) + " at nu = 1");
           }
         }
         break;
@@ -234,7 +234,7 @@ std::optional<Violation> Validate(const ModelParameters& mp) {
 }
 
 // Dotted TOML key of a parameter name.
-std::string KeyOf(std::string_view name) {
+std::string key_of(std::string_view name) {
   if (name.starts_with(ModelParameters::kJammingPrefix)) {
     return std::string(name);
   }
@@ -249,19 +249,19 @@ std::string KeyOf(std::string_view name) {
   return "anisotropy." + std::string(name);
 }
 
-std::string_view LastComponent(std::string_view name) {
+std::string_view last_component(std::string_view name) {
   const auto dot = name.rfind('.');
   return dot == std::string_view::npos ? name : name.substr(dot + 1);
 }
 
-std::vector<std::string> Strings(std::span<const std::string_view> names) {
+std::vector<std::string> strings(std::span<const std::string_view> names) {
   return {names.begin(), names.end()};
 }
 
 // The errors of the shared reader (demcal/common/toml_reader.hpp) as ParameterError. An error of
 // a key keeps the form "FILE: key 'KEY': DETAIL" of docs/troubleshooting.md, which tests of the
 // demcal executable pin; the others (limits, syntax, the file) read as the reader writes them.
-[[noreturn]] void RaiseParameterError(const common::TomlError& e) {
+[[noreturn]] void raise_parameter_error(const common::TomlError& e) {
   if (e.key().empty()) {
     throw ParameterError("", e.what());
   }
@@ -269,9 +269,9 @@ std::vector<std::string> Strings(std::span<const std::string_view> names) {
 }
 
 // A parameter `entry` of table `t`: a plain number, or a table {value, fixed, lower, upper,
-// std_error}. Any TOML number is taken (nan and inf too): Validate() judges the values. Returns
-// the line of the entry, for the errors of Validate().
-std::size_t ReadParameter(common::TableReader& t, const std::string& entry, Parameter& p) {
+// std_error}. Any TOML number is taken (nan and inf too): validate() judges the values. Returns
+// the line of the entry, for the errors of validate().
+std::size_t read_parameter(common::TableReader& t, const std::string& entry, Parameter& p) {
   static const std::string kExpected = "a number or a table {value = ...}";
   const toml::node* n = t.node(entry);
   if (n == nullptr) {
@@ -305,19 +305,19 @@ std::size_t ReadParameter(common::TableReader& t, const std::string& entry, Para
 ParameterError::ParameterError(std::string key, const std::string& what)
     : std::runtime_error(common::one_line(what)), key_(std::move(key)) {}
 
-std::string_view QuantityName(AnisotropyQuantity q) {
+std::string_view quantity_name(AnisotropyQuantity q) {
   return kQuantityNames[static_cast<int>(q)];
 }
 
-std::span<const std::string_view> IsotropicParameterNames() {
+std::span<const std::string_view> isotropic_parameter_names() {
   return kIsotropicNames;
 }
 
-std::string_view JammingLawName(JammingLaw law) {
+std::string_view jamming_law_name(JammingLaw law) {
   return law == JammingLaw::kEvolving ? "evolving" : "constant";
 }
 
-std::optional<JammingLaw> ParseJammingLaw(std::string_view name) {
+std::optional<JammingLaw> parse_jamming_law(std::string_view name) {
   if (name == "constant") {
     return JammingLaw::kConstant;
   }
@@ -327,7 +327,7 @@ std::optional<JammingLaw> ParseJammingLaw(std::string_view name) {
   return std::nullopt;
 }
 
-std::span<const std::string_view> JammingParameterNames() {
+std::span<const std::string_view> jamming_parameter_names() {
   return kJammingNames;
 }
 
@@ -352,30 +352,30 @@ ModelParameters::ModelParameters() {
     forms_[q] = FormKind::kConstant;
     add(std::string(kQuantityNames[q]) + ".a", defaults[q]);
   }
-  RebuildIndex();
+  rebuild_index();
 }
 
-void ModelParameters::RebuildIndex() {
+void ModelParameters::rebuild_index() {
   for (std::size_t k = 0; k < kJammingNames.size(); ++k) {
     jamming_index_[k] = jamming_law_ == JammingLaw::kEvolving
-                            ? Index(std::string(kJammingPrefix) + std::string(kJammingNames[k]))
+                            ? index(std::string(kJammingPrefix) + std::string(kJammingNames[k]))
                             : -1;
   }
   for (auto& row : form_index_) {
     row.fill(-1);
   }
   for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
-    if (!HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+    if (!has_quantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
-    const auto names = FormCoefficientNames(forms_[q]);
+    const auto names = form_coefficient_names(forms_[q]);
     for (int k = 0; k < static_cast<int>(names.size()); ++k) {
-      form_index_[q][k] = Index(std::string(kQuantityNames[q]) + "." + std::string(names[k]));
+      form_index_[q][k] = index(std::string(kQuantityNames[q]) + "." + std::string(names[k]));
     }
   }
 }
 
-int ModelParameters::Index(std::string_view name) const {
+int ModelParameters::index(std::string_view name) const {
   for (int i = 0; i < size(); ++i) {
     if (parameters_[i].name == name) {
       return i;
@@ -385,7 +385,7 @@ int ModelParameters::Index(std::string_view name) const {
 }
 
 const Parameter& ModelParameters::at(std::string_view name) const {
-  const int i = Index(name);
+  const int i = index(name);
   if (i < 0) {
     throw std::out_of_range("no model parameter named '" + std::string(name) + "'");
   }
@@ -396,7 +396,7 @@ Parameter& ModelParameters::at(std::string_view name) {
   return const_cast<Parameter&>(std::as_const(*this).at(name));
 }
 
-std::vector<double> ModelParameters::Values() const {
+std::vector<double> ModelParameters::values() const {
   std::vector<double> v;
   v.reserve(parameters_.size());
   for (const auto& p : parameters_) {
@@ -405,9 +405,9 @@ std::vector<double> ModelParameters::Values() const {
   return v;
 }
 
-void ModelParameters::SetValues(std::span<const double> values) {
+void ModelParameters::set_values(std::span<const double> values) {
   if (values.size() != parameters_.size()) {
-    throw std::invalid_argument("SetValues: expected " + std::to_string(parameters_.size()) +
+    throw std::invalid_argument("set_values: expected " + std::to_string(parameters_.size()) +
                                 " values, got " + std::to_string(values.size()));
   }
   for (std::size_t i = 0; i < values.size(); ++i) {
@@ -415,16 +415,16 @@ void ModelParameters::SetValues(std::span<const double> values) {
   }
 }
 
-void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
-                              std::span<const double> coefficients) {
+void ModelParameters::set_form(AnisotropyQuantity q, FormKind kind,
+                               std::span<const double> coefficients) {
   const int qi = static_cast<int>(q);
-  if (!HasQuantity(q)) {
-    throw std::invalid_argument("SetForm: " + std::string(kQuantityNames[qi]) +
-                                " belongs to the overshoot law, which is not set (SetOvershoot)");
+  if (!has_quantity(q)) {
+    throw std::invalid_argument("set_form: " + std::string(kQuantityNames[qi]) +
+                                " belongs to the overshoot law, which is not set (set_overshoot)");
   }
-  const auto names = FormCoefficientNames(kind);
+  const auto names = form_coefficient_names(kind);
   if (coefficients.size() != names.size()) {
-    throw std::invalid_argument("SetForm: the " + std::string(FormName(kind)) + " form of " +
+    throw std::invalid_argument("set_form: the " + std::string(form_name(kind)) + " form of " +
                                 std::string(kQuantityNames[qi]) + " takes " +
                                 std::to_string(names.size()) + " coefficients, got " +
                                 std::to_string(coefficients.size()));
@@ -435,8 +435,8 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   std::erase_if(parameters_, [&](const Parameter& p) { return p.name.starts_with(prefix); });
   auto pos = parameters_.begin() + static_cast<std::ptrdiff_t>(kIsotropicNames.size());
   for (int earlier = 0; earlier < qi; ++earlier) {
-    if (HasQuantity(static_cast<AnisotropyQuantity>(earlier))) {
-      pos += FormCoefficientCount(forms_[earlier]);
+    if (has_quantity(static_cast<AnisotropyQuantity>(earlier))) {
+      pos += form_coefficient_count(forms_[earlier]);
     }
   }
   std::vector<Parameter> block;
@@ -449,15 +449,15 @@ void ModelParameters::SetForm(AnisotropyQuantity q, FormKind kind,
   }
   parameters_.insert(pos, block.begin(), block.end());
   forms_[qi] = kind;
-  RebuildIndex();
+  rebuild_index();
 }
 
-bool ModelParameters::HasQuantity(AnisotropyQuantity q) const {
+bool ModelParameters::has_quantity(AnisotropyQuantity q) const {
   const int qi = static_cast<int>(q);
   return qi < kAnisotropyQuantityCount || overshoot_[(qi - kAnisotropyQuantityCount) / 2];
 }
 
-void ModelParameters::SetOvershoot(AnisotropyVariable v, bool on) {
+void ModelParameters::set_overshoot(AnisotropyVariable v, bool on) {
   const int vi = static_cast<int>(v);
   if (overshoot_[vi] == on) {
     return;
@@ -467,14 +467,14 @@ void ModelParameters::SetOvershoot(AnisotropyVariable v, bool on) {
     overshoot_[vi] = true;
     forms_[first] = FormKind::kConstant;
     forms_[first + 1] = FormKind::kConstant;
-    // Placeholders until SetForm: the block goes in before the later quantities' coefficients.
+    // Placeholders until set_form: the block goes in before the later quantities' coefficients.
     const std::array<double, 2> defaults = {0.0, 10.0};
     for (int k = 0; k < 2; ++k) {
       const std::string name = std::string(kQuantityNames[first + k]) + ".a";
       auto pos = parameters_.begin() + static_cast<std::ptrdiff_t>(kIsotropicNames.size());
       for (int earlier = 0; earlier < first + k; ++earlier) {
-        if (HasQuantity(static_cast<AnisotropyQuantity>(earlier))) {
-          pos += FormCoefficientCount(forms_[earlier]);
+        if (has_quantity(static_cast<AnisotropyQuantity>(earlier))) {
+          pos += form_coefficient_count(forms_[earlier]);
         }
       }
       Parameter p;
@@ -490,13 +490,13 @@ void ModelParameters::SetOvershoot(AnisotropyVariable v, bool on) {
     }
     overshoot_[vi] = false;
   }
-  RebuildIndex();
+  rebuild_index();
 }
 
-void ModelParameters::SetJammingLaw(JammingLaw law, std::span<const double> values) {
+void ModelParameters::set_jamming_law(JammingLaw law, std::span<const double> values) {
   const std::size_t want = law == JammingLaw::kEvolving ? kJammingNames.size() : 0;
   if (values.size() != want) {
-    throw std::invalid_argument("SetJammingLaw: the " + std::string(JammingLawName(law)) +
+    throw std::invalid_argument("set_jamming_law: the " + std::string(jamming_law_name(law)) +
                                 " law takes " + std::to_string(want) + " values, got " +
                                 std::to_string(values.size()));
   }
@@ -513,17 +513,17 @@ void ModelParameters::SetJammingLaw(JammingLaw law, std::span<const double> valu
   }
   parameters_.insert(pos, block.begin(), block.end());
   jamming_law_ = law;
-  RebuildIndex();
+  rebuild_index();
 }
 
-void ModelParameters::SetBranchNuC(std::string_view branch, const Parameter& p) {
+void ModelParameters::set_branch_nu_c(std::string_view branch, const Parameter& p) {
   if (branch.empty() || common::printable(std::string(branch), 200) != branch) {
-    throw std::invalid_argument("SetBranchNuC: a branch name must be non-empty printable text");
+    throw std::invalid_argument("set_branch_nu_c: a branch name must be non-empty printable text");
   }
   const std::string name = std::string(kBranchPrefix) + std::string(branch);
   Parameter q = p;
   q.name = name;
-  const int i = Index(name);
+  const int i = index(name);
   if (i >= 0) {
     parameters_[i] = std::move(q);
     return;
@@ -535,7 +535,7 @@ void ModelParameters::SetBranchNuC(std::string_view branch, const Parameter& p) 
   parameters_.insert(pos, std::move(q));
 }
 
-std::vector<const Parameter*> ModelParameters::BranchNuC() const {
+std::vector<const Parameter*> ModelParameters::branch_nu_c() const {
   std::vector<const Parameter*> out;
   for (const auto& p : parameters_) {
     if (p.name.starts_with(kBranchPrefix)) {
@@ -545,48 +545,48 @@ std::vector<const Parameter*> ModelParameters::BranchNuC() const {
   return out;
 }
 
-void ModelParameters::ClearBranchNuC() {
+void ModelParameters::clear_branch_nu_c() {
   std::erase_if(parameters_, [](const Parameter& p) { return p.name.starts_with(kBranchPrefix); });
-  RebuildIndex();
+  rebuild_index();
 }
 
-ModelCoefficients<double> ModelParameters::Coefficients() const {
-  const std::vector<double> v = Values();
-  return Unpack(v.data());
+ModelCoefficients<double> ModelParameters::coefficients() const {
+  const std::vector<double> v = values();
+  return unpack(v.data());
 }
 
-bool ModelParameters::IsValid(std::string* error) const {
-  const auto violation = Validate(*this);
+bool ModelParameters::is_valid(std::string* error) const {
+  const auto violation = validate(*this);
   if (violation && error != nullptr) {
     *error = violation->message;
   }
   return !violation;
 }
 
-std::string ModelParameters::ToToml() const {
+std::string ModelParameters::to_toml() const {
   std::ostringstream os;
   auto write_param_as = [&os](std::string_view key, const Parameter& p) {
     os << key << " = ";
     if (!p.fixed && !p.lower && !p.upper && !p.std_error) {
-      os << FormatNumber(p.value) << "\n";
+      os << format_number(p.value) << "\n";
       return;
     }
-    os << "{ value = " << FormatNumber(p.value);
+    os << "{ value = " << format_number(p.value);
     if (p.fixed) {
       os << ", fixed = true";
     }
     if (p.lower) {
-      os << ", lower = " << FormatNumber(*p.lower);
+      os << ", lower = " << format_number(*p.lower);
     }
     if (p.upper) {
-      os << ", upper = " << FormatNumber(*p.upper);
+      os << ", upper = " << format_number(*p.upper);
     }
     if (p.std_error) {
-      os << ", std_error = " << FormatNumber(*p.std_error);
+      os << ", std_error = " << format_number(*p.std_error);
     }
     os << " }\n";
   };
-  auto write_param = [&](const Parameter& p) { write_param_as(LastComponent(p.name), p); };
+  auto write_param = [&](const Parameter& p) { write_param_as(last_component(p.name), p); };
   os << "# demcal constitutive model parameters (format: docs/user-guide.md, \"Parameter file\";\n"
      << "# laws: docs/theory.md, \"Constitutive laws\").\n"
      << "schema_version = " << kSchemaVersion << "\n\n"
@@ -595,23 +595,24 @@ std::string ModelParameters::ToToml() const {
     write_param(at(name));
   }
   for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
-    if (!HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+    if (!has_quantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
     const std::string qn(kQuantityNames[q]);
     os << "\n[anisotropy." << qn << "]\n"
-       << "form = " << common::toml_basic_string(FormName(forms_[q])) << "\n";
-    for (const auto c : FormCoefficientNames(forms_[q])) {
+       << "form = " << common::toml_basic_string(form_name(forms_[q])) << "\n";
+    for (const auto c : form_coefficient_names(forms_[q])) {
       write_param(at(qn + "." + std::string(c)));
     }
   }
   if (jamming_law_ == JammingLaw::kEvolving) {
-    os << "\n[jamming]\nlaw = " << common::toml_basic_string(JammingLawName(jamming_law_)) << "\n";
+    os << "\n[jamming]\nlaw = " << common::toml_basic_string(jamming_law_name(jamming_law_))
+       << "\n";
     for (const auto n : kJammingNames) {
       write_param(at(std::string(kJammingPrefix) + std::string(n)));
     }
   }
-  const auto branches = BranchNuC();
+  const auto branches = branch_nu_c();
   if (!branches.empty()) {
     os << "\n[jamming.branches]\n";
     for (const Parameter* b : branches) {
@@ -628,12 +629,12 @@ std::string ModelParameters::ToToml() const {
   return os.str();
 }
 
-ModelParameters ModelParameters::FromToml(std::string_view text, std::string_view source) {
+ModelParameters ModelParameters::from_toml(std::string_view text, std::string_view source) {
   const std::string src(source);
   // The limits of common::check_toml_text() first: toml++ recurses once per level of the document
   // without a limit (docs/parameter-file.md, "Limits").
-  const toml::table doc = common::parse_toml(text, src, &RaiseParameterError);
-  common::TableReader root(&doc, "", src, {}, &RaiseParameterError);
+  const toml::table doc = common::parse_toml(text, src, &raise_parameter_error);
+  common::TableReader root(&doc, "", src, {}, &raise_parameter_error);
   // Unknown keys of each table are refused before its values are read. [calibration] belongs to
   // the calibration module (its report: docs/parameter-file.md); it is accepted here and not read.
   root.accept({"schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"});
@@ -643,49 +644,49 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
                      schema.c_str());
 
   ModelParameters mp;
-  std::map<std::string, std::size_t> lines;  // parameter name -> line, for Validate()'s errors
+  std::map<std::string, std::size_t> lines;  // parameter name -> line, for validate()'s errors
   root.require("isotropic", "a table [isotropic]");
   common::TableReader iso = root.table("isotropic");
-  iso.accept(Strings(kIsotropicNames));
+  iso.accept(strings(kIsotropicNames));
   iso.finish();
   for (const auto name : kIsotropicNames) {
-    lines[std::string(name)] = ReadParameter(iso, std::string(name), mp.at(name));
+    lines[std::string(name)] = read_parameter(iso, std::string(name), mp.at(name));
   }
 
   root.require("anisotropy", "a table [anisotropy]");
   common::TableReader an = root.table("anisotropy");
-  an.accept(Strings(kQuantityNames));
+  an.accept(strings(kQuantityNames));
   an.finish();
   // The overshoot law of a variable is on when either of its tables is there; both are required.
   for (int v = 0; v < 2; ++v) {
     const int first = kAnisotropyQuantityCount + 2 * v;
     if (an.has(std::string(kQuantityNames[first])) ||
         an.has(std::string(kQuantityNames[first + 1]))) {
-      mp.SetOvershoot(static_cast<AnisotropyVariable>(v), true);
+      mp.set_overshoot(static_cast<AnisotropyVariable>(v), true);
     }
   }
   std::vector<std::string> form_names;
   for (const FormKind k :
        {FormKind::kConstant, FormKind::kLinear, FormKind::kPower, FormKind::kExponential}) {
-    form_names.emplace_back(FormName(k));
+    form_names.emplace_back(form_name(k));
   }
   for (int q = 0; q < kAllAnisotropyQuantityCount; ++q) {
-    if (!mp.HasQuantity(static_cast<AnisotropyQuantity>(q))) {
+    if (!mp.has_quantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
     const std::string qn(kQuantityNames[q]);
     an.require(qn, "a table [anisotropy." + qn + "]");
     common::TableReader qt = an.table(qn);
     qt.require("form", "one of " + common::quoted_list(form_names));
-    const auto kind = ParseFormKind(qt.string("form", "", form_names));
-    const auto names = FormCoefficientNames(*kind);
-    qt.accept(Strings(names));
+    const auto kind = parse_form_kind(qt.string("form", "", form_names));
+    const auto names = form_coefficient_names(*kind);
+    qt.accept(strings(names));
     qt.finish();
     const std::vector<double> zeros(names.size(), 0.0);
-    mp.SetForm(static_cast<AnisotropyQuantity>(q), *kind, zeros);
+    mp.set_form(static_cast<AnisotropyQuantity>(q), *kind, zeros);
     for (const auto c : names) {
       const std::string name = qn + "." + std::string(c);
-      lines[name] = ReadParameter(qt, std::string(c), mp.at(name));
+      lines[name] = read_parameter(qt, std::string(c), mp.at(name));
     }
   }
 
@@ -693,18 +694,18 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
   // branch values.
   if (root.has("jamming")) {
     common::TableReader jam = root.table("jamming");
-    const auto law = *ParseJammingLaw(jam.string("law", "constant", {"constant", "evolving"}));
+    const auto law = *parse_jamming_law(jam.string("law", "constant", {"constant", "evolving"}));
     jam.accept({"branches"});
     if (law == JammingLaw::kEvolving) {
-      jam.accept(Strings(kJammingNames));
+      jam.accept(strings(kJammingNames));
     }
     jam.finish();
     if (law == JammingLaw::kEvolving) {
       const std::vector<double> zeros(kJammingNames.size(), 0.0);
-      mp.SetJammingLaw(law, zeros);
+      mp.set_jamming_law(law, zeros);
       for (const auto n : kJammingNames) {
         const std::string name = std::string(kJammingPrefix) + std::string(n);
-        lines[name] = ReadParameter(jam, std::string(n), mp.at(name));
+        lines[name] = read_parameter(jam, std::string(n), mp.at(name));
       }
     }
     if (jam.has("branches")) {
@@ -715,8 +716,8 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
                                    common::printable(branch, 60) + "\"");
         }
         Parameter p;
-        const std::size_t line = ReadParameter(branches, branch, p);
-        mp.SetBranchNuC(branch, p);
+        const std::size_t line = read_parameter(branches, branch, p);
+        mp.set_branch_nu_c(branch, p);
         lines[std::string(kBranchPrefix) + branch] = line;
       }
     }
@@ -729,36 +730,36 @@ ModelParameters ModelParameters::FromToml(std::string_view text, std::string_vie
     }
   }
 
-  if (const auto violation = Validate(mp)) {
+  if (const auto violation = validate(mp)) {
     const auto it = lines.find(violation->name);
-    RaiseParameterError(common::TomlError(src, it == lines.end() ? 0 : it->second,
-                                          KeyOf(violation->name), violation->message));
+    raise_parameter_error(common::TomlError(src, it == lines.end() ? 0 : it->second,
+                                            key_of(violation->name), violation->message));
   }
   return mp;
 }
 
-ModelParameters ReadParameterFile(const std::filesystem::path& path) {
+ModelParameters read_parameter_file(const std::filesystem::path& path) {
   const std::string text =
-      common::read_text_file(path.string(), "parameter file", &RaiseParameterError);
-  return ModelParameters::FromToml(text, path.string());
+      common::read_text_file(path.string(), "parameter file", &raise_parameter_error);
+  return ModelParameters::from_toml(text, path.string());
 }
 
 namespace {
 
 // "FILE: WHAT: the system's reason", one line.
-[[noreturn]] void ThrowSystemError(const std::string& file, const std::string& what, int err) {
+[[noreturn]] void throw_system_error(const std::string& file, const std::string& what, int err) {
   throw std::runtime_error(file + ": " + what + ": " + std::strerror(err));
 }
 
 // PATH.tmp while it is written: closed and removed on every way out (an error, an exception)
-// unless Commit() renamed it over the final name.
+// unless commit() renamed it over the final name.
 class TemporaryFile {
  public:
   explicit TemporaryFile(std::string path) : path_(std::move(path)) {
     // No symbolic link followed: PATH.tmp planted as a link would make the write land elsewhere.
     fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0666);
     if (fd_ < 0) {
-      ThrowSystemError(path_, "cannot open for writing", errno);  // nothing created to remove
+      throw_system_error(path_, "cannot open for writing", errno);  // nothing created to remove
     }
   }
   TemporaryFile(const TemporaryFile&) = delete;
@@ -772,14 +773,14 @@ class TemporaryFile {
     }
   }
 
-  void Write(std::string_view text) {
+  void write(std::string_view text) {
     while (!text.empty()) {
       const ssize_t n = ::write(fd_, text.data(), text.size());
       if (n < 0 && errno == EINTR) {
         continue;
       }
       if (n <= 0) {  // 0 cannot happen for a regular file; treat it as no space
-        ThrowSystemError(path_, "cannot write", n < 0 ? errno : ENOSPC);
+        throw_system_error(path_, "cannot write", n < 0 ? errno : ENOSPC);
       }
       text.remove_prefix(static_cast<std::size_t>(n));
     }
@@ -787,16 +788,16 @@ class TemporaryFile {
 
   // Data on the disk before the rename, so that a crash leaves the old file or the new one, never
   // a renamed file with nothing in it; close() reports late write errors (NFS, quotas).
-  void Commit(const std::string& final_path) {
+  void commit(const std::string& final_path) {
     if (::fsync(fd_) != 0) {
-      ThrowSystemError(path_, "cannot write (fsync)", errno);
+      throw_system_error(path_, "cannot write (fsync)", errno);
     }
     const int fd = std::exchange(fd_, -1);
     if (::close(fd) != 0) {
-      ThrowSystemError(path_, "cannot write (close)", errno);
+      throw_system_error(path_, "cannot write (close)", errno);
     }
     if (::rename(path_.c_str(), final_path.c_str()) != 0) {
-      ThrowSystemError(final_path, "cannot rename " + path_ + " to it", errno);
+      throw_system_error(final_path, "cannot rename " + path_ + " to it", errno);
     }
     committed_ = true;
   }
@@ -809,10 +810,10 @@ class TemporaryFile {
 
 }  // namespace
 
-void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {
+void write_text_file_atomically(const std::filesystem::path& path, const std::string& text) {
   TemporaryFile tmp(path.string() + ".tmp");
-  tmp.Write(text);
-  tmp.Commit(path.string());
+  tmp.write(text);
+  tmp.commit(path.string());
   // The rename itself on the disk: best effort, the new file is in place either way.
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -822,8 +823,8 @@ void WriteTextFileAtomically(const std::filesystem::path& path, const std::strin
   }
 }
 
-void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path) {
-  WriteTextFileAtomically(path, params.ToToml());
+void write_parameter_file(const ModelParameters& params, const std::filesystem::path& path) {
+  write_text_file_atomically(path, params.to_toml());
 }
 
 }  // namespace demcal::constitutive

@@ -43,15 +43,15 @@ constexpr const char* kPrepareColour = "#7f7f7f";
 constexpr const char* kCustomColour = "#9467bd";
 constexpr const char* kPaperColour = "#888888";
 
-const std::vector<double>* Col(const TestRecord& t, RC column) {
+const std::vector<double>* col(const TestRecord& t, RC column) {
   return t.series.has(column) ? &t.series.at(column).values : nullptr;
 }
 
-double At(const std::vector<double>* c, std::size_t k) {
+double at(const std::vector<double>* c, std::size_t k) {
   return c && k < c->size() ? (*c)[k] : kNaN;
 }
 
-std::string NuLabel(double nu) {
+std::string nu_label(double nu) {
   std::array<char, 48> buf{};
   std::snprintf(buf.data(), buf.size(), "ν = %.3f", nu);
   return buf.data();
@@ -62,7 +62,7 @@ struct ModeStyle {
   const char* colour;
   const char* title;
 };
-ModeStyle StyleOf(const std::string& mode) {
+ModeStyle style_of(const std::string& mode) {
   switch (records::find_mode(mode).value_or(Mode::kCustom)) {
     case Mode::kPrepare:
       return {kPrepareColour, "preparation"};
@@ -79,22 +79,22 @@ ModeStyle StyleOf(const std::string& mode) {
   }
   return {kCustomColour, "custom"};
 }
-std::string ModeColour(const std::string& mode) {
-  return StyleOf(mode).colour;
+std::string mode_colour(const std::string& mode) {
+  return style_of(mode).colour;
 }
-std::string ModeTitle(const std::string& mode) {
-  return StyleOf(mode).title;
+std::string mode_title(const std::string& mode) {
+  return style_of(mode).title;
 }
 
 // The name of a state set of figures 2 and 3: the mode's name and a suffix ("iso_load").
-std::string SetName(Mode mode, std::string_view suffix) {
+std::string set_name(Mode mode, std::string_view suffix) {
   return std::string(records::to_string(mode)).append(suffix);
 }
 
 // Rows of the shear stage of a deviatoric test: stage >= 1 when a stage column says so, else all.
-std::vector<std::size_t> ShearRows(const TestRecord& t) {
+std::vector<std::size_t> shear_rows(const TestRecord& t) {
   std::vector<std::size_t> rows;
-  const auto* stage = Col(t, RC::kStage);
+  const auto* stage = col(t, RC::kStage);
   const std::size_t n = t.series.rows();
   bool staged = false;
   if (stage) {
@@ -112,14 +112,14 @@ std::vector<std::size_t> ShearRows(const TestRecord& t) {
 
 // Loading (true) or unloading rows of ISO and UNI: stage 0 loads; without a stage column the
 // rows up to the largest volume fraction load.
-std::vector<bool> LoadingFlags(const TestRecord& t) {
+std::vector<bool> loading_flags(const TestRecord& t) {
   const std::size_t n = t.series.rows();
   std::vector<bool> loading(n, true);
-  if (const auto* stage = Col(t, RC::kStage)) {
+  if (const auto* stage = col(t, RC::kStage)) {
     for (std::size_t k = 0; k < n; ++k) {
       loading[k] = (*stage)[k] < 0.5;
     }
-  } else if (const auto* nu = Col(t, RC::kNu); nu && !nu->empty()) {
+  } else if (const auto* nu = col(t, RC::kNu); nu && !nu->empty()) {
     const auto top =
         static_cast<std::size_t>(std::max_element(nu->begin(), nu->end()) - nu->begin());
     for (std::size_t k = top + 1; k < n; ++k) {
@@ -130,17 +130,17 @@ std::vector<bool> LoadingFlags(const TestRecord& t) {
 }
 
 // The scalar stress ratio and fabric anisotropy columns, signed where available.
-const std::vector<double>* StressRatio(const TestRecord& t) {
-  if (const auto* c = Col(t, RC::kSSigned)) {
+const std::vector<double>* stress_ratio(const TestRecord& t) {
+  if (const auto* c = col(t, RC::kSSigned)) {
     return c;
   }
-  return Col(t, RC::kS);
+  return col(t, RC::kS);
 }
-const std::vector<double>* Fabric(const TestRecord& t) {
-  if (const auto* c = Col(t, RC::kFSigned)) {
+const std::vector<double>* fabric_column(const TestRecord& t) {
+  if (const auto* c = col(t, RC::kFSigned)) {
     return c;
   }
-  return Col(t, RC::kFRatio);
+  return col(t, RC::kFRatio);
 }
 
 // The gnuplot script of one figure: a preamble that renders every format of `formats`, the
@@ -169,17 +169,17 @@ class Script {
           return s;
         }()
           << "\n\n";
-    head_ << "if (!exists('outbase')) outbase = " << Quote(info.id) << "\n"
+    head_ << "if (!exists('outbase')) outbase = " << quote(info.id) << "\n"
           << "if (!exists('formats')) formats = 'png svg'\n"
           << "if (!exists('pngterm')) pngterm = 'pngcairo'\n"
           << "do for [fmt in formats] {\n"
           << "  if (fmt eq 'png') {\n"
           << "    eval sprintf('set terminal %s size " << info.width << "," << info.height
-          << " enhanced font ''DejaVu Sans," << o.EffectiveFontSize()
+          << " enhanced font ''DejaVu Sans," << o.effective_font_size()
           << "'' linewidth 1.5', pngterm)\n"
           << "  } else {\n"
           << "    set terminal svg size " << info.width << "," << info.height
-          << " enhanced font 'DejaVu Sans," << o.EffectiveFontSize()
+          << " enhanced font 'DejaVu Sans," << o.effective_font_size()
           << "' linewidth 1.5 background rgb 'white'\n"
           << "  }\n"
           << "  set output outbase.'.'.fmt\n"
@@ -196,7 +196,7 @@ class Script {
     return *this;
   }
   // `plot` with the clauses, one per line.
-  Script& Plot(const std::vector<std::string>& clauses) {
+  Script& plot(const std::vector<std::string>& clauses) {
     body_ << "  plot ";
     for (std::size_t i = 0; i < clauses.size(); ++i) {
       if (i) {
@@ -207,7 +207,7 @@ class Script {
     body_ << "\n";
     return *this;
   }
-  std::string Text() const { return head_.str() + body_.str() + "  unset output\n}\n"; }
+  std::string text() const { return head_.str() + body_.str() + "  unset output\n}\n"; }
 
  private:
   std::ostringstream head_, body_;
@@ -215,49 +215,49 @@ class Script {
 
 // `(column('test_index') == k ? column('y') : NaN)`: the column y on the rows of the test with
 // index k (tests are selected by number, so that no test name is written into a script).
-std::string WhereTest(std::size_t index, std::string_view y) {
-  return "(column('test_index') == " + std::to_string(index) + " ? column(" + Quote(y) + ") : NaN)";
+std::string where_test(std::size_t index, std::string_view y) {
+  return "(column('test_index') == " + std::to_string(index) + " ? column(" + quote(y) + ") : NaN)";
 }
 
 // `(strcol('key') eq 'value' ? column('y') : NaN)`: the column y on the rows of one set; `value`
 // is one of the report's own set names (iso_load, d2_end, ...).
-std::string WhereSet(std::string_view key, std::string_view value, std::string_view y) {
-  return "(strcol(" + Quote(key) + ") eq " + Quote(value) + " ? column(" + Quote(y) + ") : NaN)";
+std::string where_set(std::string_view key, std::string_view value, std::string_view y) {
+  return "(strcol(" + quote(key) + ") eq " + quote(value) + " ? column(" + quote(y) + ") : NaN)";
 }
 
 // `column('y')`.
-std::string Column(std::string_view y) {
-  return "(column(" + Quote(y) + "))";
+std::string column(std::string_view y) {
+  return "(column(" + quote(y) + "))";
 }
 
-std::string Points(std::string_view file, std::string_view x, std::string_view yexpr,
+std::string points(std::string_view file, std::string_view x, std::string_view yexpr,
                    std::string_view colour, int pt, double ps, std::string_view title) {
   std::ostringstream s;
-  s << Quote(file) << " using " << Quote(x) << ":" << yexpr << " with points pt " << pt << " ps "
-    << ps << " lc rgb " << Quote(colour);
+  s << quote(file) << " using " << quote(x) << ":" << yexpr << " with points pt " << pt << " ps "
+    << ps << " lc rgb " << quote(colour);
   if (title.empty()) {
     s << " notitle";
   } else {
-    s << " title " << Quote(title) << " noenhanced";
+    s << " title " << quote(title) << " noenhanced";
   }
   return s.str();
 }
 
-std::string Line(std::string_view file, std::string_view x, std::string_view yexpr,
+std::string line(std::string_view file, std::string_view x, std::string_view yexpr,
                  std::string_view colour, double lw, int dt, std::string_view title) {
   std::ostringstream s;
-  s << Quote(file) << " using " << Quote(x) << ":" << yexpr << " with lines lw " << lw << " dt "
-    << dt << " lc rgb " << Quote(colour);
+  s << quote(file) << " using " << quote(x) << ":" << yexpr << " with lines lw " << lw << " dt "
+    << dt << " lc rgb " << quote(colour);
   if (title.empty()) {
     s << " notitle";
   } else {
-    s << " title " << Quote(title);
+    s << " title " << quote(title);
   }
   return s.str();
 }
 
-FigureInfo MakeInfo(const ReportOptions& o, const std::string& id, std::string title,
-                    std::string caption, std::vector<std::string> csv) {
+FigureInfo make_info(const ReportOptions& o, const std::string& id, std::string title,
+                     std::string caption, std::vector<std::string> csv) {
   FigureInfo f;
   f.id = id;
   f.title = std::move(title);
@@ -278,14 +278,14 @@ FigureInfo MakeInfo(const ReportOptions& o, const std::string& id, std::string t
 struct Agreement {
   int n = 0;
   double sum_abs2 = 0.0;
-  void AddAbsolute(double model, double data) {
+  void add_absolute(double model, double data) {
     if (!std::isfinite(model) || !std::isfinite(data)) {
       return;
     }
     ++n;
     sum_abs2 += (model - data) * (model - data);
   }
-  AgreementFigures Figures(std::string set, std::string quantity) const {
+  AgreementFigures figures(std::string set, std::string quantity) const {
     AgreementFigures a;
     a.set = std::move(set);
     a.quantity = std::move(quantity);
@@ -300,8 +300,8 @@ class Builder {
   explicit Builder(const FigureContext& ctx)
       : ctx_(ctx),
         o_(*ctx.options),
-        model_(ctx.params->Coefficients()),
-        paper_(dc::ModelParameters().Coefficients()) {
+        model_(ctx.params->coefficients()),
+        paper_(dc::ModelParameters().coefficients()) {
     for (const TestRecord* t : ctx.tests) {
       if (t->has_mode(Mode::kIso)) {
         iso_.push_back(t);
@@ -317,49 +317,49 @@ class Builder {
       }
     }
     auto by_nu = [](const TestRecord* a, const TestRecord* b) {
-      return ShearStartNu(*a) < ShearStartNu(*b);
+      return shear_start_nu(*a) < shear_start_nu(*b);
     };
     std::stable_sort(d2_.begin(), d2_.end(), by_nu);
     std::stable_sort(d3_.begin(), d3_.end(), by_nu);
   }
 
-  FigureSet Build() {
-    NuTime();
-    CoordinationFigure();
-    PressureFigure();
-    Anisotropy(Mode::kD2, d2_, false, "4a");
-    Anisotropy(Mode::kD3, d3_, false, "4b");
-    Anisotropy(Mode::kD2, d2_, true, "5a");
-    Anisotropy(Mode::kD3, d3_, true, "5b");
-    UniPrediction();
-    JammingDensityFigure();
+  FigureSet build() {
+    nu_time();
+    coordination_figure();
+    pressure_figure();
+    anisotropy(Mode::kD2, d2_, false, "4a");
+    anisotropy(Mode::kD3, d3_, false, "4b");
+    anisotropy(Mode::kD2, d2_, true, "5a");
+    anisotropy(Mode::kD3, d3_, true, "5b");
+    uni_prediction();
+    jamming_density_figure();
     return std::move(out_);
   }
 
  private:
   // The test's position in the records (the CSV column test_index, by which scripts select it).
-  std::size_t Index(const TestRecord* t) const { return ctx_.sources.at(t).index; }
+  std::size_t index(const TestRecord* t) const { return ctx_.sources.at(t).index; }
   // The records' row of row k of the test as the figures see it (the CSV column row).
-  std::size_t RowOf(const TestRecord* t, std::size_t k) const {
+  std::size_t row_of(const TestRecord* t, std::size_t k) const {
     const TestSource& source = ctx_.sources.at(t);
     return source.original == t ? k : source.rows.at(k);
   }
   // The test in the records, with its snapshots.
-  const TestRecord* Original(const TestRecord* t) const { return ctx_.sources.at(t).original; }
+  const TestRecord* original(const TestRecord* t) const { return ctx_.sources.at(t).original; }
 
-  static double ShearStartNu(const TestRecord& t) {
-    const auto rows = ShearRows(t);
-    return rows.empty() ? kNaN : At(Col(t, RC::kNu), rows.front());
+  static double shear_start_nu(const TestRecord& t) {
+    const auto rows = shear_rows(t);
+    return rows.empty() ? kNaN : at(col(t, RC::kNu), rows.front());
   }
 
-  double ModelCStar(double nu, const dc::IsotropicCoefficients<double>& c) const {
-    return dc::ReducedVolumeFraction(nu, c.nu_c) > 0.0 ? dc::CorrectedCoordination(nu, c) : kNaN;
+  double model_c_star(double nu, const dc::IsotropicCoefficients<double>& c) const {
+    return dc::reduced_volume_fraction(nu, c.nu_c) > 0.0 ? dc::corrected_coordination(nu, c) : kNaN;
   }
-  double ModelPStar(double nu, const dc::IsotropicCoefficients<double>& c) const {
-    return dc::ReducedVolumeFraction(nu, c.nu_c) >= 0.0 ? dc::Pressure(nu, c) : kNaN;
+  double model_p_star(double nu, const dc::IsotropicCoefficients<double>& c) const {
+    return dc::reduced_volume_fraction(nu, c.nu_c) >= 0.0 ? dc::pressure(nu, c) : kNaN;
   }
 
-  bool Jammed(double nu, double p_star) const {
+  bool jammed(double nu, double p_star) const {
     return std::isfinite(p_star) && p_star > o_.min_p_star && nu > model_.iso.nu_c;
   }
 
@@ -369,15 +369,15 @@ class Builder {
     const TestRecord* test;
     std::size_t row;
   };
-  std::vector<StatePoint> States() const {
+  std::vector<StatePoint> states() const {
     std::vector<StatePoint> pts;
     for (const auto& [mode, tests] :
          {std::pair<Mode, const std::vector<const TestRecord*>*>{Mode::kIso, &iso_},
           {Mode::kUni, &uni_}}) {
       for (const TestRecord* t : *tests) {
-        const auto loading = LoadingFlags(*t);
+        const auto loading = loading_flags(*t);
         for (std::size_t k = 0; k < t->series.rows(); ++k) {
-          pts.push_back({SetName(mode, loading[k] ? "_load" : "_unload"), t, k});
+          pts.push_back({set_name(mode, loading[k] ? "_load" : "_unload"), t, k});
         }
       }
     }
@@ -386,22 +386,22 @@ class Builder {
           {Mode::kD3, &d3_}}) {
       for (const TestRecord* t : *tests) {
         if (t->series.rows() > 0) {
-          pts.push_back({SetName(mode, "_end"), t, t->series.rows() - 1});
+          pts.push_back({set_name(mode, "_end"), t, t->series.rows() - 1});
         }
       }
     }
     return pts;
   }
 
-  static std::vector<std::pair<std::string, std::string>> StateSets() {
-    return {{SetName(Mode::kIso, "_load"), "ISO loading"},
-            {SetName(Mode::kIso, "_unload"), "ISO unloading"},
-            {SetName(Mode::kUni, "_load"), "UNI loading"},
-            {SetName(Mode::kUni, "_unload"), "UNI unloading"},
-            {SetName(Mode::kD2, "_end"), "D2 end states"},
-            {SetName(Mode::kD3, "_end"), "D3 end states"}};
+  static std::vector<std::pair<std::string, std::string>> state_sets() {
+    return {{set_name(Mode::kIso, "_load"), "ISO loading"},
+            {set_name(Mode::kIso, "_unload"), "ISO unloading"},
+            {set_name(Mode::kUni, "_load"), "UNI loading"},
+            {set_name(Mode::kUni, "_unload"), "UNI unloading"},
+            {set_name(Mode::kD2, "_end"), "D2 end states"},
+            {set_name(Mode::kD3, "_end"), "D3 end states"}};
   }
-  static void SetStyle(const std::string& set, std::string* colour, int* pt, double* ps) {
+  static void set_style(const std::string& set, std::string* colour, int* pt, double* ps) {
     *ps = 0.7;
     if (set.starts_with(records::to_string(Mode::kIso))) {
       *colour = kIsoColour;
@@ -410,12 +410,12 @@ class Builder {
       *colour = kUniColour;
     }
     *pt = set.ends_with("_unload") ? 6 : 7;
-    if (set == SetName(Mode::kD2, "_end")) {
+    if (set == set_name(Mode::kD2, "_end")) {
       *colour = kD2Colour;
       *pt = 9;
       *ps = 1.8;
     }
-    if (set == SetName(Mode::kD3, "_end")) {
+    if (set == set_name(Mode::kD3, "_end")) {
       *colour = kD3Colour;
       *pt = 5;
       *ps = 1.4;
@@ -423,7 +423,7 @@ class Builder {
   }
 
   // Model curves of eqs. 2 and 4 (calibrated and the paper's) on a grid of nu.
-  std::string IsotropicModelCsv(const std::string& file, double nu_hi, bool pressure) const {
+  std::string isotropic_model_csv(const std::string& file, double nu_hi, bool pressure) const {
     Csv csv(file, pressure ? std::vector<std::string>{"nu", "p_star_model", "p_star_paper"}
                            : std::vector<std::string>{"nu", "C_star_model", "C_star_paper"});
     const double lo = std::min(model_.iso.nu_c, paper_.iso.nu_c);
@@ -433,23 +433,23 @@ class Builder {
       // Denser near jamming, where C* rises steeply.
       const double u = static_cast<double>(i) / kPoints;
       const double nu = lo + (hi - lo) * u * u;
-      csv.Row().Cell(nu);
+      csv.row().cell(nu);
       if (pressure) {
-        csv.Cell(ModelPStar(nu, model_.iso)).Cell(ModelPStar(nu, paper_.iso));
+        csv.cell(model_p_star(nu, model_.iso)).cell(model_p_star(nu, paper_.iso));
       } else {
-        csv.Cell(ModelCStar(nu, model_.iso)).Cell(ModelCStar(nu, paper_.iso));
+        csv.cell(model_c_star(nu, model_.iso)).cell(model_c_star(nu, paper_.iso));
       }
     }
-    return csv.Text();
+    return csv.text();
   }
 
-  double MaxNu() const {
+  double max_nu() const {
     double hi = 0.0;
     for (const TestRecord* t : ctx_.tests) {
       if (t->has_mode(Mode::kPrepare)) {
         continue;
       }
-      if (const auto* nu = Col(*t, RC::kNu)) {
+      if (const auto* nu = col(*t, RC::kNu)) {
         for (const double v : *nu) {
           if (std::isfinite(v)) {
             hi = std::max(hi, v);
@@ -460,13 +460,13 @@ class Builder {
     return hi > 0.0 ? hi + 0.005 : 0.83;
   }
 
-  double MinNu() const {
+  double min_nu() const {
     double lo = 1.0;
     for (const TestRecord* t : ctx_.tests) {
       if (t->has_mode(Mode::kPrepare)) {
         continue;
       }
-      if (const auto* nu = Col(*t, RC::kNu)) {
+      if (const auto* nu = col(*t, RC::kNu)) {
         for (const double v : *nu) {
           if (std::isfinite(v)) {
             lo = std::min(lo, v);
@@ -478,7 +478,7 @@ class Builder {
   }
 
   // A tick step of 1, 2 or 5 times a power of ten giving about `ticks` ticks over `range`.
-  static double NiceStep(double range, int ticks) {
+  static double nice_step(double range, int ticks) {
     if (!(range > 0.0) || !std::isfinite(range)) {
       return 1.0;
     }
@@ -496,10 +496,10 @@ class Builder {
   }
 
   // Figure 1: nu against time, all tests end to end.
-  void NuTime() {
+  void nu_time() {
     std::vector<const TestRecord*> tests;
     for (const TestRecord* t : ctx_.tests) {
-      if (Col(*t, RC::kTime) && Col(*t, RC::kNu) && t->series.rows() > 0) {
+      if (col(*t, RC::kTime) && col(*t, RC::kNu) && t->series.rows() > 0) {
         tests.push_back(t);
       }
     }
@@ -509,7 +509,7 @@ class Builder {
     }
     const std::string id = "fig1_nu_time";
     FigureData fig;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, "Figure 1: volume fraction through the programme",
         "The volume fraction nu of every test against programme time: the tests of the run laid "
         "end to end in run order (dotted lines separate them), each starting where the previous "
@@ -522,15 +522,15 @@ class Builder {
     std::vector<double> bounds;                     // programme time of each test's start
     double offset = 0.0;
     for (const TestRecord* t : tests) {
-      const auto& time = *Col(*t, RC::kTime);
-      const auto& nu = *Col(*t, RC::kNu);
+      const auto& time = *col(*t, RC::kTime);
+      const auto& nu = *col(*t, RC::kNu);
       const double t0 = time.front();
       offset_of[t] = offset - t0;
       bounds.push_back(offset);
-      marks.Row(t->name).Cell("test_label").Cell(t->name).Cell(t->name).Cell(offset).Cell(nu[0]);
+      marks.row(t->name).cell("test_label").cell(t->name).cell(t->name).cell(offset).cell(nu[0]);
       for (std::size_t k = 0; k < time.size(); ++k) {
-        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
-        data.Cell(time[k]).Cell(offset + time[k] - t0).Cell(nu[k]);
+        data.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        data.cell(time[k]).cell(offset + time[k] - t0).cell(nu[k]);
       }
       offset += std::max(time.back() - t0, 0.0);
     }
@@ -545,13 +545,13 @@ class Builder {
       if (!t->has_mode(Mode::kD2) && !t->has_mode(Mode::kD3)) {
         continue;
       }
-      marks.Row(t->name).Cell("test_start").Cell(t->name).Cell(t->name);
-      marks.Cell(offset_of[t] + Col(*t, RC::kTime)->front()).Cell(Col(*t, RC::kNu)->front());
+      marks.row(t->name).cell("test_start").cell(t->name).cell(t->name);
+      marks.cell(offset_of[t] + col(*t, RC::kTime)->front()).cell(col(*t, RC::kNu)->front());
       if (t->start_state.empty() || !marked.insert(t->start_state).second) {
         continue;
       }
       for (const TestRecord* owner : tests) {
-        for (const auto& snap : Original(owner)->snapshots) {
+        for (const auto& snap : original(owner)->snapshots) {
           if (snap.name != t->start_state) {
             continue;
           }
@@ -565,63 +565,64 @@ class Builder {
           if (!std::isfinite(nu) || !std::isfinite(at)) {
             continue;
           }
-          marks.Row(owner->name).Cell("start_state").Cell(snap.name).Cell(owner->name);
-          marks.Cell(at).Cell(nu);
+          marks.row(owner->name).cell("start_state").cell(snap.name).cell(owner->name);
+          marks.cell(at).cell(nu);
         }
       }
     }
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_marks.csv", marks.Text()}};
+    fig.csv = {{id + ".csv", data.text()}, {id + "_marks.csv", marks.text()}};
 
     Script s(fig.info, o_);
     s << "set xlabel 'programme time t (s), tests end to end'";
     s << "set ylabel 'volume fraction ν'";
     s << "set key bottom right";
-    s << "set xrange [0:" + ScriptNum(total) + "]";
+    s << "set xrange [0:" + script_num(total) + "]";
     s << "set tmargin 6";
     // The test names are labels from the marks file, at the top of the graph on the y2 axis.
     s << "set y2range [0:1]";
     s << "unset y2tics";
     for (const double t0 : bounds) {
       if (t0 > 0.0) {
-        s << "set arrow from " + ScriptNum(t0) + ", graph 0 to " + ScriptNum(t0) +
+        s << "set arrow from " + script_num(t0) + ", graph 0 to " + script_num(t0) +
                  ", graph 1 nohead dt 3 lc rgb '#999999'";
       }
     }
     std::vector<std::string> clauses;
     std::set<std::string> titled;
     for (const TestRecord* t : tests) {
-      const std::string title = titled.insert(t->mode).second ? ModeTitle(t->mode) : "";
-      clauses.push_back(Line(id + ".csv", "t_programme", WhereTest(Index(t), "nu"),
-                             ModeColour(t->mode), 1.5, 1, title));
+      const std::string title = titled.insert(t->mode).second ? mode_title(t->mode) : "";
+      clauses.push_back(line(id + ".csv", "t_programme", where_test(index(t), "nu"),
+                             mode_colour(t->mode), 1.5, 1, title));
     }
-    clauses.push_back(Points(id + "_marks.csv", "t_programme",
-                             WhereSet("kind", "start_state", "nu"), "#000000", 13, 1.6,
+    clauses.push_back(points(id + "_marks.csv", "t_programme",
+                             where_set("kind", "start_state", "nu"), "#000000", 13, 1.6,
                              "deviatoric start states"));
-    clauses.push_back(Points(id + "_marks.csv", "t_programme", WhereSet("kind", "test_start", "nu"),
-                             "#000000", 6, 1.2, "start of each D2/D3 test"));
-    clauses.push_back(Quote(id + "_marks.csv") + " using " + Column("t_programme") + ":" +
+    clauses.push_back(points(id + "_marks.csv", "t_programme",
+                             where_set("kind", "test_start", "nu"), "#000000", 6, 1.2,
+                             "start of each D2/D3 test"));
+    clauses.push_back(quote(id + "_marks.csv") + " using " + column("t_programme") + ":" +
                       "(strcol('kind') eq 'test_label' ? 1 : NaN):" + "(strcol('label'))" +
                       " axes x1y2 with labels rotate by 60 left offset character 0.3,0.4" +
                       " font ',9' noenhanced notitle");
-    s.Plot(clauses);
-    fig.script = s.Text();
+    s.plot(clauses);
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
   // Figure 2: C* against nu.
-  void CoordinationFigure() {
+  void coordination_figure() {
     const std::string id = "fig2_cstar_nu";
     Csv data(id + ".csv", {"set", "test", "row", "nu", "C_star", "p_star"});
-    for (const auto& p : States()) {
-      const auto* cs = Col(*p.test, RC::kCStar);
-      const double nu = At(Col(*p.test, RC::kNu), p.row);
-      const double ps = At(Col(*p.test, RC::kPStar), p.row);
-      const double c = At(cs, p.row);
-      if (!cs || !Jammed(nu, ps) || !std::isfinite(c)) {
+    for (const auto& p : states()) {
+      const auto* cs = col(*p.test, RC::kCStar);
+      const double nu = at(col(*p.test, RC::kNu), p.row);
+      const double ps = at(col(*p.test, RC::kPStar), p.row);
+      const double c = at(cs, p.row);
+      if (!cs || !jammed(nu, ps) || !std::isfinite(c)) {
         continue;
       }
-      data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
-      data.Cell(nu).Cell(c).Cell(ps);
+      data.row(p.test->name).cell(p.set).cell(p.test->name).cell(row_of(p.test, p.row));
+      data.cell(nu).cell(c).cell(ps);
     }
     if (data.rows() == 0) {
       out_.skipped.push_back(
@@ -630,77 +631,77 @@ class Builder {
       return;
     }
     FigureData fig;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, "Figure 2: corrected coordination number against volume fraction",
-        "C* = M4/N4 of the jammed states (p* > " + Fmt(o_.min_p_star, 3) +
+        "C* = M4/N4 of the jammed states (p* > " + fmt(o_.min_p_star, 3) +
             ") of the ISO and UNI tests (filled: loading, open: unloading) and the last state "
             "of every deviatoric test, with eq. 2 for the calibrated parameters (line) and the "
             "paper's (dashed).",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()},
-               {id + "_model.csv", IsotropicModelCsv(id + "_model.csv", MaxNu(), false)}};
+    fig.csv = {{id + ".csv", data.text()},
+               {id + "_model.csv", isotropic_model_csv(id + "_model.csv", max_nu(), false)}};
     Script s(fig.info, o_);
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'corrected coordination number C^* = M_4/N_4'";
     s << "set key bottom right";
-    s.Plot(StateClauses(id + ".csv", "C_star", id + "_model.csv", "C_star"));
-    fig.script = s.Text();
+    s.plot(state_clauses(id + ".csv", "C_star", id + "_model.csv", "C_star"));
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
   // One point series of column y against nu per state set present (ISO/UNI loading and
   // unloading, D2/D3 end states), in the sets' own styles.
-  std::vector<std::string> SetPointClauses(const std::string& file, const std::string& y) const {
+  std::vector<std::string> set_point_clauses(const std::string& file, const std::string& y) const {
     std::vector<std::string> clauses;
     std::set<std::string> present;
-    for (const auto& p : States()) {
+    for (const auto& p : states()) {
       present.insert(p.set);
     }
-    for (const auto& [set, title] : StateSets()) {
+    for (const auto& [set, title] : state_sets()) {
       if (!present.count(set)) {
         continue;
       }
       std::string colour;
       int pt = 7;
       double ps = 0.7;
-      SetStyle(set, &colour, &pt, &ps);
-      clauses.push_back(Points(file, "nu", WhereSet("set", set, y), colour, pt, ps, title));
+      set_style(set, &colour, &pt, &ps);
+      clauses.push_back(points(file, "nu", where_set("set", set, y), colour, pt, ps, title));
     }
     return clauses;
   }
 
-  std::vector<std::string> StateClauses(const std::string& file, const std::string& y,
-                                        const std::string& model_file,
-                                        const std::string& model_y) const {
-    std::vector<std::string> clauses = SetPointClauses(file, y);
-    clauses.push_back(Line(model_file, "nu", Column(model_y + "_paper"), kPaperColour, 2.5, 2,
+  std::vector<std::string> state_clauses(const std::string& file, const std::string& y,
+                                         const std::string& model_file,
+                                         const std::string& model_y) const {
+    std::vector<std::string> clauses = set_point_clauses(file, y);
+    clauses.push_back(line(model_file, "nu", column(model_y + "_paper"), kPaperColour, 2.5, 2,
                            "law of the paper"));
     clauses.push_back(
-        Line(model_file, "nu", Column(model_y + "_model"), "#000000", 1.5, 1, "calibrated law"));
+        line(model_file, "nu", column(model_y + "_model"), "#000000", 1.5, 1, "calibrated law"));
     return clauses;
   }
 
   // Figure 3: p* against nu with a residual panel.
-  void PressureFigure() {
+  void pressure_figure() {
     const std::string id = "fig3_pstar_nu";
     Csv data(id + ".csv",
              {"set", "test", "row", "nu", "p_star", "p_star_model", "residual_percent"});
     std::vector<double> abs_res;
-    for (const auto& p : States()) {
-      const auto* pc = Col(*p.test, RC::kPStar);
-      if (!pc || !Col(*p.test, RC::kNu)) {
+    for (const auto& p : states()) {
+      const auto* pc = col(*p.test, RC::kPStar);
+      if (!pc || !col(*p.test, RC::kNu)) {
         continue;
       }
-      const double nu = At(Col(*p.test, RC::kNu), p.row);
-      const double ps = At(pc, p.row);
-      const double model = ModelPStar(nu, model_.iso);
+      const double nu = at(col(*p.test, RC::kNu), p.row);
+      const double ps = at(pc, p.row);
+      const double model = model_p_star(nu, model_.iso);
       double res = kNaN;
-      if (Jammed(nu, ps) && std::isfinite(model) && model > 0.0) {
+      if (jammed(nu, ps) && std::isfinite(model) && model > 0.0) {
         res = 100.0 * (ps - model) / model;
         abs_res.push_back(std::abs(res));
       }
-      data.Row(p.test->name).Cell(p.set).Cell(p.test->name).Cell(RowOf(p.test, p.row));
-      data.Cell(nu).Cell(ps).Cell(model).Cell(res);
+      data.row(p.test->name).cell(p.set).cell(p.test->name).cell(row_of(p.test, p.row));
+      data.cell(nu).cell(ps).cell(model).cell(res);
     }
     if (data.rows() == 0) {
       out_.skipped.push_back(
@@ -717,16 +718,16 @@ class Builder {
       range = std::isfinite(q) ? std::clamp(1.2 * q, 1.0, 100.0) : 100.0;
     }
     FigureData fig;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, "Figure 3: non-dimensional pressure against volume fraction",
         "p* = 2<r> tr(sigma)/(3k) of every ISO and UNI state (filled: loading, open: unloading) "
         "and the last state of every deviatoric test, with eq. 4 for the calibrated parameters "
         "(line) and the paper's (dashed). Lower panel: residual (DEM - model)/model in per "
         "cent, jammed states only (p* > " +
-            Fmt(o_.min_p_star, 3) + "); its axis is cut at +-" + Fmt(range, 3) + " %.",
+            fmt(o_.min_p_star, 3) + "); its axis is cut at +-" + fmt(range, 3) + " %.",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()},
-               {id + "_model.csv", IsotropicModelCsv(id + "_model.csv", MaxNu(), true)}};
+    fig.csv = {{id + ".csv", data.text()},
+               {id + "_model.csv", isotropic_model_csv(id + "_model.csv", max_nu(), true)}};
     Script s(fig.info, o_);
     s << "set multiplot";
     s << "set lmargin at screen 0.11";
@@ -736,36 +737,36 @@ class Builder {
     s << "set format x ''";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
     s << "set key top left";
-    s << "set xrange [" + ScriptNum(MinNu()) + ":" + ScriptNum(MaxNu()) + "]";
-    s.Plot(StateClauses(id + ".csv", "p_star", id + "_model.csv", "p_star"));
+    s << "set xrange [" + script_num(min_nu()) + ":" + script_num(max_nu()) + "]";
+    s.plot(state_clauses(id + ".csv", "p_star", id + "_model.csv", "p_star"));
     s << "set tmargin at screen 0.33";
     s << "set bmargin at screen 0.10";
     s << "set format x '%g'";
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'residual (%)'";
-    s << "set yrange [" + ScriptNum(-range) + ":" + ScriptNum(range) + "]";
+    s << "set yrange [" + script_num(-range) + ":" + script_num(range) + "]";
     s << "set ytics autofreq";
     s << "unset key";
     s << "set arrow from graph 0, first 0 to graph 1, first 0 nohead lc rgb '#000000' lw 1";
-    s.Plot(SetPointClauses(id + ".csv", "residual_percent"));
+    s.plot(set_point_clauses(id + ".csv", "residual_percent"));
     s << "unset multiplot";
-    fig.script = s.Text();
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
   // Figures 4 and 5: s (fabric == false) or F_d (true) against eps_dev for one mode.
-  void Anisotropy(Mode d_mode, const std::vector<const TestRecord*>& tests, bool fabric,
+  void anisotropy(Mode d_mode, const std::vector<const TestRecord*>& tests, bool fabric,
                   const std::string& number) {
     const std::string mode(records::to_string(d_mode));
     const std::string what = fabric ? "fabric anisotropy" : "stress ratio";
-    const std::string mode_up = ModeTitle(mode);
+    const std::string mode_up = mode_title(mode);
     const std::string id =
         "fig" + number + (fabric ? "_F_" : "_s_") + mode;  // fig4a_s_d2, fig5b_F_d3
     const std::string ycol = fabric ? "F_signed" : "s_signed";
     std::vector<const TestRecord*> usable;
     for (const TestRecord* t : tests) {
-      if (Col(*t, RC::kEpsDev) && (fabric ? Fabric(*t) : StressRatio(*t)) && Col(*t, RC::kNu) &&
-          !ShearRows(*t).empty()) {
+      if (col(*t, RC::kEpsDev) && (fabric ? fabric_column(*t) : stress_ratio(*t)) &&
+          col(*t, RC::kNu) && !shear_rows(*t).empty()) {
         usable.push_back(t);
       }
     }
@@ -777,19 +778,19 @@ class Builder {
     Csv data(id + ".csv", {"test", "test_index", "nu", "row", "eps_dev", ycol});
     Csv model(id + "_model.csv", {"test", "test_index", "nu", "eps_dev", ycol + "_model"});
     const dc::Vector3 mode_dir =
-        dc::ModeDirection(d_mode == Mode::kD2 ? dc::Mode::kD2 : dc::Mode::kD3);
+        dc::mode_direction(d_mode == Mode::kD2 ? dc::Mode::kD2 : dc::Mode::kD3);
     for (const TestRecord* t : usable) {
       // The test's own direction, which s_signed and F_signed are signed along.
-      const dc::Vector3 dir = dc::DeviatoricNorm(t->direction) > 0.0 ? t->direction : mode_dir;
-      const auto rows = ShearRows(*t);
-      const auto& eps = *Col(*t, RC::kEpsDev);
-      const auto& y = fabric ? *Fabric(*t) : *StressRatio(*t);
-      const double nu0 = ShearStartNu(*t);
+      const dc::Vector3 dir = dc::deviatoric_norm(t->direction) > 0.0 ? t->direction : mode_dir;
+      const auto rows = shear_rows(*t);
+      const auto& eps = *col(*t, RC::kEpsDev);
+      const auto& y = fabric ? *fabric_column(*t) : *stress_ratio(*t);
+      const double nu0 = shear_start_nu(*t);
       const double e0 = eps[rows.front()];
       double e_max = 0.0;
       for (const std::size_t k : rows) {
-        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(RowOf(t, k));
-        data.Cell(eps[k]).Cell(y[k]);
+        data.row(t->name).cell(t->name).cell(index(t)).cell(nu0).cell(row_of(t, k));
+        data.cell(eps[k]).cell(y[k]);
         if (std::isfinite(eps[k])) {
           e_max = std::max(e_max, eps[k] - e0);
         }
@@ -808,30 +809,30 @@ class Builder {
           opt.s0 = y0;
         }
         const std::vector<dc::StrainSegment> path = {
-            dc::SegmentByDeviatoricStrain(dir, e_max, mode)};
+            dc::segment_by_deviatoric_strain(dir, e_max, mode)};
         const std::optional<dc::Prediction> pred =
-            TryPredict(path, opt, "the model along test '" + t->name + "'");
+            try_predict(path, opt, "the model along test '" + t->name + "'");
         for (const auto& smp : pred ? pred->samples : std::vector<dc::PointSample>{}) {
-          model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(nu0).Cell(e0 + smp.eps_dev);
-          model.Cell(fabric ? smp.F_d : smp.s);
+          model.row(t->name).cell(t->name).cell(index(t)).cell(nu0).cell(e0 + smp.eps_dev);
+          model.cell(fabric ? smp.F_d : smp.s);
         }
         // Agreement at the data points, by the closed form (exact at constant volume).
         const auto& an = model_.aniso;
-        const double x = dc::ReducedVolumeFraction(nu0, model_.iso.nu_c);
+        const double x = dc::reduced_volume_fraction(nu0, model_.iso.nu_c);
         const bool jammed = x > 0.0;
-        const double beta = dc::EvaluateForm(fabric ? an.beta_F : an.beta_s, x);
-        const double ymax = dc::EvaluateForm(fabric ? an.F_max : an.s_max, x);
+        const double beta = dc::evaluate_form(fabric ? an.beta_F : an.beta_s, x);
+        const double ymax = dc::evaluate_form(fabric ? an.F_max : an.s_max, x);
         for (const std::size_t k : rows) {
-          const double m = jammed ? dc::SaturationClosedForm(eps[k] - e0, y0, beta, ymax) : 0.0;
-          a.AddAbsolute(m, y[k]);
+          const double m = jammed ? dc::saturation_closed_form(eps[k] - e0, y0, beta, ymax) : 0.0;
+          a.add_absolute(m, y[k]);
         }
       }
-      out_.agreement.push_back(a.Figures(t->name, fabric ? "F" : "s"));
+      out_.agreement.push_back(a.figures(t->name, fabric ? "F" : "s"));
     }
     FigureData fig;
     const std::string title =
         "Figure " + number + ": " + what + " against deviatoric strain, " + mode_up;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, title,
         std::string(fabric ? "Signed fabric anisotropy F_dev/tr F"
                            : "Signed stress ratio "
@@ -842,7 +843,7 @@ class Builder {
             " shear of each relaxed isotropic state, one colour per volume fraction (points: "
             "DEM), with the calibrated saturation law from the first sheared state (lines).",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    fig.csv = {{id + ".csv", data.text()}, {id + "_model.csv", model.text()}};
     Script s(fig.info, o_);
     s << "set xlabel 'deviatoric strain ε_{dev}'";
     s << std::string(fabric ? "set ylabel 'fabric anisotropy F_{dev} / tr F'"
@@ -850,31 +851,31 @@ class Builder {
     s << "set key outside right top Left reverse width -1";
     double e_top = 0.0;
     for (const TestRecord* t : usable) {
-      for (const std::size_t k : ShearRows(*t)) {
-        const double e = Col(*t, RC::kEpsDev)->at(k);
+      for (const std::size_t k : shear_rows(*t)) {
+        const double e = col(*t, RC::kEpsDev)->at(k);
         if (std::isfinite(e)) {
           e_top = std::max(e_top, e);
         }
       }
     }
-    s << "set xrange [0:" + ScriptNum(e_top > 0.0 ? e_top : 1.0) + "]";
+    s << "set xrange [0:" + script_num(e_top > 0.0 ? e_top : 1.0) + "]";
     std::vector<std::string> clauses;
     std::size_t i = 0;
     for (const TestRecord* t : usable) {
       const char* colour = kPalette[i++ % kPalette.size()];
-      clauses.push_back(Points(id + ".csv", "eps_dev", WhereTest(Index(t), ycol), colour, 7, 0.5,
-                               NuLabel(ShearStartNu(*t))));
-      clauses.push_back(Line(id + "_model.csv", "eps_dev", WhereTest(Index(t), ycol + "_model"),
+      clauses.push_back(points(id + ".csv", "eps_dev", where_test(index(t), ycol), colour, 7, 0.5,
+                               nu_label(shear_start_nu(*t))));
+      clauses.push_back(line(id + "_model.csv", "eps_dev", where_test(index(t), ycol + "_model"),
                              colour, 2.0, 1, ""));
     }
     clauses.push_back("NaN with lines lw 2 lc rgb '#000000' title 'model (lines)'");
-    s.Plot(clauses);
-    fig.script = s.Text();
+    s.plot(clauses);
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
   // Linear interpolation of (xs, ys) at x; xs sorted ascending; NaN outside.
-  static double Interp(const std::vector<std::pair<double, double>>& xy, double x) {
+  static double interp(const std::vector<std::pair<double, double>>& xy, double x) {
     if (xy.empty() || !std::isfinite(x) || x < xy.front().first || x > xy.back().first) {
       return kNaN;
     }
@@ -889,10 +890,10 @@ class Builder {
 
   // The model along `path`, or nothing (and a note naming `what`) when the driver refuses the
   // parameters or the path: a report of a fit that failed validation still shows the data.
-  std::optional<dc::Prediction> TryPredict(const std::vector<dc::StrainSegment>& path,
-                                           const dc::DriverOptions& opt, const std::string& what) {
+  std::optional<dc::Prediction> try_predict(const std::vector<dc::StrainSegment>& path,
+                                            const dc::DriverOptions& opt, const std::string& what) {
     try {
-      return dc::Predict(*ctx_.params, path, opt);
+      return dc::predict(*ctx_.params, path, opt);
     } catch (const std::invalid_argument& e) {
       out_.skipped.push_back(what + ": the model is not drawn: " + std::string(e.what()));
       return std::nullopt;
@@ -902,20 +903,20 @@ class Builder {
   // Standard deviation of the model's p* at every sample of `base` (the prediction of `path`
   // under the file's parameters), by first-order propagation: var = J C J' with J the Jacobian of
   // p* in the free isotropic parameters and, with an evolving law, the jamming law's (those with
-  // a standard error), by central differences of dc::Predict with a step of 1e-2 standard errors
+  // a standard error), by central differences of dc::predict with a step of 1e-2 standard errors
   // (the calibration bounds set aside: they bound the fit, not the law), and
   // C_ij = rho_ij sigma_i sigma_j, rho from the file's correlation matrix; a parameter that it
   // does not cover (or covers with NaN) is taken as uncorrelated. Empty when no parameter has a
   // standard error. *note says what was propagated, for the caption.
-  std::vector<double> PStarSigma(const std::vector<dc::StrainSegment>& path,
-                                 const dc::DriverOptions& opt, const dc::Prediction& base,
-                                 std::string* note) const {
+  std::vector<double> p_star_sigma(const std::vector<dc::StrainSegment>& path,
+                                   const dc::DriverOptions& opt, const dc::Prediction& base,
+                                   std::string* note) const {
     std::vector<std::string> names;
-    for (const std::string_view n : dc::IsotropicParameterNames()) {
+    for (const std::string_view n : dc::isotropic_parameter_names()) {
       names.emplace_back(n);
     }
     if (ctx_.params->jamming_law() == dc::JammingLaw::kEvolving) {
-      for (const std::string_view n : dc::JammingParameterNames()) {
+      for (const std::string_view n : dc::jamming_parameter_names()) {
         names.push_back(std::string(dc::ModelParameters::kJammingPrefix) + std::string(n));
       }
     }
@@ -938,7 +939,7 @@ class Builder {
         qp.upper.reset();
         qp.value = p.value + (k == 0 ? h : -h);
         try {
-          const dc::Prediction pred = dc::Predict(q, path, opt);
+          const dc::Prediction pred = dc::predict(q, path, opt);
           ok = pred.samples.size() == n_samples;
           for (const auto& smp : pred.samples) {
             side[k].push_back(smp.p_star);
@@ -1037,16 +1038,16 @@ class Builder {
     if (!failed.empty()) {
       *note += "; left out, the driver refused a step of " + list(failed);
     }
-    *note += ". Where p* > " + Fmt(o_.min_p_star, 3) + ", 2 sigma is at most " +
-             Fmt(100.0 * widest, 3) + " % of p*.";
+    *note += ". Where p* > " + fmt(o_.min_p_star, 3) + ", 2 sigma is at most " +
+             fmt(100.0 * widest, 3) + " % of p*.";
     return out;
   }
 
   // Figure 6: the model along the UNI path against the UNI data.
-  void UniPrediction() {
+  void uni_prediction() {
     const TestRecord* t = nullptr;
     for (const TestRecord* u : uni_) {
-      if (Col(*u, RC::kNu) && Col(*u, RC::kPStar) && Col(*u, RC::kEpsDev) && StressRatio(*u) &&
+      if (col(*u, RC::kNu) && col(*u, RC::kPStar) && col(*u, RC::kEpsDev) && stress_ratio(*u) &&
           u->series.rows() > 1) {
         t = u;
         break;
@@ -1059,17 +1060,17 @@ class Builder {
       return;
     }
     const std::string id = "fig6_uni_prediction";
-    const auto& nu = *Col(*t, RC::kNu);
-    const auto& ps = *Col(*t, RC::kPStar);
-    const auto& eps = *Col(*t, RC::kEpsDev);
-    const auto& sr = *StressRatio(*t);
-    const auto loading = LoadingFlags(*t);
+    const auto& nu = *col(*t, RC::kNu);
+    const auto& ps = *col(*t, RC::kPStar);
+    const auto& eps = *col(*t, RC::kEpsDev);
+    const auto& sr = *stress_ratio(*t);
+    const auto loading = loading_flags(*t);
     Csv data(id + ".csv", {"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
     double nu_top = nu.front();
     double eps_top = 0.0;
     for (std::size_t k = 0; k < nu.size(); ++k) {
-      data.Row(t->name).Cell(loading[k] ? "uni_load" : "uni_unload").Cell(RowOf(t, k));
-      data.Cell(nu[k]).Cell(eps[k]).Cell(ps[k]).Cell(sr[k]);
+      data.row(t->name).cell(loading[k] ? "uni_load" : "uni_unload").cell(row_of(t, k));
+      data.cell(nu[k]).cell(eps[k]).cell(ps[k]).cell(sr[k]);
       if (std::isfinite(nu[k])) {
         nu_top = std::max(nu_top, nu[k]);
       }
@@ -1079,7 +1080,7 @@ class Builder {
     }
     const double nu_start = nu.front();
     const double nu_end = nu.back();
-    const dc::Vector3 dir = dc::ModeDirection(dc::Mode::kUni);
+    const dc::Vector3 dir = dc::mode_direction(dc::Mode::kUni);
     const auto inside = [](double v) { return v > 0.0 && v < 1.0; };
     std::vector<dc::StrainSegment> path;
     if (!inside(nu_start) || !inside(nu_top) || !inside(nu_end)) {
@@ -1089,10 +1090,10 @@ class Builder {
           t->name + "' leave (0, 1)");
     } else {
       if (nu_top > nu_start) {
-        path.push_back(dc::SegmentToVolumeFraction(dir, nu_start, nu_top, "load"));
+        path.push_back(dc::segment_to_volume_fraction(dir, nu_start, nu_top, "load"));
       }
       if (nu_end < nu_top) {
-        path.push_back(dc::SegmentToVolumeFraction(dir, nu_top, nu_end, "unload"));
+        path.push_back(dc::segment_to_volume_fraction(dir, nu_top, nu_end, "unload"));
       }
     }
     Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed", "p_star_sigma",
@@ -1107,18 +1108,18 @@ class Builder {
       opt.s0 = 0.0;
       opt.max_strain_increment = 2e-4;
       const std::optional<dc::Prediction> pred =
-          TryPredict(path, opt, "figure 6 (prediction of UNI)");
+          try_predict(path, opt, "figure 6 (prediction of UNI)");
       const std::vector<double> sigma =
-          pred ? PStarSigma(path, opt, *pred, &band_note) : std::vector<double>{};
+          pred ? p_star_sigma(path, opt, *pred, &band_note) : std::vector<double>{};
       band = !sigma.empty();
       for (std::size_t i = 0; pred && i < pred->samples.size(); ++i) {
         const dc::PointSample& smp = pred->samples[i];
         const int seg = std::max(smp.segment, 0);
         // The first sample (segment -1) starts the loading segment.
-        model.Row().Cell(seg == 0 ? "load" : "unload").Cell(smp.nu).Cell(smp.eps_dev);
-        model.Cell(smp.p_star).Cell(smp.s);
+        model.row().cell(seg == 0 ? "load" : "unload").cell(smp.nu).cell(smp.eps_dev);
+        model.cell(smp.p_star).cell(smp.s);
         const double sd = band ? sigma[i] : kNaN;
-        model.Cell(sd).Cell(smp.p_star - 2.0 * sd).Cell(smp.p_star + 2.0 * sd);
+        model.cell(sd).cell(smp.p_star - 2.0 * sd).cell(smp.p_star + 2.0 * sd);
         if (seg < 2) {
           s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
         }
@@ -1130,15 +1131,15 @@ class Builder {
     // Agreement of the stress ratio along the UNI path (jammed states), by branch.
     Agreement a;
     for (std::size_t k = 0; k < nu.size(); ++k) {
-      if (!Jammed(nu[k], ps[k])) {
+      if (!jammed(nu[k], ps[k])) {
         continue;
       }
-      a.AddAbsolute(Interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
+      a.add_absolute(interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
     }
-    out_.agreement.push_back(a.Figures("uni (prediction)", "s"));
+    out_.agreement.push_back(a.figures("uni (prediction)", "s"));
 
     FigureData fig;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, "Figure 6: prediction check, the model against UNI",
         "The calibrated model driven along the UNI path of the run (compression along z from "
         "the test's first state to its largest volume fraction, then back), against the UNI "
@@ -1147,14 +1148,14 @@ class Builder {
         "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading." +
             (band_note.empty() ? std::string() : " " + band_note),
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    fig.csv = {{id + ".csv", data.text()}, {id + "_model.csv", model.text()}};
     Script s(fig.info, o_);
     s << "set multiplot";
     s << "set tmargin at screen 0.93";
     s << "set bmargin at screen 0.12";
     s << "set lmargin at screen 0.10";
     s << "set rmargin at screen 0.47";
-    s << "set xtics " + ScriptNum(NiceStep(nu_top - nu_start, 4));
+    s << "set xtics " + script_num(nice_step(nu_top - nu_start, 4));
     s << "set title '(a) pressure'";
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
@@ -1164,35 +1165,35 @@ class Builder {
       // The band of each segment between its two columns (below it the points and the line).
       for (const std::string seg : {"load", "unload"}) {
         pressure.push_back(
-            Quote(id + "_model.csv") + " using " + Quote("nu") + ":" +
-            WhereSet("segment", seg, "p_star_lo") + ":" + WhereSet("segment", seg, "p_star_hi") +
+            quote(id + "_model.csv") + " using " + quote("nu") + ":" +
+            where_set("segment", seg, "p_star_lo") + ":" + where_set("segment", seg, "p_star_hi") +
             " with filledcurves fc rgb '#b0b0b0' fs transparent solid 0.5 noborder " +
             (seg == "load" ? "title 'model ± 2σ'" : "notitle"));
       }
     }
-    pressure.push_back(Points(id + ".csv", "nu", WhereSet("set", "uni_load", "p_star"), kUniColour,
+    pressure.push_back(points(id + ".csv", "nu", where_set("set", "uni_load", "p_star"), kUniColour,
                               7, 0.6, "UNI loading"));
-    pressure.push_back(Points(id + ".csv", "nu", WhereSet("set", "uni_unload", "p_star"),
+    pressure.push_back(points(id + ".csv", "nu", where_set("set", "uni_unload", "p_star"),
                               kUniColour, 6, 0.6, "UNI unloading"));
-    pressure.push_back(Line(id + "_model.csv", "nu", Column("p_star"), "#000000", 2.0, 1, "model"));
-    s.Plot(pressure);
+    pressure.push_back(line(id + "_model.csv", "nu", column("p_star"), "#000000", 2.0, 1, "model"));
+    s.plot(pressure);
     s << "set lmargin at screen 0.60";
     s << "set rmargin at screen 0.98";
-    s << "set xtics " + ScriptNum(NiceStep(eps_top, 4));
+    s << "set xtics " + script_num(nice_step(eps_top, 4));
     s << "set title '(b) stress ratio'";
     s << "set xlabel 'deviatoric strain ε_{dev}'";
     s << "set ylabel 'stress ratio σ_{dev} / P'";
     s << "set key bottom right";
-    s.Plot({Points(id + ".csv", "eps_dev", WhereSet("set", "uni_load", "s_signed"), kUniColour, 7,
+    s.plot({points(id + ".csv", "eps_dev", where_set("set", "uni_load", "s_signed"), kUniColour, 7,
                    0.6, "UNI loading"),
-            Points(id + ".csv", "eps_dev", WhereSet("set", "uni_unload", "s_signed"), kUniColour, 6,
-                   0.6, "UNI unloading"),
-            Line(id + "_model.csv", "eps_dev", WhereSet("segment", "load", "s_signed"), "#000000",
+            points(id + ".csv", "eps_dev", where_set("set", "uni_unload", "s_signed"), kUniColour,
+                   6, 0.6, "UNI unloading"),
+            line(id + "_model.csv", "eps_dev", where_set("segment", "load", "s_signed"), "#000000",
                  2.0, 1, "model, loading"),
-            Line(id + "_model.csv", "eps_dev", WhereSet("segment", "unload", "s_signed"), "#000000",
-                 2.0, 2, "model, unloading")});
+            line(id + "_model.csv", "eps_dev", where_set("segment", "unload", "s_signed"),
+                 "#000000", 2.0, 2, "model, unloading")});
     s << "unset multiplot";
-    fig.script = s.Text();
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
@@ -1202,10 +1203,10 @@ class Builder {
   // jamming density"). The strain path of row k is the sum over the rows before it of
   // |d eps_v| + |d eps_dev|, d eps_v = ln(nu_prev / nu). The model starts at the test's first
   // state with a measured value: an iso test at nu_c, any other at the mean of the measured
-  // values before any strain (the states at the start's strain path), as FitJammingLaw of the
-  // calibration does; JammingStep then follows the rows in order (increment d eps_v,
+  // values before any strain (the states at the start's strain path), as fit_jamming_law of the
+  // calibration does; jamming_step then follows the rows in order (increment d eps_v,
   // |d eps_dev|, targets at sqrt(nu_prev nu)). Without an evolving law the model is nu_c.
-  void JammingDensityFigure() {
+  void jamming_density_figure() {
     const std::string id = "fig7_jamming_density";
     const bool evolving = ctx_.params->jamming_law() == dc::JammingLaw::kEvolving;
     Csv data(id + ".csv",
@@ -1220,18 +1221,18 @@ class Builder {
           !t->has_mode(Mode::kD3)) {
         continue;
       }
-      const auto* nu = Col(*t, RC::kNu);
-      const auto* ps = Col(*t, RC::kPStar);
+      const auto* nu = col(*t, RC::kNu);
+      const auto* ps = col(*t, RC::kPStar);
       if (!nu || !ps) {
         continue;
       }
-      const auto* eps = Col(*t, RC::kEpsDev);
+      const auto* eps = col(*t, RC::kEpsDev);
       const std::size_t n = t->series.rows();
       std::vector<double> path(n, 0.0), measured(n, kNaN);
       for (std::size_t k = 0; k < n; ++k) {
         if (k > 0) {
           const double dv = std::log((*nu)[k - 1] / (*nu)[k]);
-          const double dd = At(eps, k) - At(eps, k - 1);
+          const double dd = at(eps, k) - at(eps, k - 1);
           path[k] = path[k - 1] + (std::isfinite(dv) ? std::abs(dv) : 0.0) +
                     (std::isfinite(dd) ? std::abs(dd) : 0.0);
         }
@@ -1239,7 +1240,7 @@ class Builder {
           ++unjammed;
           continue;
         }
-        if (const auto v = dc::JammingDensityFromPressure((*nu)[k], (*ps)[k], model_.iso)) {
+        if (const auto v = dc::jamming_density_from_pressure((*nu)[k], (*ps)[k], model_.iso)) {
           measured[k] = *v;
         } else {
           ++undefined;
@@ -1260,8 +1261,8 @@ class Builder {
         if (!std::isfinite(measured[k])) {
           continue;
         }
-        data.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
-        data.Cell((*nu)[k]).Cell((*ps)[k]).Cell(path[k]).Cell(measured[k]);
+        data.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        data.cell((*nu)[k]).cell((*ps)[k]).cell(path[k]).cell(measured[k]);
       }
       double nu_c = model_.iso.nu_c;
       if (evolving && !t->has_mode(Mode::kIso)) {
@@ -1279,28 +1280,28 @@ class Builder {
         if (evolving && k > start) {
           // An increment that is not finite (a volume fraction not positive) counts as 0, as in
           // the strain path.
-          const double dd = At(eps, k) - At(eps, k - 1);
+          const double dd = at(eps, k) - at(eps, k - 1);
           const double dv = std::log((*nu)[k - 1] / (*nu)[k]);
           const double mid = std::sqrt((*nu)[k] * (*nu)[k - 1]);
-          nu_c = dc::JammingStep(nu_c, std::isfinite(dv) ? dv : 0.0,
-                                 std::isfinite(dd) ? std::abs(dd) : 0.0,
-                                 std::isfinite(mid) ? mid : (*nu)[k], model_.jamming);
+          nu_c = dc::jamming_step(nu_c, std::isfinite(dv) ? dv : 0.0,
+                                  std::isfinite(dd) ? std::abs(dd) : 0.0,
+                                  std::isfinite(mid) ? mid : (*nu)[k], model_.jamming);
         }
-        model.Row(t->name).Cell(t->name).Cell(Index(t)).Cell(t->mode).Cell(RowOf(t, k));
-        model.Cell(path[k]).Cell(nu_c);
+        model.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        model.cell(path[k]).cell(nu_c);
       }
     }
     if (drawn.empty()) {
       out_.skipped.push_back(
           "figure 7 (jamming density): no ISO, UNI, D2 or D3 state with a jamming density from "
           "p* (nu and p_star columns, p* > " +
-          Fmt(o_.min_p_star, 3) + ")");
+          fmt(o_.min_p_star, 3) + ")");
       return;
     }
     FigureData fig;
-    fig.info = MakeInfo(
+    fig.info = make_info(
         o_, id, "Figure 7: jamming density along the strain history of each test",
-        "The jamming density nu_c of every jammed state (p* > " + Fmt(o_.min_p_star, 3) +
+        "The jamming density nu_c of every jammed state (p* > " + fmt(o_.min_p_star, 3) +
             ") of the ISO, UNI, D2 and D3 tests, measured by inverting eq. 4 in nu_c with the "
             "calibrated shared coefficients (points, one colour per mode), against the "
             "accumulated strain path sum |d eps_v| + |d eps_dev| from the start of each test. "
@@ -1308,7 +1309,7 @@ class Builder {
             (evolving ? std::string("the fitted evolution law of nu_c followed row by row from "
                                     "each test's first jammed state (ISO: from nu_c; the others: "
                                     "from the mean measured value before any strain)")
-                      : std::string("nu_c = " + Fmt(model_.iso.nu_c, 5) +
+                      : std::string("nu_c = " + fmt(model_.iso.nu_c, 5) +
                                     ", constant (the parameter file has no evolving jamming "
                                     "law)")) +
             ". " + std::to_string(undefined) +
@@ -1318,25 +1319,25 @@ class Builder {
                       : std::string()) +
             ".",
         {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.Text()}, {id + "_model.csv", model.Text()}};
+    fig.csv = {{id + ".csv", data.text()}, {id + "_model.csv", model.text()}};
     Script s(fig.info, o_);
     s << "set xlabel 'accumulated strain path Σ (|dε_v| + |dε_{dev}|)'";
     s << "set ylabel 'jamming density ν_c'";
     s << "set key outside right top Left reverse width -1";
-    s << "set xrange [0:" + ScriptNum(path_top > 0.0 ? path_top : 1.0) + "]";
+    s << "set xrange [0:" + script_num(path_top > 0.0 ? path_top : 1.0) + "]";
     std::vector<std::string> clauses;
     std::set<std::string> titled;
     for (const TestRecord* t : drawn) {
-      const std::string colour = ModeColour(t->mode);
-      const std::string title = titled.insert(t->mode).second ? ModeTitle(t->mode) : "";
+      const std::string colour = mode_colour(t->mode);
+      const std::string title = titled.insert(t->mode).second ? mode_title(t->mode) : "";
       clauses.push_back(
-          Points(id + ".csv", "strain_path", WhereTest(Index(t), "nu_c"), colour, 7, 0.5, title));
-      clauses.push_back(Line(id + "_model.csv", "strain_path", WhereTest(Index(t), "nu_c_model"),
+          points(id + ".csv", "strain_path", where_test(index(t), "nu_c"), colour, 7, 0.5, title));
+      clauses.push_back(line(id + "_model.csv", "strain_path", where_test(index(t), "nu_c_model"),
                              colour, 2.0, 1, ""));
     }
     clauses.push_back("NaN with lines lw 2 lc rgb '#000000' title 'model (lines)'");
-    s.Plot(clauses);
-    fig.script = s.Text();
+    s.plot(clauses);
+    fig.script = s.text();
     out_.figures.push_back(std::move(fig));
   }
 
@@ -1349,7 +1350,7 @@ class Builder {
 };
 
 // The columns of test t that the figures read, of those it has.
-std::vector<RC> FigureColumns(const TestRecord& t) {
+std::vector<RC> figure_columns(const TestRecord& t) {
   std::vector<RC> cols = {RC::kTime, RC::kNu, RC::kStage};
   const bool deviatoric = t.has_mode(Mode::kD2) || t.has_mode(Mode::kD3);
   const bool sheared = t.has_mode(Mode::kUni) || deviatoric;
@@ -1366,7 +1367,7 @@ std::vector<RC> FigureColumns(const TestRecord& t) {
   return cols;
 }
 
-const char* NonFiniteName(double v) {
+const char* non_finite_name(double v) {
   if (std::isnan(v)) {
     return "NaN";
   }
@@ -1375,7 +1376,7 @@ const char* NonFiniteName(double v) {
 
 }  // namespace
 
-std::vector<std::string> SelectTests(FigureContext* ctx) {
+std::vector<std::string> select_tests(FigureContext* ctx) {
   std::vector<std::string> warnings;
   const auto& tests = ctx->run->tests;
   for (std::size_t i = 0; i < tests.size(); ++i) {
@@ -1386,7 +1387,7 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
     const std::size_t n = t.series.rows();
     std::vector<bool> keep(n, true);
     bool any = false;
-    for (const RC c : FigureColumns(t)) {
+    for (const RC c : figure_columns(t)) {
       const auto& v = t.series.at(c).values;
       std::size_t first = 0, count = 0;
       for (std::size_t k = 0; k < n && k < v.size(); ++k) {
@@ -1404,7 +1405,7 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
       any = true;
       std::string w = "test '" + common::printable(t.name) +
                       "': " + std::string(records::column_name(c)) + " is " +
-                      NonFiniteName(v[first]) + " at row " + std::to_string(first);
+                      non_finite_name(v[first]) + " at row " + std::to_string(first);
       if (count == 1) {
         w += "; that row is left out of the figures";
       } else {
@@ -1447,8 +1448,8 @@ std::vector<std::string> SelectTests(FigureContext* ctx) {
   return warnings;
 }
 
-FigureSet BuildFigures(const FigureContext& ctx) {
-  return Builder(ctx).Build();
+FigureSet build_figures(const FigureContext& ctx) {
+  return Builder(ctx).build();
 }
 
 }  // namespace demcal::report::detail

@@ -59,7 +59,7 @@ struct FigureContext {
 // eps_dev and the stress ratio for UNI, D2, D3; the fabric anisotropy for D2, D3) are left out;
 // returns one warning per test and column ("test 'iso': time is NaN at row 17 and 2 more rows;
 // those rows are left out of the figures").
-std::vector<std::string> SelectTests(FigureContext* ctx);
+std::vector<std::string> select_tests(FigureContext* ctx);
 
 struct FigureSet {
   std::vector<FigureData> figures;
@@ -67,6 +67,6 @@ struct FigureSet {
   std::vector<AgreementFigures> agreement;
 };
 
-FigureSet BuildFigures(const FigureContext& ctx);
+FigureSet build_figures(const FigureContext& ctx);
 
 }  // namespace demcal::report::detail

@@ -18,13 +18,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool IsExecutableFile(const fs::path& p) {
+bool is_executable_file(const fs::path& p) {
   std::error_code ec;
   return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
 }
 
 // PATH lookup of a bare name; "" when not found.
-std::string FindOnPath(const std::string& name) {
+std::string find_on_path(const std::string& name) {
   const char* path = std::getenv("PATH");
   std::string_view rest = path ? path : "/usr/local/bin:/usr/bin:/bin";
   while (true) {
@@ -34,7 +34,7 @@ std::string FindOnPath(const std::string& name) {
       dir = ".";
     }
     const fs::path candidate = fs::path(dir) / name;
-    if (IsExecutableFile(candidate)) {
+    if (is_executable_file(candidate)) {
       return candidate.string();
     }
     if (colon == std::string_view::npos) {
@@ -47,7 +47,7 @@ std::string FindOnPath(const std::string& name) {
 
 }  // namespace
 
-std::string OutputTail(const std::string& text, std::size_t max_chars) {
+std::string output_tail(const std::string& text, std::size_t max_chars) {
   std::string t = text;
   while (!t.empty() && (t.back() == '\n' || t.back() == ' ')) {
     t.pop_back();
@@ -58,8 +58,8 @@ std::string OutputTail(const std::string& text, std::size_t max_chars) {
   return t;
 }
 
-ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>& args,
-                         const fs::path& cwd, const std::string& what) {
+ProcessResult run_process(const std::string& exe, const std::vector<std::string>& args,
+                          const fs::path& cwd, const std::string& what) {
   // Everything the child needs is prepared before fork(): after it, only async-signal-safe calls.
   std::vector<std::string> storage;
   storage.push_back(exe);
@@ -146,21 +146,21 @@ ProcessResult RunProcess(const std::string& exe, const std::vector<std::string>&
   return result;
 }
 
-Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, bool need_png,
-                     bool need_svg) {
+Gnuplot probe_gnuplot(const std::string& name_or_path, const fs::path& workdir, bool need_png,
+                      bool need_svg) {
   Gnuplot gp;
   if (name_or_path.empty()) {
     throw ReportError("no gnuplot executable given");
   }
   if (name_or_path.find('/') != std::string::npos) {
-    if (!IsExecutableFile(name_or_path)) {
+    if (!is_executable_file(name_or_path)) {
       throw ReportError("gnuplot not found: " + name_or_path +
                         " is not an executable file (install gnuplot, e.g. the Debian package "
                         "gnuplot-nox, or point --gnuplot at it)");
     }
     gp.path = name_or_path;
   } else {
-    gp.path = FindOnPath(name_or_path);
+    gp.path = find_on_path(name_or_path);
     if (gp.path.empty()) {
       throw ReportError("gnuplot not found: no executable '" + name_or_path +
                         "' on PATH (install gnuplot, e.g. the Debian package gnuplot-nox, or "
@@ -179,10 +179,10 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
       "print (strstrt(' '.GPVAL_TERMINALS.' ', ' pngcairo ') > 0 ? 'pngcairo' : 'no-pngcairo'); "
       "print (strstrt(' '.GPVAL_TERMINALS.' ', ' png ') > 0 ? 'png' : 'no-png'); "
       "print (strstrt(' '.GPVAL_TERMINALS.' ', ' svg ') > 0 ? 'svg' : 'no-svg')";
-  const ProcessResult r = RunProcess(gp.path, {"-e", probe}, workdir, "gnuplot");
+  const ProcessResult r = run_process(gp.path, {"-e", probe}, workdir, "gnuplot");
   if (r.exit_code != 0) {
     throw ReportError("gnuplot (" + gp.path + ") does not run: exit status " +
-                      std::to_string(r.exit_code) + ": " + OutputTail(r.output, 600));
+                      std::to_string(r.exit_code) + ": " + output_tail(r.output, 600));
   }
   std::istringstream lines(r.output);
   std::string version, cairo, png, svg;
@@ -210,13 +210,13 @@ Gnuplot ProbeGnuplot(const std::string& name_or_path, const fs::path& workdir, b
   return gp;
 }
 
-std::string RunGnuplotScript(const Gnuplot& gp, const fs::path& dir, const std::string& script,
-                             const std::string& settings, const std::string& shown_as) {
+std::string run_gnuplot_script(const Gnuplot& gp, const fs::path& dir, const std::string& script,
+                               const std::string& settings, const std::string& shown_as) {
   const ProcessResult r =
-      RunProcess(gp.path, {"-e", settings, script}, dir, "gnuplot on " + shown_as);
+      run_process(gp.path, {"-e", settings, script}, dir, "gnuplot on " + shown_as);
   if (r.exit_code != 0) {
     throw ReportError("gnuplot failed on " + shown_as + " (exit status " +
-                      std::to_string(r.exit_code) + "): " + OutputTail(r.output, 1500));
+                      std::to_string(r.exit_code) + "): " + output_tail(r.output, 1500));
   }
   return r.output;
 }

@@ -32,7 +32,7 @@ namespace fs = std::filesystem;
 constexpr std::string_view kLegacyTmpPrefix = ".tmp.";
 
 // renameat2(2) relative to the current directory; -1 with errno ENOSYS where there is none.
-int RenameAt2(const fs::path& from, const fs::path& to, unsigned flags) {
+int rename_at2(const fs::path& from, const fs::path& to, unsigned flags) {
 #if defined(__linux__) && defined(__GLIBC__) && \
     (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 28))
   return ::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), flags);
@@ -49,12 +49,12 @@ int RenameAt2(const fs::path& from, const fs::path& to, unsigned flags) {
 }
 
 // Whether the kernel or the file system lacks a renameat2 flag.
-bool Unsupported(int err) {
+bool unsupported(int err) {
   return err == EINVAL || err == ENOSYS || err == ENOTSUP;
 }
 
 // Whether canonical path `p` is `dir` or inside it (both canonical).
-bool Inside(const fs::path& p, const fs::path& dir) {
+bool inside(const fs::path& p, const fs::path& dir) {
   auto q = p.begin();
   for (const auto& part : dir) {
     if (q == p.end() || *q != part) {
@@ -67,7 +67,7 @@ bool Inside(const fs::path& p, const fs::path& dir) {
 
 }  // namespace
 
-bool IsStagingName(const std::string& entry_name, const std::string& name, long* pid) {
+bool is_staging_name(const std::string& entry_name, const std::string& name, long* pid) {
   const std::string prefix = "." + name + ".tmp-";
   if (entry_name.size() <= prefix.size() || entry_name.compare(0, prefix.size(), prefix) != 0) {
     return false;
@@ -140,7 +140,7 @@ StagedFolder::StagedFolder(const std::string& output_dir) {
     std::error_code here_ec;
     const fs::path here = fs::current_path(here_ec);  // the kernel's path, links resolved
     const fs::path whole = fs::canonical(target_, ec);
-    if (!ec && !here_ec && Inside(here, whole)) {
+    if (!ec && !here_ec && inside(here, whole)) {
       throw ReportError("cannot write the report into '" + output_dir +
                         "': it holds the current directory, which would be removed with the old "
                         "report; run from outside it or give another folder");
@@ -156,7 +156,7 @@ StagedFolder::~StagedFolder() {
   fs::remove_all(staging_, ec);
 }
 
-void StagedFolder::Begin() {
+void StagedFolder::begin() {
   std::error_code ec;
   fs::create_directories(parent_, ec);
   if (ec) {
@@ -166,7 +166,7 @@ void StagedFolder::Begin() {
   // Staging folders of runs that were killed (their process is gone); a live one is left alone.
   for (fs::directory_iterator it(parent_, ec), end; !ec && it != end; it.increment(ec)) {
     long pid = 0;
-    if (!IsStagingName(it->path().filename().string(), name_, &pid)) {
+    if (!is_staging_name(it->path().filename().string(), name_, &pid)) {
       continue;
     }
     if (pid == static_cast<long>(::getpid())) {
@@ -212,19 +212,19 @@ void StagedFolder::Begin() {
   }
 }
 
-std::string StagedFolder::Commit() {
+std::string StagedFolder::commit() {
   auto fail = [this](int err) {
     return ReportError("cannot put the new report in place of " + target_.string() + ": " +
                        std::strerror(err));
   };
   std::error_code ec;
   if (!fs::exists(fs::symlink_status(target_, ec))) {
-    if (RenameAt2(staging_, target_, RENAME_NOREPLACE) == 0) {
+    if (rename_at2(staging_, target_, RENAME_NOREPLACE) == 0) {
       committed_ = true;
       return "";
     }
     int err = errno;
-    if (Unsupported(err)) {
+    if (unsupported(err)) {
       if (::rename(staging_.c_str(), target_.c_str()) == 0) {
         committed_ = true;
         return "";
@@ -237,9 +237,9 @@ std::string StagedFolder::Commit() {
     }
   }
   fs::path old = staging_;  // after the exchange, the previous report is there
-  if (RenameAt2(staging_, target_, RENAME_EXCHANGE) != 0) {
+  if (rename_at2(staging_, target_, RENAME_EXCHANGE) != 0) {
     const int err = errno;
-    if (!Unsupported(err)) {
+    if (!unsupported(err)) {
       throw fail(err);
     }
     // No atomic exchange on this file system: move the old folder aside, then the new one in.

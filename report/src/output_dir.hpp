@@ -14,7 +14,7 @@ class StagedFolder {
   // a path without a folder name ("", ".", "..", "/", "a/.."), an existing file that is not a
   // folder, a link to nothing, a mount point, and a folder holding the current directory.
   explicit StagedFolder(const std::string& output_dir);
-  // Removes the staging folder unless Commit() succeeded.
+  // Removes the staging folder unless commit() succeeded.
   ~StagedFolder();
   StagedFolder(const StagedFolder&) = delete;
   StagedFolder& operator=(const StagedFolder&) = delete;
@@ -22,14 +22,14 @@ class StagedFolder {
   // Creates the parent folders, removes the staging folders of killed runs beside the folder
   // (their process gone) and stale ".tmp.*" files of older versions inside it, and creates the
   // staging folder. Throws ReportError.
-  void Begin();
+  void begin();
 
   // Puts the staging folder in place of the report folder: a rename when there is none, else an
   // atomic exchange (Linux renameat2 RENAME_EXCHANGE; where the file system lacks it, two
   // renames with a moment without the folder) and the removal of the old one. Throws
   // ReportError when the folder cannot be replaced (it is then as it was). Returns "" or a
   // warning: the old report could not be removed (its path).
-  std::string Commit();
+  std::string commit();
 
   [[nodiscard]] const std::filesystem::path& target() const { return target_; }
   [[nodiscard]] const std::filesystem::path& staging() const { return staging_; }
@@ -47,6 +47,6 @@ class StagedFolder {
 
 // Whether `entry_name` is the name of a staging folder of the report folder `name`
 // (".NAME.tmp-PID" or ".NAME.tmp-PID-SUFFIX"); its PID in *pid.
-bool IsStagingName(const std::string& entry_name, const std::string& name, long* pid);
+bool is_staging_name(const std::string& entry_name, const std::string& name, long* pid);
 
 }  // namespace demcal::report::detail

@@ -33,19 +33,19 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace dc = demcal::constitutive;
-using detail::Fmt;
-using detail::Html;
+using detail::fmt;
+using detail::html;
 using records::TestRecord;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Top-level tables of the parameter file that ModelParameters reads itself.
-bool IsModelKey(std::string_view key) {
+bool is_model_key(std::string_view key) {
   return key == "schema_version" || key == "isotropic" || key == "anisotropy" || key == "jamming" ||
          key == "metadata";
 }
 
-std::string NowUtc() {
+std::string now_utc() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm tm{};
   gmtime_r(&now, &tm);
@@ -54,7 +54,7 @@ std::string NowUtc() {
   return buf;
 }
 
-std::string Meaning(std::string_view name) {
+std::string meaning(std::string_view name) {
   static const std::map<std::string, std::string, std::less<>> kMeaning = {
       {"C0", "isostatic coordination number (eq. 2)"},
       {"C1", "prefactor of C* (eq. 2)"},
@@ -108,7 +108,7 @@ std::string Meaning(std::string_view name) {
 
 // ---- generic rendering of TOML tables --------------------------------------------------------
 
-std::string ScalarText(const toml::node& n) {
+std::string scalar_text(const toml::node& n) {
   if (const auto* s = n.as_string()) {
     return s->get();
   }
@@ -116,7 +116,7 @@ std::string ScalarText(const toml::node& n) {
     return std::to_string(i->get());
   }
   if (const auto* f = n.as_floating_point()) {
-    return Fmt(f->get(), 6);
+    return fmt(f->get(), 6);
   }
   if (const auto* b = n.as_boolean()) {
     return b->get() ? "true" : "false";
@@ -126,23 +126,23 @@ std::string ScalarText(const toml::node& n) {
   return os.str();
 }
 
-bool IsScalar(const toml::node& n) {
+bool is_scalar(const toml::node& n) {
   return !n.is_table() && !n.is_array();
 }
 
-bool IsNumberArray(const toml::array& a) {
+bool is_number_array(const toml::array& a) {
   return std::all_of(a.begin(), a.end(), [](const toml::node& e) { return e.is_number(); });
 }
 
 // An array of equally long arrays of numbers.
-bool IsMatrix(const toml::array& a) {
+bool is_matrix(const toml::array& a) {
   if (a.empty()) {
     return false;
   }
   std::size_t cols = 0;
   for (const auto& row : a) {
     const auto* r = row.as_array();
-    if (!r || r->empty() || !IsNumberArray(*r)) {
+    if (!r || r->empty() || !is_number_array(*r)) {
       return false;
     }
     if (cols == 0) {
@@ -155,7 +155,7 @@ bool IsMatrix(const toml::array& a) {
   return true;
 }
 
-double NumberOf(const toml::node& n) {
+double number_of(const toml::node& n) {
   if (const auto* i = n.as_integer()) {
     return static_cast<double>(i->get());
   }
@@ -165,8 +165,8 @@ double NumberOf(const toml::node& n) {
   return kNaN;
 }
 
-std::string ArrayText(const toml::array& a) {
-  if (std::all_of(a.begin(), a.end(), [](const toml::node& e) { return IsScalar(e); })) {
+std::string array_text(const toml::array& a) {
+  if (std::all_of(a.begin(), a.end(), [](const toml::node& e) { return is_scalar(e); })) {
     std::string s;
     std::size_t i = 0;
     for (const auto& e : a) {
@@ -177,7 +177,7 @@ std::string ArrayText(const toml::array& a) {
       if (i++) {
         s += ", ";
       }
-      s += ScalarText(e);
+      s += scalar_text(e);
     }
     return "[" + s + "]";
   }
@@ -186,46 +186,46 @@ std::string ArrayText(const toml::array& a) {
   return os.str();
 }
 
-std::string CellText(const toml::node& n) {
+std::string cell_text(const toml::node& n) {
   if (const auto* a = n.as_array()) {
-    return Html(ArrayText(*a));
+    return html(array_text(*a));
   }
   if (n.is_table()) {
     std::ostringstream os;
     os << *n.as_table();
-    return "<code>" + Html(os.str()) + "</code>";
+    return "<code>" + html(os.str()) + "</code>";
   }
-  return Html(ScalarText(n));
+  return html(scalar_text(n));
 }
 
-void RenderMatrix(const toml::array& m, const std::vector<std::string>& labels, std::ostream& os) {
+void render_matrix(const toml::array& m, const std::vector<std::string>& labels, std::ostream& os) {
   const std::size_t cols = m.front().as_array()->size();
   const bool square = cols == m.size();
   bool unit = true;
   for (const auto& row : m) {
     for (const auto& v : *row.as_array()) {
-      unit = unit && std::abs(NumberOf(v)) <= 1.0 + 1e-12;
+      unit = unit && std::abs(number_of(v)) <= 1.0 + 1e-12;
     }
   }
   const bool labelled = labels.size() == m.size();
   os << "<table class=\"matrix\"><tr><th></th>";
   for (std::size_t j = 0; j < cols; ++j) {
-    os << "<th>" << (labelled && square ? Html(labels[j]) : std::to_string(j)) << "</th>";
+    os << "<th>" << (labelled && square ? html(labels[j]) : std::to_string(j)) << "</th>";
   }
   os << "</tr>\n";
   std::size_t i = 0;
   for (const auto& row : m) {
-    os << "<tr><th>" << (labelled ? Html(labels[i]) : std::to_string(i)) << "</th>";
+    os << "<tr><th>" << (labelled ? html(labels[i]) : std::to_string(i)) << "</th>";
     for (const auto& v : *row.as_array()) {
-      const double x = NumberOf(v);
+      const double x = number_of(v);
       os << "<td";
       if (unit && std::isfinite(x)) {
         // Shade correlations: red positive, blue negative, by magnitude.
         const int a = static_cast<int>(std::lround(std::abs(x) * 60.0));
         os << " style=\"background: " << (x >= 0 ? "rgba(214,39,40," : "rgba(31,119,180,")
-           << Fmt(a / 100.0, 3) << ")\"";
+           << fmt(a / 100.0, 3) << ")\"";
       }
-      os << ">" << Fmt(x, 3) << "</td>";
+      os << ">" << fmt(x, 3) << "</td>";
     }
     os << "</tr>\n";
     ++i;
@@ -235,24 +235,24 @@ void RenderMatrix(const toml::array& m, const std::vector<std::string>& labels, 
 
 // The cells of one table of an array of tables: scalars and arrays by key, nested tables
 // flattened to dotted keys ("coefficients.a").
-void FlattenCells(const toml::table& t, const std::string& prefix,
-                  std::vector<std::pair<std::string, const toml::node*>>* out) {
+void flatten_cells(const toml::table& t, const std::string& prefix,
+                   std::vector<std::pair<std::string, const toml::node*>>* out) {
   for (const auto& [k, v] : t) {
     const std::string key = prefix + std::string(k.str());
     if (const auto* sub = v.as_table()) {
-      FlattenCells(*sub, key + ".", out);
+      flatten_cells(*sub, key + ".", out);
     } else {
       out->emplace_back(key, &v);
     }
   }
 }
 
-void RenderArrayOfTables(const toml::array& a, std::ostream& os) {
+void render_array_of_tables(const toml::array& a, std::ostream& os) {
   std::vector<std::string> cols;
   std::vector<std::vector<std::pair<std::string, const toml::node*>>> rows;
   for (const auto& e : a) {
     rows.emplace_back();
-    FlattenCells(*e.as_table(), "", &rows.back());
+    flatten_cells(*e.as_table(), "", &rows.back());
     for (const auto& [key, v] : rows.back()) {
       if (std::find(cols.begin(), cols.end(), key) == cols.end()) {
         cols.push_back(key);
@@ -261,7 +261,7 @@ void RenderArrayOfTables(const toml::array& a, std::ostream& os) {
   }
   os << "<table><tr>";
   for (const auto& c : cols) {
-    os << "<th>" << Html(c) << "</th>";
+    os << "<th>" << html(c) << "</th>";
   }
   os << "</tr>\n";
   for (const auto& r : rows) {
@@ -269,26 +269,26 @@ void RenderArrayOfTables(const toml::array& a, std::ostream& os) {
     for (const auto& c : cols) {
       const auto it =
           std::find_if(r.begin(), r.end(), [&c](const auto& kv) { return kv.first == c; });
-      os << "<td>" << (it != r.end() ? CellText(*it->second) : "") << "</td>";
+      os << "<td>" << (it != r.end() ? cell_text(*it->second) : "") << "</td>";
     }
     os << "</tr>\n";
   }
   os << "</table>\n";
 }
 
-void RenderTable(const toml::table& t, const std::string& path, int level, std::ostream& os) {
+void render_table(const toml::table& t, const std::string& path, int level, std::ostream& os) {
   // Scalars and plain arrays first, as one key/value table.
   bool any = false;
   for (const auto& [k, v] : t) {
     const auto* arr = v.as_array();
-    if (v.is_table() || (arr && (arr->is_array_of_tables() || IsMatrix(*arr)))) {
+    if (v.is_table() || (arr && (arr->is_array_of_tables() || is_matrix(*arr)))) {
       continue;
     }
     if (!any) {
       os << "<table class=\"kv\">\n";
     }
     any = true;
-    os << "<tr><th>" << Html(k.str()) << "</th><td>" << CellText(v) << "</td></tr>\n";
+    os << "<tr><th>" << html(k.str()) << "</th><td>" << cell_text(v) << "</td></tr>\n";
   }
   if (any) {
     os << "</table>\n";
@@ -312,9 +312,9 @@ void RenderTable(const toml::table& t, const std::string& path, int level, std::
     const std::string sub = path.empty() ? std::string(k.str()) : path + "." + std::string(k.str());
     const auto* arr = v.as_array();
     if (arr && !arr->empty() && arr->is_array_of_tables()) {
-      os << "<h" << h << "><code>[[" << Html(sub) << "]]</code></h" << h << ">\n";
-      RenderArrayOfTables(*arr, os);
-    } else if (arr && IsMatrix(*arr)) {
+      os << "<h" << h << "><code>[[" << html(sub) << "]]</code></h" << h << ">\n";
+      render_array_of_tables(*arr, os);
+    } else if (arr && is_matrix(*arr)) {
       // Row and column labels: a string array of the same length in the same table.
       std::vector<std::string> labels;
       for (const auto& [k2, v2] : t) {
@@ -329,18 +329,18 @@ void RenderTable(const toml::table& t, const std::string& path, int level, std::
         }
         break;
       }
-      os << "<h" << h << "><code>" << Html(sub) << "</code></h" << h << ">\n";
-      RenderMatrix(*arr, labels, os);
+      os << "<h" << h << "><code>" << html(sub) << "</code></h" << h << ">\n";
+      render_matrix(*arr, labels, os);
     } else if (const auto* tab = v.as_table()) {
-      os << "<h" << h << "><code>[" << Html(sub) << "]</code></h" << h << ">\n";
-      RenderTable(*tab, sub, level + 1, os);
+      os << "<h" << h << "><code>[" << html(sub) << "]</code></h" << h << ">\n";
+      render_table(*tab, sub, level + 1, os);
     }
   }
 }
 
 // ---- the page ------------------------------------------------------------------------------
 
-const char* kCss = R"(
+constexpr const char* kCss = R"(
 body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; margin: 0 auto; max-width: 1100px;
        padding: 1em 2em; color: #222; line-height: 1.4; }
 h1 { border-bottom: 2px solid #1f77b4; padding-bottom: .2em; }
@@ -364,17 +364,17 @@ figcaption { font-size: 90%; color: #444; }
 nav a { margin-right: 1em; }
 )";
 
-std::string NumCell(double v, int digits = 4) {
-  return "<td class=\"num\">" + (std::isfinite(v) ? Fmt(v, digits) : std::string("–")) + "</td>";
+std::string num_cell(double v, int digits = 4) {
+  return "<td class=\"num\">" + (std::isfinite(v) ? fmt(v, digits) : std::string("–")) + "</td>";
 }
 
-const std::vector<double>* Col(const TestRecord& t, const std::string& name) {
+const std::vector<double>* col(const TestRecord& t, const std::string& name) {
   return t.series.has(name) ? &t.series.at(name).values : nullptr;
 }
 
 // Largest finite value of a column over rows where `keep(k)` holds; NaN when none.
 template <typename Keep>
-double MaxOf(const std::vector<double>* c, Keep keep) {
+double max_of(const std::vector<double>* c, Keep keep) {
   double m = kNaN;
   if (!c) {
     return m;
@@ -391,7 +391,7 @@ double MaxOf(const std::vector<double>* c, Keep keep) {
 // The thresholds of the diagnostics table: the options where given, else the records', else
 // those `demcal fit` applies to records without thresholds. States at or below the records'
 // min_p_star (options.min_p_star for records without one) are not checked.
-ThresholdsUsed EffectiveThresholds(const records::RunRecord& run, const ReportOptions& o) {
+ThresholdsUsed effective_thresholds(const records::RunRecord& run, const ReportOptions& o) {
   ThresholdsUsed th;
   const auto& q = run.quasi_static;
   const std::string none = "default (the records carry no thresholds)";
@@ -419,7 +419,7 @@ ThresholdsUsed EffectiveThresholds(const records::RunRecord& run, const ReportOp
 }
 
 // A number of a TOML table, NaN when absent or not a number.
-double NumberAt(const toml::table* t, std::string_view key) {
+double number_at(const toml::table* t, std::string_view key) {
   if (t == nullptr) {
     return kNaN;
   }
@@ -436,14 +436,14 @@ double NumberAt(const toml::table* t, std::string_view key) {
   return kNaN;
 }
 
-std::string StringAt(const toml::table& t, std::string_view key) {
+std::string string_at(const toml::table& t, std::string_view key) {
   const toml::node* n = t.get(key);
   return n && n->is_string() ? std::string(n->as_string()->get()) : std::string();
 }
 
 // The fit's quality table of the parameter file ([[calibration.quality]]); rows that are not
 // tables are skipped.
-std::vector<QualityRow> ReadQuality(const toml::table& extra) {
+std::vector<QualityRow> read_quality(const toml::table& extra) {
   std::vector<QualityRow> rows;
   const toml::array* a = extra.at_path("calibration.quality").as_array();
   if (a == nullptr) {
@@ -455,16 +455,16 @@ std::vector<QualityRow> ReadQuality(const toml::table& extra) {
       continue;
     }
     QualityRow r;
-    r.block = StringAt(*t, "block");
-    r.mode = StringAt(*t, "mode");
-    r.quantity = StringAt(*t, "quantity");
-    r.role = StringAt(*t, "role");
-    const double points = NumberAt(t, "points");
+    r.block = string_at(*t, "block");
+    r.mode = string_at(*t, "mode");
+    r.quantity = string_at(*t, "quantity");
+    r.role = string_at(*t, "role");
+    const double points = number_at(t, "points");
     r.points =
         std::isfinite(points) && points >= 0.0 && points < 2e9 ? static_cast<int>(points) : 0;
-    r.rms = NumberAt(t, "rms");
-    r.max_relative_error = NumberAt(t, "max_relative_error");
-    r.r_squared = NumberAt(t, "r_squared");
+    r.rms = number_at(t, "rms");
+    r.max_relative_error = number_at(t, "max_relative_error");
+    r.r_squared = number_at(t, "r_squared");
     rows.push_back(std::move(r));
   }
   return rows;
@@ -472,10 +472,10 @@ std::vector<QualityRow> ReadQuality(const toml::table& extra) {
 
 // [calibration.isotropic.correlation]: a square number matrix with one string name per row, or
 // nothing (absent or of another shape: the report then propagates the standard errors alone).
-std::optional<detail::ParameterCorrelation> ReadCorrelation(const toml::table& extra) {
+std::optional<detail::ParameterCorrelation> read_correlation(const toml::table& extra) {
   const toml::array* names = extra.at_path("calibration.isotropic.correlation.names").as_array();
   const toml::array* m = extra.at_path("calibration.isotropic.correlation.matrix").as_array();
-  if (names == nullptr || m == nullptr || names->size() != m->size() || !IsMatrix(*m)) {
+  if (names == nullptr || m == nullptr || names->size() != m->size() || !is_matrix(*m)) {
     return std::nullopt;
   }
   detail::ParameterCorrelation c;
@@ -493,7 +493,7 @@ std::optional<detail::ParameterCorrelation> ReadCorrelation(const toml::table& e
     }
     std::vector<double>& out = c.matrix.emplace_back();
     for (const toml::node& v : r) {
-      out.push_back(NumberOf(v));
+      out.push_back(number_of(v));
     }
   }
   return c;
@@ -506,7 +506,7 @@ struct Spread {
   int n = 0;  // replicas counted
 };
 
-std::map<std::string, Spread> ReadReplicaSpread(const toml::table* extra) {
+std::map<std::string, Spread> read_replica_spread(const toml::table* extra) {
   std::map<std::string, Spread> out;
   if (extra == nullptr) {
     return out;
@@ -521,9 +521,9 @@ std::map<std::string, Spread> ReadReplicaSpread(const toml::table* extra) {
       continue;
     }
     Spread sp;
-    sp.mean = NumberAt(t, "mean");
-    sp.std_dev = NumberAt(t, "std_dev");
-    const double n = NumberAt(t, "n");
+    sp.mean = number_at(t, "mean");
+    sp.std_dev = number_at(t, "std_dev");
+    const double n = number_at(t, "n");
     const toml::array* values = t->get_as<toml::array>("values");
     sp.n = std::isfinite(n) && n >= 0.0 && n < 1e9 ? static_cast<int>(n)
            : values                                ? static_cast<int>(values->size())
@@ -533,11 +533,11 @@ std::map<std::string, Spread> ReadReplicaSpread(const toml::table* extra) {
   return out;
 }
 
-void RunSection(const records::RunRecord& run, const std::string& run_path,
-                const std::string& params_path, const ReportSummary& summary, std::ostream& os) {
+void run_section(const records::RunRecord& run, const std::string& run_path,
+                 const std::string& params_path, const ReportSummary& summary, std::ostream& os) {
   os << "<table class=\"kv\">\n";
   auto kv = [&os](const std::string& k, const std::string& v) {
-    os << "<tr><th>" << Html(k) << "</th><td>" << Html(v) << "</td></tr>\n";
+    os << "<tr><th>" << html(k) << "</th><td>" << html(v) << "</td></tr>\n";
   };
   kv("records file", run_path);
   if (!params_path.empty()) {
@@ -550,38 +550,38 @@ void RunSection(const records::RunRecord& run, const std::string& run_path,
   kv("tests", std::to_string(run.tests.size()) + " (" +
                   std::to_string(run.tests.size() - summary.skipped_tests.size()) + " complete)");
   kv("report written",
-     NowUtc() + " by gnuplot " + summary.gnuplot_version + " (" + summary.png_terminal + ")");
+     now_utc() + " by gnuplot " + summary.gnuplot_version + " (" + summary.png_terminal + ")");
   os << "</table>\n";
   if (run.checkpoint) {
     os << "<div class=\"warnbox\">The records hold a checkpoint of the interrupted test <b>"
-       << Html(run.checkpoint->name)
+       << html(run.checkpoint->name)
        << "</b>: the run is not finished (resume it with <code>demcal simulate --resume</code>)."
        << "</div>\n";
   }
   for (const auto& s : summary.skipped_tests) {
-    os << "<div class=\"warnbox\">Test <b>" << Html(s)
+    os << "<div class=\"warnbox\">Test <b>" << html(s)
        << "</b> is incomplete and is left out of the figures and tables.</div>\n";
   }
   for (const auto& w : summary.warnings) {
-    os << "<div class=\"warnbox\">" << Html(w) << "</div>\n";
+    os << "<div class=\"warnbox\">" << html(w) << "</div>\n";
   }
 }
 
 // "[lower, upper]" or "" without bounds (built with a stream: GCC 12 misreports the string
 // concatenation as an overlapping memcpy, -Wrestrict).
-std::string BoundsText(const dc::Parameter& p) {
+std::string bounds_text(const dc::Parameter& p) {
   if (!p.lower && !p.upper) {
     return "";
   }
   std::ostringstream os;
-  os << '[' << (p.lower ? Fmt(*p.lower, 4) : "-inf") << ", " << (p.upper ? Fmt(*p.upper, 4) : "inf")
+  os << '[' << (p.lower ? fmt(*p.lower, 4) : "-inf") << ", " << (p.upper ? fmt(*p.upper, 4) : "inf")
      << ']';
   return os.str();
 }
 
-void ParameterSection(const dc::ModelParameters& params, const toml::table* extra,
-                      std::ostream& os) {
-  const std::map<std::string, Spread> spread = ReadReplicaSpread(extra);
+void parameter_section(const dc::ModelParameters& params, const toml::table* extra,
+                       std::ostream& os) {
+  const std::map<std::string, Spread> spread = read_replica_spread(extra);
   const bool replicas = !spread.empty();
   os << "<p>Values of the parameter file with their standard errors (from calibration, where "
         "it gave them), next to the paper's values (Kumar et al.; docs/theory.md, \"Default "
@@ -598,24 +598,24 @@ void ParameterSection(const dc::ModelParameters& params, const toml::table* extr
      << "<th>rel. error</th><th>held</th><th>bounds</th><th>paper</th><th>value / paper - 1</th>"
         "<th>z</th></tr>\n";
   for (const auto& p : params.parameters()) {
-    const double paper = PaperValue(p.name);
+    const double paper = paper_value(p.name);
     const double se = p.std_error.value_or(kNaN);
-    os << "<tr><td><code>" << Html(p.name) << "</code></td><td>" << Html(Meaning(p.name)) << "</td>"
-       << NumCell(p.value, 6) << NumCell(se, 3);
+    os << "<tr><td><code>" << html(p.name) << "</code></td><td>" << html(meaning(p.name)) << "</td>"
+       << num_cell(p.value, 6) << num_cell(se, 3);
     if (replicas) {
       const auto it = spread.find(p.name);
       const Spread sp = it != spread.end() ? it->second : Spread{};
-      os << NumCell(sp.mean, 6) << NumCell(sp.std_dev, 3) << "<td class=\"num\">"
+      os << num_cell(sp.mean, 6) << num_cell(sp.std_dev, 3) << "<td class=\"num\">"
          << (it != spread.end() ? std::to_string(sp.n) : std::string("–")) << "</td>";
     }
     os << "<td class=\"num\">"
-       << (std::isfinite(se) && p.value != 0.0 ? Fmt(100.0 * se / std::abs(p.value), 3) + " %"
+       << (std::isfinite(se) && p.value != 0.0 ? fmt(100.0 * se / std::abs(p.value), 3) + " %"
                                                : std::string("–"))
-       << "</td><td>" << (p.fixed ? "fixed" : "") << "</td><td>" << BoundsText(p) << "</td>"
-       << NumCell(paper, 4) << "<td class=\"num\">"
-       << (std::isfinite(paper) ? Fmt(100.0 * (p.value / paper - 1.0), 3) + " %" : std::string("–"))
+       << "</td><td>" << (p.fixed ? "fixed" : "") << "</td><td>" << bounds_text(p) << "</td>"
+       << num_cell(paper, 4) << "<td class=\"num\">"
+       << (std::isfinite(paper) ? fmt(100.0 * (p.value / paper - 1.0), 3) + " %" : std::string("–"))
        << "</td>"
-       << NumCell(
+       << num_cell(
               std::isfinite(paper) && std::isfinite(se) && se > 0 ? (p.value - paper) / se : kNaN,
               3)
        << "</tr>\n";
@@ -623,20 +623,20 @@ void ParameterSection(const dc::ModelParameters& params, const toml::table* extr
   os << "</table>\n<p>Forms of the volume-fraction dependence (x = ν/ν<sub>c</sub> - 1): ";
   for (int q = 0; q < dc::kAnisotropyQuantityCount; ++q) {
     const auto quantity = static_cast<dc::AnisotropyQuantity>(q);
-    os << (q ? ", " : "") << "<code>" << dc::QuantityName(quantity) << "</code> "
-       << dc::FormName(params.form(quantity));
+    os << (q ? ", " : "") << "<code>" << dc::quantity_name(quantity) << "</code> "
+       << dc::form_name(params.form(quantity));
   }
   os << ".</p>\n";
   if (!params.metadata().empty()) {
     os << "<table class=\"kv\">\n";
     for (const auto& [k, v] : params.metadata()) {
-      os << "<tr><th>metadata." << Html(k) << "</th><td>" << Html(v) << "</td></tr>\n";
+      os << "<tr><th>metadata." << html(k) << "</th><td>" << html(v) << "</td></tr>\n";
     }
     os << "</table>\n";
   }
 }
 
-void AgreementSection(const ReportSummary& s, std::ostream& os) {
+void agreement_section(const ReportSummary& s, std::ostream& os) {
   if (s.quality.empty()) {
     os << "<p>The parameter file has no quality table (<code>[[calibration.quality]]</code>, "
           "written by <code>demcal fit</code>): no error figures of C*, φ<sub>r</sub> and p* "
@@ -652,10 +652,10 @@ void AgreementSection(const ReportSummary& s, std::ostream& os) {
     os << "<table><tr><th>block</th><th>mode</th><th>quantity</th><th>role</th><th>points</th>"
           "<th>rms</th><th>max_relative_error</th><th>R²</th></tr>\n";
     for (const auto& q : s.quality) {
-      os << "<tr><td>" << Html(q.block) << "</td><td>" << Html(q.mode) << "</td><td>"
-         << Html(q.quantity) << "</td><td>" << Html(q.role) << "</td><td class=\"num\">" << q.points
-         << "</td>" << NumCell(q.rms, 3) << NumCell(q.max_relative_error, 3)
-         << NumCell(q.r_squared, 4) << "</tr>\n";
+      os << "<tr><td>" << html(q.block) << "</td><td>" << html(q.mode) << "</td><td>"
+         << html(q.quantity) << "</td><td>" << html(q.role) << "</td><td class=\"num\">" << q.points
+         << "</td>" << num_cell(q.rms, 3) << num_cell(q.max_relative_error, 3)
+         << num_cell(q.r_squared, 4) << "</tr>\n";
     }
     os << "</table>\n";
   }
@@ -667,53 +667,53 @@ void AgreementSection(const ReportSummary& s, std::ostream& os) {
         "data.</p>\n";
   os << "<table><tr><th>path</th><th>quantity</th><th>points</th><th>RMS error</th></tr>\n";
   for (const auto& a : s.agreement) {
-    os << "<tr><td>" << Html(a.set) << "</td><td>" << Html(a.quantity) << "</td>"
-       << "<td class=\"num\">" << a.points << "</td>" << NumCell(a.rms_absolute, 3) << "</tr>\n";
+    os << "<tr><td>" << html(a.set) << "</td><td>" << html(a.quantity) << "</td>"
+       << "<td class=\"num\">" << a.points << "</td>" << num_cell(a.rms_absolute, 3) << "</tr>\n";
   }
   os << "</table>\n";
 }
 
-void FigureSection(const ReportSummary& s, std::ostream& os) {
+void figure_section(const ReportSummary& s, std::ostream& os) {
   for (const auto& f : s.figures) {
-    os << "<figure id=\"" << Html(f.id) << "\">\n<h3>" << Html(f.title) << "</h3>\n";
+    os << "<figure id=\"" << html(f.id) << "\">\n<h3>" << html(f.title) << "</h3>\n";
     const std::string& img = !f.png.empty() ? f.png : f.svg;
-    os << "<img src=\"" << Html(img) << "\" width=\"" << f.width << "\" alt=\"" << Html(f.title)
+    os << "<img src=\"" << html(img) << "\" width=\"" << f.width << "\" alt=\"" << html(f.title)
        << "\">\n";
-    os << "<figcaption>" << Html(f.caption) << "<div class=\"links\">";
+    os << "<figcaption>" << html(f.caption) << "<div class=\"links\">";
     if (!f.png.empty()) {
-      os << "<a href=\"" << Html(f.png) << "\">PNG</a>";
+      os << "<a href=\"" << html(f.png) << "\">PNG</a>";
     }
     if (!f.svg.empty()) {
-      os << "<a href=\"" << Html(f.svg) << "\">SVG</a>";
+      os << "<a href=\"" << html(f.svg) << "\">SVG</a>";
     }
     for (const auto& c : f.csv) {
-      os << "<a href=\"" << Html(c) << "\">" << Html(c) << "</a>";
+      os << "<a href=\"" << html(c) << "\">" << html(c) << "</a>";
     }
-    os << "<a href=\"" << Html(f.script) << "\">" << Html(f.script) << "</a></div></figcaption>\n"
+    os << "<a href=\"" << html(f.script) << "\">" << html(f.script) << "</a></div></figcaption>\n"
        << "</figure>\n";
   }
   for (const auto& sk : s.skipped_figures) {
-    os << "<div class=\"note\">Not drawn: " << Html(sk) << ".</div>\n";
+    os << "<div class=\"note\">Not drawn: " << html(sk) << ".</div>\n";
   }
 }
 
-void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const ThresholdsUsed& th,
-                        const toml::table* extra, std::ostream& os) {
+void diagnostics_section(const std::vector<const TestRecord*>& tests, const ThresholdsUsed& th,
+                         const toml::table* extra, std::ostream& os) {
   const double p_floor = th.min_p_star;
   os << "<p>Per test: the largest inertial number I = rate 2⟨r⟩ √(ρ/P) and kinetic-to-elastic "
         "energy ratio along the test (jammed states only, p* &gt; "
-     << Fmt(p_floor, 3) << "), against the thresholds I &le; " << Fmt(th.max_inertial_number, 3)
-     << " (" << Html(th.max_inertial_number_source) << ") and E<sub>kin</sub>/E<sub>el</sub> &le; "
-     << Fmt(th.max_kinetic_ratio, 3) << " (" << Html(th.max_kinetic_ratio_source)
+     << fmt(p_floor, 3) << "), against the thresholds I &le; " << fmt(th.max_inertial_number, 3)
+     << " (" << html(th.max_inertial_number_source) << ") and E<sub>kin</sub>/E<sub>el</sub> &le; "
+     << fmt(th.max_kinetic_ratio, 3) << " (" << html(th.max_kinetic_ratio_source)
      << "; cells above them in red)";
   // The fit's own filter, where the parameter file gives one that differs.
   const toml::table* sel = extra ? extra->at_path("calibration.selection").as_table() : nullptr;
-  const double fit_i = NumberAt(sel, "max_inertial_number");
-  const double fit_k = NumberAt(sel, "max_kinetic_ratio");
+  const double fit_i = number_at(sel, "max_inertial_number");
+  const double fit_k = number_at(sel, "max_kinetic_ratio");
   if ((std::isfinite(fit_i) && fit_i != th.max_inertial_number) ||
       (std::isfinite(fit_k) && fit_k != th.max_kinetic_ratio)) {
-    os << "; the fit dropped states above I = " << Fmt(fit_i, 3)
-       << " and E<sub>kin</sub>/E<sub>el</sub> = " << Fmt(fit_k, 3)
+    os << "; the fit dropped states above I = " << fmt(fit_i, 3)
+       << " and E<sub>kin</sub>/E<sub>el</sub> = " << fmt(fit_k, 3)
        << " (the parameter file's <code>calibration.selection</code>)";
   }
   os << ". Rows of tests with quasi-static warnings are highlighted; the warnings follow the "
@@ -722,13 +722,13 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
         "→ last</th><th>p* last</th><th>max I</th><th>max E<sub>kin</sub>/E<sub>el</sub></th>"
         "<th>steps</th><th>wall time (s)</th><th>particle-steps/s</th><th>warnings</th></tr>\n";
   for (const TestRecord* t : tests) {
-    const auto* nu = Col(*t, "nu");
-    const auto* ps = Col(*t, "p_star");
+    const auto* nu = col(*t, "nu");
+    const auto* ps = col(*t, "p_star");
     auto jammed = [ps, p_floor](std::size_t k) {
       return ps && k < ps->size() && (*ps)[k] > p_floor;
     };
-    const double max_i = MaxOf(Col(*t, "inertial_number"), jammed);
-    const double max_k = MaxOf(Col(*t, "kinetic_ratio"), jammed);
+    const double max_i = max_of(col(*t, "inertial_number"), jammed);
+    const double max_k = max_of(col(*t, "kinetic_ratio"), jammed);
     std::string warnings;
     if (const auto it = t->strings.find("warnings"); it != t->strings.end()) {
       warnings = it->second;
@@ -739,20 +739,20 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
       const auto it = t->numbers.find(key);
       return it == t->numbers.end() ? kNaN : it->second;
     };
-    os << "<tr" << (count ? " class=\"warn\"" : "") << "><td><a href=\"#test-" << Html(t->name)
-       << "\">" << Html(t->name) << "</a></td><td>" << Html(t->mode) << "</td><td>"
-       << Html(t->start_state.empty() ? "(gas)" : t->start_state) << "</td><td class=\"num\">"
+    os << "<tr" << (count ? " class=\"warn\"" : "") << "><td><a href=\"#test-" << html(t->name)
+       << "\">" << html(t->name) << "</a></td><td>" << html(t->mode) << "</td><td>"
+       << html(t->start_state.empty() ? "(gas)" : t->start_state) << "</td><td class=\"num\">"
        << t->series.rows() << "</td><td class=\"num\">"
-       << (nu && !nu->empty() ? Fmt(nu->front(), 4) + " → " + Fmt(nu->back(), 4) : std::string("–"))
-       << "</td>" << NumCell(ps && !ps->empty() ? ps->back() : kNaN, 3);
+       << (nu && !nu->empty() ? fmt(nu->front(), 4) + " → " + fmt(nu->back(), 4) : std::string("–"))
+       << "</td>" << num_cell(ps && !ps->empty() ? ps->back() : kNaN, 3);
     os << (th.max_inertial_number > 0.0 && max_i > th.max_inertial_number
-               ? "<td class=\"num bad\">" + Fmt(max_i, 3) + "</td>"
-               : NumCell(max_i, 3));
+               ? "<td class=\"num bad\">" + fmt(max_i, 3) + "</td>"
+               : num_cell(max_i, 3));
     os << (th.max_kinetic_ratio > 0.0 && max_k > th.max_kinetic_ratio
-               ? "<td class=\"num bad\">" + Fmt(max_k, 3) + "</td>"
-               : NumCell(max_k, 3));
-    os << NumCell(num("steps"), 8) << NumCell(num("wall_time_s"), 4)
-       << NumCell(num("particle_steps_per_s"), 3) << "<td class=\"num\">" << count
+               ? "<td class=\"num bad\">" + fmt(max_k, 3) + "</td>"
+               : num_cell(max_k, 3));
+    os << num_cell(num("steps"), 8) << num_cell(num("wall_time_s"), 4)
+       << num_cell(num("particle_steps_per_s"), 3) << "<td class=\"num\">" << count
        << "</td></tr>\n";
   }
   os << "</table>\n";
@@ -761,12 +761,12 @@ void DiagnosticsSection(const std::vector<const TestRecord*>& tests, const Thres
     if (it == t->strings.end() || it->second.empty()) {
       continue;
     }
-    os << "<div class=\"warnbox\" id=\"test-" << Html(t->name) << "\"><b>" << Html(t->name)
-       << "</b>: quasi-static warnings<pre>" << Html(it->second) << "</pre></div>\n";
+    os << "<div class=\"warnbox\" id=\"test-" << html(t->name) << "\"><b>" << html(t->name)
+       << "</b>: quasi-static warnings<pre>" << html(it->second) << "</pre></div>\n";
   }
 }
 
-void GroupsSection(const std::vector<const TestRecord*>& tests, std::ostream& os) {
+void groups_section(const std::vector<const TestRecord*>& tests, std::ostream& os) {
   std::vector<std::string> keys;
   for (const TestRecord* t : tests) {
     for (const auto& [k, v] : t->numbers) {
@@ -786,58 +786,58 @@ void GroupsSection(const std::vector<const TestRecord*>& tests, std::ostream& os
         "of the contact duration, and the inertial number at the end of the test.</p>\n";
   os << "<table><tr><th>group</th>";
   for (const TestRecord* t : tests) {
-    os << "<th>" << Html(t->name) << "</th>";
+    os << "<th>" << html(t->name) << "</th>";
   }
   os << "</tr>\n";
   for (const auto& k : keys) {
-    os << "<tr><th>" << Html(k.substr(7)) << "</th>";
+    os << "<tr><th>" << html(k.substr(7)) << "</th>";
     for (const TestRecord* t : tests) {
       const auto it = t->numbers.find(k);
-      os << NumCell(it == t->numbers.end() ? kNaN : it->second, 4);
+      os << num_cell(it == t->numbers.end() ? kNaN : it->second, 4);
     }
     os << "</tr>\n";
   }
   os << "</table>\n";
 }
 
-std::string Page(const records::RunRecord& run, const std::string& run_path,
+std::string page(const records::RunRecord& run, const std::string& run_path,
                  const std::string& params_path, const dc::ModelParameters& params,
                  const toml::table* extra, const std::vector<const TestRecord*>& tests,
                  const ReportSummary& summary) {
   std::ostringstream os;
   os << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-     << "<title>demcal report: " << Html(fs::path(run_path).filename().string())
+     << "<title>demcal report: " << html(fs::path(run_path).filename().string())
      << "</title>\n<style>" << kCss << "</style>\n</head>\n<body>\n"
-     << "<h1>demcal report: " << Html(fs::path(run_path).filename().string()) << "</h1>\n"
+     << "<h1>demcal report: " << html(fs::path(run_path).filename().string()) << "</h1>\n"
      << "<nav><a href=\"#run\">run</a><a href=\"#parameters\">parameters</a>"
      << "<a href=\"#figures\">figures</a><a href=\"#agreement\">model against DEM</a>"
      << (extra ? "<a href=\"#calibration\">calibration</a>" : "")
      << "<a href=\"#diagnostics\">quasi-static diagnostics</a>"
      << "<a href=\"#groups\">dimensionless groups</a><a href=\"#config\">config</a></nav>\n";
   os << "<h2 id=\"run\">Run</h2>\n";
-  RunSection(run, run_path, params_path, summary, os);
+  run_section(run, run_path, params_path, summary, os);
   os << "<h2 id=\"parameters\">Parameters</h2>\n";
-  ParameterSection(params, extra, os);
+  parameter_section(params, extra, os);
   os << "<h2 id=\"figures\">Figures</h2>\n";
-  FigureSection(summary, os);
+  figure_section(summary, os);
   os << "<h2 id=\"agreement\">Model against DEM</h2>\n";
-  AgreementSection(summary, os);
+  agreement_section(summary, os);
   if (extra) {
     os << "<h2 id=\"calibration\">Calibration</h2>\n<p>The tables of the parameter file beyond "
           "the model's own, as written by the calibration (quality per block and mode, "
           "cross-validation, correlations, provenance, ...).</p>\n";
-    RenderTable(*extra, "", 3, os);
+    render_table(*extra, "", 3, os);
   }
   os << "<h2 id=\"diagnostics\">Quasi-static diagnostics</h2>\n";
-  DiagnosticsSection(tests, summary.thresholds, extra, os);
+  diagnostics_section(tests, summary.thresholds, extra, os);
   os << "<h2 id=\"groups\">Dimensionless groups</h2>\n";
-  GroupsSection(tests, os);
-  os << "<h2 id=\"config\">Config of the run</h2>\n<pre class=\"config\">" << Html(run.config_text)
+  groups_section(tests, os);
+  os << "<h2 id=\"config\">Config of the run</h2>\n<pre class=\"config\">" << html(run.config_text)
      << "</pre>\n";
   if (!run.parameters.empty()) {
     os << "<h3>Material and particle parameters (records)</h3>\n<table class=\"kv\">\n";
     for (const auto& [k, v] : run.parameters) {
-      os << "<tr><th>" << Html(k) << "</th>" << NumCell(v, 6) << "</tr>\n";
+      os << "<tr><th>" << html(k) << "</th>" << num_cell(v, 6) << "</tr>\n";
     }
     os << "</table>\n";
   }
@@ -850,7 +850,7 @@ std::string Page(const records::RunRecord& run, const std::string& run_path,
 // Record names reach file names, CSV cells and the page (and, before this check existed,
 // gnuplot scripts): the records reader refuses invalid ones, and so does the report, which may be
 // given a RunRecord built in memory. Throws ReportError naming the test.
-void CheckRecordNames(const records::RunRecord& run) {
+void check_record_names(const records::RunRecord& run) {
   const std::string rule = " (names are 1 to " + std::to_string(records::kMaxNameLength) +
                            " characters from A-Z a-z 0-9 _ . + -, the first a letter, a digit "
                            "or _); no report is written";
@@ -885,7 +885,7 @@ void CheckRecordNames(const records::RunRecord& run) {
 // What is wrong with a figure file gnuplot was to write: "" when it is complete (a PNG ends with
 // its IEND chunk, an SVG with its closing tag), else "no FILE" or "an incomplete FILE (N bytes)",
 // as a full disk leaves it.
-std::string FigureFileProblem(const fs::path& dir, const std::string& file) {
+std::string figure_file_problem(const fs::path& dir, const std::string& file) {
   std::error_code ec;
   const auto size = fs::file_size(dir / file, ec);
   if (ec || size == 0 || !fs::is_regular_file(dir / file, ec)) {
@@ -908,10 +908,10 @@ std::string FigureFileProblem(const fs::path& dir, const std::string& file) {
 
 // Why gnuplot, which exited with status 0, left `problem` ("no FILE"): the folder cannot be
 // written (the system's reason and the free space), and what gnuplot printed.
-std::string NoOutputMessage(const fs::path& dir, const std::string& problem,
-                            const std::string& script, const std::string& gnuplot_output) {
-  std::string why = detail::WhyNotWritable(dir);
-  const std::string said = detail::OutputTail(gnuplot_output, 600);
+std::string no_output_message(const fs::path& dir, const std::string& problem,
+                              const std::string& script, const std::string& gnuplot_output) {
+  std::string why = detail::why_not_writable(dir);
+  const std::string said = detail::output_tail(gnuplot_output, 600);
   if (!said.empty()) {
     why += (why.empty() ? "" : "; ") + std::string("gnuplot printed: ") + said;
   }
@@ -924,14 +924,14 @@ std::string NoOutputMessage(const fs::path& dir, const std::string& problem,
 // Writes the figures' data and scripts into `dir` and renders them there, up to options.jobs
 // gnuplot processes at once; adds the figures to summary->figures. `shown` is the report folder
 // as the caller named it, for messages. Throws the first failing figure's ReportError.
-void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnuplot& gp,
-                  const detail::FigureSet& figs, const ReportOptions& options,
-                  ReportSummary* summary) {
+void write_outputs(const fs::path& dir, const fs::path& shown, const detail::Gnuplot& gp,
+                   const detail::FigureSet& figs, const ReportOptions& options,
+                   ReportSummary* summary) {
   for (const auto& f : figs.figures) {
     for (const auto& [name, content] : f.csv) {
-      detail::WriteFile(dir, name, content);
+      detail::write_file(dir, name, content);
     }
-    detail::WriteFile(dir, f.info.script, f.script);
+    detail::write_file(dir, f.info.script, f.script);
   }
   std::string formats;
   if (options.png) {
@@ -954,14 +954,14 @@ void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnup
     try {
       const FigureInfo& info = j.fig->info;
       const std::string script = (shown / info.script).string();
-      const std::string output = detail::RunGnuplotScript(gp, dir, info.script, settings, script);
+      const std::string output = detail::run_gnuplot_script(gp, dir, info.script, settings, script);
       for (const std::string* file : {&info.png, &info.svg}) {
         if (file->empty()) {
           continue;
         }
-        const std::string problem = FigureFileProblem(dir, *file);
+        const std::string problem = figure_file_problem(dir, *file);
         if (!problem.empty()) {
-          throw ReportError(NoOutputMessage(dir, problem, script, output));
+          throw ReportError(no_output_message(dir, problem, script, output));
         }
       }
     } catch (...) {
@@ -998,7 +998,7 @@ void WriteOutputs(const fs::path& dir, const fs::path& shown, const detail::Gnup
 
 }  // namespace
 
-bool ReportOptions::IsValid(std::string* error) const {
+bool ReportOptions::is_valid(std::string* error) const {
   auto fail = [error](const std::string& what) {
     if (error) {
       *error = what;
@@ -1038,7 +1038,7 @@ bool ReportOptions::IsValid(std::string* error) const {
   return true;
 }
 
-int ReportOptions::EffectiveFontSize() const {
+int ReportOptions::effective_font_size() const {
   if (font_size > 0) {
     return font_size;
   }
@@ -1046,7 +1046,7 @@ int ReportOptions::EffectiveFontSize() const {
   return std::clamp(static_cast<int>(std::lround(13.0 * scale)), 7, 48);
 }
 
-std::string ReportSummary::FullReport() const {
+std::string ReportSummary::full_report() const {
   std::ostringstream os;
   os << "report: " << index_html << " (" << figures.size() << " figures, gnuplot "
      << gnuplot_version << ")\n";
@@ -1078,13 +1078,13 @@ std::string ReportSummary::FullReport() const {
       continue;
     }
     os << "    " << q.block << " " << q.mode << " " << q.quantity << " " << q.role << ": "
-       << q.points << ", " << Fmt(q.rms, 6) << ", " << Fmt(q.max_relative_error, 6) << ", "
-       << Fmt(q.r_squared, 6) << "\n";
+       << q.points << ", " << fmt(q.rms, 6) << ", " << fmt(q.max_relative_error, 6) << ", "
+       << fmt(q.r_squared, 6) << "\n";
   }
   return os.str();
 }
 
-double PaperValue(std::string_view name) {
+double paper_value(std::string_view name) {
   if (name == "C0") {
     return 6.0;
   }
@@ -1106,44 +1106,44 @@ double PaperValue(std::string_view name) {
   return kNaN;
 }
 
-dc::ModelParameters ParseParameterText(std::string_view text, std::string_view source) {
+dc::ModelParameters parse_parameter_text(std::string_view text, std::string_view source) {
   toml::table doc;
   try {
     common::check_toml_text(text, source);
     doc = toml::parse(text, source);
-  } catch (const std::exception&) {                      // a TOML limit or a syntax error
-    return dc::ModelParameters::FromToml(text, source);  // its message: line, column, what
+  } catch (const std::exception&) {                       // a TOML limit or a syntax error
+    return dc::ModelParameters::from_toml(text, source);  // its message: line, column, what
   }
   bool extra = false;
   for (const auto& [k, v] : doc) {
-    extra = extra || !IsModelKey(k.str());
+    extra = extra || !is_model_key(k.str());
   }
   if (!extra) {
-    return dc::ModelParameters::FromToml(text, source);
+    return dc::ModelParameters::from_toml(text, source);
   }
   toml::table model;
   for (const auto& [k, v] : doc) {
-    if (IsModelKey(k.str())) {
+    if (is_model_key(k.str())) {
       model.insert(k, v);
     }
   }
   std::ostringstream os;
   os << model;
-  return dc::ModelParameters::FromToml(os.str(), source);
+  return dc::ModelParameters::from_toml(os.str(), source);
 }
 
 ReportSummary write_report(const records::RunRecord& run, const std::string& run_path,
                            const dc::ModelParameters& params, const std::string& params_toml_text,
                            const ReportOptions& options, const std::string& params_path) {
   std::string error;
-  if (!options.IsValid(&error)) {
+  if (!options.is_valid(&error)) {
     throw std::invalid_argument("report options: " + error);
   }
   // Nothing is written before the inputs, the output folder and gnuplot are known to be usable.
-  CheckRecordNames(run);
+  check_record_names(run);
   detail::StagedFolder folder(options.output_dir);
   const fs::path shown = options.output_dir;  // as the caller wrote it, for messages
-  const detail::Gnuplot gp = detail::ProbeGnuplot(options.gnuplot, "/", options.png, options.svg);
+  const detail::Gnuplot gp = detail::probe_gnuplot(options.gnuplot, "/", options.png, options.svg);
 
   // Extra tables of the parameter file.
   toml::table extra;
@@ -1154,7 +1154,7 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
       common::check_toml_text(params_toml_text, source);
       const toml::table doc = toml::parse(params_toml_text, source);
       for (const auto& [k, v] : doc) {
-        if (!IsModelKey(k.str())) {
+        if (!is_model_key(k.str())) {
           extra.insert(k, v);
           has_extra = true;
         }
@@ -1184,10 +1184,10 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
       summary.skipped_tests.push_back(t.name);
     }
   }
-  summary.warnings = detail::SelectTests(&ctx);
-  summary.thresholds = EffectiveThresholds(run, options);
+  summary.warnings = detail::select_tests(&ctx);
+  summary.thresholds = effective_thresholds(run, options);
   if (has_extra) {
-    summary.quality = ReadQuality(extra);
+    summary.quality = read_quality(extra);
   }
   if (const auto fitted =
           extra.at_path("calibration.provenance.records_sha256").value<std::string>();
@@ -1198,21 +1198,21 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
         " here): its quality figures and replica spread are of those records");
   }
   const std::optional<detail::ParameterCorrelation> correlation =
-      has_extra ? ReadCorrelation(extra) : std::nullopt;
+      has_extra ? read_correlation(extra) : std::nullopt;
   if (correlation) {
     ctx.correlation = &*correlation;
   }
-  const detail::FigureSet figs = detail::BuildFigures(ctx);
+  const detail::FigureSet figs = detail::build_figures(ctx);
   summary.skipped_figures = figs.skipped;
   summary.agreement = figs.agreement;
 
   try {
-    folder.Begin();
-    WriteOutputs(folder.staging(), shown, gp, figs, options, &summary);
+    folder.begin();
+    write_outputs(folder.staging(), shown, gp, figs, options, &summary);
     const std::string html =
-        Page(run, run_path, params_path, params, has_extra ? &extra : nullptr, complete, summary);
-    detail::WriteFile(folder.staging(), "index.html", html);
-    const std::string note = folder.Commit();
+        page(run, run_path, params_path, params, has_extra ? &extra : nullptr, complete, summary);
+    detail::write_file(folder.staging(), "index.html", html);
+    const std::string note = folder.commit();
     if (!note.empty()) {
       summary.warnings.push_back(note);
     }

@@ -21,7 +21,7 @@ namespace demcal::report::detail {
 namespace {
 
 // Writes all of `content` to `fd`; errno of the first failed write, or 0.
-int WriteAll(int fd, std::string_view content) {
+int write_all(int fd, std::string_view content) {
   const char* p = content.data();
   std::size_t left = content.size();
   while (left > 0) {
@@ -38,7 +38,7 @@ int WriteAll(int fd, std::string_view content) {
   return 0;
 }
 
-std::string Bytes(unsigned long long n) {
+std::string bytes(unsigned long long n) {
   if (n < 1000) {
     return std::to_string(n) + " bytes";
   }
@@ -49,12 +49,12 @@ std::string Bytes(unsigned long long n) {
     v /= 1000.0;
     ++u;
   }
-  return Fmt(v, 3) + " " + unit[u];
+  return fmt(v, 3) + " " + unit[u];
 }
 
 }  // namespace
 
-std::string Num(double v) {
+std::string num(double v) {
   if (std::isnan(v)) {
     return "nan";
   }
@@ -66,14 +66,14 @@ std::string Num(double v) {
   return std::string(buf.data(), res.ptr);
 }
 
-std::string ScriptNum(double v) {
+std::string script_num(double v) {
   if (!std::isfinite(v)) {
-    throw std::logic_error("a non-finite number (" + Num(v) + ") for a gnuplot script");
+    throw std::logic_error("a non-finite number (" + num(v) + ") for a gnuplot script");
   }
-  return Num(v);
+  return num(v);
 }
 
-std::string Quote(std::string_view s) {
+std::string quote(std::string_view s) {
   for (const char c : s) {
     const auto u = static_cast<unsigned char>(c);
     const bool safe = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
@@ -92,7 +92,7 @@ std::string Quote(std::string_view s) {
   return out;
 }
 
-std::string Fmt(double v, int digits) {
+std::string fmt(double v, int digits) {
   if (std::isnan(v)) {
     return "nan";
   }
@@ -101,7 +101,7 @@ std::string Fmt(double v, int digits) {
   return buf.data();
 }
 
-std::string Html(std::string_view text) {
+std::string html(std::string_view text) {
   std::string out;
   out.reserve(text.size());
   for (const char c : text) {
@@ -131,14 +131,14 @@ std::string Html(std::string_view text) {
 Csv::Csv(std::string file, std::vector<std::string> header)
     : file_(std::move(file)), header_(std::move(header)) {}
 
-Csv& Csv::Row(std::string_view test) {
+Csv& Csv::row(std::string_view test) {
   rows_.emplace_back();
   rows_.back().reserve(header_.size());
   row_test_ = test;
   return *this;
 }
 
-Csv& Csv::Cell(std::string_view text) {
+Csv& Csv::cell(std::string_view text) {
   if (rows_.empty()) {
     throw std::logic_error("Csv::Cell before Row");
   }
@@ -155,15 +155,15 @@ Csv& Csv::Cell(std::string_view text) {
   return *this;
 }
 
-Csv& Csv::Cell(double v) {
-  return Cell(std::string_view(Num(v)));
+Csv& Csv::cell(double v) {
+  return cell(std::string_view(num(v)));
 }
 
-Csv& Csv::Cell(long long v) {
-  return Cell(std::string_view(std::to_string(v)));
+Csv& Csv::cell(long long v) {
+  return cell(std::string_view(std::to_string(v)));
 }
 
-std::string Csv::Text() const {
+std::string Csv::text() const {
   std::string out;
   auto line = [&out](const std::vector<std::string>& cells) {
     for (std::size_t i = 0; i < cells.size(); ++i) {
@@ -185,14 +185,14 @@ std::string Csv::Text() const {
   return out;
 }
 
-void WriteFile(const std::filesystem::path& dir, const std::string& name,
-               std::string_view content) {
+void write_file(const std::filesystem::path& dir, const std::string& name,
+                std::string_view content) {
   const std::filesystem::path path = dir / name;
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) {
     throw ReportError("cannot write " + path.string() + ": " + std::strerror(errno));
   }
-  int err = WriteAll(fd, content);
+  int err = write_all(fd, content);
   if (::close(fd) != 0 && err == 0) {
     err = errno;
   }
@@ -202,11 +202,11 @@ void WriteFile(const std::filesystem::path& dir, const std::string& name,
   }
 }
 
-std::string WhyNotWritable(const std::filesystem::path& dir) {
+std::string why_not_writable(const std::filesystem::path& dir) {
   std::string free_space;
   struct statvfs fs {};
   if (::statvfs(dir.c_str(), &fs) == 0) {
-    free_space = Bytes(static_cast<unsigned long long>(fs.f_bavail) * fs.f_frsize) + " free";
+    free_space = bytes(static_cast<unsigned long long>(fs.f_bavail) * fs.f_frsize) + " free";
   }
   // A probe of 64 kB, synced: a full disk fails the write or, on some file systems, the sync.
   const std::filesystem::path probe = dir / ".write-probe";
@@ -214,7 +214,7 @@ std::string WhyNotWritable(const std::filesystem::path& dir) {
   int err = fd < 0 ? errno : 0;
   if (fd >= 0) {
     const std::string block(std::size_t{64} * 1024, '\0');
-    err = WriteAll(fd, block);
+    err = write_all(fd, block);
     if (err == 0 && ::fsync(fd) != 0) {
       err = errno;
     }

@@ -19,7 +19,7 @@ namespace {
 constexpr double kNuCompression = 0.657;
 constexpr double kNuDecompression = 0.664;
 
-synthetic::Truth TruthWith(double nu_c) {
+synthetic::Truth truth_with(double nu_c) {
   synthetic::Truth t;
   t.iso.gamma_p = 0.08;
   t.iso.nu_c = nu_c;
@@ -29,30 +29,30 @@ synthetic::Truth TruthWith(double nu_c) {
 // ISO: compression 0.673 -> 0.82 from a state of the compression branch, decompression
 // 0.82 -> 0.64 on the other branch (rows below its nu_c are unjammed); then D2 at two volume
 // fractions of the decompression branch. Relative noise `rel` on C*, phi_r and p*.
-demcal::records::RunRecord BranchRun(double rel, unsigned seed) {
-  const synthetic::Truth comp = TruthWith(kNuCompression);
-  const synthetic::Truth dec = TruthWith(kNuDecompression);
+demcal::records::RunRecord branch_run(double rel, unsigned seed) {
+  const synthetic::Truth comp = truth_with(kNuCompression);
+  const synthetic::Truth dec = truth_with(kNuDecompression);
   synthetic::Generator g(rel, 1e-4, seed);
   demcal::records::RunRecord run;
   run.seed = 3;
-  auto iso = synthetic::MakeTest("iso", "iso");
+  auto iso = synthetic::make_test("iso", "iso");
   const int rows = 60;
   for (int i = 0; i < rows; ++i) {
     const double nu = 0.673 + (0.82 - 0.673) * i / (rows - 1);
-    iso.series.append_row(g.StateRow(comp, 0, nu, 0.0, 0.0, 0.0, 1.0));
+    iso.series.append_row(g.state_row(comp, 0, nu, 0.0, 0.0, 0.0, 1.0));
   }
   for (int i = 1; i < rows; ++i) {
     const double nu = 0.82 + (0.64 - 0.82) * i / (rows - 1);
-    iso.series.append_row(g.StateRow(dec, 1, nu, 0.0, 0.0, 0.0, 1.0));
+    iso.series.append_row(g.state_row(dec, 1, nu, 0.0, 0.0, 0.0, 1.0));
   }
   run.tests.push_back(iso);
   for (const double nu : {0.70, 0.76}) {
-    run.tests.push_back(g.Shear(dec, "d2", nu, 0.2, 10));
+    run.tests.push_back(g.shear(dec, "d2", nu, 0.2, 10));
   }
   return run;
 }
 
-dcal::CalibrationOptions IsoOnly() {
+dcal::CalibrationOptions iso_only() {
   dcal::CalibrationOptions o;
   o.selection.modes = {"iso"};
   o.anisotropy.enabled = false;
@@ -63,8 +63,8 @@ dcal::CalibrationOptions IsoOnly() {
 
 TEST(JammingBranches, SelectionNamesTheBranchOfEveryState) {
   const int rows_of_compression = 60;
-  const auto run = BranchRun(1e-3, 1);
-  const dcal::SelectedData d = dcal::SelectData(run, IsoOnly().selection);
+  const auto run = branch_run(1e-3, 1);
+  const dcal::SelectedData d = dcal::select_data(run, iso_only().selection);
   int comp = 0, dec = 0, shear = 0;
   for (const auto& s : d.states) {
     if (s.test == "iso") {
@@ -85,14 +85,14 @@ TEST(JammingBranches, SelectionNamesTheBranchOfEveryState) {
 
 TEST(JammingBranches, JointFitGivesBackEachBranchAndTheSharedLaws) {
   for (const double rel : {3e-3, 3e-4}) {
-    const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(rel, 5), IsoOnly());
+    const dcal::CalibrationResult r = dcal::calibrate(branch_run(rel, 5), iso_only());
     ASSERT_TRUE(r.report.isotropic.converged) << r.report.isotropic.report;
     const dc::ModelParameters& p = r.parameters;
-    const auto branches = p.BranchNuC();
+    const auto branches = p.branch_nu_c();
     ASSERT_EQ(branches.size(), 2U);
     EXPECT_EQ(branches[0]->name, "nu_c.compression");
     EXPECT_EQ(branches[1]->name, "nu_c.decompression");
-    const synthetic::Truth t = TruthWith(kNuCompression);
+    const synthetic::Truth t = truth_with(kNuCompression);
     const std::pair<const char*, double> truth[] = {{"nu_c.compression", kNuCompression},
                                                     {"nu_c.decompression", kNuDecompression},
                                                     {"C1", t.iso.C1},
@@ -122,10 +122,10 @@ TEST(JammingBranches, JointFitGivesBackEachBranchAndTheSharedLaws) {
 }
 
 TEST(JammingBranches, OneBranchSelectedIsOneNuC) {
-  dcal::CalibrationOptions o = IsoOnly();
+  dcal::CalibrationOptions o = iso_only();
   o.selection.branch = "decompression";
-  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 2), o);
-  const auto branches = r.parameters.BranchNuC();
+  const dcal::CalibrationResult r = dcal::calibrate(branch_run(1e-3, 2), o);
+  const auto branches = r.parameters.branch_nu_c();
   ASSERT_EQ(branches.size(), 1U);
   EXPECT_EQ(branches[0]->name, "nu_c.decompression");
   EXPECT_NEAR(r.parameters.value("nu_c"), kNuDecompression, 3.0 * *branches[0]->std_error);
@@ -133,11 +133,11 @@ TEST(JammingBranches, OneBranchSelectedIsOneNuC) {
 }
 
 TEST(JammingBranches, DeviatoricTestsGetTheNuCOfTheirStartState) {
-  dcal::CalibrationOptions o = IsoOnly();
+  dcal::CalibrationOptions o = iso_only();
   o.selection.modes = {"iso", "d2"};
-  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 3), o);
+  const dcal::CalibrationResult r = dcal::calibrate(branch_run(1e-3, 3), o);
   const dc::ModelParameters& p = r.parameters;
-  ASSERT_EQ(p.BranchNuC().size(), 4U);
+  ASSERT_EQ(p.branch_nu_c().size(), 4U);
   for (const char* name : {"nu_c.d2_nu0.700", "nu_c.d2_nu0.760"}) {
     const dc::Parameter& q = p.at(name);
     ASSERT_TRUE(q.std_error.has_value()) << name;
@@ -146,20 +146,20 @@ TEST(JammingBranches, DeviatoricTestsGetTheNuCOfTheirStartState) {
 }
 
 TEST(JammingBranches, TheParameterFileCarriesTheBranches) {
-  dcal::CalibrationOptions o = IsoOnly();
+  dcal::CalibrationOptions o = iso_only();
   o.selection.modes = {"iso", "d2"};
-  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 4), o);
-  const std::string text = dcal::ParameterFileText(r, o);
+  const dcal::CalibrationResult r = dcal::calibrate(branch_run(1e-3, 4), o);
+  const std::string text = dcal::parameter_file_text(r, o);
   EXPECT_NE(text.find("[jamming.branches]"), std::string::npos);
   EXPECT_NE(text.find("\"d2_nu0.700\" = { value = "), std::string::npos);
-  const dc::ModelParameters back = dc::ModelParameters::FromToml(text, "branches.toml");
-  ASSERT_EQ(back.BranchNuC().size(), r.parameters.BranchNuC().size());
-  for (const dc::Parameter* b : r.parameters.BranchNuC()) {
+  const dc::ModelParameters back = dc::ModelParameters::from_toml(text, "branches.toml");
+  ASSERT_EQ(back.branch_nu_c().size(), r.parameters.branch_nu_c().size());
+  for (const dc::Parameter* b : r.parameters.branch_nu_c()) {
     EXPECT_EQ(back.at(b->name), *b) << b->name;
   }
   // As --initial: the branches start from their own values and the refit lands on the same ones.
-  const dcal::CalibrationResult again = dcal::Calibrate(BranchRun(1e-3, 4), o, back);
-  for (const dc::Parameter* b : r.parameters.BranchNuC()) {
+  const dcal::CalibrationResult again = dcal::calibrate(branch_run(1e-3, 4), o, back);
+  for (const dc::Parameter* b : r.parameters.branch_nu_c()) {
     EXPECT_NEAR(again.parameters.value(b->name), b->value, 0.1 * *b->std_error) << b->name;
   }
 }
@@ -167,23 +167,23 @@ TEST(JammingBranches, TheParameterFileCarriesTheBranches) {
 // The jamming density of each state: records whose nu_c drifts from row to row (known), p* and C*
 // without noise; inverting the laws with the true shared coefficients gives back each row's nu_c.
 TEST(JammingDensity, EveryStateGivesBackItsOwnNuC) {
-  synthetic::Truth t = TruthWith(kNuCompression);
+  synthetic::Truth t = truth_with(kNuCompression);
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  auto iso = synthetic::MakeTest("iso", "iso");
+  auto iso = synthetic::make_test("iso", "iso");
   auto nu_c_of_row = [](int i) { return 0.657 + 0.00015 * i; };
   const int rows = 40;
   for (int i = 0; i < rows; ++i) {
     const double nu = 0.673 + 0.004 * i;
     t.iso.nu_c = nu_c_of_row(i);
-    iso.series.append_row(g.StateRow(t, 0, nu, 0.0, 0.0, 0.0, 1.0));
+    iso.series.append_row(g.state_row(t, 0, nu, 0.0, 0.0, 0.0, 1.0));
   }
   run.tests.push_back(iso);
-  dcal::SelectionOptions o = IsoOnly().selection;
+  dcal::SelectionOptions o = iso_only().selection;
   o.nu_c_guess = 0.665;
-  const dcal::SelectedData d = dcal::SelectData(run, o);
+  const dcal::SelectedData d = dcal::select_data(run, o);
   ASSERT_EQ(d.states.size(), static_cast<std::size_t>(rows));
-  const dcal::JammingDensitySeries j = dcal::MeasureJammingDensity(d, t.iso);
+  const dcal::JammingDensitySeries j = dcal::measure_jamming_density(d, t.iso);
   ASSERT_EQ(j.samples.size(), d.states.size());
   EXPECT_EQ(j.undefined_p, 0);
   EXPECT_EQ(j.undefined_C, 0);
@@ -200,7 +200,7 @@ TEST(JammingDensity, EveryStateGivesBackItsOwnNuC) {
 // States where the inversion is not defined are NaN and counted: p* = 0 or C* <= C0, and a p* no
 // nu_c in the bracket reaches.
 TEST(JammingDensity, UndefinedStatesAreCounted) {
-  const synthetic::Truth t = TruthWith(kNuCompression);
+  const synthetic::Truth t = truth_with(kNuCompression);
   dcal::SelectedData d;
   auto add = [&d](double nu, double C_star, double p_star, double eps_dev) {
     dcal::StateSample s;
@@ -212,11 +212,11 @@ TEST(JammingDensity, UndefinedStatesAreCounted) {
     s.eps_dev = eps_dev;
     d.states.push_back(s);
   };
-  const auto state = demcal::constitutive::EvaluateIsotropic(0.70, t.iso);
+  const auto state = demcal::constitutive::evaluate_isotropic(0.70, t.iso);
   add(0.70, state.C_star, state.p_star, 0.0);
   add(0.70, 0.0, 0.0, 0.1);    // unjammed
   add(0.70, 5.0, 50.0, 0.25);  // C* below C0, p* beyond any nu_c
-  const dcal::JammingDensitySeries j = dcal::MeasureJammingDensity(d, t.iso);
+  const dcal::JammingDensitySeries j = dcal::measure_jamming_density(d, t.iso);
   ASSERT_EQ(j.samples.size(), 3U);
   EXPECT_NEAR(j.samples[0].nu_c_p, kNuCompression, 1e-12);
   EXPECT_TRUE(std::isnan(j.samples[1].nu_c_p));
@@ -233,31 +233,31 @@ TEST(JammingDensity, UndefinedStatesAreCounted) {
 // decompression from nu_c0, D2 at constant volume from states of the decompression.
 namespace {
 
-dc::JammingCoefficients<double> TrueLaw() {
+dc::JammingCoefficients<double> true_law() {
   return {0.658, 0.661, 0.6655, 8.0, 11.0, 0.6615, 0.008, 20.0};
 }
 
-demcal::records::RunRecord EvolvingRun() {
-  synthetic::Truth t = TruthWith(0.658);
-  const dc::JammingCoefficients<double> law = TrueLaw();
+demcal::records::RunRecord evolving_run() {
+  synthetic::Truth t = truth_with(0.658);
+  const dc::JammingCoefficients<double> law = true_law();
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  auto iso = synthetic::MakeTest("iso", "iso");
+  auto iso = synthetic::make_test("iso", "iso");
   double n = law.nu_c0, nu_prev = 0.673;
   std::vector<std::pair<double, double>> decompression;  // (nu, nu_c)
   auto row = [&](demcal::records::TestRecord& test, int stage, double nu, double eps_dev) {
     t.iso.nu_c = n;
-    test.series.append_row(g.StateRow(t, stage, nu, eps_dev, 0.0, 0.0, 1.0));
+    test.series.append_row(g.state_row(t, stage, nu, eps_dev, 0.0, 0.0, 1.0));
   };
   for (int i = 0; i < 50; ++i) {
     const double nu = 0.673 + (0.82 - 0.673) * i / 49;
-    n = dc::JammingStep(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
+    n = dc::jamming_step(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
     nu_prev = nu;
     row(iso, 0, nu, 0.0);
   }
   for (int i = 1; i < 50; ++i) {
     const double nu = 0.82 + (0.675 - 0.82) * i / 49;
-    n = dc::JammingStep(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
+    n = dc::jamming_step(n, std::log(nu_prev / nu), 0.0, std::sqrt(nu * nu_prev), law);
     nu_prev = nu;
     row(iso, 1, nu, 0.0);
     decompression.emplace_back(nu, n);
@@ -267,12 +267,12 @@ demcal::records::RunRecord EvolvingRun() {
     const auto [nu, start] = decompression[k];
     char name[32];
     std::snprintf(name, sizeof name, "d2_nu%.3f", nu);
-    auto d2 = synthetic::MakeTest(name, "d2");
+    auto d2 = synthetic::make_test(name, "d2");
     n = start;
     row(d2, 0, nu, 0.0);
     row(d2, 0, nu, 0.0);
     for (int i = 1; i <= 30; ++i) {
-      n = dc::JammingStep(n, 0.0, 0.01, nu, law);
+      n = dc::jamming_step(n, 0.0, 0.01, nu, law);
       row(d2, 1, nu, 0.01 * i);
     }
     run.tests.push_back(d2);
@@ -283,13 +283,13 @@ demcal::records::RunRecord EvolvingRun() {
 }  // namespace
 
 TEST(JammingLaw, CalibrationRecoversTheEvolutionLaw) {
-  dcal::CalibrationOptions o = IsoOnly();
+  dcal::CalibrationOptions o = iso_only();
   o.selection.nu_c_guess = 0.66;
-  const dcal::CalibrationResult r = dcal::Calibrate(EvolvingRun(), o);
+  const dcal::CalibrationResult r = dcal::calibrate(evolving_run(), o);
   const dc::ModelParameters& p = r.parameters;
   ASSERT_EQ(p.jamming_law(), dc::JammingLaw::kEvolving);
-  const auto law = TrueLaw();
-  const auto fitted = p.Coefficients().jamming;
+  const auto law = true_law();
+  const auto fitted = p.coefficients().jamming;
   // The shared coefficients come from the joint fit with one nu_c per branch, which the drift
   // of nu_c within each branch biases a little: the targets to 1e-3 (they lie 3e-3 and 7.5e-3
   // from the start), the start to 5e-4.
@@ -300,9 +300,10 @@ TEST(JammingLaw, CalibrationRecoversTheEvolutionLaw) {
   EXPECT_NEAR(fitted.beta_v, law.beta_v, 0.2 * law.beta_v);
   EXPECT_NEAR(fitted.beta_d, law.beta_d, 0.2 * law.beta_d);
   for (const double nu : {0.66, 0.70, 0.75, 0.80}) {
-    EXPECT_NEAR(dc::JammingShearTarget(nu, fitted), dc::JammingShearTarget(nu, law), 5e-4) << nu;
+    EXPECT_NEAR(dc::jamming_shear_target(nu, fitted), dc::jamming_shear_target(nu, law), 5e-4)
+        << nu;
   }
-  for (const auto name : dc::JammingParameterNames()) {
+  for (const auto name : dc::jamming_parameter_names()) {
     EXPECT_TRUE(p.at("jamming." + std::string(name)).std_error.has_value()) << name;
   }
 }
@@ -311,10 +312,10 @@ TEST(JammingLaw, CalibrationRecoversTheEvolutionLaw) {
 // determine the rates: the law is not adopted and nu_c stays constant, which is no fault of the
 // fit (no warning); the file then has no [jamming] law.
 TEST(JammingLaw, ConstantJammingDensityKeepsTheConstantLaw) {
-  const dcal::CalibrationResult r = dcal::Calibrate(BranchRun(1e-3, 8), IsoOnly());
+  const dcal::CalibrationResult r = dcal::calibrate(branch_run(1e-3, 8), iso_only());
   EXPECT_EQ(r.parameters.jamming_law(), dc::JammingLaw::kConstant);
   for (const auto& w : r.report.warnings) {
     EXPECT_EQ(w.find("jamming"), std::string::npos) << w;
   }
-  EXPECT_EQ(dcal::ParameterFileText(r, IsoOnly()).find("law = "), std::string::npos);
+  EXPECT_EQ(dcal::parameter_file_text(r, iso_only()).find("law = "), std::string::npos);
 }

@@ -37,7 +37,7 @@ constexpr bool kCheckStatistics = true;
 // 0.82: the default floor 0.05 max|phi_r| would weight it as an absolute error, unlike its noise).
 const synthetic::Noise kNoise{0.003, 0.03, 0.01, 0.002};
 
-dcal::CalibrationOptions Options() {
+dcal::CalibrationOptions options() {
   dcal::CalibrationOptions o;
   o.selection.modes = {"iso"};
   o.isotropic.relative_floor = 1e-4;
@@ -52,9 +52,9 @@ dcal::CalibrationOptions Options() {
 }
 
 // Truth of every parameter the fit frees; every jamming density (nu_c, per branch) is nu_c.
-double TruthOf(const std::string& name) {
+double truth_of(const std::string& name) {
   const synthetic::Truth t;
-  static const std::map<std::string, double> truth = {
+  static const std::map<std::string, double> kTruth = {
       {"C1", t.iso.C1},       {"alpha", t.iso.alpha}, {"phi_c", t.iso.phi_c},
       {"phi_v", t.iso.phi_v}, {"p0", t.iso.p0},       {"gamma_p", t.iso.gamma_p},
       {"beta_s.a", 60.0},     {"beta_s.b", -100.0},   {"s_max.a", 0.3},
@@ -63,8 +63,8 @@ double TruthOf(const std::string& name) {
   if (name.find("nu_c") != std::string::npos) {
     return t.iso.nu_c;
   }
-  const auto it = truth.find(name);
-  return it == truth.end() ? std::nan("") : it->second;
+  const auto it = kTruth.find(name);
+  return it == kTruth.end() ? std::nan("") : it->second;
 }
 
 struct Pulls {
@@ -75,12 +75,12 @@ struct Pulls {
 }  // namespace
 
 TEST(Coverage, PullsOfEveryFreeParameterHaveUnitSpread) {
-  const dcal::CalibrationOptions o = Options();
+  const dcal::CalibrationOptions o = options();
   std::map<std::string, Pulls> pulls;
   std::map<std::string, std::vector<double>> sigmas;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     const dcal::CalibrationResult r =
-        dcal::Calibrate(synthetic::MakeRun(kNoise, static_cast<unsigned>(seed)), o);
+        dcal::calibrate(synthetic::make_run(kNoise, static_cast<unsigned>(seed)), o);
     EXPECT_TRUE(r.report.isotropic.converged) << "seed " << seed;
     EXPECT_TRUE(r.report.isotropic.reweighting_converged) << "seed " << seed;
     for (const auto& g : r.report.isotropic.groups) {
@@ -105,7 +105,7 @@ TEST(Coverage, PullsOfEveryFreeParameterHaveUnitSpread) {
       }
     }
     for (const auto& [name, value, se] : fitted) {
-      const double truth = TruthOf(name);
+      const double truth = truth_of(name);
       ASSERT_FALSE(std::isnan(truth)) << "no truth for the free parameter " << name;
       ASSERT_TRUE(se.has_value() && *se > 0.0) << name << " (seed " << seed << ")";
       const double pull = (value - truth) / *se;

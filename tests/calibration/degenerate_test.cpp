@@ -13,25 +13,26 @@ namespace dcal = demcal::calibration;
 
 namespace {
 
-std::string ErrorOf(const demcal::records::RunRecord& run, const dcal::CalibrationOptions& o = {}) {
+std::string error_of(const demcal::records::RunRecord& run,
+                     const dcal::CalibrationOptions& o = {}) {
   try {
-    (void)dcal::Calibrate(run, o);
+    (void)dcal::calibrate(run, o);
   } catch (const dcal::DataError& e) {
     return e.what();
   }
   return "no DataError";
 }
 
-demcal::records::RunRecord IsoOnly(double nu_lo, double nu_hi, int rows) {
+demcal::records::RunRecord iso_only(double nu_lo, double nu_hi, int rows) {
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  run.tests.push_back(g.Volumetric(synthetic::Truth{}, "iso", nu_lo, nu_hi, nu_lo, rows));
+  run.tests.push_back(g.volumetric(synthetic::Truth{}, "iso", nu_lo, nu_hi, nu_lo, rows));
   return run;
 }
 
 // Replace one value of a column (tables are append-only, so rebuild the test).
-void SetValue(demcal::records::TestRecord& t, const std::string& column, std::size_t row,
-              double v) {
+void set_value(demcal::records::TestRecord& t, const std::string& column, std::size_t row,
+               double v) {
   demcal::records::SeriesTable table;
   for (auto s : t.series.columns()) {
     if (s.name == column) {
@@ -45,7 +46,7 @@ void SetValue(demcal::records::TestRecord& t, const std::string& column, std::si
 }  // namespace
 
 TEST(Degenerate, AllPointsBelowJamming) {
-  const std::string e = ErrorOf(IsoOnly(0.60, 0.66, 20));
+  const std::string e = error_of(iso_only(0.60, 0.66, 20));
   EXPECT_NE(e.find("no jammed state"), std::string::npos) << e;
   EXPECT_NE(e.find("below jamming"), std::string::npos) << e;
 }
@@ -53,36 +54,36 @@ TEST(Degenerate, AllPointsBelowJamming) {
 TEST(Degenerate, AllPointsBelowTheGivenJammingGuess) {
   dcal::CalibrationOptions o;
   o.selection.nu_c_guess = 0.9;
-  const std::string e = ErrorOf(IsoOnly(0.67, 0.80, 20), o);
+  const std::string e = error_of(iso_only(0.67, 0.80, 20), o);
   EXPECT_NE(e.find("no state of the modes iso passes the selection"), std::string::npos) << e;
 }
 
 TEST(Degenerate, SinglePoint) {
   // One jammed state (the last compression row) among states below jamming.
-  auto run = IsoOnly(0.60, 0.70, 2);
+  auto run = iso_only(0.60, 0.70, 2);
   dcal::CalibrationOptions o;
   o.selection.nu_c_guess = 0.665;
-  const std::string e = ErrorOf(run, o);
+  const std::string e = error_of(run, o);
   EXPECT_NE(e.find("too few data"), std::string::npos) << e;
   EXPECT_NE(e.find("1 selected state"), std::string::npos) << e;
 }
 
 TEST(Degenerate, NaNInAColumn) {
-  auto run = IsoOnly(0.67, 0.80, 20);
-  SetValue(run.tests[0], "p_star", 5, std::numeric_limits<double>::quiet_NaN());
-  const std::string e = ErrorOf(run);
+  auto run = iso_only(0.67, 0.80, 20);
+  set_value(run.tests[0], "p_star", 5, std::numeric_limits<double>::quiet_NaN());
+  const std::string e = error_of(run);
   EXPECT_NE(e.find("test 'iso', column 'p_star', row 5"), std::string::npos) << e;
   EXPECT_NE(e.find("NaN"), std::string::npos) << e;
   // With nan_policy = "skip" the row is dropped and the fit runs.
   dcal::CalibrationOptions o;
   o.selection.nan_policy = "skip";
   o.anisotropy.enabled = false;
-  const auto r = dcal::Calibrate(run, o);
+  const auto r = dcal::calibrate(run, o);
   EXPECT_EQ(r.report.selection.dropped_nan, 1);
 }
 
 TEST(Degenerate, MissingColumnIsNamed) {
-  auto run = IsoOnly(0.67, 0.80, 20);
+  auto run = iso_only(0.67, 0.80, 20);
   demcal::records::SeriesTable table;
   for (const auto& s : run.tests[0].series.columns()) {
     if (s.name != "C_star") {
@@ -90,21 +91,21 @@ TEST(Degenerate, MissingColumnIsNamed) {
     }
   }
   run.tests[0].series = table;
-  const std::string e = ErrorOf(run);
+  const std::string e = error_of(run);
   EXPECT_NE(e.find("no column 'C_star'"), std::string::npos) << e;
 }
 
 TEST(Degenerate, IncompleteTestsAreSkipped) {
-  auto run = IsoOnly(0.67, 0.80, 20);
+  auto run = iso_only(0.67, 0.80, 20);
   synthetic::Generator g(0.0, 0.0, 1);
-  auto broken = g.Volumetric(synthetic::Truth{}, "iso", 0.67, 0.8, 0.67, 5);
+  auto broken = g.volumetric(synthetic::Truth{}, "iso", 0.67, 0.8, 0.67, 5);
   broken.name = "iso_interrupted";
   broken.complete = false;
-  SetValue(broken, "nu", 2, std::numeric_limits<double>::quiet_NaN());
+  set_value(broken, "nu", 2, std::numeric_limits<double>::quiet_NaN());
   run.tests.push_back(broken);
   dcal::CalibrationOptions o;
   o.anisotropy.enabled = false;
-  const auto r = dcal::Calibrate(run, o);
+  const auto r = dcal::calibrate(run, o);
   EXPECT_EQ(r.report.selection.dropped_incomplete_tests, 1);
   EXPECT_NEAR(r.parameters.value("nu_c"), 0.665, 1e-6);
 }
@@ -113,7 +114,7 @@ TEST(Degenerate, InvalidOptionsNameTheOption) {
   dcal::CalibrationOptions o;
   o.selection.branch = "up";
   try {
-    (void)dcal::Calibrate(IsoOnly(0.67, 0.8, 20), o);
+    (void)dcal::calibrate(iso_only(0.67, 0.8, 20), o);
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("selection.branch"), std::string::npos);

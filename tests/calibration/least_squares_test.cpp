@@ -41,24 +41,24 @@ struct Misra1a {
   }
 };
 
-dcal::FitResult SolveMisra(double b1, double b2, const dcal::SolverOptions& o,
-                           std::optional<double> lo1 = {}, std::optional<double> hi1 = {},
-                           std::optional<double> lo2 = {}, std::optional<double> hi2 = {},
-                           const std::optional<std::string>& group = {}) {
+dcal::FitResult solve_misra(double b1, double b2, const dcal::SolverOptions& o,
+                            std::optional<double> lo1 = {}, std::optional<double> hi1 = {},
+                            std::optional<double> lo2 = {}, std::optional<double> hi2 = {},
+                            const std::optional<std::string>& group = {}) {
   dcal::LeastSquaresProblem p({{"b1", b1, false, lo1, hi1}, {"b2", b2, false, lo2, hi2}});
   for (int i = 0; i < 14; ++i) {
     auto* cost =
         new ceres::AutoDiffCostFunction<Misra1a, 1, 1, 1>(new Misra1a{kMisraX[i], kMisraY[i]});
     if (group) {
-      p.AddResidualBlock(cost, *group);
+      p.add_residual_block(cost, *group);
     } else {
-      p.AddResidualBlock(cost);
+      p.add_residual_block(cost);
     }
   }
-  return p.Solve(o);
+  return p.solve(o);
 }
 
-void ExpectCertified(const dcal::FitResult& r) {
+void expect_certified(const dcal::FitResult& r) {
   ASSERT_TRUE(r.converged) << r.report;
   EXPECT_NEAR(r.value("b1") / kB1, 1.0, 1e-7);
   EXPECT_NEAR(r.value("b2") / kB2, 1.0, 1e-7);
@@ -82,17 +82,17 @@ struct Sine {
   }
 };
 
-dcal::FitResult SolveSine(bool global) {
+dcal::FitResult solve_sine(bool global) {
   dcal::LeastSquaresProblem p({{"a", 1.0, false, 0.0, 5.0}, {"w", 0.8, false, 0.1, 10.0}});
   for (int i = 0; i < 120; ++i) {
     const double x = 10.0 * i / 119.0;
-    p.AddResidualBlock(
+    p.add_residual_block(
         new ceres::AutoDiffCostFunction<Sine, 1, 1, 1>(new Sine{x, 1.5 * std::sin(3.7 * x)}));
   }
   dcal::SolverOptions o;
   o.global.enabled = global;
   o.global.max_evaluations = 3000;
-  return p.Solve(o);
+  return p.solve(o);
 }
 
 struct Sum {
@@ -131,9 +131,9 @@ struct LineGroup {
 };
 
 // Two groups on the line a = 1, b = 2 with x in [0, 1] and Gaussian noise of their own sd.
-dcal::LeastSquaresProblem* LineProblem(const std::vector<LineGroup>& groups, bool one_group,
-                                       std::vector<std::vector<double>>* xs = nullptr,
-                                       std::vector<std::vector<double>>* ys = nullptr) {
+dcal::LeastSquaresProblem* line_problem(const std::vector<LineGroup>& groups, bool one_group,
+                                        std::vector<std::vector<double>>* xs = nullptr,
+                                        std::vector<std::vector<double>>* ys = nullptr) {
   auto* p = new dcal::LeastSquaresProblem({{"a", 0.0, false, {}, {}}, {"b", 0.0, false, {}, {}}});
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -142,8 +142,8 @@ dcal::LeastSquaresProblem* LineProblem(const std::vector<LineGroup>& groups, boo
     for (int i = 0; i < g.n; ++i) {
       const double x = (i + 0.5) / g.n;
       const double y = 1.0 + 2.0 * x + g.sd * noise(rng);
-      p->AddResidualBlock(new ceres::AutoDiffCostFunction<Line, 1, 1, 1>(new Line{x, y}),
-                          one_group ? "" : g.name);
+      p->add_residual_block(new ceres::AutoDiffCostFunction<Line, 1, 1, 1>(new Line{x, y}),
+                            one_group ? "" : g.name);
       gx.push_back(x);
       gy.push_back(y);
     }
@@ -159,15 +159,15 @@ dcal::LeastSquaresProblem* LineProblem(const std::vector<LineGroup>& groups, boo
 
 // One named group is the plain fit: the same numbers, bit for bit.
 TEST(ResidualGroups, OneNamedGroupIsThePlainFit) {
-  const dcal::FitResult plain = SolveMisra(500.0, 1e-4, dcal::SolverOptions{});
+  const dcal::FitResult plain = solve_misra(500.0, 1e-4, dcal::SolverOptions{});
   const dcal::FitResult named =
-      SolveMisra(500.0, 1e-4, dcal::SolverOptions{}, {}, {}, {}, {}, std::string("y"));
+      solve_misra(500.0, 1e-4, dcal::SolverOptions{}, {}, {}, {}, {}, std::string("y"));
   EXPECT_EQ(plain.values, named.values);
   EXPECT_EQ(plain.std_errors, named.std_errors);
   EXPECT_EQ(plain.final_cost, named.final_cost);
   EXPECT_EQ(plain.residual_variance, named.residual_variance);
   EXPECT_TRUE(plain.covariance == named.covariance);
-  ExpectCertified(named);
+  expect_certified(named);
   ASSERT_EQ(named.groups.size(), 1U);
   EXPECT_EQ(named.groups[0].name, "y");
   EXPECT_EQ(named.groups[0].residuals, 14);
@@ -185,8 +185,8 @@ TEST(ResidualGroups, OneNamedGroupIsThePlainFit) {
 TEST(ResidualGroups, TwoGroupsOfDifferentNoiseGiveBackEachSigma) {
   const std::vector<LineGroup> groups = {{"fine", 100, 0.01}, {"coarse", 40, 0.5}};
   std::vector<std::vector<double>> xs, ys;
-  std::unique_ptr<dcal::LeastSquaresProblem> p(LineProblem(groups, false, &xs, &ys));
-  const dcal::FitResult r = p->Solve(dcal::SolverOptions{});
+  std::unique_ptr<dcal::LeastSquaresProblem> p(line_problem(groups, false, &xs, &ys));
+  const dcal::FitResult r = p->solve(dcal::SolverOptions{});
   ASSERT_TRUE(r.converged) << r.report;
   EXPECT_TRUE(r.reweighting_converged);
   EXPECT_GE(r.reweighting_iterations, 1);
@@ -246,8 +246,8 @@ TEST(ResidualGroups, TwoGroupsOfDifferentNoiseGiveBackEachSigma) {
   }
   const double se_b_true = std::sqrt(sw / (sw * swxx - swx * swx));
   EXPECT_NEAR(*r.std_errors[1] / se_b_true, 1.0, 0.2);
-  std::unique_ptr<dcal::LeastSquaresProblem> pooled(LineProblem(groups, true));
-  const dcal::FitResult rp = pooled->Solve(dcal::SolverOptions{});
+  std::unique_ptr<dcal::LeastSquaresProblem> pooled(line_problem(groups, true));
+  const dcal::FitResult rp = pooled->solve(dcal::SolverOptions{});
   EXPECT_GT(*rp.std_errors[1], 5.0 * se_b_true);  // the coarse group's scatter, pooled
 }
 
@@ -258,11 +258,11 @@ TEST(ResidualGroups, TwoGroupsOfDifferentNoiseGiveBackEachSigma) {
 TEST(ResidualGroups, ARobustLossKeepsTheScaleOfTheUnweightedResiduals) {
   const std::vector<LineGroup> groups = {{"fine", 100, 0.01}, {"coarse", 40, 0.5}};
   std::vector<std::vector<double>> xs, ys;
-  std::unique_ptr<dcal::LeastSquaresProblem> p(LineProblem(groups, false, &xs, &ys));
+  std::unique_ptr<dcal::LeastSquaresProblem> p(line_problem(groups, false, &xs, &ys));
   dcal::SolverOptions o;
   o.loss = dcal::LossKind::kHuber;
   o.loss_scale = 0.1;
-  const dcal::FitResult r = p->Solve(o);
+  const dcal::FitResult r = p->solve(o);
   ASSERT_TRUE(r.converged) << r.report;
   ASSERT_EQ(r.groups.size(), 2U);
   const double c = o.loss_scale;
@@ -309,11 +309,11 @@ TEST(ResidualGroups, AGroupWithoutDegreesOfFreedomKeepsWeightOne) {
   for (int i = 0; i < 30; ++i) {
     ya.push_back(1.0 + noise(rng));
     sum += ya.back();
-    p.AddResidualBlock(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{0, ya.back()}),
-                       "many");
+    p.add_residual_block(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{0, ya.back()}),
+                         "many");
   }
-  p.AddResidualBlock(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{1, 2.0}), "one");
-  const dcal::FitResult r = p.Solve(dcal::SolverOptions{});
+  p.add_residual_block(new ceres::AutoDiffCostFunction<Only, 1, 1, 1>(new Only{1, 2.0}), "one");
+  const dcal::FitResult r = p.solve(dcal::SolverOptions{});
   ASSERT_EQ(r.groups.size(), 2U);
   EXPECT_TRUE(r.reweighting_converged);
   const double mean = sum / 30.0;
@@ -334,28 +334,28 @@ TEST(ResidualGroups, AGroupWithoutDegreesOfFreedomKeepsWeightOne) {
 }
 
 TEST(NistMisra1a, Start1ReachesCertifiedValues) {
-  ExpectCertified(SolveMisra(500.0, 1e-4, dcal::SolverOptions{}));
+  expect_certified(solve_misra(500.0, 1e-4, dcal::SolverOptions{}));
 }
 
 TEST(NistMisra1a, Start2ReachesCertifiedValues) {
-  ExpectCertified(SolveMisra(250.0, 5e-4, dcal::SolverOptions{}));
+  expect_certified(solve_misra(250.0, 5e-4, dcal::SolverOptions{}));
 }
 
 TEST(NistMisra1a, GlobalStartThenPolishReachesCertifiedValues) {
   dcal::SolverOptions o;
   o.global.enabled = true;
-  const auto r = SolveMisra(500.0, 1e-4, o, 1.0, 1000.0, 1e-6, 1e-2);
+  const auto r = solve_misra(500.0, 1e-4, o, 1.0, 1000.0, 1e-6, 1e-2);
   EXPECT_TRUE(r.global_used);
   EXPECT_LE(r.final_cost, r.global_cost);
-  ExpectCertified(r);
+  expect_certified(r);
 }
 
 TEST(GlobalStart, ReachesGlobalMinimumWherePlainCeresStopsInALocalOne) {
-  const auto plain = SolveSine(false);
+  const auto plain = solve_sine(false);
   // Levenberg-Marquardt from w = 0.8 stays in a local minimum far from w = 3.7.
   EXPECT_GT(std::abs(plain.value("w") - 3.7), 0.5);
   EXPECT_GT(plain.final_cost, 10.0);
-  const auto global = SolveSine(true);
+  const auto global = solve_sine(true);
   EXPECT_TRUE(global.global_used);
   EXPECT_NEAR(global.value("w"), 3.7, 1e-8);
   EXPECT_NEAR(global.value("a"), 1.5, 1e-8);
@@ -368,7 +368,7 @@ TEST(GlobalStart, NeedsBothBounds) {
   dcal::SolverOptions o;
   o.global.enabled = true;
   try {
-    (void)SolveMisra(500.0, 1e-4, o, 1.0, 1000.0);
+    (void)solve_misra(500.0, 1e-4, o, 1.0, 1000.0);
     FAIL() << "no exception";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("'b2'"), std::string::npos) << e.what();
@@ -380,10 +380,10 @@ TEST(RankCheck, NamesTheParametersTheDataCannotSeparate) {
       {{"a", 1.0, false, {}, {}}, {"b", 0.5, false, {}, {}}, {"c", 0.0, false, {}, {}}});
   for (int i = 0; i < 10; ++i) {
     const double x = i;
-    p.AddResidualBlock(new ceres::AutoDiffCostFunction<Sum, 1, 1, 1, 1>(
+    p.add_residual_block(new ceres::AutoDiffCostFunction<Sum, 1, 1, 1, 1>(
         new Sum{x, 2.0 * x + 1.0 + 0.01 * ((i % 3) - 1)}));
   }
-  const auto r = p.Solve(dcal::SolverOptions{});
+  const auto r = p.solve(dcal::SolverOptions{});
   EXPECT_EQ(r.unidentifiable, (std::vector<std::string>{"a", "b"}));
   EXPECT_NE(r.rank_message.find("a, b"), std::string::npos) << r.rank_message;
   EXPECT_FALSE(r.std_errors[0].has_value());
@@ -398,20 +398,20 @@ TEST(LeastSquares, RejectsBadSetUps) {
   EXPECT_THROW(dcal::LeastSquaresProblem({{"a", 1.0, false, {}, {}}, {"a", 2.0, false, {}, {}}}),
                std::invalid_argument);
   dcal::LeastSquaresProblem p({{"b1", 1.0, false, {}, {}}, {"b2", 1e-3, false, {}, {}}});
-  p.AddResidualBlock(new ceres::AutoDiffCostFunction<Misra1a, 1, 1, 1>(new Misra1a{1.0, 1.0}));
-  EXPECT_THROW((void)p.Solve(dcal::SolverOptions{}), std::runtime_error);  // 1 residual, 2 free
+  p.add_residual_block(new ceres::AutoDiffCostFunction<Misra1a, 1, 1, 1>(new Misra1a{1.0, 1.0}));
+  EXPECT_THROW((void)p.solve(dcal::SolverOptions{}), std::runtime_error);  // 1 residual, 2 free
   dcal::SolverOptions bad;
   bad.loss_scale = -1.0;
-  EXPECT_THROW((void)p.Solve(bad), std::invalid_argument);
+  EXPECT_THROW((void)p.solve(bad), std::invalid_argument);
   for (const double tol : {0.0, 1.0}) {
     dcal::SolverOptions o;
     o.reweighting_tolerance = tol;
-    EXPECT_THROW((void)p.Solve(o), std::invalid_argument) << tol;
+    EXPECT_THROW((void)p.solve(o), std::invalid_argument) << tol;
   }
   dcal::SolverOptions few;
   few.max_reweightings = 0;
-  EXPECT_THROW((void)p.Solve(few), std::invalid_argument);
+  EXPECT_THROW((void)p.solve(few), std::invalid_argument);
   dcal::SolverOptions neg;
   neg.min_covariance_scale = -1.0;
-  EXPECT_THROW((void)p.Solve(neg), std::invalid_argument);
+  EXPECT_THROW((void)p.solve(neg), std::invalid_argument);
 }

@@ -28,15 +28,15 @@ TEST(ParameterFile, ReadsBackWithEveryTable) {
   fs::create_directories(dir);
   const fs::path records = dir / "run.h5";
   const fs::path params = dir / "params.toml";
-  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records.string());
+  demcal::records::write_run(synthetic::make_run(1e-3, 1e-3, 3), records.string());
 
   dcal::CalibrationOptions o;
   o.selection.branch = "decompression";
-  const auto r = dcal::CalibrateFile(records, o);
-  dcal::WriteParameterFile(r, o, params);
+  const auto r = dcal::calibrate_file(records, o);
+  dcal::write_parameter_file(r, o, params);
 
   // Back into constitutive/.
-  const dc::ModelParameters back = dc::ReadParameterFile(params);
+  const dc::ModelParameters back = dc::read_parameter_file(params);
   EXPECT_EQ(back, r.parameters);
   for (const char* name : {"C1", "alpha", "nu_c", "phi_c", "phi_v", "p0", "gamma_p"}) {
     EXPECT_TRUE(back.at(name).std_error.has_value()) << name;
@@ -49,7 +49,8 @@ TEST(ParameterFile, ReadsBackWithEveryTable) {
   // The report.
   const toml::table doc = toml::parse_file(params.string());
   const auto cal = doc["calibration"];
-  EXPECT_EQ(cal["provenance"]["records_sha256"].value_or(std::string()), dcal::Sha256File(records));
+  EXPECT_EQ(cal["provenance"]["records_sha256"].value_or(std::string()),
+            dcal::sha256_file(records));
   EXPECT_EQ(cal["provenance"]["records_sha256"].value_or(std::string()).size(), 64u);
   EXPECT_EQ(cal["provenance"]["seed"].value_or(0), 42);
   EXPECT_EQ(cal["provenance"]["records_demcal_version"].value_or(std::string()), "synthetic");
@@ -90,14 +91,14 @@ TEST(ParameterFile, NonConvergenceIsAWarningInTheFile) {
   o.anisotropy.enabled = false;
   o.isotropic.solver.global.enabled = false;
   o.isotropic.solver.max_iterations = 1;
-  const auto r = dcal::Calibrate(synthetic::MakeRun(1e-3, 1e-3, 3), o);
+  const auto r = dcal::calibrate(synthetic::make_run(1e-3, 1e-3, 3), o);
   EXPECT_FALSE(r.report.isotropic.converged);
   std::string warning;
   for (const auto& w : r.report.warnings) {
     if (w.rfind("isotropic block: Ceres did not converge: ", 0) == 0) warning = w;
   }
   ASSERT_FALSE(warning.empty()) << "warnings: " << r.report.warnings.size();
-  const std::string text = dcal::ParameterFileText(r, o);
+  const std::string text = dcal::parameter_file_text(r, o);
   EXPECT_EQ(text.rfind("# WARNING: this fit has ", 0), 0u) << text.substr(0, 200);
   const toml::table doc = toml::parse(text);
   EXPECT_EQ(doc["calibration"]["status"].value_or(std::string()), "warnings");
@@ -108,7 +109,7 @@ TEST(ParameterFile, NonConvergenceIsAWarningInTheFile) {
   }
   EXPECT_TRUE(listed) << warning;
   // The model part still reads back (the file is usable, with its warnings).
-  EXPECT_NO_THROW(static_cast<void>(dc::ModelParameters::FromToml(text, "params.toml")));
+  EXPECT_NO_THROW(static_cast<void>(dc::ModelParameters::from_toml(text, "params.toml")));
 }
 
 // Hostile strings in every string field of the parameter file: a name with ''' once ended the
@@ -116,7 +117,7 @@ TEST(ParameterFile, NonConvergenceIsAWarningInTheFile) {
 namespace {
 
 // Valid UTF-8 strings, so that each reads back as the same bytes.
-std::vector<std::string> HostileStrings() {
+std::vector<std::string> hostile_strings() {
   return {"a'''b",
           "x'''\n[evil]\nkey = '''",
           "x\"\"\"\n[evil]\nkey = \"\"\"",
@@ -140,7 +141,7 @@ std::vector<std::string> HostileStrings() {
 
 // Every field filled from s (cycling; index i of each vector-valued field a different string), so
 // that the same call with benign strings gives a file of the same shape.
-dcal::CalibrationResult Filled(const std::vector<std::string>& s,
+dcal::CalibrationResult filled(const std::vector<std::string>& s,
                                dcal::CalibrationOptions* options) {
   std::size_t k = 0;
   const auto next = [&] { return s[k++ % s.size()]; };
@@ -220,16 +221,16 @@ dcal::CalibrationResult Filled(const std::vector<std::string>& s,
 }
 
 // Every key and string value of a document, and the number of its nodes.
-void Collect(const toml::node& n, std::multiset<std::string>* strings, std::size_t* nodes) {
+void collect(const toml::node& n, std::multiset<std::string>* strings, std::size_t* nodes) {
   ++*nodes;
   if (const toml::table* t = n.as_table()) {
     for (const auto& [key, v] : *t) {
       strings->insert(std::string(key.str()));
-      Collect(v, strings, nodes);
+      collect(v, strings, nodes);
     }
   } else if (const toml::array* a = n.as_array()) {
     for (const auto& v : *a) {
-      Collect(v, strings, nodes);
+      collect(v, strings, nodes);
     }
   } else if (n.is_string()) {
     strings->insert(n.as_string()->get());
@@ -238,9 +239,9 @@ void Collect(const toml::node& n, std::multiset<std::string>* strings, std::size
 
 // `text` (hostile) parses, and has exactly the nodes of `benign_text` with each benign string
 // "b<i>" replaced by hostile[i]: every string read back, no key or table added or lost.
-void ExpectSameShape(const std::string& text, const std::string& benign_text,
-                     const std::vector<std::string>& hostile,
-                     const std::vector<std::string>& benign) {
+void expect_same_shape(const std::string& text, const std::string& benign_text,
+                       const std::vector<std::string>& hostile,
+                       const std::vector<std::string>& benign) {
   toml::table doc;
   try {
     doc = toml::parse(text);
@@ -250,8 +251,8 @@ void ExpectSameShape(const std::string& text, const std::string& benign_text,
   const toml::table benign_doc = toml::parse(benign_text);
   std::multiset<std::string> got, expected, benign_strings;
   std::size_t nodes = 0, benign_nodes = 0;
-  Collect(doc, &got, &nodes);
-  Collect(benign_doc, &benign_strings, &benign_nodes);
+  collect(doc, &got, &nodes);
+  collect(benign_doc, &benign_strings, &benign_nodes);
   for (const std::string& b : benign_strings) {
     // The report prefixes unidentifiable fabric parameters with "F:".
     const std::string prefix = b.rfind("F:", 0) == 0 ? "F:" : "";
@@ -276,7 +277,7 @@ void ExpectSameShape(const std::string& text, const std::string& benign_text,
   }
 }
 
-std::vector<std::string> Benign(std::size_t n) {
+std::vector<std::string> benign_strings(std::size_t n) {
   std::vector<std::string> b;
   for (std::size_t i = 0; i < n; ++i) {
     b.push_back(std::string("b").append(std::to_string(i)));
@@ -287,29 +288,30 @@ std::vector<std::string> Benign(std::size_t n) {
 }  // namespace
 
 TEST(ParameterFile, HostileStringsInTheReportReadBackWithNothingAdded) {
-  const std::vector<std::string> hostile = HostileStrings();
-  const std::vector<std::string> benign = Benign(hostile.size());
+  const std::vector<std::string> hostile = hostile_strings();
+  const std::vector<std::string> benign = benign_strings(hostile.size());
   dcal::CalibrationOptions ho, bo;
-  const dcal::CalibrationResult h = Filled(hostile, &ho);
-  const dcal::CalibrationResult b = Filled(benign, &bo);
-  ExpectSameShape(dcal::ReportToToml(h.report, ho), dcal::ReportToToml(b.report, bo), hostile,
-                  benign);
+  const dcal::CalibrationResult h = filled(hostile, &ho);
+  const dcal::CalibrationResult b = filled(benign, &bo);
+  expect_same_shape(dcal::report_to_toml(h.report, ho), dcal::report_to_toml(b.report, bo), hostile,
+                    benign);
 }
 
 TEST(ParameterFile, HostileStringsInTheWholeFileReadBackWithNothingAdded) {
-  const std::vector<std::string> hostile = HostileStrings();
-  const std::vector<std::string> benign = Benign(hostile.size());
+  const std::vector<std::string> hostile = hostile_strings();
+  const std::vector<std::string> benign = benign_strings(hostile.size());
   dcal::CalibrationOptions ho, bo;
-  dcal::CalibrationResult h = Filled(hostile, &ho);
-  dcal::CalibrationResult b = Filled(benign, &bo);
-  // ParameterFileText() also lists the warnings in the comment at the head of the file, each on
+  dcal::CalibrationResult h = filled(hostile, &ho);
+  dcal::CalibrationResult b = filled(benign, &bo);
+  // parameter_file_text() also lists the warnings in the comment at the head of the file, each on
   // one line: a line break there would start a table of its own.
   h.report.warnings = hostile;
   b.report.warnings = benign;
-  const std::string text = dcal::ParameterFileText(h, ho);
-  ExpectSameShape(text, dcal::ParameterFileText(b, bo), hostile, benign);
+  const std::string text = dcal::parameter_file_text(h, ho);
+  expect_same_shape(text, dcal::parameter_file_text(b, bo), hostile, benign);
   // The model part reads back with its metadata, and the file is pure printable ASCII.
-  EXPECT_EQ(dc::ModelParameters::FromToml(text, "params.toml").metadata(), h.parameters.metadata());
+  EXPECT_EQ(dc::ModelParameters::from_toml(text, "params.toml").metadata(),
+            h.parameters.metadata());
   for (const char c : text) {
     ASSERT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7f)) << static_cast<int>(c);
   }
@@ -319,13 +321,14 @@ TEST(ParameterFile, HostileStringsInTheWholeFileReadBackWithNothingAdded) {
 // (U+0080..U+00FF) and change nothing else.
 TEST(ParameterFile, InvalidUtf8IsEscapedByteByByte) {
   std::vector<std::string> bad = {"\xff'''\n[evil]", "\xc0\x80", "a\x80\"\"\"", "\xed\xa0\x80"};
-  const std::vector<std::string> benign = Benign(bad.size());
+  const std::vector<std::string> benign = benign_strings(bad.size());
   dcal::CalibrationOptions ho, bo;
-  dcal::CalibrationResult h = Filled(bad, &ho);
-  dcal::CalibrationResult b = Filled(benign, &bo);
+  dcal::CalibrationResult h = filled(bad, &ho);
+  dcal::CalibrationResult b = filled(benign, &bo);
   h.report.warnings.clear();  // see above
   b.report.warnings.clear();
   std::vector<std::string> as_read = {"\xc3\xbf'''\n[evil]", "\xc3\x80\xc2\x80", "a\xc2\x80\"\"\"",
                                       "\xc3\xad\xc2\xa0\xc2\x80"};
-  ExpectSameShape(dcal::ParameterFileText(h, ho), dcal::ParameterFileText(b, bo), as_read, benign);
+  expect_same_shape(dcal::parameter_file_text(h, ho), dcal::parameter_file_text(b, bo), as_read,
+                    benign);
 }

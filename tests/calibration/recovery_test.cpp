@@ -22,26 +22,26 @@ namespace dc = demcal::constitutive;
 
 namespace {
 
-dcal::CalibrationOptions Options() {
+dcal::CalibrationOptions options() {
   dcal::CalibrationOptions o;
   o.selection.modes = {"iso"};
   return o;
 }
 
-const dcal::CalibrationResult& Fit(double rel, double abs) {
+const dcal::CalibrationResult& fit(double rel, double abs) {
   static std::map<std::pair<double, double>, dcal::CalibrationResult> cache;
   auto it = cache.find({rel, abs});
   if (it == cache.end()) {
     it = cache
              .emplace(std::pair{rel, abs},
-                      dcal::Calibrate(synthetic::MakeRun(rel, abs, 7), Options()))
+                      dcal::calibrate(synthetic::make_run(rel, abs, 7), options()))
              .first;
   }
   return it->second;
 }
 
-const dcal::QualityFigures* FindQuality(const dcal::CalibrationReport& r, const std::string& block,
-                                        const std::string& mode, const std::string& q) {
+const dcal::QualityFigures* find_quality(const dcal::CalibrationReport& r, const std::string& block,
+                                         const std::string& mode, const std::string& q) {
   for (const auto& f : r.quality) {
     if (f.block == block && f.mode == mode && f.quantity == q) {
       return &f;
@@ -59,11 +59,11 @@ const dcal::QualityFigures* FindQuality(const dcal::CalibrationReport& r, const 
 // is sqrt(RSS_q / (n_q - sum_q h_ii)) of the unweighted residuals, h the hat-matrix diagonal.
 // One jamming branch (compression) so that every state shares one nu_c.
 TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
-  dcal::CalibrationOptions o = Options();
+  dcal::CalibrationOptions o = options();
   o.selection.branch = "compression";
   const demcal::records::RunRecord run =
-      synthetic::MakeRun(synthetic::Noise{0.003, 0.03, 0.01, 0.002}, 11);
-  const dcal::CalibrationResult r = dcal::Calibrate(run, o);
+      synthetic::make_run(synthetic::Noise{0.003, 0.03, 0.01, 0.002}, 11);
+  const dcal::CalibrationResult r = dcal::calibrate(run, o);
   const dcal::FitResult& f = r.report.isotropic;
   ASSERT_TRUE(f.converged) << f.report;
   ASSERT_TRUE(f.reweighting_converged);
@@ -74,7 +74,7 @@ TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
 
   // The states of the fit: the selection's ISO states.
   std::vector<dcal::StateSample> states;
-  for (const auto& st : dcal::SelectData(run, o.selection).states) {
+  for (const auto& st : dcal::select_data(run, o.selection).states) {
     if (st.mode == "iso") {
       states.push_back(st);
     }
@@ -122,9 +122,9 @@ TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
     for (int q = 0; q < 3; ++q) {
       for (const auto& st : states) {
         const double y = value(st, q);
-        const double model = q == 0   ? dc::CorrectedCoordination(st.nu, c)
-                             : q == 1 ? dc::RattlerFraction(st.nu, c)
-                                      : dc::Pressure(st.nu, c);
+        const double model = q == 0   ? dc::corrected_coordination(st.nu, c)
+                             : q == 1 ? dc::rattler_fraction(st.nu, c)
+                                      : dc::pressure(st.nu, c);
         res(k++) = (model - y) / std::max(std::abs(y), floor[q]) * (weighted ? weight[q] : 1.0);
       }
     }
@@ -132,7 +132,7 @@ TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
   };
   std::vector<std::size_t> free_index;
   for (const auto& n : f.free_names) {
-    free_index.push_back(static_cast<std::size_t>(f.Index(n)));
+    free_index.push_back(static_cast<std::size_t>(f.index(n)));
   }
   const Eigen::VectorXd r0 = residuals(f.values, true);
   const Eigen::Index m = r0.size();
@@ -196,8 +196,8 @@ TEST(Recovery, CovarianceMatchesAFiniteDifferenceJacobian) {
 
 // The parameter file carries each residual group of the isotropic fit with its sigma.
 TEST(Recovery, TheParameterFileCarriesEachGroupsSigma) {
-  const dcal::CalibrationResult& r = Fit(1e-2, 1e-3);
-  const toml::table file = toml::parse(dcal::ParameterFileText(r, Options()));
+  const dcal::CalibrationResult& r = fit(1e-2, 1e-3);
+  const toml::table file = toml::parse(dcal::parameter_file_text(r, options()));
   const toml::array* groups = file["calibration"]["isotropic"]["groups"].as_array();
   ASSERT_NE(groups, nullptr);
   ASSERT_EQ(groups->size(), 3U);
@@ -216,31 +216,31 @@ TEST(Recovery, TheParameterFileCarriesEachGroupsSigma) {
 }
 
 TEST(Recovery, QualityAndCrossValidation) {
-  const auto& r = Fit(1e-3, 1e-4);
+  const auto& r = fit(1e-3, 1e-4);
   for (const char* q : {"C_star", "phi_r", "p_star"}) {
-    const auto* iso = FindQuality(r.report, "isotropic", "iso", q);
+    const auto* iso = find_quality(r.report, "isotropic", "iso", q);
     ASSERT_NE(iso, nullptr) << q;
     EXPECT_EQ(iso->role, "fit");
     EXPECT_GT(iso->r_squared, 0.999) << q;
     // UNI and the deviatoric end states lie on the same laws (synthetic truth): the ISO fit
     // predicts them to about the noise.
     for (const char* mode : {"uni", "d2_end", "d3_end"}) {
-      const auto* pred = FindQuality(r.report, "isotropic", mode, q);
+      const auto* pred = find_quality(r.report, "isotropic", mode, q);
       ASSERT_NE(pred, nullptr) << mode;
       EXPECT_EQ(pred->role, "prediction");
       EXPECT_LT(pred->max_relative_error, 0.01) << mode << " " << q;
     }
   }
-  const auto* d2 = FindQuality(r.report, "isotropic", "d2_end", "p_star");
+  const auto* d2 = find_quality(r.report, "isotropic", "d2_end", "p_star");
   EXPECT_EQ(d2->points, 6);
-  const auto* s = FindQuality(r.report, "anisotropy", "d2", "s");
+  const auto* s = find_quality(r.report, "anisotropy", "d2", "s");
   ASSERT_NE(s, nullptr);
   EXPECT_GT(s->r_squared, 0.99);
 }
 
 TEST(Recovery, ShearCurvesAndTheFormTheDataSupport) {
   const synthetic::Truth t;
-  const auto& r = Fit(1e-3, 1e-3);
+  const auto& r = fit(1e-3, 1e-3);
   ASSERT_EQ(r.report.shear_fits.size(), 12u);
   for (const auto& sf : r.report.shear_fits) {
     const double x = sf.nu / t.iso.nu_c - 1.0;
@@ -273,7 +273,7 @@ TEST(Recovery, ShearCurvesAndTheFormTheDataSupport) {
 // weight each test by its standard error.
 TEST(Recovery, UndeterminedShearFitsStayOutOfTheForms) {
   const synthetic::Truth t;
-  demcal::records::RunRecord run = synthetic::MakeRun(1e-3, 1e-3, 7);
+  demcal::records::RunRecord run = synthetic::make_run(1e-3, 1e-3, 7);
   const std::string flat = run.tests[2].name;  // d2 at nu = 0.68
   demcal::records::SeriesTable table;
   for (demcal::records::Series s : run.tests[2].series.columns()) {
@@ -283,13 +283,13 @@ TEST(Recovery, UndeterminedShearFitsStayOutOfTheForms) {
     table.add_series(std::move(s));
   }
   run.tests[2].series = std::move(table);
-  const dcal::CalibrationResult r = dcal::Calibrate(run, Options());
+  const dcal::CalibrationResult r = dcal::calibrate(run, options());
   for (const std::string q : {"beta_F", "F_max"}) {
     bool seen = false;
     for (const auto& f : r.report.forms) {
       if (f.quantity == q) {
         seen = true;
-        ASSERT_EQ(f.left_out.size(), 1U) << q << " " << dc::FormName(f.kind);
+        ASSERT_EQ(f.left_out.size(), 1U) << q << " " << dc::form_name(f.kind);
         EXPECT_EQ(f.left_out[0].rfind(flat + ": ", 0), 0U) << f.left_out[0];
         EXPECT_EQ(f.n, 11);
       }
@@ -302,9 +302,9 @@ TEST(Recovery, UndeterminedShearFitsStayOutOfTheForms) {
     }
   }
   // F_max = 0.05 + 0.2 x: the chosen form within 3 % of it over the tested range.
-  const auto m = r.parameters.Coefficients();
+  const auto m = r.parameters.coefficients();
   for (const double nu : {0.68, 0.73, 0.78}) {
     const double x = nu / t.iso.nu_c - 1.0;
-    EXPECT_NEAR(dc::EvaluateForm(m.aniso.F_max, x), t.F_max(x), 0.03 * t.F_max(x)) << nu;
+    EXPECT_NEAR(dc::evaluate_form(m.aniso.F_max, x), t.f_max(x), 0.03 * t.f_max(x)) << nu;
   }
 }

@@ -20,7 +20,7 @@ using demcal::records::RunRecord;
 // Synthetic records of known parameters whose ISO rows 5, 15, 25, ... have an inertial number of
 // 5e-3: above a threshold of 1e-3, below the 1e-2 of records without thresholds.
 RunRecord RunWithFastRows(bool with_thresholds) {
-  RunRecord run = synthetic::MakeRun(1e-3, 1e-3, 3);
+  RunRecord run = synthetic::make_run(1e-3, 1e-3, 3);
   for (auto& t : run.tests) {
     if (t.mode != "iso") continue;
     demcal::records::SeriesTable table;

@@ -22,7 +22,7 @@ using demcal::records::RunRecord;
 
 // Synthetic records of known parameters (tests/calibration/synthetic.hpp): fast to fit.
 RunRecord synthetic_run() {
-  return synthetic::MakeRun(1e-3, 1e-3, 3);
+  return synthetic::make_run(1e-3, 1e-3, 3);
 }
 
 std::string records_file(const std::string& name, const RunRecord& run) {

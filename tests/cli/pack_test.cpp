@@ -33,7 +33,7 @@ Snapshot snapshot(const std::string& name, std::size_t n, unsigned seed) {
 // The synthetic run with a start snapshot in its first test that the second test starts from,
 // and an end snapshot in the second test that nothing starts from.
 RunRecord run_with_snapshots() {
-  RunRecord run = synthetic::MakeRun(1e-3, 1e-3, 3);
+  RunRecord run = synthetic::make_run(1e-3, 1e-3, 3);
   EXPECT_GE(run.tests.size(), 2u);
   run.tests[0].snapshots.push_back(snapshot("start_here", 2000, 1));
   run.tests[1].start_state = "start_here";

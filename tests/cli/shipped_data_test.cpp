@@ -26,7 +26,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using demcal::constitutive::ModelParameters;
-using demcal::constitutive::ReadParameterFile;
+using demcal::constitutive::read_parameter_file;
 
 const fs::path kData = DEMCAL_SHIPPED_DATA_DIR;
 
@@ -42,8 +42,8 @@ TEST(ShippedData, RefitReproducesTheShippedParameterFile) {
   const int status = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << cmd;
 
-  const ModelParameters a = ReadParameterFile(shipped);
-  const ModelParameters b = ReadParameterFile(out);
+  const ModelParameters a = read_parameter_file(shipped);
+  const ModelParameters b = read_parameter_file(out);
   fs::remove(out);
   ASSERT_EQ(a.size(), b.size());
   int compared = 0;
@@ -85,16 +85,16 @@ TEST(ShippedData, ShippedParametersPredictTheHeldOutUniTest) {
       nu_top = std::max(nu_top, nu[i]);
     }
   }
-  const ModelParameters params = ReadParameterFile(kData / "paper-parameters.toml");
-  const dc::Vector3 dir = dc::ModeDirection(dc::Mode::kUni);
+  const ModelParameters params = read_parameter_file(kData / "paper-parameters.toml");
+  const dc::Vector3 dir = dc::mode_direction(dc::Mode::kUni);
   const std::vector<dc::StrainSegment> path = {
-      dc::SegmentToVolumeFraction(dir, nu.front(), nu_top, "load"),
-      dc::SegmentToVolumeFraction(dir, nu_top, nu.front(), "unload")};
+      dc::segment_to_volume_fraction(dir, nu.front(), nu_top, "load"),
+      dc::segment_to_volume_fraction(dir, nu_top, nu.front(), "unload")};
   dc::DriverOptions opt;
   opt.nu0 = nu.front();
   opt.reference_direction = dir;
   opt.max_strain_increment = 1e-4;
-  const dc::Prediction pred = dc::Predict(params, path, opt);
+  const dc::Prediction pred = dc::predict(params, path, opt);
   std::array<std::vector<std::pair<double, double>>, 2> model;  // per segment: (nu, p*)
   for (const auto& smp : pred.samples) {
     model[smp.segment <= 0 ? 0 : 1].emplace_back(smp.nu, smp.p_star);

@@ -166,7 +166,7 @@ class HeldLock {
 
 TEST(OutputLock, ASecondWriterOfTheSameOutputIsRefusedAtOnceWithTheHoldersPid) {
   const std::string records = scratch("locked_records.h5").string();
-  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records);
+  demcal::records::write_run(synthetic::make_run(1e-3, 1e-3, 3), records);
   const fs::path params = scratch("locked.toml");
   const fs::path run_dir = scratch("locked_run");
   const std::string cfg = write_file("locked_cfg.toml", tiny_config());
@@ -247,7 +247,7 @@ TEST(UntrustedToml, DeepNestingIsRefusedByEveryCommandWithOneLine) {
   const std::string params =
       write_file("deep_params.toml", "[" + deep_key.substr(0, 99999) + "]\n");
   const std::string records = scratch("deep_records.h5").string();
-  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records);
+  demcal::records::write_run(synthetic::make_run(1e-3, 1e-3, 3), records);
   const fs::path report_dir = scratch("deep_report");
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"simulate " + config + " --dry-run", "deep_config.toml:2: TOML nesting depth exceeds"},
@@ -275,7 +275,7 @@ namespace {
 
 TEST(MaxMemory, EveryCommandThatReadsRecordsHoldsTheFileToTheBudget) {
   const std::string records = scratch("budget.h5").string();
-  demcal::records::write_run(synthetic::MakeRun(1e-3, 1e-3, 3), records);
+  demcal::records::write_run(synthetic::make_run(1e-3, 1e-3, 3), records);
   const std::string params = scratch("budget_defaults.toml").string();
   ASSERT_EQ(run_demcal("predict --write-defaults " + params).code, 0);
   const std::vector<std::string> commands = {

@@ -41,7 +41,7 @@ std::string refusal(std::string_view text, const TomlLimits& limits = {}) {
 
 // The 50,000-level texts of the crash report: refused on their line in well under a second (the
 // scan is linear and stops at the 33rd level), with one line naming the file, the line and 32.
-void ExpectRefusedQuickly(const std::string& text, std::size_t line) {
+void expect_refused_quickly(const std::string& text, std::size_t line) {
   const auto t0 = std::chrono::steady_clock::now();
   try {
     check_toml_text(text, "deep.toml");
@@ -57,30 +57,30 @@ void ExpectRefusedQuickly(const std::string& text, std::size_t line) {
 }
 
 TEST(TomlGuard, RefusesTheFiftyThousandLevelDottedKey) {
-  ExpectRefusedQuickly("a" + repeat(".a", 49999) + " = 1\n", 1);
-  ExpectRefusedQuickly(
+  expect_refused_quickly("a" + repeat(".a", 49999) + " = 1\n", 1);
+  expect_refused_quickly(
       "x = 1\n# a comment\ny = \"\"\"\n.\n\"\"\"\n" + ("a" + repeat(".a", 49999)) + " = 1\n", 6);
   // Quoted segments count like bare ones, and whitespace around the dots changes nothing.
-  ExpectRefusedQuickly("\"a\"" + repeat(" . 'b'", 49999) + " = 1\n", 1);
+  expect_refused_quickly("\"a\"" + repeat(" . 'b'", 49999) + " = 1\n", 1);
   // With no '=' (a syntax error, but counted as it is read).
-  ExpectRefusedQuickly("a" + repeat(".a", 49999), 1);
+  expect_refused_quickly("a" + repeat(".a", 49999), 1);
   // Inside an inline table, after a first key.
-  ExpectRefusedQuickly("t = { x = 1, " + ("a" + repeat(".a", 49999)) + " = 1 }\n", 1);
+  expect_refused_quickly("t = { x = 1, " + ("a" + repeat(".a", 49999)) + " = 1 }\n", 1);
 }
 
 TEST(TomlGuard, RefusesTheFiftyThousandLevelHeaders) {
-  ExpectRefusedQuickly("[a" + repeat(".a", 49999) + "]\n", 1);
-  ExpectRefusedQuickly("[[a" + repeat(".a", 49999) + "]]\n", 1);
-  ExpectRefusedQuickly("x = 1\n\n[a" + repeat(".a", 49999) + "]\nb = 2\n", 3);
+  expect_refused_quickly("[a" + repeat(".a", 49999) + "]\n", 1);
+  expect_refused_quickly("[[a" + repeat(".a", 49999) + "]]\n", 1);
+  expect_refused_quickly("x = 1\n\n[a" + repeat(".a", 49999) + "]\nb = 2\n", 3);
   // An unclosed header is a syntax error, but counts all the same.
-  ExpectRefusedQuickly("[a" + repeat(".a", 49999), 1);
+  expect_refused_quickly("[a" + repeat(".a", 49999), 1);
 }
 
 TEST(TomlGuard, RefusesDeepArraysAndInlineTables) {
-  ExpectRefusedQuickly("x = " + repeat("[", 50000) + repeat("]", 50000) + "\n", 1);
-  ExpectRefusedQuickly("x = " + repeat("{a = ", 50000) + "1" + repeat("}", 50000) + "\n", 1);
+  expect_refused_quickly("x = " + repeat("[", 50000) + repeat("]", 50000) + "\n", 1);
+  expect_refused_quickly("x = " + repeat("{a = ", 50000) + "1" + repeat("}", 50000) + "\n", 1);
   // Arrays over several lines, with comments between the brackets: line 32 opens the 32nd [.
-  ExpectRefusedQuickly("x = [\n" + repeat("[ # [\n", 40) + "]\n", 32);
+  expect_refused_quickly("x = [\n" + repeat("[ # [\n", 40) + "]\n", 32);
 }
 
 // The figures themselves: `x = ` + n brackets puts the innermost values at depth 1 + n.
@@ -218,7 +218,7 @@ TEST(TomlGuard, MessageIsOneLineWhateverTheSource) {
   }
 }
 
-std::string ReadFile(const fs::path& p) {
+std::string read_file(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
 }
@@ -234,7 +234,7 @@ TEST(TomlGuard, AcceptsEveryShippedFile) {
     for (const auto& entry : fs::directory_iterator(root / dir)) {
       if (entry.path().extension() != ".toml") continue;
       ++files;
-      const std::string text = ReadFile(entry.path());
+      const std::string text = read_file(entry.path());
       EXPECT_EQ(refusal(text), "") << entry.path();
       TomlLimits seven;
       seven.max_depth = 7;
@@ -244,25 +244,25 @@ TEST(TomlGuard, AcceptsEveryShippedFile) {
   EXPECT_GE(files, 10);
   TomlLimits six;
   six.max_depth = 6;
-  EXPECT_NE(refusal(ReadFile(root / "data/paper-parameters.toml"), six), "");
+  EXPECT_NE(refusal(read_file(root / "data/paper-parameters.toml"), six), "");
 }
 
 // Containers from the root to the deepest node of a parsed document.
-std::size_t DomDepth(const toml::node& n) {
+std::size_t dom_depth(const toml::node& n) {
   std::size_t d = 0;
   if (const toml::table* t = n.as_table()) {
-    for (const auto& [k, v] : *t) d = std::max(d, DomDepth(v));
+    for (const auto& [k, v] : *t) d = std::max(d, dom_depth(v));
     return d + 1;
   }
   if (const toml::array* a = n.as_array()) {
-    for (const auto& v : *a) d = std::max(d, DomDepth(v));
+    for (const auto& v : *a) d = std::max(d, dom_depth(v));
     return d + 1;
   }
   return 0;
 }
 
 // The smallest max_depth the guard accepts for a text.
-std::size_t GuardDepth(const std::string& text) {
+std::size_t guard_depth(const std::string& text) {
   std::size_t limit = 1;
   for (; limit < 64; ++limit) {
     TomlLimits l;
@@ -284,8 +284,8 @@ TEST(TomlGuard, CountBoundsTheParsedDepth) {
       {"[[a]]\n[[a.b]]\n[[a.b.c]]\n[[a.b.c.d]]\nx = [1]", 6},
   };
   for (const auto& [text, count] : texts) {
-    EXPECT_EQ(GuardDepth(text), count) << text;
-    const std::size_t built = DomDepth(toml::parse(text)) - 1;
+    EXPECT_EQ(guard_depth(text), count) << text;
+    const std::size_t built = dom_depth(toml::parse(text)) - 1;
     const bool arrays_of_tables = text.find("[[a") != std::string::npos;
     EXPECT_LE(built, arrays_of_tables ? 2 * count : count) << text;
   }

@@ -21,7 +21,7 @@ namespace {
 
 // The error `f` throws, as the layer composed it.
 template <typename F>
-dc::TomlError ErrorOf(F&& f) {
+dc::TomlError error_of(F&& f) {
   try {
     f();
   } catch (const dc::TomlError& e) {
@@ -79,7 +79,7 @@ TEST(TomlReader, ErrorsNameTheFileTheLineTheKeyAndWhatIsAllowed) {
   const toml::table doc = dc::parse_toml(kText, "t.toml");
   auto msg = [&doc](auto read) {
     dc::TableReader r(&doc, "", "t.toml");
-    return std::string(ErrorOf([&] { read(r); }).what());
+    return std::string(error_of([&] { read(r); }).what());
   };
   EXPECT_EQ(msg([](dc::TableReader& r) { (void)r.integer("count", 0, 1, 10); }),
             "t.toml:2: count: value 12 is out of range, expected an integer in [1, 10]");
@@ -117,11 +117,11 @@ TEST(TomlReader, UnknownKeysAreRefusedWithTheNearestKeyOrTheList) {
   dc::TableReader box = r.table("box");
   (void)box.number("side", 1.0, 0.0, 10.0);
   (void)box.number("depth", 1.0, 0.0, 10.0);
-  EXPECT_STREQ(ErrorOf([&] { box.finish(); }).what(),
+  EXPECT_STREQ(error_of([&] { box.finish(); }).what(),
                "u.toml:2: box.sied: unknown key; did you mean 'box.side'?");
   dc::TableReader other = r.table("other");
   other.accept({"alpha", "beta"});
-  EXPECT_STREQ(ErrorOf([&] { other.finish(); }).what(),
+  EXPECT_STREQ(error_of([&] { other.finish(); }).what(),
                "u.toml:5: other.zzz: unknown key; expected one of: alpha, beta");
   // Every key listed by keys() counts as read.
   dc::TableReader again(&doc, "", "u.toml");
@@ -136,10 +136,10 @@ TEST(TomlReader, AnyNumberIsTakenWhereTheCallerChecksTheRange) {
   EXPECT_EQ(*r.optional_number("b"), -std::numeric_limits<double>::infinity());
   EXPECT_EQ(*r.optional_number("c"), 9007199254740992.0);  // 2^53 + 1: the nearest double
   EXPECT_FALSE(r.optional_number("e").has_value());
-  EXPECT_STREQ(ErrorOf([&] { (void)r.optional_number("d"); }).what(),
+  EXPECT_STREQ(error_of([&] { (void)r.optional_number("d"); }).what(),
                "n:4: d: got \"x\", expected a number");
   // The range-checked read refuses what is not finite.
-  EXPECT_STREQ(ErrorOf([&] { (void)r.number("b", 0.0, -1e300, 1e300); }).what(),
+  EXPECT_STREQ(error_of([&] { (void)r.number("b", 0.0, -1e300, 1e300); }).what(),
                "n:2: b: value -inf is out of range, expected a number in [-1e+300, 1e+300]");
 }
 
@@ -147,14 +147,14 @@ namespace {
 struct ModuleError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-[[noreturn]] void RaiseModuleError(const dc::TomlError& e) {
+[[noreturn]] void raise_module_error(const dc::TomlError& e) {
   throw ModuleError("module: " + e.key() + " | " + e.detail());
 }
 }  // namespace
 
 TEST(TomlReader, TheRaiseHookThrowsTheModulesOwnErrorDownToSubtables) {
   const toml::table doc = dc::parse_toml("[a]\n[a.b]\nx = 'y'\n", "h.toml");
-  dc::TableReader r(&doc, "", "h.toml", {}, &RaiseModuleError);
+  dc::TableReader r(&doc, "", "h.toml", {}, &raise_module_error);
   dc::TableReader b = r.table("a").table("b");
   try {
     (void)b.boolean("x", false);
@@ -162,10 +162,10 @@ TEST(TomlReader, TheRaiseHookThrowsTheModulesOwnErrorDownToSubtables) {
   } catch (const ModuleError& e) {
     EXPECT_STREQ(e.what(), "module: a.b.x | got \"y\", expected true or false");
   }
-  EXPECT_THROW(dc::parse_toml("x = [", "h.toml", &RaiseModuleError), ModuleError);
+  EXPECT_THROW(dc::parse_toml("x = [", "h.toml", &raise_module_error), ModuleError);
   // Without a hook, the TomlError itself, with its parts.
   dc::TableReader plain(&doc, "", "h.toml");
-  const dc::TomlError e = ErrorOf([&] { (void)plain.table("a").table("b").boolean("x", false); });
+  const dc::TomlError e = error_of([&] { (void)plain.table("a").table("b").boolean("x", false); });
   EXPECT_EQ(e.source(), "h.toml");
   EXPECT_EQ(e.line(), 3u);
   EXPECT_EQ(e.key(), "a.b.x");
@@ -173,7 +173,7 @@ TEST(TomlReader, TheRaiseHookThrowsTheModulesOwnErrorDownToSubtables) {
 }
 
 TEST(TomlReader, ParseErrorsAndLimitsNameTheLine) {
-  const dc::TomlError syntax = ErrorOf([] { (void)dc::parse_toml("a = 1\nb = \n", "s.toml"); });
+  const dc::TomlError syntax = error_of([] { (void)dc::parse_toml("a = 1\nb = \n", "s.toml"); });
   EXPECT_EQ(syntax.line(), 2u);
   EXPECT_GT(syntax.column(), 0u);
   EXPECT_EQ(std::string(syntax.what())
@@ -183,20 +183,20 @@ TEST(TomlReader, ParseErrorsAndLimitsNameTheLine) {
   std::string deep = "# 1\nk";
   for (int i = 0; i < 40; ++i) deep += ".k";
   deep += " = 1\n";
-  EXPECT_STREQ(ErrorOf([&] { (void)dc::parse_toml(deep, "d.toml"); }).what(),
+  EXPECT_STREQ(error_of([&] { (void)dc::parse_toml(deep, "d.toml"); }).what(),
                "d.toml:2: TOML nesting depth exceeds the limit of 32 (each segment of a dotted "
                "key or [table] header and each open [ or { counts one)");
   // Control characters of a key stay on one line.
   const toml::table doc = dc::parse_toml("\"a\\nb\" = 1\n", "c.toml");
   dc::TableReader r(&doc, "", "c.toml");
-  EXPECT_STREQ(ErrorOf([&] { r.finish(); }).what(), "c.toml:1: a\\x0ab: unknown key");
+  EXPECT_STREQ(error_of([&] { r.finish(); }).what(), "c.toml:1: a\\x0ab: unknown key");
 }
 
 TEST(TomlReader, FilesAreReadUpToTheSizeLimit) {
   const auto dir = std::filesystem::temp_directory_path() / "demcal_toml_reader_test";
   std::filesystem::create_directories(dir);
   const auto missing = (dir / "missing.toml").string();
-  EXPECT_STREQ(ErrorOf([&] { (void)dc::read_text_file(missing, "config file"); }).what(),
+  EXPECT_STREQ(error_of([&] { (void)dc::read_text_file(missing, "config file"); }).what(),
                ("cannot open config file '" + missing + "'").c_str());
   const auto small = dir / "small.toml";
   std::ofstream(small, std::ios::binary) << "x = 1\n";
@@ -207,7 +207,7 @@ TEST(TomlReader, FilesAreReadUpToTheSizeLimit) {
     const std::string line(1023, '#');
     for (std::size_t i = 0; i <= dc::TomlLimits{}.max_bytes / 1024; ++i) out << line << '\n';
   }
-  EXPECT_STREQ(ErrorOf([&] { (void)dc::read_text_file(big.string(), "parameter file"); }).what(),
+  EXPECT_STREQ(error_of([&] { (void)dc::read_text_file(big.string(), "parameter file"); }).what(),
                ("parameter file '" + big.string() +
                 "' is larger than the limit of 8388608 bytes of TOML text")
                    .c_str());

@@ -14,7 +14,7 @@ namespace {
 
 using demcal::common::toml_basic_string;
 
-std::vector<std::string> HostileStrings() {
+std::vector<std::string> hostile_strings() {
   std::vector<std::string> v = {
       "'''",
       "\"\"\"",
@@ -50,7 +50,7 @@ std::vector<std::string> HostileStrings() {
 }
 
 TEST(TomlBasicString, HostileStringsReadBackAsValuesAndKeys) {
-  for (const std::string& s : HostileStrings()) {
+  for (const std::string& s : hostile_strings()) {
     const std::string q = toml_basic_string(s);
     for (const char c : q) {
       ASSERT_TRUE(c >= 0x20 && c < 0x7f) << "not printable ASCII: " << q;

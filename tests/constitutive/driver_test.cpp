@@ -18,38 +18,38 @@ namespace dc = demcal::constitutive;
 
 namespace {
 
-dc::Prediction Drive(const std::vector<dc::StrainSegment>& path, double nu0 = 0.75,
+dc::Prediction drive(const std::vector<dc::StrainSegment>& path, double nu0 = 0.75,
                      const dc::ModelParameters& mp = {}, double increment = 1e-3) {
   dc::DriverOptions opt;
   opt.nu0 = nu0;
   opt.max_strain_increment = increment;
-  return dc::Predict(mp, path, opt);
+  return dc::predict(mp, path, opt);
 }
 
 }  // namespace
 
 TEST(Driver, ModeVectorsAndInvariants) {
-  EXPECT_EQ(dc::ModeDirection(dc::Mode::kIso), (dc::Vector3{1, 1, 1}));
-  EXPECT_EQ(dc::ModeDirection(dc::Mode::kUni), (dc::Vector3{0, 0, 1}));
-  EXPECT_EQ(dc::ModeDirection(dc::Mode::kD2), (dc::Vector3{-1, 0, 1}));
-  EXPECT_EQ(dc::ModeDirection(dc::Mode::kD3), (dc::Vector3{-0.5, -0.5, 1}));
+  EXPECT_EQ(dc::mode_direction(dc::Mode::kIso), (dc::Vector3{1, 1, 1}));
+  EXPECT_EQ(dc::mode_direction(dc::Mode::kUni), (dc::Vector3{0, 0, 1}));
+  EXPECT_EQ(dc::mode_direction(dc::Mode::kD2), (dc::Vector3{-1, 0, 1}));
+  EXPECT_EQ(dc::mode_direction(dc::Mode::kD3), (dc::Vector3{-0.5, -0.5, 1}));
   // docs/theory.md, "Cell, strains and modes": eps_dev = 0, e, sqrt(3) e, 3/2 e for magnitude e.
-  EXPECT_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kIso)), 0.0);
-  EXPECT_DOUBLE_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kUni)), 1.0);
-  EXPECT_DOUBLE_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kD2)), std::sqrt(3.0));
-  EXPECT_DOUBLE_EQ(dc::DeviatoricNorm(dc::ModeDirection(dc::Mode::kD3)), 1.5);
-  EXPECT_EQ(dc::VolumetricRate(dc::ModeDirection(dc::Mode::kIso)), -3.0);
-  EXPECT_EQ(dc::VolumetricRate(dc::ModeDirection(dc::Mode::kD2)), 0.0);
-  EXPECT_EQ(dc::ParseMode("UNI"), dc::Mode::kUni);
-  EXPECT_EQ(dc::ParseMode("d3"), dc::Mode::kD3);
-  EXPECT_FALSE(dc::ParseMode("d4").has_value());
+  EXPECT_EQ(dc::deviatoric_norm(dc::mode_direction(dc::Mode::kIso)), 0.0);
+  EXPECT_DOUBLE_EQ(dc::deviatoric_norm(dc::mode_direction(dc::Mode::kUni)), 1.0);
+  EXPECT_DOUBLE_EQ(dc::deviatoric_norm(dc::mode_direction(dc::Mode::kD2)), std::sqrt(3.0));
+  EXPECT_DOUBLE_EQ(dc::deviatoric_norm(dc::mode_direction(dc::Mode::kD3)), 1.5);
+  EXPECT_EQ(dc::volumetric_rate(dc::mode_direction(dc::Mode::kIso)), -3.0);
+  EXPECT_EQ(dc::volumetric_rate(dc::mode_direction(dc::Mode::kD2)), 0.0);
+  EXPECT_EQ(dc::parse_mode("UNI"), dc::Mode::kUni);
+  EXPECT_EQ(dc::parse_mode("d3"), dc::Mode::kD3);
+  EXPECT_FALSE(dc::parse_mode("d4").has_value());
 }
 
 TEST(Driver, IsoHasNoAnisotropyAndFollowsExpOfStrain) {
-  const auto pred = Drive({{dc::ModeDirection(dc::Mode::kIso), 0.05, "iso"}}, 0.673);
+  const auto pred = drive({{dc::mode_direction(dc::Mode::kIso), 0.05, "iso"}}, 0.673);
   ASSERT_EQ(pred.samples.size(), 51u);
   const dc::ModelParameters mp;
-  const auto m = mp.Coefficients();
+  const auto m = mp.coefficients();
   for (const auto& p : pred.samples) {
     EXPECT_EQ(p.s, 0.0);
     EXPECT_EQ(p.F_d, 0.0);
@@ -57,8 +57,8 @@ TEST(Driver, IsoHasNoAnisotropyAndFollowsExpOfStrain) {
     EXPECT_NEAR(p.eps_dev, 0.0, 1e-15);
     EXPECT_DOUBLE_EQ(p.eps[0], p.eps[2]);
     EXPECT_NEAR(p.nu, 0.673 * std::exp(-p.eps_v), 1e-15);
-    EXPECT_DOUBLE_EQ(p.p_star, dc::Pressure(p.nu, m.iso));
-    EXPECT_DOUBLE_EQ(p.C_star, dc::CorrectedCoordination(p.nu, m.iso));
+    EXPECT_DOUBLE_EQ(p.p_star, dc::pressure(p.nu, m.iso));
+    EXPECT_DOUBLE_EQ(p.C_star, dc::corrected_coordination(p.nu, m.iso));
   }
   // Python: 0.673*math.exp(3*0.05)
   EXPECT_NEAR(pred.samples.back().nu, 0.7819144453561345, 1e-14);
@@ -68,7 +68,7 @@ TEST(Driver, IsoHasNoAnisotropyAndFollowsExpOfStrain) {
 TEST(Driver, D2AndD3ConserveVolume) {
   for (const auto mode : {dc::Mode::kD2, dc::Mode::kD3}) {
     const auto pred =
-        Drive({{dc::ModeDirection(mode), 0.2, ""}, {dc::ModeDirection(mode), -0.3, ""}});
+        drive({{dc::mode_direction(mode), 0.2, ""}, {dc::mode_direction(mode), -0.3, ""}});
     for (const auto& p : pred.samples) {
       EXPECT_EQ(p.nu, 0.75);
       EXPECT_EQ(p.eps_v, 0.0);
@@ -77,7 +77,7 @@ TEST(Driver, D2AndD3ConserveVolume) {
 }
 
 TEST(Driver, D2MatchesClosedFormAndIndependentValues) {
-  const auto pred = Drive({{dc::ModeDirection(dc::Mode::kD2), 0.1, "d2"}});
+  const auto pred = drive({{dc::mode_direction(dc::Mode::kD2), 0.1, "d2"}});
   ASSERT_EQ(pred.samples.size(), 101u);
   const auto& last = pred.samples.back();
   // D2 (-1,0,1), compression positive: eps = (+e, 0, -e).
@@ -91,13 +91,13 @@ TEST(Driver, D2MatchesClosedFormAndIndependentValues) {
   EXPECT_NEAR(last.F_d, 0.041153939684111795, 1e-13);
   EXPECT_NEAR(last.sigma_dev_star, last.s * last.p_star, 1e-16);
   for (const auto& p : pred.samples) {
-    EXPECT_NEAR(p.s, dc::SaturationClosedForm(p.eps_dev, 0.0, 15.0, 0.25), 1e-13);
+    EXPECT_NEAR(p.s, dc::saturation_closed_form(p.eps_dev, 0.0, 15.0, 0.25), 1e-13);
   }
 }
 
 TEST(Driver, D3AndD2GiveTheSameStressRatioAtEqualDeviatoricStrain) {
-  const auto d2 = Drive({dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kD2), 0.3)});
-  const auto d3 = Drive({dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kD3), 0.3)});
+  const auto d2 = drive({dc::segment_by_deviatoric_strain(dc::mode_direction(dc::Mode::kD2), 0.3)});
+  const auto d3 = drive({dc::segment_by_deviatoric_strain(dc::mode_direction(dc::Mode::kD3), 0.3)});
   EXPECT_NEAR(d2.samples.back().eps_dev, 0.3, 1e-14);
   EXPECT_NEAR(d3.samples.back().eps_dev, 0.3, 1e-14);
   EXPECT_NEAR(d2.samples.back().s, d3.samples.back().s, 1e-13);
@@ -105,13 +105,13 @@ TEST(Driver, D3AndD2GiveTheSameStressRatioAtEqualDeviatoricStrain) {
 
 TEST(Driver, UniFollowsExpOfStrainAndMatchesRk4WithNuDependentForms) {
   dc::ModelParameters mp;
-  mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{25.0, -30.0});
-  mp.SetForm(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.2, -0.3, 0.02});
+  mp.set_form(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{25.0, -30.0});
+  mp.set_form(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.2, -0.3, 0.02});
   const double nu0 = 0.673;
-  const auto seg = dc::SegmentToVolumeFraction(dc::ModeDirection(dc::Mode::kUni), nu0, 0.82);
+  const auto seg = dc::segment_to_volume_fraction(dc::mode_direction(dc::Mode::kUni), nu0, 0.82);
   // Python: math.log(0.82/0.673)
   EXPECT_NEAR(seg.magnitude, 0.1975590106135709, 1e-15);
-  const auto pred = Drive({seg}, nu0, mp, 1e-4);
+  const auto pred = drive({seg}, nu0, mp, 1e-4);
   for (const auto& p : pred.samples) {
     EXPECT_EQ(p.eps[0], 0.0);
     EXPECT_EQ(p.eps[1], 0.0);
@@ -134,7 +134,7 @@ TEST(Driver, UniFollowsExpOfStrainAndMatchesRk4WithNuDependentForms) {
   double s = 0.0;
   for (int i = 0; i < steps * sub; ++i) {
     const double e = i * h;
-    s = Rk4Step(g, e, s, h);
+    s = rk4_step(g, e, s, h);
     if ((i + 1) % sub == 0) {
       const auto& p = pred.samples[static_cast<std::size_t>((i + 1) / sub)];
       ASSERT_NEAR(-p.eps[2], e + h, 1e-12);
@@ -147,9 +147,9 @@ TEST(Driver, UniFollowsExpOfStrainAndMatchesRk4WithNuDependentForms) {
 TEST(Driver, UniIsIsoPlusD3LikeDeviatoricPart) {
   // UNI(e) = ISO(e/3) + D3(2e/3): same strains, same nu, and with constant forms the same s.
   const double e = 0.15;
-  const auto uni = Drive({{dc::ModeDirection(dc::Mode::kUni), e, ""}}, 0.673);
-  const auto split = Drive({{dc::ModeDirection(dc::Mode::kIso), e / 3, ""},
-                            {dc::ModeDirection(dc::Mode::kD3), 2 * e / 3, ""}},
+  const auto uni = drive({{dc::mode_direction(dc::Mode::kUni), e, ""}}, 0.673);
+  const auto split = drive({{dc::mode_direction(dc::Mode::kIso), e / 3, ""},
+                            {dc::mode_direction(dc::Mode::kD3), 2 * e / 3, ""}},
                            0.673);
   const auto& a = uni.samples.back();
   const auto& b = split.samples.back();
@@ -161,19 +161,19 @@ TEST(Driver, UniIsIsoPlusD3LikeDeviatoricPart) {
   // UNI's deviatoric part is coaxial with D3.
   EXPECT_LT(uni.max_off_axis_fraction, 1e-14);
   EXPECT_LT(split.max_off_axis_fraction, 1e-14);
-  EXPECT_LT(Drive({{dc::ModeDirection(dc::Mode::kD3), -0.2, ""}}).max_off_axis_fraction, 1e-14);
+  EXPECT_LT(drive({{dc::mode_direction(dc::Mode::kD3), -0.2, ""}}).max_off_axis_fraction, 1e-14);
   // D2 after D3 is 30 degrees off axis in the deviatoric plane: sin(30 deg) = 0.5.
-  const auto mixed = Drive(
-      {{dc::ModeDirection(dc::Mode::kD3), 0.1, ""}, {dc::ModeDirection(dc::Mode::kD2), 0.1, ""}});
+  const auto mixed = drive(
+      {{dc::mode_direction(dc::Mode::kD3), 0.1, ""}, {dc::mode_direction(dc::Mode::kD2), 0.1, ""}});
   EXPECT_NEAR(mixed.max_off_axis_fraction, 0.5, 1e-12);
 }
 
 TEST(Driver, ReversalDrivesTowardMinusSMax) {
-  const auto d = dc::ModeDirection(dc::Mode::kD2);
+  const auto d = dc::mode_direction(dc::Mode::kD2);
   const auto pred =
-      Drive({dc::SegmentByDeviatoricStrain(d, 0.3), dc::SegmentByDeviatoricStrain(d, -0.6)});
+      drive({dc::segment_by_deviatoric_strain(d, 0.3), dc::segment_by_deviatoric_strain(d, -0.6)});
   const auto& turn = pred.samples[static_cast<std::size_t>(std::ceil(0.3 / std::sqrt(3.0) / 1e-3))];
-  const double s1 = dc::SaturationClosedForm(0.3, 0.0, 15.0, 0.25);
+  const double s1 = dc::saturation_closed_form(0.3, 0.0, 15.0, 0.25);
   EXPECT_NEAR(turn.s, s1, 1e-12);
   const auto& last = pred.samples.back();
   EXPECT_NEAR(last.eps_dev_signed, -0.3, 1e-12);
@@ -190,13 +190,13 @@ TEST(Driver, ReversalDrivesTowardMinusSMax) {
 TEST(Driver, SignFlippedD2GivesMinusS) {
   dc::DriverOptions opt;
   opt.nu0 = 0.75;
-  opt.reference_direction = dc::ModeDirection(dc::Mode::kD2);
+  opt.reference_direction = dc::mode_direction(dc::Mode::kD2);
   const dc::ModelParameters mp;
-  const auto d = dc::ModeDirection(dc::Mode::kD2);
+  const auto d = dc::mode_direction(dc::Mode::kD2);
   const std::vector<dc::StrainSegment> plus = {{d, 0.1, ""}, {d, -0.05, ""}};
   const std::vector<dc::StrainSegment> minus = {{d, -0.1, ""}, {d, 0.05, ""}};
-  const auto a = dc::Predict(mp, plus, opt);
-  const auto b = dc::Predict(mp, minus, opt);
+  const auto a = dc::predict(mp, plus, opt);
+  const auto b = dc::predict(mp, minus, opt);
   ASSERT_EQ(a.samples.size(), b.samples.size());
   for (std::size_t i = 0; i < a.samples.size(); ++i) {
     EXPECT_EQ(a.samples[i].s, -b.samples[i].s);
@@ -206,21 +206,21 @@ TEST(Driver, SignFlippedD2GivesMinusS) {
   }
   EXPECT_GT(a.samples[100].s, 0.0);
   // Without a reference direction the first deviatoric loading defines it: s > 0 either way.
-  const auto c = Drive(minus);
+  const auto c = drive(minus);
   EXPECT_NEAR(c.samples[100].s, a.samples[100].s, 1e-15);
   const dc::Vector3 flipped = {1.0, 0.0, -1.0};
-  const auto f = Drive({{flipped, 0.1, ""}});
+  const auto f = drive({{flipped, 0.1, ""}});
   EXPECT_NEAR(f.samples.back().s, a.samples[100].s, 1e-15);
 }
 
 TEST(Driver, BelowJammingNoStressNoAnisotropy) {
   // Shear at nu = 0.74, then isotropic decompression through jamming (nu_c = 0.665) to 0.64 and
   // back: s and F_d vanish below jamming and restart from zero.
-  const auto iso = dc::ModeDirection(dc::Mode::kIso);
-  const auto pred = Drive({{dc::ModeDirection(dc::Mode::kD2), 0.1, ""},
-                           dc::SegmentToVolumeFraction(iso, 0.74, 0.64),
-                           dc::SegmentToVolumeFraction(iso, 0.64, 0.70),
-                           {dc::ModeDirection(dc::Mode::kD2), 0.01, ""}},
+  const auto iso = dc::mode_direction(dc::Mode::kIso);
+  const auto pred = drive({{dc::mode_direction(dc::Mode::kD2), 0.1, ""},
+                           dc::segment_to_volume_fraction(iso, 0.74, 0.64),
+                           dc::segment_to_volume_fraction(iso, 0.64, 0.70),
+                           {dc::mode_direction(dc::Mode::kD2), 0.01, ""}},
                           0.74);
   bool saw_unjammed = false;
   for (const auto& p : pred.samples) {
@@ -237,7 +237,7 @@ TEST(Driver, BelowJammingNoStressNoAnisotropy) {
   const auto& last = pred.samples.back();
   EXPECT_NEAR(last.nu, 0.70, 1e-12);
   // Restarted from zero: the last D2 segment of eps_dev sqrt(3)*0.01 alone.
-  EXPECT_NEAR(last.s, dc::SaturationClosedForm(std::sqrt(3.0) * 0.01, 0.0, 15.0, 0.25), 1e-12);
+  EXPECT_NEAR(last.s, dc::saturation_closed_form(std::sqrt(3.0) * 0.01, 0.0, 15.0, 0.25), 1e-12);
 }
 
 TEST(Driver, InitialAnisotropyAndStepCount) {
@@ -245,49 +245,49 @@ TEST(Driver, InitialAnisotropyAndStepCount) {
   opt.nu0 = 0.75;
   opt.s0 = 0.1;
   opt.F0 = -0.02;
-  const std::vector<dc::StrainSegment> path = {{dc::ModeDirection(dc::Mode::kD3), 0.0105, ""}};
-  const auto pred = dc::Predict(dc::ModelParameters{}, path, opt);
+  const std::vector<dc::StrainSegment> path = {{dc::mode_direction(dc::Mode::kD3), 0.0105, ""}};
+  const auto pred = dc::predict(dc::ModelParameters{}, path, opt);
   EXPECT_EQ(pred.samples.size(), 12u);  // ceil(0.0105 / 1e-3) = 11 steps
   EXPECT_EQ(pred.samples.front().s, 0.1);
   EXPECT_EQ(pred.samples.front().F_d, -0.02);
-  EXPECT_NEAR(pred.samples.back().s, dc::SaturationClosedForm(1.5 * 0.0105, 0.1, 15.0, 0.25),
+  EXPECT_NEAR(pred.samples.back().s, dc::saturation_closed_form(1.5 * 0.0105, 0.1, 15.0, 0.25),
               1e-14);
 }
 
 TEST(Driver, InvalidInputsAreRejectedWithNames) {
-  const std::vector<dc::StrainSegment> path = {{dc::ModeDirection(dc::Mode::kD2), 0.1, ""}};
+  const std::vector<dc::StrainSegment> path = {{dc::mode_direction(dc::Mode::kD2), 0.1, ""}};
   dc::DriverOptions opt;
   std::string error;
   opt.nu0 = 1.2;
-  EXPECT_FALSE(opt.IsValid(&error));
+  EXPECT_FALSE(opt.is_valid(&error));
   EXPECT_NE(error.find("nu0"), std::string::npos);
-  EXPECT_THROW((void)dc::Predict(dc::ModelParameters{}, path, opt), std::invalid_argument);
+  EXPECT_THROW((void)dc::predict(dc::ModelParameters{}, path, opt), std::invalid_argument);
   opt = {};
   opt.max_strain_increment = 0.0;
-  EXPECT_FALSE(opt.IsValid(&error));
+  EXPECT_FALSE(opt.is_valid(&error));
   EXPECT_NE(error.find("max_strain_increment"), std::string::npos);
   opt = {};
   opt.reference_direction = {1.0, 1.0, 1.0};
-  EXPECT_FALSE(opt.IsValid(&error));
+  EXPECT_FALSE(opt.is_valid(&error));
   EXPECT_NE(error.find("reference_direction"), std::string::npos);
   dc::ModelParameters bad;
   bad.set_value("alpha", -1.0);
   try {
-    (void)dc::Predict(bad, path, dc::DriverOptions{});
+    (void)dc::predict(bad, path, dc::DriverOptions{});
     ADD_FAILURE();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("alpha"), std::string::npos);
   }
-  EXPECT_THROW((void)dc::SegmentToVolumeFraction(dc::ModeDirection(dc::Mode::kD2), 0.7, 0.8),
+  EXPECT_THROW((void)dc::segment_to_volume_fraction(dc::mode_direction(dc::Mode::kD2), 0.7, 0.8),
                std::invalid_argument);
-  EXPECT_THROW((void)dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kIso), 0.1),
+  EXPECT_THROW((void)dc::segment_by_deviatoric_strain(dc::mode_direction(dc::Mode::kIso), 0.1),
                std::invalid_argument);
 }
 
 TEST(Driver, CsvHasHeaderAndOneRowPerSample) {
-  const auto pred = Drive({{dc::ModeDirection(dc::Mode::kUni), 0.01, ""}});
+  const auto pred = drive({{dc::mode_direction(dc::Mode::kUni), 0.01, ""}});
   std::ostringstream os;
-  dc::WriteCsv(os, pred);
+  dc::write_csv(os, pred);
   std::istringstream in(os.str());
   std::string line;
   ASSERT_TRUE(std::getline(in, line));
@@ -315,7 +315,7 @@ TEST(Driver, CsvHasHeaderAndOneRowPerSample) {
 
 TEST(Driver, RejectsPathsBeyondFullPacking) {
   try {
-    (void)Drive({{dc::ModeDirection(dc::Mode::kIso), 0.2, "too far"}}, 0.8);
+    (void)drive({{dc::mode_direction(dc::Mode::kIso), 0.2, "too far"}}, 0.8);
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("too far"), std::string::npos) << e.what();
@@ -331,24 +331,24 @@ TEST(Driver, JammingDensityFollowsItsLaw) {
   dc::DriverOptions opt;
   opt.nu0 = 0.673;
   const std::vector<dc::StrainSegment> iso = {
-      dc::SegmentToVolumeFraction(dc::ModeDirection(dc::Mode::kIso), 0.673, 0.80, "load")};
-  const dc::Prediction a = dc::Predict(constant, iso, opt);
+      dc::segment_to_volume_fraction(dc::mode_direction(dc::Mode::kIso), 0.673, 0.80, "load")};
+  const dc::Prediction a = dc::predict(constant, iso, opt);
   for (const auto& p : a.samples) {
     EXPECT_EQ(p.nu_c, constant.value("nu_c"));
   }
 
   dc::ModelParameters evolving;
   const std::vector<double> law = {0.667, 0.6672, 8.0, 11.0, 0.6615, 0.008, 20.0};
-  evolving.SetJammingLaw(dc::JammingLaw::kEvolving, law);
-  ASSERT_TRUE(evolving.IsValid(nullptr));
-  const dc::Prediction b = dc::Predict(evolving, iso, opt);
+  evolving.set_jamming_law(dc::JammingLaw::kEvolving, law);
+  ASSERT_TRUE(evolving.is_valid(nullptr));
+  const dc::Prediction b = dc::predict(evolving, iso, opt);
   const double n0 = evolving.value("nu_c");
   for (const auto& p : b.samples) {
     const double e = -p.eps_v;  // |eps_v| along the compression
     EXPECT_NEAR(p.nu_c, law[0] + (n0 - law[0]) * std::exp(-law[2] * e), 1e-13) << p.step;
-    dc::IsotropicCoefficients<double> c = evolving.Coefficients().iso;
+    dc::IsotropicCoefficients<double> c = evolving.coefficients().iso;
     c.nu_c = p.nu_c;
-    EXPECT_DOUBLE_EQ(p.p_star, dc::Pressure(p.nu, c)) << p.step;
+    EXPECT_DOUBLE_EQ(p.p_star, dc::pressure(p.nu, c)) << p.step;
   }
   EXPECT_GT(b.samples.back().nu_c, n0 + 0.7 * (law[0] - n0));
 
@@ -356,13 +356,13 @@ TEST(Driver, JammingDensityFollowsItsLaw) {
   opt.nu0 = 0.70;
   opt.nu_c0 = 0.6642;
   const std::vector<dc::StrainSegment> d2 = {
-      dc::SegmentByDeviatoricStrain(dc::ModeDirection(dc::Mode::kD2), 0.3, "shear")};
-  const dc::Prediction s = dc::Predict(evolving, d2, opt);
-  const double target = dc::JammingShearTarget(0.70, evolving.Coefficients().jamming);
+      dc::segment_by_deviatoric_strain(dc::mode_direction(dc::Mode::kD2), 0.3, "shear")};
+  const dc::Prediction s = dc::predict(evolving, d2, opt);
+  const double target = dc::jamming_shear_target(0.70, evolving.coefficients().jamming);
   EXPECT_EQ(s.samples.front().nu_c, 0.6642);
   for (const auto& p : s.samples) {
     EXPECT_NEAR(p.nu_c, target + (0.6642 - target) * std::exp(-law[3] * p.eps_dev), 1e-13);
   }
   opt.nu_c0 = 1.5;
-  EXPECT_THROW((void)dc::Predict(evolving, d2, opt), std::invalid_argument);
+  EXPECT_THROW((void)dc::predict(evolving, d2, opt), std::invalid_argument);
 }

@@ -59,7 +59,7 @@ source = "hand-written test file"
 )";
 
 // kGoodFile with one line replaced (the first line that starts with `prefix`).
-std::string WithLine(const std::string& prefix, const std::string& replacement) {
+std::string with_line(const std::string& prefix, const std::string& replacement) {
   std::istringstream in(kGoodFile);
   std::string out, line;
   bool done = false;
@@ -75,12 +75,12 @@ std::string WithLine(const std::string& prefix, const std::string& replacement) 
   return out;
 }
 
-// Expects FromToml to throw a ParameterError whose key is `key` and whose message contains each
+// Expects from_toml to throw a ParameterError whose key is `key` and whose message contains each
 // fragment.
-void ExpectError(const std::string& text, const std::string& key,
-                 const std::vector<std::string>& fragments) {
+void expect_error(const std::string& text, const std::string& key,
+                  const std::vector<std::string>& fragments) {
   try {
-    (void)dc::ModelParameters::FromToml(text, "test.toml");
+    (void)dc::ModelParameters::from_toml(text, "test.toml");
     ADD_FAILURE() << "no error for key " << key;
   } catch (const dc::ParameterError& e) {
     EXPECT_EQ(e.key(), key) << e.what();
@@ -99,20 +99,20 @@ TEST(Parameters, LayoutAndNames) {
                                              "beta_s.a", "s_max.a", "beta_F.a", "F_max.a"};
   ASSERT_EQ(mp.size(), static_cast<int>(expected.size()));
   for (int i = 0; i < mp.size(); ++i) EXPECT_EQ(mp.parameters()[i].name, expected[i]);
-  mp.SetForm(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.01});
-  EXPECT_EQ(mp.Index("s_max.a"), 9);
-  EXPECT_EQ(mp.Index("s_max.b"), 10);
-  EXPECT_EQ(mp.Index("s_max.x0"), 11);
+  mp.set_form(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.01});
+  EXPECT_EQ(mp.index("s_max.a"), 9);
+  EXPECT_EQ(mp.index("s_max.b"), 10);
+  EXPECT_EQ(mp.index("s_max.x0"), 11);
   EXPECT_TRUE(mp.at("s_max.x0").fixed);
-  EXPECT_EQ(mp.Index("beta_F.a"), 12);
-  EXPECT_EQ(mp.Index("nonexistent"), -1);
+  EXPECT_EQ(mp.index("beta_F.a"), 12);
+  EXPECT_EQ(mp.index("nonexistent"), -1);
   EXPECT_THROW((void)mp.at("nonexistent"), std::out_of_range);
-  const auto m = mp.Coefficients();
+  const auto m = mp.coefficients();
   EXPECT_EQ(m.aniso.s_max.kind, dc::FormKind::kPower);
   EXPECT_EQ(m.aniso.s_max.c[1], -0.2);
   EXPECT_EQ(m.aniso.beta_F.c[0], 10.0);
   EXPECT_EQ(m.iso.nu_c, 0.665);
-  EXPECT_THROW(mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{1.0}),
+  EXPECT_THROW(mp.set_form(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{1.0}),
                std::invalid_argument);
 }
 
@@ -139,10 +139,10 @@ TEST(Parameters, IsValidNamesTheOffendingParameter) {
     dc::ModelParameters mp;
     mp.set_value(c.name, c.value);
     std::string error;
-    EXPECT_FALSE(mp.IsValid(&error)) << c.name;
+    EXPECT_FALSE(mp.is_valid(&error)) << c.name;
     EXPECT_NE(error.find(std::string("'") + c.name + "'"), std::string::npos) << error;
     EXPECT_NE(error.find(c.fragment), std::string::npos) << error;
-    EXPECT_FALSE(mp.IsValid(nullptr));
+    EXPECT_FALSE(mp.is_valid(nullptr));
   }
 }
 
@@ -150,45 +150,45 @@ TEST(Parameters, IsValidChecksFormsAndBounds) {
   dc::ModelParameters mp;
   std::string error;
   // A linear rate that turns negative before nu = 1 (x_max = 1/0.665 - 1 = 0.5038).
-  mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{10.0, -30.0});
-  EXPECT_FALSE(mp.IsValid(&error));
+  mp.set_form(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kLinear, std::vector{10.0, -30.0});
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("'beta_s.b'"), std::string::npos) << error;
   // A power law with negative exponent and no offset is infinite at jamming.
   mp = dc::ModelParameters();
-  mp.SetForm(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.0});
-  EXPECT_FALSE(mp.IsValid(&error));
+  mp.set_form(dc::AnisotropyQuantity::kSMax, dc::FormKind::kPower, std::vector{0.3, -0.2, 0.0});
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("'s_max.b'"), std::string::npos) << error;
   mp.set_value("s_max.x0", 0.01);
-  EXPECT_TRUE(mp.IsValid(&error)) << error;
+  EXPECT_TRUE(mp.is_valid(&error)) << error;
   // An exponential keeps the sign of a at every nu: any b, but a >= 0 (a > 0 for a rate).
   mp = dc::ModelParameters();
-  mp.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
-  mp.SetForm(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kExponential, std::vector{80.0, -4.5});
-  EXPECT_TRUE(mp.IsValid(&error)) << error;
+  mp.set_form(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  mp.set_form(dc::AnisotropyQuantity::kBetaS, dc::FormKind::kExponential, std::vector{80.0, -4.5});
+  EXPECT_TRUE(mp.is_valid(&error)) << error;
   mp.set_value("F_max.a", -0.01);
-  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("'F_max.a'"), std::string::npos) << error;
   mp.set_value("F_max.a", 0.04);
   mp.set_value("beta_s.a", 0.0);
-  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("'beta_s.a'"), std::string::npos) << error;
   // Bounds.
   mp.at("alpha").lower = 0.6;
-  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("'alpha'"), std::string::npos);
   EXPECT_NE(error.find("lower bound"), std::string::npos);
   mp.at("alpha").lower = 0.1;
   mp.at("alpha").upper = 0.05;
-  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("exceeds upper bound"), std::string::npos) << error;
   mp.at("alpha").upper.reset();
   mp.at("alpha").std_error = -1.0;
-  EXPECT_FALSE(mp.IsValid(&error));
+  EXPECT_FALSE(mp.is_valid(&error));
   EXPECT_NE(error.find("std_error"), std::string::npos) << error;
 }
 
 TEST(Parameters, ReadsHandWrittenFile) {
-  const auto mp = dc::ModelParameters::FromToml(kGoodFile, "good.toml");
+  const auto mp = dc::ModelParameters::from_toml(kGoodFile, "good.toml");
   EXPECT_EQ(mp.value("C0"), 6.0);
   EXPECT_TRUE(mp.at("C0").fixed);
   EXPECT_FALSE(mp.at("C1").fixed);
@@ -204,43 +204,43 @@ TEST(Parameters, ReadsHandWrittenFile) {
 }
 
 TEST(Parameters, TomlRoundTripIsExact) {
-  auto mp = dc::ModelParameters::FromToml(kGoodFile);
+  auto mp = dc::ModelParameters::from_toml(kGoodFile);
   mp.set_value("C1", 8.164000000000001);  // a value needing 16 significant digits
   mp.set_value("p0", 1.0 / 3.0);
   mp.at("p0").std_error = 1e-300;
   mp.metadata()["quote\"and\\slash"] = "line\nbreak\ttab";
-  const std::string text = mp.ToToml();
-  const auto back = dc::ModelParameters::FromToml(text, "round-trip");
+  const std::string text = mp.to_toml();
+  const auto back = dc::ModelParameters::from_toml(text, "round-trip");
   EXPECT_EQ(back, mp) << text;
-  EXPECT_EQ(back.ToToml(), text);
+  EXPECT_EQ(back.to_toml(), text);
   // Defaults too, and an exponential form.
   const dc::ModelParameters d;
-  EXPECT_EQ(dc::ModelParameters::FromToml(d.ToToml()), d);
+  EXPECT_EQ(dc::ModelParameters::from_toml(d.to_toml()), d);
   dc::ModelParameters e;
-  e.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
-  const std::string et = e.ToToml();
+  e.set_form(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  const std::string et = e.to_toml();
   EXPECT_NE(et.find("form = \"exponential\""), std::string::npos) << et;
-  EXPECT_EQ(dc::ModelParameters::FromToml(et), e);
+  EXPECT_EQ(dc::ModelParameters::from_toml(et), e);
 }
 
 TEST(Parameters, FileRoundTripIsAtomic) {
   const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_test";
   std::filesystem::create_directories(dir);
   const auto path = dir / "params.toml";
-  const auto mp = dc::ModelParameters::FromToml(kGoodFile);
-  dc::WriteParameterFile(mp, path);
+  const auto mp = dc::ModelParameters::from_toml(kGoodFile);
+  dc::write_parameter_file(mp, path);
   EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
-  EXPECT_EQ(dc::ReadParameterFile(path), mp);
+  EXPECT_EQ(dc::read_parameter_file(path), mp);
   std::filesystem::remove_all(dir);
   try {
-    (void)dc::ReadParameterFile(dir / "missing.toml");
+    (void)dc::read_parameter_file(dir / "missing.toml");
     ADD_FAILURE() << "no error for a missing file";
   } catch (const dc::ParameterError& e) {
     EXPECT_NE(std::string(e.what()).find("missing.toml"), std::string::npos);
   }
 }
 
-std::string ReadWhole(const std::filesystem::path& p) {
+std::string read_whole(const std::filesystem::path& p) {
   std::ifstream f(p, std::ios::binary);
   std::ostringstream os;
   os << f.rdbuf();
@@ -271,7 +271,7 @@ TEST(Parameters, FailedWriteLeavesNoTemporaryFileAndTheOldFile) {
       msg = "setrlimit failed";
     } else {
       try {
-        dc::WriteTextFileAtomically(path, std::string(100000, 'x'));
+        dc::write_text_file_atomically(path, std::string(100000, 'x'));
       } catch (const std::runtime_error& e) {
         msg = e.what();
       }
@@ -291,7 +291,7 @@ TEST(Parameters, FailedWriteLeavesNoTemporaryFileAndTheOldFile) {
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_EQ(msg, tmp + ": cannot write: " + std::strerror(EFBIG));
   EXPECT_FALSE(std::filesystem::exists(tmp));
-  EXPECT_EQ(ReadWhole(path), "old content\n");
+  EXPECT_EQ(read_whole(path), "old content\n");
   std::filesystem::remove_all(dir);
 }
 
@@ -303,7 +303,7 @@ TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
   std::filesystem::create_directories(dir);
   const auto expect = [](const std::filesystem::path& p, const std::string& message) {
     try {
-      dc::WriteTextFileAtomically(p, "new\n");
+      dc::write_text_file_atomically(p, "new\n");
       ADD_FAILURE() << "no error for " << p;
     } catch (const std::runtime_error& e) {
       EXPECT_EQ(std::string(e.what()), message);
@@ -324,55 +324,56 @@ TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
   std::ofstream(target, std::ios::binary) << "target\n";
   std::filesystem::create_symlink(target, linked.string() + ".tmp");
   expect(linked, linked.string() + ".tmp: cannot open for writing: " + std::strerror(ELOOP));
-  EXPECT_EQ(ReadWhole(target), "target\n");
+  EXPECT_EQ(read_whole(target), "target\n");
   EXPECT_FALSE(std::filesystem::exists(linked));
   std::filesystem::remove_all(dir);
 }
 
 TEST(Parameters, BadFilesNameTheKey) {
-  ExpectError(WithLine("alpha", ""), "isotropic.alpha", {"missing"});
-  ExpectError(WithLine("alpha", "alpha = \"fast\""), "isotropic.alpha",
-              {"got \"fast\"", "expected a number"});
-  ExpectError(WithLine("nu_c", "nu_c = 1.2"), "isotropic.nu_c", {"(0, 1)"});
-  ExpectError(WithLine("alpha", "alpha = 0.0"), "isotropic.alpha", {"> 0"});
-  ExpectError(WithLine("alpha", "alpha = -1"), "isotropic.alpha", {"> 0"});
-  ExpectError(WithLine("C1", "C1 = { fixed = true }"), "isotropic.C1.value", {"missing"});
-  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixd = true }"), "isotropic.C1.fixd",
-              {"unknown key", "fixed"});
-  ExpectError(WithLine("C1", "C1 = { value = 8.0, fixed = 1 }"), "isotropic.C1.fixed",
-              {"got 1", "true or false"});
-  ExpectError(WithLine("C1", "C2 = 8.0"), "isotropic.C2", {"unknown key"});
+  expect_error(with_line("alpha", ""), "isotropic.alpha", {"missing"});
+  expect_error(with_line("alpha", "alpha = \"fast\""), "isotropic.alpha",
+               {"got \"fast\"", "expected a number"});
+  expect_error(with_line("nu_c", "nu_c = 1.2"), "isotropic.nu_c", {"(0, 1)"});
+  expect_error(with_line("alpha", "alpha = 0.0"), "isotropic.alpha", {"> 0"});
+  expect_error(with_line("alpha", "alpha = -1"), "isotropic.alpha", {"> 0"});
+  expect_error(with_line("C1", "C1 = { fixed = true }"), "isotropic.C1.value", {"missing"});
+  expect_error(with_line("C1", "C1 = { value = 8.0, fixd = true }"), "isotropic.C1.fixd",
+               {"unknown key", "fixed"});
+  expect_error(with_line("C1", "C1 = { value = 8.0, fixed = 1 }"), "isotropic.C1.fixed",
+               {"got 1", "true or false"});
+  expect_error(with_line("C1", "C2 = 8.0"), "isotropic.C2", {"unknown key"});
   // A near miss gets the nearest key, anything else the keys of the table.
-  ExpectError(WithLine("alpha", "alpah = 0.57"), "isotropic.alpah",
-              {"unknown key; did you mean 'isotropic.alpha'?"});
-  ExpectError(WithLine("alpha", "volume = 0.57"), "isotropic.volume",
-              {"unknown key; expected one of: C0, C1, alpha, gamma_p, nu_c, p0, phi_c, phi_v"});
-  ExpectError(WithLine("form = \"linear\"", "form = \"cubic\""), "anisotropy.beta_s.form",
-              {"\"cubic\" is not allowed", "\"constant\", \"linear\", \"power\", \"exponential\""});
-  ExpectError(WithLine("form = \"linear\"", "form = 3"), "anisotropy.beta_s.form",
-              {"expected a string"});
-  ExpectError(WithLine("form = \"linear\"", ""), "anisotropy.beta_s.form", {"missing"});
-  ExpectError(WithLine("b = -30.0", ""), "anisotropy.beta_s.b", {"missing"});
-  ExpectError(WithLine("form = \"linear\"", "form = \"constant\""), "anisotropy.beta_s.b",
-              {"unknown key"});
-  ExpectError(WithLine("b = -30.0", "b = -300.0"), "anisotropy.beta_s.b", {">= 0", "nu = 1"});
-  ExpectError(WithLine("schema_version", "schema_version = 2"), "schema_version", {"expected 1"});
-  ExpectError(WithLine("schema_version", "schema = 1"), "schema", {"unknown key"});
-  ExpectError(WithLine("[anisotropy.F_max]", "[anisotropy.G_max]"), "anisotropy.G_max",
-              {"unknown key"});
-  ExpectError(WithLine("source", "source = 3"), "metadata.source", {"expected a string"});
-  ExpectError("[isotropic]\nC0 = 6\n", "isotropic.C1", {"missing"});
-  ExpectError("schema_version = 1\n", "isotropic", {"missing", "table"});
-  ExpectError("isotropic = 3\n", "isotropic", {"expected a table"});
-  ExpectError(WithLine("p0", "p0 = "), "", {"test.toml:11:", "TOML syntax error"});
+  expect_error(with_line("alpha", "alpah = 0.57"), "isotropic.alpah",
+               {"unknown key; did you mean 'isotropic.alpha'?"});
+  expect_error(with_line("alpha", "volume = 0.57"), "isotropic.volume",
+               {"unknown key; expected one of: C0, C1, alpha, gamma_p, nu_c, p0, phi_c, phi_v"});
+  expect_error(
+      with_line("form = \"linear\"", "form = \"cubic\""), "anisotropy.beta_s.form",
+      {"\"cubic\" is not allowed", "\"constant\", \"linear\", \"power\", \"exponential\""});
+  expect_error(with_line("form = \"linear\"", "form = 3"), "anisotropy.beta_s.form",
+               {"expected a string"});
+  expect_error(with_line("form = \"linear\"", ""), "anisotropy.beta_s.form", {"missing"});
+  expect_error(with_line("b = -30.0", ""), "anisotropy.beta_s.b", {"missing"});
+  expect_error(with_line("form = \"linear\"", "form = \"constant\""), "anisotropy.beta_s.b",
+               {"unknown key"});
+  expect_error(with_line("b = -30.0", "b = -300.0"), "anisotropy.beta_s.b", {">= 0", "nu = 1"});
+  expect_error(with_line("schema_version", "schema_version = 2"), "schema_version", {"expected 1"});
+  expect_error(with_line("schema_version", "schema = 1"), "schema", {"unknown key"});
+  expect_error(with_line("[anisotropy.F_max]", "[anisotropy.G_max]"), "anisotropy.G_max",
+               {"unknown key"});
+  expect_error(with_line("source", "source = 3"), "metadata.source", {"expected a string"});
+  expect_error("[isotropic]\nC0 = 6\n", "isotropic.C1", {"missing"});
+  expect_error("schema_version = 1\n", "isotropic", {"missing", "table"});
+  expect_error("isotropic = 3\n", "isotropic", {"expected a table"});
+  expect_error(with_line("p0", "p0 = "), "", {"test.toml:11:", "TOML syntax error"});
 }
 
 // kGoodFile has no [jamming] table, as every file written before the jamming branches: it reads
 // with no branch values. Branches (any printable name, dots included) round-trip exactly.
 TEST(Parameters, JammingBranchesAreOptionalAndRoundTrip) {
-  const auto old = dc::ModelParameters::FromToml(kGoodFile, "old.toml");
-  EXPECT_TRUE(old.BranchNuC().empty());
-  EXPECT_EQ(old.ToToml().find("[jamming"), std::string::npos);
+  const auto old = dc::ModelParameters::from_toml(kGoodFile, "old.toml");
+  EXPECT_TRUE(old.branch_nu_c().empty());
+  EXPECT_EQ(old.to_toml().find("[jamming"), std::string::npos);
 
   auto mp = old;
   dc::Parameter b;
@@ -380,39 +381,39 @@ TEST(Parameters, JammingBranchesAreOptionalAndRoundTrip) {
   b.lower = 0.5;
   b.upper = 0.6685;
   b.std_error = 1.4e-4;
-  mp.SetBranchNuC("decompression", b);
+  mp.set_branch_nu_c("decompression", b);
   b.value = 0.6605;
   b.std_error.reset();
-  mp.SetBranchNuC("uni.compression", b);
-  mp.SetBranchNuC("d2 \"#[x]", b);
+  mp.set_branch_nu_c("uni.compression", b);
+  mp.set_branch_nu_c("d2 \"#[x]", b);
   b.value = 0.6587;
-  mp.SetBranchNuC("decompression", b);  // replaces
+  mp.set_branch_nu_c("decompression", b);  // replaces
   // In the byte order of their names, after every other parameter.
-  const auto branches = mp.BranchNuC();
+  const auto branches = mp.branch_nu_c();
   ASSERT_EQ(branches.size(), 3U);
   EXPECT_EQ(branches[0]->name, "nu_c.d2 \"#[x]");
   EXPECT_EQ(branches[1]->name, "nu_c.decompression");
   EXPECT_EQ(branches[1]->value, 0.6587);
   EXPECT_EQ(mp.parameters().back().name, "nu_c.uni.compression");
-  const std::string text = mp.ToToml();
+  const std::string text = mp.to_toml();
   EXPECT_NE(text.find("\n\"decompression\" = { value = 0.6587, lower = 0.5, upper = 0.6685 }\n"),
             std::string::npos)
       << text;
-  const auto back = dc::ModelParameters::FromToml(text, "branches.toml");
+  const auto back = dc::ModelParameters::from_toml(text, "branches.toml");
   EXPECT_EQ(back, mp) << text;
-  EXPECT_EQ(back.ToToml(), text);
+  EXPECT_EQ(back.to_toml(), text);
   // The model part before the branches is unchanged: the laws see the same coefficients.
-  EXPECT_EQ(back.Coefficients().iso.nu_c, old.Coefficients().iso.nu_c);
-  mp.ClearBranchNuC();
+  EXPECT_EQ(back.coefficients().iso.nu_c, old.coefficients().iso.nu_c);
+  mp.clear_branch_nu_c();
   EXPECT_EQ(mp, old);
-  EXPECT_THROW(mp.SetBranchNuC("", b), std::invalid_argument);
-  EXPECT_THROW(mp.SetBranchNuC("line\nbreak", b), std::invalid_argument);
+  EXPECT_THROW(mp.set_branch_nu_c("", b), std::invalid_argument);
+  EXPECT_THROW(mp.set_branch_nu_c("line\nbreak", b), std::invalid_argument);
 }
 
 // The whole line: the file, the key, what was found and what is expected.
 TEST(Parameters, KeyErrorsNameTheFileAndTheKey) {
   try {
-    (void)dc::ModelParameters::FromToml(WithLine("alpha", ""), "test.toml");
+    (void)dc::ModelParameters::from_toml(with_line("alpha", ""), "test.toml");
     ADD_FAILURE() << "no error";
   } catch (const dc::ParameterError& e) {
     EXPECT_STREQ(e.what(),
@@ -423,68 +424,68 @@ TEST(Parameters, KeyErrorsNameTheFileAndTheKey) {
 
 TEST(Parameters, BadJammingBranchesNameTheKey) {
   const auto with = [](const std::string& table) {
-    return WithLine("[metadata]", table + "\n[metadata]");
+    return with_line("[metadata]", table + "\n[metadata]");
   };
-  ExpectError(with("[jamming.branches]\ncompression = 1.5"), "jamming.branches.compression",
-              {"(0, 1)"});
-  ExpectError(with("[jamming.branches]\ncompression = \"high\""), "jamming.branches.compression",
-              {"expected a number"});
-  ExpectError(with("[jamming.branches]\ncompression = { valu = 0.66 }"),
-              "jamming.branches.compression.valu", {"unknown key"});
-  ExpectError(with("[jamming]\nbranch = 3"), "jamming.branch", {"unknown key"});
-  ExpectError("jamming = 3\n" + std::string(kGoodFile), "jamming", {"expected a table"});
-  ExpectError(with("[jamming]\nbranches = 3"), "jamming.branches", {"expected a table"});
-  ExpectError(with("[jamming.branches]\n\"\" = 0.66"), "jamming.branches", {"printable"});
+  expect_error(with("[jamming.branches]\ncompression = 1.5"), "jamming.branches.compression",
+               {"(0, 1)"});
+  expect_error(with("[jamming.branches]\ncompression = \"high\""), "jamming.branches.compression",
+               {"expected a number"});
+  expect_error(with("[jamming.branches]\ncompression = { valu = 0.66 }"),
+               "jamming.branches.compression.valu", {"unknown key"});
+  expect_error(with("[jamming]\nbranch = 3"), "jamming.branch", {"unknown key"});
+  expect_error("jamming = 3\n" + std::string(kGoodFile), "jamming", {"expected a table"});
+  expect_error(with("[jamming]\nbranches = 3"), "jamming.branches", {"expected a table"});
+  expect_error(with("[jamming.branches]\n\"\" = 0.66"), "jamming.branches", {"printable"});
 }
 
 // The evolving law of nu_c: its parameters after the anisotropy coefficients and before the
 // branches, in the file under [jamming] with law = "evolving"; files without it (kGoodFile) have
 // the constant law, whose coefficients leave nu_c where it is.
 TEST(Parameters, JammingLawLayoutRoundTripAndOldFiles) {
-  const auto old = dc::ModelParameters::FromToml(kGoodFile, "old.toml");
+  const auto old = dc::ModelParameters::from_toml(kGoodFile, "old.toml");
   EXPECT_EQ(old.jamming_law(), dc::JammingLaw::kConstant);
-  const auto c = old.Coefficients().jamming;
+  const auto c = old.coefficients().jamming;
   EXPECT_EQ(c.nu_c0, 0.665);
   EXPECT_EQ(c.nu_c_compression, 0.665);
   EXPECT_EQ(c.beta_v, 0.0);
-  EXPECT_EQ(dc::JammingStep(0.661, -0.01, 0.02, 0.7, c), 0.661);
+  EXPECT_EQ(dc::jamming_step(0.661, -0.01, 0.02, 0.7, c), 0.661);
 
   auto mp = old;
   dc::Parameter b;
   b.value = 0.664;
-  mp.SetBranchNuC("decompression", b);
+  mp.set_branch_nu_c("decompression", b);
   const std::vector<double> law = {0.6608, 0.6656, 8.4, 11.4, 0.6616, 0.0083, 19.5};
-  mp.SetJammingLaw(dc::JammingLaw::kEvolving, law);
-  const auto names = dc::JammingParameterNames();
+  mp.set_jamming_law(dc::JammingLaw::kEvolving, law);
+  const auto names = dc::jamming_parameter_names();
   ASSERT_EQ(names.size(), law.size());
-  const int first = mp.Index("jamming.nu_c_compression");
-  EXPECT_EQ(first, mp.Index("F_max.a") + 1);
+  const int first = mp.index("jamming.nu_c_compression");
+  EXPECT_EQ(first, mp.index("F_max.a") + 1);
   for (std::size_t k = 0; k < names.size(); ++k) {
     EXPECT_EQ(mp.parameters()[first + k].name, "jamming." + std::string(names[k]));
   }
   EXPECT_EQ(mp.parameters().back().name, "nu_c.decompression");
-  const auto e = mp.Coefficients().jamming;
+  const auto e = mp.coefficients().jamming;
   EXPECT_EQ(e.nu_c_decompression, 0.6656);
   EXPECT_EQ(e.k_shear, 19.5);
   // A form set afterwards goes before the law and leaves it whole.
-  mp.SetForm(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
-  EXPECT_EQ(mp.Coefficients().jamming.nu_c_shear, 0.6616);
+  mp.set_form(dc::AnisotropyQuantity::kFMax, dc::FormKind::kExponential, std::vector{0.04, -9.0});
+  EXPECT_EQ(mp.coefficients().jamming.nu_c_shear, 0.6616);
   mp.at("jamming.beta_v").std_error = 1.1;
-  const std::string text = mp.ToToml();
+  const std::string text = mp.to_toml();
   EXPECT_NE(text.find("[jamming]\nlaw = \"evolving\"\nnu_c_compression = 0.6608\n"),
             std::string::npos)
       << text;
-  const auto back = dc::ModelParameters::FromToml(text, "law.toml");
+  const auto back = dc::ModelParameters::from_toml(text, "law.toml");
   EXPECT_EQ(back, mp) << text;
-  EXPECT_EQ(back.ToToml(), text);
-  mp.SetJammingLaw(dc::JammingLaw::kConstant);
-  EXPECT_EQ(mp.Index("jamming.beta_v"), -1);
-  EXPECT_EQ(mp.Coefficients().jamming.beta_d, 0.0);
-  EXPECT_THROW(mp.SetJammingLaw(dc::JammingLaw::kEvolving, std::vector{1.0}),
+  EXPECT_EQ(back.to_toml(), text);
+  mp.set_jamming_law(dc::JammingLaw::kConstant);
+  EXPECT_EQ(mp.index("jamming.beta_v"), -1);
+  EXPECT_EQ(mp.coefficients().jamming.beta_d, 0.0);
+  EXPECT_THROW(mp.set_jamming_law(dc::JammingLaw::kEvolving, std::vector{1.0}),
                std::invalid_argument);
   // law = "constant" written by hand is the same as no law.
-  EXPECT_EQ(dc::ModelParameters::FromToml(
-                WithLine("[metadata]", "[jamming]\nlaw = \"constant\"\n[metadata]")),
+  EXPECT_EQ(dc::ModelParameters::from_toml(
+                with_line("[metadata]", "[jamming]\nlaw = \"constant\"\n[metadata]")),
             old);
 }
 
@@ -495,22 +496,22 @@ TEST(Parameters, BadJammingLawsNameTheKey) {
   const auto with = [&law](const std::string& from, const std::string& to) {
     std::string t = law;
     t.replace(t.find(from), from.size(), to);
-    return WithLine("[metadata]", t + "[metadata]");
+    return with_line("[metadata]", t + "[metadata]");
   };
-  EXPECT_NO_THROW((void)dc::ModelParameters::FromToml(with("law", "law"), "ok.toml"));
-  ExpectError(with("\"evolving\"", "\"fast\""), "jamming.law", {"constant", "evolving", "fast"});
-  ExpectError(with("\"evolving\"", "3"), "jamming.law", {"got 3", "expected a string"});
+  EXPECT_NO_THROW((void)dc::ModelParameters::from_toml(with("law", "law"), "ok.toml"));
+  expect_error(with("\"evolving\"", "\"fast\""), "jamming.law", {"constant", "evolving", "fast"});
+  expect_error(with("\"evolving\"", "3"), "jamming.law", {"got 3", "expected a string"});
   // The first unknown key in the order toml++ lists them.
-  ExpectError(with("\"evolving\"", "\"constant\""), "jamming.beta_d", {"unknown key"});
-  ExpectError(with("k_shear = 20.0\n", ""), "jamming.k_shear", {"missing"});
-  ExpectError(with("beta_v = 8.0", "beta_v = -1.0"), "jamming.beta_v", {">= 0"});
-  ExpectError(with("nu_c_shear = 0.6615", "nu_c_shear = 1.2"), "jamming.nu_c_shear", {"(0, 1)"});
-  ExpectError(with("delta_shear = 0.008", "delta_shear = 0.9"), "jamming.delta_shear",
-              {"(0, 1)", "at jamming"});
-  ExpectError(with("k_shear = 20.0", "k_shear = 20.0\nk = 1"), "jamming.k", {"unknown key"});
+  expect_error(with("\"evolving\"", "\"constant\""), "jamming.beta_d", {"unknown key"});
+  expect_error(with("k_shear = 20.0\n", ""), "jamming.k_shear", {"missing"});
+  expect_error(with("beta_v = 8.0", "beta_v = -1.0"), "jamming.beta_v", {">= 0"});
+  expect_error(with("nu_c_shear = 0.6615", "nu_c_shear = 1.2"), "jamming.nu_c_shear", {"(0, 1)"});
+  expect_error(with("delta_shear = 0.008", "delta_shear = 0.9"), "jamming.delta_shear",
+               {"(0, 1)", "at jamming"});
+  expect_error(with("k_shear = 20.0", "k_shear = 20.0\nk = 1"), "jamming.k", {"unknown key"});
 }
 
-std::string Repeat(std::string_view s, std::size_t n) {
+std::string repeat(std::string_view s, std::size_t n) {
   std::string out;
   for (std::size_t i = 0; i < n; ++i) {
     out += s;
@@ -519,7 +520,7 @@ std::string Repeat(std::string_view s, std::size_t n) {
 }
 
 // 1-based number of the first line of kGoodFile that starts with `prefix`.
-std::size_t LineOf(const std::string& prefix) {
+std::size_t line_of(const std::string& prefix) {
   std::istringstream in(kGoodFile);
   std::string line;
   for (std::size_t n = 1; std::getline(in, line); ++n) {
@@ -535,10 +536,10 @@ std::size_t LineOf(const std::string& prefix) {
 // file over 8 MiB: a one-line ParameterError "FILE:LINE: ..." naming the limit, for the whole
 // document (key ""), before toml++ parses anything.
 TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
-  const std::string deep = Repeat(".a", 49999);
+  const std::string deep = repeat(".a", 49999);
   const auto expect = [](const std::string& text, const std::string& start) {
     try {
-      (void)dc::ModelParameters::FromToml(text, "test.toml");
+      (void)dc::ModelParameters::from_toml(text, "test.toml");
       ADD_FAILURE() << "no error, expected " << start;
     } catch (const dc::ParameterError& e) {
       const std::string msg = e.what();
@@ -548,33 +549,34 @@ TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
     }
   };
   const std::string depth = ": TOML nesting depth exceeds the limit of 32";
-  expect(WithLine("p0", "p0" + deep + " = 1"), "test.toml:" + std::to_string(LineOf("p0")) + depth);
-  expect(WithLine("[metadata]", "[metadata" + deep + "]"),
-         "test.toml:" + std::to_string(LineOf("[metadata]")) + depth);
-  expect(WithLine("[anisotropy.F_max]", "[[anisotropy.F_max" + deep + "]]"),
-         "test.toml:" + std::to_string(LineOf("[anisotropy.F_max]")) + depth);
-  expect(WithLine("a = 0.05", "a = " + Repeat("[", 50000) + Repeat("]", 50000)),
-         "test.toml:" + std::to_string(LineOf("a = 0.05")) + depth);
-  expect(WithLine("source", "source = \"" + Repeat("x", 70000) + "\""),
-         "test.toml:" + std::to_string(LineOf("source")) +
+  expect(with_line("p0", "p0" + deep + " = 1"),
+         "test.toml:" + std::to_string(line_of("p0")) + depth);
+  expect(with_line("[metadata]", "[metadata" + deep + "]"),
+         "test.toml:" + std::to_string(line_of("[metadata]")) + depth);
+  expect(with_line("[anisotropy.F_max]", "[[anisotropy.F_max" + deep + "]]"),
+         "test.toml:" + std::to_string(line_of("[anisotropy.F_max]")) + depth);
+  expect(with_line("a = 0.05", "a = " + repeat("[", 50000) + repeat("]", 50000)),
+         "test.toml:" + std::to_string(line_of("a = 0.05")) + depth);
+  expect(with_line("source", "source = \"" + repeat("x", 70000) + "\""),
+         "test.toml:" + std::to_string(line_of("source")) +
              ": line of 70011 bytes exceeds the limit of 65536 bytes");
 
-  // Through ReadParameterFile: the path names the file; a file over the size limit is refused
+  // Through read_parameter_file: the path names the file; a file over the size limit is refused
   // after reading no more than the limit.
   const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_limits_test";
   std::filesystem::create_directories(dir);
   const auto path = dir / "deep_params.toml";
   std::ofstream(path, std::ios::binary) << "# line 1\n\nx" << deep << " = 1\n" << kGoodFile;
   try {
-    (void)dc::ReadParameterFile(path);
+    (void)dc::read_parameter_file(path);
     ADD_FAILURE() << "no error for " << path;
   } catch (const dc::ParameterError& e) {
     EXPECT_EQ(std::string(e.what()).rfind(path.string() + ":3" + depth, 0), 0u) << e.what();
   }
   const auto big = dir / "big_params.toml";
-  std::ofstream(big, std::ios::binary) << kGoodFile << Repeat("# padding\n", 900000);
+  std::ofstream(big, std::ios::binary) << kGoodFile << repeat("# padding\n", 900000);
   try {
-    (void)dc::ReadParameterFile(big);
+    (void)dc::read_parameter_file(big);
     ADD_FAILURE() << "no error for " << big;
   } catch (const dc::ParameterError& e) {
     EXPECT_EQ(std::string(e.what()),
@@ -586,10 +588,10 @@ TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
 
 // Dots, brackets and quotes inside strings and quoted keys do not count towards the depth.
 TEST(Parameters, StringsFullOfDotsAndBracketsAreNotNesting) {
-  const std::string noise = Repeat("a.[b].{c}.", 500);
-  const std::string text =
-      WithLine("source", "source = '" + noise + "'\n\"" + noise + "\" = \"\"\"" + noise + "\"\"\"");
-  const auto mp = dc::ModelParameters::FromToml(text, "test.toml");
+  const std::string noise = repeat("a.[b].{c}.", 500);
+  const std::string text = with_line(
+      "source", "source = '" + noise + "'\n\"" + noise + "\" = \"\"\"" + noise + "\"\"\"");
+  const auto mp = dc::ModelParameters::from_toml(text, "test.toml");
   EXPECT_EQ(mp.metadata().at("source"), noise);
   EXPECT_EQ(mp.metadata().at(noise), noise);
 }
@@ -613,17 +615,17 @@ TEST(Parameters, HostileMetadataReadsBackWithNothingAdded) {
   for (std::size_t i = 0; i < hostile.size(); ++i) {
     mp.metadata()[hostile[i]] = hostile[hostile.size() - 1 - i];
   }
-  const std::string text = mp.ToToml();
+  const std::string text = mp.to_toml();
   for (const char c : text) {
     ASSERT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7f)) << static_cast<int>(c) << "\n" << text;
   }
-  const auto back = dc::ModelParameters::FromToml(text, "hostile.toml");
+  const auto back = dc::ModelParameters::from_toml(text, "hostile.toml");
   EXPECT_EQ(back.metadata(), mp.metadata()) << text;
   EXPECT_EQ(back, mp);
 
   dc::ModelParameters bad;
   bad.metadata()["\xff"] = "\xc0\x80'''\n[evil]";
-  const auto latin1 = dc::ModelParameters::FromToml(bad.ToToml(), "bad.toml").metadata();
+  const auto latin1 = dc::ModelParameters::from_toml(bad.to_toml(), "bad.toml").metadata();
   ASSERT_EQ(latin1.size(), 1u);
   EXPECT_EQ(latin1.begin()->first, "\xc3\xbf");
   EXPECT_EQ(latin1.begin()->second, "\xc3\x80\xc2\x80'''\n[evil]");
@@ -631,6 +633,6 @@ TEST(Parameters, HostileMetadataReadsBackWithNothingAdded) {
 
 TEST(Parameters, ShippedPaperFileIsTheDefaults) {
   const auto mp =
-      dc::ReadParameterFile(std::filesystem::path(DEMCAL_CONSTITUTIVE_DATA_DIR) / "paper.toml");
+      dc::read_parameter_file(std::filesystem::path(DEMCAL_CONSTITUTIVE_DATA_DIR) / "paper.toml");
   EXPECT_EQ(mp, dc::ModelParameters());
 }

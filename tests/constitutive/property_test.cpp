@@ -22,49 +22,49 @@ namespace dc = demcal::constitutive;
 
 namespace {
 
-double U(std::mt19937_64& rng, double lo, double hi) {
+double u(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
 }
 
 // A random form valid on x in [0, x_max] for a rate (strictly positive) or a maximum (>= 0).
-void RandomForm(std::mt19937_64& rng, dc::ModelParameters& mp, dc::AnisotropyQuantity q, bool rate,
-                double x_max) {
+void random_form(std::mt19937_64& rng, dc::ModelParameters& mp, dc::AnisotropyQuantity q, bool rate,
+                 double x_max) {
   const int kind = std::uniform_int_distribution<int>(0, 2)(rng);
-  const double a = rate ? U(rng, 0.5, 50.0) : U(rng, 0.0, 0.5);
+  const double a = rate ? u(rng, 0.5, 50.0) : u(rng, 0.0, 0.5);
   if (kind == 0) {
-    mp.SetForm(q, dc::FormKind::kConstant, std::vector{a});
+    mp.set_form(q, dc::FormKind::kConstant, std::vector{a});
   } else if (kind == 1) {
-    const double b = U(rng, -a / x_max, 3.0 * a);  // a + b x_max >= 0
-    mp.SetForm(q, dc::FormKind::kLinear, std::vector{a, b});
+    const double b = u(rng, -a / x_max, 3.0 * a);  // a + b x_max >= 0
+    mp.set_form(q, dc::FormKind::kLinear, std::vector{a, b});
   } else {
-    const double b = U(rng, -1.0, 1.5);
+    const double b = u(rng, -1.0, 1.5);
     const double x0 =
-        b < 0.0 ? U(rng, 1e-3, 0.1) : (U(rng, 0.0, 1.0) < 0.5 ? 0.0 : U(rng, 0.0, 0.1));
-    mp.SetForm(q, dc::FormKind::kPower, std::vector{a, b, x0});
+        b < 0.0 ? u(rng, 1e-3, 0.1) : (u(rng, 0.0, 1.0) < 0.5 ? 0.0 : u(rng, 0.0, 0.1));
+    mp.set_form(q, dc::FormKind::kPower, std::vector{a, b, x0});
   }
 }
 
-dc::ModelParameters RandomParameters(std::mt19937_64& rng) {
+dc::ModelParameters random_parameters(std::mt19937_64& rng) {
   dc::ModelParameters mp;
-  mp.set_value("C0", U(rng, 4.0, 7.0));
-  mp.set_value("C1", U(rng, 0.0, 15.0));
-  mp.set_value("alpha", U(rng, 0.2, 1.5));
-  const double nu_c = U(rng, 0.55, 0.70);
+  mp.set_value("C0", u(rng, 4.0, 7.0));
+  mp.set_value("C1", u(rng, 0.0, 15.0));
+  mp.set_value("alpha", u(rng, 0.2, 1.5));
+  const double nu_c = u(rng, 0.55, 0.70);
   mp.set_value("nu_c", nu_c);
-  mp.set_value("phi_c", U(rng, 0.0, 0.3));
-  mp.set_value("phi_v", U(rng, 0.0, 40.0));
-  mp.set_value("p0", U(rng, 0.005, 0.2));
-  mp.set_value("gamma_p", U(rng, -0.5, 0.9 / std::log(1.0 / nu_c)));
+  mp.set_value("phi_c", u(rng, 0.0, 0.3));
+  mp.set_value("phi_v", u(rng, 0.0, 40.0));
+  mp.set_value("p0", u(rng, 0.005, 0.2));
+  mp.set_value("gamma_p", u(rng, -0.5, 0.9 / std::log(1.0 / nu_c)));
   const double x_max = 1.0 / nu_c - 1.0;
-  RandomForm(rng, mp, dc::AnisotropyQuantity::kBetaS, true, x_max);
-  RandomForm(rng, mp, dc::AnisotropyQuantity::kSMax, false, x_max);
-  RandomForm(rng, mp, dc::AnisotropyQuantity::kBetaF, true, x_max);
-  RandomForm(rng, mp, dc::AnisotropyQuantity::kFMax, false, x_max);
+  random_form(rng, mp, dc::AnisotropyQuantity::kBetaS, true, x_max);
+  random_form(rng, mp, dc::AnisotropyQuantity::kSMax, false, x_max);
+  random_form(rng, mp, dc::AnisotropyQuantity::kBetaF, true, x_max);
+  random_form(rng, mp, dc::AnisotropyQuantity::kFMax, false, x_max);
   return mp;
 }
 
 // Volume fractions covering the whole domain, with the neighbourhood of jamming.
-std::vector<double> SampleNu(std::mt19937_64& rng, double nu_c) {
+std::vector<double> sample_nu(std::mt19937_64& rng, double nu_c) {
   std::vector<double> nu = {1e-3,
                             nu_c,
                             std::nextafter(nu_c, 0.0),
@@ -72,7 +72,7 @@ std::vector<double> SampleNu(std::mt19937_64& rng, double nu_c) {
                             nu_c * (1 + 1e-14),
                             nu_c * (1 - 1e-14),
                             0.999999};
-  for (int i = 0; i < 60; ++i) nu.push_back(U(rng, 0.01, 0.9999));
+  for (int i = 0; i < 60; ++i) nu.push_back(u(rng, 0.01, 0.9999));
   return nu;
 }
 
@@ -83,9 +83,9 @@ constexpr int kTrials = 200;
 TEST(Properties, RandomParametersAreValid) {
   std::mt19937_64 rng(20240601);
   for (int t = 0; t < kTrials; ++t) {
-    const auto mp = RandomParameters(rng);
+    const auto mp = random_parameters(rng);
     std::string error;
-    EXPECT_TRUE(mp.IsValid(&error)) << "trial " << t << ": " << error;
+    EXPECT_TRUE(mp.is_valid(&error)) << "trial " << t << ": " << error;
   }
 }
 
@@ -96,17 +96,17 @@ TEST(Properties, RandomParametersAreValid) {
 TEST(Properties, LawsFiniteEverywhere) {
   std::mt19937_64 rng(1);
   for (int t = 0; t < kTrials; ++t) {
-    const auto mp = RandomParameters(rng);
-    const auto m = mp.Coefficients();
+    const auto mp = random_parameters(rng);
+    const auto m = mp.coefficients();
     const double x_max = 1.0 / m.iso.nu_c - 1.0;
-    for (const double nu : SampleNu(rng, m.iso.nu_c)) {
-      const auto s = dc::EvaluateIsotropic(nu, m.iso);
+    for (const double nu : sample_nu(rng, m.iso.nu_c)) {
+      const auto s = dc::evaluate_isotropic(nu, m.iso);
       ASSERT_TRUE(std::isfinite(s.C_star) && std::isfinite(s.phi_r) && std::isfinite(s.C) &&
                   std::isfinite(s.p_star))
           << "trial " << t << " nu " << nu;
-      const double x = dc::ReducedVolumeFraction(nu, m.iso.nu_c);
+      const double x = dc::reduced_volume_fraction(nu, m.iso.nu_c);
       for (const auto* f : {&m.aniso.beta_s, &m.aniso.s_max, &m.aniso.beta_F, &m.aniso.F_max})
-        ASSERT_TRUE(std::isfinite(dc::EvaluateForm(*f, std::min(x, x_max))))
+        ASSERT_TRUE(std::isfinite(dc::evaluate_form(*f, std::min(x, x_max))))
             << "trial " << t << " x " << x;
     }
   }
@@ -118,18 +118,18 @@ TEST(Properties, LawsFiniteEverywhere) {
 TEST(Properties, LawsMonotoneInNuAboveJamming) {
   std::mt19937_64 rng(4);
   for (int t = 0; t < kTrials; ++t) {
-    const auto m = RandomParameters(rng).Coefficients();
+    const auto m = random_parameters(rng).coefficients();
     std::vector<double> nu;
-    for (int i = 0; i < 40; ++i) nu.push_back(U(rng, m.iso.nu_c * (1 + 1e-9), 0.9999));
+    for (int i = 0; i < 40; ++i) nu.push_back(u(rng, m.iso.nu_c * (1 + 1e-9), 0.9999));
     std::sort(nu.begin(), nu.end());
     for (std::size_t i = 1; i < nu.size(); ++i) {
       if (!(nu[i] > nu[i - 1] + 1e-9)) continue;
-      const auto a = dc::EvaluateIsotropic(nu[i - 1], m.iso);
-      const auto b = dc::EvaluateIsotropic(nu[i], m.iso);
+      const auto a = dc::evaluate_isotropic(nu[i - 1], m.iso);
+      const auto b = dc::evaluate_isotropic(nu[i], m.iso);
       EXPECT_GE(b.C_star, a.C_star) << "trial " << t << " nu " << nu[i];
       EXPECT_LE(b.phi_r, a.phi_r) << "trial " << t << " nu " << nu[i];
       EXPECT_GE(b.C, a.C) << "trial " << t << " nu " << nu[i];
-      const double e = dc::CompressiveVolumetricStrain(nu[i], m.iso.nu_c);
+      const double e = dc::compressive_volumetric_strain(nu[i], m.iso.nu_c);
       if (m.iso.gamma_p * e < 0.5) {
         EXPECT_GT(b.p_star, a.p_star) << "trial " << t << " nu " << nu[i];
       }
@@ -144,13 +144,13 @@ TEST(Properties, LawsMonotoneInNuAboveJamming) {
 TEST(Properties, LawsTakeTheirLimitFromAboveAtJamming) {
   std::mt19937_64 rng(5);
   for (int t = 0; t < kTrials; ++t) {
-    const auto m = RandomParameters(rng).Coefficients();
+    const auto m = random_parameters(rng).coefficients();
     const double nu_c = m.iso.nu_c;
-    const auto at = dc::EvaluateIsotropic(nu_c, m.iso);
+    const auto at = dc::evaluate_isotropic(nu_c, m.iso);
     std::array<double, 4> gap_c{}, gap_phi{}, gap_p{};
     const std::array<double, 4> deltas = {1e-3, 1e-6, 1e-9, 1e-12};
     for (std::size_t k = 0; k < deltas.size(); ++k) {
-      const auto above = dc::EvaluateIsotropic(nu_c * (1 + deltas[k]), m.iso);
+      const auto above = dc::evaluate_isotropic(nu_c * (1 + deltas[k]), m.iso);
       gap_c[k] = std::abs(above.C_star - at.C_star);
       gap_phi[k] = std::abs(above.phi_r - at.phi_r);
       gap_p[k] = std::abs(above.p_star - at.p_star);
@@ -165,29 +165,29 @@ TEST(Properties, LawsTakeTheirLimitFromAboveAtJamming) {
     EXPECT_LE(gap_phi.back(), 1e-10) << "trial " << t;
     EXPECT_LE(gap_p.back(), 1e-10) << "trial " << t;
     EXPECT_EQ(at.p_star, 0.0);
-    EXPECT_EQ(dc::EvaluateIsotropic(nu_c * (1 - 1e-12), m.iso).p_star, 0.0);
+    EXPECT_EQ(dc::evaluate_isotropic(nu_c * (1 - 1e-12), m.iso).p_star, 0.0);
   }
 }
 
-// The validity rule gamma_p ln(1/nu_c) < 1 (ModelParameters::IsValid) is exactly the condition
+// The validity rule gamma_p ln(1/nu_c) < 1 (ModelParameters::is_valid) is exactly the condition
 // for p* > 0 up to nu = 1: valid sets give positive pressure everywhere above jamming, and sets
 // refused for gamma_p give p* <= 0 at nu = 1.
 TEST(Properties, ThePressureRuleOfIsValidIsExact) {
   std::mt19937_64 rng(6);
   int refused = 0;
   for (int t = 0; t < kTrials; ++t) {
-    auto mp = RandomParameters(rng);
-    const double nu_c = mp.Coefficients().iso.nu_c;
-    mp.set_value("gamma_p", U(rng, 0.0, 2.0 / std::log(1.0 / nu_c)));
-    const auto m = mp.Coefficients();
+    auto mp = random_parameters(rng);
+    const double nu_c = mp.coefficients().iso.nu_c;
+    mp.set_value("gamma_p", u(rng, 0.0, 2.0 / std::log(1.0 / nu_c)));
+    const auto m = mp.coefficients();
     std::string error;
-    if (mp.IsValid(&error)) {
+    if (mp.is_valid(&error)) {
       for (const double nu : {nu_c * (1 + 1e-9), 0.5 * (nu_c + 1.0), 0.999999, 1.0})
-        EXPECT_GT(dc::Pressure(nu, m.iso), 0.0) << "trial " << t << " nu " << nu;
+        EXPECT_GT(dc::pressure(nu, m.iso), 0.0) << "trial " << t << " nu " << nu;
     } else {
       ++refused;
       EXPECT_NE(error.find("gamma_p"), std::string::npos) << "trial " << t << ": " << error;
-      EXPECT_LE(dc::Pressure(1.0, m.iso), 0.0) << "trial " << t;
+      EXPECT_LE(dc::pressure(1.0, m.iso), 0.0) << "trial " << t;
     }
   }
   EXPECT_GT(refused, kTrials / 4);
@@ -199,17 +199,17 @@ TEST(Properties, ThePressureRuleOfIsValidIsExact) {
 TEST(Properties, JammingDensityOfAStateOnTheCurveIsTheParametersNuC) {
   std::mt19937_64 rng(7);
   for (int t = 0; t < kTrials; ++t) {
-    const auto m = RandomParameters(rng).Coefficients();
+    const auto m = random_parameters(rng).coefficients();
     for (int i = 0; i < 10; ++i) {
-      const double nu = U(rng, m.iso.nu_c * 1.001, 0.999);
-      const auto s = dc::EvaluateIsotropic(nu, m.iso);
+      const double nu = u(rng, m.iso.nu_c * 1.001, 0.999);
+      const auto s = dc::evaluate_isotropic(nu, m.iso);
       if (m.iso.C1 > 1e-3) {
-        const auto from_c = dc::JammingDensityFromCoordination(nu, s.C_star, m.iso);
+        const auto from_c = dc::jamming_density_from_coordination(nu, s.C_star, m.iso);
         ASSERT_TRUE(from_c.has_value()) << "trial " << t << " nu " << nu;
         EXPECT_NEAR(*from_c, m.iso.nu_c, 1e-9) << "trial " << t << " nu " << nu;
       }
-      if (m.iso.gamma_p * dc::CompressiveVolumetricStrain(nu, m.iso.nu_c) < 0.5) {
-        const auto from_p = dc::JammingDensityFromPressure(nu, s.p_star, m.iso);
+      if (m.iso.gamma_p * dc::compressive_volumetric_strain(nu, m.iso.nu_c) < 0.5) {
+        const auto from_p = dc::jamming_density_from_pressure(nu, s.p_star, m.iso);
         ASSERT_TRUE(from_p.has_value()) << "trial " << t << " nu " << nu;
         EXPECT_NEAR(*from_p, m.iso.nu_c, 1e-12) << "trial " << t << " nu " << nu;
       }
@@ -224,21 +224,21 @@ TEST(Properties, JetDerivativesFiniteEverywhereAndEqualFiniteDifferences) {
   using J = ceres::Jet<double, 9>;
   std::mt19937_64 rng(2);
   for (int t = 0; t < kTrials / 4; ++t) {
-    const auto mp = RandomParameters(rng);
-    const auto v = mp.Values();
+    const auto mp = random_parameters(rng);
+    const auto v = mp.values();
     auto p_star = [&v](double nu, int moved, double by) {
       std::array<double, 8> w;
       std::copy(v.begin(), v.begin() + 8, w.begin());
       if (moved > 0) w[static_cast<std::size_t>(moved - 1)] += by;
       const dc::IsotropicCoefficients<double> c{w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]};
-      return dc::Pressure(moved == 0 ? nu + by : nu, c);
+      return dc::pressure(moved == 0 ? nu + by : nu, c);
     };
-    for (const double nu : SampleNu(rng, v[3])) {
+    for (const double nu : sample_nu(rng, v[3])) {
       std::array<J, 9> a;
       a[0] = J(nu, 0);
       for (int i = 0; i < 8; ++i) a[i + 1] = J(v[i], i + 1);
       const dc::IsotropicCoefficients<J> c{a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8]};
-      const auto s = dc::EvaluateIsotropic(a[0], c);
+      const auto s = dc::evaluate_isotropic(a[0], c);
       for (const J& q : {s.C_star, s.phi_r, s.C, s.p_star}) {
         ASSERT_TRUE(ceres::isfinite(q)) << "trial " << t << " nu " << nu;
       }
@@ -266,39 +266,39 @@ TEST(Properties, DriverFiniteAndBoundedOnRandomPaths) {
   const std::array<dc::Mode, 4> modes = {dc::Mode::kIso, dc::Mode::kUni, dc::Mode::kD2,
                                          dc::Mode::kD3};
   for (int t = 0; t < 60; ++t) {
-    const auto mp = RandomParameters(rng);
-    const auto m = mp.Coefficients();
+    const auto mp = random_parameters(rng);
+    const auto m = mp.coefficients();
     const double x_max = 1.0 / m.iso.nu_c - 1.0;
     // |s| never exceeds the largest s_max on the jammed domain (forms are monotonic in x, so the
     // extremes are at the ends), and likewise for F_d.
     const double s_bound =
-        std::max(dc::EvaluateForm(m.aniso.s_max, 0.0), dc::EvaluateForm(m.aniso.s_max, x_max));
+        std::max(dc::evaluate_form(m.aniso.s_max, 0.0), dc::evaluate_form(m.aniso.s_max, x_max));
     const double f_bound =
-        std::max(dc::EvaluateForm(m.aniso.F_max, 0.0), dc::EvaluateForm(m.aniso.F_max, x_max));
+        std::max(dc::evaluate_form(m.aniso.F_max, 0.0), dc::evaluate_form(m.aniso.F_max, x_max));
     std::vector<dc::StrainSegment> path;
-    const double nu0 = U(rng, 0.5, 0.85);
+    const double nu0 = u(rng, 0.5, 0.85);
     double nu = nu0;
     for (int k = 0; k < 5; ++k) {
       dc::Vector3 d;
-      if (U(rng, 0.0, 1.0) < 0.7) {
-        d = dc::ModeDirection(modes[std::uniform_int_distribution<int>(0, 3)(rng)]);
+      if (u(rng, 0.0, 1.0) < 0.7) {
+        d = dc::mode_direction(modes[std::uniform_int_distribution<int>(0, 3)(rng)]);
       } else {
-        d = {U(rng, -1.0, 1.0), U(rng, -1.0, 1.0), U(rng, -1.0, 1.0)};
+        d = {u(rng, -1.0, 1.0), u(rng, -1.0, 1.0), u(rng, -1.0, 1.0)};
       }
       // Keep the path inside the domain of the laws, nu < 1: reverse a segment that would leave
       // [0.4, 0.95].
-      double e = U(rng, -0.08, 0.08);
-      if (const double after = nu * std::exp(-dc::VolumetricRate(d) * e);
+      double e = u(rng, -0.08, 0.08);
+      if (const double after = nu * std::exp(-dc::volumetric_rate(d) * e);
           after > 0.95 || after < 0.4) {
         e = -e;
       }
-      nu *= std::exp(-dc::VolumetricRate(d) * e);
+      nu *= std::exp(-dc::volumetric_rate(d) * e);
       path.push_back({d, e, ""});
     }
     dc::DriverOptions opt;
     opt.nu0 = nu0;
     opt.max_strain_increment = 2e-3;
-    const auto pred = dc::Predict(mp, path, opt);
+    const auto pred = dc::predict(mp, path, opt);
     ASSERT_FALSE(pred.samples.empty());
     for (const auto& p : pred.samples) {
       for (const double q :
@@ -310,11 +310,11 @@ TEST(Properties, DriverFiniteAndBoundedOnRandomPaths) {
       EXPECT_LE(std::abs(p.F_d), f_bound * (1 + 1e-12) + 1e-15) << "trial " << t;
       EXPECT_NEAR(p.nu, nu0 * std::exp(-p.eps_v), 1e-12) << "trial " << t << " step " << p.step;
       EXPECT_EQ(p.nu_c, m.iso.nu_c) << "trial " << t << " step " << p.step;
-      const auto law = dc::EvaluateIsotropic(p.nu, m.iso);
+      const auto law = dc::evaluate_isotropic(p.nu, m.iso);
       EXPECT_NEAR(p.p_star, law.p_star, 1e-14 + 1e-12 * law.p_star) << "trial " << t;
       EXPECT_NEAR(p.C_star, law.C_star, 1e-12 * law.C_star) << "trial " << t;
       EXPECT_NEAR(p.phi_r, law.phi_r, 1e-15) << "trial " << t;
-      if (!(dc::ReducedVolumeFraction(p.nu, m.iso.nu_c) > 0.0)) {
+      if (!(dc::reduced_volume_fraction(p.nu, m.iso.nu_c) > 0.0)) {
         EXPECT_EQ(p.s, 0.0);
         EXPECT_EQ(p.F_d, 0.0);
       }
@@ -328,33 +328,33 @@ TEST(Properties, DriverFiniteAndBoundedOnRandomPaths) {
 TEST(Properties, DriverAtConstantVolumeIsTheClosedForm) {
   std::mt19937_64 rng(8);
   for (int t = 0; t < 60; ++t) {
-    const auto mp = RandomParameters(rng);
-    const auto m = mp.Coefficients();
+    const auto mp = random_parameters(rng);
+    const auto m = mp.coefficients();
     dc::DriverOptions opt;
-    opt.nu0 = U(rng, m.iso.nu_c * 1.01, 0.95);
-    const double x = dc::ReducedVolumeFraction(opt.nu0, m.iso.nu_c);
-    const double beta_s = dc::EvaluateForm(m.aniso.beta_s, x);
-    const double s_max = dc::EvaluateForm(m.aniso.s_max, x);
-    const double beta_f = dc::EvaluateForm(m.aniso.beta_F, x);
-    const double f_max = dc::EvaluateForm(m.aniso.F_max, x);
-    opt.s0 = U(rng, -1.0, 1.0) * s_max;
-    opt.F0 = U(rng, -1.0, 1.0) * f_max;
-    opt.max_strain_increment = U(rng, 1e-4, 5e-3);
-    const dc::Mode mode = U(rng, 0.0, 1.0) < 0.5 ? dc::Mode::kD2 : dc::Mode::kD3;
+    opt.nu0 = u(rng, m.iso.nu_c * 1.01, 0.95);
+    const double x = dc::reduced_volume_fraction(opt.nu0, m.iso.nu_c);
+    const double beta_s = dc::evaluate_form(m.aniso.beta_s, x);
+    const double s_max = dc::evaluate_form(m.aniso.s_max, x);
+    const double beta_f = dc::evaluate_form(m.aniso.beta_F, x);
+    const double f_max = dc::evaluate_form(m.aniso.F_max, x);
+    opt.s0 = u(rng, -1.0, 1.0) * s_max;
+    opt.F0 = u(rng, -1.0, 1.0) * f_max;
+    opt.max_strain_increment = u(rng, 1e-4, 5e-3);
+    const dc::Mode mode = u(rng, 0.0, 1.0) < 0.5 ? dc::Mode::kD2 : dc::Mode::kD3;
     const std::vector<dc::StrainSegment> path = {
-        dc::SegmentByDeviatoricStrain(dc::ModeDirection(mode), U(rng, 0.01, 0.3))};
-    const auto pred = dc::Predict(mp, path, opt);
+        dc::segment_by_deviatoric_strain(dc::mode_direction(mode), u(rng, 0.01, 0.3))};
+    const auto pred = dc::predict(mp, path, opt);
     ASSERT_GT(pred.samples.size(), 2u);
     for (const auto& p : pred.samples) {
       const double e = p.eps_dev_signed;
       EXPECT_NEAR(p.nu, opt.nu0, 1e-14) << "trial " << t;
-      EXPECT_NEAR(p.s, dc::SaturationClosedForm(e, opt.s0, beta_s, s_max), 1e-12)
+      EXPECT_NEAR(p.s, dc::saturation_closed_form(e, opt.s0, beta_s, s_max), 1e-12)
           << "trial " << t << " eps_dev " << e;
-      EXPECT_NEAR(p.F_d, dc::SaturationClosedForm(e, opt.F0, beta_f, f_max), 1e-12)
+      EXPECT_NEAR(p.F_d, dc::saturation_closed_form(e, opt.F0, beta_f, f_max), 1e-12)
           << "trial " << t << " eps_dev " << e;
     }
     EXPECT_NEAR(pred.samples.back().eps_dev_signed,
-                path[0].magnitude * dc::DeviatoricNorm(path[0].direction), 1e-12)
+                path[0].magnitude * dc::deviatoric_norm(path[0].direction), 1e-12)
         << "trial " << t;
   }
 }

@@ -3,8 +3,8 @@
 #include <functional>
 
 // One step of dy/de = g(e, y) from (e, y) to e + h.
-inline double Rk4Step(const std::function<double(double, double)>& g, double e, double y,
-                      double h) {
+inline double rk4_step(const std::function<double(double, double)>& g, double e, double y,
+                       double h) {
   const double k1 = g(e, y);
   const double k2 = g(e + 0.5 * h, y + 0.5 * h * k1);
   const double k3 = g(e + 0.5 * h, y + 0.5 * h * k2);
@@ -13,11 +13,11 @@ inline double Rk4Step(const std::function<double(double, double)>& g, double e, 
 }
 
 // dy/de = g(e, y) from e = 0 (y = y0) to e_end in n equal steps.
-inline double Rk4(const std::function<double(double, double)>& g, double y0, double e_end, int n) {
+inline double rk4(const std::function<double(double, double)>& g, double y0, double e_end, int n) {
   const double h = e_end / n;
   double y = y0;
   for (int i = 0; i < n; ++i) {
-    y = Rk4Step(g, i * h, y, h);
+    y = rk4_step(g, i * h, y, h);
   }
   return y;
 }

@@ -102,7 +102,7 @@ bool same(const constitutive::ModelParameters& a, const constitutive::ModelParam
 void check_round_trip(const constitutive::ModelParameters& p) {
   constitutive::ModelParameters again;
   try {
-    again = constitutive::ModelParameters::FromToml(p.ToToml(), "<ToToml>");
+    again = constitutive::ModelParameters::from_toml(p.to_toml(), "<ToToml>");
   } catch (const constitutive::ParameterError& e) {
     throw std::logic_error("the parameters' own ToToml() does not read back: " +
                            detail::shown(e.what()));
@@ -118,7 +118,7 @@ Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* me
   std::optional<dc::ModelParameters> direct;
   std::string refused;
   try {
-    direct = dc::ModelParameters::FromToml(text, kSource);
+    direct = dc::ModelParameters::from_toml(text, kSource);
   } catch (const dc::ParameterError& e) {
     refused = e.what();
     detail::refuse("ModelParameters::FromToml", refused, nullptr);
@@ -128,7 +128,7 @@ Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* me
   // other way round.
   std::optional<dc::ModelParameters> via_report;
   try {
-    via_report = report::ParseParameterText(text, kSource);
+    via_report = report::parse_parameter_text(text, kSource);
   } catch (const dc::ParameterError& e) {
     detail::refuse("report::ParseParameterText", e.what(), nullptr);
     if (direct)

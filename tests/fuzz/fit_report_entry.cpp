@@ -475,11 +475,11 @@ RunRecord synthetic_run() {
   RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
-  run.tests.push_back(g.Volumetric(truth, "iso", 0.655, 0.80, 0.64, 16));
-  run.tests.push_back(g.Volumetric(truth, "uni", 0.672, 0.78, 0.67, 8));
-  run.tests.push_back(g.Shear(truth, "d2", 0.70, 0.3, 10));
-  run.tests.push_back(g.Shear(truth, "d2", 0.74, 0.3, 10));
-  run.tests.push_back(g.Shear(truth, "d3", 0.72, 0.3, 10));
+  run.tests.push_back(g.volumetric(truth, "iso", 0.655, 0.80, 0.64, 16));
+  run.tests.push_back(g.volumetric(truth, "uni", 0.672, 0.78, 0.67, 8));
+  run.tests.push_back(g.shear(truth, "d2", 0.70, 0.3, 10));
+  run.tests.push_back(g.shear(truth, "d2", 0.74, 0.3, 10));
+  run.tests.push_back(g.shear(truth, "d3", 0.72, 0.3, 10));
   return run;
 }
 
@@ -612,10 +612,10 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
       dc::ModelParameters params;
       std::string text;
       try {
-        dcal::CalibrationResult result = dcal::Calibrate(*read, options);
+        dcal::CalibrationResult result = dcal::calibrate(*read, options);
         result.report.provenance.records_path = path;
-        result.report.provenance.records_sha256 = dcal::Sha256File(path);
-        text = dcal::ParameterFileText(result, options);
+        result.report.provenance.records_sha256 = dcal::sha256_file(path);
+        text = dcal::parameter_file_text(result, options);
       } catch (const dcal::DataError& e) {
         refused = e.what();
         stage = "Calibrate";
@@ -623,7 +623,7 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
       // ...is what `demcal report` reads.
       if (!text.empty()) {
         try {
-          params = report::ParseParameterText(text, "fuzz_params.toml");
+          params = report::parse_parameter_text(text, "fuzz_params.toml");
         } catch (const dc::ParameterError& e) {
           throw std::logic_error(
               "report::ParseParameterText refuses the parameter file of the "

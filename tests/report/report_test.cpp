@@ -41,14 +41,14 @@ using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 
 // A directory of this process: ctest runs the tests of this binary as parallel processes.
-fs::path Scratch(const std::string& name) {
+fs::path scratch(const std::string& name) {
   const fs::path dir =
       fs::temp_directory_path() / ("demcal_report_tests_" + std::to_string(getpid())) / name;
   fs::create_directories(dir.parent_path());
   return dir;
 }
 
-std::string ReadFile(const fs::path& p) {
+std::string read_file(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
 }
@@ -61,9 +61,9 @@ struct Row {
   double time, stage, nu, eps_dev, p_star, C_star, s, F, inertial, kinetic;
 };
 
-TestRecord MakeTest(const std::string& name, const std::string& mode,
-                    std::array<double, 3> direction, const std::string& start,
-                    const std::vector<Row>& rows) {
+TestRecord make_test(const std::string& name, const std::string& mode,
+                     std::array<double, 3> direction, const std::string& start,
+                     const std::vector<Row>& rows) {
   TestRecord t;
   t.name = name;
   t.mode = mode;
@@ -99,8 +99,8 @@ TestRecord MakeTest(const std::string& name, const std::string& mode,
   return t;
 }
 
-RunRecord SyntheticRun() {
-  const auto c = dc::ModelParameters().Coefficients();
+RunRecord synthetic_run() {
+  const auto c = dc::ModelParameters().coefficients();
   auto iso_row = [&c](double time, double stage, double nu, double eps, int k) {
     const double jitter = 1.0 + 0.02 * std::sin(1.7 * k);
     const bool jammed = nu > c.iso.nu_c;
@@ -108,8 +108,8 @@ RunRecord SyntheticRun() {
                stage,
                nu,
                eps,
-               jammed ? dc::Pressure(nu, c.iso) * jitter : 0.0,
-               jammed ? dc::CorrectedCoordination(nu, c.iso) * jitter : 0.0,
+               jammed ? dc::pressure(nu, c.iso) * jitter : 0.0,
+               jammed ? dc::corrected_coordination(nu, c.iso) * jitter : 0.0,
                0.0,
                0.0,
                1e-4,
@@ -129,13 +129,13 @@ RunRecord SyntheticRun() {
 
   std::vector<Row> prep;
   for (int k = 0; k <= 10; ++k) prep.push_back(iso_row(0.01 * k, 0, 0.3 + 0.0373 * k, 0.0, k));
-  run.tests.push_back(MakeTest("prepare", "prepare", {1, 1, 1}, "", prep));
+  run.tests.push_back(make_test("prepare", "prepare", {1, 1, 1}, "", prep));
 
   std::vector<Row> iso;
   double time = 0.1;
   for (int k = 0; k <= 20; ++k) iso.push_back(iso_row(time += 0.01, 0, 0.673 + 0.0045 * k, 0.0, k));
   for (int k = 1; k <= 30; ++k) iso.push_back(iso_row(time += 0.01, 1, 0.763 - 0.0041 * k, 0.0, k));
-  TestRecord iso_test = MakeTest("iso", "iso", {1, 1, 1}, "prepared", iso);
+  TestRecord iso_test = make_test("iso", "iso", {1, 1, 1}, "prepared", iso);
   // The start state of the deviatoric tests: eight spheres at nu = 0.700.
   demcal::records::Snapshot snap;
   snap.name = "iso_nu0.700";
@@ -157,7 +157,7 @@ RunRecord SyntheticRun() {
   time = 0.1;
   for (int k = 0; k <= 20; ++k) {
     Row r = iso_row(time += 0.01, 0, 0.673 * std::exp(0.0055 * k), 0.0055 * k, k);
-    r.s = dc::SaturationClosedForm(r.eps_dev, 0.0, 15.0, 0.25);
+    r.s = dc::saturation_closed_form(r.eps_dev, 0.0, 15.0, 0.25);
     uni.push_back(r);
   }
   for (int k = 1; k <= 20; ++k) {
@@ -165,7 +165,7 @@ RunRecord SyntheticRun() {
     r.s = 0.25 - 0.02 * k;
     uni.push_back(r);
   }
-  TestRecord uni_test = MakeTest("uni", "uni", {0, 0, 1}, "prepared", uni);
+  TestRecord uni_test = make_test("uni", "uni", {0, 0, 1}, "prepared", uni);
   uni_test.strings["warnings"] =
       "inertial number above 0.001 (max 0.002) for nu 0.68 to 0.69 in stage 1, samples 1-3\n";
   run.tests.push_back(uni_test);
@@ -177,11 +177,11 @@ RunRecord SyntheticRun() {
     for (int k = 0; k < 3; ++k) rows.push_back(iso_row(time += 0.01, 0, 0.7, 0.0, k));
     for (int k = 0; k <= 25; ++k) {
       Row r = iso_row(time += 0.01, 1, 0.7, 0.004 * k, k);
-      r.s = dc::SaturationClosedForm(r.eps_dev, 0.01, 15.0, 0.25) + 0.005 * std::sin(3.0 * k);
-      r.F = dc::SaturationClosedForm(r.eps_dev, 0.0, 10.0, 0.05) + 0.001 * std::cos(2.0 * k);
+      r.s = dc::saturation_closed_form(r.eps_dev, 0.01, 15.0, 0.25) + 0.005 * std::sin(3.0 * k);
+      r.F = dc::saturation_closed_form(r.eps_dev, 0.0, 10.0, 0.05) + 0.001 * std::cos(2.0 * k);
       rows.push_back(r);
     }
-    run.tests.push_back(MakeTest(mode + "_nu0.700", mode, dir, "iso_nu0.700", rows));
+    run.tests.push_back(make_test(mode + "_nu0.700", mode, dir, "iso_nu0.700", rows));
   }
   // An interrupted test: left out of the report.
   TestRecord cut = run.tests.back();
@@ -194,7 +194,7 @@ RunRecord SyntheticRun() {
 
 // ---- file checks -------------------------------------------------------------------------
 
-std::uint32_t BigEndian32(const std::string& b, std::size_t at) {
+std::uint32_t big_endian32(const std::string& b, std::size_t at) {
   return (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at])) << 24) |
          (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 1])) << 16) |
          (static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 2])) << 8) |
@@ -202,14 +202,14 @@ std::uint32_t BigEndian32(const std::string& b, std::size_t at) {
 }
 
 // A PNG: the 8-byte signature, then the IHDR chunk with the width and height.
-::testing::AssertionResult IsPng(const fs::path& p, int width, int height) {
-  const std::string b = ReadFile(p);
+::testing::AssertionResult is_png(const fs::path& p, int width, int height) {
+  const std::string b = read_file(p);
   if (b.size() < 24) return ::testing::AssertionFailure() << p << ": too short for a PNG";
   if (b.compare(0, 8, std::string("\x89PNG\r\n\x1a\n", 8)) != 0) {
     return ::testing::AssertionFailure() << p << ": no PNG signature";
   }
   if (b.compare(12, 4, "IHDR") != 0) return ::testing::AssertionFailure() << p << ": no IHDR";
-  const auto w = BigEndian32(b, 16), h = BigEndian32(b, 20);
+  const auto w = big_endian32(b, 16), h = big_endian32(b, 20);
   if (w != static_cast<std::uint32_t>(width) || h != static_cast<std::uint32_t>(height)) {
     return ::testing::AssertionFailure()
            << p << ": " << w << "x" << h << ", expected " << width << "x" << height;
@@ -218,8 +218,8 @@ std::uint32_t BigEndian32(const std::string& b, std::size_t at) {
 }
 
 // An SVG document whose root element carries the width and height.
-::testing::AssertionResult IsSvg(const fs::path& p, int width, int height) {
-  const std::string b = ReadFile(p);
+::testing::AssertionResult is_svg(const fs::path& p, int width, int height) {
+  const std::string b = read_file(p);
   const std::size_t open = b.find("<svg");
   if (open == std::string::npos) return ::testing::AssertionFailure() << p << ": no <svg";
   const std::size_t close = b.find('>', open);
@@ -256,9 +256,9 @@ struct CsvTable {
   }
 };
 
-CsvTable ReadCsv(const fs::path& p) {
+CsvTable read_csv(const fs::path& p) {
   CsvTable t;
-  std::istringstream in(ReadFile(p));
+  std::istringstream in(read_file(p));
   std::string line;
   auto split = [](const std::string& s) {
     std::vector<std::string> cells;
@@ -274,7 +274,7 @@ CsvTable ReadCsv(const fs::path& p) {
   return t;
 }
 
-bool SameNumber(double a, double b) {
+bool same_number(double a, double b) {
   return (std::isnan(a) && std::isnan(b)) || a == b;
 }
 
@@ -286,11 +286,11 @@ constexpr int kHeight = 480;
 class SyntheticReport : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    run_ = new RunRecord(SyntheticRun());
+    run_ = new RunRecord(synthetic_run());
     params_ = new dc::ModelParameters();
     params_->at("alpha").std_error = 0.0123;
     params_->at("C1").std_error = 0.25;
-    text_ = new std::string(params_->ToToml() +
+    text_ = new std::string(params_->to_toml() +
                             "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n"
                             "seed = 7\n\n[[calibration.quality]]\nblock = \"isotropic\"\n"
                             "mode = \"uni\"\nquantity = \"C_star\"\nrole = \"prediction\"\n"
@@ -304,7 +304,7 @@ class SyntheticReport : public ::testing::Test {
                             "[calibration.correlation]\nnames = [\"C1\", \"alpha\"]\n"
                             "matrix = [[1.0, -0.75], [-0.75, 1.0]]\n");
     rp::ReportOptions o;
-    o.output_dir = Scratch("synthetic").string();
+    o.output_dir = scratch("synthetic").string();
     o.width = kWidth;
     o.height = kHeight;
     o.font_size = 10;
@@ -318,7 +318,7 @@ class SyntheticReport : public ::testing::Test {
     delete text_;
     delete summary_;
   }
-  static std::string Html() { return ReadFile(fs::path(dir_) / "index.html"); }
+  static std::string page_html() { return read_file(fs::path(dir_) / "index.html"); }
 
   static RunRecord* run_;
   static dc::ModelParameters* params_;
@@ -342,7 +342,7 @@ TEST_F(SyntheticReport, WritesEveryFigureWithItsDataAndScript) {
   EXPECT_TRUE(summary_->skipped_figures.empty());
   for (const auto& f : summary_->figures) {
     EXPECT_TRUE(fs::is_regular_file(fs::path(dir_) / f.script)) << f.script;
-    EXPECT_NE(ReadFile(fs::path(dir_) / f.script).find("set output"), std::string::npos);
+    EXPECT_NE(read_file(fs::path(dir_) / f.script).find("set output"), std::string::npos);
     ASSERT_FALSE(f.csv.empty()) << f.id;
     for (const auto& c : f.csv) EXPECT_GT(fs::file_size(fs::path(dir_) / c), 10u) << c;
   }
@@ -358,13 +358,13 @@ TEST_F(SyntheticReport, EveryFigureIsAValidPngAndSvgOfTheRequestedSize) {
   for (const auto& f : summary_->figures) {
     EXPECT_EQ(f.width, kWidth);
     EXPECT_EQ(f.height, kHeight);
-    EXPECT_TRUE(IsPng(fs::path(dir_) / f.png, kWidth, kHeight));
-    EXPECT_TRUE(IsSvg(fs::path(dir_) / f.svg, kWidth, kHeight));
+    EXPECT_TRUE(is_png(fs::path(dir_) / f.png, kWidth, kHeight));
+    EXPECT_TRUE(is_svg(fs::path(dir_) / f.svg, kWidth, kHeight));
   }
 }
 
 TEST_F(SyntheticReport, PageReferencesEveryFigureAndItsFiles) {
-  const std::string html = Html();
+  const std::string html = page_html();
   EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
   EXPECT_NE(html.find("</html>"), std::string::npos);
   for (const auto& f : summary_->figures) {
@@ -379,7 +379,7 @@ TEST_F(SyntheticReport, PageReferencesEveryFigureAndItsFiles) {
 }
 
 TEST_F(SyntheticReport, PageShowsConfigGroupsWarningsAndParametersWithErrors) {
-  const std::string html = Html();
+  const std::string html = page_html();
   EXPECT_NE(html.find("max_inertial_number = 1e-3"), std::string::npos);  // config text
   EXPECT_NE(html.find("dt_over_tc"), std::string::npos);                  // groups
   EXPECT_NE(html.find("class=\"warnbox\" id=\"test-uni\""), std::string::npos);
@@ -391,11 +391,11 @@ TEST_F(SyntheticReport, PageShowsConfigGroupsWarningsAndParametersWithErrors) {
   // The incomplete test is named as left out and appears in no figure data.
   EXPECT_NE(html.find("<b>d2_nu0.740</b> is incomplete"), std::string::npos);
   ASSERT_EQ(summary_->skipped_tests, std::vector<std::string>{"d2_nu0.740"});
-  EXPECT_EQ(ReadFile(fs::path(dir_) / "fig4a_s_d2.csv").find("d2_nu0.740"), std::string::npos);
+  EXPECT_EQ(read_file(fs::path(dir_) / "fig4a_s_d2.csv").find("d2_nu0.740"), std::string::npos);
 }
 
 TEST_F(SyntheticReport, PageShowsTheCalibrationTablesOfTheParameterFile) {
-  const std::string html = Html();
+  const std::string html = page_html();
   EXPECT_NE(html.find("id=\"calibration\""), std::string::npos);
   EXPECT_NE(html.find("records_sha256"), std::string::npos);
   EXPECT_NE(html.find("abc123"), std::string::npos);
@@ -407,7 +407,7 @@ TEST_F(SyntheticReport, PageShowsTheCalibrationTablesOfTheParameterFile) {
 }
 
 TEST_F(SyntheticReport, Figure3CsvMatchesTheRecords) {
-  const CsvTable t = ReadCsv(fs::path(dir_) / "fig3_pstar_nu.csv");
+  const CsvTable t = read_csv(fs::path(dir_) / "fig3_pstar_nu.csv");
   const int set = t.col("set"), test = t.col("test"), row = t.col("row"), nu = t.col("nu"),
             ps = t.col("p_star");
   ASSERT_GE(set, 0);
@@ -422,9 +422,10 @@ TEST_F(SyntheticReport, Figure3CsvMatchesTheRecords) {
     ASSERT_NE(rec, nullptr) << r[test];
     const std::size_t k = std::stoul(r[row]);
     ASSERT_LT(k, rec->series.rows());
-    EXPECT_TRUE(SameNumber(std::strtod(r[nu].c_str(), nullptr), rec->series.at("nu").values[k]))
+    EXPECT_TRUE(same_number(std::strtod(r[nu].c_str(), nullptr), rec->series.at("nu").values[k]))
         << r[test] << " row " << k;
-    EXPECT_TRUE(SameNumber(std::strtod(r[ps].c_str(), nullptr), rec->series.at("p_star").values[k]))
+    EXPECT_TRUE(
+        same_number(std::strtod(r[ps].c_str(), nullptr), rec->series.at("p_star").values[k]))
         << r[test] << " row " << k;
     ++per_test[r[test]];
     if (r[set] == "d2_end" || r[set] == "d3_end") {
@@ -453,12 +454,12 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
       "[anisotropy.beta_F]\nform = \"constant\"\na = 20.0\n"
       "[anisotropy.F_max]\nform = \"constant\"\na = 0.08\n"
       "[calibration.provenance]\nrecords_sha256 = \"abc123\"\n";
-  const dc::ModelParameters file = rp::ParseParameterText(text, "other.toml");
-  const auto c = file.Coefficients();
-  const auto defaults = dc::ModelParameters().Coefficients();
+  const dc::ModelParameters file = rp::parse_parameter_text(text, "other.toml");
+  const auto c = file.coefficients();
+  const auto defaults = dc::ModelParameters().coefficients();
   ASSERT_NE(c.iso.nu_c, defaults.iso.nu_c);
   rp::ReportOptions o;
-  o.output_dir = Scratch("other_parameters").string();
+  o.output_dir = scratch("other_parameters").string();
   o.width = kWidth;
   o.height = kHeight;
   o.png = false;
@@ -468,7 +469,7 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
   // Figures 2 and 3: the file's laws at every nu of the model curve, where the paper's differ.
   for (const auto& [csv, q] : std::vector<std::pair<std::string, std::string>>{
            {"fig2_cstar_nu_model.csv", "C_star"}, {"fig3_pstar_nu_model.csv", "p_star"}}) {
-    const CsvTable m = ReadCsv(dir / csv);
+    const CsvTable m = read_csv(dir / csv);
     const int nu = m.col("nu"), model = m.col(q + "_model"), paper = m.col(q + "_paper");
     ASSERT_GE(nu, 0) << csv;
     ASSERT_GE(model, 0) << csv;
@@ -478,7 +479,7 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
       const double v = std::strtod(r[nu].c_str(), nullptr);
       const double y = std::strtod(r[model].c_str(), nullptr);
       if (!std::isfinite(y)) continue;
-      const auto st = dc::EvaluateIsotropic(v, c.iso);
+      const auto st = dc::evaluate_isotropic(v, c.iso);
       EXPECT_DOUBLE_EQ(y, q == "p_star" ? st.p_star : st.C_star) << csv << " nu " << v;
       const double p = std::strtod(r[paper].c_str(), nullptr);
       if (std::abs(y - p) > 0.01 * std::abs(p)) ++apart;
@@ -490,8 +491,8 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
   // Figure 4a (D2): the driver's curve from the first shear state is the closed form of the
   // saturation law with the file's beta_s and s_max at that nu (exact at constant volume), and the
   // agreement figure is the rms distance of the data from that closed form.
-  const CsvTable data = ReadCsv(dir / "fig4a_s_d2.csv");
-  const CsvTable model = ReadCsv(dir / "fig4a_s_d2_model.csv");
+  const CsvTable data = read_csv(dir / "fig4a_s_d2.csv");
+  const CsvTable model = read_csv(dir / "fig4a_s_d2_model.csv");
   const int dt = data.col("test"), dnu = data.col("nu"), de = data.col("eps_dev"),
             dy = data.col("s_signed");
   const int mt = model.col("test"), me = model.col("eps_dev"), my = model.col("s_signed_model");
@@ -503,12 +504,12 @@ TEST_F(SyntheticReport, ModelCurvesAndAgreementFollowTheParameters) {
   const double nu0 = std::strtod(rows.front()[dnu].c_str(), nullptr);
   const double e0 = std::strtod(rows.front()[de].c_str(), nullptr);
   const double y0 = std::strtod(rows.front()[dy].c_str(), nullptr);
-  const double x = dc::ReducedVolumeFraction(nu0, c.iso.nu_c);
-  const double beta = dc::EvaluateForm(c.aniso.beta_s, x);
-  const double s_max = dc::EvaluateForm(c.aniso.s_max, x);
+  const double x = dc::reduced_volume_fraction(nu0, c.iso.nu_c);
+  const double beta = dc::evaluate_form(c.aniso.beta_s, x);
+  const double s_max = dc::evaluate_form(c.aniso.s_max, x);
   EXPECT_NEAR(beta, 25.0, 0.0);
   EXPECT_NEAR(s_max, 0.3 + 0.5 * x, 1e-15);
-  auto law = [&](double e) { return dc::SaturationClosedForm(e - e0, y0, beta, s_max); };
+  auto law = [&](double e) { return dc::saturation_closed_form(e - e0, y0, beta, s_max); };
   int on_curve = 0;
   for (const auto& r : model.rows) {
     if (r[mt] != "d2_nu0.700") continue;
@@ -554,18 +555,18 @@ TEST_F(SyntheticReport, QualityFiguresAreThoseOfTheParameterFile) {
   EXPECT_EQ(iso.points, 141);
   EXPECT_EQ(iso.max_relative_error, 0.325);
   EXPECT_EQ(summary_->quality[0].max_relative_error, 0.0375);
-  const std::string text = summary_->FullReport();
+  const std::string text = summary_->full_report();
   EXPECT_NE(text.find("isotropic iso p_star fit: 141, 0.004, 0.325, 0.998"), std::string::npos)
       << text;
   EXPECT_EQ(text.find("uni C_star"), std::string::npos) << text;  // p* lines only
-  const std::string html = Html();
+  const std::string html = page_html();
   EXPECT_NE(html.find("<th>max_relative_error</th>"), std::string::npos);
   EXPECT_NE(html.find(">0.325<"), std::string::npos);
 }
 
 // The replica spread of the parameter file stands next to the standard errors.
 TEST_F(SyntheticReport, ParameterTableShowsTheReplicaSpread) {
-  const std::string html = Html();
+  const std::string html = page_html();
   EXPECT_NE(html.find("<th>replica mean</th><th>replica std. dev.</th><th>n</th>"),
             std::string::npos);
   const std::size_t row = html.find("<tr><td><code>C1</code>");
@@ -582,12 +583,12 @@ TEST_F(SyntheticReport, ParameterTableShowsTheReplicaSpread) {
 TEST(ReportThresholds, RecordsThresholdsAreTheDefault) {
   auto report = [](const RunRecord& run, const rp::ReportOptions& base, const char* name) {
     rp::ReportOptions o = base;
-    o.output_dir = Scratch(name).string();
+    o.output_dir = scratch(name).string();
     o.png = false;
     const rp::ReportSummary s = rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
-    return std::pair{s, ReadFile(fs::path(o.output_dir) / "index.html")};
+    return std::pair{s, read_file(fs::path(o.output_dir) / "index.html")};
   };
-  RunRecord run = SyntheticRun();  // inertial numbers 1e-4, E_kin/E_el 1e-3
+  RunRecord run = synthetic_run();  // inertial numbers 1e-4, E_kin/E_el 1e-3
   run.quasi_static = demcal::records::QuasiStaticThresholds{5e-5, 1e-2, 1e-4};
   const rp::ReportOptions none;
   auto [recorded, html] = report(run, none, "thresholds_records");
@@ -617,14 +618,14 @@ TEST(ReportThresholds, RecordsThresholdsAreTheDefault) {
 // A parameter file fitted on other records (its provenance's SHA-256) is warned about.
 TEST(ReportProvenance, QualityOfOtherRecordsIsWarnedAbout) {
   const std::string text =
-      dc::ModelParameters().ToToml() + "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n";
+      dc::ModelParameters().to_toml() + "\n[calibration.provenance]\nrecords_sha256 = \"abc123\"\n";
   for (const std::string sha : {"abc123", "def456"}) {
     rp::ReportOptions o;
-    o.output_dir = Scratch("provenance_" + sha).string();
+    o.output_dir = scratch("provenance_" + sha).string();
     o.png = false;
     o.records_sha256 = sha;
     const rp::ReportSummary s =
-        rp::write_report(SyntheticRun(), "run.h5", dc::ModelParameters(), text, o);
+        rp::write_report(synthetic_run(), "run.h5", dc::ModelParameters(), text, o);
     const bool warned = std::any_of(s.warnings.begin(), s.warnings.end(), [](const auto& w) {
       return w.find("fitted on other records (SHA-256 abc123") != std::string::npos;
     });
@@ -635,9 +636,9 @@ TEST(ReportProvenance, QualityOfOtherRecordsIsWarnedAbout) {
 // ---- failures ----------------------------------------------------------------------------
 
 TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
-  const RunRecord run = SyntheticRun();
+  const RunRecord run = synthetic_run();
   rp::ReportOptions o;
-  o.output_dir = Scratch("no_gnuplot").string();
+  o.output_dir = scratch("no_gnuplot").string();
   o.gnuplot = "/nonexistent/bin/gnuplot";
   try {
     rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
@@ -651,7 +652,7 @@ TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
   EXPECT_FALSE(fs::exists(o.output_dir));
 
   o.gnuplot = "no-such-gnuplot-demcal";
-  o.output_dir = Scratch("no_gnuplot_on_path").string();
+  o.output_dir = scratch("no_gnuplot_on_path").string();
   try {
     rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
     FAIL() << "no error";
@@ -666,36 +667,36 @@ TEST(ReportErrors, MissingGnuplotIsAClearErrorAndWritesNoPage) {
 TEST(ReportErrors, InvalidOptionsAreRefused) {
   rp::ReportOptions o;
   std::string error;
-  EXPECT_FALSE(o.IsValid(&error));  // no output folder
+  EXPECT_FALSE(o.is_valid(&error));  // no output folder
   o.output_dir = "x";
-  EXPECT_TRUE(o.IsValid(&error)) << error;
+  EXPECT_TRUE(o.is_valid(&error)) << error;
   o.width = 10;
-  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_FALSE(o.is_valid(&error));
   EXPECT_NE(error.find("width"), std::string::npos);
   o.width = 800;
   o.png = o.svg = false;
-  EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_THROW(rp::write_report(SyntheticRun(), "r", dc::ModelParameters(), "", o),
+  EXPECT_FALSE(o.is_valid(&error));
+  EXPECT_THROW(rp::write_report(synthetic_run(), "r", dc::ModelParameters(), "", o),
                std::invalid_argument);
 }
 
 TEST(ParameterText, ExtraTablesAreSetAsideAndModelErrorsStillReported) {
   dc::ModelParameters p;
   p.set_value("alpha", 0.61);
-  const std::string text = p.ToToml() + "\n[calibration]\nfitted_modes = [\"iso\"]\n";
-  EXPECT_EQ(rp::ParseParameterText(text, "p.toml").value("alpha"), 0.61);
-  EXPECT_EQ(rp::ParseParameterText(p.ToToml()).value("alpha"), 0.61);
-  EXPECT_THROW(rp::ParseParameterText("[calibration]\nx = 1\n"), dc::ParameterError);
-  EXPECT_THROW(rp::ParseParameterText("not = [toml"), dc::ParameterError);
-  EXPECT_DOUBLE_EQ(rp::PaperValue("C1"), 8.164);
-  EXPECT_TRUE(std::isnan(rp::PaperValue("phi_c")));
+  const std::string text = p.to_toml() + "\n[calibration]\nfitted_modes = [\"iso\"]\n";
+  EXPECT_EQ(rp::parse_parameter_text(text, "p.toml").value("alpha"), 0.61);
+  EXPECT_EQ(rp::parse_parameter_text(p.to_toml()).value("alpha"), 0.61);
+  EXPECT_THROW(rp::parse_parameter_text("[calibration]\nx = 1\n"), dc::ParameterError);
+  EXPECT_THROW(rp::parse_parameter_text("not = [toml"), dc::ParameterError);
+  EXPECT_DOUBLE_EQ(rp::paper_value("C1"), 8.164);
+  EXPECT_TRUE(std::isnan(rp::paper_value("phi_c")));
 }
 
 TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
-  RunRecord run = SyntheticRun();
+  RunRecord run = synthetic_run();
   std::erase_if(run.tests, [](const TestRecord& t) { return t.mode == "d3" || t.mode == "uni"; });
   rp::ReportOptions o;
-  o.output_dir = Scratch("no_d3").string();
+  o.output_dir = scratch("no_d3").string();
   o.width = 400;
   o.height = 300;
   o.svg = false;
@@ -707,17 +708,17 @@ TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
   for (const auto& f : s.figures) {
     EXPECT_TRUE(f.svg.empty());
     EXPECT_FALSE(fs::exists(fs::path(o.output_dir) / (f.id + ".svg")));
-    EXPECT_TRUE(IsPng(fs::path(o.output_dir) / f.png, 400, 300));
+    EXPECT_TRUE(is_png(fs::path(o.output_dir) / f.png, 400, 300));
   }
-  EXPECT_NE(ReadFile(s.index_html).find("Not drawn: figure 4b"), std::string::npos);
+  EXPECT_NE(read_file(s.index_html).find("Not drawn: figure 4b"), std::string::npos);
 }
 
 // ---- records as untrusted input, the all-or-nothing folder, non-finite data ---------------
 
 // A gnuplot that answers the probe (two arguments: -e and the probe) with the real one and runs
 // the shell commands `on_script` for a script (arguments -e SETTINGS SCRIPT).
-fs::path FakeGnuplot(const std::string& name, const std::string& on_script) {
-  const fs::path fake = Scratch(name + ".sh");
+fs::path fake_gnuplot(const std::string& name, const std::string& on_script) {
+  const fs::path fake = scratch(name + ".sh");
   {
     std::ofstream f(fake);
     f << "#!/bin/sh\nif [ $# -eq 2 ]; then exec gnuplot \"$@\"; fi\n" << on_script << "\n";
@@ -727,7 +728,7 @@ fs::path FakeGnuplot(const std::string& name, const std::string& on_script) {
 }
 
 // The names in folder `dir`, sorted ("." entries included).
-std::vector<std::string> Listing(const fs::path& dir) {
+std::vector<std::string> listing(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
@@ -735,24 +736,24 @@ std::vector<std::string> Listing(const fs::path& dir) {
 }
 
 // The staging folders of report folder `dir` in its parent (".NAME.tmp-...").
-std::vector<std::string> StagingFolders(const fs::path& dir) {
+std::vector<std::string> staging_folders(const fs::path& dir) {
   std::vector<std::string> found;
   const std::string prefix = "." + dir.filename().string() + ".tmp-";
-  for (const auto& name : Listing(dir.parent_path())) {
+  for (const auto& name : listing(dir.parent_path())) {
     if (name.starts_with(prefix)) found.push_back(name);
   }
   return found;
 }
 
-// The tests of SyntheticRun() up to ISO: figures 1 to 3 only, for quick reports.
-RunRecord SmallRun() {
-  RunRecord run = SyntheticRun();
+// The tests of synthetic_run() up to ISO: figures 1 to 3 only, for quick reports.
+RunRecord small_run() {
+  RunRecord run = synthetic_run();
   std::erase_if(run.tests,
                 [](const TestRecord& t) { return t.mode != "prepare" && t.mode != "iso"; });
   return run;
 }
 
-rp::ReportOptions QuickOptions(const fs::path& dir) {
+rp::ReportOptions quick_options(const fs::path& dir) {
   rp::ReportOptions o;
   o.output_dir = dir.string();
   o.width = 400;
@@ -761,7 +762,7 @@ rp::ReportOptions QuickOptions(const fs::path& dir) {
   return o;
 }
 
-TestRecord& TestNamed(RunRecord& run, const std::string& name) {
+TestRecord& test_named(RunRecord& run, const std::string& name) {
   for (auto& t : run.tests) {
     if (t.name == name) return t;
   }
@@ -769,10 +770,10 @@ TestRecord& TestNamed(RunRecord& run, const std::string& name) {
 }
 
 // The text of every gnuplot script in `dir`.
-std::string Scripts(const fs::path& dir) {
+std::string all_scripts(const fs::path& dir) {
   std::string all;
   for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.path().extension() == ".gp") all += ReadFile(e.path());
+    if (e.path().extension() == ".gp") all += read_file(e.path());
   }
   return all;
 }
@@ -785,21 +786,21 @@ std::string Scripts(const fs::path& dir) {
 TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
   dc::ModelParameters params;
   // nu_c_compression, nu_c_decompression, beta_v, beta_d, nu_c_shear, delta_shear, k_shear
-  params.SetJammingLaw(dc::JammingLaw::kEvolving,
-                       std::vector<double>{0.655, 0.668, 12.0, 9.0, 0.662, 0.008, 20.0});
+  params.set_jamming_law(dc::JammingLaw::kEvolving,
+                         std::vector<double>{0.655, 0.668, 12.0, 9.0, 0.662, 0.008, 20.0});
   // The law survives the report's reading of a calibrated file (extra tables set aside).
-  EXPECT_EQ(
-      rp::ParseParameterText(params.ToToml() + "\n[calibration]\nstatus = \"ok\"\n").jamming_law(),
-      dc::JammingLaw::kEvolving);
-  const auto c = params.Coefficients();
+  EXPECT_EQ(rp::parse_parameter_text(params.to_toml() + "\n[calibration]\nstatus = \"ok\"\n")
+                .jamming_law(),
+            dc::JammingLaw::kEvolving);
+  const auto c = params.coefficients();
   auto p_star = [&c](double nu, double nu_c) {
     dc::IsotropicCoefficients<double> k = c.iso;
     k.nu_c = nu_c;
-    return dc::Pressure(nu, k);
+    return dc::pressure(nu, k);
   };
   std::map<std::pair<std::string, int>, double> truth;  // (test, row) -> nu_c
   std::map<std::pair<std::string, int>, double> path_truth;
-  RunRecord run = SyntheticRun();
+  RunRecord run = synthetic_run();
   std::erase_if(run.tests, [](const TestRecord& t) { return t.mode != "prepare"; });
   std::vector<Row> iso;
   const double nu_first = 0.675;
@@ -812,10 +813,10 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
     path_truth[{"iso", k}] = e;
     iso.push_back({0.1 + 0.01 * k, 0, nu, 0.0, p_star(nu, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
   }
-  run.tests.push_back(MakeTest("iso", "iso", {1, 1, 1}, "", iso));
+  run.tests.push_back(make_test("iso", "iso", {1, 1, 1}, "", iso));
   std::vector<Row> d2;
   const double nu0 = 0.70, start = 0.664;
-  const double target = dc::JammingShearTarget(nu0, c.jamming);
+  const double target = dc::jamming_shear_target(nu0, c.jamming);
   for (int k = 0; k <= 25; ++k) {
     const double e = 0.004 * k;
     const double nu_c = target + (start - target) * std::exp(-9.0 * e);
@@ -823,15 +824,15 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
     path_truth[{"d2", k}] = e;
     d2.push_back({0.4 + 0.01 * k, 1, nu0, e, p_star(nu0, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
   }
-  run.tests.push_back(MakeTest("d2", "d2", {-1, 0, 1}, "", d2));
-  rp::ReportOptions o = QuickOptions(Scratch("jamming"));
+  run.tests.push_back(make_test("d2", "d2", {-1, 0, 1}, "", d2));
+  rp::ReportOptions o = quick_options(scratch("jamming"));
   const rp::ReportSummary s = rp::write_report(run, "run.h5", params, "", o);
   EXPECT_NE(std::find_if(s.figures.begin(), s.figures.end(),
                          [](const rp::FigureInfo& f) { return f.id == "fig7_jamming_density"; }),
             s.figures.end());
-  EXPECT_NE(ReadFile(s.index_html).find("fig7_jamming_density.svg"), std::string::npos);
+  EXPECT_NE(read_file(s.index_html).find("fig7_jamming_density.svg"), std::string::npos);
   for (const std::string file : {"fig7_jamming_density.csv", "fig7_jamming_density_model.csv"}) {
-    const CsvTable t = ReadCsv(fs::path(o.output_dir) / file);
+    const CsvTable t = read_csv(fs::path(o.output_dir) / file);
     const int test = t.col("test"), row = t.col("row"), path = t.col("strain_path");
     const int nu_c = t.col(file.find("model") != std::string::npos ? "nu_c_model" : "nu_c");
     ASSERT_GE(test, 0);
@@ -849,9 +850,9 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
     EXPECT_EQ(seen.size(), truth.size()) << file;
   }
   // Without an evolving law the model is nu_c throughout.
-  o.output_dir = Scratch("jamming_constant").string();
+  o.output_dir = scratch("jamming_constant").string();
   rp::write_report(run, "run.h5", dc::ModelParameters(), "", o);
-  const CsvTable m = ReadCsv(fs::path(o.output_dir) / "fig7_jamming_density_model.csv");
+  const CsvTable m = read_csv(fs::path(o.output_dir) / "fig7_jamming_density_model.csv");
   ASSERT_FALSE(m.rows.empty());
   for (const auto& r : m.rows) {
     EXPECT_EQ(std::strtod(r[m.col("nu_c_model")].c_str(), nullptr), c.iso.nu_c);
@@ -863,7 +864,7 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
 // file's correlation matrix: uncorrelated), and with no correlation matrix at all (diagonal).
 TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
   dc::ModelParameters params;
-  for (const std::string_view n : dc::IsotropicParameterNames()) params.at(n).fixed = true;
+  for (const std::string_view n : dc::isotropic_parameter_names()) params.at(n).fixed = true;
   const std::map<std::string, double> se = {{"C1", 0.2}, {"alpha", 0.01}, {"p0", 0.001}};
   for (const auto& [n, s] : se) {
     params.at(n).fixed = false;
@@ -873,7 +874,7 @@ TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
   const std::string corr =
       "\n[calibration.isotropic.correlation]\nnames = [\"C1\", \"alpha\"]\n"
       "matrix = [[1.0, -0.75], [-0.75, 1.0]]\n";
-  const auto c = params.Coefficients().iso;
+  const auto c = params.coefficients().iso;
   // Eq. 4 with C = C*(1 - phi_r) and its derivatives in C1, alpha and p0.
   struct Eq4 {
     double p, d_C1, d_alpha, d_p0;
@@ -886,11 +887,11 @@ TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
     const double p = g * (c.C0 + c.C1 * xa);
     return Eq4{p, g * xa, g * c.C1 * xa * std::log(x), p / c.p0};
   };
-  const RunRecord run = SyntheticRun();
+  const RunRecord run = synthetic_run();
   for (const bool with_corr : {true, false}) {
-    rp::ReportOptions o = QuickOptions(Scratch(with_corr ? "band" : "band_diagonal"));
+    rp::ReportOptions o = quick_options(scratch(with_corr ? "band" : "band_diagonal"));
     const rp::ReportSummary s =
-        rp::write_report(run, "run.h5", params, params.ToToml() + (with_corr ? corr : ""), o);
+        rp::write_report(run, "run.h5", params, params.to_toml() + (with_corr ? corr : ""), o);
     const auto fig = std::find_if(s.figures.begin(), s.figures.end(), [](const rp::FigureInfo& f) {
       return f.id == "fig6_uni_prediction";
     });
@@ -900,7 +901,7 @@ TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
     } else {
       EXPECT_NE(fig->caption.find("no correlation matrix"), std::string::npos) << fig->caption;
     }
-    const CsvTable m = ReadCsv(fs::path(o.output_dir) / "fig6_uni_prediction_model.csv");
+    const CsvTable m = read_csv(fs::path(o.output_dir) / "fig6_uni_prediction_model.csv");
     const int nu_col = m.col("nu"), p_col = m.col("p_star"), lo = m.col("p_star_lo"),
               hi = m.col("p_star_hi"), seg = m.col("segment");
     ASSERT_TRUE(nu_col >= 0 && p_col >= 0 && lo >= 0 && hi >= 0 && seg >= 0);
@@ -930,7 +931,7 @@ TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
 }
 
 TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
-  const fs::path marker = Scratch("hostile_marker");
+  const fs::path marker = scratch("hostile_marker");
   fs::remove(marker);
   const std::string m = marker.string();
   // Each would have run `touch` in a double-quoted gnuplot string, broken a CSV row or a line.
@@ -944,12 +945,12 @@ TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
                                             "@macro",
                                             "",
                                             "-leading-dash"};
-  const fs::path out = Scratch("hostile_report");
+  const fs::path out = scratch("hostile_report");
   for (const auto& bad : hostile) {
     const std::string shown = demcal::common::printable(bad);
     for (const std::string where : {"name", "mode", "start_state", "snapshot"}) {
-      RunRecord run = SmallRun();
-      TestRecord& iso = TestNamed(run, "iso");
+      RunRecord run = small_run();
+      TestRecord& iso = test_named(run, "iso");
       std::string expected;
       if (where == "name") {
         iso.name = bad;
@@ -966,7 +967,7 @@ TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
         expected = "records: test 'iso': the snapshot name '" + shown + "'";
       }
       try {
-        rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+        rp::write_report(run, "run.h5", dc::ModelParameters(), "", quick_options(out));
         ADD_FAILURE() << where << " '" << shown << "': no error";
       } catch (const rp::ReportError& e) {
         EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
@@ -980,17 +981,17 @@ TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
 
 TEST(ReportRecords, ScriptStringsAreSingleQuotedAndRefuseUnsafeCharacters) {
   namespace d = demcal::report::detail;
-  EXPECT_EQ(d::Quote("fig1_nu_time.csv"), "'fig1_nu_time.csv'");
-  EXPECT_EQ(d::Quote("ν = 0.700"), "'ν = 0.700'");
+  EXPECT_EQ(d::quote("fig1_nu_time.csv"), "'fig1_nu_time.csv'");
+  EXPECT_EQ(d::quote("ν = 0.700"), "'ν = 0.700'");
   for (const std::string bad : {"`touch x`", "a'b", "a\"b", "$(x)", "@m", "a\\b", "a;b", "a\nb"}) {
-    EXPECT_THROW(d::Quote(bad), std::logic_error) << demcal::common::printable(bad);
+    EXPECT_THROW(d::quote(bad), std::logic_error) << demcal::common::printable(bad);
   }
-  EXPECT_EQ(d::ScriptNum(0.25), "0.25");
-  EXPECT_THROW(d::ScriptNum(kNaN), std::logic_error);
-  EXPECT_THROW(d::ScriptNum(-std::numeric_limits<double>::infinity()), std::logic_error);
+  EXPECT_EQ(d::script_num(0.25), "0.25");
+  EXPECT_THROW(d::script_num(kNaN), std::logic_error);
+  EXPECT_THROW(d::script_num(-std::numeric_limits<double>::infinity()), std::logic_error);
   // The premise: gnuplot substitutes no backtick command inside single quotes (it does inside
   // double quotes), so a report's script could hold no command even if a string slipped through.
-  const fs::path marker = Scratch("single_quote_marker");
+  const fs::path marker = scratch("single_quote_marker");
   fs::remove(marker);
   const std::string cmd = "gnuplot -e \"x = '\\`touch " + marker.string() + "\\`'\" 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
@@ -999,9 +1000,9 @@ TEST(ReportRecords, ScriptStringsAreSingleQuotedAndRefuseUnsafeCharacters) {
 
 TEST(ReportRecords, CsvCellErrorsNameTheFileAndTheTest) {
   demcal::report::detail::Csv csv("fig1_nu_time.csv", {"test", "row"});
-  csv.Row("iso").Cell("iso").Cell(0LL);
+  csv.row("iso").cell("iso").cell(0LL);
   try {
-    csv.Row("a,b").Cell("a,b");
+    csv.row("a,b").cell("a,b");
     FAIL() << "no error";
   } catch (const rp::ReportError& e) {
     const std::string what = e.what();
@@ -1013,7 +1014,7 @@ TEST(ReportRecords, CsvCellErrorsNameTheFileAndTheTest) {
 }
 
 TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
-  RunRecord run = SyntheticRun();
+  RunRecord run = synthetic_run();
   const std::map<std::string, std::string> renamed = {
       {"iso", "a+b-c.d_1"}, {"uni", "_u.2"}, {"d2_nu0.700", "D2-x+y"}, {"d3_nu0.700", "9.d3"}};
   for (auto& t : run.tests) {
@@ -1023,15 +1024,15 @@ TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
       if (snap.name == "iso_nu0.700") snap.name = "s.1+2";
     }
   }
-  const fs::path out = Scratch("unusual_names");
+  const fs::path out = scratch("unusual_names");
   const rp::ReportSummary s =
-      rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+      rp::write_report(run, "run.h5", dc::ModelParameters(), "", quick_options(out));
   EXPECT_EQ(s.figures.size(), 9u);
-  const std::string scripts = Scripts(out);
+  const std::string scripts = all_scripts(out);
   ASSERT_FALSE(scripts.empty());
-  const std::string marks = ReadFile(out / "fig1_nu_time_marks.csv");
-  const std::string fig1 = ReadFile(out / "fig1_nu_time.svg");
-  const std::string html = ReadFile(out / "index.html");
+  const std::string marks = read_file(out / "fig1_nu_time_marks.csv");
+  const std::string fig1 = read_file(out / "fig1_nu_time.svg");
+  const std::string html = read_file(out / "index.html");
   for (const auto& [from, name] : renamed) {
     EXPECT_EQ(scripts.find(name), std::string::npos) << name;
     EXPECT_NE(marks.find("test_label," + name + ","), std::string::npos) << name;
@@ -1041,7 +1042,7 @@ TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
   EXPECT_NE(marks.find("start_state,s.1+2,a+b-c.d_1,"), std::string::npos) << marks;
   // Tests are selected by their position in the records.
   EXPECT_NE(scripts.find("column('test_index') == 3"), std::string::npos);
-  const CsvTable t = ReadCsv(out / "fig4a_s_d2.csv");
+  const CsvTable t = read_csv(out / "fig4a_s_d2.csv");
   ASSERT_GE(t.col("test_index"), 0);
   ASSERT_FALSE(t.rows.empty());
   EXPECT_EQ(t.rows[0][static_cast<std::size_t>(t.col("test"))], "D2-x+y");
@@ -1049,20 +1050,20 @@ TEST(ReportRecords, UnusualValidNamesAreDrawnAndStayOutOfTheScripts) {
 }
 
 TEST(ReportFolder, AFailedRenderLeavesAnExistingFolderUntouched) {
-  const fs::path cwd_log = Scratch("failing_cwd.log");
+  const fs::path cwd_log = scratch("failing_cwd.log");
   const fs::path fake =
-      FakeGnuplot("failing_gnuplot", "pwd > " + cwd_log.string() +
-                                         "\necho 'line 3: boom from fake gnuplot' >&2\nexit 1");
-  const fs::path out = Scratch("failing_existing");
+      fake_gnuplot("failing_gnuplot", "pwd > " + cwd_log.string() +
+                                          "\necho 'line 3: boom from fake gnuplot' >&2\nexit 1");
+  const fs::path out = scratch("failing_existing");
   fs::create_directories(out);
   std::ofstream(out / "index.html") << "the old page\n";
   std::ofstream(out / "fig1_nu_time.csv") << "old data\n";
-  const auto before = Listing(out);
-  rp::ReportOptions o = QuickOptions(out);
+  const auto before = listing(out);
+  rp::ReportOptions o = quick_options(out);
   o.gnuplot = fake.string();
   o.jobs = 1;
   try {
-    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", o);
     FAIL() << "no error";
   } catch (const rp::ReportError& e) {
     const std::string what = e.what();
@@ -1074,21 +1075,21 @@ TEST(ReportFolder, AFailedRenderLeavesAnExistingFolderUntouched) {
               std::string::npos)
         << what;
   }
-  EXPECT_EQ(Listing(out), before);
-  EXPECT_EQ(ReadFile(out / "index.html"), "the old page\n");
-  EXPECT_EQ(ReadFile(out / "fig1_nu_time.csv"), "old data\n");
-  EXPECT_TRUE(StagingFolders(out).empty());
+  EXPECT_EQ(listing(out), before);
+  EXPECT_EQ(read_file(out / "index.html"), "the old page\n");
+  EXPECT_EQ(read_file(out / "fig1_nu_time.csv"), "old data\n");
+  EXPECT_TRUE(staging_folders(out).empty());
   // gnuplot ran in the staging folder beside the report folder.
-  std::string cwd = ReadFile(cwd_log);
+  std::string cwd = read_file(cwd_log);
   while (!cwd.empty() && cwd.back() == '\n') cwd.pop_back();
   EXPECT_EQ(fs::path(cwd).parent_path(), fs::canonical(out.parent_path()));
   EXPECT_EQ(fs::path(cwd).filename().string(), ".failing_existing.tmp-" + std::to_string(getpid()));
 
   // Without a folder before, none after.
-  const fs::path fresh = Scratch("failing_fresh");
+  const fs::path fresh = scratch("failing_fresh");
   o.output_dir = fresh.string();
   try {
-    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", o);
     FAIL() << "no error";
   } catch (const rp::ReportError& e) {
     EXPECT_NE(std::string(e.what()).find("no report folder " + fresh.string() + " was created"),
@@ -1096,15 +1097,16 @@ TEST(ReportFolder, AFailedRenderLeavesAnExistingFolderUntouched) {
         << e.what();
   }
   EXPECT_FALSE(fs::exists(fresh));
-  EXPECT_TRUE(StagingFolders(fresh).empty());
+  EXPECT_TRUE(staging_folders(fresh).empty());
 }
 
 TEST(ReportFolder, MissingOrIncompleteFiguresAreNamedWithTheCause) {
   // gnuplot exits 0 but writes nothing: the message says what it printed.
-  rp::ReportOptions o = QuickOptions(Scratch("no_figure"));
-  o.gnuplot = FakeGnuplot("silent_gnuplot", "echo 'cannot open file; output not changed'").string();
+  rp::ReportOptions o = quick_options(scratch("no_figure"));
+  o.gnuplot =
+      fake_gnuplot("silent_gnuplot", "echo 'cannot open file; output not changed'").string();
   try {
-    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", o);
     FAIL() << "no error";
   } catch (const rp::ReportError& e) {
     const std::string what = e.what();
@@ -1115,9 +1117,9 @@ TEST(ReportFolder, MissingOrIncompleteFiguresAreNamedWithTheCause) {
   EXPECT_FALSE(fs::exists(o.output_dir));
   // A truncated SVG, as a full disk leaves it.
   o.gnuplot =
-      FakeGnuplot("truncating_gnuplot", "s=$3; printf '<svg width' > \"${s%.gp}.svg\"").string();
+      fake_gnuplot("truncating_gnuplot", "s=$3; printf '<svg width' > \"${s%.gp}.svg\"").string();
   try {
-    rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+    rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", o);
     FAIL() << "no error";
   } catch (const rp::ReportError& e) {
     const std::string what = e.what();
@@ -1132,8 +1134,8 @@ TEST(ReportFolder, WriteErrorsGiveTheSystemsReason) {
   // A child process whose files may not grow (RLIMIT_FSIZE 0, like a full disk) reports through
   // a pipe: the report's own writes, and the probe write behind "gnuplot wrote no ...", name the
   // system's reason.
-  const fs::path out = Scratch("fsize_report");
-  const fs::path probe_dir = Scratch("fsize_probe");
+  const fs::path out = scratch("fsize_report");
+  const fs::path probe_dir = scratch("fsize_probe");
   fs::create_directories(probe_dir);
   int fds[2];
   ASSERT_EQ(pipe(fds), 0);
@@ -1144,9 +1146,9 @@ TEST(ReportFolder, WriteErrorsGiveTheSystemsReason) {
     signal(SIGXFSZ, SIG_IGN);
     const rlimit limit{0, 0};
     setrlimit(RLIMIT_FSIZE, &limit);
-    std::string text = demcal::report::detail::WhyNotWritable(probe_dir) + "\n";
+    std::string text = demcal::report::detail::why_not_writable(probe_dir) + "\n";
     try {
-      rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+      rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", quick_options(out));
       text += "no error";
     } catch (const std::exception& e) {
       text += e.what();
@@ -1173,12 +1175,12 @@ TEST(ReportFolder, WriteErrorsGiveTheSystemsReason) {
             std::string::npos)
       << report;
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_TRUE(StagingFolders(out).empty());
+  EXPECT_TRUE(staging_folders(out).empty());
   EXPECT_TRUE(fs::is_empty(probe_dir));
 }
 
 // A process id that no process has: a child's, after it was reaped.
-long DeadPid() {
+long dead_pid() {
   const pid_t pid = fork();
   if (pid == 0) _exit(0);
   waitpid(pid, nullptr, 0);
@@ -1186,22 +1188,22 @@ long DeadPid() {
 }
 
 TEST(ReportFolder, ASuccessfulReportReplacesTheFolderWhole) {
-  const fs::path out = Scratch("replaced");
+  const fs::path out = scratch("replaced");
   fs::create_directories(out);
   std::ofstream(out / "index.html") << "the old page\n";
   std::ofstream(out / "stale.txt") << "from an older report\n";
   std::ofstream(out / ".tmp.fig1_nu_time.png") << "left by an older version\n";
   // The staging folders of a killed run (removed) and of a live process (kept).
-  const fs::path dead = out.parent_path() / (".replaced.tmp-" + std::to_string(DeadPid()));
+  const fs::path dead = out.parent_path() / (".replaced.tmp-" + std::to_string(dead_pid()));
   const fs::path live = out.parent_path() / ".replaced.tmp-1";
   fs::create_directories(dead);
   fs::create_directories(live);
   std::ofstream(dead / "index.html") << "half a report\n";
-  rp::ReportOptions o = QuickOptions(out);
+  rp::ReportOptions o = quick_options(out);
   o.output_dir = out.string() + "/";  // a trailing slash names the same folder
-  const rp::ReportSummary s = rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", o);
+  const rp::ReportSummary s = rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", o);
   EXPECT_EQ(fs::path(s.index_html), out / "index.html");
-  EXPECT_EQ(ReadFile(out / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_EQ(read_file(out / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
   EXPECT_FALSE(fs::exists(out / "stale.txt"));
   EXPECT_FALSE(fs::exists(out / ".tmp.fig1_nu_time.png"));
   std::vector<std::string> expected = {"index.html"};
@@ -1211,31 +1213,31 @@ TEST(ReportFolder, ASuccessfulReportReplacesTheFolderWhole) {
     for (const auto& c : f.csv) expected.push_back(c);
   }
   std::sort(expected.begin(), expected.end());
-  EXPECT_EQ(Listing(out), expected);
+  EXPECT_EQ(listing(out), expected);
   EXPECT_FALSE(fs::exists(dead));
   EXPECT_TRUE(fs::exists(live));
   fs::remove_all(live);
-  EXPECT_TRUE(StagingFolders(out).empty());
+  EXPECT_TRUE(staging_folders(out).empty());
 }
 
 TEST(ReportFolder, ALinkedFolderIsReplacedBehindItsLink) {
-  const fs::path target = Scratch("link_target");
-  const fs::path link = Scratch("link_to_report");
+  const fs::path target = scratch("link_target");
+  const fs::path link = scratch("link_to_report");
   fs::create_directories(target);
   std::ofstream(target / "index.html") << "the old page\n";
   fs::remove(link);
   fs::create_directory_symlink(target, link);
-  rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(link));
+  rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", quick_options(link));
   EXPECT_TRUE(fs::is_symlink(link));
   EXPECT_EQ(fs::read_symlink(link), target);
-  EXPECT_EQ(ReadFile(target / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
-  EXPECT_TRUE(StagingFolders(target).empty());
+  EXPECT_EQ(read_file(target / "index.html").rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_TRUE(staging_folders(target).empty());
 }
 
 TEST(ReportFolder, FoldersThatCannotBeSwappedAreRefused) {
   auto refused = [](const std::string& dir, const std::string& expected) {
     try {
-      rp::write_report(SmallRun(), "run.h5", dc::ModelParameters(), "", QuickOptions(dir));
+      rp::write_report(small_run(), "run.h5", dc::ModelParameters(), "", quick_options(dir));
       ADD_FAILURE() << dir << ": no error";
     } catch (const rp::ReportError& e) {
       EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << dir << ": " << e.what();
@@ -1246,17 +1248,17 @@ TEST(ReportFolder, FoldersThatCannotBeSwappedAreRefused) {
   refused("./", own_name);
   refused("..", own_name);
   refused("/", own_name);
-  refused(Scratch("x").string() + "/..", own_name);
-  const fs::path file = Scratch("a_file");
+  refused(scratch("x").string() + "/..", own_name);
+  const fs::path file = scratch("a_file");
   std::ofstream(file) << "not a folder\n";
   refused(file.string(), "it exists and is not a folder");
-  EXPECT_EQ(ReadFile(file), "not a folder\n");
-  const fs::path dangling = Scratch("dangling_link");
+  EXPECT_EQ(read_file(file), "not a folder\n");
+  const fs::path dangling = scratch("dangling_link");
   fs::remove(dangling);
-  fs::create_directory_symlink(Scratch("no_such_folder"), dangling);
+  fs::create_directory_symlink(scratch("no_such_folder"), dangling);
   refused(dangling.string(), "symbolic link to a folder that does not exist");
   // The folder holding the current directory would be removed with the old report.
-  const fs::path holder = Scratch("holds_cwd");
+  const fs::path holder = scratch("holds_cwd");
   fs::create_directories(holder / "inner");
   const fs::path cwd = fs::current_path();
   fs::current_path(holder / "inner");
@@ -1266,8 +1268,8 @@ TEST(ReportFolder, FoldersThatCannotBeSwappedAreRefused) {
 }
 
 TEST(ReportData, NonFiniteRowsAreLeftOutWithOneWarningPerTestAndColumn) {
-  RunRecord run = SmallRun();
-  TestRecord& iso = TestNamed(run, "iso");
+  RunRecord run = small_run();
+  TestRecord& iso = test_named(run, "iso");
   // Columns cannot be written through the table's interface: rebuild it with the bad values.
   demcal::records::SeriesTable table;
   for (auto col : iso.series.columns()) {
@@ -1278,21 +1280,21 @@ TEST(ReportData, NonFiniteRowsAreLeftOutWithOneWarningPerTestAndColumn) {
     table.add_series(col);
   }
   iso.series = table;
-  const fs::path out = Scratch("non_finite");
+  const fs::path out = scratch("non_finite");
   const rp::ReportSummary s =
-      rp::write_report(run, "run.h5", dc::ModelParameters(), "", QuickOptions(out));
+      rp::write_report(run, "run.h5", dc::ModelParameters(), "", quick_options(out));
   const std::vector<std::string> expected = {
       "test 'iso': time is NaN at row 17 and 2 more rows; those rows are left out of the figures",
       "test 'iso': p_star is inf at row 5; that row is left out of the figures"};
   EXPECT_EQ(s.warnings, expected);
   EXPECT_EQ(s.figures.size(), 4u);  // figures 1, 2, 3 and 7
-  const std::string html = ReadFile(out / "index.html");
+  const std::string html = read_file(out / "index.html");
   EXPECT_NE(html.find("<div class=\"warnbox\">test &#39;iso&#39;: time is NaN at row 17 and 2 "
                       "more rows; those rows are left out of the figures</div>"),
             std::string::npos);
-  EXPECT_NE(s.FullReport().find("  warning: " + expected[0] + "\n"), std::string::npos);
+  EXPECT_NE(s.full_report().find("  warning: " + expected[0] + "\n"), std::string::npos);
   // The rows kept carry their records' row numbers.
-  const CsvTable t = ReadCsv(out / "fig1_nu_time.csv");
+  const CsvTable t = read_csv(out / "fig1_nu_time.csv");
   std::set<std::string> rows;
   for (const auto& r : t.rows) {
     if (r[static_cast<std::size_t>(t.col("test"))] == "iso") {
@@ -1303,7 +1305,7 @@ TEST(ReportData, NonFiniteRowsAreLeftOutWithOneWarningPerTestAndColumn) {
   for (const char* gone : {"5", "17", "18", "40"}) EXPECT_EQ(rows.count(gone), 0u) << gone;
   for (const char* kept : {"16", "19", "41"}) EXPECT_EQ(rows.count(kept), 1u) << kept;
   // No script holds a non-finite number.
-  const std::string scripts = Scripts(out);
+  const std::string scripts = all_scripts(out);
   for (const char* word : {"nan", "inf"}) {
     for (std::size_t at = scripts.find(word); at != std::string::npos;
          at = scripts.find(word, at + 1)) {
@@ -1323,47 +1325,47 @@ struct Result {
   std::string output;
 };
 
-Result Demcal(const std::string& args) {
-  const std::string log = Scratch("demcal.log").string();
+Result demcal(const std::string& args) {
+  const std::string log = scratch("demcal.log").string();
   const std::string cmd = std::string(DEMCAL_EXE) + " " + args + " > " + log + " 2>&1";
   const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(log)};
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(log)};
 }
 
 // The tiny programme shared with tests/cli (N = 250, fast rates, a few seconds).
-std::string TinyConfig() {
+std::string tiny_config() {
   std::ifstream f(DEMCAL_TEST_DATA_DIR "/tiny.toml");
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
-const std::string kTiny = TinyConfig();
+const std::string kTiny = tiny_config();
 
 TEST(ReportCommand, ReportsATinyRunEndToEnd) {
-  const fs::path config = Scratch("tiny.toml");
+  const fs::path config = scratch("tiny.toml");
   std::ofstream(config) << kTiny;
-  const fs::path records = Scratch("tiny.h5");
-  Result r = Demcal("simulate " + config.string() + " -o " + records.string() +
+  const fs::path records = scratch("tiny.h5");
+  Result r = demcal("simulate " + config.string() + " -o " + records.string() +
                     " --overwrite -q --threads 2");
   ASSERT_EQ(r.code, 0) << r.output;
-  const fs::path params = Scratch("params.toml");
-  r = Demcal("predict --write-defaults " + params.string());
+  const fs::path params = scratch("params.toml");
+  r = demcal("predict --write-defaults " + params.string());
   ASSERT_EQ(r.code, 0) << r.output;
-  const fs::path out = Scratch("tiny_report");
-  r = Demcal("report " + records.string() + " " + params.string() + " -o " + out.string() +
+  const fs::path out = scratch("tiny_report");
+  r = demcal("report " + records.string() + " " + params.string() + " -o " + out.string() +
              " --width 500 --height 400");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("index.html"), std::string::npos) << r.output;
-  const std::string html = ReadFile(out / "index.html");
+  const std::string html = read_file(out / "index.html");
   ASSERT_FALSE(html.empty());
   const RunRecord run = demcal::records::read_run(records.string());
   for (const auto& t : run.tests) EXPECT_NE(html.find(t.name), std::string::npos) << t.name;
   for (const char* id : {"fig1_nu_time", "fig2_cstar_nu", "fig3_pstar_nu", "fig4a_s_d2",
                          "fig4b_s_d3", "fig5a_F_d2", "fig5b_F_d3", "fig6_uni_prediction"}) {
-    EXPECT_TRUE(IsPng(out / (std::string(id) + ".png"), 500, 400)) << id;
-    EXPECT_TRUE(IsSvg(out / (std::string(id) + ".svg"), 500, 400)) << id;
+    EXPECT_TRUE(is_png(out / (std::string(id) + ".png"), 500, 400)) << id;
+    EXPECT_TRUE(is_svg(out / (std::string(id) + ".svg"), 500, 400)) << id;
     EXPECT_NE(html.find(std::string("src=\"") + id + ".png\""), std::string::npos) << id;
   }
   // The CSV of figure 3 holds the records' nu and p* of ISO.
-  const CsvTable t = ReadCsv(out / "fig3_pstar_nu.csv");
+  const CsvTable t = read_csv(out / "fig3_pstar_nu.csv");
   const TestRecord* iso = run.find_test("iso");
   ASSERT_NE(iso, nullptr);
   std::size_t n = 0;
@@ -1377,8 +1379,8 @@ TEST(ReportCommand, ReportsATinyRunEndToEnd) {
   EXPECT_EQ(n, iso->series.rows());
 
   // A missing gnuplot: exit status 1, a clear message, no page.
-  const fs::path out2 = Scratch("tiny_report_no_gnuplot");
-  r = Demcal("report " + records.string() + " " + params.string() + " -o " + out2.string() +
+  const fs::path out2 = scratch("tiny_report_no_gnuplot");
+  r = demcal("report " + records.string() + " " + params.string() + " -o " + out2.string() +
              " --gnuplot /nonexistent/gnuplot");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("demcal: error: gnuplot not found"), std::string::npos) << r.output;

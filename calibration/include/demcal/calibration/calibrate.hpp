@@ -1,6 +1,6 @@
 #pragma once
 // Calibration of the constitutive model of constitutive/ on DEM records:
-//   1. SelectData (selection.hpp) picks the states and the shear curves.
+//   1. select_data (selection.hpp) picks the states and the shear curves.
 //   2. Isotropic block: one least-squares problem for C*(nu), phi_r(nu) and p*(nu), one nu_c per
 //      jamming branch and C0 (fixed by default), C1, alpha, phi_c, phi_v, p0, gamma_p shared,
 //      each quantity a residual group with its own variance; then the evolution law of nu_c
@@ -29,12 +29,12 @@ namespace demcal::calibration {
 //   relative: r = (model - y) / max(|y|, relative_floor * max_j |y_j|)
 //   absolute: r = (model - y) / scale, scale = RMS of the selected y of that quantity
 enum class Weighting { kRelative, kAbsolute };
-std::string_view WeightingName(Weighting w);
-std::optional<Weighting> ParseWeighting(std::string_view name);
+std::string_view weighting_name(Weighting w);
+std::optional<Weighting> parse_weighting(std::string_view name);
 
 enum class Criterion { kAic, kBic };
-std::string_view CriterionName(Criterion c);
-std::optional<Criterion> ParseCriterion(std::string_view name);
+std::string_view criterion_name(Criterion c);
+std::optional<Criterion> parse_criterion(std::string_view name);
 
 struct IsotropicOptions {
   bool fit_C_star = true;  // quantities that contribute residuals
@@ -42,10 +42,10 @@ struct IsotropicOptions {
   bool fit_p_star = true;
   Weighting weighting = Weighting::kRelative;
   double relative_floor = 0.05;
-  SolverOptions solver = DefaultSolver();
+  SolverOptions solver = default_solver();
 
-  static SolverOptions DefaultSolver();
-  bool IsValid(std::string* error) const;
+  static SolverOptions default_solver();
+  bool is_valid(std::string* error) const;
 };
 
 struct AnisotropyOptions {
@@ -61,10 +61,10 @@ struct AnisotropyOptions {
   // when > 0, so the form can fall), or fitted (x0 > 0, b of either sign) when fit_power_x0.
   double power_x0 = 0.0;
   bool fit_power_x0 = false;
-  SolverOptions solver = DefaultSolver();
+  SolverOptions solver = default_solver();
 
-  static SolverOptions DefaultSolver();
-  bool IsValid(std::string* error) const;
+  static SolverOptions default_solver();
+  bool is_valid(std::string* error) const;
 };
 
 struct CalibrationOptions {
@@ -72,7 +72,7 @@ struct CalibrationOptions {
   IsotropicOptions isotropic;
   AnisotropyOptions anisotropy;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // Quality of one quantity of one block on one set of states.
@@ -121,7 +121,7 @@ struct FormFit {
   double rss = 0.0;
   double aic = 0.0;         // n ln(RSS / n) + 2 k
   double bic = 0.0;         // n ln(RSS / n) + k ln n
-  bool admissible = false;  // passes ModelParameters::IsValid when chosen
+  bool admissible = false;  // passes ModelParameters::is_valid when chosen
   bool chosen = false;
 };
 
@@ -184,27 +184,27 @@ struct CalibrationResult {
 // starting values, fixed flags and bounds (parameters without bounds get the defaults of
 // docs/calibration.md). Throws DataError for data that cannot be calibrated on,
 // std::invalid_argument for invalid options.
-CalibrationResult Calibrate(const records::RunRecord& run, const CalibrationOptions& options,
+CalibrationResult calibrate(const records::RunRecord& run, const CalibrationOptions& options,
                             const constitutive::ModelParameters& initial = {});
 
 // Read the records file (with `read_options`: the memory budget), calibrate, and fill the
 // provenance (path, SHA-256, seed, versions, date).
-CalibrationResult CalibrateFile(const std::filesystem::path& records_path,
-                                const CalibrationOptions& options,
-                                const constitutive::ModelParameters& initial = {},
-                                const records::ReadOptions& read_options = {});
+CalibrationResult calibrate_file(const std::filesystem::path& records_path,
+                                 const CalibrationOptions& options,
+                                 const constitutive::ModelParameters& initial = {},
+                                 const records::ReadOptions& read_options = {});
 
 // The [calibration] tables of the parameter file (docs/parameter-file.md).
-std::string ReportToToml(const CalibrationReport& report, const CalibrationOptions& options);
-// The whole parameter file: ModelParameters::ToToml() followed by ReportToToml(), headed by a
+std::string report_to_toml(const CalibrationReport& report, const CalibrationOptions& options);
+// The whole parameter file: ModelParameters::to_toml() followed by report_to_toml(), headed by a
 // comment that lists the warnings when there are any.
-std::string ParameterFileText(const CalibrationResult& result, const CalibrationOptions& options);
+std::string parameter_file_text(const CalibrationResult& result, const CalibrationOptions& options);
 // Written atomically (PATH.tmp renamed over PATH); throws std::runtime_error naming the path.
-void WriteParameterFile(const CalibrationResult& result, const CalibrationOptions& options,
-                        const std::filesystem::path& path);
+void write_parameter_file(const CalibrationResult& result, const CalibrationOptions& options,
+                          const std::filesystem::path& path);
 
 // A human-readable summary (parameters with standard errors, objective values, quality, the
 // number of warnings; the warnings themselves are in report.warnings).
-std::string SummaryText(const CalibrationResult& result);
+std::string summary_text(const CalibrationResult& result);
 
 }  // namespace demcal::calibration

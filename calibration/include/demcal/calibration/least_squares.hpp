@@ -29,15 +29,15 @@ struct ParameterSpec {
 // Robust loss applied to every residual: rho(r^2) with scale c (docs/calibration.md).
 enum class LossKind { kNone, kHuber, kCauchy };
 // "none", "huber", "cauchy".
-std::string_view LossName(LossKind kind);
-std::optional<LossKind> ParseLoss(std::string_view name);
+std::string_view loss_name(LossKind kind);
+std::optional<LossKind> parse_loss(std::string_view name);
 
 // The derivative-free global search that finds the starting point of the Ceres polish.
 enum class GlobalAlgorithm { kCrs2, kMlsl };
 // "crs2" (NLopt GN_CRS2_LM, controlled random search with local mutation), "mlsl" (NLopt
 // G_MLSL_LDS: multi-start from a low-discrepancy sequence, each start polished by LN_BOBYQA).
-std::string_view GlobalAlgorithmName(GlobalAlgorithm a);
-std::optional<GlobalAlgorithm> ParseGlobalAlgorithm(std::string_view name);
+std::string_view global_algorithm_name(GlobalAlgorithm a);
+std::optional<GlobalAlgorithm> parse_global_algorithm(std::string_view name);
 
 struct GlobalOptions {
   bool enabled = false;
@@ -45,7 +45,7 @@ struct GlobalOptions {
   int max_evaluations = 4000;  // objective evaluations of the global stage
   unsigned long seed = 1;      // NLopt's random seed (set before every global stage)
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 struct SolverOptions {
@@ -70,10 +70,10 @@ struct SolverOptions {
   // variance below 1 (chance, with few residuals) does not narrow it.
   double min_covariance_scale = 0.0;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
-// One group of residuals with its own variance (LeastSquaresProblem::AddResidualBlock).
+// One group of residuals with its own variance (LeastSquaresProblem::add_residual_block).
 struct ResidualGroup {
   std::string name;
   int residuals = 0;
@@ -143,7 +143,7 @@ struct FitResult {
   std::vector<std::string> at_bounds;  // free parameters that ended on a bound
 
   // Index of a parameter by name, or -1.
-  int Index(std::string_view name) const;
+  int index(std::string_view name) const;
   double value(std::string_view name) const;
 };
 
@@ -163,7 +163,7 @@ class LeastSquaresProblem {
   // otherwise). `group` names the residual group the block belongs to (docs/calibration.md,
   // "Uncertainties"): with one group (the default) the fit is ordinary least squares; with two or
   // more, Solve estimates each group's variance from its own residuals and reweights.
-  void AddResidualBlock(ceres::CostFunction* cost, const std::string& group = "");
+  void add_residual_block(ceres::CostFunction* cost, const std::string& group = "");
   int num_residuals() const { return num_residuals_; }
 
   // Global stage (if enabled), Ceres polish, the per-group reweighting (two or more groups),
@@ -171,7 +171,7 @@ class LeastSquaresProblem {
   // options (or a global stage over a free parameter without both bounds) and
   // std::runtime_error when there are fewer residuals than free parameters or the cost is not
   // finite at the start.
-  FitResult Solve(const SolverOptions& options) const;
+  FitResult solve(const SolverOptions& options) const;
 
  private:
   std::vector<ParameterSpec> params_;

@@ -59,7 +59,7 @@ struct SelectionOptions {
   int min_shear_points = 4;  // shear curves with fewer rows (after filtering) are skipped
 
   // The error names the option ("selection.branch", ...).
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // One state of the isotropic block.
@@ -126,7 +126,7 @@ struct SelectedData {
 
 // Throws DataError (a column missing, NaN with nan_policy "error") and std::invalid_argument
 // (invalid options).
-SelectedData SelectData(const records::RunRecord& run, const SelectionOptions& options);
+SelectedData select_data(const records::RunRecord& run, const SelectionOptions& options);
 
 // The jamming density of one selected state (docs/theory.md, "The jamming density of each
 // state"), with the strain history of its test up to it.
@@ -138,7 +138,7 @@ struct JammingDensitySample {
   double path_deviatoric = 0.0;  // sum of |d eps_dev| (0 where eps_dev is not finite)
   // nu_c at which the law through the state's nu gives its p* (bisection) and its C* (closed
   // form), the other coefficients held; NaN where not defined (p* <= 0, C* <= C0, beyond the
-  // bracket of JammingDensityFromPressure).
+  // bracket of jamming_density_from_pressure).
   double nu_c_p = std::numeric_limits<double>::quiet_NaN();
   double nu_c_C = std::numeric_limits<double>::quiet_NaN();
 };
@@ -152,7 +152,7 @@ struct JammingDensitySeries {
 // nu_c of every state of `data` from the shared coefficients `shared` (its nu_c is not used):
 // the series to draw against the strain history of each test, and to fit the evolution law of
 // nu_c on. States are grouped by test in the order of data.states.
-JammingDensitySeries MeasureJammingDensity(
+JammingDensitySeries measure_jamming_density(
     const SelectedData& data, const constitutive::IsotropicCoefficients<double>& shared);
 
 }  // namespace demcal::calibration

@@ -13,15 +13,15 @@ struct evp_md_ctx_st;  // OpenSSL's EVP_MD_CTX, kept out of this header
 
 namespace demcal::calibration {
 
-// Incremental SHA-256: Update() any number of times, then Final() once. Every OpenSSL failure
-// (allocation, a digest call refused, Final() called twice) throws std::runtime_error.
+// Incremental SHA-256: update() any number of times, then final() once. Every OpenSSL failure
+// (allocation, a digest call refused, final() called twice) throws std::runtime_error.
 class Sha256 {
  public:
   Sha256();
-  void Update(std::span<const std::uint8_t> data);
-  void Update(std::string_view text);
+  void update(std::span<const std::uint8_t> data);
+  void update(std::string_view text);
   // The 32-byte digest; the object must not be updated afterwards.
-  std::array<std::uint8_t, 32> Final();
+  std::array<std::uint8_t, 32> final();
 
  private:
   struct FreeContext {
@@ -32,10 +32,10 @@ class Sha256 {
 };
 
 // Lower-case hexadecimal digest of a byte string.
-std::string Sha256Hex(std::string_view data);
+std::string sha256_hex(std::string_view data);
 
 // Lower-case hexadecimal digest of a file's contents; throws std::runtime_error naming the path
 // when it cannot be read.
-std::string Sha256File(const std::filesystem::path& path);
+std::string sha256_file(const std::filesystem::path& path);
 
 }  // namespace demcal::calibration

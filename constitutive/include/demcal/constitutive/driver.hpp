@@ -24,7 +24,7 @@
 // model; Prediction::max_off_axis_fraction reports how large it was.
 //
 // Jamming density. nu_c is a state variable: each step first moves it by the exact update of
-// JammingStep (laws.hpp) over the step's volumetric increment and deviatoric magnitude, with the
+// jamming_step (laws.hpp) over the step's volumetric increment and deviatoric magnitude, with the
 // targets at the mid-point volume fraction; then p*, C*, phi_r, C and the anisotropy forms use the
 // new nu_c. Under the constant law of the parameters it never moves.
 //
@@ -49,15 +49,15 @@ using Vector3 = std::array<double, 3>;
 enum class Mode { kIso, kUni, kD2, kD3 };
 
 // ISO (1,1,1), UNI (0,0,1), D2 (-1,0,1), D3 (-1/2,-1/2,1).
-Vector3 ModeDirection(Mode mode);
+Vector3 mode_direction(Mode mode);
 // "iso", "uni", "d2", "d3" (case-insensitive), or nullopt.
-std::optional<Mode> ParseMode(std::string_view name);
-std::string_view ModeName(Mode mode);
+std::optional<Mode> parse_mode(std::string_view name);
+std::string_view mode_name(Mode mode);
 
 // Rate of eps_v per unit magnitude along d: -(d_x + d_y + d_z).
-double VolumetricRate(const Vector3& d);
+double volumetric_rate(const Vector3& d);
 // Invariant of paper eq. 7 applied to d: sqrt(((dx-dy)^2 + (dy-dz)^2 + (dz-dx)^2) / 2).
-double DeviatoricNorm(const Vector3& d);
+double deviatoric_norm(const Vector3& d);
 
 // One segment of a strain path.
 struct StrainSegment {
@@ -69,11 +69,12 @@ struct StrainSegment {
 // The segment along d that takes the volume fraction from nu_from to nu_to:
 // e = ln(nu_to / nu_from) / (d_x + d_y + d_z). Throws std::invalid_argument when d conserves
 // volume or either volume fraction is not in (0, 1).
-StrainSegment SegmentToVolumeFraction(const Vector3& d, double nu_from, double nu_to,
-                                      std::string label = {});
+StrainSegment segment_to_volume_fraction(const Vector3& d, double nu_from, double nu_to,
+                                         std::string label = {});
 // The segment along d with deviatoric strain eps_dev (signed: negative reverses):
-// e = eps_dev / DeviatoricNorm(d). Throws std::invalid_argument when d has no deviatoric part.
-StrainSegment SegmentByDeviatoricStrain(const Vector3& d, double eps_dev, std::string label = {});
+// e = eps_dev / deviatoric_norm(d). Throws std::invalid_argument when d has no deviatoric part.
+StrainSegment segment_by_deviatoric_strain(const Vector3& d, double eps_dev,
+                                           std::string label = {});
 
 struct DriverOptions {
   double nu0 = 0.673;                  // volume fraction at the start of the path
@@ -86,7 +87,7 @@ struct DriverOptions {
   // the ISO decompression); unset: the parameters' nu_c.
   std::optional<double> nu_c0;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // One output row: the quantities the DEM records, for the model.
@@ -118,12 +119,12 @@ struct Prediction {
 
 // Integrate the model along the path. Throws std::invalid_argument with a message naming the
 // parameter, option or segment when one is invalid.
-Prediction Predict(const ModelParameters& params, std::span<const StrainSegment> path,
+Prediction predict(const ModelParameters& params, std::span<const StrainSegment> path,
                    const DriverOptions& options);
 
-// Column names of WriteCsv, in order.
-std::span<const std::string_view> CsvColumns();
+// Column names of write_csv, in order.
+std::span<const std::string_view> csv_columns();
 // One header line, then one line per sample (full double precision, shortest round-trip form).
-void WriteCsv(std::ostream& out, const Prediction& prediction);
+void write_csv(std::ostream& out, const Prediction& prediction);
 
 }  // namespace demcal::constitutive

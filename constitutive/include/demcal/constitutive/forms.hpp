@@ -27,18 +27,18 @@ enum class FormKind { kConstant, kLinear, kPower, kExponential };
 inline constexpr int kMaxFormCoefficients = 3;
 
 // "constant", "linear", "power", "exponential".
-std::string_view FormName(FormKind kind);
+std::string_view form_name(FormKind kind);
 
 // The form of that name, or nullopt.
-std::optional<FormKind> ParseFormKind(std::string_view name);
+std::optional<FormKind> parse_form_kind(std::string_view name);
 
 // Number of coefficients of a form: constant 1 (a), linear 2 (a, b), power 3 (a, b, x0),
 // exponential 2 (a, b).
-int FormCoefficientCount(FormKind kind);
+int form_coefficient_count(FormKind kind);
 
 // Names of the coefficients of a form, in storage order: {"a"}, {"a", "b"}, {"a", "b", "x0"},
 // {"a", "b"}.
-std::span<const std::string_view> FormCoefficientNames(FormKind kind);
+std::span<const std::string_view> form_coefficient_names(FormKind kind);
 
 // A form with its coefficients; unused coefficients are ignored.
 template <typename T>
@@ -49,7 +49,7 @@ struct Form {
 
 // f(x) for the form `kind` with coefficients c[0..count).
 template <typename T>
-T EvaluateForm(FormKind kind, const std::array<T, kMaxFormCoefficients>& c, const T& x) {
+T evaluate_form(FormKind kind, const std::array<T, kMaxFormCoefficients>& c, const T& x) {
   using std::exp;
   using std::pow;
   const T xc = x < T(0.0) ? T(0.0) : x;
@@ -77,8 +77,8 @@ T EvaluateForm(FormKind kind, const std::array<T, kMaxFormCoefficients>& c, cons
 }
 
 template <typename T>
-T EvaluateForm(const Form<T>& form, const T& x) {
-  return EvaluateForm(form.kind, form.c, x);
+T evaluate_form(const Form<T>& form, const T& x) {
+  return evaluate_form(form.kind, form.c, x);
 }
 
 // The four nu-dependent coefficients of the anisotropy evolution laws.

@@ -32,7 +32,7 @@ namespace demcal::constitutive {
 
 // Reduced volume fraction x = nu / nu_c - 1 (x > 0 above jamming).
 template <typename T>
-T ReducedVolumeFraction(const T& nu, const T& nu_c) {
+T reduced_volume_fraction(const T& nu, const T& nu_c) {
   return nu / nu_c - T(1.0);
 }
 
@@ -40,7 +40,7 @@ T ReducedVolumeFraction(const T& nu, const T& nu_c) {
 // -eps_v = ln(nu / nu_c) (docs/theory.md, "Coordination number"; below paper eq. 4). Defined for
 // every nu > 0; negative below jamming.
 template <typename T>
-T CompressiveVolumetricStrain(const T& nu, const T& nu_c) {
+T compressive_volumetric_strain(const T& nu, const T& nu_c) {
   using std::log;
   return log(nu / nu_c);
 }
@@ -49,9 +49,9 @@ T CompressiveVolumetricStrain(const T& nu, const T& nu_c) {
 //   C*(nu) = C0 + C1 (nu / nu_c - 1)^alpha        for nu > nu_c,
 //   C*(nu_c) = C0 (isostatic limit from above),   C*(nu < nu_c) = 0 (no contacts).
 template <typename T>
-T CorrectedCoordination(const T& nu, const T& C0, const T& C1, const T& alpha, const T& nu_c) {
+T corrected_coordination(const T& nu, const T& C0, const T& C1, const T& alpha, const T& nu_c) {
   using std::pow;
-  const T x = ReducedVolumeFraction(nu, nu_c);
+  const T x = reduced_volume_fraction(nu, nu_c);
   if (x < T(0.0)) {
     return T(0.0);
   }
@@ -65,9 +65,9 @@ T CorrectedCoordination(const T& nu, const T& C0, const T& C1, const T& alpha, c
 // Duran and Luding, the paper's ref. [2]):
 //   phi_r(nu) = phi_c exp(-phi_v (nu / nu_c - 1))  for nu >= nu_c,   phi_r(nu < nu_c) = 1.
 template <typename T>
-T RattlerFraction(const T& nu, const T& phi_c, const T& phi_v, const T& nu_c) {
+T rattler_fraction(const T& nu, const T& phi_c, const T& phi_v, const T& nu_c) {
   using std::exp;
-  const T x = ReducedVolumeFraction(nu, nu_c);
+  const T x = reduced_volume_fraction(nu, nu_c);
   if (x < T(0.0)) {
     return T(1.0);
   }
@@ -77,7 +77,7 @@ T RattlerFraction(const T& nu, const T& phi_c, const T& phi_v, const T& nu_c) {
 // Coordination number of the whole packing, C = M4 / N = C* (1 - phi_r) (below paper eq. 4).
 // Zero below jamming (C* = 0 there).
 template <typename T>
-T Coordination(const T& C_star, const T& phi_r) {
+T coordination(const T& C_star, const T& phi_r) {
   return C_star * (T(1.0) - phi_r);
 }
 
@@ -87,12 +87,12 @@ T Coordination(const T& C_star, const T& phi_r) {
 // for nu >= nu_c; p* = 0 below jamming. At nu = nu_c the formula itself gives 0 (and the
 // derivatives from above), so only x < 0 is branched.
 template <typename T>
-T Pressure(const T& nu, const T& p0, const T& gamma_p, const T& nu_c, const T& C) {
-  const T x = ReducedVolumeFraction(nu, nu_c);
+T pressure(const T& nu, const T& p0, const T& gamma_p, const T& nu_c, const T& C) {
+  const T x = reduced_volume_fraction(nu, nu_c);
   if (x < T(0.0)) {
     return T(0.0);
   }
-  const T e = CompressiveVolumetricStrain(nu, nu_c);
+  const T e = compressive_volumetric_strain(nu, nu_c);
   return p0 * (nu * C / nu_c) * e * (T(1.0) - gamma_p * e);
 }
 
@@ -119,29 +119,29 @@ struct IsotropicState {
 };
 
 template <typename T>
-T CorrectedCoordination(const T& nu, const IsotropicCoefficients<T>& c) {
-  return CorrectedCoordination(nu, c.C0, c.C1, c.alpha, c.nu_c);
+T corrected_coordination(const T& nu, const IsotropicCoefficients<T>& c) {
+  return corrected_coordination(nu, c.C0, c.C1, c.alpha, c.nu_c);
 }
 
 template <typename T>
-T RattlerFraction(const T& nu, const IsotropicCoefficients<T>& c) {
-  return RattlerFraction(nu, c.phi_c, c.phi_v, c.nu_c);
+T rattler_fraction(const T& nu, const IsotropicCoefficients<T>& c) {
+  return rattler_fraction(nu, c.phi_c, c.phi_v, c.nu_c);
 }
 
 // p*(nu) with C = C*(nu) (1 - phi_r(nu)) from the same coefficients.
 template <typename T>
-T Pressure(const T& nu, const IsotropicCoefficients<T>& c) {
-  const T C = Coordination(CorrectedCoordination(nu, c), RattlerFraction(nu, c));
-  return Pressure(nu, c.p0, c.gamma_p, c.nu_c, C);
+T pressure(const T& nu, const IsotropicCoefficients<T>& c) {
+  const T C = coordination(corrected_coordination(nu, c), rattler_fraction(nu, c));
+  return pressure(nu, c.p0, c.gamma_p, c.nu_c, C);
 }
 
 template <typename T>
-IsotropicState<T> EvaluateIsotropic(const T& nu, const IsotropicCoefficients<T>& c) {
+IsotropicState<T> evaluate_isotropic(const T& nu, const IsotropicCoefficients<T>& c) {
   IsotropicState<T> s;
-  s.C_star = CorrectedCoordination(nu, c);
-  s.phi_r = RattlerFraction(nu, c);
-  s.C = Coordination(s.C_star, s.phi_r);
-  s.p_star = Pressure(nu, c.p0, c.gamma_p, c.nu_c, s.C);
+  s.C_star = corrected_coordination(nu, c);
+  s.phi_r = rattler_fraction(nu, c);
+  s.C = coordination(s.C_star, s.phi_r);
+  s.p_star = pressure(nu, c.p0, c.gamma_p, c.nu_c, s.C);
   return s;
 }
 
@@ -152,7 +152,7 @@ IsotropicState<T> EvaluateIsotropic(const T& nu, const IsotropicCoefficients<T>&
 
 // From C* (eq. 2), closed form: nu_c = nu / (1 + ((C* - C0) / C1)^(1/alpha)). Defined for
 // C* > C0, C1 > 0, alpha > 0 and finite inputs.
-inline std::optional<double> JammingDensityFromCoordination(
+inline std::optional<double> jamming_density_from_coordination(
     double nu, double C_star, const IsotropicCoefficients<double>& c) {
   if (!(std::isfinite(nu) && std::isfinite(C_star) && nu > 0.0 && C_star > c.C0 && c.C1 > 0.0 &&
         c.alpha > 0.0)) {
@@ -167,8 +167,8 @@ inline std::optional<double> JammingDensityFromCoordination(
 // falls strictly from p*(nu; L) to 0 as nu_c rises (-eps_v = ln(nu / nu_c) stays below the
 // maximum of e (1 - gamma_p e), at e = 1 / (2 gamma_p), and C*, 1 - phi_r and 1 / nu_c all fall),
 // so the root is unique when 0 < p* < p*(nu; L); otherwise nullopt. Accurate to a few ulp of nu.
-inline std::optional<double> JammingDensityFromPressure(double nu, double p_star,
-                                                        const IsotropicCoefficients<double>& c) {
+inline std::optional<double> jamming_density_from_pressure(double nu, double p_star,
+                                                           const IsotropicCoefficients<double>& c) {
   if (!(std::isfinite(nu) && std::isfinite(p_star) && nu > 0.0 && nu < 1.0 && p_star > 0.0)) {
     return std::nullopt;
   }
@@ -179,7 +179,7 @@ inline std::optional<double> JammingDensityFromPressure(double nu, double p_star
   auto p_at = [&](double nu_c) {
     IsotropicCoefficients<double> k = c;
     k.nu_c = nu_c;
-    return Pressure(nu, k);
+    return pressure(nu, k);
   };
   if (!(p_star < p_at(lo))) {
     return std::nullopt;
@@ -214,7 +214,7 @@ struct JammingCoefficients {
 
 // The shear target nu_d(nu).
 template <typename T>
-T JammingShearTarget(const T& nu, const JammingCoefficients<T>& c) {
+T jamming_shear_target(const T& nu, const JammingCoefficients<T>& c) {
   using std::exp;
   using std::max;
   const T x0 = max(nu / c.nu_c0 - T(1.0), T(0.0));
@@ -227,8 +227,8 @@ T JammingShearTarget(const T& nu, const JammingCoefficients<T>& c) {
 // No change when k = 0. Composing steps of one kind reproduces the closed form
 // nu_c = t + (nu_c0 - t) exp(-beta e) of a monotonic path exactly.
 template <typename T>
-T JammingStep(const T& nu_c, const T& d_eps_v, const T& d_eps_dev_abs, const T& nu_mid,
-              const JammingCoefficients<T>& c) {
+T jamming_step(const T& nu_c, const T& d_eps_v, const T& d_eps_dev_abs, const T& nu_mid,
+               const JammingCoefficients<T>& c) {
   using std::abs;
   using std::exp;
   const T wv = c.beta_v * abs(d_eps_v);
@@ -238,7 +238,7 @@ T JammingStep(const T& nu_c, const T& d_eps_v, const T& d_eps_dev_abs, const T& 
     return nu_c;
   }
   const T nu_v = d_eps_v < T(0.0) ? c.nu_c_compression : c.nu_c_decompression;
-  const T target = (wv * nu_v + wd * JammingShearTarget(nu_mid, c)) / k;
+  const T target = (wv * nu_v + wd * jamming_shear_target(nu_mid, c)) / k;
   return target + (nu_c - target) * exp(-k);
 }
 
@@ -253,13 +253,13 @@ T JammingStep(const T& nu_c, const T& d_eps_v, const T& d_eps_dev_abs, const T& 
 
 // Right-hand side of the saturation law for loading along the reference direction.
 template <typename T>
-T SaturationRate(const T& y, const T& beta, const T& y_max) {
+T saturation_rate(const T& y, const T& beta, const T& y_max) {
   return beta * (y_max - y);
 }
 
 // Closed-form solution for monotonic loading by a deviatoric strain e >= 0 from y0.
 template <typename T>
-T SaturationClosedForm(const T& e, const T& y0, const T& beta, const T& y_max) {
+T saturation_closed_form(const T& e, const T& y0, const T& beta, const T& y_max) {
   using std::exp;
   return y_max - (y_max - y0) * exp(-beta * e);
 }
@@ -267,10 +267,10 @@ T SaturationClosedForm(const T& e, const T& y0, const T& beta, const T& y_max) {
 // Exact update of y over a signed deviatoric strain increment de at fixed beta, y_max: the
 // target is +y_max for de >= 0 and -y_max for de < 0, and
 //   y_new = target + (y - target) exp(-beta |de|).
-// For de >= 0 this is SaturationClosedForm(de, y, beta, y_max); composing steps of one sign at
+// For de >= 0 this is saturation_closed_form(de, y, beta, y_max); composing steps of one sign at
 // fixed coefficients reproduces the closed form exactly.
 template <typename T>
-T SaturationStep(const T& y, const T& de, const T& beta, const T& y_max) {
+T saturation_step(const T& y, const T& de, const T& beta, const T& y_max) {
   using std::exp;
   if (de < T(0.0)) {
     const T target = -y_max;
@@ -290,7 +290,7 @@ T SaturationStep(const T& y, const T& de, const T& beta, const T& y_max) {
 
 // Phi(z) = (1 - exp(-z)) / z, by its series near z = 0 (error below 1e-18 for |z| < 1e-3).
 template <typename T>
-T OvershootPhi(const T& z) {
+T overshoot_phi(const T& z) {
   using std::abs;
   using std::expm1;
   if (abs(z) < T(1e-3)) {
@@ -301,11 +301,11 @@ T OvershootPhi(const T& z) {
 
 // Closed-form solution of the overshoot law for monotonic loading by e >= 0 from y0 at w = 0.
 template <typename T>
-T OvershootClosedForm(const T& e, const T& y0, const T& beta, const T& y_max, const T& dy,
-                      const T& k) {
+T overshoot_closed_form(const T& e, const T& y0, const T& beta, const T& y_max, const T& dy,
+                        const T& k) {
   using std::exp;
   return y_max + (y0 - y_max) * exp(-beta * e) +
-         beta * dy * e * exp(-k * e) * OvershootPhi((beta - k) * e);
+         beta * dy * e * exp(-k * e) * overshoot_phi((beta - k) * e);
 }
 
 // Exact update of y over a signed deviatoric strain increment de from the state (y, w) at fixed
@@ -313,17 +313,17 @@ T OvershootClosedForm(const T& e, const T& y0, const T& beta, const T& y_max, co
 // h = dy exp(-k w) at the start of the step. The target is +(y_max + h exp(-k w')) for de >= 0 and
 // -(y_max + h exp(-k w')) for de < 0 (w' the strain since the step's start): a reversal drives y
 // toward the opposite target with the softening already accumulated, it does not restart it.
-// Composing steps at fixed coefficients reproduces OvershootClosedForm exactly (the law is
+// Composing steps at fixed coefficients reproduces overshoot_closed_form exactly (the law is
 // autonomous in (y, w)).
 template <typename T>
-T OvershootStep(const T& y, const T& w, const T& de, const T& beta, const T& y_max, const T& dy,
-                const T& k) {
+T overshoot_step(const T& y, const T& w, const T& de, const T& beta, const T& y_max, const T& dy,
+                 const T& k) {
   using std::exp;
   const T h = dy * exp(-k * w);
   if (de < T(0.0)) {
-    return -OvershootClosedForm(-de, -y, beta, y_max, h, k);
+    return -overshoot_closed_form(-de, -y, beta, y_max, h, k);
   }
-  return OvershootClosedForm(de, y, beta, y_max, h, k);
+  return overshoot_closed_form(de, y, beta, y_max, h, k);
 }
 
 }  // namespace demcal::constitutive

@@ -3,7 +3,7 @@
 // calibration: every scalar parameter by name with its value, whether it is held fixed, optional
 // bounds and an optional standard error (filled in by calibration), plus the chosen form of each
 // nu-dependent anisotropy coefficient. Validation follows the Ceres convention
-// (IsValid(std::string* error)); the TOML file format is described in docs/parameter-file.md
+// (is_valid(std::string* error)); the TOML file format is described in docs/parameter-file.md
 // (every table, [jamming] and the overshoot tables included) and docs/user-guide.md ("Parameter
 // file": the required keys, with the defaults).
 //
@@ -14,7 +14,7 @@
 // beta_F, F_max in that order, then those of s_overshoot, s_softening (with the overshoot law of
 // s) and F_overshoot, F_softening (with that of F), then the parameters of the evolving jamming
 // law "jamming.<name>"
-// (if any), then the jamming-branch values "nu_c.<branch>" (if any). Unpack()
+// (if any), then the jamming-branch values "nu_c.<branch>" (if any). unpack()
 // maps a full value vector in that order (double or ceres::Jet) to the coefficient structs the laws
 // take.
 #include <array>
@@ -62,25 +62,25 @@ inline constexpr int kAllAnisotropyQuantityCount = 8;
 
 // "beta_s", "s_max", "beta_F", "F_max", "s_overshoot", "s_softening", "F_overshoot",
 // "F_softening".
-std::string_view QuantityName(AnisotropyQuantity q);
+std::string_view quantity_name(AnisotropyQuantity q);
 
 // The two anisotropy variables: the stress ratio s and the fabric anisotropy F_d.
 enum class AnisotropyVariable { kStress = 0, kFabric = 1 };
 
 // Names of the isotropic parameters in order: C0, C1, alpha, nu_c, phi_c, phi_v, p0, gamma_p.
-std::span<const std::string_view> IsotropicParameterNames();
+std::span<const std::string_view> isotropic_parameter_names();
 
 // How nu_c behaves along a path (docs/theory.md, "Evolution of the jamming density"):
 // kConstant, nu_c = isotropic nu_c throughout (every file without a [jamming] law); kEvolving, a
 // state variable under the evolution law of laws.hpp, with the parameters
-// JammingParameterNames() named "jamming.<name>".
+// jamming_parameter_names() named "jamming.<name>".
 enum class JammingLaw { kConstant, kEvolving };
 // "constant", "evolving".
-std::string_view JammingLawName(JammingLaw law);
-std::optional<JammingLaw> ParseJammingLaw(std::string_view name);
+std::string_view jamming_law_name(JammingLaw law);
+std::optional<JammingLaw> parse_jamming_law(std::string_view name);
 // nu_c_compression, nu_c_decompression, beta_v, beta_d, nu_c_shear, delta_shear, k_shear: the
 // fields of JammingCoefficients after nu_c0, in order.
-std::span<const std::string_view> JammingParameterNames();
+std::span<const std::string_view> jamming_parameter_names();
 
 // Coefficients of the whole model for the laws of laws.hpp and forms.hpp.
 template <typename T>
@@ -88,7 +88,7 @@ struct ModelCoefficients {
   IsotropicCoefficients<T> iso;
   AnisotropyCoefficients<T> aniso;
   // nu_c0 = iso.nu_c; with the constant law every target is iso.nu_c and both rates are 0, so
-  // JammingStep leaves nu_c where it is.
+  // jamming_step leaves nu_c where it is.
   JammingCoefficients<T> jamming;
 };
 
@@ -118,7 +118,7 @@ class ModelParameters {
   int size() const { return static_cast<int>(parameters_.size()); }
 
   // Index of the parameter of that name in parameters(), or -1.
-  int Index(std::string_view name) const;
+  int index(std::string_view name) const;
   // The parameter of that name; throws std::out_of_range naming it when there is none.
   const Parameter& at(std::string_view name) const;
   Parameter& at(std::string_view name);
@@ -126,43 +126,43 @@ class ModelParameters {
   void set_value(std::string_view name, double v) { at(name).value = v; }
 
   // All values in parameter order, and their replacement (size must be size()).
-  std::vector<double> Values() const;
-  void SetValues(std::span<const double> values);
+  std::vector<double> values() const;
+  void set_values(std::span<const double> values);
 
-  // The form of an anisotropy quantity; SetForm replaces its coefficients by new free parameters
+  // The form of an anisotropy quantity; set_form replaces its coefficients by new free parameters
   // (values given in the form's coefficient order; the power form's x0 starts fixed).
-  // SetForm of an overshoot quantity needs that law (std::invalid_argument otherwise).
+  // set_form of an overshoot quantity needs that law (std::invalid_argument otherwise).
   FormKind form(AnisotropyQuantity q) const { return forms_[static_cast<int>(q)]; }
-  void SetForm(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
+  void set_form(AnisotropyQuantity q, FormKind kind, std::span<const double> coefficients);
   // Whether the quantity is part of the parameter set (the four saturation quantities always).
-  bool HasQuantity(AnisotropyQuantity q) const;
+  bool has_quantity(AnisotropyQuantity q) const;
 
   // The law of a variable: the saturation law (false, the default and every file without the
-  // overshoot tables) or the overshoot law (true). SetOvershoot(v, true) adds its two quantities
+  // overshoot tables) or the overshoot law (true). set_overshoot(v, true) adds its two quantities
   // with constant forms, overshoot 0 (the saturation law's prediction) and softening rate 10,
-  // unless present; SetOvershoot(v, false) removes them.
+  // unless present; set_overshoot(v, false) removes them.
   bool overshoot(AnisotropyVariable v) const { return overshoot_[static_cast<int>(v)]; }
-  void SetOvershoot(AnisotropyVariable v, bool on);
+  void set_overshoot(AnisotropyVariable v, bool on);
 
-  // The evolution law of nu_c. SetJammingLaw(kEvolving, values) adds (or replaces) the seven
-  // free parameters "jamming.<name>" with the values in JammingParameterNames() order, after the
-  // anisotropy coefficients; SetJammingLaw(kConstant) removes them. std::invalid_argument for a
+  // The evolution law of nu_c. set_jamming_law(kEvolving, values) adds (or replaces) the seven
+  // free parameters "jamming.<name>" with the values in jamming_parameter_names() order, after the
+  // anisotropy coefficients; set_jamming_law(kConstant) removes them. std::invalid_argument for a
   // wrong number of values.
   JammingLaw jamming_law() const { return jamming_law_; }
-  void SetJammingLaw(JammingLaw law, std::span<const double> values = {});
+  void set_jamming_law(JammingLaw law, std::span<const double> values = {});
   static constexpr std::string_view kJammingPrefix = "jamming.";
 
   // Jamming density of each branch of a joint isotropic fit (docs/theory.md, "Jamming density
   // as a state variable"; docs/parameter-file.md, "[jamming.branches]"): parameters named
   // "nu_c.<branch>" ("nu_c.compression", "nu_c.decompression", "nu_c.<test>..."), kept after
   // every other parameter in the byte order of their names. They record what the data say and are
-  // not read by the laws: the model starts a path at "nu_c". SetBranchNuC adds the branch or
+  // not read by the laws: the model starts a path at "nu_c". set_branch_nu_c adds the branch or
   // replaces its value, flags, bounds and error (p.name is ignored); a branch name must be a
   // non-empty printable string (std::invalid_argument otherwise).
-  void SetBranchNuC(std::string_view branch, const Parameter& p);
+  void set_branch_nu_c(std::string_view branch, const Parameter& p);
   // The branch parameters in order (names "nu_c.<branch>").
-  std::vector<const Parameter*> BranchNuC() const;
-  void ClearBranchNuC();
+  std::vector<const Parameter*> branch_nu_c() const;
+  void clear_branch_nu_c();
   static constexpr std::string_view kBranchPrefix = "nu_c.";
 
   // Free-form string metadata carried through the file (e.g. the dataset a calibration used).
@@ -171,30 +171,30 @@ class ModelParameters {
 
   // The coefficients from a full value vector in parameter order (size() entries).
   template <typename T>
-  ModelCoefficients<T> Unpack(const T* v) const;
+  ModelCoefficients<T> unpack(const T* v) const;
   // The coefficients of the stored values.
-  ModelCoefficients<double> Coefficients() const;
+  ModelCoefficients<double> coefficients() const;
 
   // True when every value is finite, within its bounds and within the physical domain of its law;
   // otherwise false with *error (if not null) naming the parameter and the requirement.
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 
   // The TOML document (docs/parameter-file.md). Numbers are written in the shortest form that
   // reads back to the same double; strings (the metadata) as basic strings in printable ASCII
   // (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
-  std::string ToToml() const;
+  std::string to_toml() const;
   // Parse a TOML document with the shared strict reader (common::TableReader); `source` names it
   // in messages. Throws ParameterError "SOURCE: key 'KEY': ..." naming the key for a missing key,
   // a wrong type, an unknown key (with the nearest valid one) or form, or a value that fails
-  // IsValid; and with key "" for a syntax error ("SOURCE:LINE:COLUMN: ...") and, before parsing,
+  // is_valid; and with key "" for a syntax error ("SOURCE:LINE:COLUMN: ...") and, before parsing,
   // for a text beyond the limits of common::check_toml_text() ("SOURCE:LINE: ..." naming the
   // limit).
-  static ModelParameters FromToml(std::string_view text, std::string_view source = "<string>");
+  static ModelParameters from_toml(std::string_view text, std::string_view source = "<string>");
 
   bool operator==(const ModelParameters&) const = default;
 
  private:
-  void RebuildIndex();
+  void rebuild_index();
 
   std::vector<Parameter> parameters_;
   std::array<FormKind, kAllAnisotropyQuantityCount> forms_{};
@@ -210,7 +210,7 @@ class ModelParameters {
 // Read a parameter file; errors name the file, the key and what was expected (ParameterError; a
 // missing or oversized file: "cannot open parameter file 'PATH'", "parameter file 'PATH' is
 // larger than the limit of N bytes of TOML text").
-ModelParameters ReadParameterFile(const std::filesystem::path& path);
+ModelParameters read_parameter_file(const std::filesystem::path& path);
 
 // Writes text to PATH.tmp, flushes it to the disk (fsync) and renames it over PATH, so that a
 // crash leaves the old file or the new one under the final name, never a part of either. On any
@@ -218,12 +218,12 @@ ModelParameters ReadParameterFile(const std::filesystem::path& path);
 // overwritten by the next write; a symbolic link there is refused), and std::runtime_error says
 // in one line which file and the system's reason: "params.toml.tmp: cannot write: No space left
 // on device", "params.toml: cannot rename params.toml.tmp to it: Is a directory".
-void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text);
+void write_text_file_atomically(const std::filesystem::path& path, const std::string& text);
 
-void WriteParameterFile(const ModelParameters& params, const std::filesystem::path& path);
+void write_parameter_file(const ModelParameters& params, const std::filesystem::path& path);
 
 template <typename T>
-ModelCoefficients<T> ModelParameters::Unpack(const T* v) const {
+ModelCoefficients<T> ModelParameters::unpack(const T* v) const {
   ModelCoefficients<T> m;
   m.iso.C0 = v[0];
   m.iso.C1 = v[1];

@@ -53,9 +53,9 @@ struct ReportOptions {
   // provenance names other records gets a warning, its quality figures being of those records.
   std::string records_sha256;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
   // font_size, or the automatic size when it is 0.
-  int EffectiveFontSize() const;
+  int effective_font_size() const;
 };
 
 // One figure: its number, what it shows, and the files written for it (names relative to the
@@ -121,7 +121,7 @@ struct ReportSummary {
 
   // A few lines: the page, the figures, what was skipped and why, the warnings, and the fit's
   // quality figures of p* (the lines `demcal fit` prints for them).
-  std::string FullReport() const;
+  std::string full_report() const;
 };
 
 // Writes the figures, their CSV data and scripts, and index.html into options.output_dir (which
@@ -137,12 +137,12 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
 
 // Reads a parameter file's text that may carry tables the constitutive module does not know
 // (calibration's [calibration], [quality], ...): those are set aside and the model's own tables
-// are read by ModelParameters::FromToml. Throws constitutive::ParameterError.
-constitutive::ModelParameters ParseParameterText(std::string_view text,
-                                                 std::string_view source = "<string>");
+// are read by ModelParameters::from_toml. Throws constitutive::ParameterError.
+constitutive::ModelParameters parse_parameter_text(std::string_view text,
+                                                   std::string_view source = "<string>");
 
 // The paper's value of a model parameter (docs/theory.md, "Default parameters"), or NaN where the
 // paper gives none (phi_c, phi_v, the anisotropy coefficients).
-double PaperValue(std::string_view name);
+double paper_value(std::string_view name);
 
 }  // namespace demcal::report
