@@ -394,6 +394,18 @@ records::Snapshot to_snapshot(const std::string& name, const dem::System& sys) {
   s.fz = p.fz;
   s.radius = p.radius;
   s.density = sys.material().density;
+  // A frictional run's spins, torques and springs (all empty for a frictionless one).
+  s.wx = p.wx;
+  s.wy = p.wy;
+  s.wz = p.wz;
+  s.tx = p.tx;
+  s.ty = p.ty;
+  s.tz = p.tz;
+  dem::SavedContactHistory h = sys.contact_history().saved();
+  s.history_width = h.width;
+  s.contact_i = std::move(h.i);
+  s.contact_j = std::move(h.j);
+  s.contact_history = std::move(h.values);
   return s;
 }
 
@@ -413,10 +425,22 @@ dem::System from_snapshot(const records::Snapshot& s, const dem::SystemOptions& 
     p.fy[i] = s.fy[i];
     p.fz[i] = s.fz[i];
   }
+  if (!s.wx.empty()) {  // the records reader checks that all six have one value per particle
+    p.enable_rotation();
+    p.wx = s.wx;
+    p.wy = s.wy;
+    p.wz = s.wz;
+    p.tx = s.tx;
+    p.ty = s.ty;
+    p.tz = s.tz;
+  }
   dem::PeriodicCell cell(dem::Vec3(s.lengths[0], s.lengths[1], s.lengths[2]));
   cell.set_reference_lengths(
       dem::Vec3(s.reference_lengths[0], s.reference_lengths[1], s.reference_lengths[2]));
-  return dem::System::restore(std::move(p), cell, options, s.time, s.step);
+  // The engine refuses a frictional restore without spins, or springs of another width
+  // (std::invalid_argument).
+  return dem::System::restore(std::move(p), cell, options, s.time, s.step,
+                              {s.history_width, s.contact_i, s.contact_j, s.contact_history});
 }
 
 void store_cursor(const dem::Cursor& c, std::map<std::string, double>& n) {

@@ -263,6 +263,40 @@ TEST(ContactConfig, TheEngineRunsTheOptionsOfAFrictionalConfig) {
   EXPECT_EQ(sys.steps(), 10);
 }
 
+// A snapshot of a frictional run (to_snapshot) carries spins, torques and springs: the engine
+// restored from it (from_snapshot) continues bitwise, and one without the springs departs.
+TEST(ContactConfig, AFrictionalSnapshotContinuesBitwise) {
+  const SimulationConfig c = parse_contact(
+      "tangential = \"linear_history\"\nrolling = \"sds\"\nrolling_stiffness = 2e4\n"
+      "rolling_friction = 0.1\n",
+      "[particles]\ncount = 200\nnu_init = 0.45\n");
+  dem::Gas gas = dem::random_gas(c.gas);
+  dem::System whole(std::move(gas.particles), gas.cell, c.system);
+  // Compressed by 10 % in length (positive rates extend) until the gas touches.
+  whole.mutable_cell().set_strain_rates(dem::Vec3::Constant(-0.1 / (1000 * whole.dt())));
+  whole.run(1000);
+  const records::Snapshot snap = to_snapshot("half", whole);
+  ASSERT_EQ(snap.wx.size(), snap.x.size());
+  ASSERT_GT(snap.contact_i.size(), 0U);
+  dem::System resumed = from_snapshot(snap, c.system);
+  resumed.mutable_cell().set_strain_rates(whole.cell().strain_rates());
+  records::Snapshot forgetful = snap;
+  forgetful.contact_i.clear();
+  forgetful.contact_j.clear();
+  forgetful.contact_history.clear();
+  dem::System departs = from_snapshot(forgetful, c.system);
+  departs.mutable_cell().set_strain_rates(whole.cell().strain_rates());
+  whole.run(200);
+  resumed.run(200);
+  departs.run(200);
+  const dem::Particles &a = whole.particles(), &b = resumed.particles();
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.vx, b.vx);
+  EXPECT_EQ(a.wz, b.wz);
+  EXPECT_EQ(a.tz, b.tz);
+  EXPECT_NE(a.wz, departs.particles().wz);
+}
+
 // Every law and parameter of two models alike (describe() names them all, shortest round trip).
 void expect_same_model(const ContactModel& a, const ContactModel& b) {
   EXPECT_EQ(describe(a), describe(b));

@@ -47,8 +47,9 @@ void add_standard_columns(records::SeriesTable& table);
 // One row of the standard columns for a sample, in the order of records::kStandardColumns.
 std::vector<double> standard_row(const dem::Sample& s);
 
+// The state of the engine, with a frictional run's spins, torques and contact springs.
 records::Snapshot to_snapshot(const std::string& name, const dem::System& sys);
-// Continues bitwise from a snapshot (forces kept).
+// Continues bitwise from a snapshot (forces, torques and springs kept).
 dem::System from_snapshot(const records::Snapshot& snap, const dem::SystemOptions& options);
 
 // The cursor of an interrupted test, stored in the test's numbers under "cursor.*".
