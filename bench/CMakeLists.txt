@@ -13,3 +13,8 @@ target_link_libraries(bench_lammps_state PRIVATE demcal::dem demcal_lammps_io)
 add_executable(bench_interleaved bench_interleaved.cpp)
 demcal_set_warnings(bench_interleaved)
 target_link_libraries(bench_interleaved PRIVATE demcal::dem)
+
+# The jamming point of frictional spheres against mu (run by hand; docs/benchmarks.md).
+add_executable(bench_frictional_jamming frictional_jamming.cpp)
+demcal_set_warnings(bench_frictional_jamming)
+target_link_libraries(bench_frictional_jamming PRIVATE demcal::dem)
