@@ -1,10 +1,12 @@
 #include "demcal/calibration/selection.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <string_view>
+#include <utility>
 
 namespace demcal::calibration {
 
@@ -96,14 +98,12 @@ bool SelectionOptions::is_valid(std::string* error) const {
   return true;
 }
 
-SelectedData select_data(const records::RunRecord& run, const SelectionOptions& given) {
-  std::string error;
-  if (!given.is_valid(&error)) {
-    throw std::invalid_argument(error);
-  }
-  SelectedData out;
-  SelectionSummary& sum = out.summary;
-  // The quasi-static thresholds: the records' where asked for and present.
+namespace {
+
+// The selection's options with the quasi-static thresholds resolved: the records' where the
+// options ask for them and the records carry them. The summary records the values and sources.
+SelectionOptions resolve_thresholds(const records::RunRecord& run, const SelectionOptions& given,
+                                    SelectionSummary& sum) {
   SelectionOptions o = given;
   auto resolve = [&run](double& value, std::string& source, double recorded) {
     if (source != SelectionOptions::kFromRecords) {
@@ -123,243 +123,296 @@ SelectedData select_data(const records::RunRecord& run, const SelectionOptions& 
   sum.max_kinetic_ratio = o.max_kinetic_ratio;
   sum.max_inertial_number_source = o.max_inertial_number_source;
   sum.max_kinetic_ratio_source = o.max_kinetic_ratio_source;
-  const bool skip_nan = o.nan_policy == "skip";
+  return o;
+}
 
-  // The nu rule's threshold.
+// The nu rule's threshold into the summary: the given guess, or the lowest nu of a jammed state
+// (p* > jammed_p_star) in the complete tests of the selected modes (a DataError when none is).
+void resolve_nu_c_guess(const records::RunRecord& run, const SelectionOptions& o,
+                        SelectionSummary& sum) {
   if (o.nu_c_guess) {
     sum.nu_c_guess = *o.nu_c_guess;
-  } else {
-    double lowest = std::numeric_limits<double>::infinity();
-    for (const auto& t : run.tests) {
-      if (!t.complete || !contains(o.modes, t.mode) || t.series.rows() == 0) {
+    return;
+  }
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& t : run.tests) {
+    if (!t.complete || !contains(o.modes, t.mode) || t.series.rows() == 0) {
+      continue;
+    }
+    const auto& nu = column_values(t, records::Column::kNu);
+    const auto& p = column_values(t, records::Column::kPStar);
+    for (std::size_t i = 0; i < nu.size(); ++i) {
+      if (std::isfinite(nu[i]) && std::isfinite(p[i]) && p[i] > o.jammed_p_star) {
+        lowest = std::min(lowest, nu[i]);
+      }
+    }
+  }
+  if (!std::isfinite(lowest)) {
+    throw DataError("no jammed state (p* > selection.jammed_p_star = " + num(o.jammed_p_star) +
+                    ") in the complete tests of the selected modes; cannot estimate nu_c "
+                    "(all points below jamming?)");
+  }
+  sum.nu_c_guess = lowest;
+  sum.nu_c_guess_estimated = true;
+}
+
+// The per-row quasi-static rules of one test, shared by its states and its shear curve: the
+// inertial number and the kinetic ratio against their thresholds (a rule is off at <= 0).
+struct QuasiStaticRule {
+  const records::TestRecord& t;
+  const SelectionOptions& o;
+  SelectionSummary& sum;
+  const std::vector<double>* inertial;
+  const std::vector<double>* kinetic;
+
+  QuasiStaticRule(const records::TestRecord& test, const SelectionOptions& options,
+                  SelectionSummary& summary)
+      : t(test),
+        o(options),
+        sum(summary),
+        inertial(o.max_inertial_number > 0.0 ? &column_values(t, records::Column::kInertialNumber)
+                                             : nullptr),
+        kinetic(o.max_kinetic_ratio > 0.0 ? &column_values(t, records::Column::kKineticRatio)
+                                          : nullptr) {}
+
+  // False for a row the rules drop, counted in the summary by reason when `count`; a NaN
+  // value is a DataError unless nan_policy is "skip".
+  bool passes(std::size_t i, bool count) const {
+    return passes(inertial, records::Column::kInertialNumber, o.max_inertial_number, i, count) &&
+           passes(kinetic, records::Column::kKineticRatio, o.max_kinetic_ratio, i, count);
+  }
+
+ private:
+  bool passes(const std::vector<double>* c, records::Column column, double max, std::size_t i,
+              bool count) const {
+    if (c == nullptr) {
+      return true;
+    }
+    const double v = (*c)[i];
+    if (std::isnan(v)) {
+      if (o.nan_policy != "skip") {
+        nan_error(t, records::column_name(column), i, v);
+      }
+      sum.dropped_nan += count ? 1 : 0;
+      return false;
+    }
+    if (v > max) {
+      sum.dropped_quasi_static += count ? 1 : 0;
+      return false;
+    }
+    return true;
+  }
+};
+
+// The volume branch of row i: by stage in iso and uni tests (0 compression, 1 decompression),
+// else by the sign of the change of nu across the row's neighbours.
+std::string volume_branch(bool iso_like, int stage, const std::vector<double>& nu, std::size_t i) {
+  if (iso_like) {
+    return stage == 0 ? "compression" : stage == 1 ? "decompression" : "constant_volume";
+  }
+  const double a = i > 0 ? nu[i - 1] : nu[i];
+  const double b = i + 1 < nu.size() ? nu[i + 1] : nu[i];
+  const double d = b - a;
+  return std::abs(d) <= 1e-9 * nu[i] || !std::isfinite(d)
+             ? "constant_volume"
+             : (d > 0.0 ? "compression" : "decompression");
+}
+
+// The states of one test that pass the rules (branch, nu > nu_min, quasi-static, relaxed,
+// finite values), appended to `states`; every row is counted in the summary.
+void select_states(const records::TestRecord& t, const SelectionOptions& o, double nu_min,
+                   SelectionSummary& sum, std::vector<StateSample>& states) {
+  const bool skip_nan = o.nan_policy == "skip";
+  const std::size_t rows = t.series.rows();
+  const bool iso_like = t.has_mode(records::Mode::kIso) || t.has_mode(records::Mode::kUni);
+  const auto& nu = column_values(t, records::Column::kNu);
+  const auto& stage = column_values(t, records::Column::kStage);
+  const std::array<std::pair<records::Column, const std::vector<double>*>, 3> values = {
+      std::pair{records::Column::kCStar, &column_values(t, records::Column::kCStar)},
+      std::pair{records::Column::kPhiR, &column_values(t, records::Column::kPhiR)},
+      std::pair{records::Column::kPStar, &column_values(t, records::Column::kPStar)}};
+  const QuasiStaticRule quasi_static(t, o, sum);
+  const std::vector<double>* rate =
+      o.relaxed_only ? &column_values(t, records::Column::kStrainRate) : nullptr;
+  const std::vector<double>* eps_dev = t.series.has(records::Column::kEpsDev)
+                                           ? &t.series.at(records::Column::kEpsDev).values
+                                           : nullptr;
+  // The jamming branch of each row (StateSample::jamming_branch): the last volume-changing
+  // branch of the test, counted on every row (also the rows the rules drop).
+  std::string last_branch;
+  for (std::size_t i = 0; i < rows; ++i) {
+    ++sum.rows_seen;
+    if (!std::isfinite(nu[i])) {
+      if (!skip_nan) {
+        nan_error(t, records::column_name(records::Column::kNu), i, nu[i]);
+      }
+      ++sum.dropped_nan;
+      continue;
+    }
+    StateSample s;
+    s.test = t.name;
+    s.mode = t.mode;
+    s.row = static_cast<int>(i);
+    // A stage is a small integer; anything else (NaN, 1e300) is no stage (the cast of a double
+    // outside the range of int is undefined).
+    s.stage = std::abs(stage[i]) < 1e6 ? static_cast<int>(stage[i]) : -1;
+    s.end_state = i + 1 == rows;
+    s.nu = nu[i];
+    s.branch = volume_branch(iso_like, s.stage, nu, i);
+    if (s.branch != "constant_volume") {
+      last_branch = s.branch;
+    }
+    if (t.has_mode(records::Mode::kIso)) {
+      s.jamming_branch = last_branch.empty() ? "compression" : last_branch;
+    } else {
+      s.jamming_branch = last_branch.empty() ? t.name : t.name + "." + last_branch;
+    }
+    if (s.branch != "constant_volume" && o.branch != "both" && s.branch != o.branch) {
+      ++sum.dropped_branch;
+      continue;
+    }
+    if (!(s.nu > nu_min)) {
+      ++sum.dropped_jamming;
+      continue;
+    }
+    if (!quasi_static.passes(i, true)) {
+      continue;
+    }
+    if (rate != nullptr) {
+      const bool relaxing = (*rate)[i] == 0.0;
+      const bool last_of_run = i + 1 == rows || (*rate)[i + 1] != 0.0;
+      if (!(relaxing && last_of_run)) {
+        ++sum.dropped_not_relaxed;
         continue;
       }
-      const auto& nu = column_values(t, records::Column::kNu);
-      const auto& p = column_values(t, records::Column::kPStar);
-      for (std::size_t i = 0; i < nu.size(); ++i) {
-        if (std::isfinite(nu[i]) && std::isfinite(p[i]) && p[i] > o.jammed_p_star) {
-          lowest = std::min(lowest, nu[i]);
+    }
+    bool has_nan = false;
+    for (const auto& [column, col] : values) {
+      if (!std::isfinite((*col)[i])) {
+        if (!skip_nan) {
+          nan_error(t, records::column_name(column), i, (*col)[i]);
         }
+        has_nan = true;
       }
     }
-    if (!std::isfinite(lowest)) {
-      throw DataError("no jammed state (p* > selection.jammed_p_star = " + num(o.jammed_p_star) +
-                      ") in the complete tests of the selected modes; cannot estimate nu_c "
-                      "(all points below jamming?)");
+    if (has_nan) {
+      ++sum.dropped_nan;
+      continue;
     }
-    sum.nu_c_guess = lowest;
-    sum.nu_c_guess_estimated = true;
+    s.C_star = (*values[0].second)[i];
+    s.phi_r = (*values[1].second)[i];
+    s.p_star = (*values[2].second)[i];
+    if (eps_dev != nullptr && std::isfinite((*eps_dev)[i])) {
+      s.eps_dev = (*eps_dev)[i];
+    }
+    states.push_back(std::move(s));
   }
-  const double nu_min = sum.nu_c_guess + o.nu_margin;
+}
 
+// The rows of the shear stage of a deviatoric test: the stage with strain_rate > 0 after the
+// relaxation (stage 1), or stage 0 when the test has a single stage. Returns the stage and its
+// first row (rows when there is none).
+std::pair<double, std::size_t> shear_stage(const std::vector<double>& stage) {
+  double max_stage = 0.0;
+  for (const double v : stage) {
+    max_stage = std::max(max_stage, std::isfinite(v) ? v : 0.0);
+  }
+  const double shear = max_stage >= 1.0 ? 1.0 : 0.0;
+  for (std::size_t i = 0; i < stage.size(); ++i) {
+    if (stage[i] == shear) {
+      return {shear, i};
+    }
+  }
+  return {shear, stage.size()};
+}
+
+// The shear curve of one test, or nothing (the reason in sum.skipped_tests) when it has no
+// shear stage or fewer than min_shear_points rows of it pass the filters.
+std::optional<ShearCurve> select_shear_curve(const records::TestRecord& t,
+                                             const SelectionOptions& o, SelectionSummary& sum) {
+  const bool skip_nan = o.nan_policy == "skip";
+  const std::size_t rows = t.series.rows();
+  const auto& nu = column_values(t, records::Column::kNu);
+  const auto& stage = column_values(t, records::Column::kStage);
+  const auto& eps_dev = column_values(t, records::Column::kEpsDev);
+  const auto& sc = column_values(t, o.stress_column);
+  const auto& fc = column_values(t, o.fabric_column);
+  const QuasiStaticRule quasi_static(t, o, sum);
+  const auto [shear, first] = shear_stage(stage);
+  if (first == rows) {
+    sum.skipped_tests.push_back(t.name + ": no shear stage");
+    return std::nullopt;
+  }
+  // The stage starts where the previous stage ended (its last row), else at its first row.
+  const std::size_t start = first > 0 ? first - 1 : first;
+  ShearCurve c;
+  c.test = t.name;
+  c.mode = t.mode;
+  double nu_sum = 0.0;
+  int nu_n = 0;
+  for (std::size_t i = start; i < rows; ++i) {
+    if (i >= first && stage[i] != shear) {
+      break;
+    }
+    for (const auto& [name, col] : {std::pair<std::string_view, const std::vector<double>*>{
+                                        records::column_name(records::Column::kEpsDev), &eps_dev},
+                                    {o.stress_column, &sc},
+                                    {o.fabric_column, &fc}}) {
+      if (!std::isfinite((*col)[i]) && !skip_nan) {
+        nan_error(t, name, i, (*col)[i]);
+      }
+    }
+    if (!std::isfinite(eps_dev[i]) || !std::isfinite(sc[i]) || !std::isfinite(fc[i]) ||
+        !std::isfinite(eps_dev[start])) {
+      continue;
+    }
+    if (i >= first && !quasi_static.passes(i, false)) {
+      continue;
+    }
+    c.e.push_back(eps_dev[i] - eps_dev[start]);
+    c.s.push_back(sc[i]);
+    c.F.push_back(fc[i]);
+    nu_sum += nu[i];
+    ++nu_n;
+  }
+  if (static_cast<int>(c.e.size()) < o.min_shear_points) {
+    sum.skipped_tests.push_back(t.name + ": " + std::to_string(c.e.size()) +
+                                " shear rows pass the filters (selection.min_shear_points = " +
+                                std::to_string(o.min_shear_points) + ")");
+    return std::nullopt;
+  }
+  c.nu = nu_sum / nu_n;
+  return c;
+}
+
+}  // namespace
+
+SelectedData select_data(const records::RunRecord& run, const SelectionOptions& given) {
+  std::string error;
+  if (!given.is_valid(&error)) {
+    throw std::invalid_argument(error);
+  }
+  SelectedData out;
+  SelectionSummary& sum = out.summary;
+  const SelectionOptions o = resolve_thresholds(run, given, sum);
+  resolve_nu_c_guess(run, o, sum);
+  const double nu_min = sum.nu_c_guess + o.nu_margin;
   for (const auto& t : run.tests) {
     if (!t.complete) {
       ++sum.dropped_incomplete_tests;
       sum.skipped_tests.push_back(t.name + ": incomplete");
       continue;
     }
-    const std::size_t rows = t.series.rows();
-    if (rows == 0 || t.has_mode(records::Mode::kPrepare)) {
+    if (t.series.rows() == 0 || t.has_mode(records::Mode::kPrepare)) {
       continue;
     }
-    const bool iso_like = t.has_mode(records::Mode::kIso) || t.has_mode(records::Mode::kUni);
-    const auto& nu = column_values(t, records::Column::kNu);
-    const auto& stage = column_values(t, records::Column::kStage);
-    const auto& C_star = column_values(t, records::Column::kCStar);
-    const auto& phi_r = column_values(t, records::Column::kPhiR);
-    const auto& p_star = column_values(t, records::Column::kPStar);
-    const std::vector<double>* inertial =
-        o.max_inertial_number > 0.0 ? &column_values(t, records::Column::kInertialNumber) : nullptr;
-    const std::vector<double>* kinetic =
-        o.max_kinetic_ratio > 0.0 ? &column_values(t, records::Column::kKineticRatio) : nullptr;
-    const std::vector<double>* rate =
-        o.relaxed_only ? &column_values(t, records::Column::kStrainRate) : nullptr;
-
-    // Per-row rules shared by both blocks; returns false (and counts why) for a dropped row.
-    auto quasi_static_ok = [&](std::size_t i, bool count) {
-      if (inertial != nullptr) {
-        const double v = (*inertial)[i];
-        if (std::isnan(v)) {
-          if (!skip_nan) {
-            nan_error(t, records::column_name(records::Column::kInertialNumber), i, v);
-          }
-          sum.dropped_nan += count ? 1 : 0;
-          return false;
-        }
-        if (v > o.max_inertial_number) {
-          sum.dropped_quasi_static += count ? 1 : 0;
-          return false;
-        }
-      }
-      if (kinetic != nullptr) {
-        const double v = (*kinetic)[i];
-        if (std::isnan(v)) {
-          if (!skip_nan) {
-            nan_error(t, records::column_name(records::Column::kKineticRatio), i, v);
-          }
-          sum.dropped_nan += count ? 1 : 0;
-          return false;
-        }
-        if (v > o.max_kinetic_ratio) {
-          sum.dropped_quasi_static += count ? 1 : 0;
-          return false;
-        }
-      }
-      return true;
-    };
-
-    // The jamming branch of each row (StateSample::jamming_branch): the last volume-changing
-    // branch of the test, counted on every row (also the rows the rules drop).
-    std::string last_branch;
-    const std::vector<double>* eps_dev_all = t.series.has(records::Column::kEpsDev)
-                                                 ? &t.series.at(records::Column::kEpsDev).values
-                                                 : nullptr;
-    for (std::size_t i = 0; i < rows; ++i) {
-      ++sum.rows_seen;
-      if (!std::isfinite(nu[i])) {
-        if (!skip_nan) {
-          nan_error(t, records::column_name(records::Column::kNu), i, nu[i]);
-        }
-        ++sum.dropped_nan;
-        continue;
-      }
-      StateSample s;
-      s.test = t.name;
-      s.mode = t.mode;
-      s.row = static_cast<int>(i);
-      // A stage is a small integer; anything else (NaN, 1e300) is no stage (the cast of a double
-      // outside the range of int is undefined).
-      s.stage = std::abs(stage[i]) < 1e6 ? static_cast<int>(stage[i]) : -1;
-      s.end_state = i + 1 == rows;
-      s.nu = nu[i];
-      // Branch.
-      if (iso_like) {
-        s.branch = s.stage == 0   ? "compression"
-                   : s.stage == 1 ? "decompression"
-                                  : "constant_volume";
-      } else {
-        const double a = i > 0 ? nu[i - 1] : nu[i];
-        const double b = i + 1 < rows ? nu[i + 1] : nu[i];
-        const double d = b - a;
-        s.branch = std::abs(d) <= 1e-9 * nu[i] || !std::isfinite(d)
-                       ? "constant_volume"
-                       : (d > 0.0 ? "compression" : "decompression");
-      }
-      if (s.branch != "constant_volume") {
-        last_branch = s.branch;
-      }
-      if (t.has_mode(records::Mode::kIso)) {
-        s.jamming_branch = last_branch.empty() ? "compression" : last_branch;
-      } else {
-        s.jamming_branch = last_branch.empty() ? t.name : t.name + "." + last_branch;
-      }
-      if (s.branch != "constant_volume" && o.branch != "both" && s.branch != o.branch) {
-        ++sum.dropped_branch;
-        continue;
-      }
-      if (!(s.nu > nu_min)) {
-        ++sum.dropped_jamming;
-        continue;
-      }
-      if (!quasi_static_ok(i, true)) {
-        continue;
-      }
-      if (rate != nullptr) {
-        const bool relaxing = (*rate)[i] == 0.0;
-        const bool last_of_run = i + 1 == rows || (*rate)[i + 1] != 0.0;
-        if (!(relaxing && last_of_run)) {
-          ++sum.dropped_not_relaxed;
-          continue;
-        }
-      }
-      bool has_nan = false;
-      for (const auto& [column, col] :
-           {std::pair{records::Column::kCStar, &C_star}, std::pair{records::Column::kPhiR, &phi_r},
-            std::pair{records::Column::kPStar, &p_star}}) {
-        if (!std::isfinite((*col)[i])) {
-          if (!skip_nan) {
-            nan_error(t, records::column_name(column), i, (*col)[i]);
-          }
-          has_nan = true;
-        }
-      }
-      if (has_nan) {
-        ++sum.dropped_nan;
-        continue;
-      }
-      s.C_star = C_star[i];
-      s.phi_r = phi_r[i];
-      s.p_star = p_star[i];
-      if (eps_dev_all != nullptr && std::isfinite((*eps_dev_all)[i])) {
-        s.eps_dev = (*eps_dev_all)[i];
-      }
-      out.states.push_back(std::move(s));
-    }
-
-    // Shear curve of a deviatoric test: the stage with strain_rate > 0 after the relaxation
-    // (stage 1), or stage 0 when the test has a single stage.
+    select_states(t, o, nu_min, sum, out.states);
     if (!contains(o.anisotropy_modes, t.mode)) {
       continue;
     }
-    const auto& eps_dev = column_values(t, records::Column::kEpsDev);
-    const auto& sc = column_values(t, o.stress_column);
-    const auto& fc = column_values(t, o.fabric_column);
-    double max_stage = 0.0;
-    for (const double v : stage) {
-      max_stage = std::max(max_stage, std::isfinite(v) ? v : 0.0);
+    if (auto c = select_shear_curve(t, o, sum)) {
+      out.curves.push_back(std::move(*c));
     }
-    const double shear_stage = max_stage >= 1.0 ? 1.0 : 0.0;
-    std::size_t first = rows;
-    for (std::size_t i = 0; i < rows; ++i) {
-      if (stage[i] == shear_stage) {
-        first = i;
-        break;
-      }
-    }
-    if (first == rows) {
-      sum.skipped_tests.push_back(t.name + ": no shear stage");
-      continue;
-    }
-    // The stage starts where the previous stage ended (its last row), else at its first row.
-    const std::size_t start = first > 0 ? first - 1 : first;
-    ShearCurve c;
-    c.test = t.name;
-    c.mode = t.mode;
-    double nu_sum = 0.0;
-    int nu_n = 0;
-    for (std::size_t i = start; i < rows; ++i) {
-      if (i >= first && stage[i] != shear_stage) {
-        break;
-      }
-      for (const auto& [name, col] : {std::pair<std::string_view, const std::vector<double>*>{
-                                          records::column_name(records::Column::kEpsDev), &eps_dev},
-                                      {o.stress_column, &sc},
-                                      {o.fabric_column, &fc}}) {
-        if (!std::isfinite((*col)[i]) && !skip_nan) {
-          nan_error(t, name, i, (*col)[i]);
-        }
-      }
-      if (!std::isfinite(eps_dev[i]) || !std::isfinite(sc[i]) || !std::isfinite(fc[i]) ||
-          !std::isfinite(eps_dev[start])) {
-        continue;
-      }
-      if (i >= first && !quasi_static_ok(i, false)) {
-        continue;
-      }
-      c.e.push_back(eps_dev[i] - eps_dev[start]);
-      c.s.push_back(sc[i]);
-      c.F.push_back(fc[i]);
-      nu_sum += nu[i];
-      ++nu_n;
-    }
-    if (static_cast<int>(c.e.size()) < o.min_shear_points) {
-      sum.skipped_tests.push_back(t.name + ": " + std::to_string(c.e.size()) +
-                                  " shear rows pass the filters (selection.min_shear_points = " +
-                                  std::to_string(o.min_shear_points) + ")");
-      continue;
-    }
-    c.nu = nu_sum / nu_n;
-    out.curves.push_back(std::move(c));
   }
   return out;
 }

@@ -175,8 +175,23 @@ bool DriverOptions::is_valid(std::string* error) const {
   return true;
 }
 
-Prediction predict(const ModelParameters& params, std::span<const StrainSegment> path,
-                   const DriverOptions& options) {
+namespace {
+
+// The variables integrated along the path (constant under the constant law: nu_c).
+struct PathState {
+  Vector3 eps{0.0, 0.0, 0.0};
+  double eps_dev_signed = 0.0;
+  double s = 0.0;
+  double F = 0.0;
+  // Deviatoric strain accumulated since the contact network formed: the softening variable of
+  // the overshoot law (overshoot_step), reset with s and F_d below jamming.
+  double w = 0.0;
+  double nu_c = 0.0;  // the jamming density, a state variable
+};
+
+// Throws std::invalid_argument for parameters, options or a segment that the driver refuses.
+void check_inputs(const ModelParameters& params, std::span<const StrainSegment> path,
+                  const DriverOptions& options) {
   std::string error;
   if (!params.is_valid(&error)) {
     throw std::invalid_argument(error);
@@ -190,16 +205,13 @@ Prediction predict(const ModelParameters& params, std::span<const StrainSegment>
                                   ": direction and magnitude must be finite");
     }
   }
+}
 
-  const ModelCoefficients<double> m = params.coefficients();
-  // The jamming density, a state variable (constant under the constant law).
-  double nu_c = options.nu_c0.value_or(m.iso.nu_c);
-  auto reduced = [&nu_c](double nu) { return reduced_volume_fraction(nu, nu_c); };
-
-  Prediction out;
-  // Reference direction: given, or the first segment with a deviatoric part, signed by its
-  // magnitude, or (a purely isotropic path) the D3 direction, which then never matters.
-  Vector3 ref = options.reference_direction;
+// The unit deviatoric reference direction: the given one, or the first segment with a
+// deviatoric part, signed by its magnitude, or (a purely isotropic path) the D3 direction, which
+// then never matters.
+Vector3 unit_reference_direction(const Vector3& given, std::span<const StrainSegment> path) {
+  Vector3 ref = given;
   if (ref == Vector3{0.0, 0.0, 0.0}) {
     ref = mode_direction(Mode::kD3);
     for (const auto& seg : path) {
@@ -212,115 +224,130 @@ Prediction predict(const ModelParameters& params, std::span<const StrainSegment>
   }
   const Vector3 dref = deviator(ref);
   const double nref = deviatoric_norm(ref);
-  out.reference_direction = {dref[0] / nref, dref[1] / nref, dref[2] / nref};
-  const Vector3& n = out.reference_direction;
+  return {dref[0] / nref, dref[1] / nref, dref[2] / nref};
+}
 
-  Vector3 eps{0.0, 0.0, 0.0};
-  double eps_dev_signed = 0.0;
-  const bool jammed0 = reduced(options.nu0) > 0.0;
-  double s = jammed0 ? options.s0 : 0.0;
-  double F = jammed0 ? options.F0 : 0.0;
-  // Deviatoric strain accumulated since the contact network formed: the softening variable of
-  // the overshoot law (overshoot_step), reset with s and F_d below jamming.
-  double w = 0.0;
+// The sample of the state after `step` steps (segment -1 for the start).
+PointSample sample_of(const PathState& st, const ModelCoefficients<double>& m, double nu0, int step,
+                      int segment) {
+  PointSample p;
+  p.step = step;
+  p.segment = segment;
+  p.eps = st.eps;
+  p.eps_v = st.eps[0] + st.eps[1] + st.eps[2];
+  p.nu = nu0 * std::exp(-p.eps_v);
+  p.eps_dev = deviatoric_norm(st.eps);
+  p.eps_dev_signed = st.eps_dev_signed;
+  IsotropicCoefficients<double> c = m.iso;
+  c.nu_c = st.nu_c;
+  const IsotropicState<double> iso = evaluate_isotropic(p.nu, c);
+  p.nu_c = st.nu_c;
+  p.p_star = iso.p_star;
+  p.C_star = iso.C_star;
+  p.phi_r = iso.phi_r;
+  p.C = iso.C;
+  p.s = st.s;
+  p.F_d = st.F;
+  p.sigma_dev_star = std::abs(st.s) * iso.p_star;
+  return p;
+}
 
-  auto record = [&](int step, int segment) {
-    PointSample p;
-    p.step = step;
-    p.segment = segment;
-    p.eps = eps;
-    p.eps_v = eps[0] + eps[1] + eps[2];
-    p.nu = options.nu0 * std::exp(-p.eps_v);
-    p.eps_dev = deviatoric_norm(eps);
-    p.eps_dev_signed = eps_dev_signed;
-    IsotropicCoefficients<double> c = m.iso;
-    c.nu_c = nu_c;
-    const IsotropicState<double> iso = evaluate_isotropic(p.nu, c);
-    p.nu_c = nu_c;
-    p.p_star = iso.p_star;
-    p.C_star = iso.C_star;
-    p.phi_r = iso.phi_r;
-    p.C = iso.C;
-    p.s = s;
-    p.F_d = F;
-    p.sigma_dev_star = std::abs(s) * iso.p_star;
-    out.samples.push_back(p);
+// The anisotropy laws over one step of deviatoric increment de_dev at x = nu_mid / nu_c - 1:
+// the saturation law unless the parameters set the overshoot law (then dy = 0 would agree with
+// it to rounding; the branch keeps old parameter sets bit for bit).
+void advance_anisotropy(PathState& st, const AnisotropyCoefficients<double>& a, double x,
+                        double de_dev) {
+  auto advance = [&](double y, bool overshoot, const Form<double>& beta, const Form<double>& y_max,
+                     const Form<double>& dy, const Form<double>& softening) {
+    return overshoot
+               ? overshoot_step(y, st.w, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x),
+                                evaluate_form(dy, x), evaluate_form(softening, x))
+               : saturation_step(y, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x));
   };
+  st.s = advance(st.s, a.stress_overshoot, a.beta_s, a.s_max, a.s_overshoot, a.s_softening);
+  st.F = advance(st.F, a.fabric_overshoot, a.beta_F, a.F_max, a.F_overshoot, a.F_softening);
+  st.w += std::abs(de_dev);
+}
 
+// Integrates segment `si` in steps of at most max_strain_increment, one sample per step.
+void integrate_segment(const StrainSegment& seg, std::size_t si, const ModelCoefficients<double>& m,
+                       const DriverOptions& options, PathState& st, int& step, Prediction& out) {
+  const Vector3& n = out.reference_direction;
+  const Vector3& d = seg.direction;
+  const double dmax = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])});
+  if (seg.magnitude == 0.0 || dmax == 0.0) {
+    return;
+  }
+  const double total = std::abs(seg.magnitude) * dmax;
+  const auto nsteps =
+      static_cast<long>(std::max(1.0, std::ceil(total / options.max_strain_increment - 1e-9)));
+  if (nsteps > 10000000L) {
+    throw std::invalid_argument("segment " + std::to_string(si) + " needs " +
+                                std::to_string(nsteps) +
+                                " steps; raise max_strain_increment or shorten the segment");
+  }
+  const double de = seg.magnitude / static_cast<double>(nsteps);
+  // Compression-positive increment per step, and its deviatoric projection on n_ref.
+  const Vector3 inc = {d[0] * de, d[1] * de, d[2] * de};
+  const double de_dev = dev_dot(inc, n);
+  const double inc_norm = deviatoric_norm(inc);
+  if (inc_norm > 0.0) {
+    // Orthogonal part computed directly (not as sqrt(|inc|^2 - de_dev^2), which cancels).
+    const Vector3 off = {inc[0] - de_dev * n[0], inc[1] - de_dev * n[1], inc[2] - de_dev * n[2]};
+    out.max_off_axis_fraction =
+        std::max(out.max_off_axis_fraction, deviatoric_norm(off) / inc_norm);
+  }
+  auto reduced = [&st](double nu) { return reduced_volume_fraction(nu, st.nu_c); };
+  const Vector3 eps_start = st.eps;
+  const double eps_dev_signed_start = st.eps_dev_signed;
+  for (long k = 0; k < nsteps; ++k) {
+    const double eps_v_old = st.eps[0] + st.eps[1] + st.eps[2];
+    // Strains from the segment start plus (k + 1) increments, so long segments do not drift.
+    const auto kk = static_cast<double>(k + 1);
+    for (int i = 0; i < 3; ++i) {
+      st.eps[i] = eps_start[i] - kk * inc[i];
+    }
+    const double eps_v_new = st.eps[0] + st.eps[1] + st.eps[2];
+    const double nu_new = options.nu0 * std::exp(-eps_v_new);
+    if (!(nu_new < 1.0)) {
+      throw std::invalid_argument("segment " + std::to_string(si) +
+                                  (seg.label.empty() ? "" : " (" + seg.label + ")") +
+                                  ": the volume fraction reaches " + num(nu_new) +
+                                  " >= 1; the laws are defined for nu < 1");
+    }
+    const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
+    st.eps_dev_signed = eps_dev_signed_start + kk * de_dev;
+    st.nu_c = jamming_step(st.nu_c, eps_v_new - eps_v_old, inc_norm, nu_mid, m.jamming);
+    if (!(reduced(nu_new) > 0.0)) {
+      st.s = 0.0;
+      st.F = 0.0;
+      st.w = 0.0;
+    } else {
+      advance_anisotropy(st, m.aniso, std::max(0.0, reduced(nu_mid)), de_dev);
+    }
+    ++step;
+    out.samples.push_back(sample_of(st, m, options.nu0, step, static_cast<int>(si)));
+  }
+}
+
+}  // namespace
+
+Prediction predict(const ModelParameters& params, std::span<const StrainSegment> path,
+                   const DriverOptions& options) {
+  check_inputs(params, path, options);
+  const ModelCoefficients<double> m = params.coefficients();
+  PathState st;
+  st.nu_c = options.nu_c0.value_or(m.iso.nu_c);
+  Prediction out;
+  out.reference_direction = unit_reference_direction(options.reference_direction, path);
+  const bool jammed0 = reduced_volume_fraction(options.nu0, st.nu_c) > 0.0;
+  st.s = jammed0 ? options.s0 : 0.0;
+  st.F = jammed0 ? options.F0 : 0.0;
   int step = 0;
-  record(step, -1);
+  out.samples.push_back(sample_of(st, m, options.nu0, step, -1));
   for (std::size_t si = 0; si < path.size(); ++si) {
-    const StrainSegment& seg = path[si];
-    out.segment_labels.push_back(seg.label);
-    const Vector3& d = seg.direction;
-    const double dmax = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])});
-    if (seg.magnitude == 0.0 || dmax == 0.0) {
-      continue;
-    }
-    const double total = std::abs(seg.magnitude) * dmax;
-    const auto nsteps =
-        static_cast<long>(std::max(1.0, std::ceil(total / options.max_strain_increment - 1e-9)));
-    if (nsteps > 10000000L) {
-      throw std::invalid_argument("segment " + std::to_string(si) + " needs " +
-                                  std::to_string(nsteps) +
-                                  " steps; raise max_strain_increment or shorten the segment");
-    }
-    const double de = seg.magnitude / static_cast<double>(nsteps);
-    // Compression-positive increment per step, and its deviatoric projection on n_ref.
-    const Vector3 inc = {d[0] * de, d[1] * de, d[2] * de};
-    const double de_dev = dev_dot(inc, n);
-    const double inc_norm = deviatoric_norm(inc);
-    if (inc_norm > 0.0) {
-      // Orthogonal part computed directly (not as sqrt(|inc|^2 - de_dev^2), which cancels).
-      const Vector3 off = {inc[0] - de_dev * n[0], inc[1] - de_dev * n[1], inc[2] - de_dev * n[2]};
-      out.max_off_axis_fraction =
-          std::max(out.max_off_axis_fraction, deviatoric_norm(off) / inc_norm);
-    }
-    const Vector3 eps_start = eps;
-    const double eps_dev_signed_start = eps_dev_signed;
-    for (long k = 0; k < nsteps; ++k) {
-      const double eps_v_old = eps[0] + eps[1] + eps[2];
-      // Strains from the segment start plus (k + 1) increments, so long segments do not drift.
-      const auto kk = static_cast<double>(k + 1);
-      for (int i = 0; i < 3; ++i) {
-        eps[i] = eps_start[i] - kk * inc[i];
-      }
-      const double eps_v_new = eps[0] + eps[1] + eps[2];
-      const double nu_new = options.nu0 * std::exp(-eps_v_new);
-      if (!(nu_new < 1.0)) {
-        throw std::invalid_argument("segment " + std::to_string(si) +
-                                    (seg.label.empty() ? "" : " (" + seg.label + ")") +
-                                    ": the volume fraction reaches " + num(nu_new) +
-                                    " >= 1; the laws are defined for nu < 1");
-      }
-      const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
-      eps_dev_signed = eps_dev_signed_start + kk * de_dev;
-      nu_c = jamming_step(nu_c, eps_v_new - eps_v_old, inc_norm, nu_mid, m.jamming);
-      if (!(reduced(nu_new) > 0.0)) {
-        s = 0.0;
-        F = 0.0;
-        w = 0.0;
-      } else {
-        const double x = std::max(0.0, reduced(nu_mid));
-        // The saturation law unless the parameters set the overshoot law (then dy = 0 would
-        // agree with it to rounding; the branch keeps old parameter sets bit for bit).
-        auto advance = [&](double y, bool overshoot, const Form<double>& beta,
-                           const Form<double>& y_max, const Form<double>& dy,
-                           const Form<double>& softening) {
-          return overshoot
-                     ? overshoot_step(y, w, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x),
-                                      evaluate_form(dy, x), evaluate_form(softening, x))
-                     : saturation_step(y, de_dev, evaluate_form(beta, x), evaluate_form(y_max, x));
-        };
-        s = advance(s, m.aniso.stress_overshoot, m.aniso.beta_s, m.aniso.s_max, m.aniso.s_overshoot,
-                    m.aniso.s_softening);
-        F = advance(F, m.aniso.fabric_overshoot, m.aniso.beta_F, m.aniso.F_max, m.aniso.F_overshoot,
-                    m.aniso.F_softening);
-        w += std::abs(de_dev);
-      }
-      ++step;
-      record(step, static_cast<int>(si));
-    }
+    out.segment_labels.push_back(path[si].label);
+    integrate_segment(path[si], si, m, options, st, step, out);
   }
   return out;
 }
