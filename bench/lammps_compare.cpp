@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "lammps_io.hpp"
+#include "demcal/run/lammps_io.hpp"
 #include "packings.hpp"
 #include "rounds.hpp"
 
@@ -42,7 +42,7 @@ void write_lammps_input(const System& s, const std::string& path) {
   out << "# Written by bench_lammps_state for bench/compare-lammps.\n"
       << "units si\natom_style sphere\nboundary p p p\ncomm_modify vel yes\n"
       << "read_data state.data\n"
-      << demcal::cli::lammps::model_commands(s.material(), s.neighbor_list().skin(), s.dt())
+      << demcal::run::lammps::model_commands(s.material(), s.neighbor_list().skin(), s.dt())
       << "compute pv all pressure NULL virial\n"
       << "compute cn all contact/atom\n"
       << "compute cs all reduce sum c_cn\n"
@@ -111,7 +111,7 @@ int main(int argc, char** argv) try {
   // the data file's state from its velocities. A fresh System does the same.
   const auto state =
       std::make_unique<System>(jammed->particles(), jammed->cell(), demcal::dem::SystemOptions{});
-  demcal::cli::lammps::write_data(
+  demcal::run::lammps::write_data(
       state->particles(), state->cell().lengths(), state->material().density,
       "demcal jammed packing (nu = 0.70), atom_style sphere", dir + "/state.data");
   write_lammps_input(*state, dir + "/in.lammps");

@@ -18,13 +18,6 @@ if(DEMCAL_FUZZ)
   return()  # the fuzz build needs only the config library
 endif()
 
-# LAMMPS data files, model commands and dump reading: the export/import subcommands and
-# bench_lammps_state (bench/compare-lammps) write the same model through this one library.
-add_library(demcal_lammps_io STATIC src/lammps_io.cpp)
-demcal_set_warnings(demcal_lammps_io)
-target_include_directories(demcal_lammps_io PUBLIC src)
-target_link_libraries(demcal_lammps_io PUBLIC demcal::dem)
-
 add_executable(demcal
   src/main.cpp
   src/memory_estimate.cpp
@@ -37,11 +30,10 @@ add_executable(demcal
   src/cmd_report.cpp
   src/cmd_run.cpp
   src/cmd_smoke.cpp
-  src/simulate.cpp
-  src/test_execution.cpp)
+  src/simulate.cpp)
 demcal_set_warnings(demcal)
 target_include_directories(demcal PRIVATE "${PROJECT_BINARY_DIR}/generated")
-target_link_libraries(demcal PRIVATE demcal_cli_config demcal_lammps_io demcal::dem demcal::constitutive
+target_link_libraries(demcal PRIVATE demcal_cli_config demcal::dem demcal::constitutive
                                      demcal::records demcal::calibration demcal::report demcal::run
                                      CLI11::CLI11 tomlplusplus::tomlplusplus)
 # MPI comes with demcal::run (its private dependency): `mpirun -np K demcal simulate` spreads the

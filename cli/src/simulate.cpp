@@ -17,12 +17,12 @@
 #include "demcal/run/record_convert.hpp"
 #include "demcal/run/scheduler.hpp"
 #include "demcal/run/stop_signal.hpp"
+#include "demcal/run/test_execution.hpp"
 #include "embedded_configs.hpp"
 #include "fit_options.hpp"
 #include "memory_estimate.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "test_execution.hpp"
 #include "toml_reader.hpp"
 
 namespace demcal::cli {
@@ -102,8 +102,8 @@ int serve_remote(const SimulationConfig& config, const SimulateOptions& options)
     const run::SignalScope signals;
     run::serve_slots(layout, plans.size(),
                      [&](std::size_t i, const run::TestJob& job, run::CheckpointSink& sink) {
-                       return execute_test(plans[i], job, sink, printer, config,
-                                           options.progress_seconds);
+                       return run::execute_test(plans[i], job, sink, printer, config,
+                                                options.progress_seconds);
                      });
   }
   return mpi::broadcast(0);  // rank 0's exit code
@@ -119,7 +119,7 @@ bool prepare(const SimulationConfig& config, const SimulateOptions& options,
     const MemoryEstimate memory =
         estimate_simulation_memory(config, plans, run::slots_of_this_rank(options.threads));
     if (options.dry_run) {
-      print_plan(plans, config, config.system.dt);
+      run::print_plan(plans, config, config.system.dt);
       std::printf("memory about %s (%s)\n", common::format_bytes(memory.bytes).c_str(),
                   memory.breakdown.c_str());
       (void)mpi::broadcast(0);
@@ -179,7 +179,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
   run::Scheduler scheduler(tests, store, std::move(setup.partial));
   std::vector<run::Executor> slots(
       static_cast<std::size_t>(layout.slots[0]), [&](std::size_t i, const run::TestJob& job) {
-        return execute_test(plans[i], job, store, printer, config, options.progress_seconds);
+        return run::execute_test(plans[i], job, store, printer, config, options.progress_seconds);
       });
   for (const auto& [g, r] : layout.remote_slots()) {
     slots.push_back(run::remote_executor(g, r, store));

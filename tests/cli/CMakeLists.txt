@@ -15,8 +15,10 @@ add_test(NAME cli.smoke
 find_package(HDF5 REQUIRED COMPONENTS C)
 demcal_add_test(cli SOURCES simulate_test.cpp inputs_test.cpp fit_config_test.cpp pack_test.cpp shipped_data_test.cpp
                         mpi_test.cpp lammps_test.cpp untrusted_test.cpp
-                LIBS demcal::records demcal::constitutive demcal_lammps_io HDF5::HDF5)
-target_include_directories(test_cli PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration")
+                LIBS demcal::records demcal::constitutive demcal::run HDF5::HDF5)
+# tests/run/lammps_helpers.hpp: the dumps of the import refusals.
+target_include_directories(test_cli PRIVATE "${PROJECT_SOURCE_DIR}/tests/calibration"
+                                            "${PROJECT_SOURCE_DIR}/tests/run")
 target_compile_definitions(test_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>"
   DEMCAL_FUZZ_CRASHES_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz/crashes"
   DEMCAL_SHIPPED_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -16,7 +16,7 @@
 #include "cli_helpers.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/hdf5_io.hpp"
-#include "lammps_io.hpp"
+#include "lammps_helpers.hpp"
 
 namespace {
 
@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 using namespace demcal::cli_test;
+using demcal::run::lammps::testing::frame;
 
 bool have_lmp() {
   return std::system("command -v lmp > /dev/null 2>&1") == 0;
@@ -284,16 +285,16 @@ std::vector<double> CompareWithLammps(const demcal::records::Snapshot& snap,
   const fs::path dir = scratch("lammps_forces_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
-  demcal::cli::lammps::write_data(sys.particles(), L, snap.density, snap.name,
+  demcal::run::lammps::write_data(sys.particles(), L, snap.density, snap.name,
                                   (dir / "state.data").string());
   {
     std::ofstream in(dir / "in.forces");
     in << "units si\natom_style sphere\nboundary p p p\ncomm_modify vel yes\n"
        << "read_data state.data\n"
-       << demcal::cli::lammps::model_commands(o.material, sys.neighbor_list().skin(), sys.dt())
+       << demcal::run::lammps::model_commands(o.material, sys.neighbor_list().skin(), sys.dt())
        << "run 0\nwrite_dump all custom forces.txt id fx fy fz modify sort id format float "
           "%.17g\nrun 100\nwrite_dump all custom after.dump "
-       << demcal::cli::lammps::kDumpColumns << " modify sort id format float %.17g\n";
+       << demcal::run::lammps::kDumpColumns << " modify sort id format float %.17g\n";
   }
   EXPECT_EQ(run_shell("cd " + dir.string() + " && lmp -in in.forces -log log.lammps -screen none"),
             0)
@@ -320,8 +321,8 @@ std::vector<double> CompareWithLammps(const demcal::records::Snapshot& snap,
   EXPECT_LT(err / fmax, 1e-10);
 
   sys.run(100);
-  demcal::cli::lammps::DumpReader reader((dir / "after.dump").string());
-  demcal::cli::lammps::DumpFrame fr;
+  demcal::run::lammps::DumpReader reader((dir / "after.dump").string());
+  demcal::run::lammps::DumpFrame fr;
   EXPECT_TRUE(reader.next(fr));
   EXPECT_EQ(fr.size(), q.size());
   double dx = 0.0, dv = 0.0, vmax = 0.0;
@@ -376,21 +377,6 @@ TEST(LammpsModel, ForcesAndAShortTrajectoryAgreeWithDemcalToRoundOff) {
 }
 
 // --- Errors of `demcal import lammps` (no LAMMPS needed) ---
-
-// A valid dump frame of n atoms at `step` in the box [0, 0.02)^3 (the size of the tiny
-// programme's: a far larger box would give the importer's neighbour list millions of cells).
-std::string frame(std::int64_t step, int n) {
-  std::ostringstream os;
-  os << "ITEM: TIMESTEP\n"
-     << step << "\nITEM: NUMBER OF ATOMS\n"
-     << n << "\nITEM: BOX BOUNDS pp pp pp\n0 0.02\n0 0.02\n0 0.02\nITEM: ATOMS "
-     << demcal::cli::lammps::kDumpColumns << "\n";
-  // On a grid of 7^3 sites, far apart: no contacts.
-  for (int i = 0; i < n; ++i)
-    os << i + 1 << " 0.001 " << 0.02 * (i % 7 + 0.5) / 7 << ' ' << 0.02 * (i / 7 % 7 + 0.5) / 7
-       << ' ' << 0.02 * (i / 49 % 7 + 0.5) / 7 << " 0 0 0\n";
-  return os.str();
-}
 
 class ImportErrors : public ::testing::Test {
  protected:
@@ -480,65 +466,6 @@ TEST_F(ImportErrors, ExistingOutputIsKept) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.errors.find("--overwrite"), std::string::npos) << r.errors;
   EXPECT_EQ(read_file(out_), "keep");
-}
-
-// The dump reader on its own: frames in order, and every malformed part named with file and
-// line.
-TEST(DumpReader, ReadsFramesAndNamesEveryMalformedPart) {
-  using demcal::cli::lammps::DumpFrame;
-  using demcal::cli::lammps::DumpReader;
-  const std::string path = write_file("reader.dump", frame(0, 3) + "\n" + frame(500, 3));
-  DumpReader reader(path);
-  DumpFrame f;
-  ASSERT_TRUE(reader.next(f));
-  EXPECT_EQ(f.step, 0);
-  EXPECT_EQ(f.size(), 3u);
-  EXPECT_EQ(f.id[2], 3);
-  EXPECT_DOUBLE_EQ(f.radius[1], 0.001);
-  EXPECT_DOUBLE_EQ(f.hi.z(), 0.02);
-  ASSERT_TRUE(reader.next(f));
-  EXPECT_EQ(f.step, 500);
-  EXPECT_FALSE(reader.next(f));
-
-  auto error_of = [](const std::string& text) {
-    const std::string p = write_file("bad.dump", text);
-    try {
-      DumpReader r(p);
-      DumpFrame g;
-      while (r.next(g)) {
-      }
-    } catch (const std::exception& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  const std::string f3 = frame(7, 3);
-  auto replaced = [&](const std::string& from, const std::string& to) {
-    std::string t = f3;
-    t.replace(t.rfind(from), from.size(), to);  // the last: the last atom line
-    return t;
-  };
-  struct Case {
-    std::string text, line, expected;
-  };
-  const std::vector<Case> cases = {
-      {"garbage\n", ":1:", "expected \"ITEM: TIMESTEP\""},
-      {"ITEM: TIMESTEP\nseven\n", ":2:", "expected a time step"},
-      {replaced("ITEM: NUMBER OF ATOMS\n3", "ITEM: NUMBER OF ATOMS\n-3"),
-       ":4:", "expected the number of atoms"},
-      {replaced("0 0.02\n0 0.02\n0 0.02", "0 0.02\n0.02 0\n0 0.02"), ":7:", "lo < hi"},
-      {replaced("id radius x y z vx vy vz", "id type x y z"), ":9:", "ITEM: ATOMS id radius"},
-      {replaced(" 0 0 0\n", " nan 0 0\n"), ":12:", "expected 8 numbers"},
-      {replaced(" 0 0 0\n", "\n"), ":12:", "expected 8 numbers"},
-      {f3.substr(0, f3.size() - 10), ":12:", "truncated dump"},
-      {f3.substr(0, f3.rfind("\n3 0.001") + 1), ":11:", "expected 3 atom lines (2 read)"},
-      {f3.substr(0, f3.find("ITEM: BOX")), ":4:", "truncated dump"},
-  };
-  for (const Case& c : cases) {
-    const std::string e = error_of(c.text);
-    EXPECT_NE(e.find("bad.dump" + c.line), std::string::npos) << e;
-    EXPECT_NE(e.find(c.expected), std::string::npos) << e;
-  }
 }
 
 }  // namespace

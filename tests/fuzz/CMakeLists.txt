@@ -9,7 +9,7 @@
 # warning set: cli/ builds these files with its own.
 set(_cli "${PROJECT_SOURCE_DIR}/cli/src")
 add_library(demcal_fuzz_lammps_export STATIC
-  "${_cli}/cmd_lammps.cpp" "${_cli}/lammps_io.cpp" "${_cli}/output_lock.cpp")
+  "${_cli}/cmd_lammps.cpp" "${_cli}/output_lock.cpp")
 target_include_directories(demcal_fuzz_lammps_export PRIVATE "${PROJECT_BINARY_DIR}/generated")
 target_link_libraries(demcal_fuzz_lammps_export PUBLIC demcal_cli_config demcal::dem
                                                        demcal::records CLI11::CLI11

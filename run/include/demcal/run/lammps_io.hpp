@@ -18,13 +18,16 @@
 #include "demcal/dem/particles.hpp"
 #include "demcal/dem/types.hpp"
 
-namespace demcal::cli::lammps {
+namespace demcal::run::lammps {
 
 // Writes particles (positions in [0, L), fluctuation velocities) in the box [0, L) as a LAMMPS
 // data file for atom_style sphere (diameter, density), with every number to round-trip
 // precision. Throws std::runtime_error naming the file when it cannot be written.
 void write_data(const dem::Particles& p, const dem::Vec3& lengths, double density,
                 const std::string& title, const std::string& path);
+
+// `v` with 17 significant digits, which a double reads back exactly.
+std::string exact_number(double v);
 
 // The commands after read_data that set up demcal's contact law, damping, integrator, time step
 // and neighbour list (skin in length units).
@@ -62,4 +65,4 @@ class DumpReader {
   std::int64_t line_no_ = 0;
 };
 
-}  // namespace demcal::cli::lammps
+}  // namespace demcal::run::lammps

@@ -1,4 +1,4 @@
-#include "lammps_io.hpp"
+#include "demcal/run/lammps_io.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string_view>
 
-namespace demcal::cli::lammps {
+namespace demcal::run::lammps {
 
 void write_data(const dem::Particles& p, const dem::Vec3& lengths, double density,
                 const std::string& title, const std::string& path) {
@@ -32,6 +32,13 @@ void write_data(const dem::Particles& p, const dem::Vec3& lengths, double densit
   if (!out) {
     throw std::runtime_error("cannot write " + path);
   }
+}
+
+std::string exact_number(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
 }
 
 std::string model_commands(const dem::Material& m, double skin, double dt) {
@@ -199,4 +206,4 @@ bool DumpReader::next(DumpFrame& f) {
   return true;
 }
 
-}  // namespace demcal::cli::lammps
+}  // namespace demcal::run::lammps

@@ -1,4 +1,4 @@
-#include "test_execution.hpp"
+#include "demcal/run/test_execution.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -8,18 +8,16 @@
 #include <sstream>
 
 #include "demcal/dem/generate.hpp"
+#include "demcal/records/schema.hpp"
 #include "demcal/run/mpi_world.hpp"
 #include "demcal/run/record_convert.hpp"
 #include "demcal/run/stop_signal.hpp"
 
-namespace demcal::cli {
+namespace demcal::run {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using run::hms;
-using run::Printer;
-namespace mpi = run::mpi;
 
 // Largest strain rate of a plan's stages: lambda times the larger of the volumetric and
 // deviatoric magnitude of the direction.
@@ -37,17 +35,18 @@ double max_rate(const dem::TestPlan& plan) {
 // Stretches of consecutive samples that break a quasi-static threshold, as warnings.
 std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
                                                const QuasiStaticThresholds& q) {
+  using C = records::Column;
   std::vector<std::string> out;
   const auto& t = rec.series;
   if (t.rows() == 0) {
     return out;
   }
-  const auto& nu = t.at("nu").values;
-  const auto& ed = t.at("eps_dev").values;
-  const auto& ps = t.at("p_star").values;
-  const auto& rate = t.at("strain_rate").values;
-  const auto& stage = t.at("stage").values;
-  auto scan = [&](const char* column, double limit, const char* what) {
+  const auto& nu = t.at(C::kNu).values;
+  const auto& ed = t.at(C::kEpsDev).values;
+  const auto& ps = t.at(C::kPStar).values;
+  const auto& rate = t.at(C::kStrainRate).values;
+  const auto& stage = t.at(C::kStage).values;
+  auto scan = [&](records::Column column, double limit, const char* what) {
     const auto& v = t.at(column).values;
     std::size_t k = 0;
     while (k < v.size()) {
@@ -72,20 +71,20 @@ std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
       k = e + 1;
     }
   };
-  scan("inertial_number", q.max_inertial_number, "inertial number");
-  scan("kinetic_ratio", q.max_kinetic_ratio, "E_kin/E_el");
+  scan(C::kInertialNumber, q.max_inertial_number, "inertial number");
+  scan(C::kKineticRatio, q.max_kinetic_ratio, "E_kin/E_el");
   return out;
 }
 
 class TestRun : public dem::TestObserver {
  public:
-  TestRun(const dem::TestPlan& plan, run::CheckpointSink& store, Printer& printer,
+  TestRun(const dem::TestPlan& plan, CheckpointSink& store, Printer& printer,
           double progress_seconds)
       : plan_(plan),
         store_(store),
         printer_(printer),
         every_(progress_seconds),
-        rec_(run::empty_record(plan)) {}
+        rec_(empty_record(plan)) {}
   // Continue an interrupted test: its record so far, without the checkpoint snapshot.
   void resume_from(records::TestRecord partial) {
     rec_ = std::move(partial);
@@ -97,11 +96,11 @@ class TestRun : public dem::TestObserver {
   }
 
   void on_sample(const dem::Sample& s) override {
-    rec_.series.append_row(run::standard_row(s));
+    rec_.series.append_row(standard_row(s));
     last_ = s;
   }
   void on_snapshot(const std::string& name, const dem::System& sys) override {
-    rec_.snapshots.push_back(run::to_snapshot(name, sys));
+    rec_.snapshots.push_back(to_snapshot(name, sys));
   }
   void on_stage_end(std::size_t stage, const dem::System& sys) override {
     // A snapshot stage right after this one stores the same state under its own name.
@@ -109,15 +108,15 @@ class TestRun : public dem::TestObserver {
         std::holds_alternative<dem::SnapshotStage>(plan_.stages[stage + 1])) {
       return;
     }
-    rec_.snapshots.push_back(run::to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) +
-                                                  "." + dem::stage_label(plan_.stages[stage]),
-                                              sys));
+    rec_.snapshots.push_back(to_snapshot(plan_.name + ".stage" + std::to_string(stage + 1) + "." +
+                                             dem::stage_label(plan_.stages[stage]),
+                                         sys));
   }
   void on_checkpoint(const dem::System& sys, const dem::Cursor& cursor) override {
     records::TestRecord copy = rec_;
     copy.complete = false;
-    copy.snapshots.push_back(run::to_snapshot(plan_.name + ".checkpoint", sys));
-    run::store_cursor(cursor, copy.numbers);
+    copy.snapshots.push_back(to_snapshot(plan_.name + ".checkpoint", sys));
+    store_cursor(cursor, copy.numbers);
     store_.checkpoint(std::move(copy));
   }
   void on_progress(const dem::Progress& p) override {
@@ -152,7 +151,7 @@ class TestRun : public dem::TestObserver {
     warnings_.push_back(w);
     printer_.warn(w);
   }
-  bool should_stop() override { return run::stop_requested(); }
+  bool should_stop() override { return stop_requested(); }
 
   records::TestRecord& record() { return rec_; }
   std::vector<std::string>& warnings() { return warnings_; }
@@ -160,7 +159,7 @@ class TestRun : public dem::TestObserver {
 
  private:
   const dem::TestPlan& plan_;
-  run::CheckpointSink& store_;
+  CheckpointSink& store_;
   Printer& printer_;
   double every_;
   records::TestRecord rec_;
@@ -177,18 +176,17 @@ std::string where() {
   if (mpi::size() <= 1) {
     return "";
   }
-  return " on rank " + std::to_string(mpi::rank()) + " (" + run::host_name() + ")";
+  return " on rank " + std::to_string(mpi::rank()) + " (" + host_name() + ")";
 }
 
 }  // namespace
 
 // Runs one test from its job and returns its outcome with the completed record. Checkpoints go to
 // `sink`. Exceptions of the test become the outcome's error.
-run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
-                          run::CheckpointSink& sink, Printer& printer,
-                          const SimulationConfig& config, double progress_seconds) {
+Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSink& sink,
+                     Printer& printer, const SimulationConfig& config, double progress_seconds) {
   TestRun obs(plan, sink, printer, progress_seconds);
-  run::Outcome out;
+  Outcome out;
   const auto t0 = Clock::now();
   try {
     std::optional<dem::System> sys;
@@ -203,8 +201,8 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
       if (!ck) {
         throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
       }
-      sys.emplace(run::from_snapshot(*ck, config.system));
-      cursor = run::load_cursor(job.partial->numbers, plan.name);
+      sys.emplace(from_snapshot(*ck, config.system));
+      cursor = load_cursor(job.partial->numbers, plan.name);
       obs.resume_from(*job.partial);
       printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()) +
                    where());
@@ -218,7 +216,7 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
         throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
                                  "' is missing");
       }
-      sys.emplace(run::from_snapshot(*job.start, config.system));
+      sys.emplace(from_snapshot(*job.start, config.system));
     }
     obs.set_particles(sys->particles().size());
     const std::int64_t step0 = sys->steps();
@@ -237,13 +235,14 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
 
     records::TestRecord& rec = obs.record();
     rec.complete = true;
-    rec.snapshots.push_back(run::to_snapshot(plan.name + ".end", *sys));
-    const double pressure = rec.series.rows() ? rec.series.at("P").values.back() : 0.0;
+    rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
+    const double pressure =
+        rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
     const dem::DimensionlessGroups g =
         dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(), sys->r_max(),
                                   sys->dt(), max_rate(plan), pressure);
     auto& n = rec.numbers;
-    run::store_groups(g, n);
+    store_groups(g, n);
     n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
     n["max_strain_rate"] = max_rate(plan);
     n["steps"] = static_cast<double>(sys->steps());
@@ -256,7 +255,7 @@ run::Outcome execute_test(const dem::TestPlan& plan, const run::TestJob& job,
       obs.on_warning(w);
     }
     if (!obs.warnings().empty()) {
-      rec.strings["warnings"] = run::join_lines(obs.warnings());
+      rec.strings["warnings"] = join_lines(obs.warnings());
     }
     char buf[200];
     std::snprintf(buf, sizeof buf,
@@ -317,4 +316,4 @@ double print_plan(const std::vector<dem::TestPlan>& plans, const SimulationConfi
   return total;
 }
 
-}  // namespace demcal::cli
+}  // namespace demcal::run
