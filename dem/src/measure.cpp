@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "demcal/dem/contact_laws.hpp"
 #include "demcal/dem/contact_loop.hpp"
 
 namespace demcal::dem {
@@ -150,19 +151,35 @@ Measurements measure(const System& s) {
   Mat3 fabric_sum = Mat3::Zero();
   double elastic = 0.0, overlap_sum = 0.0, overlap_max = 0.0;
   const double k = s.material().stiffness;
-  for_each_contact(p, cell, s.neighbor_list(), [&](const Contact& c) {
-    const double f = law(c.overlap, c.overlap_rate);
-    const Vec3 nrm(c.nx, c.ny, c.nz);
-    const Mat3 nn = nrm * nrm.transpose();
-    contact_sum += (f * c.distance) * nn;
+  // What does not depend on the law.
+  auto geometry = [&](const Contact& c, const Mat3& nn) {
     fabric_sum += (sphere_volume(p.radius[c.i]) + sphere_volume(p.radius[c.j])) * nn;
-    elastic += 0.5 * k * c.overlap * c.overlap;
     overlap_sum += c.overlap;
     overlap_max = std::max(overlap_max, c.overlap);
     ++count[c.i];
     ++count[c.j];
     pairs.emplace_back(c.i, c.j);
-  });
+  };
+  if (s.options().frictional()) {
+    with_contact_law(s.material(), s.contact_model(), [&](const auto& fl) {
+      for_each_frictional_contact(p, cell, s.neighbor_list(), fl, s.contact_history(), 0.0,
+                                  [&](const Contact& c, const ContactOutput& out) {
+                                    const Vec3 nrm(c.nx, c.ny, c.nz);
+                                    contact_sum += out.force * (c.distance * nrm).transpose();
+                                    elastic += out.spring_energy;
+                                    geometry(c, nrm * nrm.transpose());
+                                  });
+    });
+  } else {
+    for_each_contact(p, cell, s.neighbor_list(), [&](const Contact& c) {
+      const double f = law(c.overlap, c.overlap_rate);
+      const Vec3 nrm(c.nx, c.ny, c.nz);
+      const Mat3 nn = nrm * nrm.transpose();
+      contact_sum += (f * c.distance) * nn;
+      elastic += 0.5 * k * c.overlap * c.overlap;
+      geometry(c, nn);
+    });
+  }
 
   m.stress.contact = contact_sum / volume;
   m.stress.kinetic = kinetic_stress_sum(p) / volume;
@@ -190,6 +207,10 @@ Measurements measure(const System& s) {
 
   m.kinetic_energy = kinetic_energy(p);
   m.elastic_energy = elastic;
+  m.rotational_kinetic_energy = rotational_kinetic_energy(p);
+  m.sliding_contacts = s.sliding_contacts();
+  m.sliding_fraction =
+      m.contacts ? static_cast<double>(m.sliding_contacts) / static_cast<double>(m.contacts) : 0.0;
   m.mean_overlap = m.contacts ? overlap_sum / static_cast<double>(m.contacts) / s.r_mean() : 0.0;
   m.max_overlap = overlap_max / s.r_mean();
   return m;
@@ -205,6 +226,22 @@ Mat3 fabric_tensor(const System& s) {
 
 double elastic_energy(const System& s) {
   return measure(s).elastic_energy;
+}
+
+double rotational_kinetic_energy(const Particles& p) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < p.wx.size(); ++i) {
+    e += 0.5 / p.inv_inertia[i] * (p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i]);
+  }
+  return e;
+}
+
+double sliding_fraction(const System& s) {
+  return measure(s).sliding_fraction;
+}
+
+Mat3 antisymmetric_stress(const System& s) {
+  return measure(s).stress.antisymmetric();
 }
 
 ContactStatistics contact_statistics(const System& s) {

@@ -198,7 +198,7 @@ void System::frictional_forces() {
   std::fill(p.ty.begin(), p.ty.end(), 0.0);
   std::fill(p.tz.begin(), p.tz.end(), 0.0);
   with_contact_law(options_.material, options_.contact, [&](const auto& law) {
-    add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_, false);
+    sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, std::as_const(history_), 0.0);
   });
 }
 
@@ -236,7 +236,7 @@ void System::frictional_step(const Law& law) {
     std::fill(p.ty.begin(), p.ty.end(), 0.0);
     std::fill(p.tz.begin(), p.tz.end(), 0.0);
   }
-  add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
+  sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
   detail::kick(detail::motion_arrays(p), 0, n, dt_);
   p.kick_rotation(h);
   advance_clock(1, cell_);

@@ -6,6 +6,7 @@ demcal_add_test(dem
     contact_laws_test.cpp
     energy_test.cpp
     force_kernel_test.cpp
+    frictional_physics_test.cpp
     frictional_system_test.cpp
     generate_test.cpp
     huge_pages_test.cpp

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <type_traits>
 #include <utility>
 
 #include "demcal/dem/cell.hpp"
@@ -118,55 +120,54 @@ inline void for_each_contact(const Particles& p, const PeriodicCell& cell, const
 
 // Calls visit(const Contact&, const ContactOutput&) for every contact of a law with history and
 // torques (FrictionalContactLaw of contact_laws.hpp), the law evaluated with the history of the
-// contact's pair k over the step dt. update_history: the history is advanced (and that of a listed
-// pair out of contact forgotten), as in a step; otherwise each law sees a copy and the history is
-// left as it is (forces and measurements of the present state). The history is aligned with the
-// list (ContactHistory::reset(), rebuild() or permute_rebuild() after each build); a law with
-// torques needs rotating particles (enable_rotation()).
-template <class Law, class Visit>
+// contact's pair k over the step dt. A mutable history (a step) is advanced, and that of a listed
+// pair out of contact forgotten; a const one (the forces and measurements of the present state,
+// with dt = 0: the springs as they are) is left as it is, each law seeing a copy. The history is
+// aligned with the list (ContactHistory::reset(), rebuild() or permute_rebuild() after each
+// build); a law with torques needs rotating particles (enable_rotation()).
+template <class Law, class History, class Visit>
 void for_each_frictional_contact(const Particles& p, const PeriodicCell& cell,
-                                 const NeighborList& nl, const Law& law, ContactHistory& history,
-                                 double dt, bool update_history, Visit&& visit) {
+                                 const NeighborList& nl, const Law& law, History& history,
+                                 double dt, Visit&& visit) {
+  constexpr bool kUpdate = !std::is_const_v<History>;
   struct Visitor {
     const Particles& p;
     const Law& law;
-    ContactHistory& history;
+    History& history;
     double dt;
-    bool update;
     Visit& visit;
     void apart(std::uint32_t k) const {
-      if constexpr (Law::kHistory > 0) {
-        if (update) {
-          history.clear(k);
-        }
+      if constexpr (kUpdate && Law::kHistory > 0) {
+        history.clear(k);
       }
     }
     void operator()(const Contact& c) const {
-      std::array<double, (Law::kHistory > 0 ? Law::kHistory : 1)> copy{};
-      double* h = nullptr;
-      if constexpr (Law::kHistory > 0) {
-        h = history.pair(c.k);
-        if (!update) {
-          std::copy_n(h, Law::kHistory, copy.begin());
-          h = copy.data();
-        }
+      if constexpr (Law::kHistory == 0) {
+        visit(c, law(contact_geometry(p, c), nullptr, dt));
+      } else if constexpr (kUpdate) {
+        visit(c, law(contact_geometry(p, c), history.pair(c.k), dt));
+      } else {
+        std::array<double, Law::kHistory> copy{};
+        std::copy_n(history.pair(c.k), Law::kHistory, copy.begin());
+        visit(c, law(contact_geometry(p, c), copy.data(), dt));
       }
-      visit(c, law(contact_geometry(p, c), h, dt));
     }
   };
-  for_each_contact(p, cell, nl, Visitor{p, law, history, dt, update_history, visit});
+  for_each_contact(p, cell, nl, Visitor{p, law, history, dt, visit});
 }
 
 // The serial contact loop of a law with history and torques: for every listed pair k, a touching
 // pair gets law(geometry, history of k, dt) added, its force to i and the opposite to j, its
-// torques to i and j; a listed pair out of contact forgets its history (as
-// for_each_frictional_contact() with update_history).
-template <class Law>
-void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
-                             const Law& law, ContactHistory& history, double dt,
-                             bool update_history = true) {
-  for_each_frictional_contact(p, cell, nl, law, history, dt, update_history,
-                              [&p](const Contact& ct, const ContactOutput& c) {
+// torques to i and j; with a mutable history a listed pair out of contact forgets it, with a const
+// one the history stays as it is (for_each_frictional_contact()). Returns the number of contacts
+// whose tangential force the law set to its Coulomb limit (ContactOutput::sliding).
+template <class Law, class History>
+std::size_t add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
+                                    const Law& law, History& history, double dt) {
+  std::size_t sliding = 0;
+  for_each_frictional_contact(p, cell, nl, law, history, dt,
+                              [&p, &sliding](const Contact& ct, const ContactOutput& c) {
+                                sliding += c.sliding ? 1 : 0;
                                 const std::uint32_t i = ct.i, j = ct.j;
                                 p.fx[i] += c.force.x();
                                 p.fy[i] += c.force.y();
@@ -183,6 +184,7 @@ void add_frictional_contacts(Particles& p, const PeriodicCell& cell, const Neigh
                                   p.tz[j] += c.torque_j.z();
                                 }
                               });
+  return sliding;
 }
 
 }  // namespace demcal::dem

@@ -18,9 +18,17 @@ namespace demcal::dem {
 [[nodiscard]] double deviatoric_invariant_diagonal(const Vec3& diag);
 
 struct StressTensor {
-  Mat3 contact = Mat3::Zero();  // (1/V) sum_contacts f_n n (x) d
+  // (1/V) sum_contacts f (x) d, f the force on i (normal, and with friction tangential), d the
+  // branch vector from j to i; f_n n (x) d, symmetric, for a frictionless model.
+  Mat3 contact = Mat3::Zero();
   Mat3 kinetic = Mat3::Zero();  // (1/V) sum_i m_i v_i (x) v_i
   [[nodiscard]] Mat3 total() const { return contact + kinetic; }
+  // The antisymmetric part (sigma - sigma^T) / 2 of the contact stress. Contract: its axial
+  // vector, eps_kab A_ab, is (1/V) sum_i tau_i, the sum of the particles' contact torques (each
+  // contact's torques balance the moment of its force, tau_i + tau_j + d x f = 0), so it is zero
+  // to round-off exactly when the contact torques sum to zero, e.g. in static equilibrium; for a
+  // single contact with a tangential force it is not zero.
+  [[nodiscard]] Mat3 antisymmetric() const { return 0.5 * (contact - contact.transpose()); }
 };
 
 struct ContactStatistics {
@@ -63,9 +71,17 @@ struct Measurements {
   double fabric_ratio = 0.0;  // F_dev / tr F
 
   double kinetic_energy = 0.0;  // sum 1/2 m v^2 (fluctuation velocities)
-  double elastic_energy = 0.0;  // sum 1/2 k delta^2
-  double mean_overlap = 0.0;    // <delta> / <r> over contacts
-  double max_overlap = 0.0;     // max delta / <r>
+  // The energy of the contact springs: sum 1/2 k delta^2; with a frictional model every spring
+  // of the law (normal, tangential, rolling, twisting; ContactOutput::spring_energy).
+  double elastic_energy = 0.0;
+  double rotational_kinetic_energy = 0.0;  // sum 1/2 I w^2 (0 without rotation)
+  // Contacts whose tangential force was at its Coulomb limit mu |f_n| in the engine's last force
+  // computation (System::sliding_contacts()) over all contacts (0 without contacts or friction),
+  // and their number.
+  double sliding_fraction = 0.0;
+  std::size_t sliding_contacts = 0;
+  double mean_overlap = 0.0;  // <delta> / <r> over contacts
+  double max_overlap = 0.0;   // max delta / <r>
 };
 
 // Total particle volume sum 4/3 pi r^3, independent of the particle order.
@@ -76,8 +92,14 @@ struct Measurements {
 [[nodiscard]] Mat3 fabric_tensor(const System& s);
 [[nodiscard]] double kinetic_energy(const Particles& p);
 [[nodiscard]] double elastic_energy(const System& s);
+// sum 1/2 I w^2 of rotating particles (0 when they do not rotate).
+[[nodiscard]] double rotational_kinetic_energy(const Particles& p);
+// Measurements::sliding_fraction and StressTensor::antisymmetric() of the state.
+[[nodiscard]] double sliding_fraction(const System& s);
+[[nodiscard]] Mat3 antisymmetric_stress(const System& s);
 
-// Everything above in one pass over the contacts.
+// Everything above in one pass over the contacts. With a frictional model the contact forces are
+// the law's for the present state (the springs as they are: dt = 0, the history left alone).
 [[nodiscard]] Measurements measure(const System& s);
 
 }  // namespace demcal::dem

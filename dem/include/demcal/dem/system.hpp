@@ -121,6 +121,9 @@ class System {
   [[nodiscard]] const ContactModel& contact_model() const { return options_.contact; }
   // The per-contact history of a frictional model, aligned with the list (width 0 otherwise).
   [[nodiscard]] const ContactHistory& contact_history() const { return history_; }
+  // The contacts whose tangential force was at its Coulomb limit mu |f_n| in the last force
+  // computation (0 for a frictionless model; not restored by restore() until the first step).
+  [[nodiscard]] std::size_t sliding_contacts() const { return sliding_; }
 
   [[nodiscard]] double dt() const { return dt_; }
   // Heap bytes held by the engine: particle arrays, neighbour-list bookkeeping and force buffers
@@ -143,8 +146,8 @@ class System {
   // The forces of the current state, damping forces included. kick: then gives the step's second
   // half kick.
   void compute_forces(bool kick);
-  // The frictional path (options_.frictional()): the forces and torques of the present state,
-  // the history left as it is, and n steps of the model's law.
+  // The frictional path (options_.frictional()): the forces and torques of the present state
+  // (the springs as they are, the history left alone), and n steps of the model's law.
   void frictional_forces();
   void run_frictional(std::int64_t n);
   template <class Law>
@@ -167,6 +170,7 @@ class System {
   LinearSpringDashpot law_;
   bool frictional_ = false;
   ContactHistory history_;
+  std::size_t sliding_ = 0;
   NeighborList neighbors_;
   ThreadSchedule schedule_;
   double dt_ = 0.0;
