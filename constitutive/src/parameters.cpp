@@ -258,14 +258,12 @@ std::vector<std::string> strings(std::span<const std::string_view> names) {
   return {names.begin(), names.end()};
 }
 
-// The errors of the shared reader (demcal/common/toml_reader.hpp) as ParameterError. An error of
-// a key keeps the form "FILE: key 'KEY': DETAIL" of docs/troubleshooting.md, which tests of the
-// demcal executable pin; the others (limits, syntax, the file) read as the reader writes them.
+// The errors of the shared reader (demcal/common/toml_reader.hpp) as ParameterError, in the
+// reader's form: "FILE:LINE: KEY: DETAIL" for a key (the line of its value, or of its table
+// when the key is absent; DETAIL gives the value and what was expected), as the config layer
+// reads; limits, syntax and the file as the reader writes them.
 [[noreturn]] void raise_parameter_error(const common::TomlError& e) {
-  if (e.key().empty()) {
-    throw ParameterError("", e.what());
-  }
-  throw ParameterError(e.key(), e.source() + ": key '" + e.key() + "': " + e.detail());
+  throw ParameterError(e.key(), e.what());
 }
 
 // A parameter `entry` of table `t`: a plain number, or a table {value, fixed, lower, upper,

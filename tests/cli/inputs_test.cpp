@@ -186,8 +186,8 @@ TEST(BadParameterFiles, EachIsRefusedByPredictReportAndFit) {
     std::string what, text, message;
   };
   const std::vector<Case> cases = {
-      {"missing value", with_line(defaults, "alpha", ""), "key 'isotropic.alpha': missing"},
-      {"value out of range", with_line(defaults, "nu_c", "nu_c = 1.2"), "key 'isotropic.nu_c'"},
+      {"missing value", with_line(defaults, "alpha", ""), ": isotropic.alpha: missing"},
+      {"value out of range", with_line(defaults, "nu_c", "nu_c = 1.2"), ": isotropic.nu_c: "},
       {"value beyond its bound",
        with_line(defaults, "C1", "C1 = { value = 200.0, lower = 0.0, upper = 100.0 }"),
        "parameter 'C1' = 200.0: above its upper bound 100.0"},

@@ -332,7 +332,7 @@ TEST(UntrustedToml, ControlCharactersInKeysAndValuesStayOnOneLine) {
       {"simulate " + cfg + " --dry-run",
        "ctl_config.toml:2: particles.a\\x0ab\\x1b[2J: unknown key"},
       {"predict " + params + " --path iso -o " + scratch("ctl.csv").string(),
-       "ctl_params.toml: key 'isotropic.a\\x0ab': unknown key"},
+       "ctl_params.toml:2: isotropic.a\\x0ab: unknown key"},
   };
   for (const auto& [command, message] : cases) {
     const Result r = run_demcal(command);

@@ -410,15 +410,47 @@ TEST(Parameters, JammingBranchesAreOptionalAndRoundTrip) {
   EXPECT_THROW(mp.set_branch_nu_c("line\nbreak", b), std::invalid_argument);
 }
 
-// The whole line: the file, the key, what was found and what is expected.
+// The whole line: the file, the line, the key, what was found and what is expected. An absent
+// key points at its table: [isotropic] is line 4 of kGoodFile (line 1 is empty).
 TEST(Parameters, KeyErrorsNameTheFileAndTheKey) {
   try {
     (void)dc::ModelParameters::from_toml(with_line("alpha", ""), "test.toml");
     ADD_FAILURE() << "no error";
   } catch (const dc::ParameterError& e) {
     EXPECT_STREQ(e.what(),
-                 "test.toml: key 'isotropic.alpha': missing, expected a number or a table "
+                 "test.toml:4: isotropic.alpha: missing, expected a number or a table "
                  "{value = ...}");
+  }
+}
+
+// Each refusal starts "FILE:LINE: KEY: " with the line of the value in kGoodFile (counted by
+// hand: C1 6, alpha 7, nu_c 8, the form of s_max 20, its x0 23) and shows the value given.
+TEST(Parameters, KeyErrorsNameTheLineOfTheValue) {
+  struct Case {
+    std::string text;
+    std::string prefix;
+    std::string value;
+  };
+  const std::vector<Case> cases = {
+      {with_line("nu_c", "nu_c = 1.2"), "test.toml:8: isotropic.nu_c: ", "1.2"},
+      {with_line("alpha", "alpha = \"fast\""), "test.toml:7: isotropic.alpha: ", "\"fast\""},
+      {with_line("alpha", "alpha = 0.0"), "test.toml:7: isotropic.alpha: ", "0.0"},
+      {with_line("C1", "C2 = 8.0"), "test.toml:6: isotropic.C2: ", "unknown key"},
+      {with_line("form = \"power\"", "form = \"cubic\""),
+       "test.toml:20: anisotropy.s_max.form: ", "\"cubic\""},
+      {with_line("x0", "x0 = { value = 0.01, fixed = 2 }"),
+       "test.toml:23: anisotropy.s_max.x0.fixed: ", "2"},
+  };
+  for (const Case& c : cases) {
+    try {
+      (void)dc::ModelParameters::from_toml(c.text, "test.toml");
+      ADD_FAILURE() << "no error for " << c.prefix;
+    } catch (const dc::ParameterError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind(c.prefix, 0), 0u) << msg;
+      EXPECT_NE(msg.find(c.value, c.prefix.size()), std::string::npos) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
   }
 }
 

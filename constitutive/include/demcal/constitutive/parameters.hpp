@@ -184,8 +184,9 @@ class ModelParameters {
   // (common::toml_basic_string: valid UTF-8 reads back as the same bytes).
   std::string to_toml() const;
   // Parse a TOML document with the shared strict reader (common::TableReader); `source` names it
-  // in messages. Throws ParameterError "SOURCE: key 'KEY': ..." naming the key for a missing key,
-  // a wrong type, an unknown key (with the nearest valid one) or form, or a value that fails
+  // in messages. Throws ParameterError "SOURCE:LINE: KEY: DETAIL" (LINE that of the value, or of
+  // its table when the key is absent) naming the key for a missing key, a wrong type, an
+  // unknown key (with the nearest valid one) or form, or a value that fails
   // is_valid; and with key "" for a syntax error ("SOURCE:LINE:COLUMN: ...") and, before parsing,
   // for a text beyond the limits of common::check_toml_text() ("SOURCE:LINE: ..." naming the
   // limit).
