@@ -45,7 +45,8 @@ std::string mode_list() {
 }
 
 std::optional<Column> find_column(std::string_view name) {
-  for (const ColumnSpec& c : kStandardColumns) {
+  for (std::size_t k = 0; k < kColumnCount; ++k) {
+    const ColumnSpec& c = spec(static_cast<Column>(k));
     if (c.name == name) {
       return c.column;
     }

@@ -281,13 +281,23 @@ constexpr std::array<ColumnValue, 7> kEnergyAndRateColumns = {{
     {C::kKineticRatio, [](S s) { return s.kinetic_ratio; }},
 }};
 
-using ValueTable = std::array<double (*)(const dem::Sample&), records::kStandardColumns.size()>;
+// The frictional columns (records::kFrictionalColumns): the sliding contacts, the energy of the
+// spins and the antisymmetric part of the contact stress.
+constexpr std::array<ColumnValue, 5> kFrictionalValues = {{
+    {C::kSlidingFraction, [](S s) { return s.m.sliding_fraction; }},
+    {C::kERot, [](S s) { return s.m.rotational_kinetic_energy; }},
+    {C::kSigmaAYz, [](S s) { return s.m.stress.antisymmetric()(1, 2); }},
+    {C::kSigmaAZx, [](S s) { return s.m.stress.antisymmetric()(2, 0); }},
+    {C::kSigmaAXy, [](S s) { return s.m.stress.antisymmetric()(0, 1); }},
+}};
+
+using ValueTable = std::array<double (*)(const dem::Sample&), records::kColumnCount>;
 
 // The getters indexed by column; an empty slot marks a column given twice or given by no step.
 template <std::size_t... N>
 constexpr ValueTable index_by_column(const std::array<ColumnValue, N>&... steps) {
   ValueTable table{};
-  std::array<int, records::kStandardColumns.size()> count{};
+  std::array<int, records::kColumnCount> count{};
   const auto place = [&](const auto& step) {
     for (const ColumnValue& c : step) {
       const auto k = static_cast<std::size_t>(c.column);
@@ -304,8 +314,9 @@ constexpr ValueTable index_by_column(const std::array<ColumnValue, N>&... steps)
   return table;
 }
 
-constexpr ValueTable kByColumn = index_by_column(kBoxColumns, kStressColumns, kContactColumns,
-                                                 kFabricColumns, kEnergyAndRateColumns);
+constexpr ValueTable kByColumn =
+    index_by_column(kBoxColumns, kStressColumns, kContactColumns, kFabricColumns,
+                    kEnergyAndRateColumns, kFrictionalValues);
 
 constexpr bool every_column_once(const ValueTable& table) {
   for (auto* value : table) {
@@ -316,7 +327,7 @@ constexpr bool every_column_once(const ValueTable& table) {
   return true;
 }
 static_assert(every_column_once(kByColumn),
-              "the measurement steps give every standard column exactly once");
+              "the measurement steps give every column of the schema exactly once");
 
 double column_value(records::Column column, const dem::Sample& s) {
   return kByColumn[static_cast<std::size_t>(column)](s);
@@ -340,7 +351,7 @@ void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, doubl
   n["groups.inertial_number_at_end"] = g.inertial_number;
 }
 
-records::TestRecord empty_record(const dem::TestPlan& plan) {
+records::TestRecord empty_record(const dem::TestPlan& plan, bool frictional) {
   records::TestRecord rec;
   rec.name = plan.name;
   // The engine's mode string as the schema's (std::invalid_argument if the schema lacks it).
@@ -355,6 +366,9 @@ records::TestRecord empty_record(const dem::TestPlan& plan) {
   }
   rec.strings["stages"] = stages;
   add_standard_columns(rec.series);
+  if (frictional) {
+    add_frictional_columns(rec.series);
+  }
   return rec;
 }
 
@@ -364,11 +378,22 @@ void add_standard_columns(records::SeriesTable& table) {
   }
 }
 
-std::vector<double> standard_row(const dem::Sample& s) {
+void add_frictional_columns(records::SeriesTable& table) {
+  for (const records::ColumnSpec& c : records::kFrictionalColumns) {
+    table.add_column(c.column);
+  }
+}
+
+std::vector<double> standard_row(const dem::Sample& s, bool frictional) {
   std::vector<double> row;
-  row.reserve(records::kStandardColumns.size());
+  row.reserve(records::kColumnCount);
   for (const records::ColumnSpec& c : records::kStandardColumns) {
     row.push_back(column_value(c.column, s));
+  }
+  if (frictional) {
+    for (const records::ColumnSpec& c : records::kFrictionalColumns) {
+      row.push_back(column_value(c.column, s));
+    }
   }
   return row;
 }

@@ -2,22 +2,27 @@
 // with its message, the accepted configs' ContactModel and time step against values computed
 // here by hand, a System built from them, and the model's provenance in the records
 // (docs/data-format.md, "/parameters"), read back from a written file; records without it read as
-// frictionless, broken ones are refused naming the parameter.
+// frictionless, broken ones are refused naming the parameter; the frictional series columns.
 #include <gtest/gtest.h>
 
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <sstream>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include "demcal/dem/generate.hpp"
+#include "demcal/dem/measure.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/schema.hpp"
 #include "demcal/run/config_error.hpp"
 #include "demcal/run/record_convert.hpp"
 #include "demcal/run/sim_config.hpp"
@@ -246,6 +251,24 @@ TEST(ContactConfig, AStepAboveTheFastestModesLimitIsRefusedNamingItAndTheMode) {
                 "); the fastest (tangential) mode's Verlet limit is " + six_digits(2.0 / omega_t));
 }
 
+// examples/friction.toml (docs/config.md, "[contact]") reads into the model it states.
+TEST(ContactConfig, TheFrictionalExampleReads) {
+  const SimulationConfig c =
+      load_simulation_config(DEMCAL_TEST_DATA_DIR "/../../examples/friction.toml");
+  const ContactModel& m = c.system.contact;
+  EXPECT_EQ(m.normal, dem::NormalLaw::kLinear);
+  EXPECT_EQ(m.tangential, dem::TangentialLaw::kLinearHistory);
+  EXPECT_EQ(m.tangential_stiffness_ratio, 2.0 / 7.0);
+  EXPECT_EQ(m.friction, 0.5);
+  EXPECT_EQ(m.rolling, dem::RollingLaw::kSds);
+  EXPECT_EQ(m.rolling_stiffness, 2.5e4);
+  EXPECT_EQ(m.twisting, dem::TwistingLaw::kNone);
+  EXPECT_TRUE(c.system.frictional());
+  EXPECT_EQ(c.system.dt,
+            dem::contact_time_step(c.system.material, m, c.gas.radii.r_min(), c.gas.radii.r_max())
+                .default_dt);
+}
+
 // The engine takes the config's options as they are: a frictional System with the config's step.
 TEST(ContactConfig, TheEngineRunsTheOptionsOfAFrictionalConfig) {
   const SimulationConfig c = parse_contact(
@@ -263,18 +286,26 @@ TEST(ContactConfig, TheEngineRunsTheOptionsOfAFrictionalConfig) {
   EXPECT_EQ(sys.steps(), 10);
 }
 
+// Friction and rolling resistance on 200 spheres (the config's options and step), compressed by
+// 10 % in length from a gas at nu = 0.45 (positive rates extend) until the gas touches; the cell
+// keeps compressing.
+constexpr const char* kFrictionAndRolling =
+    "tangential = \"linear_history\"\nrolling = \"sds\"\nrolling_stiffness = 2e4\n"
+    "rolling_friction = 0.1\n";
+dem::System compressed(const SimulationConfig& c) {
+  dem::Gas gas = dem::random_gas(c.gas);
+  dem::System sys(std::move(gas.particles), gas.cell, c.system);
+  sys.mutable_cell().set_strain_rates(dem::Vec3::Constant(-0.1 / (1000 * sys.dt())));
+  sys.run(1000);
+  return sys;
+}
+constexpr const char* kTwoHundred = "[particles]\ncount = 200\nnu_init = 0.45\n";
+
 // A snapshot of a frictional run (to_snapshot) carries spins, torques and springs: the engine
 // restored from it (from_snapshot) continues bitwise, and one without the springs departs.
 TEST(ContactConfig, AFrictionalSnapshotContinuesBitwise) {
-  const SimulationConfig c = parse_contact(
-      "tangential = \"linear_history\"\nrolling = \"sds\"\nrolling_stiffness = 2e4\n"
-      "rolling_friction = 0.1\n",
-      "[particles]\ncount = 200\nnu_init = 0.45\n");
-  dem::Gas gas = dem::random_gas(c.gas);
-  dem::System whole(std::move(gas.particles), gas.cell, c.system);
-  // Compressed by 10 % in length (positive rates extend) until the gas touches.
-  whole.mutable_cell().set_strain_rates(dem::Vec3::Constant(-0.1 / (1000 * whole.dt())));
-  whole.run(1000);
+  const SimulationConfig c = parse_contact(kFrictionAndRolling, kTwoHundred);
+  dem::System whole = compressed(c);
   const records::Snapshot snap = to_snapshot("half", whole);
   ASSERT_EQ(snap.wx.size(), snap.x.size());
   ASSERT_GT(snap.contact_i.size(), 0U);
@@ -409,6 +440,89 @@ TEST(ContactProvenance, ABrokenModelInTheRecordsIsRefusedNamingTheParameter) {
   p = good;
   p["contact.rolling_damping"] = kRemove;
   EXPECT_THROW(static_cast<void>(load_contact_model(p)), std::runtime_error);
+}
+
+// The frictional columns: after the standard ones only for a frictional run, with the values of
+// the sample's measurements.
+TEST(FrictionalColumns, AFrictionalRecordHoldsThemAfterTheStandardColumns) {
+  const dem::TestPlan plan{"iso", "iso", dem::Vec3(1.0, 1.0, 1.0), "prepared", {}, 0};
+  const records::TestRecord plain = empty_record(plan);
+  ASSERT_EQ(plain.series.columns().size(), records::kStandardColumns.size());
+  for (const records::ColumnSpec& c : records::kFrictionalColumns) {
+    EXPECT_FALSE(plain.series.has(c.column)) << c.name;
+  }
+  const records::TestRecord rec = empty_record(plan, true);
+  const std::vector<records::Series>& cols = rec.series.columns();
+  ASSERT_EQ(cols.size(), records::kColumnCount);
+  for (std::size_t i = 0; i < records::kFrictionalColumns.size(); ++i) {
+    const records::ColumnSpec& c = records::kFrictionalColumns[i];
+    EXPECT_EQ(cols[records::kStandardColumns.size() + i].name, c.name);
+    EXPECT_EQ(cols[records::kStandardColumns.size() + i].unit, c.unit);
+    EXPECT_EQ(records::find_column(c.name), c.column);
+    EXPECT_EQ(records::column_name(c.column), c.name);
+  }
+  // A contact stress with the antisymmetric part A_yz = 1, A_zx = -2, A_xy = 3 on a symmetric one.
+  dem::Sample s;
+  s.m.sliding_fraction = 0.25;
+  s.m.rotational_kinetic_energy = 7.5;
+  s.m.stress.contact << 10.0, 4.0 + 3.0, 6.0 - (-2.0), 4.0 - 3.0, 20.0, 5.0 + 1.0, 6.0 + (-2.0),
+      5.0 - 1.0, 30.0;
+  const std::vector<double> row = standard_row(s, true);
+  ASSERT_EQ(row.size(), records::kColumnCount);
+  EXPECT_EQ(standard_row(s).size(), records::kStandardColumns.size());
+  records::TestRecord filled = rec;
+  filled.series.append_row(row);
+  EXPECT_EQ(filled.series.at(records::Column::kSlidingFraction).values.front(), 0.25);
+  EXPECT_EQ(filled.series.at(records::Column::kERot).values.front(), 7.5);
+  EXPECT_EQ(filled.series.at(records::Column::kSigmaAYz).values.front(), 1.0);
+  EXPECT_EQ(filled.series.at(records::Column::kSigmaAZx).values.front(), -2.0);
+  EXPECT_EQ(filled.series.at(records::Column::kSigmaAXy).values.front(), 3.0);
+  // The standard columns keep their meaning: sigma_c_xy is the (x, y) element.
+  EXPECT_EQ(filled.series.at(records::Column::kSigmaCXy).values.front(), 7.0);
+}
+
+// The columns of a measured frictional state: E_rot is sum 1/2 (2/5 m r^2) w^2 of the particles,
+// the antisymmetric components are those of the measured contact stress.
+TEST(FrictionalColumns, AMeasuredFrictionalStateFillsThem) {
+  const dem::System sys = compressed(parse_contact(kFrictionAndRolling, kTwoHundred));
+  dem::Sample s;
+  s.m = dem::measure(sys);
+  const std::vector<double> row = standard_row(s, true);
+  records::TestRecord rec = empty_record({"iso", "iso", dem::Vec3::Ones(), "", {}, 0}, true);
+  rec.series.append_row(row);
+  const auto value = [&](records::Column col) { return rec.series.at(col).values.front(); };
+  const dem::Particles& p = sys.particles();
+  double e_rot = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double mass = 2000.0 * 4.0 / 3.0 * std::numbers::pi * std::pow(p.radius[i], 3);
+    const double inertia = 0.4 * mass * p.radius[i] * p.radius[i];
+    e_rot += 0.5 * inertia * (p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i]);
+  }
+  ASSERT_GT(e_rot, 0.0);  // the collisions set the spheres spinning
+  EXPECT_NEAR(value(records::Column::kERot), e_rot, 1e-12 * e_rot);
+  const double sliding = value(records::Column::kSlidingFraction);
+  EXPECT_GE(sliding, 0.0);
+  EXPECT_LE(sliding, 1.0);
+  const dem::Mat3& sc = s.m.stress.contact;
+  EXPECT_EQ(value(records::Column::kSigmaAYz), 0.5 * (sc(1, 2) - sc(2, 1)));
+  EXPECT_EQ(value(records::Column::kSigmaAZx), 0.5 * (sc(2, 0) - sc(0, 2)));
+  EXPECT_EQ(value(records::Column::kSigmaAXy), 0.5 * (sc(0, 1) - sc(1, 0)));
+}
+
+// docs/data-format.md, "Frictional series columns", is records::kFrictionalColumns row for row.
+TEST(FrictionalColumns, DocsTableIsTheSchemas) {
+  std::ifstream in(DEMCAL_TEST_DATA_DIR "/../../docs/data-format.md");
+  ASSERT_TRUE(in);
+  const std::string docs((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string table = "| frictional column | unit | meaning |\n|---|---|---|\n";
+  for (const records::ColumnSpec& c : records::kFrictionalColumns) {
+    table.append("| ").append(c.name).append(" | ").append(c.unit).append(" | ");
+    table.append(c.meaning).append(" |\n");
+  }
+  // The whole table, ended by a blank line: no row more, none less.
+  EXPECT_NE(docs.find(table + "\n"), std::string::npos)
+      << "docs/data-format.md should hold the table of records::kFrictionalColumns:\n"
+      << table;
 }
 
 }  // namespace

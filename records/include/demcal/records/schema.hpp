@@ -1,9 +1,10 @@
 #pragma once
-// The records schema as types: the test modes and the standard series columns, each in one
-// table. Writers and readers of records name a mode or a column by its enumerator (Mode::kIso,
-// Column::kPStar), so renaming one in code fails to compile rather than at run time; the strings
-// of the tables are the bytes in the files (docs/data-format.md, whose mode list and column table
-// tests/records/schema_test.cpp checks against these tables).
+// The records schema as types: the test modes, the standard series columns and the frictional
+// ones, each in one table. Writers and readers of records name a mode or a column by its enumerator
+// (Mode::kIso, Column::kPStar), so renaming one in code fails to compile rather than at run time;
+// the strings of the tables are the bytes in the files (docs/data-format.md, whose mode list and
+// column tables tests/records/schema_test.cpp and tests/run/contact_config_test.cpp check against
+// them).
 //
 // The strings are the schema of version kSchemaVersion (record.hpp): changing one changes the
 // file format.
@@ -112,6 +113,12 @@ enum class Column {
   kStrainRate,
   kInertialNumber,
   kKineticRatio,
+  // The frictional columns (kFrictionalColumns below), after the standard ones.
+  kSlidingFraction,
+  kERot,
+  kSigmaAYz,
+  kSigmaAZx,
+  kSigmaAXy,
 };
 
 struct ColumnSpec {
@@ -186,12 +193,31 @@ inline constexpr std::array<ColumnSpec, 54> kStandardColumns = {{
     {Column::kKineticRatio, "kinetic_ratio", "1", "E_kin / E_el"},
 }};
 
+// The columns `demcal simulate` adds, after the standard ones, for a run whose contact model is
+// frictional (dem::SystemOptions::frictional(): any but the frictionless linear one); a
+// frictionless run, and records written before they existed, have none of them (docs/
+// data-format.md, "Frictional series columns"). In the order of the enum, from kSlidingFraction.
+inline constexpr std::array<ColumnSpec, 5> kFrictionalColumns = {{
+    {Column::kSlidingFraction, "sliding_fraction", "1",
+     "fraction of the contacts whose tangential force is at the Coulomb limit mu f_n"},
+    {Column::kERot, "E_rot", "J", "rotational kinetic energy, sum 1/2 I w^2"},
+    {Column::kSigmaAYz, "sigma_a_yz", "Pa",
+     "antisymmetric part of the contact stress, (sigma_c_yz - sigma_c_zy) / 2"},
+    {Column::kSigmaAZx, "sigma_a_zx", "Pa",
+     "antisymmetric part of the contact stress, (sigma_c_zx - sigma_c_xz) / 2"},
+    {Column::kSigmaAXy, "sigma_a_xy", "Pa",
+     "antisymmetric part of the contact stress, (sigma_c_xy - sigma_c_yx) / 2"},
+}};
+
+// Every column of the schema: the standard and the frictional ones.
+inline constexpr std::size_t kColumnCount = kStandardColumns.size() + kFrictionalColumns.size();
+
 namespace detail {
-// Whether table[i].*id is enumerator i for every i: the table lists the enum in order.
+// Whether table[i].*id is enumerator first + i for every i: the table lists the enum in order.
 template <class Table, class Entry, class Enum>
-constexpr bool in_enum_order(const Table& table, Enum Entry::*id) {
+constexpr bool in_enum_order(const Table& table, Enum Entry::*id, std::size_t first = 0) {
   for (std::size_t i = 0; i < table.size(); ++i) {
-    if (static_cast<std::size_t>(table[i].*id) != i) {
+    if (static_cast<std::size_t>(table[i].*id) != first + i) {
       return false;
     }
   }
@@ -204,10 +230,16 @@ static_assert(detail::in_enum_order(kModes, &ModeName::mode) &&
               "kModes lists every Mode once, in the order of the enum");
 static_assert(detail::in_enum_order(kStandardColumns, &ColumnSpec::column) &&
                   static_cast<std::size_t>(Column::kKineticRatio) + 1 == kStandardColumns.size(),
-              "kStandardColumns lists every Column once, in the order of the enum");
+              "kStandardColumns lists the standard Columns once, in the order of the enum");
+static_assert(detail::in_enum_order(kFrictionalColumns, &ColumnSpec::column,
+                                    kStandardColumns.size()) &&
+                  static_cast<std::size_t>(Column::kSigmaAXy) + 1 == kColumnCount,
+              "kFrictionalColumns lists the Columns after the standard ones, in order");
 
 [[nodiscard]] constexpr const ColumnSpec& spec(Column column) {
-  return kStandardColumns[static_cast<std::size_t>(column)];
+  const auto k = static_cast<std::size_t>(column);
+  return k < kStandardColumns.size() ? kStandardColumns[k]
+                                     : kFrictionalColumns[k - kStandardColumns.size()];
 }
 [[nodiscard]] constexpr std::string_view column_name(Column column) {
   return spec(column).name;
@@ -216,7 +248,7 @@ static_assert(detail::in_enum_order(kStandardColumns, &ColumnSpec::column) &&
   return spec(column).unit;
 }
 
-// The standard column named `name`, or nullopt.
+// The column of the schema (standard or frictional) named `name`, or nullopt.
 [[nodiscard]] std::optional<Column> find_column(std::string_view name);
 
 }  // namespace demcal::records

@@ -39,13 +39,17 @@ dem::ContactModel load_contact_model(const std::map<std::string, double>& parame
 void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& numbers);
 
 // The record of a test before its first sample: name, mode, direction, start state, the stage
-// labels ("stages") and the standard columns, empty.
-records::TestRecord empty_record(const dem::TestPlan& plan);
+// labels ("stages") and the standard columns, empty; `frictional` (the run's
+// SystemOptions::frictional()): the frictional columns after them.
+records::TestRecord empty_record(const dem::TestPlan& plan, bool frictional = false);
 
 // Adds the standard columns to an empty table: records::kStandardColumns, in its order.
 void add_standard_columns(records::SeriesTable& table);
-// One row of the standard columns for a sample, in the order of records::kStandardColumns.
-std::vector<double> standard_row(const dem::Sample& s);
+// Adds the frictional columns after them: records::kFrictionalColumns, in its order.
+void add_frictional_columns(records::SeriesTable& table);
+// One row for a sample: the standard columns, in the order of records::kStandardColumns, and with
+// `frictional` the frictional ones after them (the columns of empty_record(plan, frictional)).
+std::vector<double> standard_row(const dem::Sample& s, bool frictional = false);
 
 // The state of the engine, with a frictional run's spins, torques and contact springs.
 records::Snapshot to_snapshot(const std::string& name, const dem::System& sys);
