@@ -16,11 +16,13 @@
 #include "cli_helpers.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/schema.hpp"
 #include "lammps_helpers.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using demcal::records::Column;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 using namespace demcal::cli_test;
@@ -35,8 +37,8 @@ int run_shell(const std::string& cmd) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-const std::vector<double>& col(const TestRecord& t, const std::string& name) {
-  return t.series.at(name).values;
+const std::vector<double>& col(const TestRecord& t, demcal::records::Column column) {
+  return t.series.at(column).values;
 }
 
 const TestRecord& test(const RunRecord& run, const std::string& name) {
@@ -78,7 +80,7 @@ void ImportedRecordsHaveDemcalsTestsColumnsAndProvenance(const RunRecord* lammps
       EXPECT_EQ(l.series.columns()[c].unit, d.series.columns()[c].unit);
     }
     // The same stages in the same order, each with at least its end sample.
-    std::vector<double> ls = col(l, "stage"), ds = col(d, "stage");
+    std::vector<double> ls = col(l, Column::kStage), ds = col(d, Column::kStage);
     ls.erase(std::unique(ls.begin(), ls.end()), ls.end());
     ds.erase(std::unique(ds.begin(), ds.end()), ds.end());
     EXPECT_EQ(ls, ds) << d.name;
@@ -103,8 +105,8 @@ void StrainStagesAndCrossingsMatchDemcalsBoxPath(const RunRecord* lammps_,
     // Steps from the first sample of each stage's predecessor end to the stage's end.
     auto stage_lengths = [](const TestRecord& t) {
       std::map<int, double> end;
-      const auto& st = col(t, "stage");
-      const auto& step = col(t, "step");
+      const auto& st = col(t, Column::kStage);
+      const auto& step = col(t, Column::kStep);
       for (std::size_t k = 0; k < st.size(); ++k) end[static_cast<int>(st[k])] = step[k];
       std::map<int, double> len;
       double prev = step.front();
@@ -148,10 +150,10 @@ void PStarOnTheIsoBranchAgreesWithinTheSeedToSeedSpread(const RunRecord* lammps_
                                                         const std::vector<RunRecord*>& spread_) {
   const TestRecord& ref = test(*demcal_, "iso");
   auto rms = [&](const TestRecord& t, double* mean_signed) {
-    const auto &nu_r = col(ref, "nu"), &p_r = col(ref, "p_star");
-    const auto &nu_t = col(t, "nu"), &p_t = col(t, "p_star");
-    const auto& stage_t = col(t, "stage");
-    const auto& stage_r = col(ref, "stage");
+    const auto &nu_r = col(ref, Column::kNu), &p_r = col(ref, Column::kPStar);
+    const auto &nu_t = col(t, Column::kNu), &p_t = col(t, Column::kPStar);
+    const auto& stage_t = col(t, Column::kStage);
+    const auto& stage_r = col(ref, Column::kStage);
     double sum = 0.0, sum_signed = 0.0;
     int n = 0;
     // The iso box path is the same in every run of the same N and nu targets up to the box of

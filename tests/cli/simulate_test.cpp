@@ -11,18 +11,20 @@
 
 #include "cli_helpers.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/records/schema.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using demcal::records::Column;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 using namespace demcal::cli_test;
 
 const std::string kTiny = tiny_config();
 
-const std::vector<double>& col(const TestRecord& t, const std::string& name) {
-  return t.series.at(name).values;
+const std::vector<double>& col(const TestRecord& t, demcal::records::Column column) {
+  return t.series.at(column).values;
 }
 
 // `b` holds the tests of `a`, complete, in the same order, with every column bitwise equal and the
@@ -98,31 +100,32 @@ TEST_F(TinyRun, FileHasEveryTestCompleteWithEveryColumnAndProvenance) {
 TEST_F(TinyRun, DeviatoricTestsConserveVolumeAndUniaxialMovesOnlyZ) {
   for (const char* name : {"d2_nu0.700", "d2_nu0.740", "d3_nu0.700", "d3_nu0.740"}) {
     const TestRecord& t = test(name);
-    const auto &lx = col(t, "L_x"), &ly = col(t, "L_y"), &lz = col(t, "L_z");
+    const auto &lx = col(t, Column::kLx), &ly = col(t, Column::kLy), &lz = col(t, Column::kLz);
     const double v0 = lx[0] * ly[0] * lz[0];
     for (std::size_t k = 0; k < lx.size(); ++k)
       EXPECT_NEAR(lx[k] * ly[k] * lz[k] / v0, 1.0, 1e-12) << name << " sample " << k;
-    EXPECT_NEAR(col(t, "eps_dev").back(), 0.1, 1e-3) << name;
+    EXPECT_NEAR(col(t, Column::kEpsDev).back(), 0.1, 1e-3) << name;
   }
   const TestRecord& uni = test("uni");
   for (std::size_t k = 0; k < uni.series.rows(); ++k) {
-    EXPECT_EQ(col(uni, "L_x")[k], col(uni, "L_x")[0]);
-    EXPECT_EQ(col(uni, "L_y")[k], col(uni, "L_y")[0]);
+    EXPECT_EQ(col(uni, Column::kLx)[k], col(uni, Column::kLx)[0]);
+    EXPECT_EQ(col(uni, Column::kLy)[k], col(uni, Column::kLy)[0]);
   }
-  EXPECT_NEAR(*std::max_element(col(uni, "nu").begin(), col(uni, "nu").end()), 0.76, 1e-4);
+  EXPECT_NEAR(*std::max_element(col(uni, Column::kNu).begin(), col(uni, Column::kNu).end()), 0.76,
+              1e-4);
 }
 
 // ISO from the prepared state (nu = 0.673, jammed) to 0.76 and back to 0.64, sampled every
 // delta nu = 0.007 or so.
 TEST_F(TinyRun, PressureRisesAboveJammingAndVanishesInTheGas) {
   // The gas at nu = 0.3 starts at rest without overlaps: no contact and no kinetic stress.
-  EXPECT_LE(std::abs(col(test("prepare"), "p_star").front()), 1e-15);
+  EXPECT_LE(std::abs(col(test("prepare"), Column::kPStar).front()), 1e-15);
   const TestRecord& iso = test("iso");
-  const auto& nu = col(iso, "nu");
-  const auto& ps = col(iso, "p_star");
-  const auto& cs = col(iso, "C_star");
-  const auto& phi = col(iso, "phi_r");
-  const auto& kr = col(iso, "kinetic_ratio");
+  const auto& nu = col(iso, Column::kNu);
+  const auto& ps = col(iso, Column::kPStar);
+  const auto& cs = col(iso, Column::kCStar);
+  const auto& phi = col(iso, Column::kPhiR);
+  const auto& kr = col(iso, Column::kKineticRatio);
   const std::size_t top = std::max_element(nu.begin(), nu.end()) - nu.begin();
   ASSERT_GT(top, 5u);
   ASSERT_GT(nu.size(), top + 5);
@@ -139,9 +142,9 @@ TEST_F(TinyRun, PressureRisesAboveJammingAndVanishesInTheGas) {
   EXPECT_EQ(cs.back(), 0.0);
   EXPECT_EQ(phi.back(), 1.0);
   EXPECT_LT(ps.back(), 1e-5 * ps[top]);
-  const double kinetic =
-      col(iso, "sigma_k_xx").back() + col(iso, "sigma_k_yy").back() + col(iso, "sigma_k_zz").back();
-  EXPECT_GT(kinetic, 0.5 * 3.0 * col(iso, "P").back());
+  const double kinetic = col(iso, Column::kSigmaKXx).back() + col(iso, Column::kSigmaKYy).back() +
+                         col(iso, Column::kSigmaKZz).back();
+  EXPECT_GT(kinetic, 0.5 * 3.0 * col(iso, Column::kP).back());
   // Frictionless spheres jam isostatic, C* -> 6 as p* -> 0 (docs/theory.md), and with linear
   // contacts the excess coordination grows as sqrt(p*). So over the quasi-static jammed states
   // (E_kin/E_el <= 1e-2, p* > 1e-4) C* = C_J + A sqrt(p*) with C_J the isostatic 6 (a finite
