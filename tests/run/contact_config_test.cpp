@@ -400,7 +400,7 @@ TEST(ContactProvenance, ABrokenModelInTheRecordsIsRefusedNamingTheParameter) {
     double value;  // NaN: the parameter removed
     std::string message;
   };
-  const double kRemove = std::numeric_limits<double>::quiet_NaN();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   const Case cases[] = {
       {"contact.rolling", 2.0,
        "records parameter contact.rolling = 2: expected 0 (none) or 1 (sds)"},
@@ -408,10 +408,10 @@ TEST(ContactProvenance, ABrokenModelInTheRecordsIsRefusedNamingTheParameter) {
        "records parameter contact.tangential = 0.5: expected 0 (none) or 1 (linear_history)"},
       {"contact.normal", -1.0,
        "records parameter contact.normal = -1: expected 0 (linear) or 1 (hertz)"},
-      {"contact.twisting", kRemove,
+      {"contact.twisting", nan,
        "records parameter contact.twisting is missing (records with contact.* parameters name "
        "all four laws)"},
-      {"contact.friction", kRemove,
+      {"contact.friction", nan,
        "records parameter contact.friction is missing: contact.tangential = 1 (linear_history) "
        "needs it"},
       {"contact.friction", -1.0,
@@ -435,10 +435,10 @@ TEST(ContactProvenance, ABrokenModelInTheRecordsIsRefusedNamingTheParameter) {
   }
   // NaN as a law or a parameter.
   std::map<std::string, double> p = good;
-  p["contact.normal"] = kRemove;
+  p["contact.normal"] = nan;
   EXPECT_THROW(static_cast<void>(load_contact_model(p)), std::runtime_error);
   p = good;
-  p["contact.rolling_damping"] = kRemove;
+  p["contact.rolling_damping"] = nan;
   EXPECT_THROW(static_cast<void>(load_contact_model(p)), std::runtime_error);
 }
 
