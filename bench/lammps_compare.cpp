@@ -8,12 +8,12 @@
 //   rolling       + rolling sds, k_r = k_t, gamma_r = gamma_t, mu_r = 0.1
 // It writes the state for LAMMPS (DIR/state.data; DIR/in.lammps with the same contact law
 // (lammps_pair_coeff()), damping, time step and skin, for the timed runs; DIR/in_forces.lammps,
-// which dumps LAMMPS' forces and torques before and after one step), demcal's forces on that
-// state and after one step (DIR/demcal_forces0.txt, demcal_forces1.txt: id fx fy fz, and tx ty tz
-// when the particles rotate), then times both codes from that state for `steps` steps (default
-// 2000), `rounds` times (default 3). Each round runs, one after the other: demcal on 1 thread,
-// the shell command LAMMPS_1 (LAMMPS on one core), demcal on 2 threads, LAMMPS_2 (LAMMPS on two
-// ranks); a frictional model runs on one thread only while the engine refuses more (the refusal
+// which dumps LAMMPS' forces and torques before the first step, after it and after step 200),
+// demcal's forces at the same steps (DIR/demcal_forces0.txt, 1.txt, 200.txt: id fx fy fz, and
+// tx ty tz when the particles rotate), then times both codes from that state for `steps` steps
+// (default 2000), `rounds` times (default 3). Each round runs, one after the other: demcal on 1
+// thread, the shell command LAMMPS_1 (LAMMPS on one core), demcal on 2 threads, LAMMPS_2 (LAMMPS on
+// two ranks); a frictional model runs on one thread only while the engine refuses more (the refusal
 // is printed). Each LAMMPS command runs in DIR with "-var steps S -log lammps<T>_r<k>.log"
 // appended; its throughput is read from the log's "Loop time" line, which leaves out LAMMPS's
 // start-up as demcal's timing leaves out its own. Interleaving the codes round by round puts the
@@ -54,6 +54,10 @@ using demcal::dem::ContactModel;
 using demcal::dem::Particles;
 using demcal::dem::System;
 
+// The later step at which the forces are compared as well: the spins and springs have grown by
+// then, and the two trajectories have not yet parted beyond round-off.
+constexpr int kLaterStep = 200;
+
 // The models of the comparison, by name; false for an unknown name.
 bool contact_model(const std::string& name, const demcal::dem::Material& m, ContactModel* c) {
   *c = ContactModel{};
@@ -87,17 +91,21 @@ std::string model_commands(const System& s) {
 }
 
 // The inputs of bench/compare-lammps: the timed run (in.lammps) and the forces and torques before
-// and after one step (in_forces.lammps).
+// the first step, after it and after kLaterStep steps (in_forces.lammps).
 void write_lammps_inputs(const System& s, const std::string& dir) {
   const std::string head = std::string("units si\natom_style sphere\nboundary p p p\n") +
                            "comm_modify vel yes\nread_data state.data\n" + model_commands(s);
   const std::string columns = s.particles().rotates() ? "id fx fy fz tqx tqy tqz" : "id fx fy fz";
+  // One run from the state (a second run's set-up would recompute the forces at the full-step
+  // velocities), dumped after the first and the kLaterStep-th step; the stride never runs out.
   std::ofstream forces(dir + "/in_forces.lammps");
-  forces << "# Written by bench_lammps_state for bench/compare-lammps.\n" << head;
-  for (int step = 0; step < 2; ++step) {
-    forces << "run " << step << "\nwrite_dump all custom lammps_forces" << step << ".txt "
-           << columns << " modify sort id format float %.17g\n";
-  }
+  forces << "# Written by bench_lammps_state for bench/compare-lammps.\n"
+         << head << "run 0\nwrite_dump all custom lammps_forces0.txt " << columns
+         << " modify sort id format float %.17g\n"
+         << "variable dumps equal stride(1,1000000000," << kLaterStep - 1 << ")\n"
+         << "dump forces all custom 1 lammps_forces*.txt " << columns << "\n"
+         << "dump_modify forces every v_dumps sort id format float %.17g\n"
+         << "run " << kLaterStep << "\n";
   std::ofstream timed(dir + "/in.lammps");
   timed << "# Written by bench_lammps_state for bench/compare-lammps.\n"
         << head << "compute pv all pressure NULL virial\n"
@@ -247,6 +255,8 @@ int main(int argc, char** argv) try {
     System s = System::restore(start, state->cell(), options, 0.0, 0);
     s.step();
     write_forces(s.particles(), dir + "/demcal_forces1.txt");
+    s.run(kLaterStep - 1);
+    write_forces(s.particles(), dir + "/demcal_forces" + std::to_string(kLaterStep) + ".txt");
   }
   std::vector<std::vector<double>> ratios(threads.size());
   for (int round = 1; round <= rounds; ++round) {
