@@ -37,6 +37,7 @@ endif()
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)  # number formatting in messages, figures and reports
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 set(DEMCAL_HAVE_MPI OFF)
 if(DEMCAL_MPI AND NOT DEMCAL_FUZZ)

@@ -8,4 +8,4 @@ demcal_add_library(report SOURCES
   src/util.cpp)
 target_link_libraries(demcal_report
   PUBLIC demcal::records demcal::constitutive
-  PRIVATE tomlplusplus::tomlplusplus)
+  PRIVATE tomlplusplus::tomlplusplus fmt::fmt)

@@ -1,18 +1,15 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
+#include "demcal/common/toml_reader.hpp"
 #include "fit_blocks.hpp"
 
 namespace demcal::calibration::detail {
 
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
+  return common::format_number(v);
 }
 
 bool contains(const std::vector<std::string>& v, const std::string& s) {

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
 #include <ceres/ceres.h>
@@ -11,6 +10,7 @@
 #include <Eigen/SVD>
 #include <nlopt.hpp>
 
+#include "demcal/common/toml_reader.hpp"
 #include "enum_names.hpp"
 
 namespace demcal::calibration {
@@ -20,10 +20,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
+  return common::format_number(v);
 }
 
 std::string nlopt_result_name(nlopt::result r) {

@@ -4,9 +4,10 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string_view>
 #include <utility>
+
+#include "demcal/common/toml_reader.hpp"
 
 namespace demcal::calibration {
 
@@ -17,10 +18,7 @@ bool contains(const std::vector<std::string>& v, const std::string& s) {
 }
 
 std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
+  return common::format_number(v);
 }
 
 // The column `name` of the test, or a DataError naming it.

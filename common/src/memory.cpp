@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdio>
 #include <fstream>
-#include <sstream>
+
+#include <fmt/format.h>
 
 namespace demcal::common {
 
@@ -106,10 +106,7 @@ std::string format_bytes(std::uint64_t bytes) {
     v /= 1000.0;
     ++u;
   }
-  std::array<char, 32> buf{};
-  std::snprintf(buf.data(), buf.size(), u == 0 ? "%.0f %s" : (v < 10.0 ? "%.1f %s" : "%.0f %s"), v,
-                kUnits[u]);
-  return buf.data();
+  return fmt::format("{:.{}f} {}", v, u != 0 && v < 10.0 ? 1 : 0, kUnits[u]);
 }
 
 }  // namespace demcal::common

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <utility>
 
+#include <fmt/format.h>
+
 #include "demcal/common/printable.hpp"
 #include "demcal/common/toml_guard.hpp"
 
@@ -65,9 +67,7 @@ void raise_toml_error(const TomlError& error, TomlRaise raise) {
 }
 
 std::string format_number(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
+  return fmt::format("{:g}", v);  // ostream's default, %g with 6 significant digits
 }
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {

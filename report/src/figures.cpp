@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -12,6 +11,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
+
+#include <fmt/format.h>
 
 #include "demcal/common/printable.hpp"
 #include "demcal/constitutive/driver.hpp"
@@ -52,9 +53,7 @@ double at(const std::vector<double>* c, std::size_t k) {
 }
 
 std::string nu_label(double nu) {
-  std::array<char, 48> buf{};
-  std::snprintf(buf.data(), buf.size(), "ν = %.3f", nu);
-  return buf.data();
+  return fmt::format("ν = {:.3f}", nu);
 }
 
 // Colour and legend title of a test's mode; a string that names no mode is drawn as custom.

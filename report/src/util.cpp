@@ -8,10 +8,11 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <system_error>
+
+#include <fmt/format.h>
 
 #include "demcal/common/printable.hpp"
 #include "demcal/report/report.hpp"
@@ -96,9 +97,7 @@ std::string fmt(double v, int digits) {
   if (std::isnan(v)) {
     return "nan";
   }
-  std::array<char, 64> buf{};
-  std::snprintf(buf.data(), buf.size(), "%.*g", digits, v);
-  return buf.data();
+  return ::fmt::format("{:.{}g}", v, digits);  // printf's %.*g
 }
 
 std::string html(std::string_view text) {
