@@ -68,36 +68,43 @@ std::string describe(const Parameter& p) {
   return "parameter '" + p.name + "' = " + format_number(p.value);
 }
 
-std::optional<Violation> validate(const ModelParameters& mp) {
-  const auto& ps = mp.parameters();
-  auto fail = [](const Parameter& p, const std::string& requirement) {
-    return Violation{p.name, describe(p) + ": " + requirement};
-  };
-  for (const Parameter& p : ps) {
+Violation make_violation(const Parameter& p, const std::string& requirement) {
+  return Violation{p.name, describe(p) + ": " + requirement};
+}
+
+// Every value finite, within its bounds (which must be ordered and not NaN); std_error finite
+// and >= 0.
+std::optional<Violation> check_values_and_bounds(const ModelParameters& mp) {
+  for (const Parameter& p : mp.parameters()) {
     if (!std::isfinite(p.value)) {
-      return fail(p, "must be a finite number");
+      return make_violation(p, "must be a finite number");
     }
     if (p.lower && std::isnan(*p.lower)) {
-      return fail(p, "lower bound is NaN");
+      return make_violation(p, "lower bound is NaN");
     }
     if (p.upper && std::isnan(*p.upper)) {
-      return fail(p, "upper bound is NaN");
+      return make_violation(p, "upper bound is NaN");
     }
     if (p.lower && p.upper && *p.lower > *p.upper) {
-      return fail(p, "lower bound " + format_number(*p.lower) + " exceeds upper bound " +
-                         format_number(*p.upper));
+      return make_violation(p, "lower bound " + format_number(*p.lower) + " exceeds upper bound " +
+                                   format_number(*p.upper));
     }
     if (p.lower && p.value < *p.lower) {
-      return fail(p, "below its lower bound " + format_number(*p.lower));
+      return make_violation(p, "below its lower bound " + format_number(*p.lower));
     }
     if (p.upper && p.value > *p.upper) {
-      return fail(p, "above its upper bound " + format_number(*p.upper));
+      return make_violation(p, "above its upper bound " + format_number(*p.upper));
     }
     if (p.std_error && !(std::isfinite(*p.std_error) && *p.std_error >= 0.0)) {
-      return fail(p, "std_error must be finite and >= 0, is " + format_number(*p.std_error));
+      return make_violation(p,
+                            "std_error must be finite and >= 0, is " + format_number(*p.std_error));
     }
   }
+  return std::nullopt;
+}
 
+// The domains of the isotropic laws (eqs. 2 to 4) and of the branch jamming densities.
+std::optional<Violation> check_isotropic(const ModelParameters& mp) {
   const Parameter& C0 = mp.at("C0");
   const Parameter& C1 = mp.at("C1");
   const Parameter& alpha = mp.at("alpha");
@@ -107,66 +114,143 @@ std::optional<Violation> validate(const ModelParameters& mp) {
   const Parameter& p0 = mp.at("p0");
   const Parameter& gamma_p = mp.at("gamma_p");
   if (!(C0.value > 0.0)) {
-    return fail(C0, "must be > 0 (isostatic coordination number, eq. 2)");
+    return make_violation(C0, "must be > 0 (isostatic coordination number, eq. 2)");
   }
   if (!(C1.value >= 0.0)) {
-    return fail(C1, "must be >= 0 (prefactor of eq. 2)");
+    return make_violation(C1, "must be >= 0 (prefactor of eq. 2)");
   }
   if (!(alpha.value > 0.0)) {
-    return fail(alpha, "must be > 0 (exponent of eq. 2)");
+    return make_violation(alpha, "must be > 0 (exponent of eq. 2)");
   }
   if (!(nu_c.value > 0.0 && nu_c.value < 1.0)) {
-    return fail(nu_c, "must lie in (0, 1) (jamming volume fraction)");
+    return make_violation(nu_c, "must lie in (0, 1) (jamming volume fraction)");
   }
   if (!(phi_c.value >= 0.0 && phi_c.value <= 1.0)) {
-    return fail(phi_c, "must lie in [0, 1] (rattler fraction at jamming)");
+    return make_violation(phi_c, "must lie in [0, 1] (rattler fraction at jamming)");
   }
   if (!(phi_v.value >= 0.0)) {
-    return fail(phi_v, "must be >= 0 (the rattler fraction cannot grow with compression)");
+    return make_violation(phi_v,
+                          "must be >= 0 (the rattler fraction cannot grow with compression)");
   }
   if (!(p0.value > 0.0)) {
-    return fail(p0, "must be > 0 (prefactor of eq. 4)");
+    return make_violation(p0, "must be > 0 (prefactor of eq. 4)");
   }
   const double max_strain = std::log(1.0 / nu_c.value);  // -eps_v at nu = 1
   if (!(gamma_p.value * max_strain < 1.0)) {
-    return fail(gamma_p, "must be < 1/ln(1/nu_c) = " + format_number(1.0 / max_strain) +
-                             " so that p* of eq. 4 stays positive up to nu = 1");
+    return make_violation(gamma_p, "must be < 1/ln(1/nu_c) = " + format_number(1.0 / max_strain) +
+                                       " so that p* of eq. 4 stays positive up to nu = 1");
   }
-
   for (const Parameter* b : mp.branch_nu_c()) {
     if (!(b->value > 0.0 && b->value < 1.0)) {
-      return fail(*b, "must lie in (0, 1) (jamming volume fraction of a branch)");
+      return make_violation(*b, "must lie in (0, 1) (jamming volume fraction of a branch)");
     }
   }
+  return std::nullopt;
+}
 
-  // The evolving law keeps nu_c between its start and its targets (each step is a convex
-  // combination of them): all in (0, 1) keeps it there; the forms are checked up to the largest
-  // x it allows.
-  double lowest_nu_c = nu_c.value;
-  if (mp.jamming_law() == JammingLaw::kEvolving) {
-    auto jp = [&mp](std::string_view n) -> const Parameter& {
-      return mp.at(std::string(ModelParameters::kJammingPrefix) + std::string(n));
-    };
-    for (const char* n : {"nu_c_compression", "nu_c_decompression", "nu_c_shear"}) {
-      if (!(jp(n).value > 0.0 && jp(n).value < 1.0)) {
-        return fail(jp(n), "must lie in (0, 1) (a target of the jamming density)");
-      }
-      lowest_nu_c = std::min(lowest_nu_c, jp(n).value);
-    }
-    for (const char* n : {"beta_v", "beta_d", "k_shear"}) {
-      if (!(jp(n).value >= 0.0)) {
-        return fail(jp(n), "must be >= 0 (a rate of the evolution law of nu_c)");
-      }
-    }
-    const double at_jamming = jp("nu_c_shear").value - jp("delta_shear").value;
-    if (!(at_jamming > 0.0 && at_jamming < 1.0)) {
-      return fail(jp("delta_shear"), "nu_c_shear - delta_shear = " + format_number(at_jamming) +
-                                         " must lie in (0, 1) (the shear target at jamming)");
-    }
-    lowest_nu_c = std::min(lowest_nu_c, at_jamming);
+// The evolving law keeps nu_c between its start and its targets (each step is a convex
+// combination of them): all in (0, 1) keeps it there. Lowers *lowest_nu_c to the lowest target.
+std::optional<Violation> check_jamming_law(const ModelParameters& mp, double* lowest_nu_c) {
+  if (mp.jamming_law() != JammingLaw::kEvolving) {
+    return std::nullopt;
   }
+  auto jp = [&mp](std::string_view n) -> const Parameter& {
+    return mp.at(std::string(ModelParameters::kJammingPrefix) + std::string(n));
+  };
+  for (const char* n : {"nu_c_compression", "nu_c_decompression", "nu_c_shear"}) {
+    if (!(jp(n).value > 0.0 && jp(n).value < 1.0)) {
+      return make_violation(jp(n), "must lie in (0, 1) (a target of the jamming density)");
+    }
+    *lowest_nu_c = std::min(*lowest_nu_c, jp(n).value);
+  }
+  for (const char* n : {"beta_v", "beta_d", "k_shear"}) {
+    if (!(jp(n).value >= 0.0)) {
+      return make_violation(jp(n), "must be >= 0 (a rate of the evolution law of nu_c)");
+    }
+  }
+  const double at_jamming = jp("nu_c_shear").value - jp("delta_shear").value;
+  if (!(at_jamming > 0.0 && at_jamming < 1.0)) {
+    return make_violation(jp("delta_shear"),
+                          "nu_c_shear - delta_shear = " + format_number(at_jamming) +
+                              " must lie in (0, 1) (the shear target at jamming)");
+  }
+  *lowest_nu_c = std::min(*lowest_nu_c, at_jamming);
+  return std::nullopt;
+}
 
-  // Anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1].
+// The form f of quantity q over the whole jammed domain x in [0, x_max]: a rate > 0, a
+// saturated anisotropy >= 0, finite everywhere.
+std::optional<Violation> check_form(const ModelParameters& mp, int q, const Form<double>& f,
+                                    double x_max) {
+  const std::string qn(kQuantityNames[q]);
+  const bool rate = is_rate_quantity(q);
+  auto coef = [&](std::string_view c) -> const Parameter& {
+    return mp.at(qn + "." + std::string(c));
+  };
+  const std::string what = rate ? " (a rate of the evolution law)" : " (a saturated anisotropy)";
+  const std::string sign = rate ? "must be > 0" : "must be >= 0";
+  switch (f.kind) {
+    case FormKind::kConstant:
+    case FormKind::kExponential:  // a exp(b x) has the sign of a at every nu
+      if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
+        return make_violation(coef("a"), sign + what);
+      }
+      break;
+    case FormKind::kLinear: {
+      const double end = f.c[0] + f.c[1] * x_max;
+      if (!(f.c[0] >= 0.0)) {
+        return make_violation(coef("a"), qn + "(nu_c) = a must be >= 0" + what);
+      }
+      if (!(end >= 0.0)) {
+        return make_violation(
+            coef("b"), qn + " = a + b x must stay >= 0 up to nu = 1, but a + b (1/nu_c - 1) = " +
+                           format_number(end));
+      }
+      if (rate && !(f.c[0] + end > 0.0)) {
+        return make_violation(coef("a"), qn + " = a + b x must not vanish everywhere" + what);
+      }
+      break;
+    }
+    case FormKind::kPower: {
+      if (!(f.c[2] >= 0.0)) {
+        return make_violation(coef("x0"), "must be >= 0 (offset of the power form)");
+      }
+      if (f.c[2] == 0.0 && !(f.c[1] >= 0.0)) {
+        return make_violation(coef("b"), "must be >= 0 when x0 = 0, otherwise " + qn +
+                                             " = a x^b is infinite at jamming (set x0 > 0)");
+      }
+      if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
+        return make_violation(coef("a"), sign + what);
+      }
+      // Monotone in x, so finite on the domain when finite at both ends (a falling power law
+      // with a tiny x0 overflows at jamming).
+      const double at_jamming = evaluate_form(f, 0.0);
+      const double at_one = evaluate_form(f, x_max);
+      if (!(std::isfinite(at_jamming) && std::isfinite(at_one))) {
+        return make_violation(
+            coef("b"), qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
+                           format_number(at_jamming) + " at jamming and " + format_number(at_one) +
+                           " at nu = 1");
+      }
+      break;
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<Violation> validate(const ModelParameters& mp) {
+  if (auto v = check_values_and_bounds(mp)) {
+    return v;
+  }
+  if (auto v = check_isotropic(mp)) {
+    return v;
+  }
+  double lowest_nu_c = mp.at("nu_c").value;
+  if (auto v = check_jamming_law(mp, &lowest_nu_c)) {
+    return v;
+  }
+  // The anisotropy forms over the whole jammed domain x in [0, 1/nu_c - 1], nu_c as low as the
+  // evolving law lets it go.
   const double x_max = 1.0 / lowest_nu_c - 1.0;
   const ModelCoefficients<double> m = mp.coefficients();
   const std::array<const Form<double>*, kAllAnisotropyQuantityCount> forms = {
@@ -176,58 +260,8 @@ std::optional<Violation> validate(const ModelParameters& mp) {
     if (!mp.has_quantity(static_cast<AnisotropyQuantity>(q))) {
       continue;
     }
-    const std::string qn(kQuantityNames[q]);
-    const Form<double>& f = *forms[q];
-    const bool rate = is_rate_quantity(q);
-    auto coef = [&](std::string_view c) -> const Parameter& {
-      return mp.at(qn + "." + std::string(c));
-    };
-    const std::string what = rate ? " (a rate of the evolution law)" : " (a saturated anisotropy)";
-    switch (f.kind) {
-      case FormKind::kConstant:
-      case FormKind::kExponential:  // a exp(b x) has the sign of a at every nu
-        if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
-          return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
-        }
-        break;
-      case FormKind::kLinear: {
-        const double end = f.c[0] + f.c[1] * x_max;
-        if (!(f.c[0] >= 0.0)) {
-          return fail(coef("a"), qn + "(nu_c) = a must be >= 0" + what);
-        }
-        if (!(end >= 0.0)) {
-          return fail(coef("b"),
-                      qn + " = a + b x must stay >= 0 up to nu = 1, but a + b (1/nu_c - 1) = " +
-                          format_number(end));
-        }
-        if (rate && !(f.c[0] + end > 0.0)) {
-          return fail(coef("a"), qn + " = a + b x must not vanish everywhere" + what);
-        }
-        break;
-      }
-      case FormKind::kPower:
-        if (!(f.c[2] >= 0.0)) {
-          return fail(coef("x0"), "must be >= 0 (offset of the power form)");
-        }
-        if (f.c[2] == 0.0 && !(f.c[1] >= 0.0)) {
-          return fail(coef("b"), "must be >= 0 when x0 = 0, otherwise " + qn +
-                                     " = a x^b is infinite at jamming (set x0 > 0)");
-        }
-        if (rate ? !(f.c[0] > 0.0) : !(f.c[0] >= 0.0)) {
-          return fail(coef("a"), std::string(rate ? "must be > 0" : "must be >= 0") + what);
-        }
-        {
-          // Monotone in x, so finite on the domain when finite at both ends (a falling power law
-          // with a tiny x0 overflows at jamming).
-          const double at_jamming = evaluate_form(f, 0.0);
-          const double at_one = evaluate_form(f, x_max);
-          if (!(std::isfinite(at_jamming) && std::isfinite(at_one))) {
-            return fail(coef("b"), qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
-                                       format_number(at_jamming) + " at jamming and " +
-                                       format_number(at_one) + " at nu = 1");
-          }
-        }
-        break;
+    if (auto v = check_form(mp, q, *forms[q], x_max)) {
+      return v;
     }
   }
   return std::nullopt;
@@ -627,22 +661,13 @@ std::string ModelParameters::to_toml() const {
   return os.str();
 }
 
-ModelParameters ModelParameters::from_toml(std::string_view text, std::string_view source) {
-  const std::string src(source);
-  // The limits of common::check_toml_text() first: toml++ recurses once per level of the document
-  // without a limit (docs/parameter-file.md, "Limits").
-  const toml::table doc = common::parse_toml(text, src, &raise_parameter_error);
-  common::TableReader root(&doc, "", src, {}, &raise_parameter_error);
-  // Unknown keys of each table are refused before its values are read. [calibration] belongs to
-  // the calibration module (its report: docs/parameter-file.md); it is accepted here and not read.
-  root.accept({"schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"});
-  root.finish();
-  const std::string schema = std::to_string(kSchemaVersion);
-  (void)root.integer("schema_version", kSchemaVersion, kSchemaVersion, kSchemaVersion,
-                     schema.c_str());
+namespace {
 
-  ModelParameters mp;
-  std::map<std::string, std::size_t> lines;  // parameter name -> line, for validate()'s errors
+// Parameter name -> line of its entry, for validate()'s errors.
+using EntryLines = std::map<std::string, std::size_t>;
+
+// [isotropic]: the eight parameters, no other key.
+void read_isotropic(common::TableReader& root, ModelParameters& mp, EntryLines& lines) {
   root.require("isotropic", "a table [isotropic]");
   common::TableReader iso = root.table("isotropic");
   iso.accept(strings(kIsotropicNames));
@@ -650,12 +675,15 @@ ModelParameters ModelParameters::from_toml(std::string_view text, std::string_vi
   for (const auto name : kIsotropicNames) {
     lines[std::string(name)] = read_parameter(iso, std::string(name), mp.at(name));
   }
+}
 
+// [anisotropy]: a table per quantity with its form and the form's coefficients. The overshoot
+// law of a variable is on when either of its tables is there; both are then required.
+void read_anisotropy(common::TableReader& root, ModelParameters& mp, EntryLines& lines) {
   root.require("anisotropy", "a table [anisotropy]");
   common::TableReader an = root.table("anisotropy");
   an.accept(strings(kQuantityNames));
   an.finish();
-  // The overshoot law of a variable is on when either of its tables is there; both are required.
   for (int v = 0; v < 2; ++v) {
     const int first = kAnisotropyQuantityCount + 2 * v;
     if (an.has(std::string(kQuantityNames[first])) ||
@@ -687,47 +715,72 @@ ModelParameters ModelParameters::from_toml(std::string_view text, std::string_vi
       lines[name] = read_parameter(qt, std::string(c), mp.at(name));
     }
   }
+}
 
-  // [jamming] is optional: files without it (written before the jamming branches) hold no
-  // branch values.
-  if (root.has("jamming")) {
-    common::TableReader jam = root.table("jamming");
-    const auto law = *parse_jamming_law(jam.string("law", "constant", {"constant", "evolving"}));
-    jam.accept({"branches"});
-    if (law == JammingLaw::kEvolving) {
-      jam.accept(strings(kJammingNames));
-    }
-    jam.finish();
-    if (law == JammingLaw::kEvolving) {
-      const std::vector<double> zeros(kJammingNames.size(), 0.0);
-      mp.set_jamming_law(law, zeros);
-      for (const auto n : kJammingNames) {
-        const std::string name = std::string(kJammingPrefix) + std::string(n);
-        lines[name] = read_parameter(jam, std::string(n), mp.at(name));
-      }
-    }
-    if (jam.has("branches")) {
-      common::TableReader branches = jam.table("branches");
-      for (const std::string& branch : branches.keys()) {
-        if (branch.empty() || common::printable(branch, 200) != branch) {
-          jam.fail("branches", "a branch name must be non-empty printable text, found \"" +
-                                   common::printable(branch, 60) + "\"");
-        }
-        Parameter p;
-        const std::size_t line = read_parameter(branches, branch, p);
-        mp.set_branch_nu_c(branch, p);
-        lines[std::string(kBranchPrefix) + branch] = line;
-      }
+// [jamming], optional (files written before the jamming branches hold no branch values): the
+// law with its parameters, and [jamming.branches].
+void read_jamming(common::TableReader& root, ModelParameters& mp, EntryLines& lines) {
+  if (!root.has("jamming")) {
+    return;
+  }
+  common::TableReader jam = root.table("jamming");
+  const auto law = *parse_jamming_law(jam.string("law", "constant", {"constant", "evolving"}));
+  jam.accept({"branches"});
+  if (law == JammingLaw::kEvolving) {
+    jam.accept(strings(kJammingNames));
+  }
+  jam.finish();
+  if (law == JammingLaw::kEvolving) {
+    const std::vector<double> zeros(kJammingNames.size(), 0.0);
+    mp.set_jamming_law(law, zeros);
+    for (const auto n : kJammingNames) {
+      const std::string name = std::string(ModelParameters::kJammingPrefix) + std::string(n);
+      lines[name] = read_parameter(jam, std::string(n), mp.at(name));
     }
   }
+  if (!jam.has("branches")) {
+    return;
+  }
+  common::TableReader branches = jam.table("branches");
+  for (const std::string& branch : branches.keys()) {
+    if (branch.empty() || common::printable(branch, 200) != branch) {
+      jam.fail("branches", "a branch name must be non-empty printable text, found \"" +
+                               common::printable(branch, 60) + "\"");
+    }
+    Parameter p;
+    const std::size_t line = read_parameter(branches, branch, p);
+    mp.set_branch_nu_c(branch, p);
+    lines[std::string(ModelParameters::kBranchPrefix) + branch] = line;
+  }
+}
 
+}  // namespace
+
+ModelParameters ModelParameters::from_toml(std::string_view text, std::string_view source) {
+  const std::string src(source);
+  // The limits of common::check_toml_text() first: toml++ recurses once per level of the document
+  // without a limit (docs/parameter-file.md, "Limits").
+  const toml::table doc = common::parse_toml(text, src, &raise_parameter_error);
+  common::TableReader root(&doc, "", src, {}, &raise_parameter_error);
+  // Unknown keys of each table are refused before its values are read. [calibration] belongs to
+  // the calibration module (its report: docs/parameter-file.md); it is accepted here and not read.
+  root.accept({"schema_version", "isotropic", "anisotropy", "jamming", "metadata", "calibration"});
+  root.finish();
+  const std::string schema = std::to_string(kSchemaVersion);
+  (void)root.integer("schema_version", kSchemaVersion, kSchemaVersion, kSchemaVersion,
+                     schema.c_str());
+
+  ModelParameters mp;
+  EntryLines lines;
+  read_isotropic(root, mp, lines);
+  read_anisotropy(root, mp, lines);
+  read_jamming(root, mp, lines);
   if (root.has("metadata")) {
     common::TableReader md = root.table("metadata");
     for (const std::string& key : md.keys()) {
       mp.metadata_[key] = md.string(key, "");
     }
   }
-
   if (const auto violation = validate(mp)) {
     const auto it = lines.find(violation->name);
     raise_parameter_error(common::TomlError(src, it == lines.end() ? 0 : it->second,
