@@ -205,16 +205,28 @@ void System::frictional_forces() {
 void System::run_frictional(std::int64_t n) {
   with_contact_law(options_.material, options_.contact, [&](const auto& law) {
     for (std::int64_t k = 0; k < n; ++k) {
-      frictional_step(law);
+      if (ledger_on_) {
+        frictional_step<true>(law);
+      } else {
+        frictional_step<false>(law);
+      }
     }
   });
+}
+
+void System::enable_energy_ledger(bool on) {
+  if (!frictional_) {
+    throw std::logic_error("the energy ledger is kept by the frictional path only");
+  }
+  ledger_on_ = on;
+  ledger_ = EnergyLedger{};
 }
 
 // One whole step of the frictional path, in the order of the frictionless one (system.hpp): the
 // first half kicks, the drift and the affine motion with the damping forces of the half-step
 // velocities (detail::kick_drift), a new list or a sort when due (the history carried), the
 // contact forces and torques at the half-step velocities, the second half kicks.
-template <class Law>
+template <bool kLedger, class Law>
 void System::frictional_step(const Law& law) {
   Particles& p = particles_;
   const std::size_t n = p.size();
@@ -231,12 +243,33 @@ void System::frictional_step(const Law& law) {
                                           neighbors_.displacement_allowance(cell_),
                                           options_.material.background_damping, false);
   renew_list(moved);
+  if constexpr (kLedger) {
+    // The forces are the damping forces -gamma_b v of the half-step velocities so far.
+    double b = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      b -= p.fx[i] * p.vx[i] + p.fy[i] * p.vy[i] + p.fz[i] * p.vz[i];
+    }
+    ledger_.background += dt_ * b;
+  }
   if constexpr (Law::kTorques) {
     std::fill(p.tx.begin(), p.tx.end(), 0.0);
     std::fill(p.ty.begin(), p.ty.end(), 0.0);
     std::fill(p.tz.begin(), p.tz.end(), 0.0);
   }
-  sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
+  if constexpr (kLedger) {
+    const Vec3 rate = cell_.strain_rates();
+    EnergyLedger& e = ledger_;
+    const double dt = dt_;
+    sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_,
+                                       [&e, &rate, dt](const Contact& c, const ContactOutput& o) {
+                                         const Vec3 d = c.distance * Vec3(c.nx, c.ny, c.nz);
+                                         e.box_work -= dt * o.force.dot(rate.cwiseProduct(d));
+                                         e.dashpot += dt * o.dashpot_power;
+                                         e.slip += o.slip_energy;
+                                       });
+  } else {
+    sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
+  }
   detail::kick(detail::motion_arrays(p), 0, n, dt_);
   p.kick_rotation(h);
   advance_clock(1, cell_);

@@ -1,4 +1,5 @@
-// Energy conservation of the integrator with all damping switched off.
+// Energy conservation of the integrator with all damping switched off, and the energy balance
+// of the frictional engine.
 //
 // Bound: velocity Verlet is symplectic; on a harmonic contact of frequency omega its energy error
 // oscillates with relative amplitude about (omega dt)^2 / 4 and does not drift. With dt = t_c/50
@@ -84,6 +85,57 @@ TEST(Energy, DampingDissipates) {
   // energy is what the dashpots and the background damping remove.
   EXPECT_LT(e_prev, e0 - 0.5 * m0.kinetic_energy);
   EXPECT_GT(m0.kinetic_energy, 0.1 * m0.elastic_energy);
+}
+
+// The same bookkeeping with friction, rolling resistance and all damping, in a box under strain:
+// the total E = E_kin + E_rot + E_el (every spring) changes by the work of the box less what the
+// dashpots, the sliders and the background damping took (System::energy_ledger()). The ledger
+// sums each step's power from its own force computation, so the balance holds up to the
+// integrator's error: velocity Verlet's O((omega dt)^2 / 4) ~ 1e-3 oscillation of the elastic
+// energy (as above), and the sliders' O(v dt / xi) per truncation. The books open after 500
+// steps: while the springs of the first contact forces load, many sliders are dashpot-dominated
+// (gamma |v| above the limit), where the reset spring -(limit f/|f| + gamma v) / k (LAMMPS' rule)
+// holds part of the dashpot's share and the step's dissipation is no longer dashpot plus slip to
+// O(dt^2). We require the mismatch to stay below 1e-2 of the energy turned over (the box's work
+// plus the dissipation) and below 5e-2 of the dissipation, and check that every channel took
+// part.
+TEST(Energy, WorkOfTheBoxIsTheEnergyGainedPlusTheEnergyDissipatedWithFriction) {
+  System packed = testing::packing(150, 0.64, 3);
+  SystemOptions o;
+  o.contact.tangential = TangentialLaw::kLinearHistory;
+  o.contact.friction = 0.5;
+  o.contact.rolling = RollingLaw::kSds;
+  o.contact.rolling_stiffness = 0.2 * o.material.stiffness;
+  o.contact.rolling_damping = 0.1 * o.material.damping;
+  o.contact.rolling_friction = 0.05;
+  o.dt = packed.dt();
+  System s(packed.particles(), packed.cell(), o);
+  s.mutable_cell().set_strain_rates(Vec3(-2e-3, -1e-3, 0.5e-3) / (1000 * s.dt()));
+  s.run(500);  // the springs loaded, the sliding of the first contact forces over
+  s.enable_energy_ledger();
+  auto total = [&] {
+    const Measurements m = measure(s);
+    return m.kinetic_energy + m.rotational_kinetic_energy + m.elastic_energy;
+  };
+  const double e0 = total();
+  double worst = 0.0, worst_dissipated = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    s.run(100);
+    const EnergyLedger& l = s.energy_ledger();
+    const double dissipated = l.dashpot + l.slip + l.background;
+    const double turnover = std::abs(l.box_work) + dissipated;
+    const double mismatch = std::abs(total() - e0 - (l.box_work - dissipated));
+    worst = std::max(worst, mismatch / turnover);
+    worst_dissipated = std::max(worst_dissipated, mismatch / dissipated);
+  }
+  const EnergyLedger& l = s.energy_ledger();
+  EXPECT_LT(worst, 1e-2);
+  EXPECT_LT(worst_dissipated, 5e-2);
+  EXPECT_GT(l.box_work, 0.0);  // compression
+  EXPECT_GT(l.dashpot, 0.0);
+  EXPECT_GT(l.slip, 0.0);
+  EXPECT_GT(l.background, 0.0);
+  EXPECT_GT(measure(s).rotational_kinetic_energy, 0.0);
 }
 
 }  // namespace

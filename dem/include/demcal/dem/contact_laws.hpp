@@ -52,7 +52,9 @@ struct ContactOutput {
   bool twisting_slips = false;
   double spring_energy = 0.0;  // energy held by the springs after the step (normal included)
   // Power of the dashpots: (f_n - f_elastic) d(delta)/dt, plus gamma |v|^2 of each tangential,
-  // rolling and twisting law that does not slip.
+  // rolling and twisting law, slipping or not (a slipping law's reset spring -(limit f/|f| +
+  // gamma v) / k keeps the dashpot's share of the force, so that dashpot_power dt + slip_energy
+  // is the energy the contact dissipates in the step, to O(dt^2)).
   double dashpot_power = 0.0;
   // Energy that the Coulomb truncations took out of the springs in this step (1/2 k |xi|^2 before
   // minus after).
@@ -278,10 +280,8 @@ struct FrictionalContactLaw {
       out.sliding = contact_detail::plane_spring(c, c.vtr, t.k, t.gamma, t.mu * c.fncrit, xi, fs,
                                                  &out.slip_energy);
       out.spring_energy += 0.5 * t.k * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-      if (!out.sliding) {
-        out.dashpot_power +=
-            t.gamma * (c.vtr[0] * c.vtr[0] + c.vtr[1] * c.vtr[1] + c.vtr[2] * c.vtr[2]);
-      }
+      out.dashpot_power +=
+          t.gamma * (c.vtr[0] * c.vtr[0] + c.vtr[1] * c.vtr[1] + c.vtr[2] * c.vtr[2]);
     }
     if constexpr (Rolling::kHistory > 0 || Twisting::kHistory > 0) {
       c.relrot[0] = g.omega_i.x() - g.omega_j.x();
@@ -299,9 +299,7 @@ struct FrictionalContactLaw {
       out.rolling_slips = contact_detail::plane_spring(c, vrl, r.k, r.gamma, r.mu * c.fncrit, xi,
                                                        fr, &out.slip_energy);
       out.spring_energy += 0.5 * r.k * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-      if (!out.rolling_slips) {
-        out.dashpot_power += r.gamma * (vrl[0] * vrl[0] + vrl[1] * vrl[1] + vrl[2] * vrl[2]);
-      }
+      out.dashpot_power += r.gamma * (vrl[0] * vrl[0] + vrl[1] * vrl[1] + vrl[2] * vrl[2]);
       torroll[0] = c.reff * (c.ny * fr[2] - c.nz * fr[1]);
       torroll[1] = c.reff * (c.nz * fr[0] - c.nx * fr[2]);
       torroll[2] = c.reff * (c.nx * fr[1] - c.ny * fr[0]);
@@ -321,9 +319,8 @@ struct FrictionalContactLaw {
         magtortwist = -limit * sign;
         out.twisting_slips = true;
         out.slip_energy += 0.5 * w.k * (before - psi * psi);
-      } else {
-        out.dashpot_power += w.gamma * magtwist * magtwist;
       }
+      out.dashpot_power += w.gamma * magtwist * magtwist;
       out.spring_energy += 0.5 * w.k * psi * psi;
     }
 

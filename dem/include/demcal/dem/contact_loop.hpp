@@ -159,14 +159,19 @@ void for_each_frictional_contact(const Particles& p, const PeriodicCell& cell,
 // The serial contact loop of a law with history and torques: for every listed pair k, a touching
 // pair gets law(geometry, history of k, dt) added, its force to i and the opposite to j, its
 // torques to i and j; with a mutable history a listed pair out of contact forgets it, with a const
-// one the history stays as it is (for_each_frictional_contact()). Returns the number of contacts
-// whose tangential force the law set to its Coulomb limit (ContactOutput::sliding).
-template <class Law, class History>
+// one the history stays as it is (for_each_frictional_contact()). also(contact, output), if
+// given, sees each contact's law output too (e.g. for an energy ledger). Returns the number of
+// contacts whose tangential force the law set to its Coulomb limit (ContactOutput::sliding).
+struct NoContactObserver {
+  void operator()(const Contact& /*c*/, const ContactOutput& /*out*/) const {}
+};
+template <class Law, class History, class Also = NoContactObserver>
 std::size_t add_frictional_contacts(Particles& p, const PeriodicCell& cell, const NeighborList& nl,
-                                    const Law& law, History& history, double dt) {
+                                    const Law& law, History& history, double dt, Also&& also = {}) {
   std::size_t sliding = 0;
   for_each_frictional_contact(p, cell, nl, law, history, dt,
-                              [&p, &sliding](const Contact& ct, const ContactOutput& c) {
+                              [&p, &sliding, &also](const Contact& ct, const ContactOutput& c) {
+                                also(ct, c);
                                 sliding += c.sliding ? 1 : 0;
                                 const std::uint32_t i = ct.i, j = ct.j;
                                 p.fx[i] += c.force.x();

@@ -78,6 +78,17 @@ struct SystemOptions {
   [[nodiscard]] bool frictional() const;
 };
 
+// What the steps of the frictional path put into and took out of the system, summed step by step
+// from each step's force computation (half-step velocities; System::enable_energy_ledger()). With
+// E = E_kin + E_rot + E_el (measure()), E(t) - E(0) = box_work - dashpot - slip - background up
+// to the integrator's O((omega dt)^2) error (docs/theory.md, "Contact laws").
+struct EnergyLedger {
+  double box_work = 0.0;    // -dt sum_c f . (rate (*) d): the cell's affine motion on the contacts
+  double dashpot = 0.0;     // dt sum_c ContactOutput::dashpot_power (every dashpot that sticks)
+  double slip = 0.0;        // sum_c ContactOutput::slip_energy (the sliders' truncations)
+  double background = 0.0;  // dt sum_i gamma_b |v_i|^2, the background damping
+};
+
 class System {
  public:
   // Takes the particles and the cell; validates options and the time step (throws
@@ -121,6 +132,11 @@ class System {
   [[nodiscard]] const ContactModel& contact_model() const { return options_.contact; }
   // The per-contact history of a frictional model, aligned with the list (width 0 otherwise).
   [[nodiscard]] const ContactHistory& contact_history() const { return history_; }
+  // Starts (or stops) the energy ledger of the frictional path, from zero; refused
+  // (std::logic_error) for a frictionless model. Off by default: it costs a pass and a few
+  // operations per contact.
+  void enable_energy_ledger(bool on = true);
+  [[nodiscard]] const EnergyLedger& energy_ledger() const { return ledger_; }
   // The contacts whose tangential force was at its Coulomb limit mu |f_n| in the last force
   // computation (0 for a frictionless model; not restored by restore() until the first step).
   [[nodiscard]] std::size_t sliding_contacts() const { return sliding_; }
@@ -150,7 +166,7 @@ class System {
   // (the springs as they are, the history left alone), and n steps of the model's law.
   void frictional_forces();
   void run_frictional(std::int64_t n);
-  template <class Law>
+  template <bool kLedger, class Law>
   void frictional_step(const Law& law);
   void sort_spatially();
   // Builds the list (its parallel search over the last schedule's ranges), then the schedule,
@@ -171,6 +187,8 @@ class System {
   bool frictional_ = false;
   ContactHistory history_;
   std::size_t sliding_ = 0;
+  bool ledger_on_ = false;
+  EnergyLedger ledger_;
   NeighborList neighbors_;
   ThreadSchedule schedule_;
   double dt_ = 0.0;
