@@ -38,13 +38,13 @@ struct FitCommandOptions {
 void run_fit(const FitCommandOptions& o) {
   const std::filesystem::path out(o.output);
   if (std::filesystem::exists(out) && !o.overwrite) {
-    FailOption("-o", out.string() + " exists (use --overwrite)");
+    fail_option("-o", out.string() + " exists (use --overwrite)");
   }
   const OutputLock lock(out.string());
   const dcal::CalibrationOptions options = build_fit_options(o.fit);
   const dc::ModelParameters initial = initial_parameters(o.fit);
   const dcal::CalibrationResult result =
-      dcal::calibrate_file(o.records, options, initial, RecordReadOptions(o.max_memory));
+      dcal::calibrate_file(o.records, options, initial, record_read_options(o.max_memory));
   dcal::write_parameter_file(result, options, out);
   if (!o.quiet) {
     std::cout << dcal::summary_text(result);

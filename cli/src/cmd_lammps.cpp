@@ -40,17 +40,17 @@ struct ImportOptions {
 void prepare_export_directory(const fs::path& dir, bool overwrite) {
   std::error_code ec;
   if (fs::exists(dir) && !fs::is_directory(dir)) {
-    FailOption("-o", dir.string() + " exists and is not a directory");
+    fail_option("-o", dir.string() + " exists and is not a directory");
   }
   if (fs::exists(dir) && !fs::is_empty(dir) && !overwrite) {
-    FailOption("-o", dir.string() + " is not empty (use --overwrite)");
+    fail_option("-o", dir.string() + " is not empty (use --overwrite)");
   }
   if (fs::exists(dir / run::lammps::kManifestFile)) {
     fs::remove(dir / run::lammps::kManifestFile);
   }
   fs::create_directories(dir, ec);
   if (ec) {
-    FailOption("-o", "cannot create " + dir.string() + ": " + ec.message());
+    fail_option("-o", "cannot create " + dir.string() + ": " + ec.message());
   }
 }
 
@@ -70,7 +70,7 @@ void run_export(const ExportOptions& o) {
 
 void run_import(const ImportOptions& o) {
   if (fs::exists(o.output) && !o.overwrite) {
-    FailOption("-o", o.output + " exists (use --overwrite)");
+    fail_option("-o", o.output + " exists (use --overwrite)");
   }
   const OutputLock lock(o.output);
   const records::RunRecord run = run::lammps::import_export(o.input);

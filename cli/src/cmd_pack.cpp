@@ -25,14 +25,14 @@ struct PackOptions {
 void run_pack(const PackOptions& o) {
   namespace fs = std::filesystem;
   if (fs::exists(o.output) && !o.overwrite) {
-    FailOption("-o", o.output + " exists (use --overwrite)");
+    fail_option("-o", o.output + " exists (use --overwrite)");
   }
   std::error_code same;
   if (fs::equivalent(o.input, o.output, same)) {
-    FailOption("-o", "the output must not be the input file " + o.input);
+    fail_option("-o", "the output must not be the input file " + o.input);
   }
   const OutputLock lock(o.output);
-  records::RunRecord run = records::read_run(o.input, RecordReadOptions(o.max_memory));
+  records::RunRecord run = records::read_run(o.input, record_read_options(o.max_memory));
   std::size_t dropped = 0, kept = 0;
   if (!o.all_snapshots) {
     std::set<std::string> starts;

@@ -63,17 +63,18 @@ dc::Vector3 parse_direction(std::string_view text, const std::string& option) {
   for (int i = 0; i < 3; ++i) {
     const std::size_t comma = text.find(',', start);
     if ((i < 2) != (comma != std::string_view::npos)) {
-      FailOption(option,
-                 "expected iso, uni, d2, d3 or three comma-separated numbers \"dx,dy,dz\", got \"" +
-                     std::string(text) + "\"");
+      fail_option(
+          option,
+          "expected iso, uni, d2, d3 or three comma-separated numbers \"dx,dy,dz\", got \"" +
+              std::string(text) + "\"");
     }
     const std::string_view part = text.substr(
         start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
-    d[i] = ParseNumber(part, option);
+    d[i] = parse_number(part, option);
     start = comma + 1;
   }
   if (d == dc::Vector3{0.0, 0.0, 0.0}) {
-    FailOption(option, "the direction must not be zero");
+    fail_option(option, "the direction must not be zero");
   }
   return d;
 }
@@ -88,7 +89,7 @@ double volume_fraction_after(const dc::StrainSegment& s, double nu) {
 
 void check_volume_fraction(double nu, const std::string& option) {
   if (!(nu > 0.0 && nu < 1.0)) {
-    FailOption(option, num(nu) + " must lie in (0, 1)");
+    fail_option(option, num(nu) + " must lie in (0, 1)");
   }
 }
 
@@ -98,24 +99,24 @@ dc::StrainSegment parse_segment(const std::string& spec, double nu_now, int inde
   const std::string option = "--segment " + std::to_string(index + 1) + " (\"" + spec + "\")";
   const auto colon = spec.rfind(':');
   if (colon == std::string::npos) {
-    FailOption(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
+    fail_option(option, "expected DIRECTION:AMOUNT, e.g. uni:nu=0.82, d2:dev=0.3 or -1,0,1:0.1");
   }
   const dc::Vector3 d = parse_direction(std::string_view(spec).substr(0, colon), option);
   const std::string amount = spec.substr(colon + 1);
   try {
     if (amount.rfind("nu=", 0) == 0) {
-      const double target = ParseNumber(std::string_view(amount).substr(3), option);
+      const double target = parse_number(std::string_view(amount).substr(3), option);
       check_volume_fraction(target, option);
       return dc::segment_to_volume_fraction(d, nu_now, target, spec);
     }
     if (amount.rfind("dev=", 0) == 0) {
       return dc::segment_by_deviatoric_strain(
-          d, ParseNumber(std::string_view(amount).substr(4), option), spec);
+          d, parse_number(std::string_view(amount).substr(4), option), spec);
     }
   } catch (const std::invalid_argument& e) {
-    FailOption(option, e.what());
+    fail_option(option, e.what());
   }
-  return dc::StrainSegment{d, ParseNumber(amount, option), spec};
+  return dc::StrainSegment{d, parse_number(amount, option), spec};
 }
 
 // The loading segment of --path/--direction and its optional reversal.
@@ -124,12 +125,12 @@ std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
   const std::string dir_option = by_mode ? "--path" : "--direction";
   const dc::Vector3 d = parse_direction(by_mode ? o.path : o.direction, dir_option);
   if (by_mode && !dc::parse_mode(o.path)) {
-    FailOption("--path", "expected iso, uni, d2 or d3");
+    fail_option("--path", "expected iso, uni, d2 or d3");
   }
   const bool volumetric = changes_volume(d);
   const int given = (o.nu_max ? 1 : 0) + (o.eps_dev ? 1 : 0) + (o.strain ? 1 : 0);
   if (given > 1) {
-    FailOption("--nu-max/--eps-dev/--strain", "give at most one of them");
+    fail_option("--nu-max/--eps-dev/--strain", "give at most one of them");
   }
 
   std::vector<dc::StrainSegment> path;
@@ -138,7 +139,7 @@ std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
       path.push_back({d, *o.strain, "load"});
     } else if (o.eps_dev) {
       if (dc::deviatoric_norm(d) <= 1e-12) {
-        FailOption("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
+        fail_option("--eps-dev", "the direction has no deviatoric part; use --nu-max or --strain");
       }
       path.push_back(dc::segment_by_deviatoric_strain(d, *o.eps_dev, "load"));
     } else if (volumetric) {
@@ -147,12 +148,12 @@ std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
       path.push_back(dc::segment_to_volume_fraction(d, o.nu0, target, "load"));
     } else {
       if (o.nu_max) {
-        FailOption("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
+        fail_option("--nu-max", "the direction conserves volume; use --eps-dev or --strain");
       }
       path.push_back(dc::segment_by_deviatoric_strain(d, 0.5, "load"));
     }
   } catch (const std::invalid_argument& e) {
-    FailOption(dir_option, e.what());
+    fail_option(dir_option, e.what());
   }
 
   if (o.reverse) {
@@ -164,24 +165,24 @@ std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
       try {
         path.push_back(dc::segment_to_volume_fraction(d, nu_end, target, "reverse"));
       } catch (const std::invalid_argument& e) {
-        FailOption("--reverse-to", e.what());
+        fail_option("--reverse-to", e.what());
       }
       if (path.back().magnitude * load.magnitude > 0.0) {
-        FailOption("--reverse-to",
-                   "volume fraction " + num(target) +
-                       " lies beyond the end of loading, not back toward the start");
+        fail_option("--reverse-to",
+                    "volume fraction " + num(target) +
+                        " lies beyond the end of loading, not back toward the start");
       }
     } else {
       const double loaded = load.magnitude * dc::deviatoric_norm(d);  // signed eps_dev reached
       const double target = o.reverse_to.value_or(-loaded);
       if ((target - loaded) * loaded >= 0.0) {
-        FailOption("--reverse-to", "deviatoric strain " + num(target) +
-                                       " does not lie back toward the start from " + num(loaded));
+        fail_option("--reverse-to", "deviatoric strain " + num(target) +
+                                        " does not lie back toward the start from " + num(loaded));
       }
       path.push_back(dc::segment_by_deviatoric_strain(d, target - loaded, "reverse"));
     }
   } else if (o.reverse_to) {
-    FailOption("--reverse-to", "needs --reverse");
+    fail_option("--reverse-to", "needs --reverse");
   }
   return path;
 }
@@ -217,17 +218,17 @@ void run_predict(const PredictOptions& o) {
     }
   }
   if (o.params.empty()) {
-    FailOption("PARAMS", "a parameter file is required (or --write-defaults FILE)");
+    fail_option("PARAMS", "a parameter file is required (or --write-defaults FILE)");
   }
   if (o.output.empty()) {
-    FailOption("--output", "required");
+    fail_option("--output", "required");
   }
   const std::filesystem::path out(o.output);
   const std::string ext = out.extension().string();
   if (ext == ".h5" || ext == ".hdf5") {
-    FailOption("--output",
-               "predict writes CSV only (HDF5 records hold DEM runs, not model paths); give a "
-               ".csv file");
+    fail_option("--output",
+                "predict writes CSV only (HDF5 records hold DEM runs, not model paths); give a "
+                ".csv file");
   }
   check_volume_fraction(o.nu0, "--nu0");
   const OutputLock lock(o.output);
@@ -237,10 +238,11 @@ void run_predict(const PredictOptions& o) {
   std::vector<dc::StrainSegment> path;
   if (!o.segments.empty()) {
     if (!o.path.empty() || !o.direction.empty()) {
-      FailOption("--segment", "cannot be combined with --path or --direction");
+      fail_option("--segment", "cannot be combined with --path or --direction");
     }
     if (o.nu_max || o.eps_dev || o.strain || o.reverse || o.reverse_to) {
-      FailOption("--segment", "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
+      fail_option("--segment",
+                  "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
     }
     double nu = o.nu0;
     for (std::size_t i = 0; i < o.segments.size(); ++i) {
@@ -249,7 +251,7 @@ void run_predict(const PredictOptions& o) {
     }
   } else {
     if (o.path.empty() == o.direction.empty()) {
-      FailOption("--path", "give exactly one of --path, --direction or --segment");
+      fail_option("--path", "give exactly one of --path, --direction or --segment");
     }
     path = preset_path(o);
   }
@@ -270,12 +272,12 @@ void run_predict(const PredictOptions& o) {
   if (!opt.is_valid(&error)) {
     // Driver option names map onto the command-line options.
     if (error.rfind("max_strain_increment", 0) == 0) {
-      FailOption("--max-increment", error);
+      fail_option("--max-increment", error);
     }
     if (error.rfind("reference_direction", 0) == 0) {
-      FailOption("--reference-direction", error);
+      fail_option("--reference-direction", error);
     }
-    FailOption("options", error);
+    fail_option("options", error);
   }
 
   const dc::Prediction pred = dc::predict(params, path, opt);

@@ -39,7 +39,7 @@ void run_report(const ReportCommandOptions& o) {
   }
   const OutputLock lock(ro.output_dir);
   ro.records_sha256 = calibration::sha256_file(o.records);
-  const records::RunRecord run = records::read_run(o.records, RecordReadOptions(o.max_memory));
+  const records::RunRecord run = records::read_run(o.records, record_read_options(o.max_memory));
   const std::string text = read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::parse_parameter_text(text, o.params);
   const report::ReportSummary summary =

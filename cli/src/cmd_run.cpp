@@ -94,7 +94,7 @@ int run_all(const RunOptions& o) {
   // 2. Fit with the options of the config's [fit] (those of `demcal fit` where absent).
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
   const calibration::CalibrationResult result =
-      calibration::calibrate_file(records, fit_options, initial, RecordReadOptions(o.max_memory));
+      calibration::calibrate_file(records, fit_options, initial, record_read_options(o.max_memory));
   calibration::write_parameter_file(result, fit_options, params);
   if (!o.quiet) {
     std::cout << calibration::summary_text(result);
@@ -110,7 +110,7 @@ int run_all(const RunOptions& o) {
   ro.records_sha256 = result.report.provenance.records_sha256;
   const std::string text = read_text_file(params, "parameter file");
   const report::ReportSummary summary =
-      report::write_report(records::read_run(records, RecordReadOptions(o.max_memory)), records,
+      report::write_report(records::read_run(records, record_read_options(o.max_memory)), records,
                            report::parse_parameter_text(text, params), text, ro, params);
   std::cout << summary.full_report() << "\ndone: open " << summary.index_html << std::endl;
   return 0;

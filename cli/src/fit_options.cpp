@@ -214,28 +214,28 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
 
   const auto w = dcal::parse_weighting(o.weighting);
   if (!w) {
-    FailOption(name("--weighting"), "expected relative or absolute, got \"" + o.weighting + "\"");
+    fail_option(name("--weighting"), "expected relative or absolute, got \"" + o.weighting + "\"");
   }
   const auto aw = dcal::parse_weighting(o.anisotropy_weighting);
   if (!aw) {
-    FailOption(name("--anisotropy-weighting"),
-               "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
+    fail_option(name("--anisotropy-weighting"),
+                "expected relative or absolute, got \"" + o.anisotropy_weighting + "\"");
   }
   const auto loss = dcal::parse_loss(o.loss);
   if (!loss) {
-    FailOption(name("--loss"), "expected none, huber or cauchy, got \"" + o.loss + "\"");
+    fail_option(name("--loss"), "expected none, huber or cauchy, got \"" + o.loss + "\"");
   }
   const auto crit = dcal::parse_criterion(o.criterion);
   if (!crit) {
-    FailOption(name("--criterion"), "expected aic or bic, got \"" + o.criterion + "\"");
+    fail_option(name("--criterion"), "expected aic or bic, got \"" + o.criterion + "\"");
   }
   const auto alg = dcal::parse_global_algorithm(o.global_algorithm);
   if (!alg) {
-    FailOption(name("--global-algorithm"),
-               "expected crs2 or mlsl, got \"" + o.global_algorithm + "\"");
+    fail_option(name("--global-algorithm"),
+                "expected crs2 or mlsl, got \"" + o.global_algorithm + "\"");
   }
   if (o.global != "on" && o.global != "off") {
-    FailOption(name("--global"), "expected on or off, got \"" + o.global + "\"");
+    fail_option(name("--global"), "expected on or off, got \"" + o.global + "\"");
   }
   c.isotropic.weighting = *w;
   c.anisotropy.weighting = *aw;
@@ -243,7 +243,7 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
   if (o.power_x0 == "fit") {
     c.anisotropy.fit_power_x0 = true;
   } else {
-    c.anisotropy.power_x0 = ParseNumber(o.power_x0, name("--power-x0"));
+    c.anisotropy.power_x0 = parse_number(o.power_x0, name("--power-x0"));
   }
   c.anisotropy.enabled = !o.no_anisotropy;
   for (auto* solver : {&c.isotropic.solver, &c.anisotropy.solver}) {
@@ -259,8 +259,8 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
   const auto q = split_list(o.quantities);
   for (const auto& n : q) {
     if (n != "C_star" && n != "phi_r" && n != "p_star") {
-      FailOption(name("--quantities"),
-                 "unknown quantity \"" + n + "\" (expected C_star, phi_r, p_star)");
+      fail_option(name("--quantities"),
+                  "unknown quantity \"" + n + "\" (expected C_star, phi_r, p_star)");
     }
   }
   auto has = [&q](const char* n) { return std::find(q.begin(), q.end(), n) != q.end(); };
@@ -276,7 +276,7 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
     FitCliOptions table;
     add_fit_options(app, table);
     if (app.get_option_no_throw(option) != nullptr) {
-      FailOption(name(option), error);
+      fail_option(name(option), error);
     }
     throw ConfigError(o.context.empty() ? error : o.context + ": " + error);
   }
@@ -293,11 +293,11 @@ dc::ModelParameters initial_parameters(const FitCliOptions& o) {
       const auto eq = item.find('=');
       const std::string n = item.substr(0, eq);
       if (params.index(n) < 0) {
-        FailOption(o.name_of("--fix"), "no parameter named '" + n + "'");
+        fail_option(o.name_of("--fix"), "no parameter named '" + n + "'");
       }
       dc::Parameter& p = params.at(n);
       if (eq != std::string::npos) {
-        p.value = ParseNumber(std::string_view(item).substr(eq + 1), o.name_of("--fix") + " " + n);
+        p.value = parse_number(std::string_view(item).substr(eq + 1), o.name_of("--fix") + " " + n);
       }
       p.fixed = true;
     }
@@ -305,7 +305,7 @@ dc::ModelParameters initial_parameters(const FitCliOptions& o) {
   for (const auto& entry : o.free) {
     for (const auto& n : split_list(entry)) {
       if (params.index(n) < 0) {
-        FailOption(o.name_of("--free"), "no parameter named '" + n + "'");
+        fail_option(o.name_of("--free"), "no parameter named '" + n + "'");
       }
       params.at(n).fixed = false;
     }

@@ -13,24 +13,24 @@
 namespace demcal::cli {
 
 // An invalid command-line value (a usage error, exit code 2): the message names the option.
-[[noreturn]] inline void FailOption(const std::string& option, const std::string& what) {
+[[noreturn]] inline void fail_option(const std::string& option, const std::string& what) {
   throw ConfigError(option + ": " + what);
 }
 
-// A finite number, the whole of `text`; otherwise FailOption naming `option`.
-inline double ParseNumber(std::string_view text, const std::string& option) {
+// A finite number, the whole of `text`; otherwise fail_option naming `option`.
+inline double parse_number(std::string_view text, const std::string& option) {
   double v = 0.0;
   const auto* end = text.data() + text.size();
   const auto res = std::from_chars(text.data(), end, v);
   if (res.ec != std::errc() || res.ptr != end || !std::isfinite(v)) {
-    FailOption(option, "expected a number, got \"" + std::string(text) + "\"");
+    fail_option(option, "expected a number, got \"" + std::string(text) + "\"");
   }
   return v;
 }
 
 // A size in bytes: a number with an optional unit, B, kB, MB, GB, TB (powers of 1000; K, M, G, T
 // alone mean the same) or KiB, MiB, GiB, TiB (powers of 1024): "8GB", "500M", "1.5GiB", "4096".
-inline std::uint64_t ParseByteSize(std::string_view text, const std::string& option) {
+inline std::uint64_t parse_byte_size(std::string_view text, const std::string& option) {
   const std::size_t unit_at = text.find_first_not_of("0123456789.eE+");
   const std::string_view unit = unit_at == std::string_view::npos ? "" : text.substr(unit_at);
   double scale = 0.0;
@@ -59,17 +59,17 @@ inline std::uint64_t ParseByteSize(std::string_view text, const std::string& opt
   const double bytes = v * scale;
   if (scale == 0.0 || number.empty() || res.ec != std::errc() ||
       res.ptr != number.data() + number.size() || !(bytes >= 1.0) || bytes > 1.8e19) {
-    FailOption(option, "expected a size such as 8GB, 500MB, 1.5GiB or a number of bytes, got \"" +
-                           std::string(text) + "\"");
+    fail_option(option, "expected a size such as 8GB, 500MB, 1.5GiB or a number of bytes, got \"" +
+                            std::string(text) + "\"");
   }
   return static_cast<std::uint64_t>(bytes);
 }
 
 // The reading options of a records file from --max-memory ("" for the default budget).
-inline records::ReadOptions RecordReadOptions(const std::string& max_memory) {
+inline records::ReadOptions record_read_options(const std::string& max_memory) {
   records::ReadOptions o;
   if (!max_memory.empty()) {
-    o.max_bytes = ParseByteSize(max_memory, "--max-memory");
+    o.max_bytes = parse_byte_size(max_memory, "--max-memory");
   }
   return o;
 }

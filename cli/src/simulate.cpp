@@ -55,7 +55,7 @@ void open_store(const SimulationConfig& config, const SimulateOptions& options,
   run::ResumedRun resumed;
   if (options.resume && exists) {
     resumed = run::split_resumed(
-        records::read_run(options.output, RecordReadOptions(options.max_memory)));
+        records::read_run(options.output, record_read_options(options.max_memory)));
     if (resumed.header.config_text != config.text) {
       throw ConfigError(options.output + " was made with a different config than " + config.source +
                         "; resume needs the same config (or use --overwrite)");
