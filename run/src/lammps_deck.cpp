@@ -85,7 +85,8 @@ class DeckWriter {
     const std::string k = exact_number(config_.system.material.stiffness);
     const std::string floor = exact_number(energy_floor_);
     out << "# demcal's contact model and integrator (demcal export lammps; docs/scale-out.md).\n"
-        << model_commands(config_.system.material, sys.neighbor_list().skin(), dt_)
+        << model_commands(config_.system.material, sys.neighbor_list().skin(), dt_,
+                          config_.system.contact)
         << "# Relaxation criterion: E_kin < tol * max(E_el, floor), E_el from the pair forces\n"
         << "# (sum |f_n|^2 / 2k over contacts: demcal's sum k delta^2 / 2 once the dashpot is "
            "calm).\n"

@@ -10,12 +10,15 @@
 #include <string>
 #include <vector>
 
+#include "demcal/common/printable.hpp"
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/measure.hpp"
 #include "demcal/dem/protocol.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/names.hpp"
 #include "demcal/records/schema.hpp"
 #include "demcal/run/config_error.hpp"
+#include "demcal/run/config_reader.hpp"
 #include "demcal/run/lammps_io.hpp"
 #include "demcal/run/lammps_manifest.hpp"
 #include "demcal/run/record_convert.hpp"
@@ -127,6 +130,7 @@ class Importer {
     plans_ = build_test_plans(config_);
     check_manifest();
     records::RunRecord run = run_header(config_);
+    store_contact_model(read_model(), run.parameters);
     std::string host;
     std::ifstream(dir_ / kHostFile) >> host;
     if (!records::name_problem(host, 128).empty()) {
@@ -201,6 +205,31 @@ class Importer {
         }
       }
     }
+  }
+
+  // The contact model of the decks (model.lammps), read back from their commands. It must be
+  // the config's, since the importer measures the dumped states with the config's model; the
+  // records' provenance then names the model LAMMPS ran.
+  dem::ContactModel read_model() const {
+    const std::string path = (dir_ / kModelFile).string();
+    if (!fs::exists(path)) {
+      throw ConfigError(path + ": missing (expected the model's commands the export wrote)");
+    }
+    dem::Material material = config_.system.material;
+    dem::ContactModel model = config_.system.contact;
+    std::string ran;
+    const std::string problem =
+        read_model_commands(read_text_file(path, "model commands"), &material, &model, &ran);
+    if (!problem.empty()) {
+      throw ConfigError(path + ": " + problem);
+    }
+    const std::string expected =
+        dem::lammps_pair_coeff(config_.system.material, config_.system.contact);
+    if (ran != expected) {
+      throw ConfigError(path + ": pair_coeff * * " + common::printable(ran, 300) +
+                        ": expected the model of the config, pair_coeff * * " + expected);
+    }
+    return model;
   }
 
   // The state of a frame as a System in a cell with the given reference lengths and strain rates.

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "demcal/common/printable.hpp"
+
 namespace demcal::run::lammps {
 
 void write_data(const dem::Particles& p, const dem::Vec3& lengths, double density,
@@ -41,13 +43,12 @@ std::string exact_number(double v) {
   return os.str();
 }
 
-std::string model_commands(const dem::Material& m, double skin, double dt) {
+std::string model_commands(const dem::Material& m, double skin, double dt,
+                           const dem::ContactModel& contact) {
   std::ostringstream out;
   out.precision(17);
   out << "pair_style granular\n"
-      << "pair_coeff * * hooke " << m.stiffness << ' ' << m.damping
-      << " tangential linear_nohistory 0.0 0.0 damping velocity"
-      << (m.clip_attraction ? " limit_damping" : "") << '\n'
+      << "pair_coeff * * " << dem::lammps_pair_coeff(m, contact) << '\n'
       << "neighbor " << skin << " bin\n"
       << "neigh_modify delay 0 every 1 check yes\n"
       << "fix integrate all nve/sphere\n"
@@ -204,6 +205,170 @@ bool DumpReader::next(DumpFrame& f) {
     }
   }
   return true;
+}
+
+namespace {
+
+// The words of a `pair_coeff * *` line after the two types, read in order.
+class PairCoeffWords {
+ public:
+  PairCoeffWords(std::vector<std::string_view> words, std::string where)
+      : words_(std::move(words)), where_(std::move(where)) {}
+
+  [[nodiscard]] bool done() const { return at_ >= words_.size(); }
+  std::string_view word(const char* what) {
+    if (done()) {
+      fail(std::string("expected ") + what + ", found the end of the line");
+    }
+    return words_[at_++];
+  }
+  double number(const char* what) {
+    const std::string_view w = word(what);
+    double v = 0.0;
+    const auto r = std::from_chars(w.data(), w.data() + w.size(), v);
+    if (r.ec != std::errc() || r.ptr != w.data() + w.size() || !std::isfinite(v)) {
+      fail(std::string("expected ") + what + " (a number), found '" + common::printable(w, 60) +
+           "'");
+    }
+    return v;
+  }
+  [[noreturn]] void fail(const std::string& what) const {
+    throw std::invalid_argument(where_ + ": " + what);
+  }
+  // "MODEL 'name' is not one demcal runs (known: ...)".
+  [[noreturn]] void unknown(const char* model, std::string_view name, const char* known) const {
+    fail(std::string(model) + " model '" + common::printable(name, 60) +
+         "' is not one demcal runs (" + known + ")");
+  }
+
+ private:
+  std::vector<std::string_view> words_;
+  std::string where_;
+  std::size_t at_ = 0;
+};
+
+// "sds k gamma mu" after the keyword `which` (rolling or twisting).
+template <class Law>
+void read_sds(PairCoeffWords& w, const char* which, Law* law, double* k, double* gamma,
+              double* mu) {
+  const std::string_view model = w.word("the model");
+  if (model != "sds") {
+    w.unknown(which, model, "sds");
+  }
+  *law = Law::kSds;
+  *k = w.number("the stiffness");
+  *gamma = w.number("the damping");
+  *mu = w.number("the friction");
+}
+
+// The arguments after "pair_coeff * *", as dem::lammps_pair_coeff() writes them.
+void read_pair_coeff(PairCoeffWords& w, dem::Material& m, dem::ContactModel& c) {
+  const std::string_view normal = w.word("the normal model");
+  if (normal == "hooke") {
+    c.normal = dem::NormalLaw::kLinear;
+    m.stiffness = w.number("k");
+  } else if (normal == "hertz") {
+    c.normal = dem::NormalLaw::kHertz;
+    c.hertz_modulus = w.number("k_h");
+  } else {
+    w.unknown("normal", normal, "hooke, hertz");
+  }
+  m.damping = w.number("the normal damping");
+  c.tangential = dem::TangentialLaw::kNone;
+  c.rolling = dem::RollingLaw::kNone;
+  c.twisting = dem::TwistingLaw::kNone;
+  m.clip_attraction = false;
+  bool damping = false, tangential = false;
+  while (!w.done()) {
+    const std::string_view key = w.word("a keyword");
+    if (key == "damping") {
+      const std::string_view model = w.word("the damping model");
+      if (model != "velocity") {
+        w.unknown("damping", model, "velocity");
+      }
+      damping = true;
+    } else if (key == "tangential") {
+      const std::string_view model = w.word("the tangential model");
+      if (model == "linear_nohistory") {
+        if (w.number("x_gamma_t") != 0.0 || w.number("mu") != 0.0) {
+          w.fail("tangential linear_nohistory with friction is not a model demcal runs (0 0)");
+        }
+      } else if (model == "linear_history") {
+        c.tangential = dem::TangentialLaw::kLinearHistory;
+        c.tangential_stiffness_ratio = w.number("k_t") / m.stiffness;
+        c.tangential_damping_ratio = w.number("x_gamma_t");
+        c.friction = w.number("mu");
+      } else {
+        w.unknown("tangential", model, "linear_nohistory 0 0, linear_history");
+      }
+      tangential = true;
+    } else if (key == "rolling") {
+      read_sds(w, "rolling", &c.rolling, &c.rolling_stiffness, &c.rolling_damping,
+               &c.rolling_friction);
+    } else if (key == "twisting") {
+      read_sds(w, "twisting", &c.twisting, &c.twisting_stiffness, &c.twisting_damping,
+               &c.twisting_friction);
+    } else if (key == "limit_damping") {
+      m.clip_attraction = true;
+    } else {
+      w.fail("keyword '" + common::printable(key, 60) +
+             "' is not one demcal writes (damping, tangential, rolling, twisting, limit_damping)");
+    }
+  }
+  if (!damping || !tangential) {
+    w.fail("expected 'damping velocity' and a tangential model (LAMMPS requires one)");
+  }
+}
+
+}  // namespace
+
+std::string read_model_commands(const std::string& text, dem::Material* material,
+                                dem::ContactModel* model, std::string* pair_coeff) {
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0, style_line = 0, coeff_line = 0;
+  std::string args;
+  dem::Material m = *material;
+  dem::ContactModel c = *model;
+  try {
+    while (std::getline(in, line)) {
+      ++line_no;
+      const std::vector<std::string_view> f = fields(line);
+      const std::string where = "line " + std::to_string(line_no);
+      if (f.empty() || (f[0] != "pair_style" && f[0] != "pair_coeff")) {
+        continue;
+      }
+      if (f[0] == "pair_style") {
+        if (f.size() != 2 || f[1] != "granular") {
+          return where + ": '" + common::printable(line, 200) +
+                 "' is not a pair style demcal runs (pair_style granular)";
+        }
+        style_line = line_no;
+        continue;
+      }
+      if (f.size() < 3 || f[1] != "*" || f[2] != "*") {
+        return where + ": expected 'pair_coeff * * ...' (one model for every pair)";
+      }
+      PairCoeffWords words({f.begin() + 3, f.end()}, where);
+      read_pair_coeff(words, m, c);
+      coeff_line = line_no;
+      args.clear();
+      for (std::size_t i = 3; i < f.size(); ++i) {
+        args.append(i > 3 ? " " : "").append(f[i]);
+      }
+    }
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  if (style_line == 0 || coeff_line == 0) {
+    return "expected the lines 'pair_style granular' and 'pair_coeff * * ...'";
+  }
+  *material = m;
+  *model = c;
+  if (pair_coeff) {
+    *pair_coeff = args;
+  }
+  return "";
 }
 
 }  // namespace demcal::run::lammps

@@ -12,7 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/run/lammps_deck.hpp"
+#include "demcal/run/lammps_io.hpp"
 #include "demcal/run/lammps_manifest.hpp"
 #include "demcal/run/sim_config.hpp"
 #include "helpers.hpp"
@@ -160,6 +162,47 @@ TEST_F(LammpsDeck, TheCompressionsStepsReachTheTargetOnTheBoxPath) {
   };
   EXPECT_GE(nu(e.steps), nu_0);
   EXPECT_LT(nu(e.steps - 1), nu_0);
+}
+
+// The round trip of the contact model: a frictional config's model.lammps holds its
+// pair_coeff, which reads back as the config's model.
+TEST(LammpsDeckContact, AFrictionalConfigsPairCoeffReadsBackAsItsModel) {
+  const Scratch scratch;
+  const fs::path dir = scratch.path("");
+  const SimulationConfig config =
+      parse_simulation_config(testing::small_programme(testing::kFrictionalContact), "f.toml");
+  const dem::ContactModel& c = config.system.contact;
+  ASSERT_EQ(c.tangential, dem::TangentialLaw::kLinearHistory);  // the table was read
+  write_export(config, dir, 1);
+  const std::string text = read(dir / kModelFile);
+  EXPECT_NE(text.find("pair_coeff * * " + dem::lammps_pair_coeff(config.system.material, c) + "\n"),
+            std::string::npos)
+      << text;
+  // The spins a frictional model needs: sphere atoms, their velocities communicated, nve/sphere.
+  EXPECT_NE(text.find("fix integrate all nve/sphere\n"), std::string::npos) << text;
+  const std::string deck = read(dir / "in.prepare.lammps");
+  EXPECT_NE(deck.find("atom_style sphere\n"), std::string::npos);
+  EXPECT_NE(deck.find("comm_modify vel yes\n"), std::string::npos);
+
+  dem::Material m;
+  m.stiffness = config.system.material.stiffness;  // the tangential k_t is given as k_t / k
+  dem::ContactModel r;
+  ASSERT_EQ(read_model_commands(text, &m, &r), "");
+  EXPECT_EQ(m.damping, config.system.material.damping);
+  EXPECT_EQ(m.clip_attraction, config.system.material.clip_attraction);
+  EXPECT_EQ(r.normal, c.normal);
+  EXPECT_EQ(r.tangential, c.tangential);
+  EXPECT_NEAR(r.tangential_stiffness_ratio, c.tangential_stiffness_ratio, 1e-15);
+  EXPECT_EQ(r.tangential_damping_ratio, 0.25);
+  EXPECT_EQ(r.friction, 0.3);
+  EXPECT_EQ(r.rolling, dem::RollingLaw::kSds);
+  EXPECT_EQ(r.rolling_stiffness, 2.0);
+  EXPECT_EQ(r.rolling_damping, c.rolling_damping);
+  EXPECT_EQ(r.rolling_friction, 0.05);
+  EXPECT_EQ(r.twisting, dem::TwistingLaw::kSds);
+  EXPECT_EQ(r.twisting_stiffness, 1e-6);
+  EXPECT_EQ(r.twisting_damping, c.twisting_damping);
+  EXPECT_EQ(r.twisting_friction, 1e-4);
 }
 
 }  // namespace

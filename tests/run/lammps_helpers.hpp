@@ -48,4 +48,11 @@ inline std::string small_programme(const std::string& extra = "") {
   return s + extra;
 }
 
+// A [contact] table with every law but Hertz's, its parameters distinct.
+inline constexpr const char* kFrictionalContact =
+    "[contact]\ntangential = \"linear_history\"\nfriction = 0.3\n"
+    "tangential_damping_ratio = 0.25\nrolling = \"sds\"\nrolling_stiffness = 2.0\n"
+    "rolling_friction = 0.05\ntwisting = \"sds\"\ntwisting_stiffness = 1e-6\n"
+    "twisting_friction = 1e-4\n";
+
 }  // namespace demcal::run::lammps::testing

@@ -9,18 +9,21 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <string>
 #include <vector>
 
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/records/schema.hpp"
 #include "demcal/run/config_error.hpp"
 #include "demcal/run/lammps_deck.hpp"
 #include "demcal/run/lammps_import.hpp"
 #include "demcal/run/lammps_manifest.hpp"
+#include "demcal/run/record_convert.hpp"
 #include "demcal/run/sim_config.hpp"
 #include "helpers.hpp"
 #include "lammps_helpers.hpp"
@@ -42,8 +45,9 @@ struct Written {
 
 class LammpsImport : public ::testing::Test {
  protected:
-  void SetUp() override {
-    config_ = parse_simulation_config(testing::small_programme(), "small.toml");
+  void SetUp() override { set_up(""); }
+  void set_up(const std::string& contact) {
+    config_ = parse_simulation_config(testing::small_programme(contact), "small.toml");
     plans_ = build_test_plans(config_);
     write_export(config_, dir_, 1);
     manifest_ = read_manifest(dir_);
@@ -177,6 +181,51 @@ TEST_F(LammpsImport, RefusesAFrameOffTheStagesBoxPath) {
     EXPECT_NE(std::string(e.what()).find("has L_x = "), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("stage's box path"), std::string::npos) << e.what();
   }
+}
+
+// The records' provenance holds the model the decks ran (model.lammps), here a frictional one.
+TEST_F(LammpsImport, RecordsTheDecksContactModel) {
+  set_up(testing::kFrictionalContact);
+  write_dumps();
+  const records::RunRecord run = import_export(dir_);
+  const dem::ContactModel c = load_contact_model(run.parameters);
+  EXPECT_EQ(c.tangential, dem::TangentialLaw::kLinearHistory);
+  EXPECT_EQ(c.friction, 0.3);
+  EXPECT_EQ(c.tangential_damping_ratio, 0.25);
+  EXPECT_EQ(c.rolling, dem::RollingLaw::kSds);
+  EXPECT_EQ(c.rolling_friction, 0.05);
+  EXPECT_EQ(c.twisting, dem::TwistingLaw::kSds);
+  EXPECT_EQ(c.twisting_stiffness, 1e-6);
+}
+
+// model.lammps naming another pair style, or a model other than the config's, is refused.
+TEST_F(LammpsImport, RefusesAModelItDoesNotRun) {
+  write_dumps();
+  const fs::path model = dir_ / kModelFile;
+  std::ifstream in(model, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto error_with = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    if (at == std::string::npos) {
+      return "no '" + from + "' in model.lammps";
+    }
+    t.replace(at, from.size(), to);
+    std::ofstream(model, std::ios::binary) << t;
+    try {
+      static_cast<void>(import_export(dir_));
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string style = error_with("pair_style granular", "pair_style gran/hooke");
+  EXPECT_NE(style.find("model.lammps: line 2: 'pair_style gran/hooke' is not a pair style demcal"),
+            std::string::npos)
+      << style;
+  const std::string other = error_with("linear_nohistory 0 0", "linear_history 1 0.5 0.5");
+  EXPECT_NE(other.find("model.lammps: pair_coeff * * "), std::string::npos) << other;
+  EXPECT_NE(other.find("expected the model of the config"), std::string::npos) << other;
 }
 
 }  // namespace

@@ -1,11 +1,13 @@
 // The LAMMPS file formats of run/lammps_io.hpp: the dump reader (frames in order, every
-// malformed part named with file and line), the exact numbers and the data file.
+// malformed part named with file and line), the exact numbers, the data file, and the contact
+// model of the commands written and read back.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "demcal/run/lammps_io.hpp"
@@ -124,6 +126,121 @@ TEST(DataFile, HoldsDiameterDensityPositionsAndVelocitiesExactly) {
   velocity >> id >> vx;
   EXPECT_EQ(id, 2);
   EXPECT_EQ(vx, -1.0 / 11.0);
+}
+
+// Models with every law of dem::ContactModel, their parameters all distinct.
+std::vector<std::pair<dem::Material, dem::ContactModel>> models() {
+  dem::Material m;
+  m.stiffness = 1.25e5;
+  m.damping = 0.75;
+  m.background_damping = 0.125;
+  dem::ContactModel linear;
+  dem::ContactModel friction;
+  friction.tangential = dem::TangentialLaw::kLinearHistory;
+  friction.tangential_stiffness_ratio = 2.0 / 7.0;
+  friction.tangential_damping_ratio = 0.3;
+  friction.friction = 0.45;
+  dem::ContactModel all = friction;
+  all.normal = dem::NormalLaw::kHertz;
+  all.hertz_modulus = 3.5e7;
+  all.rolling = dem::RollingLaw::kSds;
+  all.rolling_stiffness = 2.5e4;
+  all.rolling_damping = 0.01;
+  all.rolling_friction = 0.1;
+  all.twisting = dem::TwistingLaw::kSds;
+  all.twisting_stiffness = 1.5e-3;
+  all.twisting_damping = 2e-4;
+  all.twisting_friction = 0.05;
+  dem::Material clipped = m;
+  clipped.clip_attraction = true;
+  return {{m, linear}, {m, friction}, {m, all}, {clipped, all}};
+}
+
+// What model_commands() writes, read_model_commands() reads back as the same material and model.
+TEST(ModelCommands, ReadBackTheContactModelTheyWrite) {
+  for (const auto& [m, c] : models()) {
+    const std::string text = model_commands(m, 1e-4, 1e-6, c);
+    dem::Material rm;  // other k, gamma, clipping than m
+    rm.stiffness = 1.0;
+    rm.damping = 0.0;
+    rm.clip_attraction = !m.clip_attraction;
+    dem::ContactModel rc;
+    rc.hertz_overlap_limit = 0.02;  // not in the commands: kept
+    std::string args;
+    ASSERT_EQ(read_model_commands(text, &rm, &rc, &args), "") << text;
+    EXPECT_EQ(args, dem::lammps_pair_coeff(m, c));
+    EXPECT_EQ(rm.damping, m.damping);
+    EXPECT_EQ(rm.clip_attraction, m.clip_attraction);
+    EXPECT_EQ(rc.normal, c.normal);
+    if (c.normal == dem::NormalLaw::kHertz) {
+      EXPECT_EQ(rc.hertz_modulus, c.hertz_modulus);
+      rm.stiffness = m.stiffness;  // hertz gives no k; k_t / k needs the config's
+      ASSERT_EQ(read_model_commands(text, &rm, &rc), "");
+    } else {
+      EXPECT_EQ(rm.stiffness, m.stiffness);
+    }
+    EXPECT_EQ(rc.hertz_overlap_limit, 0.02);
+    EXPECT_EQ(rc.tangential, c.tangential);
+    EXPECT_EQ(rc.rolling, c.rolling);
+    EXPECT_EQ(rc.twisting, c.twisting);
+    if (c.tangential != dem::TangentialLaw::kNone) {
+      EXPECT_NEAR(rc.tangential_stiffness_ratio, c.tangential_stiffness_ratio, 1e-15);
+      EXPECT_EQ(rc.tangential_damping_ratio, c.tangential_damping_ratio);
+      EXPECT_EQ(rc.friction, c.friction);
+    }
+    if (c.rolling != dem::RollingLaw::kNone) {
+      EXPECT_EQ(rc.rolling_stiffness, c.rolling_stiffness);
+      EXPECT_EQ(rc.rolling_damping, c.rolling_damping);
+      EXPECT_EQ(rc.rolling_friction, c.rolling_friction);
+    }
+    if (c.twisting != dem::TwistingLaw::kNone) {
+      EXPECT_EQ(rc.twisting_stiffness, c.twisting_stiffness);
+      EXPECT_EQ(rc.twisting_damping, c.twisting_damping);
+      EXPECT_EQ(rc.twisting_friction, c.twisting_friction);
+    }
+  }
+}
+
+// A pair style or a model demcal does not run is named, with its line; nothing is changed.
+TEST(ModelCommands, RefuseWhatDemcalDoesNotRun) {
+  const auto& [m, c] = models()[1];
+  const std::string text = model_commands(m, 1e-4, 1e-6, c);
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    if (at == std::string::npos) {
+      return "no '" + from + "' in the commands";
+    }
+    t.replace(at, from.size(), to);
+    dem::Material rm = m;
+    dem::ContactModel rc;
+    const std::string e = read_model_commands(t, &rm, &rc);
+    EXPECT_EQ(rc.tangential, dem::TangentialLaw::kNone) << "changed by a refused text";
+    return e;
+  };
+  struct Case {
+    std::string from, to, expected;
+  };
+  const std::vector<Case> cases = {
+      {"pair_style granular", "pair_style gran/hooke/history",
+       "line 1: 'pair_style gran/hooke/history' is not a pair style demcal runs"},
+      {"pair_style granular", "pair_style granular extra", "is not a pair style demcal runs"},
+      {"* * hooke", "* * jkr", "line 2: normal model 'jkr' is not one demcal runs (hooke, hertz)"},
+      {"damping velocity", "damping tsuji", "damping model 'tsuji' is not one demcal runs"},
+      {"tangential linear_history", "tangential mindlin",
+       "tangential model 'mindlin' is not one demcal runs"},
+      {"damping velocity", "damping velocity rolling marshall", "rolling model 'marshall'"},
+      {"damping velocity", "damping velocity synchronized_verlet", "keyword 'synchronized_verlet'"},
+      {"damping velocity", "", "expected 'damping velocity'"},
+      {" 0.45", " fast", "expected mu (a number), found 'fast'"},
+      {" 0.45", "", "expected mu, found the end of the line"},
+      {"pair_coeff * *", "pair_coeff 1 1", "expected 'pair_coeff * * ...'"},
+      {"pair_coeff", "#pair_coeff", "expected the lines 'pair_style granular' and"},
+  };
+  for (const Case& k : cases) {
+    const std::string e = replaced(k.from, k.to);
+    EXPECT_NE(e.find(k.expected), std::string::npos) << k.to << ": " << e;
+  }
 }
 
 }  // namespace

@@ -1,19 +1,22 @@
 #pragma once
 // LAMMPS files for demcal's model: the data file of a state, the input commands of the contact
-// law, and a reader of the text dumps the exported decks write. Used by `demcal export lammps`,
-// `demcal import lammps` and bench/compare-lammps (bench_lammps_state).
+// model and their reading back, and a reader of the text dumps the exported decks write. Used by
+// `demcal export lammps`, `demcal import lammps` and bench/compare-lammps (bench_lammps_state).
 //
 // The model in LAMMPS (GRANULAR package, units si, which for LAMMPS is any consistent system):
-//   pair_style granular, normal model hooke k gamma with "damping velocity" (force gamma v_n, not
-//   scaled by the mass), tangential linear_nohistory 0 0 (no friction), limit_damping when the
-//   material clips the attractive total normal force; fix viscous gamma_b (-gamma_b v on each
-//   particle); velocity Verlet (fix nve/sphere); the same time step, the same Verlet skin, a
-//   list checked every step. Masses are density * 4/3 pi r^3 in both codes.
+//   pair_style granular with the `pair_coeff * *` of dem::lammps_pair_coeff(): normal model
+//   hooke k gamma (or hertz k_h gamma) with "damping velocity" (force gamma v_n, not scaled by the
+//   mass), tangential linear_nohistory 0 0 (no friction) or linear_history k_t x_gamma_t mu,
+//   rolling and twisting sds when the model has them, limit_damping when the material clips the
+//   attractive total normal force; fix viscous gamma_b (-gamma_b v on each particle); velocity
+//   Verlet with spins (fix nve/sphere); the same time step, the same Verlet skin, a list checked
+//   every step. Masses are density * 4/3 pi r^3 in both codes.
 #include <cstdint>
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/material.hpp"
 #include "demcal/dem/particles.hpp"
 #include "demcal/dem/types.hpp"
@@ -29,9 +32,24 @@ void write_data(const dem::Particles& p, const dem::Vec3& lengths, double densit
 // `v` with 17 significant digits, which a double reads back exactly.
 std::string exact_number(double v);
 
-// The commands after read_data that set up demcal's contact law, damping, integrator, time step
-// and neighbour list (skin in length units).
-std::string model_commands(const dem::Material& m, double skin, double dt);
+// The commands after read_data that set up demcal's contact model (`pair_style granular`,
+// `pair_coeff * *` of dem::lammps_pair_coeff()), the background damping, the integrator
+// (nve/sphere, which integrates the spins a frictional model needs), the time step and the
+// neighbour list (skin in length units). The decks declare `atom_style sphere` and `comm_modify
+// vel yes`, which every granular model needs.
+std::string model_commands(const dem::Material& m, double skin, double dt,
+                           const dem::ContactModel& contact = {});
+
+// What model_commands() says of the model, read back from the text of its commands:
+// `pair_style granular` and the `pair_coeff * *` arguments that dem::lammps_pair_coeff() writes.
+// Sets *model's laws and their parameters (the tangential stiffness as k_t / material.stiffness;
+// hertz_overlap_limit, which LAMMPS does not take, is kept) and material->stiffness (hooke),
+// damping and clip_attraction (limit_damping); the rest of both is kept; *pair_coeff (if given)
+// receives the arguments as written, one blank between words. Returns "" or what is wrong,
+// naming the line and the word: another pair style, a normal, damping, tangential, rolling or
+// twisting model that demcal does not run, a number missing or not finite.
+std::string read_model_commands(const std::string& text, dem::Material* material,
+                                dem::ContactModel* model, std::string* pair_coeff = nullptr);
 
 // The per-atom columns of the exported decks' dumps, in order.
 inline constexpr const char* kDumpColumns = "id radius x y z vx vy vz";
