@@ -20,12 +20,7 @@ namespace {
 // Coulomb friction with rolling resistance.
 SystemOptions frictional_options() {
   SystemOptions o;
-  o.contact.tangential = TangentialLaw::kLinearHistory;
-  o.contact.friction = 0.5;
-  o.contact.rolling = RollingLaw::kSds;
-  o.contact.rolling_stiffness = 0.5 * o.material.stiffness;
-  o.contact.rolling_damping = 0.1 * o.material.damping;
-  o.contact.rolling_friction = 0.1;
+  o.contact = testing::friction_and_rolling(0.5);
   o.sort_every = 300;
   return o;
 }

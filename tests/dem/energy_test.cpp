@@ -102,12 +102,7 @@ TEST(Energy, DampingDissipates) {
 TEST(Energy, WorkOfTheBoxIsTheEnergyGainedPlusTheEnergyDissipatedWithFriction) {
   System packed = testing::packing(150, 0.64, 3);
   SystemOptions o;
-  o.contact.tangential = TangentialLaw::kLinearHistory;
-  o.contact.friction = 0.5;
-  o.contact.rolling = RollingLaw::kSds;
-  o.contact.rolling_stiffness = 0.2 * o.material.stiffness;
-  o.contact.rolling_damping = 0.1 * o.material.damping;
-  o.contact.rolling_friction = 0.05;
+  o.contact = testing::friction_and_rolling(0.5);
   o.dt = packed.dt();
   System s(packed.particles(), packed.cell(), o);
   s.mutable_cell().set_strain_rates(Vec3(-2e-3, -1e-3, 0.5e-3) / (1000 * s.dt()));

@@ -227,11 +227,7 @@ TEST(FrictionalPhysics, RollingResistanceBoundsTheTorqueAndBringsTheRollingPairT
 TEST(FrictionalPhysics, MeasuredSeriesAndTheContractOfTheAntisymmetricStress) {
   System packed = testing::packing(200, 0.66, 13);
   SystemOptions o;
-  o.contact.tangential = TangentialLaw::kLinearHistory;
-  o.contact.friction = 0.3;
-  o.contact.rolling = RollingLaw::kSds;
-  o.contact.rolling_stiffness = 0.2 * o.material.stiffness;
-  o.contact.rolling_friction = 0.05;
+  o.contact = testing::friction_and_rolling(0.3);
   System s(packed.particles(), packed.cell(), o);
   s.mutable_cell().set_strain_rates(Vec3(-2e-3, 1e-3, 1e-3) / (50 * s.dt()));
   s.run(2000);

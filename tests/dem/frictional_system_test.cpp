@@ -24,16 +24,6 @@ ContactModel friction(double mu) {
   return c;
 }
 
-// Coulomb friction and rolling resistance, the laws of the checkpoint and stress tests.
-ContactModel friction_and_rolling() {
-  ContactModel c = friction(0.5);
-  c.rolling = RollingLaw::kSds;
-  c.rolling_stiffness = 0.5 * SystemOptions{}.material.stiffness;
-  c.rolling_damping = 0.1 * SystemOptions{}.material.damping;
-  c.rolling_friction = 0.1;
-  return c;
-}
-
 // The particle indices ordered by radius: the identity of a particle across spatial sorts (the
 // radii of a random polydisperse packing are distinct).
 std::vector<std::size_t> by_radius(const Particles& p) {
@@ -86,7 +76,7 @@ TEST(FrictionalSystem, ThreadsAreRefusedWithFrictionAndTheLawsAreAccepted) {
 TEST(FrictionalSystem, TimeStepIsTheModelsAndRotationIsOnlyForLawsWithTorques) {
   System packed = testing::packing(60, 0.6, 5);
   SystemOptions o;
-  o.contact = friction_and_rolling();
+  o.contact = testing::friction_and_rolling(0.5);
   o.contact.rolling_stiffness = 10.0 * o.material.stiffness;  // the rolling mode is the fastest
   const System s(packed.particles(), packed.cell(), o);
   const ContactTimeStep t = contact_time_step(o.material, o.contact, s.r_min(), s.r_max());
@@ -143,7 +133,7 @@ TEST(FrictionalSystem, WithoutFrictionTheTrajectoryIsTheFrictionlessEnginesToRou
 TEST(FrictionalSystem, HistoryFollowsItsPairsThroughBuildsAndSorts) {
   System packed = testing::packing(200, 0.66, 9);
   SystemOptions o;
-  o.contact = friction_and_rolling();
+  o.contact = testing::friction_and_rolling(0.5);
   o.sort_every = 0;
   System unsorted(packed.particles(), packed.cell(), o);
   o.sort_every = 100;

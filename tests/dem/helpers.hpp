@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "demcal/dem/contact_loop.hpp"
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/measure.hpp"
 #include "demcal/dem/system.hpp"
@@ -31,6 +32,20 @@ inline System packing(std::size_t n, double nu, std::uint64_t seed, double width
   System s(std::move(gas.particles), gas.cell, SystemOptions{});
   compress_to(s, nu, rate_tc);
   return s;
+}
+
+// Coulomb friction mu (k_t = 2/7 k) with rolling resistance (sds: k_r = 0.2 k, gamma_r = 0.1 gamma,
+// mu_r = 0.05), the frictional model of the engine's tests.
+inline ContactModel friction_and_rolling(double mu) {
+  const Material m;
+  ContactModel c;
+  c.tangential = TangentialLaw::kLinearHistory;
+  c.friction = mu;
+  c.rolling = RollingLaw::kSds;
+  c.rolling_stiffness = 0.2 * m.stiffness;
+  c.rolling_damping = 0.1 * m.damping;
+  c.rolling_friction = 0.05;
+  return c;
 }
 
 using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
