@@ -4,9 +4,9 @@
 # fuzz_lammps_names.
 
 # `demcal export lammps` is no library of its own: its subcommand (cli/src/cmd_lammps.cpp, with the
-# LAMMPS file formats, the record conversions and the output lock it calls) is compiled here as it
-# is, and fuzz_lammps_names drives it through cli::add_export_command(). Not under the project's
-# warning set: cli/ builds these files with its own.
+# output lock it takes) is compiled here as it is over run/'s deck writer (demcal_cli_config links
+# demcal::run), and fuzz_lammps_names drives it through cli::add_export_command(). Not under the
+# project's warning set: cli/ builds these files with its own.
 set(_cli "${PROJECT_SOURCE_DIR}/cli/src")
 add_library(demcal_fuzz_lammps_export STATIC
   "${_cli}/cmd_lammps.cpp" "${_cli}/output_lock.cpp")
