@@ -1043,40 +1043,22 @@ class Builder {
   }
 
   // Figure 6: the model along the UNI path against the UNI data.
-  void uni_prediction() {
-    const TestRecord* t = nullptr;
+  // The uni test that figure 6 predicts: the first with nu, p*, eps_dev and s and two rows.
+  const TestRecord* uni_prediction_test() const {
     for (const TestRecord* u : uni_) {
       if (col(*u, RC::kNu) && col(*u, RC::kPStar) && col(*u, RC::kEpsDev) && stress_ratio(*u) &&
           u->series.rows() > 1) {
-        t = u;
-        break;
+        return u;
       }
     }
-    if (!t) {
-      out_.skipped.push_back(
-          "figure 6 (prediction of UNI): no complete uni test with nu, "
-          "p_star, eps_dev and s_signed");
-      return;
-    }
-    const std::string id = "fig6_uni_prediction";
-    const auto& nu = *col(*t, RC::kNu);
-    const auto& ps = *col(*t, RC::kPStar);
-    const auto& eps = *col(*t, RC::kEpsDev);
-    const auto& sr = *stress_ratio(*t);
-    const auto loading = loading_flags(*t);
-    Csv data(id + ".csv", {"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
-    double nu_top = nu.front();
-    double eps_top = 0.0;
-    for (std::size_t k = 0; k < nu.size(); ++k) {
-      data.row(t->name).cell(loading[k] ? "uni_load" : "uni_unload").cell(row_of(t, k));
-      data.cell(nu[k]).cell(eps[k]).cell(ps[k]).cell(sr[k]);
-      if (std::isfinite(nu[k])) {
-        nu_top = std::max(nu_top, nu[k]);
-      }
-      if (std::isfinite(eps[k])) {
-        eps_top = std::max(eps_top, eps[k]);
-      }
-    }
+    return nullptr;
+  }
+
+  // The UNI path of test t: from its first state up to nu_top, then down to its last state (a
+  // segment only where nu moves that way); empty, with a note, when a volume fraction leaves
+  // (0, 1).
+  std::vector<dc::StrainSegment> uni_path(const TestRecord& t, const std::vector<double>& nu,
+                                          double nu_top) {
     const double nu_start = nu.front();
     const double nu_end = nu.back();
     const dc::Vector3 dir = dc::mode_direction(dc::Mode::kUni);
@@ -1086,75 +1068,65 @@ class Builder {
       out_.skipped.push_back(
           "figure 6 (prediction of UNI): the model is not drawn: the volume "
           "fractions of test '" +
-          t->name + "' leave (0, 1)");
-    } else {
-      if (nu_top > nu_start) {
-        path.push_back(dc::segment_to_volume_fraction(dir, nu_start, nu_top, "load"));
-      }
-      if (nu_end < nu_top) {
-        path.push_back(dc::segment_to_volume_fraction(dir, nu_top, nu_end, "unload"));
-      }
+          t.name + "' leave (0, 1)");
+      return path;
     }
-    Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed", "p_star_sigma",
-                                  "p_star_lo", "p_star_hi"});
-    std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
-    std::string band_note;
-    bool band = false;
-    if (!path.empty()) {
-      dc::DriverOptions opt;
-      opt.nu0 = nu_start;
-      opt.reference_direction = dir;
-      opt.s0 = 0.0;
-      opt.max_strain_increment = 2e-4;
-      const std::optional<dc::Prediction> pred =
-          try_predict(path, opt, "figure 6 (prediction of UNI)");
-      const std::vector<double> sigma =
-          pred ? p_star_sigma(path, opt, *pred, &band_note) : std::vector<double>{};
-      band = !sigma.empty();
-      for (std::size_t i = 0; pred && i < pred->samples.size(); ++i) {
-        const dc::PointSample& smp = pred->samples[i];
-        const int seg = std::max(smp.segment, 0);
-        // The first sample (segment -1) starts the loading segment.
-        model.row().cell(seg == 0 ? "load" : "unload").cell(smp.nu).cell(smp.eps_dev);
-        model.cell(smp.p_star).cell(smp.s);
-        const double sd = band ? sigma[i] : kNaN;
-        model.cell(sd).cell(smp.p_star - 2.0 * sd).cell(smp.p_star + 2.0 * sd);
-        if (seg < 2) {
-          s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
-        }
-      }
-      for (auto& v : s_of_nu) {
-        std::sort(v.begin(), v.end());
-      }
+    if (nu_top > nu_start) {
+      path.push_back(dc::segment_to_volume_fraction(dir, nu_start, nu_top, "load"));
     }
-    // Agreement of the stress ratio along the UNI path (jammed states), by branch.
-    Agreement a;
-    for (std::size_t k = 0; k < nu.size(); ++k) {
-      if (!jammed(nu[k], ps[k])) {
-        continue;
-      }
-      a.add_absolute(interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
+    if (nu_end < nu_top) {
+      path.push_back(dc::segment_to_volume_fraction(dir, nu_top, nu_end, "unload"));
     }
-    out_.agreement.push_back(a.figures("uni (prediction)", "s"));
+    return path;
+  }
 
-    FigureData fig;
-    fig.info = make_info(
-        o_, id, "Figure 6: prediction check, the model against UNI",
-        "The calibrated model driven along the UNI path of the run (compression along z from "
-        "the test's first state to its largest volume fraction, then back), against the UNI "
-        "data it was not necessarily fitted to. Left: p* against nu (the model's p* depends on "
-        "nu only: UNI collapses on the isotropic law). Right: stress ratio against deviatoric "
-        "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading." +
-            (band_note.empty() ? std::string() : " " + band_note),
-        {id + ".csv", id + "_model.csv"});
-    fig.csv = {{id + ".csv", data.text()}, {id + "_model.csv", model.text()}};
-    Script s(fig.info, o_);
+  // The model along the UNI path from nu_start into `model` (with the p* band when one could be
+  // estimated: returns whether), and s against nu per segment (sorted) into s_of_nu.
+  bool uni_model(const std::vector<dc::StrainSegment>& path, double nu_start, Csv& model,
+                 std::array<std::vector<std::pair<double, double>>, 2>& s_of_nu,
+                 std::string* band_note) {
+    if (path.empty()) {
+      return false;
+    }
+    dc::DriverOptions opt;
+    opt.nu0 = nu_start;
+    opt.reference_direction = dc::mode_direction(dc::Mode::kUni);
+    opt.s0 = 0.0;
+    opt.max_strain_increment = 2e-4;
+    const std::optional<dc::Prediction> pred =
+        try_predict(path, opt, "figure 6 (prediction of UNI)");
+    const std::vector<double> sigma =
+        pred ? p_star_sigma(path, opt, *pred, band_note) : std::vector<double>{};
+    const bool band = !sigma.empty();
+    for (std::size_t i = 0; pred && i < pred->samples.size(); ++i) {
+      const dc::PointSample& smp = pred->samples[i];
+      const int seg = std::max(smp.segment, 0);
+      // The first sample (segment -1) starts the loading segment.
+      model.row().cell(seg == 0 ? "load" : "unload").cell(smp.nu).cell(smp.eps_dev);
+      model.cell(smp.p_star).cell(smp.s);
+      const double sd = band ? sigma[i] : kNaN;
+      model.cell(sd).cell(smp.p_star - 2.0 * sd).cell(smp.p_star + 2.0 * sd);
+      if (seg < 2) {
+        s_of_nu[static_cast<std::size_t>(seg)].emplace_back(smp.nu, smp.s);
+      }
+    }
+    for (auto& v : s_of_nu) {
+      std::sort(v.begin(), v.end());
+    }
+    return band;
+  }
+
+  // The gnuplot script of figure 6: (a) p* against nu with the model (and its band), (b) s
+  // against eps_dev; the tics spaced for the ranges nu_range and eps_top.
+  std::string uni_prediction_script(const FigureInfo& info, const std::string& id, bool band,
+                                    double nu_range, double eps_top) const {
+    Script s(info, o_);
     s << "set multiplot";
     s << "set tmargin at screen 0.93";
     s << "set bmargin at screen 0.12";
     s << "set lmargin at screen 0.10";
     s << "set rmargin at screen 0.47";
-    s << "set xtics " + script_num(nice_step(nu_top - nu_start, 4));
+    s << "set xtics " + script_num(nice_step(nu_range, 4));
     s << "set title '(a) pressure'";
     s << "set xlabel 'volume fraction ν'";
     s << "set ylabel 'p^* = 2⟨r⟩ tr(σ) / (3k)'";
@@ -1192,7 +1164,64 @@ class Builder {
             line(id + "_model.csv", "eps_dev", where_set("segment", "unload", "s_signed"),
                  "#000000", 2.0, 2, "model, unloading")});
     s << "unset multiplot";
-    fig.script = s.text();
+    return s.text();
+  }
+
+  void uni_prediction() {
+    const TestRecord* t = uni_prediction_test();
+    if (!t) {
+      out_.skipped.push_back(
+          "figure 6 (prediction of UNI): no complete uni test with nu, "
+          "p_star, eps_dev and s_signed");
+      return;
+    }
+    const std::string id = "fig6_uni_prediction";
+    const auto& nu = *col(*t, RC::kNu);
+    const auto& ps = *col(*t, RC::kPStar);
+    const auto& eps = *col(*t, RC::kEpsDev);
+    const auto& sr = *stress_ratio(*t);
+    const auto loading = loading_flags(*t);
+    Csv data(id + ".csv", {"set", "row", "nu", "eps_dev", "p_star", "s_signed"});
+    double nu_top = nu.front();
+    double eps_top = 0.0;
+    for (std::size_t k = 0; k < nu.size(); ++k) {
+      data.row(t->name).cell(loading[k] ? "uni_load" : "uni_unload").cell(row_of(t, k));
+      data.cell(nu[k]).cell(eps[k]).cell(ps[k]).cell(sr[k]);
+      if (std::isfinite(nu[k])) {
+        nu_top = std::max(nu_top, nu[k]);
+      }
+      if (std::isfinite(eps[k])) {
+        eps_top = std::max(eps_top, eps[k]);
+      }
+    }
+    const std::vector<dc::StrainSegment> path = uni_path(*t, nu, nu_top);
+    Csv model(id + "_model.csv", {"segment", "nu", "eps_dev", "p_star", "s_signed", "p_star_sigma",
+                                  "p_star_lo", "p_star_hi"});
+    std::array<std::vector<std::pair<double, double>>, 2> s_of_nu;  // per segment, nu -> s
+    std::string band_note;
+    const bool band = uni_model(path, nu.front(), model, s_of_nu, &band_note);
+    // Agreement of the stress ratio along the UNI path (jammed states), by branch.
+    Agreement a;
+    for (std::size_t k = 0; k < nu.size(); ++k) {
+      if (!jammed(nu[k], ps[k])) {
+        continue;
+      }
+      a.add_absolute(interp(s_of_nu[loading[k] ? 0 : 1], nu[k]), sr[k]);
+    }
+    out_.agreement.push_back(a.figures("uni (prediction)", "s"));
+
+    FigureData fig;
+    fig.info = make_info(
+        o_, id, "Figure 6: prediction check, the model against UNI",
+        "The calibrated model driven along the UNI path of the run (compression along z from "
+        "the test's first state to its largest volume fraction, then back), against the UNI "
+        "data it was not necessarily fitted to. Left: p* against nu (the model's p* depends on "
+        "nu only: UNI collapses on the isotropic law). Right: stress ratio against deviatoric "
+        "strain (UNI = ISO + a D3-like deviatoric part). Filled: loading, open: unloading." +
+            (band_note.empty() ? std::string() : " " + band_note),
+        {id + ".csv", id + "_model.csv"});
+    fig.csv = {{id + ".csv", data.text()}, {id + "_model.csv", model.text()}};
+    fig.script = uni_prediction_script(fig.info, id, band, nu_top - nu.front(), eps_top);
     out_.figures.push_back(std::move(fig));
   }
 
