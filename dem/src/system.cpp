@@ -77,7 +77,9 @@ System System::restore(Particles particles, PeriodicCell cell, const SystemOptio
                                 " needs the angular velocities and torques of the particles");
   }
   System s(std::move(particles), std::move(cell), options, false);
-  s.history_.restore(history, s.neighbors_);
+  if (s.history_.width() > 0 || !history.i.empty()) {  // a frictionless engine holds none
+    s.history_.restore(history, s.neighbors_);
+  }
   s.set_time(time, steps);
   return s;
 }

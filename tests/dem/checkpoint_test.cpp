@@ -172,6 +172,7 @@ TEST(FrictionalCheckpoint, FrictionlessCheckpointsLoadAndFrictionalRunsRefuseThe
   EXPECT_TRUE(snap.wx.empty());
   EXPECT_TRUE(snap.contact_i.empty());
   System again = restored(snap, SystemOptions{});
+  EXPECT_EQ(again.contact_history().bytes(), 0u);  // a frictionless engine holds no history
   packed.run(50);
   again.run(50);
   expect_bitwise(packed.particles().x, again.particles().x, "x");
