@@ -2,6 +2,9 @@
 // "Contact law and integration", SI values, dt = t_c/50 of the smallest pair):
 //   BM_StepJammed/N/threads: a packing compressed to nu = 0.70 (about 7.2 contacts per particle),
 //                            on `threads` OpenMP threads (SystemOptions::threads);
+//   BM_StepJammedFriction/N/rolling: the same packing with the serial frictional path, Coulomb
+//                            friction mu = 0.5 (k_t = 2/7 k), and with rolling:1 also rolling
+//                            resistance (sds), at the frictionless run's dt;
 //   BM_StepGas/N:            the random gas at nu = 0.3;
 //   BM_StepTiled/N:          the jammed 1000-particle packing tiled k^3 times (N = 1e3 .. 1e6),
 //                            for the cost per particle-step against N.
@@ -54,6 +57,26 @@ void BM_StepJammed(benchmark::State& state) {
   report(state, s);
 }
 
+void BM_StepJammedFriction(benchmark::State& state) {
+  demcal::dem::SystemOptions o;
+  o.contact.tangential = demcal::dem::TangentialLaw::kLinearHistory;
+  o.contact.friction = 0.5;
+  if (state.range(1) != 0) {
+    o.contact.rolling = demcal::dem::RollingLaw::kSds;
+    o.contact.rolling_stiffness = 0.2 * o.material.stiffness;
+    o.contact.rolling_damping = 0.1 * o.material.damping;
+    o.contact.rolling_friction = 0.05;
+  }
+  const System& j = jammed(static_cast<std::size_t>(state.range(0)));
+  o.dt = j.dt();
+  System s(j.particles(), j.cell(), o);
+  s.set_time(j.time(), j.steps());
+  s.run(100);  // the springs loaded
+  for (auto _ : state) s.run(kSteps);
+  report(state, s);
+  state.counters["sliding"] = demcal::dem::measure(s).sliding_fraction;
+}
+
 void BM_StepGas(benchmark::State& state) {
   auto s = demcal::bench::make_gas(static_cast<std::size_t>(state.range(0)));
   // A gas at rest never moves; give it thermal motion of about 1 % of <r> per 100 steps.
@@ -81,6 +104,13 @@ BENCHMARK(BM_StepJammed)
     ->ArgNames({"N", "threads"})
     ->Args({9261, 1})
     ->Args({9261, 2})
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
+BENCHMARK(BM_StepJammedFriction)
+    ->ArgNames({"N", "rolling"})
+    ->Args({9261, 0})
+    ->Args({9261, 1})
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(2.0)
     ->UseRealTime();
