@@ -98,16 +98,16 @@ bool same(const constitutive::ModelParameters& a, const constitutive::ModelParam
 
 }  // namespace
 
-// Throws std::logic_error when what ToToml() writes of `p` does not read back to `p` exactly.
+// Throws std::logic_error when what to_toml() writes of `p` does not read back to `p` exactly.
 void check_round_trip(const constitutive::ModelParameters& p) {
   constitutive::ModelParameters again;
   try {
-    again = constitutive::ModelParameters::from_toml(p.to_toml(), "<ToToml>");
+    again = constitutive::ModelParameters::from_toml(p.to_toml(), "<to_toml>");
   } catch (const constitutive::ParameterError& e) {
-    throw std::logic_error("the parameters' own ToToml() does not read back: " +
+    throw std::logic_error("the parameters' own to_toml() does not read back: " +
                            detail::shown(e.what()));
   }
-  if (!same(again, p)) throw std::logic_error("ToToml() read back gives other parameters");
+  if (!same(again, p)) throw std::logic_error("to_toml() read back gives other parameters");
 }
 
 Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* message) {
@@ -121,26 +121,26 @@ Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* me
     direct = dc::ModelParameters::from_toml(text, kSource);
   } catch (const dc::ParameterError& e) {
     refused = e.what();
-    detail::refuse("ModelParameters::FromToml", refused, nullptr);
+    detail::refuse("ModelParameters::from_toml", refused, nullptr);
   }
   // `demcal report RUN PARAMS`: the tables the model does not know set aside first (the
-  // calibration's, by design any other too), so it may accept what FromToml refuses, never the
+  // calibration's, by design any other too), so it may accept what from_toml refuses, never the
   // other way round.
   std::optional<dc::ModelParameters> via_report;
   try {
     via_report = report::parse_parameter_text(text, kSource);
   } catch (const dc::ParameterError& e) {
-    detail::refuse("report::ParseParameterText", e.what(), nullptr);
+    detail::refuse("report::parse_parameter_text", e.what(), nullptr);
     if (direct)
-      throw std::logic_error("report::ParseParameterText refused what FromToml accepted: " +
+      throw std::logic_error("report::parse_parameter_text refused what from_toml accepted: " +
                              detail::shown(e.what()));
   }
   if (direct && via_report && !same(*direct, *via_report))
-    throw std::logic_error("FromToml and report::ParseParameterText read different parameters");
+    throw std::logic_error("from_toml and report::parse_parameter_text read different parameters");
   // What demcal writes of them reads back to the same parameters, bit for bit.
   if (direct) check_round_trip(*direct);
   if (via_report) check_round_trip(*via_report);
-  if (!direct) return detail::refuse("ModelParameters::FromToml", refused, message);
+  if (!direct) return detail::refuse("ModelParameters::from_toml", refused, message);
   return Verdict::kAccepted;
 }
 

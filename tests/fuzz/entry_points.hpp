@@ -26,12 +26,12 @@ Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* me
 // the same record, every number bit for bit (or a std::logic_error escapes).
 Verdict records_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
-// A parameter file as `demcal predict PARAMS` (constitutive::ModelParameters::FromToml) and
-// `demcal report RUN PARAMS` (report::ParseParameterText) read it, named "fuzz_params.toml".
-// Refused means a constitutive::ParameterError from FromToml. ParseParameterText sets aside the
-// tables the model does not know, so it may accept what FromToml refuses, but must accept all
-// that FromToml accepts, with the same parameters; the ToToml() of what either read must read back
-// to it exactly.
+// A parameter file as `demcal predict PARAMS` (constitutive::ModelParameters::from_toml) and
+// `demcal report RUN PARAMS` (report::parse_parameter_text) read it, named "fuzz_params.toml".
+// Refused means a constitutive::ParameterError from from_toml. parse_parameter_text sets aside the
+// tables the model does not know, so it may accept what from_toml refuses, but must accept all
+// that from_toml accepts, with the same parameters; the to_toml() of what either read must read
+// back to it exactly.
 Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* message = nullptr);
 
 // A small record edited by the input, then what `demcal fit` and `demcal report` do with it, in
@@ -40,8 +40,8 @@ Verdict params_input(const std::uint8_t* data, std::size_t size, std::string* me
 // and whether the record takes the way through a file:
 //   file:   records::write_run, records::read_run (refused: records::ReadError; write_run's own
 //           refusal of what its layout cannot hold also counts), calibration::Calibrate (refused:
-//           calibration::DataError), the parameter file it writes (ParameterFileText) read back
-//           with report::ParseParameterText (must be accepted), report::write_report with those
+//           calibration::DataError), the parameter file it writes (parameter_file_text) read back
+//           with report::parse_parameter_text (must be accepted), report::write_report with those
 //           parameters and that text (the defaults and no text when the fit refused; refused:
 //           report::ReportError);
 //   direct: the edited record straight into report::write_report (its own check of names).

@@ -626,7 +626,7 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
           params = report::parse_parameter_text(text, "fuzz_params.toml");
         } catch (const dc::ParameterError& e) {
           throw std::logic_error(
-              "report::ParseParameterText refuses the parameter file of the "
+              "report::parse_parameter_text refuses the parameter file of the "
               "fit: " +
               detail::shown(e.what()));
         }

@@ -1,5 +1,5 @@
-// libFuzzer target: bytes as a parameter file through ModelParameters::FromToml (`demcal predict`)
-// and report::ParseParameterText (`demcal report`).
+// libFuzzer target: bytes as a parameter file through ModelParameters::from_toml (`demcal predict`)
+// and report::parse_parameter_text (`demcal report`).
 #include <cstddef>
 #include <cstdint>
 
