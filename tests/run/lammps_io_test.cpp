@@ -203,7 +203,8 @@ TEST(ModelCommands, ReadBackTheContactModelTheyWrite) {
 
 // A pair style or a model demcal does not run is named, with its line; nothing is changed.
 TEST(ModelCommands, RefuseWhatDemcalDoesNotRun) {
-  const auto& [m, c] = models()[1];
+  const auto cases_of = models();
+  const auto& [m, c] = cases_of[1];  // linear with friction
   const std::string text = model_commands(m, 1e-4, 1e-6, c);
   auto replaced = [&](const std::string& from, const std::string& to) {
     std::string t = text;
