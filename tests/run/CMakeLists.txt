@@ -8,6 +8,7 @@ demcal_add_test(run
   SOURCES
     checkpoint_store_test.cpp
     contact_config_test.cpp
+    frictional_records_test.cpp
     lammps_deck_test.cpp
     lammps_import_test.cpp
     lammps_io_test.cpp
