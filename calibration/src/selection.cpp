@@ -216,6 +216,36 @@ std::string volume_branch(bool iso_like, int stage, const std::vector<double>& n
              : (d > 0.0 ? "compression" : "decompression");
 }
 
+// The C*, phi_r and p* columns of a test, in that order.
+using StateColumns = std::array<std::pair<records::Column, const std::vector<double>*>, 3>;
+
+// Whether row i holds a finite value in each of `values`; each non-finite one, in order, is a
+// DataError unless nan_policy is "skip".
+bool finite_state_values(const records::TestRecord& t, const StateColumns& values, std::size_t i,
+                         bool skip_nan) {
+  bool finite = true;
+  for (const auto& [column, col] : values) {
+    if (!std::isfinite((*col)[i])) {
+      if (!skip_nan) {
+        nan_error(t, records::column_name(column), i, (*col)[i]);
+      }
+      finite = false;
+    }
+  }
+  return finite;
+}
+
+// Whether row i of `rows` ends a relaxation (strain rate 0 there and not on the next row); true
+// when the rule is off (rate null).
+bool ends_relaxation(const std::vector<double>* rate, std::size_t i, std::size_t rows) {
+  if (rate == nullptr) {
+    return true;
+  }
+  const bool relaxing = (*rate)[i] == 0.0;
+  const bool last_of_run = i + 1 == rows || (*rate)[i + 1] != 0.0;
+  return relaxing && last_of_run;
+}
+
 // The states of one test that pass the rules (branch, nu > nu_min, quasi-static, relaxed,
 // finite values), appended to `states`; every row is counted in the summary.
 void select_states(const records::TestRecord& t, const SelectionOptions& o, double nu_min,
@@ -225,7 +255,7 @@ void select_states(const records::TestRecord& t, const SelectionOptions& o, doub
   const bool iso_like = t.has_mode(records::Mode::kIso) || t.has_mode(records::Mode::kUni);
   const auto& nu = column_values(t, records::Column::kNu);
   const auto& stage = column_values(t, records::Column::kStage);
-  const std::array<std::pair<records::Column, const std::vector<double>*>, 3> values = {
+  const StateColumns values = {
       std::pair{records::Column::kCStar, &column_values(t, records::Column::kCStar)},
       std::pair{records::Column::kPhiR, &column_values(t, records::Column::kPhiR)},
       std::pair{records::Column::kPStar, &column_values(t, records::Column::kPStar)}};
@@ -276,24 +306,11 @@ void select_states(const records::TestRecord& t, const SelectionOptions& o, doub
     if (!quasi_static.passes(i, true)) {
       continue;
     }
-    if (rate != nullptr) {
-      const bool relaxing = (*rate)[i] == 0.0;
-      const bool last_of_run = i + 1 == rows || (*rate)[i + 1] != 0.0;
-      if (!(relaxing && last_of_run)) {
-        ++sum.dropped_not_relaxed;
-        continue;
-      }
+    if (!ends_relaxation(rate, i, rows)) {
+      ++sum.dropped_not_relaxed;
+      continue;
     }
-    bool has_nan = false;
-    for (const auto& [column, col] : values) {
-      if (!std::isfinite((*col)[i])) {
-        if (!skip_nan) {
-          nan_error(t, records::column_name(column), i, (*col)[i]);
-        }
-        has_nan = true;
-      }
-    }
-    if (has_nan) {
+    if (!finite_state_values(t, values, i, skip_nan)) {
       ++sum.dropped_nan;
       continue;
     }
