@@ -305,7 +305,10 @@ class Importer {
   }
 
   records::TestRecord import_test(const dem::TestPlan& plan, const TestEntry& entry) {
-    TestImport t(plan, empty_record(plan));
+    // The standard columns only, for frictional runs too: the dumps carry no spins and no
+    // tangential springs, so the frictional columns (sliding fraction, E_rot, the antisymmetric
+    // stress) cannot be measured from them and are left out rather than written as zeros.
+    TestImport t(plan, empty_record(plan, /*frictional=*/false));
     t.rec.strings["engine"] = engine_;
     if (!plan.start.empty()) {
       const auto it = snapshot_steps_.find(plan.start);
@@ -403,7 +406,8 @@ class Importer {
       const std::int64_t step = t.offset + f.step;
       s.set_time(static_cast<double>(step) * manifest_.dt, step);
       t.rec.series.append_row(
-          standard_row(dem::make_sample(s, t.plan, k, first ? 0.0 : motion.lambda)));
+          standard_row(dem::make_sample(s, t.plan, k, first ? 0.0 : motion.lambda),
+                       /*frictional=*/false));
       points.previous = f.step;
       points.next = f.step + e.every;
       t.last.emplace(std::move(s));

@@ -78,13 +78,16 @@ std::vector<std::string> quasi_static_warnings(const records::TestRecord& rec,
 
 class TestRun : public dem::TestObserver {
  public:
+  // `frictional` (the run's SystemOptions::frictional()): the record holds the frictional
+  // columns after the standard ones; a frictionless record stays as it was.
   TestRun(const dem::TestPlan& plan, CheckpointSink& store, Printer& printer,
-          double progress_seconds)
+          double progress_seconds, bool frictional)
       : plan_(plan),
         store_(store),
         printer_(printer),
         every_(progress_seconds),
-        rec_(empty_record(plan)) {}
+        frictional_(frictional),
+        rec_(empty_record(plan, frictional)) {}
   // Continue an interrupted test: its record so far, without the checkpoint snapshot.
   void resume_from(records::TestRecord partial) {
     rec_ = std::move(partial);
@@ -96,7 +99,7 @@ class TestRun : public dem::TestObserver {
   }
 
   void on_sample(const dem::Sample& s) override {
-    rec_.series.append_row(standard_row(s));
+    rec_.series.append_row(standard_row(s, frictional_));
     last_ = s;
   }
   void on_snapshot(const std::string& name, const dem::System& sys) override {
@@ -162,6 +165,7 @@ class TestRun : public dem::TestObserver {
   CheckpointSink& store_;
   Printer& printer_;
   double every_;
+  bool frictional_;
   records::TestRecord rec_;
   dem::Sample last_;
   std::vector<std::string> warnings_;
@@ -185,7 +189,7 @@ std::string where() {
 // `sink`. Exceptions of the test become the outcome's error.
 Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSink& sink,
                      Printer& printer, const SimulationConfig& config, double progress_seconds) {
-  TestRun obs(plan, sink, printer, progress_seconds);
+  TestRun obs(plan, sink, printer, progress_seconds, config.system.frictional());
   Outcome out;
   const auto t0 = Clock::now();
   try {

@@ -35,17 +35,15 @@ std::string tiny_config(bool frictional) {
       "[particles]\ncount = 60\nmean_radius = 1e-3\nwidth_ratio = 2.0\ndensity = 2000.0\n"
       "seed = 5\n[material]\nstiffness = 1e5\ndamping = 1.0\nbackground_damping = 0.1\n";
   if (frictional) {
-    c +=
-        "[contact]\nnormal = \"linear\"\ntangential = \"linear_history\"\n"
-        "tangential_stiffness_ratio = 0.2857142857142857\ntangential_damping_ratio = 0.5\n"
-        "friction = 0.5\n";
+    c += "[contact]\nnormal = \"linear\"\ntangential = \"linear_history\"\n"
+         "tangential_stiffness_ratio = 0.2857142857142857\ntangential_damping_ratio = 0.5\n"
+         "friction = 0.5\n";
   }
-  c +=
-      "[sampling]\nevery_steps = 200\ncheckpoint_every_samples = 1000\n"
-      "[prepare]\nnu_0 = 0.66\nvolumetric_rate_tc = 3e-3\nrelax_tolerance = 1e-2\n"
-      "relax_max_steps = 2000\n[iso]\nenabled = false\n[uni]\nenabled = false\n"
-      "[[custom]]\nname = \"shear\"\nstart = \"prepared\"\ndirection = [-1.0, 0.0, 1.0]\n"
-      "rate_tc = 3e-3\neps_dev = 0.05\n";
+  c += "[sampling]\nevery_steps = 200\ncheckpoint_every_samples = 1000\n"
+       "[prepare]\nnu_0 = 0.66\nvolumetric_rate_tc = 3e-3\nrelax_tolerance = 1e-2\n"
+       "relax_max_steps = 2000\n[iso]\nenabled = false\n[uni]\nenabled = false\n"
+       "[[custom]]\nname = \"shear\"\nstart = \"prepared\"\ndirection = [-1.0, 0.0, 1.0]\n"
+       "rate_tc = 3e-3\neps_dev = 0.05\n";
   return c;
 }
 
@@ -89,7 +87,8 @@ TEST(FrictionalRecords, FrictionlessRunHasNoFrictionalColumns) {
 // friction"): E_rot = sum 1/2 I w^2 > 0 once shearing spins the particles; the sliding fraction
 // is a fraction of the contacts, in [0, 1], and some contacts slide under shear; the
 // antisymmetric part A of the contact stress obeys eps_kab A_ab = (1/V) sum_i tau_i, checked
-// at the test's end against the contact torques of its end snapshot, and is small against P.
+// at the test's end against the contact torques of its end snapshot, and is small against P
+// (it vanishes in static equilibrium only, so a sheared packing has it above round-off).
 TEST(FrictionalRecords, ShearedRunRecordsSpinsSlidingAndAntisymmetricStress) {
   const SimulationConfig config = parse_simulation_config(tiny_config(true), "tiny.toml");
   ASSERT_TRUE(config.system.frictional());
@@ -130,9 +129,16 @@ TEST(FrictionalRecords, ShearedRunRecordsSpinsSlidingAndAntisymmetricStress) {
     torque[1] += end.ty[i];
     torque[2] += end.tz[i];
   }
+  // The end snapshot's torques are those of the engine's last force computation, the sample's A
+  // that of the measurement at the same state (dt = 0, the springs as stored, the velocities of
+  // the completed step): both obey the contract, and differ by the dashpots' share of the
+  // torques, so they agree in sign and magnitude, not to round-off. A shear this slow keeps the
+  // particles near torque balance: |A| is a small fraction of P, not of round-off size.
   for (int k = 0; k < 3; ++k) {
-    std::printf("k %d A %.6e torque/2V %.6e P %.6e\n", k, a[k], torque[k] / (2.0 * volume),
-                p[last]);
+    const double expected = torque[k] / (2.0 * volume);  // eps_kab A_ab = 2 A_(k+1,k+2)
+    EXPECT_GT(a[k] * expected, 0.0) << k;
+    EXPECT_NEAR(a[k], expected, 0.25 * std::abs(expected)) << k;
+    EXPECT_LT(std::abs(a[k]), 1e-3 * p[last]) << k;
   }
 }
 
