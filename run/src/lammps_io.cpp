@@ -28,7 +28,12 @@ void write_data(const dem::Particles& p, const dem::Vec3& lengths, double densit
   }
   out << "\nVelocities\n\n";
   for (std::size_t i = 0; i < p.size(); ++i) {
-    out << i + 1 << ' ' << p.vx[i] << ' ' << p.vy[i] << ' ' << p.vz[i] << " 0 0 0\n";
+    out << i + 1 << ' ' << p.vx[i] << ' ' << p.vy[i] << ' ' << p.vz[i];
+    if (p.rotates()) {
+      out << ' ' << p.wx[i] << ' ' << p.wy[i] << ' ' << p.wz[i] << '\n';
+    } else {
+      out << " 0 0 0\n";
+    }
   }
   out.close();
   if (!out) {

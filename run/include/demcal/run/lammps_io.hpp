@@ -25,7 +25,9 @@ namespace demcal::run::lammps {
 
 // Writes particles (positions in [0, L), fluctuation velocities) in the box [0, L) as a LAMMPS
 // data file for atom_style sphere (diameter, density), with every number to round-trip
-// precision. Throws std::runtime_error naming the file when it cannot be written.
+// precision. The Velocities lines are "id vx vy vz wx wy wz": the angular velocities of rotating
+// particles (Particles::rotates()), zero spins otherwise. Throws std::runtime_error naming the file
+// when it cannot be written.
 void write_data(const dem::Particles& p, const dem::Vec3& lengths, double density,
                 const std::string& title, const std::string& path);
 
