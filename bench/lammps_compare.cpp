@@ -232,7 +232,7 @@ int main(int argc, char** argv) try {
   for (int t : {1, 2}) {
     options.threads = t;
     std::string error;
-    if (options.IsValid(&error)) {
+    if (options.is_valid(&error)) {
       threads.push_back(t);
     } else {
       std::printf("refused threads=%d: %s\n", t, error.c_str());

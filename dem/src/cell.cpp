@@ -61,7 +61,7 @@ double PeriodicCell::wrap(double x, int axis) const {
   return w;
 }
 
-bool PeriodicCell::IsValid(std::string* error) const {
+bool PeriodicCell::is_valid(std::string* error) const {
   for (int k = 0; k < 3; ++k) {
     if (!(std::isfinite(lengths_[k]) && lengths_[k] > 0.0) ||
         !(std::isfinite(reference_[k]) && reference_[k] > 0.0)) {

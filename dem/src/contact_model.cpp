@@ -141,7 +141,7 @@ bool parse_law(std::string_view name, TwistingLaw* law, std::string* error) {
   return parse_name(name, kSdsNames, "twisting", law, error);
 }
 
-bool ContactModel::IsValid(std::string* error) const {
+bool ContactModel::is_valid(std::string* error) const {
   auto check = [error](const char* key, double v, double lo, bool strict) {
     if (finite_at_least(v, lo) && !(strict && v == lo)) {
       return true;

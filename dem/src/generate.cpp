@@ -43,7 +43,7 @@ double Random::uniform() {
   return static_cast<double>(next() >> 11) * 0x1.0p-53;
 }
 
-bool RadiusDistribution::IsValid(std::string* error) const {
+bool RadiusDistribution::is_valid(std::string* error) const {
   if (!(std::isfinite(mean) && mean > 0.0)) {
     if (error) {
       *error = "radii.mean must be finite and > 0";
@@ -59,8 +59,8 @@ bool RadiusDistribution::IsValid(std::string* error) const {
   return true;
 }
 
-bool GasOptions::IsValid(std::string* error) const {
-  if (!radii.IsValid(error)) {
+bool GasOptions::is_valid(std::string* error) const {
+  if (!radii.is_valid(error)) {
     return false;
   }
   auto fail = [error](const std::string& msg) {
@@ -91,7 +91,7 @@ bool GasOptions::IsValid(std::string* error) const {
 
 Gas random_gas(const GasOptions& o) {
   std::string error;
-  if (!o.IsValid(&error)) {
+  if (!o.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
   Random rng(o.seed);

@@ -20,7 +20,7 @@ bool non_negative(double v) {
 }
 }  // namespace
 
-bool Material::IsValid(std::string* error) const {
+bool Material::is_valid(std::string* error) const {
   auto fail = [error](const char* key, double v, const char* expected) {
     if (error) {
       std::ostringstream os;

@@ -35,7 +35,7 @@ StrainStage volumetric(const std::string& label, const Vec3& dir, double rate, d
 
 }  // namespace
 
-bool ProgrammeOptions::IsValid(double nu_init, std::string* error) const {
+bool ProgrammeOptions::is_valid(double nu_init, std::string* error) const {
   const auto& p = prepare;
   if (!(p.nu_0 > nu_init && p.nu_0 < 1.0)) {
     return fail(error, "prepare.nu_0 = " + num(p.nu_0) +
@@ -45,7 +45,7 @@ bool ProgrammeOptions::IsValid(double nu_init, std::string* error) const {
     return fail(error, "prepare.volumetric_rate must be > 0");
   }
   std::string e;
-  if (!p.relax.IsValid(&e)) {
+  if (!p.relax.is_valid(&e)) {
     return fail(error, "prepare." + e);
   }
   if (iso.enabled) {
@@ -95,7 +95,7 @@ bool ProgrammeOptions::IsValid(double nu_init, std::string* error) const {
     if (!deviatoric.deviatoric_rate.is_set()) {
       return fail(error, "deviatoric.deviatoric_rate must be > 0");
     }
-    if (!deviatoric.relax.IsValid(&e)) {
+    if (!deviatoric.relax.is_valid(&e)) {
       return fail(error, "deviatoric." + e);
     }
   }

@@ -47,7 +47,7 @@ double StrainStage::scale() const {
   return rate;
 }
 
-bool StrainStage::IsValid(std::string* error) const {
+bool StrainStage::is_valid(std::string* error) const {
   const std::string where = "stage '" + label + "': ";
   if (!direction.allFinite() || direction.isZero()) {
     return fail(error, where + "direction must be finite and not zero");
@@ -78,7 +78,7 @@ bool StrainStage::IsValid(std::string* error) const {
   return true;
 }
 
-bool RelaxStage::IsValid(std::string* error) const {
+bool RelaxStage::is_valid(std::string* error) const {
   if (!(std::isfinite(tolerance) && tolerance > 0.0)) {
     return fail(error, "relax: tolerance must be finite and > 0");
   }
@@ -91,7 +91,7 @@ bool RelaxStage::IsValid(std::string* error) const {
   return true;
 }
 
-bool SamplingOptions::IsValid(std::string* error) const {
+bool SamplingOptions::is_valid(std::string* error) const {
   if (every_steps < 1) {
     return fail(error, "sampling.every_steps must be >= 1");
   }
@@ -250,7 +250,7 @@ StrainStagePath strain_stage_path(const StrainStage& s, const Vec3& start_length
                                   double solid_volume, double dt) {
   const std::string where = "stage '" + s.label + "'";
   std::string error;
-  if (!s.IsValid(&error)) {
+  if (!s.is_valid(&error)) {
     throw std::runtime_error(where + ": " + error);
   }
   const StageGoal goal(s, start_lengths, solid_volume);
@@ -439,7 +439,7 @@ class Runner {
 
   bool strain(const StrainStage& s, Cursor& c) {
     std::string error;
-    if (!s.IsValid(&error)) {
+    if (!s.is_valid(&error)) {
       throw std::runtime_error(where(c) + ": " + error);
     }
     const double lambda = s.scale();
@@ -487,7 +487,7 @@ class Runner {
 
   bool relax(const RelaxStage& r, Cursor& c) {
     std::string error;
-    if (!r.IsValid(&error)) {
+    if (!r.is_valid(&error)) {
       throw std::runtime_error(where(c) + ": " + error);
     }
     sys_.mutable_cell().set_strain_rates(Vec3::Zero());
@@ -536,7 +536,7 @@ class Runner {
 bool run_test(const TestPlan& plan, System& sys, const SamplingOptions& sampling,
               TestObserver& observer, Cursor cursor) {
   std::string error;
-  if (!sampling.IsValid(&error)) {
+  if (!sampling.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
   Runner runner(plan, sys, sampling, observer);

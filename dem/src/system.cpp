@@ -15,8 +15,8 @@
 
 namespace demcal::dem {
 
-bool SystemOptions::IsValid(std::string* error) const {
-  if (!material.IsValid(error) || !contact.IsValid(error)) {
+bool SystemOptions::is_valid(std::string* error) const {
+  if (!material.is_valid(error) || !contact.is_valid(error)) {
     return false;
   }
   if (frictional() && threads > 1) {
@@ -91,10 +91,10 @@ System::System(Particles particles, PeriodicCell cell, const SystemOptions& opti
       law_(options.material),
       frictional_(options.frictional()) {
   std::string error;
-  if (!options_.IsValid(&error)) {
+  if (!options_.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
-  if (!cell_.IsValid(&error)) {
+  if (!cell_.is_valid(&error)) {
     throw std::invalid_argument(error);
   }
   if (particles_.size() == 0) {

@@ -186,7 +186,7 @@ dem::ContactModel load_contact_model(const std::map<std::string, double>& parame
   load_law(kRollingLaw, parameters, m);
   load_law(kTwistingLaw, parameters, m);
   std::string error;
-  if (!m.IsValid(&error)) {  // "contact.friction = -1: expected a finite value >= 0"
+  if (!m.is_valid(&error)) {  // "contact.friction = -1: expected a finite value >= 0"
     throw std::runtime_error("records parameter " + error);
   }
   return m;

@@ -430,7 +430,7 @@ void read_contact(TableReader& root, SimulationConfig& c) {
            "torque / radian", "mu_tw (a length)");
   t.finish();
   std::string error;
-  if (!m.IsValid(&error)) {  // the reads above enforce the same ranges; a guard against drift
+  if (!m.is_valid(&error)) {  // the reads above enforce the same ranges; a guard against drift
     throw ConfigError(c.source + ": " + error);
   }
 }
@@ -613,10 +613,10 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   root.finish();
 
   std::string error;
-  if (!p.IsValid(c.gas.volume_fraction, &error)) {
+  if (!p.is_valid(c.gas.volume_fraction, &error)) {
     throw ConfigError(source + ": " + error);
   }
-  if (!c.gas.IsValid(&error)) {
+  if (!c.gas.is_valid(&error)) {
     throw ConfigError(source + ": " + error);
   }
   check_box_size(c);

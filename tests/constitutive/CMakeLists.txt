@@ -33,7 +33,7 @@ if(TARGET demcal)
             --reverse -o "${CMAKE_CURRENT_BINARY_DIR}/predict_d2.csv")
   add_test(NAME cli.predict.bad_parameter_file
     COMMAND sh "${_expect_refusal}"
-            "^demcal: error: .*bad_alpha\\.toml: key 'isotropic\\.alpha'.*must be > 0"
+            "^demcal: error: .*bad_alpha\\.toml:8: isotropic\\.alpha: .*must be > 0"
             $<TARGET_FILE:demcal> predict "${_data}/bad_alpha.toml" --path uni
             -o "${CMAKE_CURRENT_BINARY_DIR}/predict_bad.csv")
   set_tests_properties(cli.predict.uni cli.predict.d2_reverse cli.predict.bad_parameter_file

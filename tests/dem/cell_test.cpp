@@ -51,7 +51,7 @@ TEST(Cell, WrapMapsIntoHalfOpenBox) {
 TEST(Cell, IsValidNamesTheProblem) {
   PeriodicCell c(Vec3(1.0, -1.0, 1.0));
   std::string error;
-  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("axis y"), std::string::npos) << error;
 }
 

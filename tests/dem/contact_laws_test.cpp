@@ -163,30 +163,30 @@ TEST(ContactModel, NamesRoundTripAndUnknownNamesAreRefusedWithTheKnownOnes) {
 TEST(ContactModel, IsValidNamesTheKeyAndRotationIsNeededByFrictionOnly) {
   std::string error;
   ContactModel c;
-  EXPECT_TRUE(c.IsValid(&error));
+  EXPECT_TRUE(c.is_valid(&error));
   EXPECT_FALSE(c.needs_rotation());
   c.normal = NormalLaw::kHertz;  // without a modulus
-  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("contact.hertz_modulus = 0: expected a finite value > 0"), std::string::npos)
       << error;
   c = full_model();
-  EXPECT_TRUE(c.IsValid(&error)) << error;
+  EXPECT_TRUE(c.is_valid(&error)) << error;
   EXPECT_TRUE(c.needs_rotation());
   c.friction = -1.0;
-  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("contact.friction = -1"), std::string::npos) << error;
   c = full_model();
   c.rolling_stiffness = 0.0;  // the Coulomb reset divides by it
-  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("contact.rolling_stiffness"), std::string::npos) << error;
   c = full_model();
   c.twisting_damping = std::nan("");
-  EXPECT_FALSE(c.IsValid(&error));
+  EXPECT_FALSE(c.is_valid(&error));
   EXPECT_NE(error.find("contact.twisting_damping"), std::string::npos) << error;
   // A law that is off is not checked.
   c = ContactModel{};
   c.rolling_stiffness = -5.0;
-  EXPECT_TRUE(c.IsValid(&error));
+  EXPECT_TRUE(c.is_valid(&error));
   c.twisting = TwistingLaw::kSds;
   c.twisting_stiffness = 1.0;
   EXPECT_TRUE(c.needs_rotation());

@@ -53,21 +53,21 @@ TEST(FrictionalSystem, ThreadsAreRefusedWithFrictionAndTheLawsAreAccepted) {
   SystemOptions o;
   std::string error;
   o.contact = friction(0.5);
-  EXPECT_TRUE(o.IsValid(&error)) << error;
+  EXPECT_TRUE(o.is_valid(&error)) << error;
   EXPECT_TRUE(o.frictional());
   o.threads = 2;
-  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_FALSE(o.is_valid(&error));
   EXPECT_NE(error.find("threads > 1 is not yet supported with friction; use threads = 1"),
             std::string::npos)
       << error;
   EXPECT_NE(error.find("linear_history"), std::string::npos) << error;
   o.contact = ContactModel{};
-  EXPECT_TRUE(o.IsValid(&error)) << error;
+  EXPECT_TRUE(o.is_valid(&error)) << error;
   EXPECT_FALSE(o.frictional());
   o.contact.normal = NormalLaw::kHertz;
   o.contact.hertz_modulus = 1e7;
   o.threads = 1;
-  EXPECT_TRUE(o.IsValid(&error)) << error;
+  EXPECT_TRUE(o.is_valid(&error)) << error;
   EXPECT_TRUE(o.frictional());
 }
 

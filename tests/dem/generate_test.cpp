@@ -72,7 +72,7 @@ TEST(RandomGas, RejectsBadOptionsWithMessage) {
   GasOptions o;
   o.volume_fraction = 0.7;
   std::string error;
-  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_FALSE(o.is_valid(&error));
   EXPECT_NE(error.find("gas.volume_fraction"), std::string::npos);
   EXPECT_THROW((void)random_gas(o), std::invalid_argument);
 }

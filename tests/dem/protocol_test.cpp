@@ -325,7 +325,7 @@ TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
   SamplingOptions bad;
   bad.max_kinetic_energy = 0.0;
   std::string error;
-  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_FALSE(bad.is_valid(&error));
   EXPECT_NE(error.find("max_kinetic_energy"), std::string::npos) << error;
 }
 
@@ -342,7 +342,7 @@ TEST(Protocol, RateMeasuresScaleTheDirection) {
   s.measure = RateMeasure::kVolumetric;
   s.target = 0.7;
   std::string error;
-  EXPECT_FALSE(s.IsValid(&error));
+  EXPECT_FALSE(s.is_valid(&error));
   EXPECT_NE(error.find("volume-conserving"), std::string::npos) << error;
 }
 

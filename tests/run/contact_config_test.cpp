@@ -276,7 +276,7 @@ TEST(ContactConfig, TheEngineRunsTheOptionsOfAFrictionalConfig) {
       "rolling_friction = 0.1\n",
       "[particles]\ncount = 64\n[iso]\nenabled = false\n[uni]\nenabled = false\n");
   std::string error;
-  ASSERT_TRUE(c.system.IsValid(&error)) << error;
+  ASSERT_TRUE(c.system.is_valid(&error)) << error;
   ASSERT_TRUE(c.system.frictional());
   dem::Gas gas = dem::random_gas(c.gas);
   dem::System sys(std::move(gas.particles), gas.cell, c.system);

@@ -68,7 +68,7 @@ class PeriodicCell {
   // Wraps a coordinate into [0, L_k).
   [[nodiscard]] double wrap(double x, int axis) const;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 
  private:
   Vec3 lengths_{1.0, 1.0, 1.0};

@@ -54,7 +54,7 @@ struct ContactModel {
 
   // Every parameter of a chosen law finite, stiffnesses of history laws > 0 (the Coulomb reset
   // divides by them), the rest >= 0. The error names the key ("contact.friction = -1: ...").
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 
   // Whether the particles need rotational degrees of freedom (any law besides the normal one).
   [[nodiscard]] bool needs_rotation() const {

@@ -30,7 +30,7 @@ struct RadiusDistribution {
   double width_ratio = 3.0;
   [[nodiscard]] double r_min() const { return 2.0 * mean / (1.0 + width_ratio); }
   [[nodiscard]] double r_max() const { return width_ratio * r_min(); }
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 struct GasOptions {
@@ -41,7 +41,7 @@ struct GasOptions {
   double density = 2000.0;
   std::uint64_t seed = 1;
   int max_attempts_per_particle = 100000;
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 struct Gas {

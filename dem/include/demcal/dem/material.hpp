@@ -13,7 +13,7 @@ struct Material {
   double background_damping = 0.1;  // gamma_b, force -gamma_b v_i on each particle
   bool clip_attraction = false;     // clip the attractive (negative) total normal force to 0
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // The damped linear oscillator of one pair of spheres (radii r1, r2): the reference for contact

@@ -74,7 +74,7 @@ struct ProgrammeOptions {
   std::vector<CustomTest> custom;
 
   // Consistency of the whole programme; the error names the key ("iso.nu_max", ...).
-  bool IsValid(double nu_init, std::string* error) const;
+  bool is_valid(double nu_init, std::string* error) const;
 };
 
 // The plans, in an order where every test comes after the test that makes its start state.

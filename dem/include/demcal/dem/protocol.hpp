@@ -60,7 +60,7 @@ struct StrainStage {
 
   // The scale lambda of the strain-rate vector -lambda * direction.
   [[nodiscard]] double scale() const;
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // Fixed box until E_kin < tolerance * max(E_el, E_floor), checked every check_every steps, at most
@@ -70,7 +70,7 @@ struct RelaxStage {
   double tolerance = 1e-5;
   std::int64_t max_steps = 200000;
   std::int64_t check_every = 500;
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 struct SnapshotStage {
@@ -102,7 +102,7 @@ struct SamplingOptions {
   // rate * t_c = 1 near 0.1; an unstable integration grows through it exponentially.
   double max_overlap = 1.0;
   double max_kinetic_energy = 1.0;
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
 };
 
 // A test stopped because its state is no longer physical (see SamplingOptions::max_overlap and

@@ -72,7 +72,7 @@ struct SystemOptions {
   // briefly, then yielding) instead of OpenMP barriers (docs/engine.md).
   int threads = 1;
 
-  bool IsValid(std::string* error) const;
+  bool is_valid(std::string* error) const;
   // Whether the contact model is other than the frictionless linear default, so that the engine
   // takes its frictional path.
   [[nodiscard]] bool frictional() const;

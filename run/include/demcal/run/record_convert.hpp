@@ -30,7 +30,7 @@ void store_contact_model(const dem::ContactModel& model, std::map<std::string, d
 // The contact model of a run's parameters. Records without any "contact.*" parameter (written
 // before the model was stored, or by another code) hold the frictionless linear model. Otherwise
 // the four laws must be there, each the index of a name, with the parameters of the laws they
-// choose; a missing one, another index or a value the model refuses (ContactModel::IsValid) is a
+// choose; a missing one, another index or a value the model refuses (ContactModel::is_valid) is a
 // std::runtime_error naming the parameter ("records parameter contact.rolling = 2: expected 0
 // (none) or 1 (sds)").
 dem::ContactModel load_contact_model(const std::map<std::string, double>& parameters);
