@@ -15,6 +15,6 @@ demcal_add_test(dem
     protocol_test.cpp
     reference_test.cpp
     rotation_test.cpp
-  LIBS demcal::dem demcal::records)
+  LIBS demcal::dem demcal::records demcal::run)
 # huge_pages_test.cpp tests an internal helper of the engine.
 target_include_directories(test_dem PRIVATE ${PROJECT_SOURCE_DIR}/dem/src)

@@ -1,6 +1,7 @@
 // Checkpoint and bitwise resume of the frictional engine: the particles' rotational state and the
-// per-contact history go through the records' HDF5 checkpoint (records::Snapshot) and
-// System::restore(), and the resumed run is bitwise the uninterrupted one.
+// per-contact history go through the records' HDF5 checkpoint (records::Snapshot, by run/'s
+// to_snapshot() and from_snapshot(), the conversion `demcal simulate` uses) and System::restore(),
+// and the resumed run is bitwise the uninterrupted one.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -12,6 +13,7 @@
 #include "demcal/dem/system.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/record.hpp"
+#include "demcal/run/record_convert.hpp"
 #include "helpers.hpp"
 
 namespace demcal::dem {
@@ -23,69 +25,6 @@ SystemOptions frictional_options() {
   o.contact = testing::friction_and_rolling(0.5);
   o.sort_every = 300;
   return o;
-}
-
-// The engine's state as a checkpoint holds it.
-records::Snapshot snapshot_of(const System& s) {
-  records::Snapshot r;
-  r.name = "ck";
-  r.time = s.time();
-  r.step = s.steps();
-  for (int k = 0; k < 3; ++k) {
-    r.lengths[static_cast<std::size_t>(k)] = s.cell().lengths()[k];
-    r.reference_lengths[static_cast<std::size_t>(k)] = s.cell().reference_lengths()[k];
-  }
-  const Particles& p = s.particles();
-  r.x = p.x;
-  r.y = p.y;
-  r.z = p.z;
-  r.vx = p.vx;
-  r.vy = p.vy;
-  r.vz = p.vz;
-  r.fx = p.fx;
-  r.fy = p.fy;
-  r.fz = p.fz;
-  r.radius = p.radius;
-  r.density = s.material().density;
-  r.wx = p.wx;
-  r.wy = p.wy;
-  r.wz = p.wz;
-  r.tx = p.tx;
-  r.ty = p.ty;
-  r.tz = p.tz;
-  const SavedContactHistory h = s.contact_history().saved();
-  r.history_width = h.width;
-  r.contact_i = h.i;
-  r.contact_j = h.j;
-  r.contact_history = h.values;
-  return r;
-}
-
-System restored(const records::Snapshot& r, const SystemOptions& o) {
-  Particles p;
-  for (std::size_t i = 0; i < r.x.size(); ++i) {
-    p.add(r.x[i], r.y[i], r.z[i], r.radius[i], r.density);
-    p.vx[i] = r.vx[i];
-    p.vy[i] = r.vy[i];
-    p.vz[i] = r.vz[i];
-    p.fx[i] = r.fx[i];
-    p.fy[i] = r.fy[i];
-    p.fz[i] = r.fz[i];
-  }
-  if (!r.wx.empty()) {
-    p.enable_rotation();
-    p.wx = r.wx;
-    p.wy = r.wy;
-    p.wz = r.wz;
-    p.tx = r.tx;
-    p.ty = r.ty;
-    p.tz = r.tz;
-  }
-  PeriodicCell cell(Vec3(r.lengths[0], r.lengths[1], r.lengths[2]));
-  cell.set_reference_lengths(
-      Vec3(r.reference_lengths[0], r.reference_lengths[1], r.reference_lengths[2]));
-  return System::restore(std::move(p), cell, o, r.time, r.step,
-                         {r.history_width, r.contact_i, r.contact_j, r.contact_history});
 }
 
 // The snapshot through an HDF5 file and back.
@@ -128,9 +67,9 @@ TEST(FrictionalCheckpoint, ResumeThroughTheFileIsBitwiseTheUninterruptedRun) {
   System half = whole;
   whole.run(2 * n);
   half.run(n);
-  const records::Snapshot snap = round_trip(snapshot_of(half));
+  const records::Snapshot snap = round_trip(run::to_snapshot("ck", half));
   ASSERT_GT(snap.contact_i.size(), 100u);  // the springs of the contacts are in the checkpoint
-  System resumed = restored(snap, o);
+  System resumed = run::from_snapshot(snap, o);
   resumed.mutable_cell().set_strain_rates(half.cell().strain_rates());
   const std::size_t builds = resumed.neighbor_list().builds();
   resumed.run(n);
@@ -158,7 +97,7 @@ TEST(FrictionalCheckpoint, ResumeThroughTheFileIsBitwiseTheUninterruptedRun) {
   forgetful.contact_i.clear();
   forgetful.contact_j.clear();
   forgetful.contact_history.clear();
-  System lost = restored(forgetful, o);
+  System lost = run::from_snapshot(forgetful, o);
   lost.mutable_cell().set_strain_rates(half.cell().strain_rates());
   lost.run(n);
   EXPECT_NE(lost.particles().x, a.x);
@@ -168,16 +107,16 @@ TEST(FrictionalCheckpoint, ResumeThroughTheFileIsBitwiseTheUninterruptedRun) {
 // these fields) and still resumes a frictionless run; a frictional run refuses it.
 TEST(FrictionalCheckpoint, FrictionlessCheckpointsLoadAndFrictionalRunsRefuseThem) {
   System packed = testing::packing(80, 0.62, 4);
-  const records::Snapshot snap = round_trip(snapshot_of(packed));
+  const records::Snapshot snap = round_trip(run::to_snapshot("ck", packed));
   EXPECT_TRUE(snap.wx.empty());
   EXPECT_TRUE(snap.contact_i.empty());
-  System again = restored(snap, SystemOptions{});
+  System again = run::from_snapshot(snap, SystemOptions{});
   EXPECT_EQ(again.contact_history().bytes(), 0u);  // a frictionless engine holds no history
   packed.run(50);
   again.run(50);
   expect_bitwise(packed.particles().x, again.particles().x, "x");
   try {
-    (void)restored(snap, frictional_options());
+    (void)run::from_snapshot(snap, frictional_options());
     ADD_FAILURE() << "a frictional restore without angular velocities";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("angular velocities"), std::string::npos) << e.what();
@@ -190,7 +129,7 @@ TEST(FrictionalCheckpoint, MismatchedSizesAreRefused) {
   const SystemOptions o = frictional_options();
   System s(packed.particles(), packed.cell(), o);
   s.run(200);
-  const records::Snapshot good = snapshot_of(s);
+  const records::Snapshot good = run::to_snapshot("ck", s);
   ASSERT_FALSE(good.contact_i.empty());
   auto refused_at_writing = [](const records::Snapshot& bad, const std::string& says) {
     try {
@@ -213,7 +152,7 @@ TEST(FrictionalCheckpoint, MismatchedSizesAreRefused) {
   SystemOptions tangential_only = o;
   tangential_only.contact.rolling = RollingLaw::kNone;
   try {
-    (void)restored(good, tangential_only);
+    (void)run::from_snapshot(good, tangential_only);
     ADD_FAILURE() << "a history of width 6 restored into a model of width 3";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("saved with 6 values per pair"), std::string::npos)
