@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <sstream>
 #include <string_view>
 
@@ -45,6 +46,128 @@ std::string find_on_path(const std::string& name) {
   return {};
 }
 
+// The two pipes of a child: out carries its stdout and stderr; err (close-on-exec) carries the
+// errno of a failed chdir or exec, and is closed empty by a successful exec.
+struct ChildPipes {
+  int out[2] = {-1, -1};
+  int err[2] = {-1, -1};
+};
+
+// Opens both pipes; throws ReportError naming `what` (nothing left open) when it cannot.
+ChildPipes open_child_pipes(const std::string& what) {
+  ChildPipes p;
+  if (::pipe(p.out) != 0) {
+    throw ReportError("cannot start " + what + ": pipe failed");
+  }
+  if (::pipe2(p.err, O_CLOEXEC) != 0) {
+    ::close(p.out[0]);
+    ::close(p.out[1]);
+    throw ReportError("cannot start " + what + ": pipe failed");
+  }
+  return p;
+}
+
+// The child's side after fork(): stdin from /dev/null, stdout and stderr into the out pipe, then
+// chdir(dir) and execv(argv); on failure the errno goes to the err pipe and the child exits 127.
+// Only async-signal-safe calls: everything it uses was prepared before fork().
+[[noreturn]] void exec_child(const ChildPipes& p, const char* dir, char* const* argv) {
+  ::close(p.out[0]);
+  ::close(p.err[0]);
+  const int devnull = ::open("/dev/null", O_RDONLY);
+  if (devnull >= 0) {
+    ::dup2(devnull, 0);
+  }
+  ::dup2(p.out[1], 1);
+  ::dup2(p.out[1], 2);
+  int code = 0;
+  if (::chdir(dir) != 0) {
+    code = errno;
+  } else {
+    ::execv(argv[0], argv);
+    code = errno;
+  }
+  [[maybe_unused]] const ssize_t n = ::write(p.err[1], &code, sizeof code);
+  ::_exit(127);
+}
+
+// Everything readable from fd up to end of file (a read interrupted by a signal is retried).
+std::string read_to_end(int fd) {
+  std::string text;
+  char buf[4096];
+  while (true) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) {
+      text.append(buf, static_cast<std::size_t>(n));
+    } else if (n < 0 && errno == EINTR) {
+      continue;
+    } else {
+      break;
+    }
+  }
+  return text;
+}
+
+// The errno the child sent through the err pipe; nothing when the pipe closed empty (exec worked).
+std::optional<int> read_child_errno(int fd) {
+  int child_errno = 0;
+  ssize_t got = 0;
+  do {
+    got = ::read(fd, &child_errno, sizeof child_errno);
+  } while (got < 0 && errno == EINTR);
+  if (got != static_cast<ssize_t>(sizeof child_errno)) {
+    return std::nullopt;
+  }
+  return child_errno;
+}
+
+// Waits for pid; its exit status, 128 + the signal number when a signal killed it, else -1.
+int wait_exit_code(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      break;
+    }
+  }
+  if (WIFEXITED(status)) {
+    return WEXITSTATUS(status);
+  }
+  if (WIFSIGNALED(status)) {
+    return 128 + WTERMSIG(status);
+  }
+  return -1;
+}
+
+// The absolute path of gnuplot: `name_or_path` as is when it has a '/', else looked up on PATH
+// (absolute because scripts run with the report folder as the working directory). Throws
+// ReportError when it names no executable file.
+std::string resolve_gnuplot(const std::string& name_or_path) {
+  std::string path;
+  if (name_or_path.empty()) {
+    throw ReportError("no gnuplot executable given");
+  }
+  if (name_or_path.find('/') != std::string::npos) {
+    if (!is_executable_file(name_or_path)) {
+      throw ReportError("gnuplot not found: " + name_or_path +
+                        " is not an executable file (install gnuplot, e.g. the Debian package "
+                        "gnuplot-nox, or point --gnuplot at it)");
+    }
+    path = name_or_path;
+  } else {
+    path = find_on_path(name_or_path);
+    if (path.empty()) {
+      throw ReportError("gnuplot not found: no executable '" + name_or_path +
+                        "' on PATH (install gnuplot, e.g. the Debian package gnuplot-nox, or "
+                        "point --gnuplot at it)");
+    }
+  }
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(path, ec);
+  if (!ec) {
+    path = absolute.lexically_normal().string();
+  }
+  return path;
+}
+
 }  // namespace
 
 std::string output_tail(const std::string& text, std::size_t max_chars) {
@@ -71,77 +194,28 @@ ProcessResult run_process(const std::string& exe, const std::vector<std::string>
   argv.push_back(nullptr);
   const std::string dir = cwd.string();
 
-  int out_pipe[2];
-  int err_pipe[2];  // carries errno of a failed chdir/exec; closed on exec
-  if (::pipe(out_pipe) != 0) {
-    throw ReportError("cannot start " + what + ": pipe failed");
-  }
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
-    ::close(out_pipe[0]);
-    ::close(out_pipe[1]);
-    throw ReportError("cannot start " + what + ": pipe failed");
-  }
+  const ChildPipes pipes = open_child_pipes(what);
   const pid_t pid = ::fork();
   if (pid < 0) {
-    for (int fd : {out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) {
+    for (int fd : {pipes.out[0], pipes.out[1], pipes.err[0], pipes.err[1]}) {
       ::close(fd);
     }
     throw ReportError("cannot start " + what + ": fork failed: " + std::strerror(errno));
   }
   if (pid == 0) {
-    ::close(out_pipe[0]);
-    ::close(err_pipe[0]);
-    const int devnull = ::open("/dev/null", O_RDONLY);
-    if (devnull >= 0) {
-      ::dup2(devnull, 0);
-    }
-    ::dup2(out_pipe[1], 1);
-    ::dup2(out_pipe[1], 2);
-    int code = 0;
-    if (::chdir(dir.c_str()) != 0) {
-      code = errno;
-    } else {
-      ::execv(argv[0], argv.data());
-      code = errno;
-    }
-    [[maybe_unused]] const ssize_t n = ::write(err_pipe[1], &code, sizeof code);
-    ::_exit(127);
+    exec_child(pipes, dir.c_str(), argv.data());
   }
-  ::close(out_pipe[1]);
-  ::close(err_pipe[1]);
+  ::close(pipes.out[1]);
+  ::close(pipes.err[1]);
   ProcessResult result;
-  char buf[4096];
-  while (true) {
-    const ssize_t n = ::read(out_pipe[0], buf, sizeof buf);
-    if (n > 0) {
-      result.output.append(buf, static_cast<std::size_t>(n));
-    } else if (n < 0 && errno == EINTR) {
-      continue;
-    } else {
-      break;
-    }
-  }
-  ::close(out_pipe[0]);
-  int child_errno = 0;
-  ssize_t got = 0;
-  do {
-    got = ::read(err_pipe[0], &child_errno, sizeof child_errno);
-  } while (got < 0 && errno == EINTR);
-  ::close(err_pipe[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) {
-      break;
-    }
-  }
-  if (got == static_cast<ssize_t>(sizeof child_errno)) {
+  result.output = read_to_end(pipes.out[0]);
+  ::close(pipes.out[0]);
+  const std::optional<int> child_errno = read_child_errno(pipes.err[0]);
+  ::close(pipes.err[0]);
+  result.exit_code = wait_exit_code(pid);
+  if (child_errno) {
     throw ReportError("cannot run " + what + " (" + exe + ") in " + dir + ": " +
-                      std::strerror(child_errno));
-  }
-  if (WIFEXITED(status)) {
-    result.exit_code = WEXITSTATUS(status);
-  } else if (WIFSIGNALED(status)) {
-    result.exit_code = 128 + WTERMSIG(status);
+                      std::strerror(*child_errno));
   }
   return result;
 }
@@ -149,30 +223,7 @@ ProcessResult run_process(const std::string& exe, const std::vector<std::string>
 Gnuplot probe_gnuplot(const std::string& name_or_path, const fs::path& workdir, bool need_png,
                       bool need_svg) {
   Gnuplot gp;
-  if (name_or_path.empty()) {
-    throw ReportError("no gnuplot executable given");
-  }
-  if (name_or_path.find('/') != std::string::npos) {
-    if (!is_executable_file(name_or_path)) {
-      throw ReportError("gnuplot not found: " + name_or_path +
-                        " is not an executable file (install gnuplot, e.g. the Debian package "
-                        "gnuplot-nox, or point --gnuplot at it)");
-    }
-    gp.path = name_or_path;
-  } else {
-    gp.path = find_on_path(name_or_path);
-    if (gp.path.empty()) {
-      throw ReportError("gnuplot not found: no executable '" + name_or_path +
-                        "' on PATH (install gnuplot, e.g. the Debian package gnuplot-nox, or "
-                        "point --gnuplot at it)");
-    }
-  }
-  // Absolute: scripts run with the report folder as the working directory.
-  std::error_code ec;
-  const fs::path absolute = fs::absolute(gp.path, ec);
-  if (!ec) {
-    gp.path = absolute.lexically_normal().string();
-  }
+  gp.path = resolve_gnuplot(name_or_path);
   // One probe: the version, and which of the terminals exist.
   const std::string probe =
       "print sprintf('%g patchlevel %s', GPVAL_VERSION, GPVAL_PATCHLEVEL); "
