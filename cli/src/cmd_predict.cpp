@@ -1,6 +1,5 @@
 // `demcal predict`: integrate the constitutive model along a strain path with the material-point
 // driver and write the series the DEM records as CSV. docs/user-guide.md, "demcal predict".
-#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "demcal/common/number_format.hpp"
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "option_parsing.hpp"
@@ -46,12 +46,6 @@ struct PredictOptions {
   std::optional<double> nu_c0;
   double max_increment = 1e-3;
 };
-
-std::string num(double v) {
-  std::array<char, 64> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  return std::string(buf.data(), res.ptr);
-}
 
 // "iso", "uni", "d2", "d3" or "a,b,c" (positive = compression).
 dc::Vector3 parse_direction(std::string_view text, const std::string& option) {
@@ -89,7 +83,7 @@ double volume_fraction_after(const dc::StrainSegment& s, double nu) {
 
 void check_volume_fraction(double nu, const std::string& option) {
   if (!(nu > 0.0 && nu < 1.0)) {
-    fail_option(option, num(nu) + " must lie in (0, 1)");
+    fail_option(option, common::shortest_number(nu) + " must lie in (0, 1)");
   }
 }
 
@@ -169,15 +163,16 @@ std::vector<dc::StrainSegment> preset_path(const PredictOptions& o) {
       }
       if (path.back().magnitude * load.magnitude > 0.0) {
         fail_option("--reverse-to",
-                    "volume fraction " + num(target) +
+                    "volume fraction " + common::shortest_number(target) +
                         " lies beyond the end of loading, not back toward the start");
       }
     } else {
       const double loaded = load.magnitude * dc::deviatoric_norm(d);  // signed eps_dev reached
       const double target = o.reverse_to.value_or(-loaded);
       if ((target - loaded) * loaded >= 0.0) {
-        fail_option("--reverse-to", "deviatoric strain " + num(target) +
-                                        " does not lie back toward the start from " + num(loaded));
+        fail_option("--reverse-to", "deviatoric strain " + common::shortest_number(target) +
+                                        " does not lie back toward the start from " +
+                                        common::shortest_number(loaded));
       }
       path.push_back(dc::segment_by_deviatoric_strain(d, target - loaded, "reverse"));
     }

@@ -7,8 +7,6 @@
 #include <sstream>
 #include <utility>
 
-#include <fmt/format.h>
-
 #include "demcal/common/printable.hpp"
 #include "demcal/common/toml_guard.hpp"
 
@@ -64,10 +62,6 @@ void raise_toml_error(const TomlError& error, TomlRaise raise) {
     raise(error);
   }
   throw error;
-}
-
-std::string format_number(double v) {
-  return fmt::format("{:g}", v);  // ostream's default, %g with 6 significant digits
 }
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {

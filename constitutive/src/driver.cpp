@@ -2,17 +2,19 @@
 
 #include <algorithm>
 #include <cctype>
-#include <charconv>
 #include <cmath>
 #include <ostream>
 #include <stdexcept>
 
+#include "demcal/common/number_format.hpp"
 #include "demcal/constitutive/forms.hpp"
 #include "demcal/constitutive/laws.hpp"
 
 namespace demcal::constitutive {
 
 namespace {
+
+using common::shortest_number;  // the CSV's numbers, and the messages' (the value as given)
 
 constexpr std::array<std::string_view, 17> kColumns = {"step",
                                                        "segment",
@@ -42,12 +44,6 @@ double dev_dot(const Vector3& a, const Vector3& b) {
   const Vector3 da = deviator(a);
   const Vector3 db = deviator(b);
   return 1.5 * (da[0] * db[0] + da[1] * db[1] + da[2] * db[2]);
-}
-
-std::string num(double v) {
-  std::array<char, 64> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  return std::string(buf.data(), res.ptr);
 }
 
 bool all_finite(const Vector3& v) {
@@ -117,10 +113,12 @@ StrainSegment segment_to_volume_fraction(const Vector3& d, double nu_from, doubl
     throw std::invalid_argument("segment direction must be finite");
   }
   if (!(nu_from > 0.0 && nu_from < 1.0)) {
-    throw std::invalid_argument("start volume fraction " + num(nu_from) + " must lie in (0, 1)");
+    throw std::invalid_argument("start volume fraction " + shortest_number(nu_from) +
+                                " must lie in (0, 1)");
   }
   if (!(nu_to > 0.0 && nu_to < 1.0)) {
-    throw std::invalid_argument("target volume fraction " + num(nu_to) + " must lie in (0, 1)");
+    throw std::invalid_argument("target volume fraction " + shortest_number(nu_to) +
+                                " must lie in (0, 1)");
   }
   const double sum = d[0] + d[1] + d[2];
   if (std::abs(sum) < 1e-12 * std::max(1.0, deviatoric_norm(d))) {
@@ -151,10 +149,11 @@ bool DriverOptions::is_valid(std::string* error) const {
     return false;
   };
   if (!(nu0 > 0.0 && nu0 < 1.0)) {
-    return fail("nu0 = " + num(nu0) + ": must lie in (0, 1)");
+    return fail("nu0 = " + shortest_number(nu0) + ": must lie in (0, 1)");
   }
   if (!(max_strain_increment > 0.0 && max_strain_increment <= 0.1)) {
-    return fail("max_strain_increment = " + num(max_strain_increment) + ": must lie in (0, 0.1]");
+    return fail("max_strain_increment = " + shortest_number(max_strain_increment) +
+                ": must lie in (0, 0.1]");
   }
   if (!all_finite(reference_direction)) {
     return fail("reference_direction must be finite");
@@ -170,7 +169,7 @@ bool DriverOptions::is_valid(std::string* error) const {
     return fail("F0 must be finite");
   }
   if (nu_c0 && !(*nu_c0 > 0.0 && *nu_c0 < 1.0)) {
-    return fail("nu_c0 = " + num(*nu_c0) + ": must lie in (0, 1)");
+    return fail("nu_c0 = " + shortest_number(*nu_c0) + ": must lie in (0, 1)");
   }
   return true;
 }
@@ -312,7 +311,7 @@ void integrate_segment(const StrainSegment& seg, std::size_t si, const ModelCoef
     if (!(nu_new < 1.0)) {
       throw std::invalid_argument("segment " + std::to_string(si) +
                                   (seg.label.empty() ? "" : " (" + seg.label + ")") +
-                                  ": the volume fraction reaches " + num(nu_new) +
+                                  ": the volume fraction reaches " + shortest_number(nu_new) +
                                   " >= 1; the laws are defined for nu < 1");
     }
     const double nu_mid = options.nu0 * std::exp(-0.5 * (eps_v_old + eps_v_new));
@@ -362,11 +361,14 @@ void write_csv(std::ostream& os, const Prediction& prediction) {
   }
   os << "\n";
   for (const PointSample& p : prediction.samples) {
-    os << p.step << ',' << p.segment << ',' << num(p.nu) << ',' << num(p.eps[0]) << ','
-       << num(p.eps[1]) << ',' << num(p.eps[2]) << ',' << num(p.eps_v) << ',' << num(p.eps_dev)
-       << ',' << num(p.eps_dev_signed) << ',' << num(p.p_star) << ',' << num(p.sigma_dev_star)
-       << ',' << num(p.s) << ',' << num(p.C_star) << ',' << num(p.phi_r) << ',' << num(p.C) << ','
-       << num(p.F_d) << ',' << num(p.nu_c) << '\n';
+    os << p.step << ',' << p.segment << ',' << shortest_number(p.nu) << ','
+       << shortest_number(p.eps[0]) << ',' << shortest_number(p.eps[1]) << ','
+       << shortest_number(p.eps[2]) << ',' << shortest_number(p.eps_v) << ','
+       << shortest_number(p.eps_dev) << ',' << shortest_number(p.eps_dev_signed) << ','
+       << shortest_number(p.p_star) << ',' << shortest_number(p.sigma_dev_star) << ','
+       << shortest_number(p.s) << ',' << shortest_number(p.C_star) << ','
+       << shortest_number(p.phi_r) << ',' << shortest_number(p.C) << ',' << shortest_number(p.F_d)
+       << ',' << shortest_number(p.nu_c) << '\n';
   }
 }
 

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -15,6 +14,7 @@
 
 #include <toml++/toml.h>
 
+#include "demcal/common/number_format.hpp"
 #include "demcal/common/printable.hpp"
 #include "demcal/common/toml_reader.hpp"
 #include "demcal/common/toml_string.hpp"
@@ -33,23 +33,9 @@ constexpr std::array<std::string_view, 7> kJammingNames = {
     "nu_c_shear",       "delta_shear",        "k_shear"};
 constexpr int kSchemaVersion = 1;
 
-// Shortest decimal text that reads back to the same double; integral values get ".0" so the TOML
-// type stays float.
-std::string format_number(double v) {
-  if (std::isnan(v)) {
-    return "nan";
-  }
-  if (std::isinf(v)) {
-    return v > 0 ? "inf" : "-inf";
-  }
-  std::array<char, 64> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  std::string s(buf.data(), res.ptr);
-  if (s.find_first_of(".eE") == std::string::npos) {
-    s += ".0";
-  }
-  return s;
-}
+// Every number of a parameter file, and of its messages, as a TOML float that reads back to the
+// same double.
+using common::toml_float;
 
 bool is_rate_quantity(int q) {
   return q == static_cast<int>(AnisotropyQuantity::kBetaS) ||
@@ -65,7 +51,7 @@ struct Violation {
 };
 
 std::string describe(const Parameter& p) {
-  return "parameter '" + p.name + "' = " + format_number(p.value);
+  return "parameter '" + p.name + "' = " + toml_float(p.value);
 }
 
 Violation make_violation(const Parameter& p, const std::string& requirement) {
@@ -86,18 +72,17 @@ std::optional<Violation> check_values_and_bounds(const ModelParameters& mp) {
       return make_violation(p, "upper bound is NaN");
     }
     if (p.lower && p.upper && *p.lower > *p.upper) {
-      return make_violation(p, "lower bound " + format_number(*p.lower) + " exceeds upper bound " +
-                                   format_number(*p.upper));
+      return make_violation(p, "lower bound " + toml_float(*p.lower) + " exceeds upper bound " +
+                                   toml_float(*p.upper));
     }
     if (p.lower && p.value < *p.lower) {
-      return make_violation(p, "below its lower bound " + format_number(*p.lower));
+      return make_violation(p, "below its lower bound " + toml_float(*p.lower));
     }
     if (p.upper && p.value > *p.upper) {
-      return make_violation(p, "above its upper bound " + format_number(*p.upper));
+      return make_violation(p, "above its upper bound " + toml_float(*p.upper));
     }
     if (p.std_error && !(std::isfinite(*p.std_error) && *p.std_error >= 0.0)) {
-      return make_violation(p,
-                            "std_error must be finite and >= 0, is " + format_number(*p.std_error));
+      return make_violation(p, "std_error must be finite and >= 0, is " + toml_float(*p.std_error));
     }
   }
   return std::nullopt;
@@ -137,7 +122,7 @@ std::optional<Violation> check_isotropic(const ModelParameters& mp) {
   }
   const double max_strain = std::log(1.0 / nu_c.value);  // -eps_v at nu = 1
   if (!(gamma_p.value * max_strain < 1.0)) {
-    return make_violation(gamma_p, "must be < 1/ln(1/nu_c) = " + format_number(1.0 / max_strain) +
+    return make_violation(gamma_p, "must be < 1/ln(1/nu_c) = " + toml_float(1.0 / max_strain) +
                                        " so that p* of eq. 4 stays positive up to nu = 1");
   }
   for (const Parameter* b : mp.branch_nu_c()) {
@@ -171,7 +156,7 @@ std::optional<Violation> check_jamming_law(const ModelParameters& mp, double* lo
   const double at_jamming = jp("nu_c_shear").value - jp("delta_shear").value;
   if (!(at_jamming > 0.0 && at_jamming < 1.0)) {
     return make_violation(jp("delta_shear"),
-                          "nu_c_shear - delta_shear = " + format_number(at_jamming) +
+                          "nu_c_shear - delta_shear = " + toml_float(at_jamming) +
                               " must lie in (0, 1) (the shear target at jamming)");
   }
   *lowest_nu_c = std::min(*lowest_nu_c, at_jamming);
@@ -204,7 +189,7 @@ std::optional<Violation> check_form(const ModelParameters& mp, int q, const Form
       if (!(end >= 0.0)) {
         return make_violation(
             coef("b"), qn + " = a + b x must stay >= 0 up to nu = 1, but a + b (1/nu_c - 1) = " +
-                           format_number(end));
+                           toml_float(end));
       }
       if (rate && !(f.c[0] + end > 0.0)) {
         return make_violation(coef("a"), qn + " = a + b x must not vanish everywhere" + what);
@@ -227,10 +212,10 @@ std::optional<Violation> check_form(const ModelParameters& mp, int q, const Form
       const double at_jamming = evaluate_form(f, 0.0);
       const double at_one = evaluate_form(f, x_max);
       if (!(std::isfinite(at_jamming) && std::isfinite(at_one))) {
-        return make_violation(
-            coef("b"), qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
-                           format_number(at_jamming) + " at jamming and " + format_number(at_one) +
-                           " at nu = 1");
+        return make_violation(coef("b"),
+                              qn + " = a (x + x0)^b must be finite for nu in [nu_c, 1], is " +
+                                  toml_float(at_jamming) + " at jamming and " + toml_float(at_one) +
+                                  " at nu = 1");
       }
       break;
     }
@@ -600,21 +585,21 @@ std::string ModelParameters::to_toml() const {
   auto write_param_as = [&os](std::string_view key, const Parameter& p) {
     os << key << " = ";
     if (!p.fixed && !p.lower && !p.upper && !p.std_error) {
-      os << format_number(p.value) << "\n";
+      os << toml_float(p.value) << "\n";
       return;
     }
-    os << "{ value = " << format_number(p.value);
+    os << "{ value = " << toml_float(p.value);
     if (p.fixed) {
       os << ", fixed = true";
     }
     if (p.lower) {
-      os << ", lower = " << format_number(*p.lower);
+      os << ", lower = " << toml_float(*p.lower);
     }
     if (p.upper) {
-      os << ", upper = " << format_number(*p.upper);
+      os << ", upper = " << toml_float(*p.upper);
     }
     if (p.std_error) {
-      os << ", std_error = " << format_number(*p.std_error);
+      os << ", std_error = " << toml_float(*p.std_error);
     }
     os << " }\n";
   };

@@ -4,9 +4,7 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
-#include <array>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -14,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "demcal/common/number_format.hpp"
 #include "demcal/common/printable.hpp"
 #include "demcal/report/report.hpp"
 
@@ -56,15 +55,7 @@ std::string bytes(unsigned long long n) {
 }  // namespace
 
 std::string num(double v) {
-  if (std::isnan(v)) {
-    return "nan";
-  }
-  if (std::isinf(v)) {
-    return v > 0 ? "inf" : "-inf";
-  }
-  std::array<char, 64> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  return std::string(buf.data(), res.ptr);
+  return common::shortest_number_plain_nan(v);
 }
 
 std::string script_num(double v) {

@@ -9,7 +9,7 @@
 namespace demcal::report::detail {
 
 // Shortest text that reads back to the same double ("nan", "inf", "-inf" for non-finite values),
-// for CSV cells.
+// for CSV cells: common::shortest_number_plain_nan().
 std::string num(double v);
 // The same for a number written into a gnuplot script, where "nan" or "inf" would be read as an
 // undefined variable: throws std::logic_error for a non-finite value (the figures compute every

@@ -1,14 +1,13 @@
 #include "demcal/run/sim_config.hpp"
 
 #include <algorithm>
-#include <array>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <set>
 #include <string_view>
 
+#include "demcal/common/number_format.hpp"
 #include "demcal/records/names.hpp"
 #include "demcal/run/config_reader.hpp"
 
@@ -232,9 +231,7 @@ std::optional<std::string> fit_word(const toml::node& n) {
     return std::string(b->get() ? "true" : "false");
   }
   if (const auto* f = n.as_floating_point()) {
-    std::array<char, 64> buf{};
-    const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), f->get());
-    return std::string(buf.data(), res.ptr);
+    return common::shortest_number(f->get());
   }
   return std::nullopt;
 }

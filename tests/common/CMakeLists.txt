@@ -1,9 +1,11 @@
 # test_common: the TOML guard against hand-written hostile texts (50,000-level keys and headers,
 # deep arrays and inline tables, strings and comments full of dots and brackets), against the
 # files the project ships, and against toml++'s own count; the strict reading layer's values and
-# messages; the TOML string writer against toml++.
+# messages; the TOML string writer against toml++; the number formats (shortest round trip of
+# random doubles, special values, integers, TOML floats read back by toml++).
 demcal_add_test(common
   SOURCES
+    number_format_test.cpp
     toml_guard_test.cpp
     toml_reader_test.cpp
     toml_string_test.cpp

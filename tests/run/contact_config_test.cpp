@@ -5,8 +5,6 @@
 // frictionless, broken ones are refused naming the parameter; the frictional series columns.
 #include <gtest/gtest.h>
 
-#include <array>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -15,9 +13,9 @@
 #include <numbers>
 #include <sstream>
 #include <string>
-#include <system_error>
 #include <vector>
 
+#include "demcal/common/number_format.hpp"
 #include "demcal/dem/generate.hpp"
 #include "demcal/dem/measure.hpp"
 #include "demcal/dem/system.hpp"
@@ -36,14 +34,6 @@ using dem::ContactModel;
 // The defaults of every other table, N = 1000 (docs/config.md), and `contact` as [contact].
 SimulationConfig parse_contact(const std::string& contact, const std::string& before = "") {
   return parse_simulation_config(before + "[contact]\n" + contact, "c.toml");
-}
-
-// The shortest decimal that reads back as v.
-std::string shortest(double v) {
-  std::array<char, 32> buf{};
-  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  EXPECT_EQ(r.ec, std::errc());
-  return std::string(buf.data(), r.ptr);
 }
 
 // The one-line message of the refusal of `contact`.
@@ -214,9 +204,9 @@ TEST(ContactConfig, TheFastestModeOfAFrictionalModelSetsTheTimeStep) {
   EXPECT_NEAR(rolling.system.dt, std::numbers::pi / omega_r / 50.0, 1e-12 * rolling.system.dt);
   // A given dt up to the Verlet limit 2 / omega of the fastest mode is kept as given.
   const double dt = 0.99 * 2.0 / omega_r;
-  const SimulationConfig given =
-      parse_contact("rolling = \"sds\"\nrolling_stiffness = 1e6\nrolling_friction = 0.1\n",
-                    std::string(kEqualSpheres) + "[integration]\ndt = " + shortest(dt) + "\n");
+  const SimulationConfig given = parse_contact(
+      "rolling = \"sds\"\nrolling_stiffness = 1e6\nrolling_friction = 0.1\n",
+      std::string(kEqualSpheres) + "[integration]\ndt = " + common::shortest_number(dt) + "\n");
   EXPECT_EQ(given.system.dt, dt);
 }
 

@@ -18,6 +18,8 @@
 
 #include <toml++/toml.h>
 
+#include "demcal/common/number_format.hpp"  // format_number() of the messages
+
 namespace demcal::common {
 
 // One input error, in parts and as one line. what() is "SOURCE:LINE: KEY: DETAIL" (a syntax
@@ -44,9 +46,6 @@ class TomlError : public std::runtime_error {
 // Throws the module's own exception for `error` (built from its parts or its what()). When it is
 // null, or returns, the TomlError itself is thrown.
 using TomlRaise = void (*)(const TomlError& error);
-
-// A number as messages show it (ostream's default: 6 significant digits).
-[[nodiscard]] std::string format_number(double v);
 
 // Levenshtein distance.
 [[nodiscard]] std::size_t edit_distance(std::string_view a, std::string_view b);
