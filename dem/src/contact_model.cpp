@@ -79,10 +79,7 @@ PairModes pair_modes(const Material& m, const ContactModel& c, double ai, double
   const double a = ai * aj / (ai + aj);  // a_ij
   PairModes out{};
   // Normal: k_n / m_ij, with k_n the Hertz tangent stiffness at the largest expected overlap.
-  const double kn = c.normal == NormalLaw::kHertz
-                        ? 1.5 * c.hertz_modulus * a * std::sqrt(c.hertz_overlap_limit)
-                        : m.stiffness;
-  out.omega2 = kn * inv_m;
+  out.omega2 = normal_stiffness(m, c, a) * inv_m;
   out.mode = "normal";
   out.damping_rate = m.damping * inv_m;
   auto take = [&out](double omega2, const char* mode) {
@@ -240,8 +237,24 @@ std::string lammps_pair_coeff(const Material& m, const ContactModel& c) {
   return s;
 }
 
+double normal_stiffness(const Material& m, const ContactModel& c, double a_ij) {
+  return c.normal == NormalLaw::kHertz
+             ? 1.5 * c.hertz_modulus * a_ij * std::sqrt(c.hertz_overlap_limit)
+             : m.stiffness;
+}
+
 ContactTimeStep contact_time_step(const Material& m, const ContactModel& c, double r_min,
                                   double r_max) {
+  if (c.is_linear_frictionless()) {
+    // The frictionless engine's policy, exactly: its records and programmes are scaled with it.
+    const TimeStepLimits l = time_step_limits(m, r_min);
+    return {pair_oscillator(m, r_min, r_min).omega0,
+            "normal",
+            l.contact_time_smallest,
+            l.default_dt,
+            l.stability_limit,
+            l.damping_limit};
+  }
   // Every frequency falls as both radii grow by one factor, so the fastest pair holds an r_min
   // sphere; its partner is scanned on a geometric grid from r_min to r_max.
   constexpr int kGrid = 64;

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/particles.hpp"
 
 namespace demcal::dem {
@@ -44,12 +45,15 @@ bool Material::is_valid(std::string* error) const {
   return true;
 }
 
-PairOscillator pair_oscillator(const Material& m, double r1, double r2) {
+namespace {
+
+// The pair oscillator with normal stiffness k.
+PairOscillator oscillator(const Material& m, double k, double r1, double r2) {
   const double m1 = m.density * sphere_volume(r1);
   const double m2 = m.density * sphere_volume(r2);
   PairOscillator o{};
   o.reduced_mass = m1 * m2 / (m1 + m2);
-  o.omega0 = std::sqrt(m.stiffness / o.reduced_mass);
+  o.omega0 = std::sqrt(k / o.reduced_mass);
   o.eta = m.damping / (2.0 * o.reduced_mass);
   o.damping_ratio = o.eta / o.omega0;
   o.contact_time = std::numbers::pi / o.omega0;
@@ -61,6 +65,16 @@ PairOscillator pair_oscillator(const Material& m, double r1, double r2) {
     o.restitution = 0.0;
   }
   return o;
+}
+
+}  // namespace
+
+PairOscillator pair_oscillator(const Material& m, double r1, double r2) {
+  return oscillator(m, m.stiffness, r1, r2);
+}
+
+PairOscillator pair_oscillator(const Material& m, const ContactModel& model, double r1, double r2) {
+  return oscillator(m, normal_stiffness(m, model, r1 * r2 / (r1 + r2)), r1, r2);
 }
 
 TimeStepLimits time_step_limits(const Material& m, double r_min) {
@@ -103,20 +117,30 @@ double inertial_number(double strain_rate, double r_mean, double density, double
   return std::abs(strain_rate) * 2.0 * r_mean * std::sqrt(density / pressure);
 }
 
+DimensionlessGroups dimensionless_groups(const Material& m, const ContactModel& model, double r_min,
+                                         double r_mean, double r_max, double dt, double strain_rate,
+                                         double pressure) {
+  DimensionlessGroups g{};
+  g.smallest = pair_oscillator(m, model, r_min, r_min);
+  g.mean = pair_oscillator(m, model, r_mean, r_mean);
+  g.largest = pair_oscillator(m, model, r_max, r_max);
+  const ContactTimeStep fastest = contact_time_step(m, model, r_min, r_max);
+  g.contact_time = fastest.contact_time;
+  g.fastest_mode = fastest.fastest_mode;
+  const double tc_mean = contact_time_step(m, model, r_mean, r_mean).contact_time;
+  const double mass_mean = m.density * sphere_volume(r_mean);
+  g.background_relaxation_over_tc =
+      m.background_damping > 0.0 ? (mass_mean / m.background_damping) / tc_mean : kInf;
+  g.dt_over_tc = dt / g.contact_time;
+  g.rate_times_tc = std::abs(strain_rate) * g.contact_time;
+  g.inertial_number = inertial_number(strain_rate, r_mean, m.density, pressure);
+  return g;
+}
+
 DimensionlessGroups dimensionless_groups(const Material& m, double r_min, double r_mean,
                                          double r_max, double dt, double strain_rate,
                                          double pressure) {
-  DimensionlessGroups g{};
-  g.smallest = pair_oscillator(m, r_min, r_min);
-  g.mean = pair_oscillator(m, r_mean, r_mean);
-  g.largest = pair_oscillator(m, r_max, r_max);
-  const double mass_mean = m.density * sphere_volume(r_mean);
-  g.background_relaxation_over_tc =
-      m.background_damping > 0.0 ? (mass_mean / m.background_damping) / g.mean.contact_time : kInf;
-  g.dt_over_tc = dt / g.smallest.contact_time;
-  g.rate_times_tc = std::abs(strain_rate) * g.smallest.contact_time;
-  g.inertial_number = inertial_number(strain_rate, r_mean, m.density, pressure);
-  return g;
+  return dimensionless_groups(m, ContactModel{}, r_min, r_mean, r_max, dt, strain_rate, pressure);
 }
 
 }  // namespace demcal::dem

@@ -63,8 +63,8 @@ Mat3 kinetic_stress_sum(const Particles& p) {
   return s;
 }
 
-// Single-pass rattler rule of the paper plus the recursive variant: particles with fewer than 4
-// contacts are removed repeatedly, each removal lowering its partners' counts.
+// The recursive variant of the rattler rule: particles with fewer than kRattlerContacts contacts
+// are removed repeatedly, each removal lowering its partners' counts.
 std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
                                const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
   const std::size_t n = count.size();
@@ -86,7 +86,7 @@ std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
   std::vector<char> removed(n, 0);
   std::vector<std::uint32_t> stack;
   for (std::uint32_t i = 0; i < n; ++i) {
-    if (count[i] < 4) {
+    if (count[i] < kRattlerContacts) {
       removed[i] = 1;
       stack.push_back(i);
     }
@@ -100,7 +100,7 @@ std::size_t recursive_rattlers(std::vector<std::uint32_t> count,
       if (removed[j]) {
         continue;
       }
-      if (--count[j] < 4) {
+      if (--count[j] < kRattlerContacts) {
         removed[j] = 1;
         stack.push_back(j);
         ++total;
@@ -116,7 +116,7 @@ ContactStatistics summarize(std::vector<std::uint32_t> count,
   st.contacts = pairs.size();
   for (std::uint32_t c : count) {
     st.M += c;
-    if (c >= 4) {
+    if (c >= kRattlerContacts) {
       ++st.N4;
       st.M4 += c;
     }
@@ -126,70 +126,84 @@ ContactStatistics summarize(std::vector<std::uint32_t> count,
   return st;
 }
 
-}  // namespace
+// The sums over the contacts of a state that measure() reduces.
+struct ContactSums {
+  std::vector<std::uint32_t> count;                            // C_i
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;  // (i, j) of each contact
+  Mat3 force_branch = Mat3::Zero();                            // sum f (x) d
+  Mat3 fabric = Mat3::Zero();                                  // sum (V_i + V_j) n (x) n
+  double elastic = 0.0;                                        // sum of the spring energies
+  double overlap_sum = 0.0, overlap_max = 0.0;
 
-Measurements measure(const System& s) {
-  const Particles& p = s.particles();
-  const PeriodicCell& cell = s.cell();
-  const std::size_t n = p.size();
-  const double volume = cell.volume();
-  const LinearSpringDashpot law(s.material());
-
-  Measurements m;
-  m.time = s.time();
-  m.step = s.steps();
-  m.lengths = cell.lengths();
-  m.volume = volume;
-  m.nu = volume_fraction(p, cell);
-  m.strain = cell.log_strain();
-  m.eps_v = m.strain.sum();
-  m.eps_dev = deviatoric_invariant_diagonal(m.strain);
-
-  std::vector<std::uint32_t> count(n, 0);
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-  Mat3 contact_sum = Mat3::Zero();
-  Mat3 fabric_sum = Mat3::Zero();
-  double elastic = 0.0, overlap_sum = 0.0, overlap_max = 0.0;
-  const double k = s.material().stiffness;
-  // What does not depend on the law.
-  auto geometry = [&](const Contact& c, const Mat3& nn) {
-    fabric_sum += (sphere_volume(p.radius[c.i]) + sphere_volume(p.radius[c.j])) * nn;
+  // What does not depend on the law: the counts, the fabric and the overlaps.
+  void add_geometry(const Particles& p, const Contact& c, const Mat3& nn) {
+    fabric += (sphere_volume(p.radius[c.i]) + sphere_volume(p.radius[c.j])) * nn;
     overlap_sum += c.overlap;
     overlap_max = std::max(overlap_max, c.overlap);
     ++count[c.i];
     ++count[c.j];
     pairs.emplace_back(c.i, c.j);
-  };
+  }
+};
+
+// One pass over the contacts: the frictional model's law for the present state (dt = 0, the
+// history left alone), or the frictionless linear law.
+ContactSums contact_sums(const System& s) {
+  const Particles& p = s.particles();
+  const PeriodicCell& cell = s.cell();
+  ContactSums sums;
+  sums.count.assign(p.size(), 0);
   if (s.options().frictional()) {
     with_contact_law(s.material(), s.contact_model(), [&](const auto& fl) {
       for_each_frictional_contact(p, cell, s.neighbor_list(), fl, s.contact_history(), 0.0,
                                   [&](const Contact& c, const ContactOutput& out) {
                                     const Vec3 nrm(c.nx, c.ny, c.nz);
-                                    contact_sum += out.force * (c.distance * nrm).transpose();
-                                    elastic += out.spring_energy;
-                                    geometry(c, nrm * nrm.transpose());
+                                    sums.force_branch += out.force * (c.distance * nrm).transpose();
+                                    sums.elastic += out.spring_energy;
+                                    sums.add_geometry(p, c, nrm * nrm.transpose());
                                   });
     });
-  } else {
-    for_each_contact(p, cell, s.neighbor_list(), [&](const Contact& c) {
-      const double f = law(c.overlap, c.overlap_rate);
-      const Vec3 nrm(c.nx, c.ny, c.nz);
-      const Mat3 nn = nrm * nrm.transpose();
-      contact_sum += (f * c.distance) * nn;
-      elastic += 0.5 * k * c.overlap * c.overlap;
-      geometry(c, nn);
-    });
+    return sums;
   }
+  const LinearSpringDashpot law(s.material());
+  const double k = s.material().stiffness;
+  for_each_contact(p, cell, s.neighbor_list(), [&](const Contact& c) {
+    const double f = law(c.overlap, c.overlap_rate);
+    const Vec3 nrm(c.nx, c.ny, c.nz);
+    const Mat3 nn = nrm * nrm.transpose();
+    sums.force_branch += (f * c.distance) * nn;
+    sums.elastic += 0.5 * k * c.overlap * c.overlap;
+    sums.add_geometry(p, c, nn);
+  });
+  return sums;
+}
 
-  m.stress.contact = contact_sum / volume;
-  m.stress.kinetic = kinetic_stress_sum(p) / volume;
+// The box: time, lengths, volume fraction and strains.
+void measure_box(const System& s, Measurements& m) {
+  const PeriodicCell& cell = s.cell();
+  m.time = s.time();
+  m.step = s.steps();
+  m.lengths = cell.lengths();
+  m.volume = cell.volume();
+  m.nu = volume_fraction(s.particles(), cell);
+  m.strain = cell.log_strain();
+  m.eps_v = m.strain.sum();
+  m.eps_dev = deviatoric_invariant_diagonal(m.strain);
+}
+
+// The stress tensor and its invariants (needs m.volume).
+void measure_stress(const System& s, const ContactSums& sums, Measurements& m) {
+  m.stress.contact = sums.force_branch / m.volume;
+  m.stress.kinetic = kinetic_stress_sum(s.particles()) / m.volume;
   const Mat3 sigma = m.stress.total();
   m.pressure = sigma.trace() / 3.0;
-  m.p_star = 2.0 * s.r_mean() / (3.0 * k) * sigma.trace();
+  m.p_star = 2.0 * s.r_mean() / (3.0 * s.material().stiffness) * sigma.trace();
   m.sigma_dev = deviatoric_invariant(sigma);
   m.stress_ratio = m.pressure > 0.0 ? m.sigma_dev / m.pressure : 0.0;
+}
 
-  const ContactStatistics st = summarize(std::move(count), pairs);
+// Coordination, rattlers (kRattlerContacts) and the corrected coordination of n particles.
+void measure_coordination(const ContactStatistics& st, std::size_t n, Measurements& m) {
   const double dn = static_cast<double>(n);
   m.contacts = st.contacts;
   m.N4 = st.N4;
@@ -199,21 +213,45 @@ Measurements measure(const System& s) {
   m.phi_r = static_cast<double>(n - st.N4) / dn;
   m.C = static_cast<double>(st.M4) / dn;
   m.phi_r_recursive = static_cast<double>(st.rattlers_recursive) / dn;
+}
 
-  m.fabric = fabric_sum / volume;
+// The fabric tensor and its invariants (needs m.volume).
+void measure_fabric(const ContactSums& sums, Measurements& m) {
+  m.fabric = sums.fabric / m.volume;
   m.fabric_trace = m.fabric.trace();
   m.fabric_dev = deviatoric_invariant(m.fabric);
   m.fabric_ratio = m.fabric_trace > 0.0 ? m.fabric_dev / m.fabric_trace : 0.0;
+}
 
+// Energies, sliding and overlaps (needs m.contacts).
+void measure_energies(const System& s, const ContactSums& sums, Measurements& m) {
+  const Particles& p = s.particles();
   m.kinetic_energy = kinetic_energy(p);
-  m.elastic_energy = elastic;
+  m.elastic_energy = sums.elastic;
   m.rotational_kinetic_energy = rotational_kinetic_energy(p);
   m.sliding_contacts = s.sliding_contacts();
   m.sliding_fraction =
       m.contacts ? static_cast<double>(m.sliding_contacts) / static_cast<double>(m.contacts) : 0.0;
-  m.mean_overlap = m.contacts ? overlap_sum / static_cast<double>(m.contacts) / s.r_mean() : 0.0;
-  m.max_overlap = overlap_max / s.r_mean();
+  m.mean_overlap =
+      m.contacts ? sums.overlap_sum / static_cast<double>(m.contacts) / s.r_mean() : 0.0;
+  m.max_overlap = sums.overlap_max / s.r_mean();
+}
+
+}  // namespace
+
+Measurements measure(const System& s) {
+  Measurements m;
+  measure_box(s, m);
+  ContactSums sums = contact_sums(s);
+  measure_stress(s, sums, m);
+  measure_coordination(summarize(std::move(sums.count), sums.pairs), s.particles().size(), m);
+  measure_fabric(sums, m);
+  measure_energies(s, sums, m);
   return m;
+}
+
+double kinetic_ratio(const Measurements& m) {
+  return m.elastic_energy > 0.0 ? m.total_kinetic_energy() / m.elastic_energy : 0.0;
 }
 
 StressTensor stress_tensor(const System& s) {

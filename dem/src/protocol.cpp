@@ -291,7 +291,7 @@ Sample make_sample(const System& sys, const TestPlan& plan, std::size_t stage, d
   s.inertial_number =
       lambda > 0.0 ? inertial_number(rate, sys.r_mean(), sys.material().density, s.m.pressure)
                    : 0.0;
-  s.kinetic_ratio = s.m.elastic_energy > 0.0 ? s.m.kinetic_energy / s.m.elastic_energy : 0.0;
+  s.kinetic_ratio = kinetic_ratio(s.m);
   const Vec3 dir = plan.direction.isZero() ? modes::iso() : plan.direction;
   s.s_signed = deviatoric_sign(s.m.stress.total(), dir) * s.m.stress_ratio;
   s.fabric_signed = deviatoric_sign(s.m.fabric, dir) * s.m.fabric_ratio;
@@ -352,8 +352,9 @@ class Runner {
   // Stops the test when the state is no longer physical, naming where and the likely cause.
   void check_state(const Cursor& c, const Measurements& m, double lambda) const {
     const Particles& p = sys_.particles();
-    const TimeStepLimits lim = time_step_limits(sys_.material(), sys_.r_min());
-    const double tc = lim.contact_time_smallest;
+    const ContactTimeStep lim =
+        contact_time_step(sys_.material(), sys_.contact_model(), sys_.r_min(), sys_.r_max());
+    const double tc = lim.contact_time;
     for (std::size_t i = 0; i < p.size(); ++i) {
       const double all =
           p.x[i] + p.y[i] + p.z[i] + p.vx[i] + p.vy[i] + p.vz[i] + p.fx[i] + p.fy[i] + p.fz[i];
@@ -385,7 +386,7 @@ class Runner {
          << " at |v| = " << std::sqrt(v2) << " = " << std::sqrt(v2) * tc / sys_.r_mean()
          << " <r>/t_c (nu = " << m.nu << ", max overlap " << m.max_overlap
          << " <r>); likely cause: an unstable time step (dt / t_c = " << sys_.dt() / tc
-         << ", dt / (2 m_red / gamma) = " << sys_.dt() / lim.damping_limit
+         << ", dt over the explicit-damping limit = " << sys_.dt() / lim.damping_limit
          << "; many contacts per particle lower the stability limit below that of one pair) or a "
             "strain rate too high (rate * t_c = "
          << lambda * tc << ")";
@@ -501,14 +502,15 @@ class Runner {
                          std::max<std::int64_t>(1, r.max_steps - k0)}));
       const std::int64_t k = sys_.steps() - c.stage_start_step;
       if (k % r.check_every == 0 || k >= r.max_steps) {
-        const double ek = kinetic_energy(sys_.particles());
-        const bool calm = ek < r.tolerance * std::max(elastic_energy(sys_), floor);
+        const Measurements m = measure(sys_);
+        const double ek = m.total_kinetic_energy();
+        const double el = std::max(m.elastic_energy, floor);
+        const bool calm = ek < r.tolerance * el;
         if (calm || k >= r.max_steps) {
           if (!calm) {
             std::ostringstream os;
-            os << where(c) << ": E_kin / E_el = " << ek / std::max(elastic_energy(sys_), floor)
-               << " still above the tolerance " << r.tolerance
-               << " after max_steps = " << r.max_steps;
+            os << where(c) << ": E_kin / E_el = " << ek / el << " still above the tolerance "
+               << r.tolerance << " after max_steps = " << r.max_steps;
             obs_.on_warning(os.str());
           }
           sample(c, 0.0);

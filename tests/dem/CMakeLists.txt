@@ -10,6 +10,7 @@ demcal_add_test(dem
     frictional_system_test.cpp
     generate_test.cpp
     huge_pages_test.cpp
+    measure_models_test.cpp
     measure_test.cpp
     neighbor_list_test.cpp
     protocol_test.cpp

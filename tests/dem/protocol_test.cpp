@@ -293,31 +293,37 @@ TEST(Protocol, NumericalFailureStopsTheTestWithADiagnostic) {
   }
 }
 
-TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
-  // One particle kicked to 10 N 1/2 k <r>^2 of kinetic energy, as an unstable integration makes:
-  // the default limit (1 N 1/2 k <r>^2) stops the test at its first sample.
-  System s = testing::packing(200, 0.70, 7);
+// Particle 42 of the 200 of s kicked to 10 N 1/2 k <r>^2 of kinetic energy, as an unstable
+// integration makes, and a relax stage of `plan`: the message of the NumericalFailure it raises
+// ("" if none).
+std::string kicked_failure(System& s, const TestPlan& plan) {
   Particles& p = s.mutable_particles();
   const double scale = 200 * 0.5 * s.material().stiffness * s.r_mean() * s.r_mean();
   const double mass = 1.0 / p.inv_mass[42];
   p.vx[42] = std::sqrt(2.0 * 10.0 * scale / mass);
-  RelaxStage r;
-  r.max_steps = 2000;
-  TestPlan plan{"kick", "iso", modes::iso(), "", {r}};
   Recorder rec;
   try {
     run_test(plan, s, SamplingOptions{}, rec);
-    FAIL() << "expected a numerical failure";
   } catch (const NumericalFailure& e) {
-    const std::string msg = e.what();
-    EXPECT_NE(msg.find("test 'kick', stage 1 'relax', step "), std::string::npos) << msg;
-    EXPECT_NE(msg.find(": kinetic energy "), std::string::npos) << msg;
-    EXPECT_NE(msg.find("exceeds the limit 1 N 1/2 k <r>^2; fastest particle 42 at |v| ="),
-              std::string::npos)
-        << msg;
-    EXPECT_NE(msg.find("likely cause: an unstable time step (dt / t_c = 0.02"), std::string::npos)
-        << msg;
+    return e.what();
   }
+  return "";
+}
+
+TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
+  // The default limit (1 N 1/2 k <r>^2) stops the test at its first sample.
+  System s = testing::packing(200, 0.70, 7);
+  RelaxStage r;
+  r.max_steps = 2000;
+  TestPlan plan{"kick", "iso", modes::iso(), "", {r}};
+  const std::string msg = kicked_failure(s, plan);
+  EXPECT_NE(msg.find("test 'kick', stage 1 'relax', step "), std::string::npos) << msg;
+  EXPECT_NE(msg.find(": kinetic energy "), std::string::npos) << msg;
+  EXPECT_NE(msg.find("exceeds the limit 1 N 1/2 k <r>^2; fastest particle 42 at |v| ="),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("likely cause: an unstable time step (dt / t_c = 0.02"), std::string::npos)
+      << msg;
   // The same packing without the kick relaxes: the check does not fire on a quasi-static state.
   System calm = testing::packing(200, 0.70, 7);
   Recorder rec2;
@@ -327,6 +333,27 @@ TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
   std::string error;
   EXPECT_FALSE(bad.is_valid(&error));
   EXPECT_NE(error.find("max_kinetic_energy"), std::string::npos) << error;
+}
+
+// The diagnostics use the model's t_c: with a rolling spring whose mode is faster than the normal
+// one (by more than 1.2 here), t_c is the rolling mode's, of which the default dt is t_c / 50, so
+// the message reports dt / t_c = 0.02 as for the frictionless law (below 0.017 with the linear
+// law's t_c).
+TEST(Protocol, DiagnosticsUseTheContactTimeOfTheModel) {
+  const System packed = testing::packing(200, 0.70, 7);
+  SystemOptions o;
+  o.contact = testing::friction_and_rolling(0.3);
+  o.contact.rolling_stiffness = 4.0 * o.material.stiffness;
+  System s(packed.particles(), packed.cell(), o);
+  const ContactTimeStep t = contact_time_step(o.material, o.contact, s.r_min(), s.r_max());
+  ASSERT_EQ(t.fastest_mode, "rolling");
+  EXPECT_GT(tc(s) / t.contact_time, 1.2);
+  RelaxStage r;
+  r.max_steps = 2000;
+  const std::string msg = kicked_failure(s, TestPlan{"kick", "iso", modes::iso(), "", {r}});
+  EXPECT_NE(msg.find("fastest particle 42"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("likely cause: an unstable time step (dt / t_c = 0.02,"), std::string::npos)
+      << msg;
 }
 
 TEST(Protocol, RateMeasuresScaleTheDirection) {

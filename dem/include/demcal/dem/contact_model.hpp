@@ -61,7 +61,17 @@ struct ContactModel {
     return tangential != TangentialLaw::kNone || rolling != RollingLaw::kNone ||
            twisting != TwistingLaw::kNone;
   }
+  // The default model: the linear normal law alone (the frictionless engine's).
+  [[nodiscard]] bool is_linear_frictionless() const {
+    return normal == NormalLaw::kLinear && !needs_rotation();
+  }
 };
+
+// The normal stiffness k_n of the model's normal law for the reduced radius a_ij: k (linear), or
+// the Hertz tangent stiffness dF/d(delta) = (3/2) k_h sqrt(a_ij delta) at the reference overlap
+// delta = hertz_overlap_limit a_ij, (3/2) k_h a_ij sqrt(hertz_overlap_limit).
+[[nodiscard]] double normal_stiffness(const Material& material, const ContactModel& model,
+                                      double a_ij);
 
 // k_h = (4/3) E_eff with E_eff = 1 / (2 (1 - nu^2) / E) for two spheres of one material (LAMMPS
 // `hertz/material E gamma nu` evaluates the same expression).
@@ -78,10 +88,14 @@ struct ContactModel {
 // The time-step limit of the model (docs/theory.md, "Contact laws", time step): the undamped
 // angular frequencies of the normal, the coupled tangential-rolling and the twisting modes of the
 // pairs (r_min, r) for r from r_min to r_max, and the largest rate 2/dt of the explicit dashpots.
+// Its contact_time is the model's t_c: that of dt / t_c and rate * t_c in dimensionless_groups()
+// and the protocol's diagnostics (docs/theory.md, "Pair oscillator and dimensionless groups").
+// For the frictionless linear law (is_linear_frictionless()) every field is time_step_limits()'
+// of the smallest pair, bit for bit (the scan gives the same numbers to round-off).
 struct ContactTimeStep {
   double omega_max;          // largest undamped angular frequency
   std::string fastest_mode;  // "normal", "tangential", "rolling" or "twisting"
-  double contact_time;       // pi / omega_max
+  double contact_time;       // t_c = pi / omega_max
   double default_dt;         // contact_time / 50
   double stability_limit;    // 2 / omega_max (velocity Verlet)
   double damping_limit;      // 2 / (largest dashpot rate); infinity without damping

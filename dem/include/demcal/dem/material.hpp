@@ -6,6 +6,8 @@
 
 namespace demcal::dem {
 
+struct ContactModel;  // contact_model.hpp
+
 struct Material {
   double density = 2000.0;          // rho
   double stiffness = 1e5;           // k, linear normal spring
@@ -33,6 +35,12 @@ struct PairOscillator {
 };
 
 [[nodiscard]] PairOscillator pair_oscillator(const Material& m, double r1, double r2);
+// The same oscillator with the normal stiffness of the model's normal law, normal_stiffness()
+// (contact_model.hpp): the linear law's exactly; for Hertz the law linearised at its reference
+// overlap, whose restitution is that of the linearised law (the Hertz law's own depends on the
+// impact velocity).
+[[nodiscard]] PairOscillator pair_oscillator(const Material& m, const ContactModel& model,
+                                             double r1, double r2);
 
 // Time-step policy. The default is t_c / 50 of the smallest pair. A requested step is refused
 // (error message filled, returns false) above the explicit-damping limit 2 m_red / gamma of the
@@ -48,15 +56,27 @@ struct TimeStepLimits {
 bool check_time_step(const Material& m, double r_min, double dt, std::string* error);
 
 // The dimensionless groups every run reports (docs/theory.md, "Pair oscillator and dimensionless
-// groups").
+// groups"). t_c is the model's contact time, contact_time_step().contact_time (contact_model.hpp):
+// pi / omega_max of the fastest mode of the pairs (r_min, r), r_min <= r <= r_max, the time step's
+// source; pi sqrt(m_red / k) of the smallest pair for the frictionless linear law. t_c(<r>) is the
+// same of the pair (<r>, <r>).
 struct DimensionlessGroups {
-  PairOscillator smallest, mean, largest;  // pairs of two equal spheres r_min, <r>, r_max
-  double background_relaxation_over_tc;    // (m(<r>) / gamma_b) / t_c(<r>); infinity if gamma_b = 0
-  double dt_over_tc;                       // dt / t_c of the smallest pair
-  double rate_times_tc;                    // |strain rate| * t_c of the smallest pair
-  double inertial_number;                  // |rate| * 2<r> * sqrt(rho / P); infinity if P <= 0
+  // The normal law's oscillators (pair_oscillator(m, model, r, r)) of two equal spheres r_min,
+  // <r>, r_max.
+  PairOscillator smallest, mean, largest;
+  double contact_time;                   // t_c
+  std::string fastest_mode;              // the mode that sets t_c ("normal" without friction)
+  double background_relaxation_over_tc;  // (m(<r>) / gamma_b) / t_c(<r>); infinity if gamma_b = 0
+  double dt_over_tc;                     // dt / t_c
+  double rate_times_tc;                  // |strain rate| * t_c
+  double inertial_number;                // |rate| * 2<r> * sqrt(rho / P); infinity if P <= 0
 };
 
+[[nodiscard]] DimensionlessGroups dimensionless_groups(const Material& m, const ContactModel& model,
+                                                       double r_min, double r_mean, double r_max,
+                                                       double dt, double strain_rate,
+                                                       double pressure);
+// The groups of the frictionless linear law (ContactModel{}).
 [[nodiscard]] DimensionlessGroups dimensionless_groups(const Material& m, double r_min,
                                                        double r_mean, double r_max, double dt,
                                                        double strain_rate, double pressure);

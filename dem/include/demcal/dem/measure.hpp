@@ -31,11 +31,18 @@ struct StressTensor {
   [[nodiscard]] Mat3 antisymmetric() const { return 0.5 * (contact - contact.transpose()); }
 };
 
+// The rattler rule of the paper, for every contact model: a particle with fewer than
+// kRattlerContacts = d + 1 = 4 contacts is a rattler (a frictionless sphere needs 4 to be held).
+// Frictional spheres can be held by fewer; the recorded rule stays the paper's so that C*, phi_r
+// and C of frictional and frictionless records count the same thing (docs/theory.md, "Measured
+// series with friction").
+inline constexpr std::uint32_t kRattlerContacts = 4;
+
 struct ContactStatistics {
   std::vector<std::uint32_t> per_particle;  // C_i
   std::size_t contacts = 0;                 // number of contacts (pairs)
   std::size_t M = 0;                        // sum_i C_i = 2 * contacts
-  std::size_t N4 = 0;                       // particles with at least 4 contacts
+  std::size_t N4 = 0;                       // particles with at least kRattlerContacts contacts
   std::size_t M4 = 0;                       // sum of C_i over those particles
   std::size_t rattlers_recursive = 0;       // rattlers after recursive removal (logged only)
 };
@@ -75,6 +82,11 @@ struct Measurements {
   // of the law (normal, tangential, rolling, twisting; ContactOutput::spring_energy).
   double elastic_energy = 0.0;
   double rotational_kinetic_energy = 0.0;  // sum 1/2 I w^2 (0 without rotation)
+  // E_kin + E_rot: the kinetic energy of the quasi-static checks (E_kin, exactly, without
+  // rotation).
+  [[nodiscard]] double total_kinetic_energy() const {
+    return kinetic_energy + rotational_kinetic_energy;
+  }
   // Contacts whose tangential force was at its Coulomb limit mu |f_n| in the engine's last force
   // computation (System::sliding_contacts()) over all contacts (0 without contacts or friction),
   // and their number.
@@ -97,6 +109,9 @@ struct Measurements {
 // Measurements::sliding_fraction and StressTensor::antisymmetric() of the state.
 [[nodiscard]] double sliding_fraction(const System& s);
 [[nodiscard]] Mat3 antisymmetric_stress(const System& s);
+
+// The quasi-static ratio (E_kin + E_rot) / E_el of a state, 0 when E_el = 0.
+[[nodiscard]] double kinetic_ratio(const Measurements& m);
 
 // Everything above in one pass over the contacts. With a frictional model the contact forces are
 // the law's for the present state (the springs as they are: dt = 0, the history left alone).

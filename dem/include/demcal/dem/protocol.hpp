@@ -64,7 +64,8 @@ struct StrainStage {
 };
 
 // Fixed box until E_kin < tolerance * max(E_el, E_floor), checked every check_every steps, at most
-// max_steps. E_floor = N * 1/2 k (1e-4 <r>)^2 stands in for E_el below jamming.
+// max_steps. E_kin is Measurements::total_kinetic_energy() (rotation included), E_el every spring
+// of the law. E_floor = N * 1/2 k (1e-4 <r>)^2 stands in for E_el below jamming.
 struct RelaxStage {
   std::string label = "relax";
   double tolerance = 1e-5;
@@ -127,7 +128,7 @@ struct Sample {
   std::size_t stage = 0;
   double strain_rate = 0.0;      // lambda of the current stage (0 when relaxing)
   double inertial_number = 0.0;  // lambda_dev-based I = |rate| 2<r> sqrt(rho / P); 0 when relaxing
-  double kinetic_ratio = 0.0;    // E_kin / E_el (0 when E_el = 0)
+  double kinetic_ratio = 0.0;    // kinetic_ratio(m): (E_kin + E_rot) / E_el (0 when E_el = 0)
   double s_signed = 0.0;         // stress ratio with the sign of dev(sigma) : dev(direction)
   double fabric_signed = 0.0;    // F_dev / tr F with the sign of dev(F) : dev(direction)
 };
