@@ -13,8 +13,9 @@ namespace demcal::calibration {
 
 namespace {
 
-bool contains(const std::vector<std::string>& v, const std::string& s) {
-  return std::find(v.begin(), v.end(), s) != v.end();
+// Whether the option list v names mode m.
+bool contains(const std::vector<std::string>& v, records::Mode m) {
+  return std::find(v.begin(), v.end(), records::to_string(m)) != v.end();
 }
 
 std::string num(double v) {
@@ -279,7 +280,7 @@ void select_states(const records::TestRecord& t, const SelectionOptions& o, doub
     }
     StateSample s;
     s.test = t.name;
-    s.mode = t.mode;
+    s.mode = records::to_string(t.mode);
     s.row = static_cast<int>(i);
     // A stage is a small integer; anything else (NaN, 1e300) is no stage (the cast of a double
     // outside the range of int is undefined).
@@ -362,7 +363,7 @@ std::optional<ShearCurve> select_shear_curve(const records::TestRecord& t,
   const std::size_t start = first > 0 ? first - 1 : first;
   ShearCurve c;
   c.test = t.name;
-  c.mode = t.mode;
+  c.mode = records::to_string(t.mode);
   double nu_sum = 0.0;
   int nu_n = 0;
   for (std::size_t i = start; i < rows; ++i) {

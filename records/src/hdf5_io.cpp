@@ -220,7 +220,12 @@ void check_test(const std::string& what, const TestRecord& t) {
   refuse_if("", name_error(what + " name", t.name));
   const std::string in = what + " '" + t.name + "': ";
   const std::string of = " of " + what + " '" + t.name + "'";
-  refuse_if(in, mode_problem(t.mode));
+  // Only a cast can make a Mode outside the enum, which has no name to write.
+  if (static_cast<std::size_t>(t.mode) >= kModes.size()) {
+    throw std::invalid_argument(in + "mode " + std::to_string(static_cast<int>(t.mode)) +
+                                " is not one of the " + std::to_string(kModes.size()) +
+                                " modes of the schema");
+  }
   if (!t.start_state.empty()) {
     refuse_if(in, name_error("start_state", t.start_state));
   }
@@ -281,7 +286,7 @@ void check_run(const RunRecord& run) {
 // ---- writing ----
 
 void write_test(const Loc& g, const TestRecord& t, bool compress) {
-  h5::write_attr(g, "mode", t.mode);
+  h5::write_attr(g, "mode", std::string(to_string(t.mode)));
   h5::write_attr(g, "direction", t.direction);
   h5::write_attr(g, "start_state", t.start_state);
   h5::write_attr_int32(g, "complete", t.complete ? 1 : 0);
@@ -507,10 +512,13 @@ Snapshot read_snapshot(const Loc& g, const std::string& name) {
 TestRecord read_test(const Loc& g, const std::string& name) {
   TestRecord t;
   t.name = name;
-  t.mode = h5::read_attr_string(g, "mode");
-  if (!is_mode(t.mode)) {
-    h5::fail("attribute 'mode' of " + g.path + ": " + mode_problem(t.mode));
+  // The file's one string form of the mode: a name of kModes, case and all.
+  const std::string mode = h5::read_attr_string(g, "mode");
+  const std::optional<Mode> known = find_mode(mode);
+  if (!known) {
+    h5::fail("attribute 'mode' of " + g.path + ": " + mode_problem(mode));
   }
+  t.mode = *known;
   t.direction = h5::read_attr_double3(g, "direction");
   t.start_state = h5::read_attr_string(g, "start_state");
   if (!t.start_state.empty()) {
@@ -686,10 +694,81 @@ RunRecord read_file(const std::string& path, const ReadOptions& options) {
       "the HDF5 file is corrupt or truncated");
 }
 
+// The child's side of read_in_child(): reads and validates the file, writes read_file()'s error
+// (nothing when it read the file) to `fd` and ends with status 1 on an error, 0 otherwise.
+[[noreturn]] void read_as_child(int fd, const std::string& path, const ReadOptions& options) {
+  // A crash here must end only this process, not run the parent's crash handlers.
+  for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) {
+    std::signal(sig, SIG_DFL);
+  }
+  int code = 0;
+  std::string msg;
+  try {
+    static_cast<void>(read_file(path, options));
+  } catch (const std::exception& e) {
+    msg = e.what();
+    code = 1;
+  }
+  for (std::size_t done = 0; done < msg.size();) {
+    const ssize_t n = ::write(fd, msg.data() + done, msg.size() - done);
+    if (n <= 0) {
+      break;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  ::_exit(code);
+}
+
+// A corrupt file can also send HDF5 into an endless loop: the child gets a generous deadline,
+// 60 s plus 1 s per MB of file (a valid file reads at hundreds of MB/s), or
+// $DEMCAL_READ_TIMEOUT_S seconds when that is a positive number.
+std::chrono::seconds child_time_limit(const std::string& path) {
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  long seconds = 60 + (ec ? 0 : static_cast<long>(size >> 20));
+  if (const char* env = std::getenv("DEMCAL_READ_TIMEOUT_S")) {
+    const long v = std::strtol(env, nullptr, 10);
+    if (v > 0) {
+      seconds = v;
+    }
+  }
+  return std::chrono::seconds(seconds);
+}
+
+// Appends what the child writes to `fd` to *msg until it closes its end or `limit` has passed;
+// then the child is killed. Returns whether the limit passed.
+bool collect_child_output(int fd, pid_t child, std::chrono::seconds limit, std::string* msg) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  char buf[512];
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    pollfd pfd{fd, POLLIN, 0};
+    const int ready = ::poll(&pfd, 1, static_cast<int>(std::max<long>(0, left.count())));
+    if (ready == 0) {
+      ::kill(child, SIGKILL);
+      return true;
+    }
+    if (ready < 0) {
+      if (errno == EINTR) {
+        continue;
+      }
+      return false;
+    }
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) {
+      msg->append(buf, static_cast<std::size_t>(n));
+    } else if (n == 0 || errno != EINTR) {
+      return false;
+    }
+  }
+}
+
 // HDF5 (1.10) does not check every reference it follows in a file: a corrupt global heap, where
 // variable-length strings live, makes it read out of bounds and crash. So the file is first read in
-// a child process; only when the child read it without error is it read here. Returns the
-// child's error ("" when it read the file).
+// a child process (read_as_child); only when the child read it without error is it read here.
+// Returns the child's error ("" when it read the file, or when no child could be started), or
+// "<path>: the HDF5 file is corrupt (...)" when it crashed or ran past child_time_limit().
 std::string read_in_child(const std::string& path, const ReadOptions& options) {
   int fds[2];
   if (::pipe(fds) != 0) {
@@ -704,68 +783,12 @@ std::string read_in_child(const std::string& path, const ReadOptions& options) {
   }
   if (child == 0) {
     ::close(fds[0]);
-    // A crash here must end only this process, not run the parent's crash handlers.
-    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) {
-      std::signal(sig, SIG_DFL);
-    }
-    int code = 0;
-    std::string msg;
-    try {
-      static_cast<void>(read_file(path, options));
-    } catch (const std::exception& e) {
-      msg = e.what();
-      code = 1;
-    }
-    for (std::size_t done = 0; done < msg.size();) {
-      const ssize_t n = ::write(fds[1], msg.data() + done, msg.size() - done);
-      if (n <= 0) {
-        break;
-      }
-      done += static_cast<std::size_t>(n);
-    }
-    ::_exit(code);
+    read_as_child(fds[1], path, options);
   }
   ::close(fds[1]);
-  // A corrupt file can also send HDF5 into an endless loop: the child gets a generous deadline,
-  // 60 s plus 1 s per MB of file (a valid file reads at hundreds of MB/s), or
-  // $DEMCAL_READ_TIMEOUT_S seconds.
-  std::error_code ec;
-  const auto size = fs::file_size(path, ec);
-  long seconds = 60 + (ec ? 0 : static_cast<long>(size >> 20));
-  if (const char* env = std::getenv("DEMCAL_READ_TIMEOUT_S")) {
-    const long v = std::strtol(env, nullptr, 10);
-    if (v > 0) {
-      seconds = v;
-    }
-  }
-  const auto limit = std::chrono::seconds(seconds);
-  const auto deadline = std::chrono::steady_clock::now() + limit;
+  const std::chrono::seconds limit = child_time_limit(path);
   std::string msg;
-  bool timed_out = false;
-  char buf[512];
-  for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now());
-    pollfd pfd{fds[0], POLLIN, 0};
-    const int ready = ::poll(&pfd, 1, static_cast<int>(std::max<long>(0, left.count())));
-    if (ready == 0) {
-      timed_out = true;
-      ::kill(child, SIGKILL);
-      break;
-    }
-    if (ready < 0) {
-      if (errno == EINTR) {
-        continue;
-      }
-      break;
-    }
-    const ssize_t n = ::read(fds[0], buf, sizeof buf);
-    if (n > 0) {
-      msg.append(buf, static_cast<std::size_t>(n));
-    } else if (n == 0 || errno != EINTR) {
-      break;
-    }
-  }
+  const bool timed_out = collect_child_output(fds[0], child, limit, &msg);
   ::close(fds[0]);
   int status = 0;
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {

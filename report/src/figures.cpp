@@ -528,7 +528,11 @@ class Builder {
       bounds.push_back(offset);
       marks.row(t->name).cell("test_label").cell(t->name).cell(t->name).cell(offset).cell(nu[0]);
       for (std::size_t k = 0; k < time.size(); ++k) {
-        data.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        data.row(t->name)
+            .cell(t->name)
+            .cell(index(t))
+            .cell(records::to_string(t->mode))
+            .cell(row_of(t, k));
         data.cell(time[k]).cell(offset + time[k] - t0).cell(nu[k]);
       }
       offset += std::max(time.back() - t0, 0.0);
@@ -589,9 +593,11 @@ class Builder {
     std::vector<std::string> clauses;
     std::set<std::string> titled;
     for (const TestRecord* t : tests) {
-      const std::string title = titled.insert(t->mode).second ? mode_title(t->mode) : "";
+      const std::string title = titled.insert(std::string(records::to_string(t->mode))).second
+                                    ? mode_title(std::string(records::to_string(t->mode)))
+                                    : "";
       clauses.push_back(line(id + ".csv", "t_programme", where_test(index(t), "nu"),
-                             mode_colour(t->mode), 1.5, 1, title));
+                             mode_colour(std::string(records::to_string(t->mode))), 1.5, 1, title));
     }
     clauses.push_back(points(id + "_marks.csv", "t_programme",
                              where_set("kind", "start_state", "nu"), "#000000", 13, 1.6,
@@ -1289,7 +1295,11 @@ class Builder {
         if (!std::isfinite(measured[k])) {
           continue;
         }
-        data.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        data.row(t->name)
+            .cell(t->name)
+            .cell(index(t))
+            .cell(records::to_string(t->mode))
+            .cell(row_of(t, k));
         data.cell((*nu)[k]).cell((*ps)[k]).cell(path[k]).cell(measured[k]);
       }
       double nu_c = model_.iso.nu_c;
@@ -1315,7 +1325,11 @@ class Builder {
                                   std::isfinite(dd) ? std::abs(dd) : 0.0,
                                   std::isfinite(mid) ? mid : (*nu)[k], model_.jamming);
         }
-        model.row(t->name).cell(t->name).cell(index(t)).cell(t->mode).cell(row_of(t, k));
+        model.row(t->name)
+            .cell(t->name)
+            .cell(index(t))
+            .cell(records::to_string(t->mode))
+            .cell(row_of(t, k));
         model.cell(path[k]).cell(nu_c);
       }
     }
@@ -1356,8 +1370,10 @@ class Builder {
     std::vector<std::string> clauses;
     std::set<std::string> titled;
     for (const TestRecord* t : drawn) {
-      const std::string colour = mode_colour(t->mode);
-      const std::string title = titled.insert(t->mode).second ? mode_title(t->mode) : "";
+      const std::string colour = mode_colour(std::string(records::to_string(t->mode)));
+      const std::string title = titled.insert(std::string(records::to_string(t->mode))).second
+                                    ? mode_title(std::string(records::to_string(t->mode)))
+                                    : "";
       clauses.push_back(
           points(id + ".csv", "strain_path", where_test(index(t), "nu_c"), colour, 7, 0.5, title));
       clauses.push_back(line(id + "_model.csv", "strain_path", where_test(index(t), "nu_c_model"),

@@ -740,7 +740,7 @@ void diagnostics_section(const std::vector<const TestRecord*>& tests, const Thre
       return it == t->numbers.end() ? kNaN : it->second;
     };
     os << "<tr" << (count ? " class=\"warn\"" : "") << "><td><a href=\"#test-" << html(t->name)
-       << "\">" << html(t->name) << "</a></td><td>" << html(t->mode) << "</td><td>"
+       << "\">" << html(t->name) << "</a></td><td>" << records::to_string(t->mode) << "</td><td>"
        << html(t->start_state.empty() ? "(gas)" : t->start_state) << "</td><td class=\"num\">"
        << t->series.rows() << "</td><td class=\"num\">"
        << (nu && !nu->empty() ? fmt(nu->front(), 4) + " → " + fmt(nu->back(), 4) : std::string("–"))
@@ -863,10 +863,6 @@ void check_record_names(const records::RunRecord& run) {
   auto test = [&name](const TestRecord& t, const std::string& prefix) {
     name(prefix + "the test name", t.name);
     const std::string label = prefix + "test '" + t.name + "': ";
-    if (!records::is_mode(t.mode)) {
-      throw ReportError("records: " + label + "the mode '" + common::printable(t.mode) +
-                        "' is not one of " + records::mode_list() + "; no report is written");
-    }
     if (!t.start_state.empty()) {
       name(label + "the start state name", t.start_state);
     }
@@ -1132,6 +1128,78 @@ dc::ModelParameters parse_parameter_text(std::string_view text, std::string_view
   return dc::ModelParameters::from_toml(os.str(), source);
 }
 
+namespace {
+
+// The tables of the parameter file's text beyond the model's ([calibration], ...): nullopt for an
+// empty text or one without any. Throws ReportError for a text that is not TOML or exceeds a
+// TOML limit (common::check_toml_text), naming `params_path` ("<parameters>" when empty).
+std::optional<toml::table> extra_tables(const std::string& text, const std::string& params_path) {
+  if (text.empty()) {
+    return std::nullopt;
+  }
+  toml::table extra;
+  bool has_extra = false;
+  try {
+    const std::string source = params_path.empty() ? "<parameters>" : params_path;
+    common::check_toml_text(text, source);
+    const toml::table doc = toml::parse(text, source);
+    for (const auto& [k, v] : doc) {
+      if (!is_model_key(k.str())) {
+        extra.insert(k, v);
+        has_extra = true;
+      }
+    }
+  } catch (const common::TomlLimitError& e) {
+    throw ReportError(e.what());
+  } catch (const toml::parse_error& e) {
+    throw ReportError("parameter file text is not TOML: " +
+                      common::printable(e.description(), 300));
+  }
+  return has_extra ? std::optional<toml::table>(std::move(extra)) : std::nullopt;
+}
+
+// What the summary knows before any figure is drawn: the output paths and gnuplot, the incomplete
+// tests left out (the complete ones, in record order, into `complete`), the test selection's
+// warnings (detail::select_tests(ctx)), the thresholds, the parameter file's quality table and a
+// warning when its provenance names other records than options.records_sha256.
+ReportSummary start_summary(const records::RunRecord& run, const ReportOptions& options,
+                            const fs::path& shown, const detail::Gnuplot& gp,
+                            const toml::table* extra, detail::FigureContext* ctx,
+                            std::vector<const TestRecord*>* complete) {
+  ReportSummary summary;
+  summary.output_dir = options.output_dir;
+  summary.index_html = (shown / "index.html").string();
+  summary.gnuplot_version = gp.version;
+  summary.png_terminal = options.png ? gp.png_terminal : "none";
+  for (const auto& t : run.tests) {
+    if (t.complete) {
+      complete->push_back(&t);
+    } else {
+      summary.skipped_tests.push_back(t.name);
+    }
+  }
+  summary.warnings = detail::select_tests(ctx);
+  summary.thresholds = effective_thresholds(run, options);
+  if (extra == nullptr) {
+    return summary;
+  }
+  summary.quality = read_quality(*extra);
+  if (const auto fitted =
+          extra->at_path("calibration.provenance.records_sha256").value<std::string>();
+      fitted && !options.records_sha256.empty() && *fitted != options.records_sha256) {
+    summary.warnings.push_back(
+        "the parameter file was fitted on other records (SHA-256 " +
+        common::printable(*fitted, 80) + " in its provenance, " + options.records_sha256 +
+        " here): its quality figures and replica spread are of those records");
+  }
+  return summary;
+}
+
+}  // namespace
+
+// Checks every input before anything is written (options, record names, the output folder,
+// gnuplot, the parameter file's text), builds the figures, then writes figures and page into a
+// staging folder that replaces the report folder only when all of it is written.
 ReportSummary write_report(const records::RunRecord& run, const std::string& run_path,
                            const dc::ModelParameters& params, const std::string& params_toml_text,
                            const ReportOptions& options, const std::string& params_path) {
@@ -1139,66 +1207,21 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   if (!options.is_valid(&error)) {
     throw std::invalid_argument("report options: " + error);
   }
-  // Nothing is written before the inputs, the output folder and gnuplot are known to be usable.
   check_record_names(run);
   detail::StagedFolder folder(options.output_dir);
   const fs::path shown = options.output_dir;  // as the caller wrote it, for messages
   const detail::Gnuplot gp = detail::probe_gnuplot(options.gnuplot, "/", options.png, options.svg);
+  const std::optional<toml::table> extra = extra_tables(params_toml_text, params_path);
+  const toml::table* extra_ptr = extra ? &*extra : nullptr;
 
-  // Extra tables of the parameter file.
-  toml::table extra;
-  bool has_extra = false;
-  if (!params_toml_text.empty()) {
-    try {
-      const std::string source = params_path.empty() ? "<parameters>" : params_path;
-      common::check_toml_text(params_toml_text, source);
-      const toml::table doc = toml::parse(params_toml_text, source);
-      for (const auto& [k, v] : doc) {
-        if (!is_model_key(k.str())) {
-          extra.insert(k, v);
-          has_extra = true;
-        }
-      }
-    } catch (const common::TomlLimitError& e) {
-      throw ReportError(e.what());
-    } catch (const toml::parse_error& e) {
-      throw ReportError("parameter file text is not TOML: " +
-                        common::printable(e.description(), 300));
-    }
-  }
-
-  ReportSummary summary;
-  summary.output_dir = options.output_dir;
-  summary.index_html = (shown / "index.html").string();
-  summary.gnuplot_version = gp.version;
-  summary.png_terminal = options.png ? gp.png_terminal : "none";
   detail::FigureContext ctx;
   ctx.run = &run;
   ctx.params = &params;
   ctx.options = &options;
   std::vector<const TestRecord*> complete;  // as recorded, for the page's tables
-  for (const auto& t : run.tests) {
-    if (t.complete) {
-      complete.push_back(&t);
-    } else {
-      summary.skipped_tests.push_back(t.name);
-    }
-  }
-  summary.warnings = detail::select_tests(&ctx);
-  summary.thresholds = effective_thresholds(run, options);
-  if (has_extra) {
-    summary.quality = read_quality(extra);
-  }
-  if (const auto fitted =
-          extra.at_path("calibration.provenance.records_sha256").value<std::string>();
-      fitted && !options.records_sha256.empty() && *fitted != options.records_sha256) {
-    summary.warnings.push_back(
-        "the parameter file was fitted on other records (SHA-256 " +
-        common::printable(*fitted, 80) + " in its provenance, " + options.records_sha256 +
-        " here): its quality figures and replica spread are of those records");
-  }
+  ReportSummary summary = start_summary(run, options, shown, gp, extra_ptr, &ctx, &complete);
   const std::optional<detail::ParameterCorrelation> correlation =
-      has_extra ? read_correlation(extra) : std::nullopt;
+      extra ? read_correlation(*extra) : std::nullopt;
   if (correlation) {
     ctx.correlation = &*correlation;
   }
@@ -1209,8 +1232,7 @@ ReportSummary write_report(const records::RunRecord& run, const std::string& run
   try {
     folder.begin();
     write_outputs(folder.staging(), shown, gp, figs, options, &summary);
-    const std::string html =
-        page(run, run_path, params_path, params, has_extra ? &extra : nullptr, complete, summary);
+    const std::string html = page(run, run_path, params_path, params, extra_ptr, complete, summary);
     detail::write_file(folder.staging(), "index.html", html);
     const std::string note = folder.commit();
     if (!note.empty()) {

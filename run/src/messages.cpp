@@ -44,7 +44,7 @@ struct Wire {
 Wire wire(MessageKind kind) {
   Wire w;
   w.body.name = "message";
-  w.body.mode = records::to_string(records::Mode::kCustom);  // a record must carry a schema mode
+  w.body.mode = records::Mode::kCustom;  // a message is no test of the programme
   w.body.numbers[kKind] = static_cast<double>(kind);
   return w;
 }

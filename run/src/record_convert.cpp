@@ -355,7 +355,7 @@ records::TestRecord empty_record(const dem::TestPlan& plan, bool frictional) {
   records::TestRecord rec;
   rec.name = plan.name;
   // The engine's mode string as the schema's (std::invalid_argument if the schema lacks it).
-  rec.mode = std::string(records::to_string(records::parse_mode(plan.mode)));
+  rec.mode = records::parse_mode(plan.mode);
   for (int k = 0; k < 3; ++k) {
     rec.direction[static_cast<std::size_t>(k)] = plan.direction[k];
   }

@@ -35,7 +35,7 @@ demcal::records::RunRecord branch_run(double rel, unsigned seed) {
   synthetic::Generator g(rel, 1e-4, seed);
   demcal::records::RunRecord run;
   run.seed = 3;
-  auto iso = synthetic::make_test("iso", "iso");
+  auto iso = synthetic::make_test("iso", synthetic::Mode::kIso);
   const int rows = 60;
   for (int i = 0; i < rows; ++i) {
     const double nu = 0.673 + (0.82 - 0.673) * i / (rows - 1);
@@ -47,7 +47,7 @@ demcal::records::RunRecord branch_run(double rel, unsigned seed) {
   }
   run.tests.push_back(iso);
   for (const double nu : {0.70, 0.76}) {
-    run.tests.push_back(g.shear(dec, "d2", nu, 0.2, 10));
+    run.tests.push_back(g.shear(dec, synthetic::Mode::kD2, nu, 0.2, 10));
   }
   return run;
 }
@@ -170,7 +170,7 @@ TEST(JammingDensity, EveryStateGivesBackItsOwnNuC) {
   synthetic::Truth t = truth_with(kNuCompression);
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  auto iso = synthetic::make_test("iso", "iso");
+  auto iso = synthetic::make_test("iso", synthetic::Mode::kIso);
   auto nu_c_of_row = [](int i) { return 0.657 + 0.00015 * i; };
   const int rows = 40;
   for (int i = 0; i < rows; ++i) {
@@ -242,7 +242,7 @@ demcal::records::RunRecord evolving_run() {
   const dc::JammingCoefficients<double> law = true_law();
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  auto iso = synthetic::make_test("iso", "iso");
+  auto iso = synthetic::make_test("iso", synthetic::Mode::kIso);
   double n = law.nu_c0, nu_prev = 0.673;
   std::vector<std::pair<double, double>> decompression;  // (nu, nu_c)
   auto row = [&](demcal::records::TestRecord& test, int stage, double nu, double eps_dev) {
@@ -267,7 +267,7 @@ demcal::records::RunRecord evolving_run() {
     const auto [nu, start] = decompression[k];
     char name[32];
     std::snprintf(name, sizeof name, "d2_nu%.3f", nu);
-    auto d2 = synthetic::make_test(name, "d2");
+    auto d2 = synthetic::make_test(name, synthetic::Mode::kD2);
     n = start;
     row(d2, 0, nu, 0.0);
     row(d2, 0, nu, 0.0);

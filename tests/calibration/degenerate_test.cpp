@@ -26,7 +26,8 @@ std::string error_of(const demcal::records::RunRecord& run,
 demcal::records::RunRecord iso_only(double nu_lo, double nu_hi, int rows) {
   synthetic::Generator g(0.0, 0.0, 1);
   demcal::records::RunRecord run;
-  run.tests.push_back(g.volumetric(synthetic::Truth{}, "iso", nu_lo, nu_hi, nu_lo, rows));
+  run.tests.push_back(
+      g.volumetric(synthetic::Truth{}, synthetic::Mode::kIso, nu_lo, nu_hi, nu_lo, rows));
   return run;
 }
 
@@ -98,7 +99,7 @@ TEST(Degenerate, MissingColumnIsNamed) {
 TEST(Degenerate, IncompleteTestsAreSkipped) {
   auto run = iso_only(0.67, 0.80, 20);
   synthetic::Generator g(0.0, 0.0, 1);
-  auto broken = g.volumetric(synthetic::Truth{}, "iso", 0.67, 0.8, 0.67, 5);
+  auto broken = g.volumetric(synthetic::Truth{}, synthetic::Mode::kIso, 0.67, 0.8, 0.67, 5);
   broken.name = "iso_interrupted";
   broken.complete = false;
   set_value(broken, "nu", 2, std::numeric_limits<double>::quiet_NaN());

@@ -44,9 +44,10 @@ double true_s(const Truth& law, double x, double e) {
 }
 
 demcal::records::TestRecord curve(synthetic::Generator& g, const synthetic::Truth& t,
-                                  const Truth& law, const std::string& mode, double nu) {
+                                  const Truth& law, synthetic::Mode mode, double nu) {
   std::array<char, 32> name{};
-  std::snprintf(name.data(), name.size(), "%s_nu%.3f", mode.c_str(), nu);
+  std::snprintf(name.data(), name.size(), "%s_nu%.3f",
+                std::string(demcal::records::to_string(mode)).c_str(), nu);
   demcal::records::TestRecord test = synthetic::make_test(name.data(), mode);
   const double x = nu / t.iso.nu_c - 1.0;
   test.series.append_row(g.state_row(t, 0, nu, 0.0, g.abs(kS0), g.abs(kF0), 0.0));
@@ -66,11 +67,11 @@ demcal::records::RunRecord make_run(const Truth& law, unsigned seed) {
   demcal::records::RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
-  run.tests.push_back(g.volumetric(t, "iso", 0.655, 0.82, 0.64, 60));
-  run.tests.push_back(g.volumetric(t, "uni", 0.672, 0.80, 0.67, 30));
+  run.tests.push_back(g.volumetric(t, synthetic::Mode::kIso, 0.655, 0.82, 0.64, 60));
+  run.tests.push_back(g.volumetric(t, synthetic::Mode::kUni, 0.672, 0.80, 0.67, 30));
   for (const double nu : kNus) {
-    run.tests.push_back(curve(g, t, law, "d2", nu));
-    run.tests.push_back(curve(g, t, law, "d3", nu));
+    run.tests.push_back(curve(g, t, law, synthetic::Mode::kD2, nu));
+    run.tests.push_back(curve(g, t, law, synthetic::Mode::kD3, nu));
   }
   return run;
 }

@@ -95,8 +95,8 @@ TEST(Replicas, AReplicaThatCannotBeFittedIsAWarningNotAFailure) {
   demcal::records::RunRecord run;
   add_replica(run, synthetic::make_run(1e-3, 1e-4, 6), 1);
   demcal::records::RunRecord broken = synthetic::make_run(1e-3, 1e-4, 7);
-  broken.tests.resize(1);        // the iso test only
-  broken.tests[0].mode = "uni";  // nothing of mode iso left in this replica
+  broken.tests.resize(1);                              // the iso test only
+  broken.tests[0].mode = demcal::records::Mode::kUni;  // nothing of mode iso left in this replica
   add_replica(run, broken, 5);
   const dcal::CalibrationResult r = dcal::calibrate(run, iso_only());
   ASSERT_TRUE(r.report.replicas.has_value());

@@ -21,10 +21,11 @@ struct Laws {
 
 // A D2 or D3 curve at nu: two relaxation rows, then `rows` rows of shear up to eps_dev = 0.3.
 inline demcal::records::TestRecord curve(synthetic::Generator& g, const synthetic::Truth& t,
-                                         const Laws& laws, const std::string& mode, double nu,
+                                         const Laws& laws, synthetic::Mode mode, double nu,
                                          int rows) {
   std::array<char, 32> name{};
-  std::snprintf(name.data(), name.size(), "%s_nu%.3f", mode.c_str(), nu);
+  std::snprintf(name.data(), name.size(), "%s_nu%.3f",
+                std::string(demcal::records::to_string(mode)).c_str(), nu);
   demcal::records::TestRecord test = synthetic::make_test(name.data(), mode);
   const double x = nu / t.iso.nu_c - 1.0;
   const double s0 = 0.01;
@@ -48,11 +49,11 @@ inline demcal::records::RunRecord make_run(double rel_noise, double abs_noise, u
   demcal::records::RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
-  run.tests.push_back(g.volumetric(t, "iso", 0.655, 0.82, 0.64, 60));
-  run.tests.push_back(g.volumetric(t, "uni", 0.672, 0.80, 0.67, 30));
+  run.tests.push_back(g.volumetric(t, synthetic::Mode::kIso, 0.655, 0.82, 0.64, 60));
+  run.tests.push_back(g.volumetric(t, synthetic::Mode::kUni, 0.672, 0.80, 0.67, 30));
   for (const double nu : nus) {
-    run.tests.push_back(curve(g, t, laws, "d2", nu, 30));
-    run.tests.push_back(curve(g, t, laws, "d3", nu, 30));
+    run.tests.push_back(curve(g, t, laws, synthetic::Mode::kD2, nu, 30));
+    run.tests.push_back(curve(g, t, laws, synthetic::Mode::kD3, nu, 30));
   }
   return run;
 }

@@ -13,6 +13,8 @@
 
 namespace synthetic {
 
+using demcal::records::Mode;
+
 namespace dc = demcal::constitutive;
 
 struct Truth {
@@ -32,7 +34,7 @@ inline const std::vector<std::string>& columns() {
   return kC;
 }
 
-inline demcal::records::TestRecord make_test(const std::string& name, const std::string& mode) {
+inline demcal::records::TestRecord make_test(const std::string& name, Mode mode) {
   demcal::records::TestRecord t;
   t.name = name;
   t.mode = mode;
@@ -80,9 +82,9 @@ class Generator {
   }
 
   // ISO or UNI: compress from nu_lo to nu_hi (stage 0), decompress to nu_end (stage 1).
-  demcal::records::TestRecord volumetric(const Truth& t, const std::string& mode, double nu_lo,
-                                         double nu_hi, double nu_end, int rows) {
-    auto test = make_test(mode, mode);
+  demcal::records::TestRecord volumetric(const Truth& t, Mode mode, double nu_lo, double nu_hi,
+                                         double nu_end, int rows) {
+    auto test = make_test(std::string(demcal::records::to_string(mode)), mode);
     for (int i = 0; i < rows; ++i) {
       const double nu = nu_lo + (nu_hi - nu_lo) * i / (rows - 1);
       test.series.append_row(state_row(t, 0, nu, 0.0, 0.0, 0.0, 1.0));
@@ -95,10 +97,11 @@ class Generator {
   }
 
   // D2 or D3 at nu: two relaxation rows (stage 0), then shear to eps_dev_max (stage 1).
-  demcal::records::TestRecord shear(const Truth& t, const std::string& mode, double nu,
-                                    double eps_dev_max, int rows) {
+  demcal::records::TestRecord shear(const Truth& t, Mode mode, double nu, double eps_dev_max,
+                                    int rows) {
     char name[32];
-    std::snprintf(name, sizeof name, "%s_nu%.3f", mode.c_str(), nu);
+    std::snprintf(name, sizeof name, "%s_nu%.3f",
+                  std::string(demcal::records::to_string(mode)).c_str(), nu);
     auto test = make_test(name, mode);
     const double x = nu / t.iso.nu_c - 1.0;
     const double s0 = 0.01, F0 = -0.005;
@@ -127,11 +130,11 @@ inline demcal::records::RunRecord make_run(const Noise& noise, unsigned seed,
   demcal::records::RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
-  run.tests.push_back(g.volumetric(t, "iso", 0.655, 0.82, 0.64, 60));
-  run.tests.push_back(g.volumetric(t, "uni", 0.672, 0.80, 0.67, 30));
+  run.tests.push_back(g.volumetric(t, Mode::kIso, 0.655, 0.82, 0.64, 60));
+  run.tests.push_back(g.volumetric(t, Mode::kUni, 0.672, 0.80, 0.67, 30));
   for (const double nu : {0.68, 0.70, 0.72, 0.74, 0.76, 0.78}) {
-    run.tests.push_back(g.shear(t, "d2", nu, 0.3, 30));
-    run.tests.push_back(g.shear(t, "d3", nu, 0.3, 30));
+    run.tests.push_back(g.shear(t, Mode::kD2, nu, 0.3, 30));
+    run.tests.push_back(g.shear(t, Mode::kD3, nu, 0.3, 30));
   }
   return run;
 }

@@ -22,7 +22,7 @@ using demcal::records::RunRecord;
 RunRecord RunWithFastRows(bool with_thresholds) {
   RunRecord run = synthetic::make_run(1e-3, 1e-3, 3);
   for (auto& t : run.tests) {
-    if (t.mode != "iso") continue;
+    if (t.mode != demcal::records::Mode::kIso) continue;
     demcal::records::SeriesTable table;
     for (const auto& c : t.series.columns()) {
       demcal::records::Series s = c;

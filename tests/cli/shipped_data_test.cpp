@@ -73,8 +73,9 @@ TEST(ShippedData, RefitReproducesTheShippedParameterFile) {
 TEST(ShippedData, ShippedParametersPredictTheHeldOutUniTest) {
   namespace dc = demcal::constitutive;
   const demcal::records::RunRecord run = demcal::records::read_run((kData / "paper.h5").string());
-  const auto uni = std::find_if(run.tests.begin(), run.tests.end(),
-                                [](const auto& t) { return t.mode == "uni"; });
+  const auto uni = std::find_if(run.tests.begin(), run.tests.end(), [](const auto& t) {
+    return t.mode == demcal::records::Mode::kUni;
+  });
   ASSERT_NE(uni, run.tests.end());
   const auto& nu = uni->series.at("nu").values;
   const auto& stage = uni->series.at("stage").values;

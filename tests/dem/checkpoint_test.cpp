@@ -35,7 +35,7 @@ records::Snapshot round_trip(const records::Snapshot& s) {
   records::RunRecord run;
   records::TestRecord t;
   t.name = "t";
-  t.mode = "iso";
+  t.mode = records::Mode::kIso;
   t.snapshots.push_back(s);
   run.checkpoint = t;
   records::write_run(run, path);

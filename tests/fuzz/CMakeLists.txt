@@ -25,6 +25,9 @@ target_compile_definitions(demcal_fuzz_entries PRIVATE DEMCAL_FUZZ_DIR="${CMAKE_
 target_link_libraries(demcal_fuzz_entries
   PUBLIC demcal_cli_config demcal_fuzz_lammps_export demcal::records demcal::constitutive
          demcal::calibration demcal::report demcal::common CLI11::CLI11)
+# fit_report_entry.cpp writes mode names the records API cannot hold into the file (HDF5 C API).
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(demcal_fuzz_entries PRIVATE HDF5::HDF5)
 
 if(DEMCAL_FUZZ)
   foreach(target config records params fit_report lammps_names)

@@ -13,9 +13,11 @@
 // $( ), quotes, newlines, commas, control bytes, ..., long names, names of the report's files);
 // hostile names also in disguise: a valid placeholder of the same length through write_run (which
 // refuses invalid names), then replaced in the file's bytes, so that read_run meets them;
-// units, modes, start states, numbers and strings of tests and of the run (its config text too:
-// 50,000-level dotted keys and table headers) set; rows truncated; columns dropped, copied or
-// added; tests dropped, duplicated, made incomplete or the checkpoint.
+// units, modes (a name of no mode only in the file: records::Mode holds none), start states,
+// numbers and strings of tests and of the run (its config text too: 50,000-level dotted keys and
+// table headers) set; rows truncated; columns dropped, copied or added; tests dropped, duplicated,
+// made incomplete or the checkpoint.
+#include <hdf5.h>
 #include <unistd.h>
 
 #include <array>
@@ -207,11 +209,22 @@ void edit_columns(TestRecord& t, Edit edit) {
   t.series = std::move(table);
 }
 
-std::string pick_mode(Script& s) {
-  static const std::array<const char*, 9> kModes = {"prepare", "iso", "uni", "d2", "d3",
-                                                    "custom",  "",    "ISO", "d4"};
-  const std::size_t k = s.byte() % (kModes.size() + 1);
-  return k < kModes.size() ? std::string(kModes[k]) : pick_string(s);
+// A mode's name in the file that names no records::Mode (the record in memory can hold none):
+// the attribute `mode` of test number `test` (at the end of the script) becomes `name` after
+// write_run, so that read_run meets it.
+struct ModePatch {
+  std::size_t test = 0;
+  std::string name;
+};
+
+// A mode of the schema for t, or (nullopt) a name of none: empty, in capitals, "d4" or any.
+std::optional<records::Mode> pick_mode(Script& s, std::string* name) {
+  static const std::array<const char*, 3> kUnknown = {"", "ISO", "d4"};
+  const std::size_t k = s.byte() % (records::kModes.size() + kUnknown.size() + 1);
+  if (k < records::kModes.size()) return records::kModes[k].mode;
+  const std::size_t u = k - records::kModes.size();
+  *name = u < kUnknown.size() ? std::string(kUnknown[u]) : pick_string(s);
+  return std::nullopt;
 }
 
 std::string deep_toml(bool header, std::size_t levels) {
@@ -238,7 +251,8 @@ std::string placeholder_for(const std::string& hostile, std::size_t serial) {
   return p;
 }
 
-void apply_edit(Script& s, RunRecord& run, std::vector<Patch>& patches) {
+void apply_edit(Script& s, RunRecord& run, std::vector<Patch>& patches,
+                std::vector<ModePatch>& modes) {
   const std::uint8_t op = s.byte() % 25;
   auto& tests = run.tests;
   // Run-level edits need no test.
@@ -332,9 +346,15 @@ void apply_edit(Script& s, RunRecord& run, std::vector<Patch>& patches) {
         if (!cols.empty()) cols.erase(cols.begin() + static_cast<long>(s.index(cols.size())));
       });
       break;
-    case 8:
-      t.mode = pick_mode(s);
+    case 8: {
+      std::string unknown;
+      if (const std::optional<records::Mode> m = pick_mode(s, &unknown)) {
+        t.mode = *m;
+      } else {
+        modes.push_back({static_cast<std::size_t>(&t - tests.data()), unknown});
+      }
       break;
+    }
     case 9:
       t.complete = !t.complete;
       break;
@@ -467,6 +487,31 @@ void patch_file(const std::string& path, const std::vector<Patch>& patches) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
 
+// The mode patches in the file: each attribute `mode` rewritten as a variable-length string.
+void patch_modes(const std::string& path, const RunRecord& run,
+                 const std::vector<ModePatch>& modes) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (f < 0) throw std::logic_error("cannot open " + path + " to patch a mode");
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, H5T_VARIABLE);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  for (const ModePatch& m : modes) {
+    if (m.test >= run.tests.size()) continue;
+    const std::string obj = "/tests/" + run.tests[m.test].name;
+    const char* value = m.name.c_str();
+    hid_t a = -1;
+    if (H5Adelete_by_name(f, obj.c_str(), "mode", H5P_DEFAULT) < 0 ||
+        (a = H5Acreate_by_name(f, obj.c_str(), "mode", type, space, H5P_DEFAULT, H5P_DEFAULT,
+                               H5P_DEFAULT)) < 0 ||
+        H5Awrite(a, type, &value) < 0)
+      throw std::logic_error("cannot patch the mode of " + obj);
+    H5Aclose(a);
+  }
+  H5Sclose(space);
+  H5Tclose(type);
+  H5Fclose(f);
+}
+
 // The small synthetic run: ISO (fit), UNI (prediction), D2 and D3 curves at three volume
 // fractions.
 RunRecord synthetic_run() {
@@ -475,11 +520,11 @@ RunRecord synthetic_run() {
   RunRecord run;
   run.seed = 42;
   run.demcal_version = "synthetic";
-  run.tests.push_back(g.volumetric(truth, "iso", 0.655, 0.80, 0.64, 16));
-  run.tests.push_back(g.volumetric(truth, "uni", 0.672, 0.78, 0.67, 8));
-  run.tests.push_back(g.shear(truth, "d2", 0.70, 0.3, 10));
-  run.tests.push_back(g.shear(truth, "d2", 0.74, 0.3, 10));
-  run.tests.push_back(g.shear(truth, "d3", 0.72, 0.3, 10));
+  run.tests.push_back(g.volumetric(truth, records::Mode::kIso, 0.655, 0.80, 0.64, 16));
+  run.tests.push_back(g.volumetric(truth, records::Mode::kUni, 0.672, 0.78, 0.67, 8));
+  run.tests.push_back(g.shear(truth, records::Mode::kD2, 0.70, 0.3, 10));
+  run.tests.push_back(g.shear(truth, records::Mode::kD2, 0.74, 0.3, 10));
+  run.tests.push_back(g.shear(truth, records::Mode::kD3, 0.72, 0.3, 10));
   return run;
 }
 
@@ -579,7 +624,8 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
   const bool direct = (head & 2) != 0;
   RunRecord run = seed_record((head & 1) != 0);
   std::vector<Patch> patches;
-  for (std::size_t k = 0; k < kMaxEdits && s.more(); ++k) apply_edit(s, run, patches);
+  std::vector<ModePatch> modes;  // the file way only: a Mode in memory always has a name
+  for (std::size_t k = 0; k < kMaxEdits && s.more(); ++k) apply_edit(s, run, patches, modes);
   if (direct) unpatch(run, patches);
 
   detail::clear_marker();
@@ -596,6 +642,8 @@ Verdict fit_report_input(const std::uint8_t* data, std::size_t size, std::string
     try {
       records::write_run(run, path);
       expected.insert("run.h5");
+      // The modes first: the file still holds the placeholders, the names of run's tests.
+      if (!modes.empty()) patch_modes(path, run, modes);
       if (!patches.empty()) patch_file(path, patches);
       read = records::read_run(path);
     } catch (const records::ReadError& e) {

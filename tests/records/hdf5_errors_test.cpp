@@ -407,7 +407,7 @@ TEST_F(Hdf5Errors, FailedWriteLeavesTheOldFileIntactAndNoTemporary) {
        [](RunRecord& r) {
          TestRecord t;
          t.name = "new";
-         t.mode = "custom";
+         t.mode = Mode::kCustom;
          t.series.add_column("p/q", "1");
          r.tests.push_back(t);
        },
@@ -690,7 +690,7 @@ TEST_F(Hdf5Errors, ReadsAFileInH5pyStyle) {
   ASSERT_EQ(run.tests.size(), 1U);
   const TestRecord& t = run.tests[0];
   EXPECT_EQ(t.name, "iso");
-  EXPECT_EQ(t.mode, "iso");
+  EXPECT_EQ(t.mode, Mode::kIso);
   EXPECT_TRUE(t.complete);
   EXPECT_TRUE(t.numbers.empty());
   EXPECT_TRUE(t.strings.empty());

@@ -126,7 +126,7 @@ TEST_F(Hdf5Io, ManyTestsKeepTheirOrder) {
   for (int i = 60; i > 0; --i) {
     TestRecord t;
     t.name = key("d2_nu0.", 500 + 3 * i);
-    t.mode = std::string("d2");
+    t.mode = Mode::kD2;
     t.series.add_column(key("z", i), "1");
     t.series.add_column(key("a", i), "1");
     t.series.append_row({1.0 * i, 2.0 * i});
@@ -173,7 +173,7 @@ TEST_F(Hdf5Io, PaperSizedSnapshotWritesWellUnderASecond) {
   RunRecord run;
   TestRecord t;
   t.name = "iso";
-  t.mode = "iso";
+  t.mode = Mode::kIso;
   t.snapshots.push_back(make_snapshot("nu0.640", 9261, 5));
   run.tests.push_back(t);
   const std::string path = file("big.h5");

@@ -74,7 +74,7 @@ inline RunRecord make_run(bool with_checkpoint = true) {
 
   TestRecord uni;
   uni.name = "uni";
-  uni.mode = "uni";
+  uni.mode = Mode::kUni;
   uni.direction = {0.0, 0.0, 1.0};
   uni.start_state = "relaxed_nu0.640";
   uni.complete = true;
@@ -96,7 +96,7 @@ inline RunRecord make_run(bool with_checkpoint = true) {
 
   TestRecord iso;
   iso.name = "iso";
-  iso.mode = "iso";
+  iso.mode = Mode::kIso;
   iso.direction = {1.0, 1.0, 1.0};
   iso.start_state = "";
   iso.complete = true;
@@ -111,7 +111,7 @@ inline RunRecord make_run(bool with_checkpoint = true) {
 
   TestRecord d2;
   d2.name = "d2_nu0.700";
-  d2.mode = "d2";
+  d2.mode = Mode::kD2;
   d2.direction = {-1.0, 0.0, 1.0};
   d2.start_state = "nu0.700";
   d2.complete = false;
@@ -120,7 +120,7 @@ inline RunRecord make_run(bool with_checkpoint = true) {
 
   TestRecord custom;  // no columns, no snapshots, nothing
   custom.name = "a.custom.test";
-  custom.mode = "custom";
+  custom.mode = Mode::kCustom;
   custom.direction = {-0.5, -0.5, 1.0};
 
   run.tests = {uni, iso, d2, custom};
@@ -128,7 +128,7 @@ inline RunRecord make_run(bool with_checkpoint = true) {
   if (with_checkpoint) {
     TestRecord cp;
     cp.name = "d3_nu0.650";
-    cp.mode = "d3";
+    cp.mode = Mode::kD3;
     cp.direction = {-0.5, -0.5, 1.0};
     cp.start_state = "nu0.650";
     cp.complete = false;

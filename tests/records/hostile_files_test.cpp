@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "demcal/common/memory.hpp"
+#include "demcal/common/printable.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/names.hpp"
 #include "helpers.hpp"
@@ -406,11 +407,21 @@ TEST_F(HostileFiles, BadStartStateAndCheckpointNameAreRefused) {
                              kRule);
 }
 
+// The file's string is the one place a mode can be misspelt: the reader maps it through the
+// schema's table and refuses any other, empty included, in one line naming file, test and
+// attribute.
 TEST_F(HostileFiles, UnknownModeIsRefused) {
   const std::string path = edited([](hid_t f) { set_string(f, "/tests/iso", "mode", "iso`id`"); });
   EXPECT_EQ(refusal(path), path +
                                ": attribute 'mode' of /tests/iso: mode 'iso`id`' is not one of "
                                "prepare, iso, uni, d2, d3 or custom");
+  for (const std::string bad : {"D2x", "", "d2 ", "iso\n"}) {
+    const std::string p =
+        edited([&](hid_t f) { set_string(f, "/tests/d2_nu0.700", "mode", bad); }, "bad_mode.h5");
+    EXPECT_EQ(refusal(p), p + ": attribute 'mode' of /tests/d2_nu0.700: mode '" +
+                              demcal::common::printable(bad) +
+                              "' is not one of prepare, iso, uni, d2, d3 or custom");
+  }
   // Every mode of the schema in capitals (case counts), in the checkpoint too: one line naming
   // the file and the HDF5 path.
   for (const ModeName& m : kModes) {
@@ -490,7 +501,7 @@ TEST_F(HostileFiles, WriterRefusesBadNamesModesAndUnits) {
     EXPECT_EQ(refused([&](RunRecord& r) {
                 TestRecord t;
                 t.name = "extra";
-                t.mode = "custom";
+                t.mode = Mode::kCustom;
                 t.series.add_column(b.name, "1");
                 r.tests.push_back(t);
               }),
@@ -500,18 +511,15 @@ TEST_F(HostileFiles, WriterRefusesBadNamesModesAndUnits) {
     EXPECT_EQ(refused([&](RunRecord& r) { r.checkpoint->name = b.name; }),
               prefix + "checkpoint name '" + b.quoted + "' " + b.why + kRule);
   }
-  EXPECT_EQ(refused([](RunRecord& r) { r.tests[2].mode = "D2"; }),
-            prefix +
-                "test 'd2_nu0.700': mode 'D2' is not one of prepare, iso, uni, d2, d3 or "
-                "custom");
-  EXPECT_EQ(refused([](RunRecord& r) { r.tests[2].mode = ""; }),
-            prefix +
-                "test 'd2_nu0.700': mode '' is not one of prepare, iso, uni, d2, d3 or "
-                "custom");
+  // A misspelt mode no longer compiles; only a cast makes a Mode without a name to write.
+  EXPECT_EQ(refused([](RunRecord& r) { r.tests[2].mode = static_cast<Mode>(kModes.size()); }),
+            prefix + "test 'd2_nu0.700': mode 6 is not one of the 6 modes of the schema");
+  EXPECT_EQ(refused([](RunRecord& r) { r.checkpoint->mode = static_cast<Mode>(-1); }),
+            prefix + "checkpoint 'd3_nu0.650': mode -1 is not one of the 6 modes of the schema");
   EXPECT_EQ(refused([](RunRecord& r) {
               TestRecord t;
               t.name = "extra";
-              t.mode = "custom";
+              t.mode = Mode::kCustom;
               t.series.add_column("p", "Pa\r");
               r.tests.push_back(t);
             }),
@@ -527,7 +535,7 @@ TEST_F(HostileFiles, NamesAtTheEdgesOfTheSetAreWrittenAndRead) {
   for (const ModeName& m : kModes) {
     TestRecord t;
     t.name = std::string(m.name) + "_" + std::to_string(i++);
-    t.mode = std::string(m.name);
+    t.mode = m.mode;
     run.tests.push_back(t);
   }
   run.tests[0].name = std::string(64, 'a');

@@ -112,13 +112,11 @@ TEST(Schema, AddColumnTakesTheNameAndUnitOfTheSchema) {
   EXPECT_THROW(table.add_column(Column::kNu), std::invalid_argument);
 }
 
-TEST(Schema, HasModeComparesTheNameExactly) {
+TEST(Schema, HasModeIsTheTestsModeOnly) {
   TestRecord t;
-  t.mode = "d2";
-  EXPECT_TRUE(t.has_mode(Mode::kD2));
-  EXPECT_FALSE(t.has_mode(Mode::kD3));
-  t.mode = "D2";
-  for (const ModeName& m : kModes) EXPECT_FALSE(t.has_mode(m.mode));
+  EXPECT_TRUE(t.has_mode(Mode::kCustom));  // the default: a test of no programme step
+  t.mode = Mode::kD2;
+  for (const ModeName& m : kModes) EXPECT_EQ(t.has_mode(m.mode), m.mode == Mode::kD2) << m.name;
 }
 
 // The table "Standard series columns" of docs/data-format.md is the schema's, row for row: one
@@ -162,7 +160,7 @@ TEST(Schema, ShippedRecordsHoldTheStandardColumnsInOrder) {
   const RunRecord run = read_run(DEMCAL_SHIPPED_DATA_DIR "/paper.h5");
   ASSERT_FALSE(run.tests.empty());
   for (const TestRecord& t : run.tests) {
-    EXPECT_TRUE(is_mode(t.mode)) << t.name;
+    EXPECT_NE(t.mode, Mode::kCustom) << t.name;  // the paper's programme has no custom test
     const std::vector<Series>& cols = t.series.columns();
     ASSERT_EQ(cols.size(), kStandardColumns.size()) << t.name;
     for (std::size_t i = 0; i < cols.size(); ++i) {

@@ -37,6 +37,7 @@ namespace {
 namespace fs = std::filesystem;
 namespace dc = demcal::constitutive;
 namespace rp = demcal::report;
+using demcal::records::Mode;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 
@@ -61,9 +62,8 @@ struct Row {
   double time, stage, nu, eps_dev, p_star, C_star, s, F, inertial, kinetic;
 };
 
-TestRecord make_test(const std::string& name, const std::string& mode,
-                     std::array<double, 3> direction, const std::string& start,
-                     const std::vector<Row>& rows) {
+TestRecord make_test(const std::string& name, Mode mode, std::array<double, 3> direction,
+                     const std::string& start, const std::vector<Row>& rows) {
   TestRecord t;
   t.name = name;
   t.mode = mode;
@@ -129,13 +129,13 @@ RunRecord synthetic_run() {
 
   std::vector<Row> prep;
   for (int k = 0; k <= 10; ++k) prep.push_back(iso_row(0.01 * k, 0, 0.3 + 0.0373 * k, 0.0, k));
-  run.tests.push_back(make_test("prepare", "prepare", {1, 1, 1}, "", prep));
+  run.tests.push_back(make_test("prepare", Mode::kPrepare, {1, 1, 1}, "", prep));
 
   std::vector<Row> iso;
   double time = 0.1;
   for (int k = 0; k <= 20; ++k) iso.push_back(iso_row(time += 0.01, 0, 0.673 + 0.0045 * k, 0.0, k));
   for (int k = 1; k <= 30; ++k) iso.push_back(iso_row(time += 0.01, 1, 0.763 - 0.0041 * k, 0.0, k));
-  TestRecord iso_test = make_test("iso", "iso", {1, 1, 1}, "prepared", iso);
+  TestRecord iso_test = make_test("iso", Mode::kIso, {1, 1, 1}, "prepared", iso);
   // The start state of the deviatoric tests: eight spheres at nu = 0.700.
   demcal::records::Snapshot snap;
   snap.name = "iso_nu0.700";
@@ -165,13 +165,13 @@ RunRecord synthetic_run() {
     r.s = 0.25 - 0.02 * k;
     uni.push_back(r);
   }
-  TestRecord uni_test = make_test("uni", "uni", {0, 0, 1}, "prepared", uni);
+  TestRecord uni_test = make_test("uni", Mode::kUni, {0, 0, 1}, "prepared", uni);
   uni_test.strings["warnings"] =
       "inertial number above 0.001 (max 0.002) for nu 0.68 to 0.69 in stage 1, samples 1-3\n";
   run.tests.push_back(uni_test);
 
-  for (const auto& [mode, dir] : std::vector<std::pair<std::string, std::array<double, 3>>>{
-           {"d2", {-1, 0, 1}}, {"d3", {-0.5, -0.5, 1}}}) {
+  for (const auto& [mode, dir] : std::vector<std::pair<Mode, std::array<double, 3>>>{
+           {Mode::kD2, {-1, 0, 1}}, {Mode::kD3, {-0.5, -0.5, 1}}}) {
     std::vector<Row> rows;
     time = 0.4;
     for (int k = 0; k < 3; ++k) rows.push_back(iso_row(time += 0.01, 0, 0.7, 0.0, k));
@@ -181,12 +181,13 @@ RunRecord synthetic_run() {
       r.F = dc::saturation_closed_form(r.eps_dev, 0.0, 10.0, 0.05) + 0.001 * std::cos(2.0 * k);
       rows.push_back(r);
     }
-    run.tests.push_back(make_test(mode + "_nu0.700", mode, dir, "iso_nu0.700", rows));
+    run.tests.push_back(make_test(std::string(demcal::records::to_string(mode)) + "_nu0.700", mode,
+                                  dir, "iso_nu0.700", rows));
   }
   // An interrupted test: left out of the report.
   TestRecord cut = run.tests.back();
   cut.name = "d2_nu0.740";
-  cut.mode = "d2";
+  cut.mode = Mode::kD2;
   cut.complete = false;
   run.tests.push_back(cut);
   return run;
@@ -694,7 +695,8 @@ TEST(ParameterText, ExtraTablesAreSetAsideAndModelErrorsStillReported) {
 
 TEST(ReportData, FiguresWithoutDataAreSkippedWithAReason) {
   RunRecord run = synthetic_run();
-  std::erase_if(run.tests, [](const TestRecord& t) { return t.mode == "d3" || t.mode == "uni"; });
+  std::erase_if(run.tests,
+                [](const TestRecord& t) { return t.mode == Mode::kD3 || t.mode == Mode::kUni; });
   rp::ReportOptions o;
   o.output_dir = scratch("no_d3").string();
   o.width = 400;
@@ -748,8 +750,9 @@ std::vector<std::string> staging_folders(const fs::path& dir) {
 // The tests of synthetic_run() up to ISO: figures 1 to 3 only, for quick reports.
 RunRecord small_run() {
   RunRecord run = synthetic_run();
-  std::erase_if(run.tests,
-                [](const TestRecord& t) { return t.mode != "prepare" && t.mode != "iso"; });
+  std::erase_if(run.tests, [](const TestRecord& t) {
+    return t.mode != Mode::kPrepare && t.mode != Mode::kIso;
+  });
   return run;
 }
 
@@ -801,7 +804,7 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
   std::map<std::pair<std::string, int>, double> truth;  // (test, row) -> nu_c
   std::map<std::pair<std::string, int>, double> path_truth;
   RunRecord run = synthetic_run();
-  std::erase_if(run.tests, [](const TestRecord& t) { return t.mode != "prepare"; });
+  std::erase_if(run.tests, [](const TestRecord& t) { return t.mode != Mode::kPrepare; });
   std::vector<Row> iso;
   const double nu_first = 0.675;
   for (int k = 0; k <= 20; ++k) {
@@ -813,7 +816,7 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
     path_truth[{"iso", k}] = e;
     iso.push_back({0.1 + 0.01 * k, 0, nu, 0.0, p_star(nu, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
   }
-  run.tests.push_back(make_test("iso", "iso", {1, 1, 1}, "", iso));
+  run.tests.push_back(make_test("iso", Mode::kIso, {1, 1, 1}, "", iso));
   std::vector<Row> d2;
   const double nu0 = 0.70, start = 0.664;
   const double target = dc::jamming_shear_target(nu0, c.jamming);
@@ -824,7 +827,7 @@ TEST(ReportJamming, Figure7GivesBackTheJammingDensityPathOfTheRecords) {
     path_truth[{"d2", k}] = e;
     d2.push_back({0.4 + 0.01 * k, 1, nu0, e, p_star(nu0, nu_c), 6.5, 0, 0, 1e-4, 1e-3});
   }
-  run.tests.push_back(make_test("d2", "d2", {-1, 0, 1}, "", d2));
+  run.tests.push_back(make_test("d2", Mode::kD2, {-1, 0, 1}, "", d2));
   rp::ReportOptions o = quick_options(scratch("jamming"));
   const rp::ReportSummary s = rp::write_report(run, "run.h5", params, "", o);
   EXPECT_NE(std::find_if(s.figures.begin(), s.figures.end(),
@@ -930,7 +933,7 @@ TEST(ReportBand, Figure6BandIsThePropagatedStandardErrorOfPStar) {
   }
 }
 
-TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
+TEST(ReportRecords, HostileNamesAreRefusedBeforeAnythingRuns) {
   const fs::path marker = scratch("hostile_marker");
   fs::remove(marker);
   const std::string m = marker.string();
@@ -948,16 +951,14 @@ TEST(ReportRecords, HostileNamesAndModesAreRefusedBeforeAnythingRuns) {
   const fs::path out = scratch("hostile_report");
   for (const auto& bad : hostile) {
     const std::string shown = demcal::common::printable(bad);
-    for (const std::string where : {"name", "mode", "start_state", "snapshot"}) {
+    // (A test's mode is a records::Mode: no string of the record can misspell it.)
+    for (const std::string where : {"name", "start_state", "snapshot"}) {
       RunRecord run = small_run();
       TestRecord& iso = test_named(run, "iso");
       std::string expected;
       if (where == "name") {
         iso.name = bad;
         expected = "records: the test name '" + shown + "'";
-      } else if (where == "mode") {
-        iso.mode = bad;
-        expected = "records: test 'iso': the mode '" + shown + "' is not one of";
       } else if (where == "start_state") {
         if (bad.empty()) continue;  // no start state: the test starts from a gas
         iso.start_state = bad;

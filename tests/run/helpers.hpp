@@ -48,7 +48,7 @@ inline records::TestRecord record(const std::string& name, bool complete,
                                   std::vector<records::Snapshot> snapshots = {}) {
   records::TestRecord t;
   t.name = name;
-  t.mode = records::to_string(records::Mode::kCustom);
+  t.mode = records::Mode::kCustom;
   t.complete = complete;
   t.numbers["steps"] = complete ? 100.0 : 50.0;
   t.snapshots = std::move(snapshots);

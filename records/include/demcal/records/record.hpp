@@ -78,8 +78,9 @@ struct Snapshot {
 };
 
 struct TestRecord {
-  std::string name;                   // e.g. "iso", "uni", "d2_nu0.700"
-  std::string mode;                   // the name of a Mode (schema.hpp): "iso", "d2", ...
+  std::string name;  // e.g. "iso", "uni", "d2_nu0.700"
+  // The test's mode; in the file its name (schema.hpp's kModes), which the reader maps back.
+  Mode mode = Mode::kCustom;
   std::array<double, 3> direction{};  // strain-rate direction, positive = compression
   std::string start_state;            // name of the snapshot the test starts from ("" = gas)
   bool complete = false;
@@ -88,8 +89,8 @@ struct TestRecord {
   SeriesTable series;
   std::vector<Snapshot> snapshots;  // states saved during and at the end of the test
 
-  // Whether `mode` is the name of m (false for a string that names no mode).
-  [[nodiscard]] bool has_mode(Mode m) const { return mode == to_string(m); }
+  // Whether the test is of mode m (mode == m).
+  [[nodiscard]] bool has_mode(Mode m) const { return mode == m; }
 };
 
 // The quasi-static thresholds of the run's config ([quasi_static], docs/config.md): samples with a
