@@ -9,6 +9,8 @@ function(demcal_add_test module)
   target_link_libraries(test_${module} PRIVATE ${ARG_LIBS} GTest::gtest_main)
   target_compile_definitions(test_${module} PRIVATE
     DEMCAL_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+  # tests/common/scratch_dir.hpp: the scratch folders of every module's tests.
+  target_include_directories(test_${module} PRIVATE "${PROJECT_SOURCE_DIR}/tests/common")
   gtest_discover_tests(test_${module}
     WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}"
     DISCOVERY_TIMEOUT 60

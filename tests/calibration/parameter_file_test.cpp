@@ -17,6 +17,7 @@
 #include "demcal/common/printable.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "scratch_dir.hpp"
 #include "synthetic.hpp"
 
 namespace dcal = demcal::calibration;
@@ -24,8 +25,8 @@ namespace dc = demcal::constitutive;
 namespace fs = std::filesystem;
 
 TEST(ParameterFile, ReadsBackWithEveryTable) {
-  const fs::path dir = fs::temp_directory_path() / "demcal_calibration_test";
-  fs::create_directories(dir);
+  const demcal::test_support::ScratchDir scratch("demcal_calibration_test");
+  const fs::path& dir = scratch.path();
   const fs::path records = dir / "run.h5";
   const fs::path params = dir / "params.toml";
   demcal::records::write_run(synthetic::make_run(1e-3, 1e-3, 3), records.string());
@@ -81,7 +82,6 @@ TEST(ParameterFile, ReadsBackWithEveryTable) {
   EXPECT_TRUE(uni_prediction);
   EXPECT_GE(cal["anisotropy"]["forms_tried"].as_array()->size(), 12u);
   EXPECT_EQ(cal["anisotropy"]["tests"].as_array()->size(), 12u);
-  fs::remove_all(dir);
 }
 
 // A fit stopped before convergence is never written as a good one: the warning names the block

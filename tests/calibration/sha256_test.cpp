@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "demcal/calibration/sha256.hpp"
+#include "scratch_dir.hpp"
 
 namespace dcal = demcal::calibration;
 
@@ -39,7 +40,8 @@ TEST(Sha256, IncrementalUpdatesAndFileMatchOneShot) {
   const auto d = h.final();
   EXPECT_EQ(d[0], 0x24);
   EXPECT_EQ(d[31], 0xc1);
-  const auto path = std::filesystem::temp_directory_path() / "demcal_sha256_test.txt";
+  const demcal::test_support::ScratchDir scratch("demcal_sha256_test");
+  const auto path = scratch / "abc.txt";
   {
     std::ofstream out(path, std::ios::binary);
     out << "abc";

@@ -10,15 +10,15 @@
 #include <iterator>
 #include <string>
 
+#include "scratch_dir.hpp"
+
 namespace demcal::cli_test {
 
 namespace fs = std::filesystem;
 
-// A directory of this process: ctest runs the tests of this binary as parallel processes.
+// `name` in the folder of this process (test_support::process_scratch), removed at its end.
 inline fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("demcal_cli_tests_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir / name;
+  return test_support::process_scratch("demcal_cli_tests") / name;
 }
 
 inline std::string read_file(const fs::path& p) {

@@ -21,6 +21,7 @@
 #include "demcal/constitutive/driver.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "scratch_dir.hpp"
 
 namespace {
 
@@ -35,8 +36,8 @@ TEST(ShippedData, RefitReproducesTheShippedParameterFile) {
   const fs::path shipped = kData / "paper-parameters.toml";
   ASSERT_TRUE(fs::exists(records)) << records;
   ASSERT_TRUE(fs::exists(shipped)) << shipped;
-  const fs::path out =
-      fs::temp_directory_path() / ("demcal_refit_" + std::to_string(getpid()) + ".toml");
+  const demcal::test_support::ScratchDir dir("demcal_refit");
+  const fs::path out = dir / "refit.toml";
   const std::string cmd = std::string(DEMCAL_EXE) + " fit " + records.string() + " -o " +
                           out.string() + " > /dev/null 2>&1";
   const int status = std::system(cmd.c_str());
@@ -44,7 +45,6 @@ TEST(ShippedData, RefitReproducesTheShippedParameterFile) {
 
   const ModelParameters a = read_parameter_file(shipped);
   const ModelParameters b = read_parameter_file(out);
-  fs::remove(out);
   ASSERT_EQ(a.size(), b.size());
   int compared = 0;
   for (std::size_t i = 0; i < a.parameters().size(); ++i) {

@@ -14,6 +14,7 @@
 
 #include "demcal/common/toml_guard.hpp"
 #include "demcal/common/toml_reader.hpp"
+#include "scratch_dir.hpp"
 
 namespace dc = demcal::common;
 
@@ -193,8 +194,8 @@ TEST(TomlReader, ParseErrorsAndLimitsNameTheLine) {
 }
 
 TEST(TomlReader, FilesAreReadUpToTheSizeLimit) {
-  const auto dir = std::filesystem::temp_directory_path() / "demcal_toml_reader_test";
-  std::filesystem::create_directories(dir);
+  const demcal::test_support::ScratchDir scratch("demcal_toml_reader_test");
+  const std::filesystem::path& dir = scratch.path();
   const auto missing = (dir / "missing.toml").string();
   EXPECT_STREQ(error_of([&] { (void)dc::read_text_file(missing, "config file"); }).what(),
                ("cannot open config file '" + missing + "'").c_str());
@@ -211,7 +212,6 @@ TEST(TomlReader, FilesAreReadUpToTheSizeLimit) {
                ("parameter file '" + big.string() +
                 "' is larger than the limit of 8388608 bytes of TOML text")
                    .c_str());
-  std::filesystem::remove_all(dir);
 }
 
 TEST(TomlReader, SuggestionsAreNearMissesOnly) {

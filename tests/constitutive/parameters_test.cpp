@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "demcal/constitutive/parameters.hpp"
+#include "scratch_dir.hpp"
 
 namespace dc = demcal::constitutive;
 
@@ -224,16 +225,14 @@ TEST(Parameters, TomlRoundTripIsExact) {
 }
 
 TEST(Parameters, FileRoundTripIsAtomic) {
-  const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_test";
-  std::filesystem::create_directories(dir);
-  const auto path = dir / "params.toml";
+  const demcal::test_support::ScratchDir scratch("demcal_constitutive_test");
+  const auto path = scratch / "params.toml";
   const auto mp = dc::ModelParameters::from_toml(kGoodFile);
   dc::write_parameter_file(mp, path);
   EXPECT_FALSE(std::filesystem::exists(path.string() + ".tmp"));
   EXPECT_EQ(dc::read_parameter_file(path), mp);
-  std::filesystem::remove_all(dir);
   try {
-    (void)dc::read_parameter_file(dir / "missing.toml");
+    (void)dc::read_parameter_file(scratch / "missing.toml");
     ADD_FAILURE() << "no error for a missing file";
   } catch (const dc::ParameterError& e) {
     EXPECT_NE(std::string(e.what()).find("missing.toml"), std::string::npos);
@@ -251,9 +250,7 @@ std::string read_whole(const std::filesystem::path& p) {
 // SIGXFSZ ignored, so that write() returns EFBIG: one line naming PATH.tmp and the system's
 // reason, no PATH.tmp left, the old file untouched.
 TEST(Parameters, FailedWriteLeavesNoTemporaryFileAndTheOldFile) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("demcal_constitutive_write_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const demcal::test_support::ScratchDir dir("demcal_constitutive_write_test");
   const auto path = dir / "params.toml";
   const std::string tmp = path.string() + ".tmp";
   std::ofstream(path, std::ios::binary) << "old content\n";
@@ -292,15 +289,12 @@ TEST(Parameters, FailedWriteLeavesNoTemporaryFileAndTheOldFile) {
   EXPECT_EQ(msg, tmp + ": cannot write: " + std::strerror(EFBIG));
   EXPECT_FALSE(std::filesystem::exists(tmp));
   EXPECT_EQ(read_whole(path), "old content\n");
-  std::filesystem::remove_all(dir);
 }
 
 // The other ways a write fails: no folder to write in, a folder under the final name, a symbolic
 // link planted at PATH.tmp (refused, not followed: its target keeps its content).
 TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("demcal_constitutive_write_test2_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const demcal::test_support::ScratchDir dir("demcal_constitutive_write_test2");
   const auto expect = [](const std::filesystem::path& p, const std::string& message) {
     try {
       dc::write_text_file_atomically(p, "new\n");
@@ -326,7 +320,6 @@ TEST(Parameters, OtherFailedWritesNameTheFileAndTheReason) {
   expect(linked, linked.string() + ".tmp: cannot open for writing: " + std::strerror(ELOOP));
   EXPECT_EQ(read_whole(target), "target\n");
   EXPECT_FALSE(std::filesystem::exists(linked));
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Parameters, BadFilesNameTheKey) {
@@ -595,8 +588,7 @@ TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
 
   // Through read_parameter_file: the path names the file; a file over the size limit is refused
   // after reading no more than the limit.
-  const auto dir = std::filesystem::temp_directory_path() / "demcal_constitutive_limits_test";
-  std::filesystem::create_directories(dir);
+  const demcal::test_support::ScratchDir dir("demcal_constitutive_limits_test");
   const auto path = dir / "deep_params.toml";
   std::ofstream(path, std::ios::binary) << "# line 1\n\nx" << deep << " = 1\n" << kGoodFile;
   try {
@@ -615,7 +607,6 @@ TEST(Parameters, TextsBeyondTheTomlLimitsAreRefusedInOneLine) {
               "parameter file '" + big.string() +
                   "' is larger than the limit of 8388608 bytes of TOML text");
   }
-  std::filesystem::remove_all(dir);
 }
 
 // Dots, brackets and quotes inside strings and quoted keys do not count towards the depth.

@@ -12,10 +12,12 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "demcal/records/record.hpp"
+#include "scratch_dir.hpp"
 
 namespace demcal::records::testing {
 
@@ -226,23 +228,18 @@ inline void expect_same(const RunRecord& a, const RunRecord& b) {
   if (a.checkpoint) expect_same(*a.checkpoint, *b.checkpoint);
 }
 
-// A fresh scratch directory per test, removed afterwards.
+// A fresh scratch directory per test (test_support::ScratchDir), removed afterwards.
 class ScratchDir : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = std::filesystem::temp_directory_path() /
-           ("demcal_records_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
+    scratch_.emplace("demcal_records_" + std::string(info->test_suite_name()) + "_" + info->name());
+    dir_ = scratch_->path();
   }
-  void TearDown() override {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
+  void TearDown() override { scratch_.reset(); }
   [[nodiscard]] std::string file(const std::string& name) const { return (dir_ / name).string(); }
 
+  std::optional<test_support::ScratchDir> scratch_;
   std::filesystem::path dir_;
 };
 

@@ -30,6 +30,7 @@
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/records/record.hpp"
 #include "demcal/report/report.hpp"
+#include "scratch_dir.hpp"
 #include "util.hpp"
 
 namespace {
@@ -41,12 +42,9 @@ using demcal::records::Mode;
 using demcal::records::RunRecord;
 using demcal::records::TestRecord;
 
-// A directory of this process: ctest runs the tests of this binary as parallel processes.
+// `name` in the folder of this process (test_support::process_scratch), removed at its end.
 fs::path scratch(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("demcal_report_tests_" + std::to_string(getpid())) / name;
-  fs::create_directories(dir.parent_path());
-  return dir;
+  return demcal::test_support::process_scratch("demcal_report_tests") / name;
 }
 
 std::string read_file(const fs::path& p) {

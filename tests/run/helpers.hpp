@@ -6,24 +6,22 @@
 #include <string>
 
 #include "demcal/records/record.hpp"
+#include "scratch_dir.hpp"
 
 namespace demcal::run::testing {
 
-// An empty folder for the running test, removed when the object goes.
+// An empty folder for the running test (test_support::ScratchDir), removed when the object goes.
 class Scratch {
  public:
-  Scratch() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = std::filesystem::temp_directory_path() /
-           ("demcal_run_" + std::string(info->test_suite_name()) + "_" + info->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  ~Scratch() { std::filesystem::remove_all(dir_); }
+  Scratch() : dir_(name()) {}
   [[nodiscard]] std::string path(const std::string& file) const { return (dir_ / file).string(); }
 
  private:
-  std::filesystem::path dir_;
+  static std::string name() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    return "demcal_run_" + std::string(info->test_suite_name()) + "_" + info->name();
+  }
+  test_support::ScratchDir dir_;
 };
 
 // A snapshot of one particle whose coordinates carry `tag` (to tell snapshots apart).
