@@ -11,10 +11,10 @@
 #include "demcal/run/lammps_deck.hpp"
 #include "demcal/run/lammps_import.hpp"
 #include "demcal/run/lammps_manifest.hpp"
+#include "demcal/run/sim_config.hpp"
 #include "embedded_configs.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "sim_config.hpp"
 
 namespace demcal::cli {
 
@@ -55,10 +55,7 @@ void prepare_export_directory(const fs::path& dir, bool overwrite) {
 }
 
 void run_export(const ExportOptions& o) {
-  const SimulationConfig config =
-      o.config.empty()
-          ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
-          : load_simulation_config(o.config);
+  const run::SimulationConfig config = load_config_or_quick(o.config);
   const OutputLock lock(o.output);
   const fs::path dir(o.output);
   prepare_export_directory(dir, o.overwrite);

@@ -10,10 +10,10 @@
 #include "demcal/calibration/sha256.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
-#include "errors.hpp"
+#include "demcal/run/config_error.hpp"
+#include "demcal/run/config_reader.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -35,12 +35,12 @@ void run_report(const ReportCommandOptions& o) {
   ro.svg = !o.no_svg;
   std::string error;
   if (!ro.is_valid(&error)) {
-    throw ConfigError(error);
+    throw run::ConfigError(error);
   }
   const OutputLock lock(ro.output_dir);
   ro.records_sha256 = calibration::sha256_file(o.records);
   const records::RunRecord run = records::read_run(o.records, record_read_options(o.max_memory));
-  const std::string text = read_text_file(o.params, "parameter file");
+  const std::string text = run::read_text_file(o.params, "parameter file");
   const constitutive::ModelParameters params = report::parse_parameter_text(text, o.params);
   const report::ReportSummary summary =
       report::write_report(run, o.records, params, text, ro, o.params);

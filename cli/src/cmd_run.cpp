@@ -14,13 +14,15 @@
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "demcal/run/config_error.hpp"
+#include "demcal/run/config_reader.hpp"
 #include "demcal/run/mpi_world.hpp"
+#include "demcal/run/sim_config.hpp"
 #include "embedded_configs.hpp"
 #include "fit_options.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
 #include "simulate.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -44,10 +46,7 @@ struct RunOptions {
 
 int run_all(const RunOptions& o) {
   namespace fs = std::filesystem;
-  const SimulationConfig config =
-      o.config.empty()
-          ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
-          : load_simulation_config(o.config);
+  const run::SimulationConfig config = load_config_or_quick(o.config);
   // The fit's options from the config's [fit], checked before anything is simulated.
   FitCliOptions fit;
   apply_fit_settings(config.fit, config.source, fit);
@@ -64,7 +63,7 @@ int run_all(const RunOptions& o) {
     fs::create_directories(o.output_dir, ec);
   }
   if (ec) {
-    throw ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
+    throw run::ConfigError("cannot create output folder '" + o.output_dir + "': " + ec.message());
   }
   const fs::path dir(o.output_dir);
   const std::string records = (dir / "records.h5").string();
@@ -108,7 +107,7 @@ int run_all(const RunOptions& o) {
   ro.output_dir = report_dir;
   ro.gnuplot = o.gnuplot;
   ro.records_sha256 = result.report.provenance.records_sha256;
-  const std::string text = read_text_file(params, "parameter file");
+  const std::string text = run::read_text_file(params, "parameter file");
   const report::ReportSummary summary =
       report::write_report(records::read_run(records, record_read_options(o.max_memory)), records,
                            report::parse_parameter_text(text, params), text, ro, params);

@@ -5,8 +5,9 @@
 #include <map>
 #include <string_view>
 
+#include "demcal/common/toml_reader.hpp"
+#include "demcal/run/config_error.hpp"
 #include "option_parsing.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -120,12 +121,12 @@ void mark_command_line_sources(const CLI::App& cmd, FitCliOptions& o) {
   }
 }
 
-void apply_fit_settings(const std::vector<FitSetting>& settings, const std::string& config_source,
-                        FitCliOptions& o) {
+void apply_fit_settings(const std::vector<run::FitSetting>& settings,
+                        const std::string& config_source, FitCliOptions& o) {
   std::map<std::string, std::string> where;  // option -> "CONFIG:LINE: fit.KEY"
-  for (const FitSetting& s : settings) {
+  for (const run::FitSetting& s : settings) {
     const std::string label = s.location + ": fit." + s.key;
-    auto fail = [&label](const std::string& what) { throw ConfigError(label + ": " + what); };
+    auto fail = [&label](const std::string& what) { throw run::ConfigError(label + ": " + what); };
     // The option table itself, on an application of its own, bound to `o`.
     CLI::App app;
     add_fit_options(app, o);
@@ -278,7 +279,7 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
     if (app.get_option_no_throw(option) != nullptr) {
       fail_option(name(option), error);
     }
-    throw ConfigError(o.context.empty() ? error : o.context + ": " + error);
+    throw run::ConfigError(o.context.empty() ? error : o.context + ": " + error);
   }
   return c;
 }

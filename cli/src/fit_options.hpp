@@ -11,7 +11,7 @@
 
 #include "demcal/calibration/calibrate.hpp"
 #include "demcal/constitutive/parameters.hpp"
-#include "sim_config.hpp"
+#include "demcal/run/sim_config.hpp"
 
 namespace demcal::cli {
 
@@ -66,8 +66,8 @@ void mark_command_line_sources(const CLI::App& cmd, FitCliOptions& o);
 // Applies the [fit] settings of a config to `o` through the same option table; an unknown key,
 // a value of the wrong kind or one the option refuses is a ConfigError "CONFIG:LINE: fit.KEY:
 // ..." (one line). The thresholds set there are marked "CONFIG [fit]".
-void apply_fit_settings(const std::vector<FitSetting>& settings, const std::string& config_source,
-                        FitCliOptions& o);
+void apply_fit_settings(const std::vector<run::FitSetting>& settings,
+                        const std::string& config_source, FitCliOptions& o);
 
 // The calibration options of the values (names checked; errors name the option by o.name_of).
 calibration::CalibrationOptions build_fit_options(const FitCliOptions& o);

@@ -8,9 +8,9 @@
 #include "commands.hpp"
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
+#include "demcal/run/config_error.hpp"
 #include "demcal/run/mpi_world.hpp"
 #include "demcal/version.hpp"
-#include "errors.hpp"
 #include "simulate.hpp"
 
 namespace {
@@ -45,7 +45,7 @@ int run_demcal(int argc, char** argv) {
     // CLI11 uses exit code 0 for --help and --version; usage errors get 2.
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
-  } catch (const demcal::cli::ConfigError& e) {
+  } catch (const demcal::run::ConfigError& e) {
     // Usage, config and input-file errors (exit code 2, docs/troubleshooting.md): the message
     // names the option, or the file, line and key.
     if (report_input_errors) {

@@ -5,7 +5,7 @@
 #include <variant>
 
 #include "demcal/common/memory.hpp"
-#include "errors.hpp"
+#include "demcal/run/config_error.hpp"
 
 namespace demcal::cli {
 
@@ -46,7 +46,7 @@ std::size_t snapshots_kept(const dem::TestPlan& p) {
 
 }  // namespace
 
-MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
+MemoryEstimate estimate_simulation_memory(const run::SimulationConfig& config,
                                           const std::vector<dem::TestPlan>& plans, int slots) {
   const auto n = static_cast<std::uint64_t>(config.gas.count);
   const auto engines = static_cast<std::uint64_t>(
@@ -79,7 +79,8 @@ void check_simulation_memory(const MemoryEstimate& estimate, const std::string& 
     std::cerr << "demcal: warning: " << what << "; going on (--force)\n";
     return;
   }
-  throw ConfigError(what + "; use fewer particles or fewer --threads, or --force to try anyway");
+  throw run::ConfigError(what +
+                         "; use fewer particles or fewer --threads, or --force to try anyway");
 }
 
 }  // namespace demcal::cli

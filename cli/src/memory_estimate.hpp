@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "demcal/dem/protocol.hpp"
-#include "sim_config.hpp"
+#include "demcal/run/sim_config.hpp"
 
 namespace demcal::cli {
 
@@ -20,7 +20,7 @@ struct MemoryEstimate {
 // working copies) and its checkpoint snapshot, plus every snapshot the programme keeps, each held
 // about three times over (store, written copy, the running test's record). docs/config.md,
 // "Memory".
-[[nodiscard]] MemoryEstimate estimate_simulation_memory(const SimulationConfig& config,
+[[nodiscard]] MemoryEstimate estimate_simulation_memory(const run::SimulationConfig& config,
                                                         const std::vector<dem::TestPlan>& plans,
                                                         int slots);
 

@@ -8,13 +8,13 @@
 #include <cstdint>
 
 #include "demcal/records/hdf5_io.hpp"
-#include "errors.hpp"
+#include "demcal/run/config_error.hpp"
 
 namespace demcal::cli {
 
 // An invalid command-line value (a usage error, exit code 2): the message names the option.
 [[noreturn]] inline void fail_option(const std::string& option, const std::string& what) {
-  throw ConfigError(option + ": " + what);
+  throw run::ConfigError(option + ": " + what);
 }
 
 // A finite number, the whole of `text`; otherwise fail_option naming `option`.

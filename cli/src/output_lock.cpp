@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "errors.hpp"
+#include "demcal/run/config_error.hpp"
 
 namespace demcal::cli {
 
@@ -58,19 +58,20 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
     const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
       const int err = errno;
-      throw ConfigError("cannot lock the output " + output + ": " + path_ + ": " +
-                        std::strerror(err));
+      throw run::ConfigError("cannot lock the output " + output + ": " + path_ + ": " +
+                             std::strerror(err));
     }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       const std::string holder = read_holder(fd);
       ::close(fd);
       if (err == EWOULDBLOCK) {
-        throw ConfigError(output + " is being written by another demcal process (" + holder +
-                          ", lock " + path_ + "); wait for it to finish or choose another output");
+        throw run::ConfigError(output + " is being written by another demcal process (" + holder +
+                               ", lock " + path_ +
+                               "); wait for it to finish or choose another output");
       }
-      throw ConfigError("cannot lock the output " + output + ": " + path_ + ": " +
-                        std::strerror(err));
+      throw run::ConfigError("cannot lock the output " + output + ": " + path_ + ": " +
+                             std::strerror(err));
     }
     struct stat held {
     }, named{};
@@ -82,7 +83,7 @@ OutputLock::OutputLock(const std::string& output) : path_(lock_path_of(output)) 
     ::close(fd);
   }
   if (fd_ < 0) {
-    throw ConfigError("cannot lock the output " + output + ": " + path_ + " keeps changing");
+    throw run::ConfigError("cannot lock the output " + output + ": " + path_ + " keeps changing");
   }
   // Holding the lock, no other demcal writes this output: a temporary file of the writers
   // (records, parameter files: OUTPUT.tmp) is left over from a killed run.

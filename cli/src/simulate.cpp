@@ -11,6 +11,7 @@
 #include "demcal/common/memory.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/run/checkpoint_store.hpp"
+#include "demcal/run/config_error.hpp"
 #include "demcal/run/mpi_executor.hpp"
 #include "demcal/run/mpi_world.hpp"
 #include "demcal/run/progress.hpp"
@@ -23,7 +24,6 @@
 #include "memory_estimate.hpp"
 #include "option_parsing.hpp"
 #include "output_lock.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::cli {
 
@@ -42,23 +42,23 @@ struct Setup {
 
 // Checks the memory and the output, and opens the store: a new run, or the run in the output
 // to resume (same config). Throws ConfigError and records::ReadError for bad input.
-void open_store(const SimulationConfig& config, const SimulateOptions& options,
+void open_store(const run::SimulationConfig& config, const SimulateOptions& options,
                 const std::vector<dem::TestPlan>& plans, const MemoryEstimate& memory,
                 Setup& setup) {
   namespace fs = std::filesystem;
   check_simulation_memory(memory, config.source, options.force);
   const bool exists = fs::exists(options.output);
   if (exists && !options.resume && !options.overwrite) {
-    throw ConfigError(options.output +
-                      " exists; use --resume to continue that run or --overwrite to replace it");
+    throw run::ConfigError(
+        options.output + " exists; use --resume to continue that run or --overwrite to replace it");
   }
   run::ResumedRun resumed;
   if (options.resume && exists) {
     resumed = run::split_resumed(
         records::read_run(options.output, record_read_options(options.max_memory)));
     if (resumed.header.config_text != config.text) {
-      throw ConfigError(options.output + " was made with a different config than " + config.source +
-                        "; resume needs the same config (or use --overwrite)");
+      throw run::ConfigError(options.output + " was made with a different config than " +
+                             config.source + "; resume needs the same config (or use --overwrite)");
     }
     resumed.header.quasi_static = config.quasi_static;  // also when the records predate it
   } else {
@@ -89,12 +89,12 @@ std::vector<run::ScheduledTest> scheduled(const std::vector<dem::TestPlan>& plan
 }
 
 // A rank other than 0: serve jobs on each slot until rank 0 says stop; returns the run's exit code.
-int serve_remote(const SimulationConfig& config, const SimulateOptions& options) {
+int serve_remote(const run::SimulationConfig& config, const SimulateOptions& options) {
   const int status = mpi::broadcast(0);  // rank 0's setup: -1 proceed, else its exit code
   if (status >= 0) {
     return status;
   }
-  const std::vector<dem::TestPlan> plans = build_test_plans(config);
+  const std::vector<dem::TestPlan> plans = run::build_test_plans(config);
   const run::SlotLayout layout{mpi::all_gather(run::slots_of_this_rank(options.threads))};
   run::Printer printer(options.quiet);
   run::clear_stop();
@@ -112,7 +112,7 @@ int serve_remote(const SimulationConfig& config, const SimulateOptions& options)
 // Rank 0's setup (memory check, output lock, store), its outcome broadcast to the other ranks
 // (-1: go on; else the exit code: 2 for bad input, 1 otherwise). False for a dry run, which
 // prints the plan and its memory estimate instead.
-bool prepare(const SimulationConfig& config, const SimulateOptions& options,
+bool prepare(const run::SimulationConfig& config, const SimulateOptions& options,
              const std::vector<dem::TestPlan>& plans, Setup& setup,
              std::optional<OutputLock>& output_lock) {
   try {
@@ -127,7 +127,7 @@ bool prepare(const SimulationConfig& config, const SimulateOptions& options,
     }
     output_lock.emplace(options.output);
     open_store(config, options, plans, memory, setup);
-  } catch (const ConfigError&) {
+  } catch (const run::ConfigError&) {
     (void)mpi::broadcast(2);
     throw;
   } catch (const records::ReadError&) {
@@ -142,11 +142,11 @@ bool prepare(const SimulationConfig& config, const SimulateOptions& options,
 }
 
 // The first line of a run: tests, particles, time step, ranks and slots, tests kept, output.
-std::string banner(const SimulationConfig& config, std::size_t tests, const run::SlotLayout& layout,
-                   std::size_t kept, const std::string& output) {
+std::string banner(const run::SimulationConfig& config, std::size_t tests,
+                   const run::SlotLayout& layout, std::size_t kept, const std::string& output) {
   const double r_min = config.gas.radii.r_min();
   const double tc = dem::time_step_limits(config.system.material, r_min).contact_time_smallest;
-  const double dt = config.system.dt;  // resolved by parse_simulation_config (default t_c/50)
+  const double dt = config.system.dt;  // resolved by run::parse_simulation_config (default t_c/50)
   char buf[256];
   std::snprintf(buf, sizeof buf, "demcal simulate: %zu tests, N = %zu, dt = %.4g (t_c/%.1f)", tests,
                 config.gas.count, dt, tc / dt);
@@ -162,10 +162,10 @@ std::string banner(const SimulationConfig& config, std::size_t tests, const run:
 }
 
 // Runs the programme with the store on this process (the serial run, or rank 0 under MPI).
-int run_root(const SimulationConfig& config, const SimulateOptions& options) {
+int run_root(const run::SimulationConfig& config, const SimulateOptions& options) {
   const auto t_start = Clock::now();
   run::Printer printer(options.quiet);
-  const std::vector<dem::TestPlan> plans = build_test_plans(config);
+  const std::vector<dem::TestPlan> plans = run::build_test_plans(config);
   Setup setup;
   std::optional<OutputLock> output_lock;
   if (!prepare(config, options, plans, setup, output_lock)) {
@@ -212,7 +212,7 @@ int run_root(const SimulationConfig& config, const SimulateOptions& options) {
 
 }  // namespace
 
-int run_simulation(const SimulationConfig& config, const SimulateOptions& options) {
+int run_simulation(const run::SimulationConfig& config, const SimulateOptions& options) {
   if (mpi::size() > 1 && mpi::rank() != 0) {
     return serve_remote(config, options);
   }
@@ -249,10 +249,7 @@ void add_simulate_command(CLI::App& app) {
     }
     opts->resume_hint = mpi::launch_prefix() + "demcal simulate " +
                         (config->empty() ? "" : *config + " ") + "-o " + opts->output + " --resume";
-    const SimulationConfig c =
-        config->empty()
-            ? parse_simulation_config(embedded_quick_config(), "<embedded examples/quick.toml>")
-            : load_simulation_config(*config);
+    const run::SimulationConfig c = load_config_or_quick(*config);
     {
       // simulate does not fit, but a [fit] that `demcal run` would refuse is refused here too.
       FitCliOptions fit;

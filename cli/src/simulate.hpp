@@ -3,7 +3,7 @@
 // output, parallel tests and resume from checkpoints.
 #include <string>
 
-#include "sim_config.hpp"
+#include "demcal/run/sim_config.hpp"
 
 namespace demcal::cli {
 
@@ -29,6 +29,6 @@ inline constexpr int kExitInterrupted = 3;
 // Runs the whole programme; returns the process exit code (0: every test completed, 1: a test
 // failed, kExitInterrupted: interrupted, resumable). SIGINT and SIGTERM make the running tests
 // checkpoint at their next sample and stop.
-int run_simulation(const SimulationConfig& config, const SimulateOptions& options);
+int run_simulation(const run::SimulationConfig& config, const SimulateOptions& options);
 
 }  // namespace demcal::cli
