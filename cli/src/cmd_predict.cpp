@@ -204,12 +204,14 @@ void write_atomically(const std::filesystem::path& out, const dc::Prediction& pr
   }
 }
 
-void run_predict(const PredictOptions& o) {
+// --write-defaults (written first), then the checks of PARAMS, --output and --nu0 before anything
+// is read. False when the defaults were all that was asked for.
+bool write_defaults_and_check(const PredictOptions& o) {
   if (!o.write_defaults.empty()) {
     dc::write_parameter_file(dc::ModelParameters{}, o.write_defaults);
     std::cout << "wrote the default parameters to " << o.write_defaults << "\n";
     if (o.params.empty()) {
-      return;
+      return false;
     }
   }
   if (o.params.empty()) {
@@ -218,39 +220,43 @@ void run_predict(const PredictOptions& o) {
   if (o.output.empty()) {
     fail_option("--output", "required");
   }
-  const std::filesystem::path out(o.output);
-  const std::string ext = out.extension().string();
+  const std::string ext = std::filesystem::path(o.output).extension().string();
   if (ext == ".h5" || ext == ".hdf5") {
     fail_option("--output",
                 "predict writes CSV only (HDF5 records hold DEM runs, not model paths); give a "
                 ".csv file");
   }
   check_volume_fraction(o.nu0, "--nu0");
-  const OutputLock lock(o.output);
+  return true;
+}
 
-  const dc::ModelParameters params = dc::read_parameter_file(o.params);
-
-  std::vector<dc::StrainSegment> path;
-  if (!o.segments.empty()) {
-    if (!o.path.empty() || !o.direction.empty()) {
-      fail_option("--segment", "cannot be combined with --path or --direction");
-    }
-    if (o.nu_max || o.eps_dev || o.strain || o.reverse || o.reverse_to) {
-      fail_option("--segment",
-                  "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
-    }
-    double nu = o.nu0;
-    for (std::size_t i = 0; i < o.segments.size(); ++i) {
-      path.push_back(parse_segment(o.segments[i], nu, static_cast<int>(i)));
-      nu = volume_fraction_after(path.back(), nu);
-    }
-  } else {
+// The strain path: the --segment list (each from the volume fraction where the one before ends),
+// or the preset of --path/--direction; mixing the two is a usage error.
+std::vector<dc::StrainSegment> strain_path(const PredictOptions& o) {
+  if (o.segments.empty()) {
     if (o.path.empty() == o.direction.empty()) {
       fail_option("--path", "give exactly one of --path, --direction or --segment");
     }
-    path = preset_path(o);
+    return preset_path(o);
   }
+  if (!o.path.empty() || !o.direction.empty()) {
+    fail_option("--segment", "cannot be combined with --path or --direction");
+  }
+  if (o.nu_max || o.eps_dev || o.strain || o.reverse || o.reverse_to) {
+    fail_option("--segment", "cannot be combined with --nu-max, --eps-dev, --strain or --reverse");
+  }
+  std::vector<dc::StrainSegment> path;
+  double nu = o.nu0;
+  for (std::size_t i = 0; i < o.segments.size(); ++i) {
+    path.push_back(parse_segment(o.segments[i], nu, static_cast<int>(i)));
+    nu = volume_fraction_after(path.back(), nu);
+  }
+  return path;
+}
 
+// The driver's options from the command line, checked (DriverOptions::is_valid): an invalid one
+// is a usage error naming the command-line option it came from.
+dc::DriverOptions driver_options(const PredictOptions& o) {
   dc::DriverOptions opt;
   opt.nu0 = o.nu0;
   opt.max_strain_increment = o.max_increment;
@@ -265,7 +271,6 @@ void run_predict(const PredictOptions& o) {
   }
   std::string error;
   if (!opt.is_valid(&error)) {
-    // Driver option names map onto the command-line options.
     if (error.rfind("max_strain_increment", 0) == 0) {
       fail_option("--max-increment", error);
     }
@@ -274,8 +279,20 @@ void run_predict(const PredictOptions& o) {
     }
     fail_option("options", error);
   }
+  return opt;
+}
 
-  const dc::Prediction pred = dc::predict(params, path, opt);
+// Integrates the model along the path of `o` and writes the CSV (docs/user-guide.md, "demcal
+// predict"); usage errors are ConfigError, a failed write a runtime_error.
+void run_predict(const PredictOptions& o) {
+  if (!write_defaults_and_check(o)) {
+    return;
+  }
+  const std::filesystem::path out(o.output);
+  const OutputLock lock(o.output);
+  const dc::ModelParameters params = dc::read_parameter_file(o.params);
+  const std::vector<dc::StrainSegment> path = strain_path(o);
+  const dc::Prediction pred = dc::predict(params, path, driver_options(o));
   if (pred.max_off_axis_fraction > 1e-9) {
     std::cerr << "demcal: warning: the path is not coaxial with the reference loading direction "
                  "(largest off-axis fraction "

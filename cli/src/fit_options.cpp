@@ -192,10 +192,11 @@ void apply_fit_settings(const std::vector<run::FitSetting>& settings,
   };
 }
 
-dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
-  const auto& name = o.name_of;
-  dcal::CalibrationOptions c;
-  auto& s = c.selection;
+namespace {
+
+// The state selection as given: lists split at commas, a nu_c guess of 0 left to the data.
+dcal::SelectionOptions selection_options(const FitCliOptions& o) {
+  dcal::SelectionOptions s;
   s.modes = split_list(o.modes);
   s.anisotropy_modes = split_list(o.anisotropy_modes);
   s.branch = o.branch;
@@ -212,7 +213,22 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
   s.nan_policy = o.nan_policy;
   s.stress_column = o.stress_column;
   s.fabric_column = o.fabric_column;
+  return s;
+}
 
+// The options given by name, each checked in this order (the first wrong one is the error,
+// naming its option through o.name_of).
+struct NamedChoices {
+  dcal::Weighting weighting;
+  dcal::Weighting anisotropy_weighting;
+  dcal::LossKind loss;
+  dcal::Criterion criterion;
+  dcal::GlobalAlgorithm global_algorithm;
+  bool global;
+};
+
+NamedChoices named_choices(const FitCliOptions& o) {
+  const auto& name = o.name_of;
   const auto w = dcal::parse_weighting(o.weighting);
   if (!w) {
     fail_option(name("--weighting"), "expected relative or absolute, got \"" + o.weighting + "\"");
@@ -238,49 +254,70 @@ dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
   if (o.global != "on" && o.global != "off") {
     fail_option(name("--global"), "expected on or off, got \"" + o.global + "\"");
   }
-  c.isotropic.weighting = *w;
-  c.anisotropy.weighting = *aw;
-  c.anisotropy.criterion = *crit;
+  return NamedChoices{*w, *aw, *loss, *crit, *alg, o.global == "on"};
+}
+
+// --quantities: which of C_star, phi_r and p_star the isotropic block fits; another name is an
+// error naming the option.
+void set_quantities(const FitCliOptions& o, dcal::IsotropicOptions& iso) {
+  const auto q = split_list(o.quantities);
+  for (const auto& n : q) {
+    if (n != "C_star" && n != "phi_r" && n != "p_star") {
+      fail_option(o.name_of("--quantities"),
+                  "unknown quantity \"" + n + "\" (expected C_star, phi_r, p_star)");
+    }
+  }
+  auto has = [&q](const char* n) { return std::find(q.begin(), q.end(), n) != q.end(); };
+  iso.fit_C_star = has("C_star");
+  iso.fit_phi_r = has("phi_r");
+  iso.fit_p_star = has("p_star");
+}
+
+// CalibrationOptions::is_valid() as a usage error: "selection.nu_margin must lie in [0, 0.5), is
+// 0.7" names the option of its field (--nu-margin) where there is one, else o.context.
+void check_calibration_options(const dcal::CalibrationOptions& c, const FitCliOptions& o) {
+  std::string error;
+  if (c.is_valid(&error)) {
+    return;
+  }
+  const std::string field = error.substr(0, error.find_first_of(" :"));
+  const std::string option = option_name(field.substr(field.find('.') + 1));
+  CLI::App app;
+  FitCliOptions table;
+  add_fit_options(app, table);
+  if (app.get_option_no_throw(option) != nullptr) {
+    fail_option(o.name_of(option), error);
+  }
+  throw run::ConfigError(o.context.empty() ? error : o.context + ": " + error);
+}
+
+}  // namespace
+
+dcal::CalibrationOptions build_fit_options(const FitCliOptions& o) {
+  dcal::CalibrationOptions c;
+  c.selection = selection_options(o);
+  const NamedChoices choice = named_choices(o);
+  c.isotropic.weighting = choice.weighting;
+  c.anisotropy.weighting = choice.anisotropy_weighting;
+  c.anisotropy.criterion = choice.criterion;
   if (o.power_x0 == "fit") {
     c.anisotropy.fit_power_x0 = true;
   } else {
-    c.anisotropy.power_x0 = parse_number(o.power_x0, name("--power-x0"));
+    c.anisotropy.power_x0 = parse_number(o.power_x0, o.name_of("--power-x0"));
   }
   c.anisotropy.enabled = !o.no_anisotropy;
   for (auto* solver : {&c.isotropic.solver, &c.anisotropy.solver}) {
-    solver->loss = *loss;
+    solver->loss = choice.loss;
     solver->loss_scale = o.loss_scale;
-    solver->global.enabled = o.global == "on";
-    solver->global.algorithm = *alg;
+    solver->global.enabled = choice.global;
+    solver->global.algorithm = choice.global_algorithm;
     solver->global.seed = o.seed;
     if (o.global_evaluations > 0) {
       solver->global.max_evaluations = o.global_evaluations;
     }
   }
-  const auto q = split_list(o.quantities);
-  for (const auto& n : q) {
-    if (n != "C_star" && n != "phi_r" && n != "p_star") {
-      fail_option(name("--quantities"),
-                  "unknown quantity \"" + n + "\" (expected C_star, phi_r, p_star)");
-    }
-  }
-  auto has = [&q](const char* n) { return std::find(q.begin(), q.end(), n) != q.end(); };
-  c.isotropic.fit_C_star = has("C_star");
-  c.isotropic.fit_phi_r = has("phi_r");
-  c.isotropic.fit_p_star = has("p_star");
-  std::string error;
-  if (!c.is_valid(&error)) {
-    // "selection.nu_margin must lie in [0, 0.5), is 0.7": named after the option's field.
-    const std::string field = error.substr(0, error.find_first_of(" :"));
-    const std::string option = option_name(field.substr(field.find('.') + 1));
-    CLI::App app;
-    FitCliOptions table;
-    add_fit_options(app, table);
-    if (app.get_option_no_throw(option) != nullptr) {
-      fail_option(name(option), error);
-    }
-    throw run::ConfigError(o.context.empty() ? error : o.context + ": " + error);
-  }
+  set_quantities(o, c.isotropic);
+  check_calibration_options(c, o);
   return c;
 }
 

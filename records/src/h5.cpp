@@ -642,74 +642,19 @@ class TreeCheck {
   [[nodiscard]] const TreeSummary& summary() const { return summary_; }
 
  private:
+  // One dataset: its bytes inside the file (no external file, not virtual, known filters), a
+  // type the reader takes, and for a numeric one storage that holds exactly the values its
+  // dataspace claims; counted into the summary. Any other case fails naming the dataset.
   void dataset(hid_t d, const std::string& where) {
     const Plist dcpl(H5Dget_create_plist(d));
     if (!dcpl) {
       fail("cannot inspect dataset " + where);
     }
-    // External storage and virtual datasets take their bytes from other files: a records file
-    // could copy any file the reader can read into the record, and on into reports.
-    const int external = H5Pget_external_count(dcpl.get());
-    if (external < 0) {
-      fail("cannot inspect dataset " + where);
-    }
-    if (external > 0) {
-      std::vector<char> name(kMaxFileName + 1);
-      off_t offset = 0;
-      hsize_t size = 0;
-      if (H5Pget_external(dcpl.get(), 0, name.size() - 1, name.data(), &offset, &size) < 0) {
-        name[0] = '\0';
-      }
-      fail("dataset " + where + " is stored in the external file '" +
-           common::printable(name.data(), kMaxFileName) +
-           "'; records files keep their data inside");
-    }
-    const H5D_layout_t layout = H5Pget_layout(dcpl.get());
-    if (layout == H5D_VIRTUAL) {
-      std::vector<char> name(kMaxFileName + 1);
-      if (H5Pget_virtual_filename(dcpl.get(), 0, name.data(), name.size()) < 0) {
-        name[0] = '\0';
-      }
-      fail("dataset " + where + " is a virtual dataset (mapped from '" +
-           common::printable(name.data(), kMaxFileName) +
-           "'); records files keep their data inside");
-    }
+    refuse_outside_storage(dcpl.get(), where);
     check_filters(dcpl.get(), where);
-
-    const Type t(H5Dget_type(d));
-    const Space space(H5Dget_space(d));
-    if (!t || !space) {
-      fail("cannot inspect dataset " + where);
-    }
-    const H5T_class_t cls = H5Tget_class(t.get());
-    const std::size_t type_size = H5Tget_size(t.get());
-    const bool numeric = cls == H5T_FLOAT || cls == H5T_INTEGER;
-    if (cls == H5T_FLOAT && type_size != 4 && type_size != 8) {
-      fail("dataset " + where + " has a floating-point type of " + std::to_string(type_size) +
-           " bytes; the reader takes 4 or 8");
-    }
-    if (cls == H5T_INTEGER && (type_size == 0 || type_size > 8)) {
-      fail("dataset " + where + " has an integer type of " + std::to_string(type_size) +
-           " bytes; the reader takes 1 to 8");
-    }
-
-    const int rank = H5Sget_simple_extent_ndims(space.get());
-    if (rank < 0 || rank > H5S_MAX_RANK) {
-      fail("cannot inspect dataset " + where);
-    }
-    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0) {
-      fail("cannot inspect dataset " + where);
-    }
-    std::uint64_t values = H5Sget_simple_extent_type(space.get()) == H5S_NULL ? 0 : 1;
-    for (const hsize_t n : dims) {
-      const auto v = times(values, n);
-      if (!v) {
-        fail("dataset " + where + " claims more than 2^64 values (corrupt file?)");
-      }
-      values = *v;
-    }
-    if (!numeric) {
+    const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+    const Extent e = extent_of(d, where);
+    if (!e.numeric) {
       // Never read (the reader refuses such a dataset where the schema needs numbers); only its
       // storage must lie inside the file.
       if (layout == H5D_CONTIGUOUS) {
@@ -717,22 +662,113 @@ class TreeCheck {
       }
       return;
     }
-    const auto bytes = times(values, type_size);
+    check_numeric_storage(d, dcpl.get(), layout, e, where);
+    summary_.values =
+        e.values > UINT64_MAX - summary_.values ? UINT64_MAX : summary_.values + e.values;
+    if (e.values > summary_.largest_values || summary_.largest_path.empty()) {
+      summary_.largest_values = e.values;
+      summary_.largest_path = where;
+    }
+  }
+
+  // External storage and virtual datasets take their bytes from other files: a records file
+  // could copy any file the reader can read into the record, and on into reports.
+  static void refuse_outside_storage(hid_t dcpl, const std::string& where) {
+    const int external = H5Pget_external_count(dcpl);
+    if (external < 0) {
+      fail("cannot inspect dataset " + where);
+    }
+    if (external > 0) {
+      std::vector<char> name(kMaxFileName + 1);
+      off_t offset = 0;
+      hsize_t size = 0;
+      if (H5Pget_external(dcpl, 0, name.size() - 1, name.data(), &offset, &size) < 0) {
+        name[0] = '\0';
+      }
+      fail("dataset " + where + " is stored in the external file '" +
+           common::printable(name.data(), kMaxFileName) +
+           "'; records files keep their data inside");
+    }
+    if (H5Pget_layout(dcpl) == H5D_VIRTUAL) {
+      std::vector<char> name(kMaxFileName + 1);
+      if (H5Pget_virtual_filename(dcpl, 0, name.data(), name.size()) < 0) {
+        name[0] = '\0';
+      }
+      fail("dataset " + where + " is a virtual dataset (mapped from '" +
+           common::printable(name.data(), kMaxFileName) +
+           "'); records files keep their data inside");
+    }
+  }
+
+  // What a dataset claims: numeric (float of 4 or 8 bytes, integer of 1 to 8) or not, its type
+  // size, its dimensions and their product (0 for a null dataspace).
+  struct Extent {
+    bool numeric = false;
+    std::size_t type_size = 0;
+    std::vector<hsize_t> dims;
+    std::uint64_t values = 0;
+  };
+
+  static Extent extent_of(hid_t d, const std::string& where) {
+    const Type t(H5Dget_type(d));
+    const Space space(H5Dget_space(d));
+    if (!t || !space) {
+      fail("cannot inspect dataset " + where);
+    }
+    Extent e;
+    const H5T_class_t cls = H5Tget_class(t.get());
+    e.type_size = H5Tget_size(t.get());
+    e.numeric = cls == H5T_FLOAT || cls == H5T_INTEGER;
+    if (cls == H5T_FLOAT && e.type_size != 4 && e.type_size != 8) {
+      fail("dataset " + where + " has a floating-point type of " + std::to_string(e.type_size) +
+           " bytes; the reader takes 4 or 8");
+    }
+    if (cls == H5T_INTEGER && (e.type_size == 0 || e.type_size > 8)) {
+      fail("dataset " + where + " has an integer type of " + std::to_string(e.type_size) +
+           " bytes; the reader takes 1 to 8");
+    }
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 0 || rank > H5S_MAX_RANK) {
+      fail("cannot inspect dataset " + where);
+    }
+    e.dims.resize(static_cast<std::size_t>(rank));
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), e.dims.data(), nullptr) < 0) {
+      fail("cannot inspect dataset " + where);
+    }
+    e.values = H5Sget_simple_extent_type(space.get()) == H5S_NULL ? 0 : 1;
+    for (const hsize_t n : e.dims) {
+      const auto v = times(e.values, n);
+      if (!v) {
+        fail("dataset " + where + " claims more than 2^64 values (corrupt file?)");
+      }
+      e.values = *v;
+    }
+    return e;
+  }
+
+  // A numeric dataset's storage holds exactly values * type size bytes, allocated and inside the
+  // file (compact, contiguous or chunked; another layout fails).
+  void check_numeric_storage(hid_t d, hid_t dcpl, H5D_layout_t layout, const Extent& e,
+                             const std::string& where) const {
+    const auto bytes = times(e.values, e.type_size);
     if (!bytes) {
       fail("dataset " + where + " claims more than 2^64 bytes (corrupt file?)");
     }
-    const std::string claims = "dataset " + where + " claims " + std::to_string(values) + " values";
-    switch (layout) {
-      case H5D_COMPACT: {
-        const hsize_t stored = H5Dget_storage_size(d);
-        if (stored != *bytes) {
-          fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
-               std::to_string(stored));
-        }
-        break;
+    const std::string claims =
+        "dataset " + where + " claims " + std::to_string(e.values) + " values";
+    const auto check_stored = [&] {
+      const hsize_t stored = H5Dget_storage_size(d);
+      if (stored != *bytes) {
+        fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
+             std::to_string(stored));
       }
+    };
+    switch (layout) {
+      case H5D_COMPACT:
+        check_stored();
+        break;
       case H5D_CONTIGUOUS: {
-        if (values == 0) {
+        if (e.values == 0) {
           break;  // may have no storage at all
         }
         H5D_space_status_t status{};
@@ -742,24 +778,20 @@ class TreeCheck {
         if (status != H5D_SPACE_STATUS_ALLOCATED) {
           fail(claims + " but has no storage in the file (it would read as fill values)");
         }
-        const hsize_t stored = H5Dget_storage_size(d);
-        if (stored != *bytes) {
-          fail(claims + " (" + std::to_string(*bytes) + " bytes) but stores " +
-               std::to_string(stored));
-        }
+        check_stored();
         check_contiguous_inside(d, where);
         break;
       }
-      case H5D_CHUNKED:
-        check_chunks(d, dcpl.get(), space.get(), dims, *bytes, claims, where);
+      case H5D_CHUNKED: {
+        const Space space(H5Dget_space(d));
+        if (!space) {
+          fail("cannot inspect dataset " + where);
+        }
+        check_chunks(d, dcpl, space.get(), e.dims, *bytes, claims, where);
         break;
+      }
       default:
         fail("dataset " + where + " has an unknown storage layout");
-    }
-    summary_.values = values > UINT64_MAX - summary_.values ? UINT64_MAX : summary_.values + values;
-    if (values > summary_.largest_values || summary_.largest_path.empty()) {
-      summary_.largest_values = values;
-      summary_.largest_path = where;
     }
   }
 

@@ -183,89 +183,107 @@ std::string where() {
   return " on rank " + std::to_string(mpi::rank()) + " (" + host_name() + ")";
 }
 
+// The system a test starts from, its line printed once it is there: the checkpoint of an
+// interrupted test (its cursor into `cursor`, its record so far handed to `obs`), else the random
+// gas of the plan's seed, else the start snapshot of the job. Throws for a missing checkpoint or
+// start state.
+dem::System start_system(const dem::TestPlan& plan, const TestJob& job,
+                         const SimulationConfig& config, TestRun& obs, Printer& printer,
+                         dem::Cursor& cursor) {
+  if (job.partial) {
+    const records::Snapshot* ck = nullptr;
+    for (const auto& s : job.partial->snapshots) {
+      if (s.name == plan.name + ".checkpoint") {
+        ck = &s;
+      }
+    }
+    if (!ck) {
+      throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
+    }
+    dem::System sys = from_snapshot(*ck, config.system);
+    cursor = load_cursor(job.partial->numbers, plan.name);
+    obs.resume_from(*job.partial);
+    printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys.steps()) + where());
+    return sys;
+  }
+  const std::string started =
+      "[" + plan.name + "] start" +
+      (plan.start.empty() ? " from the random gas" : " from " + plan.start) + where();
+  if (plan.start.empty()) {
+    dem::GasOptions gas_options = config.gas;
+    gas_options.seed = plan.seed;
+    dem::Gas gas = dem::random_gas(gas_options);
+    dem::System sys(std::move(gas.particles), gas.cell, config.system);
+    printer.line(started);
+    return sys;
+  }
+  if (!job.start) {
+    throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
+                             "' is missing");
+  }
+  dem::System sys = from_snapshot(*job.start, config.system);
+  printer.line(started);
+  return sys;
+}
+
+// Completes the record of a finished test: the end snapshot, the dimensionless groups (at the
+// last pressure and the largest strain rate), seed, steps, wall time and throughput, and the
+// quasi-static warnings (printed, and kept in the record's "warnings").
+void complete_record(const dem::TestPlan& plan, const dem::System& sys,
+                     const SimulationConfig& config, const Outcome& out, TestRun& obs) {
+  records::TestRecord& rec = obs.record();
+  rec.complete = true;
+  rec.snapshots.push_back(to_snapshot(plan.name + ".end", sys));
+  const double pressure =
+      rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
+  const dem::DimensionlessGroups g =
+      dem::dimensionless_groups(config.system.material, sys.r_min(), sys.r_mean(), sys.r_max(),
+                                sys.dt(), max_rate(plan), pressure);
+  auto& n = rec.numbers;
+  store_groups(g, n);
+  n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
+  n["max_strain_rate"] = max_rate(plan);
+  n["steps"] = static_cast<double>(sys.steps());
+  n["wall_time_s"] = out.wall;
+  n["particle_steps_per_s"] =
+      out.wall > 0
+          ? static_cast<double>(out.steps) * static_cast<double>(sys.particles().size()) / out.wall
+          : 0.0;
+  for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) {
+    obs.on_warning(w);
+  }
+  if (!obs.warnings().empty()) {
+    rec.strings["warnings"] = join_lines(obs.warnings());
+  }
+}
+
 }  // namespace
 
-// Runs one test from its job and returns its outcome with the completed record. Checkpoints go to
-// `sink`. Exceptions of the test become the outcome's error.
 Outcome execute_test(const dem::TestPlan& plan, const TestJob& job, CheckpointSink& sink,
                      Printer& printer, const SimulationConfig& config, double progress_seconds) {
   TestRun obs(plan, sink, printer, progress_seconds, config.system.frictional());
   Outcome out;
   const auto t0 = Clock::now();
   try {
-    std::optional<dem::System> sys;
     dem::Cursor cursor;
-    if (job.partial) {
-      const records::Snapshot* ck = nullptr;
-      for (const auto& s : job.partial->snapshots) {
-        if (s.name == plan.name + ".checkpoint") {
-          ck = &s;
-        }
-      }
-      if (!ck) {
-        throw std::runtime_error("interrupted test '" + plan.name + "' has no checkpoint");
-      }
-      sys.emplace(from_snapshot(*ck, config.system));
-      cursor = load_cursor(job.partial->numbers, plan.name);
-      obs.resume_from(*job.partial);
-      printer.line("[" + plan.name + "] resuming at step " + std::to_string(sys->steps()) +
-                   where());
-    } else if (plan.start.empty()) {
-      dem::GasOptions gas_options = config.gas;
-      gas_options.seed = plan.seed;
-      dem::Gas gas = dem::random_gas(gas_options);
-      sys.emplace(std::move(gas.particles), gas.cell, config.system);
-    } else {
-      if (!job.start) {
-        throw std::runtime_error("the start state '" + plan.start + "' of test '" + plan.name +
-                                 "' is missing");
-      }
-      sys.emplace(from_snapshot(*job.start, config.system));
-    }
-    obs.set_particles(sys->particles().size());
-    const std::int64_t step0 = sys->steps();
-    if (!job.partial) {
-      printer.line("[" + plan.name + "] start" +
-                   (plan.start.empty() ? " from the random gas" : " from " + plan.start) + where());
-    }
-    if (!dem::run_test(plan, *sys, config.sampling, obs, cursor)) {
+    dem::System sys = start_system(plan, job, config, obs, printer, cursor);
+    obs.set_particles(sys.particles().size());
+    const std::int64_t step0 = sys.steps();
+    if (!dem::run_test(plan, sys, config.sampling, obs, cursor)) {
       out.interrupted = true;
-      printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys->steps()) +
+      printer.line("[" + plan.name + "] interrupted at step " + std::to_string(sys.steps()) +
                    "; checkpoint written");
       return out;
     }
     out.wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    out.steps = sys->steps() - step0;
-
+    out.steps = sys.steps() - step0;
+    complete_record(plan, sys, config, out, obs);
     records::TestRecord& rec = obs.record();
-    rec.complete = true;
-    rec.snapshots.push_back(to_snapshot(plan.name + ".end", *sys));
-    const double pressure =
-        rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
-    const dem::DimensionlessGroups g =
-        dem::dimensionless_groups(config.system.material, sys->r_min(), sys->r_mean(), sys->r_max(),
-                                  sys->dt(), max_rate(plan), pressure);
-    auto& n = rec.numbers;
-    store_groups(g, n);
-    n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)
-    n["max_strain_rate"] = max_rate(plan);
-    n["steps"] = static_cast<double>(sys->steps());
-    n["wall_time_s"] = out.wall;
-    n["particle_steps_per_s"] = out.wall > 0
-                                    ? static_cast<double>(out.steps) *
-                                          static_cast<double>(sys->particles().size()) / out.wall
-                                    : 0.0;
-    for (const std::string& w : quasi_static_warnings(rec, config.quasi_static)) {
-      obs.on_warning(w);
-    }
-    if (!obs.warnings().empty()) {
-      rec.strings["warnings"] = join_lines(obs.warnings());
-    }
     char buf[200];
     std::snprintf(buf, sizeof buf,
                   "[%s] done: %lld steps in %s (%.2e particle-steps/s), %zu samples",
                   plan.name.c_str(), static_cast<long long>(out.steps), hms(out.wall).c_str(),
-                  n["particle_steps_per_s"], rec.series.rows());
+                  rec.numbers["particle_steps_per_s"], rec.series.rows());
     printer.line(buf);
     out.warnings = obs.warnings();
     out.record = std::move(rec);
