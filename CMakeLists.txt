@@ -17,6 +17,8 @@ option(DEMCAL_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(DEMCAL_NATIVE "Optimise for the build machine's CPU (-march=native)" OFF)
 option(DEMCAL_MPI "Spread the tests of demcal simulate over MPI ranks (when MPI is found)" ON)
 option(DEMCAL_FUZZ "Build only the libFuzzer targets of tests/fuzz/ (clang; scripts/fuzz)" OFF)
+option(DEMCAL_PYTHON "Build the Python module demcal (python/) when pybind11 and Python 3 are found"
+  ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -78,6 +80,34 @@ add_subdirectory(cli)
 
 if(DEMCAL_BUILD_TESTS)
   enable_testing()
+endif()
+
+# The Python module (docs/python.md): needs Python 3's headers, pybind11 and, for its tests,
+# numpy and pytest in the same interpreter (Python3_EXECUTABLE picks another one).
+set(DEMCAL_HAVE_PYTHON OFF)
+if(DEMCAL_PYTHON)
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+    execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import numpy"
+      RESULT_VARIABLE _demcal_numpy_rc OUTPUT_QUIET ERROR_QUIET)
+  endif()
+  if(NOT Python3_FOUND)
+    message(STATUS "demcal: Python module off: no Python 3 interpreter with its headers "
+                   "(python3-dev) found")
+  elseif(NOT pybind11_FOUND)
+    message(STATUS "demcal: Python module off: pybind11 not found (pybind11-dev)")
+  elseif(NOT _demcal_numpy_rc EQUAL 0)
+    message(STATUS "demcal: Python module off: ${Python3_EXECUTABLE} cannot import numpy "
+                   "(python3-numpy; or set Python3_EXECUTABLE)")
+  else()
+    set(DEMCAL_HAVE_PYTHON ON)
+    message(STATUS "demcal: Python module on (${Python3_EXECUTABLE}, pybind11 ${pybind11_VERSION})")
+    add_subdirectory(python)
+  endif()
+endif()
+
+if(DEMCAL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
