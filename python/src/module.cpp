@@ -409,6 +409,17 @@ py::dict predict(const PyParameters& params, const py::object& path, double nu0,
     const py::gil_scoped_release release;
     pred = dc::predict(params.params, segments, options);
   }
+  // The warning of `demcal predict` for a path not coaxial with the reference direction.
+  if (pred.max_off_axis_fraction > 1e-9) {
+    const std::string message =
+        "the path is not coaxial with the reference loading direction (largest off-axis "
+        "fraction " +
+        std::to_string(pred.max_off_axis_fraction) +
+        "); the scalar anisotropy model uses only the projection on it";
+    if (PyErr_WarnEx(PyExc_UserWarning, message.c_str(), 1) != 0) {
+      throw py::error_already_set();
+    }
+  }
   py::dict out;
   for (const SampleColumn& c : kSampleColumns) {
     py::array_t<double> a(static_cast<py::ssize_t>(pred.samples.size()));

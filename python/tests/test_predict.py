@@ -43,6 +43,12 @@ def test_same_numbers_as_the_cli(tmp_path, data_dir, demcal_exe, cli_args, path,
         np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
 
 
+def test_an_off_axis_path_warns_as_the_cli_does(data_dir):
+    params = demcal.load_parameters(str(data_dir / "paper-parameters.toml"))
+    with pytest.warns(UserWarning, match="not coaxial"):
+        demcal.predict(params, ["d3:dev=0.1", "d2:dev=0.1"], nu0=0.75)
+
+
 def test_a_string_is_a_one_segment_path(data_dir):
     params = demcal.load_parameters(str(data_dir / "paper-parameters.toml"))
     one = demcal.predict(params, "iso:nu=0.75", nu0=0.68)
