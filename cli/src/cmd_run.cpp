@@ -47,11 +47,8 @@ struct RunOptions {
 int run_all(const RunOptions& o) {
   namespace fs = std::filesystem;
   const run::SimulationConfig config = load_config_or_quick(o.config);
-  // The fit's options from the config's [fit], checked before anything is simulated.
-  FitCliOptions fit;
-  apply_fit_settings(config.fit, config.source, fit);
-  const calibration::CalibrationOptions fit_options = build_fit_options(fit);
-  const constitutive::ModelParameters initial = initial_parameters(fit);
+  // The fit of the config's [fit], checked before anything is simulated.
+  const ConfigFit fit = config_fit(config);
   // Under MPI the other ranks only run tests (simulate.hpp): rank 0 writes every output.
   const bool root = mpi::rank() == 0;
   std::optional<OutputLock> lock;
@@ -92,9 +89,9 @@ int run_all(const RunOptions& o) {
 
   // 2. Fit with the options of the config's [fit] (those of `demcal fit` where absent).
   std::cout << "\n== 2/3 fit -> " << params << std::endl;
-  const calibration::CalibrationResult result =
-      calibration::calibrate_file(records, fit_options, initial, record_read_options(o.max_memory));
-  calibration::write_parameter_file(result, fit_options, params);
+  const calibration::CalibrationResult result = calibration::calibrate_file(
+      records, fit.options, fit.initial, record_read_options(o.max_memory));
+  calibration::write_parameter_file(result, fit.options, params);
   if (!o.quiet) {
     std::cout << calibration::summary_text(result);
   }

@@ -351,4 +351,13 @@ dc::ModelParameters initial_parameters(const FitCliOptions& o) {
   return params;
 }
 
+ConfigFit config_fit(const run::SimulationConfig& config) {
+  FitCliOptions o;
+  apply_fit_settings(config.fit, config.source, o);
+  ConfigFit fit;
+  fit.options = build_fit_options(o);
+  fit.initial = initial_parameters(o);
+  return fit;
+}
+
 }  // namespace demcal::cli

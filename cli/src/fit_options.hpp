@@ -75,4 +75,12 @@ calibration::CalibrationOptions build_fit_options(const FitCliOptions& o);
 // The starting parameters: --initial (a parameter file) or the defaults, with --fix and --free.
 constitutive::ModelParameters initial_parameters(const FitCliOptions& o);
 
+// The fit a config's [fit] asks for (apply_fit_settings, build_fit_options, initial_parameters),
+// every setting checked: a ConfigError "CONFIG:LINE: fit.KEY: ..." for a bad one.
+struct ConfigFit {
+  calibration::CalibrationOptions options;
+  constitutive::ModelParameters initial;
+};
+ConfigFit config_fit(const run::SimulationConfig& config);
+
 }  // namespace demcal::cli

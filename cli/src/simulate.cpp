@@ -250,13 +250,8 @@ void add_simulate_command(CLI::App& app) {
     opts->resume_hint = mpi::launch_prefix() + "demcal simulate " +
                         (config->empty() ? "" : *config + " ") + "-o " + opts->output + " --resume";
     const run::SimulationConfig c = load_config_or_quick(*config);
-    {
-      // simulate does not fit, but a [fit] that `demcal run` would refuse is refused here too.
-      FitCliOptions fit;
-      apply_fit_settings(c.fit, c.source, fit);
-      static_cast<void>(build_fit_options(fit));
-      static_cast<void>(initial_parameters(fit));
-    }
+    // simulate does not fit, but a [fit] that `demcal run` would refuse is refused here too.
+    static_cast<void>(config_fit(c));
     const int code = run_simulation(c, *opts);
     if (code != 0) {
       throw CLI::RuntimeError(code);
