@@ -15,6 +15,7 @@ demcal_add_library(dem SOURCES
   src/system.cpp
   src/thread_schedule.cpp
   src/kernels.cpp
+  src/frictional_kernel.cpp
   src/huge_pages.cpp)
 target_link_libraries(demcal_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 
@@ -33,4 +34,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     list(APPEND _kernel_options -mprefer-vector-width=256)
   endif()
   set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "${_kernel_options}")
+  # The frictional loop: the same, and no fused multiply-adds, so that its vector versions give
+  # bitwise the scalar law's results (src/frictional_kernel.cpp). Its vector type passes between
+  # inlined functions only, so GCC's note that the ABI of such a type differs without AVX
+  # (-Wpsabi) does not apply.
+  set(_friction_options ${_kernel_options} -ffp-contract=off)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    list(APPEND _friction_options -Wno-psabi)
+  endif()
+  set_source_files_properties(src/frictional_kernel.cpp PROPERTIES COMPILE_OPTIONS
+                              "${_friction_options}")
 endif()

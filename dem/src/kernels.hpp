@@ -101,6 +101,42 @@ struct ForceTargets {
 void add_contact_forces(const ForceKernelInput& in, const LinearSpringDashpot& law,
                         std::uint32_t i_begin, std::uint32_t i_end, const ForceTargets& out);
 
+// What add_frictional_forces() reads besides the pairs: the angular velocities (nullptr when
+// the particles do not rotate), the radii, the contact history (ContactHistory::values(), the
+// law's kHistory doubles per listed pair, advanced in place) and the step.
+struct FrictionalKernelInput {
+  ForceKernelInput pairs;
+  const double* wx;
+  const double* wy;
+  const double* wz;
+  const double* radius;
+  double* history;
+  double dt;
+};
+
+// Where add_frictional_forces() adds the forces and torques (every one in place).
+struct FrictionalTargets {
+  double* fx;
+  double* fy;
+  double* fz;
+  double* tx;  // nullptr for a law without torques
+  double* ty;
+  double* tz;
+};
+
+// One step of the frictional contact law `law` (a FrictionalContactLaw of contact_laws.hpp; one
+// instance per law, each built for each instruction set) for the listed pairs of particles i in
+// [i_begin, i_end): advances the history of each touching pair, zeroes that of
+// each listed pair out of contact and adds the forces and torques to the targets. Bitwise what
+// add_frictional_contacts() (contact_loop.hpp) gives with the same mutable history: the law is
+// evaluated in a vector loop over the pairs and the results added in list order, each touching
+// pair's force to i and its opposite to j, then its torques, in the order of that loop. Returns
+// the number of contacts at their Coulomb limit (ContactOutput::sliding).
+template <class Law>
+std::size_t add_frictional_forces(const FrictionalKernelInput& in, const Law& law,
+                                  std::uint32_t i_begin, std::uint32_t i_end,
+                                  const FrictionalTargets& out);
+
 // The arrays of the particles that the integrator updates.
 struct MotionArrays {
   double* x;

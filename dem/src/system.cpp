@@ -270,7 +270,23 @@ void System::frictional_step(const Law& law) {
                                          e.slip += o.slip_energy;
                                        });
   } else {
-    sliding_ = add_frictional_contacts(p, cell_, neighbors_, law, history_, dt_);
+    // The vector kernel: bitwise the loop above without the ledger.
+    const bool spins = p.rotates();
+    const detail::FrictionalKernelInput in{
+        detail::kernel_input(p, cell_, neighbors_, options_.masked_sums_from_pairs),
+        spins ? p.wx.data() : nullptr,
+        spins ? p.wy.data() : nullptr,
+        spins ? p.wz.data() : nullptr,
+        p.radius.data(),
+        history_.values().data(),
+        dt_};
+    const detail::FrictionalTargets out{p.fx.data(),
+                                        p.fy.data(),
+                                        p.fz.data(),
+                                        Law::kTorques ? p.tx.data() : nullptr,
+                                        Law::kTorques ? p.ty.data() : nullptr,
+                                        Law::kTorques ? p.tz.data() : nullptr};
+    sliding_ = detail::add_frictional_forces(in, law, 0, static_cast<std::uint32_t>(n), out);
   }
   detail::kick(detail::motion_arrays(p), 0, n, dt_);
   p.kick_rotation(h);

@@ -126,6 +126,79 @@ TEST(FrictionalSystem, WithoutFrictionTheTrajectoryIsTheFrictionlessEnginesToRou
   EXPECT_EQ(plain.cell().lengths(), fric.cell().lengths());
 }
 
+// The step's vector kernel (add_frictional_forces(), kernels.hpp) against the scalar contact loop
+// that the energy ledger's steps run (add_frictional_contacts(), contact_loop.hpp): two loops
+// over the contacts, one evaluating the law on single contacts and one on lanes of them, must
+// give bitwise the same trajectory, history and sliding counts, for laws with and without
+// history and torques, through list builds, sorts, partial lane groups and slipping contacts.
+TEST(FrictionalSystem, VectorKernelIsBitwiseTheScalarContactLoop) {
+  System packed = testing::packing(150, 0.64, 11);
+  const double r = packed.r_mean();
+  const Material m;
+  std::vector<ContactModel> models;
+  models.push_back(friction(0.1));
+  models.push_back(testing::friction_and_rolling(0.1));
+  ContactModel all = testing::friction_and_rolling(0.1);
+  all.normal = NormalLaw::kHertz;
+  all.hertz_modulus = 1e7;
+  all.twisting = TwistingLaw::kSds;
+  all.twisting_stiffness = 0.1 * all.rolling_stiffness * r * r;
+  all.twisting_damping = 0.01 * m.damping * r * r;
+  all.twisting_friction = 0.05 * r;
+  models.push_back(all);
+  ContactModel hertz;
+  hertz.normal = NormalLaw::kHertz;
+  hertz.hertz_modulus = 1e7;
+  models.push_back(hertz);
+  for (const ContactModel& c : models) {
+    SCOPED_TRACE(describe(c));
+    SystemOptions o;
+    o.contact = c;
+    o.sort_every = 150;
+    // Hertz: below the explicit-damping limit of its dashpot at the packing's overlaps.
+    o.dt = c.normal == NormalLaw::kHertz ? 1.4e-7 : 0.0;
+    System scalar(packed.particles(), packed.cell(), o);
+    System vector(packed.particles(), packed.cell(), o);
+    scalar.enable_energy_ledger();  // its steps run the scalar loop
+    std::size_t most_sliding = 0;
+    for (System* s : {&scalar, &vector}) {
+      s->mutable_cell().set_strain_rates(Vec3(-2e-3, 1e-3, 1e-3) / (100 * s->dt()));
+    }
+    for (int step = 0; step < 600; ++step) {
+      scalar.step();
+      vector.step();
+      ASSERT_EQ(scalar.sliding_contacts(), vector.sliding_contacts()) << "step " << step;
+      most_sliding = std::max(most_sliding, vector.sliding_contacts());
+    }
+    const Particles &a = scalar.particles(), &b = vector.particles();
+    for (const auto& [u, v] : {std::pair{&a.x, &b.x},
+                               {&a.y, &b.y},
+                               {&a.z, &b.z},
+                               {&a.vx, &b.vx},
+                               {&a.vy, &b.vy},
+                               {&a.vz, &b.vz},
+                               {&a.fx, &b.fx},
+                               {&a.fy, &b.fy},
+                               {&a.fz, &b.fz}}) {
+      EXPECT_EQ(*u, *v);
+    }
+    if (c.needs_rotation()) {
+      for (const auto& [u, v] : {std::pair{&a.wx, &b.wx},
+                                 {&a.wy, &b.wy},
+                                 {&a.wz, &b.wz},
+                                 {&a.tx, &b.tx},
+                                 {&a.ty, &b.ty},
+                                 {&a.tz, &b.tz}}) {
+        EXPECT_EQ(*u, *v);
+      }
+      EXPECT_GT(most_sliding, 0u);  // the Coulomb truncation was exercised
+    }
+    const auto hs = scalar.contact_history().values(), hv = vector.contact_history().values();
+    EXPECT_TRUE(std::equal(hs.begin(), hs.end(), hv.begin(), hv.end()));
+    EXPECT_GT(vector.neighbor_list().builds(), 2u);
+  }
+}
+
 // The tangential springs follow their pairs through list builds and spatial sorts: a run that
 // sorts every 100 steps follows the run that never sorts to round-off (the sort only reorders
 // the sums), while the springs carry forces well above round-off (a lost history would change

@@ -25,6 +25,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #include "demcal/dem/contact_model.hpp"
 #include "demcal/dem/material.hpp"
@@ -66,59 +67,83 @@ namespace contact_detail {
 // LAMMPS' threshold for the frame update of a spring: |xi . n| k > kFrameEpsilon * limit.
 inline constexpr double kFrameEpsilon = 1e-10;
 
+// The arithmetic of the laws is written once, over a value type T: double (one contact) or a
+// vector of doubles (several contacts side by side, lane by lane the same operations; GCC's
+// vector extensions). Choices are selects, both sides computed, so that the lanes need no
+// branches; a sum that a choice leaves alone gets -0.0, which leaves every value as it is.
+template <class T>
+[[gnu::always_inline]] inline T sqrt_of(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    return std::sqrt(v);
+  } else {
+    T r = v;  // every lane overwritten
+    for (std::size_t k = 0; k < sizeof(T) / sizeof(double); ++k) {
+      r[k] = std::sqrt(v[k]);
+    }
+    return r;
+  }
+}
+template <class T>
+[[gnu::always_inline]] inline T fabs_of(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    return std::fabs(v);
+  } else {
+    T r = v;  // every lane overwritten
+    for (std::size_t k = 0; k < sizeof(T) / sizeof(double); ++k) {
+      r[k] = std::fabs(v[k]);
+    }
+    return r;
+  }
+}
+
 // The per-contact quantities every law reads, computed once.
+template <class T>
 struct Kinematics {
-  double nx, ny, nz;
-  double delta;
-  double reff;       // a_ij = a_i a_j / (a_i + a_j)
-  double vnnr;       // v_rel . n = -d(delta)/dt
-  double vtr[3];     // relative velocity of the contact points, tangential
-  double relrot[3];  // omega_i - omega_j
-  double fncrit;     // |f_n|
+  T nx, ny, nz;
+  T delta;
+  T reff;       // a_ij = a_i a_j / (a_i + a_j)
+  T vnnr;       // v_rel . n = -d(delta)/dt
+  T vtr[3];     // relative velocity of the contact points, tangential
+  T relrot[3];  // omega_i - omega_j
+  T fncrit;     // |f_n|
   double dt;
 };
 
 // A spring-dashpot-slider in the tangent plane (tangential and rolling laws): project xi onto the
 // tangent plane keeping its length, add v dt, f = -k xi - gamma v; above the limit, scale f to the
-// limit and reset xi so that -k xi - gamma v is the scaled force. Returns whether it slipped.
-[[gnu::always_inline]] inline bool plane_spring(const Kinematics& c, const double v[3], double k,
-                                                double gamma, double limit, double* xi, double f[3],
-                                                double* slip_energy) {
-  const double dot = xi[0] * c.nx + xi[1] * c.ny + xi[2] * c.nz;
-  if (std::fabs(dot) * k > kFrameEpsilon * limit) {
-    const double before = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-    xi[0] -= dot * c.nx;
-    xi[1] -= dot * c.ny;
-    xi[2] -= dot * c.nz;
-    const double after = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
-    const double scale = after > 0 ? before / after : 0;
-    xi[0] *= scale;
-    xi[1] *= scale;
-    xi[2] *= scale;
-  }
-  xi[0] += v[0] * c.dt;
-  xi[1] += v[1] * c.dt;
-  xi[2] += v[2] * c.dt;
+// limit and reset xi so that -k xi - gamma v is the scaled force. Returns whether it slipped
+// (bool, or a lane mask).
+template <class T>
+[[gnu::always_inline]] inline auto plane_spring(const Kinematics<T>& c, const T v[3], double k,
+                                                double gamma, T limit, T* xi, T f[3],
+                                                T* slip_energy) {
+  const T dot = xi[0] * c.nx + xi[1] * c.ny + xi[2] * c.nz;
+  const auto reframe = fabs_of(dot) * k > kFrameEpsilon * limit;
+  const T before = sqrt_of(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
+  const T p0 = xi[0] - dot * c.nx, p1 = xi[1] - dot * c.ny, p2 = xi[2] - dot * c.nz;
+  const T after = sqrt_of(p0 * p0 + p1 * p1 + p2 * p2);
+  const T scale = after > 0 ? before / after : T{};
+  xi[0] = (reframe ? p0 * scale : xi[0]) + v[0] * c.dt;
+  xi[1] = (reframe ? p1 * scale : xi[1]) + v[1] * c.dt;
+  xi[2] = (reframe ? p2 * scale : xi[2]) + v[2] * c.dt;
   f[0] = -k * xi[0] - gamma * v[0];
   f[1] = -k * xi[1] - gamma * v[1];
   f[2] = -k * xi[2] - gamma * v[2];
-  const double fmag = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-  if (!(fmag > limit)) {
-    return false;
+  const T fmag = sqrt_of(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+  const auto slips = fmag > limit;
+  const T xi2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2];
+  // Slipping with a spring: xi reset, f scaled; with none (xi = 0): f = 0.
+  const auto reset = slips & (xi2 != 0.0);
+  const auto cut = slips & (xi2 == 0.0);
+  const T ratio = limit / fmag;
+  for (int d = 0; d < 3; ++d) {
+    const T reset_xi = -1.0 / k * (limit * f[d] / fmag + gamma * v[d]);
+    xi[d] = reset ? reset_xi : xi[d];
+    f[d] = reset ? f[d] * ratio : (cut ? T{} : f[d]);
   }
-  const double xi2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2];
-  if (xi2 != 0.0) {
-    for (int d = 0; d < 3; ++d) {
-      xi[d] = -1.0 / k * (limit * f[d] / fmag + gamma * v[d]);
-    }
-    for (int d = 0; d < 3; ++d) {
-      f[d] *= limit / fmag;
-    }
-  } else {
-    f[0] = f[1] = f[2] = 0.0;
-  }
-  *slip_energy += 0.5 * k * (xi2 - (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]));
-  return true;
+  const T slipped = 0.5 * k * (xi2 - (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]));
+  *slip_energy += slips ? slipped : -T{};
+  return slips;
 }
 
 // The swap factors of the laws' slots, one after the other.
@@ -153,12 +178,17 @@ struct LinearNormal {
   bool clip;
   explicit LinearNormal(const Material& m)
       : k(m.stiffness), gamma(m.damping), clip(m.clip_attraction) {}
-  [[nodiscard]] double force(double delta, double rate, double /*reff*/) const {
-    const double f = k * delta + gamma * rate;
-    return (clip && f < 0.0) ? 0.0 : f;
+  template <class T>
+  [[nodiscard]] T force(T delta, T rate, T /*reff*/) const {
+    const T f = k * delta + gamma * rate;
+    return clip ? (f < 0.0 ? T{} : f) : f;
   }
-  [[nodiscard]] double elastic(double delta, double /*reff*/) const { return k * delta; }
-  [[nodiscard]] double energy(double delta, double /*reff*/) const {
+  template <class T>
+  [[nodiscard]] T elastic(T delta, T /*reff*/) const {
+    return k * delta;
+  }
+  template <class T>
+  [[nodiscard]] T energy(T delta, T /*reff*/) const {
     return 0.5 * k * delta * delta;
   }
 };
@@ -170,15 +200,18 @@ struct HertzNormal {
   bool clip;
   HertzNormal(const Material& m, const ContactModel& c)
       : k_h(c.hertz_modulus), gamma(m.damping), clip(m.clip_attraction) {}
-  [[nodiscard]] double elastic(double delta, double reff) const {
-    return k_h * delta * std::sqrt(delta * reff);
+  template <class T>
+  [[nodiscard]] T elastic(T delta, T reff) const {
+    return k_h * delta * contact_detail::sqrt_of(delta * reff);
   }
-  [[nodiscard]] double force(double delta, double rate, double reff) const {
-    const double f = elastic(delta, reff) + gamma * rate;
-    return (clip && f < 0.0) ? 0.0 : f;
+  template <class T>
+  [[nodiscard]] T force(T delta, T rate, T reff) const {
+    const T f = elastic(delta, reff) + gamma * rate;
+    return clip ? (f < 0.0 ? T{} : f) : f;
   }
-  [[nodiscard]] double energy(double delta, double reff) const {
-    return 0.4 * k_h * delta * delta * std::sqrt(delta * reff);
+  template <class T>
+  [[nodiscard]] T energy(T delta, T reff) const {
+    return 0.4 * k_h * delta * delta * contact_detail::sqrt_of(delta * reff);
   }
 };
 
@@ -226,6 +259,22 @@ struct SdsTwisting {
       : k(c.twisting_stiffness), gamma(c.twisting_damping), mu(c.twisting_friction) {}
 };
 
+// The state of one contact (T = double) or of several side by side (a vector of doubles, one
+// contact a lane), as ContactGeometry: n, overlap, v_rel, omega_i, omega_j, radii.
+template <class T>
+struct ContactLanes {
+  T nx, ny, nz, overlap, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, radius_i, radius_j;
+};
+
+// What a law gives for them, as ContactOutput (the flags: bool, or lane masks).
+template <class T>
+struct LawLanes {
+  using Mask = decltype(T{} > 0.0);
+  T fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
+  T normal_force, spring_energy, dashpot_power, slip_energy;
+  Mask sliding, rolling_slips, twisting_slips;
+};
+
 template <class Normal, class Tangential, class Rolling, class Twisting>
 struct FrictionalContactLaw {
   static constexpr int kTangentialSlot = 0;
@@ -244,38 +293,66 @@ struct FrictionalContactLaw {
 
   // One step of one touching contact: updates its history (kHistory doubles, ignored when 0)
   // over the step dt and returns the force and torques.
-  [[nodiscard]] ContactOutput operator()(const ContactGeometry& g, double* history,
-                                         double dt) const {
-    contact_detail::Kinematics c;
-    c.nx = g.n.x();
-    c.ny = g.n.y();
-    c.nz = g.n.z();
+  [[nodiscard, gnu::always_inline]] ContactOutput operator()(const ContactGeometry& g,
+                                                             double* history, double dt) const {
+    const ContactLanes<double> in{g.n.x(),       g.n.y(),       g.n.z(),       g.overlap,
+                                  g.v_rel.x(),   g.v_rel.y(),   g.v_rel.z(),   g.omega_i.x(),
+                                  g.omega_i.y(), g.omega_i.z(), g.omega_j.x(), g.omega_j.y(),
+                                  g.omega_j.z(), g.radius_i,    g.radius_j};
+    const LawLanes<double> o = evaluate(in, history, dt);
+    ContactOutput out;
+    out.force = Vec3(o.fx, o.fy, o.fz);
+    if constexpr (kTorques) {
+      out.torque_i = Vec3(o.tix, o.tiy, o.tiz);
+      out.torque_j = Vec3(o.tjx, o.tjy, o.tjz);
+    }
+    out.normal_force = o.normal_force;
+    out.sliding = o.sliding;
+    out.rolling_slips = o.rolling_slips;
+    out.twisting_slips = o.twisting_slips;
+    out.spring_energy = o.spring_energy;
+    out.dashpot_power = o.dashpot_power;
+    out.slip_energy = o.slip_energy;
+    return out;
+  }
+
+  // The same for T = double (one contact) or a vector of doubles (one contact a lane), history
+  // slot s at history[s]; the fields of ContactOutput, torques zero without a law that gives any.
+  template <class T>
+  [[nodiscard, gnu::always_inline]] LawLanes<T> evaluate(const ContactLanes<T>& g, T* history,
+                                                         double dt) const {
+    contact_detail::Kinematics<T> c;
+    c.nx = g.nx;
+    c.ny = g.ny;
+    c.nz = g.nz;
     c.delta = g.overlap;
     c.dt = dt;
-    const double radi = g.radius_i, radj = g.radius_j;
+    const T radi = g.radius_i, radj = g.radius_j;
     c.reff = radi * radj / (radi + radj);
-    const double vr1 = g.v_rel.x(), vr2 = g.v_rel.y(), vr3 = g.v_rel.z();
+    const T vr1 = g.vx, vr2 = g.vy, vr3 = g.vz;
     c.vnnr = vr1 * c.nx + vr2 * c.ny + vr3 * c.nz;
-    const double rate = -c.vnnr;  // d(delta)/dt
+    const T rate = -c.vnnr;  // d(delta)/dt
 
-    ContactOutput out;
-    const double fn = normal.force(c.delta, rate, c.reff);
+    LawLanes<T> out;
+    out.slip_energy = T{};
+    out.sliding = out.rolling_slips = out.twisting_slips = typename LawLanes<T>::Mask{};
+    const T fn = normal.force(c.delta, rate, c.reff);
     out.normal_force = fn;
     out.spring_energy = normal.energy(c.delta, c.reff);
     out.dashpot_power = (fn - normal.elastic(c.delta, c.reff)) * rate;
-    c.fncrit = std::fabs(fn);
+    c.fncrit = contact_detail::fabs_of(fn);
 
-    double fs[3] = {0.0, 0.0, 0.0};
+    T fs[3] = {T{}, T{}, T{}};
     if constexpr (Tangential::kHistory > 0) {
-      const double vn1 = c.nx * c.vnnr, vn2 = c.ny * c.vnnr, vn3 = c.nz * c.vnnr;
-      const double vt1 = vr1 - vn1, vt2 = vr2 - vn2, vt3 = vr3 - vn3;
-      const double wr1 = radi * g.omega_i.x() + radj * g.omega_j.x();
-      const double wr2 = radi * g.omega_i.y() + radj * g.omega_j.y();
-      const double wr3 = radi * g.omega_i.z() + radj * g.omega_j.z();
+      const T vn1 = c.nx * c.vnnr, vn2 = c.ny * c.vnnr, vn3 = c.nz * c.vnnr;
+      const T vt1 = vr1 - vn1, vt2 = vr2 - vn2, vt3 = vr3 - vn3;
+      const T wr1 = radi * g.wix + radj * g.wjx;
+      const T wr2 = radi * g.wiy + radj * g.wjy;
+      const T wr3 = radi * g.wiz + radj * g.wjz;
       c.vtr[0] = vt1 - (c.nz * wr2 - c.ny * wr3);
       c.vtr[1] = vt2 - (c.nx * wr3 - c.nz * wr1);
       c.vtr[2] = vt3 - (c.ny * wr1 - c.nx * wr2);
-      double* xi = history + kTangentialSlot;
+      T* xi = history + kTangentialSlot;
       const auto& t = tangential;
       out.sliding = contact_detail::plane_spring(c, c.vtr, t.k, t.gamma, t.mu * c.fncrit, xi, fs,
                                                  &out.slip_energy);
@@ -284,18 +361,18 @@ struct FrictionalContactLaw {
           t.gamma * (c.vtr[0] * c.vtr[0] + c.vtr[1] * c.vtr[1] + c.vtr[2] * c.vtr[2]);
     }
     if constexpr (Rolling::kHistory > 0 || Twisting::kHistory > 0) {
-      c.relrot[0] = g.omega_i.x() - g.omega_j.x();
-      c.relrot[1] = g.omega_i.y() - g.omega_j.y();
-      c.relrot[2] = g.omega_i.z() - g.omega_j.z();
+      c.relrot[0] = g.wix - g.wjx;
+      c.relrot[1] = g.wiy - g.wjy;
+      c.relrot[2] = g.wiz - g.wjz;
     }
-    double torroll[3] = {0.0, 0.0, 0.0};
+    T torroll[3] = {T{}, T{}, T{}};
     if constexpr (Rolling::kHistory > 0) {
-      const double vrl[3] = {c.reff * (c.relrot[1] * c.nz - c.relrot[2] * c.ny),
-                             c.reff * (c.relrot[2] * c.nx - c.relrot[0] * c.nz),
-                             c.reff * (c.relrot[0] * c.ny - c.relrot[1] * c.nx)};
-      double* xi = history + kRollingSlot;
+      const T vrl[3] = {c.reff * (c.relrot[1] * c.nz - c.relrot[2] * c.ny),
+                        c.reff * (c.relrot[2] * c.nx - c.relrot[0] * c.nz),
+                        c.reff * (c.relrot[0] * c.ny - c.relrot[1] * c.nx)};
+      T* xi = history + kRollingSlot;
       const auto& r = rolling;
-      double fr[3];
+      T fr[3];
       out.rolling_slips = contact_detail::plane_spring(c, vrl, r.k, r.gamma, r.mu * c.fncrit, xi,
                                                        fr, &out.slip_energy);
       out.spring_energy += 0.5 * r.k * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
@@ -304,37 +381,43 @@ struct FrictionalContactLaw {
       torroll[1] = c.reff * (c.nz * fr[0] - c.nx * fr[2]);
       torroll[2] = c.reff * (c.nx * fr[1] - c.ny * fr[0]);
     }
-    double magtortwist = 0.0;
+    T magtortwist = T{};
     if constexpr (Twisting::kHistory > 0) {
-      const double magtwist = c.relrot[0] * c.nx + c.relrot[1] * c.ny + c.relrot[2] * c.nz;
-      double& psi = history[kTwistingSlot];
+      const T magtwist = c.relrot[0] * c.nx + c.relrot[1] * c.ny + c.relrot[2] * c.nz;
+      T& psi = history[kTwistingSlot];
       const auto& w = twisting;
       psi += magtwist * dt;
-      magtortwist = -w.k * psi - w.gamma * magtwist;
-      const double sign = (magtwist > 0) - (magtwist < 0);
-      const double limit = w.mu * c.fncrit;
-      if (std::fabs(magtortwist) > limit) {
-        const double before = psi * psi;
-        psi = 1.0 / w.k * (limit * sign - w.gamma * magtwist);
-        magtortwist = -limit * sign;
-        out.twisting_slips = true;
-        out.slip_energy += 0.5 * w.k * (before - psi * psi);
-      }
+      const T spring = -w.k * psi - w.gamma * magtwist;
+      const T one = T{} + 1.0;
+      const T sign = magtwist > 0 ? one : (magtwist < 0 ? -one : T{});
+      const T limit = w.mu * c.fncrit;
+      const auto slips = contact_detail::fabs_of(spring) > limit;
+      const T before = psi * psi;
+      psi = slips ? 1.0 / w.k * (limit * sign - w.gamma * magtwist) : psi;
+      magtortwist = slips ? -limit * sign : spring;
+      out.twisting_slips = slips;
+      out.slip_energy += slips ? 0.5 * w.k * (before - psi * psi) : -T{};
       out.dashpot_power += w.gamma * magtwist * magtwist;
       out.spring_energy += 0.5 * w.k * psi * psi;
     }
 
-    out.force = Vec3(c.nx * fn + fs[0], c.ny * fn + fs[1], c.nz * fn + fs[2]);
+    out.fx = c.nx * fn + fs[0];
+    out.fy = c.ny * fn + fs[1];
+    out.fz = c.nz * fn + fs[2];
     if constexpr (kTorques) {
       // n x f_t, with lever arms a - delta/2 to the contact point.
-      const double tor1 = c.ny * fs[2] - c.nz * fs[1];
-      const double tor2 = c.nz * fs[0] - c.nx * fs[2];
-      const double tor3 = c.nx * fs[1] - c.ny * fs[0];
-      const double di = radi - 0.5 * c.delta, dj = radj - 0.5 * c.delta;
-      const Vec3 twist(magtortwist * c.nx, magtortwist * c.ny, magtortwist * c.nz);
-      const Vec3 roll(torroll[0], torroll[1], torroll[2]);
-      out.torque_i = Vec3(-(di * tor1), -(di * tor2), -(di * tor3)) + twist + roll;
-      out.torque_j = Vec3(-(dj * tor1), -(dj * tor2), -(dj * tor3)) - twist - roll;
+      const T tor1 = c.ny * fs[2] - c.nz * fs[1];
+      const T tor2 = c.nz * fs[0] - c.nx * fs[2];
+      const T tor3 = c.nx * fs[1] - c.ny * fs[0];
+      const T di = radi - 0.5 * c.delta, dj = radj - 0.5 * c.delta;
+      out.tix = (-(di * tor1) + magtortwist * c.nx) + torroll[0];
+      out.tiy = (-(di * tor2) + magtortwist * c.ny) + torroll[1];
+      out.tiz = (-(di * tor3) + magtortwist * c.nz) + torroll[2];
+      out.tjx = (-(dj * tor1) - magtortwist * c.nx) - torroll[0];
+      out.tjy = (-(dj * tor2) - magtortwist * c.ny) - torroll[1];
+      out.tjz = (-(dj * tor3) - magtortwist * c.nz) - torroll[2];
+    } else {
+      out.tix = out.tiy = out.tiz = out.tjx = out.tjy = out.tjz = T{};
     }
     return out;
   }
