@@ -96,6 +96,20 @@ template <class T>
   }
 }
 
+// Whether a flag (bool) or some lane of a mask is set.
+template <class M>
+[[gnu::always_inline]] inline bool any_lane(M m) {
+  if constexpr (std::is_same_v<M, bool>) {
+    return m;
+  } else {
+    bool any = false;
+    for (std::size_t k = 0; k < sizeof(M) / sizeof(m[0]); ++k) {
+      any = any || m[k] != 0;
+    }
+    return any;
+  }
+}
+
 // The per-contact quantities every law reads, computed once.
 template <class T>
 struct Kinematics {
@@ -131,6 +145,9 @@ template <class T>
   f[2] = -k * xi[2] - gamma * v[2];
   const T fmag = sqrt_of(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
   const auto slips = fmag > limit;
+  if (!any_lane(slips)) {
+    return slips;  // no lane slips: what follows would leave every value as it is
+  }
   const T xi2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2];
   // Slipping with a spring: xi reset, f scaled; with none (xi = 0): f = 0.
   const auto reset = slips & (xi2 != 0.0);
