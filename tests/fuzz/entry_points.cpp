@@ -10,18 +10,18 @@
 #include "demcal/constitutive/parameters.hpp"
 #include "demcal/records/hdf5_io.hpp"
 #include "demcal/report/report.hpp"
+#include "demcal/run/config_error.hpp"
+#include "demcal/run/sim_config.hpp"
 #include "fuzz_util.hpp"
-#include "sim_config.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::fuzz {
 
 Verdict config_input(const std::uint8_t* data, std::size_t size, std::string* message) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    const cli::SimulationConfig config = cli::parse_simulation_config(text, "fuzz.toml");
-    static_cast<void>(cli::build_test_plans(config));
-  } catch (const cli::ConfigError& e) {
+    const run::SimulationConfig config = run::parse_simulation_config(text, "fuzz.toml");
+    static_cast<void>(run::build_test_plans(config));
+  } catch (const run::ConfigError& e) {
     return detail::refuse("config", e.what(), message);
   }
   return Verdict::kAccepted;

@@ -37,10 +37,10 @@
 #include "demcal/dem/protocol.hpp"
 #include "demcal/dem/system.hpp"
 #include "demcal/records/names.hpp"
+#include "demcal/run/config_error.hpp"
+#include "demcal/run/sim_config.hpp"
 #include "entry_points.hpp"
 #include "fuzz_util.hpp"
-#include "sim_config.hpp"
-#include "toml_reader.hpp"
 
 namespace demcal::fuzz {
 
@@ -92,7 +92,7 @@ std::string config_text(std::uint8_t flags, const std::vector<std::string>& fiel
 // Every name the plans give a test or a snapshot, and every name that a run of them stores in
 // its records (test_execution.cpp, the import of cmd_lammps.cpp), is a record name: the config
 // reader must have refused any config that makes another.
-void check_plan_names(const cli::SimulationConfig& config,
+void check_plan_names(const run::SimulationConfig& config,
                       const std::vector<dem::TestPlan>& plans) {
   auto need = [](const std::string& what, const std::string& name) {
     const std::string why = records::name_problem(name);
@@ -126,7 +126,7 @@ void check_plan_names(const cli::SimulationConfig& config,
 
 // About how many steps the deck writer walks (dem::strain_stage_path, per strain stage: the
 // strain it needs over lambda dt, a volume fraction counted as a strain of 7, ln(1/0.001)).
-double estimated_steps(const cli::SimulationConfig& config,
+double estimated_steps(const run::SimulationConfig& config,
                        const std::vector<dem::TestPlan>& plans) {
   double dt = 0.0;
   try {
@@ -182,7 +182,7 @@ std::string export_lammps(const fs::path& config, const fs::path& out) {
     app.parse(static_cast<int>(argv.size()), argv.data());
   } catch (const CLI::Error& e) {
     throw std::logic_error(std::string("the export's command line was refused: ") + e.what());
-  } catch (const cli::ConfigError& e) {
+  } catch (const run::ConfigError& e) {
     return e.what();
   } catch (const std::runtime_error& e) {
     return e.what();  // e.g. a stage whose target the start state cannot reach
@@ -221,12 +221,12 @@ Verdict lammps_names_input(const std::uint8_t* data, std::size_t size, std::stri
   }
   const std::string text = config_text(flags, fields);
 
-  cli::SimulationConfig config;
+  run::SimulationConfig config;
   std::vector<dem::TestPlan> plans;
   try {
-    config = cli::parse_simulation_config(text, kSource);
-    plans = cli::build_test_plans(config);
-  } catch (const cli::ConfigError& e) {
+    config = run::parse_simulation_config(text, kSource);
+    plans = run::build_test_plans(config);
+  } catch (const run::ConfigError& e) {
     return detail::refuse("config", e.what(), message);
   }
   check_plan_names(config, plans);
