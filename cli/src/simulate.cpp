@@ -144,8 +144,7 @@ bool prepare(const run::SimulationConfig& config, const SimulateOptions& options
 // The first line of a run: tests, particles, time step, ranks and slots, tests kept, output.
 std::string banner(const run::SimulationConfig& config, std::size_t tests,
                    const run::SlotLayout& layout, std::size_t kept, const std::string& output) {
-  const double r_min = config.gas.radii.r_min();
-  const double tc = dem::time_step_limits(config.system.material, r_min).contact_time_smallest;
+  const double tc = run::contact_time(config);
   const double dt = config.system.dt;  // resolved by run::parse_simulation_config (default t_c/50)
   char buf[256];
   std::snprintf(buf, sizeof buf, "demcal simulate: %zu tests, N = %zu, dt = %.4g (t_c/%.1f)", tests,

@@ -110,11 +110,13 @@ struct SamplePoints {
   }
 };
 
-// E_kin / E_el of a state, E_el floored as in the decks' relaxation criterion.
+// (E_kin + E_rot) / E_el of a state (the kinetic_ratio column's definition), E_el floored as in
+// the decks' relaxation criterion.
 double kinetic_ratio(const dem::System& s, double stiffness) {
   const double floor =
       static_cast<double>(s.particles().size()) * 0.5 * stiffness * std::pow(1e-4 * s.r_mean(), 2);
-  return dem::kinetic_energy(s.particles()) / std::max(dem::elastic_energy(s), floor);
+  const dem::Measurements m = dem::measure(s);
+  return m.total_kinetic_energy() / std::max(m.elastic_energy, floor);
 }
 
 class Importer {
@@ -455,10 +457,10 @@ class Importer {
     rec.complete = true;
     const double pressure =
         rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
-    store_groups(
-        dem::dimensionless_groups(config_.system.material, t.last->r_min(), t.last->r_mean(),
-                                  t.last->r_max(), manifest_.dt, t.max_rate, pressure),
-        rec.numbers);
+    store_groups(dem::dimensionless_groups(config_.system.material, config_.system.contact,
+                                           t.last->r_min(), t.last->r_mean(), t.last->r_max(),
+                                           manifest_.dt, t.max_rate, pressure),
+                 rec.numbers);
     rec.numbers["max_strain_rate"] = t.max_rate;
     rec.numbers["steps"] = static_cast<double>(t.offset);
     rec.numbers["test_steps"] = static_cast<double>(t.offset - t.first_step);

@@ -36,7 +36,6 @@ records::RunRecord run_header(const SimulationConfig& config) {
     throw std::logic_error("run_header: the config's time step is not resolved");
   }
   const double r_min = config.gas.radii.r_min();
-  const dem::TimeStepLimits limits = dem::time_step_limits(config.system.material, r_min);
   const dem::Material& m = config.system.material;
   records::RunRecord header;
   header.demcal_version = kVersion;
@@ -59,7 +58,7 @@ records::RunRecord run_header(const SimulationConfig& config) {
       {"material.clip_attraction", m.clip_attraction ? 1.0 : 0.0},
       {"integration.dt", config.system.dt},
       {"integration.skin_fraction", config.system.skin_fraction},
-      {"contact_time_smallest_pair", limits.contact_time_smallest},
+      {"contact_time_smallest_pair", contact_time(config)},
   };
   store_contact_model(config.system.contact, header.parameters);
   return header;
@@ -336,6 +335,7 @@ double column_value(records::Column column, const dem::Sample& s) {
 }  // namespace
 
 void store_groups(const dem::DimensionlessGroups& g, std::map<std::string, double>& n) {
+  n["groups.contact_time"] = g.contact_time;
   n["groups.contact_time_smallest"] = g.smallest.contact_time;
   n["groups.contact_time_mean"] = g.mean.contact_time;
   n["groups.contact_time_largest"] = g.largest.contact_time;

@@ -600,8 +600,7 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   read_integration(root, c);
   read_sampling(root, c);
   dem::ProgrammeOptions& p = c.programme;
-  const double tc =
-      dem::time_step_limits(c.system.material, c.gas.radii.r_min()).contact_time_smallest;
+  const double tc = contact_time(c);
   read_programme(root, tc, p);
   for (TableReader& t : root.tables("custom")) {
     p.custom.push_back(read_custom(t, tc));
@@ -620,9 +619,14 @@ SimulationConfig parse_simulation_config(const std::string& text, const std::str
   return c;
 }
 
+double contact_time(const SimulationConfig& config) {
+  return dem::contact_time_step(config.system.material, config.system.contact,
+                                config.gas.radii.r_min(), config.gas.radii.r_max())
+      .contact_time;
+}
+
 std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config) {
-  const double tc =
-      dem::time_step_limits(config.system.material, config.gas.radii.r_min()).contact_time_smallest;
+  const double tc = contact_time(config);
   const std::vector<dem::TestPlan> programme = dem::build_programme(config.programme, tc);
   std::vector<dem::TestPlan> plans;
   if (config.seeds.size() == 1) {

@@ -237,8 +237,8 @@ void complete_record(const dem::TestPlan& plan, const dem::System& sys,
   const double pressure =
       rec.series.rows() ? rec.series.at(records::Column::kP).values.back() : 0.0;
   const dem::DimensionlessGroups g =
-      dem::dimensionless_groups(config.system.material, sys.r_min(), sys.r_mean(), sys.r_max(),
-                                sys.dt(), max_rate(plan), pressure);
+      dem::dimensionless_groups(config.system.material, config.system.contact, sys.r_min(),
+                                sys.r_mean(), sys.r_max(), sys.dt(), max_rate(plan), pressure);
   auto& n = rec.numbers;
   store_groups(g, n);
   n["seed"] = static_cast<double>(plan.seed);  // the replica's gas (exact below 2^53)

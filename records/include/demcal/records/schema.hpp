@@ -190,7 +190,7 @@ inline constexpr std::array<ColumnSpec, 54> kStandardColumns = {{
     {Column::kStrainRate, "strain_rate", "1/s",
      "scale lambda of the current stage (0 when relaxing)"},
     {Column::kInertialNumber, "inertial_number", "1", "rate 2<r> sqrt(rho/P) (0 when relaxing)"},
-    {Column::kKineticRatio, "kinetic_ratio", "1", "E_kin / E_el"},
+    {Column::kKineticRatio, "kinetic_ratio", "1", "(E_kin + E_rot) / E_el"},
 }};
 
 // The columns `demcal simulate` adds, after the standard ones, for a run whose contact model is

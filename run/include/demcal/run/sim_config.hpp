@@ -44,7 +44,14 @@ struct SimulationConfig {
 SimulationConfig parse_simulation_config(const std::string& text, const std::string& source);
 SimulationConfig load_simulation_config(const std::string& path);
 
-// The programme's test plans (t_c of the smallest pair sets the rates given as `_tc`), checked:
+// The config's contact time t_c: that of the contact model over the pairs its radius
+// distribution allows (dem::contact_time_step(), docs/theory.md, "Pair oscillator and
+// dimensionless groups"); pi sqrt(m_red / k) of the smallest pair for the frictionless linear law.
+// It sets the rates given as `_tc`, the banner's dt / t_c and the header's
+// contact_time_smallest_pair.
+[[nodiscard]] double contact_time(const SimulationConfig& config);
+
+// The programme's test plans (the config's t_c sets the rates given as `_tc`), checked:
 // test names are unique and every test starts from a snapshot an earlier test makes. Throws
 // ConfigError naming the config. With several seeds, the programme of each replica in turn.
 std::vector<dem::TestPlan> build_test_plans(const SimulationConfig& config);
