@@ -60,11 +60,15 @@ std::string with_marker(std::string s, const fs::path& marker) {
 }
 
 TEST(UntrustedConfig, HostileTestNamesAreRefusedByEveryCommandThatReadsTheConfig) {
-  const fs::path marker = scratch("marker_config");
+  // A name relative to the working directory the commands share with this test, so that the
+  // names stay the same length whatever TMPDIR is (an absolute path could push a name past 64
+  // characters, and the refusal would then give the length as its reason).
+  const fs::path marker = fs::current_path() / "demcal_marker_config";
+  fs::remove(marker);
   const fs::path exported = scratch("hostile_export");
   for (const HostileName& n : hostile_names()) {
     const std::string cfg =
-        write_file("hostile.toml", config_with_custom_test(with_marker(n.toml, marker)));
+        write_file("hostile.toml", config_with_custom_test(with_marker(n.toml, marker.filename())));
     for (const std::string& cmd :
          {"simulate " + cfg + " --dry-run", "export lammps " + cfg + " -o " + exported.string()}) {
       const Result r = run_demcal(cmd);
