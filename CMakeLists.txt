@@ -83,9 +83,15 @@ if(DEMCAL_BUILD_TESTS)
 endif()
 
 # The Python module (docs/python.md): needs Python 3's headers, pybind11 and, for its tests,
-# numpy and pytest in the same interpreter (Python3_EXECUTABLE picks another one).
+# numpy and pytest in the same interpreter (Python3_EXECUTABLE picks another one than
+# /usr/bin/python3).
 set(DEMCAL_HAVE_PYTHON OFF)
 if(DEMCAL_PYTHON)
+  # Debian's interpreter first: pybind11-dev, python3-numpy and python3-pytest are built for it,
+  # and a python3 earlier on PATH (pyenv, a virtual environment) may lack them.
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
   find_package(Python3 COMPONENTS Interpreter Development.Module)
   if(Python3_FOUND)
     find_package(pybind11 CONFIG QUIET)
