@@ -48,6 +48,14 @@ inline ContactModel friction_and_rolling(double mu) {
   return c;
 }
 
+// friction_and_rolling(0.3) with a rolling spring of 4 k: for the engine's radii the smallest
+// pair's fastest mode is then the rolling one, faster than the normal mode by more than 1.2.
+inline ContactModel rolling_dominated() {
+  ContactModel c = friction_and_rolling(0.3);
+  c.rolling_stiffness = 4.0 * Material{}.stiffness;
+  return c;
+}
+
 using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
 
 // Contacts found by the engine's contact loop.

@@ -342,8 +342,7 @@ TEST(Protocol, KineticEnergyBlowUpStopsTheTestNamingTheFastestParticle) {
 TEST(Protocol, DiagnosticsUseTheContactTimeOfTheModel) {
   const System packed = testing::packing(200, 0.70, 7);
   SystemOptions o;
-  o.contact = testing::friction_and_rolling(0.3);
-  o.contact.rolling_stiffness = 4.0 * o.material.stiffness;
+  o.contact = testing::rolling_dominated();
   System s(packed.particles(), packed.cell(), o);
   const ContactTimeStep t = contact_time_step(o.material, o.contact, s.r_min(), s.r_max());
   ASSERT_EQ(t.fastest_mode, "rolling");
